@@ -1,0 +1,469 @@
+"""Read and write BVH files.
+
+The HIERARCHY block is small and parsed token by token with line numbers; the MOTION block is
+parsed in bulk: one C-level float conversion for all values, and the per-line value counts
+checked with vectorised byte arithmetic, so a malformed line is still reported by its number.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .motion import Motion
+from .skeleton import CHANNEL_NAMES, EndSite, Skeleton
+
+#: Refuse motion blocks whose values would exceed this many bytes as float64 (guards against
+#: absurd headers before anything of that size is allocated).
+MAX_MOTION_BYTES = 4 * 1024**3
+
+
+class BVHError(ValueError):
+    """A BVH file that cannot be read; the message names the file, the line and what was expected."""
+
+    def __init__(self, message: str, path: str | os.PathLike | None = None, line: int | None = None):
+        self.path = None if path is None else str(path)
+        self.line = line
+        self.reason = message
+        where = ""
+        if self.path is not None:
+            where = self.path + (f":{line}" if line is not None else "") + ": "
+        elif line is not None:
+            where = f"line {line}: "
+        super().__init__(where + message)
+
+
+@dataclass
+class _Token:
+    text: str
+    line: int
+
+
+_MOTION_RE = re.compile(rb"^[ \t]*MOTION[ \t]*\r?$", re.MULTILINE)
+_FRAMES_RE = re.compile(r"^Frames\s*:\s*(\S+)\s*$")
+_FRAME_TIME_RE = re.compile(r"^Frame\s+Time\s*:\s*(\S+)\s*$")
+
+
+def load_bvh(path: str | os.PathLike) -> Motion:
+    """Read a BVH file into a :class:`Motion` (channels in file units and file order).
+
+    Raises :class:`BVHError` (a ``ValueError``) naming the line and what was expected.
+    Harmless exporter quirks are read and listed in ``motion.warnings``.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise BVHError(f"cannot read the file: {exc.strerror or exc}", path) from None
+    return parse_bvh(data, path)
+
+
+def parse_bvh(data: bytes | str, path: str | os.PathLike | None = None) -> Motion:
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    return _Parser(data, path).parse()
+
+
+class _Parser:
+    def __init__(self, data: bytes, path):
+        self.data = data
+        self.path = path
+        self.warnings: list[str] = []
+
+    def error(self, message: str, line: int | None = None) -> BVHError:
+        return BVHError(message, self.path, line)
+
+    def parse(self) -> Motion:
+        data = self.data
+        if not data.strip():
+            raise self.error("the file is empty; expected a BVH file starting with HIERARCHY")
+        if b"\x00" in data[:65536]:
+            raise self.error("this is a binary file, not a text BVH file (NUL bytes found)")
+        if data.startswith(b"\xef\xbb\xbf"):
+            data = data[3:]
+            self.warnings.append("the file starts with a UTF-8 byte-order mark; ignored")
+        if not data.endswith(b"\n"):
+            self.warnings.append("the file does not end with a newline")
+        match = _MOTION_RE.search(data)
+        if match is None:
+            # A broken hierarchy is the likelier fault: report it first, by its line.
+            self._parse_hierarchy(data.decode("utf-8", errors="replace"))
+            line = data.count(b"\n") + 1
+            raise self.error("missing MOTION section; expected a line 'MOTION' after the hierarchy", line)
+        header = data[: match.start()].decode("utf-8", errors="replace")
+        skeleton = self._parse_hierarchy(header)
+        motion_line = data.count(b"\n", 0, match.start()) + 1
+        frame_time, channels = self._parse_motion(data, match.end(), motion_line, skeleton)
+        return Motion(skeleton, frame_time, channels, warnings=tuple(self.warnings), source=self.path)
+
+    # -- hierarchy ----------------------------------------------------------------------------
+
+    def _tokens(self, text: str) -> list[_Token]:
+        tokens = []
+        for number, line in enumerate(text.split("\n"), start=1):
+            # Braces may touch names or each other ("Hips{"), so split them off.
+            for tok in line.replace("{", " { ").replace("}", " } ").split():
+                tokens.append(_Token(tok, number))
+        return tokens
+
+    def _parse_hierarchy(self, text: str) -> Skeleton:
+        self.toks = self._tokens(text)
+        self.pos = 0
+        self.last_line = max(text.count("\n"), 1)
+        first = self._next("HIERARCHY")
+        if first.text.upper() != "HIERARCHY":
+            raise self.error(f"expected 'HIERARCHY' at the start, found {first.text!r}", first.line)
+        self.names: list[str] = []
+        self.parents: list[int] = []
+        self.offsets: list[tuple[float, float, float]] = []
+        self.channels: list[tuple[str, ...]] = []
+        self.end_sites: list[EndSite] = []
+        self.name_lines: dict[str, int] = {}
+        while self.pos < len(self.toks):
+            tok = self._next("ROOT")
+            if tok.text != "ROOT":
+                raise self.error(f"expected 'ROOT' or 'MOTION', found {tok.text[:40]!r}", tok.line)
+            self._parse_joint(tok, parent=-1)
+        if not self.names:
+            raise self.error("the hierarchy has no ROOT joint", self.last_line)
+        return Skeleton(
+            tuple(self.names),
+            np.array(self.parents),
+            np.array(self.offsets, dtype=np.float64).reshape(-1, 3),
+            tuple(self.channels),
+            tuple(self.end_sites),
+        )
+
+    def _next(self, expected: str) -> _Token:
+        if self.pos >= len(self.toks):
+            raise self.error(
+                f"the hierarchy ends early; expected {expected} (unbalanced braces?)", self.last_line
+            )
+        tok = self.toks[self.pos]
+        self.pos += 1
+        return tok
+
+    def _expect(self, text: str) -> _Token:
+        tok = self._next(repr(text))
+        if tok.text != text:
+            raise self.error(f"expected {text!r}, found {tok.text!r}", tok.line)
+        return tok
+
+    def _joint_name(self, keyword: _Token) -> str:
+        # A name is every token on the keyword's line up to the brace: exporters write names
+        # with ':', '.', '-' and, rarely, spaces.
+        parts = []
+        while self.pos < len(self.toks) and self.toks[self.pos].line == keyword.line:
+            if self.toks[self.pos].text == "{":
+                break
+            parts.append(self._next("a joint name").text)
+        if not parts:
+            raise self.error(f"{keyword.text} without a joint name", keyword.line)
+        name = " ".join(parts)
+        if name in self.name_lines:
+            raise self.error(
+                f"duplicate joint name {name!r} (first defined on line {self.name_lines[name]})",
+                keyword.line,
+            )
+        self.name_lines[name] = keyword.line
+        return name
+
+    def _parse_joint(self, keyword: _Token, parent: int) -> None:
+        name = self._joint_name(keyword)
+        index = len(self.names)
+        self.names.append(name)
+        self.parents.append(parent)
+        self._expect("{")
+        self.offsets.append(self._parse_offset())
+        self.channels.append(self._parse_channels(name))
+        while True:
+            tok = self._next("'JOINT', 'End Site' or '}'")
+            if tok.text == "}":
+                return
+            if tok.text == "JOINT":
+                self._parse_joint(tok, parent=index)
+            elif tok.text == "End":
+                self._parse_end_site(tok, index)
+            else:
+                raise self.error(f"expected 'JOINT', 'End Site' or '}}', found {tok.text!r}", tok.line)
+
+    def _parse_offset(self) -> tuple[float, float, float]:
+        tok = self._expect("OFFSET")
+        values = []
+        for _ in range(3):
+            t = self._next("three OFFSET numbers")
+            try:
+                values.append(float(t.text))
+            except ValueError:
+                raise self.error(f"expected a number in OFFSET, found {t.text!r}", t.line) from None
+        if not np.all(np.isfinite(values)):
+            raise self.error("OFFSET holds NaN or infinity", tok.line)
+        return (values[0], values[1], values[2])
+
+    def _parse_channels(self, joint: str) -> tuple[str, ...]:
+        tok = self._next("'CHANNELS'")
+        if tok.text != "CHANNELS":
+            raise self.error(f"expected 'CHANNELS' for joint {joint!r}, found {tok.text!r}", tok.line)
+        count_tok = self._next("a channel count")
+        try:
+            count = int(count_tok.text)
+        except ValueError:
+            raise self.error(f"expected a channel count, found {count_tok.text!r}", tok.line) from None
+        if not 0 <= count <= 6:
+            raise self.error(f"a joint has 0 to 6 channels, found {count}", tok.line)
+        names = []
+        for _ in range(count):
+            t = self._next("a channel name")
+            if t.text not in CHANNEL_NAMES:
+                known = ", ".join(CHANNEL_NAMES)
+                raise self.error(f"unknown channel name {t.text!r}; expected one of {known}", t.line)
+            if t.text in names:
+                raise self.error(f"channel {t.text!r} listed twice for joint {joint!r}", t.line)
+            names.append(t.text)
+        return tuple(names)
+
+    def _parse_end_site(self, keyword: _Token, parent: int) -> None:
+        site = self._next("'Site'")
+        if site.text != "Site":
+            raise self.error(f"expected 'End Site', found 'End {site.text}'", site.line)
+        self._expect("{")
+        offset = self._parse_offset()
+        self._expect("}")
+        self.end_sites.append(EndSite(parent, offset))
+
+    # -- motion -------------------------------------------------------------------------------
+
+    def _parse_motion(self, data: bytes, start: int, motion_line: int, skeleton: Skeleton):
+        lines_iter = _LineReader(data, start, motion_line)
+        n_frames, frames_line = self._header_value(lines_iter, _FRAMES_RE, "Frames: N")
+        frame_time, ft_line = self._header_value(lines_iter, _FRAME_TIME_RE, "Frame Time: T")
+        try:
+            n_frames = int(n_frames)
+        except ValueError:
+            raise self.error(f"expected a whole number after 'Frames:', found {n_frames!r}", frames_line) from None
+        try:
+            frame_time = float(frame_time)
+        except ValueError:
+            raise self.error(f"expected a number after 'Frame Time:', found {frame_time!r}", ft_line) from None
+        if n_frames <= 0:
+            raise self.error(f"'Frames:' must be at least 1, found {n_frames}", frames_line)
+        if not np.isfinite(frame_time) or frame_time <= 0:
+            raise self.error(f"'Frame Time:' must be a positive number, found {frame_time}", ft_line)
+        n_channels = skeleton.n_channels
+        body = data[lines_iter.offset :]
+        self._guard_size(n_frames, n_channels, len(body), frames_line)
+        values = _MotionBlock(body, lines_iter.line, n_channels, self).read(n_frames)
+        return frame_time, values
+
+    def _header_value(self, lines: _LineReader, pattern: re.Pattern, expected: str):
+        for number, text in lines:
+            if not text.strip():
+                continue
+            match = pattern.match(text.strip())
+            if match is None:
+                raise self.error(f"expected '{expected}', found {text.strip()[:60]!r}", number)
+            return match.group(1), number
+        raise self.error(f"the file ends before '{expected}'", lines.line)
+
+    def _guard_size(self, n_frames: int, n_channels: int, body_bytes: int, line: int) -> None:
+        if n_channels == 0:
+            return
+        # Every value needs at least one digit and one separator.
+        if n_frames * n_channels * 8 > MAX_MOTION_BYTES or n_frames > body_bytes // (2 * n_channels) + 1:
+            raise self.error(
+                f"'Frames: {n_frames}' promises {n_frames * n_channels:,} values but the motion "
+                f"block holds only {body_bytes:,} bytes (truncated file or corrupt header)",
+                line,
+            )
+
+
+class _LineReader:
+    """Iterates header lines after MOTION, tracking the byte offset where the data begins."""
+
+    def __init__(self, data: bytes, start: int, line: int):
+        self.data = data
+        self.offset = start
+        self.line = line
+        if data[start : start + 1] == b"\r":
+            self.offset += 1
+        if data[self.offset : self.offset + 1] == b"\n":
+            self.offset += 1
+            self.line += 1
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> tuple[int, str]:
+        if self.offset >= len(self.data):
+            raise StopIteration
+        end = self.data.find(b"\n", self.offset)
+        end = len(self.data) if end < 0 else end
+        text = self.data[self.offset : end].decode("utf-8", errors="replace")
+        number = self.line
+        self.offset = end + 1
+        self.line += 1
+        return number, text
+
+
+_WHITESPACE = np.zeros(256, dtype=bool)
+_WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
+
+
+class _MotionBlock:
+    """The frame lines, counted and converted without a Python loop over values."""
+
+    def __init__(self, body: bytes, first_line: int, n_channels: int, parser: _Parser):
+        self.body = body
+        self.first_line = first_line
+        self.n_channels = n_channels
+        self.parser = parser
+
+    def read(self, n_frames: int) -> np.ndarray:
+        counts = self._values_per_line()
+        nonblank = np.flatnonzero(counts)
+        blank_inside = int(np.count_nonzero(counts[: nonblank[-1]] == 0)) if nonblank.size else 0
+        if blank_inside:
+            self.parser.warnings.append(f"{blank_inside} blank line(s) in the motion block ignored")
+        if self.n_channels == 0:
+            return np.zeros((n_frames, 0))
+        bad = np.flatnonzero(counts[nonblank] != self.n_channels)
+        if bad.size:
+            line = int(nonblank[bad[0]])
+            found = int(counts[line])
+            raise self.parser.error(
+                f"expected {self.n_channels} values on this frame line, found {found}",
+                self.first_line + line,
+            )
+        if nonblank.size != n_frames:
+            self._frame_count_error(n_frames, nonblank)
+        values = self._convert(nonblank)
+        return values.reshape(n_frames, self.n_channels)
+
+    def _values_per_line(self) -> np.ndarray:
+        b = np.frombuffer(self.body, dtype=np.uint8)
+        if b.size == 0:
+            return np.zeros(1, dtype=np.intp)
+        ws = _WHITESPACE[b]
+        starts = np.flatnonzero(~ws & np.concatenate(([True], ws[:-1])))
+        newlines = np.flatnonzero(b == 10)
+        line_of_token = np.searchsorted(newlines, starts)
+        return np.bincount(line_of_token, minlength=newlines.size + 1)
+
+    def _frame_count_error(self, n_frames: int, nonblank: np.ndarray) -> None:
+        found = nonblank.size
+        if found < n_frames:
+            last = self.first_line + (int(nonblank[-1]) if found else 0)
+            raise self.parser.error(
+                f"truncated motion: 'Frames:' says {n_frames} but the data has only {found} "
+                f"frame line(s)",
+                last,
+            )
+        raise self.parser.error(
+            f"'Frames:' says {n_frames} but the data has {found} frame lines; the first extra "
+            f"frame is here",
+            self.first_line + int(nonblank[n_frames]),
+        )
+
+    def _convert(self, nonblank: np.ndarray) -> np.ndarray:
+        try:
+            values = np.fromstring(self.body, dtype=np.float64, sep=" ")
+        except ValueError:
+            values = None
+        if values is None or values.size != nonblank.size * self.n_channels:
+            self._find_non_numeric(nonblank)
+        finite = np.isfinite(values)
+        if not finite.all():
+            first = int(np.flatnonzero(~finite)[0])
+            line = self.first_line + int(nonblank[first // self.n_channels])
+            raise self.parser.error(
+                f"NaN or infinite value {values[first]!r} in channel {first % self.n_channels + 1}",
+                line,
+            )
+        return values
+
+    def _find_non_numeric(self, nonblank: np.ndarray) -> None:
+        # Slow path, only for a broken file: find the first token float() rejects.
+        lines = self.body.split(b"\n")
+        for index in nonblank:
+            for column, tok in enumerate(lines[index].split(), start=1):
+                try:
+                    float(tok)
+                except ValueError:
+                    raise self.parser.error(
+                        f"expected a number in channel {column}, found {tok.decode(errors='replace')!r}",
+                        self.first_line + int(index),
+                    ) from None
+        raise self.parser.error("the motion block could not be read as numbers", self.first_line)
+
+
+# -- writing ----------------------------------------------------------------------------------
+
+
+def _num(x: float) -> str:
+    text = f"{x:.9g}"
+    return "0" if text == "-0" else text
+
+
+def format_hierarchy(skeleton: Skeleton) -> list[str]:
+    lines = ["HIERARCHY"]
+    sites: dict[int, list[EndSite]] = {}
+    for site in skeleton.end_sites:
+        sites.setdefault(site.parent, []).append(site)
+
+    def joint(j: int, depth: int) -> None:
+        pad = "\t" * depth
+        keyword = "ROOT" if skeleton.parents[j] < 0 else "JOINT"
+        lines.append(f"{pad}{keyword} {skeleton.names[j]}")
+        lines.append(pad + "{")
+        lines.append(pad + "\tOFFSET " + " ".join(_num(v) for v in skeleton.offsets[j]))
+        chans = skeleton.channels[j]
+        lines.append(pad + f"\tCHANNELS {len(chans)}" + "".join(" " + c for c in chans))
+        for child in skeleton.children(j):
+            joint(child, depth + 1)
+        for site in sites.get(j, []):
+            lines.append(pad + "\tEnd Site")
+            lines.append(pad + "\t{")
+            lines.append(pad + "\t\tOFFSET " + " ".join(_num(v) for v in site.offset))
+            lines.append(pad + "\t}")
+        lines.append(pad + "}")
+
+    for root in np.flatnonzero(skeleton.parents < 0):
+        joint(int(root), 0)
+    return lines
+
+
+def format_bvh(motion: Motion) -> str:
+    lines = format_hierarchy(motion.skeleton)
+    lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {_num(motion.frame_time)}"]
+    row = " ".join(["%.9g"] * motion.skeleton.n_channels)
+    body = [row % tuple(r) for r in motion.channels.tolist()]
+    return "\n".join(lines + body) + "\n"
+
+
+def save_bvh(motion: Motion, path: str | os.PathLike) -> None:
+    """Write ``motion`` as BVH: same hierarchy, names, offsets, channel lists and orders.
+
+    The write is atomic: a temporary file in the same folder, then a rename, so a crash
+    or a full disk never leaves a half-written file where a good one was.
+    """
+    atomic_write_text(Path(path), format_bvh(motion))
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    folder = path.resolve().parent
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a saved clip is an ordinary file
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,52 @@
+"""What ``eqapp info`` reports about a clip."""
+
+from __future__ import annotations
+
+from .motion import Motion
+from .units import guess_units, unit_warnings
+
+
+def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = None) -> dict:
+    sk = motion.skeleton
+    units = guess_units(motion, unit=unit, up_axis=up_axis)
+    orders = sorted({o for o in sk.rotation_orders if o})
+    six = [n for n, c in zip(sk.names, sk.channels, strict=True) if any(x.endswith("position") for x in c)]
+    return {
+        "file": motion.source,
+        "joints": sk.n_joints,
+        "joint_names": list(sk.names),
+        "end_sites": len(sk.end_sites),
+        "frames": motion.n_frames,
+        "frame_time": motion.frame_time,
+        "fps": motion.fps,
+        "duration": motion.duration,
+        "channels": sk.n_channels,
+        "rotation_orders": orders,
+        "joints_with_position_channels": six,
+        "unit": units.unit,
+        "unit_scale_cm": units.scale_to_cm,
+        "unit_guessed": units.guessed,
+        "up_axis": units.up_axis,
+        "height_cm": units.height * units.scale_to_cm,
+        "warnings": list(motion.warnings) + unit_warnings(motion, units),
+    }
+
+
+def format_info(info: dict) -> str:
+    positions = info["joints_with_position_channels"]
+    lines = [
+        f"file:        {info['file']}",
+        f"joints:      {info['joints']} (+{info['end_sites']} End Sites)",
+        f"frames:      {info['frames']} at {info['fps']:.4g} fps "
+        f"(frame time {info['frame_time']:.7g} s, {info['duration']:.2f} s)",
+        f"channels:    {info['channels']}",
+        f"rotations:   {', '.join(info['rotation_orders']) or 'none'}",
+        f"positions:   {', '.join(positions[:6])}{' …' if len(positions) > 6 else ''}"
+        f" ({len(positions)} joint(s) with position channels)",
+        f"unit:        {info['unit']} (1 unit = {info['unit_scale_cm']:.4g} cm, "
+        f"{'guessed' if info['unit_guessed'] else 'set'}; "
+        f"height {info['height_cm']:.0f} cm)",
+        f"up axis:     {info['up_axis'].upper()}",
+    ]
+    lines += [f"warning:     {w}" for w in info["warnings"]] or ["warnings:    none"]
+    return "\n".join(lines)
