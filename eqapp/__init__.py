@@ -4,9 +4,30 @@ Open a BVH clip, boost or cut wavelet bands per joint, texture and blend clips b
 repair the feet, save BVH. See README.md for the API.
 """
 
+from importlib import import_module
+
 from .core import BVHError, Motion, Skeleton, Units, guess_units, load_bvh, parse_bvh, save_bvh
 
 __version__ = "0.1.0"
+
+# The rest of the public API is imported on first use, so `import eqapp` stays fast and the
+# command line starts quickly.
+_LAZY = {
+    "Equalizer": "eqapp.core.equalizer",
+    "joint_groups": "eqapp.core.groups",
+    "mirror_joint": "eqapp.core.groups",
+    "suggest_warp": "eqapp.core.warp",
+    "time_warp": "eqapp.core.warp",
+    "texture": "eqapp.core.texture",
+    "blend": "eqapp.core.blend",
+    "run_recipe": "eqapp.core.recipe",
+    "load_recipe": "eqapp.core.recipe",
+    "RecipeError": "eqapp.core.recipe",
+    "detect_contacts": "eqapp.core.contacts",
+    "Contacts": "eqapp.core.contacts",
+    "rectify": "eqapp.core.rectify",
+    "foot_metrics": "eqapp.core.metrics",
+}
 
 __all__ = [
     "BVHError",
@@ -17,4 +38,18 @@ __all__ = [
     "load_bvh",
     "parse_bvh",
     "save_bvh",
+    *_LAZY,
 ]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'eqapp' has no attribute {name!r}")
+    value = getattr(import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(__all__)

@@ -1,0 +1,355 @@
+"""The 3-D scene: sky, ground grid, contact anchors and skeletons drawn as solid capsules.
+
+Glossary
+    J          number of joints of a skeleton
+    positions  (J, 3) joint positions in cm, world Y-up
+    parents    (J,) parent joint index, -1 for a root
+    instance   one row of the capsule instance buffer: start (3), end (3), radius, tint
+    ghost      a skeleton whose style has alpha < 1: blended, drawn after the opaque ones,
+               without writing depth
+
+The scene knows no window: it draws into whatever framebuffer it is given (an offscreen one,
+or the one a Qt widget detects). Programs, meshes and buffers are built once in ``__init__``;
+a new pose costs one small buffer write per skeleton.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib import resources
+
+import moderngl
+import numpy as np
+
+from eqapp.render.camera import OrbitCamera, gl_bytes
+
+__all__ = [
+    "SHADER_NAMES",
+    "SkeletonScene",
+    "SkeletonStyle",
+    "bone_instances",
+    "load_program",
+    "shader_source",
+]
+
+SHADER_NAMES = ("bones", "contacts", "ground", "sky")
+_INCLUDE_NAMES = ("common",)
+_MIN_BONE_LENGTH = 1e-4  # cm: shorter bones are skipped
+_INSTANCE_FLOATS = 8
+_JOINT_TINT = 1.2
+DEFAULT_CONTACT_COLOR = (0.10, 0.70, 0.45)
+
+
+# -- shaders --------------------------------------------------------------------------------
+def shader_source(name: str) -> str:
+    """Text of ``eqapp/render/shaders/<name>.glsl``; unknown names list the known ones."""
+    known = SHADER_NAMES + _INCLUDE_NAMES
+    if name not in known:
+        raise KeyError(f"no shader named {name!r}; known shaders: {', '.join(sorted(known))}")
+    return resources.files("eqapp.render").joinpath("shaders", f"{name}.glsl").read_text("utf-8")
+
+
+def _stage(source: str, define: str) -> str:
+    """Insert ``#define <define>`` after the ``#version`` line of a one-file program."""
+    version, _, body = source.partition("\n")
+    return f"{version}\n#define {define}\n{body}"
+
+
+def load_program(ctx: moderngl.Context, name: str) -> moderngl.Program:
+    """Compile the one-file program ``<name>.glsl`` (stages split by ``#if defined``)."""
+    for include in _INCLUDE_NAMES:
+        ctx.includes[f"eqapp_{include}"] = shader_source(include)
+    source = shader_source(name)
+    return ctx.program(
+        vertex_shader=_stage(source, "VERTEX_SHADER"),
+        fragment_shader=_stage(source, "FRAGMENT_SHADER"),
+    )
+
+
+# -- styles and instance data -----------------------------------------------------------------
+@dataclass(frozen=True)
+class SkeletonStyle:
+    """How one skeleton looks: ``color`` rgb in 0..1, ``alpha`` < 1 makes it a ghost.
+
+    ``bone_radius`` is in cm; joints are spheres ``joint_scale`` times as wide as the bones.
+    """
+
+    color: tuple[float, float, float] = (0.95, 0.55, 0.18)
+    alpha: float = 1.0
+    bone_radius: float = 2.2
+    joint_scale: float = 1.6
+
+    @classmethod
+    def ghost(cls, color=(0.30, 0.62, 1.0), alpha: float = 0.4, **kwargs) -> SkeletonStyle:
+        """A translucent style for the original clip drawn beside or over the edit."""
+        return cls(color=color, alpha=alpha, **kwargs)
+
+    @property
+    def is_ghost(self) -> bool:
+        return self.alpha < 1.0
+
+
+def bone_instances(
+    positions: np.ndarray, parents: np.ndarray, style: SkeletonStyle = SkeletonStyle()
+) -> np.ndarray:
+    """Capsule instances (N, 8) float32 of a pose: first the bones, then the joints.
+
+    Each row is start (3), end (3), radius, tint. Zero-length bones and joints that are not
+    finite are skipped. A joint is a capsule whose start equals its end.
+    """
+    pos = np.asarray(positions, dtype=np.float32)
+    par = np.asarray(parents, dtype=np.intp)
+    if pos.ndim != 2 or pos.shape[1] != 3 or par.shape != (len(pos),):
+        raise ValueError(
+            f"positions must be (J, 3) and parents (J,), got {pos.shape} and {par.shape}"
+        )
+    if np.any(par >= len(pos)) or np.any(par < -1):
+        raise ValueError(f"parents must lie in [-1, {len(pos) - 1}]")
+    child = np.flatnonzero(par >= 0)
+    start, end = pos[par[child]], pos[child]
+    keep = np.linalg.norm(end - start, axis=1) > _MIN_BONE_LENGTH
+    keep &= np.all(np.isfinite(start), axis=1) & np.all(np.isfinite(end), axis=1)
+    joints = pos[np.all(np.isfinite(pos), axis=1)]
+    n_bones = int(keep.sum())
+    out = np.empty((n_bones + len(joints), _INSTANCE_FLOATS), dtype=np.float32)
+    out[:n_bones, 0:3], out[:n_bones, 3:6] = start[keep], end[keep]
+    out[:n_bones, 6], out[:n_bones, 7] = style.bone_radius, 1.0
+    out[n_bones:, 0:3] = out[n_bones:, 3:6] = joints
+    out[n_bones:, 6], out[n_bones:, 7] = style.bone_radius * style.joint_scale, _JOINT_TINT
+    return out
+
+
+def _capsule_mesh(segments: int = 20, rings: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Unit capsule: vertices (V, 4) = unit-sphere point + end flag, triangles (T, 3) CCW out."""
+    theta = np.concatenate([np.linspace(-np.pi / 2, 0, rings + 1), np.linspace(0, np.pi / 2, rings + 1)])
+    end = np.repeat([0.0, 1.0], rings + 1)
+    phi = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    sphere = np.stack([np.cos(t) * np.cos(p), np.cos(t) * np.sin(p), np.sin(t)], axis=-1)
+    verts = np.concatenate([sphere, np.broadcast_to(end[:, None, None], (*t.shape, 1))], axis=-1)
+    verts = verts.reshape(-1, 4).astype(np.float32)
+    idx = np.arange(len(theta) * segments).reshape(len(theta), segments)
+    a, b = idx[:-1], np.roll(idx[:-1], -1, axis=1)
+    c, d = idx[1:], np.roll(idx[1:], -1, axis=1)
+    tris = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3), np.stack([a, d, c], -1).reshape(-1, 3)])
+    # Orient every triangle outward on a stretched capsule (length 2) and drop degenerate ones.
+    stretched = verts[:, :3] + np.outer(verts[:, 3] * 2.0, [0.0, 0.0, 1.0])
+    v0, v1, v2 = stretched[tris[:, 0]], stretched[tris[:, 1]], stretched[tris[:, 2]]
+    normal = np.cross(v1 - v0, v2 - v0)
+    centroid = (v0 + v1 + v2) / 3.0
+    axis_point = np.zeros_like(centroid)
+    axis_point[:, 2] = np.clip(centroid[:, 2], 0.0, 2.0)
+    outward = np.einsum("ij,ij->i", normal, centroid - axis_point)
+    tris = np.where((outward < 0)[:, None], tris[:, [0, 2, 1]], tris)
+    tris = tris[np.linalg.norm(normal, axis=1) > 1e-9]
+    return verts, tris.astype(np.int32)
+
+
+def _contact_rows(contacts, default_color=DEFAULT_CONTACT_COLOR) -> np.ndarray:
+    """Contact instances (N, 7) float32: centre (3), rgba (4).
+
+    ``contacts`` is an (N, 3) array of points, or a pair (points, colors) with colors one rgb
+    or rgba for all, or (N, 3) / (N, 4) per point.
+    """
+    colors = None
+    if isinstance(contacts, tuple | list) and len(contacts) == 2 and not np.isscalar(contacts[0]):
+        first = np.asarray(contacts[0], dtype=np.float32)
+        if first.ndim == 2:
+            contacts, colors = contacts
+    points = np.asarray(contacts, dtype=np.float32).reshape(-1, 3)
+    rows = np.empty((len(points), 7), dtype=np.float32)
+    rows[:, :3] = points
+    rows[:, 6] = 1.0
+    col = np.asarray(default_color if colors is None else colors, dtype=np.float32)
+    if col.ndim == 1:
+        col = np.broadcast_to(col, (len(points), len(col)))
+    if col.shape[0] != len(points) or col.shape[1] not in (3, 4):
+        raise ValueError(f"contact colors must be rgb/rgba or ({len(points)}, 3|4), got {col.shape}")
+    rows[:, 3 : 3 + col.shape[1]] = col
+    return rows[np.all(np.isfinite(points), axis=1)]
+
+
+# -- the scene ------------------------------------------------------------------------------
+@dataclass
+class _Slot:
+    """Instance buffer and VAO for one skeleton; grows when a pose needs more instances."""
+
+    buffer: moderngl.Buffer
+    vao: moderngl.VertexArray
+    capacity: int
+
+
+Skeleton = tuple[np.ndarray, np.ndarray, SkeletonStyle]
+
+
+class SkeletonScene:
+    """Draws skeletons, ground grid, sky and contact anchors with one moderngl context."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        *,
+        grid_minor: float = 25.0,
+        grid_major: float = 100.0,
+        contact_radius: float = 7.0,
+    ) -> None:
+        self.ctx = ctx
+        self.grid_minor, self.grid_major = grid_minor, grid_major
+        self.contact_radius = contact_radius
+        self._progs = {name: load_program(ctx, name) for name in SHADER_NAMES}
+        self._sky_vao = ctx.vertex_array(self._progs["sky"], [])
+        self._ground_vao = ctx.vertex_array(self._progs["ground"], [])
+        verts, tris = _capsule_mesh()
+        self._mesh_vbo = ctx.buffer(verts.tobytes())
+        self._mesh_ibo = ctx.buffer(tris.tobytes())
+        self._slots: list[_Slot] = []
+        self._contact_capacity = 64
+        self._contact_buf = ctx.buffer(reserve=self._contact_capacity * 28, dynamic=True)
+        self._contact_vao = self._make_contact_vao()
+
+    # -- resources ---------------------------------------------------------------------------
+    def _make_contact_vao(self) -> moderngl.VertexArray:
+        content = [(self._contact_buf, "3f 4f/i", "i_center", "i_color")]
+        return self.ctx.vertex_array(self._progs["contacts"], content)
+
+    def _make_slot(self, capacity: int) -> _Slot:
+        buf = self.ctx.buffer(reserve=capacity * _INSTANCE_FLOATS * 4, dynamic=True)
+        content = [
+            (self._mesh_vbo, "3f 1f", "in_pos", "in_end"),
+            (buf, "3f 3f 1f 1f/i", "i_start", "i_end", "i_radius", "i_tint"),
+        ]
+        vao = self.ctx.vertex_array(
+            self._progs["bones"], content, index_buffer=self._mesh_ibo, index_element_size=4
+        )
+        return _Slot(buf, vao, capacity)
+
+    def _slot(self, index: int, n: int) -> _Slot:
+        while len(self._slots) <= index:
+            self._slots.append(self._make_slot(max(n, 128)))
+        slot = self._slots[index]
+        if slot.capacity < n:
+            slot.vao.release()
+            slot.buffer.release()
+            slot = self._slots[index] = self._make_slot(max(n, 2 * slot.capacity))
+        return slot
+
+    def release(self) -> None:
+        """Free every GL object the scene made (the context itself is the caller's)."""
+        for slot in self._slots:
+            slot.vao.release()
+            slot.buffer.release()
+        self._slots.clear()
+        for obj in (self._sky_vao, self._ground_vao, self._contact_vao, self._contact_buf,
+                    self._mesh_vbo, self._mesh_ibo, *self._progs.values()):  # fmt: skip
+            obj.release()
+        self._progs.clear()
+
+    # -- drawing -----------------------------------------------------------------------------
+    def render(
+        self,
+        fbo: moderngl.Framebuffer,
+        viewport_size: tuple[int, int],
+        camera: OrbitCamera,
+        skeletons: Sequence[Skeleton],
+        contacts=None,
+        ground_height: float = 0.0,
+    ) -> None:
+        """Draw one frame into ``fbo`` over a (w, h) viewport in pixels.
+
+        ``skeletons`` is a list of (positions (J, 3) cm, parents (J,), SkeletonStyle); opaque
+        ones are drawn first, then ghosts (alpha < 1) blended without depth writes.
+        ``contacts``: None, (N, 3) points, or (points, colors); drawn as discs on the ground
+        below each point.
+        """
+        w, h = (max(int(v), 1) for v in viewport_size)
+        ctx = self.ctx
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        fbo.depth_mask = True
+        ctx.clear(*_SKY_CLEAR, depth=1.0)
+        view, proj = camera.view_matrix(), camera.projection_matrix(w / h)
+        vp = proj @ view
+        self._draw_sky(vp)
+        self._draw_ground(vp, camera, float(ground_height))
+        if contacts is not None:
+            self._draw_contacts(fbo, vp, camera, contacts, float(ground_height))
+        self._draw_skeletons(fbo, vp, camera, skeletons)
+
+    def _draw_sky(self, vp: np.ndarray) -> None:
+        self.ctx.enable_only(moderngl.NOTHING)
+        self._progs["sky"]["inv_vp"].write(gl_bytes(np.linalg.inv(vp.astype(np.float64))))
+        self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def _draw_ground(self, vp: np.ndarray, camera: OrbitCamera, height: float) -> None:
+        prog = self._progs["ground"]
+        d = camera.distance
+        half = max(5000.0, 15.0 * d)
+        fog_end = half - d
+        values = {
+            "center": (float(camera.target[0]), float(camera.target[2])),
+            "half_size": half,
+            "height": height,
+            "eye": tuple(float(v) for v in camera.eye),
+            "minor_spacing": self.grid_minor,
+            "major_spacing": self.grid_major,
+            "fog_range": (0.25 * fog_end, fog_end),
+            "line_fade": (1.2 * d + 300.0, 4.0 * d + 1500.0),
+        }
+        prog["vp"].write(gl_bytes(vp))
+        for name, value in values.items():
+            prog[name].value = value
+        self.ctx.enable_only(moderngl.DEPTH_TEST)
+        self._ground_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
+
+    def _draw_contacts(self, fbo, vp, camera: OrbitCamera, contacts, height: float) -> None:
+        rows = _contact_rows(contacts)
+        if len(rows) == 0:
+            return
+        if len(rows) > self._contact_capacity:
+            self._contact_vao.release()
+            self._contact_buf.release()
+            self._contact_capacity = max(len(rows), 2 * self._contact_capacity)
+            self._contact_buf = self.ctx.buffer(reserve=self._contact_capacity * 28, dynamic=True)
+            self._contact_vao = self._make_contact_vao()
+        self._contact_buf.write(rows.tobytes())
+        prog = self._progs["contacts"]
+        prog["vp"].write(gl_bytes(vp))
+        prog["radius"].value = self.contact_radius
+        prog["height"].value = height + max(0.2, 0.001 * camera.distance)
+        self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.BLEND)
+        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        fbo.depth_mask = False
+        self._contact_vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=len(rows))
+        fbo.depth_mask = True
+
+    def _draw_skeletons(self, fbo, vp, camera: OrbitCamera, skeletons: Sequence[Skeleton]) -> None:
+        prog = self._progs["bones"]
+        right, up, back = camera.basis()
+        light = 0.45 * right + 0.75 * up + 0.5 * back
+        prog["vp"].write(gl_bytes(vp))
+        prog["eye"].value = tuple(float(v) for v in camera.eye)
+        prog["to_light"].value = tuple(float(v) for v in light / np.linalg.norm(light))
+        order = sorted(range(len(skeletons)), key=lambda i: skeletons[i][2].is_ghost)
+        for slot_index, i in enumerate(order):
+            positions, parents, style = skeletons[i]
+            rows = bone_instances(positions, parents, style)
+            if len(rows) == 0:
+                continue
+            slot = self._slot(slot_index, len(rows))
+            slot.buffer.write(rows.tobytes())
+            prog["color"].value = (*(float(c) for c in style.color), float(style.alpha))
+            if style.is_ghost:
+                self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+                self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+                fbo.depth_mask = False
+            else:
+                self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+                fbo.depth_mask = True
+            slot.vao.render(moderngl.TRIANGLES, instances=len(rows))
+        fbo.depth_mask = True
+
+
+_SKY_CLEAR = (0.80, 0.83, 0.87, 1.0)
+_ = math  # noqa: keep math available for callers' doctests
