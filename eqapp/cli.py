@@ -19,8 +19,8 @@ class UserError(Exception):
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .core.info import clip_info, format_info
     from .core.bvh import load_bvh
+    from .core.info import clip_info, format_info
 
     motion = load_bvh(args.file)
     info = clip_info(motion, unit=args.unit, up_axis=args.up)
@@ -41,7 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="describe a BVH file: skeleton, frames, units, warnings")
     info.add_argument("file", metavar="FILE.bvh")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    info.add_argument("--unit", choices=["cm", "m", "mm", "inch", "cmu"], help="override the unit guess")
+    info.add_argument(
+        "--unit", choices=["cm", "m", "mm", "inch", "cmu"], help="override the unit guess"
+    )
     info.add_argument("--up", choices=["y", "z"], help="override the up-axis guess")
     info.set_defaults(run=_info)
     for register in _EXTRA_COMMANDS:

@@ -21,7 +21,9 @@ def resource_path(kind: str, name: str) -> Path:
     path = folder / name
     if not path.is_file():
         known = sorted(p.name for p in folder.glob("*")) if folder.is_dir() else []
-        raise FileNotFoundError(f"no bundled {kind} file {name!r}; known: {', '.join(known) or 'none'}")
+        raise FileNotFoundError(
+            f"no bundled {kind} file {name!r}; known: {', '.join(known) or 'none'}"
+        )
     return path
 
 

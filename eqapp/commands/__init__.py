@@ -1,4 +1,4 @@
-"""Headless subcommands. Each module has ``register(subparsers)``; its handler returns an exit code."""
+"""Headless subcommands: each module has ``register(subparsers)``; handlers return exit codes."""
 
 from importlib import import_module
 

@@ -38,6 +38,7 @@ SHADER_NAMES = ("bones", "contacts", "ground", "sky")
 _INCLUDE_NAMES = ("common",)
 _MIN_BONE_LENGTH = 1e-4  # cm: shorter bones are skipped
 _INSTANCE_FLOATS = 8
+_GROUND_ALPHA_BELOW = 0.35
 _JOINT_TINT = 1.2
 DEFAULT_CONTACT_COLOR = (0.10, 0.70, 0.45)
 
@@ -121,9 +122,11 @@ def bone_instances(
     return out
 
 
-def _capsule_mesh(segments: int = 20, rings: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def _capsule_mesh(segments: int = 12, rings: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Unit capsule: vertices (V, 4) = unit-sphere point + end flag, triangles (T, 3) CCW out."""
-    theta = np.concatenate([np.linspace(-np.pi / 2, 0, rings + 1), np.linspace(0, np.pi / 2, rings + 1)])
+    theta = np.concatenate(
+        [np.linspace(-np.pi / 2, 0, rings + 1), np.linspace(0, np.pi / 2, rings + 1)]
+    )
     end = np.repeat([0.0, 1.0], rings + 1)
     phi = np.linspace(0, 2 * np.pi, segments, endpoint=False)
     t, p = np.meshgrid(theta, phi, indexing="ij")
@@ -133,7 +136,9 @@ def _capsule_mesh(segments: int = 20, rings: int = 8) -> tuple[np.ndarray, np.nd
     idx = np.arange(len(theta) * segments).reshape(len(theta), segments)
     a, b = idx[:-1], np.roll(idx[:-1], -1, axis=1)
     c, d = idx[1:], np.roll(idx[1:], -1, axis=1)
-    tris = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3), np.stack([a, d, c], -1).reshape(-1, 3)])
+    tris = np.concatenate(
+        [np.stack([a, b, d], -1).reshape(-1, 3), np.stack([a, d, c], -1).reshape(-1, 3)]
+    )
     # Orient every triangle outward on a stretched capsule (length 2) and drop degenerate ones.
     stretched = verts[:, :3] + np.outer(verts[:, 3] * 2.0, [0.0, 0.0, 1.0])
     v0, v1, v2 = stretched[tris[:, 0]], stretched[tris[:, 1]], stretched[tris[:, 2]]
@@ -166,7 +171,9 @@ def _contact_rows(contacts, default_color=DEFAULT_CONTACT_COLOR) -> np.ndarray:
     if col.ndim == 1:
         col = np.broadcast_to(col, (len(points), len(col)))
     if col.shape[0] != len(points) or col.shape[1] not in (3, 4):
-        raise ValueError(f"contact colors must be rgb/rgba or ({len(points)}, 3|4), got {col.shape}")
+        raise ValueError(
+            f"contact colors must be rgb/rgba or ({len(points)}, 3|4), got {col.shape}"
+        )
     rows[:, 3 : 3 + col.shape[1]] = col
     return rows[np.all(np.isfinite(points), axis=1)]
 
@@ -241,8 +248,8 @@ class SkeletonScene:
             slot.vao.release()
             slot.buffer.release()
         self._slots.clear()
-        for obj in (self._sky_vao, self._ground_vao, self._contact_vao, self._contact_buf,
-                    self._mesh_vbo, self._mesh_ibo, *self._progs.values()):  # fmt: skip
+        owned = [self._sky_vao, self._ground_vao, self._contact_vao, self._contact_buf]
+        for obj in [*owned, self._mesh_vbo, self._mesh_ibo, *self._progs.values()]:
             obj.release()
         self._progs.clear()
 
@@ -271,18 +278,28 @@ class SkeletonScene:
         ctx.clear(*_SKY_CLEAR, depth=1.0)
         view, proj = camera.view_matrix(), camera.projection_matrix(w / h)
         vp = proj @ view
-        self._draw_sky(vp)
-        self._draw_ground(vp, camera, float(ground_height))
+        from_below = camera.eye[1] < ground_height
+        if not from_below:
+            self._draw_ground(fbo, vp, camera, float(ground_height), alpha=1.0)
+        self._draw_sky(camera, w / h)
         if contacts is not None:
             self._draw_contacts(fbo, vp, camera, contacts, float(ground_height))
         self._draw_skeletons(fbo, vp, camera, skeletons)
+        if from_below:
+            self._draw_ground(fbo, vp, camera, float(ground_height), alpha=_GROUND_ALPHA_BELOW)
 
-    def _draw_sky(self, vp: np.ndarray) -> None:
-        self.ctx.enable_only(moderngl.NOTHING)
-        self._progs["sky"]["inv_vp"].write(gl_bytes(np.linalg.inv(vp.astype(np.float64))))
+    def _draw_sky(self, camera: OrbitCamera, aspect: float) -> None:
+        prog = self._progs["sky"]
+        for name, vector in zip(("right", "up", "back"), camera.basis(), strict=True):
+            prog[name].value = tuple(float(v) for v in vector)
+        tan_y = math.tan(math.radians(camera.fov_y) / 2.0)
+        prog["tan_half"].value = (tan_y * aspect, tan_y)
+        self.ctx.enable_only(moderngl.DEPTH_TEST)
+        self.ctx.depth_func = "<="
         self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+        self.ctx.depth_func = "<"
 
-    def _draw_ground(self, vp: np.ndarray, camera: OrbitCamera, height: float) -> None:
+    def _draw_ground(self, fbo, vp, camera: OrbitCamera, height: float, alpha: float) -> None:
         prog = self._progs["ground"]
         d = camera.distance
         half = max(5000.0, 15.0 * d)
@@ -296,12 +313,19 @@ class SkeletonScene:
             "major_spacing": self.grid_major,
             "fog_range": (0.25 * fog_end, fog_end),
             "line_fade": (1.2 * d + 300.0, 4.0 * d + 1500.0),
+            "alpha": alpha,
         }
         prog["vp"].write(gl_bytes(vp))
         for name, value in values.items():
             prog[name].value = value
-        self.ctx.enable_only(moderngl.DEPTH_TEST)
+        if alpha < 1.0:
+            self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.BLEND)
+            self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            fbo.depth_mask = False
+        else:
+            self.ctx.enable_only(moderngl.DEPTH_TEST)
         self._ground_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
+        fbo.depth_mask = True
 
     def _draw_contacts(self, fbo, vp, camera: OrbitCamera, contacts, height: float) -> None:
         rows = _contact_rows(contacts)
@@ -352,4 +376,3 @@ class SkeletonScene:
 
 
 _SKY_CLEAR = (0.80, 0.83, 0.87, 1.0)
-_ = math  # noqa: keep math available for callers' doctests

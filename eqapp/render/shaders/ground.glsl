@@ -1,5 +1,6 @@
 #version 330
 // Ground plane with an anti-aliased grid (minor and major lines) fading into the horizon.
+// Seen from below it is drawn last, translucent, so the skeleton shows through.
 #include "eqapp_common"
 
 #if defined VERTEX_SHADER
@@ -23,6 +24,7 @@ uniform float minor_spacing;  // cm
 uniform float major_spacing;  // cm
 uniform vec2 fog_range;       // distance from the eye where the fog starts and is complete
 uniform vec2 line_fade;       // distance from the eye where grid lines start and finish fading
+uniform float alpha;          // 1 seen from above; translucent seen from below
 in vec3 v_world;
 out vec4 f_color;
 
@@ -42,7 +44,7 @@ void main() {
     color = mix(color, GRID_MINOR, grid(v_world.xz, minor_spacing, 1.0) * lines);
     color = mix(color, GRID_MAJOR, grid(v_world.xz, major_spacing, 1.5) * lines);
     color = mix(color, HORIZON, smoothstep(fog_range.x, fog_range.y, dist));
-    f_color = vec4(color, 1.0);
+    f_color = vec4(color, alpha);
 }
 
 #endif

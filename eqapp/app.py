@@ -1,0 +1,50 @@
+"""The composition root: build the session and the window, open the first clip, run."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+
+
+def _args(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="eqapp", description="Open the eqapp window.")
+    parser.add_argument("file", nargs="?", help="a BVH clip or a recipe (default: the sample walk)")
+    parser.add_argument("--no-play", action="store_true", help="start paused")
+    return parser.parse_args(list(argv))
+
+
+def build_window(path=None, play: bool = True):
+    """The main window with ``path`` (or the bundled sample) open; QApplication must exist."""
+    from .qt.main_window import MainWindow
+    from .resources import sample_clip
+
+    window = MainWindow()
+    target = path or sample_clip()
+    opened = window.open_path(target)
+    if play and opened:
+        window.timeline.set_playing(True)
+    return window
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _args(sys.argv[1:] if argv is None else argv)
+    if args.file and not os.path.exists(args.file):
+        print(f"eqapp: error: {args.file}: no such file", file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    from PySide6.QtGui import QSurfaceFormat
+    from PySide6.QtWidgets import QApplication
+
+    from .qt.viewport import gl_format
+
+    QSurfaceFormat.setDefaultFormat(gl_format())
+    app = QApplication.instance() or QApplication([sys.argv[0]])
+    app.setApplicationName("eqapp")
+    app.setOrganizationName("eqapp")
+    window = build_window(args.file, play=not args.no_play)
+    window.show()
+    window.statusBar().showMessage(f"Ready in {time.perf_counter() - started:.1f} s", 4000)
+    return app.exec()

@@ -1,0 +1,62 @@
+"""``eqapp render FILE.bvh --frame N -o OUT.png [--size WxH] [--recipe R.json]``."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("render", help="draw one frame to a PNG on an offscreen OpenGL context")
+    p.add_argument("file", metavar="FILE.bvh")
+    p.add_argument("--frame", type=int, default=0, help="frame number, from 0 (default 0)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.png")
+    p.add_argument("--size", default="960x540", metavar="WxH", help="picture size (960x540)")
+    p.add_argument(
+        "--recipe",
+        metavar="R.json",
+        help="draw this recipe's result, with FILE as the ghost beside it",
+    )
+    p.set_defaults(run=run)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    match = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
+    if not match:
+        raise ValueError(f"--size: expected WIDTHxHEIGHT such as 960x540, got {text!r}")
+    w, h = int(match.group(1)), int(match.group(2))
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise ValueError(f"--size: each side must be 16 to 8192 pixels, got {w}x{h}")
+    return w, h
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..core.bvh import load_bvh
+    from ..core.display import display_points, estimate_ground, figure_of
+    from ..core.units import guess_units
+    from ..render import render_image, write_png
+    from ..render.composition import stage
+
+    size = parse_size(args.size)
+    original = load_bvh(args.file)
+    if not 0 <= args.frame < original.n_frames:
+        raise ValueError(
+            f"--frame: {args.file} has frames 0 to {original.n_frames - 1}, not {args.frame}"
+        )
+    units = guess_units(original)
+    ground = estimate_ground(original, units)
+    base = display_points(original, units, ground)
+    edited = None
+    if args.recipe:
+        from ..core.recipe import run_recipe
+
+        result = run_recipe(args.recipe)
+        if result.skeleton.n_joints != original.skeleton.n_joints:
+            raise ValueError(f"--recipe: its result has another skeleton than {args.file}")
+        edited = display_points(result, units, ground)
+    skeletons = stage(args.frame, figure_of(original).parents, base, edited)
+    image = render_image(skeletons, size=size)
+    write_png(Path(args.output), image)
+    print(f"wrote {args.output} ({size[0]}x{size[1]}, frame {args.frame})")
+    return 0

@@ -1,0 +1,66 @@
+"""What the viewport draws, in its own frame: centimetres, Y up, ground at height 0.
+
+Joints and End Sites become one point list with parents, so the renderer draws toe, finger
+and head bones too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .motion import Motion
+from .units import Units
+
+
+@dataclass(frozen=True, eq=False)
+class Figure:
+    """A skeleton's drawable points: joints first, then End Sites."""
+
+    parents: np.ndarray  # (P,) -1 for a root
+    n_joints: int
+
+
+def figure_of(motion: Motion) -> Figure:
+    sk = motion.skeleton
+    site_parents = [s.parent for s in sk.end_sites]
+    parents = np.concatenate([sk.parents, np.asarray(site_parents, dtype=np.intp)])
+    return Figure(parents.astype(np.intp), sk.n_joints)
+
+
+def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
+    """File-unit points (..., 3) → centimetres, Y up, the ground plane at 0."""
+    p = (np.asarray(points) - _up_vector(units) * ground) * units.scale_to_cm
+    if units.up_axis == "z":  # rotate Z-up into Y-up, keeping the frame right-handed
+        p = np.stack([p[..., 0], p[..., 2], -p[..., 1]], axis=-1)
+    return p
+
+
+def from_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
+    p = np.asarray(points, dtype=np.float64)
+    if units.up_axis == "z":
+        p = np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
+    return p / units.scale_to_cm + _up_vector(units) * ground
+
+
+def _up_vector(units: Units) -> np.ndarray:
+    v = np.zeros(3)
+    v[units.up_index] = 1.0
+    return v
+
+
+def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndarray:
+    """(F, P, 3) joints then End Sites, in the display frame."""
+    points = np.concatenate([motion.global_positions(), motion.end_site_positions()], axis=1)
+    return to_display_frame(points, units, ground)
+
+
+def estimate_ground(motion: Motion, units: Units) -> float:
+    """Ground height in file units: a low percentile of the lowest point per frame.
+
+    A percentile, not the minimum, so one noisy frame does not sink the floor.
+    """
+    points = np.concatenate([motion.global_positions(), motion.end_site_positions()], axis=1)
+    lowest = points[..., units.up_index].min(axis=1)
+    return float(np.percentile(lowest, 5))

@@ -1,0 +1,392 @@
+"""The window's document: a Qt-free, evented model of one editing session.
+
+The state is what a recipe holds (the clip, the decomposition, the gains, rectification)
+plus what only the window needs (selection, playhead). Views subscribe to the signals;
+heavy work (decomposing, applying gains, rectifying) runs on a :class:`LatestWinsRunner`
+and comes back through ``post``, which the window sets to "run this on the UI thread".
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from psygnal import Signal
+
+from .bvh import load_bvh
+from .display import Figure, display_points, estimate_ground, figure_of
+from .motion import Motion
+from .pipeline import LatestWinsRunner, Outcome
+from .units import Units, guess_units
+
+DEFAULT_DECOMPOSITION = {
+    "wavelet": "db4",
+    "transform": "swt",
+    "levels": None,
+    "rotations": "rotvec",
+}
+GAIN_RANGE = (0.0, 3.0)
+
+
+@dataclass(frozen=True)
+class EditState:
+    """Everything an undo step restores. Immutable; gains are stored normalised."""
+
+    clip: Motion | None = None
+    clip_path: Path | None = None
+    decomposition: tuple = tuple(DEFAULT_DECOMPOSITION.items())
+    gains: tuple = ()  # ((joint, ((band, gain), ...)), ...), gains of 1 left out
+    root_gains: tuple = ()
+    muted: frozenset = frozenset()
+    soloed: frozenset = frozenset()
+    rectify: bool = False
+    contacts: object = None  # eqapp.core.contacts.Contacts, or None for automatic
+
+    @property
+    def gains_dict(self) -> dict[str, dict[str, float]]:
+        return {joint: dict(bands) for joint, bands in self.gains}
+
+    @property
+    def decomposition_dict(self) -> dict:
+        return dict(self.decomposition)
+
+
+def freeze_gains(gains: dict[str, dict[str, float]]) -> tuple:
+    out = []
+    for joint in sorted(gains):
+        bands = tuple(sorted((b, float(g)) for b, g in gains[joint].items() if g != 1.0))
+        if bands:
+            out.append((joint, bands))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Result:
+    """One computed output: the edited clip and what the viewport draws of it."""
+
+    clip: Motion
+    motion: Motion
+    points: np.ndarray  # (F, P, 3) display frame
+    anchors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # display frame
+    rectified: bool = False
+
+
+class Session:
+    clip_changed = Signal()
+    decomposition_changed = Signal()
+    gains_changed = Signal()
+    selection_changed = Signal()
+    frame_changed = Signal(int)
+    output_changed = Signal()
+    dirty_changed = Signal(bool)
+    busy_changed = Signal(bool)
+    failed = Signal(str)
+
+    def __init__(
+        self, post: Callable[[Callable[[], None]], None] | None = None, sync: bool = False
+    ):
+        self._post = post or (lambda fn: fn())
+        self.runner = LatestWinsRunner(self._on_outcome, sync=sync)
+        self.state = EditState()
+        self._saved = self.state
+        self.units: Units | None = None
+        self.ground = 0.0
+        self.figure: Figure | None = None
+        self.original_points: np.ndarray | None = None
+        self.equalizer = None
+        self.contacts = None
+        self.result: Result | None = None
+        self.selection: tuple[str, ...] = ()
+        self.frame = 0
+        self._busy = 0
+
+    # -- reading ---------------------------------------------------------------------------
+
+    @property
+    def clip(self) -> Motion | None:
+        return self.state.clip
+
+    @property
+    def clip_path(self) -> Path | None:
+        return self.state.clip_path
+
+    @property
+    def gains(self) -> dict[str, dict[str, float]]:
+        return self.state.gains_dict
+
+    @property
+    def output(self) -> Motion | None:
+        return None if self.result is None else self.result.motion
+
+    @property
+    def bands(self) -> list[str]:
+        return [] if self.equalizer is None else list(self.equalizer.bands)
+
+    @property
+    def dirty(self) -> bool:
+        return _edit_part(self.state) != _edit_part(self._saved)
+
+    def gain(self, joint: str, band: str) -> float:
+        return self.gains.get(joint, {}).get(band, 1.0)
+
+    # -- editing (each call is what one undo step restores) ---------------------------------
+
+    def load(self, path: str | Path) -> EditState:
+        """Read a clip; raises BVHError and leaves the session as it was on bad input."""
+        motion = load_bvh(path)
+        return self.with_clip(motion, Path(path))
+
+    def with_clip(self, motion: Motion, path: Path | None) -> EditState:
+        """A new clip with fresh gains; the decomposition and rectify choices carry over."""
+        return replace(
+            EditState(),
+            clip=motion,
+            clip_path=path,
+            decomposition=self.state.decomposition,
+            rectify=self.state.rectify,
+        )
+
+    def with_decomposition(self, **changes) -> EditState:
+        decomposition = {**self.state.decomposition_dict, **changes}
+        return replace(self.state, decomposition=tuple(decomposition.items()))
+
+    def with_flags(self, **changes) -> EditState:
+        """muted / soloed (sets of bands), rectify (bool), contacts."""
+        return replace(self.state, **changes)
+
+    def set_state(self, state: EditState, saved: bool = False) -> None:
+        """Move to ``state`` (from an edit, an undo or a load), recomputing what changed."""
+        old = self.state
+        was_dirty = self.dirty
+        self.state = state
+        if saved:
+            self._saved = state
+        if state.clip is not old.clip:
+            self._on_new_clip()
+        elif state.decomposition != old.decomposition:
+            self._decompose()
+        elif (
+            state.gains,
+            state.root_gains,
+            state.muted,
+            state.soloed,
+            state.rectify,
+            state.contacts,
+        ) != (old.gains, old.root_gains, old.muted, old.soloed, old.rectify, old.contacts):
+            self.gains_changed.emit()
+            self.recompute()
+        if self.dirty != was_dirty:
+            self.dirty_changed.emit(self.dirty)
+
+    def with_gains(self, joints: Iterable[str], band: str, value: float) -> EditState:
+        lo, hi = GAIN_RANGE
+        value = float(np.clip(value, lo, hi))
+        gains = self.gains
+        for joint in joints:
+            gains.setdefault(joint, {})[band] = value
+        return replace(self.state, gains=freeze_gains(gains))
+
+    def with_all_gains(self, gains: dict[str, dict[str, float]], root_gains=None) -> EditState:
+        root = self.state.root_gains if root_gains is None else tuple(sorted(root_gains.items()))
+        return replace(self.state, gains=freeze_gains(gains), root_gains=root)
+
+    def mark_saved(self) -> None:
+        was_dirty = self.dirty
+        self._saved = self.state
+        if was_dirty:
+            self.dirty_changed.emit(False)
+
+    def set_selection(self, joints: Iterable[str]) -> None:
+        joints = tuple(joints)
+        if joints != self.selection:
+            self.selection = joints
+            self.selection_changed.emit()
+
+    def set_frame(self, frame: int) -> None:
+        if self.clip is None:
+            return
+        frame = int(np.clip(frame, 0, self.clip.n_frames - 1))
+        if frame != self.frame:
+            self.frame = frame
+            self.frame_changed.emit(frame)
+
+    # -- computing --------------------------------------------------------------------------
+
+    def _on_new_clip(self) -> None:
+        clip = self.state.clip
+        self.equalizer = None
+        self.result = None
+        self.contacts = None
+        self.frame = 0
+        if clip is None:
+            self.units = self.figure = self.original_points = None
+        else:
+            self.units = guess_units(clip)
+            self.ground = estimate_ground(clip, self.units)
+            self.figure = figure_of(clip)
+            self.original_points = display_points(clip, self.units, self.ground)
+            if self.selection and not set(self.selection) <= set(clip.skeleton.names):
+                self.selection = ()
+        self.clip_changed.emit()
+        self.selection_changed.emit()
+        self.frame_changed.emit(0)
+        if clip is not None:
+            self._decompose()
+
+    def _decompose(self) -> None:
+        from .equalizer import Equalizer
+
+        clip, decomposition = self.state.clip, self.state.decomposition_dict
+        self._set_busy(+1)
+        self.runner.submit("decompose", lambda: (clip, Equalizer(clip, **decomposition)))
+
+    def effective_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(J, B) joint gains and (B,) root gains with mute and solo folded in."""
+        eq = self.equalizer
+        matrix = eq.gain_matrix(self.gains)
+        root = np.array([dict(self.state.root_gains).get(b, 1.0) for b in eq.bands])
+        keep = np.array([self._band_audible(b) for b in eq.bands], dtype=float)
+        return matrix * keep, root * keep
+
+    def _band_audible(self, band: str) -> bool:
+        if self.state.soloed:
+            return band in self.state.soloed
+        return band not in self.state.muted
+
+    def recompute(self) -> None:
+        if self.equalizer is None:
+            return
+        matrix, root = self.effective_gains()
+        job = _ApplyJob(
+            self.equalizer,
+            matrix,
+            root,
+            self.units,
+            self.ground,
+            self.state.rectify,
+            self.state.contacts,
+        )
+        self._set_busy(+1)
+        self.runner.submit("apply", job)
+
+    def _on_outcome(self, outcome: Outcome) -> None:
+        self._post(lambda: self._take_outcome(outcome))
+
+    def _take_outcome(self, outcome: Outcome) -> None:
+        self._set_busy(-1)
+        if outcome.error is not None:
+            if self.runner.is_latest(outcome.job):
+                self.failed.emit(f"{outcome.job.kind} failed: {outcome.error}")
+            return
+        if outcome.job.kind == "decompose":
+            clip, eq = outcome.value
+            if clip is self.state.clip and self.runner.is_latest(outcome.job):
+                self.equalizer = eq
+                self.decomposition_changed.emit()
+                self.recompute()
+        elif outcome.job.kind == "apply":
+            result: Result = outcome.value
+            if result.clip is self.state.clip and self.runner.is_latest(outcome.job):
+                self.result = result
+                self.output_changed.emit()
+
+    def _set_busy(self, delta: int) -> None:
+        before = self._busy > 0
+        self._busy = max(0, self._busy + delta)
+        if (self._busy > 0) != before:
+            self.busy_changed.emit(self._busy > 0)
+
+    # -- recipes ----------------------------------------------------------------------------
+
+    def to_recipe(self, recipe_path: str | Path | None = None) -> dict:
+        """The current edit as a version-1 recipe; paths relative to ``recipe_path``'s folder."""
+        state = self.state
+        if state.clip_path is None:
+            raise ValueError("the clip has no file yet; save it as BVH first")
+        source = Path(state.clip_path).resolve()
+        if recipe_path is not None:
+            source = _relative(source, Path(recipe_path).resolve().parent)
+        gains = self._baked_gains()
+        recipe = {
+            "eqapp_recipe": 1,
+            "sources": {"clip": {"path": str(source)}},
+            "base": "clip",
+            "decomposition": state.decomposition_dict,
+            "operations": [{"op": "equalize", "gains": gains[0], "root_gains": gains[1]}],
+            "rectify": {"enabled": state.rectify, "contacts": "auto", "mode": "fast"},
+        }
+        if state.contacts is not None:
+            recipe["rectify"]["contacts"] = state.contacts.to_list()
+        return recipe
+
+    def _baked_gains(self) -> tuple[dict, dict]:
+        """Gains as the recipe stores them, mute and solo applied (what you see is saved)."""
+        gains = copy.deepcopy(self.gains)
+        root = dict(self.state.root_gains)
+        bands = self.bands or sorted({b for g in gains.values() for b in g} | set(root))
+        silent = [b for b in bands if not self._band_audible(b)]
+        if silent:
+            gains.setdefault("*", {})
+            for b in silent:
+                gains["*"][b] = 0.0
+                root[b] = 0.0
+                for joint_gains in gains.values():
+                    joint_gains[b] = 0.0
+        return gains, root
+
+
+def _edit_part(state: EditState) -> tuple:
+    return (
+        state.clip_path,
+        state.decomposition,
+        state.gains,
+        state.root_gains,
+        state.muted,
+        state.soloed,
+        state.rectify,
+        state.contacts,
+    )
+
+
+def _relative(path: Path, folder: Path) -> Path:
+    try:
+        return path.relative_to(folder)
+    except ValueError:
+        import os
+
+        try:
+            return Path(os.path.relpath(path, folder))
+        except ValueError:  # another drive on Windows
+            return path
+
+
+class _ApplyJob:
+    """Gains → edited clip → (rectified) → display points. Captures all its inputs."""
+
+    def __init__(self, equalizer, matrix, root, units, ground, rectify, contacts):
+        self.equalizer = equalizer
+        self.matrix = matrix
+        self.root = root
+        self.units = units
+        self.ground = ground
+        self.rectify = rectify
+        self.contacts = contacts
+
+    def __call__(self) -> Result:
+        clip = self.equalizer.motion
+        motion = self.equalizer.apply_matrix(self.matrix, self.root)
+        anchors = np.zeros((0, 3))
+        if self.rectify:
+            from .display import to_display_frame
+            from .rectify import solve_rectify
+
+            solved = solve_rectify(motion, reference=clip, contacts=self.contacts, mode="fast")
+            motion = solved.motion
+            anchors = to_display_frame(
+                np.asarray(solved.anchors).reshape(-1, 3), self.units, self.ground
+            )
+        points = display_points(motion, self.units, self.ground)
+        return Result(clip, motion, points, anchors, self.rectify)

@@ -1,0 +1,129 @@
+"""The joint tree: the skeleton's hierarchy, multi-select, group buttons, a left/right link."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QCheckBox,
+    QGridLayout,
+    QPushButton,
+    QTreeWidget,
+    QTreeWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
+
+from ..core.session import Session
+from .equalizer_panel import ROOT_ITEM
+
+GROUP_BUTTONS = (
+    ("All", "all"),
+    ("Legs", "legs"),
+    ("Arms", "arms"),
+    ("Spine", "spine"),
+    ("L leg", "left leg"),
+    ("R leg", "right leg"),
+    ("L arm", "left arm"),
+    ("R arm", "right arm"),
+)
+
+
+class QtJointTree(QWidget):
+    def __init__(self, session: Session, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.session = session
+        self.items: dict[str, QTreeWidgetItem] = {}
+        self._syncing = False
+        self.tree = QTreeWidget()
+        self.tree.setHeaderHidden(True)
+        self.tree.setSelectionMode(QAbstractItemView.SelectionMode.ExtendedSelection)
+        self.tree.itemSelectionChanged.connect(self._on_tree_selection)
+        self.mirror = QCheckBox("Link left/right")
+        self.mirror.setToolTip("Selecting a joint also selects its mirror on the other side")
+        self.mirror.setChecked(True)
+        grid = QGridLayout()
+        grid.setSpacing(2)
+        self.group_buttons: dict[str, QPushButton] = {}
+        for k, (label, key) in enumerate(GROUP_BUTTONS):
+            button = QPushButton(label)
+            button.setToolTip(f"Select the {key} joints")
+            button.clicked.connect(lambda _=False, key=key: self.select_group(key))
+            grid.addWidget(button, k // 4, k % 4)
+            self.group_buttons[key] = button
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(2, 2, 2, 2)
+        layout.addLayout(grid)
+        layout.addWidget(self.mirror)
+        layout.addWidget(self.tree, 1)
+        session.clip_changed.connect(self._rebuild)
+        session.selection_changed.connect(self._show_selection)
+
+    def _rebuild(self) -> None:
+        self.tree.clear()
+        self.items = {}
+        clip = self.session.clip
+        if clip is None:
+            return
+        root_item = QTreeWidgetItem([ROOT_ITEM])
+        root_item.setToolTip(0, "The root's translation: height and travel")
+        root_item.setData(0, Qt.ItemDataRole.UserRole, ROOT_ITEM)
+        self.tree.addTopLevelItem(root_item)
+        self.items[ROOT_ITEM] = root_item
+        sk = clip.skeleton
+        for j, name in enumerate(sk.names):
+            item = QTreeWidgetItem([name])
+            item.setData(0, Qt.ItemDataRole.UserRole, name)
+            parent = sk.parents[j]
+            if parent < 0:
+                self.tree.addTopLevelItem(item)
+            else:
+                self.items[sk.names[parent]].addChild(item)
+            self.items[name] = item
+        self.tree.expandAll()
+        self._groups = _groups(clip.skeleton)
+        for key, button in self.group_buttons.items():
+            button.setEnabled(bool(self._groups.get(key)))
+
+    def select_group(self, key: str) -> None:
+        self.session.set_selection(self._groups.get(key, []))
+
+    def _on_tree_selection(self) -> None:
+        if self._syncing:
+            return
+        names = [it.data(0, Qt.ItemDataRole.UserRole) for it in self.tree.selectedItems()]
+        if self.mirror.isChecked() and self.session.clip is not None:
+            names = _with_mirrors(self.session.clip.skeleton, names)
+        ordered = [n for n in self.items if n in set(names)]
+        self.session.set_selection(ordered)
+
+    def _show_selection(self) -> None:
+        self._syncing = True
+        try:
+            selected = set(self.session.selection)
+            for name, item in self.items.items():
+                item.setSelected(name in selected)
+            first = next((self.items[n] for n in self.session.selection if n in self.items), None)
+            if first is not None:
+                self.tree.scrollToItem(first)
+        finally:
+            self._syncing = False
+
+
+def _groups(skeleton) -> dict[str, list[str]]:
+    from ..core.groups import joint_groups
+
+    return joint_groups(skeleton)
+
+
+def _with_mirrors(skeleton, names: list[str]) -> list[str]:
+    from ..core.groups import mirror_joint
+
+    out = list(names)
+    for name in names:
+        if name == ROOT_ITEM:
+            continue
+        twin = mirror_joint(skeleton, name)
+        if twin and twin not in out:
+            out.append(twin)
+    return out

@@ -1,0 +1,534 @@
+"""The main window: viewport in the middle, joints left, equalizer right, plots and timeline below.
+
+Files never get lost: saving writes atomically, the opened clip is never overwritten without
+asking, and closing with unsaved edits asks first.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from PySide6.QtCore import QSettings, Qt
+from PySide6.QtGui import QAction, QKeySequence, QUndoStack
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDockWidget,
+    QFileDialog,
+    QFormLayout,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QSpinBox,
+    QTabWidget,
+    QWidget,
+)
+
+from ..core.bvh import atomic_write_text, save_bvh
+from ..core.session import Session
+from .bridge import UiPoster
+from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
+from .joint_tree import QtJointTree
+from .plots import QtSignalPlots
+from .presets import Preset, builtin_presets, preset_state
+from .timeline import QtTimeline
+from .undo import push_state
+from .viewport import QtViewport
+
+BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
+RECIPE_FILTER = "eqapp recipe (*.json);;All files (*)"
+MAX_RECENT = 8
+WAVELETS = ("db4", "db2", "haar", "sym5", "coif2", "db8")
+
+
+class MainWindow(QMainWindow):
+    def __init__(self, session: Session | None = None, settings: QSettings | None = None):
+        super().__init__()
+        self.poster = UiPoster(self)
+        self.session = session or Session(post=self.poster.post)
+        self.settings = settings or QSettings("eqapp", "eqapp")
+        self.undo = QUndoStack(self)
+        self.output_path: Path | None = None
+        self.last_error: str | None = None
+        self.setWindowTitle("eqapp")
+        self.resize(1400, 900)
+        self.setAcceptDrops(True)
+        self._build_widgets()
+        self._build_menus()
+        self._connect()
+        self._update_title()
+
+    # -- construction ----------------------------------------------------------------------
+
+    def _build_widgets(self) -> None:
+        s = self.session
+        self.viewport = QtViewport(s)
+        self.setCentralWidget(self.viewport)
+        self.joint_tree = QtJointTree(s)
+        self.equalizer = QtEqualizerPanel(s, self.undo)
+        self.matrix = QtGainMatrix(s)
+        self.plots = QtSignalPlots(s)
+        self.timeline = QtTimeline(s)
+        self.decomposition = self._decomposition_form()
+        eq_tabs = QTabWidget()
+        eq_tabs.addTab(self.equalizer, "Equalizer")
+        eq_tabs.addTab(self.matrix, "All gains")
+        eq_tabs.addTab(self.decomposition, "Bands")
+        self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
+        self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
+        self._dock("Curves", self.plots, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.status_units = QLabel("")
+        self.status_busy = QLabel("")
+        self.statusBar().addPermanentWidget(self.status_busy)
+        self.statusBar().addPermanentWidget(self.status_units)
+
+    def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> QDockWidget:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(f"dock_{title.lower()}")
+        dock.setWidget(widget)
+        dock.setFeatures(
+            QDockWidget.DockWidgetFeature.DockWidgetMovable
+            | QDockWidget.DockWidgetFeature.DockWidgetFloatable
+        )
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _decomposition_form(self) -> QWidget:
+        widget = QWidget()
+        form = QFormLayout(widget)
+        self.wavelet_box = QComboBox()
+        self.wavelet_box.addItems(WAVELETS)
+        self.wavelet_box.setEditable(True)
+        self.transform_box = QComboBox()
+        self.transform_box.addItems(["swt", "dwt"])
+        self.transform_box.setToolTip(
+            "swt: undecimated, shift-invariant (default); dwt: the paper's"
+        )
+        self.rotations_box = QComboBox()
+        self.rotations_box.addItems(["rotvec", "euler"])
+        self.rotations_box.setToolTip("rotvec: rotations filtered as 3-vectors; euler: per channel")
+        self.levels_box = QSpinBox()
+        self.levels_box.setRange(0, 10)
+        self.levels_box.setSpecialValueText("auto")
+        self.levels_box.setToolTip("Number of detail bands; auto puts the top of A near 4 Hz")
+        form.addRow("Wavelet", self.wavelet_box)
+        form.addRow("Transform", self.transform_box)
+        form.addRow("Rotations", self.rotations_box)
+        form.addRow("Levels", self.levels_box)
+        note = QLabel("Changing these decomposes the clip once; dragging never does.")
+        note.setWordWrap(True)
+        form.addRow(note)
+        for box in (self.wavelet_box, self.transform_box, self.rotations_box):
+            box.activated.connect(self._on_decomposition_edit)
+        self.levels_box.editingFinished.connect(self._on_decomposition_edit)
+        return widget
+
+    def _action(
+        self, menu, text: str, slot, shortcut=None, checkable=False, checked=False, tip: str = ""
+    ) -> QAction:
+        action = QAction(text, self)
+        if shortcut is not None:
+            action.setShortcut(QKeySequence(shortcut))
+        action.setCheckable(checkable)
+        if checkable:
+            action.setChecked(checked)
+            action.toggled.connect(slot)
+        else:
+            action.triggered.connect(slot)
+        if tip:
+            action.setStatusTip(tip)
+        menu.addAction(action)
+        return action
+
+    def _build_menus(self) -> None:
+        bar = self.menuBar()
+        f = bar.addMenu("&File")
+        self._action(f, "&Open BVH…", self.open_dialog, QKeySequence.StandardKey.Open)
+        self.recent_menu = f.addMenu("Open &Recent")
+        self._action(f, "Open Re&cipe…", self.open_recipe_dialog)
+        f.addSeparator()
+        self._action(
+            f,
+            "&Save Edited BVH…",
+            self.save_dialog,
+            QKeySequence.StandardKey.Save,
+            tip="Save the edited clip (asks where; never overwrites the original)",
+        )
+        self._action(f, "Save Edited BVH &As…", self.save_as_dialog, "Ctrl+Shift+S")
+        self._action(f, "Save Recipe…", self.save_recipe_dialog, "Ctrl+Alt+S")
+        f.addSeparator()
+        self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
+        e = bar.addMenu("&Edit")
+        undo = self.undo.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence.StandardKey.Undo)
+        redo = self.undo.createRedoAction(self, "&Redo")
+        redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence.StandardKey.Redo])
+        e.addAction(undo)
+        e.addAction(redo)
+        e.addSeparator()
+        self._action(e, "Reset All Gains", self.reset_all)
+        v = bar.addMenu("&View")
+        self._action(v, "Show &Original (ghost)", self._set_ghost, "G", True, True)
+        self._action(
+            v,
+            "Original &Beside the Edit",
+            self._set_side_by_side,
+            "B",
+            True,
+            True,
+            tip="Off: the original is drawn over the edit",
+        )
+        self._action(v, "&Follow Root", self.viewport.set_follow_root, "R", True, False)
+        self._action(v, "&Frame the Character", self.viewport.frame_character, "F")
+        self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
+        p = bar.addMenu("&Presets")
+        for preset in builtin_presets():
+            self._action(
+                p,
+                preset.name,
+                lambda _=False, pr=preset: self.apply_preset(pr),
+                tip=preset.description,
+            )
+        t = bar.addMenu("&Tools")
+        self.rectify_action = self._action(
+            t,
+            "&Repair Feet (rectify)",
+            self._set_rectify,
+            "Ctrl+R",
+            True,
+            False,
+            tip="Keep planted feet on the ground and still, as in the original",
+        )
+        h = bar.addMenu("&Help")
+        self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        play = QAction("Play/Pause", self)
+        play.setShortcut(QKeySequence(Qt.Key.Key_Space))
+        play.triggered.connect(self.timeline.toggle)
+        step_back = QAction("Previous Frame", self)
+        step_back.setShortcut(QKeySequence(Qt.Key.Key_Left))
+        step_back.triggered.connect(lambda: self.timeline.step(-1))
+        step_on = QAction("Next Frame", self)
+        step_on.setShortcut(QKeySequence(Qt.Key.Key_Right))
+        step_on.triggered.connect(lambda: self.timeline.step(1))
+        for action in (play, step_back, step_on):
+            action.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
+            self.addAction(action)
+        self._fill_recent()
+
+    def _connect(self) -> None:
+        s = self.session
+        s.dirty_changed.connect(lambda _d: self._update_title())
+        s.clip_changed.connect(self._on_clip)
+        s.decomposition_changed.connect(self._show_decomposition)
+        s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
+        s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
+        self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
+        self.undo.cleanChanged.connect(lambda _c: self._update_title())
+
+    # -- opening -----------------------------------------------------------------------------
+
+    def open_dialog(self) -> None:
+        if not self._may_discard("open another clip"):
+            return
+        path, _ = QFileDialog.getOpenFileName(self, "Open BVH", self._last_folder(), BVH_FILTER)
+        if path:
+            self.open_path(path)
+
+    def open_path(self, path: str | Path, ask: bool = False) -> bool:
+        """Open a clip or a recipe; on bad input show the error and keep what was open."""
+        path = Path(path)
+        if ask and not self._may_discard("open another clip"):
+            return False
+        if path.suffix.lower() == ".json":
+            return self.open_recipe(path)
+        try:
+            after = self.session.load(path)
+        except (ValueError, OSError) as exc:
+            self.show_error("Cannot open the clip", str(exc))
+            return False
+        push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
+        self.output_path = None
+        self._remember(path)
+        return True
+
+    def open_recipe_dialog(self) -> None:
+        if not self._may_discard("open a recipe"):
+            return
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open recipe", self._last_folder(), RECIPE_FILTER
+        )
+        if path:
+            self.open_recipe(Path(path))
+
+    def open_recipe(self, path: Path) -> bool:
+        from ..core.session_io import state_from_recipe
+
+        try:
+            after = state_from_recipe(self.session, path)
+        except (ValueError, OSError) as exc:
+            self.show_error("Cannot open the recipe", str(exc))
+            return False
+        push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
+        self.output_path = None
+        self._remember(path)
+        return True
+
+    def _on_clip(self) -> None:
+        units = self.session.units
+        clip = self.session.clip
+        if clip is None or units is None:
+            self.status_units.setText("")
+        else:
+            self.status_units.setText(
+                f"{clip.n_frames} frames · {clip.fps:.4g} fps · {units.describe()}"
+            )
+            for warning in clip.warnings:
+                self.statusBar().showMessage(f"Note: {warning}", 8000)
+        self._update_title()
+        if clip is not None and not self.session.selection:
+            self.joint_tree.select_group("legs")
+
+    # -- saving ------------------------------------------------------------------------------
+
+    def save_dialog(self) -> bool:
+        if self.output_path is not None:
+            return self.save_to(self.output_path)
+        return self.save_as_dialog()
+
+    def save_as_dialog(self) -> bool:
+        if self.session.output is None:
+            self.show_error("Nothing to save", "Open a clip first; the edit is still computing.")
+            return False
+        suggestion = self._suggested_output()
+        path, _ = QFileDialog.getSaveFileName(self, "Save edited BVH", str(suggestion), BVH_FILTER)
+        return bool(path) and self.save_to(Path(path))
+
+    def _suggested_output(self) -> Path:
+        clip_path = self.session.clip_path
+        if clip_path is None:
+            return Path(self._last_folder()) / "edited.bvh"
+        return clip_path.with_name(f"{clip_path.stem}_eq.bvh")
+
+    def save_to(self, path: Path) -> bool:
+        """Write the edited clip; asks before replacing the clip that was opened."""
+        path = Path(path)
+        output = self.session.output
+        if output is None:
+            self.show_error("Nothing to save", "The edit is still computing; try again.")
+            return False
+        opened = self.session.clip_path
+        if (
+            opened is not None
+            and _same_file(path, opened)
+            and not self.confirm(
+                "Overwrite the original?",
+                f"{path.name} is the clip you opened. Replace it with the edited motion?",
+            )
+        ):
+            return False
+        try:
+            save_bvh(output, path)
+        except OSError as exc:
+            self.show_error("Cannot save", f"{path}: {exc.strerror or exc}")
+            return False
+        self.output_path = path
+        self.session.mark_saved()
+        self.undo.setClean()
+        self.statusBar().showMessage(f"Saved {path}", 5000)
+        return True
+
+    def save_recipe_dialog(self) -> bool:
+        suggestion = self._suggested_output().with_suffix(".json")
+        path, _ = QFileDialog.getSaveFileName(self, "Save recipe", str(suggestion), RECIPE_FILTER)
+        return bool(path) and self.save_recipe_to(Path(path))
+
+    def save_recipe_to(self, path: Path) -> bool:
+        try:
+            recipe = self.session.to_recipe(path)
+            atomic_write_text(Path(path), json.dumps(recipe, indent=2) + "\n")
+        except (ValueError, OSError) as exc:
+            self.show_error("Cannot save the recipe", str(exc))
+            return False
+        self.statusBar().showMessage(f"Saved recipe {path}", 5000)
+        return True
+
+    # -- editing -----------------------------------------------------------------------------
+
+    def reset_all(self) -> None:
+        push_state(self.undo, self.session, self.session.with_all_gains({}, {}), "Reset all gains")
+
+    def apply_preset(self, preset: Preset) -> None:
+        try:
+            after = preset_state(self.session, preset)
+        except ValueError as exc:
+            self.show_error("Cannot apply the preset", str(exc))
+            return
+        push_state(self.undo, self.session, after, f"Preset {preset.name}")
+
+    def _set_rectify(self, on: bool) -> None:
+        if on and not _rectify_available():
+            self.show_error("Not available", "Foot repair is not available in this build.")
+            self.rectify_action.setChecked(False)
+            return
+        if self.session.state.rectify != on:
+            push_state(
+                self.undo,
+                self.session,
+                self.session.with_flags(rectify=on),
+                "Repair feet" if on else "Stop repairing feet",
+            )
+
+    def _on_decomposition_edit(self, *_args) -> None:
+        levels = self.levels_box.value() or None
+        change = {
+            "wavelet": self.wavelet_box.currentText().strip(),
+            "transform": self.transform_box.currentText(),
+            "rotations": self.rotations_box.currentText(),
+            "levels": levels,
+        }
+        after = self.session.with_decomposition(**change)
+        if after.decomposition != self.session.state.decomposition:
+            push_state(self.undo, self.session, after, "Change bands")
+
+    def _show_decomposition(self) -> None:
+        d = self.session.state.decomposition_dict
+        self.wavelet_box.setCurrentText(str(d["wavelet"]))
+        self.transform_box.setCurrentText(d["transform"])
+        self.rotations_box.setCurrentText(d["rotations"])
+        self.levels_box.blockSignals(True)
+        self.levels_box.setValue(d["levels"] or 0)
+        self.levels_box.blockSignals(False)
+        self.rectify_action.blockSignals(True)
+        self.rectify_action.setChecked(self.session.state.rectify)
+        self.rectify_action.blockSignals(False)
+
+    def _set_ghost(self, on: bool) -> None:
+        self.viewport.show_ghost = on
+        self.viewport.update()
+
+    def _set_side_by_side(self, on: bool) -> None:
+        self.viewport.side_by_side = on
+        self.viewport.update()
+
+    # -- talking to the user ---------------------------------------------------------------
+
+    def show_error(self, title: str, message: str) -> None:
+        """Non-blocking, so a background failure never stalls playback (or a test)."""
+        self.last_error = message
+        box = QMessageBox(
+            QMessageBox.Icon.Warning, title, message, QMessageBox.StandardButton.Ok, self
+        )
+        box.setWindowModality(Qt.WindowModality.WindowModal)
+        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+        box.open()
+        self.statusBar().showMessage(f"{title}: {message}", 10000)
+
+    def confirm(self, title: str, question: str) -> bool:
+        answer = QMessageBox.question(self, title, question)
+        return answer == QMessageBox.StandardButton.Yes
+
+    def ask_save(self, doing: str) -> QMessageBox.StandardButton:
+        """Save / Discard / Cancel for unsaved edits."""
+        buttons = (
+            QMessageBox.StandardButton.Save
+            | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel
+        )
+        return QMessageBox.question(
+            self,
+            "Unsaved edits",
+            f"The edited clip has unsaved changes. Save them before you {doing}?",
+            buttons,
+            QMessageBox.StandardButton.Save,
+        )
+
+    def _may_discard(self, doing: str) -> bool:
+        if not self.session.dirty:
+            return True
+        answer = self.ask_save(doing)
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save_dialog()
+        return answer == QMessageBox.StandardButton.Discard
+
+    def show_shortcuts(self) -> None:
+        QMessageBox.information(self, "Keyboard shortcuts", SHORTCUTS_HELP)
+
+    def closeEvent(self, event) -> None:
+        if self._may_discard("close"):
+            self.timeline.set_playing(False)
+            self.session.runner.shutdown()
+            event.accept()
+        else:
+            event.ignore()
+
+    def _update_title(self) -> None:
+        path = self.session.clip_path
+        name = path.name if path else "no clip"
+        self.setWindowModified(self.session.dirty)
+        self.setWindowTitle(f"{name}[*] — eqapp")
+
+    # -- drag and drop, recent files ----------------------------------------------------------
+
+    def dragEnterEvent(self, event) -> None:
+        urls = event.mimeData().urls()
+        if urls and urls[0].isLocalFile():
+            event.acceptProposedAction()
+
+    def dropEvent(self, event) -> None:
+        urls = event.mimeData().urls()
+        if urls and urls[0].isLocalFile():
+            self.open_path(urls[0].toLocalFile(), ask=True)
+            event.acceptProposedAction()
+
+    def _recent(self) -> list[str]:
+        value = self.settings.value("recent", [])
+        if isinstance(value, str):
+            value = [value]
+        return [v for v in (value or []) if isinstance(v, str)]
+
+    def _remember(self, path: Path) -> None:
+        entry = str(Path(path).resolve())
+        recent = [entry] + [p for p in self._recent() if p != entry]
+        self.settings.setValue("recent", recent[:MAX_RECENT])
+        self.settings.setValue("last_folder", str(Path(entry).parent))
+        self._fill_recent()
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        recent = self._recent()
+        for entry in recent:
+            action = self.recent_menu.addAction(Path(entry).name)
+            action.setStatusTip(entry)
+            action.triggered.connect(lambda _=False, e=entry: self.open_path(e, ask=True))
+        self.recent_menu.setEnabled(bool(recent))
+
+    def _last_folder(self) -> str:
+        return str(self.settings.value("last_folder", str(Path.home())))
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == Path(b).resolve()
+    except OSError:
+        return False
+
+
+def _rectify_available() -> bool:
+    try:
+        from ..core.rectify import solve_rectify  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+SHORTCUTS_HELP = """\
+Space — play / pause
+← / → — previous / next frame
+F — frame the character;  R — follow the root
+G — show the original as a ghost;  B — beside the edit or over it
+Ctrl+Z / Ctrl+Shift+Z — undo / redo (one slider drag is one step)
+Ctrl+O — open a clip;  Ctrl+S — save the edited clip;  Ctrl+Alt+S — save the recipe
+Ctrl+R — repair feet (rectify)
+Viewport: left drag orbits, right or middle drag pans, the wheel zooms.
+Sliders: double-click resets a band to 1."""

@@ -1,0 +1,216 @@
+"""Playback and scrubbing. Playback follows the wall clock at the clip's frame rate and
+drops frames rather than slowing down when drawing cannot keep up."""
+
+from __future__ import annotations
+
+import time
+
+from PySide6.QtCore import QRectF, Qt, QTimer, Signal
+from PySide6.QtGui import QColor, QPainter
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QHBoxLayout,
+    QLabel,
+    QSlider,
+    QSpinBox,
+    QStyle,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from ..core.session import Session
+
+SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0)
+
+
+class Playback:
+    """The clock: which frame should show now, given when play started and the speed."""
+
+    def __init__(self, fps: float = 120.0):
+        self.fps = fps
+        self.speed = 1.0
+        self.loop = True
+        self._start_time = 0.0
+        self._start_frame = 0
+
+    def start(self, frame: int, now: float | None = None) -> None:
+        self._start_time = time.perf_counter() if now is None else now
+        self._start_frame = frame
+
+    def frame_at(self, now: float, n_frames: int) -> tuple[int, bool]:
+        """(frame, still playing) at wall-clock time ``now``."""
+        frame = self._start_frame + int((now - self._start_time) * self.fps * self.speed)
+        if frame < n_frames:
+            return frame, True
+        if self.loop:
+            return frame % n_frames, True
+        return n_frames - 1, False
+
+
+class ContactStrip(QWidget):
+    """One row per foot; filled where the foot is planted (detected on the original)."""
+
+    def __init__(self, session: Session, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.session = session
+        self.setMinimumHeight(14)
+        self.setMaximumHeight(22)
+        self.setToolTip("Foot contacts detected on the original clip (left above, right below)")
+
+    def paintEvent(self, _event) -> None:
+        painter = QPainter(self)
+        painter.fillRect(self.rect(), QColor(235, 235, 235))
+        contacts = self.session.contacts
+        clip = self.session.clip
+        if contacts is None or clip is None:
+            painter.end()
+            return
+        feet = list(contacts.feet)
+        height = self.height() / max(1, len(feet))
+        scale = self.width() / max(1, clip.n_frames)
+        colours = (QColor(60, 120, 220), QColor(220, 110, 40))
+        for row, foot in enumerate(feet):
+            for start, end in contacts.intervals(foot):
+                rect = QRectF(
+                    start * scale, row * height + 1, (end - start + 1) * scale, height - 2
+                )
+                painter.fillRect(rect, colours[row % 2])
+        x = self.session.frame * scale
+        painter.setPen(QColor(20, 20, 20))
+        painter.drawLine(int(x), 0, int(x), self.height())
+        painter.end()
+
+
+class QtTimeline(QWidget):
+    playing_changed = Signal(bool)
+
+    def __init__(self, session: Session, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.session = session
+        self.clock = Playback()
+        self.timer = QTimer(self)
+        self.timer.setTimerType(Qt.TimerType.PreciseTimer)
+        self.timer.setInterval(15)
+        self.timer.timeout.connect(self._tick)
+        self.ticks = 0
+        style = self.style()
+        self.play = QToolButton()
+        self.play.setCheckable(True)
+        self.play.setIcon(style.standardIcon(QStyle.StandardPixmap.SP_MediaPlay))
+        self.play.setToolTip("Play / pause (Space)")
+        self.play.toggled.connect(self.set_playing)
+        self.back = QToolButton()
+        self.back.setIcon(style.standardIcon(QStyle.StandardPixmap.SP_MediaSeekBackward))
+        self.back.setToolTip("Previous frame (←)")
+        self.back.clicked.connect(lambda: self.step(-1))
+        self.forward = QToolButton()
+        self.forward.setIcon(style.standardIcon(QStyle.StandardPixmap.SP_MediaSeekForward))
+        self.forward.setToolTip("Next frame (→)")
+        self.forward.clicked.connect(lambda: self.step(1))
+        self.slider = QSlider(Qt.Orientation.Horizontal)
+        self.slider.setToolTip("Scrub")
+        self.slider.valueChanged.connect(self._on_scrub)
+        self.frame_box = QSpinBox()
+        self.frame_box.setToolTip("Current frame")
+        self.frame_box.valueChanged.connect(self._on_scrub)
+        self.time_label = QLabel("0.00 s")
+        self.time_label.setMinimumWidth(110)
+        self.loop = QCheckBox("Loop")
+        self.loop.setChecked(True)
+        self.loop.toggled.connect(lambda on: setattr(self.clock, "loop", on))
+        self.speed = QComboBox()
+        self.speed.addItems([f"{s:g}×" for s in SPEEDS])
+        self.speed.setCurrentIndex(SPEEDS.index(1.0))
+        self.speed.setToolTip("Playback speed")
+        self.speed.currentIndexChanged.connect(self._on_speed)
+        self.contacts = ContactStrip(session)
+        row = QHBoxLayout()
+        for w in (self.back, self.play, self.forward):
+            row.addWidget(w)
+        row.addWidget(self.slider, 1)
+        for w in (self.frame_box, self.time_label, self.loop, self.speed):
+            row.addWidget(w)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(4, 2, 4, 2)
+        layout.setSpacing(1)
+        layout.addLayout(row)
+        layout.addWidget(self.contacts)
+        session.clip_changed.connect(self._on_clip)
+        session.frame_changed.connect(self._show_frame)
+        session.decomposition_changed.connect(self.contacts.update)
+
+    def _on_clip(self) -> None:
+        clip = self.session.clip
+        n = 1 if clip is None else clip.n_frames
+        for w in (self.slider, self.frame_box):
+            w.blockSignals(True)
+            w.setRange(0, n - 1)
+            w.blockSignals(False)
+        if clip is not None:
+            self.clock.fps = clip.fps
+        self._show_frame(self.session.frame)
+
+    def _show_frame(self, frame: int) -> None:
+        for w in (self.slider, self.frame_box):
+            w.blockSignals(True)
+            w.setValue(frame)
+            w.blockSignals(False)
+        clip = self.session.clip
+        if clip is not None:
+            self.time_label.setText(f"{frame * clip.frame_time:6.2f} / {clip.duration:.2f} s")
+        self.contacts.update()
+
+    def _on_scrub(self, frame: int) -> None:
+        self.session.set_frame(frame)
+        if self.timer.isActive():
+            self.clock.start(self.session.frame)
+
+    def _on_speed(self, index: int) -> None:
+        self.clock.speed = SPEEDS[index]
+        self.clock.start(self.session.frame)
+
+    @property
+    def playing(self) -> bool:
+        return self.timer.isActive()
+
+    def set_playing(self, on: bool) -> None:
+        if on == self.playing:
+            return
+        if on and self.session.clip is not None:
+            frame = self.session.frame
+            if not self.clock.loop and frame >= self.session.clip.n_frames - 1:
+                frame = 0
+            self.clock.start(frame)
+            self.timer.start()
+        else:
+            self.timer.stop()
+        self.play.blockSignals(True)
+        self.play.setChecked(self.playing)
+        self.play.blockSignals(False)
+        icon = (
+            QStyle.StandardPixmap.SP_MediaPause
+            if self.playing
+            else QStyle.StandardPixmap.SP_MediaPlay
+        )
+        self.play.setIcon(self.style().standardIcon(icon))
+        self.playing_changed.emit(self.playing)
+
+    def toggle(self) -> None:
+        self.set_playing(not self.playing)
+
+    def step(self, delta: int) -> None:
+        self.set_playing(False)
+        self.session.set_frame(self.session.frame + delta)
+
+    def _tick(self) -> None:
+        clip = self.session.clip
+        if clip is None:
+            self.set_playing(False)
+            return
+        frame, still = self.clock.frame_at(time.perf_counter(), clip.n_frames)
+        self.ticks += 1
+        self.session.set_frame(frame)
+        if not still:
+            self.set_playing(False)
