@@ -1,0 +1,163 @@
+"""Foot metrics: how well a clip keeps its feet planted, measured at a fixed 30 fps in cm/mm.
+
+Measuring at one rate makes clips of any frame rate comparable (slide per frame at 120 fps
+is a quarter of slide per frame at 30 fps). Positions are resampled linearly in time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .contacts import Contacts, detect_contacts
+from .feet import find_feet, leg_joints
+from .units import guess_units
+
+METRIC_FPS = 30.0
+SKATE_HEIGHT_CM = 5.0
+SKATE_SPEED_CM_S = 50.0
+
+
+def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=None) -> dict:
+    """Foot-contact quality of ``motion``; contacts and ground from ``reference`` when given.
+
+    Keys (all at 30 fps):
+
+    - ``slide_mean_cm``, ``slide_p95_cm``: horizontal travel of the planted point (the heel
+      while the heel is planted, else the toe) per frame between planted frames, cm/frame.
+    - ``penetration_max_mm``, ``penetration_mean_mm``: depth of heel and toe points below
+      their planted height above the ground, on every frame (mean over all point-frames).
+    - ``float_mean_mm``: height of the planted point above its planted height during contact.
+    - ``skate_ratio``: fraction of foot-frame pairs with the toe below 5 cm in both frames
+      and moving horizontally faster than 0.5 m/s.
+    - ``jitter_cm``: mean magnitude of the third difference of joint positions, cm/frame³.
+    - ``deviation_cm``, ``deviation_upper_cm``, ``deviation_legs_cm`` (with a reference of
+      the same length): mean distance per joint from the reference with each clip's root
+      translation removed (the pose, not where it walked), all / upper body / legs;
+      ``root_height_change_cm``: mean absolute change of the root height.
+    - ``bone_length_change``: largest relative change of a bone's length from the rest
+      skeleton's (or the reference's) — IK must not stretch bones.
+    - ``root_travel_cm`` (and ``reference_root_travel_cm``): horizontal path of the root.
+    - ``contact_frames``, ``frames``: counts at 30 fps.
+    """
+    if reference is not None and contacts is None and reference.n_frames != motion.n_frames:
+        raise ValueError(
+            f"the reference has {reference.n_frames} frames and the clip "
+            f"{motion.n_frames}: contacts from the reference cannot label it"
+        )
+    base = reference if reference is not None else motion
+    units = guess_units(base)
+    if feet is None or isinstance(feet, dict):
+        feet = find_feet(motion.skeleton, feet)
+    if contacts is None:
+        contacts = detect_contacts(base, feet, units)
+    if contacts.n_frames != motion.n_frames:
+        raise ValueError(
+            f"contacts cover {contacts.n_frames} frames, the clip has {motion.n_frames}"
+        )
+    cm = units.scale_to_cm
+    times, P, R = _resampled(motion)
+    index = np.clip(np.round(times * motion.fps).astype(int), 0, motion.n_frames - 1)
+    out = _foot_terms(contacts, feet, P, R, index, cm)
+    out["jitter_cm"] = _jitter(P * cm)
+    out["root_travel_cm"] = _travel(P[:, 0] * cm, contacts.up_index)
+    out["bone_length_change"] = _bone_change(motion, base)
+    if reference is not None:
+        _, Pr, _ = _resampled(reference)
+        out["reference_root_travel_cm"] = _travel(Pr[:, 0] * cm, contacts.up_index)
+        if reference.n_frames == motion.n_frames:
+            out.update(_deviation(motion, P * cm, Pr * cm, feet, contacts.up_index))
+    out["frames"] = len(times)
+    return out
+
+
+def _resampled(motion):
+    P, R = motion.global_positions(), motion.global_matrices()
+    if abs(motion.fps - METRIC_FPS) < 1e-6 or motion.n_frames < 2:
+        return np.arange(motion.n_frames) / motion.fps, P, R
+    times = np.arange(0.0, (motion.n_frames - 1) / motion.fps + 1e-9, 1.0 / METRIC_FPS)
+    x = times * motion.fps
+    i0 = np.minimum(np.floor(x).astype(int), motion.n_frames - 2)
+    a = (x - i0)[:, None, None]
+    Pi = (1 - a) * P[i0] + a * P[i0 + 1]
+    # Matrices only carry the toe offset: the nearer frame is close enough at 30 fps.
+    Ri = R[np.where(a[:, 0, 0] < 0.5, i0, i0 + 1)]
+    return times, Pi, Ri
+
+
+def _foot_terms(contacts, feet, P, R, index, cm) -> dict:
+    up = contacts.up_index
+    horiz = [a for a in range(3) if a != up]
+    slides, depths, floats, skate = [], [], [], []
+    n_contact = 0
+    for f in feet:
+        heel_p = P[:, f.ankle]
+        toe_p = f.toe_position(P, R)
+        heel_m = contacts.mask(f.name, "heel")[index]
+        toe_m = contacts.mask(f.name, "toe")[index]
+        clear = {}
+        for part, p in (("heel", heel_p), ("toe", toe_p)):
+            floor = contacts.ground_height(p) + contacts.heights[(f.name, part)]
+            clear[part] = (p[:, up] - floor) * cm
+            depths.append(np.maximum(0.0, -clear[part]))
+        point = np.where(heel_m[:, None], heel_p, toe_p)
+        planted = heel_m | toe_m
+        n_contact += int(planted.sum())
+        same = (heel_m[1:] & heel_m[:-1]) | (~heel_m[1:] & ~heel_m[:-1] & toe_m[1:] & toe_m[:-1])
+        step = np.linalg.norm(np.diff(point[:, horiz], axis=0), axis=-1) * cm
+        slides.append(step[same])
+        height = np.where(heel_m, clear["heel"], clear["toe"])
+        floats.append(np.maximum(0.0, height[planted]))
+        toe_speed = np.linalg.norm(np.diff(toe_p[:, horiz], axis=0), axis=-1) * cm * METRIC_FPS
+        low = (clear["toe"][1:] < SKATE_HEIGHT_CM) & (clear["toe"][:-1] < SKATE_HEIGHT_CM)
+        skate.append(low & (toe_speed > SKATE_SPEED_CM_S))
+    slide = np.concatenate(slides)
+    depth = np.concatenate(depths)
+    flt = np.concatenate(floats)
+    sk = np.concatenate(skate)
+    return {
+        "slide_mean_cm": float(slide.mean()) if len(slide) else 0.0,
+        "slide_p95_cm": float(np.percentile(slide, 95)) if len(slide) else 0.0,
+        "penetration_max_mm": float(depth.max() * 10) if len(depth) else 0.0,
+        "penetration_mean_mm": float(depth.mean() * 10) if len(depth) else 0.0,
+        "float_mean_mm": float(flt.mean() * 10) if len(flt) else 0.0,
+        "skate_ratio": float(sk.mean()) if len(sk) else 0.0,
+        "contact_frames": n_contact,
+    }
+
+
+def _jitter(P_cm: np.ndarray) -> float:
+    if len(P_cm) < 4:
+        return 0.0
+    return float(np.linalg.norm(np.diff(P_cm, n=3, axis=0), axis=-1).mean())
+
+
+def _travel(root_cm: np.ndarray, up: int) -> float:
+    horiz = [a for a in range(3) if a != up]
+    return float(np.linalg.norm(np.diff(root_cm[:, horiz], axis=0), axis=-1).sum())
+
+
+def _bone_change(motion, base) -> float:
+    sk = motion.skeleton
+    child = np.flatnonzero(sk.parents >= 0)
+    P = motion.global_positions()
+    length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)
+    rest = np.linalg.norm(base.local_translations()[:, child], axis=-1).mean(axis=0)
+    ok = rest > 1e-6
+    if not ok.any():
+        return 0.0
+    return float(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
+
+
+def _deviation(motion, P, Pr, feet, up) -> dict:
+    legs = leg_joints(motion.skeleton, feet)
+    rel = P - P[:, :1]
+    rel_r = Pr - Pr[:, :1]
+    dist = np.linalg.norm(rel - rel_r, axis=-1)  # (F, J); the root itself is 0
+    upper = ~legs
+    upper[0] = False
+    return {
+        "deviation_cm": float(dist[:, 1:].mean()),
+        "deviation_upper_cm": float(dist[:, upper].mean()) if upper.any() else 0.0,
+        "deviation_legs_cm": float(dist[:, legs].mean()) if legs.any() else 0.0,
+        "root_height_change_cm": float(np.abs(P[:, 0, up] - Pr[:, 0, up]).mean()),
+    }

@@ -1,0 +1,78 @@
+"""Rectification before/after table on the real walks and the jog, and fast/optimize timings.
+
+Run by hand: ``/work/venv/bin/python tests/bench/bench_rectify.py``.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "core"))
+
+import _rectify_clips as clips
+
+from eqapp.core.metrics import foot_metrics
+from eqapp.core.rectify import rectify, solve_rectify
+
+COLUMNS = (
+    ("slide_mean_cm", "slide", "{:.3f}"),
+    ("slide_p95_cm", "p95", "{:.3f}"),
+    ("penetration_max_mm", "pen.max", "{:.1f}"),
+    ("float_mean_mm", "float", "{:.1f}"),
+    ("skate_ratio", "skate", "{:.3f}"),
+    ("jitter_cm", "jitter", "{:.3f}"),
+    ("deviation_upper_cm", "dev.up", "{:.2f}"),
+    ("deviation_legs_cm", "dev.legs", "{:.2f}"),
+    ("root_height_change_cm", "root.dy", "{:.2f}"),
+    ("bone_length_change", "bone", "{:.1e}"),
+    ("root_travel_cm", "travel", "{:.0f}"),
+    ("reference_root_travel_cm", "orig.trv", "{:.0f}"),
+)
+
+
+def table() -> None:
+    edit = "eqapp.Equalizer" if clips.equalizer_available() else "fallback low-pass X scaling"
+    print(f"edit: gain 1.5 on band A of thighs and knees ({edit}); metrics at 30 fps\n")
+    print(f"{'clip':<26}{'':<7}" + "".join(f"{label:>9}" for _, label, _ in COLUMNS))
+    for name in (*clips.WALKS, clips.JOG):
+        original = clips.load(name)
+        edited = clips.long_steps(name)
+        fixed = rectify(edited, reference=original)
+        for label, motion in (("orig", original), ("edited", edited), ("rectif", fixed)):
+            m = foot_metrics(motion, reference=original)
+            cells = "".join(f"{fmt.format(m[key]):>9}" for key, _, fmt in COLUMNS)
+            print(f"{name[:25]:<26}{label:<7}{cells}")
+
+
+def timing(name: str, mode: str, repeats: int) -> list[float]:
+    motion = clips.load(name)
+    edited = clips.fallback_long_steps(motion)
+    from eqapp.core.contacts import detect_contacts
+
+    contacts = detect_contacts(motion)  # detected once per clip, like the window does
+    times = []
+    for _ in range(repeats):
+        fresh = edited.with_channels(edited.channels)  # no cached FK
+        t = time.perf_counter()
+        solve_rectify(fresh, motion, contacts, mode=mode)
+        times.append(time.perf_counter() - t)
+    return times
+
+
+if __name__ == "__main__":
+    table()
+    print()
+    name = "cmu_01_01_playground_forward_jumps"
+    n = clips.load(name).n_frames
+    for mode, repeats in (("fast", 15), ("optimize", 3)):
+        try:
+            t = timing(name, mode, repeats)
+        except (ImportError, ValueError) as exc:
+            print(f"{mode:<9} not available: {exc}")
+            continue
+        print(
+            f"{mode:<9} {name} ({n} frames x 31 joints): median {statistics.median(t) * 1e3:.1f} ms"
+        )

@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+
+from eqapp.core.contacts import Contacts, detect_contacts
+
+from ._rectify_clips import load
+
+# Hand-checked on the low-passed heel/toe height and speed tables (120 fps frames): a foot
+# is planted from heel strike (heel speed falls under ~20 cm/s) to toe-off (toe speed
+# rises past ~20 cm/s). Tolerance: 6 frames (50 ms).
+HAND = {
+    "cmu_02_01_walk": {
+        "left": [(12, 78), (148, 210), (280, 343)],
+        "right": [(81, 146), (214, 277)],
+    },
+    "cmu_unidentified_jog": {"left": [(93, 143), (213, 265)], "right": [(30, 79), (150, 203)]},
+}
+TOL = 6
+
+
+def _close(found, expected, tol):
+    assert len(found) == len(expected), (found, expected)
+    for (s, e), (hs, he) in zip(found, expected, strict=True):
+        assert abs(s - hs) <= tol and abs(e - he) <= tol, (found, expected)
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+def test_contacts_match_hand_checked_frames(name):
+    c = detect_contacts(load(name))
+    for foot, expected in HAND[name].items():
+        _close(c.intervals(foot), expected, TOL)
+        # The heel lands first; the toe leaves last.
+        for (hs, _), (s, _e) in zip(c.intervals(foot, "heel"), c.intervals(foot), strict=False):
+            assert hs == s
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+def test_frame_rate_independent(name):
+    m = load(name)
+    m30 = m.with_channels(m.channels[::4], frame_time=m.frame_time * 4)
+    c, c30 = detect_contacts(m), detect_contacts(m30)
+    for foot in c.feet:
+        scaled = [(4 * s, 4 * e) for s, e in c30.intervals(foot)]
+        _close(scaled, c.intervals(foot), 8)
+
+
+def test_ground_and_heights():
+    c = detect_contacts(load("cmu_02_01_walk"))
+    assert c.n_frames == 344 and c.feet == ("left", "right")
+    # The ankle sits a few cm above the floor when planted; the toe joint near it.
+    heel_cm = c.heights[("left", "heel")] * c.scale_to_cm
+    assert 2 < heel_cm < 8
+    assert c.heights[("left", "toe")] * c.scale_to_cm < 2
+
+
+def test_list_round_trip_and_editing():
+    m = load("cmu_02_01_walk")
+    c = detect_contacts(m)
+    items = c.to_list()
+    assert items[0] == {
+        "foot": "left",
+        "start": c.intervals("left")[0][0],
+        "end": c.intervals("left")[0][1],
+    }
+    back = Contacts.from_list(m, items, like=c)
+    assert back.to_list() == items
+    added = c.add("right", 0, 5)
+    assert added.intervals("right")[0] == (0, 5) and c.intervals("right")[0] != (0, 5)
+    removed = added.remove("right", 3)
+    assert removed.to_list() == c.to_list()
+    assert not c.mask("left", "heel").flags.writeable
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ({"foot": "middle", "start": 0, "end": 1}, "contact 1: unknown foot 'middle'"),
+        ({"foot": "left", "start": 9, "end": 2}, "contact 1: start 9 is after end 2"),
+        ({"foot": "left", "start": 0, "end": 9999}, "contact 1: frames 0..9999 are outside"),
+        ({"foot": "left"}, "contact 1: expected"),
+    ],
+)
+def test_from_list_validates(item, message):
+    m = load("cmu_02_01_walk")
+    good = {"foot": "left", "start": 0, "end": 3}
+    with pytest.raises(ValueError, match=message):
+        Contacts.from_list(m, [good, item])
+
+
+def test_masks_are_boolean_per_part():
+    c = detect_contacts(load("cmu_02_01_walk"))
+    heel, toe, any_ = c.mask("left", "heel"), c.mask("left", "toe"), c.mask("left")
+    assert heel.dtype == bool and np.array_equal(any_, heel | toe)
+    with pytest.raises(ValueError, match="unknown contact part"):
+        c.mask("left", "knee")

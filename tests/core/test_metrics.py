@@ -1,0 +1,57 @@
+import numpy as np
+import pytest
+
+import eqapp
+from eqapp.core.metrics import foot_metrics
+
+from ._rectify_clips import load, long_steps
+
+KEYS = {
+    "slide_mean_cm",
+    "slide_p95_cm",
+    "penetration_max_mm",
+    "penetration_mean_mm",
+    "float_mean_mm",
+    "skate_ratio",
+    "jitter_cm",
+    "bone_length_change",
+    "root_travel_cm",
+    "contact_frames",
+    "frames",
+}
+
+
+def test_keys_and_units():
+    m = load("cmu_02_01_walk")
+    out = foot_metrics(m)
+    assert set(out) >= KEYS
+    assert out["frames"] == pytest.approx(m.duration * 30, abs=2)
+    assert 300 < out["root_travel_cm"] < 400  # ~3.3 m in 2.9 s
+    assert 0 < out["slide_mean_cm"] < 1 and 0 <= out["skate_ratio"] <= 1
+    assert eqapp.foot_metrics is foot_metrics
+
+
+def test_reference_adds_deviation():
+    m = load("cmu_02_01_walk")
+    same = foot_metrics(m, reference=m)
+    assert same["deviation_cm"] == 0 and same["root_travel_cm"] == same["reference_root_travel_cm"]
+    edited = foot_metrics(long_steps("cmu_02_01_walk"), reference=m)
+    assert edited["deviation_legs_cm"] > 1 and edited["deviation_upper_cm"] < 1e-6
+    assert edited["slide_mean_cm"] > same["slide_mean_cm"]
+
+
+def test_measured_at_30_fps_whatever_the_rate():
+    m = load("cmu_02_01_walk")
+    m30 = m.with_channels(m.channels[::4], frame_time=m.frame_time * 4)
+    a, b = foot_metrics(m), foot_metrics(m30)
+    assert b["root_travel_cm"] == pytest.approx(a["root_travel_cm"], rel=0.02)
+    assert b["slide_mean_cm"] == pytest.approx(a["slide_mean_cm"], rel=0.3)
+    assert b["jitter_cm"] == pytest.approx(a["jitter_cm"], rel=0.3)
+
+
+def test_penetration_counts_a_sunken_clip():
+    m = load("cmu_02_01_walk")
+    ch = np.array(m.channels)
+    ch[:, 1] -= 1.0 / eqapp.guess_units(m).scale_to_cm  # 1 cm down
+    out = foot_metrics(m.with_channels(ch), reference=m)
+    assert out["penetration_max_mm"] >= 10 - 1e-6
