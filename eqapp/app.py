@@ -16,12 +16,12 @@ def _args(argv: Sequence[str]) -> argparse.Namespace:
     return parser.parse_args(list(argv))
 
 
-def build_window(path=None, play: bool = True):
+def build_window(path=None, play: bool = True, settings=None):
     """The main window with ``path`` (or the bundled sample) open; QApplication must exist."""
     from .qt.main_window import MainWindow
     from .resources import sample_clip
 
-    window = MainWindow()
+    window = MainWindow(settings=settings)
     target = path or sample_clip()
     opened = window.open_path(target)
     if play and opened:

@@ -7,11 +7,16 @@ checked with vectorised byte arithmetic, so a malformed line is still reported b
 
 from __future__ import annotations
 
+import io
+import math
 import os
 import re
 import tempfile
-from dataclasses import dataclass
+import warnings
+from functools import cached_property
+from itertools import repeat
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,9 +29,12 @@ MAX_MOTION_BYTES = 4 * 1024**3
 
 
 class BVHError(ValueError):
-    """A BVH file that cannot be read; the message names the file, the line and what was expected."""
+    """A BVH file that cannot be read; the message names the file, the line and what was
+    expected. ``path``, ``line`` (1-based, or None) and ``reason`` hold the parts."""
 
-    def __init__(self, message: str, path: str | os.PathLike | None = None, line: int | None = None):
+    def __init__(
+        self, message: str, path: str | os.PathLike | None = None, line: int | None = None
+    ):
         self.path = None if path is None else str(path)
         self.line = line
         self.reason = message
@@ -38,8 +46,7 @@ class BVHError(ValueError):
         super().__init__(where + message)
 
 
-@dataclass
-class _Token:
+class _Token(NamedTuple):
     text: str
     line: int
 
@@ -80,10 +87,14 @@ class _Parser:
 
     def parse(self) -> Motion:
         data = self.data
-        if not data.strip():
-            raise self.error("the file is empty; expected a BVH file starting with HIERARCHY")
-        if b"\x00" in data[:65536]:
-            raise self.error("this is a binary file, not a text BVH file (NUL bytes found)")
+        if not data or data.isspace():
+            raise self.error("the file is empty; expected a BVH file starting with HIERARCHY", 1)
+        nul = data.find(b"\x00", 0, 65536)
+        if nul >= 0:
+            raise self.error(
+                "this is a binary file, not a text BVH file (NUL bytes found)",
+                data.count(b"\n", 0, nul) + 1,
+            )
         if data.startswith(b"\xef\xbb\xbf"):
             data = data[3:]
             self.warnings.append("the file starts with a UTF-8 byte-order mark; ignored")
@@ -94,21 +105,24 @@ class _Parser:
             # A broken hierarchy is the likelier fault: report it first, by its line.
             self._parse_hierarchy(data.decode("utf-8", errors="replace"))
             line = data.count(b"\n") + 1
-            raise self.error("missing MOTION section; expected a line 'MOTION' after the hierarchy", line)
+            raise self.error(
+                "missing MOTION section; expected a line 'MOTION' after the hierarchy", line
+            )
         header = data[: match.start()].decode("utf-8", errors="replace")
         skeleton = self._parse_hierarchy(header)
         motion_line = data.count(b"\n", 0, match.start()) + 1
         frame_time, channels = self._parse_motion(data, match.end(), motion_line, skeleton)
-        return Motion(skeleton, frame_time, channels, warnings=tuple(self.warnings), source=self.path)
+        return Motion._owning(skeleton, frame_time, channels, tuple(self.warnings), self.path)
 
     # -- hierarchy ----------------------------------------------------------------------------
 
     def _tokens(self, text: str) -> list[_Token]:
-        tokens = []
+        tokens: list[_Token] = []
+        make = _Token._make
         for number, line in enumerate(text.split("\n"), start=1):
             # Braces may touch names or each other ("Hips{"), so split them off.
-            for tok in line.replace("{", " { ").replace("}", " } ").split():
-                tokens.append(_Token(tok, number))
+            parts = line.replace("{", " { ").replace("}", " } ").split()
+            tokens.extend(map(make, zip(parts, repeat(number))))
         return tokens
 
     def _parse_hierarchy(self, text: str) -> Skeleton:
@@ -142,7 +156,8 @@ class _Parser:
     def _next(self, expected: str) -> _Token:
         if self.pos >= len(self.toks):
             raise self.error(
-                f"the hierarchy ends early; expected {expected} (unbalanced braces?)", self.last_line
+                f"the hierarchy ends early; expected {expected} (unbalanced braces?)",
+                self.last_line,
             )
         tok = self.toks[self.pos]
         self.pos += 1
@@ -190,7 +205,9 @@ class _Parser:
             elif tok.text == "End":
                 self._parse_end_site(tok, index)
             else:
-                raise self.error(f"expected 'JOINT', 'End Site' or '}}', found {tok.text!r}", tok.line)
+                raise self.error(
+                    f"expected 'JOINT', 'End Site' or '}}', found {tok.text!r}", tok.line
+                )
 
     def _parse_offset(self) -> tuple[float, float, float]:
         tok = self._expect("OFFSET")
@@ -201,19 +218,23 @@ class _Parser:
                 values.append(float(t.text))
             except ValueError:
                 raise self.error(f"expected a number in OFFSET, found {t.text!r}", t.line) from None
-        if not np.all(np.isfinite(values)):
+        if not all(map(math.isfinite, values)):
             raise self.error("OFFSET holds NaN or infinity", tok.line)
         return (values[0], values[1], values[2])
 
     def _parse_channels(self, joint: str) -> tuple[str, ...]:
         tok = self._next("'CHANNELS'")
         if tok.text != "CHANNELS":
-            raise self.error(f"expected 'CHANNELS' for joint {joint!r}, found {tok.text!r}", tok.line)
+            raise self.error(
+                f"expected 'CHANNELS' for joint {joint!r}, found {tok.text!r}", tok.line
+            )
         count_tok = self._next("a channel count")
         try:
             count = int(count_tok.text)
         except ValueError:
-            raise self.error(f"expected a channel count, found {count_tok.text!r}", tok.line) from None
+            raise self.error(
+                f"expected a channel count, found {count_tok.text!r}", tok.line
+            ) from None
         if not 0 <= count <= 6:
             raise self.error(f"a joint has 0 to 6 channels, found {count}", tok.line)
         names = []
@@ -221,7 +242,9 @@ class _Parser:
             t = self._next("a channel name")
             if t.text not in CHANNEL_NAMES:
                 known = ", ".join(CHANNEL_NAMES)
-                raise self.error(f"unknown channel name {t.text!r}; expected one of {known}", t.line)
+                raise self.error(
+                    f"unknown channel name {t.text!r}; expected one of {known}", t.line
+                )
             if t.text in names:
                 raise self.error(f"channel {t.text!r} listed twice for joint {joint!r}", t.line)
             names.append(t.text)
@@ -245,19 +268,25 @@ class _Parser:
         try:
             n_frames = int(n_frames)
         except ValueError:
-            raise self.error(f"expected a whole number after 'Frames:', found {n_frames!r}", frames_line) from None
+            raise self.error(
+                f"expected a whole number after 'Frames:', found {n_frames!r}", frames_line
+            ) from None
         try:
             frame_time = float(frame_time)
         except ValueError:
-            raise self.error(f"expected a number after 'Frame Time:', found {frame_time!r}", ft_line) from None
+            raise self.error(
+                f"expected a number after 'Frame Time:', found {frame_time!r}", ft_line
+            ) from None
         if n_frames <= 0:
             raise self.error(f"'Frames:' must be at least 1, found {n_frames}", frames_line)
         if not np.isfinite(frame_time) or frame_time <= 0:
-            raise self.error(f"'Frame Time:' must be a positive number, found {frame_time}", ft_line)
+            raise self.error(
+                f"'Frame Time:' must be a positive number, found {frame_time}", ft_line
+            )
         n_channels = skeleton.n_channels
-        body = data[lines_iter.offset :]
-        self._guard_size(n_frames, n_channels, len(body), frames_line)
-        values = _MotionBlock(body, lines_iter.line, n_channels, self).read(n_frames)
+        start = lines_iter.offset
+        self._guard_size(n_frames, n_channels, max(len(data) - start, 0), frames_line)
+        values = _MotionBlock(data, start, lines_iter.line, n_channels, self).read(n_frames)
         return frame_time, values
 
     def _header_value(self, lines: _LineReader, pattern: re.Pattern, expected: str):
@@ -272,9 +301,18 @@ class _Parser:
 
     def _guard_size(self, n_frames: int, n_channels: int, body_bytes: int, line: int) -> None:
         if n_channels == 0:
+            # Frames without values are empty lines: each needs at least its newline.
+            if n_frames > body_bytes + 1:
+                raise self.error(
+                    f"'Frames: {n_frames}' but the motion block holds only {body_bytes:,} bytes",
+                    line,
+                )
             return
         # Every value needs at least one digit and one separator.
-        if n_frames * n_channels * 8 > MAX_MOTION_BYTES or n_frames > body_bytes // (2 * n_channels) + 1:
+        if (
+            n_frames * n_channels * 8 > MAX_MOTION_BYTES
+            or n_frames > body_bytes // (2 * n_channels) + 1
+        ):
             raise self.error(
                 f"'Frames: {n_frames}' promises {n_frames * n_channels:,} values but the motion "
                 f"block holds only {body_bytes:,} bytes (truncated file or corrupt header)",
@@ -310,6 +348,20 @@ class _LineReader:
         return number, text
 
 
+def _count_newlines(data: bytes, start: int, end: int) -> int:
+    # In cache-sized pieces: one big boolean temporary costs more than the counting.
+    array = np.frombuffer(data, np.uint8, max(end - start, 0), start)
+    scratch = np.empty(min(array.size, 1 << 15), dtype=bool)
+    total = 0
+    for i in range(0, array.size, scratch.size):
+        piece = array[i : i + scratch.size]
+        mask = scratch[: piece.size]
+        np.equal(piece, 10, out=mask)
+        total += int(np.count_nonzero(mask))
+    return total
+
+
+_WHITESPACE_BYTES = b" \t\r\n\x0b\x0c"
 _WHITESPACE = np.zeros(256, dtype=bool)
 _WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
 
@@ -317,13 +369,58 @@ _WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
 class _MotionBlock:
     """The frame lines, counted and converted without a Python loop over values."""
 
-    def __init__(self, body: bytes, first_line: int, n_channels: int, parser: _Parser):
-        self.body = body
+    def __init__(self, data: bytes, start: int, first_line: int, n_channels: int, parser: _Parser):
+        self.data = data
+        self.start = start
         self.first_line = first_line
         self.n_channels = n_channels
         self.parser = parser
 
     def read(self, n_frames: int) -> np.ndarray:
+        values = self._read_fast(n_frames)
+        if values is not None:
+            return values
+        return self._read_checked(n_frames)
+
+    def _read_fast(self, n_frames: int) -> np.ndarray | None:
+        """numpy's C reader for a well-formed block; None sends the block to the checked path,
+        which finds the faulty line and reports it."""
+        if self.n_channels == 0:
+            return None
+        stream = io.BytesIO(self.data)  # shares the bytes, no copy
+        stream.seek(self.start)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # loadtxt warns on an empty block
+                values = np.loadtxt(
+                    stream,
+                    dtype=np.float64,
+                    comments=None,
+                    ndmin=2,
+                    encoding="latin-1",
+                )
+        except ValueError:
+            return None
+        if values.shape != (n_frames, self.n_channels):
+            return None
+        # A sum is finite only if every value is (NaN and inf propagate); it is much cheaper
+        # than a mask, and an overflowing sum merely sends the block to the exact check.
+        if not np.isfinite(values.sum()) and not np.isfinite(values).all():
+            return None
+        end = len(self.data)
+        while end > self.start and self.data[end - 1] in _WHITESPACE_BYTES:
+            end -= 1
+        blank_inside = _count_newlines(self.data, self.start, end) + 1 - n_frames
+        if blank_inside:
+            self.parser.warnings.append(f"{blank_inside} blank line(s) in the motion block ignored")
+        return values
+
+    @cached_property
+    def body(self) -> bytes:
+        """The block's bytes (a copy), for the checked path only."""
+        return self.data[self.start :]
+
+    def _read_checked(self, n_frames: int) -> np.ndarray:
         counts = self._values_per_line()
         nonblank = np.flatnonzero(counts)
         blank_inside = int(np.count_nonzero(counts[: nonblank[-1]] == 0)) if nonblank.size else 0
@@ -371,17 +468,20 @@ class _MotionBlock:
 
     def _convert(self, nonblank: np.ndarray) -> np.ndarray:
         try:
-            values = np.fromstring(self.body, dtype=np.float64, sep=" ")
+            values = np.array([float(tok) for tok in self.body.split()], dtype=np.float64)
         except ValueError:
-            values = None
-        if values is None or values.size != nonblank.size * self.n_channels:
             self._find_non_numeric(nonblank)
+        if values.size != nonblank.size * self.n_channels:
+            raise self.parser.error(
+                "the motion block could not be read as numbers", self.first_line
+            )
         finite = np.isfinite(values)
         if not finite.all():
             first = int(np.flatnonzero(~finite)[0])
             line = self.first_line + int(nonblank[first // self.n_channels])
             raise self.parser.error(
-                f"NaN or infinite value {values[first]!r} in channel {first % self.n_channels + 1}",
+                f"NaN or infinite value {float(values[first])!r} in channel "
+                f"{first % self.n_channels + 1}",
                 line,
             )
         return values
@@ -394,8 +494,9 @@ class _MotionBlock:
                 try:
                     float(tok)
                 except ValueError:
+                    found = tok.decode(errors="replace")
                     raise self.parser.error(
-                        f"expected a number in channel {column}, found {tok.decode(errors='replace')!r}",
+                        f"expected a number in channel {column}, found {found!r}",
                         self.first_line + int(index),
                     ) from None
         raise self.parser.error("the motion block could not be read as numbers", self.first_line)
@@ -455,11 +556,12 @@ def save_bvh(motion: Motion, path: str | os.PathLike) -> None:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    folder = path.resolve().parent
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    # Through a symbolic link, the file it points to is replaced (the link stays a link).
+    path = Path(path).resolve()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a saved clip is an ordinary file
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            os.chmod(tmp, 0o644)  # mkstemp makes it private; a saved clip is an ordinary file
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())

@@ -10,7 +10,11 @@ def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = Non
     sk = motion.skeleton
     units = guess_units(motion, unit=unit, up_axis=up_axis)
     orders = sorted({o for o in sk.rotation_orders if o})
-    six = [n for n, c in zip(sk.names, sk.channels, strict=True) if any(x.endswith("position") for x in c)]
+    six = [
+        n
+        for n, c in zip(sk.names, sk.channels, strict=True)
+        if any(x.endswith("position") for x in c)
+    ]
     return {
         "file": motion.source,
         "joints": sk.n_joints,

@@ -44,6 +44,7 @@ class LatestWinsRunner:
         self._pending: dict[str, Job] = {}
         self._serial = 0
         self._latest: dict[str, int] = {}
+        self._finished: dict[str, int] = {}
         self._executor: ThreadPoolExecutor | None = None
 
     def force_sync(self, sync: bool = True) -> None:
@@ -68,6 +69,12 @@ class LatestWinsRunner:
         with self._lock:
             return self._latest.get(job.kind) == job.serial
 
+    @property
+    def busy(self) -> bool:
+        """True while the newest job of some kind has not finished."""
+        with self._lock:
+            return any(self._finished.get(k) != serial for k, serial in self._latest.items())
+
     def _drain(self, kind: str) -> None:
         with self._lock:
             job = self._pending.pop(kind, None)
@@ -77,6 +84,8 @@ class LatestWinsRunner:
             outcome = Outcome(job, value=job.run())
         except Exception as exc:  # reported to the user by the window, never a crash
             outcome = Outcome(job, error=exc, details=traceback.format_exc())
+        with self._lock:
+            self._finished[kind] = job.serial
         self._deliver(outcome)
 
     def wait(self, timeout: float = 10.0) -> None:

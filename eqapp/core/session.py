@@ -101,7 +101,7 @@ class Session:
         self.result: Result | None = None
         self.selection: tuple[str, ...] = ()
         self.frame = 0
-        self._busy = 0
+        self._was_busy = False
 
     # -- reading ---------------------------------------------------------------------------
 
@@ -240,8 +240,10 @@ class Session:
         from .equalizer import Equalizer
 
         clip, decomposition = self.state.clip, self.state.decomposition_dict
-        self._set_busy(+1)
-        self.runner.submit("decompose", lambda: (clip, Equalizer(clip, **decomposition)))
+        self.runner.submit(
+            "decompose", lambda: (clip, Equalizer(clip, **decomposition), _contacts_or_none(clip))
+        )
+        self._update_busy()
 
     def effective_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """(J, B) joint gains and (B,) root gains with mute and solo folded in."""
@@ -269,22 +271,23 @@ class Session:
             self.state.rectify,
             self.state.contacts,
         )
-        self._set_busy(+1)
         self.runner.submit("apply", job)
+        self._update_busy()
 
     def _on_outcome(self, outcome: Outcome) -> None:
         self._post(lambda: self._take_outcome(outcome))
 
     def _take_outcome(self, outcome: Outcome) -> None:
-        self._set_busy(-1)
+        self._update_busy()
         if outcome.error is not None:
             if self.runner.is_latest(outcome.job):
                 self.failed.emit(f"{outcome.job.kind} failed: {outcome.error}")
             return
         if outcome.job.kind == "decompose":
-            clip, eq = outcome.value
+            clip, eq, contacts = outcome.value
             if clip is self.state.clip and self.runner.is_latest(outcome.job):
                 self.equalizer = eq
+                self.contacts = contacts if self.state.contacts is None else self.state.contacts
                 self.decomposition_changed.emit()
                 self.recompute()
         elif outcome.job.kind == "apply":
@@ -293,11 +296,15 @@ class Session:
                 self.result = result
                 self.output_changed.emit()
 
-    def _set_busy(self, delta: int) -> None:
-        before = self._busy > 0
-        self._busy = max(0, self._busy + delta)
-        if (self._busy > 0) != before:
-            self.busy_changed.emit(self._busy > 0)
+    @property
+    def busy(self) -> bool:
+        return self.runner.busy
+
+    def _update_busy(self) -> None:
+        busy = self.runner.busy
+        if busy != self._was_busy:
+            self._was_busy = busy
+            self.busy_changed.emit(busy)
 
     # -- recipes ----------------------------------------------------------------------------
 
@@ -336,6 +343,16 @@ class Session:
                 for joint_gains in gains.values():
                     joint_gains[b] = 0.0
         return gains, root
+
+
+def _contacts_or_none(clip: Motion):
+    """Automatic foot contacts, or None for a skeleton without recognisable feet."""
+    from .contacts import detect_contacts
+
+    try:
+        return detect_contacts(clip)
+    except ValueError:
+        return None
 
 
 def _edit_part(state: EditState) -> tuple:

@@ -56,7 +56,9 @@ class Skeleton:
     @cached_property
     def rotation_orders(self) -> tuple[str, ...]:
         """Per joint, the axes of its rotation channels in file order ("" when none)."""
-        return tuple("".join(c[0] for c in chans if c.endswith("rotation")) for chans in self.channels)
+        return tuple(
+            "".join(c[0] for c in chans if c.endswith("rotation")) for chans in self.channels
+        )
 
     @cached_property
     def rotation_columns(self) -> tuple[np.ndarray, ...]:
@@ -70,7 +72,11 @@ class Skeleton:
         for j, chans in enumerate(self.channels):
             start = self.channel_starts[j]
             out.append(
-                {"XYZ".index(c[0]): int(start + k) for k, c in enumerate(chans) if c.endswith("position")}
+                {
+                    "XYZ".index(c[0]): int(start + k)
+                    for k, c in enumerate(chans)
+                    if c.endswith("position")
+                }
             )
         return tuple(out)
 
@@ -102,8 +108,10 @@ class Skeleton:
         return tuple(np.flatnonzero(self.depths == d) for d in range(int(self.depths.max()) + 1))
 
     def channel_labels(self) -> list[str]:
-        """"Joint.Xrotation" for every column of the channel matrix."""
-        return [f"{n}.{c}" for n, chans in zip(self.names, self.channels, strict=True) for c in chans]
+        """ "Joint.Xrotation" for every column of the channel matrix."""
+        return [
+            f"{n}.{c}" for n, chans in zip(self.names, self.channels, strict=True) for c in chans
+        ]
 
     def rest_positions(self) -> np.ndarray:
         """(J, 3) global joint positions with every rotation zero and OFFSETs as given."""

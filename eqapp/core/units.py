@@ -14,8 +14,13 @@ import numpy as np
 UNIT_SCALES = {"cm": 1.0, "m": 100.0, "mm": 0.1, "inch": 2.54, "cmu": 2.54 / 0.45}
 
 # Rest heights (file units) that each unit makes plausible for a person.
-_HEIGHT_RANGES = {"m": (0.5, 3.0), "cmu": (15.0, 45.0), "inch": (45.0, 100.0),
-                  "cm": (100.0, 300.0), "mm": (500.0, 3000.0)}
+_HEIGHT_RANGES = {
+    "m": (0.5, 3.0),
+    "cmu": (15.0, 45.0),
+    "inch": (45.0, 100.0),
+    "cm": (100.0, 300.0),
+    "mm": (500.0, 3000.0),
+}
 _TYPICAL_HEIGHT_CM = 170.0
 
 
@@ -33,8 +38,10 @@ class Units:
 
     def describe(self) -> str:
         how = "guessed" if self.guessed else "set"
-        return (f"{self.unit} (1 unit = {self.scale_to_cm:.4g} cm), {self.up_axis.upper()}-up, "
-                f"rest height {self.height * self.scale_to_cm:.0f} cm ({how})")
+        return (
+            f"{self.unit} (1 unit = {self.scale_to_cm:.4g} cm), {self.up_axis.upper()}-up, "
+            f"rest height {self.height * self.scale_to_cm:.0f} cm ({how})"
+        )
 
 
 def rest_points(motion) -> np.ndarray:
@@ -92,11 +99,15 @@ def unit_warnings(motion, units: Units) -> list[str]:
     out = []
     low, high = _HEIGHT_RANGES[units.unit]
     if not low <= units.height < high:
-        out.append(f"rest height {units.height:.3g} units is unusual for a person; "
-                   f"unit guessed as {units.unit}")
+        out.append(
+            f"rest height {units.height:.3g} units is unusual for a person; "
+            f"unit guessed as {units.unit}"
+        )
     pos = motion.global_positions()[..., units.up_index]
     lowest = np.percentile(pos.min(axis=1), 5)
     if lowest < -0.25 * units.height:
-        out.append(f"the skeleton sits {-lowest * units.scale_to_cm:.0f} cm below the ground "
-                   f"(height 0) for most of the clip; its root position may be offset")
+        out.append(
+            f"the skeleton sits {-lowest * units.scale_to_cm:.0f} cm below the ground "
+            f"(height 0) for most of the clip; its root position may be offset"
+        )
     return out

@@ -20,7 +20,9 @@ from PySide6.QtWidgets import (
     QMainWindow,
     QMessageBox,
     QSpinBox,
+    QSplitter,
     QTabWidget,
+    QVBoxLayout,
     QWidget,
 )
 
@@ -63,21 +65,32 @@ class MainWindow(QMainWindow):
     def _build_widgets(self) -> None:
         s = self.session
         self.viewport = QtViewport(s)
-        self.setCentralWidget(self.viewport)
         self.joint_tree = QtJointTree(s)
         self.equalizer = QtEqualizerPanel(s, self.undo)
         self.matrix = QtGainMatrix(s)
         self.plots = QtSignalPlots(s)
         self.timeline = QtTimeline(s)
         self.decomposition = self._decomposition_form()
+        # The stage gets most of the room; curves below it; the timeline spans the bottom.
+        split = QSplitter(Qt.Orientation.Vertical)
+        split.addWidget(self.viewport)
+        split.addWidget(self.plots)
+        split.setStretchFactor(0, 3)
+        split.setStretchFactor(1, 2)
+        split.setChildrenCollapsible(False)
+        central = QWidget()
+        column = QVBoxLayout(central)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.setSpacing(0)
+        column.addWidget(split, 1)
+        column.addWidget(self.timeline)
+        self.setCentralWidget(central)
         eq_tabs = QTabWidget()
         eq_tabs.addTab(self.equalizer, "Equalizer")
         eq_tabs.addTab(self.matrix, "All gains")
         eq_tabs.addTab(self.decomposition, "Bands")
         self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
         self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
-        self._dock("Curves", self.plots, Qt.DockWidgetArea.BottomDockWidgetArea)
-        self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.status_units = QLabel("")
         self.status_busy = QLabel("")
         self.statusBar().addPermanentWidget(self.status_busy)
@@ -179,7 +192,7 @@ class MainWindow(QMainWindow):
             True,
             tip="Off: the original is drawn over the edit",
         )
-        self._action(v, "&Follow Root", self.viewport.set_follow_root, "R", True, False)
+        self._action(v, "&Follow Root", self.viewport.set_follow_root, "R", True, True)
         self._action(v, "&Frame the Character", self.viewport.frame_character, "F")
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
         p = bar.addMenu("&Presets")
@@ -224,7 +237,7 @@ class MainWindow(QMainWindow):
         s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
-        self.undo.cleanChanged.connect(lambda _c: self._update_title())
+        self.undo.cleanChanged.connect(self._update_title)
 
     # -- opening -----------------------------------------------------------------------------
 
@@ -462,7 +475,7 @@ class MainWindow(QMainWindow):
         else:
             event.ignore()
 
-    def _update_title(self) -> None:
+    def _update_title(self, *_args) -> None:
         path = self.session.clip_path
         name = path.name if path else "no clip"
         self.setWindowModified(self.session.dirty)

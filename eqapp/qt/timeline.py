@@ -139,7 +139,7 @@ class QtTimeline(QWidget):
         layout.addWidget(self.contacts)
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._show_frame)
-        session.decomposition_changed.connect(self.contacts.update)
+        session.decomposition_changed.connect(lambda: self.contacts.update())
 
     def _on_clip(self) -> None:
         clip = self.session.clip

@@ -41,13 +41,13 @@ class QtViewport(QOpenGLWidget):
         self.scene: SkeletonScene | None = None
         self.side_by_side = True
         self.show_ghost = True
-        self.follow_root = False
+        self.follow_root = True
         self.draw_count = 0
         self._drag: tuple[Qt.MouseButton, QPointF] | None = None
         self._follow_offset = np.zeros(3)
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._on_frame)
-        session.output_changed.connect(self.update)
+        session.output_changed.connect(lambda: self.update())
 
     # -- what to draw -------------------------------------------------------------------------
 
@@ -77,17 +77,15 @@ class QtViewport(QOpenGLWidget):
         return result.anchors
 
     def frame_character(self) -> None:
-        points = self.session.original_points
-        if points is None:
+        """Fit the current pose, with the ghost where it stands, into the view."""
+        skeletons = self.skeletons()
+        if not skeletons:
             return
-        every = points[:: max(1, len(points) // 60)].reshape(-1, 3)
-        shown = [every]
-        if self.side_by_side and self.show_ghost:
-            shown.append(every + self.ghost_offset())
-        aspect = self.width() / max(1, self.height())
-        self.camera.frame(np.vstack(shown), aspect=aspect)
-        if self.follow_root:
-            self._follow_offset = self.camera.target - self._root_now()
+        points = np.vstack([p for p, _parents, _style in skeletons])
+        floor = points.copy()
+        floor[:, 1] = 0.0  # keep the feet's ground in view too
+        self.camera.frame(np.vstack([points, floor]), aspect=self.width() / max(1, self.height()))
+        self._follow_offset = self.camera.target - self._root_now()
         self.update()
 
     def _root_now(self) -> np.ndarray:

@@ -69,6 +69,16 @@ def load_program(ctx: moderngl.Context, name: str) -> moderngl.Program:
     )
 
 
+# Colour blends "over"; alpha accumulates towards 1, so a window that composites the GL
+# surface by its alpha (QOpenGLWidget does) never shows holes where a ghost was drawn.
+_BLEND_OVER = (
+    moderngl.SRC_ALPHA,
+    moderngl.ONE_MINUS_SRC_ALPHA,
+    moderngl.ONE,
+    moderngl.ONE_MINUS_SRC_ALPHA,
+)
+
+
 # -- styles and instance data -----------------------------------------------------------------
 @dataclass(frozen=True)
 class SkeletonStyle:
@@ -320,7 +330,7 @@ class SkeletonScene:
             prog[name].value = value
         if alpha < 1.0:
             self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.BLEND)
-            self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            self.ctx.blend_func = _BLEND_OVER
             fbo.depth_mask = False
         else:
             self.ctx.enable_only(moderngl.DEPTH_TEST)
@@ -343,7 +353,7 @@ class SkeletonScene:
         prog["radius"].value = self.contact_radius
         prog["height"].value = height + max(0.2, 0.001 * camera.distance)
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.BLEND)
-        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self.ctx.blend_func = _BLEND_OVER
         fbo.depth_mask = False
         self._contact_vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=len(rows))
         fbo.depth_mask = True
@@ -366,7 +376,7 @@ class SkeletonScene:
             prog["color"].value = (*(float(c) for c in style.color), float(style.alpha))
             if style.is_ghost:
                 self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-                self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+                self.ctx.blend_func = _BLEND_OVER
                 fbo.depth_mask = False
             else:
                 self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)

@@ -1,0 +1,27 @@
+"""``eqapp apply RECIPE.json -o OUT.bvh``: run an edit recipe headless and save the result."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "apply",
+        help="run an edit recipe headless (rectification included when enabled) and save BVH",
+    )
+    parser.add_argument("recipe", metavar="RECIPE.json")
+    parser.add_argument(
+        "-o", "--output", required=True, metavar="OUT.bvh", help="where to write the edited clip"
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..core.bvh import save_bvh
+    from ..core.recipe import run_recipe
+
+    motion = run_recipe(args.recipe)
+    save_bvh(motion, args.output)
+    print(f"wrote {args.output}: {motion.n_frames} frames at {motion.fps:.4g} fps")
+    return 0

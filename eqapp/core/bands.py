@@ -1,0 +1,115 @@
+"""Wavelet multiresolution analysis (paper eq. 1): S = A_J + Σ_{j=1..J} D_j, every band full length.
+
+Glossary: F frames, n signals (columns), J levels, B = J + 1 bands; bands are ordered
+"A", "DJ", …, "D1" (D1 the finest) and stacked as one (B, F, n) array.
+
+Any length works: the signal is padded on both sides by a boundary extension (``mode``) long
+enough to hold the level-J filters, and to a multiple of 2^J; the transform then runs
+periodically on the padded signal, every band is reconstructed alone and trimmed back to the
+clip. The sum of the bands is the signal to floating-point precision whatever the wavelet,
+transform, mode or length. The default extension, ``"antireflect"`` (odd reflection about the
+end sample), continues a signal's value and slope through the ends, so a boosted band does not
+ring there the way a zero or periodic extension does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pywt
+
+TRANSFORMS = ("swt", "dwt")
+#: Boundary extensions (PyWavelets' names; see ``pywt.Modes``).
+MODES = ("antireflect", "symmetric", "reflect", "periodic", "constant", "zero")
+#: The top of the approximation band sits near this frequency by default (Hz).
+A_TOP_HZ = 4.0
+
+
+def default_levels(fps: float) -> int:
+    """J such that the approximation A_J covers 0 … fs/2^(J+1) ≈ 4 Hz (J = 4 at 120 fps)."""
+    return max(1, round(math.log2(fps / (2.0 * A_TOP_HZ))))
+
+
+def band_names(levels: int) -> list[str]:
+    """["A", "DJ", …, "D1"]."""
+    return ["A", *(f"D{j}" for j in range(levels, 0, -1))]
+
+
+def band_hz(fps: float, levels: int) -> dict[str, tuple[float, float]]:
+    """Each band's frequency range in Hz: D_j covers fs/2^(j+1) … fs/2^j, A_J 0 … fs/2^(J+1)."""
+    out = {"A": (0.0, fps / 2 ** (levels + 1))}
+    for j in range(levels, 0, -1):
+        out[f"D{j}"] = (fps / 2 ** (j + 1), fps / 2**j)
+    return out
+
+
+def format_bands(names: list[str]) -> str:
+    """ "A, D4..D1" for messages."""
+    details = names[1:]
+    if not details:
+        return names[0]
+    if len(details) == 1:
+        return f"{names[0]}, {details[0]}"
+    return f"{names[0]}, {details[0]}..{details[-1]}"
+
+
+def check_wavelet(wavelet: str | pywt.Wavelet) -> pywt.Wavelet:
+    if isinstance(wavelet, pywt.Wavelet):
+        return wavelet
+    try:
+        return pywt.Wavelet(wavelet)
+    except (ValueError, TypeError):
+        raise ValueError(
+            f"unknown wavelet {wavelet!r}; use a discrete wavelet PyWavelets knows, "
+            "e.g. 'haar', 'db4', 'sym5', 'coif2' (see pywt.wavelist(kind='discrete'))"
+        ) from None
+
+
+def check_options(transform: str, mode: str, levels: int | None) -> None:
+    if transform not in TRANSFORMS:
+        raise ValueError(f"unknown transform {transform!r}; use 'swt' or 'dwt'")
+    if mode not in MODES:
+        raise ValueError(f"unknown boundary mode {mode!r}; use one of {', '.join(MODES)}")
+    if levels is not None and (
+        isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1
+    ):
+        raise ValueError(f"levels must be a whole number ≥ 1 or None, got {levels!r}")
+
+
+def decompose(
+    x: np.ndarray,
+    wavelet: str | pywt.Wavelet = "db4",
+    transform: str = "swt",
+    levels: int = 4,
+    mode: str = "antireflect",
+) -> np.ndarray:
+    """Additive bands of the (F, n) signals ``x`` along axis 0, as one (J+1, F, n) array.
+
+    ``transform``: "swt" (stationary, shift-invariant: an edit does not depend on where the
+    clip starts) or "dwt" (the paper's decimated transform). ``bands.sum(0)`` equals ``x``.
+    """
+    check_options(transform, mode, levels)
+    wav = check_wavelet(wavelet)
+    x = np.asarray(x, dtype=np.float64)
+    squeeze = x.ndim == 1
+    if squeeze:
+        x = x[:, None]
+    n_frames = x.shape[0]
+    if n_frames == 0:
+        out = np.zeros((levels + 1, *x.shape))
+        return out[..., 0] if squeeze else out
+    block = 2**levels
+    pad = (wav.dec_len - 1) * block
+    total = n_frames + 2 * pad
+    right = pad + (-total) % block
+    padded = _extend(x, pad, right, mode)
+    bands = pywt.mra(padded, wav, level=levels, axis=0, transform=transform, mode="periodization")
+    out = np.stack(bands, axis=0)[:, pad : pad + n_frames]
+    return out[..., 0] if squeeze else out
+
+
+def _extend(x: np.ndarray, left: int, right: int, mode: str) -> np.ndarray:
+    if x.shape[0] == 1 or mode == "constant":
+        return np.pad(x, ((left, right), (0, 0)), mode="edge")
+    return pywt.pad(x, ((left, right), (0, 0)), mode)

@@ -1,0 +1,382 @@
+"""The motion equalizer (paper §3.1): per joint, per band gains on a clip decomposed once.
+
+Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (see
+:mod:`eqapp.core.signals`); G a (J, B) gain matrix.
+
+The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
+(B, n, F), so a signal is a contiguous row). A gain change is a weighted sum over the cached
+bands, the inverse signal map (rotation vector → M·exp(v)), Euler channels, and forward
+kinematics — and all of it only for the joints whose gains changed since the previous call
+(and, for forward kinematics, their descendants): the rest is taken from the previous result.
+A slider drag on one joint therefore costs a few joints' work, whatever else is set.
+
+Gains act around the mean pose: every gain 0 gives the mean pose, every gain 1 the clip itself
+(a joint whose gains are all 1 is copied from the input exactly).
+
+The returned Motion's channels are always computed (they are the truth); its local and global
+transforms are put in its cache under the keys ``eqapp.core.motion`` reads
+(:data:`CACHE_KEYS`), so ``global_positions()`` is a lookup. Were those keys to change, the
+Motion would recompute them from its channels: slower, never wrong.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bands import band_hz, band_names, check_options, check_wavelet, decompose, default_levels
+from .bands import format_bands as _format_bands
+from .motion import Motion, euler_to_matrices
+from .signals import SignalMap, align_angles, compose_exp_cm, euler_from_entries, nearest_solution
+
+WILDCARD = "*"
+#: Motion cache keys filled in: frames-last ("component-major") arrays, as motion.py keeps them.
+CACHE_KEYS = ("local_R_cm", "local_t_cm", "global_R_cm", "global_p_cm")
+
+
+class Equalizer:
+    """Per-joint, per-band gains on one clip.
+
+    >>> eq = Equalizer(motion)                       # doctest: +SKIP
+    >>> out = eq.apply({"LeftUpLeg": {"A": 1.5}})   # doctest: +SKIP
+
+    ``wavelet``: a PyWavelets name or ``pywt.Wavelet``; ``transform``: "swt" (default,
+    shift-invariant) or "dwt" (the paper's); ``levels``: J, by default so the top of A sits near
+    4 Hz (4 at 120 fps); ``rotations``: "rotvec" (default) or "euler"; ``mode``: the boundary
+    extension (see :mod:`eqapp.core.bands`).
+    """
+
+    def __init__(
+        self,
+        motion: Motion,
+        wavelet: str = "db4",
+        transform: str = "swt",
+        levels: int | None = None,
+        rotations: str = "rotvec",
+        mode: str = "antireflect",
+    ):
+        check_options(transform, mode, levels)
+        self.wavelet = check_wavelet(wavelet).name
+        self.transform = transform
+        self.mode = mode
+        self.rotations = rotations
+        self.motion = motion
+        self.levels = int(default_levels(motion.fps) if levels is None else levels)
+        self.bands = band_names(self.levels)
+        self.band_hz = band_hz(motion.fps, self.levels)
+        self._map = SignalMap(motion, rotations)
+        self.joint_names = tuple(motion.skeleton.names)
+        self._joint_index = {name: j for j, name in enumerate(self.joint_names)}
+        self._band_index = {b: k for k, b in enumerate(self.bands)}
+        bands = decompose(self._map.signals, self.wavelet, transform, self.levels, mode)
+        self._bands = np.ascontiguousarray(bands.transpose(0, 2, 1))  # (B, n, F)
+        self._bands.setflags(write=False)
+        self._column_joint = self._map.column_joint
+        self._root_columns = self._map.root_translation_columns
+        self._lock = threading.Lock()
+        self._prepare_fast_path()
+
+    def __repr__(self) -> str:
+        return (
+            f"Equalizer({self.motion!r}, wavelet={self.wavelet!r}, transform={self.transform!r}, "
+            f"levels={self.levels}, rotations={self.rotations!r})"
+        )
+
+    # -- looking at the bands ------------------------------------------------------------------
+
+    @property
+    def band_arrays(self) -> np.ndarray:
+        """The cached bands of every signal column, (B, F, n) (a read-only view)."""
+        return self._bands.transpose(0, 2, 1)
+
+    def channel_names(self, joint: str) -> list[str]:
+        """Names of the joint's filtered components ("rotvec.x"… or "Zrotation"…, "Xposition"…)."""
+        return list(self._map.labels[self._joint(joint)])
+
+    def signal(self, joint: str) -> np.ndarray:
+        """(F, k) the joint's unfiltered signal (around its mean; translations detrended)."""
+        return np.array(self._map.signals[:, self._map.joint_columns[self._joint(joint)]])
+
+    def components(self, joint: str) -> dict[str, np.ndarray]:
+        """Band → (F, k) signal of that joint; the bands sum to :meth:`signal`."""
+        cols = self._map.joint_columns[self._joint(joint)]
+        return {b: self._bands[k][cols].T.copy() for k, b in enumerate(self.bands)}
+
+    # -- gains -----------------------------------------------------------------------------
+
+    def gain_matrix(self, gains: Mapping[str, Mapping[str, float]]) -> np.ndarray:
+        """(J, B) gains: "*" sets every joint, a named joint overrides it; missing = 1."""
+        G = np.ones((len(self.joint_names), len(self.bands)))
+        if WILDCARD in gains:
+            for band, value in self._band_gains(gains[WILDCARD], WILDCARD).items():
+                G[:, band] = value
+        for joint, row in gains.items():
+            if joint == WILDCARD:
+                continue
+            j = self._joint(joint)
+            for band, value in self._band_gains(row, joint).items():
+                G[j, band] = value
+        return G
+
+    def root_gain_vector(self, root_gains: Mapping[str, float]) -> np.ndarray:
+        """(B,) gains of the root translation; missing bands = 1."""
+        out = np.ones(len(self.bands))
+        for band, value in self._band_gains(root_gains, "root_gains").items():
+            out[band] = value
+        return out
+
+    def apply(
+        self,
+        gains: Mapping[str, Mapping[str, float]],
+        root_gains: Mapping[str, float] | None = None,
+    ) -> Motion:
+        """The clip with ``gains`` (joint → band → gain) applied.
+
+        The root's translation follows the root joint's gains unless ``root_gains``
+        (band → gain) are given.
+        """
+        G = self.gain_matrix(gains)
+        R = None if root_gains is None else self.root_gain_vector(root_gains)
+        return self.apply_matrix(G, R)
+
+    def apply_matrix(self, G: np.ndarray, root_gains: np.ndarray | None = None) -> Motion:
+        """The fast path: ``G`` (J, B) gains in :attr:`bands` order, ``root_gains`` (B,)."""
+        G = np.asarray(G, dtype=np.float64)
+        shape = (len(self.joint_names), len(self.bands))
+        if G.shape != shape:
+            raise ValueError(f"gain matrix must be {shape} (joints, bands); got {G.shape}")
+        W = G[self._column_joint].T  # (B, n)
+        if root_gains is not None:
+            root_gains = np.asarray(root_gains, dtype=np.float64)
+            if root_gains.shape != (len(self.bands),):
+                raise ValueError(f"root gains must be ({len(self.bands)},); got {root_gains.shape}")
+            W[:, self._root_columns] = root_gains[:, None]
+        with self._lock:
+            return self._apply_weights(W)
+
+    def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
+        """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
+        over ``columns`` (all by default)."""
+        if columns is not None and 4 * len(columns) > W.shape[1]:
+            return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
+        bands = self._bands if columns is None else self._bands[:, columns]
+        w = W if columns is None else W[:, columns]
+        S = bands[0] * w[0][:, None]
+        for k in range(1, bands.shape[0]):
+            S += bands[k] * w[k][:, None]
+        return S
+
+    # -- the incremental fast path -----------------------------------------------------------
+
+    def _prepare_fast_path(self) -> None:
+        m, smap, sk = self.motion, self._map, self.motion.skeleton
+        R0 = np.ascontiguousarray(m.local_matrices().transpose(2, 3, 1, 0))  # (3, 3, J, F)
+        t0 = np.ascontiguousarray(m.local_translations().transpose(2, 1, 0))  # (3, J, F)
+        Rg0, pg0 = _forward_cm(sk.parents, R0, t0)
+        for a in (R0, t0, Rg0, pg0):
+            a.setflags(write=False)
+        self._input_state = _State(np.ones_like(self._bands[:, :, 0]), m.channels, R0, t0, Rg0, pg0)
+        self._state = self._input_state
+        # per signal column: is it a rotation column, and which
+        n = smap.n_signals
+        self._col_kind = np.zeros(n, dtype=np.int8)  # 0 rotation, 1 translation
+        self._col_kind[smap.translation_columns] = 1
+        self._trend_cm = smap._trend(m.n_frames).T.copy()  # (nt, F)
+        self._t_index = {int(c): k for k, c in enumerate(smap.translation_columns)}
+
+    def _apply_weights(self, W: np.ndarray) -> Motion:
+        last = self._state
+        changed_cols = np.flatnonzero(np.any(W != last.W, axis=0))
+        if not changed_cols.size:
+            return self._motion_of(last)
+        sk = self.motion.skeleton
+        unit_cols = np.all(W == 1.0, axis=0)
+        joints_changed = np.unique(self._column_joint[changed_cols])
+        channels = np.array(last.channels)
+        R, t = last.R, last.t
+        rot_joints = [j for j in joints_changed if sk.rotation_orders[j]]
+        if rot_joints:
+            R = np.array(last.R)
+            self._update_rotations(np.array(rot_joints), W, unit_cols, R, channels)
+        t_cols = [c for c in changed_cols if self._col_kind[c] == 1]
+        if t_cols:
+            t = np.array(last.t)
+            self._update_translations(np.array(t_cols), W, unit_cols, t, channels)
+        Rg, pg = np.array(last.Rg), np.array(last.pg)
+        _forward_cm(sk.parents, R, t, Rg, pg, _descendants(sk.parents, joints_changed))
+        channels.setflags(write=False)
+        for a in (R, t, Rg, pg):
+            a.setflags(write=False)
+        self._state = _State(W, channels, R, t, Rg, pg)
+        return self._motion_of(self._state)
+
+    def _update_rotations(self, joints, W, unit_cols, R, channels) -> None:
+        smap, sk, base = self._map, self.motion.skeleton, self._input_state
+        n_rot = 3 if self.rotations == "rotvec" else None
+        edited = []
+        for j in joints:
+            cols = smap.joint_columns[j][: n_rot or len(sk.rotation_orders[j])]
+            if unit_cols[cols].all():  # back to the input exactly
+                R[:, :, j] = base.R[:, :, j]
+                channels[:, sk.rotation_columns[j]] = base.channels[:, sk.rotation_columns[j]]
+            else:
+                edited.append(j)
+        if not edited:
+            return
+        joints = np.array(edited, dtype=np.intp)
+        if self.rotations == "euler":
+            self._euler_update(joints, W, R, channels)
+            return
+        cols = np.stack([smap.joint_columns[j][:3] for j in joints])  # (k, 3)
+        S = self.weighted_sum(W, cols.reshape(-1)).reshape(len(joints), 3, -1)
+        rot_index = np.searchsorted(smap._rot_joints, joints)
+        Rj = compose_exp_cm(smap._mean_R[rot_index], S[:, 0], S[:, 1], S[:, 2])
+        R[:, :, joints] = Rj
+        self._channels_from_cm(joints, Rj, channels)
+
+    def _channels_from_cm(self, joints, Rj, channels) -> None:
+        sk, base = self.motion.skeleton, self._input_state
+        orders = [sk.rotation_orders[j] for j in joints]
+        for order in sorted(set(orders)):
+            pick = np.array([o == order for o in orders])
+            rc = np.stack([sk.rotation_columns[j] for j in joints[pick]])  # (k, len(order))
+            if len(order) != 3:
+                _partial_channels(self, joints[pick], Rj[:, :, pick], channels)
+                continue
+            sub = Rj[:, :, pick]
+            first, mid, last = euler_from_entries(order, lambda a, b, sub=sub: sub[a, b])
+            ref = base.channels[:, rc]  # (F, k, 3)
+            channels[:, rc] = nearest_solution(first.T, mid.T, last.T, ref)
+
+    def _euler_update(self, joints, W, R, channels) -> None:
+        smap, sk, base = self._map, self.motion.skeleton, self._input_state
+        for j in joints:
+            cols = smap.joint_columns[j][: len(sk.rotation_orders[j])]
+            k0 = np.searchsorted(smap._euler_cols, cols)
+            angles = smap._euler_mean[k0][:, None] + self.weighted_sum(W, cols)  # (k, F)
+            rc = sk.rotation_columns[j]
+            angles = align_angles(angles.T, base.channels[:, rc])
+            channels[:, rc] = angles
+            M = euler_to_matrices(sk.rotation_orders[j], angles)  # (F, 3, 3)
+            R[:, :, j] = M.transpose(1, 2, 0)
+
+    def _update_translations(self, cols, W, unit_cols, t, channels) -> None:
+        smap, base = self._map, self._input_state
+        S = self.weighted_sum(W, cols)
+        for c, row in zip(cols, S, strict=True):
+            k = self._t_index[int(c)]
+            j, axis, chan = smap._t_joint[k], smap._t_axis[k], smap._t_chan[k]
+            value = base.channels[:, chan] if unit_cols[c] else row + self._trend_cm[k]
+            t[axis, j] = value
+            channels[:, chan] = value
+
+    def _motion_of(self, state: _State) -> Motion:
+        out = Motion(
+            self.motion.skeleton, self.motion.frame_time, state.channels, source=self.motion.source
+        )
+        for key, value in zip(CACHE_KEYS, (state.R, state.t, state.Rg, state.pg), strict=True):
+            out._cache[key] = value
+        return out
+
+    # -- names -----------------------------------------------------------------------------
+
+    def _joint(self, name: str) -> int:
+        try:
+            return self._joint_index[name]
+        except (KeyError, TypeError):
+            raise KeyError(
+                f"unknown joint {name!r}; the skeleton's joints are {_few(self.joint_names)}"
+            ) from None
+
+    def _band_gains(self, row: Mapping[str, float], where: str) -> dict[int, float]:
+        if not isinstance(row, Mapping):
+            raise TypeError(f"{where}: gains must map band names to numbers, got {row!r}")
+        out = {}
+        for band, value in row.items():
+            k = self._band_index.get(band)
+            if k is None:
+                raise KeyError(
+                    f"{where}: unknown band {band!r}; bands are {_format_bands(self.bands)}"
+                )
+            value = float(value)
+            if not np.isfinite(value):
+                raise ValueError(f"{where}.{band}: gain must be a finite number, got {value}")
+            out[k] = value
+        return out
+
+
+@dataclass(frozen=True)
+class _State:
+    """The last result: weights (B, n), channels (F, C), local and global transforms frames-last."""
+
+    W: np.ndarray
+    channels: np.ndarray
+    R: np.ndarray  # (3, 3, J, F)
+    t: np.ndarray  # (3, J, F)
+    Rg: np.ndarray
+    pg: np.ndarray
+
+
+def _partial_channels(eq: Equalizer, joints, Rj, channels) -> None:
+    # Joints with one or two rotation channels: rare; through the general (slower) path.
+    from .signals import matrices_to_channels
+
+    sk = eq.motion.skeleton
+    R = np.broadcast_to(np.eye(3), (Rj.shape[-1], sk.n_joints, 3, 3)).copy()
+    R[:, joints] = Rj.transpose(3, 2, 0, 1)
+    full = matrices_to_channels(sk, R, eq._input_state.channels)
+    for j in joints:
+        rc = sk.rotation_columns[j]
+        channels[:, rc] = full[:, rc]
+
+
+def _descendants(parents: np.ndarray, joints) -> np.ndarray:
+    """The joints and all their descendants, in file (parents-first) order."""
+    hit = np.zeros(len(parents), dtype=bool)
+    hit[np.asarray(joints, dtype=np.intp)] = True
+    for j, p in enumerate(parents):
+        if p >= 0 and hit[p]:
+            hit[j] = True
+    return np.flatnonzero(hit)
+
+
+def _forward_cm(parents, R, t, Rg=None, pg=None, joints=None):
+    """Forward kinematics on frames-last arrays (3, 3, J, F) and (3, J, F), in place for
+    ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new arrays if None)."""
+    if Rg is None:
+        Rg, pg = np.empty_like(R), np.empty_like(t)
+    joints = range(len(parents)) if joints is None else joints
+    tmp = np.empty(R.shape[-1])
+    for j in joints:
+        p = parents[j]
+        if p < 0:
+            Rg[:, :, j] = R[:, :, j]
+            pg[:, j] = t[:, j]
+            continue
+        A, B, tj = Rg[:, :, p], R[:, :, j], t[:, j]
+        for a in range(3):
+            a0, a1, a2 = A[a, 0], A[a, 1], A[a, 2]
+            for b in range(3):
+                out = Rg[a, b, j]
+                np.multiply(a0, B[0, b], out=out)
+                np.multiply(a1, B[1, b], out=tmp)
+                out += tmp
+                np.multiply(a2, B[2, b], out=tmp)
+                out += tmp
+            out = pg[a, j]
+            np.multiply(a0, tj[0], out=out)
+            np.multiply(a1, tj[1], out=tmp)
+            out += tmp
+            np.multiply(a2, tj[2], out=tmp)
+            out += tmp
+            out += pg[a, p]
+    return Rg, pg
+
+
+def _few(names, limit: int = 8) -> str:
+    names = list(names)
+    text = ", ".join(names[:limit])
+    return text + (f", … ({len(names)} in all)" if len(names) > limit else "")

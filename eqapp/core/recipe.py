@@ -1,0 +1,396 @@
+"""Edit recipes (version 1): one JSON object that replays an edit headless or in the window.
+
+A recipe names source clips (paths relative to the recipe file), a base clip, the decomposition,
+a list of operations applied in order to the base — "equalize", "texture", "blend" — and
+optional rectification. Validation names the key path of every problem
+(``operations[0].gains.LeftUpLeg.Z: unknown band 'Z'; bands are A, D4..D1``): unknown keys,
+joints and bands, weights outside [−0.5, 1.5], blend weights not summing to 1, non-monotone
+warps, missing files. Nothing is silently defaulted.
+
+In a "blend", a clip named like the base stands for the motion as edited so far.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+from .bands import MODES, TRANSFORMS, band_names, check_wavelet, default_levels, format_bands
+from .bvh import load_bvh
+from .motion import Motion
+from .signals import ROTATION_MODES
+
+VERSION = 1
+GAIN_LIMIT = 10.0
+WEIGHT_RANGE = (-0.5, 1.5)
+_TOP_KEYS = {"eqapp_recipe", "sources", "base", "decomposition", "operations", "rectify"}
+_DECOMPOSITION = {
+    "wavelet": "db4",
+    "transform": "swt",
+    "levels": None,
+    "rotations": "rotvec",
+    "mode": "antireflect",
+}
+_OPS = {
+    "equalize": ({"op"}, {"gains", "root_gains"}),
+    "texture": ({"op", "texture", "joints", "weights"}, {"warp"}),
+    "blend": ({"op", "clips", "weights"}, {"warp"}),
+}
+_RECTIFY_KEYS = {"enabled", "contacts", "mode"}
+
+
+class RecipeError(ValueError):
+    """A recipe that cannot run; the message starts with the key path of the problem."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"{key}: {message}" if key else message)
+
+
+def load_recipe(path: str | os.PathLike) -> dict:
+    """The recipe at ``path``, validated, with source paths made absolute."""
+    recipe, _ = _load(path, None)
+    return recipe
+
+
+def run_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> Motion:
+    """Run a recipe (a path, or a dict whose paths are relative to ``base_dir``, default the
+    current folder) and return the edited Motion."""
+    recipe, clips = _load(path_or_dict, base_dir)
+    return _run(recipe, clips)
+
+
+# -- loading and validation -----------------------------------------------------------------
+
+
+def _load(path_or_dict, base_dir) -> tuple[dict, dict[str, Motion]]:
+    if isinstance(path_or_dict, Mapping):
+        raw = copy.deepcopy(dict(path_or_dict))
+        base = Path(base_dir) if base_dir is not None else Path.cwd()
+    else:
+        path = Path(path_or_dict)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise RecipeError("", f"cannot read recipe {path}: {exc.strerror or exc}") from None
+        try:
+            raw = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise RecipeError(
+                "", f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}"
+            ) from None
+        base = Path(base_dir) if base_dir is not None else path.resolve().parent
+    return _validate(raw, base)
+
+
+def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
+    if not isinstance(raw, dict):
+        raise RecipeError("", "a recipe is a JSON object")
+    _keys(raw, "", _TOP_KEYS, {"eqapp_recipe", "sources", "base"})
+    if raw["eqapp_recipe"] != VERSION or isinstance(raw["eqapp_recipe"], bool):
+        raise RecipeError(
+            "eqapp_recipe",
+            f"unsupported version {raw['eqapp_recipe']!r}; this build reads version {VERSION}",
+        )
+    clips = _sources(raw["sources"], base_dir)
+    out = {
+        "eqapp_recipe": VERSION,
+        "sources": {n: {"path": str(c.source)} for n, c in clips.items()},
+    }
+    base = raw["base"]
+    if base not in clips:
+        raise RecipeError("base", f"unknown source {base!r}; sources are {', '.join(clips)}")
+    out["base"] = base
+    out["decomposition"] = _decomposition(raw.get("decomposition", {}))
+    levels = out["decomposition"]["levels"] or default_levels(clips[base].fps)
+    bands = band_names(levels)
+    ops = raw.get("operations", [])
+    if not isinstance(ops, list):
+        raise RecipeError("operations", "must be a list of operations")
+    out["operations"] = [
+        _operation(op, f"operations[{i}]", clips, base, bands) for i, op in enumerate(ops)
+    ]
+    out["rectify"] = _rectify(raw.get("rectify", {"enabled": False}))
+    return out, clips
+
+
+def _keys(obj, where: str, allowed: set[str], required: set[str]) -> None:
+    if not isinstance(obj, dict):
+        raise RecipeError(where, "must be a JSON object")
+    for key in obj:
+        if key not in allowed:
+            known = ", ".join(sorted(allowed))
+            raise RecipeError(_join(where, key), f"unknown key {key!r}; expected one of {known}")
+    for key in sorted(required - set(obj)):
+        raise RecipeError(_join(where, key), "missing")
+
+
+def _join(where: str, key) -> str:
+    if isinstance(key, int):
+        return f"{where}[{key}]"
+    return f"{where}.{key}" if where else str(key)
+
+
+def _sources(sources, base_dir: Path) -> dict[str, Motion]:
+    if not isinstance(sources, dict) or not sources:
+        raise RecipeError("sources", 'must map names to {"path": ...}')
+    clips = {}
+    for name, spec in sources.items():
+        where = f"sources.{name}"
+        _keys(spec, where, {"path"}, {"path"})
+        if not isinstance(spec["path"], str):
+            raise RecipeError(f"{where}.path", "must be a string")
+        path = (base_dir / spec["path"]).resolve()
+        if not path.is_file():
+            raise RecipeError(f"{where}.path", f"no such file: {path}")
+        try:
+            clips[name] = load_bvh(path)
+        except ValueError as exc:
+            raise RecipeError(f"{where}.path", str(exc)) from None
+    return clips
+
+
+def _decomposition(spec) -> dict:
+    _keys(spec, "decomposition", set(_DECOMPOSITION), set())
+    out = {**_DECOMPOSITION, **spec}
+    try:
+        check_wavelet(out["wavelet"])
+    except ValueError as exc:
+        raise RecipeError("decomposition.wavelet", str(exc)) from None
+    choices = {"transform": TRANSFORMS, "rotations": ROTATION_MODES, "mode": MODES}
+    for key, allowed in choices.items():
+        if out[key] not in allowed:
+            raise RecipeError(
+                f"decomposition.{key}", f"{out[key]!r} is not one of {', '.join(allowed)}"
+            )
+    levels = out["levels"]
+    if levels is not None and (
+        not isinstance(levels, int) or isinstance(levels, bool) or not 1 <= levels <= 12
+    ):
+        raise RecipeError(
+            "decomposition.levels", f"must be null or a whole number 1..12, got {levels!r}"
+        )
+    return out
+
+
+def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
+    if not isinstance(op, dict) or "op" not in op:
+        raise RecipeError(where, 'an operation is an object with an "op" key')
+    kind = op["op"]
+    if kind not in _OPS:
+        raise RecipeError(
+            f"{where}.op", f"unknown operation {kind!r}; expected one of {', '.join(_OPS)}"
+        )
+    required, optional = _OPS[kind]
+    _keys(op, where, required | optional, required)
+    skeleton = clips[base].skeleton
+    out: dict = {"op": kind}
+    if kind == "equalize":
+        out["gains"] = _gains(op.get("gains", {}), f"{where}.gains", skeleton.names, bands)
+        if op.get("root_gains") is not None:
+            out["root_gains"] = _band_values(op["root_gains"], f"{where}.root_gains", bands, _gain)
+        return out
+    if "warp" in op:
+        out["warp"] = _warp(op["warp"], f"{where}.warp", kind, len(op.get("clips", [0, 0])))
+    if kind == "texture":
+        out["texture"] = _source(op["texture"], f"{where}.texture", clips)
+        joints = op["joints"]
+        if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
+            raise RecipeError(f"{where}.joints", "must be a list of joint names")
+        texture_names = clips[out["texture"]].skeleton.names
+        for i, j in enumerate(joints):
+            if j not in skeleton.names:
+                raise RecipeError(f"{where}.joints[{i}]", f"unknown joint {j!r}")
+            if j not in texture_names:
+                raise RecipeError(f"{where}.joints[{i}]", f"the texture clip has no joint {j!r}")
+        out["joints"] = list(joints)
+        out["weights"] = _band_values(op["weights"], f"{where}.weights", bands, _weight)
+        out.setdefault("warp", "auto")
+        return out
+    names = op["clips"]
+    if not isinstance(names, list) or not names:
+        raise RecipeError(f"{where}.clips", "must be a non-empty list of source names")
+    out["clips"] = [_source(n, f"{where}.clips[{i}]", clips) for i, n in enumerate(names)]
+    out["weights"] = _blend_weights(op["weights"], f"{where}.weights", bands, len(names))
+    out.setdefault("warp", None)
+    return out
+
+
+def _source(name, where: str, clips) -> str:
+    if name not in clips:
+        raise RecipeError(where, f"unknown source {name!r}; sources are {', '.join(clips)}")
+    return name
+
+
+def _gains(gains, where: str, joints, bands) -> dict:
+    if not isinstance(gains, dict):
+        raise RecipeError(where, 'must map joint names (or "*") to {band: gain}')
+    out = {}
+    for joint, row in gains.items():
+        if joint != "*" and joint not in joints:
+            raise RecipeError(f"{where}.{joint}", f"unknown joint {joint!r}")
+        out[joint] = _band_values(row, f"{where}.{joint}", bands, _gain)
+    return out
+
+
+def _band_values(row, where: str, bands, check) -> dict:
+    if not isinstance(row, dict):
+        raise RecipeError(where, "must map band names to numbers")
+    out = {}
+    for band, value in row.items():
+        if band not in bands:
+            raise RecipeError(
+                f"{where}.{band}", f"unknown band {band!r}; bands are {format_bands(bands)}"
+            )
+        out[band] = check(value, f"{where}.{band}")
+    return out
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise RecipeError(where, f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _gain(value, where: str) -> float:
+    value = _number(value, where)
+    if abs(value) > GAIN_LIMIT:
+        raise RecipeError(where, f"gain {value:g} is outside [-{GAIN_LIMIT:g}, {GAIN_LIMIT:g}]")
+    return value
+
+
+def _weight(value, where: str) -> float:
+    value = _number(value, where)
+    lo, hi = WEIGHT_RANGE
+    if not lo <= value <= hi:
+        raise RecipeError(where, f"weight {value:g} is outside [{lo}, {hi}]")
+    return value
+
+
+def _blend_weights(weights, where: str, bands, n_clips: int) -> dict:
+    if not isinstance(weights, dict):
+        raise RecipeError(where, "must map band names to one weight per clip")
+    out = {}
+    for band, row in weights.items():
+        key = f"{where}.{band}"
+        if band not in bands:
+            raise RecipeError(key, f"unknown band {band!r}; bands are {format_bands(bands)}")
+        if not isinstance(row, list) or len(row) != n_clips:
+            raise RecipeError(key, f"must be a list of {n_clips} weights, one per clip")
+        values = [_weight(v, f"{key}[{i}]") for i, v in enumerate(row)]
+        if abs(sum(values) - 1.0) > 1e-6:
+            raise RecipeError(key, f"weights sum to {sum(values):g}, not 1")
+        out[band] = values
+    return out
+
+
+def _warp(warp, where: str, kind: str, n_clips: int):
+    if warp is None or warp == "auto":
+        return warp
+    if isinstance(warp, dict):
+        _keys(warp, where, {"pairs"}, {"pairs"})
+        return _pairs(warp["pairs"], f"{where}.pairs")
+    if isinstance(warp, list):
+        return _pairs(warp, where)
+    raise RecipeError(where, 'must be "auto", {"pairs": [[t_ref, t_other], ...]} or absent')
+
+
+def _pairs(pairs, where: str) -> list[list[float]]:
+    if not isinstance(pairs, list) or not pairs:
+        raise RecipeError(where, "must be a non-empty list of [t_ref, t_other] frame pairs")
+    out = []
+    for i, p in enumerate(pairs):
+        if not isinstance(p, list) or len(p) != 2:
+            raise RecipeError(f"{where}[{i}]", f"must be a [t_ref, t_other] pair, got {p!r}")
+        a, b = (_number(v, f"{where}[{i}]") for v in p)
+        if a < 0 or b < 0:
+            raise RecipeError(f"{where}[{i}]", "frame times cannot be negative")
+        if out and not (a > out[-1][0] and b > out[-1][1]):
+            raise RecipeError(
+                f"{where}[{i}]",
+                f"warp is not monotone: {p!r} does not come after {out[-1]!r} in both times",
+            )
+        out.append([a, b])
+    return out
+
+
+def _rectify(spec) -> dict:
+    _keys(spec, "rectify", _RECTIFY_KEYS, {"enabled"})
+    if not isinstance(spec["enabled"], bool):
+        raise RecipeError("rectify.enabled", "must be true or false")
+    out = {
+        "enabled": spec["enabled"],
+        "contacts": spec.get("contacts", "auto"),
+        "mode": spec.get("mode", "fast"),
+    }
+    if out["mode"] not in ("fast", "optimize"):
+        raise RecipeError("rectify.mode", f"{out['mode']!r} is not one of fast, optimize")
+    contacts = out["contacts"]
+    if contacts != "auto":
+        if not isinstance(contacts, list):
+            raise RecipeError(
+                "rectify.contacts", 'must be "auto" or a list of {"foot", "start", "end"} intervals'
+            )
+        for i, c in enumerate(contacts):
+            where = f"rectify.contacts[{i}]"
+            _keys(c, where, {"foot", "start", "end"}, {"foot", "start", "end"})
+            if c["foot"] not in ("left", "right"):
+                raise RecipeError(f"{where}.foot", f"{c['foot']!r} is not left or right")
+            for key in ("start", "end"):
+                v = c[key]
+                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                    raise RecipeError(f"{where}.{key}", f"must be a frame number ≥ 0, got {v!r}")
+            if c["end"] < c["start"]:
+                raise RecipeError(
+                    f"{where}.end", f"ends ({c['end']}) before it starts ({c['start']})"
+                )
+    return out
+
+
+# -- running --------------------------------------------------------------------------------
+
+
+def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
+    from .blend import blend
+    from .equalizer import Equalizer
+    from .texture import texture
+
+    deco = recipe["decomposition"]
+    base = clips[recipe["base"]]
+    current = base
+    for i, op in enumerate(recipe["operations"]):
+        where = f"operations[{i}]"
+        try:
+            if op["op"] == "equalize":
+                eq = Equalizer(current, **deco)
+                current = eq.apply(op["gains"], op.get("root_gains"))
+            elif op["op"] == "texture":
+                current = texture(
+                    current,
+                    clips[op["texture"]],
+                    op["joints"],
+                    op["weights"],
+                    warp=op["warp"],
+                    **deco,
+                )
+            else:
+                seq = [current if n == recipe["base"] else clips[n] for n in op["clips"]]
+                current = blend(seq, op["weights"], warp=op["warp"], **deco)
+        except (KeyError, ValueError) as exc:
+            if isinstance(exc, RecipeError):
+                raise
+            text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+            raise RecipeError(where, str(text)) from None
+    rect = recipe["rectify"]
+    if rect["enabled"]:
+        try:
+            from .rectify import rectify
+        except ImportError:
+            raise RecipeError("rectify", "rectification is not available in this build") from None
+        contacts = None if rect["contacts"] == "auto" else rect["contacts"]
+        current = rectify(current, reference=base, contacts=contacts, mode=rect["mode"])
+    return current

@@ -1,0 +1,66 @@
+import numpy as np
+import pytest
+
+from eqapp.core.bands import band_hz, band_names, decompose, default_levels
+
+WAVELETS = ["haar", "db4", "sym5"]
+LENGTHS = [1, 2, 3, 7, 17, 100, 343]
+
+
+@pytest.mark.parametrize("transform", ["swt", "dwt"])
+@pytest.mark.parametrize("wavelet", WAVELETS)
+@pytest.mark.parametrize("n", LENGTHS)
+def test_bands_sum_to_the_signal(transform, wavelet, n):
+    x = np.random.default_rng(n).normal(size=(n, 5)).cumsum(axis=0)
+    bands = decompose(x, wavelet, transform, levels=4)
+    assert bands.shape == (5, n, 5)
+    np.testing.assert_allclose(bands.sum(axis=0), x, atol=1e-10)
+
+
+@pytest.mark.parametrize("mode", ["antireflect", "symmetric", "reflect", "periodic", "zero"])
+def test_every_boundary_mode_reconstructs(mode):
+    x = np.linspace(0, 3, 50)[:, None] ** 2
+    np.testing.assert_allclose(decompose(x, "db4", "swt", 3, mode).sum(0), x, atol=1e-10)
+
+
+def test_default_levels_put_the_top_of_a_near_4_hz():
+    assert default_levels(120) == 4
+    assert default_levels(125) == 4
+    assert default_levels(60) == 3
+    assert default_levels(30) == 2
+    for fps in (24, 30, 60, 100, 120, 240):
+        top = band_hz(fps, default_levels(fps))["A"][1]
+        assert 2.5 < top < 6.5
+
+
+def test_band_names_and_hz():
+    assert band_names(4) == ["A", "D4", "D3", "D2", "D1"]
+    hz = band_hz(120, 4)
+    assert hz == {
+        "A": (0.0, 3.75),
+        "D4": (3.75, 7.5),
+        "D3": (7.5, 15.0),
+        "D2": (15.0, 30.0),
+        "D1": (30.0, 60.0),
+    }
+
+
+def test_a_linear_ramp_does_not_ring_at_the_ends():
+    # Boosting the details of a trend must not add anything (antireflect continues the slope).
+    x = np.linspace(-5, 20, 101)[:, None]
+    bands = decompose(x, "db4", "swt", 4)
+    assert np.abs(bands[1:]).max() < 1e-9
+
+
+def test_swt_is_shift_invariant_away_from_the_ends():
+    x = np.random.default_rng(0).normal(size=(400, 1))
+    a = decompose(x, "db4", "swt", 3)
+    b = decompose(x[7:], "db4", "swt", 3)
+    np.testing.assert_allclose(a[:, 7 + 150 : 7 + 250], b[:, 150:250], atol=1e-10)
+
+
+def test_bad_options_say_what_to_use():
+    with pytest.raises(ValueError, match="unknown wavelet 'db99'"):
+        decompose(np.zeros((8, 1)), "db99")
+    with pytest.raises(ValueError, match="'swt' or 'dwt'"):
+        decompose(np.zeros((8, 1)), transform="fft")

@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+
+from eqapp.core.blend import blend
+from eqapp.core.warp import resample
+
+from ._clips import load_clip
+
+ALL = ("A", "D4", "D3", "D2", "D1")
+
+
+@pytest.fixture(scope="module")
+def clips(clip_dir):
+    return load_clip(clip_dir, "cmu_02_01_walk"), load_clip(clip_dir, "cmu_unidentified_jog")
+
+
+def test_weights_one_zero_give_the_first_clip(clips):
+    walk, jog = clips
+    out = blend([walk, jog], {b: [1.0, 0.0] for b in ALL})
+    np.testing.assert_allclose(out.channels, walk.channels, atol=1e-6)
+
+
+def test_a_blend_lies_between_the_clips(clips):
+    walk, jog = clips
+    out = blend([walk, jog], {b: [0.5, 0.5] for b in ALL}, warp="auto")
+    assert out.n_frames == walk.n_frames
+    col = walk.skeleton.rotation_columns[walk.skeleton.index("LeftLeg")][2]
+    ptp = np.ptp(out.channels[:, col])
+    assert min(np.ptp(walk.channels[:, col]), np.ptp(jog.channels[:, col])) * 0.8 < ptp
+
+
+def test_clips_of_different_rates_and_lengths(clips):
+    walk, _ = clips
+    slow = resample(walk, 60)  # 60 fps, half the frames
+    out = blend([walk, slow], {b: [0.5, 0.5] for b in ALL})
+    assert out.n_frames == walk.n_frames and out.fps == pytest.approx(walk.fps)
+    # the same motion at two rates blends to (nearly) itself
+    err = np.linalg.norm(out.global_positions() - walk.global_positions(), axis=-1)
+    assert np.median(err) < 0.05 and err.max() < 1.0  # CMU units (~5.6 cm)
+
+
+def test_bad_weights(clips):
+    walk, jog = clips
+    with pytest.raises(ValueError, match=r"sum to 0\.9"):
+        blend([walk, jog], {"A": [0.5, 0.4]})
+    with pytest.raises(ValueError, match="outside"):
+        blend([walk, jog], {"A": [2.0, -1.0]})
+    with pytest.raises(ValueError, match="2 clips"):
+        blend([walk, jog], {"A": [1.0]})

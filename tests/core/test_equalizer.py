@@ -1,0 +1,175 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from eqapp.core.bands import decompose
+from eqapp.core.bvh import load_bvh, parse_bvh, save_bvh
+from eqapp.core.equalizer import Equalizer
+
+from ._clips import frames, load_clip
+
+LEGS = ["LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg"]
+
+
+@pytest.fixture(scope="module")
+def walk(clip_dir):
+    return load_clip(clip_dir, "cmu_02_01_walk")
+
+
+def _round_trip(motion, tmp_path):
+    path = tmp_path / "out.bvh"
+    save_bvh(motion, path)
+    return load_bvh(path)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 17, 100, 343])
+@pytest.mark.parametrize("wavelet", ["haar", "db4", "sym5"])
+@pytest.mark.parametrize("rotations", ["rotvec", "euler"])
+@pytest.mark.parametrize("transform", ["swt", "dwt"])
+def test_all_gains_one_gives_the_input_back(walk, tmp_path, transform, rotations, wavelet, n):
+    clip = frames(walk, n)
+    eq = Equalizer(clip, wavelet=wavelet, transform=transform, rotations=rotations)
+    # 1 + 1e-13 is not 1: the whole path runs (sum of bands, inverse map, Euler channels, FK)
+    G = np.full((len(eq.joint_names), len(eq.bands)), 1.0 + 1e-13)
+    out = _round_trip(eq.apply_matrix(G, np.full(len(eq.bands), 1.0 + 1e-13)), tmp_path)
+    np.testing.assert_allclose(out.channels, clip.channels, atol=1e-6)
+    again = _round_trip(eq.apply({}), tmp_path)
+    np.testing.assert_allclose(again.channels, clip.channels, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["cmu_131_03_mj_start_hop_stop", "perception_neuron_milad_idle", "optitrack_arena_louise_long"],
+)
+def test_all_gains_one_on_other_skeletons(clip_dir, tmp_path, name):
+    clip = load_bvh(clip_dir / f"{name}.bvh")  # wraps, |middle angle| > 90°, 6-channel joints
+    eq = Equalizer(clip)
+    G = np.full((len(eq.joint_names), len(eq.bands)), 1.0 + 1e-13)
+    out = _round_trip(eq.apply_matrix(G), tmp_path)
+    np.testing.assert_allclose(out.channels, clip.channels, atol=1e-6)
+
+
+def test_the_api_shape(walk):
+    eq = Equalizer(walk)
+    assert eq.levels == 4
+    assert eq.bands == ["A", "D4", "D3", "D2", "D1"]
+    assert eq.band_hz["A"] == pytest.approx((0.0, 3.75), abs=1e-3)
+    assert eq.band_hz["D1"] == pytest.approx((30.0, 60.0), abs=1e-3)
+    assert eq.joint_names[0] == "Hips" and len(eq.joint_names) == 31
+    assert eq.channel_names("Hips")[3:] == ["Xposition", "Yposition", "Zposition"]
+    assert eq.channel_names("LeftLeg") == ["rotvec.x", "rotvec.y", "rotvec.z"]
+    parts = eq.components("LeftLeg")
+    assert list(parts) == eq.bands
+    np.testing.assert_allclose(sum(parts.values()), eq.signal("LeftLeg"), atol=1e-10)
+    assert eq.signal("Hips").shape == (walk.n_frames, 6)
+    assert eq.band_arrays.shape == (5, walk.n_frames, 96)
+
+
+def _swing(motion, joint):
+    col = motion.skeleton.rotation_columns[motion.skeleton.index(joint)][2]  # Xrotation (ZYX)
+    assert motion.skeleton.channels[motion.skeleton.index(joint)][-1] == "Xrotation"
+    x = motion.channels[:, col]
+    return np.ptp(x), x.mean()
+
+
+@pytest.mark.parametrize("rotations", ["rotvec", "euler"])
+def test_large_steps(walk, rotations):
+    eq = Equalizer(walk, rotations=rotations)
+    out = eq.apply({j: {"A": 1.5} for j in LEGS})
+    for joint in LEGS:
+        (p0, m0), (p1, m1) = _swing(walk, joint), _swing(out, joint)
+        assert 1.35 < p1 / p0 < 1.65, (joint, p1 / p0)
+        assert abs(m1 - m0) < 1.0, (joint, m1 - m0)
+
+
+def _fine(bands):
+    return (bands[3:] ** 2).sum()  # D2 + D1
+
+
+def test_jittering_knees(walk):
+    eq = Equalizer(walk)
+    out = eq.apply({j: {"D1": 3.0, "D2": 3.0} for j in ("LeftLeg", "RightLeg")})
+    for joint in ("LeftLeg", "RightLeg"):
+        col = walk.skeleton.rotation_columns[walk.skeleton.index(joint)]
+        before = decompose(walk.channels[:, col], levels=4)
+        after = decompose(out.channels[:, col], levels=4)
+        assert _fine(after) > 4 * _fine(before)
+        assert np.abs(after[0] - before[0]).max() < 0.5  # degrees: A as it was
+
+
+def test_all_gains_zero_gives_the_mean_pose(walk):
+    eq = Equalizer(walk)
+    out = eq.apply({"*": {b: 0.0 for b in eq.bands}})
+    q = out.local_quaternions()
+    q = q * np.sign(q[..., 3:4] + 1e-12)
+    assert np.abs(q - q[0]).max() < 1e-9  # every joint holds one rotation
+    mean = Rotation.from_quat(walk.local_quaternions()[:, walk.skeleton.index("LeftLeg")]).mean()
+    got = Rotation.from_quat(q[0, walk.skeleton.index("LeftLeg")])
+    assert (got * mean.inv()).magnitude() < 1e-3
+    height = out.channels[:, 1]
+    assert np.ptp(height) < 1e-9
+    np.testing.assert_allclose(height[0], walk.channels[:, 1].mean())
+
+
+def test_an_edit_crossing_180_degrees_in_euler_mode_has_no_jump():
+    n = 240
+    t = np.arange(n)
+    sweep = 170 + 20 * t / (n - 1) + 2 * np.sin(t / 3.0)  # 170 → 190 with a wiggle
+    wrapped = (sweep + 180) % 360 - 180  # written as … 179, -179 … -170
+    rows = "\n".join(f"0 10 0 0 0 0 10 {y:.6f} 5" for y in wrapped)
+    text = (
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition "
+        "Zrotation Yrotation Xrotation\nJOINT Spin\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation "
+        "Yrotation Xrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\n"
+        f"MOTION\nFrames: {n}\nFrame Time: 0.0083333\n{rows}\n"
+    )
+    clip = parse_bvh(text)
+    eq = Equalizer(clip, rotations="euler")
+    out = eq.apply({"Spin": {"A": 1.3, "D2": 2.0, "D1": 2.0}})
+    y = out.channels[:, 7]
+    step = np.abs(np.diff(np.unwrap(y, period=360)))
+    assert step.max() < 5.0  # the unwrapped channel is smooth
+    R = Rotation.from_quat(out.local_quaternions()[:, 1])
+    assert (R[1:] * R[:-1].inv()).magnitude().max() < np.deg2rad(5)
+    unwrapped = np.unwrap(y, period=360)
+    assert unwrapped.max() > 185  # the edit really went through 180°
+
+
+def test_incremental_edits_match_a_fresh_equalizer(walk):
+    eq = Equalizer(walk)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        gains = {
+            str(j): {"A": float(rng.uniform(0, 2)), "D1": float(rng.uniform(0, 2))}
+            for j in rng.choice(eq.joint_names, 4, replace=False)
+        }
+        root = {"A": float(rng.uniform(0, 2))}
+        out = eq.apply(gains, root)
+        fresh = Equalizer(walk).apply(gains, root)
+        np.testing.assert_allclose(out.channels, fresh.channels, atol=1e-9)
+        np.testing.assert_allclose(out.global_positions(), fresh.global_positions(), atol=1e-9)
+        from eqapp.core.motion import Motion
+
+        plain = Motion(walk.skeleton, walk.frame_time, out.channels)
+        np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)
+
+
+def test_gain_matrix(walk):
+    eq = Equalizer(walk)
+    G = eq.gain_matrix({"*": {"D1": 0.0}, "LeftLeg": {"A": 1.5, "D1": 2.0}})
+    assert G.shape == (31, 5)
+    assert G[0, 4] == 0.0 and G[eq.joint_names.index("LeftLeg"), 4] == 2.0
+    assert G[eq.joint_names.index("LeftLeg"), 0] == 1.5 and G[0, 0] == 1.0
+    with pytest.raises(KeyError, match="unknown joint 'Nope'"):
+        eq.gain_matrix({"Nope": {"A": 1}})
+    with pytest.raises(KeyError, match=r"unknown band 'Z'; bands are A, D4..D1"):
+        eq.gain_matrix({"LeftLeg": {"Z": 1}})
+    with pytest.raises(ValueError, match=r"\(31, 5\)"):
+        eq.apply_matrix(np.ones((3, 5)))
+
+
+def test_root_gains_move_the_travel_not_the_rotation(walk):
+    eq = Equalizer(walk)
+    out = eq.apply({}, root_gains={"A": 0.0, "D4": 0.0, "D3": 0.0, "D2": 0.0, "D1": 0.0})
+    assert np.ptp(out.channels[:, 1]) < 1e-9  # height flat
+    np.testing.assert_allclose(out.channels[:, 3:], walk.channels[:, 3:], atol=1e-9)

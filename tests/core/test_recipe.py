@@ -1,0 +1,189 @@
+import copy
+import json
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eqapp.core.recipe import RecipeError, load_recipe, run_recipe
+
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLE = REPO / "resources" / "recipes" / "longer_steps.json"
+
+
+def _recipe(clip_dir):
+    return {
+        "eqapp_recipe": 1,
+        "sources": {
+            "walk": {"path": "cmu_02_01_walk.bvh"},
+            "jog": {"path": "cmu_unidentified_jog.bvh"},
+        },
+        "base": "walk",
+        "decomposition": {
+            "wavelet": "db4",
+            "transform": "swt",
+            "levels": None,
+            "rotations": "rotvec",
+        },
+        "operations": [
+            {
+                "op": "equalize",
+                "gains": {"LeftUpLeg": {"A": 1.5}, "*": {"D1": 1.0}},
+                "root_gains": {"A": 1.0},
+            },
+            {
+                "op": "texture",
+                "texture": "jog",
+                "joints": ["Hips"],
+                "weights": {"D1": 1, "D2": 0.5},
+                "warp": "auto",
+            },
+            {
+                "op": "blend",
+                "clips": ["walk", "jog"],
+                "weights": {"A": [0.5, 0.5], "D1": [0.0, 1.0]},
+                "warp": {"pairs": [[0, 0], [200, 160]]},
+            },
+        ],
+        "rectify": {"enabled": False, "contacts": "auto"},
+    }
+
+
+def test_the_example_recipe_runs_and_lengthens_the_steps():
+    recipe = load_recipe(EXAMPLE)
+    assert Path(recipe["sources"]["walk"]["path"]).is_absolute()
+    out = run_recipe(EXAMPLE)
+    from eqapp.core.bvh import load_bvh
+
+    walk = load_bvh(REPO / "resources" / "clips" / "sample_walk.bvh")
+    col = walk.skeleton.rotation_columns[walk.skeleton.index("LeftLeg")][2]
+    ratio = np.ptp(out.channels[1:, col]) / np.ptp(walk.channels[1:, col])
+    assert 1.2 < ratio < 1.7
+
+
+def test_a_full_recipe_runs_from_a_dict(clip_dir):
+    out = run_recipe(_recipe(clip_dir), base_dir=clip_dir)
+    assert out.n_frames == 344 and out.skeleton.n_joints == 31
+
+
+def _set(d, path, value):
+    *head, last = path
+    for key in head:
+        d = d[key]
+    if value is _DELETE:
+        del d[last]
+    else:
+        d[last] = value
+
+
+_DELETE = object()
+
+CASES = [
+    (
+        ("operations", 0, "gains", "LeftUpLeg", "Z"),
+        1.0,
+        "operations[0].gains.LeftUpLeg.Z: unknown band 'Z'; bands are A, D4..D1",
+    ),
+    (
+        ("operations", 0, "gains", "Tail"),
+        {"A": 1},
+        "operations[0].gains.Tail: unknown joint 'Tail'",
+    ),
+    (("operations", 0, "colour"), "red", "operations[0].colour: unknown key 'colour'"),
+    (("extra",), 1, "extra: unknown key 'extra'"),
+    (("operations", 1, "weights", "D1"), 1.7, "operations[1].weights.D1: weight 1.7 is outside"),
+    (("operations", 2, "weights", "A"), [0.7, 0.7], "operations[2].weights.A: weights sum to 1.4"),
+    (
+        ("operations", 2, "warp", "pairs"),
+        [[0, 0], [100, 80], [90, 120]],
+        "operations[2].warp.pairs[2]: warp is not monotone",
+    ),
+    (("sources", "jog", "path"), "missing.bvh", "sources.jog.path: no such file: "),
+    (("operations", 1, "texture"), "run", "operations[1].texture: unknown source 'run'"),
+    (("operations", 2, "clips", 1), "run", "operations[2].clips[1]: unknown source 'run'"),
+    (("operations", 1, "joints", 0), "Tail", "operations[1].joints[0]: unknown joint 'Tail'"),
+    (("operations", 0, "op"), "sharpen", "operations[0].op: unknown operation 'sharpen'"),
+    (("decomposition", "wavelet"), "db99", "decomposition.wavelet: unknown wavelet 'db99'"),
+    (("decomposition", "transform"), "fft", "decomposition.transform: 'fft' is not one of"),
+    (("decomposition", "levels"), 0, "decomposition.levels: must be null or a whole number"),
+    (("eqapp_recipe",), 2, "eqapp_recipe: unsupported version 2"),
+    (("base",), "run", "base: unknown source 'run'"),
+    (
+        ("operations", 0, "gains", "LeftUpLeg", "A"),
+        "big",
+        "operations[0].gains.LeftUpLeg.A: must be a finite number",
+    ),
+    (("rectify", "mode"), "slow", "rectify.mode: 'slow' is not one of fast, optimize"),
+    (
+        ("rectify", "contacts"),
+        [{"foot": "middle", "start": 1, "end": 5}],
+        "rectify.contacts[0].foot: 'middle' is not left or right",
+    ),
+    (
+        ("rectify", "contacts"),
+        [{"foot": "left", "start": 9, "end": 5}],
+        "rectify.contacts[0].end: ends (5) before it starts (9)",
+    ),
+    (("rectify", "enabled"), "yes", "rectify.enabled: must be true or false"),
+    (("sources",), _DELETE, "sources: missing"),
+]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"), CASES, ids=[c[2].split(":")[0] for c in CASES]
+)
+def test_validation_errors_name_their_key(clip_dir, path, value, message):
+    recipe = _recipe(clip_dir)
+    _set(recipe, path, value)
+    with pytest.raises(RecipeError) as err:
+        run_recipe(recipe, base_dir=clip_dir)
+    assert str(err.value).startswith(message), str(err.value)
+
+
+def test_bad_json_names_the_line(tmp_path):
+    path = tmp_path / "r.json"
+    path.write_text('{"eqapp_recipe": 1,\n "sources": }')
+    with pytest.raises(RecipeError, match=r"r.json:2:13: not valid JSON"):
+        load_recipe(path)
+
+
+def _with_rectify(clip_dir, **rect):
+    recipe = _recipe(clip_dir)
+    recipe["operations"] = recipe["operations"][:1]
+    recipe["rectify"] = {"enabled": True, **rect}
+    return recipe
+
+
+def test_rectify_not_in_this_build(clip_dir, monkeypatch):
+    monkeypatch.setitem(sys.modules, "eqapp.core.rectify", None)
+    with pytest.raises(RecipeError, match="rectify: rectification is not available in this build"):
+        run_recipe(_with_rectify(clip_dir), base_dir=clip_dir)
+
+
+def test_rectify_is_called_with_the_base_as_reference(clip_dir, monkeypatch):
+    calls = []
+    fake = types.ModuleType("eqapp.core.rectify")
+
+    def rectify(edited, reference=None, contacts=None, mode="fast"):
+        calls.append((edited, reference, contacts, mode))
+        return edited
+
+    fake.rectify = rectify
+    monkeypatch.setitem(sys.modules, "eqapp.core.rectify", fake)
+    contacts = [{"foot": "left", "start": 10, "end": 40}]
+    run_recipe(_with_rectify(clip_dir, contacts=contacts, mode="optimize"), base_dir=clip_dir)
+    _edited, reference, got, mode = calls[0]
+    assert reference.n_frames == 344 and reference.source.endswith("cmu_02_01_walk.bvh")
+    assert got == contacts and mode == "optimize"
+    run_recipe(_with_rectify(clip_dir), base_dir=clip_dir)
+    assert calls[1][2] is None and calls[1][3] == "fast"
+
+
+def test_recipe_is_not_modified(clip_dir):
+    recipe = _recipe(clip_dir)
+    before = copy.deepcopy(recipe)
+    run_recipe(recipe, base_dir=clip_dir)
+    assert recipe == before
+    assert json.dumps(recipe)

@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+
+from eqapp.core.bands import decompose
+from eqapp.core.texture import texture
+
+from ._clips import load_clip
+
+
+@pytest.fixture(scope="module")
+def clips(clip_dir):
+    return load_clip(clip_dir, "cmu_02_01_walk"), load_clip(clip_dir, "cmu_unidentified_jog")
+
+
+def test_all_weights_zero_gives_the_dominating_clip(clips):
+    walk, jog = clips
+    out = texture(walk, jog, ["Hips", "LeftUpLeg"], {"D1": 0, "D2": 0, "D3": 0, "D4": 0})
+    np.testing.assert_allclose(out.channels, walk.channels, atol=1e-6)
+
+
+def test_texture_brings_the_details_and_keeps_the_approximation(clips):
+    walk, jog = clips
+    joint = "LeftUpLeg"
+    out = texture(walk, jog, [joint], {"D1": 1, "D2": 1, "D3": 1, "D4": 1}, warp=None)
+    col = walk.skeleton.rotation_columns[walk.skeleton.index(joint)]
+    a_walk = decompose(walk.channels[:, col], levels=4)[0]
+    a_out = decompose(out.channels[:, col], levels=4)[0]
+    # the walk's overall motion stays (exactly in rotation-vector space; Euler angles bend it)
+    assert np.abs(a_out - a_walk).max() < 3.0
+    assert not np.allclose(out.channels[:, col], walk.channels[:, col], atol=0.5)
+    other = walk.skeleton.rotation_columns[walk.skeleton.index("RightUpLeg")]
+    np.testing.assert_allclose(out.channels[:, other], walk.channels[:, other], atol=1e-6)
+
+
+def test_texture_from_itself_is_the_clip(clips):
+    walk, _ = clips
+    out = texture(walk, walk, ["LeftLeg"], {"D1": 1.0, "D2": 0.5}, warp=None)
+    np.testing.assert_allclose(out.channels, walk.channels, atol=1e-6)
+
+
+def test_texture_with_auto_warp_runs(clips):
+    walk, jog = clips
+    out = texture(walk, jog, ["Hips"], {"D1": 1, "D2": 1}, warp="auto")
+    assert out.n_frames == walk.n_frames
+
+
+def test_bad_arguments(clips):
+    walk, jog = clips
+    with pytest.raises(ValueError, match=r"outside \[-0.5, 1.5\]"):
+        texture(walk, jog, ["Hips"], {"D1": 2.0})
+    with pytest.raises(KeyError, match="unknown band 'D9'"):
+        texture(walk, jog, ["Hips"], {"D9": 1.0})
+    with pytest.raises(KeyError):
+        texture(walk, jog, ["Nope"], {"D1": 1.0})

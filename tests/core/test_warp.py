@@ -1,0 +1,68 @@
+import numpy as np
+import pytest
+
+from eqapp.core.warp import check_pairs, resample, suggest_warp, time_warp, warp_function
+
+from ._clips import load_clip
+
+
+@pytest.fixture(scope="module")
+def walk(clip_dir):
+    return load_clip(clip_dir, "cmu_02_01_walk")
+
+
+def test_identity_warp_gives_the_input(walk):
+    n = walk.n_frames
+    out = time_warp(walk, [(0, 0), (n - 1, n - 1)])
+    np.testing.assert_allclose(out.channels, walk.channels, atol=1e-9)
+
+
+def test_warp_samples_the_other_clip_at_h(walk):
+    out = time_warp(walk, [(0, 10), (100, 60)])  # h(t) = 10 + t/2: half speed
+    assert out.n_frames == 101
+    np.testing.assert_allclose(out.global_positions()[40], walk.global_positions()[30], atol=1e-6)
+    mid = 0.5 * (walk.global_positions()[30] + walk.global_positions()[31])
+    np.testing.assert_allclose(out.global_positions()[41], mid, atol=0.05)
+
+
+def test_compression_is_low_passed(walk):
+    # h' = 3 drops two samples in three: the jitter a naive pick would alias is filtered out.
+    jittery = walk.with_channels(
+        walk.channels
+        + np.where(np.arange(walk.n_frames) % 2, 1.0, -1.0)[:, None]
+        * np.r_[np.zeros(6), np.ones(90)]
+    )
+    out = time_warp(jittery, [(0, 0), (100, 300)])
+    naive = jittery.channels[::3][:101]
+    col = 8 * 3  # a rotation column
+    assert (
+        np.abs(np.diff(out.channels[:, col], 2)).mean()
+        < 0.5 * np.abs(np.diff(naive[:, col], 2)).mean()
+    )
+
+
+def test_suggest_warp_recovers_a_known_map(walk):
+    n = walk.n_frames
+    known = [(0, 0), (100, 130), (250, 260), (330, n - 1)]
+    other = time_warp(walk, known)  # other(u) = walk(h(u))
+    pairs = suggest_warp(walk, other)
+    assert 2 <= len(pairs) <= 32
+    expected = warp_function([(b, a) for a, b in known], n)  # h⁻¹
+    got = warp_function(pairs, n)
+    assert np.abs(got - expected).max() <= 2.0
+
+
+def test_resample_and_a_warp_across_rates(walk):
+    slow = resample(walk, 60)
+    assert slow.fps == pytest.approx(60)
+    assert abs(slow.n_frames - ((walk.n_frames - 1) // 2 + 1)) <= 1  # frame time .0083333
+    np.testing.assert_allclose(slow.global_positions()[50], walk.global_positions()[100], atol=0.3)
+    pairs = suggest_warp(walk, slow)
+    assert pairs[-1][1] == pytest.approx(slow.n_frames - 1, abs=1)
+
+
+def test_bad_pairs():
+    with pytest.raises(ValueError, match="increase in both"):
+        check_pairs([(0, 0), (10, 5), (20, 4)])
+    with pytest.raises(ValueError, match="pairs"):
+        check_pairs([1, 2, 3])

@@ -1,0 +1,73 @@
+"""Window tests: a real window on Xvfb (pytest-xvfb starts it), OpenGL through Mesa."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
+os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
+
+SHOTS = Path(os.environ.get("EQAPP_SCREENSHOTS", "/tmp/eqapp_screenshots"))
+
+
+@pytest.fixture
+def settings(tmp_path):
+    from PySide6.QtCore import QSettings
+
+    return QSettings(str(tmp_path / "settings.ini"), QSettings.Format.IniFormat)
+
+
+@pytest.fixture
+def window(qtbot, settings):
+    from PySide6.QtWidgets import QMessageBox
+
+    from eqapp.app import build_window
+
+    win = build_window(play=False, settings=settings)
+    # No modal dialog may ever wait for a click that CI cannot give.
+    win.ask_save = lambda doing: QMessageBox.StandardButton.Discard
+    win.confirm = lambda *args: False
+    win.resize(1280, 860)
+    qtbot.addWidget(win)
+    win.show()
+    qtbot.waitExposed(win)
+    wait_output(qtbot, win)
+    yield win
+    win.session.mark_saved()  # let the window close without asking
+    win.timeline.set_playing(False)
+    win.session.runner.shutdown()
+
+
+def wait_output(qtbot, win, previous=None, timeout=20000):
+    """Until the worker has delivered an output different from ``previous``."""
+    qtbot.waitUntil(
+        lambda: win.session.output is not None and win.session.output is not previous,
+        timeout=timeout,
+    )
+    qtbot.waitUntil(lambda: not win.session.busy, timeout=timeout)
+    return win.session.output
+
+
+def grab(widget) -> np.ndarray:
+    """The widget's pixels as (H, W, 3) uint8; GL widgets through their framebuffer."""
+    from PySide6.QtGui import QImage
+
+    if hasattr(widget, "grabFramebuffer"):
+        image = widget.grabFramebuffer()
+    else:
+        image = widget.grab().toImage()
+    image = image.convertToFormat(QImage.Format.Format_RGB888)
+    w, h = image.width(), image.height()
+    data = np.frombuffer(image.constBits(), dtype=np.uint8, count=image.bytesPerLine() * h)
+    return data.reshape(h, image.bytesPerLine())[:, : w * 3].reshape(h, w, 3).copy()
+
+
+def save_shot(widget, name: str) -> Path:
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    path = SHOTS / f"{name}.png"
+    widget.grab().save(str(path))
+    return path
