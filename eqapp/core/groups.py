@@ -14,7 +14,19 @@ import numpy as np
 
 from .skeleton import Skeleton
 
-GROUP_NAMES = ("all", "spine", "left leg", "right leg", "left arm", "right arm", "legs", "arms")
+GROUP_NAMES = (
+    "all",
+    "spine",
+    "left leg",
+    "right leg",
+    "left arm",
+    "right arm",
+    "legs",
+    "arms",
+    "thighs",
+    "knees",
+    "ankles",
+)
 
 _LEG_WORDS = re.compile(r"leg|hip|thigh|knee|shin|calf|foot|ankle|toe|heel", re.IGNORECASE)
 _ARM_WORDS = re.compile(
@@ -111,7 +123,25 @@ def joint_groups(skeleton: Skeleton) -> dict[str, list[str]]:
     ]
     groups["legs"] = groups["left leg"] + groups["right leg"]
     groups["arms"] = groups["left arm"] + groups["right arm"]
+    groups.update(_leg_roles(skeleton))
     return {key: groups[key] for key in GROUP_NAMES}
+
+
+def _leg_roles(skeleton: Skeleton) -> dict[str, list[str]]:
+    """ "thighs", "knees" and "ankles": the joints the paper's step edits boost, found as
+    the feet are (by name, then by structure); empty when the skeleton has no legs."""
+    from .feet import FeetError, find_feet
+
+    try:
+        feet = find_feet(skeleton)
+    except FeetError:
+        return {"thighs": [], "knees": [], "ankles": []}
+    names = skeleton.names
+    return {
+        "thighs": [names[f.hip] for f in feet],
+        "knees": [names[f.knee] for f in feet],
+        "ankles": [names[f.ankle] for f in feet],
+    }
 
 
 def _sided(name: str) -> bool:
