@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .motion import Motion
 from .units import guess_units, unit_warnings
 
@@ -32,8 +34,26 @@ def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = Non
         "unit_guessed": units.guessed,
         "up_axis": units.up_axis,
         "height_cm": units.height * units.scale_to_cm,
-        "warnings": list(motion.warnings) + unit_warnings(motion, units),
+        "warnings": list(motion.warnings) + unit_warnings(motion, units) + pose_warnings(motion),
     }
+
+
+def pose_warnings(motion: Motion) -> list[str]:
+    """Converter artefacts an animator should know about before editing."""
+    if motion.n_frames < 3:
+        return []
+    columns = np.concatenate(motion.skeleton.rotation_columns)
+    if columns.size == 0:
+        return []
+    first, second = motion.channels[0, columns], motion.channels[1, columns]
+    jump = float(np.abs(first - second).max())
+    if np.all(first == np.round(first)) and jump > 30.0:
+        # cgspeed's CMU conversions start with a T-pose written in whole degrees.
+        return [
+            f"frame 0 looks like a T-pose calibration frame (whole-degree angles, "
+            f"{jump:.0f}° from frame 1); consider trimming it before editing"
+        ]
+    return []
 
 
 def format_info(info: dict) -> str:
