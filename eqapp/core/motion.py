@@ -30,7 +30,11 @@ class Motion:
         warnings: Sequence[str] = (),
         source: str | os.PathLike | None = None,
     ):
-        channels = np.array(channels, dtype=np.float64, copy=True)
+        self._take(
+            skeleton, frame_time, np.array(channels, dtype=np.float64, copy=True), warnings, source
+        )
+
+    def _take(self, skeleton, frame_time, channels, warnings, source) -> None:
         if channels.ndim != 2 or channels.shape[1] != skeleton.n_channels:
             raise ValueError(
                 f"channels must be (frames, {skeleton.n_channels}); got {channels.shape}"
@@ -76,17 +80,7 @@ class Motion:
     def _owning(cls, skeleton, frame_time, channels, warnings=(), source=None) -> Motion:
         """A clip that takes ``channels`` (a fresh float64 array nobody else holds) uncopied."""
         self = cls.__new__(cls)
-        if channels.ndim != 2 or channels.shape[1] != skeleton.n_channels:
-            raise ValueError(
-                f"channels must be (frames, {skeleton.n_channels}); got {channels.shape}"
-            )
-        channels.setflags(write=False)
-        self.skeleton = skeleton
-        self.frame_time = float(frame_time)
-        self.channels = channels
-        self.warnings = tuple(warnings)
-        self.source = None if source is None else str(source)
-        self._cache = {}
+        self._take(skeleton, frame_time, channels, warnings, source)
         return self
 
     def _cached(self, key: str, compute) -> np.ndarray:
