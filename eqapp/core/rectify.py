@@ -16,8 +16,9 @@ Contacts come from the original clip. Fast mode, in order:
 6. Analytic two-bone IK on every frame (eqapp.core.ik), the ankle set to the target foot
    orientation; channels written back through motion_from_local (continuous Euler).
 
-``mode="optimize"`` is to refine the root and leg rotations with a sparse spacetime
-least-squares solve (scipy.optimize.least_squares); not built yet, it raises RectifyError.
+``mode="optimize"`` refines the root and leg rotations of the fast result with a spacetime
+least-squares solve (eqapp.core.rectify_optimize): closest to the edited motion and smooth,
+the anchors, floors and knee limits as heavy residuals.
 """
 
 from __future__ import annotations
@@ -32,12 +33,14 @@ from .contacts import Contacts, detect_contacts
 from .feet import Foot, find_feet
 from .ik import axis_angle_matrices, knee_hinge, two_bone_ik
 from .motion import Motion, motion_from_local
+from .signals import euler_from_entries, nearest_solution
 from .units import guess_units
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
 EASE_S = 0.12
 DROP_SMOOTH_S = 0.3
+ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x the cost
 REACH_MARGIN = 0.997  # of the leg's straight length: planted knees keep a little bend
 
 
@@ -72,10 +75,7 @@ def solve_rectify(
     feet=None,
 ) -> RectifyResult:
     """rectify() with the anchors it planted, for the window to draw."""
-    if mode == "optimize":
-        # TODO: the sparse least_squares polish (see the module docstring) is not built yet.
-        raise RectifyError("rectify mode 'optimize' is not available yet; use mode='fast'")
-    if mode != "fast":
+    if mode not in ("fast", "optimize"):
         raise RectifyError(f"unknown rectify mode {mode!r}; expected 'fast' or 'optimize'")
     if feet is None or isinstance(feet, dict):
         feet = find_feet(edited.skeleton, feet)
@@ -93,8 +93,7 @@ def solve_rectify(
         )
     if edited.skeleton.position_columns[0] == {}:
         raise RectifyError("the root has no position channels, so the root cannot travel")
-    result = _Solver(edited, source, contacts, feet).solve()
-    return result
+    return _Solver(edited, source, contacts, feet).solve(mode)
 
 
 # -- banded least squares ---------------------------------------------------------------
@@ -143,6 +142,144 @@ def _seconds_to_weight(seconds: float, fps: float, order: int) -> float:
     return (seconds * fps) ** (2 * order)
 
 
+# -- a few joints of a clip, frames first --------------------------------------------------
+
+
+class _Joints:
+    """Single joints' (F, 3, 3) rotations and (F, 3) translations/positions, taken from a
+    clip's cached frames-last transforms (computed once if missing), not the whole body."""
+
+    def __init__(self, motion: Motion):
+        self._arrays = {
+            "L": motion._local_R_cm(),
+            "T": motion._local_t_cm(),
+            **dict(zip("GP", motion._forward_cm(), strict=True)),
+        }
+        self._memo: dict[tuple[str, int], np.ndarray] = {}
+
+    def _get(self, kind: str, j: int) -> np.ndarray:
+        value = self._memo.get((kind, j))
+        if value is None:
+            value = np.ascontiguousarray(np.moveaxis(self._arrays[kind][..., j, :], -1, 0))
+            self._memo[(kind, j)] = value
+        return value
+
+    def L(self, j: int) -> np.ndarray:  # local rotation (F, 3, 3)
+        return self._get("L", j)
+
+    def T(self, j: int) -> np.ndarray:  # local translation (F, 3)
+        return self._get("T", j)
+
+    def G(self, j: int) -> np.ndarray:  # global rotation (F, 3, 3)
+        return self._get("G", j)
+
+    def P(self, j: int) -> np.ndarray:  # global position (F, 3)
+        return self._get("P", j)
+
+
+def _log(R: np.ndarray) -> np.ndarray:
+    """(F, 3) rotation vectors of rotations (F, 3, 3); scipy only near a half turn."""
+    v = 0.5 * np.stack(
+        [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=-1
+    )  # sin θ · axis
+    c = 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0)
+    s = np.linalg.norm(v, axis=-1)
+    theta = np.arctan2(s, c)
+    out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)[:, None]
+    far = c < -0.9  # within ~25° of a half turn the skew part loses precision
+    if far.any():
+        out[far] = Rotation.from_matrix(R[far]).as_rotvec()
+    return out
+
+
+def _exp(v: np.ndarray) -> np.ndarray:
+    """(F, 3, 3) rotations of rotation vectors (F, 3)."""
+    angle = np.linalg.norm(v, axis=-1)
+    axis = np.where(angle[:, None] > 0, v / np.maximum(angle, 1e-300)[:, None], [1.0, 0, 0])
+    return axis_angle_matrices(axis, angle)
+
+
+def _descendants(parents: np.ndarray, joints) -> np.ndarray:
+    """The joints and all their descendants, in file (parents-first) order."""
+    hit = np.zeros(len(parents), dtype=bool)
+    hit[list(joints)] = True
+    for j, p in enumerate(parents):
+        if p >= 0 and hit[p]:
+            hit[j] = True
+    return np.flatnonzero(hit)
+
+
+def _forward_some(parents, local_R, t, Rg, pg, joints) -> None:
+    """Forward kinematics in place, frames last ((3, 3, J, F), (3, J, F)), for ``joints``
+    (parents first); ``local_R(j)`` gives joint j's (3, 3, F) local rotation. The other
+    joints' globals are taken as they are."""
+    for j in joints:
+        p = parents[j]
+        if p < 0:
+            Rg[:, :, j] = local_R(j)
+            pg[:, j] = t[:, j]
+            continue
+        A = Rg[:, :, p]
+        np.einsum("abf,bcf->acf", A, local_R(j), out=Rg[:, :, j])
+        np.einsum("abf,bf->af", A, t[:, j], out=pg[:, j])
+        pg[:, j] += pg[:, p]
+
+
+def _motion_with(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
+    """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
+    (joint → (F, 3, 3) local rotation) turned; everything else copied unchanged.
+
+    Only those joints' Euler channels are recomputed (nearest the edited channels). The
+    output's translations and global transforms go in its cache (as the equalizer's do),
+    forward kinematics redone only below the turned joints: the other joints just move with
+    the root. (Its local rotations are left to be derived from the channels if asked for.)
+    """
+    sk = edited.skeleton
+    if any(len(sk.rotation_orders[j]) != 3 for j in local):
+        return _motion_with_slow(edited, shift, local)
+    R_cm, t_cm = edited._local_R_cm(), edited._local_t_cm()
+    Rg_cm, pg_cm = edited._forward_cm()
+    channels = np.array(edited.channels)
+    t = t_cm.copy()
+    t[:, 0] += shift.T
+    for axis, column in sk.position_columns[0].items():
+        channels[:, column] = t[axis, 0]
+    by_order: dict[str, list[int]] = {}
+    for j in local:
+        by_order.setdefault(sk.rotation_orders[j], []).append(j)
+    for order, joints in by_order.items():
+        M = np.stack([local[j] for j in joints], axis=1)  # (F, k, 3, 3)
+        cols = np.array([sk.rotation_columns[j] for j in joints])  # (k, 3)
+        first, mid, last = euler_from_entries(order, lambda a, b, M=M: M[..., a, b])
+        channels[:, cols] = nearest_solution(first, mid, last, edited.channels[:, cols])
+    Rg = Rg_cm.copy()
+    pg = pg_cm + shift.T[:, None, :]
+    turned = {j: M.transpose(1, 2, 0) for j, M in local.items()}
+    _forward_some(
+        sk.parents,
+        lambda j: turned[j] if j in turned else R_cm[:, :, j],
+        t,
+        Rg,
+        pg,
+        _descendants(sk.parents, local),
+    )
+    out = Motion._owning(sk, edited.frame_time, channels, source=edited.source)
+    for key, value in (("local_t_cm", t), ("global_R_cm", Rg), ("global_p_cm", pg)):
+        value.setflags(write=False)
+        out._cache[key] = value
+    return out
+
+
+def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
+    # A joint with one or two rotation channels: the general path through quaternions.
+    L = np.array(edited.local_matrices())
+    T = np.array(edited.local_translations())
+    T[:, 0] += shift
+    for j, M in local.items():
+        L[:, j] = M
+    return motion_from_local(edited, L, T)
+
+
 # -- the fast solver ----------------------------------------------------------------------
 
 
@@ -152,36 +289,46 @@ class _Solver:
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
-        self.L = np.array(edited.local_matrices())
-        self.T = np.array(edited.local_translations())
-        self.G = edited.global_matrices()
-        self.P = edited.global_positions()
+        self.e = _Joints(edited)
+        self.s = self.e if source is edited else _Joints(source)
+        root_columns = edited.skeleton.position_columns[0]
+        self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
-    def solve(self) -> RectifyResult:
+    def solve(self, mode: str = "fast") -> RectifyResult:
+        shift, targets, foot_R, anchors = self.plan()
+        if mode == "optimize":
+            from .rectify_optimize import optimize
+
+            shift, local = optimize(self, shift, targets, foot_R)
+        else:
+            local = self.ik(shift, targets, foot_R)
+        motion = _motion_with(self.edited, shift, local)
+        pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
+        return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
+
+    def plan(self):
+        """Root shift (F, 3), ankle targets and foot orientations per foot, and anchors."""
         foot_R = {f.name: self._foot_orientation(f) for f in self.feet}
         toe_vec = {f.name: self._toe_vectors(f, foot_R[f.name]) for f in self.feet}
-        delta = self._root_offset(toe_vec)
+        delta = self._root_offset(toe_vec) * self.movable[self.horiz]
         targets, anchors = {}, []
         for f in self.feet:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta)
             targets[f.name] = target
             anchors += foot_anchors
-        drop = self._root_drop(targets, delta)
+        drop = self._root_drop(targets, delta) * self.movable[self.up]
         shift = np.zeros((self.edited.n_frames, 3))
         shift[:, self.horiz] = delta
         shift[:, self.up] = -drop
-        motion = self._apply(shift, targets, foot_R)
-        pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
-        return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
+        return shift, targets, foot_R, anchors
 
     # 1. foot orientation
     def _foot_orientation(self, f: Foot) -> np.ndarray:
-        edited = self.G[:, f.ankle]
+        edited = self.e.G(f.ankle)
         planted = self.contacts.mask(f.name)
-        want = self.source.global_matrices()[:, f.ankle]
-        corr = Rotation.from_matrix(want @ np.swapaxes(edited, -1, -2)).as_rotvec()
-        eased = self._ease(corr, planted)
-        return Rotation.from_rotvec(eased).as_matrix() @ edited
+        want = self.s.G(f.ankle)
+        corr = _log(want @ np.swapaxes(edited, -1, -2))
+        return _exp(self._ease(corr, planted)) @ edited
 
     def _ease(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """Values kept on pinned frames, eased smoothly to zero away from them."""
@@ -198,7 +345,7 @@ class _Solver:
         if f.toe_joint == f.ankle:
             local = np.broadcast_to(np.asarray(f.toe_offset), (len(foot_R), 3))
         else:
-            local = self.T[:, f.toe_joint] + self.L[:, f.toe_joint] @ np.asarray(f.toe_offset)
+            local = self.e.T(f.toe_joint) + self.e.L(f.toe_joint) @ np.asarray(f.toe_offset)
         return np.einsum("fab,fb->fa", foot_R, local)
 
     def _planted_offsets(self, f: Foot, toe_vec: np.ndarray):
@@ -231,11 +378,10 @@ class _Solver:
         n = self.edited.n_frames
         c = np.zeros(n - 1)
         g = np.zeros((n - 1, 2))
-        P_ref = self.source.global_positions()
         for f in self.feet:
             stances, offset = self._planted_offsets(f, toe_vec[f.name])
-            point = (self.P[:, f.ankle] + offset)[:, self.horiz]
-            ref_point = (P_ref[:, f.ankle] + offset)[:, self.horiz]
+            point = (self.e.P(f.ankle) + offset)[:, self.horiz]
+            ref_point = (self.s.P(f.ankle) + offset)[:, self.horiz]
             both = np.zeros(n - 1, dtype=bool)
             for s, e in stances:
                 both[s:e] = True
@@ -253,7 +399,7 @@ class _Solver:
     def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
         n = self.edited.n_frames
         stances, offset = self._planted_offsets(f, toe_vec)
-        ankle = np.array(self.P[:, f.ankle])
+        ankle = np.array(self.e.P(f.ankle))
         ankle[:, self.horiz] += delta
         planted = np.zeros(n, dtype=bool)
         want = ankle.copy()
@@ -293,12 +439,11 @@ class _Solver:
         n = self.edited.n_frames
         need = np.zeros(n)
         for f in self.feet:
-            hip = np.array(self.P[:, f.hip])
+            hip = np.array(self.e.P(f.hip))
             hip[:, self.horiz] += delta
             # As far as the original stretched that leg, at least REACH_MARGIN of its length.
             own = np.linalg.norm(
-                self.source.global_positions()[:, f.ankle]
-                - self.source.global_positions()[:, f.hip],
+                self.s.P(f.ankle) - self.s.P(f.hip),
                 axis=-1,
             )
             full = self._reach(f)
@@ -330,7 +475,7 @@ class _Solver:
         second = _seconds_to_weight(DROP_SMOOTH_S / 3, self.fps, 2)
         w = np.full(len(need), 1e-3)
         tol = 1e-4 * max(float(need.max()), 1e-9)
-        for _ in range(12):
+        for _ in range(ENVELOPE_PASSES):
             drop = banded_smooth(w, need, second).ravel()
             under = drop < need - tol
             if not under.any():
@@ -339,27 +484,25 @@ class _Solver:
         return np.maximum(drop, need)
 
     def _reach(self, f: Foot) -> np.ndarray:
-        thigh = np.linalg.norm(self.T[:, f.knee], axis=-1)
-        shin = np.linalg.norm(self.T[:, f.ankle], axis=-1)
+        thigh = np.linalg.norm(self.e.T(f.knee), axis=-1)
+        shin = np.linalg.norm(self.e.T(f.ankle), axis=-1)
         return thigh + shin
 
-    # 6. IK and output
-    def _apply(self, shift, targets, foot_R) -> Motion:
-        L, T = self.L.copy(), self.T.copy()
-        T[:, 0] += shift
-        P = self.P + shift[:, None, :]
-        G = self.G
+    # 6. IK
+    def ik(self, shift, targets, foot_R) -> dict[int, np.ndarray]:
+        """New local rotations of each leg's hip, knee and ankle (joint → (F, 3, 3))."""
+        e, parents = self.e, self.edited.skeleton.parents
+        out = {}
         for f in self.feet:
-            axis_local = knee_hinge(P[:, f.hip], P[:, f.knee], P[:, f.ankle], G[:, f.knee])
-            axis = G[:, f.knee] @ axis_local
-            swing, bend, _ = two_bone_ik(
-                P[:, f.hip], P[:, f.knee], P[:, f.ankle], targets[f.name], axis
-            )
-            hip_G = G[:, f.hip]
-            parent_G = G[:, self.edited.skeleton.parents[f.hip]]
-            L[:, f.hip] = np.swapaxes(parent_G, -1, -2) @ swing @ hip_G
+            hip, knee, ankle = (e.P(j) + shift for j in f.chain)
+            knee_G = e.G(f.knee)
+            axis_local = knee_hinge(hip, knee, ankle, knee_G)
+            axis = knee_G @ axis_local
+            swing, bend, _ = two_bone_ik(hip, knee, ankle, targets[f.name], axis)
+            parent_G = e.G(parents[f.hip])
+            out[f.hip] = np.swapaxes(parent_G, -1, -2) @ swing @ e.G(f.hip)
             bend_R = axis_angle_matrices(axis_local, bend)
-            L[:, f.knee] = L[:, f.knee] @ bend_R
-            knee_G = swing @ G[:, f.knee] @ bend_R
-            L[:, f.ankle] = np.swapaxes(knee_G, -1, -2) @ foot_R[f.name]
-        return motion_from_local(self.edited, L, T)
+            out[f.knee] = e.L(f.knee) @ bend_R
+            new_knee_G = swing @ knee_G @ bend_R
+            out[f.ankle] = np.swapaxes(new_knee_G, -1, -2) @ foot_R[f.name]
+        return out

@@ -41,21 +41,27 @@ def table() -> None:
         original = clips.load(name)
         edited = clips.long_steps(name)
         fixed = rectify(edited, reference=original)
-        for label, motion in (("orig", original), ("edited", edited), ("rectif", fixed)):
+        polished = rectify(edited, reference=original, mode="optimize")
+        rows = (("orig", original), ("edited", edited), ("rectif", fixed), ("optim", polished))
+        for label, motion in rows:
             m = foot_metrics(motion, reference=original)
             cells = "".join(f"{fmt.format(m[key]):>9}" for key, _, fmt in COLUMNS)
             print(f"{name[:25]:<26}{label:<7}{cells}")
 
 
-def timing(name: str, mode: str, repeats: int) -> list[float]:
-    motion = clips.load(name)
-    edited = clips.fallback_long_steps(motion)
+def timing(name: str, mode: str, repeats: int, warm: bool) -> list[float]:
+    """Seconds per solve. ``warm``: the edited clip straight from Equalizer.apply, its
+    transforms cached, as the window hands it over; else rebuilt from channels (no FK)."""
+    import eqapp
     from eqapp.core.contacts import detect_contacts
 
+    motion = clips.load(name)
     contacts = detect_contacts(motion)  # detected once per clip, like the window does
+    eq = eqapp.Equalizer(motion) if warm else None
+    edited = clips.fallback_long_steps(motion)
     times = []
     for _ in range(repeats):
-        fresh = edited.with_channels(edited.channels)  # no cached FK
+        fresh = eq.apply(clips.gains_for(motion)) if warm else edited.with_channels(edited.channels)
         t = time.perf_counter()
         solve_rectify(fresh, motion, contacts, mode=mode)
         times.append(time.perf_counter() - t)
@@ -67,12 +73,10 @@ if __name__ == "__main__":
     print()
     name = "cmu_01_01_playground_forward_jumps"
     n = clips.load(name).n_frames
-    for mode, repeats in (("fast", 15), ("optimize", 3)):
-        try:
-            t = timing(name, mode, repeats)
-        except (ImportError, ValueError) as exc:
-            print(f"{mode:<9} not available: {exc}")
-            continue
+    for mode, repeats, warm in (("fast", 30, True), ("fast", 15, False), ("optimize", 3, True)):
+        t = timing(name, mode, repeats, warm)
+        how = "edited from Equalizer.apply" if warm else "edited with no cached FK"
         print(
-            f"{mode:<9} {name} ({n} frames x 31 joints): median {statistics.median(t) * 1e3:.1f} ms"
+            f"{mode:<9} {name} ({n} frames x 31 joints, {how}): "
+            f"median {statistics.median(t) * 1e3:.1f} ms"
         )
