@@ -14,10 +14,12 @@ ring there the way a zero or periodic extension does.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pywt
+import scipy.fft
 
 TRANSFORMS = ("swt", "dwt")
 #: Boundary extensions (PyWavelets' names; see ``pywt.Modes``).
@@ -89,27 +91,87 @@ def decompose(
     ``transform``: "swt" (stationary, shift-invariant: an edit does not depend on where the
     clip starts) or "dwt" (the paper's decimated transform). ``bands.sum(0)`` equals ``x``.
     """
-    check_options(transform, mode, levels)
-    wav = check_wavelet(wavelet)
     x = np.asarray(x, dtype=np.float64)
     squeeze = x.ndim == 1
     if squeeze:
         x = x[:, None]
-    n_frames = x.shape[0]
-    if n_frames == 0:
-        out = np.zeros((levels + 1, *x.shape))
-        return out[..., 0] if squeeze else out
+    out = decompose_frames_last(x.T, wavelet, transform, levels, mode)  # (n, B, F)
+    out = np.ascontiguousarray(out.transpose(1, 2, 0))
+    return out[..., 0] if squeeze else out
+
+
+def decompose_frames_last(
+    x: np.ndarray,
+    wavelet: str | pywt.Wavelet = "db4",
+    transform: str = "swt",
+    levels: int = 4,
+    mode: str = "antireflect",
+) -> np.ndarray:
+    """Like :func:`decompose` for signals held frames last, (n, F) → (n, J+1, F) contiguous.
+
+    The stationary transform on the periodically closed, padded signal is linear and
+    shift-invariant, so each band is a circular convolution of the signal with one kernel:
+    the kernels are the bands of a unit impulse (one PyWavelets call, cached), and every
+    signal's bands come from one real FFT, a product and one inverse FFT — the same bands
+    as ``pywt.mra`` to rounding, many times faster. The decimated transform is not
+    shift-invariant and goes through ``pywt.mra``.
+    """
+    check_options(transform, mode, levels)
+    wav = check_wavelet(wavelet)
+    x = np.asarray(x, dtype=np.float64)
+    n_signals, n_frames = x.shape
+    if n_frames == 0 or n_signals == 0:
+        return np.zeros((n_signals, levels + 1, n_frames))
     block = 2**levels
     pad = (wav.dec_len - 1) * block
     total = n_frames + 2 * pad
     right = pad + (-total) % block
-    padded = _extend(x, pad, right, mode)
-    bands = pywt.mra(padded, wav, level=levels, axis=0, transform=transform, mode="periodization")
-    out = np.stack(bands, axis=0)[:, pad : pad + n_frames]
-    return out[..., 0] if squeeze else out
+    padded = _extend(x, pad, right, mode)  # (n, N)
+    if transform == "swt":
+        size = padded.shape[1]
+        spectra = _swt_kernel_spectra(_wavelet_key(wav), levels, size)  # (B, N//2 + 1)
+        X = scipy.fft.rfft(padded, axis=-1)  # (n, N//2 + 1)
+        Y = X[:, None, :] * spectra[None]  # (n, B, N//2 + 1)
+        bands = scipy.fft.irfft(Y, n=size, axis=-1)  # (n, B, N)
+    else:
+        bands = np.stack(
+            pywt.mra(padded, wav, level=levels, axis=-1, transform=transform, mode="periodization"),
+            axis=1,
+        )
+    return np.ascontiguousarray(bands[:, :, pad : pad + n_frames])
+
+
+def _wavelet_key(wav: pywt.Wavelet):
+    bank = tuple(tuple(float(c) for c in f) for f in wav.filter_bank)
+    return wav.name, bank, bool(wav.orthogonal), bool(wav.biorthogonal)
+
+
+def _wavelet_of(key) -> pywt.Wavelet:
+    name, bank, orthogonal, biorthogonal = key
+    try:
+        wav = pywt.Wavelet(name)
+        if _wavelet_key(wav) == key:
+            return wav
+    except (ValueError, TypeError):
+        pass
+    wav = pywt.Wavelet(name, filter_bank=bank)
+    wav.orthogonal, wav.biorthogonal = orthogonal, biorthogonal
+    return wav
+
+
+@functools.lru_cache(maxsize=32)
+def _swt_kernel_spectra(key, levels: int, size: int) -> np.ndarray:
+    """(B, size//2 + 1) the spectra of the SWT band kernels on a circle of ``size`` samples."""
+    impulse = np.zeros(size)
+    impulse[0] = 1.0
+    bands = pywt.mra(impulse, _wavelet_of(key), level=levels, transform="swt", mode="periodization")
+    spectra = scipy.fft.rfft(np.stack(bands, axis=0), axis=-1)
+    spectra.setflags(write=False)
+    return spectra
 
 
 def _extend(x: np.ndarray, left: int, right: int, mode: str) -> np.ndarray:
-    if x.shape[0] == 1 or mode == "constant":
-        return np.pad(x, ((left, right), (0, 0)), mode="edge")
-    return pywt.pad(x, ((left, right), (0, 0)), mode)
+    """Pad (n, F) signals along the frames (last axis)."""
+    if x.shape[1] == 1 or mode == "constant":
+        return np.pad(x, ((0, 0), (left, right)), mode="edge")
+    return pywt.pad(x, ((0, 0), (left, right)), mode)

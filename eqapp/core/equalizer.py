@@ -4,11 +4,14 @@ Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (
 :mod:`eqapp.core.signals`); G a (J, B) gain matrix.
 
 The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
-(B, n, F), so a signal is a contiguous row). A gain change is a weighted sum over the cached
-bands, the inverse signal map (rotation vector → M·exp(v)), Euler channels, and forward
+(n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
+the cached bands (one batched matrix product), the inverse signal map (rotation vector →
+M·exp(v), in closed form), Euler channels (closed form, nearest the input's), and forward
 kinematics — and all of it only for the joints whose gains changed since the previous call
 (and, for forward kinematics, their descendants): the rest is taken from the previous result.
-A slider drag on one joint therefore costs a few joints' work, whatever else is set.
+A slider drag on one joint therefore costs a few joints' work, whatever else is set; a change
+of every joint runs the same code on all of them, grouped by rotation order and in chunks of
+:data:`_CHUNK` joints so the temporaries stay in cache.
 
 Gains act around the mean pose: every gain 0 gives the mean pose, every gain 1 the clip itself
 (a joint whose gains are all 1 is copied from the input exactly).
@@ -27,12 +30,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bands import band_hz, band_names, check_options, check_wavelet, decompose, default_levels
+from .bands import (
+    band_hz,
+    band_names,
+    check_options,
+    check_wavelet,
+    decompose_frames_last,
+    default_levels,
+)
 from .bands import format_bands as _format_bands
 from .motion import Motion, euler_to_matrices
-from .signals import SignalMap, align_angles, compose_exp_cm, euler_from_entries, nearest_solution
+from .signals import (
+    SignalMap,
+    align_angles,
+    euler_nearest_cm,
+    rotvec_coefficients,
+    rotvec_matrices_cm,
+)
 
 WILDCARD = "*"
+#: Joints per step of the rotation update: the temporaries stay in cache.
+_CHUNK = 8
 #: Motion cache keys filled in: frames-last ("component-major") arrays, as motion.py keeps them.
 CACHE_KEYS = ("local_R_cm", "local_t_cm", "global_R_cm", "global_p_cm")
 
@@ -71,8 +89,9 @@ class Equalizer:
         self.joint_names = tuple(motion.skeleton.names)
         self._joint_index = {name: j for j, name in enumerate(self.joint_names)}
         self._band_index = {b: k for k, b in enumerate(self.bands)}
-        bands = decompose(self._map.signals, self.wavelet, transform, self.levels, mode)
-        self._bands = np.ascontiguousarray(bands.transpose(0, 2, 1))  # (B, n, F)
+        self._bands = decompose_frames_last(  # (n, B, F)
+            self._map.signals.T, self.wavelet, transform, self.levels, mode
+        )
         self._bands.setflags(write=False)
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
@@ -90,7 +109,7 @@ class Equalizer:
     @property
     def band_arrays(self) -> np.ndarray:
         """The cached bands of every signal column, (B, F, n) (a read-only view)."""
-        return self._bands.transpose(0, 2, 1)
+        return self._bands.transpose(1, 2, 0)
 
     def channel_names(self, joint: str) -> list[str]:
         """Names of the joint's filtered components ("rotvec.x"… or "Zrotation"…, "Xposition"…)."""
@@ -103,7 +122,7 @@ class Equalizer:
     def components(self, joint: str) -> dict[str, np.ndarray]:
         """Band → (F, k) signal of that joint; the bands sum to :meth:`signal`."""
         cols = self._map.joint_columns[self._joint(joint)]
-        return {b: self._bands[k][cols].T.copy() for k, b in enumerate(self.bands)}
+        return {b: self._bands[cols, k].T.copy() for k, b in enumerate(self.bands)}
 
     # -- gains -----------------------------------------------------------------------------
 
@@ -160,14 +179,12 @@ class Equalizer:
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
         over ``columns`` (all by default)."""
-        if columns is not None and 4 * len(columns) > W.shape[1]:
+        if columns is None:
+            return np.matmul(W.T[:, None, :], self._bands)[:, 0]
+        columns = np.asarray(columns, dtype=np.intp)
+        if 4 * len(columns) > W.shape[1]:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
-        bands = self._bands if columns is None else self._bands[:, columns]
-        w = W if columns is None else W[:, columns]
-        S = bands[0] * w[0][:, None]
-        for k in range(1, bands.shape[0]):
-            S += bands[k] * w[k][:, None]
-        return S
+        return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
 
     # -- the incremental fast path -----------------------------------------------------------
 
@@ -178,14 +195,21 @@ class Equalizer:
         Rg0, pg0 = _forward_cm(sk.parents, R0, t0)
         for a in (R0, t0, Rg0, pg0):
             a.setflags(write=False)
-        self._input_state = _State(np.ones_like(self._bands[:, :, 0]), m.channels, R0, t0, Rg0, pg0)
+        self._input_state = _State(
+            np.ones_like(self._bands[:, :, 0].T), m.channels, R0, t0, Rg0, pg0
+        )
         self._state = self._input_state
+        self._ref_cm = np.ascontiguousarray(m.channels.T)  # (C, F) the reference channels
+        self._ref_cm.setflags(write=False)
         # per signal column: is it a rotation column, and which
         n = smap.n_signals
         self._col_kind = np.zeros(n, dtype=np.int8)  # 0 rotation, 1 translation
         self._col_kind[smap.translation_columns] = 1
         self._trend_cm = smap._trend(m.n_frames).T.copy()  # (nt, F)
         self._t_index = {int(c): k for k, c in enumerate(smap.translation_columns)}
+        self._rotating = np.array([bool(o) for o in sk.rotation_orders])
+        if self.rotations == "rotvec" and len(smap._rot_joints):
+            self._exp_K = rotvec_coefficients(smap._mean_q)  # (Jr, 9, 10)
 
     def _apply_weights(self, W: np.ndarray) -> Motion:
         last = self._state
@@ -193,20 +217,26 @@ class Equalizer:
         if not changed_cols.size:
             return self._motion_of(last)
         sk = self.motion.skeleton
+        n_joints = sk.n_joints
         unit_cols = np.all(W == 1.0, axis=0)
         joints_changed = np.unique(self._column_joint[changed_cols])
         channels = np.array(last.channels)
         R, t = last.R, last.t
-        rot_joints = [j for j in joints_changed if sk.rotation_orders[j]]
-        if rot_joints:
-            R = np.array(last.R)
-            self._update_rotations(np.array(rot_joints), W, unit_cols, R, channels)
-        t_cols = [c for c in changed_cols if self._col_kind[c] == 1]
-        if t_cols:
+        rot_joints = joints_changed[self._rotating[joints_changed]]
+        if rot_joints.size:
+            # every joint rewritten: no need to start from a copy of the last result
+            R = np.empty_like(last.R) if rot_joints.size == n_joints else np.array(last.R)
+            self._update_rotations(rot_joints, W, unit_cols, R, channels)
+        t_cols = changed_cols[self._col_kind[changed_cols] == 1]
+        if t_cols.size:
             t = np.array(last.t)
-            self._update_translations(np.array(t_cols), W, unit_cols, t, channels)
-        Rg, pg = np.array(last.Rg), np.array(last.pg)
-        _forward_cm(sk.parents, R, t, Rg, pg, _descendants(sk.parents, joints_changed))
+            self._update_translations(t_cols, W, unit_cols, t, channels)
+        moved = _descendants(sk.parents, joints_changed)
+        if moved.size == n_joints:
+            Rg, pg = np.empty_like(last.Rg), np.empty_like(last.pg)
+        else:
+            Rg, pg = np.array(last.Rg), np.array(last.pg)
+        _forward_cm(sk.parents, R, t, Rg, pg, moved)
         channels.setflags(write=False)
         for a in (R, t, Rg, pg):
             a.setflags(write=False)
@@ -226,30 +256,51 @@ class Equalizer:
                 edited.append(j)
         if not edited:
             return
-        joints = np.array(edited, dtype=np.intp)
         if self.rotations == "euler":
-            self._euler_update(joints, W, R, channels)
+            self._euler_update(np.array(edited, dtype=np.intp), W, R, channels)
             return
-        cols = np.stack([smap.joint_columns[j][:3] for j in joints])  # (k, 3)
-        S = self.weighted_sum(W, cols.reshape(-1)).reshape(len(joints), 3, -1)
-        rot_index = np.searchsorted(smap._rot_joints, joints)
-        Rj = compose_exp_cm(smap._mean_R[rot_index], S[:, 0], S[:, 1], S[:, 2])
-        R[:, :, joints] = Rj
-        self._channels_from_cm(joints, Rj, channels)
+        # grouped by rotation order (each group's Euler angles in one go), in chunks of joints
+        # small enough for the temporaries to stay in cache
+        orders = sk.rotation_orders
+        joints = np.array(sorted(edited, key=lambda j: (len(orders[j]) != 3, orders[j], j)))
+        K = self._exp_K[np.searchsorted(smap._rot_joints, joints)]
+        start = 0
+        while start < len(joints):
+            order = orders[joints[start]]
+            stop = start + 1
+            while stop < len(joints) and stop - start < _CHUNK and orders[joints[stop]] == order:
+                stop += 1
+            self._rotvec_chunk(joints[start:stop], W, K[start:stop], R, channels)
+            start = stop
 
-    def _channels_from_cm(self, joints, Rj, channels) -> None:
-        sk, base = self.motion.skeleton, self._input_state
-        orders = [sk.rotation_orders[j] for j in joints]
-        for order in sorted(set(orders)):
-            pick = np.array([o == order for o in orders])
-            rc = np.stack([sk.rotation_columns[j] for j in joints[pick]])  # (k, len(order))
-            if len(order) != 3:
-                _partial_channels(self, joints[pick], Rj[:, :, pick], channels)
-                continue
-            sub = Rj[:, :, pick]
-            first, mid, last = euler_from_entries(order, lambda a, b, sub=sub: sub[a, b])
-            ref = base.channels[:, rc]  # (F, k, 3)
-            channels[:, rc] = nearest_solution(first.T, mid.T, last.T, ref)
+    def _rotvec_chunk(self, joints, W, K, R, channels) -> None:
+        """R and the Euler channels of ``joints`` (one rotation order) from the weights W."""
+        sk, smap = self.motion.skeleton, self._map
+        cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
+        c = _as_index(cols)  # consecutive columns: the bands are read in place, not gathered
+        S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
+        index = _as_index(joints)
+        inplace = isinstance(index, slice)
+        Rj = R[:, :, index] if inplace else np.empty((3, 3, *S[:, 0].shape))
+        rotvec_matrices_cm(K, S[:, 0], S[:, 1], S[:, 2], Rj)
+        if not inplace:
+            R[:, :, joints] = Rj
+        order = sk.rotation_orders[joints[0]]
+        if len(order) != 3:
+            _partial_channels(self, joints, Rj, channels)
+            return
+        rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
+        span = _as_index(rc.reshape(-1))
+        if isinstance(span, slice):  # consecutive channels: views, no gather or scatter
+            n_frames = self._ref_cm.shape[1]
+            ref = self._ref_cm[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
+            angles = euler_nearest_cm(order, Rj, ref)  # (3, k, F)
+            view = channels[:, span]
+            view.shape = (n_frames, len(joints), 3)  # raises rather than copy
+            view[...] = angles.transpose(2, 1, 0)
+        else:
+            angles = euler_nearest_cm(order, Rj, self._ref_cm[rc.T])
+            channels[:, rc.T] = angles.transpose(2, 0, 1)
 
     def _euler_update(self, joints, W, R, channels) -> None:
         smap, sk, base = self._map, self.motion.skeleton, self._input_state
@@ -274,7 +325,8 @@ class Equalizer:
             channels[:, chan] = value
 
     def _motion_of(self, state: _State) -> Motion:
-        out = Motion(
+        # the state's channels are read-only and never written again: shared, not copied
+        out = Motion._owning(
             self.motion.skeleton, self.motion.frame_time, state.channels, source=self.motion.source
         )
         for key, value in zip(CACHE_KEYS, (state.R, state.t, state.Rg, state.pg), strict=True):
@@ -345,35 +397,32 @@ def _descendants(parents: np.ndarray, joints) -> np.ndarray:
 
 def _forward_cm(parents, R, t, Rg=None, pg=None, joints=None):
     """Forward kinematics on frames-last arrays (3, 3, J, F) and (3, J, F), in place for
-    ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new arrays if None)."""
+    ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new arrays if None).
+
+    Per joint one einsum for the rotation and one for the offset: einsum's sum-of-products
+    loops run over the frames, faster than the 3×3 product written out as row operations."""
     if Rg is None:
         Rg, pg = np.empty_like(R), np.empty_like(t)
     joints = range(len(parents)) if joints is None else joints
-    tmp = np.empty(R.shape[-1])
     for j in joints:
         p = parents[j]
         if p < 0:
             Rg[:, :, j] = R[:, :, j]
             pg[:, j] = t[:, j]
             continue
-        A, B, tj = Rg[:, :, p], R[:, :, j], t[:, j]
-        for a in range(3):
-            a0, a1, a2 = A[a, 0], A[a, 1], A[a, 2]
-            for b in range(3):
-                out = Rg[a, b, j]
-                np.multiply(a0, B[0, b], out=out)
-                np.multiply(a1, B[1, b], out=tmp)
-                out += tmp
-                np.multiply(a2, B[2, b], out=tmp)
-                out += tmp
-            out = pg[a, j]
-            np.multiply(a0, tj[0], out=out)
-            np.multiply(a1, tj[1], out=tmp)
-            out += tmp
-            np.multiply(a2, tj[2], out=tmp)
-            out += tmp
-            out += pg[a, p]
+        A = Rg[:, :, p]
+        np.einsum("amf,mbf->abf", A, R[:, :, j], out=Rg[:, :, j])
+        out = pg[:, j]
+        np.einsum("amf,mf->af", A, t[:, j], out=out)
+        out += pg[:, p]
     return Rg, pg
+
+
+def _as_index(joints: np.ndarray):
+    """A slice when the joints are consecutive (a view, not a gather), else the array."""
+    if joints.size and np.all(np.diff(joints) == 1):
+        return slice(int(joints[0]), int(joints[-1]) + 1)
+    return joints
 
 
 def _few(names, limit: int = 8) -> str:

@@ -56,6 +56,7 @@ class SignalMap:
         self._reference_quantities()
         self.signals = self.signals_of(motion)
         self.signals.setflags(write=False)
+        self._own_q = None
         self.joint_names = sk.names
 
     # -- layout -----------------------------------------------------------------------------
@@ -116,7 +117,8 @@ class SignalMap:
         m = self.motion
         frames = np.arange(m.n_frames, dtype=np.float64)
         if self.rotations == "rotvec" and len(self._rot_joints):
-            q = m.local_quaternions()[:, self._rot_joints]
+            self._own_q = local_quaternions(m)  # reused by signals_of(m) just after
+            q = self._own_q[:, self._rot_joints]
             self._mean_q = _mean_quaternions(q)
             self._mean_R = Rotation.from_quat(self._mean_q).as_matrix()
         elif self.rotations == "euler" and len(self._euler_cols):
@@ -142,7 +144,8 @@ class SignalMap:
         n_frames = other.n_frames
         out = np.zeros((n_frames, self.n_signals))
         if self.rotations == "rotvec" and len(self._rot_joints):
-            q = _other_quaternions(other, index[self._rot_joints])
+            own = getattr(self, "_own_q", None) if other is self.motion else None
+            q = _other_quaternions(other, index[self._rot_joints], own)
             out[:, self._rot_cols] = _continuous_log(q, self._mean_q)
         elif self.rotations == "euler" and len(self._euler_cols):
             out[:, self._euler_cols] = self._euler_signals(other, index)
@@ -280,14 +283,59 @@ def _mean_quaternions(q: np.ndarray) -> np.ndarray:
     return mean / np.linalg.norm(mean, axis=-1, keepdims=True)
 
 
+def local_quaternions(motion: Motion) -> np.ndarray:
+    """(F, J, 4) the clip's local rotations as scalar-last quaternions, either sign.
+
+    The clip's own (cached) ones when it has them; else straight from the Euler channels, a
+    product of one half-angle quaternion per channel, several times faster than the
+    matrices and scipy's ``from_matrix``. Everything here is sign-blind (means by
+    eigenvector, logs made continuous), so the sign convention does not matter.
+    """
+    cached = motion._cache.get("local_q")
+    if cached is not None:
+        return cached
+    sk = motion.skeleton
+    out = np.zeros((motion.n_frames, sk.n_joints, 4))
+    out[..., 3] = 1.0
+    groups: dict[str, list[int]] = {}
+    for j, order in enumerate(sk.rotation_orders):
+        if order:
+            groups.setdefault(order, []).append(j)
+    for order, joints in groups.items():
+        columns = np.stack([sk.rotation_columns[j] for j in joints], axis=1)  # (n, k)
+        half = np.deg2rad(motion.channels[:, columns]) * 0.5  # (F, n, k)
+        cos, sin = np.cos(half), np.sin(half)
+        q = None
+        for i, axis in enumerate(order):
+            e = np.zeros((*cos.shape[::2], 4))
+            e[..., "XYZ".index(axis)] = sin[:, i]
+            e[..., 3] = cos[:, i]
+            q = e if q is None else _quaternion_product(q, e)
+        out[:, joints] = q
+    return out
+
+
+def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a ⊗ b for scalar-last quaternions (..., 4) (scipy's ``Rotation(a) * Rotation(b)``)."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
+
+
 def _continuous_log(q: np.ndarray, mean_q: np.ndarray) -> np.ndarray:
     """(F, Jr, 3) v = log(M⁻¹ q), continuous over frames (angles may pass 180°)."""
     n_frames, n_joints = q.shape[:2]
     if n_frames == 0:
         return np.zeros((0, n_joints, 3))
-    mean = Rotation.from_quat(np.broadcast_to(mean_q, q.shape).reshape(-1, 4))
-    rel = (mean.inv() * Rotation.from_quat(q.reshape(-1, 4))).as_quat(canonical=False)
-    rel = rel.reshape(n_frames, n_joints, 4)
+    inverse = np.asarray(mean_q, dtype=np.float64) * (-1.0, -1.0, -1.0, 1.0)
+    inverse /= np.linalg.norm(inverse, axis=-1, keepdims=True)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    rel = _quaternion_product(inverse[None], q)
     flips = np.sum(rel[1:] * rel[:-1], axis=-1) < 0
     sign = np.cumprod(np.where(flips, -1.0, 1.0), axis=0)
     rel[1:] *= sign[..., None]
@@ -307,39 +355,180 @@ def _compose_exp(mean_R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def compose_exp_cm(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """(3, 3, k, F) M · exp(v), frames last, for (k, 3, 3) M and v components x, y, z (k, F).
-
-    Rodrigues' formula written out entry by entry: every step is an elementwise operation on
-    rows of F values, far faster than batched 3×3 products.
-    """
-    theta2 = x * x + y * y + z * z
-    theta = np.sqrt(theta2)
-    small = theta < 1e-6
-    safe = np.where(small, 1.0, theta)
-    cos = np.cos(theta)
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - cos) / (safe * safe))
-    bx, by, bz = b * x, b * y, b * z
-    ax, ay, az = a * x, a * y, a * z
-    bxy, bxz, byz = bx * y, bx * z, by * z
-    E = (
-        (cos + bx * x, bxy - az, bxz + ay),
-        (bxy + az, cos + by * y, byz - ax),
-        (bxz - ay, byz + ax, cos + bz * z),
-    )
-    M = mean_R[:, :, :, None]  # (k, 3, 3, 1)
-    out = np.empty((3, 3, *x.shape))
-    tmp = np.empty(x.shape)
-    for i in range(3):
-        m0, m1, m2 = M[:, i, 0], M[:, i, 1], M[:, i, 2]
-        for k in range(3):
-            row = out[i, k]
-            np.multiply(m0, E[0][k], out=row)
-            np.multiply(m1, E[1][k], out=tmp)
-            row += tmp
-            np.multiply(m2, E[2][k], out=tmp)
-            row += tmp
+    """(3, 3, k, F) M · exp(v), frames last, for (k, 3, 3) M and v components x, y, z (k, F)."""
+    mean_q = Rotation.from_matrix(np.asarray(mean_R).reshape(-1, 3, 3)).as_quat()
+    out = np.empty((3, 3, *np.shape(x)))
+    rotvec_matrices_cm(rotvec_coefficients(mean_q), x, y, z, out)
     return out
+
+
+#: The ten products e_m·e_n of a quaternion's components (x, y, z, w order) that
+#: :func:`rotvec_matrices_cm` expands a rotation matrix over.
+_PAIRS = ((0, 0), (1, 1), (2, 2), (3, 3), (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+
+
+def _matrix_forms() -> np.ndarray:
+    """(3, 3, 4, 4) symmetric C with R(q)_ab = qᵀ C_ab q for a unit quaternion q (x, y, z, w)."""
+    C = np.zeros((3, 3, 4, 4))
+    C[0, 0] = np.diag([1.0, -1.0, -1.0, 1.0])
+    C[1, 1] = np.diag([-1.0, 1.0, -1.0, 1.0])
+    C[2, 2] = np.diag([-1.0, -1.0, 1.0, 1.0])
+    # R_ab = 2(q_a q_b ± w q_c) off the diagonal, (a, b, c) a permutation of (x, y, z)
+    for a, b, c, sign in (
+        (0, 1, 2, -1.0),
+        (1, 0, 2, 1.0),
+        (0, 2, 1, 1.0),
+        (2, 0, 1, -1.0),
+        (1, 2, 0, -1.0),
+        (2, 1, 0, 1.0),
+    ):
+        M = C[a, b]
+        M[a, b] = M[b, a] = 1.0
+        M[3, c] = M[c, 3] = sign
+    return C
+
+
+def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
+    """(k, 9, 10) K with M · exp(v) = K · (the ten products of e's components) per frame, for
+    (k, 4) scalar-last mean quaternions M and e = (sin(θ/2) v/θ, cos(θ/2)) the quaternion of v.
+
+    M ⊗ e is linear in e (a 4×4 matrix L of M), the rotation matrix of a unit quaternion q
+    quadratic in q (R_ab = qᵀ C_ab q), so R_ab = eᵀ (Lᵀ C_ab L) e: one small matrix product.
+    """
+    px, py, pz, pw = np.asarray(mean_q, dtype=np.float64).reshape(-1, 4).T
+    L = np.stack(  # rows: (M ⊗ e)_x, _y, _z, _w; columns: e_x, e_y, e_z, e_w
+        [
+            np.stack([pw, -pz, py, px], -1),
+            np.stack([pz, pw, -px, py], -1),
+            np.stack([-py, px, pw, pz], -1),
+            np.stack([-px, -py, -pz, pw], -1),
+        ],
+        -2,
+    )
+    Q = np.einsum("kcm,abcd,kdn->kabmn", L, _matrix_forms(), L)
+    K = np.empty((len(px), 9, len(_PAIRS)))
+    for i, (m, n) in enumerate(_PAIRS):
+        K[:, :, i] = (Q[..., m, n] if m == n else Q[..., m, n] + Q[..., n, m]).reshape(-1, 9)
+    return K
+
+
+def rotvec_matrices_cm(
+    K: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its coefficients
+    ``K`` (k, 9, 10) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
+
+    e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2) and cos(θ/2) from
+    one tan(θ/4) (half-angle identities; numpy's tan is several times faster than its sin and
+    cos), then the ten products of e's components and one batched matrix product with K.
+    """
+    k, n_frames = np.shape(x)
+    P = np.empty((k, len(_PAIRS), n_frames))
+    e = np.empty((4, k, n_frames))
+    ex, ey, ez, ew = e
+    theta, tmp = P[:, 0], P[:, 1]  # scratch until the products are written
+    np.multiply(x, x, out=theta)
+    np.multiply(y, y, out=tmp)
+    theta += tmp
+    np.multiply(z, z, out=tmp)
+    theta += tmp
+    np.sqrt(theta, out=theta)
+    t = np.multiply(theta, 0.25, out=ex)
+    np.tan(t, out=t)
+    np.multiply(t, t, out=tmp)  # tan²(θ/4)
+    np.add(tmp, 1.0, out=ew)
+    np.reciprocal(ew, out=ew)  # cos²(θ/4)
+    t *= ew
+    np.subtract(1.0, tmp, out=tmp)
+    ew *= tmp  # cos(θ/2)
+    np.maximum(theta, 1e-300, out=theta)  # θ = 0 only where v = 0: any finite factor does
+    t /= theta
+    t += t  # sin(θ/2) / θ
+    np.multiply(z, t, out=ez)
+    np.multiply(y, t, out=ey)
+    np.multiply(x, t, out=ex)
+    for i, (m, n) in enumerate(_PAIRS):
+        np.multiply(e[m], e[n], out=P[:, i])
+    # out (3, 3, k, F) seen as (k, 9, F): a view whenever out's (3, 3) axes merge
+    target = out.transpose(2, 0, 1, 3).reshape(k, 9, n_frames)
+    if np.shares_memory(target, out):
+        np.matmul(K, P, out=target)
+    else:
+        out[...] = np.matmul(K, P).reshape(k, 3, 3, n_frames).transpose(1, 2, 0, 3)
+    return out
+
+
+def euler_nearest_cm(order: str, R: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(3, k, F) Euler channels (degrees) of matrices R (3, 3, k, F) in ``order``, frames last,
+    following ``reference`` (3, k, F): :func:`nearest_solution` in closed form.
+
+    Of (a, b, c) and (a+180, 180−b, c+180), in whole turns nearest the reference, the closer
+    per frame (the two squared distances differ by 2·180² − 360(|Δa| + |Δc|) + Δb'² − Δb²,
+    Δ wrapped into ±180°); then the offset from the reference is unwrapped over frames.
+    """
+    i, j, k = ("XYZ".index(a) for a in order)
+    if len({i, j, k}) != 3:
+        raise ValueError(f"rotation order {order} repeats an axis; BVH channels name each once")
+    s = 1.0 if (j - i) % 3 == 1 else -1.0  # even permutation of XYZ
+    deg = 180.0 / np.pi
+    D = np.empty(reference.shape)
+    da, db, dc = D
+    ra, rb, rc = reference
+    # a = atan2(-s R_jk, R_kk), b = asin(s R_ik), c = atan2(-s R_ij, R_ii); atan2 and asin odd
+    np.arctan2(R[j, k], R[k, k], out=da)
+    da *= -s * deg
+    np.clip(R[i, k], -1.0, 1.0, out=db)
+    np.arcsin(db, out=db)
+    db *= s * deg
+    np.arctan2(R[i, j], R[i, i], out=dc)
+    dc *= -s * deg
+    alt = np.add(db, rb)
+    np.subtract(180.0, alt, out=alt)  # the other solution's b − reference
+    da -= ra
+    db -= rb
+    dc -= rc
+    tmp = np.empty_like(alt)
+    for d in (da, db, dc, alt):
+        _wrap_into(d, tmp)
+    # pick the other solution where |Δa| + |Δc| > (2·180² + Δb'² − Δb²) / 360
+    lhs = np.abs(da)
+    np.abs(dc, out=tmp)
+    lhs += tmp
+    rhs = np.multiply(alt, alt)
+    np.multiply(db, db, out=tmp)
+    rhs -= tmp
+    rhs *= 1.0 / 360.0
+    rhs += 180.0
+    pick = lhs > rhs
+    np.copyto(db, alt, where=pick)
+    for d in (da, dc):
+        np.copysign(180.0, d, out=tmp)
+        np.subtract(d, tmp, out=d, where=pick)
+    _unwrap_last(D)
+    D += reference
+    return D
+
+
+def _wrap_into(d: np.ndarray, tmp: np.ndarray) -> None:
+    """Degrees into [-180, 180] (in place), whole turns by rounding."""
+    np.multiply(d, 1.0 / 360.0, out=tmp)
+    np.rint(tmp, out=tmp)
+    tmp *= 360.0
+    d -= tmp
+
+
+def _unwrap_last(D: np.ndarray) -> None:
+    """np.unwrap(D, period=360, axis=-1) in place for values already in [-180, 180]."""
+    if D.shape[-1] < 2:
+        return
+    step = np.subtract(D[..., 1:], D[..., :-1])
+    if step.max() <= 180.0 and step.min() >= -180.0:
+        return
+    step *= 1.0 / 360.0
+    np.rint(step, out=step)
+    np.cumsum(step, axis=-1, out=step)
+    step *= 360.0
+    D[..., 1:] -= step
 
 
 def matrices_to_channels(
@@ -422,10 +611,8 @@ def nearest_solution(
 
 
 def _wrap(d: np.ndarray) -> np.ndarray:
-    """Degrees into [-180, 180), in place."""
-    d += 180.0
-    np.mod(d, 360.0, out=d)
-    d -= 180.0
+    """Degrees into [-180, 180], in place (whole turns by rounding: far faster than np.mod)."""
+    _wrap_into(d, np.empty_like(d))
     return d
 
 
@@ -469,8 +656,8 @@ def _joint_index(skeleton: Skeleton, other: Skeleton, strict: bool) -> np.ndarra
     return index
 
 
-def _other_quaternions(other: Motion, index: np.ndarray) -> np.ndarray:
-    q = other.local_quaternions()
+def _other_quaternions(other: Motion, index: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
+    q = local_quaternions(other) if q is None else q
     out = np.empty((other.n_frames, len(index), 4))
     out[:] = (0.0, 0.0, 0.0, 1.0)
     ok = index >= 0

@@ -1,9 +1,13 @@
 """Benchmark: a gain change through Equalizer.apply + global_positions() (run by hand).
 
     /work/venv/bin/python tests/bench/bench_equalizer.py [CLIP.bvh] [--runs N]
+        [--scratch-runs N] [--construct-runs N]
 
-Prints median and p95 over random gain changes against the 8 ms budget, and the same for
-re-decomposing from scratch (a new Equalizer) on every change, measured in the same run.
+Prints, in one run: building an Equalizer (decomposition, on a freshly loaded clip: the first
+build and the median of several); median and p95 against the 8 ms budget of a one-joint
+slider move and of a change of every joint's gains at once (the worst case: a "*" slider, a
+preset, its undo); and the same for re-decomposing from scratch (a new Equalizer) on every
+change, with the ratios against the cached paths.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 
 from eqapp.core.bvh import load_bvh
 from eqapp.core.equalizer import Equalizer
+from eqapp.core.motion import Motion
 
 BUDGET_MS = 8.0
 _DEFAULT = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "bvh"
@@ -61,13 +66,20 @@ def main() -> None:
     parser.add_argument("clip", nargs="?", type=Path, default=_clip())
     parser.add_argument("--runs", type=int, default=100)
     parser.add_argument("--scratch-runs", type=int, default=20)
+    parser.add_argument("--construct-runs", type=int, default=10)
     args = parser.parse_args()
     motion = load_bvh(args.clip)
     rng = np.random.default_rng(0)
 
+    def fresh() -> Motion:  # as just loaded: nothing derived cached yet
+        return Motion(motion.skeleton, motion.frame_time, motion.channels, source=motion.source)
+
+    clips = [fresh() for _ in range(args.construct_runs + 1)]
     start = time.perf_counter()
+    eq = Equalizer(clips[0])
+    first_ms = (time.perf_counter() - start) * 1e3
+    construct = _time(lambda k: Equalizer(clips[k + 1]), args.construct_runs)
     eq = Equalizer(motion)
-    init_ms = (time.perf_counter() - start) * 1e3
     gains = _slider_walk(eq, rng, max(args.runs, args.scratch_runs) + 1)
     eq.apply(gains[0]).global_positions()  # warm up
     gains = gains[1:]
@@ -86,7 +98,11 @@ def main() -> None:
         f"clip: {args.clip.name}  ({motion.n_frames} frames, {motion.skeleton.n_joints} joints, "
         f"{eq.levels} levels, {len(eq.bands)} bands, {eq.band_arrays.shape[2]} signals)"
     )
-    print(f"Equalizer() decomposition once: {init_ms:.1f} ms")
+    print(
+        f"Equalizer() on a freshly loaded clip: first {first_ms:.1f} ms, median "
+        f"{np.median(construct):.1f} ms, p95 {np.percentile(construct, 95):.1f} ms "
+        f"({len(construct)} runs)"
+    )
     print(f"{'path':44s} {'runs':>5s} {'median ms':>10s} {'p95 ms':>8s} {'budget':>8s}")
     rows = [
         ("slider move: eq.apply + global_positions()", cached),
@@ -99,7 +115,8 @@ def main() -> None:
         print(f"{name:44s} {len(t):5d} {np.median(t):10.2f} {np.percentile(t, 95):8.2f} {ok:>8s}")
     print(
         f"re-decomposing on every change is {np.median(scratch) / np.median(cached):.1f}× slower "
-        "than a slider move through the cache (medians)"
+        f"than a slider move through the cache and {np.median(scratch) / np.median(every):.1f}× "
+        "slower than a change of every joint's gains (medians)"
     )
 
 

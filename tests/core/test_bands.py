@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import pywt
 
 from eqapp.core.bands import band_hz, band_names, decompose, default_levels
 
@@ -64,3 +65,38 @@ def test_bad_options_say_what_to_use():
         decompose(np.zeros((8, 1)), "db99")
     with pytest.raises(ValueError, match="'swt' or 'dwt'"):
         decompose(np.zeros((8, 1)), transform="fft")
+
+
+def _mra_reference(x, wavelet, transform, levels, mode):
+    """The bands straight from pywt.mra on the padded signal (what decompose must equal)."""
+    wav = pywt.Wavelet(wavelet) if isinstance(wavelet, str) else wavelet
+    block = 2**levels
+    pad = (wav.dec_len - 1) * block
+    right = pad + (-(x.shape[0] + 2 * pad)) % block
+    if x.shape[0] == 1 or mode == "constant":
+        padded = np.pad(x, ((pad, right), (0, 0)), mode="edge")
+    else:
+        padded = pywt.pad(x, ((pad, right), (0, 0)), mode)
+    bands = pywt.mra(padded, wav, level=levels, axis=0, transform=transform, mode="periodization")
+    return np.stack(bands)[:, pad : pad + x.shape[0]]
+
+
+@pytest.mark.parametrize("transform", ["swt", "dwt"])
+@pytest.mark.parametrize("wavelet", ["haar", "db4", "sym5", "coif2"])
+@pytest.mark.parametrize("n", [1, 5, 100, 343])
+@pytest.mark.parametrize("mode", ["antireflect", "symmetric", "periodic", "constant"])
+def test_bands_equal_pywavelets_mra(transform, wavelet, n, mode):
+    # the SWT runs as FFT convolutions with cached kernels: the same bands as pywt.mra
+    x = np.random.default_rng(n).normal(size=(n, 4)).cumsum(axis=0) * 50.0
+    got = decompose(x, wavelet, transform, 3, mode)
+    np.testing.assert_allclose(got, _mra_reference(x, wavelet, transform, 3, mode), atol=1e-10)
+
+
+def test_a_custom_wavelet_object_works():
+    db2 = pywt.Wavelet("db2")
+    custom = pywt.Wavelet("mine", filter_bank=db2.filter_bank)
+    custom.orthogonal = True
+    x = np.random.default_rng(1).normal(size=(64, 2))
+    np.testing.assert_allclose(
+        decompose(x, custom, levels=2), decompose(x, "db2", levels=2), atol=1e-12
+    )

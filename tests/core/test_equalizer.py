@@ -173,3 +173,22 @@ def test_root_gains_move_the_travel_not_the_rotation(walk):
     out = eq.apply({}, root_gains={"A": 0.0, "D4": 0.0, "D3": 0.0, "D2": 0.0, "D1": 0.0})
     assert np.ptp(out.channels[:, 1]) < 1e-9  # height flat
     np.testing.assert_allclose(out.channels[:, 3:], walk.channels[:, 3:], atol=1e-9)
+
+
+def test_every_joint_changing_at_once_matches_the_signal_map(walk):
+    # the worst case (a "*" slider, a preset) through the incremental fast path, against the
+    # plain inverse map and forward kinematics from the channels alone
+    eq = Equalizer(walk)
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        G = rng.uniform(0.0, 2.0, size=(len(eq.joint_names), len(eq.bands)))
+        out = eq.apply_matrix(G)
+        W = G[eq._map.column_joint].T
+        S = (eq.band_arrays * W[:, None, :]).sum(axis=0)
+        want = eq._map.to_motion(S)
+        np.testing.assert_allclose(out.channels, want.channels, atol=1e-8)
+        from eqapp.core.motion import Motion
+
+        plain = Motion(walk.skeleton, walk.frame_time, out.channels)
+        np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)
+        np.testing.assert_allclose(out.global_matrices(), plain.global_matrices(), atol=1e-10)

@@ -77,3 +77,46 @@ def test_euler_channels_follow_the_reference_branch():
     np.testing.assert_allclose(got, angles, atol=1e-9)
     principal = matrices_to_channels(sk, R[:, None])
     np.testing.assert_allclose(principal, [[210.0 - 360.0, 60.0, 140.0]], atol=1e-9)
+
+
+def test_rotvec_matrices_match_scipy():
+    from eqapp.core.signals import rotvec_coefficients, rotvec_matrices_cm
+
+    rng = np.random.default_rng(4)
+    k, n = 4, 300
+    mean = Rotation.random(k, random_state=5)
+    v = rng.normal(size=(k, n, 3)) * 2.5  # angles past 180° and 360° too
+    v[0, :5] = 0.0
+    v[0, 5:10] *= 1e-9
+    out = np.empty((3, 3, k, n))
+    rotvec_matrices_cm(rotvec_coefficients(mean.as_quat()), *np.moveaxis(v, -1, 0), out)
+    want = np.stack([(mean[i] * Rotation.from_rotvec(v[i])).as_matrix() for i in range(k)])
+    np.testing.assert_allclose(out.transpose(2, 3, 0, 1), want, atol=1e-13)
+
+
+@pytest.mark.parametrize("order", ["ZYX", "XYZ", "YXZ", "ZXY", "XZY", "YZX"])
+def test_closed_form_euler_matches_nearest_solution(order):
+    from eqapp.core.signals import euler_from_entries, euler_nearest_cm, nearest_solution
+
+    rng = np.random.default_rng(6)
+    k, n = 3, 400
+    R = Rotation.random(k * n, random_state=7).as_matrix().reshape(k, n, 3, 3)
+    R_cm = np.ascontiguousarray(R.transpose(2, 3, 0, 1))
+    reference = rng.uniform(-500, 500, size=(3, k, n))  # branches, whole turns, jumps
+    got = euler_nearest_cm(order, R_cm, reference)
+    first, mid, last = euler_from_entries(order, lambda a, b: R_cm[a, b].T)
+    want = nearest_solution(first, mid, last, reference.transpose(2, 1, 0))
+    np.testing.assert_allclose(got, want.transpose(2, 1, 0), atol=1e-9)
+    back = Rotation.from_euler(order, got.transpose(1, 2, 0).reshape(-1, 3), degrees=True)
+    np.testing.assert_allclose(back.as_matrix().reshape(k, n, 3, 3), R, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", CLIPS)
+def test_local_quaternions_from_the_channels(clip_dir, name):
+    from eqapp.core.signals import local_quaternions
+
+    m = load_bvh(clip_dir / f"{name}.bvh")
+    q = local_quaternions(m)
+    want = m.local_quaternions()
+    sign = np.where(np.sum(q * want, axis=-1, keepdims=True) < 0, -1.0, 1.0)
+    np.testing.assert_allclose(q * sign, want, atol=1e-12)
