@@ -69,6 +69,11 @@ class LatestWinsRunner:
         with self._lock:
             return self._latest.get(job.kind) == job.serial
 
+    def latest_serials(self) -> dict[str, int]:
+        """{kind: serial of the newest job submitted}."""
+        with self._lock:
+            return dict(self._latest)
+
     @property
     def busy(self) -> bool:
         """True while the newest job of some kind has not finished."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,11 @@ class EditState:
     @property
     def gains_dict(self) -> dict[str, dict[str, float]]:
         return {joint: dict(bands) for joint, bands in self.gains}
+
+    @cached_property
+    def gain_lookup(self) -> dict[tuple[str, str], float]:
+        """{(joint, band): gain}, built once per state (read-only: do not mutate)."""
+        return {(joint, band): g for joint, bands in self.gains for band, g in bands}
 
     @property
     def decomposition_dict(self) -> dict:
@@ -102,6 +108,8 @@ class Session:
         self.selection: tuple[str, ...] = ()
         self.frame = 0
         self._was_busy = False
+        self._shown_serial = 0  # the job whose result is on screen
+        self._taken: dict[str, int] = {}  # kind -> newest serial whose outcome was handled
 
     # -- reading ---------------------------------------------------------------------------
 
@@ -130,7 +138,7 @@ class Session:
         return _edit_part(self.state) != _edit_part(self._saved)
 
     def gain(self, joint: str, band: str) -> float:
-        return self.gains.get(joint, {}).get(band, 1.0)
+        return self.state.gain_lookup.get((joint, band), 1.0)
 
     # -- editing (each call is what one undo step restores) ---------------------------------
 
@@ -248,10 +256,21 @@ class Session:
     def effective_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """(J, B) joint gains and (B,) root gains with mute and solo folded in."""
         eq = self.equalizer
-        matrix = eq.gain_matrix(self.gains)
+        matrix = eq.gain_matrix(self._gains_of_bands(eq.bands))
         root = np.array([dict(self.state.root_gains).get(b, 1.0) for b in eq.bands])
         keep = np.array([self._band_audible(b) for b in eq.bands], dtype=float)
         return matrix * keep, root * keep
+
+    def _gains_of_bands(self, bands) -> dict[str, dict[str, float]]:
+        """The gains of bands this decomposition has. A gain set on D4 stays in the state
+        while the clip is split into 3 levels (and is back when it is split into 4 again)."""
+        keep = set(bands)
+        out = {}
+        for joint, row in self.gains.items():
+            row = {b: g for b, g in row.items() if b in keep}
+            if row:
+                out[joint] = row
+        return out
 
     def _band_audible(self, band: str) -> bool:
         if self.state.soloed:
@@ -278,7 +297,14 @@ class Session:
         self._post(lambda: self._take_outcome(outcome))
 
     def _take_outcome(self, outcome: Outcome) -> None:
-        self._update_busy()
+        kind = outcome.job.kind
+        self._taken[kind] = max(self._taken.get(kind, 0), outcome.job.serial)
+        try:
+            self._handle_outcome(outcome)
+        finally:
+            self._update_busy()
+
+    def _handle_outcome(self, outcome: Outcome) -> None:
         if outcome.error is not None:
             if self.runner.is_latest(outcome.job):
                 self.failed.emit(f"{outcome.job.kind} failed: {outcome.error}")
@@ -291,17 +317,24 @@ class Session:
                 self.decomposition_changed.emit()
                 self.recompute()
         elif outcome.job.kind == "apply":
+            # Newer than what is shown is good enough: during a drag a new request is always
+            # pending, and waiting for "the latest" would freeze the picture until release.
+            # The latest request still finishes last, so the final picture is the final state.
             result: Result = outcome.value
-            if result.clip is self.state.clip and self.runner.is_latest(outcome.job):
+            if result.clip is self.state.clip and outcome.job.serial > self._shown_serial:
+                self._shown_serial = outcome.job.serial
                 self.result = result
                 self.output_changed.emit()
 
     @property
     def busy(self) -> bool:
-        return self.runner.busy
+        """True until the newest request of every kind has come back to this thread (not
+        only finished on the worker), so "not busy" means the output is the current edit."""
+        latest = self.runner.latest_serials()
+        return any(self._taken.get(kind, 0) < serial for kind, serial in latest.items())
 
     def _update_busy(self) -> None:
-        busy = self.runner.busy
+        busy = self.busy
         if busy != self._was_busy:
             self._was_busy = busy
             self.busy_changed.emit(busy)
@@ -333,6 +366,9 @@ class Session:
         """Gains as the recipe stores them, mute and solo applied (what you see is saved)."""
         gains = copy.deepcopy(self.gains)
         root = dict(self.state.root_gains)
+        if self.bands:  # a recipe names only bands its decomposition has
+            gains = self._gains_of_bands(self.bands)
+            root = {b: g for b, g in root.items() if b in self.bands}
         bands = self.bands or sorted({b for g in gains.values() for b in g} | set(root))
         silent = [b for b in bands if not self._band_audible(b)]
         if silent:

@@ -159,7 +159,19 @@ class QtGainMatrix(QTableWidget):
         self.cellClicked.connect(self._on_click)
         session.decomposition_changed.connect(self._rebuild)
         session.clip_changed.connect(self._rebuild)
-        session.gains_changed.connect(self._fill)
+        session.gains_changed.connect(self._on_gains_change)
+        self._stale = True
+
+    def _on_gains_change(self) -> None:
+        # Hidden behind its tab most of the time: filled when shown, not on every drag step.
+        self._stale = True
+        if self.isVisible():
+            self._fill()
+
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        if self._stale:
+            self._fill()
 
     def _rebuild(self) -> None:
         eq = self.session.equalizer
@@ -178,17 +190,22 @@ class QtGainMatrix(QTableWidget):
     def _fill(self) -> None:
         if self.session.equalizer is None or not self.rowCount():
             return
+        self._stale = False
         root = dict(self.session.state.root_gains)
         for r, joint in enumerate(self.joints):
             for c, band in enumerate(self.bands):
                 gain = root.get(band, 1.0) if joint == ROOT_ITEM else self.session.gain(joint, band)
-                item = self.item(r, c) or QTableWidgetItem()
-                item.setText(f"{gain:.2f}")
-                item.setTextAlignment(Qt.AlignmentFlag.AlignCenter)
-                item.setBackground(QBrush(gain_colour(gain)))
-                item.setForeground(QBrush(QColor(20, 20, 20)))
-                if self.item(r, c) is None:
+                text = f"{gain:.2f}"
+                item = self.item(r, c)
+                if item is None:
+                    item = QTableWidgetItem()
+                    item.setTextAlignment(Qt.AlignmentFlag.AlignCenter)
+                    item.setForeground(QBrush(QColor(20, 20, 20)))
                     self.setItem(r, c, item)
+                elif item.text() == text:
+                    continue
+                item.setText(text)
+                item.setBackground(QBrush(gain_colour(gain)))
 
     def _on_click(self, row: int, _column: int) -> None:
         self.session.set_selection([self.joints[row]])

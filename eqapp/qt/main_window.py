@@ -234,6 +234,7 @@ class MainWindow(QMainWindow):
         s.dirty_changed.connect(lambda _d: self._update_title())
         s.clip_changed.connect(self._on_clip)
         s.decomposition_changed.connect(self._show_decomposition)
+        s.gains_changed.connect(self._show_flags)
         s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
@@ -377,7 +378,16 @@ class MainWindow(QMainWindow):
         except ValueError as exc:
             self.show_error("Cannot apply the preset", str(exc))
             return
+        before = self.session.state
         push_state(self.undo, self.session, after, f"Preset {preset.name}")
+        # Show what the preset did: its joints selected, so the sliders read its gains.
+        touched = [
+            j
+            for j in self.session.clip.skeleton.names
+            if before.gains_dict.get(j) != after.gains_dict.get(j)
+        ]
+        if touched:
+            self.session.set_selection(touched)
 
     def _set_rectify(self, on: bool) -> None:
         if on and not _rectify_available():
@@ -412,6 +422,10 @@ class MainWindow(QMainWindow):
         self.levels_box.blockSignals(True)
         self.levels_box.setValue(d["levels"] or 0)
         self.levels_box.blockSignals(False)
+        self._show_flags()
+
+    def _show_flags(self) -> None:
+        """The Repair Feet check follows the state (an undo can turn it off)."""
         self.rectify_action.blockSignals(True)
         self.rectify_action.setChecked(self.session.state.rectify)
         self.rectify_action.blockSignals(False)

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QCheckBox, QComboBox, QHBoxLayout, QLabel, QVBoxLayout, QWidget
 
 from ..core.session import Session
 from .equalizer_panel import ROOT_ITEM
 
+PLAYHEAD_MS = 50
 COLOURS = (
     (230, 90, 70),
     (90, 180, 90),
@@ -68,6 +69,11 @@ class QtSignalPlots(QWidget):
         self.inputs: list[pg.PlotDataItem] = []
         self.outputs: list[pg.PlotDataItem] = []
         self.band_curves: list[pg.PlotDataItem] = []
+        self._frame = 0
+        self._playhead_timer = QTimer(self)
+        self._playhead_timer.setSingleShot(True)
+        self._playhead_timer.setInterval(PLAYHEAD_MS)
+        self._playhead_timer.timeout.connect(self._move_playheads)
         self.show_bands.toggled.connect(self._on_show_bands)
         self.component.currentIndexChanged.connect(self._update_bands)
         session.selection_changed.connect(self._on_selection)
@@ -83,13 +89,26 @@ class QtSignalPlots(QWidget):
         selection = [j for j in self.session.selection if j != ROOT_ITEM]
         if ROOT_ITEM in self.session.selection and clip is not None and not selection:
             selection = [clip.skeleton.names[0]]
-        self.joint = selection[0] if selection and clip is not None else None
+        self.joint = self._most_moving(selection) if selection and clip is not None else None
         labels = self._channel_labels()
         self._make_curves(labels)
         self.title.setText(f"<b>{self.joint}</b>" if self.joint else "Select a joint to plot it")
         self._update_input()
         self._update_output()
         self._fill_components()
+
+    def _most_moving(self, joints: list[str]) -> str:
+        """The first selected joint whose channels move: "Legs" starts with a hip joint
+        that CMU files leave at zero, and a flat line shows nothing of an edit."""
+        sk = self.session.clip.skeleton
+        channels = self.session.clip.channels
+        for joint in joints:
+            j = sk.index(joint)
+            start = sk.channel_starts[j]
+            block = channels[:, start : start + len(sk.channels[j])]
+            if block.size and np.ptp(block, axis=0).max() > 1e-6:
+                return joint
+        return joints[0]
 
     def _channel_labels(self) -> list[str]:
         if self.joint is None:
@@ -172,5 +191,14 @@ class QtSignalPlots(QWidget):
             curve.setData(signal[:, min(k, signal.shape[1] - 1)], skipFiniteCheck=True)
 
     def _on_frame(self, frame: int) -> None:
+        # Moving the playhead repaints every curve under it; during playback that is the
+        # most expensive thing on the UI thread, so it follows at most every PLAYHEAD_MS.
+        self._frame = frame
+        if not self._playhead_timer.isActive():
+            self._move_playheads()
+            self._playhead_timer.start()
+
+    def _move_playheads(self) -> None:
         for line in self.playheads:
-            line.setValue(frame)
+            if line.value() != self._frame:
+                line.setValue(self._frame)

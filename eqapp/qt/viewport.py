@@ -5,6 +5,8 @@ Left drag orbits, right or middle drag pans, the wheel zooms; F frames the chara
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from PySide6.QtCore import QPointF, Qt, Signal
 from PySide6.QtGui import QSurfaceFormat
@@ -14,15 +16,31 @@ from ..core.session import Session
 from ..render import OrbitCamera, SkeletonScene
 from ..render.composition import ghost_offset, stage
 
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
 
-def gl_format() -> QSurfaceFormat:
+
+def gl_format(samples: int = 0) -> QSurfaceFormat:
+    """The GL format of the viewport and of the application (``setDefaultFormat``).
+
+    No multisampling here: a multisampled default format makes the top-level window that
+    composites the viewport multisampled too. The viewport antialiases its own drawing
+    (see :func:`msaa_samples`)."""
     fmt = QSurfaceFormat()
     fmt.setVersion(3, 3)
     fmt.setProfile(QSurfaceFormat.OpenGLContextProfile.CoreProfile)
     fmt.setDepthBufferSize(24)
-    fmt.setSamples(4)
+    fmt.setSamples(samples)
     fmt.setSwapInterval(0)  # playback paces itself; vsync would only add latency
     return fmt
+
+
+def msaa_samples(renderer: str) -> int:
+    """Samples for the viewport's own drawing: 4, or none on a software rasteriser, where
+    4× multisampling halves the frame rate. ``EQAPP_MSAA=N`` overrides."""
+    forced = os.environ.get("EQAPP_MSAA", "").strip()
+    if forced.isdigit():
+        return int(forced)
+    return 0 if any(name in renderer.lower() for name in SOFTWARE_RENDERERS) else 4
 
 
 class QtViewport(QOpenGLWidget):
@@ -43,6 +61,8 @@ class QtViewport(QOpenGLWidget):
         self.show_ghost = True
         self.follow_root = True
         self.draw_count = 0
+        self.samples = 0
+        self._msaa = None  # (size, multisampled framebuffer) when antialiasing
         self._drag: tuple[Qt.MouseButton, QPointF] | None = None
         self._follow_offset = np.zeros(3)
         session.clip_changed.connect(self._on_clip)
@@ -118,6 +138,8 @@ class QtViewport(QOpenGLWidget):
         try:
             self.ctx = moderngl.create_context()
             self.scene = SkeletonScene(self.ctx)
+            renderer = str(self.ctx.info.get("GL_RENDERER", ""))
+            self.samples = min(msaa_samples(renderer), self.ctx.max_samples)
         except Exception as exc:  # no usable OpenGL: say so instead of crashing the window
             self.ctx = self.scene = None
             self.gl_failed.emit(f"OpenGL is not available: {exc}")
@@ -128,9 +150,26 @@ class QtViewport(QOpenGLWidget):
         ratio = self.devicePixelRatioF()
         size = (int(self.width() * ratio), int(self.height() * ratio))
         fbo = self.ctx.detect_framebuffer(self.defaultFramebufferObject())
-        self.scene.render(fbo, size, self.camera, self.skeletons(), contacts=self.contact_points())
+        target = self._msaa_target(size) if self.samples > 1 else fbo
+        self.scene.render(
+            target, size, self.camera, self.skeletons(), contacts=self.contact_points()
+        )
+        if target is not fbo:
+            self.ctx.copy_framebuffer(fbo, target)  # resolves the samples
         self.draw_count += 1
         self.frames_drawn.emit(self.draw_count)
+
+    def _msaa_target(self, size: tuple[int, int]):
+        if self._msaa is None or self._msaa[0] != size:
+            if self._msaa is not None:
+                for obj in self._msaa[1:]:
+                    obj.release()
+            ctx, n = self.ctx, self.samples
+            color = ctx.renderbuffer(size, 4, samples=n)
+            depth = ctx.depth_renderbuffer(size, samples=n)
+            target = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
+            self._msaa = (size, target, color, depth)
+        return self._msaa[1]
 
     # -- mouse ----------------------------------------------------------------------------------
 

@@ -71,3 +71,14 @@ def save_shot(widget, name: str) -> Path:
     path = SHOTS / f"{name}.png"
     widget.grab().save(str(path))
     return path
+
+
+@pytest.fixture
+def active_window(window, qtbot):
+    """The window with keyboard focus, as a user's is (window shortcuts need it)."""
+    from PySide6.QtWidgets import QApplication
+
+    window.raise_()
+    window.activateWindow()
+    qtbot.waitUntil(lambda: QApplication.activeWindow() is window, timeout=5000)
+    return window
