@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import re
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -78,10 +79,16 @@ def find_feet(skeleton: Skeleton, names: Mapping | None = None) -> tuple[Foot, .
     """
     if names is not None:
         return tuple(_foot_from_names(skeleton, side, names.get(side)) for side in SIDES)
-    by_name = _feet_by_name(skeleton)
-    if by_name is not None:
-        return by_name
-    return _feet_by_structure(skeleton)
+    found = _GUESSED.get(skeleton)  # skeletons are immutable: guess once per skeleton
+    if found is None:
+        found = _feet_by_name(skeleton)
+        if found is None:
+            found = _feet_by_structure(skeleton)
+        _GUESSED[skeleton] = found
+    return found
+
+
+_GUESSED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _foot_from_names(skeleton: Skeleton, side: str, spec) -> Foot:

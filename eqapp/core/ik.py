@@ -52,12 +52,17 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def soft_limit(x: np.ndarray, low: np.ndarray, high: np.ndarray, width: np.ndarray) -> np.ndarray:
     """x clamped into (low, high) with exponential shoulders of ``width``: C¹, monotone."""
+    x, low, high, width = np.broadcast_arrays(np.asarray(x, dtype=float), low, high, width)
     hi0, lo0 = high - width, low + width
     over = x > hi0
     under = x < lo0
     out = np.array(x, dtype=float, copy=True)
-    out[over] = (hi0 + width * (1 - np.exp(-(x - hi0) / width)))[over]
-    out[under] = (lo0 - width * (1 - np.exp(-(lo0 - x) / width)))[under]
+    if over.any():  # only the few frames in a shoulder
+        h, w = hi0[over], width[over]
+        out[over] = h + w * (1 - np.exp(-(x[over] - h) / w))
+    if under.any():
+        lo, w = lo0[under], width[under]
+        out[under] = lo - w * (1 - np.exp(-(lo - x[under]) / w))
     return out
 
 
@@ -92,28 +97,115 @@ def two_bone_ik(hip, knee, ankle, target, axis, softness=0.002):
     Returns (swing (F, 3, 3) world rotation about the hip, bend (F,) radians about the axis
     at the knee, reached (F, 3) the ankle's new position).
     """
+    first = [np.moveaxis(np.asarray(x, dtype=float), -1, 0) for x in (hip, knee, ankle, target)]
+    axis = np.moveaxis(np.broadcast_to(axis, np.shape(hip)).astype(float), -1, 0)
+    swing, bend, reached = two_bone_ik_cm(*first, axis, softness)
+    return np.moveaxis(swing, (0, 1), (-2, -1)), bend, np.moveaxis(reached, 0, -1)
+
+
+# -- components first, frames last: (3, ...) vectors and (3, 3, ...) matrices ----------------
+
+
+def dot_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.subtract(a[j] * b[k], a[k] * b[j], out=out[i])
+    return out
+
+
+def unit_cm(v: np.ndarray) -> np.ndarray:
+    n = np.sqrt(dot_cm(v, v))
+    return v / np.where(n > 0, n, 1.0)
+
+
+def matmul_cm(A: np.ndarray, B: np.ndarray, transpose_a: bool = False) -> np.ndarray:
+    """A·B (or Aᵀ·B) of (3, 3, ...) matrix stacks."""
+    return np.einsum("ba...,bc...->ac..." if transpose_a else "ab...,bc...->ac...", A, B)
+
+
+def matvec_cm(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.einsum("ab...,b...->a...", A, v)
+
+
+def axis_angle_cm(axis: np.ndarray, angle: np.ndarray, cos_sin=None) -> np.ndarray:
+    """(3, 3, ...) rotations by ``angle`` (...) about unit ``axis`` (3, ...) or (3,);
+    ``cos_sin``: the angle's (cos, sin) when already known (``angle`` then unused)."""
+    c, s = (np.cos(angle), np.sin(angle)) if cos_sin is None else cos_sin
+    axis = np.asarray(axis)
+    if axis.ndim == 1:
+        axis = axis.reshape(3, *([1] * np.ndim(c)))
+    shape = np.broadcast_shapes(axis.shape[1:], np.shape(c))
+    C = 1.0 - c
+    R = np.empty((3, 3, *shape))
+    for i in range(3):
+        R[i, i] = c + axis[i] * axis[i] * C
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        sym = axis[i] * axis[j] * C
+        skew = axis[k] * s
+        np.subtract(sym, skew, out=R[i, j])
+        np.add(sym, skew, out=R[j, i])
+    return R
+
+
+def rotation_between_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3, ...) shortest-arc rotations taking directions a (3, ...) to b (3, ...):
+    c·I + [v]× + v vᵀ / (1 + c), v = â × b̂, c = â · b̂."""
+    a, b = unit_cm(a), unit_cm(b)
+    v = cross_cm(a, b)
+    c = dot_cm(a, b)
+    # Legs never swing by 180° within one solve; guard the division anyway.
+    w = v * (1.0 / np.maximum(1.0 + c, 1e-12))
+    R = np.empty((3, 3, *c.shape))
+    for i in range(3):
+        R[i, i] = c + v[i] * w[i]
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        sym = v[i] * w[j]
+        np.subtract(sym, v[k], out=R[i, j])
+        np.add(sym, v[k], out=R[j, i])
+    return R
+
+
+def two_bone_ik_cm(hip, knee, ankle, target, axis, softness=0.002):
+    """:func:`two_bone_ik` with components first: positions and axes (3, ...), the swing
+    (3, 3, ...); vectorised over every trailing axis (frames, legs)."""
+    return _two_bone_ik_cm(hip, knee, ankle, target, axis, softness)[:3]
+
+
+def _two_bone_ik_cm(hip, knee, ankle, target, axis, softness=0.002, reached=True):
+    # two_bone_ik_cm, and the bend's cosine and sine (no trigonometric calls: the bend is
+    # α − β with cos α, sin α = A/r, B/r and cos β the law-of-cosines term). ``reached``:
+    # False to skip the reached positions (None instead).
     u = hip - knee
     v = ankle - knee
-    n = _unit(axis)
-    v_par = np.sum(v * n, axis=-1, keepdims=True) * n
-    A = np.sum(u * (v - v_par), axis=-1)
-    B = np.sum(u * np.cross(n, v), axis=-1)
-    C = np.sum(u * v_par, axis=-1)
-    r = np.maximum(np.hypot(A, B), 1e-12)
-    uu, vv = np.sum(u * u, axis=-1), np.sum(v * v, axis=-1)
+    n = unit_cm(axis)
+    nv = dot_cm(v, n)
+    n_x_v = cross_cm(n, v)
+    C = nv * dot_cm(u, n)
+    A = dot_cm(u, v) - C
+    B = dot_cm(u, n_x_v)
+    hyp = np.sqrt(A * A + B * B)
+    r = np.maximum(hyp, 1e-12)
+    uu, vv = dot_cm(u, u), dot_cm(v, v)
     d_max = np.sqrt(np.maximum(uu + vv - 2 * (C - r), 0.0))
     d_min = np.sqrt(np.maximum(uu + vv - 2 * (C + r), 0.0))
     to_target = target - hip
-    dist = np.linalg.norm(to_target, axis=-1)
+    dist = np.sqrt(dot_cm(to_target, to_target))
     width = softness * (np.sqrt(uu) + np.sqrt(vv))
     d = soft_limit(dist, d_min, d_max, width)
     # u·R(δ)v = C + A cos δ + B sin δ must equal (|u|² + |v|² − d²)/2. Of the two roots,
     # α − acos(·) is the one on the flexion side of straight (straight is at α + π).
     cos_term = np.clip((uu + vv - d * d) / 2 - C, -r, r) / r
-    alpha = np.arctan2(B, A)
-    bend = np.angle(np.exp(1j * (alpha - np.arccos(cos_term))))
-    new_v = (axis_angle_matrices(n, bend) @ v[..., None])[..., 0]
-    reached_dir = u * -1 + new_v  # ankle − hip after the bend
-    swing = rotation_between(reached_dir, to_target)
-    reached = hip + _unit(to_target) * d[..., None]
-    return swing, bend, reached
+    ca = np.where(hyp > 0, A / r, 1.0)  # α = atan2(B, A)
+    sa = np.where(hyp > 0, B / r, 0.0)
+    sin_term = np.sqrt(np.maximum(1.0 - cos_term * cos_term, 0.0))  # β = acos(cos_term)
+    cb = ca * cos_term + sa * sin_term
+    sb = sa * cos_term - ca * sin_term
+    bend = np.arctan2(sb, cb)  # α − β, in (−π, π]
+    new_v = v * cb + n_x_v * sb + n * (nv * (1.0 - cb))  # Rodrigues
+    swing = rotation_between_cm(new_v - u, to_target)  # (ankle − hip after the bend) → target
+    at = hip + to_target * (d / np.where(dist > 0, dist, 1.0)) if reached else None
+    return swing, bend, at, cb, sb

@@ -16,6 +16,12 @@ Contacts come from the original clip. Fast mode, in order:
 6. Analytic two-bone IK on every frame (eqapp.core.ik), the ankle set to the target foot
    orientation; channels written back through motion_from_local (continuous Euler).
 
+Everything that depends only on the reference clip and its contacts (masks, stances,
+pivots, the factored smoothing systems) is kept between calls in a small cache keyed on the
+identity of the reference Motion and the Contacts object (both immutable; held weakly):
+the window rectifies every slider change against the same pair. The legs are solved
+together, components first and frames last (vectorised, no per-frame Python).
+
 ``mode="optimize"`` refines the root and leg rotations of the fast result with a spacetime
 least-squares solve (eqapp.core.rectify_optimize): closest to the edited motion and smooth,
 the anchors, floors and knee limits as heavy residuals.
@@ -23,17 +29,28 @@ the anchors, floors and knee limits as heavy residuals.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solveh_banded
+from scipy.linalg.lapack import dpbsv, dpbtrf, dpbtrs
 from scipy.spatial.transform import Rotation
 
 from .contacts import Contacts, detect_contacts
 from .feet import Foot, find_feet
-from .ik import axis_angle_matrices, knee_hinge, two_bone_ik
+from .ik import (
+    _two_bone_ik_cm,
+    axis_angle_cm,
+    axis_angle_matrices,
+    cross_cm,
+    dot_cm,
+    knee_hinge,
+    matmul_cm,
+    matvec_cm,
+)
 from .motion import Motion, motion_from_local
-from .signals import euler_from_entries, nearest_solution
+from .signals import euler_from_entries
 from .units import guess_units
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
@@ -114,18 +131,24 @@ def banded_smooth(
     """
     n = len(w)
     y = y.reshape(n, -1)
-    diag = w + ridge
-    off1 = np.zeros(n)  # off1[j] couples (j-1, j)
-    off2 = np.zeros(n)  # off2[j] couples (j-2, j)
     rhs = w[:, None] * y
-    cc = np.full(n - 1, first) + (0.0 if c is None else c)
-    diag[:-1] += cc
-    diag[1:] += cc
-    off1[1:] -= cc
     if c is not None and g is not None:
         cg = c[:, None] * g.reshape(n - 1, -1)
         rhs[:-1] -= cg
         rhs[1:] += cg
+    return solveh_banded(_banded_matrix(w, second, first, ridge, c), rhs, check_finite=False)
+
+
+def _banded_matrix(w, second, first=0.0, ridge=1e-9, c=None) -> np.ndarray:
+    """The upper banded form (3, n) of banded_smooth's pentadiagonal normal matrix."""
+    n = len(w)
+    diag = w + ridge
+    off1 = np.zeros(n)  # off1[j] couples (j-1, j)
+    off2 = np.zeros(n)  # off2[j] couples (j-2, j)
+    cc = np.full(n - 1, first) + (0.0 if c is None else c)
+    diag[:-1] += cc
+    diag[1:] += cc
+    off1[1:] -= cc
     if n >= 3 and second > 0:
         diag[:-2] += second
         diag[1:-1] += 4 * second
@@ -133,8 +156,7 @@ def banded_smooth(
         off1[1:-1] -= 2 * second
         off1[2:] -= 2 * second
         off2[2:] += second
-    ab = np.vstack([off2, off1, diag])
-    return solveh_banded(ab, rhs, check_finite=False)
+    return np.vstack([off2, off1, diag])
 
 
 def _seconds_to_weight(seconds: float, fps: float, order: int) -> float:
@@ -199,6 +221,28 @@ def _exp(v: np.ndarray) -> np.ndarray:
     return axis_angle_matrices(axis, angle)
 
 
+def _log_cm(R: np.ndarray) -> np.ndarray:
+    """(3, ...) rotation vectors of rotations (3, 3, ...); scipy only near a half turn."""
+    v = 0.5 * np.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    s = np.sqrt(dot_cm(v, v))
+    theta = np.arctan2(s, c)
+    out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)
+    far = c < -0.9  # within ~25° of a half turn the skew part loses precision
+    if far.any():
+        out[:, far] = Rotation.from_matrix(np.moveaxis(R[:, :, far], -1, 0)).as_rotvec().T
+    return out
+
+
+def _exp_cm(v: np.ndarray) -> np.ndarray:
+    """(3, 3, ...) rotations of rotation vectors (3, ...)."""
+    angle = np.sqrt(dot_cm(v, v))
+    safe = np.where(angle > 0, angle, 1.0)
+    x_axis = np.array([1.0, 0.0, 0.0]).reshape(3, *([1] * angle.ndim))
+    axis = np.where(angle > 0, v / safe, x_axis)
+    return axis_angle_cm(axis, angle)
+
+
 def _descendants(parents: np.ndarray, joints) -> np.ndarray:
     """The joints and all their descendants, in file (parents-first) order."""
     hit = np.zeros(len(parents), dtype=bool)
@@ -209,10 +253,12 @@ def _descendants(parents: np.ndarray, joints) -> np.ndarray:
     return np.flatnonzero(hit)
 
 
-def _forward_some(parents, local_R, t, Rg, pg, joints) -> None:
+def _forward_some(parents, local_R, t, Rg, pg, joints, known=None) -> None:
     """Forward kinematics in place, frames last ((3, 3, J, F), (3, J, F)), for ``joints``
-    (parents first); ``local_R(j)`` gives joint j's (3, 3, F) local rotation. The other
-    joints' globals are taken as they are."""
+    (parents first); ``local_R(j)`` gives joint j's (3, 3, F) local rotation, ``known``
+    (joint → (3, 3, F)) global rotations already at hand. The other joints' globals are
+    taken as they are."""
+    known = known or {}
     for j in joints:
         p = parents[j]
         if p < 0:
@@ -220,19 +266,39 @@ def _forward_some(parents, local_R, t, Rg, pg, joints) -> None:
             pg[:, j] = t[:, j]
             continue
         A = Rg[:, :, p]
-        np.einsum("abf,bcf->acf", A, local_R(j), out=Rg[:, :, j])
+        if j in known:
+            Rg[:, :, j] = known[j]
+        else:
+            np.einsum("abf,bcf->acf", A, local_R(j), out=Rg[:, :, j])
         np.einsum("abf,bf->af", A, t[:, j], out=pg[:, j])
         pg[:, j] += pg[:, p]
 
 
-def _motion_with(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
+def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
+    """A copy of (3, 3, J, F) ``src`` with the joints ``skip`` left uninitialised."""
+    out = np.empty_like(src)
+    keep = np.ones(src.shape[2], dtype=bool)
+    keep[skip] = False
+    edges = np.diff(np.concatenate([[0], keep.astype(np.int8), [0]]))
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        out[:, :, a:b] = src[:, :, a:b]
+    return out
+
+
+def _motion_with(
+    edited: Motion,
+    shift: np.ndarray,
+    local: dict[int, np.ndarray],
+    known: dict[int, np.ndarray] | None = None,
+) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
-    (joint → (F, 3, 3) local rotation) turned; everything else copied unchanged.
+    (joint → (3, 3, F) local rotation, frames last) turned; everything else copied unchanged.
 
     Only those joints' Euler channels are recomputed (nearest the edited channels). The
     output's translations and global transforms go in its cache (as the equalizer's do),
     forward kinematics redone only below the turned joints: the other joints just move with
     the root. (Its local rotations are left to be derived from the channels if asked for.)
+    ``known``: new global rotations (joint → (3, 3, F)) the caller already has.
     """
     sk = edited.skeleton
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
@@ -247,21 +313,26 @@ def _motion_with(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]
     by_order: dict[str, list[int]] = {}
     for j in local:
         by_order.setdefault(sk.rotation_orders[j], []).append(j)
+    by_columns = edited.channels.T  # (C, F) view
     for order, joints in by_order.items():
-        M = np.stack([local[j] for j in joints], axis=1)  # (F, k, 3, 3)
         cols = np.array([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        first, mid, last = euler_from_entries(order, lambda a, b, M=M: M[..., a, b])
-        channels[:, cols] = nearest_solution(first, mid, last, edited.channels[:, cols])
-    Rg = Rg_cm.copy()
+        first, mid, last = euler_from_entries(
+            order, lambda a, b, js=joints: np.stack([local[j][a, b] for j in js])
+        )  # only the five entries the angles need, (k, F) each
+        angles = _nearest_euler(first, mid, last, [by_columns[cols[:, i]] for i in range(3)])
+        for i in range(3):
+            channels[:, cols[:, i]] = angles[i].T
+    below = _descendants(sk.parents, local)
+    Rg = _copy_joints(Rg_cm, below)
     pg = pg_cm + shift.T[:, None, :]
-    turned = {j: M.transpose(1, 2, 0) for j, M in local.items()}
     _forward_some(
         sk.parents,
-        lambda j: turned[j] if j in turned else R_cm[:, :, j],
+        lambda j: local[j] if j in local else R_cm[:, :, j],
         t,
         Rg,
         pg,
-        _descendants(sk.parents, local),
+        below,
+        known,
     )
     out = Motion._owning(sk, edited.frame_time, channels, source=edited.source)
     for key, value in (("local_t_cm", t), ("global_R_cm", Rg), ("global_p_cm", pg)):
@@ -270,14 +341,184 @@ def _motion_with(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]
     return out
 
 
+def _nearest_euler(first, mid, last, ref) -> list[np.ndarray]:
+    """signals.nearest_solution with frames last: angles (k, F) in degrees and the three
+    reference channels (k, F); of (a, b, c) and (a+180, 180−b, c+180), in whole turns
+    nearest the reference, the closer per frame, the offset unwrapped over frames."""
+    d0 = [_wrapped(first - ref[0]), _wrapped(mid - ref[1]), _wrapped(last - ref[2])]
+    d1 = [
+        _wrapped(first + 180.0 - ref[0]),
+        _wrapped(180.0 - mid - ref[1]),
+        _wrapped(last + 180.0 - ref[2]),
+    ]
+    cost0 = d0[0] * d0[0] + d0[1] * d0[1] + d0[2] * d0[2]
+    cost1 = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+    pick = cost1 < cost0
+    out = []
+    for i in range(3):
+        d = np.where(pick, d1[i], d0[i])
+        if d.shape[-1] > 1:
+            turns = np.round(np.diff(d, axis=-1) / 360.0)
+            if turns.any():
+                d[..., 1:] -= 360.0 * np.cumsum(turns, axis=-1)
+        d += ref[i]
+        out.append(d)
+    return out
+
+
+def _wrapped(d: np.ndarray) -> np.ndarray:
+    """Degrees into [-180, 180], in place, whole turns by rounding (as signals._wrap)."""
+    d -= 360.0 * np.rint(d * (1.0 / 360.0))
+    return d
+
+
 def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
     # A joint with one or two rotation channels: the general path through quaternions.
     L = np.array(edited.local_matrices())
     T = np.array(edited.local_translations())
     T[:, 0] += shift
     for j, M in local.items():
-        L[:, j] = M
+        L[:, j] = np.moveaxis(M, -1, 0)
     return motion_from_local(edited, L, T)
+
+
+# -- what depends only on the reference clip and its contacts -------------------------------
+
+
+class _Banded:
+    """One banded_smooth system, Cholesky-factored once, for many right-hand sides."""
+
+    def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
+        self.w = w
+        self.matrix = np.asfortranarray(_banded_matrix(w, second, first, ridge, c))
+        factor, info = dpbtrf(self.matrix)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
+        self.factor = factor
+
+    def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
+        """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
+        rhs = np.asfortranarray(self.w[:, None] * y)
+        if cg is not None:
+            rhs[:-1] -= cg
+            rhs[1:] += cg
+        x, info = dpbtrs(self.factor, rhs, overwrite_b=1)
+        if info != 0:
+            raise ValueError(f"dpbtrs: illegal argument {-info}")
+        return x
+
+    def solve_reweighted(self, w: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """x of the same system with data weights ``w`` instead, for y (n, k)."""
+        matrix = self.matrix.copy(order="F")
+        matrix[-1] += w - self.w
+        _, x, info = dpbsv(matrix, np.asfortranarray(w[:, None] * y), overwrite_ab=1, overwrite_b=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
+        return x
+
+
+class _Prepared:
+    """The reference's and the contacts' share of a solve (masks, stances, pivots, factored
+    smoothing systems), kept between calls: the window rectifies every slider change
+    against the same original and contacts."""
+
+    def __init__(self, source: Motion, contacts: Contacts, feet, fps: float):
+        self.source = weakref.ref(source)
+        self.contacts = weakref.ref(contacts)
+        self.feet, self.fps = feet, fps
+        n = contacts.n_frames
+        up = contacts.up_index
+        horiz = [a for a in range(3) if a != up]
+        Rg, pg = source._forward_cm()
+        self.planted, self.stances, self.pivots, self.ease = {}, {}, {}, {}
+        self.ankle_R, self.own, self.stance_frames, self.both = {}, {}, {}, {}
+        c = np.zeros(max(n - 1, 0))
+        g_ref = np.zeros((max(n - 1, 0), 2))
+        ease_second = _seconds_to_weight(EASE_S, fps, 2)
+        ease_first = 1e-3 * _seconds_to_weight(EASE_S, fps, 1)
+        for f in feet:
+            planted = contacts.mask(f.name)
+            heel = contacts.mask(f.name, "heel")
+            toe_only = contacts.mask(f.name, "toe") & ~heel
+            stances = contacts.intervals(f.name)
+            pivot_to, pivot_from, pivot_groups = [], [], []
+            for s, e in stances:
+                frames = np.arange(s, e + 1)
+                heel_frames = frames[heel[s : e + 1]]
+                toe_frames = frames[toe_only[s : e + 1]]
+                if len(toe_frames) == 0:
+                    continue
+                if len(heel_frames):
+                    # The toe stays where it was under the nearest heel-planted frame.
+                    d = np.abs(heel_frames[None] - toe_frames[:, None])
+                    pivot_to.append(toe_frames)
+                    pivot_from.append(heel_frames[d.argmin(1)])
+                else:  # no heel in this stance: about the toe's mean
+                    pivot_groups.append(toe_frames)
+            pivots = (
+                np.concatenate(pivot_to) if pivot_to else np.zeros(0, int),
+                np.concatenate(pivot_from) if pivot_from else np.zeros(0, int),
+                pivot_groups,
+            )
+            # Planted frames in order, each one's stance, and where each stance starts.
+            frames = np.flatnonzero(planted)
+            sizes = np.array([e - s + 1 for s, e in stances], dtype=int)
+            self.stance_frames[f.name] = (
+                frames,
+                np.repeat(np.arange(len(stances)), sizes),
+                np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int),
+                sizes,
+            )
+            self.planted[f.name], self.stances[f.name], self.pivots[f.name] = (
+                planted,
+                stances,
+                pivots,
+            )
+            if planted.any():
+                w = np.where(planted, 1e6, 0.0)
+                self.ease[f.name] = _Banded(w, ease_second, ease_first, 1.0)
+            self.ankle_R[f.name] = np.array(Rg[:, :, f.ankle])
+            self.own[f.name] = np.sqrt(
+                np.sum((pg[:, f.ankle] - pg[:, f.hip]) ** 2, axis=0)
+            )  # how far the original stretched the leg
+            if n >= 2:
+                both = np.zeros(n - 1, dtype=bool)
+                for s, e in stances:
+                    both[s:e] = True
+                self.both[f.name] = both  # frame pairs within one stance
+                c += both
+                g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
+        self.root_c, self.root_g_ref = c, g_ref
+        self.root = None
+        if n >= 3:
+            w = np.zeros(n)
+            w[0] = 1.0  # pin the start: the clip begins where it did
+            second = _seconds_to_weight(ROOT_SMOOTH_S, fps, 2) * 1e-2
+            self.root = _Banded(w, second, 0.0, 1e-9, c)
+        self.envelope_second = _seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
+        self.envelope = _Banded(np.full(n, 1e-3), self.envelope_second)
+
+    def matches(self, source, contacts, feet, fps) -> bool:
+        return (
+            self.source() is source
+            and self.contacts() is contacts
+            and self.feet == feet
+            and self.fps == fps
+        )
+
+
+_PREPARED: list[_Prepared] = []  # newest first
+_PREPARED_KEEP = 4
+
+
+def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
+    for entry in list(_PREPARED):
+        if entry.matches(source, contacts, feet, fps):
+            return entry
+    entry = _Prepared(source, contacts, feet, fps)
+    _PREPARED.insert(0, entry)
+    del _PREPARED[_PREPARED_KEEP:]
+    return entry
 
 
 # -- the fast solver ----------------------------------------------------------------------
@@ -289,28 +530,44 @@ class _Solver:
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
-        self.e = _Joints(edited)
-        self.s = self.e if source is edited else _Joints(source)
+        self.prep = _prepared(source, contacts, feet, self.fps)
+        self.L_cm, self.T_cm = edited._local_R_cm(), edited._local_t_cm()
+        self.G_cm, self.P_cm = edited._forward_cm()
         root_columns = edited.skeleton.position_columns[0]
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
+
+    @property
+    def e(self) -> _Joints:  # frames-first joints, for the optimizer
+        joints = self.__dict__.get("_e")
+        if joints is None:
+            joints = self.__dict__["_e"] = _Joints(self.edited)
+        return joints
+
+    def _P(self, j: int) -> np.ndarray:  # (F, 3) view
+        return self.P_cm[:, j].T
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
         if mode == "optimize":
             from .rectify_optimize import optimize
 
-            shift, local = optimize(self, shift, targets, foot_R)
+            first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
+            shift, local = optimize(self, shift, targets, first)
+            local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
+            known = None
         else:
-            local = self.ik(shift, targets, foot_R)
-        motion = _motion_with(self.edited, shift, local)
+            known = {}
+            local = self.ik_cm(shift, targets, foot_R, known)
+        motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
 
     def plan(self):
-        """Root shift (F, 3), ankle targets and foot orientations per foot, and anchors."""
-        foot_R = {f.name: self._foot_orientation(f) for f in self.feet}
-        toe_vec = {f.name: self._toe_vectors(f, foot_R[f.name]) for f in self.feet}
-        delta = self._root_offset(toe_vec) * self.movable[self.horiz]
+        """Root shift (F, 3), ankle targets (F, 3) and foot orientations (3, 3, F) per foot,
+        and anchors."""
+        foot_R = self._foot_orientations()
+        toe_vec = {f.name: self._toe_vec_cm(f, foot_R[f.name]).T for f in self.feet}
+        delta = self._root_offset() * self.movable[self.horiz]
         targets, anchors = {}, []
         for f in self.feet:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta)
@@ -323,102 +580,86 @@ class _Solver:
         return shift, targets, foot_R, anchors
 
     # 1. foot orientation
-    def _foot_orientation(self, f: Foot) -> np.ndarray:
-        edited = self.e.G(f.ankle)
-        planted = self.contacts.mask(f.name)
-        want = self.s.G(f.ankle)
-        corr = _log(want @ np.swapaxes(edited, -1, -2))
-        return _exp(self._ease(corr, planted)) @ edited
+    def _foot_orientations(self) -> dict[str, np.ndarray]:
+        """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
+        ankles = [f.ankle for f in self.feet]
+        edited = self.G_cm[:, :, ankles]  # (3, 3, L, F)
+        want = np.stack([self.prep.ankle_R[f.name] for f in self.feet], axis=2)
+        corr = _log_cm(matmul_cm(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
+        eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
+        out = matmul_cm(_exp_cm(eased), edited)
+        return {f.name: out[:, :, i] for i, f in enumerate(self.feet)}
 
-    def _ease(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
-        """Values kept on pinned frames, eased smoothly to zero away from them."""
-        if not pinned.any():
+    def _ease(self, values: np.ndarray, foot: str) -> np.ndarray:
+        """Values (F, k) kept on the foot's planted frames, eased smoothly to zero away."""
+        ease = self.prep.ease.get(foot)
+        if ease is None:
             return np.zeros_like(values)
-        w = np.where(pinned, 1e6, 0.0)
-        second = _seconds_to_weight(EASE_S, self.fps, 2)
-        first = 1e-3 * _seconds_to_weight(EASE_S, self.fps, 1)
-        ridge = 1.0
-        return banded_smooth(w, values, second, first, ridge).reshape(values.shape)
+        return ease.solve(values)
+
+    def _toe_vec_cm(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
+        """(3, F) toe point − ankle under the target foot orientation (3, 3, F)."""
+        offset = np.asarray(f.toe_offset, dtype=float)
+        if f.toe_joint == f.ankle:
+            return matvec_cm(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
+        local = self.T_cm[:, f.toe_joint] + matvec_cm(self.L_cm[:, :, f.toe_joint], offset[:, None])
+        return matvec_cm(foot_R, local)
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
-        """(F, 3) toe point − ankle under the target foot orientation."""
-        if f.toe_joint == f.ankle:
-            local = np.broadcast_to(np.asarray(f.toe_offset), (len(foot_R), 3))
-        else:
-            local = self.e.T(f.toe_joint) + self.e.L(f.toe_joint) @ np.asarray(f.toe_offset)
-        return np.einsum("fab,fb->fa", foot_R, local)
+        """(F, 3) toe vectors of foot orientations (F, 3, 3) (the optimizer's layout)."""
+        return self._toe_vec_cm(f, np.moveaxis(foot_R, 0, -1)).T
 
-    def _planted_offsets(self, f: Foot, toe_vec: np.ndarray):
-        """Per frame: planted mask and the ankle-to-anchor offset (pivot about the toe)."""
-        heel = self.contacts.mask(f.name, "heel")
-        toe_only = self.contacts.mask(f.name, "toe") & ~heel
+    def _planted_offsets(self, f: Foot, toe_vec: np.ndarray) -> np.ndarray:
+        """(F, 3) ankle-to-anchor offset on planted frames (a pivot about the toe)."""
         offset = np.zeros_like(toe_vec)  # anchor = ankle + offset on planted frames
-        stances = self.contacts.intervals(f.name)
-        for s, e in stances:
-            frames = np.arange(s, e + 1)
-            heel_frames = frames[heel[s : e + 1]]
-            toe_frames = frames[toe_only[s : e + 1]]
-            if len(toe_frames) == 0:
-                continue
-            if len(heel_frames):
-                # The toe stays where it was under the nearest heel-planted frame.
-                nearest = heel_frames[np.abs(heel_frames[None] - toe_frames[:, None]).argmin(1)]
-                offset[toe_frames] = toe_vec[toe_frames] - toe_vec[nearest]
-            else:
-                offset[toe_frames] = toe_vec[toe_frames] - toe_vec[toe_frames].mean(axis=0)
-        return stances, offset
+        to, frm, groups = self.prep.pivots[f.name]
+        offset[to] = toe_vec[to] - toe_vec[frm]
+        for toe_frames in groups:
+            offset[toe_frames] = toe_vec[toe_frames] - toe_vec[toe_frames].mean(axis=0)
+        return offset
 
     # 2. root travel
-    def _root_offset(self, toe_vec) -> np.ndarray:
+    def _root_offset(self) -> np.ndarray:
         """Horizontal root offset: planted points move as they did in the original.
 
         Only the slide the edit *added* goes into the root (an unedited clip keeps its
-        path); what the original itself slid is taken out by the IK on the anchors.
+        path); what the original itself slid is taken out by the IK on the anchors. (The
+        pivot offsets are the same on both clips, so they drop out of the difference.)
         """
         n = self.edited.n_frames
-        c = np.zeros(n - 1)
-        g = np.zeros((n - 1, 2))
-        for f in self.feet:
-            stances, offset = self._planted_offsets(f, toe_vec[f.name])
-            point = (self.e.P(f.ankle) + offset)[:, self.horiz]
-            ref_point = (self.s.P(f.ankle) + offset)[:, self.horiz]
-            both = np.zeros(n - 1, dtype=bool)
-            for s, e in stances:
-                both[s:e] = True
-            c += both
-            g -= both[:, None] * (np.diff(point, axis=0) - np.diff(ref_point, axis=0))
-        if n < 3:
+        prep = self.prep
+        if prep.root is None:
             return np.zeros((n, 2))
-        w = np.zeros(n)
-        w[0] = 1.0  # pin the start: the clip begins where it did
-        second = _seconds_to_weight(ROOT_SMOOTH_S, self.fps, 2) * 1e-2
-        delta = banded_smooth(w, np.zeros((n, 2)), second, 0.0, 1e-9, c, g)
-        return delta.reshape(n, 2)
+        g = prep.root_g_ref.copy()
+        for f in self.feet:
+            g -= prep.both[f.name][:, None] * np.diff(self.P_cm[self.horiz, f.ankle], axis=1).T
+        return prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g)
 
     # 3–4. anchors and ankle targets
     def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
-        n = self.edited.n_frames
-        stances, offset = self._planted_offsets(f, toe_vec)
-        ankle = np.array(self.e.P(f.ankle))
+        offset = self._planted_offsets(f, toe_vec)
+        ankle = np.array(self._P(f.ankle))
         ankle[:, self.horiz] += delta
-        planted = np.zeros(n, dtype=bool)
+        planted = self.prep.planted[f.name]
         want = ankle.copy()
         anchors = []
         heel_h = self.contacts.heights[(f.name, "heel")]
         toe_h = self.contacts.heights[(f.name, "toe")]
-        for s, e in stances:
-            sl = slice(s, e + 1)
-            anchor = (ankle[sl] + offset[sl]).mean(axis=0)
-            anchor[self.up] = self.contacts.ground_height(anchor)
-            planted[sl] = True
-            want[sl] = anchor - offset[sl]
-            want[sl, self.up] = anchor[self.up] + heel_h
+        frames, stance, starts, sizes = self.prep.stance_frames[f.name]
+        if len(frames):
+            points = ankle[frames] + offset[frames]
+            means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
+            means[:, self.up] = self.contacts.ground_height(means)
+            floor = means[stance, self.up]
+            want[frames] = means[stance] - offset[frames]
+            want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
-            pivot = np.any(offset[sl] != 0, axis=-1)
-            if pivot.any():
-                want[sl][pivot, self.up] = anchor[self.up] + toe_h - toe_vec[sl][pivot, self.up]
-            anchors.append((f.name, (s, e), anchor))
-        eased = ankle + self._ease(want - ankle, planted)
+            pivot = np.any(offset[frames] != 0, axis=-1)
+            at = frames[pivot]
+            want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
+            stances = self.prep.stances[f.name]
+            anchors = [(f.name, se, a) for se, a in zip(stances, means, strict=True)]
+        eased = ankle + self._ease(want - ankle, f.name)
         eased[planted] = want[planted]
         return self._above_ground(f, eased, toe_vec), anchors
 
@@ -439,15 +680,11 @@ class _Solver:
         n = self.edited.n_frames
         need = np.zeros(n)
         for f in self.feet:
-            hip = np.array(self.e.P(f.hip))
+            hip = np.array(self._P(f.hip))
             hip[:, self.horiz] += delta
             # As far as the original stretched that leg, at least REACH_MARGIN of its length.
-            own = np.linalg.norm(
-                self.s.P(f.ankle) - self.s.P(f.hip),
-                axis=-1,
-            )
             full = self._reach(f)
-            reach = np.minimum(np.maximum(REACH_MARGIN * full, own), 0.999 * full)
+            reach = np.minimum(np.maximum(REACH_MARGIN * full, self.prep.own[f.name]), 0.999 * full)
             d = targets[f.name] - hip
             horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
             height = hip[:, self.up] - targets[f.name][:, self.up]
@@ -472,11 +709,15 @@ class _Solver:
             ),
             need,
         )
-        second = _seconds_to_weight(DROP_SMOOTH_S / 3, self.fps, 2)
-        w = np.full(len(need), 1e-3)
+        second = self.prep.envelope_second
+        system = self.prep.envelope
+        w = system.w.copy()
         tol = 1e-4 * max(float(need.max()), 1e-9)
-        for _ in range(ENVELOPE_PASSES):
-            drop = banded_smooth(w, need, second).ravel()
+        for i in range(ENVELOPE_PASSES):
+            if i:
+                drop = system.solve_reweighted(w, need[:, None]).ravel()
+            else:
+                drop = system.solve(need[:, None]).ravel()
             under = drop < need - tol
             if not under.any():
                 break
@@ -484,25 +725,61 @@ class _Solver:
         return np.maximum(drop, need)
 
     def _reach(self, f: Foot) -> np.ndarray:
-        thigh = np.linalg.norm(self.e.T(f.knee), axis=-1)
-        shin = np.linalg.norm(self.e.T(f.ankle), axis=-1)
+        thigh = np.sqrt(dot_cm(self.T_cm[:, f.knee], self.T_cm[:, f.knee]))
+        shin = np.sqrt(dot_cm(self.T_cm[:, f.ankle], self.T_cm[:, f.ankle]))
         return thigh + shin
 
     # 6. IK
     def ik(self, shift, targets, foot_R) -> dict[int, np.ndarray]:
-        """New local rotations of each leg's hip, knee and ankle (joint → (F, 3, 3))."""
-        e, parents = self.e, self.edited.skeleton.parents
+        """ik_cm with frames first: foot orientations and the result (F, 3, 3)."""
+        last = {k: np.moveaxis(v, 0, -1) for k, v in foot_R.items()}
+        return {j: np.moveaxis(M, -1, 0) for j, M in self.ik_cm(shift, targets, last).items()}
+
+    def ik_cm(self, shift, targets, foot_R, known=None) -> dict[int, np.ndarray]:
+        """New local rotations of each leg's hip, knee and ankle (joint → (3, 3, F)), both
+        legs in one vectorised solve; foot orientations (3, 3, F). ``known``: a dict to
+        receive the new global rotations of those joints."""
+        parents = self.edited.skeleton.parents
+        hips = [f.hip for f in self.feet]
+        knees = [f.knee for f in self.feet]
+        ankles = [f.ankle for f in self.feet]
+        move = shift.T[:, None, :]
+        hip, knee, ankle = (self.P_cm[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
+        knee_G = self.G_cm[:, :, knees]  # (3, 3, L, F)
+        axis_local = self._hinges(hip, knee, ankle, knee_G)  # (3, L)
+        axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
+        target = np.stack([targets[f.name].T for f in self.feet], axis=1)
+        swing, bend, _, cos_bend, sin_bend = _two_bone_ik_cm(
+            hip, knee, ankle, target, axis, reached=False
+        )
+        parent_G = self.G_cm[:, :, [parents[j] for j in hips]]
+        hip_G = matmul_cm(swing, self.G_cm[:, :, hips])
+        hip_local = matmul_cm(parent_G, hip_G, transpose_a=True)
+        bend_R = axis_angle_cm(axis_local[:, :, None], bend, (cos_bend, sin_bend))
+        knee_local = matmul_cm(self.L_cm[:, :, knees], bend_R)
+        new_knee_G = matmul_cm(hip_G, knee_local)  # = swing · knee_G · bend_R
+        feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
+        ankle_local = matmul_cm(new_knee_G, feet_R, transpose_a=True)
         out = {}
-        for f in self.feet:
-            hip, knee, ankle = (e.P(j) + shift for j in f.chain)
-            knee_G = e.G(f.knee)
-            axis_local = knee_hinge(hip, knee, ankle, knee_G)
-            axis = knee_G @ axis_local
-            swing, bend, _ = two_bone_ik(hip, knee, ankle, targets[f.name], axis)
-            parent_G = e.G(parents[f.hip])
-            out[f.hip] = np.swapaxes(parent_G, -1, -2) @ swing @ e.G(f.hip)
-            bend_R = axis_angle_matrices(axis_local, bend)
-            out[f.knee] = e.L(f.knee) @ bend_R
-            new_knee_G = swing @ knee_G @ bend_R
-            out[f.ankle] = np.swapaxes(new_knee_G, -1, -2) @ foot_R[f.name]
+        for i, f in enumerate(self.feet):
+            out[f.hip] = hip_local[:, :, i]
+            out[f.knee] = knee_local[:, :, i]
+            out[f.ankle] = ankle_local[:, :, i]
+            if known is not None:
+                known[f.hip] = hip_G[:, :, i]
+                known[f.knee] = new_knee_G[:, :, i]
+                known[f.ankle] = feet_R[:, :, i]
+        return out
+
+    def _hinges(self, hip, knee, ankle, knee_G) -> np.ndarray:
+        """Each leg's knee hinge axis (3, L) in the knee frame (ik.knee_hinge, all legs)."""
+        thigh = knee - hip
+        local = np.einsum("bakf,bkf->ak", knee_G, cross_cm(thigh, ankle - knee))
+        size = np.sqrt(np.sum(local**2, axis=0))
+        scale = np.mean(np.sqrt(dot_cm(thigh, thigh)), axis=-1) ** 2
+        out = local / np.where(size > 0, size, 1.0)
+        for i in np.flatnonzero(size <= 1e-6 * scale):  # legs straight all clip long
+            out[:, i] = knee_hinge(
+                hip[:, i].T, knee[:, i].T, ankle[:, i].T, np.moveaxis(knee_G[:, :, i], -1, 0)
+            )
         return out

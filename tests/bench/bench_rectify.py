@@ -49,10 +49,13 @@ def table() -> None:
             print(f"{name[:25]:<26}{label:<7}{cells}")
 
 
-def timing(name: str, mode: str, repeats: int, warm: bool) -> list[float]:
+def timing(name: str, mode: str, repeats: int, warm: bool, cached: bool = True) -> list[float]:
     """Seconds per solve. ``warm``: the edited clip straight from Equalizer.apply, its
-    transforms cached, as the window hands it over; else rebuilt from channels (no FK)."""
+    transforms cached, as the window hands it over; else rebuilt from channels (no FK).
+    ``cached``: the work that depends only on the reference and its contacts kept between
+    calls (as in the window); else redone on every call."""
     import eqapp
+    from eqapp.core import rectify as rectify_module
     from eqapp.core.contacts import detect_contacts
 
     motion = clips.load(name)
@@ -62,6 +65,8 @@ def timing(name: str, mode: str, repeats: int, warm: bool) -> list[float]:
     times = []
     for _ in range(repeats):
         fresh = eq.apply(clips.gains_for(motion)) if warm else edited.with_channels(edited.channels)
+        if not cached:
+            rectify_module._PREPARED.clear()
         t = time.perf_counter()
         solve_rectify(fresh, motion, contacts, mode=mode)
         times.append(time.perf_counter() - t)
@@ -73,9 +78,16 @@ if __name__ == "__main__":
     print()
     name = "cmu_01_01_playground_forward_jumps"
     n = clips.load(name).n_frames
-    for mode, repeats, warm in (("fast", 30, True), ("fast", 15, False), ("optimize", 3, True)):
-        t = timing(name, mode, repeats, warm)
+    runs = (
+        ("fast", 30, True, True),
+        ("fast", 15, True, False),
+        ("fast", 15, False, True),
+        ("optimize", 3, True, True),
+    )
+    for mode, repeats, warm, cached in runs:
+        t = timing(name, mode, repeats, warm, cached)
         how = "edited from Equalizer.apply" if warm else "edited with no cached FK"
+        how += "" if cached else ", reference work redone"
         print(
             f"{mode:<9} {name} ({n} frames x 31 joints, {how}): "
             f"median {statistics.median(t) * 1e3:.1f} ms"

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import eqapp
+from eqapp.core import rectify as rectify_module
 from eqapp.core.feet import FeetError
 from eqapp.core.metrics import foot_metrics
 from eqapp.core.rectify import RectifyError, rectify, solve_rectify
@@ -99,3 +100,22 @@ def test_optimize_mode_keeps_the_feet_and_stays_near_the_edit():
     assert vs_edit["deviation_cm"] <= 1.02 * fast_vs_edit["deviation_cm"]
     # TODO(jitter ≤ 1.1x the edit): the active-set floor/knee rows add some (1.16x here).
     assert after["jitter_cm"] <= 1.25 * foot_metrics(edited, reference=original)["jitter_cm"]
+
+
+def test_cached_reference_work_gives_the_same_result():
+    # The window rectifies every slider change against the same original and contacts:
+    # the second call reuses the factored systems, and must not change the answer.
+    name = "cmu_02_01_walk"
+    original, edited = load(name), long_steps(name)
+    contacts = eqapp.detect_contacts(original)
+    first = solve_rectify(edited, reference=original, contacts=contacts)
+    again = solve_rectify(edited, original, contacts)  # from the cache
+    rectify_module._PREPARED.clear()
+    fresh = solve_rectify(edited, original, contacts)  # computed anew
+    assert np.array_equal(first.motion.channels, fresh.motion.channels)
+    assert np.array_equal(first.motion.channels, again.motion.channels)
+    assert np.array_equal(first.anchors, again.anchors)
+    # Other contacts are other work: dropping a stance changes the anchors.
+    foot, (s, _e) = first.anchor_feet[0], first.anchor_frames[0]
+    fewer = solve_rectify(edited, original, contacts.remove(foot, s))
+    assert len(fewer.anchors) == len(first.anchors) - 1
