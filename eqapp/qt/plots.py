@@ -9,7 +9,15 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, QTimer
-from PySide6.QtWidgets import QCheckBox, QComboBox, QHBoxLayout, QLabel, QVBoxLayout, QWidget
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QGraphicsItem,
+    QHBoxLayout,
+    QLabel,
+    QVBoxLayout,
+    QWidget,
+)
 
 from ..core.session import Session
 from .equalizer_panel import ROOT_ITEM
@@ -37,6 +45,13 @@ def _plot(title: str) -> pg.PlotWidget:
         item.getAxis(axis).setTextPen((60, 60, 60))
     item.setLabel("bottom", "frame")
     return widget
+
+
+def _cached(curve: pg.PlotDataItem) -> pg.PlotDataItem:
+    """Keep the curve's drawing in a pixmap: a moving playhead then repaints one line, not
+    thousands of (dashed) segments — that was a quarter of the UI thread during playback."""
+    curve.curve.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
+    return curve
 
 
 class QtSignalPlots(QWidget):
@@ -124,9 +139,11 @@ class QtSignalPlots(QWidget):
         for k, label in enumerate(labels):
             colour = COLOURS[k % len(COLOURS)]
             unit = "°" if label.endswith("rotation") else ""
-            self.inputs.append(item.plot(pen=pg.mkPen(colour, width=1.5), name=f"{label}{unit}"))
+            self.inputs.append(
+                _cached(item.plot(pen=pg.mkPen(colour, width=1.5), name=f"{label}{unit}"))
+            )
             self.outputs.append(
-                item.plot(pen=pg.mkPen(colour, width=2, style=Qt.PenStyle.DashLine))
+                _cached(item.plot(pen=pg.mkPen(colour, width=2, style=Qt.PenStyle.DashLine)))
             )
 
     def _columns(self) -> np.ndarray:
@@ -183,7 +200,7 @@ class QtSignalPlots(QWidget):
             for curve in self.band_curves:
                 item.removeItem(curve)
             self.band_curves = [
-                item.plot(pen=pg.mkPen(COLOURS[i % len(COLOURS)], width=1.5), name=name)
+                _cached(item.plot(pen=pg.mkPen(COLOURS[i % len(COLOURS)], width=1.5), name=name))
                 for i, name in enumerate(names)
             ]
         for curve, name in zip(self.band_curves, names, strict=True):
