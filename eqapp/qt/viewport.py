@@ -15,6 +15,7 @@ from PySide6.QtOpenGLWidgets import QOpenGLWidget
 from ..core.session import Session
 from ..render import OrbitCamera, SkeletonScene
 from ..render.composition import ghost_offset, stage
+from ..render.libraries import context_libraries
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
 
@@ -136,7 +137,7 @@ class QtViewport(QOpenGLWidget):
         import moderngl
 
         try:
-            self.ctx = moderngl.create_context()
+            self.ctx = moderngl.create_context(**context_libraries("x11"))
             self.scene = SkeletonScene(self.ctx)
             renderer = str(self.ctx.info.get("GL_RENDERER", ""))
             self.samples = min(msaa_samples(renderer), self.ctx.max_samples)

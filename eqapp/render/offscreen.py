@@ -12,6 +12,7 @@ import moderngl
 import numpy as np
 
 from eqapp.render.camera import OrbitCamera
+from eqapp.render.libraries import context_libraries
 from eqapp.render.scene import Skeleton, SkeletonScene
 
 __all__ = ["get_context", "get_scene", "render_image"]
@@ -26,7 +27,7 @@ def get_context() -> moderngl.Context:
     global _CTX
     if _CTX is None:
         try:
-            _CTX = moderngl.create_standalone_context(backend="egl")
+            _CTX = moderngl.create_standalone_context(backend="egl", **context_libraries("egl"))
         except Exception as exc:  # the message from glcontext rarely says what to install
             raise RuntimeError(
                 "cannot create a headless OpenGL context through EGL; install Mesa's EGL "
