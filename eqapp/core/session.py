@@ -176,14 +176,7 @@ class Session:
             self._on_new_clip()
         elif state.decomposition != old.decomposition:
             self._decompose()
-        elif (
-            state.gains,
-            state.root_gains,
-            state.muted,
-            state.soloed,
-            state.rectify,
-            state.contacts,
-        ) != (old.gains, old.root_gains, old.muted, old.soloed, old.rectify, old.contacts):
+        elif _output_part(state) != _output_part(old):
             self.gains_changed.emit()
             self.recompute()
         if self.dirty != was_dirty:
@@ -391,17 +384,14 @@ def _contacts_or_none(clip: Motion):
         return None
 
 
+def _output_part(state: EditState) -> tuple:
+    """What the output depends on, for one clip and decomposition."""
+    return (state.gains, state.root_gains, state.muted, state.soloed, state.rectify, state.contacts)
+
+
 def _edit_part(state: EditState) -> tuple:
-    return (
-        state.clip_path,
-        state.decomposition,
-        state.gains,
-        state.root_gains,
-        state.muted,
-        state.soloed,
-        state.rectify,
-        state.contacts,
-    )
+    """What a save records: a change here makes the session dirty."""
+    return (state.clip_path, state.decomposition, *_output_part(state))
 
 
 def _relative(path: Path, folder: Path) -> Path:
