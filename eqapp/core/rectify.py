@@ -12,7 +12,9 @@ Contacts come from the original clip. Fast mode, in order:
 4. Ankle targets: the anchors on contact frames, the edited ankle plus a smoothly eased
    offset elsewhere (banded solve with the contact frames pinned), then lifted above the
    ground on every frame.
-5. Root height: lowered, smoothly, where a planted leg would have to over-stretch.
+5. Root height: lowered, smoothly, where a planted leg would have to over-stretch more
+   than the reference's own leg does at its anchors (on frames where the legs are the
+   reference's; an unedited clip keeps its hips).
 6. Analytic two-bone IK on every frame (eqapp.core.ik), the ankle set to the target foot
    orientation; channels written back through motion_from_local (continuous Euler).
 
@@ -59,6 +61,7 @@ EASE_S = 0.12
 DROP_SMOOTH_S = 0.3
 ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x the cost
 REACH_MARGIN = 0.997  # of the leg's straight length: planted knees keep a little bend
+SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
 
 
 class RectifyError(ValueError):
@@ -497,6 +500,12 @@ class _Prepared:
             self.root = _Banded(w, second, 0.0, 1e-9, c)
         self.envelope_second = _seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
         self.envelope = _Banded(np.full(n, 1e-3), self.envelope_second)
+        self.own_need = None  # the drop the reference itself would need (_Solver._own_need)
+        self.leg_vectors = {f.name: pg[:, f.ankle] - pg[:, f.hip] for f in feet}  # (3, F)
+        self.leg_size = max(
+            (float(np.mean(np.sqrt(dot_cm(v, v)))) for v in self.leg_vectors.values()),
+            default=1.0,
+        )
 
     def matches(self, source, contacts, feet, fps) -> bool:
         return (
@@ -677,6 +686,45 @@ class _Solver:
 
     # 5. root height
     def _root_drop(self, targets, delta) -> np.ndarray:
+        """Lowered only for the stretch the edit added.
+
+        Where the reference's own legs fall short of its anchors (it slid or floated
+        there), that shortfall is its own: on frames where the edited legs are the
+        reference's, it is taken off the need (weighted by how alike the legs are), so an
+        unedited clip keeps its hips; where the edit changed the legs, the full need.
+        """
+        need = self._need(targets, delta)
+        need = np.maximum(need - self._same_legs() * self._own_need(), 0.0)
+        return self._upper_envelope(need) if need.any() else need
+
+    def _same_legs(self) -> np.ndarray:
+        """(F,) 1 where the edited legs (hip → ankle) are the reference's, → 0 as they
+        part by SAME_LEGS of the leg's length."""
+        legs, size = self.prep.leg_vectors, self.prep.leg_size
+        d2 = np.zeros(self.edited.n_frames)
+        for f in self.feet:
+            diff = self.P_cm[:, f.ankle] - self.P_cm[:, f.hip] - legs[f.name]
+            d2 += dot_cm(diff, diff)
+        return np.exp(d2 * (-1.0 / (SAME_LEGS * size) ** 2))
+
+    def _own_need(self) -> np.ndarray:
+        """(F,) the reference's own _need at its anchors (kept with the reference's work):
+        the reference against itself, its own foot orientations, no root offset."""
+        prep = self.prep
+        if prep.own_need is None:
+            solver = _Solver(self.source, self.source, self.contacts, self.feet)
+            delta = np.zeros((self.edited.n_frames, 2))
+            targets = {}
+            for f in self.feet:
+                toe_vec = solver._toe_vec_cm(f, prep.ankle_R[f.name]).T
+                targets[f.name] = solver._ankle_targets(f, toe_vec, delta)[0]
+            own = solver._need(targets, delta)
+            own.setflags(write=False)
+            prep.own_need = own
+        return prep.own_need
+
+    def _need(self, targets, delta) -> np.ndarray:
+        """(F,) how far the root must come down for the planted legs to reach, ≥ 0."""
         n = self.edited.n_frames
         need = np.zeros(n)
         for f in self.feet:
@@ -690,8 +738,7 @@ class _Solver:
             height = hip[:, self.up] - targets[f.name][:, self.up]
             allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
             need = np.maximum(need, height - allowed)
-        need = np.maximum(need, 0.0)
-        return self._upper_envelope(need) if need.any() else need
+        return np.maximum(need, 0.0)
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.

@@ -54,13 +54,14 @@ def test_anchors_for_the_window(case):
     assert all(s <= e for s, e in fixed.anchor_frames)
 
 
-def test_unedited_clip_nearly_unchanged():
-    m = load("cmu_02_01_walk")
+@pytest.mark.parametrize("name", CLIPS)
+def test_unedited_clip_nearly_unchanged(name):
+    # The hips drop only for the stretch an edit adds, so only the legs move (0.2-0.4 cm).
+    m = load(name)
     out = rectify(m, reference=m)
     scale = eqapp.guess_units(m).scale_to_cm
     dev = np.linalg.norm(out.global_positions() - m.global_positions(), axis=-1).mean() * scale
-    # TODO(target 0.5 cm): pinning the original's own slide and float costs ~0.9 cm now.
-    assert dev < 1.0
+    assert dev <= 0.5
 
 
 def test_api_and_errors():
