@@ -281,7 +281,9 @@ class Session:
             self.units,
             self.ground,
             self.state.rectify,
-            self.state.contacts,
+            # The contacts detected once per clip, not anew per move: rectify caches its
+            # reference-only work by the identity of the reference and of these contacts.
+            self.state.contacts if self.state.contacts is not None else self.contacts,
         )
         self.runner.submit("apply", job)
         self._update_busy()
