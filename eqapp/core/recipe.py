@@ -391,6 +391,13 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
             from .rectify import rectify
         except ImportError:
             raise RecipeError("rectify", "rectification is not available in this build") from None
-        contacts = None if rect["contacts"] == "auto" else rect["contacts"]
+        contacts = None
+        if rect["contacts"] != "auto":
+            from .contacts import Contacts
+
+            try:
+                contacts = Contacts.from_list(base, rect["contacts"])
+            except ValueError as exc:
+                raise RecipeError("rectify.contacts", str(exc)) from None
         current = rectify(current, reference=base, contacts=contacts, mode=rect["mode"])
     return current

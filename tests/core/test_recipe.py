@@ -176,9 +176,24 @@ def test_rectify_is_called_with_the_base_as_reference(clip_dir, monkeypatch):
     run_recipe(_with_rectify(clip_dir, contacts=contacts, mode="optimize"), base_dir=clip_dir)
     _edited, reference, got, mode = calls[0]
     assert reference.n_frames == 344 and reference.source.endswith("cmu_02_01_walk.bvh")
-    assert got == contacts and mode == "optimize"
+    assert got.to_list() == contacts and mode == "optimize"  # the list, as a Contacts
     run_recipe(_with_rectify(clip_dir), base_dir=clip_dir)
     assert calls[1][2] is None and calls[1][3] == "fast"
+
+
+def test_rectify_with_hand_made_contacts_runs_for_real(clip_dir):
+    contacts = [
+        {"foot": "left", "start": 30, "end": 90},
+        {"foot": "right", "start": 100, "end": 160},
+    ]
+    out = run_recipe(_with_rectify(clip_dir, contacts=contacts), base_dir=clip_dir)
+    assert out.n_frames == 344
+
+
+def test_rectify_contacts_errors_name_the_item(clip_dir):
+    bad = [{"foot": "left", "start": 30, "end": 9000}]
+    with pytest.raises(RecipeError, match=r"rectify\.contacts"):
+        run_recipe(_with_rectify(clip_dir, contacts=bad), base_dir=clip_dir)
 
 
 def test_recipe_is_not_modified(clip_dir):
