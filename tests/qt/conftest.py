@@ -11,6 +11,7 @@ import pytest
 os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
 os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
 
+LEGS = ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")
 SHOTS = Path(os.environ.get("EQAPP_SCREENSHOTS", "/tmp/eqapp_screenshots"))
 
 
@@ -82,3 +83,12 @@ def active_window(window, qtbot):
     window.activateWindow()
     qtbot.waitUntil(lambda: QApplication.activeWindow() is window, timeout=5000)
     return window
+
+
+def drag(band_slider, position: int) -> None:
+    """Press, move, release: what a mouse drag does to a band's QSlider."""
+    s = band_slider.slider
+    s.setSliderDown(True)
+    for value in np.linspace(s.value(), position, 6).astype(int)[1:]:
+        s.setValue(int(value))
+    s.setSliderDown(False)

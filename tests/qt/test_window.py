@@ -6,18 +6,7 @@ import numpy as np
 import pytest
 
 from eqapp import load_bvh
-from tests.qt.conftest import grab, save_shot, wait_output
-
-LEGS = ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")
-
-
-def drag(slider_widget, position: int) -> None:
-    """Press, move, release: what a mouse drag does to a QSlider."""
-    s = slider_widget.slider
-    s.setSliderDown(True)
-    for value in np.linspace(s.value(), position, 6).astype(int)[1:]:
-        s.setValue(int(value))
-    s.setSliderDown(False)
+from tests.qt.conftest import LEGS, drag, grab, save_shot, wait_output
 
 
 def test_starts_with_the_sample_walk(window):

@@ -14,17 +14,7 @@ from PySide6.QtTest import QTest
 
 from eqapp.qt.band_slider import gain_to_position
 from eqapp.resources import sample_clip
-from tests.qt.conftest import grab, save_shot, wait_output
-
-LEGS = ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")
-
-
-def drag(band_slider, position: int) -> None:
-    s = band_slider.slider
-    s.setSliderDown(True)
-    for value in np.linspace(s.value(), position, 6).astype(int)[1:]:
-        s.setValue(int(value))
-    s.setSliderDown(False)
+from tests.qt.conftest import LEGS, drag, grab, save_shot, wait_output
 
 
 def menu_action(window, menu_title: str, text: str):
