@@ -1,6 +1,13 @@
-"""The 3D view: a QOpenGLWidget that hands its framebuffer to eqapp.render's SkeletonScene.
+"""The 3D view: a native GL window (QOpenGLWindow) that eqapp.render's SkeletonScene draws
+into, embedded in the widget layout through ``QWidget.createWindowContainer``.
+
+Not a QOpenGLWidget: a window holding one composites the *whole* top-level window through
+OpenGL on every update of any widget, which on a software rasteriser costs tens of
+milliseconds per update. A native child window keeps the rest of the window on the raster
+backing store; only the 3D view swaps GL buffers.
 
 Left drag orbits, right or middle drag pans, the wheel zooms; F frames the character.
+Input arrives on the GL window and is forwarded to :class:`QtViewport`.
 """
 
 from __future__ import annotations
@@ -8,9 +15,10 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from PySide6.QtCore import QPointF, Qt, Signal
-from PySide6.QtGui import QSurfaceFormat
-from PySide6.QtOpenGLWidgets import QOpenGLWidget
+from PySide6.QtCore import QEvent, QPointF, QSize, Qt, Signal
+from PySide6.QtGui import QImage, QSurfaceFormat
+from PySide6.QtOpenGL import QOpenGLWindow
+from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from ..core.session import Session
 from ..render import OrbitCamera, SkeletonScene
@@ -44,16 +52,68 @@ def msaa_samples(renderer: str) -> int:
     return 0 if any(name in renderer.lower() for name in SOFTWARE_RENDERERS) else 4
 
 
-class QtViewport(QOpenGLWidget):
+class _GLWindow(QOpenGLWindow):
+    """The native GL surface; draws and input are the owning :class:`QtViewport`'s."""
+
+    def __init__(self, owner: QtViewport):
+        super().__init__(QOpenGLWindow.UpdateBehavior.NoPartialUpdate)
+        self.setFormat(gl_format())
+        self._owner = owner
+
+    def initializeGL(self) -> None:
+        self._owner._initialize_gl()
+
+    def paintGL(self) -> None:
+        self._owner._paint_gl()
+
+    def mousePressEvent(self, event) -> None:
+        self._owner.mousePressEvent(event)
+
+    def mouseMoveEvent(self, event) -> None:
+        self._owner.mouseMoveEvent(event)
+
+    def mouseReleaseEvent(self, event) -> None:
+        self._owner.mouseReleaseEvent(event)
+
+    def wheelEvent(self, event) -> None:
+        self._owner.wheelEvent(event)
+
+    def keyPressEvent(self, event) -> None:
+        self._owner.keyPressEvent(event)
+
+    def event(self, event) -> bool:
+        # A file dragged over the 3D view lands on this native window, not on the main
+        # window that opens dropped files: hand the drag to it.
+        if event.type() in _DRAG_EVENTS:
+            top = self._owner.window()
+            if event.type() == QEvent.Type.Drop:
+                top.dropEvent(event)
+            else:
+                top.dragEnterEvent(event)
+            return True
+        return super().event(event)
+
+
+_DRAG_EVENTS = (QEvent.Type.DragEnter, QEvent.Type.DragMove, QEvent.Type.Drop)
+
+
+class QtViewport(QWidget):
     frames_drawn = Signal(int)
     gl_failed = Signal(str)
 
     def __init__(self, session: Session, parent=None):
         super().__init__(parent)
-        self.setFormat(gl_format())
         self.setMinimumSize(320, 240)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
-        self.setToolTip("Left drag: orbit · right/middle drag: pan · wheel: zoom · F: frame")
+        tip = "Left drag: orbit · right/middle drag: pan · wheel: zoom · F: frame"
+        self.setToolTip(tip)
+        self.window_gl = _GLWindow(self)
+        self.container = QWidget.createWindowContainer(self.window_gl, self)
+        self.container.setFocusPolicy(Qt.FocusPolicy.NoFocus)
+        self.container.setToolTip(tip)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(self.container)
         self.session = session
         self.camera = OrbitCamera()
         self.ctx = None
@@ -69,6 +129,9 @@ class QtViewport(QOpenGLWidget):
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._on_frame)
         session.output_changed.connect(lambda: self.update())
+
+    def sizeHint(self) -> QSize:
+        return QSize()  # no preference, as a QOpenGLWidget: the splitter's stretch decides
 
     # -- what to draw -------------------------------------------------------------------------
 
@@ -133,7 +196,39 @@ class QtViewport(QOpenGLWidget):
 
     # -- GL -------------------------------------------------------------------------------------
 
-    def initializeGL(self) -> None:
+    def update(self) -> None:
+        self.window_gl.update()
+
+    def grabFramebuffer(self) -> QImage:
+        """The 3D view as a QImage, drawn afresh into an offscreen framebuffer (a native
+        window's back buffer is undefined after a swap, and ``grab()`` does not see it)."""
+        if self.scene is None or not self.window_gl.isValid():
+            return QImage()
+        self.window_gl.makeCurrent()
+        try:
+            ratio = self.window_gl.devicePixelRatio()
+            w = max(1, int(self.window_gl.width() * ratio))
+            h = max(1, int(self.window_gl.height() * ratio))
+            ctx = self.ctx
+            color = ctx.renderbuffer((w, h), 4)
+            depth = ctx.depth_renderbuffer((w, h))
+            fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
+            try:
+                self.scene.render(
+                    fbo, (w, h), self.camera, self.skeletons(), contacts=self.contact_points()
+                )
+                data = fbo.read(components=4, alignment=1)
+            finally:
+                for obj in (fbo, color, depth):
+                    obj.release()
+            image = QImage(data, w, h, 4 * w, QImage.Format.Format_RGBA8888)
+            return image.flipped(Qt.Orientation.Vertical).convertToFormat(
+                QImage.Format.Format_RGB32
+            )
+        finally:
+            self.window_gl.doneCurrent()
+
+    def _initialize_gl(self) -> None:
         import moderngl
 
         try:
@@ -145,12 +240,13 @@ class QtViewport(QOpenGLWidget):
             self.ctx = self.scene = None
             self.gl_failed.emit(f"OpenGL is not available: {exc}")
 
-    def paintGL(self) -> None:
+    def _paint_gl(self) -> None:
         if self.scene is None:
             return
-        ratio = self.devicePixelRatioF()
-        size = (int(self.width() * ratio), int(self.height() * ratio))
-        fbo = self.ctx.detect_framebuffer(self.defaultFramebufferObject())
+        win = self.window_gl
+        ratio = win.devicePixelRatio()
+        size = (int(win.width() * ratio), int(win.height() * ratio))
+        fbo = self.ctx.detect_framebuffer(win.defaultFramebufferObject())
         target = self._msaa_target(size) if self.samples > 1 else fbo
         self.scene.render(
             target, size, self.camera, self.skeletons(), contacts=self.contact_points()

@@ -68,9 +68,25 @@ def grab(widget) -> np.ndarray:
 
 
 def save_shot(widget, name: str) -> Path:
+    """A screenshot as a person sees it: ``grab()`` cannot see the native GL window of the
+    3D view, so its framebuffer is painted in where it sits."""
+    from PySide6.QtCore import QPoint, QRect
+    from PySide6.QtGui import QPainter
+
+    from eqapp.qt.viewport import QtViewport
+
     SHOTS.mkdir(parents=True, exist_ok=True)
     path = SHOTS / f"{name}.png"
-    widget.grab().save(str(path))
+    pixmap = widget.grab()
+    views = [widget] if isinstance(widget, QtViewport) else widget.findChildren(QtViewport)
+    painter = QPainter(pixmap)
+    for view in views:
+        image = view.grabFramebuffer()
+        if not image.isNull():
+            corner = QPoint(0, 0) if view is widget else view.mapTo(widget, QPoint(0, 0))
+            painter.drawImage(QRect(corner, view.size()), image)
+    painter.end()
+    pixmap.save(str(path))
     return path
 
 

@@ -290,3 +290,26 @@ def test_viewport_click_keeps_window_shortcuts(active_window, qtbot):
     QTest.mouseClick(window.viewport, Qt.MouseButton.LeftButton, pos=QPoint(50, 50))
     QTest.keyClick(window.viewport, Qt.Key.Key_Right)
     assert session.frame == 6
+
+
+def test_dropping_a_bvh_on_the_3d_view_opens_it(window, qtbot, tmp_path):
+    # The 3D view is a native GL window, so a drop over it arrives there, not on the
+    # main window: it must be handed on.
+    from PySide6.QtWidgets import QApplication
+
+    clip = tmp_path / "dropped_on_view.bvh"
+    shutil.copy(sample_clip(), clip)
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(clip))])
+    event = QDropEvent(
+        QPointF(50, 50),
+        Qt.DropAction.CopyAction,
+        mime,
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.NoModifier,
+    )
+    previous = window.session.output
+    QApplication.sendEvent(window.viewport.window_gl, event)
+    assert event.isAccepted()
+    wait_output(qtbot, window, previous=previous)
+    assert window.session.clip_path == clip
