@@ -47,4 +47,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     window = build_window(args.file, play=not args.no_play)
     window.show()
     window.statusBar().showMessage(f"Ready in {time.perf_counter() - started:.1f} s", 4000)
-    return app.exec()
+    code = app.exec()
+    # Tear the window (and its native GL view) down while the display is still there.
+    import shiboken6
+
+    shiboken6.delete(window)
+    return code

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shiboken6
 
 os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
 os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
@@ -33,14 +34,16 @@ def window(qtbot, settings):
     win.ask_save = lambda doing: QMessageBox.StandardButton.Discard
     win.confirm = lambda *args: False
     win.resize(1280, 860)
-    qtbot.addWidget(win)
     win.show()
     qtbot.waitExposed(win)
     wait_output(qtbot, win)
     yield win
     win.session.mark_saved()  # let the window close without asking
-    win.timeline.set_playing(False)
+    win.close()
     win.session.runner.shutdown()
+    # Delete it now, not at interpreter exit: by then pytest-xvfb has stopped the X server,
+    # and tearing down the native GL window of the 3D view against a dead display crashes.
+    shiboken6.delete(win)
 
 
 def wait_output(qtbot, win, previous=None, timeout=20000):
