@@ -57,6 +57,7 @@ class Contacts:
             arr.setflags(write=False)
             masks[key] = arr
         object.__setattr__(self, "masks", masks)
+        object.__setattr__(self, "_intervals", {})
 
     @property
     def n_frames(self) -> int:
@@ -71,8 +72,12 @@ class Contacts:
         return self.masks[(foot, part)]
 
     def intervals(self, foot: str, part: str = "any") -> list[tuple[int, int]]:
-        """[(start, end_inclusive), ...] of the frames in contact."""
-        return mask_intervals(self.mask(foot, part))
+        """[(start, end_inclusive), ...] of the frames in contact (derived once: the
+        timeline paints them on every playback tick)."""
+        key = (foot, part)
+        if key not in self._intervals:
+            self._intervals[key] = tuple(mask_intervals(self.mask(foot, part)))
+        return list(self._intervals[key])
 
     def to_list(self) -> list[dict]:
         return [

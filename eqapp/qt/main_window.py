@@ -256,15 +256,7 @@ class MainWindow(QMainWindow):
             return False
         if path.suffix.lower() == ".json":
             return self.open_recipe(path)
-        try:
-            after = self.session.load(path)
-        except (ValueError, OSError) as exc:
-            self.show_error("Cannot open the clip", str(exc))
-            return False
-        push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
-        self.output_path = None
-        self._remember(path)
-        return True
+        return self._open(path, self.session.load, "Cannot open the clip")
 
     def open_recipe_dialog(self) -> None:
         if not self._may_discard("open a recipe"):
@@ -278,10 +270,15 @@ class MainWindow(QMainWindow):
     def open_recipe(self, path: Path) -> bool:
         from ..core.session_io import state_from_recipe
 
+        read = lambda p: state_from_recipe(self.session, p)  # noqa: E731
+        return self._open(path, read, "Cannot open the recipe")
+
+    def _open(self, path: Path, read, failure: str) -> bool:
+        """One undoable open; on bad input the error is shown and nothing changes."""
         try:
-            after = state_from_recipe(self.session, path)
+            after = read(path)
         except (ValueError, OSError) as exc:
-            self.show_error("Cannot open the recipe", str(exc))
+            self.show_error(failure, str(exc))
             return False
         push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
         self.output_path = None

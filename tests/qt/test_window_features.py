@@ -170,18 +170,25 @@ def test_recipe_round_trip_restores_the_gains(window, qtbot, tmp_path):
     assert str(recipe.resolve()) == window._recent()[0]
 
 
-def test_dropping_a_bvh_opens_it(window, qtbot, tmp_path):
-    clip = tmp_path / "dropped_walk.bvh"
-    shutil.copy(sample_clip(), clip)
+def drop_event(path, position: QPointF) -> QDropEvent:
+    """What the window system sends when a file is dropped at ``position``."""
     mime = QMimeData()
-    mime.setUrls([QUrl.fromLocalFile(str(clip))])
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
     event = QDropEvent(
-        QPointF(200, 200),
+        position,
         Qt.DropAction.CopyAction,
         mime,
         Qt.MouseButton.LeftButton,
         Qt.KeyboardModifier.NoModifier,
     )
+    event.keep_mime_alive = mime  # the event holds only a C++ pointer to it
+    return event
+
+
+def test_dropping_a_bvh_opens_it(window, qtbot, tmp_path):
+    clip = tmp_path / "dropped_walk.bvh"
+    shutil.copy(sample_clip(), clip)
+    event = drop_event(clip, QPointF(200, 200))
     previous = window.session.output
     window.dropEvent(event)
     assert event.isAccepted()
@@ -299,15 +306,7 @@ def test_dropping_a_bvh_on_the_3d_view_opens_it(window, qtbot, tmp_path):
 
     clip = tmp_path / "dropped_on_view.bvh"
     shutil.copy(sample_clip(), clip)
-    mime = QMimeData()
-    mime.setUrls([QUrl.fromLocalFile(str(clip))])
-    event = QDropEvent(
-        QPointF(50, 50),
-        Qt.DropAction.CopyAction,
-        mime,
-        Qt.MouseButton.LeftButton,
-        Qt.KeyboardModifier.NoModifier,
-    )
+    event = drop_event(clip, QPointF(50, 50))
     previous = window.session.output
     QApplication.sendEvent(window.viewport.window_gl, event)
     assert event.isAccepted()
