@@ -219,6 +219,8 @@ class QtViewport(QWidget):
                 )
                 data = fbo.read(components=4, alignment=1)
             finally:
+                # Unbind before releasing: GL rejects re-binding a deleted framebuffer later.
+                ctx.detect_framebuffer(self.window_gl.defaultFramebufferObject()).use()
                 for obj in (fbo, color, depth):
                     obj.release()
             image = QImage(data, w, h, 4 * w, QImage.Format.Format_RGBA8888)

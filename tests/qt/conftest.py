@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 
@@ -20,7 +21,11 @@ SHOTS = Path(os.environ.get("EQAPP_SCREENSHOTS", "/tmp/eqapp_screenshots"))
 def settings(tmp_path):
     from PySide6.QtCore import QSettings
 
-    return QSettings(str(tmp_path / "settings.ini"), QSettings.Format.IniFormat)
+    store = QSettings(str(tmp_path / "settings.ini"), QSettings.Format.IniFormat)
+    yield store
+    # Destroy it here, on the UI thread: left to the cycle collector it may be destroyed on
+    # the worker thread, whose QSettings lock then deadlocks against the next window's.
+    shiboken6.delete(store)
 
 
 @pytest.fixture
@@ -44,6 +49,7 @@ def window(qtbot, settings):
     # Delete it now, not at interpreter exit: by then pytest-xvfb has stopped the X server,
     # and tearing down the native GL window of the 3D view against a dead display crashes.
     shiboken6.delete(win)
+    gc.collect()  # Qt objects in cycles die now, on this thread, not on a worker later
 
 
 def wait_output(qtbot, win, previous=None, timeout=20000):
