@@ -8,7 +8,9 @@ checked with vectorised byte arithmetic, so a malformed line is still reported b
 from __future__ import annotations
 
 import io
+import itertools
 import math
+import operator
 import os
 import re
 import tempfile
@@ -70,6 +72,9 @@ def load_bvh(path: str | os.PathLike) -> Motion:
     return parse_bvh(data, path)
 
 
+_TAIL_BYTES = 1 << 12
+
+
 def parse_bvh(data: bytes | str, path: str | os.PathLike | None = None) -> Motion:
     if isinstance(data, str):
         data = data.encode("utf-8")
@@ -108,21 +113,34 @@ class _Parser:
             raise self.error(
                 "missing MOTION section; expected a line 'MOTION' after the hierarchy", line
             )
+        skeleton, head = self._parse_header(data, match)
+        self._guard_size(head, skeleton.n_channels, len(data) - head.start)
+        block = _MotionBlock(data, head.start, head.first_line, skeleton.n_channels, self)
+        values = block.read(head.n_frames)
+        return Motion._owning(skeleton, head.frame_time, values, tuple(self.warnings), self.path)
+
+    def _parse_header(self, data: bytes, match: re.Match) -> tuple[Skeleton, _MotionHeader]:
         header = data[: match.start()].decode("utf-8", errors="replace")
         skeleton = self._parse_hierarchy(header)
         motion_line = data.count(b"\n", 0, match.start()) + 1
-        frame_time, channels = self._parse_motion(data, match.end(), motion_line, skeleton)
-        return Motion._owning(skeleton, frame_time, channels, tuple(self.warnings), self.path)
+        return skeleton, self._parse_motion_header(data, match.end(), motion_line)
+
+    def _warn_blank_lines(self, count: int) -> None:
+        if count:
+            self.warnings.append(f"{count} blank line(s) in the motion block ignored")
 
     # -- hierarchy ----------------------------------------------------------------------------
 
     def _tokens(self, text: str) -> list[_Token]:
         tokens: list[_Token] = []
-        make = _Token._make
-        for number, line in enumerate(text.split("\n"), start=1):
-            # Braces may touch names or each other ("Hips{"), so split them off.
-            parts = line.replace("{", " { ").replace("}", " } ").split()
-            tokens.extend(map(make, zip(parts, repeat(number))))
+        # tuple.__new__ makes each _Token in C, without namedtuple's Python-level __new__.
+        make = tuple.__new__
+        # Braces may touch names or each other ("Hips{"), so split them off.
+        spaced = text.replace("{", " { ").replace("}", " } ")
+        for number, line in enumerate(spaced.split("\n"), start=1):
+            parts = line.split()
+            if parts:
+                tokens.extend(map(make, repeat(_Token), zip(parts, repeat(number))))
         return tokens
 
     def _parse_hierarchy(self, text: str) -> Skeleton:
@@ -261,7 +279,7 @@ class _Parser:
 
     # -- motion -------------------------------------------------------------------------------
 
-    def _parse_motion(self, data: bytes, start: int, motion_line: int, skeleton: Skeleton):
+    def _parse_motion_header(self, data: bytes, start: int, motion_line: int) -> _MotionHeader:
         lines_iter = _LineReader(data, start, motion_line)
         n_frames, frames_line = self._header_value(lines_iter, _FRAMES_RE, "Frames: N")
         frame_time, ft_line = self._header_value(lines_iter, _FRAME_TIME_RE, "Frame Time: T")
@@ -283,11 +301,7 @@ class _Parser:
             raise self.error(
                 f"'Frame Time:' must be a positive number, found {frame_time}", ft_line
             )
-        n_channels = skeleton.n_channels
-        start = lines_iter.offset
-        self._guard_size(n_frames, n_channels, max(len(data) - start, 0), frames_line)
-        values = _MotionBlock(data, start, lines_iter.line, n_channels, self).read(n_frames)
-        return frame_time, values
+        return _MotionHeader(n_frames, frames_line, frame_time, lines_iter.offset, lines_iter.line)
 
     def _header_value(self, lines: _LineReader, pattern: re.Pattern, expected: str):
         for number, text in lines:
@@ -299,7 +313,8 @@ class _Parser:
             return match.group(1), number
         raise self.error(f"the file ends before '{expected}'", lines.line)
 
-    def _guard_size(self, n_frames: int, n_channels: int, body_bytes: int, line: int) -> None:
+    def _guard_size(self, head: _MotionHeader, n_channels: int, body_bytes: int) -> None:
+        n_frames, line, body_bytes = head.n_frames, head.frames_line, max(body_bytes, 0)
         if n_channels == 0:
             # Frames without values are empty lines: each needs at least its newline.
             if n_frames > body_bytes + 1:
@@ -318,6 +333,32 @@ class _Parser:
                 f"block holds only {body_bytes:,} bytes (truncated file or corrupt header)",
                 line,
             )
+
+
+class _MotionHeader(NamedTuple):
+    n_frames: int
+    frames_line: int
+    frame_time: float
+    start: int  # byte offset of the first frame line
+    first_line: int  # its line number
+
+
+class _Tail(NamedTuple):
+    """The last bytes of a file of ``size`` bytes, enough to see how it ends."""
+
+    data: bytes
+    size: int
+
+    def trailing_lines(self, block_start: int) -> int | None:
+        """How many of the lines a line iterator yields after the last frame line hold
+        nothing but whitespace; None if the tail is too short to tell."""
+        data = self.data[max(block_start - (self.size - len(self.data)), 0) :]
+        content = data.rstrip(_WHITESPACE_BYTES)
+        if not content:
+            return None
+        # The last frame line's own newline ends a line; every further newline, and any
+        # whitespace after the final newline, is one more line.
+        return data.count(b"\n", len(content)) - data.endswith(b"\n")
 
 
 class _LineReader:
@@ -348,17 +389,55 @@ class _LineReader:
         return number, text
 
 
-def _count_newlines(data: bytes, start: int, end: int) -> int:
-    # In cache-sized pieces: one big boolean temporary costs more than the counting.
-    array = np.frombuffer(data, np.uint8, max(end - start, 0), start)
-    scratch = np.empty(min(array.size, 1 << 15), dtype=bool)
-    total = 0
-    for i in range(0, array.size, scratch.size):
-        piece = array[i : i + scratch.size]
-        mask = scratch[: piece.size]
-        np.equal(piece, 10, out=mask)
-        total += int(np.count_nonzero(mask))
-    return total
+_first = operator.itemgetter(0)
+
+
+def _single_spaced(data: bytes, start: int) -> bool:
+    """Whether the first frame line has its values one space apart and nothing around them:
+    most exporters write every line so, and numpy's reader splits on one character about
+    6 % quicker than on runs of whitespace."""
+    end = data.find(b"\n", start, start + (1 << 16))
+    line = data[start:end].rstrip(b"\r") if end >= 0 else b""
+    return (
+        line[:1] not in (b"", b" ")
+        and line[-1:] != b" "
+        and b"  " not in line
+        and b"\t" not in line
+    )
+
+
+def _read_lines(
+    lines, n_frames: int, n_channels: int, delimiter: str | None = None
+) -> tuple[np.ndarray, int] | None:
+    """numpy's C reader over an iterable of frame lines: (values, lines consumed, blank ones
+    included), or None unless it gives exactly ``n_frames`` rows of finite numbers. With
+    ``delimiter=" "`` a line with any other spacing fails, so it can only fall back, never
+    misread."""
+    if n_channels == 0:
+        return None
+    counter = itertools.count()
+    # zip and itemgetter count the lines at C speed, with no Python call per line.
+    counted = map(_first, zip(lines, counter, strict=False))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # loadtxt warns on an empty block
+            values = np.loadtxt(
+                counted,
+                dtype=np.float64,
+                comments=None,
+                delimiter=delimiter,
+                ndmin=2,
+                encoding="latin-1",
+            )
+    except ValueError:
+        return None
+    if values.shape != (n_frames, n_channels):
+        return None
+    # A sum is finite only if every value is (NaN and inf propagate); it is much cheaper
+    # than a mask, and an overflowing sum merely sends the block to the exact check.
+    if not np.isfinite(values.sum()) and not np.isfinite(values).all():
+        return None
+    return values, next(counter)
 
 
 _WHITESPACE_BYTES = b" \t\r\n\x0b\x0c"
@@ -385,35 +464,22 @@ class _MotionBlock:
     def _read_fast(self, n_frames: int) -> np.ndarray | None:
         """numpy's C reader for a well-formed block; None sends the block to the checked path,
         which finds the faulty line and reports it."""
-        if self.n_channels == 0:
+        read = None
+        if _single_spaced(self.data, self.start):
+            read = _read_lines(self._lines(), n_frames, self.n_channels, delimiter=" ")
+        if read is None:
+            read = _read_lines(self._lines(), n_frames, self.n_channels)
+        trailing = _Tail(self.data[-_TAIL_BYTES:], len(self.data)).trailing_lines(self.start)
+        if read is None or trailing is None or read[1] - trailing < n_frames:
             return None
+        values, n_lines = read
+        self.parser._warn_blank_lines(n_lines - trailing - n_frames)
+        return values
+
+    def _lines(self) -> io.BytesIO:
         stream = io.BytesIO(self.data)  # shares the bytes, no copy
         stream.seek(self.start)
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # loadtxt warns on an empty block
-                values = np.loadtxt(
-                    stream,
-                    dtype=np.float64,
-                    comments=None,
-                    ndmin=2,
-                    encoding="latin-1",
-                )
-        except ValueError:
-            return None
-        if values.shape != (n_frames, self.n_channels):
-            return None
-        # A sum is finite only if every value is (NaN and inf propagate); it is much cheaper
-        # than a mask, and an overflowing sum merely sends the block to the exact check.
-        if not np.isfinite(values.sum()) and not np.isfinite(values).all():
-            return None
-        end = len(self.data)
-        while end > self.start and self.data[end - 1] in _WHITESPACE_BYTES:
-            end -= 1
-        blank_inside = _count_newlines(self.data, self.start, end) + 1 - n_frames
-        if blank_inside:
-            self.parser.warnings.append(f"{blank_inside} blank line(s) in the motion block ignored")
-        return values
+        return stream
 
     @cached_property
     def body(self) -> bytes:
@@ -424,8 +490,7 @@ class _MotionBlock:
         counts = self._values_per_line()
         nonblank = np.flatnonzero(counts)
         blank_inside = int(np.count_nonzero(counts[: nonblank[-1]] == 0)) if nonblank.size else 0
-        if blank_inside:
-            self.parser.warnings.append(f"{blank_inside} blank line(s) in the motion block ignored")
+        self.parser._warn_blank_lines(blank_inside)
         if self.n_channels == 0:
             return np.zeros((n_frames, 0))
         bad = np.flatnonzero(counts[nonblank] != self.n_channels)

@@ -23,6 +23,7 @@ What is timed, so every library does the same work:
 from __future__ import annotations
 
 import argparse
+import gc
 import statistics
 import sys
 import time
@@ -145,6 +146,9 @@ def interleaved_medians(jobs: dict, runs: int) -> dict:
     for r in range(runs):
         for key, (fn, n) in jobs.items():
             if r < n:
+                # One library's garbage (bvhio leaves millions of objects) is collected
+                # before the next is timed, not on its clock.
+                gc.collect()
                 start = time.perf_counter()
                 fn()
                 times[key].append(time.perf_counter() - start)

@@ -230,3 +230,60 @@ def test_str_bytes_and_path_agree(tiny_text, write_bvh):
     assert_array_equal(a.channels, c.channels)
     assert a.source == str(path)
     assert b.source is None
+
+
+@pytest.mark.parametrize(
+    "ending",
+    ["\n", "", "\n\n\n", "\r\n", "\r\n\r\n", "  ", "\n  ", "\n \t\n", " \n\n"],
+    ids=repr,
+)
+def test_whitespace_after_the_last_frame_is_not_a_blank_line(tiny_text, ending):
+    m = parse_bvh(tiny_text.rstrip("\n") + ending)
+    assert m.channels[-1].tolist() == [4, 5, 6, 10, 20, 30, 40, 50, 60]
+    assert not any("blank line" in w for w in m.warnings)
+
+
+@pytest.mark.parametrize("blank", ["\n", "\r\n", "  \n", "\n\n", "\t\r\n\n\n"], ids=repr)
+def test_blank_lines_between_frames_are_counted(tiny_text, blank):
+    frame2 = "4 5 6 10 20 30 40 50 60"
+    m = parse_bvh(tiny_text.replace(frame2, blank + frame2))
+    assert m.channels[-1].tolist() == [4, 5, 6, 10, 20, 30, 40, 50, 60]
+    assert m.warnings == (f"{blank.count(chr(10))} blank line(s) in the motion block ignored",)
+
+
+def test_a_long_run_of_whitespace_at_the_end_is_read(tiny_text):
+    # More trailing whitespace than the tail the fast path looks at: the exact path reads it.
+    m = parse_bvh(tiny_text + " \n" * 5000)
+    assert m.n_frames == 2
+    assert not any("blank line" in w for w in m.warnings)
+
+
+@pytest.mark.parametrize(
+    "frame2",
+    [
+        "4 5 6 10 20 30 40 50 60",
+        "4  5 6 10 20 30 40 50 60",
+        " 4 5 6 10 20 30 40 50 60 ",
+        "4\t5 6 10 20 30 40 50 60",
+        "4 5 6 10 20 30 40 50 60\t",
+    ],
+    ids=["single", "double", "around", "tab", "trailing-tab"],
+)
+@pytest.mark.parametrize("frame1_spacing", [" ", "  "], ids=["first-single", "first-double"])
+def test_any_spacing_on_any_line_reads_the_same(tiny_text, frame2, frame1_spacing):
+    # The reader splits on single spaces when the first frame line is spaced so, and must
+    # fall back, never misread, when a later line is not.
+    text = tiny_text.replace("1 2 3 0 0 0 0 0 0", frame1_spacing.join("123000000"))
+    text = text.replace("4 5 6 10 20 30 40 50 60", frame2)
+    m = parse_bvh(text)
+    assert m.channels.tolist() == [[1, 2, 3, 0, 0, 0, 0, 0, 0], [4, 5, 6, 10, 20, 30, 40, 50, 60]]
+    assert m.warnings == ()
+
+
+def test_real_clips_read_the_same_with_their_spacing_changed(clip_path):
+    # Double every space: the single-space reader cannot be used and the values must agree.
+    data = clip_path.read_bytes()
+    start = data.index(b"Frame Time")
+    respaced = data[:start] + data[start:].replace(b" ", b"  ")
+    a, b = parse_bvh(data), parse_bvh(respaced)
+    assert_array_equal(a.channels, b.channels)
