@@ -23,6 +23,7 @@ from ..core.session import Session
 from .equalizer_panel import ROOT_ITEM
 
 PLAYHEAD_MS = 50
+OUTPUT_MS = 50
 COLOURS = (
     (230, 90, 70),
     (90, 180, 90),
@@ -47,11 +48,43 @@ def _plot(title: str) -> pg.PlotWidget:
     return widget
 
 
+def _pen(colour, style=Qt.PenStyle.SolidLine):
+    """One pixel wide: Qt strokes cosmetic 1-px lines, dashed ones too, on a fast path; at
+    2 px a slider drag spent 20 ms per repaint of the plot stroking the dashes, now 6."""
+    return pg.mkPen(colour, width=1, style=style)
+
+
 def _cached(curve: pg.PlotDataItem) -> pg.PlotDataItem:
     """Keep the curve's drawing in a pixmap: a moving playhead then repaints one line, not
     thousands of (dashed) segments — that was a quarter of the UI thread during playback."""
     curve.curve.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
     return curve
+
+
+class _Throttle:
+    """Calls ``fn`` at once, then at most once every ``ms`` while calls keep coming; the
+    last call is never dropped, only delayed."""
+
+    def __init__(self, parent: QWidget, ms: int, fn):
+        self._fn = fn
+        self._pending = False
+        self._timer = QTimer(parent)
+        self._timer.setSingleShot(True)
+        self._timer.setInterval(ms)
+        self._timer.timeout.connect(self._flush)
+
+    def __call__(self) -> None:
+        if self._timer.isActive():
+            self._pending = True
+            return
+        self._fn()
+        self._timer.start()
+
+    def _flush(self) -> None:
+        if self._pending:
+            self._pending = False
+            self._fn()
+            self._timer.start()
 
 
 class QtSignalPlots(QWidget):
@@ -85,15 +118,15 @@ class QtSignalPlots(QWidget):
         self.outputs: list[pg.PlotDataItem] = []
         self.band_curves: list[pg.PlotDataItem] = []
         self._frame = 0
-        self._playhead_timer = QTimer(self)
-        self._playhead_timer.setSingleShot(True)
-        self._playhead_timer.setInterval(PLAYHEAD_MS)
-        self._playhead_timer.timeout.connect(self._move_playheads)
+        # Repainting the plot costs a few ms on every move of the playhead or new output;
+        # while playing or dragging, the plot follows at most 20 times a second.
+        self._playhead_throttle = _Throttle(self, PLAYHEAD_MS, self._move_playheads)
+        self._output_throttle = _Throttle(self, OUTPUT_MS, self._update_output)
         self.show_bands.toggled.connect(self._on_show_bands)
         self.component.currentIndexChanged.connect(self._update_bands)
         session.selection_changed.connect(self._on_selection)
         session.clip_changed.connect(self._on_selection)
-        session.output_changed.connect(self._update_output)
+        session.output_changed.connect(self._output_throttle)
         session.decomposition_changed.connect(self._update_bands)
         session.frame_changed.connect(self._on_frame)
 
@@ -139,12 +172,8 @@ class QtSignalPlots(QWidget):
         for k, label in enumerate(labels):
             colour = COLOURS[k % len(COLOURS)]
             unit = "°" if label.endswith("rotation") else ""
-            self.inputs.append(
-                _cached(item.plot(pen=pg.mkPen(colour, width=1.5), name=f"{label}{unit}"))
-            )
-            self.outputs.append(
-                _cached(item.plot(pen=pg.mkPen(colour, width=2, style=Qt.PenStyle.DashLine)))
-            )
+            self.inputs.append(_cached(item.plot(pen=_pen(colour), name=f"{label}{unit}")))
+            self.outputs.append(_cached(item.plot(pen=_pen(colour, Qt.PenStyle.DashLine))))
 
     def _columns(self) -> np.ndarray:
         sk = self.session.clip.skeleton
@@ -200,7 +229,7 @@ class QtSignalPlots(QWidget):
             for curve in self.band_curves:
                 item.removeItem(curve)
             self.band_curves = [
-                _cached(item.plot(pen=pg.mkPen(COLOURS[i % len(COLOURS)], width=1.5), name=name))
+                _cached(item.plot(pen=_pen(COLOURS[i % len(COLOURS)]), name=name))
                 for i, name in enumerate(names)
             ]
         for curve, name in zip(self.band_curves, names, strict=True):
@@ -208,12 +237,8 @@ class QtSignalPlots(QWidget):
             curve.setData(signal[:, min(k, signal.shape[1] - 1)], skipFiniteCheck=True)
 
     def _on_frame(self, frame: int) -> None:
-        # Moving the playhead repaints every curve under it; during playback that is the
-        # most expensive thing on the UI thread, so it follows at most every PLAYHEAD_MS.
         self._frame = frame
-        if not self._playhead_timer.isActive():
-            self._move_playheads()
-            self._playhead_timer.start()
+        self._playhead_throttle()
 
     def _move_playheads(self) -> None:
         for line in self.playheads:

@@ -285,16 +285,28 @@ class SkeletonScene:
         fbo.use()
         ctx.viewport = (0, 0, w, h)
         fbo.depth_mask = True
+        # Depth only: the sky and the ground cover every pixel, so clearing the colour too
+        # would be one more full-screen pass on a software rasteriser.
+        fbo.color_mask = (False, False, False, False)
         ctx.clear(*_SKY_CLEAR, depth=1.0)
+        fbo.color_mask = (True, True, True, True)
+        fbo.use()  # moderngl applies a framebuffer's colour mask when it is bound
         view, proj = camera.view_matrix(), camera.projection_matrix(w / h)
         vp = proj @ view
         from_below = camera.eye[1] < ground_height
+        opaque = [s for s in skeletons if not s[2].is_ghost]
+        ghosts = [s for s in skeletons if s[2].is_ghost]
         if not from_below:
+            # Opaque bones first: the ground and sky behind them then fail the depth test
+            # before they are shaded.
+            self._draw_skeletons(fbo, vp, camera, opaque)
             self._draw_ground(fbo, vp, camera, float(ground_height), alpha=1.0)
         self._draw_sky(camera, w / h)
         if contacts is not None:
             self._draw_contacts(fbo, vp, camera, contacts, float(ground_height))
-        self._draw_skeletons(fbo, vp, camera, skeletons)
+        if from_below:
+            self._draw_skeletons(fbo, vp, camera, opaque)
+        self._draw_skeletons(fbo, vp, camera, ghosts, first_slot=len(opaque))
         if from_below:
             self._draw_ground(fbo, vp, camera, float(ground_height), alpha=_GROUND_ALPHA_BELOW)
 
@@ -358,16 +370,18 @@ class SkeletonScene:
         self._contact_vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=len(rows))
         fbo.depth_mask = True
 
-    def _draw_skeletons(self, fbo, vp, camera: OrbitCamera, skeletons: Sequence[Skeleton]) -> None:
+    def _draw_skeletons(
+        self, fbo, vp, camera: OrbitCamera, skeletons: Sequence[Skeleton], first_slot: int = 0
+    ) -> None:
+        if not skeletons:
+            return
         prog = self._progs["bones"]
         right, up, back = camera.basis()
         light = 0.45 * right + 0.75 * up + 0.5 * back
         prog["vp"].write(gl_bytes(vp))
         prog["eye"].value = tuple(float(v) for v in camera.eye)
         prog["to_light"].value = tuple(float(v) for v in light / np.linalg.norm(light))
-        order = sorted(range(len(skeletons)), key=lambda i: skeletons[i][2].is_ghost)
-        for slot_index, i in enumerate(order):
-            positions, parents, style = skeletons[i]
+        for slot_index, (positions, parents, style) in enumerate(skeletons, start=first_slot):
             rows = bone_instances(positions, parents, style)
             if len(rows) == 0:
                 continue

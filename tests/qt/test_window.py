@@ -35,8 +35,14 @@ def test_slider_drag_changes_output_and_curve_and_undo_restores(window, qtbot):
     col = session.clip.skeleton.rotation_columns[session.clip.skeleton.index("LeftUpLeg")][-1]
     swing = np.ptp(after.channels[:, col]) / np.ptp(before.channels[:, col])
     assert 1.3 < swing < 1.7
-    curve_after = window.plots.outputs[-1].getData()[1]
-    assert not np.allclose(curve_before, curve_after)
+
+    # The dashed curve follows the output (at most 50 ms behind while outputs stream in).
+    def curve_shows_output() -> bool:
+        curve = window.plots.outputs[-1].getData()[1]
+        return curve is not None and np.allclose(curve, after.channels[:, col])
+
+    qtbot.waitUntil(curve_shows_output, timeout=2000)
+    assert not np.allclose(curve_before, window.plots.outputs[-1].getData()[1])
     assert session.dirty and window.isWindowModified()
     save_shot(window, "window_after_drag")
 

@@ -13,7 +13,11 @@ vec3 shade(vec3 base, vec3 n, vec3 to_eye, vec3 to_light) {
     float hemi = mix(0.30, 0.55, 0.5 + 0.5 * n.y);
     float diffuse = max(dot(n, to_light), 0.0) * 0.65;
     vec3 h = normalize(to_light + to_eye);
-    float spec = pow(max(dot(n, h), 0.0), 40.0) * 0.25;
-    float rim = pow(1.0 - max(dot(n, to_eye), 0.0), 3.0) * 0.15;
+    // Powers by multiplication: pow() is exp2(log2()) per pixel on a software rasteriser.
+    float s = max(dot(n, h), 0.0);
+    s *= s; s *= s; s *= s; s *= s; s *= s;  // ^32
+    float r = 1.0 - max(dot(n, to_eye), 0.0);
+    float spec = s * 0.25;
+    float rim = r * r * r * 0.15;
     return base * (hemi + diffuse) + vec3(spec + rim);
 }

@@ -28,10 +28,11 @@ uniform float alpha;          // 1 seen from above; translucent seen from below
 in vec3 v_world;
 out vec4 f_color;
 
-// Coverage (0..1) of grid lines `spacing` apart and about `width` pixels wide.
-float grid(vec2 p, float spacing, float width) {
+// Coverage (0..1) of grid lines `spacing` apart and about `width` pixels wide; `dp` is
+// fwidth(p), taken once for both grids.
+float grid(vec2 p, vec2 dp, float spacing, float width) {
     vec2 q = p / spacing;
-    vec2 d = fwidth(q);
+    vec2 d = dp / spacing;
     vec2 px = abs(fract(q - 0.5) - 0.5) / max(d, vec2(1e-6));
     float cover = clamp(0.5 * width + 0.5 - min(px.x, px.y), 0.0, 1.0);
     return cover * (1.0 - smoothstep(0.08, 0.3, max(d.x, d.y)));  // no moire when cells shrink
@@ -41,8 +42,9 @@ void main() {
     float dist = distance(v_world, eye);
     float lines = 1.0 - smoothstep(line_fade.x, line_fade.y, dist);
     vec3 color = GROUND;
-    color = mix(color, GRID_MINOR, grid(v_world.xz, minor_spacing, 1.0) * lines);
-    color = mix(color, GRID_MAJOR, grid(v_world.xz, major_spacing, 1.5) * lines);
+    vec2 dp = fwidth(v_world.xz);
+    color = mix(color, GRID_MINOR, grid(v_world.xz, dp, minor_spacing, 1.0) * lines);
+    color = mix(color, GRID_MAJOR, grid(v_world.xz, dp, major_spacing, 1.5) * lines);
     color = mix(color, HORIZON, smoothstep(fog_range.x, fog_range.y, dist));
     f_color = vec4(color, alpha);
 }

@@ -24,7 +24,7 @@ out vec4 f_color;
 
 void main() {
     float height = clamp(v_dir.y * inversesqrt(dot(v_dir, v_dir)), 0.0, 1.0);
-    f_color = vec4(mix(HORIZON, ZENITH, pow(height, 0.55)), 1.0);
+    f_color = vec4(mix(HORIZON, ZENITH, sqrt(height)), 1.0);  // sqrt: cheaper than pow
 }
 
 #endif
