@@ -35,12 +35,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"eqapp: error: {args.file}: no such file", file=sys.stderr)
         return 2
     started = time.perf_counter()
-    from PySide6.QtGui import QSurfaceFormat
     from PySide6.QtWidgets import QApplication
 
-    from .qt.viewport import gl_format
+    from .qt.viewport import prepare_application
 
-    QSurfaceFormat.setDefaultFormat(gl_format())
+    prepare_application()
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("eqapp")
     app.setOrganizationName("eqapp")

@@ -43,6 +43,18 @@ def gl_format(samples: int = 0) -> QSurfaceFormat:
     return fmt
 
 
+def prepare_application() -> None:
+    """What must be set before the QApplication exists (the app, the benchmark and the tests
+    call it alike).
+
+    ``QT_QPA_UPDATE_IDLE_TIME=0``: Qt delays every ``QWindow.requestUpdate`` by 5 ms to
+    coalesce them. The viewport asks for one paint per playback tick, so that delay put
+    5 ms of idling into every frame: 48 → 62 draws/s on llvmpipe. Updates asked for in one
+    pass of the event loop still become one paint."""
+    os.environ.setdefault("QT_QPA_UPDATE_IDLE_TIME", "0")
+    QSurfaceFormat.setDefaultFormat(gl_format())
+
+
 def msaa_samples(renderer: str) -> int:
     """Samples for the viewport's own drawing: 4, or none on a software rasteriser, where
     4× multisampling halves the frame rate. ``EQAPP_MSAA=N`` overrides."""

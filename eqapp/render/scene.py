@@ -218,7 +218,9 @@ class SkeletonScene:
         self._progs = {name: load_program(ctx, name) for name in SHADER_NAMES}
         self._sky_vao = ctx.vertex_array(self._progs["sky"], [])
         self._ground_vao = ctx.vertex_array(self._progs["ground"], [])
-        verts, tris = _capsule_mesh()
+        verts, tris = _capsule_mesh(
+            segments=10, rings=3
+        )  # 140 triangles: llvmpipe sets up each one
         self._mesh_vbo = ctx.buffer(verts.tobytes())
         self._mesh_ibo = ctx.buffer(tris.tobytes())
         self._slots: list[_Slot] = []
@@ -301,7 +303,7 @@ class SkeletonScene:
             # before they are shaded.
             self._draw_skeletons(fbo, vp, camera, opaque)
             self._draw_ground(fbo, vp, camera, float(ground_height), alpha=1.0)
-        self._draw_sky(camera, w / h)
+        self._draw_sky(camera, (w, h))
         if contacts is not None:
             self._draw_contacts(fbo, vp, camera, contacts, float(ground_height))
         if from_below:
@@ -310,12 +312,15 @@ class SkeletonScene:
         if from_below:
             self._draw_ground(fbo, vp, camera, float(ground_height), alpha=_GROUND_ALPHA_BELOW)
 
-    def _draw_sky(self, camera: OrbitCamera, aspect: float) -> None:
+    def _draw_sky(self, camera: OrbitCamera, size: tuple[int, int]) -> None:
         prog = self._progs["sky"]
-        for name, vector in zip(("right", "up", "back"), camera.basis(), strict=True):
-            prog[name].value = tuple(float(v) for v in vector)
+        right, up, back = camera.basis()
+        w, h = size
         tan_y = math.tan(math.radians(camera.fov_y) / 2.0)
-        prog["tan_half"].value = (tan_y * aspect, tan_y)
+        tan_x = tan_y * w / h
+        prog["ray_y"].value = (float(right[1] * tan_x), float(up[1] * tan_y), float(-back[1]))
+        prog["tan_half"].value = (tan_x, tan_y)
+        prog["inv_size"].value = (2.0 / w, 2.0 / h)
         self.ctx.enable_only(moderngl.DEPTH_TEST)
         self.ctx.depth_func = "<="
         self._sky_vao.render(moderngl.TRIANGLES, vertices=3)

@@ -212,13 +212,12 @@ def main() -> None:
     args = parser.parse_args()
 
     from PySide6.QtCore import QSettings, Qt, QTimer
-    from PySide6.QtGui import QSurfaceFormat
     from PySide6.QtWidgets import QApplication
 
     from eqapp.app import build_window
-    from eqapp.qt.viewport import gl_format
+    from eqapp.qt.viewport import prepare_application
 
-    QSurfaceFormat.setDefaultFormat(gl_format())
+    prepare_application()
     app = QApplication.instance() or QApplication([sys.argv[0]])
     settings = QSettings(str(Path("/tmp/eqapp_bench_settings.ini")), QSettings.Format.IniFormat)
     opened = time.perf_counter()

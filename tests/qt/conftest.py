@@ -13,6 +13,10 @@ import shiboken6
 os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
 os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
 
+from eqapp.qt.viewport import prepare_application  # noqa: E402 -- after the platform is set
+
+prepare_application()  # as the app does, before pytest-qt makes the QApplication
+
 LEGS = ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")
 SHOTS = Path(os.environ.get("EQAPP_SCREENSHOTS", "/tmp/eqapp_screenshots"))
 
