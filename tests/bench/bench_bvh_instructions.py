@@ -7,18 +7,12 @@ Run by hand (needs valgrind; not collected by pytest):
 
 bench_bvh.py's wall-clock medians move by ±5 % between runs on a shared machine, which is
 the size of the difference that matters between eqapp and pybvh (both convert the numbers
-with np.loadtxt). callgrind counts instructions instead, the same count on every run.
-Each parse is counted as (a process doing 1 + N parses) − (one doing 1), divided by N, so
-interpreter start-up and imports drop out. Instructions are not seconds: page faults and
-cache misses are not in them, which is why the wall-clock bench stays the reference.
+with np.loadtxt); see _callgrind.py for how the instructions are counted.
 """
 
 from __future__ import annotations
 
 import argparse
-import re
-import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -26,6 +20,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve()
 sys.path.insert(0, str(HERE.parent))
 
+import _callgrind  # noqa: E402
 from bench_bvh import CANDIDATES, LONGEST  # noqa: E402
 
 CHILD = """
@@ -41,36 +36,9 @@ for _ in range(1 + n):
 """
 
 
-def instructions(script: Path, path: Path, library: str, n: int) -> int:
-    with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run(
-            [
-                "valgrind",
-                "--tool=callgrind",
-                f"--callgrind-out-file={tmp}/cg.out",
-                sys.executable,
-                str(script),
-                str(path),
-                library,
-                str(n),
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-    match = re.search(r"Collected\s*:\s*(\d+)", out.stderr)
-    if match is None:
-        raise RuntimeError(f"callgrind printed no count for {library} on {path.name}")
-    return int(match.group(1))
-
-
 def per_parse(script: Path, path: Path, library: str, n: int) -> float | None:
     """Instructions per parse, or None when the library cannot read the file."""
-    try:
-        once = instructions(script, path, library, 0)
-    except subprocess.CalledProcessError:
-        return None
-    return (instructions(script, path, library, n) - once) / n
+    return _callgrind.per_call(script, [str(path), library], n)
 
 
 def cell(count: float | None, eq: float) -> str:
@@ -82,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--all", action="store_true", help="the four longest clips")
     parser.add_argument("--parses", type=int, default=4, help="parses counted per process")
     args = parser.parse_args(argv)
-    if shutil.which("valgrind") is None:
+    if not _callgrind.available():
         print("valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
         return 1
     clip_dir = next((c for c in CANDIDATES if c.is_dir()), None)

@@ -13,7 +13,8 @@ import shiboken6
 os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
 os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
 
-from eqapp.qt.viewport import prepare_application  # noqa: E402 -- after the platform is set
+# Imported after the platform is chosen above.
+from eqapp.qt.viewport import prepare_application
 
 prepare_application()  # as the app does, before pytest-qt makes the QApplication
 
