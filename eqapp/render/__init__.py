@@ -4,7 +4,7 @@ Depends on numpy, moderngl and eqapp.core only (never Qt).
 """
 
 from eqapp.render.camera import PITCH_LIMIT, OrbitCamera
-from eqapp.render.offscreen import get_context, render_image
+from eqapp.render.offscreen import get_context, headless, render_image
 from eqapp.render.png import encode_png, write_png
 from eqapp.render.scene import SkeletonScene, SkeletonStyle, bone_instances
 
@@ -16,6 +16,7 @@ __all__ = [
     "bone_instances",
     "encode_png",
     "get_context",
+    "headless",
     "render_image",
     "write_png",
 ]

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from eqapp.render import OrbitCamera, SkeletonScene, SkeletonStyle, get_context, render_image
+from eqapp.render import OrbitCamera, SkeletonScene, SkeletonStyle, headless, render_image
 
 # A CMU-like 31-joint hierarchy: (parent, offset in cm).
 _JOINTS = [
@@ -55,8 +55,12 @@ def main() -> None:
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--samples", type=int, default=4)
     args = ap.parse_args()
+    with headless() as ctx:
+        run(ctx, args)
+
+
+def run(ctx, args: argparse.Namespace) -> None:
     w, h = (int(v) for v in args.size.lower().split("x"))
-    ctx = get_context()
     print(f"GL: {ctx.info['GL_RENDERER']}  {w}x{h}  samples={args.samples}")
     styles = (SkeletonStyle(), SkeletonStyle.ghost())
     camera = OrbitCamera()

@@ -28,12 +28,12 @@ sys.path.insert(0, {bench!r})
 import numpy as np
 import bench_render as br
 import eqapp.render.scene as scene_module
-from eqapp.render import OrbitCamera, SkeletonScene, SkeletonStyle, get_context
+from eqapp.render import OrbitCamera, SkeletonScene, SkeletonStyle, headless
 
 w, h, skip, n = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 if skip != "-":
     setattr(scene_module.SkeletonScene, "_draw_" + skip, lambda *args, **kwargs: None)
-ctx = get_context()
+ctx = headless().__enter__()  # current for the whole child process
 styles = (SkeletonStyle(), SkeletonStyle.ghost())
 camera = OrbitCamera()
 camera.frame(np.vstack([br.pose(0, -40), br.pose(0, 40)]), aspect=w / h)

@@ -312,3 +312,40 @@ def test_dropping_a_bvh_on_the_3d_view_opens_it(window, qtbot, tmp_path):
     assert event.isAccepted()
     wait_output(qtbot, window, previous=previous)
     assert window.session.clip_path == clip
+
+
+def test_the_viewport_paints_after_a_headless_render(window, qtbot):
+    # The EGL context of eqapp.render's headless pictures, left current, made the window's
+    # next paint fail to make its own context current and crash.
+    from eqapp.render import SkeletonStyle, render_image
+
+    points = window.session.original_points[0]
+    image = render_image([(points, window.session.figure.parents, SkeletonStyle())], (64, 48))
+    assert image.shape == (48, 64, 3)
+    drawn = window.viewport.draw_count
+    window.viewport.update()
+    qtbot.waitUntil(lambda: window.viewport.draw_count > drawn, timeout=5000)
+    picture = window.viewport.grabFramebuffer()
+    assert not picture.isNull() and picture.width() > 100
+
+
+def test_a_headless_render_while_the_window_context_is_current(window):
+    # With the window's context current, the headless one used to stay not current and draw
+    # into the window's: the picture came out wrong. Now the window's is set aside and back.
+    import ctypes
+
+    from eqapp.render import SkeletonStyle, render_image
+
+    glx = ctypes.CDLL("libGL.so.1")
+    glx.glXGetCurrentContext.restype = ctypes.c_void_p
+    gl_window = window.viewport.window_gl
+    gl_window.makeCurrent()
+    try:
+        before = glx.glXGetCurrentContext()
+        points = window.session.original_points[0]
+        image = render_image([(points, window.session.figure.parents, SkeletonStyle())], (64, 48))
+        top = image[0].astype(int)
+        assert (top[:, 2] - top[:, 0]).mean() > 15  # the blue sky, not the window's pixels
+        assert glx.glXGetCurrentContext() == before
+    finally:
+        gl_window.doneCurrent()

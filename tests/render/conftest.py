@@ -9,13 +9,16 @@ import zlib
 import numpy as np
 import pytest
 
-from eqapp.render import SkeletonScene, get_context
+from eqapp.render import SkeletonScene, headless
 from eqapp.render.png import PNG_SIGNATURE
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def ctx():
-    return get_context()
+    """The headless context, current for one test only: left current, it would stop the
+    window tests' Qt contexts from becoming current when they run after these."""
+    with headless() as context:
+        yield context
 
 
 @pytest.fixture(autouse=True)
