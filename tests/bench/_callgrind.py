@@ -37,7 +37,8 @@ def instructions(script: Path, args: list[str], env: dict | None = None) -> int:
             capture_output=True,
             text=True,
             check=True,
-            env={**os.environ, **(env or {})},
+            # A fixed hash seed: string hashing otherwise changes the count by a few %.
+            env={**os.environ, "PYTHONHASHSEED": "0", **(env or {})},
         )
     match = re.search(r"Collected\s*:\s*(\d+)", out.stderr)
     if match is None:
