@@ -72,9 +72,6 @@ def load_bvh(path: str | os.PathLike) -> Motion:
     return parse_bvh(data, path)
 
 
-_TAIL_BYTES = 1 << 12
-
-
 def parse_bvh(data: bytes | str, path: str | os.PathLike | None = None) -> Motion:
     if isinstance(data, str):
         data = data.encode("utf-8")
@@ -343,24 +340,6 @@ class _MotionHeader(NamedTuple):
     first_line: int  # its line number
 
 
-class _Tail(NamedTuple):
-    """The last bytes of a file of ``size`` bytes, enough to see how it ends."""
-
-    data: bytes
-    size: int
-
-    def trailing_lines(self, block_start: int) -> int | None:
-        """How many of the lines a line iterator yields after the last frame line hold
-        nothing but whitespace; None if the tail is too short to tell."""
-        data = self.data[max(block_start - (self.size - len(self.data)), 0) :]
-        content = data.rstrip(_WHITESPACE_BYTES)
-        if not content:
-            return None
-        # The last frame line's own newline ends a line; every further newline, and any
-        # whitespace after the final newline, is one more line.
-        return data.count(b"\n", len(content)) - data.endswith(b"\n")
-
-
 class _LineReader:
     """Iterates header lines after MOTION, tracking the byte offset where the data begins."""
 
@@ -390,6 +369,19 @@ class _LineReader:
 
 
 _first = operator.itemgetter(0)
+_TAIL_BYTES = 1 << 12
+
+
+def _trailing_lines(data: bytes, block_start: int) -> int | None:
+    """How many of the lines a line iterator yields after the last frame line hold nothing but
+    whitespace; None if the file's last 4 KB are all whitespace (the checked path then counts)."""
+    tail = data[max(block_start, len(data) - _TAIL_BYTES) :]
+    content = tail.rstrip(_WHITESPACE_BYTES)
+    if not content:
+        return None
+    # The last frame line's own newline ends a line; every further newline, and any
+    # whitespace after the final newline, is one more line.
+    return tail.count(b"\n", len(content)) - tail.endswith(b"\n")
 
 
 def _single_spaced(data: bytes, start: int) -> bool:
@@ -469,10 +461,12 @@ class _MotionBlock:
             read = _read_lines(self._lines(), n_frames, self.n_channels, delimiter=" ")
         if read is None:
             read = _read_lines(self._lines(), n_frames, self.n_channels)
-        trailing = _Tail(self.data[-_TAIL_BYTES:], len(self.data)).trailing_lines(self.start)
-        if read is None or trailing is None or read[1] - trailing < n_frames:
+        if read is None:
             return None
         values, n_lines = read
+        trailing = _trailing_lines(self.data, self.start)
+        if trailing is None or n_lines - trailing < n_frames:
+            return None
         self.parser._warn_blank_lines(n_lines - trailing - n_frames)
         return values
 

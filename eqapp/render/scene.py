@@ -132,8 +132,11 @@ def bone_instances(
     return out
 
 
-def _capsule_mesh(segments: int = 12, rings: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """Unit capsule: vertices (V, 4) = unit-sphere point + end flag, triangles (T, 3) CCW out."""
+def _capsule_mesh(segments: int = 10, rings: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Unit capsule: vertices (V, 4) = unit-sphere point + end flag, triangles (T, 3) CCW out.
+
+    The default has 140 triangles: llvmpipe sets up every one of them for every bone and
+    joint, and 216 (12 × 4) looked no rounder at the bones' size on screen."""
     theta = np.concatenate(
         [np.linspace(-np.pi / 2, 0, rings + 1), np.linspace(0, np.pi / 2, rings + 1)]
     )
@@ -218,9 +221,7 @@ class SkeletonScene:
         self._progs = {name: load_program(ctx, name) for name in SHADER_NAMES}
         self._sky_vao = ctx.vertex_array(self._progs["sky"], [])
         self._ground_vao = ctx.vertex_array(self._progs["ground"], [])
-        verts, tris = _capsule_mesh(
-            segments=10, rings=3
-        )  # 140 triangles: llvmpipe sets up each one
+        verts, tris = _capsule_mesh()
         self._mesh_vbo = ctx.buffer(verts.tobytes())
         self._mesh_ibo = ctx.buffer(tris.tobytes())
         self._slots: list[_Slot] = []
