@@ -13,20 +13,20 @@ __version__ = "0.1.0"
 # The rest of the public API is imported on first use, so `import eqapp` stays fast and the
 # command line starts quickly.
 _LAZY = {
-    "Equalizer": "eqapp.core.equalizer",
-    "joint_groups": "eqapp.core.groups",
-    "mirror_joint": "eqapp.core.groups",
-    "suggest_warp": "eqapp.core.warp",
-    "time_warp": "eqapp.core.warp",
-    "texture": "eqapp.core.texture",
-    "blend": "eqapp.core.blend",
-    "run_recipe": "eqapp.core.recipe",
-    "load_recipe": "eqapp.core.recipe",
-    "RecipeError": "eqapp.core.recipe",
-    "detect_contacts": "eqapp.core.contacts",
-    "Contacts": "eqapp.core.contacts",
-    "rectify": "eqapp.core.rectify",
-    "foot_metrics": "eqapp.core.metrics",
+    "Equalizer": "eqapp.core.edit.equalizer",
+    "joint_groups": "eqapp.core.motion.groups",
+    "mirror_joint": "eqapp.core.motion.groups",
+    "suggest_warp": "eqapp.core.edit.warp",
+    "time_warp": "eqapp.core.edit.warp",
+    "texture": "eqapp.core.edit.texture",
+    "blend": "eqapp.core.edit.blend",
+    "run_recipe": "eqapp.core.document.recipe",
+    "load_recipe": "eqapp.core.document.recipe",
+    "RecipeError": "eqapp.core.document.recipe",
+    "detect_contacts": "eqapp.core.feet.contacts",
+    "Contacts": "eqapp.core.feet.contacts",
+    "rectify": "eqapp.core.feet.rectify",
+    "foot_metrics": "eqapp.core.feet.metrics",
 }
 
 __all__ = [

@@ -6,14 +6,6 @@ import argparse
 import os
 import sys
 import time
-from collections.abc import Sequence
-
-
-def _args(argv: Sequence[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="eqapp", description="Open the eqapp window.")
-    parser.add_argument("file", nargs="?", help="a BVH clip or a recipe (default: the sample walk)")
-    parser.add_argument("--no-play", action="store_true", help="start paused")
-    return parser.parse_args(list(argv))
 
 
 def build_window(path=None, play: bool = True, settings=None):
@@ -29,8 +21,8 @@ def build_window(path=None, play: bool = True, settings=None):
     return window
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = _args(sys.argv[1:] if argv is None else argv)
+def main(args: argparse.Namespace) -> int:
+    """Open the window as ``eqapp open`` was asked (``eqapp.cli`` parses the arguments)."""
     if args.file and not os.path.exists(args.file):
         print(f"eqapp: error: {args.file}: no such file", file=sys.stderr)
         return 2

@@ -1,4 +1,5 @@
-"""The command line: ``eqapp [FILE]`` opens the window; subcommands run headless.
+"""The command line, one parser: ``eqapp [FILE] [--no-play]`` opens the window; subcommands
+run headless.
 
 Every user error (a bad file, recipe or argument) prints one line to stderr and exits with
 status 2; nothing prints a traceback at the user.
@@ -7,75 +8,65 @@ status 2; nothing prints a traceback at the user.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable, Sequence
 
+from .commands import apply, info, metrics, render
+
 EXIT_USAGE = 2
+#: the subcommand that opens the window; ``eqapp FILE`` means ``eqapp open FILE``
+WINDOW = "open"
+_HEADLESS = (info, apply, metrics, render)
 
 
 class UserError(Exception):
     """An error whose message is for the user as it stands."""
 
 
-def _info(args: argparse.Namespace) -> int:
-    from .core.bvh import load_bvh
-    from .core.info import clip_info, format_info
-
-    motion = load_bvh(args.file)
-    info = clip_info(motion, unit=args.unit, up_axis=args.up)
-    if args.json:
-        print(json.dumps(info, indent=2))
-    else:
-        print(format_info(info))
-    return 0
+def _add_window(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(WINDOW, help="open the window (the default command)")
+    p.add_argument(
+        "file", nargs="?", metavar="FILE", help="a BVH clip or a recipe (default: the sample walk)"
+    )
+    p.add_argument("--no-play", action="store_true", help="start paused")
+    p.set_defaults(run=_open_window)
+    return p
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def parser() -> argparse.ArgumentParser:
+    """The one parser of every command; ``eqapp --help`` shows the window's options too."""
+    top = argparse.ArgumentParser(
         prog="eqapp",
         description="A motion equalizer for animators. With no command, open the window "
         "(on FILE.bvh or RECIPE.json, or the bundled sample walk).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    info = sub.add_parser("info", help="describe a BVH file: skeleton, frames, units, warnings")
-    info.add_argument("file", metavar="FILE.bvh")
-    info.add_argument("--json", action="store_true", help="print one JSON object")
-    info.add_argument(
-        "--unit", choices=["cm", "m", "mm", "inch", "cmu"], help="override the unit guess"
-    )
-    info.add_argument("--up", choices=["y", "z"], help="override the up-axis guess")
-    info.set_defaults(run=_info)
-    for register in _EXTRA_COMMANDS:
-        register(sub)
-    return parser
+    sub = top.add_subparsers(dest="command", metavar="COMMAND")
+    window = _add_window(sub)
+    for command in _HEADLESS:
+        command.add_parser(sub)
+    top.epilog = "the window (eqapp [FILE] [options], or eqapp open ...):\n" + _options_of(window)
+    return top
 
 
-#: Other modules add subcommands here (apply, metrics, render) without this file knowing them.
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+def _options_of(p: argparse.ArgumentParser) -> str:
+    text = p.format_help()
+    return text[text.index("\n\n") + 2 :].rstrip()
 
 
-def _load_extra_commands() -> None:
-    from . import commands  # noqa: F401  (registers apply, metrics, render)
-
-
-def _open_window(argv: Sequence[str]) -> int:
+def _open_window(args: argparse.Namespace) -> int:
     from .app import main as app_main
 
-    return app_main(list(argv))
+    return app_main(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    _load_extra_commands()
-    parser = _parser()
-    commands = set(parser._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
-    if not argv or (argv[0] not in commands and not argv[0].startswith("-")):
-        return _guarded(lambda: _open_window(argv))
-    args = parser.parse_args(argv)
-    if getattr(args, "run", None) is None:
-        parser.print_help()
-        return 0
+    top = parser()
+    commands = set(top._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
+    if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help")):
+        argv = [WINDOW, *argv]
+    args = top.parse_args(argv)
     return _guarded(lambda: args.run(args))
 
 

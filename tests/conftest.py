@@ -1,4 +1,4 @@
-"""Shared fixtures: the real clips in ../shared/data/bvh and small synthetic BVH files."""
+"""Shared fixtures: the real clips in tests/data and small synthetic BVH files."""
 
 from __future__ import annotations
 
@@ -9,18 +9,9 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
-def find_clip_dir() -> Path | None:
-    """The real clips: shared/ sits beside the repository (CI) or at /work/shared."""
-    for candidate in (
-        REPO.parent / "shared" / "data" / "bvh",
-        Path("/work/shared/data/bvh"),
-    ):
-        if candidate.is_dir() and any(candidate.glob("*.bvh")):
-            return candidate
-    return None
+#: The free clips the tests use (origin and licence in tests/data/SOURCES.md).
+CLIP_DIR = REPO / "tests" / "data"
 
-
-CLIP_DIR = find_clip_dir()
 
 #: name → (joints, end sites, frames, channels, frame time, rotation orders) per SOURCES.md
 CLIPS = {
@@ -39,19 +30,16 @@ CLIPS = {
 
 @pytest.fixture(scope="session")
 def clip_dir() -> Path:
-    if CLIP_DIR is None:
-        pytest.skip("the real clips (shared/data/bvh beside the repository) are not here")
     return CLIP_DIR
 
 
 @pytest.fixture
 def clip(clip_dir):
-    """clip(name) → the path of a real clip, skipping when that file is missing."""
+    """clip(name) → the path of a real clip in tests/data."""
 
     def get(name: str) -> Path:
         path = clip_dir / f"{name}.bvh"
-        if not path.is_file():
-            pytest.skip(f"{path.name} is not in {clip_dir}")
+        assert path.is_file(), f"{path} is missing: the test clips belong in the repository"
         return path
 
     return get
@@ -70,7 +58,7 @@ def write_bvh(tmp_path):
 
 
 def pytest_generate_tests(metafunc):
-    # A test taking `clip_name` runs once per real clip (and skips when the clips are absent).
+    # A test taking `clip_name` runs once per real clip.
     if "clip_name" in metafunc.fixturenames:
         metafunc.parametrize("clip_name", list(CLIPS), ids=list(CLIPS))
 

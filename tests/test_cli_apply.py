@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eqapp.core.bvh import load_bvh
+from eqapp.core.motion.bvh import load_bvh
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "resources" / "recipes" / "longer_steps.json"

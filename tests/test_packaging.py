@@ -10,7 +10,7 @@ def test_installed_package_finds_its_sample_and_presets(tmp_path):
     # Run outside the source tree, so the installed eqapp (not ./eqapp) is imported.
     code = (
         "import eqapp, eqapp.resources as r\n"
-        "from eqapp.core.presets import builtin_presets\n"
+        "from eqapp.core.document.presets import builtin_presets\n"
         "m = eqapp.load_bvh(r.sample_clip())\n"
         "print(m.n_frames, len(builtin_presets()))\n"
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "apply",
         help="run an edit recipe headless (rectification included when enabled) and save BVH",
@@ -18,8 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.bvh import save_bvh
-    from ..core.recipe import run_recipe
+    from ..core.document.recipe import run_recipe
+    from ..core.motion.bvh import save_bvh
 
     motion = run_recipe(args.recipe)
     save_bvh(motion, args.output)

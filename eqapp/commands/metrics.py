@@ -26,7 +26,7 @@ _ROWS = (
 )
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "metrics", help="foot slide, penetration, float, skate, jitter and deviation (30 fps)"
     )
@@ -41,8 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.bvh import load_bvh
-    from ..core.metrics import foot_metrics
+    from ..core.feet.metrics import foot_metrics
+    from ..core.motion.bvh import load_bvh
 
     motion = load_bvh(args.file)
     reference = load_bvh(args.reference) if args.reference else None

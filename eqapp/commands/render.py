@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("render", help="draw one frame to a PNG on an offscreen OpenGL context")
     p.add_argument("file", metavar="FILE.bvh")
     p.add_argument("--frame", type=int, default=0, help="frame number, from 0 (default 0)")
@@ -32,9 +32,9 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.bvh import load_bvh
-    from ..core.display import display_points, estimate_ground, figure_of
-    from ..core.units import guess_units
+    from ..core.document.display import display_points, estimate_ground, figure_of
+    from ..core.motion.bvh import load_bvh
+    from ..core.motion.units import guess_units
     from ..render import render_image, write_png
     from ..render.composition import stage
 
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     base = display_points(original, units, ground)
     edited = None
     if args.recipe:
-        from ..core.recipe import run_recipe
+        from ..core.document.recipe import run_recipe
 
         result = run_recipe(args.recipe)
         if result.skeleton.n_joints != original.skeleton.n_joints:

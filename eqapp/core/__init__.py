@@ -1,9 +1,9 @@
 """eqapp's numerical core: numpy, scipy and PyWavelets only, no Qt and no OpenGL."""
 
-from .bvh import BVHError, load_bvh, parse_bvh, save_bvh
-from .motion import Motion, forward_kinematics, motion_from_local
-from .skeleton import EndSite, Skeleton
-from .units import Units, guess_units
+from .motion.bvh import BVHError, load_bvh, parse_bvh, save_bvh
+from .motion.motion import Motion, forward_kinematics, motion_from_local
+from .motion.skeleton import EndSite, Skeleton
+from .motion.units import Units, guess_units
 
 __all__ = [
     "BVHError",

@@ -18,7 +18,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.session import Session
+from ..core.document.session import Session
 from .band_slider import BandSlider
 from .undo import push_state
 

@@ -14,7 +14,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.session import Session
+from ..core.document.session import Session
 from .equalizer_panel import ROOT_ITEM
 
 GROUP_BUTTONS = (
@@ -111,13 +111,13 @@ class QtJointTree(QWidget):
 
 
 def _groups(skeleton) -> dict[str, list[str]]:
-    from ..core.groups import joint_groups
+    from ..core.motion.groups import joint_groups
 
     return joint_groups(skeleton)
 
 
 def _with_mirrors(skeleton, names: list[str]) -> list[str]:
-    from ..core.groups import mirror_joint
+    from ..core.motion.groups import mirror_joint
 
     out = list(names)
     for name in names:

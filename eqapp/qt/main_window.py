@@ -26,8 +26,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.bvh import atomic_write_text, save_bvh
-from ..core.session import Session
+from ..core.document.session import Session
+from ..core.motion.bvh import atomic_write_text, save_bvh
 from .bridge import UiPoster
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
 from .joint_tree import QtJointTree
@@ -268,7 +268,7 @@ class MainWindow(QMainWindow):
             self.open_recipe(Path(path))
 
     def open_recipe(self, path: Path) -> bool:
-        from ..core.session_io import state_from_recipe
+        from ..core.document.session_io import state_from_recipe
 
         read = lambda p: state_from_recipe(self.session, p)  # noqa: E731
         return self._open(path, read, "Cannot open the recipe")
@@ -540,7 +540,7 @@ def _same_file(a: Path, b: Path) -> bool:
 
 def _rectify_available() -> bool:
     try:
-        from ..core.rectify import solve_rectify  # noqa: F401
+        from ..core.feet.rectify import solve_rectify  # noqa: F401
     except ImportError:
         return False
     return True

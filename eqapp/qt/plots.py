@@ -19,7 +19,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.session import Session
+from ..core.document.session import Session
 from .equalizer_panel import ROOT_ITEM
 
 PLAYHEAD_MS = 50

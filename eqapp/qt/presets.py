@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..core.presets import Preset, builtin_presets, resolve_preset
-from ..core.session import EditState, Session
+from ..core.document.presets import Preset, builtin_presets, resolve_preset
+from ..core.document.session import EditState, Session
 
 __all__ = ["Preset", "builtin_presets", "preset_state"]
 

@@ -20,7 +20,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.session import Session
+from ..core.document.session import Session
 
 SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0)
 

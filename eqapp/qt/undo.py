@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
-from ..core.session import EditState, Session
+from ..core.document.session import EditState, Session
 
 
 class StateCommand(QUndoCommand):

@@ -20,7 +20,7 @@ from PySide6.QtGui import QImage, QSurfaceFormat
 from PySide6.QtOpenGL import QOpenGLWindow
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
-from ..core.session import Session
+from ..core.document.session import Session
 from ..render import OrbitCamera, SkeletonScene
 from ..render.composition import ghost_offset, stage
 from ..render.libraries import context_libraries

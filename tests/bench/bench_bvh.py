@@ -3,7 +3,7 @@
 Run by hand (not collected by pytest):
 
     python tests/bench/bench_bvh.py            # the four longest clips
-    python tests/bench/bench_bvh.py --all      # every clip in shared/data/bvh
+    python tests/bench/bench_bvh.py --all      # every clip in tests/data
     python tests/bench/bench_bvh.py --runs 9
 
 Peers (pip install pybvh upc-pymotion bvh bvhio); a missing peer is shown as "absent",
@@ -35,10 +35,7 @@ import numpy as np
 import eqapp
 
 HERE = Path(__file__).resolve()
-CANDIDATES = (
-    HERE.parents[2].parent / "shared" / "data" / "bvh",
-    Path("/work/shared/data/bvh"),
-)
+CANDIDATES = (HERE.parents[1] / "data",)
 LONGEST = (
     "cmu_01_01_playground_forward_jumps",
     "cmu_01_14_playground_climb_jump_down",

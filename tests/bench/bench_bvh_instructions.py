@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     clip_dir = next((c for c in CANDIDATES if c.is_dir()), None)
     if clip_dir is None:
-        print("no clips: shared/data/bvh is not beside the repository", file=sys.stderr)
+        print("no clips: tests/data is missing", file=sys.stderr)
         return 1
     names = LONGEST if args.all else LONGEST[:2]
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,6 +1,6 @@
 """Benchmark: a gain change through Equalizer.apply + global_positions() (run by hand).
 
-    /work/venv/bin/python tests/bench/bench_equalizer.py [CLIP.bvh] [--runs N]
+    python tests/bench/bench_equalizer.py [CLIP.bvh] [--runs N]
         [--scratch-runs N] [--construct-runs N]
 
 Prints, in one run: building an Equalizer (decomposition, on a freshly loaded clip: the first
@@ -18,17 +18,16 @@ from pathlib import Path
 
 import numpy as np
 
-from eqapp.core.bvh import load_bvh
-from eqapp.core.equalizer import Equalizer
-from eqapp.core.motion import Motion
+from eqapp.core.edit.equalizer import Equalizer
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.motion import Motion
 
 BUDGET_MS = 8.0
-_DEFAULT = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "bvh"
-_FALLBACK = Path("/work/shared/data/bvh")
+_DEFAULT = Path(__file__).resolve().parents[1] / "data"
 
 
 def _clip() -> Path:
-    folder = _DEFAULT if _DEFAULT.is_dir() else _FALLBACK
+    folder = _DEFAULT
     return folder / "cmu_01_01_playground_forward_jumps.bvh"
 
 

@@ -1,6 +1,6 @@
 """Benchmark: the real window under a slider drag and during playback (run by hand).
 
-    xvfb-run -a -s "-screen 0 2400x1400x24" /work/venv/bin/python tests/bench/bench_gui.py \
+    xvfb-run -a -s "-screen 0 2400x1400x24" python tests/bench/bench_gui.py \
         [CLIP.bvh] [--steps 90] [--play 3]
 
 Opens the clip in ``eqapp.app.build_window``, selects the legs and drags the A slider as a
@@ -29,7 +29,7 @@ os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
 
 _HERE = Path(__file__).resolve()
 sys.path.insert(0, str(_HERE.parents[2]))
-_DATA = [_HERE.parents[3] / "shared" / "data" / "bvh", Path("/work/shared/data/bvh")]
+_DATA = [_HERE.parents[1] / "data"]
 
 LATENCY_BUDGET_MS = 8.0  # the engine's compute budget; what we see end to end adds the paint
 STALL_BUDGET_MS = 50.0

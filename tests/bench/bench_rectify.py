@@ -1,6 +1,6 @@
 """Rectification before/after table on the real walks and the jog, and fast/optimize timings.
 
-Run by hand: ``/work/venv/bin/python tests/bench/bench_rectify.py``.
+Run by hand: ``python tests/bench/bench_rectify.py``.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "core"))
 
 import _rectify_clips as clips
 
-from eqapp.core.metrics import foot_metrics
-from eqapp.core.rectify import rectify, solve_rectify
+from eqapp.core.feet.metrics import foot_metrics
+from eqapp.core.feet.rectify import rectify, solve_rectify
 
 COLUMNS = (
     ("slide_mean_cm", "slide", "{:.3f}"),
@@ -55,8 +55,8 @@ def timing(name: str, mode: str, repeats: int, warm: bool, cached: bool = True) 
     ``cached``: the work that depends only on the reference and its contacts kept between
     calls (as in the window); else redone on every call."""
     import eqapp
-    from eqapp.core import rectify as rectify_module
-    from eqapp.core.contacts import detect_contacts
+    from eqapp.core.feet import rectify as rectify_module
+    from eqapp.core.feet.contacts import detect_contacts
 
     motion = clips.load(name)
     contacts = detect_contacts(motion)  # detected once per clip, like the window does

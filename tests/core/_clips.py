@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from eqapp.core.bvh import load_bvh
-from eqapp.core.motion import Motion
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.motion import Motion
 
 
 def load_clip(clip_dir: Path, name: str, drop_tpose: bool = True) -> Motion:

@@ -28,8 +28,7 @@ _ALIASES = {
 
 
 def clip_dir() -> Path:
-    here = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "bvh"
-    return here if here.is_dir() else Path("/work/shared/data/bvh")
+    return Path(__file__).resolve().parents[1] / "data"
 
 
 @cache
@@ -45,7 +44,7 @@ def gains_for(motion: eqapp.Motion) -> dict:
 def equalizer_available() -> bool:
     """True once eqapp.Equalizer imports (it is being written alongside this code)."""
     try:
-        module = importlib.import_module("eqapp.core.equalizer")
+        module = importlib.import_module("eqapp.core.edit.equalizer")
     except Exception:  # not there yet, or half-written
         return False
     return hasattr(module, "Equalizer")

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import pywt
 
-from eqapp.core.bands import band_hz, band_names, decompose, default_levels
+from eqapp.core.edit.bands import band_hz, band_names, decompose, default_levels
 
 WAVELETS = ["haar", "db4", "sym5"]
 LENGTHS = [1, 2, 3, 7, 17, 100, 343]

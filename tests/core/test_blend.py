@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from eqapp.core.blend import blend
-from eqapp.core.warp import resample
+from eqapp.core.edit.blend import blend
+from eqapp.core.edit.warp import resample
 
 from ._clips import load_clip
 

@@ -11,7 +11,7 @@ import time
 import pytest
 
 import eqapp
-from eqapp.core.bvh import parse_bvh
+from eqapp.core.motion.bvh import parse_bvh
 
 FRAME1 = "1 2 3 0 0 0 0 0 0"
 FRAME2 = "4 5 6 10 20 30 40 50 60"

@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import eqapp
-from eqapp.core.bvh import load_bvh, parse_bvh
+from eqapp.core.motion.bvh import load_bvh, parse_bvh
 
 # -- real clips -----------------------------------------------------------------------------
 

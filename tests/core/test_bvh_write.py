@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import eqapp
-from eqapp.core.bvh import format_bvh, parse_bvh, save_bvh
+from eqapp.core.motion.bvh import format_bvh, parse_bvh, save_bvh
 
 
 def assert_same_clip(a: eqapp.Motion, b: eqapp.Motion) -> None:

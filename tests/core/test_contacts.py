@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from eqapp.core.contacts import Contacts, detect_contacts
+from eqapp.core.feet.contacts import Contacts, detect_contacts
 
 from ._rectify_clips import load
 

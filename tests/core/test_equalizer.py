@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from eqapp.core.bands import decompose
-from eqapp.core.bvh import load_bvh, parse_bvh, save_bvh
-from eqapp.core.equalizer import Equalizer
+from eqapp.core.edit.bands import decompose
+from eqapp.core.edit.equalizer import Equalizer
+from eqapp.core.motion.bvh import load_bvh, parse_bvh, save_bvh
 
 from ._clips import frames, load_clip
 
@@ -148,7 +148,7 @@ def test_incremental_edits_match_a_fresh_equalizer(walk):
         fresh = Equalizer(walk).apply(gains, root)
         np.testing.assert_allclose(out.channels, fresh.channels, atol=1e-9)
         np.testing.assert_allclose(out.global_positions(), fresh.global_positions(), atol=1e-9)
-        from eqapp.core.motion import Motion
+        from eqapp.core.motion.motion import Motion
 
         plain = Motion(walk.skeleton, walk.frame_time, out.channels)
         np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)
@@ -187,7 +187,7 @@ def test_every_joint_changing_at_once_matches_the_signal_map(walk):
         S = (eq.band_arrays * W[:, None, :]).sum(axis=0)
         want = eq._map.to_motion(S)
         np.testing.assert_allclose(out.channels, want.channels, atol=1e-8)
-        from eqapp.core.motion import Motion
+        from eqapp.core.motion.motion import Motion
 
         plain = Motion(walk.skeleton, walk.frame_time, out.channels)
         np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)

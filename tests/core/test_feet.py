@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from eqapp.core.feet import FeetError, find_feet, leg_joints, parse_name
-from eqapp.core.skeleton import EndSite, Skeleton
+from eqapp.core.motion.feet import FeetError, find_feet, leg_joints, parse_name
+from eqapp.core.motion.skeleton import EndSite, Skeleton
 
 from ._rectify_clips import load
 

@@ -1,7 +1,13 @@
 import pytest
 
-from eqapp.core.bvh import load_bvh
-from eqapp.core.groups import GROUP_NAMES, joint_groups, joint_side, mirror_joint, mirror_name
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.groups import (
+    GROUP_NAMES,
+    joint_groups,
+    joint_side,
+    mirror_joint,
+    mirror_name,
+)
 
 
 def _groups(clip_dir, name):

@@ -1,6 +1,7 @@
 import numpy as np
 
-from eqapp.core.ik import axis_angle_matrices, knee_hinge, rotation_between, two_bone_ik
+from eqapp.core.feet.ik import knee_hinge, rotation_between, two_bone_ik
+from eqapp.core.motion.rotations import axis_angle_matrices
 
 
 def _leg(F, bend_deg=10.0):
@@ -78,7 +79,7 @@ def test_rotation_between():
 
 
 def test_frames_last_matches_frames_first():
-    from eqapp.core.ik import axis_angle_cm, rotation_between_cm, two_bone_ik_cm
+    from eqapp.core.feet.ik import axis_angle_cm, rotation_between_cm, two_bone_ik_cm
 
     rng = np.random.default_rng(3)
     hip, knee, ankle, axis = _leg(20, bend_deg=25)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from eqapp import load_bvh
-from eqapp.core.info import clip_info, pose_warnings
+from eqapp.core.motion.info import clip_info, pose_warnings
 from tests.conftest import CLIP_DIR
 
 

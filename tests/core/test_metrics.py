@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import eqapp
-from eqapp.core.metrics import foot_metrics
+from eqapp.core.feet.metrics import foot_metrics
 
 from ._rectify_clips import load, long_steps
 

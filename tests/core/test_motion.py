@@ -8,14 +8,14 @@ from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
 import eqapp
-from eqapp.core.motion import (
+from eqapp.core.motion.motion import (
     Motion,
     euler_channels,
     euler_to_matrices,
     forward_kinematics,
     motion_from_local,
 )
-from eqapp.core.skeleton import EndSite, Skeleton
+from eqapp.core.motion.skeleton import EndSite, Skeleton
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 ROT = {"X": "Xrotation", "Y": "Yrotation", "Z": "Zrotation"}

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from eqapp.core.recipe import RecipeError, load_recipe, run_recipe
+from eqapp.core.document.recipe import RecipeError, load_recipe, run_recipe
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "resources" / "recipes" / "longer_steps.json"
@@ -55,7 +55,7 @@ def test_the_example_recipe_runs_and_lengthens_the_steps():
     recipe = load_recipe(EXAMPLE)
     assert Path(recipe["sources"]["walk"]["path"]).is_absolute()
     out = run_recipe(EXAMPLE)
-    from eqapp.core.bvh import load_bvh
+    from eqapp.core.motion.bvh import load_bvh
 
     walk = load_bvh(REPO / "resources" / "clips" / "sample_walk.bvh")
     col = walk.skeleton.rotation_columns[walk.skeleton.index("LeftLeg")][2]
@@ -157,21 +157,21 @@ def _with_rectify(clip_dir, **rect):
 
 
 def test_rectify_not_in_this_build(clip_dir, monkeypatch):
-    monkeypatch.setitem(sys.modules, "eqapp.core.rectify", None)
+    monkeypatch.setitem(sys.modules, "eqapp.core.feet.rectify", None)
     with pytest.raises(RecipeError, match="rectify: rectification is not available in this build"):
         run_recipe(_with_rectify(clip_dir), base_dir=clip_dir)
 
 
 def test_rectify_is_called_with_the_base_as_reference(clip_dir, monkeypatch):
     calls = []
-    fake = types.ModuleType("eqapp.core.rectify")
+    fake = types.ModuleType("eqapp.core.feet.rectify")
 
     def rectify(edited, reference=None, contacts=None, mode="fast"):
         calls.append((edited, reference, contacts, mode))
         return edited
 
     fake.rectify = rectify
-    monkeypatch.setitem(sys.modules, "eqapp.core.rectify", fake)
+    monkeypatch.setitem(sys.modules, "eqapp.core.feet.rectify", fake)
     contacts = [{"foot": "left", "start": 10, "end": 40}]
     run_recipe(_with_rectify(clip_dir, contacts=contacts, mode="optimize"), base_dir=clip_dir)
     _edited, reference, got, mode = calls[0]

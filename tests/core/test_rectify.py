@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 import eqapp
-from eqapp.core import rectify as rectify_module
-from eqapp.core.feet import FeetError
-from eqapp.core.metrics import foot_metrics
-from eqapp.core.rectify import RectifyError, rectify, solve_rectify
-from eqapp.core.skeleton import EndSite, Skeleton
+from eqapp.core.feet import rectify as rectify_module
+from eqapp.core.feet.metrics import foot_metrics
+from eqapp.core.feet.rectify import RectifyError, rectify, solve_rectify
+from eqapp.core.motion.feet import FeetError
+from eqapp.core.motion.skeleton import EndSite, Skeleton
 
 from ._rectify_clips import JOG, WALKS, load, long_steps
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from eqapp.core.bvh import load_bvh, parse_bvh
-from eqapp.core.signals import SignalMap, matrices_to_channels
+from eqapp.core.edit.signals import SignalMap, matrices_to_channels
+from eqapp.core.motion.bvh import load_bvh, parse_bvh
 
 from ._clips import load_clip
 
@@ -80,7 +80,7 @@ def test_euler_channels_follow_the_reference_branch():
 
 
 def test_rotvec_matrices_match_scipy():
-    from eqapp.core.signals import rotvec_coefficients, rotvec_matrices_cm
+    from eqapp.core.edit.signals import rotvec_coefficients, rotvec_matrices_cm
 
     rng = np.random.default_rng(4)
     k, n = 4, 300
@@ -96,7 +96,7 @@ def test_rotvec_matrices_match_scipy():
 
 @pytest.mark.parametrize("order", ["ZYX", "XYZ", "YXZ", "ZXY", "XZY", "YZX"])
 def test_closed_form_euler_matches_nearest_solution(order):
-    from eqapp.core.signals import euler_from_entries, euler_nearest_cm, nearest_solution
+    from eqapp.core.edit.signals import euler_from_entries, euler_nearest_cm, nearest_solution
 
     rng = np.random.default_rng(6)
     k, n = 3, 400
@@ -113,7 +113,7 @@ def test_closed_form_euler_matches_nearest_solution(order):
 
 @pytest.mark.parametrize("name", CLIPS)
 def test_local_quaternions_from_the_channels(clip_dir, name):
-    from eqapp.core.signals import local_quaternions
+    from eqapp.core.edit.signals import local_quaternions
 
     m = load_bvh(clip_dir / f"{name}.bvh")
     q = local_quaternions(m)

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from eqapp.core.bands import decompose
-from eqapp.core.texture import texture
+from eqapp.core.edit.bands import decompose
+from eqapp.core.edit.texture import texture
 
 from ._clips import load_clip
 

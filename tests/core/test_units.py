@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import eqapp
-from eqapp.core.bvh import parse_bvh
-from eqapp.core.units import UNIT_SCALES, guess_units, unit_warnings
+from eqapp.core.motion.bvh import parse_bvh
+from eqapp.core.motion.units import UNIT_SCALES, guess_units, unit_warnings
 
 
 def expected_unit(clip_name: str) -> str:

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from eqapp.core.warp import check_pairs, resample, suggest_warp, time_warp, warp_function
+from eqapp.core.edit.warp import check_pairs, resample, suggest_warp, time_warp, warp_function
 
 from ._clips import load_clip
 

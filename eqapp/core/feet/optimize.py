@@ -23,7 +23,9 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import solveh_banded
 
-from .ik import axis_angle_matrices, knee_hinge
+from ..motion.rotations import axis_angle_matrices, exp_rotvecs, log_matrices
+from .banded import seconds_to_weight
+from .ik import REACH_MARGIN, knee_hinge
 
 CONTACT_W = 1e4  # per cm²: planted ankles on their targets
 LIMIT_W = 1e4  # floors and knee straightness, where they bind
@@ -34,8 +36,6 @@ STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
 
 def optimize(solver, shift, targets, foot_R):
     """(shift, local rotations joint → (F, 3, 3)) refined from the fast solve's."""
-    from .rectify import REACH_MARGIN, _exp, _log, _seconds_to_weight
-
     e, feet, up = solver.e, solver.feet, solver.up
     cm = solver.contacts.scale_to_cm
     n, legs = solver.edited.n_frames, len(feet)
@@ -51,7 +51,7 @@ def optimize(solver, shift, targets, foot_R):
         axis_local = knee_hinge(e.P(f.hip), e.P(f.knee), e.P(f.ankle), e.G(f.knee))
         # The fast knee: L_knee · R(axis, θ); recover θ from the fast local rotation.
         rel = np.swapaxes(e.L(f.knee), -1, -2) @ fast_local[f.knee]
-        theta = np.einsum("fa,a->f", _log(rel), axis_local)
+        theta = np.einsum("fa,a->f", log_matrices(rel), axis_local)
         a = np.linalg.norm(e.T(f.knee), axis=-1)
         b = np.linalg.norm(e.T(f.ankle), axis=-1)
         state[i] = [Q, theta]
@@ -62,7 +62,7 @@ def optimize(solver, shift, targets, foot_R):
     for i, (f, hip_G, axis_local, a, b) in enumerate(geo):
         flex = _leg_now(e, f, state, i, hip_G, axis_local, a, b)[-1]
         flex_min.append(np.minimum(flex, _flexion_at(REACH_MARGIN * (a + b), a, b)))
-    w_s = _seconds_to_weight(SMOOTH_S, solver.fps, 2)
+    w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
     scale = np.ones(k)
     for i, (_, _, _, a, b) in enumerate(geo):
         scale[3 + 4 * i : 6 + 4 * i] = float(np.mean(a + b)) * cm
@@ -103,7 +103,7 @@ def optimize(solver, shift, targets, foot_R):
     for _step in range(STEPS):
         dx = _solve(n, k, rows, w_d, w_s, x, cm, lam)
         trial = dict(state)
-        _update(trial, dx, feet, _exp)
+        _update(trial, dx, feet, exp_rotvecs)
         saved = list(active)
         t_rows, t_x, t_cost = linearise(trial)
         if t_cost < cost:
@@ -163,12 +163,10 @@ def _floor(solver, f, target, foot_R) -> np.ndarray:
 
 def _deviation(state, feet) -> np.ndarray:
     """(F, k) the current x: root offset (cm later), hip rotation vectors, knee bends."""
-    from .rectify import _log
-
     parts = [state["r"]]
     for i in range(len(feet)):
         Q, theta = state[i]
-        parts += [_log(Q), theta[:, None]]
+        parts += [log_matrices(Q), theta[:, None]]
     return np.concatenate(parts, axis=1)
 
 

@@ -1,7 +1,7 @@
 """The motion equalizer (paper §3.1): per joint, per band gains on a clip decomposed once.
 
 Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (see
-:mod:`eqapp.core.signals`); G a (J, B) gain matrix.
+:mod:`eqapp.core.edit.signals`); G a (J, B) gain matrix.
 
 The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
 (n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
@@ -17,7 +17,7 @@ Gains act around the mean pose: every gain 0 gives the mean pose, every gain 1 t
 (a joint whose gains are all 1 is copied from the input exactly).
 
 The returned Motion's channels are always computed (they are the truth); its local and global
-transforms are put in its cache under the keys ``eqapp.core.motion`` reads
+transforms are put in its cache under the keys ``eqapp.core.motion.motion`` reads
 (:data:`CACHE_KEYS`), so ``global_positions()`` is a lookup. Were those keys to change, the
 Motion would recompute them from its channels: slower, never wrong.
 """
@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..motion.motion import Motion, euler_to_matrices
 from .bands import (
     band_hz,
     band_names,
@@ -39,7 +40,6 @@ from .bands import (
     default_levels,
 )
 from .bands import format_bands as _format_bands
-from .motion import Motion, euler_to_matrices
 from .signals import (
     SignalMap,
     align_angles,
@@ -64,7 +64,7 @@ class Equalizer:
     ``wavelet``: a PyWavelets name or ``pywt.Wavelet``; ``transform``: "swt" (default,
     shift-invariant) or "dwt" (the paper's); ``levels``: J, by default so the top of A sits near
     4 Hz (4 at 120 fps); ``rotations``: "rotvec" (default) or "euler"; ``mode``: the boundary
-    extension (see :mod:`eqapp.core.bands`).
+    extension (see :mod:`eqapp.core.edit.bands`).
     """
 
     def __init__(

@@ -11,29 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
+REACH_MARGIN = 0.997  # of the leg's straight length: planted knees keep a little bend
+
 
 def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
-
-
-def axis_angle_matrices(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations by ``angle`` (...) radians about unit ``axis`` (..., 3)."""
-    axis = np.broadcast_to(axis, (*np.shape(angle), 3))
-    x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]
-    c, s = np.cos(angle), np.sin(angle)
-    C = 1.0 - c
-    R = np.empty((*np.shape(angle), 3, 3))
-    R[..., 0, 0] = c + x * x * C
-    R[..., 0, 1] = x * y * C - z * s
-    R[..., 0, 2] = x * z * C + y * s
-    R[..., 1, 0] = y * x * C + z * s
-    R[..., 1, 1] = c + y * y * C
-    R[..., 1, 2] = y * z * C - x * s
-    R[..., 2, 0] = z * x * C - y * s
-    R[..., 2, 1] = z * y * C + x * s
-    R[..., 2, 2] = c + z * z * C
-    return R
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

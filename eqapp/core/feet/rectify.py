@@ -15,7 +15,7 @@ Contacts come from the original clip. Fast mode, in order:
 5. Root height: lowered, smoothly, where a planted leg would have to over-stretch more
    than the reference's own leg does at its anchors (on frames where the legs are the
    reference's; an unedited clip keeps its hips).
-6. Analytic two-bone IK on every frame (eqapp.core.ik), the ankle set to the target foot
+6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the ankle set to the target foot
    orientation; channels written back through motion_from_local (continuous Euler).
 
 Everything that depends only on the reference clip and its contacts (masks, stances,
@@ -25,7 +25,7 @@ the window rectifies every slider change against the same pair. The legs are sol
 together, components first and frames last (vectorised, no per-frame Python).
 
 ``mode="optimize"`` refines the root and leg rotations of the fast result with a spacetime
-least-squares solve (eqapp.core.rectify_optimize): closest to the edited motion and smooth,
+least-squares solve (eqapp.core.feet.optimize): closest to the edited motion and smooth,
 the anchors, floors and knee limits as heavy residuals.
 """
 
@@ -35,32 +35,30 @@ import weakref
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solveh_banded
-from scipy.linalg.lapack import dpbsv, dpbtrf, dpbtrs
 from scipy.spatial.transform import Rotation
 
+from ..motion.feet import Foot, find_feet
+from ..motion.motion import Motion, motion_from_local
+from ..motion.rotations import euler_from_entries
+from ..motion.units import guess_units
+from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
-from .feet import Foot, find_feet
 from .ik import (
+    REACH_MARGIN,
     _two_bone_ik_cm,
     axis_angle_cm,
-    axis_angle_matrices,
     cross_cm,
     dot_cm,
     knee_hinge,
     matmul_cm,
     matvec_cm,
 )
-from .motion import Motion, motion_from_local
-from .signals import euler_from_entries
-from .units import guess_units
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
 EASE_S = 0.12
 DROP_SMOOTH_S = 0.3
 ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x the cost
-REACH_MARGIN = 0.997  # of the leg's straight length: planted knees keep a little bend
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
 
 
@@ -116,57 +114,6 @@ def solve_rectify(
     return _Solver(edited, source, contacts, feet).solve(mode)
 
 
-# -- banded least squares ---------------------------------------------------------------
-
-
-def banded_smooth(
-    w: np.ndarray,
-    y: np.ndarray,
-    second: float,
-    first: float = 0.0,
-    ridge: float = 1e-9,
-    c: np.ndarray | None = None,
-    g: np.ndarray | None = None,
-) -> np.ndarray:
-    """argmin_x Σ w|x − y|² + second·Σ|Δ²x|² + first·Σ|Δx|² + Σ c|Δx − g|² + ridge·Σ|x|².
-
-    x, y: (n, k) — k independent columns sharing one pentadiagonal system (solveh_banded).
-    """
-    n = len(w)
-    y = y.reshape(n, -1)
-    rhs = w[:, None] * y
-    if c is not None and g is not None:
-        cg = c[:, None] * g.reshape(n - 1, -1)
-        rhs[:-1] -= cg
-        rhs[1:] += cg
-    return solveh_banded(_banded_matrix(w, second, first, ridge, c), rhs, check_finite=False)
-
-
-def _banded_matrix(w, second, first=0.0, ridge=1e-9, c=None) -> np.ndarray:
-    """The upper banded form (3, n) of banded_smooth's pentadiagonal normal matrix."""
-    n = len(w)
-    diag = w + ridge
-    off1 = np.zeros(n)  # off1[j] couples (j-1, j)
-    off2 = np.zeros(n)  # off2[j] couples (j-2, j)
-    cc = np.full(n - 1, first) + (0.0 if c is None else c)
-    diag[:-1] += cc
-    diag[1:] += cc
-    off1[1:] -= cc
-    if n >= 3 and second > 0:
-        diag[:-2] += second
-        diag[1:-1] += 4 * second
-        diag[2:] += second
-        off1[1:-1] -= 2 * second
-        off1[2:] -= 2 * second
-        off2[2:] += second
-    return np.vstack([off2, off1, diag])
-
-
-def _seconds_to_weight(seconds: float, fps: float, order: int) -> float:
-    # A smoothness weight per frame that means the same time constant at any frame rate.
-    return (seconds * fps) ** (2 * order)
-
-
 # -- a few joints of a clip, frames first --------------------------------------------------
 
 
@@ -200,28 +147,6 @@ class _Joints:
 
     def P(self, j: int) -> np.ndarray:  # global position (F, 3)
         return self._get("P", j)
-
-
-def _log(R: np.ndarray) -> np.ndarray:
-    """(F, 3) rotation vectors of rotations (F, 3, 3); scipy only near a half turn."""
-    v = 0.5 * np.stack(
-        [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=-1
-    )  # sin θ · axis
-    c = 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0)
-    s = np.linalg.norm(v, axis=-1)
-    theta = np.arctan2(s, c)
-    out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)[:, None]
-    far = c < -0.9  # within ~25° of a half turn the skew part loses precision
-    if far.any():
-        out[far] = Rotation.from_matrix(R[far]).as_rotvec()
-    return out
-
-
-def _exp(v: np.ndarray) -> np.ndarray:
-    """(F, 3, 3) rotations of rotation vectors (F, 3)."""
-    angle = np.linalg.norm(v, axis=-1)
-    axis = np.where(angle[:, None] > 0, v / np.maximum(angle, 1e-300)[:, None], [1.0, 0, 0])
-    return axis_angle_matrices(axis, angle)
 
 
 def _log_cm(R: np.ndarray) -> np.ndarray:
@@ -388,38 +313,6 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
 # -- what depends only on the reference clip and its contacts -------------------------------
 
 
-class _Banded:
-    """One banded_smooth system, Cholesky-factored once, for many right-hand sides."""
-
-    def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
-        self.w = w
-        self.matrix = np.asfortranarray(_banded_matrix(w, second, first, ridge, c))
-        factor, info = dpbtrf(self.matrix)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
-        self.factor = factor
-
-    def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
-        """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
-        rhs = np.asfortranarray(self.w[:, None] * y)
-        if cg is not None:
-            rhs[:-1] -= cg
-            rhs[1:] += cg
-        x, info = dpbtrs(self.factor, rhs, overwrite_b=1)
-        if info != 0:
-            raise ValueError(f"dpbtrs: illegal argument {-info}")
-        return x
-
-    def solve_reweighted(self, w: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """x of the same system with data weights ``w`` instead, for y (n, k)."""
-        matrix = self.matrix.copy(order="F")
-        matrix[-1] += w - self.w
-        _, x, info = dpbsv(matrix, np.asfortranarray(w[:, None] * y), overwrite_ab=1, overwrite_b=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
-        return x
-
-
 class _Prepared:
     """The reference's and the contacts' share of a solve (masks, stances, pivots, factored
     smoothing systems), kept between calls: the window rectifies every slider change
@@ -437,8 +330,8 @@ class _Prepared:
         self.ankle_R, self.own, self.stance_frames, self.both = {}, {}, {}, {}
         c = np.zeros(max(n - 1, 0))
         g_ref = np.zeros((max(n - 1, 0), 2))
-        ease_second = _seconds_to_weight(EASE_S, fps, 2)
-        ease_first = 1e-3 * _seconds_to_weight(EASE_S, fps, 1)
+        ease_second = seconds_to_weight(EASE_S, fps, 2)
+        ease_first = 1e-3 * seconds_to_weight(EASE_S, fps, 1)
         for f in feet:
             planted = contacts.mask(f.name)
             heel = contacts.mask(f.name, "heel")
@@ -479,7 +372,7 @@ class _Prepared:
             )
             if planted.any():
                 w = np.where(planted, 1e6, 0.0)
-                self.ease[f.name] = _Banded(w, ease_second, ease_first, 1.0)
+                self.ease[f.name] = Banded(w, ease_second, ease_first, 1.0)
             self.ankle_R[f.name] = np.array(Rg[:, :, f.ankle])
             self.own[f.name] = np.sqrt(
                 np.sum((pg[:, f.ankle] - pg[:, f.hip]) ** 2, axis=0)
@@ -496,10 +389,10 @@ class _Prepared:
         if n >= 3:
             w = np.zeros(n)
             w[0] = 1.0  # pin the start: the clip begins where it did
-            second = _seconds_to_weight(ROOT_SMOOTH_S, fps, 2) * 1e-2
-            self.root = _Banded(w, second, 0.0, 1e-9, c)
-        self.envelope_second = _seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
-        self.envelope = _Banded(np.full(n, 1e-3), self.envelope_second)
+            second = seconds_to_weight(ROOT_SMOOTH_S, fps, 2) * 1e-2
+            self.root = Banded(w, second, 0.0, 1e-9, c)
+        self.envelope_second = seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
+        self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
         self.own_need = None  # the drop the reference itself would need (_Solver._own_need)
         self.leg_vectors = {f.name: pg[:, f.ankle] - pg[:, f.hip] for f in feet}  # (3, F)
         self.leg_size = max(
@@ -558,7 +451,7 @@ class _Solver:
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
         if mode == "optimize":
-            from .rectify_optimize import optimize
+            from .optimize import optimize
 
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from .bvh import load_bvh
+from ..motion.bvh import load_bvh
 from .session import EditState, Session, freeze_gains
 
 
@@ -36,7 +36,7 @@ def state_from_recipe(session: Session, path: str | Path) -> EditState:
     rectify = recipe.get("rectify") or {}
     contacts = None
     if isinstance(rectify.get("contacts"), list):
-        from .contacts import Contacts
+        from ..feet.contacts import Contacts
 
         contacts = Contacts.from_list(motion, rectify["contacts"])
     return replace(

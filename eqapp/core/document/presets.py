@@ -9,7 +9,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from .skeleton import Skeleton
+from ..motion.skeleton import Skeleton
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ def load_preset(path: str | Path) -> Preset:
 
 
 def builtin_presets() -> list[Preset]:
-    from ..resources import _root
+    from ...resources import _root
 
     folder = _root() / "presets"
     return [load_preset(p) for p in sorted(folder.glob("*.json"))]
@@ -44,7 +44,7 @@ def builtin_presets() -> list[Preset]:
 def resolve_preset(preset: Preset, skeleton: Skeleton, bands: list[str]) -> dict:
     """{joint: {band: gain}} for this skeleton; bands it lacks (D4 on a 3-level split) are
     skipped, a key that is neither a group nor a joint is an error naming it."""
-    from .groups import joint_groups
+    from ..motion.groups import joint_groups
 
     groups = joint_groups(skeleton)
     out: dict[str, dict[str, float]] = {}

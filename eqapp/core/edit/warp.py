@@ -14,7 +14,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
-from .motion import Motion
+from ..motion.motion import Motion
 from .signals import SignalMap, build_motion
 
 Pairs = Sequence[tuple[float, float]]

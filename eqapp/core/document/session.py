@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 from psygnal import Signal
 
-from .bvh import load_bvh
+from ..motion.bvh import load_bvh
+from ..motion.motion import Motion
+from ..motion.units import Units, guess_units
 from .display import Figure, display_points, estimate_ground, figure_of
-from .motion import Motion
 from .pipeline import LatestWinsRunner, Outcome
-from .units import Units, guess_units
 
 DEFAULT_DECOMPOSITION = {
     "wavelet": "db4",
@@ -44,7 +44,7 @@ class EditState:
     muted: frozenset = frozenset()
     soloed: frozenset = frozenset()
     rectify: bool = False
-    contacts: object = None  # eqapp.core.contacts.Contacts, or None for automatic
+    contacts: object = None  # eqapp.core.feet.contacts.Contacts, or None for automatic
 
     @property
     def gains_dict(self) -> dict[str, dict[str, float]]:
@@ -238,7 +238,7 @@ class Session:
             self._decompose()
 
     def _decompose(self) -> None:
-        from .equalizer import Equalizer
+        from ..edit.equalizer import Equalizer
 
         clip, decomposition = self.state.clip, self.state.decomposition_dict
         self.runner.submit(
@@ -378,7 +378,7 @@ class Session:
 
 def _contacts_or_none(clip: Motion):
     """Automatic foot contacts, or None for a skeleton without recognisable feet."""
-    from .contacts import detect_contacts
+    from ..feet.contacts import detect_contacts
 
     try:
         return detect_contacts(clip)
@@ -425,8 +425,8 @@ class _ApplyJob:
         motion = self.equalizer.apply_matrix(self.matrix, self.root)
         anchors = np.zeros((0, 3))
         if self.rectify:
+            from ..feet.rectify import solve_rectify
             from .display import to_display_frame
-            from .rectify import solve_rectify
 
             solved = solve_rectify(motion, reference=clip, contacts=self.contacts, mode="fast")
             motion = solved.motion

@@ -27,9 +27,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .motion import Motion, euler_channels
-from .skeleton import Skeleton
-from .units import guess_units
+from ..motion.motion import Motion, euler_channels
+from ..motion.rotations import euler_from_entries
+from ..motion.skeleton import Skeleton
+from ..motion.units import guess_units
 
 ROTATION_MODES = ("rotvec", "euler")
 _AXES = "XYZ"
@@ -576,19 +577,6 @@ def _three_axis_groups(skeleton: Skeleton) -> dict[str, np.ndarray]:
 def _euler_from_matrices(order: str, R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Intrinsic Tait–Bryan angles (degrees) of R = R_i(a)·R_j(b)·R_k(c), b in [-90°, 90°]."""
     return euler_from_entries(order, lambda a, b: R[..., a, b])
-
-
-def euler_from_entries(order: str, entry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Like :func:`_euler_from_matrices`, reading the matrix through ``entry(row, column)``
-    (so frames-last, component-major arrays need no transpose)."""
-    i, j, k = ("XYZ".index(a) for a in order)
-    if len({i, j, k}) != 3:
-        raise ValueError(f"rotation order {order} repeats an axis; BVH channels name each once")
-    s = 1.0 if (j - i) % 3 == 1 else -1.0  # even permutation of XYZ
-    mid = np.arcsin(np.clip(s * entry(i, k), -1.0, 1.0))
-    first = np.arctan2(-s * entry(j, k), entry(k, k))
-    last = np.arctan2(-s * entry(i, j), entry(i, i))
-    return np.rad2deg(first), np.rad2deg(mid), np.rad2deg(last)
 
 
 def nearest_solution(

@@ -18,8 +18,8 @@ import numpy as np
 from scipy.ndimage import median_filter
 from scipy.signal import butter, filtfilt
 
-from .feet import SIDES, Foot, find_feet
-from .units import Units, guess_units
+from ..motion.feet import SIDES, Foot, find_feet
+from ..motion.units import Units, guess_units
 
 PARTS = ("heel", "toe")
 

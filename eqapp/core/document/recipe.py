@@ -19,10 +19,10 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from .bands import MODES, TRANSFORMS, band_names, check_wavelet, default_levels, format_bands
-from .bvh import load_bvh
-from .motion import Motion
-from .signals import ROTATION_MODES
+from ..edit.bands import MODES, TRANSFORMS, band_names, check_wavelet, default_levels, format_bands
+from ..edit.signals import ROTATION_MODES
+from ..motion.bvh import load_bvh
+from ..motion.motion import Motion
 
 VERSION = 1
 GAIN_LIMIT = 10.0
@@ -355,9 +355,9 @@ def _rectify(spec) -> dict:
 
 
 def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
-    from .blend import blend
-    from .equalizer import Equalizer
-    from .texture import texture
+    from ..edit.blend import blend
+    from ..edit.equalizer import Equalizer
+    from ..edit.texture import texture
 
     deco = recipe["decomposition"]
     base = clips[recipe["base"]]
@@ -388,12 +388,12 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
     rect = recipe["rectify"]
     if rect["enabled"]:
         try:
-            from .rectify import rectify
+            from ..feet.rectify import rectify
         except ImportError:
             raise RecipeError("rectify", "rectification is not available in this build") from None
         contacts = None
         if rect["contacts"] != "auto":
-            from .contacts import Contacts
+            from ..feet.contacts import Contacts
 
             try:
                 contacts = Contacts.from_list(base, rect["contacts"])

@@ -12,8 +12,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .motion import Motion
 from .signals import SignalMap
 from .texture import check_weight
 from .warp import align_to

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .motion import Motion
-from .units import Units
+from ..motion.motion import Motion
+from ..motion.units import Units
 
 
 @dataclass(frozen=True, eq=False)

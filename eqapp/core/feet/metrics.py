@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..motion.feet import find_feet, leg_joints
+from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
-from .feet import find_feet, leg_joints
-from .units import guess_units
 
 METRIC_FPS = 30.0
 SKATE_HEIGHT_CM = 5.0

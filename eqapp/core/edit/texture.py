@@ -2,7 +2,7 @@
 
 The approximation of a dominating clip d keeps the overall motion; on chosen joints, each
 detail band D_j is mixed with the texture clip t's, weight w_j per band. The texture clip is
-first put in phase with the dominating one (:func:`eqapp.core.warp.align_to`). Both clips are
+first put in phase with the dominating one (:func:`eqapp.core.edit.warp.align_to`). Both clips are
 expressed in the dominating clip's signal frame (its mean rotations), so their bands mix as
 like with like.
 """
@@ -13,8 +13,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .motion import Motion
 from .signals import SignalMap
 from .warp import align_to
 
@@ -36,7 +36,7 @@ def texture(
     """``dominating`` with the detail bands of ``joints`` mixed from ``texture_clip``.
 
     ``weights``: band → w in [−0.5, 1.5] (a band not named keeps the dominating clip's, w = 0;
-    "A" may be named too). ``warp``: see :func:`~eqapp.core.warp.align_to`.
+    "A" may be named too). ``warp``: see :func:`~eqapp.core.edit.warp.align_to`.
     """
     check_options(transform, mode, levels)
     levels = default_levels(dominating.fps) if levels is None else levels

@@ -1,0 +1,92 @@
+"""Banded least squares: smoothing over frames with pentadiagonal normal equations.
+
+x minimises Σ w|x − y|² + second·Σ|Δ²x|² + first·Σ|Δx|² (plus optional first-difference
+targets and a ridge); the normal matrix is banded (two frames either side), so one solve is
+O(F) and a system factored once serves many right-hand sides.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solveh_banded
+from scipy.linalg.lapack import dpbsv, dpbtrf, dpbtrs
+
+
+def banded_smooth(
+    w: np.ndarray,
+    y: np.ndarray,
+    second: float,
+    first: float = 0.0,
+    ridge: float = 1e-9,
+    c: np.ndarray | None = None,
+    g: np.ndarray | None = None,
+) -> np.ndarray:
+    """argmin_x Σ w|x − y|² + second·Σ|Δ²x|² + first·Σ|Δx|² + Σ c|Δx − g|² + ridge·Σ|x|².
+
+    x, y: (n, k) — k independent columns sharing one pentadiagonal system (solveh_banded).
+    """
+    n = len(w)
+    y = y.reshape(n, -1)
+    rhs = w[:, None] * y
+    if c is not None and g is not None:
+        cg = c[:, None] * g.reshape(n - 1, -1)
+        rhs[:-1] -= cg
+        rhs[1:] += cg
+    return solveh_banded(banded_matrix(w, second, first, ridge, c), rhs, check_finite=False)
+
+
+def banded_matrix(w, second, first=0.0, ridge=1e-9, c=None) -> np.ndarray:
+    """The upper banded form (3, n) of banded_smooth's pentadiagonal normal matrix."""
+    n = len(w)
+    diag = w + ridge
+    off1 = np.zeros(n)  # off1[j] couples (j-1, j)
+    off2 = np.zeros(n)  # off2[j] couples (j-2, j)
+    cc = np.full(n - 1, first) + (0.0 if c is None else c)
+    diag[:-1] += cc
+    diag[1:] += cc
+    off1[1:] -= cc
+    if n >= 3 and second > 0:
+        diag[:-2] += second
+        diag[1:-1] += 4 * second
+        diag[2:] += second
+        off1[1:-1] -= 2 * second
+        off1[2:] -= 2 * second
+        off2[2:] += second
+    return np.vstack([off2, off1, diag])
+
+
+def seconds_to_weight(seconds: float, fps: float, order: int) -> float:
+    # A smoothness weight per frame that means the same time constant at any frame rate.
+    return (seconds * fps) ** (2 * order)
+
+
+class Banded:
+    """One banded_smooth system, Cholesky-factored once, for many right-hand sides."""
+
+    def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
+        self.w = w
+        self.matrix = np.asfortranarray(banded_matrix(w, second, first, ridge, c))
+        factor, info = dpbtrf(self.matrix)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
+        self.factor = factor
+
+    def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
+        """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
+        rhs = np.asfortranarray(self.w[:, None] * y)
+        if cg is not None:
+            rhs[:-1] -= cg
+            rhs[1:] += cg
+        x, info = dpbtrs(self.factor, rhs, overwrite_b=1)
+        if info != 0:
+            raise ValueError(f"dpbtrs: illegal argument {-info}")
+        return x
+
+    def solve_reweighted(self, w: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """x of the same system with data weights ``w`` instead, for y (n, k)."""
+        matrix = self.matrix.copy(order="F")
+        matrix[-1] += w - self.w
+        _, x, info = dpbsv(matrix, np.asfortranarray(w[:, None] * y), overwrite_ab=1, overwrite_b=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
+        return x
