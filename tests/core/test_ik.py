@@ -79,18 +79,18 @@ def test_rotation_between():
 
 
 def test_frames_last_matches_frames_first():
-    from eqapp.core.feet.ik import axis_angle_cm, rotation_between_cm, two_bone_ik_cm
+    from eqapp.core.feet.ik import axis_angle_fl, rotation_between_fl, two_bone_ik_fl
 
     rng = np.random.default_rng(3)
     hip, knee, ankle, axis = _leg(20, bend_deg=25)
     target = rng.normal(size=(20, 3)) * 8 + [0.0, -70.0, 5.0]
     swing, bend, reached = two_bone_ik(hip, knee, ankle, target, axis)
-    s2, b2, r2 = two_bone_ik_cm(hip.T, knee.T, ankle.T, target.T, axis.T)
+    s2, b2, r2 = two_bone_ik_fl(hip.T, knee.T, ankle.T, target.T, axis.T)
     assert np.allclose(np.moveaxis(s2, -1, 0), swing) and np.allclose(b2, bend)
     assert np.allclose(r2.T, reached)
     a, b = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
-    assert np.allclose(np.moveaxis(rotation_between_cm(a.T, b.T), -1, 0), rotation_between(a, b))
+    assert np.allclose(np.moveaxis(rotation_between_fl(a.T, b.T), -1, 0), rotation_between(a, b))
     unit = a / np.linalg.norm(a, axis=-1, keepdims=True)
     angle = rng.uniform(-3, 3, size=20)
-    R = np.moveaxis(axis_angle_cm(unit.T, angle), -1, 0)
+    R = np.moveaxis(axis_angle_fl(unit.T, angle), -1, 0)
     assert np.allclose(R, axis_angle_matrices(unit, angle))

@@ -80,7 +80,7 @@ def test_euler_channels_follow_the_reference_branch():
 
 
 def test_rotvec_matrices_match_scipy():
-    from eqapp.core.edit.signals import rotvec_coefficients, rotvec_matrices_cm
+    from eqapp.core.edit.signals import rotvec_coefficients, rotvec_matrices_fl
 
     rng = np.random.default_rng(4)
     k, n = 4, 300
@@ -89,22 +89,22 @@ def test_rotvec_matrices_match_scipy():
     v[0, :5] = 0.0
     v[0, 5:10] *= 1e-9
     out = np.empty((3, 3, k, n))
-    rotvec_matrices_cm(rotvec_coefficients(mean.as_quat()), *np.moveaxis(v, -1, 0), out)
+    rotvec_matrices_fl(rotvec_coefficients(mean.as_quat()), *np.moveaxis(v, -1, 0), out)
     want = np.stack([(mean[i] * Rotation.from_rotvec(v[i])).as_matrix() for i in range(k)])
     np.testing.assert_allclose(out.transpose(2, 3, 0, 1), want, atol=1e-13)
 
 
 @pytest.mark.parametrize("order", ["ZYX", "XYZ", "YXZ", "ZXY", "XZY", "YZX"])
 def test_closed_form_euler_matches_nearest_solution(order):
-    from eqapp.core.edit.signals import euler_from_entries, euler_nearest_cm, nearest_solution
+    from eqapp.core.edit.signals import euler_from_entries, euler_nearest_fl, nearest_solution
 
     rng = np.random.default_rng(6)
     k, n = 3, 400
     R = Rotation.random(k * n, random_state=7).as_matrix().reshape(k, n, 3, 3)
-    R_cm = np.ascontiguousarray(R.transpose(2, 3, 0, 1))
+    R_fl = np.ascontiguousarray(R.transpose(2, 3, 0, 1))
     reference = rng.uniform(-500, 500, size=(3, k, n))  # branches, whole turns, jumps
-    got = euler_nearest_cm(order, R_cm, reference)
-    first, mid, last = euler_from_entries(order, lambda a, b: R_cm[a, b].T)
+    got = euler_nearest_fl(order, R_fl, reference)
+    first, mid, last = euler_from_entries(order, lambda a, b: R_fl[a, b].T)
     want = nearest_solution(first, mid, last, reference.transpose(2, 1, 0))
     np.testing.assert_allclose(got, want.transpose(2, 1, 0), atol=1e-9)
     back = Rotation.from_euler(order, got.transpose(1, 2, 0).reshape(-1, 3), degrees=True)

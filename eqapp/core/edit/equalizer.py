@@ -43,16 +43,16 @@ from .bands import format_bands as _format_bands
 from .signals import (
     SignalMap,
     align_angles,
-    euler_nearest_cm,
+    euler_nearest_fl,
     rotvec_coefficients,
-    rotvec_matrices_cm,
+    rotvec_matrices_fl,
 )
 
 WILDCARD = "*"
 #: Joints per step of the rotation update: the temporaries stay in cache.
 _CHUNK = 8
 #: Motion cache keys filled in: frames-last ("component-major") arrays, as motion.py keeps them.
-CACHE_KEYS = ("local_R_cm", "local_t_cm", "global_R_cm", "global_p_cm")
+CACHE_KEYS = ("local_R_fl", "local_t_fl", "global_R_fl", "global_p_fl")
 
 
 class Equalizer:
@@ -192,20 +192,20 @@ class Equalizer:
         m, smap, sk = self.motion, self._map, self.motion.skeleton
         R0 = np.ascontiguousarray(m.local_matrices().transpose(2, 3, 1, 0))  # (3, 3, J, F)
         t0 = np.ascontiguousarray(m.local_translations().transpose(2, 1, 0))  # (3, J, F)
-        Rg0, pg0 = _forward_cm(sk.parents, R0, t0)
+        Rg0, pg0 = _forward_fl(sk.parents, R0, t0)
         for a in (R0, t0, Rg0, pg0):
             a.setflags(write=False)
         self._input_state = _State(
             np.ones_like(self._bands[:, :, 0].T), m.channels, R0, t0, Rg0, pg0
         )
         self._state = self._input_state
-        self._ref_cm = np.ascontiguousarray(m.channels.T)  # (C, F) the reference channels
-        self._ref_cm.setflags(write=False)
+        self._ref_fl = np.ascontiguousarray(m.channels.T)  # (C, F) the reference channels
+        self._ref_fl.setflags(write=False)
         # per signal column: is it a rotation column, and which
         n = smap.n_signals
         self._col_kind = np.zeros(n, dtype=np.int8)  # 0 rotation, 1 translation
         self._col_kind[smap.translation_columns] = 1
-        self._trend_cm = smap._trend(m.n_frames).T.copy()  # (nt, F)
+        self._trend_fl = smap._trend(m.n_frames).T.copy()  # (nt, F)
         self._t_index = {int(c): k for k, c in enumerate(smap.translation_columns)}
         self._rotating = np.array([bool(o) for o in sk.rotation_orders])
         if self.rotations == "rotvec" and len(smap._rot_joints):
@@ -236,7 +236,7 @@ class Equalizer:
             Rg, pg = np.empty_like(last.Rg), np.empty_like(last.pg)
         else:
             Rg, pg = np.array(last.Rg), np.array(last.pg)
-        _forward_cm(sk.parents, R, t, Rg, pg, moved)
+        _forward_fl(sk.parents, R, t, Rg, pg, moved)
         channels.setflags(write=False)
         for a in (R, t, Rg, pg):
             a.setflags(write=False)
@@ -282,7 +282,7 @@ class Equalizer:
         index = _as_index(joints)
         inplace = isinstance(index, slice)
         Rj = R[:, :, index] if inplace else np.empty((3, 3, *S[:, 0].shape))
-        rotvec_matrices_cm(K, S[:, 0], S[:, 1], S[:, 2], Rj)
+        rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
         if not inplace:
             R[:, :, joints] = Rj
         order = sk.rotation_orders[joints[0]]
@@ -292,14 +292,14 @@ class Equalizer:
         rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
         span = _as_index(rc.reshape(-1))
         if isinstance(span, slice):  # consecutive channels: views, no gather or scatter
-            n_frames = self._ref_cm.shape[1]
-            ref = self._ref_cm[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
-            angles = euler_nearest_cm(order, Rj, ref)  # (3, k, F)
+            n_frames = self._ref_fl.shape[1]
+            ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
+            angles = euler_nearest_fl(order, Rj, ref)  # (3, k, F)
             view = channels[:, span]
             view.shape = (n_frames, len(joints), 3)  # raises rather than copy
             view[...] = angles.transpose(2, 1, 0)
         else:
-            angles = euler_nearest_cm(order, Rj, self._ref_cm[rc.T])
+            angles = euler_nearest_fl(order, Rj, self._ref_fl[rc.T])
             channels[:, rc.T] = angles.transpose(2, 0, 1)
 
     def _euler_update(self, joints, W, R, channels) -> None:
@@ -320,7 +320,7 @@ class Equalizer:
         for c, row in zip(cols, S, strict=True):
             k = self._t_index[int(c)]
             j, axis, chan = smap._t_joint[k], smap._t_axis[k], smap._t_chan[k]
-            value = base.channels[:, chan] if unit_cols[c] else row + self._trend_cm[k]
+            value = base.channels[:, chan] if unit_cols[c] else row + self._trend_fl[k]
             t[axis, j] = value
             channels[:, chan] = value
 
@@ -395,7 +395,7 @@ def _descendants(parents: np.ndarray, joints) -> np.ndarray:
     return np.flatnonzero(hit)
 
 
-def _forward_cm(parents, R, t, Rg=None, pg=None, joints=None):
+def _forward_fl(parents, R, t, Rg=None, pg=None, joints=None):
     """Forward kinematics on frames-last arrays (3, 3, J, F) and (3, J, F), in place for
     ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new arrays if None).
 

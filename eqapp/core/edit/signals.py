@@ -351,20 +351,20 @@ def _continuous_log(q: np.ndarray, mean_q: np.ndarray) -> np.ndarray:
 
 def _compose_exp(mean_R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(F, Jr, 3, 3) M · exp(v) for (Jr, 3, 3) M and (F, Jr, 3) v."""
-    out = compose_exp_cm(mean_R, v[..., 0].T, v[..., 1].T, v[..., 2].T)
+    out = compose_exp_fl(mean_R, v[..., 0].T, v[..., 1].T, v[..., 2].T)
     return out.transpose(3, 2, 0, 1)
 
 
-def compose_exp_cm(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """(3, 3, k, F) M · exp(v), frames last, for (k, 3, 3) M and v components x, y, z (k, F)."""
     mean_q = Rotation.from_matrix(np.asarray(mean_R).reshape(-1, 3, 3)).as_quat()
     out = np.empty((3, 3, *np.shape(x)))
-    rotvec_matrices_cm(rotvec_coefficients(mean_q), x, y, z, out)
+    rotvec_matrices_fl(rotvec_coefficients(mean_q), x, y, z, out)
     return out
 
 
 #: The ten products e_m·e_n of a quaternion's components (x, y, z, w order) that
-#: :func:`rotvec_matrices_cm` expands a rotation matrix over.
+#: :func:`rotvec_matrices_fl` expands a rotation matrix over.
 _PAIRS = ((0, 0), (1, 1), (2, 2), (3, 3), (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 
 
@@ -413,7 +413,7 @@ def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
     return K
 
 
-def rotvec_matrices_cm(
+def rotvec_matrices_fl(
     K: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, out: np.ndarray
 ) -> np.ndarray:
     """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its coefficients
@@ -459,7 +459,7 @@ def rotvec_matrices_cm(
     return out
 
 
-def euler_nearest_cm(order: str, R: np.ndarray, reference: np.ndarray) -> np.ndarray:
+def euler_nearest_fl(order: str, R: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """(3, k, F) Euler channels (degrees) of matrices R (3, 3, k, F) in ``order``, frames last,
     following ``reference`` (3, k, F): :func:`nearest_solution` in closed form.
 

@@ -82,39 +82,39 @@ def two_bone_ik(hip, knee, ankle, target, axis, softness=0.002):
     """
     first = [np.moveaxis(np.asarray(x, dtype=float), -1, 0) for x in (hip, knee, ankle, target)]
     axis = np.moveaxis(np.broadcast_to(axis, np.shape(hip)).astype(float), -1, 0)
-    swing, bend, reached = two_bone_ik_cm(*first, axis, softness)
+    swing, bend, reached = two_bone_ik_fl(*first, axis, softness)
     return np.moveaxis(swing, (0, 1), (-2, -1)), bend, np.moveaxis(reached, 0, -1)
 
 
 # -- components first, frames last: (3, ...) vectors and (3, 3, ...) matrices ----------------
 
 
-def dot_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def dot_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def cross_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
         np.subtract(a[j] * b[k], a[k] * b[j], out=out[i])
     return out
 
 
-def unit_cm(v: np.ndarray) -> np.ndarray:
-    n = np.sqrt(dot_cm(v, v))
+def unit_fl(v: np.ndarray) -> np.ndarray:
+    n = np.sqrt(dot_fl(v, v))
     return v / np.where(n > 0, n, 1.0)
 
 
-def matmul_cm(A: np.ndarray, B: np.ndarray, transpose_a: bool = False) -> np.ndarray:
+def matmul_fl(A: np.ndarray, B: np.ndarray, transpose_a: bool = False) -> np.ndarray:
     """A·B (or Aᵀ·B) of (3, 3, ...) matrix stacks."""
     return np.einsum("ba...,bc...->ac..." if transpose_a else "ab...,bc...->ac...", A, B)
 
 
-def matvec_cm(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+def matvec_fl(A: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("ab...,b...->a...", A, v)
 
 
-def axis_angle_cm(axis: np.ndarray, angle: np.ndarray, cos_sin=None) -> np.ndarray:
+def axis_angle_fl(axis: np.ndarray, angle: np.ndarray, cos_sin=None) -> np.ndarray:
     """(3, 3, ...) rotations by ``angle`` (...) about unit ``axis`` (3, ...) or (3,);
     ``cos_sin``: the angle's (cos, sin) when already known (``angle`` then unused)."""
     c, s = (np.cos(angle), np.sin(angle)) if cos_sin is None else cos_sin
@@ -134,12 +134,12 @@ def axis_angle_cm(axis: np.ndarray, angle: np.ndarray, cos_sin=None) -> np.ndarr
     return R
 
 
-def rotation_between_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def rotation_between_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(3, 3, ...) shortest-arc rotations taking directions a (3, ...) to b (3, ...):
     c·I + [v]× + v vᵀ / (1 + c), v = â × b̂, c = â · b̂."""
-    a, b = unit_cm(a), unit_cm(b)
-    v = cross_cm(a, b)
-    c = dot_cm(a, b)
+    a, b = unit_fl(a), unit_fl(b)
+    v = cross_fl(a, b)
+    c = dot_fl(a, b)
     # Legs never swing by 180° within one solve; guard the division anyway.
     w = v * (1.0 / np.maximum(1.0 + c, 1e-12))
     R = np.empty((3, 3, *c.shape))
@@ -152,31 +152,31 @@ def rotation_between_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return R
 
 
-def two_bone_ik_cm(hip, knee, ankle, target, axis, softness=0.002):
+def two_bone_ik_fl(hip, knee, ankle, target, axis, softness=0.002):
     """:func:`two_bone_ik` with components first: positions and axes (3, ...), the swing
     (3, 3, ...); vectorised over every trailing axis (frames, legs)."""
-    return _two_bone_ik_cm(hip, knee, ankle, target, axis, softness)[:3]
+    return _two_bone_ik_fl(hip, knee, ankle, target, axis, softness)[:3]
 
 
-def _two_bone_ik_cm(hip, knee, ankle, target, axis, softness=0.002, reached=True):
-    # two_bone_ik_cm, and the bend's cosine and sine (no trigonometric calls: the bend is
+def _two_bone_ik_fl(hip, knee, ankle, target, axis, softness=0.002, reached=True):
+    # two_bone_ik_fl, and the bend's cosine and sine (no trigonometric calls: the bend is
     # α − β with cos α, sin α = A/r, B/r and cos β the law-of-cosines term). ``reached``:
     # False to skip the reached positions (None instead).
     u = hip - knee
     v = ankle - knee
-    n = unit_cm(axis)
-    nv = dot_cm(v, n)
-    n_x_v = cross_cm(n, v)
-    C = nv * dot_cm(u, n)
-    A = dot_cm(u, v) - C
-    B = dot_cm(u, n_x_v)
+    n = unit_fl(axis)
+    nv = dot_fl(v, n)
+    n_x_v = cross_fl(n, v)
+    C = nv * dot_fl(u, n)
+    A = dot_fl(u, v) - C
+    B = dot_fl(u, n_x_v)
     hyp = np.sqrt(A * A + B * B)
     r = np.maximum(hyp, 1e-12)
-    uu, vv = dot_cm(u, u), dot_cm(v, v)
+    uu, vv = dot_fl(u, u), dot_fl(v, v)
     d_max = np.sqrt(np.maximum(uu + vv - 2 * (C - r), 0.0))
     d_min = np.sqrt(np.maximum(uu + vv - 2 * (C + r), 0.0))
     to_target = target - hip
-    dist = np.sqrt(dot_cm(to_target, to_target))
+    dist = np.sqrt(dot_fl(to_target, to_target))
     width = softness * (np.sqrt(uu) + np.sqrt(vv))
     d = soft_limit(dist, d_min, d_max, width)
     # u·R(δ)v = C + A cos δ + B sin δ must equal (|u|² + |v|² − d²)/2. Of the two roots,
@@ -189,6 +189,6 @@ def _two_bone_ik_cm(hip, knee, ankle, target, axis, softness=0.002, reached=True
     sb = sa * cos_term - ca * sin_term
     bend = np.arctan2(sb, cb)  # α − β, in (−π, π]
     new_v = v * cb + n_x_v * sb + n * (nv * (1.0 - cb))  # Rodrigues
-    swing = rotation_between_cm(new_v - u, to_target)  # (ankle − hip after the bend) → target
+    swing = rotation_between_fl(new_v - u, to_target)  # (ankle − hip after the bend) → target
     at = hip + to_target * (d / np.where(dist > 0, dist, 1.0)) if reached else None
     return swing, bend, at, cb, sb

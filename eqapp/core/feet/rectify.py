@@ -45,13 +45,13 @@ from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
 from .ik import (
     REACH_MARGIN,
-    _two_bone_ik_cm,
-    axis_angle_cm,
-    cross_cm,
-    dot_cm,
+    _two_bone_ik_fl,
+    axis_angle_fl,
+    cross_fl,
+    dot_fl,
     knee_hinge,
-    matmul_cm,
-    matvec_cm,
+    matmul_fl,
+    matvec_fl,
 )
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
@@ -123,9 +123,9 @@ class _Joints:
 
     def __init__(self, motion: Motion):
         self._arrays = {
-            "L": motion._local_R_cm(),
-            "T": motion._local_t_cm(),
-            **dict(zip("GP", motion._forward_cm(), strict=True)),
+            "L": motion._local_R_fl(),
+            "T": motion._local_t_fl(),
+            **dict(zip("GP", motion._forward_fl(), strict=True)),
         }
         self._memo: dict[tuple[str, int], np.ndarray] = {}
 
@@ -149,11 +149,11 @@ class _Joints:
         return self._get("P", j)
 
 
-def _log_cm(R: np.ndarray) -> np.ndarray:
+def _log_fl(R: np.ndarray) -> np.ndarray:
     """(3, ...) rotation vectors of rotations (3, 3, ...); scipy only near a half turn."""
     v = 0.5 * np.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    s = np.sqrt(dot_cm(v, v))
+    s = np.sqrt(dot_fl(v, v))
     theta = np.arctan2(s, c)
     out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)
     far = c < -0.9  # within ~25° of a half turn the skew part loses precision
@@ -162,13 +162,13 @@ def _log_cm(R: np.ndarray) -> np.ndarray:
     return out
 
 
-def _exp_cm(v: np.ndarray) -> np.ndarray:
+def _exp_fl(v: np.ndarray) -> np.ndarray:
     """(3, 3, ...) rotations of rotation vectors (3, ...)."""
-    angle = np.sqrt(dot_cm(v, v))
+    angle = np.sqrt(dot_fl(v, v))
     safe = np.where(angle > 0, angle, 1.0)
     x_axis = np.array([1.0, 0.0, 0.0]).reshape(3, *([1] * angle.ndim))
     axis = np.where(angle > 0, v / safe, x_axis)
-    return axis_angle_cm(axis, angle)
+    return axis_angle_fl(axis, angle)
 
 
 def _descendants(parents: np.ndarray, joints) -> np.ndarray:
@@ -231,10 +231,10 @@ def _motion_with(
     sk = edited.skeleton
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
         return _motion_with_slow(edited, shift, local)
-    R_cm, t_cm = edited._local_R_cm(), edited._local_t_cm()
-    Rg_cm, pg_cm = edited._forward_cm()
+    R_fl, t_fl = edited._local_R_fl(), edited._local_t_fl()
+    Rg_fl, pg_fl = edited._forward_fl()
     channels = np.array(edited.channels)
-    t = t_cm.copy()
+    t = t_fl.copy()
     t[:, 0] += shift.T
     for axis, column in sk.position_columns[0].items():
         channels[:, column] = t[axis, 0]
@@ -251,11 +251,11 @@ def _motion_with(
         for i in range(3):
             channels[:, cols[:, i]] = angles[i].T
     below = _descendants(sk.parents, local)
-    Rg = _copy_joints(Rg_cm, below)
-    pg = pg_cm + shift.T[:, None, :]
+    Rg = _copy_joints(Rg_fl, below)
+    pg = pg_fl + shift.T[:, None, :]
     _forward_some(
         sk.parents,
-        lambda j: local[j] if j in local else R_cm[:, :, j],
+        lambda j: local[j] if j in local else R_fl[:, :, j],
         t,
         Rg,
         pg,
@@ -263,7 +263,7 @@ def _motion_with(
         known,
     )
     out = Motion._owning(sk, edited.frame_time, channels, source=edited.source)
-    for key, value in (("local_t_cm", t), ("global_R_cm", Rg), ("global_p_cm", pg)):
+    for key, value in (("local_t_fl", t), ("global_R_fl", Rg), ("global_p_fl", pg)):
         value.setflags(write=False)
         out._cache[key] = value
     return out
@@ -325,7 +325,7 @@ class _Prepared:
         n = contacts.n_frames
         up = contacts.up_index
         horiz = [a for a in range(3) if a != up]
-        Rg, pg = source._forward_cm()
+        Rg, pg = source._forward_fl()
         self.planted, self.stances, self.pivots, self.ease = {}, {}, {}, {}
         self.ankle_R, self.own, self.stance_frames, self.both = {}, {}, {}, {}
         c = np.zeros(max(n - 1, 0))
@@ -396,7 +396,7 @@ class _Prepared:
         self.own_need = None  # the drop the reference itself would need (_Solver._own_need)
         self.leg_vectors = {f.name: pg[:, f.ankle] - pg[:, f.hip] for f in feet}  # (3, F)
         self.leg_size = max(
-            (float(np.mean(np.sqrt(dot_cm(v, v)))) for v in self.leg_vectors.values()),
+            (float(np.mean(np.sqrt(dot_fl(v, v)))) for v in self.leg_vectors.values()),
             default=1.0,
         )
 
@@ -433,8 +433,8 @@ class _Solver:
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
-        self.L_cm, self.T_cm = edited._local_R_cm(), edited._local_t_cm()
-        self.G_cm, self.P_cm = edited._forward_cm()
+        self.L_fl, self.T_fl = edited._local_R_fl(), edited._local_t_fl()
+        self.G_fl, self.P_fl = edited._forward_fl()
         root_columns = edited.skeleton.position_columns[0]
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
@@ -446,7 +446,7 @@ class _Solver:
         return joints
 
     def _P(self, j: int) -> np.ndarray:  # (F, 3) view
-        return self.P_cm[:, j].T
+        return self.P_fl[:, j].T
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
@@ -459,7 +459,7 @@ class _Solver:
             known = None
         else:
             known = {}
-            local = self.ik_cm(shift, targets, foot_R, known)
+            local = self.ik_fl(shift, targets, foot_R, known)
         motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
@@ -468,7 +468,7 @@ class _Solver:
         """Root shift (F, 3), ankle targets (F, 3) and foot orientations (3, 3, F) per foot,
         and anchors."""
         foot_R = self._foot_orientations()
-        toe_vec = {f.name: self._toe_vec_cm(f, foot_R[f.name]).T for f in self.feet}
+        toe_vec = {f.name: self._toe_vec_fl(f, foot_R[f.name]).T for f in self.feet}
         delta = self._root_offset() * self.movable[self.horiz]
         targets, anchors = {}, []
         for f in self.feet:
@@ -485,11 +485,11 @@ class _Solver:
     def _foot_orientations(self) -> dict[str, np.ndarray]:
         """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
         ankles = [f.ankle for f in self.feet]
-        edited = self.G_cm[:, :, ankles]  # (3, 3, L, F)
+        edited = self.G_fl[:, :, ankles]  # (3, 3, L, F)
         want = np.stack([self.prep.ankle_R[f.name] for f in self.feet], axis=2)
-        corr = _log_cm(matmul_cm(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
+        corr = _log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
         eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
-        out = matmul_cm(_exp_cm(eased), edited)
+        out = matmul_fl(_exp_fl(eased), edited)
         return {f.name: out[:, :, i] for i, f in enumerate(self.feet)}
 
     def _ease(self, values: np.ndarray, foot: str) -> np.ndarray:
@@ -499,17 +499,17 @@ class _Solver:
             return np.zeros_like(values)
         return ease.solve(values)
 
-    def _toe_vec_cm(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
+    def _toe_vec_fl(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
         """(3, F) toe point − ankle under the target foot orientation (3, 3, F)."""
         offset = np.asarray(f.toe_offset, dtype=float)
         if f.toe_joint == f.ankle:
-            return matvec_cm(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
-        local = self.T_cm[:, f.toe_joint] + matvec_cm(self.L_cm[:, :, f.toe_joint], offset[:, None])
-        return matvec_cm(foot_R, local)
+            return matvec_fl(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
+        local = self.T_fl[:, f.toe_joint] + matvec_fl(self.L_fl[:, :, f.toe_joint], offset[:, None])
+        return matvec_fl(foot_R, local)
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
         """(F, 3) toe vectors of foot orientations (F, 3, 3) (the optimizer's layout)."""
-        return self._toe_vec_cm(f, np.moveaxis(foot_R, 0, -1)).T
+        return self._toe_vec_fl(f, np.moveaxis(foot_R, 0, -1)).T
 
     def _planted_offsets(self, f: Foot, toe_vec: np.ndarray) -> np.ndarray:
         """(F, 3) ankle-to-anchor offset on planted frames (a pivot about the toe)."""
@@ -534,7 +534,7 @@ class _Solver:
             return np.zeros((n, 2))
         g = prep.root_g_ref.copy()
         for f in self.feet:
-            g -= prep.both[f.name][:, None] * np.diff(self.P_cm[self.horiz, f.ankle], axis=1).T
+            g -= prep.both[f.name][:, None] * np.diff(self.P_fl[self.horiz, f.ankle], axis=1).T
         return prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g)
 
     # 3–4. anchors and ankle targets
@@ -596,8 +596,8 @@ class _Solver:
         legs, size = self.prep.leg_vectors, self.prep.leg_size
         d2 = np.zeros(self.edited.n_frames)
         for f in self.feet:
-            diff = self.P_cm[:, f.ankle] - self.P_cm[:, f.hip] - legs[f.name]
-            d2 += dot_cm(diff, diff)
+            diff = self.P_fl[:, f.ankle] - self.P_fl[:, f.hip] - legs[f.name]
+            d2 += dot_fl(diff, diff)
         return np.exp(d2 * (-1.0 / (SAME_LEGS * size) ** 2))
 
     def _own_need(self) -> np.ndarray:
@@ -609,7 +609,7 @@ class _Solver:
             delta = np.zeros((self.edited.n_frames, 2))
             targets = {}
             for f in self.feet:
-                toe_vec = solver._toe_vec_cm(f, prep.ankle_R[f.name]).T
+                toe_vec = solver._toe_vec_fl(f, prep.ankle_R[f.name]).T
                 targets[f.name] = solver._ankle_targets(f, toe_vec, delta)[0]
             own = solver._need(targets, delta)
             own.setflags(write=False)
@@ -665,17 +665,17 @@ class _Solver:
         return np.maximum(drop, need)
 
     def _reach(self, f: Foot) -> np.ndarray:
-        thigh = np.sqrt(dot_cm(self.T_cm[:, f.knee], self.T_cm[:, f.knee]))
-        shin = np.sqrt(dot_cm(self.T_cm[:, f.ankle], self.T_cm[:, f.ankle]))
+        thigh = np.sqrt(dot_fl(self.T_fl[:, f.knee], self.T_fl[:, f.knee]))
+        shin = np.sqrt(dot_fl(self.T_fl[:, f.ankle], self.T_fl[:, f.ankle]))
         return thigh + shin
 
     # 6. IK
     def ik(self, shift, targets, foot_R) -> dict[int, np.ndarray]:
-        """ik_cm with frames first: foot orientations and the result (F, 3, 3)."""
+        """ik_fl with frames first: foot orientations and the result (F, 3, 3)."""
         last = {k: np.moveaxis(v, 0, -1) for k, v in foot_R.items()}
-        return {j: np.moveaxis(M, -1, 0) for j, M in self.ik_cm(shift, targets, last).items()}
+        return {j: np.moveaxis(M, -1, 0) for j, M in self.ik_fl(shift, targets, last).items()}
 
-    def ik_cm(self, shift, targets, foot_R, known=None) -> dict[int, np.ndarray]:
+    def ik_fl(self, shift, targets, foot_R, known=None) -> dict[int, np.ndarray]:
         """New local rotations of each leg's hip, knee and ankle (joint → (3, 3, F)), both
         legs in one vectorised solve; foot orientations (3, 3, F). ``known``: a dict to
         receive the new global rotations of those joints."""
@@ -684,22 +684,22 @@ class _Solver:
         knees = [f.knee for f in self.feet]
         ankles = [f.ankle for f in self.feet]
         move = shift.T[:, None, :]
-        hip, knee, ankle = (self.P_cm[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
-        knee_G = self.G_cm[:, :, knees]  # (3, 3, L, F)
+        hip, knee, ankle = (self.P_fl[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
+        knee_G = self.G_fl[:, :, knees]  # (3, 3, L, F)
         axis_local = self._hinges(hip, knee, ankle, knee_G)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
         target = np.stack([targets[f.name].T for f in self.feet], axis=1)
-        swing, bend, _, cos_bend, sin_bend = _two_bone_ik_cm(
+        swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False
         )
-        parent_G = self.G_cm[:, :, [parents[j] for j in hips]]
-        hip_G = matmul_cm(swing, self.G_cm[:, :, hips])
-        hip_local = matmul_cm(parent_G, hip_G, transpose_a=True)
-        bend_R = axis_angle_cm(axis_local[:, :, None], bend, (cos_bend, sin_bend))
-        knee_local = matmul_cm(self.L_cm[:, :, knees], bend_R)
-        new_knee_G = matmul_cm(hip_G, knee_local)  # = swing · knee_G · bend_R
+        parent_G = self.G_fl[:, :, [parents[j] for j in hips]]
+        hip_G = matmul_fl(swing, self.G_fl[:, :, hips])
+        hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
+        bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
+        knee_local = matmul_fl(self.L_fl[:, :, knees], bend_R)
+        new_knee_G = matmul_fl(hip_G, knee_local)  # = swing · knee_G · bend_R
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
-        ankle_local = matmul_cm(new_knee_G, feet_R, transpose_a=True)
+        ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
         out = {}
         for i, f in enumerate(self.feet):
             out[f.hip] = hip_local[:, :, i]
@@ -714,9 +714,9 @@ class _Solver:
     def _hinges(self, hip, knee, ankle, knee_G) -> np.ndarray:
         """Each leg's knee hinge axis (3, L) in the knee frame (ik.knee_hinge, all legs)."""
         thigh = knee - hip
-        local = np.einsum("bakf,bkf->ak", knee_G, cross_cm(thigh, ankle - knee))
+        local = np.einsum("bakf,bkf->ak", knee_G, cross_fl(thigh, ankle - knee))
         size = np.sqrt(np.sum(local**2, axis=0))
-        scale = np.mean(np.sqrt(dot_cm(thigh, thigh)), axis=-1) ** 2
+        scale = np.mean(np.sqrt(dot_fl(thigh, thigh)), axis=-1) ** 2
         out = local / np.where(size > 0, size, 1.0)
         for i in np.flatnonzero(size <= 1e-6 * scale):  # legs straight all clip long
             out[:, i] = knee_hinge(

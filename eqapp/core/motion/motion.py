@@ -100,12 +100,12 @@ class Motion:
 
     def local_translations(self) -> np.ndarray:
         """(F, J, 3): each joint's OFFSET, with its position channels replacing it per axis."""
-        return self._cached("local_t", lambda: _frames_first(self._local_t_cm()))
+        return self._cached("local_t", lambda: _frames_first(self._local_t_fl()))
 
-    def _local_t_cm(self) -> np.ndarray:
-        return self._cached("local_t_cm", self._compute_local_t_cm)
+    def _local_t_fl(self) -> np.ndarray:
+        return self._cached("local_t_fl", self._compute_local_t_fl)
 
-    def _compute_local_t_cm(self) -> np.ndarray:
+    def _compute_local_t_fl(self) -> np.ndarray:
         sk = self.skeleton
         t = np.empty((3, sk.n_joints, self.n_frames))
         t[...] = sk.offsets.T[:, :, None]
@@ -116,12 +116,12 @@ class Motion:
 
     def local_matrices(self) -> np.ndarray:
         """(F, J, 3, 3) local rotations from each joint's Euler channels in its own order."""
-        return self._cached("local_R", lambda: _frames_first(self._local_R_cm()))
+        return self._cached("local_R", lambda: _frames_first(self._local_R_fl()))
 
-    def _local_R_cm(self) -> np.ndarray:
-        return self._cached("local_R_cm", self._compute_local_R_cm)
+    def _local_R_fl(self) -> np.ndarray:
+        return self._cached("local_R_fl", self._compute_local_R_fl)
 
-    def _compute_local_R_cm(self) -> np.ndarray:
+    def _compute_local_R_fl(self) -> np.ndarray:
         sk = self.skeleton
         n_frames = self.n_frames
         out = np.zeros((3, 3, sk.n_joints, n_frames))
@@ -146,14 +146,14 @@ class Motion:
 
     # -- global (forward kinematics) ---------------------------------------------------------
 
-    def _forward_cm(self) -> tuple[np.ndarray, np.ndarray]:
-        cached = self._cache.get("global_R_cm")
+    def _forward_fl(self) -> tuple[np.ndarray, np.ndarray]:
+        cached = self._cache.get("global_R_fl")
         if cached is not None:
-            return cached, self._cache["global_p_cm"]
-        R_global, p_global = _forward_kinematics_cm(
-            self.skeleton, self._local_R_cm(), self._local_t_cm()
+            return cached, self._cache["global_p_fl"]
+        R_global, p_global = _forward_kinematics_fl(
+            self.skeleton, self._local_R_fl(), self._local_t_fl()
         )
-        for key, value in (("global_R_cm", R_global), ("global_p_cm", p_global)):
+        for key, value in (("global_R_fl", R_global), ("global_p_fl", p_global)):
             value.setflags(write=False)
             self._cache[key] = value
         return R_global, p_global
@@ -163,11 +163,11 @@ class Motion:
 
     def global_positions(self) -> np.ndarray:
         """(F, J, 3) joint positions in file units."""
-        return self._cached("global_p", lambda: _frames_first(self._forward_cm()[1], copy=True))
+        return self._cached("global_p", lambda: _frames_first(self._forward_fl()[1], copy=True))
 
     def global_matrices(self) -> np.ndarray:
         """(F, J, 3, 3) joint rotations in world space."""
-        return self._cached("global_R", lambda: _frames_first(self._forward_cm()[0], copy=True))
+        return self._cached("global_R", lambda: _frames_first(self._forward_fl()[0], copy=True))
 
     def global_quaternions(self) -> np.ndarray:
         """(F, J, 4) joint rotations in world space, scalar-last."""
@@ -181,7 +181,7 @@ class Motion:
         sites = self.skeleton.end_sites
         if not sites:
             return np.zeros((self.n_frames, 0, 3))
-        R_global, p_global = self._forward_cm()
+        R_global, p_global = self._forward_fl()
         parents = np.array([s.parent for s in sites])
         offsets = np.array([s.offset for s in sites])  # (E, 3)
         # (3, E, F): p + R · offset
@@ -220,13 +220,13 @@ def forward_kinematics(
     """
     local_R = np.asarray(local_R, dtype=np.float64)
     local_t = np.asarray(local_t, dtype=np.float64)
-    R_global, p_global = _forward_kinematics_cm(
+    R_global, p_global = _forward_kinematics_fl(
         skeleton, _components_first(local_R), _components_first(local_t)
     )
     return _frames_first(R_global, copy=True), _frames_first(p_global, copy=True)
 
 
-def _forward_kinematics_cm(
+def _forward_kinematics_fl(
     skeleton: Skeleton, local_R: np.ndarray, local_t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forward kinematics on component-major arrays: (3, 3, J, F) and (3, J, F).
