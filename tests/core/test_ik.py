@@ -1,6 +1,6 @@
 import numpy as np
 
-from eqapp.core.feet.ik import knee_hinge, rotation_between, two_bone_ik
+from eqapp.core.feet.ik import knee_hinge, two_bone_ik, two_bone_ik_fl
 from eqapp.core.motion.rotations import axis_angle_matrices
 
 
@@ -70,17 +70,7 @@ def test_hinge_axis_from_the_knee_frame():
     assert np.allclose(knee_hinge(hip, knee, ankle, R), [1, 0, 0])
 
 
-def test_rotation_between():
-    a = np.array([[1.0, 0, 0]])
-    b = np.array([[0.0, 1.0, 1.0]])
-    R = rotation_between(a, b)
-    assert np.allclose(R @ a[0], b[0] / np.linalg.norm(b[0]))
-    assert np.allclose(R[0] @ R[0].T, np.eye(3))
-
-
-def test_frames_last_matches_frames_first():
-    from eqapp.core.feet.ik import axis_angle_fl, rotation_between_fl, two_bone_ik_fl
-
+def test_frames_last_ik_matches_frames_first():
     rng = np.random.default_rng(3)
     hip, knee, ankle, axis = _leg(20, bend_deg=25)
     target = rng.normal(size=(20, 3)) * 8 + [0.0, -70.0, 5.0]
@@ -88,9 +78,3 @@ def test_frames_last_matches_frames_first():
     s2, b2, r2 = two_bone_ik_fl(hip.T, knee.T, ankle.T, target.T, axis.T)
     assert np.allclose(np.moveaxis(s2, -1, 0), swing) and np.allclose(b2, bend)
     assert np.allclose(r2.T, reached)
-    a, b = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
-    assert np.allclose(np.moveaxis(rotation_between_fl(a.T, b.T), -1, 0), rotation_between(a, b))
-    unit = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    angle = rng.uniform(-3, 3, size=20)
-    R = np.moveaxis(axis_angle_fl(unit.T, angle), -1, 0)
-    assert np.allclose(R, axis_angle_matrices(unit, angle))

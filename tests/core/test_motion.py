@@ -8,13 +8,8 @@ from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
 import eqapp
-from eqapp.core.motion.motion import (
-    Motion,
-    euler_channels,
-    euler_to_matrices,
-    forward_kinematics,
-    motion_from_local,
-)
+from eqapp.core.motion.motion import Motion, euler_channels, forward_kinematics, motion_from_local
+from eqapp.core.motion.rotations import euler_to_matrices
 from eqapp.core.motion.skeleton import EndSite, Skeleton
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]

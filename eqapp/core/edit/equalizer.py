@@ -17,9 +17,7 @@ Gains act around the mean pose: every gain 0 gives the mean pose, every gain 1 t
 (a joint whose gains are all 1 is copied from the input exactly).
 
 The returned Motion's channels are always computed (they are the truth); its local and global
-transforms are put in its cache under the keys ``eqapp.core.motion.motion`` reads
-(:data:`CACHE_KEYS`), so ``global_positions()`` is a lookup. Were those keys to change, the
-Motion would recompute them from its channels: slower, never wrong.
+transforms are handed to :meth:`Motion.from_arrays`, so ``global_positions()`` is a lookup.
 """
 
 from __future__ import annotations
@@ -30,7 +28,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.motion import Motion, euler_to_matrices
+from ..motion.kinematics import as_index, descendants, forward_kinematics_fl
+from ..motion.motion import Motion, euler_channels
+from ..motion.rotations import (
+    align_angles,
+    euler_nearest_fl,
+    euler_to_matrices,
+    rotvec_coefficients,
+    rotvec_matrices_fl,
+)
 from .bands import (
     band_hz,
     band_names,
@@ -40,19 +46,11 @@ from .bands import (
     default_levels,
 )
 from .bands import format_bands as _format_bands
-from .signals import (
-    SignalMap,
-    align_angles,
-    euler_nearest_fl,
-    rotvec_coefficients,
-    rotvec_matrices_fl,
-)
+from .signals import SignalMap
 
 WILDCARD = "*"
 #: Joints per step of the rotation update: the temporaries stay in cache.
 _CHUNK = 8
-#: Motion cache keys filled in: frames-last ("component-major") arrays, as motion.py keeps them.
-CACHE_KEYS = ("local_R_fl", "local_t_fl", "global_R_fl", "global_p_fl")
 
 
 class Equalizer:
@@ -190,9 +188,10 @@ class Equalizer:
 
     def _prepare_fast_path(self) -> None:
         m, smap, sk = self.motion, self._map, self.motion.skeleton
-        R0 = np.ascontiguousarray(m.local_matrices().transpose(2, 3, 1, 0))  # (3, 3, J, F)
-        t0 = np.ascontiguousarray(m.local_translations().transpose(2, 1, 0))  # (3, J, F)
-        Rg0, pg0 = _forward_fl(sk.parents, R0, t0)
+        # the input's frames-last transforms, contiguous (a no-op for a clip that has them)
+        R0 = np.ascontiguousarray(m.local_rotations_fl())  # (3, 3, J, F)
+        t0 = np.ascontiguousarray(m.local_translations_fl())  # (3, J, F)
+        Rg0, pg0 = (np.ascontiguousarray(a) for a in m.world_fl())
         for a in (R0, t0, Rg0, pg0):
             a.setflags(write=False)
         self._input_state = _State(
@@ -231,12 +230,12 @@ class Equalizer:
         if t_cols.size:
             t = np.array(last.t)
             self._update_translations(t_cols, W, unit_cols, t, channels)
-        moved = _descendants(sk.parents, joints_changed)
+        moved = descendants(sk.parents, joints_changed)
         if moved.size == n_joints:
             Rg, pg = np.empty_like(last.Rg), np.empty_like(last.pg)
         else:
             Rg, pg = np.array(last.Rg), np.array(last.pg)
-        _forward_fl(sk.parents, R, t, Rg, pg, moved)
+        forward_kinematics_fl(sk.parents, R, t, Rg, pg, moved)
         channels.setflags(write=False)
         for a in (R, t, Rg, pg):
             a.setflags(write=False)
@@ -277,9 +276,9 @@ class Equalizer:
         """R and the Euler channels of ``joints`` (one rotation order) from the weights W."""
         sk, smap = self.motion.skeleton, self._map
         cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
-        c = _as_index(cols)  # consecutive columns: the bands are read in place, not gathered
+        c = as_index(cols)  # consecutive columns: the bands are read in place, not gathered
         S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
-        index = _as_index(joints)
+        index = as_index(joints)
         inplace = isinstance(index, slice)
         Rj = R[:, :, index] if inplace else np.empty((3, 3, *S[:, 0].shape))
         rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
@@ -290,7 +289,7 @@ class Equalizer:
             _partial_channels(self, joints, Rj, channels)
             return
         rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        span = _as_index(rc.reshape(-1))
+        span = as_index(rc.reshape(-1))
         if isinstance(span, slice):  # consecutive channels: views, no gather or scatter
             n_frames = self._ref_fl.shape[1]
             ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
@@ -326,12 +325,17 @@ class Equalizer:
 
     def _motion_of(self, state: _State) -> Motion:
         # the state's channels are read-only and never written again: shared, not copied
-        out = Motion._owning(
-            self.motion.skeleton, self.motion.frame_time, state.channels, source=self.motion.source
+        return Motion.from_arrays(
+            self.motion.skeleton,
+            self.motion.frame_time,
+            state.channels,
+            copy=False,
+            source=self.motion.source,
+            local_rotations_fl=state.R,
+            local_translations_fl=state.t,
+            rotations_fl=state.Rg,
+            positions_fl=state.pg,
         )
-        for key, value in zip(CACHE_KEYS, (state.R, state.t, state.Rg, state.pg), strict=True):
-            out._cache[key] = value
-        return out
 
     # -- names -----------------------------------------------------------------------------
 
@@ -374,55 +378,13 @@ class _State:
 
 def _partial_channels(eq: Equalizer, joints, Rj, channels) -> None:
     # Joints with one or two rotation channels: rare; through the general (slower) path.
-    from .signals import matrices_to_channels
-
     sk = eq.motion.skeleton
     R = np.broadcast_to(np.eye(3), (Rj.shape[-1], sk.n_joints, 3, 3)).copy()
     R[:, joints] = Rj.transpose(3, 2, 0, 1)
-    full = matrices_to_channels(sk, R, eq._input_state.channels)
+    full = euler_channels(sk, R, eq._input_state.channels)
     for j in joints:
         rc = sk.rotation_columns[j]
         channels[:, rc] = full[:, rc]
-
-
-def _descendants(parents: np.ndarray, joints) -> np.ndarray:
-    """The joints and all their descendants, in file (parents-first) order."""
-    hit = np.zeros(len(parents), dtype=bool)
-    hit[np.asarray(joints, dtype=np.intp)] = True
-    for j, p in enumerate(parents):
-        if p >= 0 and hit[p]:
-            hit[j] = True
-    return np.flatnonzero(hit)
-
-
-def _forward_fl(parents, R, t, Rg=None, pg=None, joints=None):
-    """Forward kinematics on frames-last arrays (3, 3, J, F) and (3, J, F), in place for
-    ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new arrays if None).
-
-    Per joint one einsum for the rotation and one for the offset: einsum's sum-of-products
-    loops run over the frames, faster than the 3×3 product written out as row operations."""
-    if Rg is None:
-        Rg, pg = np.empty_like(R), np.empty_like(t)
-    joints = range(len(parents)) if joints is None else joints
-    for j in joints:
-        p = parents[j]
-        if p < 0:
-            Rg[:, :, j] = R[:, :, j]
-            pg[:, j] = t[:, j]
-            continue
-        A = Rg[:, :, p]
-        np.einsum("amf,mbf->abf", A, R[:, :, j], out=Rg[:, :, j])
-        out = pg[:, j]
-        np.einsum("amf,mf->af", A, t[:, j], out=out)
-        out += pg[:, p]
-    return Rg, pg
-
-
-def _as_index(joints: np.ndarray):
-    """A slice when the joints are consecutive (a view, not a gather), else the array."""
-    if joints.size and np.all(np.diff(joints) == 1):
-        return slice(int(joints[0]), int(joints[-1]) + 1)
-    return joints
 
 
 def _few(names, limit: int = 8) -> str:

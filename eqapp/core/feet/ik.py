@@ -11,26 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..motion.kinematics import cross_fl, dot_fl, unit_fl
+from ..motion.rotations import rotation_between_fl
+
 REACH_MARGIN = 0.997  # of the leg's straight length: planted knees keep a little bend
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
-
-
-def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) shortest-arc rotations taking direction a to direction b."""
-    a, b = _unit(a), _unit(b)
-    v = np.cross(a, b)
-    c = np.sum(a * b, axis=-1)
-    K = np.zeros((*v.shape[:-1], 3, 3))
-    K[..., 0, 1], K[..., 0, 2] = -v[..., 2], v[..., 1]
-    K[..., 1, 0], K[..., 1, 2] = v[..., 2], -v[..., 0]
-    K[..., 2, 0], K[..., 2, 1] = -v[..., 1], v[..., 0]
-    # Legs never swing by 180° within one solve; guard the division anyway.
-    scale = 1.0 / np.maximum(1.0 + c, 1e-12)
-    return np.eye(3) + K + (K @ K) * scale[..., None, None]
 
 
 def soft_limit(x: np.ndarray, low: np.ndarray, high: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -86,70 +75,7 @@ def two_bone_ik(hip, knee, ankle, target, axis, softness=0.002):
     return np.moveaxis(swing, (0, 1), (-2, -1)), bend, np.moveaxis(reached, 0, -1)
 
 
-# -- components first, frames last: (3, ...) vectors and (3, 3, ...) matrices ----------------
-
-
-def dot_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def cross_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        np.subtract(a[j] * b[k], a[k] * b[j], out=out[i])
-    return out
-
-
-def unit_fl(v: np.ndarray) -> np.ndarray:
-    n = np.sqrt(dot_fl(v, v))
-    return v / np.where(n > 0, n, 1.0)
-
-
-def matmul_fl(A: np.ndarray, B: np.ndarray, transpose_a: bool = False) -> np.ndarray:
-    """A·B (or Aᵀ·B) of (3, 3, ...) matrix stacks."""
-    return np.einsum("ba...,bc...->ac..." if transpose_a else "ab...,bc...->ac...", A, B)
-
-
-def matvec_fl(A: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.einsum("ab...,b...->a...", A, v)
-
-
-def axis_angle_fl(axis: np.ndarray, angle: np.ndarray, cos_sin=None) -> np.ndarray:
-    """(3, 3, ...) rotations by ``angle`` (...) about unit ``axis`` (3, ...) or (3,);
-    ``cos_sin``: the angle's (cos, sin) when already known (``angle`` then unused)."""
-    c, s = (np.cos(angle), np.sin(angle)) if cos_sin is None else cos_sin
-    axis = np.asarray(axis)
-    if axis.ndim == 1:
-        axis = axis.reshape(3, *([1] * np.ndim(c)))
-    shape = np.broadcast_shapes(axis.shape[1:], np.shape(c))
-    C = 1.0 - c
-    R = np.empty((3, 3, *shape))
-    for i in range(3):
-        R[i, i] = c + axis[i] * axis[i] * C
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        sym = axis[i] * axis[j] * C
-        skew = axis[k] * s
-        np.subtract(sym, skew, out=R[i, j])
-        np.add(sym, skew, out=R[j, i])
-    return R
-
-
-def rotation_between_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, 3, ...) shortest-arc rotations taking directions a (3, ...) to b (3, ...):
-    c·I + [v]× + v vᵀ / (1 + c), v = â × b̂, c = â · b̂."""
-    a, b = unit_fl(a), unit_fl(b)
-    v = cross_fl(a, b)
-    c = dot_fl(a, b)
-    # Legs never swing by 180° within one solve; guard the division anyway.
-    w = v * (1.0 / np.maximum(1.0 + c, 1e-12))
-    R = np.empty((3, 3, *c.shape))
-    for i in range(3):
-        R[i, i] = c + v[i] * w[i]
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        sym = v[i] * w[j]
-        np.subtract(sym, v[k], out=R[i, j])
-        np.add(sym, v[k], out=R[j, i])
-    return R
+# -- frames last: (3, ...) vectors and (3, 3, ...) matrices ----------------------------------
 
 
 def two_bone_ik_fl(hip, knee, ankle, target, axis, softness=0.002):

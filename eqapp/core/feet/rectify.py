@@ -35,24 +35,22 @@ import weakref
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..motion.feet import Foot, find_feet
-from ..motion.motion import Motion, motion_from_local
-from ..motion.rotations import euler_from_entries
-from ..motion.units import guess_units
-from .banded import Banded, seconds_to_weight
-from .contacts import Contacts, detect_contacts
-from .ik import (
-    REACH_MARGIN,
-    _two_bone_ik_fl,
-    axis_angle_fl,
+from ..motion.kinematics import (
     cross_fl,
+    descendants,
     dot_fl,
-    knee_hinge,
+    forward_kinematics_fl,
     matmul_fl,
     matvec_fl,
 )
+from ..motion.motion import Motion, motion_from_local
+from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
+from ..motion.units import guess_units
+from .banded import Banded, seconds_to_weight
+from .contacts import Contacts, detect_contacts
+from .ik import REACH_MARGIN, _two_bone_ik_fl, knee_hinge
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
@@ -123,9 +121,9 @@ class _Joints:
 
     def __init__(self, motion: Motion):
         self._arrays = {
-            "L": motion._local_R_fl(),
-            "T": motion._local_t_fl(),
-            **dict(zip("GP", motion._forward_fl(), strict=True)),
+            "L": motion.local_rotations_fl(),
+            "T": motion.local_translations_fl(),
+            **dict(zip("GP", motion.world_fl(), strict=True)),
         }
         self._memo: dict[tuple[str, int], np.ndarray] = {}
 
@@ -149,59 +147,6 @@ class _Joints:
         return self._get("P", j)
 
 
-def _log_fl(R: np.ndarray) -> np.ndarray:
-    """(3, ...) rotation vectors of rotations (3, 3, ...); scipy only near a half turn."""
-    v = 0.5 * np.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    s = np.sqrt(dot_fl(v, v))
-    theta = np.arctan2(s, c)
-    out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)
-    far = c < -0.9  # within ~25° of a half turn the skew part loses precision
-    if far.any():
-        out[:, far] = Rotation.from_matrix(np.moveaxis(R[:, :, far], -1, 0)).as_rotvec().T
-    return out
-
-
-def _exp_fl(v: np.ndarray) -> np.ndarray:
-    """(3, 3, ...) rotations of rotation vectors (3, ...)."""
-    angle = np.sqrt(dot_fl(v, v))
-    safe = np.where(angle > 0, angle, 1.0)
-    x_axis = np.array([1.0, 0.0, 0.0]).reshape(3, *([1] * angle.ndim))
-    axis = np.where(angle > 0, v / safe, x_axis)
-    return axis_angle_fl(axis, angle)
-
-
-def _descendants(parents: np.ndarray, joints) -> np.ndarray:
-    """The joints and all their descendants, in file (parents-first) order."""
-    hit = np.zeros(len(parents), dtype=bool)
-    hit[list(joints)] = True
-    for j, p in enumerate(parents):
-        if p >= 0 and hit[p]:
-            hit[j] = True
-    return np.flatnonzero(hit)
-
-
-def _forward_some(parents, local_R, t, Rg, pg, joints, known=None) -> None:
-    """Forward kinematics in place, frames last ((3, 3, J, F), (3, J, F)), for ``joints``
-    (parents first); ``local_R(j)`` gives joint j's (3, 3, F) local rotation, ``known``
-    (joint → (3, 3, F)) global rotations already at hand. The other joints' globals are
-    taken as they are."""
-    known = known or {}
-    for j in joints:
-        p = parents[j]
-        if p < 0:
-            Rg[:, :, j] = local_R(j)
-            pg[:, j] = t[:, j]
-            continue
-        A = Rg[:, :, p]
-        if j in known:
-            Rg[:, :, j] = known[j]
-        else:
-            np.einsum("abf,bcf->acf", A, local_R(j), out=Rg[:, :, j])
-        np.einsum("abf,bf->af", A, t[:, j], out=pg[:, j])
-        pg[:, j] += pg[:, p]
-
-
 def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
     """A copy of (3, 3, J, F) ``src`` with the joints ``skip`` left uninitialised."""
     out = np.empty_like(src)
@@ -223,7 +168,7 @@ def _motion_with(
     (joint → (3, 3, F) local rotation, frames last) turned; everything else copied unchanged.
 
     Only those joints' Euler channels are recomputed (nearest the edited channels). The
-    output's translations and global transforms go in its cache (as the equalizer's do),
+    output's translations and global transforms are handed to Motion.from_arrays,
     forward kinematics redone only below the turned joints: the other joints just move with
     the root. (Its local rotations are left to be derived from the channels if asked for.)
     ``known``: new global rotations (joint → (3, 3, F)) the caller already has.
@@ -231,8 +176,8 @@ def _motion_with(
     sk = edited.skeleton
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
         return _motion_with_slow(edited, shift, local)
-    R_fl, t_fl = edited._local_R_fl(), edited._local_t_fl()
-    Rg_fl, pg_fl = edited._forward_fl()
+    R_fl, t_fl = edited.local_rotations_fl(), edited.local_translations_fl()
+    Rg_fl, pg_fl = edited.world_fl()
     channels = np.array(edited.channels)
     t = t_fl.copy()
     t[:, 0] += shift.T
@@ -244,60 +189,23 @@ def _motion_with(
     by_columns = edited.channels.T  # (C, F) view
     for order, joints in by_order.items():
         cols = np.array([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        first, mid, last = euler_from_entries(
-            order, lambda a, b, js=joints: np.stack([local[j][a, b] for j in js])
-        )  # only the five entries the angles need, (k, F) each
-        angles = _nearest_euler(first, mid, last, [by_columns[cols[:, i]] for i in range(3)])
-        for i in range(3):
-            channels[:, cols[:, i]] = angles[i].T
-    below = _descendants(sk.parents, local)
+        R = np.stack([local[j] for j in joints], axis=2)  # (3, 3, k, F)
+        angles = euler_nearest_fl(order, R, by_columns[cols.T])  # (3, k, F)
+        channels[:, cols.T] = angles.transpose(2, 0, 1)
+    below = descendants(sk.parents, list(local))
     Rg = _copy_joints(Rg_fl, below)
     pg = pg_fl + shift.T[:, None, :]
-    _forward_some(
-        sk.parents,
-        lambda j: local[j] if j in local else R_fl[:, :, j],
-        t,
-        Rg,
-        pg,
-        below,
-        known,
+    forward_kinematics_fl(sk.parents, R_fl, t, Rg, pg, below, replaced=local, known=known)
+    return Motion.from_arrays(
+        sk,
+        edited.frame_time,
+        channels,
+        copy=False,
+        source=edited.source,
+        local_translations_fl=t,
+        rotations_fl=Rg,
+        positions_fl=pg,
     )
-    out = Motion._owning(sk, edited.frame_time, channels, source=edited.source)
-    for key, value in (("local_t_fl", t), ("global_R_fl", Rg), ("global_p_fl", pg)):
-        value.setflags(write=False)
-        out._cache[key] = value
-    return out
-
-
-def _nearest_euler(first, mid, last, ref) -> list[np.ndarray]:
-    """signals.nearest_solution with frames last: angles (k, F) in degrees and the three
-    reference channels (k, F); of (a, b, c) and (a+180, 180−b, c+180), in whole turns
-    nearest the reference, the closer per frame, the offset unwrapped over frames."""
-    d0 = [_wrapped(first - ref[0]), _wrapped(mid - ref[1]), _wrapped(last - ref[2])]
-    d1 = [
-        _wrapped(first + 180.0 - ref[0]),
-        _wrapped(180.0 - mid - ref[1]),
-        _wrapped(last + 180.0 - ref[2]),
-    ]
-    cost0 = d0[0] * d0[0] + d0[1] * d0[1] + d0[2] * d0[2]
-    cost1 = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
-    pick = cost1 < cost0
-    out = []
-    for i in range(3):
-        d = np.where(pick, d1[i], d0[i])
-        if d.shape[-1] > 1:
-            turns = np.round(np.diff(d, axis=-1) / 360.0)
-            if turns.any():
-                d[..., 1:] -= 360.0 * np.cumsum(turns, axis=-1)
-        d += ref[i]
-        out.append(d)
-    return out
-
-
-def _wrapped(d: np.ndarray) -> np.ndarray:
-    """Degrees into [-180, 180], in place, whole turns by rounding (as signals._wrap)."""
-    d -= 360.0 * np.rint(d * (1.0 / 360.0))
-    return d
 
 
 def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
@@ -325,7 +233,7 @@ class _Prepared:
         n = contacts.n_frames
         up = contacts.up_index
         horiz = [a for a in range(3) if a != up]
-        Rg, pg = source._forward_fl()
+        Rg, pg = source.world_fl()
         self.planted, self.stances, self.pivots, self.ease = {}, {}, {}, {}
         self.ankle_R, self.own, self.stance_frames, self.both = {}, {}, {}, {}
         c = np.zeros(max(n - 1, 0))
@@ -433,8 +341,8 @@ class _Solver:
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
-        self.L_fl, self.T_fl = edited._local_R_fl(), edited._local_t_fl()
-        self.G_fl, self.P_fl = edited._forward_fl()
+        self.L_fl, self.T_fl = edited.local_rotations_fl(), edited.local_translations_fl()
+        self.G_fl, self.P_fl = edited.world_fl()
         root_columns = edited.skeleton.position_columns[0]
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
@@ -487,9 +395,9 @@ class _Solver:
         ankles = [f.ankle for f in self.feet]
         edited = self.G_fl[:, :, ankles]  # (3, 3, L, F)
         want = np.stack([self.prep.ankle_R[f.name] for f in self.feet], axis=2)
-        corr = _log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
+        corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
         eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
-        out = matmul_fl(_exp_fl(eased), edited)
+        out = matmul_fl(exp_fl(eased), edited)
         return {f.name: out[:, :, i] for i, f in enumerate(self.feet)}
 
     def _ease(self, values: np.ndarray, foot: str) -> np.ndarray:

@@ -114,7 +114,14 @@ class _Parser:
         self._guard_size(head, skeleton.n_channels, len(data) - head.start)
         block = _MotionBlock(data, head.start, head.first_line, skeleton.n_channels, self)
         values = block.read(head.n_frames)
-        return Motion._owning(skeleton, head.frame_time, values, tuple(self.warnings), self.path)
+        return Motion.from_arrays(
+            skeleton,
+            head.frame_time,
+            values,
+            copy=False,
+            warnings=tuple(self.warnings),
+            source=self.path,
+        )
 
     def _parse_header(self, data: bytes, match: re.Match) -> tuple[Skeleton, _MotionHeader]:
         header = data[: match.start()].decode("utf-8", errors="replace")

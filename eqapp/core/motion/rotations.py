@@ -1,32 +1,21 @@
-"""Rotation maths shared by every room of the core: Euler angles, matrices, rotation vectors.
+"""The one home of rotation maths: Euler angles ↔ matrices ↔ quaternions ↔ rotation vectors,
+the nearest Euler solution, angle wrap and unwrap.
 
-Glossary: R rotation matrices (..., 3, 3); v rotation vectors (..., 3), radians; an *order*
-such as "ZYX" names intrinsic axes, R = Rz·Ry·Rx, as BVH composes its channels.
+Glossary: R rotation matrices (..., 3, 3); q quaternions (..., 4), scalar-last (x, y, z, w) as
+scipy; v rotation vectors (..., 3), radians; M a mean rotation. An *order* such as "ZYX" names
+intrinsic axes, R = Rz·Ry·Rx, as BVH composes its channels. Functions ending in ``_fl`` take
+frames-last arrays (3, ...) and (3, 3, ...), see :mod:`eqapp.core.motion.kinematics`; their
+frames-first twins are thin transposes of them, so each formula is written once.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-
-def axis_angle_matrices(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations by ``angle`` (...) radians about unit ``axis`` (..., 3)."""
-    axis = np.broadcast_to(axis, (*np.shape(angle), 3))
-    x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]
-    c, s = np.cos(angle), np.sin(angle)
-    C = 1.0 - c
-    R = np.empty((*np.shape(angle), 3, 3))
-    R[..., 0, 0] = c + x * x * C
-    R[..., 0, 1] = x * y * C - z * s
-    R[..., 0, 2] = x * z * C + y * s
-    R[..., 1, 0] = y * x * C + z * s
-    R[..., 1, 1] = c + y * y * C
-    R[..., 1, 2] = y * z * C - x * s
-    R[..., 2, 0] = z * x * C - y * s
-    R[..., 2, 1] = z * y * C + x * s
-    R[..., 2, 2] = c + z * z * C
-    return R
+from .kinematics import cross_fl, dot_fl, unit_fl
 
 
 def euler_from_entries(order: str, entry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -37,29 +26,474 @@ def euler_from_entries(order: str, entry) -> tuple[np.ndarray, np.ndarray, np.nd
     if len({i, j, k}) != 3:
         raise ValueError(f"rotation order {order} repeats an axis; BVH channels name each once")
     s = 1.0 if (j - i) % 3 == 1 else -1.0  # even permutation of XYZ
-    mid = np.arcsin(np.clip(s * entry(i, k), -1.0, 1.0))
-    first = np.arctan2(-s * entry(j, k), entry(k, k))
-    last = np.arctan2(-s * entry(i, j), entry(i, i))
-    return np.rad2deg(first), np.rad2deg(mid), np.rad2deg(last)
+    sin_mid = np.asarray(s * entry(i, k))
+    first = np.rad2deg(np.arctan2(-s * entry(j, k), entry(k, k)))
+    mid = np.rad2deg(np.arcsin(np.clip(sin_mid, -1.0, 1.0)))
+    last = np.rad2deg(np.arctan2(-s * entry(i, j), entry(i, i)))
+    lock = np.abs(sin_mid) > _LOCK
+    if lock.any():
+        R = np.stack([np.stack([entry(a, b)[lock] for b in range(3)], -1) for a in range(3)], -2)
+        first[lock], mid[lock], last[lock] = _locked_angles(order, R).T
+    return first, mid, last
 
 
-def log_matrices(R: np.ndarray) -> np.ndarray:
-    """(F, 3) rotation vectors of rotations (F, 3, 3); scipy only near a half turn."""
-    v = 0.5 * np.stack(
-        [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=-1
-    )  # sin θ · axis
-    c = 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0)
-    s = np.linalg.norm(v, axis=-1)
-    theta = np.arctan2(s, c)
-    out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)[:, None]
-    far = c < -0.9  # within ~25° of a half turn the skew part loses precision
-    if far.any():
-        out[far] = Rotation.from_matrix(R[far]).as_rotvec()
+#: |sin b| past this is gimbal lock: the first and last angles are no longer separable from
+#: the entries the closed form reads (they scale with cos b ≈ 1.4e-6 here).
+_LOCK = 1.0 - 1e-12
+
+
+def _locked_angles(order: str, R: np.ndarray) -> np.ndarray:
+    """(N, 3) angles (degrees) of rotations (N, 3, 3) at gimbal lock: scipy's choice, which
+    sets the last angle to zero (any split of the locked pair is the same rotation)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*[Gg]imbal lock", category=UserWarning)
+        return Rotation.from_matrix(R).as_euler(order.upper(), degrees=True)
+
+
+def euler_to_matrices(order: str, degrees: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) matrices for intrinsic Euler angles (..., len(order)) in degrees.
+
+    R = R_order[0] · R_order[1] · R_order[2], as BVH composes its channels. Equal to
+    scipy's ``Rotation.from_euler(order.upper(), ...)`` (the tests check it) but several
+    times faster: the product is expanded in closed form, skipping the zeros and ones of
+    the elementary rotations, and this is the hot path of loading and of every slider drag.
+    """
+    degrees = np.asarray(degrees, dtype=np.float64)
+    if degrees.shape[-1] != len(order):
+        raise ValueError(
+            f"order {order!r} needs {len(order)} angles per rotation; got {degrees.shape}"
+        )
+    entries = _euler_entries(order, np.moveaxis(degrees, -1, 0))
+    out = np.empty((*degrees.shape[:-1], 3, 3))
+    for a in range(3):
+        for b in range(3):
+            out[..., a, b] = entries[a][b]
     return out
 
 
+def _euler_entries(order: str, degrees: np.ndarray) -> list[list]:
+    """The nine entries of R = R_order[0] · ... for angles ``degrees`` (len(order), ...).
+
+    Entries are arrays or the Python numbers 0 and 1 (where the product is exactly that).
+    """
+    order = order.upper()
+    if not order:
+        return [[1 if a == b else 0 for b in range(3)] for a in range(3)]
+    rad = np.deg2rad(degrees)
+    cos, sin = np.cos(rad), np.sin(rad)
+    result = None
+    for k, axis in enumerate(order):
+        elementary = _elementary(axis, cos[k], sin[k])
+        result = elementary if result is None else _product(result, elementary)
+    return result
+
+
+def _elementary(axis: str, c: np.ndarray, s: np.ndarray) -> list[list]:
+    i = "XYZ".index(axis)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    R: list[list] = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
+    R[i][i] = 1
+    R[j][j] = c
+    R[k][k] = c
+    R[j][k] = -s
+    R[k][j] = s
+    return R
+
+
+def _is_const(x, value: int) -> bool:
+    return isinstance(x, int) and x == value
+
+
+def _product(A: list[list], B: list[list]) -> list[list]:
+    """A · B for 3×3 matrices of arrays and exact 0 / 1 entries, skipping the trivial terms."""
+    out: list[list] = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
+    for a in range(3):
+        for b in range(3):
+            acc = 0
+            for k in range(3):
+                x, y = A[a][k], B[k][b]
+                if _is_const(x, 0) or _is_const(y, 0):
+                    continue
+                term = y if _is_const(x, 1) else x if _is_const(y, 1) else x * y
+                acc = term if _is_const(acc, 0) else acc + term
+            out[a][b] = acc
+    return out
+
+
+def matrices_to_quats(R: np.ndarray) -> np.ndarray:
+    shape = R.shape[:-2]
+    return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat().reshape(*shape, 4)
+
+
+def mean_quaternions(q: np.ndarray) -> np.ndarray:
+    """(Jr, 4) per-joint mean of (F, Jr, 4) quaternions: the top eigenvector of Σ q qᵀ."""
+    scatter = np.einsum("fja,fjb->jab", q, q)
+    mean = np.linalg.eigh(scatter)[1][..., -1]
+    return mean / np.linalg.norm(mean, axis=-1, keepdims=True)
+
+
+def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a ⊗ b for scalar-last quaternions (..., 4) (scipy's ``Rotation(a) * Rotation(b)``)."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
+
+
+def continuous_log(q: np.ndarray, mean_q: np.ndarray) -> np.ndarray:
+    """(F, Jr, 3) v = log(M⁻¹ q), continuous over frames (angles may pass 180°)."""
+    n_frames, n_joints = q.shape[:2]
+    if n_frames == 0:
+        return np.zeros((0, n_joints, 3))
+    inverse = np.asarray(mean_q, dtype=np.float64) * (-1.0, -1.0, -1.0, 1.0)
+    inverse /= np.linalg.norm(inverse, axis=-1, keepdims=True)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    rel = quaternion_product(inverse[None], q)
+    flips = np.sum(rel[1:] * rel[:-1], axis=-1) < 0
+    sign = np.cumprod(np.where(flips, -1.0, 1.0), axis=0)
+    rel[1:] *= sign[..., None]
+    rel *= np.where(rel[..., 3].mean(axis=0) < 0, -1.0, 1.0)[None, :, None]
+    xyz, w = rel[..., :3], rel[..., 3]
+    s = np.linalg.norm(xyz, axis=-1)
+    angle = 2.0 * np.arctan2(s, w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(s > 1e-12, angle / s, 2.0 / w)
+    return xyz * factor[..., None]
+
+
+def compose_exp(mean_R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(F, Jr, 3, 3) M · exp(v) for (Jr, 3, 3) M and (F, Jr, 3) v."""
+    out = compose_exp_fl(mean_R, v[..., 0].T, v[..., 1].T, v[..., 2].T)
+    return out.transpose(3, 2, 0, 1)
+
+
+def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(3, 3, k, F) M · exp(v), frames last, for (k, 3, 3) M and v components x, y, z (k, F)."""
+    mean_q = Rotation.from_matrix(np.asarray(mean_R).reshape(-1, 3, 3)).as_quat()
+    out = np.empty((3, 3, *np.shape(x)))
+    rotvec_matrices_fl(rotvec_coefficients(mean_q), x, y, z, out)
+    return out
+
+
+#: The ten products e_m·e_n of a quaternion's components (x, y, z, w order) that
+#: :func:`rotvec_matrices_fl` expands a rotation matrix over.
+_PAIRS = ((0, 0), (1, 1), (2, 2), (3, 3), (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+
+
+def _matrix_forms() -> np.ndarray:
+    """(3, 3, 4, 4) symmetric C with R(q)_ab = qᵀ C_ab q for a unit quaternion q (x, y, z, w)."""
+    C = np.zeros((3, 3, 4, 4))
+    C[0, 0] = np.diag([1.0, -1.0, -1.0, 1.0])
+    C[1, 1] = np.diag([-1.0, 1.0, -1.0, 1.0])
+    C[2, 2] = np.diag([-1.0, -1.0, 1.0, 1.0])
+    # R_ab = 2(q_a q_b ± w q_c) off the diagonal, (a, b, c) a permutation of (x, y, z)
+    for a, b, c, sign in (
+        (0, 1, 2, -1.0),
+        (1, 0, 2, 1.0),
+        (0, 2, 1, 1.0),
+        (2, 0, 1, -1.0),
+        (1, 2, 0, -1.0),
+        (2, 1, 0, 1.0),
+    ):
+        M = C[a, b]
+        M[a, b] = M[b, a] = 1.0
+        M[3, c] = M[c, 3] = sign
+    return C
+
+
+def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
+    """(k, 9, 10) K with M · exp(v) = K · (the ten products of e's components) per frame, for
+    (k, 4) scalar-last mean quaternions M and e = (sin(θ/2) v/θ, cos(θ/2)) the quaternion of v.
+
+    M ⊗ e is linear in e (a 4×4 matrix L of M), the rotation matrix of a unit quaternion q
+    quadratic in q (R_ab = qᵀ C_ab q), so R_ab = eᵀ (Lᵀ C_ab L) e: one small matrix product.
+    """
+    px, py, pz, pw = np.asarray(mean_q, dtype=np.float64).reshape(-1, 4).T
+    L = np.stack(  # rows: (M ⊗ e)_x, _y, _z, _w; columns: e_x, e_y, e_z, e_w
+        [
+            np.stack([pw, -pz, py, px], -1),
+            np.stack([pz, pw, -px, py], -1),
+            np.stack([-py, px, pw, pz], -1),
+            np.stack([-px, -py, -pz, pw], -1),
+        ],
+        -2,
+    )
+    Q = np.einsum("kcm,abcd,kdn->kabmn", L, _matrix_forms(), L)
+    K = np.empty((len(px), 9, len(_PAIRS)))
+    for i, (m, n) in enumerate(_PAIRS):
+        K[:, :, i] = (Q[..., m, n] if m == n else Q[..., m, n] + Q[..., n, m]).reshape(-1, 9)
+    return K
+
+
+def rotvec_matrices_fl(
+    K: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its coefficients
+    ``K`` (k, 9, 10) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
+
+    e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2) and cos(θ/2) from
+    one tan(θ/4) (half-angle identities; numpy's tan is several times faster than its sin and
+    cos), then the ten products of e's components and one batched matrix product with K.
+    """
+    k, n_frames = np.shape(x)
+    P = np.empty((k, len(_PAIRS), n_frames))
+    e = np.empty((4, k, n_frames))
+    ex, ey, ez, ew = e
+    theta, tmp = P[:, 0], P[:, 1]  # scratch until the products are written
+    np.multiply(x, x, out=theta)
+    np.multiply(y, y, out=tmp)
+    theta += tmp
+    np.multiply(z, z, out=tmp)
+    theta += tmp
+    np.sqrt(theta, out=theta)
+    t = np.multiply(theta, 0.25, out=ex)
+    np.tan(t, out=t)
+    np.multiply(t, t, out=tmp)  # tan²(θ/4)
+    np.add(tmp, 1.0, out=ew)
+    np.reciprocal(ew, out=ew)  # cos²(θ/4)
+    t *= ew
+    np.subtract(1.0, tmp, out=tmp)
+    ew *= tmp  # cos(θ/2)
+    np.maximum(theta, 1e-300, out=theta)  # θ = 0 only where v = 0: any finite factor does
+    t /= theta
+    t += t  # sin(θ/2) / θ
+    np.multiply(z, t, out=ez)
+    np.multiply(y, t, out=ey)
+    np.multiply(x, t, out=ex)
+    for i, (m, n) in enumerate(_PAIRS):
+        np.multiply(e[m], e[n], out=P[:, i])
+    # out (3, 3, k, F) seen as (k, 9, F): a view whenever out's (3, 3) axes merge
+    target = out.transpose(2, 0, 1, 3).reshape(k, 9, n_frames)
+    if np.shares_memory(target, out):
+        np.matmul(K, P, out=target)
+    else:
+        out[...] = np.matmul(K, P).reshape(k, 3, 3, n_frames).transpose(1, 2, 0, 3)
+    return out
+
+
+def euler_nearest_fl(order: str, R: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(3, k, F) Euler channels (degrees) of matrices R (3, 3, k, F) in ``order``, frames last,
+    following ``reference`` (3, k, F), in closed form on rows of F values.
+
+    Of (a, b, c) and (a+180, 180−b, c+180), in whole turns nearest the reference, the closer
+    per frame (the two squared distances differ by 2·180² − 360(|Δa| + |Δc|) + Δb'² − Δb²,
+    Δ wrapped into ±180°); then the offset from the reference is unwrapped over frames.
+    """
+    i, j, k = ("XYZ".index(a) for a in order)
+    if len({i, j, k}) != 3:
+        raise ValueError(f"rotation order {order} repeats an axis; BVH channels name each once")
+    s = 1.0 if (j - i) % 3 == 1 else -1.0  # even permutation of XYZ
+    deg = 180.0 / np.pi
+    D = np.empty(reference.shape)
+    da, db, dc = D
+    ra, rb, rc = reference
+    # a = atan2(-s R_jk, R_kk), b = asin(s R_ik), c = atan2(-s R_ij, R_ii); atan2 and asin odd
+    np.arctan2(R[j, k], R[k, k], out=da)
+    da *= -s * deg
+    np.clip(R[i, k], -1.0, 1.0, out=db)
+    np.arcsin(db, out=db)
+    db *= s * deg
+    np.arctan2(R[i, j], R[i, i], out=dc)
+    dc *= -s * deg
+    lock = np.abs(R[i, k]) > _LOCK
+    if lock.any():
+        da[lock], db[lock], dc[lock] = _locked_angles(order, np.moveaxis(R[:, :, lock], -1, 0)).T
+    alt = np.add(db, rb)
+    np.subtract(180.0, alt, out=alt)  # the other solution's b − reference
+    da -= ra
+    db -= rb
+    dc -= rc
+    tmp = np.empty_like(alt)
+    for d in (da, db, dc, alt):
+        wrap_degrees_into(d, tmp)
+    # pick the other solution where |Δa| + |Δc| > (2·180² + Δb'² − Δb²) / 360
+    lhs = np.abs(da)
+    np.abs(dc, out=tmp)
+    lhs += tmp
+    rhs = np.multiply(alt, alt)
+    np.multiply(db, db, out=tmp)
+    rhs -= tmp
+    rhs *= 1.0 / 360.0
+    rhs += 180.0
+    pick = lhs > rhs
+    np.copyto(db, alt, where=pick)
+    for d in (da, dc):
+        np.copysign(180.0, d, out=tmp)
+        np.subtract(d, tmp, out=d, where=pick)
+    unwrap_degrees_last(D)
+    D += reference
+    return D
+
+
+def wrap_degrees_into(d: np.ndarray, tmp: np.ndarray) -> None:
+    """Degrees into [-180, 180] (in place), whole turns by rounding."""
+    np.multiply(d, 1.0 / 360.0, out=tmp)
+    np.rint(tmp, out=tmp)
+    tmp *= 360.0
+    d -= tmp
+
+
+def unwrap_degrees_last(D: np.ndarray) -> None:
+    """np.unwrap(D, period=360, axis=-1) in place for values already in [-180, 180]."""
+    if D.shape[-1] < 2:
+        return
+    step = np.subtract(D[..., 1:], D[..., :-1])
+    if step.max() <= 180.0 and step.min() >= -180.0:
+        return
+    step *= 1.0 / 360.0
+    np.rint(step, out=step)
+    np.cumsum(step, axis=-1, out=step)
+    step *= 360.0
+    D[..., 1:] -= step
+
+
+def euler_from_matrices(order: str, R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Intrinsic Tait–Bryan angles (degrees) of R = R_i(a)·R_j(b)·R_k(c), b in [-90°, 90°]."""
+    return euler_from_entries(order, lambda a, b: R[..., a, b])
+
+
+def align_angles(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Shift ``angles`` (degrees) by whole turns to sit nearest ``reference``, continuously."""
+    d = angles - reference
+    d -= 360.0 * np.round(d / 360.0)
+    return reference + np.unwrap(d, period=360.0, axis=0)
+
+
+def unwrap_degrees(degrees: np.ndarray) -> np.ndarray:
+    if degrees.shape[0] < 2:
+        return np.array(degrees, dtype=np.float64)
+    return np.unwrap(degrees, period=360.0, axis=0)
+
+
+def log_fl(R: np.ndarray) -> np.ndarray:
+    """(3, ...) rotation vectors of rotations (3, 3, ...); scipy only near a half turn."""
+    v = 0.5 * np.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    s = np.sqrt(dot_fl(v, v))
+    theta = np.arctan2(s, c)
+    out = v * np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 1.0)
+    far = c < -0.9  # within ~25° of a half turn the skew part loses precision
+    if far.any():
+        out[:, far] = Rotation.from_matrix(np.moveaxis(R[:, :, far], -1, 0)).as_rotvec().T
+    return out
+
+
+def exp_fl(v: np.ndarray) -> np.ndarray:
+    """(3, 3, ...) rotations of rotation vectors (3, ...)."""
+    angle = np.sqrt(dot_fl(v, v))
+    safe = np.where(angle > 0, angle, 1.0)
+    x_axis = np.array([1.0, 0.0, 0.0]).reshape(3, *([1] * angle.ndim))
+    axis = np.where(angle > 0, v / safe, x_axis)
+    return axis_angle_fl(axis, angle)
+
+
+def axis_angle_fl(axis: np.ndarray, angle: np.ndarray, cos_sin=None) -> np.ndarray:
+    """(3, 3, ...) rotations by ``angle`` (...) about unit ``axis`` (3, ...) or (3,);
+    ``cos_sin``: the angle's (cos, sin) when already known (``angle`` then unused)."""
+    c, s = (np.cos(angle), np.sin(angle)) if cos_sin is None else cos_sin
+    axis = np.asarray(axis)
+    if axis.ndim == 1:
+        axis = axis.reshape(3, *([1] * np.ndim(c)))
+    shape = np.broadcast_shapes(axis.shape[1:], np.shape(c))
+    C = 1.0 - c
+    R = np.empty((3, 3, *shape))
+    for i in range(3):
+        R[i, i] = c + axis[i] * axis[i] * C
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        sym = axis[i] * axis[j] * C
+        skew = axis[k] * s
+        np.subtract(sym, skew, out=R[i, j])
+        np.add(sym, skew, out=R[j, i])
+    return R
+
+
+def rotation_between_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3, ...) shortest-arc rotations taking directions a (3, ...) to b (3, ...):
+    c·I + [v]× + v vᵀ / (1 + c), v = â × b̂, c = â · b̂."""
+    a, b = unit_fl(a), unit_fl(b)
+    v = cross_fl(a, b)
+    c = dot_fl(a, b)
+    # Legs never swing by 180° within one solve; guard the division anyway.
+    w = v * (1.0 / np.maximum(1.0 + c, 1e-12))
+    R = np.empty((3, 3, *c.shape))
+    for i in range(3):
+        R[i, i] = c + v[i] * w[i]
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        sym = v[i] * w[j]
+        np.subtract(sym, v[k], out=R[i, j])
+        np.add(sym, v[k], out=R[j, i])
+    return R
+
+
+# -- frames-first twins --------------------------------------------------------------------
+
+
+def _to_fl(R: np.ndarray) -> np.ndarray:
+    return np.moveaxis(R, (-2, -1), (0, 1))
+
+
+def _from_fl(R: np.ndarray) -> np.ndarray:
+    return np.moveaxis(R, (0, 1), (-2, -1))
+
+
+def axis_angle_matrices(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations by ``angle`` (...) radians about unit ``axis`` (..., 3)."""
+    axis = np.broadcast_to(axis, (*np.shape(angle), 3))
+    return _from_fl(axis_angle_fl(np.moveaxis(axis, -1, 0), angle))
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) shortest-arc rotations taking directions a (..., 3) to b (..., 3)."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    return _from_fl(rotation_between_fl(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)))
+
+
+def log_matrices(R: np.ndarray) -> np.ndarray:
+    """(..., 3) rotation vectors of rotations (..., 3, 3)."""
+    return np.moveaxis(log_fl(_to_fl(R)), 0, -1)
+
+
 def exp_rotvecs(v: np.ndarray) -> np.ndarray:
-    """(F, 3, 3) rotations of rotation vectors (F, 3)."""
-    angle = np.linalg.norm(v, axis=-1)
-    axis = np.where(angle[:, None] > 0, v / np.maximum(angle, 1e-300)[:, None], [1.0, 0, 0])
-    return axis_angle_matrices(axis, angle)
+    """(..., 3, 3) rotations of rotation vectors (..., 3)."""
+    return _from_fl(exp_fl(np.moveaxis(np.asarray(v, dtype=float), -1, 0)))
+
+
+# -- Euler channels ------------------------------------------------------------------------
+
+
+def euler_to_quaternions(order: str, degrees: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions of intrinsic Euler angles (..., len(order)) in degrees.
+
+    A product of one half-angle quaternion per channel: several times faster than the
+    matrices and scipy's ``from_matrix``. The sign is whatever the product gives.
+    """
+    half = np.deg2rad(np.asarray(degrees, dtype=np.float64)) * 0.5
+    cos, sin = np.cos(half), np.sin(half)
+    q = None
+    for i, axis in enumerate(order.upper()):
+        e = np.zeros((*half.shape[:-1], 4))
+        e[..., "XYZ".index(axis)] = sin[..., i]
+        e[..., 3] = cos[..., i]
+        q = e if q is None else quaternion_product(q, e)
+    if q is None:
+        q = np.zeros((*half.shape[:-1], 4))
+        q[..., 3] = 1.0
+    return q
+
+
+def euler_fl(order: str, R: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+    """(3, k, F) Euler angles (degrees) of matrices (3, 3, k, F) in a three-axis ``order``.
+
+    With ``reference`` (3, k, F) angles, the solution nearest them per frame
+    (:func:`euler_nearest_fl`); without, the principal solution unwrapped over frames.
+    """
+    if reference is not None:
+        return euler_nearest_fl(order, R, reference)
+    angles = np.stack(euler_from_entries(order, lambda a, b: R[a, b]))
+    if angles.shape[-1] > 1:
+        angles = np.unwrap(angles, period=360.0, axis=-1)
+    return angles

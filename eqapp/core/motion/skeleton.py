@@ -61,6 +61,16 @@ class Skeleton:
         )
 
     @cached_property
+    def joints_by_order(self) -> dict[str, np.ndarray]:
+        """Rotation order → the joints (ascending) that rotate in it; joints without
+        rotation channels are left out."""
+        groups: dict[str, list[int]] = {}
+        for j, order in enumerate(self.rotation_orders):
+            if order:
+                groups.setdefault(order, []).append(j)
+        return {order: np.array(joints, dtype=np.intp) for order, joints in groups.items()}
+
+    @cached_property
     def rotation_columns(self) -> tuple[np.ndarray, ...]:
         """Per joint, the (F, C) columns of its rotation channels in file order."""
         return tuple(self._columns(j, "rotation") for j in range(self.n_joints))

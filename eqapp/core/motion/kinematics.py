@@ -1,0 +1,112 @@
+"""Forward kinematics and frames-last vector maths: the one FK kernel of eqapp.
+
+Glossary: F frames, J joints. *Frames last* (the ``_fl`` suffix): vectors (3, ..., F) and
+rotation matrices (3, 3, ..., F), components first, so every step of the maths is an
+elementwise operation on long contiguous rows of F values instead of a batched product of
+tiny 3×3 matrices. The public Motion methods return the documented (F, J, ...) layout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def frames_first(array: np.ndarray, copy: bool = False) -> np.ndarray:
+    """(3, J, F) → (F, J, 3) and (3, 3, J, F) → (F, J, 3, 3); a view unless ``copy``."""
+    view = array.transpose(2, 1, 0) if array.ndim == 3 else array.transpose(3, 2, 0, 1)
+    return np.ascontiguousarray(view) if copy else view
+
+
+def frames_last(array: np.ndarray) -> np.ndarray:
+    """(F, J, 3) → (3, J, F) and (F, J, 3, 3) → (3, 3, J, F), contiguous."""
+    if array.ndim == 3:
+        return np.ascontiguousarray(array.transpose(2, 1, 0))
+    return np.ascontiguousarray(array.transpose(2, 3, 1, 0))
+
+
+def as_index(joints: np.ndarray):
+    """A slice when the joints are consecutive (a view, not a gather), else the array."""
+    if joints.size and np.all(np.diff(joints) == 1):
+        return slice(int(joints[0]), int(joints[-1]) + 1)
+    return joints
+
+
+def descendants(parents: np.ndarray, joints) -> np.ndarray:
+    """The joints and all their descendants, in file (parents-first) order."""
+    hit = np.zeros(len(parents), dtype=bool)
+    hit[np.asarray(joints, dtype=np.intp)] = True
+    for j, p in enumerate(parents):
+        if p >= 0 and hit[p]:
+            hit[j] = True
+    return np.flatnonzero(hit)
+
+
+def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced=None, known=None):
+    """Global rotations (3, 3, J, F) and positions (3, J, F) from local ``R`` and ``t``.
+
+    In place for ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new
+    arrays if None); the other joints' globals are taken as they are. ``replaced``: joint →
+    (3, 3, F) local rotations to use instead of ``R``'s; ``known``: joint → (3, 3, F) global
+    rotations the caller already has (not recomputed).
+
+    Per joint one einsum for the rotation and one for the offset: einsum's sum-of-products
+    loops run over the frames, faster than the 3×3 product written out as row operations.
+    """
+    if Rg is None:
+        Rg, pg = np.empty_like(R), np.empty_like(t)
+    replaced, known = replaced or {}, known or {}
+    for j in range(len(parents)) if joints is None else joints:
+        local = replaced[j] if j in replaced else R[:, :, j]
+        p = parents[j]
+        if p < 0:
+            Rg[:, :, j] = local
+            pg[:, j] = t[:, j]
+            continue
+        A = Rg[:, :, p]
+        if j in known:
+            Rg[:, :, j] = known[j]
+        else:
+            np.einsum("amf,mbf->abf", A, local, out=Rg[:, :, j])
+        out = pg[:, j]
+        np.einsum("amf,mf->af", A, t[:, j], out=out)
+        out += pg[:, p]
+    return Rg, pg
+
+
+def forward_kinematics(parents, local_R: np.ndarray, local_t: np.ndarray):
+    """Global rotations (F, J, 3, 3) and positions (F, J, 3) from local ones.
+
+    ``parents`` (J,) parents-first (a Skeleton's); ``local_R`` (F, J, 3, 3) rotations and
+    ``local_t`` (F, J, 3) translations (the OFFSET, or the position channels where the joint
+    has them). Loops over the joints, vectorised over frames.
+    """
+    parents = getattr(parents, "parents", parents)
+    R = frames_last(np.asarray(local_R, dtype=np.float64))
+    t = frames_last(np.asarray(local_t, dtype=np.float64))
+    Rg, pg = forward_kinematics_fl(parents, R, t)
+    return frames_first(Rg, copy=True), frames_first(pg, copy=True)
+
+
+def dot_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.subtract(a[j] * b[k], a[k] * b[j], out=out[i])
+    return out
+
+
+def unit_fl(v: np.ndarray) -> np.ndarray:
+    n = np.sqrt(dot_fl(v, v))
+    return v / np.where(n > 0, n, 1.0)
+
+
+def matmul_fl(A: np.ndarray, B: np.ndarray, transpose_a: bool = False) -> np.ndarray:
+    """A·B (or Aᵀ·B) of (3, 3, ...) matrix stacks."""
+    return np.einsum("ba...,bc...->ac..." if transpose_a else "ab...,bc...->ac...", A, B)
+
+
+def matvec_fl(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.einsum("ab...,b...->a...", A, v)
