@@ -19,6 +19,8 @@ The foot keeps the fast solve's orientation.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
 from scipy import sparse
 from scipy.linalg import solveh_banded
@@ -34,104 +36,225 @@ SMOOTH_S = 0.1  # seconds: time constant of the smoothness term (0.05: 1.5–1.9
 STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
 
 
+@dataclass(frozen=True)
+class _Leg:
+    """One leg's fixed share of the problem: its joints, the edited hip's world rotation,
+    the knee hinge (in the knee frame), bone lengths, and per frame what binds it."""
+
+    foot: object  # eqapp.core.motion.feet.Foot
+    index: int  # the leg's place among the unknowns
+    hip_R: np.ndarray  # (F, 3, 3) edited hip, world
+    hinge: np.ndarray  # (3,) knee hinge axis, knee frame
+    thigh: np.ndarray  # (F,) length
+    shin: np.ndarray  # (F,)
+    planted: np.ndarray  # (F,) bool
+    target: np.ndarray  # (F, 3) ankle targets of the fast solve
+    floor: np.ndarray  # (F,) lowest ankle height
+    flex_min: np.ndarray | None = None  # (F,) least knee flexion allowed
+
+    @property
+    def columns(self) -> np.ndarray:
+        """The unknowns this leg's residuals touch: the root's three, then its own four."""
+        return np.r_[0:3, 3 + 4 * self.index : 7 + 4 * self.index]
+
+
+@dataclass(frozen=True)
+class _State:
+    """A point of the search: the root offset (F, 3), per leg the hip's world rotation
+    change Q (F, 3, 3) and the knee's extra bend θ (F,)."""
+
+    root: np.ndarray
+    hips: tuple[np.ndarray, ...]
+    bends: tuple[np.ndarray, ...]
+
+    def deviation(self) -> np.ndarray:
+        """(F, k) x: root offset (file units), hip rotation vectors, knee bends."""
+        parts = [self.root]
+        for Q, theta in zip(self.hips, self.bends, strict=True):
+            parts += [log_matrices(Q), theta[:, None]]
+        return np.concatenate(parts, axis=1)
+
+    def stepped(self, dx: np.ndarray) -> _State:
+        hips = tuple(exp_rotvecs(dx[:, 3 + 4 * i : 6 + 4 * i]) @ Q for i, Q in enumerate(self.hips))
+        bends = tuple(theta + dx[:, 6 + 4 * i] for i, theta in enumerate(self.bends))
+        return _State(self.root + dx[:, :3], hips, bends)
+
+
+@dataclass(frozen=True)
+class _Residual:
+    """Weighted residual rows w·|J·dx − r|² on the frames ``on``, over the unknowns ``cols``."""
+
+    on: np.ndarray  # (F,) bool
+    cols: np.ndarray
+    J: np.ndarray  # (F, m, len(cols)), residuals per cm
+    r: np.ndarray  # (F, m)
+    w: float
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """Everything that stays fixed while the solver iterates."""
+
+    joints: object  # rectify._Joints of the edited clip
+    legs: tuple[_Leg, ...]
+    up: int
+    cm: float  # centimetres per file unit
+    w_d: np.ndarray  # (k,) deviation weights
+    w_s: float  # smoothness weight
+
+
+@dataclass(frozen=True)
+class _Linear:
+    """The problem linearised at a state: residual rows, x, the cost, and which limits bind
+    (per leg, floor and knee) — kept binding until the next accepted step."""
+
+    rows: tuple[_Residual, ...]
+    x: np.ndarray
+    cost: float
+    active: tuple[tuple[np.ndarray, np.ndarray], ...]
+
+
 def optimize(solver, shift, targets, foot_R):
     """(shift, local rotations joint → (F, 3, 3)) refined from the fast solve's."""
-    e, feet, up = solver.e, solver.feet, solver.up
-    cm = solver.contacts.scale_to_cm
-    n, legs = solver.edited.n_frames, len(feet)
-    k = 3 + 4 * legs
     fast_local = solver.ik(shift, targets, foot_R)
-    parents = solver.edited.skeleton.parents
-    state = {"r": shift.copy()}
-    geo = []
-    for i, f in enumerate(feet):
-        parent_G = e.G(parents[f.hip])
-        hip_G = e.G(f.hip)
-        Q = parent_G @ fast_local[f.hip] @ np.swapaxes(hip_G, -1, -2)  # world, vs edited
-        axis_local = knee_hinge(e.P(f.hip), e.P(f.knee), e.P(f.ankle), e.G(f.knee))
-        # The fast knee: L_knee · R(axis, θ); recover θ from the fast local rotation.
-        rel = np.swapaxes(e.L(f.knee), -1, -2) @ fast_local[f.knee]
-        theta = np.einsum("fa,a->f", log_matrices(rel), axis_local)
-        a = np.linalg.norm(e.T(f.knee), axis=-1)
-        b = np.linalg.norm(e.T(f.ankle), axis=-1)
-        state[i] = [Q, theta]
-        geo.append((f, hip_G, axis_local, a, b))
-    planted = [solver.contacts.mask(f.name) for f in feet]
-    floor = [_floor(solver, f, targets[f.name], foot_R[f.name]) for f in feet]
-    flex_min = []
-    for i, (f, hip_G, axis_local, a, b) in enumerate(geo):
-        flex = _leg_now(e, f, state, i, hip_G, axis_local, a, b)[-1]
-        flex_min.append(np.minimum(flex, _flexion_at(REACH_MARGIN * (a + b), a, b)))
-    w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
-    scale = np.ones(k)
-    for i, (_, _, _, a, b) in enumerate(geo):
-        scale[3 + 4 * i : 6 + 4 * i] = float(np.mean(a + b)) * cm
-        scale[6 + 4 * i] = float(np.mean(b)) * cm
-    w_d = ROOT_W * scale**2  # a radian of hip or knee costs what a leg's length of root does
-    active = [(np.zeros(n, bool), np.zeros(n, bool)) for _ in feet]  # (floor, knee) binding
+    problem, state = _setup(solver, shift, targets, foot_R, fast_local)
+    n = solver.edited.n_frames
+    active = tuple((np.zeros(n, bool), np.zeros(n, bool)) for _ in problem.legs)
+    lin = linearise(problem, state, active)
     lam = 1.0
-
-    def linearise(state):
-        rows, cost = [], 0.0
-        for i, (f, hip_G, axis_local, a, b) in enumerate(geo):
-            hip, knee, ankle, axis, flex = _leg_now(e, f, state, i, hip_G, axis_local, a, b)
-            d_om = -_skew(ankle - hip)  # d ankle / d ω
-            d_th = np.cross(axis, ankle - knee)  # d ankle / d θ
-            eye = np.broadcast_to(np.eye(3), (n, 3, 3))
-            J = np.concatenate([eye, d_om, d_th[:, :, None]], axis=2) * cm  # (F, 3, 7)
-            cols = np.r_[0:3, 3 + 4 * i : 7 + 4 * i]
-            err = (ankle - targets[f.name]) * cm
-            rows.append((planted[i], cols, J, -err, CONTACT_W))
-            low = (floor[i] - ankle[:, up]) * cm
-            bent = flex_min[i] - flex
-            floor_on = active[i][0] | (low > 0)
-            knee_on = active[i][1] | (bent > 0)
-            rows.append((floor_on, cols, J[:, up : up + 1], low[:, None], LIMIT_W))
-            Jk = np.zeros((n, 1, 7))
-            Jk[:, 0, 6] = 1.0
-            rows.append((knee_on, cols, Jk, bent[:, None], LIMIT_W))
-            cost += CONTACT_W * np.sum(err[planted[i]] ** 2)
-            cost += LIMIT_W * (np.sum(np.maximum(low, 0) ** 2) + np.sum(np.maximum(bent, 0) ** 2))
-            active[i] = (floor_on, knee_on)
-        x = _deviation(state, feet)
-        xs = x.copy()
-        xs[:, :3] *= cm
-        cost += np.sum(w_d * xs**2) + w_s * np.sum(np.diff(xs, 2, axis=0) ** 2)
-        return rows, x, cost
-
-    rows, x, cost = linearise(state)
     for _step in range(STEPS):
-        dx = _solve(n, k, rows, w_d, w_s, x, cm, lam)
-        trial = dict(state)
-        _update(trial, dx, feet, exp_rotvecs)
-        saved = list(active)
-        t_rows, t_x, t_cost = linearise(trial)
-        if t_cost < cost:
-            state, rows, x, cost = trial, t_rows, t_x, t_cost
+        dx = _solve(n, 3 + 4 * len(problem.legs), lin, problem, lam)
+        trial = state.stepped(dx)
+        t_lin = linearise(problem, trial, lin.active)
+        if t_lin.cost < lin.cost:
+            state, lin = trial, t_lin
             lam /= 3.0
         else:
-            active[:] = saved
             lam *= 10.0
+    return state.root, _local_rotations(problem, state, solver, foot_R)
+
+
+def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State]:
+    joints = solver.joints
+    parents = solver.edited.skeleton.parents
+    legs, hips, bends = [], [], []
+    for i, f in enumerate(solver.feet):
+        hip_R = joints.rotation(f.hip)
+        parent_R = joints.rotation(parents[f.hip])
+        hips.append(parent_R @ fast_local[f.hip] @ np.swapaxes(hip_R, -1, -2))  # vs edited
+        hinge = knee_hinge(
+            joints.position(f.hip),
+            joints.position(f.knee),
+            joints.position(f.ankle),
+            joints.rotation(f.knee),
+        )
+        # The fast knee: L_knee · R(axis, θ); recover θ from the fast local rotation.
+        rel = np.swapaxes(joints.local_rotation(f.knee), -1, -2) @ fast_local[f.knee]
+        bends.append(np.einsum("fa,a->f", log_matrices(rel), hinge))
+        legs.append(
+            _Leg(
+                foot=f,
+                index=i,
+                hip_R=hip_R,
+                hinge=hinge,
+                thigh=np.linalg.norm(joints.local_translation(f.knee), axis=-1),
+                shin=np.linalg.norm(joints.local_translation(f.ankle), axis=-1),
+                planted=solver.contacts.mask(f.name),
+                target=targets[f.name],
+                floor=_floor(solver, f, targets[f.name], foot_R[f.name]),
+            )
+        )
+    state = _State(shift.copy(), tuple(hips), tuple(bends))
+    cm = solver.contacts.scale_to_cm
+    legs = [
+        replace(leg, flex_min=np.minimum(_leg_now(joints, leg, state)[-1], _straight(leg)))
+        for leg in legs
+    ]
+    scale = np.ones(3 + 4 * len(legs))
+    for leg in legs:
+        scale[3 + 4 * leg.index : 6 + 4 * leg.index] = float(np.mean(leg.thigh + leg.shin)) * cm
+        scale[6 + 4 * leg.index] = float(np.mean(leg.shin)) * cm
+    w_d = ROOT_W * scale**2  # a radian of hip or knee costs what a leg's length of root does
+    w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
+    return _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s), state
+
+
+def _straight(leg: _Leg) -> np.ndarray:
+    """(F,) the flexion of a leg stretched to REACH_MARGIN of its length."""
+    return _flexion_at(REACH_MARGIN * (leg.thigh + leg.shin), leg.thigh, leg.shin)
+
+
+def linearise(problem: _Problem, state: _State, active) -> _Linear:
+    """The residual rows, x and cost at ``state``; a pure function of its arguments.
+
+    ``active``: per leg, the frames where the floor and the knee limit bound at the last
+    accepted state; a limit binds where it did or where it is violated now.
+    """
+    rows, cost, now_active = [], 0.0, []
+    for leg in problem.legs:
+        leg_rows, leg_cost, leg_active = _leg_residuals(problem, leg, state, active[leg.index])
+        rows += leg_rows
+        cost += leg_cost
+        now_active.append(leg_active)
+    x = state.deviation()
+    xs = x.copy()
+    xs[:, :3] *= problem.cm
+    cost += np.sum(problem.w_d * xs**2) + problem.w_s * np.sum(np.diff(xs, 2, axis=0) ** 2)
+    return _Linear(tuple(rows), x, float(cost), tuple(now_active))
+
+
+def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
+    """One leg's contact, floor and knee-limit rows, their cost, and where limits bind."""
+    n, cm, up = len(leg.planted), problem.cm, problem.up
+    hip, knee, ankle, axis, flex = _leg_now(problem.joints, leg, state)
+    d_om = -_skew(ankle - hip)  # d ankle / d ω
+    d_th = np.cross(axis, ankle - knee)  # d ankle / d θ
+    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+    J = np.concatenate([eye, d_om, d_th[:, :, None]], axis=2) * cm  # (F, 3, 7)
+    cols = leg.columns
+    err = (ankle - leg.target) * cm
+    low = (leg.floor - ankle[:, up]) * cm
+    bent = leg.flex_min - flex
+    floor_on = active[0] | (low > 0)
+    knee_on = active[1] | (bent > 0)
+    Jk = np.zeros((n, 1, 7))
+    Jk[:, 0, 6] = 1.0
+    rows = [
+        _Residual(leg.planted, cols, J, -err, CONTACT_W),
+        _Residual(floor_on, cols, J[:, up : up + 1], low[:, None], LIMIT_W),
+        _Residual(knee_on, cols, Jk, bent[:, None], LIMIT_W),
+    ]
+    cost = CONTACT_W * np.sum(err[leg.planted] ** 2)
+    cost += LIMIT_W * (np.sum(np.maximum(low, 0) ** 2) + np.sum(np.maximum(bent, 0) ** 2))
+    return rows, cost, (floor_on, knee_on)
+
+
+def _local_rotations(problem: _Problem, state: _State, solver, foot_R) -> dict:
+    """joint → (F, 3, 3) local rotations of each leg's hip, knee and ankle at ``state``."""
+    joints, parents = problem.joints, solver.edited.skeleton.parents
     out = {}
-    for i, (f, hip_G, axis_local, _, _) in enumerate(geo):
-        Q, theta = state[i]
-        Hg = Q @ hip_G
-        out[f.hip] = np.swapaxes(e.G(parents[f.hip]), -1, -2) @ Hg
-        out[f.knee] = e.L(f.knee) @ axis_angle_matrices(axis_local, theta)
-        Kg = Hg @ out[f.knee]
-        out[f.ankle] = np.swapaxes(Kg, -1, -2) @ foot_R[f.name]
-    return state["r"], out
+    for leg in problem.legs:
+        f = leg.foot
+        hip_world = state.hips[leg.index] @ leg.hip_R
+        out[f.hip] = np.swapaxes(joints.rotation(parents[f.hip]), -1, -2) @ hip_world
+        bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
+        out[f.knee] = joints.local_rotation(f.knee) @ bend
+        knee_world = hip_world @ out[f.knee]
+        out[f.ankle] = np.swapaxes(knee_world, -1, -2) @ foot_R[f.name]
+    return out
 
 
-def _leg_now(e, f, state, i, hip_G, axis_local, a, b):
+def _leg_now(joints, leg: _Leg, state: _State):
     """Hip, knee, ankle (F, 3), the knee's world hinge axis and flexion, at ``state``."""
-    Q, theta = state[i]
-    hip = e.P(f.hip) + state["r"]
-    Hg = Q @ hip_G
-    knee = hip + np.einsum("fab,fb->fa", Hg, e.T(f.knee))
-    Kg = Hg @ e.L(f.knee) @ axis_angle_matrices(axis_local, theta)
-    ankle = knee + np.einsum("fab,fb->fa", Kg, e.T(f.ankle))
-    return hip, knee, ankle, Kg @ axis_local, _flexion(hip, knee, ankle, a, b)
+    f = leg.foot
+    hip = joints.position(f.hip) + state.root
+    hip_world = state.hips[leg.index] @ leg.hip_R
+    knee = hip + np.einsum("fab,fb->fa", hip_world, joints.local_translation(f.knee))
+    bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
+    knee_world = hip_world @ joints.local_rotation(f.knee) @ bend
+    ankle = knee + np.einsum("fab,fb->fa", knee_world, joints.local_translation(f.ankle))
+    flex = _flexion_at(np.linalg.norm(ankle - hip, axis=-1), leg.thigh, leg.shin)
+    return hip, knee, ankle, knee_world @ leg.hinge, flex
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -140,11 +263,6 @@ def _skew(v: np.ndarray) -> np.ndarray:
     S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
     S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
     return S
-
-
-def _flexion(hip, knee, ankle, a, b) -> np.ndarray:
-    """Knee flexion from straight (radians), by the cosine rule on the leg triangle."""
-    return _flexion_at(np.linalg.norm(ankle - hip, axis=-1), a, b)
 
 
 def _flexion_at(d, a, b) -> np.ndarray:
@@ -161,35 +279,20 @@ def _floor(solver, f, target, foot_R) -> np.ndarray:
     return np.maximum(heel, toe)
 
 
-def _deviation(state, feet) -> np.ndarray:
-    """(F, k) the current x: root offset (cm later), hip rotation vectors, knee bends."""
-    parts = [state["r"]]
-    for i in range(len(feet)):
-        Q, theta = state[i]
-        parts += [log_matrices(Q), theta[:, None]]
-    return np.concatenate(parts, axis=1)
-
-
-def _update(state, dx, feet, exp) -> None:
-    state["r"] = state["r"] + dx[:, :3]
-    for i in range(len(feet)):
-        Q, theta = state[i]
-        state[i] = [exp(dx[:, 3 + 4 * i : 6 + 4 * i]) @ Q, theta + dx[:, 6 + 4 * i]]
-
-
-def _solve(n, k, rows, w_d, w_s, x, cm, lam=0.0) -> np.ndarray:
+def _solve(n: int, k: int, lin: _Linear, problem: _Problem, lam: float = 0.0) -> np.ndarray:
     """The Gauss–Newton step dx (F, k) of the linearised problem, by one banded solve."""
-    xs = x.copy()
+    cm, w_d, w_s = problem.cm, problem.w_d, problem.w_s
+    xs = lin.x.copy()
     xs[:, :3] *= cm  # root offsets in cm, like every other residual
     blocks = np.zeros((n, k, k))
     rhs = np.zeros((n, k))
-    for on, cols, J, r, w in rows:
-        if not on.any():
+    for row in lin.rows:
+        if not row.on.any():
             continue
-        Jn, rn = J[on], r[on]
-        idx = np.ix_(np.flatnonzero(on), cols, cols)
-        blocks[idx] += w * np.einsum("fmi,fmj->fij", Jn, Jn)
-        rhs[np.ix_(np.flatnonzero(on), cols)] += w * np.einsum("fmi,fm->fi", Jn, rn)
+        Jn, rn = row.J[row.on], row.r[row.on]
+        frames = np.flatnonzero(row.on)
+        blocks[np.ix_(frames, row.cols, row.cols)] += row.w * np.einsum("fmi,fmj->fij", Jn, Jn)
+        rhs[np.ix_(frames, row.cols)] += row.w * np.einsum("fmi,fm->fi", Jn, rn)
     # The root's unknown is in file units, every residual in cm: solve for it in cm.
     unit = np.ones(k)
     unit[:3] = 1.0 / cm

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -116,14 +117,15 @@ def solve_rectify(
 
 
 class _Joints:
-    """Single joints' (F, 3, 3) rotations and (F, 3) translations/positions, taken from a
-    clip's cached frames-last transforms (computed once if missing), not the whole body."""
+    """Single joints' (F, 3, 3) rotations and (F, 3) translations/positions, frames first,
+    taken from a clip's frames-last transforms (computed once if missing), not the whole
+    body: the optimizer's view of the edited clip."""
 
     def __init__(self, motion: Motion):
         self._arrays = {
-            "L": motion.local_rotations_fl(),
-            "T": motion.local_translations_fl(),
-            **dict(zip("GP", motion.world_fl(), strict=True)),
+            "local_rotation": motion.local_rotations_fl(),
+            "local_translation": motion.local_translations_fl(),
+            **dict(zip(("rotation", "position"), motion.world_fl(), strict=True)),
         }
         self._memo: dict[tuple[str, int], np.ndarray] = {}
 
@@ -134,17 +136,21 @@ class _Joints:
             self._memo[(kind, j)] = value
         return value
 
-    def L(self, j: int) -> np.ndarray:  # local rotation (F, 3, 3)
-        return self._get("L", j)
+    def local_rotation(self, j: int) -> np.ndarray:
+        """(F, 3, 3) joint j's rotation relative to its parent."""
+        return self._get("local_rotation", j)
 
-    def T(self, j: int) -> np.ndarray:  # local translation (F, 3)
-        return self._get("T", j)
+    def local_translation(self, j: int) -> np.ndarray:
+        """(F, 3) joint j's offset from its parent (position channels included)."""
+        return self._get("local_translation", j)
 
-    def G(self, j: int) -> np.ndarray:  # global rotation (F, 3, 3)
-        return self._get("G", j)
+    def rotation(self, j: int) -> np.ndarray:
+        """(F, 3, 3) joint j's world rotation."""
+        return self._get("rotation", j)
 
-    def P(self, j: int) -> np.ndarray:  # global position (F, 3)
-        return self._get("P", j)
+    def position(self, j: int) -> np.ndarray:
+        """(F, 3) joint j's world position."""
+        return self._get("position", j)
 
 
 def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
@@ -221,92 +227,147 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
 # -- what depends only on the reference clip and its contacts -------------------------------
 
 
+@dataclass(frozen=True)
+class _Pivots:
+    """Toe-only frames of a foot's stances: ``to`` frames keep the toe where it was at the
+    nearest heel-planted ``frm`` frame; ``groups`` (stances with no heel) pivot about the
+    toe's mean."""
+
+    to: np.ndarray
+    frm: np.ndarray
+    groups: tuple[np.ndarray, ...]
+
+
+@dataclass(frozen=True)
+class _StanceFrames:
+    """A foot's planted frames in order, each one's stance, where each stance starts in that
+    order, and the stances' sizes."""
+
+    frames: np.ndarray
+    stance: np.ndarray
+    starts: np.ndarray
+    sizes: np.ndarray
+
+
+@dataclass(frozen=True)
+class _FootPlan:
+    """What one foot's repair needs of the reference clip and its contacts."""
+
+    planted: np.ndarray  # (F,) bool
+    stances: list[tuple[int, int]]
+    pivots: _Pivots
+    stance_frames: _StanceFrames
+    ease: Banded | None  # eases corrections out of the planted frames
+    ankle_R: np.ndarray  # (3, 3, F) the reference's ankle orientation
+    stretch: np.ndarray  # (F,) how far the reference stretched the leg (hip → ankle)
+    leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
+    both: np.ndarray | None  # (F − 1,) frame pairs within one stance
+
+
+def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
+    pivot_to, pivot_from, groups = [], [], []
+    for s, e in stances:
+        frames = np.arange(s, e + 1)
+        heel_frames = frames[heel[s : e + 1]]
+        toe_frames = frames[toe_only[s : e + 1]]
+        if len(toe_frames) == 0:
+            continue
+        if len(heel_frames):
+            d = np.abs(heel_frames[None] - toe_frames[:, None])
+            pivot_to.append(toe_frames)
+            pivot_from.append(heel_frames[d.argmin(1)])
+        else:
+            groups.append(toe_frames)
+    empty = np.zeros(0, int)
+    return _Pivots(
+        np.concatenate(pivot_to) if pivot_to else empty,
+        np.concatenate(pivot_from) if pivot_from else empty,
+        tuple(groups),
+    )
+
+
+def _stance_frames(planted: np.ndarray, stances) -> _StanceFrames:
+    sizes = np.array([e - s + 1 for s, e in stances], dtype=int)
+    return _StanceFrames(
+        np.flatnonzero(planted),
+        np.repeat(np.arange(len(stances)), sizes),
+        np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int),
+        sizes,
+    )
+
+
+def _within_stances(stances, n: int) -> np.ndarray | None:
+    if n < 2:
+        return None
+    both = np.zeros(n - 1, dtype=bool)
+    for s, e in stances:
+        both[s:e] = True
+    return both
+
+
+def _foot_plan(f: Foot, contacts: Contacts, world, fps: float) -> _FootPlan:
+    Rg, pg = world
+    planted = contacts.mask(f.name)
+    heel = contacts.mask(f.name, "heel")
+    stances = contacts.intervals(f.name)
+    ease = None
+    if planted.any():
+        w = np.where(planted, 1e6, 0.0)
+        ease = Banded(
+            w, seconds_to_weight(EASE_S, fps, 2), 1e-3 * seconds_to_weight(EASE_S, fps, 1), 1.0
+        )
+    leg = pg[:, f.ankle] - pg[:, f.hip]
+    return _FootPlan(
+        planted=planted,
+        stances=stances,
+        pivots=_pivots(heel, contacts.mask(f.name, "toe") & ~heel, stances),
+        stance_frames=_stance_frames(planted, stances),
+        ease=ease,
+        ankle_R=np.array(Rg[:, :, f.ankle]),
+        stretch=np.sqrt(dot_fl(leg, leg)),
+        leg_vector=leg,
+        both=_within_stances(stances, contacts.n_frames),
+    )
+
+
 class _Prepared:
-    """The reference's and the contacts' share of a solve (masks, stances, pivots, factored
-    smoothing systems), kept between calls: the window rectifies every slider change
-    against the same original and contacts."""
+    """The reference's and the contacts' share of a solve (per-foot plans, the root's and the
+    envelope's factored smoothing systems), kept between calls: the window rectifies every
+    slider change against the same original and contacts."""
 
     def __init__(self, source: Motion, contacts: Contacts, feet, fps: float):
         self.source = weakref.ref(source)
         self.contacts = weakref.ref(contacts)
         self.feet, self.fps = feet, fps
         n = contacts.n_frames
-        up = contacts.up_index
-        horiz = [a for a in range(3) if a != up]
-        Rg, pg = source.world_fl()
-        self.planted, self.stances, self.pivots, self.ease = {}, {}, {}, {}
-        self.ankle_R, self.own, self.stance_frames, self.both = {}, {}, {}, {}
-        c = np.zeros(max(n - 1, 0))
-        g_ref = np.zeros((max(n - 1, 0), 2))
-        ease_second = seconds_to_weight(EASE_S, fps, 2)
-        ease_first = 1e-3 * seconds_to_weight(EASE_S, fps, 1)
-        for f in feet:
-            planted = contacts.mask(f.name)
-            heel = contacts.mask(f.name, "heel")
-            toe_only = contacts.mask(f.name, "toe") & ~heel
-            stances = contacts.intervals(f.name)
-            pivot_to, pivot_from, pivot_groups = [], [], []
-            for s, e in stances:
-                frames = np.arange(s, e + 1)
-                heel_frames = frames[heel[s : e + 1]]
-                toe_frames = frames[toe_only[s : e + 1]]
-                if len(toe_frames) == 0:
-                    continue
-                if len(heel_frames):
-                    # The toe stays where it was under the nearest heel-planted frame.
-                    d = np.abs(heel_frames[None] - toe_frames[:, None])
-                    pivot_to.append(toe_frames)
-                    pivot_from.append(heel_frames[d.argmin(1)])
-                else:  # no heel in this stance: about the toe's mean
-                    pivot_groups.append(toe_frames)
-            pivots = (
-                np.concatenate(pivot_to) if pivot_to else np.zeros(0, int),
-                np.concatenate(pivot_from) if pivot_from else np.zeros(0, int),
-                pivot_groups,
-            )
-            # Planted frames in order, each one's stance, and where each stance starts.
-            frames = np.flatnonzero(planted)
-            sizes = np.array([e - s + 1 for s, e in stances], dtype=int)
-            self.stance_frames[f.name] = (
-                frames,
-                np.repeat(np.arange(len(stances)), sizes),
-                np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int),
-                sizes,
-            )
-            self.planted[f.name], self.stances[f.name], self.pivots[f.name] = (
-                planted,
-                stances,
-                pivots,
-            )
-            if planted.any():
-                w = np.where(planted, 1e6, 0.0)
-                self.ease[f.name] = Banded(w, ease_second, ease_first, 1.0)
-            self.ankle_R[f.name] = np.array(Rg[:, :, f.ankle])
-            self.own[f.name] = np.sqrt(
-                np.sum((pg[:, f.ankle] - pg[:, f.hip]) ** 2, axis=0)
-            )  # how far the original stretched the leg
-            if n >= 2:
-                both = np.zeros(n - 1, dtype=bool)
-                for s, e in stances:
-                    both[s:e] = True
-                self.both[f.name] = both  # frame pairs within one stance
-                c += both
-                g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
-        self.root_c, self.root_g_ref = c, g_ref
+        world = source.world_fl()
+        self.foot = {f.name: _foot_plan(f, contacts, world, fps) for f in feet}
+        self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
         self.root = None
         if n >= 3:
             w = np.zeros(n)
             w[0] = 1.0  # pin the start: the clip begins where it did
             second = seconds_to_weight(ROOT_SMOOTH_S, fps, 2) * 1e-2
-            self.root = Banded(w, second, 0.0, 1e-9, c)
+            self.root = Banded(w, second, 0.0, 1e-9, self.root_c)
         self.envelope_second = seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
         self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
         self.own_need = None  # the drop the reference itself would need (_Solver._own_need)
-        self.leg_vectors = {f.name: pg[:, f.ankle] - pg[:, f.hip] for f in feet}  # (3, F)
         self.leg_size = max(
-            (float(np.mean(np.sqrt(dot_fl(v, v)))) for v in self.leg_vectors.values()),
-            default=1.0,
+            (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
         )
+
+    def _root_terms(self, feet, up: int, pg: np.ndarray, n: int):
+        """Per frame pair, how many feet are within a stance, and the sum of their ankles'
+        horizontal steps in the reference (what the root solve keeps still)."""
+        horiz = [a for a in range(3) if a != up]
+        c = np.zeros(max(n - 1, 0))
+        g_ref = np.zeros((max(n - 1, 0), 2))
+        for f in feet:
+            both = self.foot[f.name].both
+            if both is not None:
+                c += both
+                g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
+        return c, g_ref
 
     def matches(self, source, contacts, feet, fps) -> bool:
         return (
@@ -341,20 +402,18 @@ class _Solver:
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
-        self.L_fl, self.T_fl = edited.local_rotations_fl(), edited.local_translations_fl()
-        self.G_fl, self.P_fl = edited.world_fl()
+        self.local_R, self.local_t = edited.local_rotations_fl(), edited.local_translations_fl()
+        self.world_R, self.world_p = edited.world_fl()
         root_columns = edited.skeleton.position_columns[0]
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
-    @property
-    def e(self) -> _Joints:  # frames-first joints, for the optimizer
-        joints = self.__dict__.get("_e")
-        if joints is None:
-            joints = self.__dict__["_e"] = _Joints(self.edited)
-        return joints
+    @cached_property
+    def joints(self) -> _Joints:
+        """The edited clip's joints one by one, frames first (the optimizer's view)."""
+        return _Joints(self.edited)
 
-    def _P(self, j: int) -> np.ndarray:  # (F, 3) view
-        return self.P_fl[:, j].T
+    def _position(self, j: int) -> np.ndarray:  # (F, 3) view
+        return self.world_p[:, j].T
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
@@ -393,8 +452,8 @@ class _Solver:
     def _foot_orientations(self) -> dict[str, np.ndarray]:
         """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
         ankles = [f.ankle for f in self.feet]
-        edited = self.G_fl[:, :, ankles]  # (3, 3, L, F)
-        want = np.stack([self.prep.ankle_R[f.name] for f in self.feet], axis=2)
+        edited = self.world_R[:, :, ankles]  # (3, 3, L, F)
+        want = np.stack([self.prep.foot[f.name].ankle_R for f in self.feet], axis=2)
         corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
         eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
         out = matmul_fl(exp_fl(eased), edited)
@@ -402,7 +461,7 @@ class _Solver:
 
     def _ease(self, values: np.ndarray, foot: str) -> np.ndarray:
         """Values (F, k) kept on the foot's planted frames, eased smoothly to zero away."""
-        ease = self.prep.ease.get(foot)
+        ease = self.prep.foot[foot].ease
         if ease is None:
             return np.zeros_like(values)
         return ease.solve(values)
@@ -412,7 +471,9 @@ class _Solver:
         offset = np.asarray(f.toe_offset, dtype=float)
         if f.toe_joint == f.ankle:
             return matvec_fl(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
-        local = self.T_fl[:, f.toe_joint] + matvec_fl(self.L_fl[:, :, f.toe_joint], offset[:, None])
+        local = self.local_t[:, f.toe_joint] + matvec_fl(
+            self.local_R[:, :, f.toe_joint], offset[:, None]
+        )
         return matvec_fl(foot_R, local)
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
@@ -422,9 +483,9 @@ class _Solver:
     def _planted_offsets(self, f: Foot, toe_vec: np.ndarray) -> np.ndarray:
         """(F, 3) ankle-to-anchor offset on planted frames (a pivot about the toe)."""
         offset = np.zeros_like(toe_vec)  # anchor = ankle + offset on planted frames
-        to, frm, groups = self.prep.pivots[f.name]
-        offset[to] = toe_vec[to] - toe_vec[frm]
-        for toe_frames in groups:
+        pivots = self.prep.foot[f.name].pivots
+        offset[pivots.to] = toe_vec[pivots.to] - toe_vec[pivots.frm]
+        for toe_frames in pivots.groups:
             offset[toe_frames] = toe_vec[toe_frames] - toe_vec[toe_frames].mean(axis=0)
         return offset
 
@@ -442,20 +503,24 @@ class _Solver:
             return np.zeros((n, 2))
         g = prep.root_g_ref.copy()
         for f in self.feet:
-            g -= prep.both[f.name][:, None] * np.diff(self.P_fl[self.horiz, f.ankle], axis=1).T
+            g -= (
+                prep.foot[f.name].both[:, None]
+                * np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
+            )
         return prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g)
 
     # 3–4. anchors and ankle targets
     def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
         offset = self._planted_offsets(f, toe_vec)
-        ankle = np.array(self._P(f.ankle))
+        ankle = np.array(self._position(f.ankle))
         ankle[:, self.horiz] += delta
-        planted = self.prep.planted[f.name]
+        plan = self.prep.foot[f.name]
         want = ankle.copy()
         anchors = []
         heel_h = self.contacts.heights[(f.name, "heel")]
         toe_h = self.contacts.heights[(f.name, "toe")]
-        frames, stance, starts, sizes = self.prep.stance_frames[f.name]
+        frames, stance = plan.stance_frames.frames, plan.stance_frames.stance
+        starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
         if len(frames):
             points = ankle[frames] + offset[frames]
             means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
@@ -467,10 +532,9 @@ class _Solver:
             pivot = np.any(offset[frames] != 0, axis=-1)
             at = frames[pivot]
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
-            stances = self.prep.stances[f.name]
-            anchors = [(f.name, se, a) for se, a in zip(stances, means, strict=True)]
+            anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
-        eased[planted] = want[planted]
+        eased[plan.planted] = want[plan.planted]
         return self._above_ground(f, eased, toe_vec), anchors
 
     def _above_ground(self, f: Foot, ankle: np.ndarray, toe_vec: np.ndarray) -> np.ndarray:
@@ -501,12 +565,12 @@ class _Solver:
     def _same_legs(self) -> np.ndarray:
         """(F,) 1 where the edited legs (hip → ankle) are the reference's, → 0 as they
         part by SAME_LEGS of the leg's length."""
-        legs, size = self.prep.leg_vectors, self.prep.leg_size
         d2 = np.zeros(self.edited.n_frames)
         for f in self.feet:
-            diff = self.P_fl[:, f.ankle] - self.P_fl[:, f.hip] - legs[f.name]
+            leg = self.prep.foot[f.name].leg_vector
+            diff = self.world_p[:, f.ankle] - self.world_p[:, f.hip] - leg
             d2 += dot_fl(diff, diff)
-        return np.exp(d2 * (-1.0 / (SAME_LEGS * size) ** 2))
+        return np.exp(d2 * (-1.0 / (SAME_LEGS * self.prep.leg_size) ** 2))
 
     def _own_need(self) -> np.ndarray:
         """(F,) the reference's own _need at its anchors (kept with the reference's work):
@@ -517,7 +581,7 @@ class _Solver:
             delta = np.zeros((self.edited.n_frames, 2))
             targets = {}
             for f in self.feet:
-                toe_vec = solver._toe_vec_fl(f, prep.ankle_R[f.name]).T
+                toe_vec = solver._toe_vec_fl(f, prep.foot[f.name].ankle_R).T
                 targets[f.name] = solver._ankle_targets(f, toe_vec, delta)[0]
             own = solver._need(targets, delta)
             own.setflags(write=False)
@@ -529,11 +593,13 @@ class _Solver:
         n = self.edited.n_frames
         need = np.zeros(n)
         for f in self.feet:
-            hip = np.array(self._P(f.hip))
+            hip = np.array(self._position(f.hip))
             hip[:, self.horiz] += delta
             # As far as the original stretched that leg, at least REACH_MARGIN of its length.
             full = self._reach(f)
-            reach = np.minimum(np.maximum(REACH_MARGIN * full, self.prep.own[f.name]), 0.999 * full)
+            reach = np.minimum(
+                np.maximum(REACH_MARGIN * full, self.prep.foot[f.name].stretch), 0.999 * full
+            )
             d = targets[f.name] - hip
             horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
             height = hip[:, self.up] - targets[f.name][:, self.up]
@@ -573,8 +639,8 @@ class _Solver:
         return np.maximum(drop, need)
 
     def _reach(self, f: Foot) -> np.ndarray:
-        thigh = np.sqrt(dot_fl(self.T_fl[:, f.knee], self.T_fl[:, f.knee]))
-        shin = np.sqrt(dot_fl(self.T_fl[:, f.ankle], self.T_fl[:, f.ankle]))
+        thigh = np.sqrt(dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee]))
+        shin = np.sqrt(dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle]))
         return thigh + shin
 
     # 6. IK
@@ -592,19 +658,19 @@ class _Solver:
         knees = [f.knee for f in self.feet]
         ankles = [f.ankle for f in self.feet]
         move = shift.T[:, None, :]
-        hip, knee, ankle = (self.P_fl[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
-        knee_G = self.G_fl[:, :, knees]  # (3, 3, L, F)
+        hip, knee, ankle = (self.world_p[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
+        knee_G = self.world_R[:, :, knees]  # (3, 3, L, F)
         axis_local = self._hinges(hip, knee, ankle, knee_G)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
         target = np.stack([targets[f.name].T for f in self.feet], axis=1)
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False
         )
-        parent_G = self.G_fl[:, :, [parents[j] for j in hips]]
-        hip_G = matmul_fl(swing, self.G_fl[:, :, hips])
+        parent_G = self.world_R[:, :, [parents[j] for j in hips]]
+        hip_G = matmul_fl(swing, self.world_R[:, :, hips])
         hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
-        knee_local = matmul_fl(self.L_fl[:, :, knees], bend_R)
+        knee_local = matmul_fl(self.local_R[:, :, knees], bend_R)
         new_knee_G = matmul_fl(hip_G, knee_local)  # = swing · knee_G · bend_R
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
