@@ -59,6 +59,7 @@ class SignalMap:
         if up_axis is None:
             up_axis = guess_units(motion).up_axis
         self.up_index = "xyz".index(up_axis.lower())
+        self._own_q: np.ndarray | None = None  # the clip's quaternions while building
         self._layout()
         self._reference_quantities()
         self.signals = self.signals_of(motion)
@@ -70,9 +71,17 @@ class SignalMap:
 
     def _layout(self) -> None:
         sk = self.skeleton
-        columns, labels, col_joint = [], [], []
-        rot_cols, rot_joints, euler_cols, euler_chan = [], [], [], []
-        t_cols, t_joint, t_axis, t_chan = [], [], [], []
+        columns: list[np.ndarray] = []
+        labels: list[list[str]] = []
+        col_joint: list[int] = []
+        rot_cols: list[list[int]] = []
+        rot_joints: list[int] = []
+        euler_cols: list[int] = []
+        euler_chan: list[int] = []
+        t_cols: list[int] = []
+        t_joint: list[int] = []
+        t_axis: list[int] = []
+        t_chan: list[int] = []
         n = 0
         for j in range(sk.n_joints):
             order = sk.rotation_orders[j]
@@ -124,8 +133,8 @@ class SignalMap:
         m = self.motion
         frames = np.arange(m.n_frames, dtype=np.float64)
         if self.rotations == "rotvec" and len(self._rot_joints):
-            self._own_q = m.local_quaternions()  # reused by signals_of(m) just after
-            q = self._own_q[:, self._rot_joints]
+            own_q = self._own_q = m.local_quaternions()  # reused by signals_of(m) just after
+            q = own_q[:, self._rot_joints]
             self._mean_q = mean_quaternions(q)
             self._mean_R = Rotation.from_quat(self._mean_q).as_matrix()
         elif self.rotations == "euler" and len(self._euler_cols):
@@ -151,7 +160,7 @@ class SignalMap:
         n_frames = other.n_frames
         out = np.zeros((n_frames, self.n_signals))
         if self.rotations == "rotvec" and len(self._rot_joints):
-            own = getattr(self, "_own_q", None) if other is self.motion else None
+            own = self._own_q if other is self.motion else None
             q = _other_quaternions(other, index[self._rot_joints], own)
             out[:, self._rot_cols] = continuous_log(q, self._mean_q)
         elif self.rotations == "euler" and len(self._euler_cols):

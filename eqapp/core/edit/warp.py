@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from ..motion.motion import Motion
 from .signals import SignalMap, build_motion
 
-Pairs = Sequence[tuple[float, float]]
+Pairs = Sequence[tuple[float, float]] | np.ndarray
 
 
 def check_pairs(pairs: Pairs) -> np.ndarray:

@@ -69,9 +69,11 @@ def two_bone_ik(hip, knee, ankle, target, axis, softness=0.002):
     Returns (swing (F, 3, 3) world rotation about the hip, bend (F,) radians about the axis
     at the knee, reached (F, 3) the ankle's new position).
     """
-    first = [np.moveaxis(np.asarray(x, dtype=float), -1, 0) for x in (hip, knee, ankle, target)]
+    hip_fl, knee_fl, ankle_fl, target_fl = (
+        np.moveaxis(np.asarray(x, dtype=float), -1, 0) for x in (hip, knee, ankle, target)
+    )
     axis = np.moveaxis(np.broadcast_to(axis, np.shape(hip)).astype(float), -1, 0)
-    swing, bend, reached = two_bone_ik_fl(*first, axis, softness)
+    swing, bend, reached = two_bone_ik_fl(hip_fl, knee_fl, ankle_fl, target_fl, axis, softness)
     return np.moveaxis(swing, (0, 1), (-2, -1)), bend, np.moveaxis(reached, 0, -1)
 
 

@@ -25,6 +25,8 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import solveh_banded
 
+from ..motion.feet import Foot
+from ..motion.motion import Motion
 from ..motion.rotations import axis_angle_matrices, exp_rotvecs, log_matrices
 from .banded import seconds_to_weight
 from .ik import REACH_MARGIN, knee_hinge
@@ -36,12 +38,49 @@ SMOOTH_S = 0.1  # seconds: time constant of the smoothness term (0.05: 1.5–1.9
 STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
 
 
+class Joints:
+    """Single joints' (F, 3, 3) rotations and (F, 3) translations/positions, frames first,
+    taken from a clip's frames-last transforms (computed once if missing), not the whole
+    body: the optimizer's view of the edited clip."""
+
+    def __init__(self, motion: Motion):
+        self._arrays = {
+            "local_rotation": motion.local_rotations_fl(),
+            "local_translation": motion.local_translations_fl(),
+            **dict(zip(("rotation", "position"), motion.world_fl(), strict=True)),
+        }
+        self._memo: dict[tuple[str, int], np.ndarray] = {}
+
+    def _get(self, kind: str, j: int) -> np.ndarray:
+        value = self._memo.get((kind, j))
+        if value is None:
+            value = np.ascontiguousarray(np.moveaxis(self._arrays[kind][..., j, :], -1, 0))
+            self._memo[(kind, j)] = value
+        return value
+
+    def local_rotation(self, j: int) -> np.ndarray:
+        """(F, 3, 3) joint j's rotation relative to its parent."""
+        return self._get("local_rotation", j)
+
+    def local_translation(self, j: int) -> np.ndarray:
+        """(F, 3) joint j's offset from its parent (position channels included)."""
+        return self._get("local_translation", j)
+
+    def rotation(self, j: int) -> np.ndarray:
+        """(F, 3, 3) joint j's world rotation."""
+        return self._get("rotation", j)
+
+    def position(self, j: int) -> np.ndarray:
+        """(F, 3) joint j's world position."""
+        return self._get("position", j)
+
+
 @dataclass(frozen=True)
 class _Leg:
     """One leg's fixed share of the problem: its joints, the edited hip's world rotation,
     the knee hinge (in the knee frame), bone lengths, and per frame what binds it."""
 
-    foot: object  # eqapp.core.motion.feet.Foot
+    foot: Foot
     index: int  # the leg's place among the unknowns
     hip_R: np.ndarray  # (F, 3, 3) edited hip, world
     hinge: np.ndarray  # (3,) knee hinge axis, knee frame
@@ -95,7 +134,7 @@ class _Residual:
 class _Problem:
     """Everything that stays fixed while the solver iterates."""
 
-    joints: object  # rectify._Joints of the edited clip
+    joints: Joints  # of the edited clip
     legs: tuple[_Leg, ...]
     up: int
     cm: float  # centimetres per file unit

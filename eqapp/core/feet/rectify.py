@@ -52,6 +52,7 @@ from ..motion.units import guess_units
 from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl, knee_hinge
+from .optimize import Joints, optimize
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
@@ -114,43 +115,6 @@ def solve_rectify(
 
 
 # -- a few joints of a clip, frames first --------------------------------------------------
-
-
-class _Joints:
-    """Single joints' (F, 3, 3) rotations and (F, 3) translations/positions, frames first,
-    taken from a clip's frames-last transforms (computed once if missing), not the whole
-    body: the optimizer's view of the edited clip."""
-
-    def __init__(self, motion: Motion):
-        self._arrays = {
-            "local_rotation": motion.local_rotations_fl(),
-            "local_translation": motion.local_translations_fl(),
-            **dict(zip(("rotation", "position"), motion.world_fl(), strict=True)),
-        }
-        self._memo: dict[tuple[str, int], np.ndarray] = {}
-
-    def _get(self, kind: str, j: int) -> np.ndarray:
-        value = self._memo.get((kind, j))
-        if value is None:
-            value = np.ascontiguousarray(np.moveaxis(self._arrays[kind][..., j, :], -1, 0))
-            self._memo[(kind, j)] = value
-        return value
-
-    def local_rotation(self, j: int) -> np.ndarray:
-        """(F, 3, 3) joint j's rotation relative to its parent."""
-        return self._get("local_rotation", j)
-
-    def local_translation(self, j: int) -> np.ndarray:
-        """(F, 3) joint j's offset from its parent (position channels included)."""
-        return self._get("local_translation", j)
-
-    def rotation(self, j: int) -> np.ndarray:
-        """(F, 3, 3) joint j's world rotation."""
-        return self._get("rotation", j)
-
-    def position(self, j: int) -> np.ndarray:
-        """(F, 3) joint j's world position."""
-        return self._get("position", j)
 
 
 def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
@@ -351,7 +315,8 @@ class _Prepared:
             self.root = Banded(w, second, 0.0, 1e-9, self.root_c)
         self.envelope_second = seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
         self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
-        self.own_need = None  # the drop the reference itself would need (_Solver._own_need)
+        #: the drop the reference itself would need (_Solver._own_need), once asked for
+        self.own_need: np.ndarray | None = None
         self.leg_size = max(
             (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
         )
@@ -408,22 +373,20 @@ class _Solver:
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
     @cached_property
-    def joints(self) -> _Joints:
+    def joints(self) -> Joints:
         """The edited clip's joints one by one, frames first (the optimizer's view)."""
-        return _Joints(self.edited)
+        return Joints(self.edited)
 
     def _position(self, j: int) -> np.ndarray:  # (F, 3) view
         return self.world_p[:, j].T
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
+        known: dict[int, np.ndarray] | None = None
         if mode == "optimize":
-            from .optimize import optimize
-
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)
             local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
-            known = None
         else:
             known = {}
             local = self.ik_fl(shift, targets, foot_R, known)
@@ -503,10 +466,9 @@ class _Solver:
             return np.zeros((n, 2))
         g = prep.root_g_ref.copy()
         for f in self.feet:
-            g -= (
-                prep.foot[f.name].both[:, None]
-                * np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
-            )
+            both = prep.foot[f.name].both
+            assert both is not None  # the root solve exists only for clips of 3+ frames
+            g -= both[:, None] * np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
         return prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g)
 
     # 3–4. anchors and ankle targets
@@ -576,7 +538,8 @@ class _Solver:
         """(F,) the reference's own _need at its anchors (kept with the reference's work):
         the reference against itself, its own foot orientations, no root offset."""
         prep = self.prep
-        if prep.own_need is None:
+        own = prep.own_need
+        if own is None:
             solver = _Solver(self.source, self.source, self.contacts, self.feet)
             delta = np.zeros((self.edited.n_frames, 2))
             targets = {}
@@ -586,7 +549,7 @@ class _Solver:
             own = solver._need(targets, delta)
             own.setflags(write=False)
             prep.own_need = own
-        return prep.own_need
+        return own
 
     def _need(self, targets, delta) -> np.ndarray:
         """(F,) how far the root must come down for the planted legs to reach, ≥ 0."""

@@ -81,10 +81,9 @@ def _euler_entries(order: str, degrees: np.ndarray) -> list[list]:
         return [[1 if a == b else 0 for b in range(3)] for a in range(3)]
     rad = np.deg2rad(degrees)
     cos, sin = np.cos(rad), np.sin(rad)
-    result = None
-    for k, axis in enumerate(order):
-        elementary = _elementary(axis, cos[k], sin[k])
-        result = elementary if result is None else _product(result, elementary)
+    result = _elementary(order[0], cos[0], sin[0])
+    for k in range(1, len(order)):
+        result = _product(result, _elementary(order[k], cos[k], sin[k]))
     return result
 
 
