@@ -122,14 +122,22 @@ def test_pose_updates_reuse_the_buffers(scene, fbo, stick_figure):
     assert np.abs(first.astype(int) - second).sum() > 0
 
 
-def test_many_skeletons_and_large_ones(scene, fbo):
+def test_many_skeletons_and_large_ones(scene, fbo, colour_mask):
+    def red_columns(skeletons, camera) -> np.ndarray:
+        scene.render(fbo, SIZE, camera, skeletons)
+        img = np.frombuffer(fbo.read(components=3), np.uint8).reshape(SIZE[1], SIZE[0], 3)
+        return np.flatnonzero(colour_mask(img, RED.color).any(axis=0))
+
     rng = np.random.default_rng(1)
     big = rng.normal(scale=40.0, size=(300, 3)) + np.array([0.0, 90.0, 0.0])
     parents = np.r_[-1, np.arange(299)]
     skeletons = [(big + np.array([dx, 0.0, 0.0]), parents, RED) for dx in (-100.0, 0.0, 100.0)]
-    scene.render(fbo, SIZE, side_camera(distance=900.0), skeletons)
-    scene.render(fbo, SIZE, side_camera(), [])  # nothing at all is fine too
-    scene.render(fbo, SIZE, side_camera(), [(np.zeros((1, 3)), np.array([-1]), RED)])
+    wide = red_columns(skeletons, side_camera(distance=900.0))
+    one = red_columns(skeletons[1:2], side_camera(distance=900.0))
+    assert one.size > 20 and wide.min() < one.min() - 10 and wide.max() > one.max() + 10
+    assert red_columns([], side_camera()).size == 0  # nothing at all is fine too
+    lone_joint = [(np.zeros((1, 3)), np.array([-1]), RED)]  # a joint and no bone: a dot
+    assert 0 < red_columns(lone_joint, side_camera()).size < 12
 
 
 def test_shaders_load_by_name_and_unknown_names_list_known_ones(ctx):
