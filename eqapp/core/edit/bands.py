@@ -124,8 +124,7 @@ def decompose_frames_last(
         return np.zeros((n_signals, levels + 1, n_frames))
     block = 2**levels
     pad = (wav.dec_len - 1) * block
-    total = n_frames + 2 * pad
-    right = pad + (-total) % block
+    right = _padded_length(n_frames + 2 * pad, block, transform) - n_frames - pad
     padded = _extend(x, pad, right, mode)  # (n, N)
     if transform == "swt":
         size = padded.shape[1]
@@ -139,6 +138,16 @@ def decompose_frames_last(
             axis=1,
         )
     return np.ascontiguousarray(bands[:, :, pad : pad + n_frames])
+
+
+def _padded_length(minimum: int, block: int, transform: str) -> int:
+    """The padded length: a multiple of 2^J at least ``minimum`` and, for the FFT path, one
+    with no prime factor above 5 (30,000 frames padded to 16 × 1,889 took 5x as long as to
+    16 × 1,890). The extra samples are boundary extension, trimmed away with the rest."""
+    blocks = -(-minimum // block)
+    if transform == "swt":
+        blocks = scipy.fft.next_fast_len(blocks, real=True)
+    return blocks * block
 
 
 def _wavelet_key(wav: pywt.Wavelet):
