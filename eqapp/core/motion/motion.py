@@ -17,9 +17,9 @@ from __future__ import annotations
 import os
 import warnings
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .kinematics import as_index, forward_kinematics, forward_kinematics_fl, frames_first
 from .rotations import (
@@ -30,6 +30,9 @@ from .rotations import (
     matrices_to_quats,
 )
 from .skeleton import Skeleton
+
+if TYPE_CHECKING:  # scipy.spatial takes a second to import: only where it is used
+    from scipy.spatial.transform import Rotation
 
 __all__ = ["Motion", "euler_channels", "forward_kinematics", "motion_from_local"]
 
@@ -263,7 +266,9 @@ def euler_channels(
 
 def _local_matrices_fl(skeleton: Skeleton, rotations) -> np.ndarray:
     """(3, 3, J, F) matrices from (F, J, 4) quaternions, (F, J, 3, 3) matrices or a Rotation."""
-    if isinstance(rotations, Rotation):
+    from scipy.spatial.transform import Rotation
+
+    if hasattr(rotations, "as_matrix"):  # a scipy Rotation
         arr = rotations.as_matrix().reshape(-1, skeleton.n_joints, 3, 3)
     else:
         arr = np.asarray(rotations, dtype=np.float64)
@@ -283,6 +288,8 @@ def _partial_euler(R: np.ndarray, order: str, reference: np.ndarray | None) -> n
     The sequence is completed with the missing axes, then they are dropped (their angles
     are ~0 for the rotations such channels can express).
     """
+    from scipy.spatial.transform import Rotation
+
     full = order + "".join(a for a in "XYZ" if a not in order)
     k, n_frames = R.shape[2:]
     with warnings.catch_warnings():
@@ -312,7 +319,7 @@ def motion_from_local(
     channels when the frame counts match, so the output has no 360° jumps against the input.
     """
     sk = template.skeleton
-    if isinstance(rotations, Rotation):
+    if hasattr(rotations, "as_matrix"):  # a scipy Rotation
         rotations = rotations.as_matrix().reshape(-1, sk.n_joints, 3, 3)
     n_frames = np.shape(rotations)[0]
     previous = template.channels if template.n_frames == n_frames else None

@@ -13,8 +13,9 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+# scipy.spatial takes a second to import (it pulls in scipy.sparse): the functions that need
+# Rotation import it when called, so `eqapp info` starts fast.
 from .kinematics import cross_fl, dot_fl, unit_fl
 
 
@@ -45,6 +46,8 @@ _LOCK = 1.0 - 1e-12
 def _locked_angles(order: str, R: np.ndarray) -> np.ndarray:
     """(N, 3) angles (degrees) of rotations (N, 3, 3) at gimbal lock: scipy's choice, which
     sets the last angle to zero (any split of the locked pair is the same rotation)."""
+    from scipy.spatial.transform import Rotation
+
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*[Gg]imbal lock", category=UserWarning)
         return Rotation.from_matrix(R).as_euler(order.upper(), degrees=True)
@@ -120,6 +123,8 @@ def _product(A: list[list], B: list[list]) -> list[list]:
 
 
 def matrices_to_quats(R: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
     shape = R.shape[:-2]
     return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat().reshape(*shape, 4)
 
@@ -172,6 +177,8 @@ def compose_exp(mean_R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """(3, 3, k, F) M · exp(v), frames last, for (k, 3, 3) M and v components x, y, z (k, F)."""
+    from scipy.spatial.transform import Rotation
+
     mean_q = Rotation.from_matrix(np.asarray(mean_R).reshape(-1, 3, 3)).as_quat()
     out = np.empty((3, 3, *np.shape(x)))
     rotvec_matrices_fl(rotvec_coefficients(mean_q), x, y, z, out)
@@ -370,6 +377,8 @@ def unwrap_degrees(degrees: np.ndarray) -> np.ndarray:
 
 def log_fl(R: np.ndarray) -> np.ndarray:
     """(3, ...) rotation vectors of rotations (3, 3, ...); scipy only near a half turn."""
+    from scipy.spatial.transform import Rotation
+
     v = 0.5 * np.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     s = np.sqrt(dot_fl(v, v))
