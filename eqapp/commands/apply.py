@@ -18,10 +18,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+    import warnings
+
     from ..core.document.recipe import run_recipe
+    from ..core.document.sources import SourceChangedWarning
     from ..core.motion.bvh import save_bvh
 
-    motion = run_recipe(args.recipe)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SourceChangedWarning)
+        motion = run_recipe(args.recipe)
+    for w in caught:  # one line each on stderr, as every other message of the CLI
+        print(f"eqapp: warning: {w.message}", file=sys.stderr)
     save_bvh(motion, args.output)
     print(f"wrote {args.output}: {motion.n_frames} frames at {motion.fps:.4g} fps")
     return 0

@@ -14,14 +14,19 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from ..core.document.state import GAIN_RANGE
+from .bindings import signals_blocked
+
 STEPS = 1000
 _MID = STEPS // 2
 
 
 def position_to_gain(position: int) -> float:
-    """Slider steps → gain 0…3, 1 at the middle, finer around 1 (where edits are subtle)."""
+    """Slider steps → gain over GAIN_RANGE (0…3), 1 at the middle, finer around 1 (where
+    edits are subtle)."""
     x = (position - _MID) / _MID
-    span = 1.0 if x < 0 else 2.0
+    lo, hi = GAIN_RANGE
+    span = 1.0 - lo if x < 0 else hi - 1.0
     return float(1.0 + span * (0.35 * x + 0.65 * x**3))
 
 
@@ -70,7 +75,7 @@ class BandSlider(QWidget):
         self.slider.setToolTip("Drag to boost or cut this band; double-click resets to 1")
         self.slider.setObjectName(f"slider_{band}")
         self.field = QDoubleSpinBox()
-        self.field.setRange(0.0, 3.0)
+        self.field.setRange(*GAIN_RANGE)
         self.field.setDecimals(2)
         self.field.setSingleStep(0.05)
         self.field.setValue(1.0)
@@ -103,10 +108,9 @@ class BandSlider(QWidget):
             self._updating = False
 
     def set_flags(self, solo: bool, mute: bool) -> None:
-        for button, value in ((self.solo, solo), (self.mute, mute)):
-            button.blockSignals(True)
-            button.setChecked(value)
-            button.blockSignals(False)
+        with signals_blocked(self.solo, self.mute):
+            self.solo.setChecked(solo)
+            self.mute.setChecked(mute)
 
     def gain(self) -> float:
         return float(self.field.value())

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QBrush, QColor, QUndoStack
 from PySide6.QtWidgets import (
@@ -21,8 +19,6 @@ from PySide6.QtWidgets import (
 from ..core.document.session import Session
 from .band_slider import BandSlider
 from .undo import push_state
-
-ROOT_ITEM = "Root travel"  # the pseudo-joint whose gains are the root translation's
 
 
 class QtEqualizerPanel(QWidget):
@@ -74,48 +70,31 @@ class QtEqualizerPanel(QWidget):
         self._refresh()
 
     def _refresh(self) -> None:
-        joints = self._targets()
-        enabled = bool(joints) and self.session.equalizer is not None
+        selected = self.session.selected
+        enabled = bool(selected) and self.session.equalizer is not None
         for slider in self.sliders.values():
             slider.setEnabled(enabled)
         self.reset.setEnabled(enabled)
-        if not joints:
+        if not selected:
             self.heading.setText("Select joints in the tree to equalize them")
         else:
-            names = ", ".join(self.session.selection[:4])
-            more = len(self.session.selection) - 4
+            labels = selected.labels()
+            names, more = ", ".join(labels[:4]), len(labels) - 4
             self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
         state = self.session.state
         for band, slider in self.sliders.items():
-            values = [self._gain(j, band) for j in joints] or [1.0]
-            slider.set_gain(values[0], mixed=len(set(values)) > 1)
+            gain, mixed = self.session.selected_gain(band)
+            slider.set_gain(gain, mixed=mixed)
             slider.set_flags(band in state.soloed, band in state.muted)
 
     # -- editing ---------------------------------------------------------------------------
-
-    def _targets(self) -> list[str]:
-        return list(self.session.selection)
-
-    def _gain(self, joint: str, band: str) -> float:
-        if joint == ROOT_ITEM:
-            return dict(self.session.state.root_gains).get(band, 1.0)
-        return self.session.gain(joint, band)
-
-    def _with_gain(self, band: str, gain: float):
-        joints = self._targets()
-        state = self.session.with_gains([j for j in joints if j != ROOT_ITEM], band, gain)
-        if ROOT_ITEM in joints:
-            root = dict(state.root_gains)
-            root[band] = gain
-            state = replace(state, root_gains=tuple(sorted(root.items())))
-        return state
 
     def _on_drag_started(self) -> None:
         self._drag_before = self.session.state
 
     def _on_dragged(self, band: str, gain: float) -> None:
         # Live while dragging; the undo step is recorded once, on release.
-        self.session.set_state(self._with_gain(band, gain))
+        self.session.set_state(self.session.with_selected_gain(band, gain))
 
     def _on_drag_finished(self, band: str) -> None:
         before, self._drag_before = self._drag_before, None
@@ -125,7 +104,7 @@ class QtEqualizerPanel(QWidget):
     def _on_set(self, band: str, gain: float) -> None:
         if self._drag_before is not None:
             return
-        after = self._with_gain(band, gain)
+        after = self.session.with_selected_gain(band, gain)
         push_state(self.undo, self.session, after, f"Set {band} to {gain:.2f}")
 
     def _on_flag(self, flag: str, band: str, on: bool) -> None:
@@ -137,12 +116,7 @@ class QtEqualizerPanel(QWidget):
         )
 
     def _on_reset(self) -> None:
-        targets = self._targets()
-        gains = self.session.gains
-        for joint in targets:
-            gains.pop(joint, None)
-        root = {} if ROOT_ITEM in targets else None
-        push_state(self.undo, self.session, self.session.with_all_gains(gains, root), "Reset bands")
+        push_state(self.undo, self.session, self.session.with_selection_reset(), "Reset bands")
 
 
 class QtGainMatrix(QTableWidget):
@@ -179,22 +153,22 @@ class QtGainMatrix(QTableWidget):
         if eq is None or clip is None:
             self.setRowCount(0)
             return
-        self.joints = [ROOT_ITEM, *clip.skeleton.names]
-        self.bands = list(eq.bands)
-        self.setRowCount(len(self.joints))
-        self.setColumnCount(len(self.bands))
-        self.setHorizontalHeaderLabels(self.bands)
-        self.setVerticalHeaderLabels(self.joints)
+        table = self.session.gain_table()
+        self.joints = list(table.rows)  # row labels: the root travel, then the joints
+        self.bands = list(table.bands)
+        self.setRowCount(len(table.rows))
+        self.setColumnCount(len(table.bands))
+        self.setHorizontalHeaderLabels(list(table.bands))
+        self.setVerticalHeaderLabels(list(table.rows))
         self._fill()
 
     def _fill(self) -> None:
         if self.session.equalizer is None or not self.rowCount():
             return
         self._stale = False
-        root = dict(self.session.state.root_gains)
-        for r, joint in enumerate(self.joints):
-            for c, band in enumerate(self.bands):
-                gain = root.get(band, 1.0) if joint == ROOT_ITEM else self.session.gain(joint, band)
+        values = self.session.gain_table().values
+        for r, row in enumerate(values):
+            for c, gain in enumerate(row):
                 text = f"{gain:.2f}"
                 item = self.item(r, c)
                 if item is None:
@@ -208,7 +182,7 @@ class QtGainMatrix(QTableWidget):
                 item.setBackground(QBrush(gain_colour(gain)))
 
     def _on_click(self, row: int, _column: int) -> None:
-        self.session.set_selection([self.joints[row]])
+        self.session.select_gain_row(row)
 
 
 def gain_colour(gain: float) -> QColor:

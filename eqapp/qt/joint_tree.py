@@ -14,8 +14,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.document.session import Session
-from .equalizer_panel import ROOT_ITEM
+from ..core.document.session import ROOT_TRAVEL, Session
 
 GROUP_BUTTONS = (
     ("All", "all"),
@@ -34,6 +33,7 @@ class QtJointTree(QWidget):
         super().__init__(parent)
         self.session = session
         self.items: dict[str, QTreeWidgetItem] = {}
+        self.root_item: QTreeWidgetItem | None = None
         self._syncing = False
         self.tree = QTreeWidget()
         self.tree.setHeaderHidden(True)
@@ -62,14 +62,13 @@ class QtJointTree(QWidget):
     def _rebuild(self) -> None:
         self.tree.clear()
         self.items = {}
+        self.root_item = None
         clip = self.session.clip
         if clip is None:
             return
-        root_item = QTreeWidgetItem([ROOT_ITEM])
-        root_item.setToolTip(0, "The root's translation: height and travel")
-        root_item.setData(0, Qt.ItemDataRole.UserRole, ROOT_ITEM)
-        self.tree.addTopLevelItem(root_item)
-        self.items[ROOT_ITEM] = root_item
+        self.root_item = QTreeWidgetItem([ROOT_TRAVEL])
+        self.root_item.setToolTip(0, "The root's translation: height and travel")
+        self.tree.addTopLevelItem(self.root_item)
         sk = clip.skeleton
         for j, name in enumerate(sk.names):
             item = QTreeWidgetItem([name])
@@ -91,11 +90,12 @@ class QtJointTree(QWidget):
     def _on_tree_selection(self) -> None:
         if self._syncing:
             return
-        names = [it.data(0, Qt.ItemDataRole.UserRole) for it in self.tree.selectedItems()]
+        items = self.tree.selectedItems()
+        names = [it.data(0, Qt.ItemDataRole.UserRole) for it in items if it is not self.root_item]
         if self.mirror.isChecked() and self.session.clip is not None:
             names = _with_mirrors(self.session.clip.skeleton, names)
         ordered = [n for n in self.items if n in set(names)]
-        self.session.set_selection(ordered)
+        self.session.set_selection(ordered, root_travel=self.root_item in items)
 
     def _show_selection(self) -> None:
         self._syncing = True
@@ -103,6 +103,8 @@ class QtJointTree(QWidget):
             selected = set(self.session.selection)
             for name, item in self.items.items():
                 item.setSelected(name in selected)
+            if self.root_item is not None:
+                self.root_item.setSelected(self.session.selected.root_travel)
             first = next((self.items[n] for n in self.session.selection if n in self.items), None)
             if first is not None:
                 self.tree.scrollToItem(first)
@@ -121,8 +123,6 @@ def _with_mirrors(skeleton, names: list[str]) -> list[str]:
 
     out = list(names)
     for name in names:
-        if name == ROOT_ITEM:
-            continue
         twin = mirror_joint(skeleton, name)
         if twin and twin not in out:
             out.append(twin)

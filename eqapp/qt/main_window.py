@@ -28,6 +28,7 @@ from PySide6.QtWidgets import (
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from .bindings import signals_blocked
 from .bridge import UiPoster
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
 from .joint_tree import QtJointTree
@@ -308,8 +309,8 @@ class MainWindow(QMainWindow):
         return self.save_as_dialog()
 
     def save_as_dialog(self) -> bool:
-        if self.session.output is None:
-            self.show_error("Nothing to save", "Open a clip first; the edit is still computing.")
+        if self.session.clip is None:
+            self.show_error("Nothing to save", "Open a clip first.")
             return False
         suggestion = self._suggested_output()
         path, _ = QFileDialog.getSaveFileName(self, "Save edited BVH", str(suggestion), BVH_FILTER)
@@ -324,9 +325,8 @@ class MainWindow(QMainWindow):
     def save_to(self, path: Path) -> bool:
         """Write the edited clip; asks before replacing the clip that was opened."""
         path = Path(path)
-        output = self.session.output
-        if output is None:
-            self.show_error("Nothing to save", "The edit is still computing; try again.")
+        if self.session.clip is None:
+            self.show_error("Nothing to save", "Open a clip first.")
             return False
         opened = self.session.clip_path
         if (
@@ -338,13 +338,16 @@ class MainWindow(QMainWindow):
             )
         ):
             return False
+        # Exactly the state on screen: if the worker is still computing it (a save during a
+        # drag), it is computed here; the state saved is the one marked clean, nothing newer.
+        state = self.session.state
         try:
-            save_bvh(output, path)
-        except OSError as exc:
-            self.show_error("Cannot save", f"{path}: {exc.strerror or exc}")
+            save_bvh(self.session.current_result().motion, path)
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot save", f"{path}: {getattr(exc, 'strerror', None) or exc}")
             return False
         self.output_path = path
-        self.session.mark_saved()
+        self.session.mark_saved(state)
         self.undo.setClean()
         self.statusBar().showMessage(f"Saved {path}", 5000)
         return True
@@ -381,7 +384,7 @@ class MainWindow(QMainWindow):
         touched = [
             j
             for j in self.session.clip.skeleton.names
-            if before.gains_dict.get(j) != after.gains_dict.get(j)
+            if before.equalize.gains_dict().get(j) != after.equalize.gains_dict().get(j)
         ]
         if touched:
             self.session.set_selection(touched)
@@ -412,20 +415,18 @@ class MainWindow(QMainWindow):
             push_state(self.undo, self.session, after, "Change bands")
 
     def _show_decomposition(self) -> None:
-        d = self.session.state.decomposition_dict
-        self.wavelet_box.setCurrentText(str(d["wavelet"]))
-        self.transform_box.setCurrentText(d["transform"])
-        self.rotations_box.setCurrentText(d["rotations"])
-        self.levels_box.blockSignals(True)
-        self.levels_box.setValue(d["levels"] or 0)
-        self.levels_box.blockSignals(False)
+        d = self.session.state.decomposition
+        self.wavelet_box.setCurrentText(str(d.wavelet))
+        self.transform_box.setCurrentText(d.transform)
+        self.rotations_box.setCurrentText(d.rotations)
+        with signals_blocked(self.levels_box):
+            self.levels_box.setValue(d.levels or 0)
         self._show_flags()
 
     def _show_flags(self) -> None:
         """The Repair Feet check follows the state (an undo can turn it off)."""
-        self.rectify_action.blockSignals(True)
-        self.rectify_action.setChecked(self.session.state.rectify)
-        self.rectify_action.blockSignals(False)
+        with signals_blocked(self.rectify_action):
+            self.rectify_action.setChecked(self.session.state.rectify)
 
     def _set_ghost(self, on: bool) -> None:
         self.viewport.show_ghost = on

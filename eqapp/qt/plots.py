@@ -20,7 +20,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import Session
-from .equalizer_panel import ROOT_ITEM
+from .bindings import signals_blocked
 
 PLAYHEAD_MS = 50
 OUTPUT_MS = 50
@@ -133,11 +133,8 @@ class QtSignalPlots(QWidget):
     # -- layout of curves ------------------------------------------------------------------
 
     def _on_selection(self) -> None:
-        clip = self.session.clip
-        selection = [j for j in self.session.selection if j != ROOT_ITEM]
-        if ROOT_ITEM in self.session.selection and clip is not None and not selection:
-            selection = [clip.skeleton.names[0]]
-        self.joint = self._most_moving(selection) if selection and clip is not None else None
+        selection = self.session.plotted_joints()
+        self.joint = self._most_moving(selection) if selection else None
         labels = self._channel_labels()
         self._make_curves(labels)
         self.title.setText(f"<b>{self.joint}</b>" if self.joint else "Select a joint to plot it")
@@ -209,11 +206,10 @@ class QtSignalPlots(QWidget):
 
     def _fill_components(self) -> None:
         eq = self.session.equalizer
-        self.component.blockSignals(True)
-        self.component.clear()
-        if eq is not None and self.joint is not None:
-            self.component.addItems(list(eq.channel_names(self.joint)))
-        self.component.blockSignals(False)
+        with signals_blocked(self.component):
+            self.component.clear()
+            if eq is not None and self.joint is not None:
+                self.component.addItems(list(eq.channel_names(self.joint)))
 
     def _update_bands(self) -> None:
         item = self.band_plot.getPlotItem()

@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import Session
+from .bindings import signals_blocked
 
 SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0)
 
@@ -144,19 +145,17 @@ class QtTimeline(QWidget):
     def _on_clip(self) -> None:
         clip = self.session.clip
         n = 1 if clip is None else clip.n_frames
-        for w in (self.slider, self.frame_box):
-            w.blockSignals(True)
-            w.setRange(0, n - 1)
-            w.blockSignals(False)
+        with signals_blocked(self.slider, self.frame_box):
+            for w in (self.slider, self.frame_box):
+                w.setRange(0, n - 1)
         if clip is not None:
             self.clock.fps = clip.fps
         self._show_frame(self.session.frame)
 
     def _show_frame(self, frame: int) -> None:
-        for w in (self.slider, self.frame_box):
-            w.blockSignals(True)
-            w.setValue(frame)
-            w.blockSignals(False)
+        with signals_blocked(self.slider, self.frame_box):
+            for w in (self.slider, self.frame_box):
+                w.setValue(frame)
         clip = self.session.clip
         if clip is not None:
             self.time_label.setText(f"{frame * clip.frame_time:6.2f} / {clip.duration:.2f} s")
@@ -186,9 +185,8 @@ class QtTimeline(QWidget):
             self.timer.start()
         else:
             self.timer.stop()
-        self.play.blockSignals(True)
-        self.play.setChecked(self.playing)
-        self.play.blockSignals(False)
+        with signals_blocked(self.play):
+            self.play.setChecked(self.playing)
         icon = (
             QStyle.StandardPixmap.SP_MediaPause
             if self.playing

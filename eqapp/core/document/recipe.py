@@ -23,9 +23,10 @@ from ..edit.bands import MODES, TRANSFORMS, band_names, check_wavelet, default_l
 from ..edit.signals import ROTATION_MODES
 from ..motion.bvh import load_bvh
 from ..motion.motion import Motion
+from . import sources as _stamps
+from .state import RECIPE_GAIN_LIMIT as GAIN_LIMIT
 
 VERSION = 1
-GAIN_LIMIT = 10.0
 WEIGHT_RANGE = (-0.5, 1.5)
 _TOP_KEYS = {"eqapp_recipe", "sources", "base", "decomposition", "operations", "rectify"}
 _DECOMPOSITION = {
@@ -61,6 +62,8 @@ def run_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> Motio
     """Run a recipe (a path, or a dict whose paths are relative to ``base_dir``, default the
     current folder) and return the edited Motion."""
     recipe, clips = _load(path_or_dict, base_dir)
+    for spec in recipe["sources"].values():
+        _stamps.warn_if_changed(spec["path"], spec)
     return _run(recipe, clips)
 
 
@@ -99,7 +102,7 @@ def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
     clips = _sources(raw["sources"], base_dir)
     out = {
         "eqapp_recipe": VERSION,
-        "sources": {n: {"path": str(c.source)} for n, c in clips.items()},
+        "sources": {n: {**raw["sources"][n], "path": str(c.source)} for n, c in clips.items()},
     }
     base = raw["base"]
     if base not in clips:
@@ -141,7 +144,11 @@ def _sources(sources, base_dir: Path) -> dict[str, Motion]:
     clips = {}
     for name, spec in sources.items():
         where = f"sources.{name}"
-        _keys(spec, where, {"path"}, {"path"})
+        _keys(spec, where, {"path", *_stamps.STAMP_KEYS}, {"path"})
+        try:
+            _stamps.check_stamp_keys(spec, where)
+        except ValueError as exc:
+            raise RecipeError("", str(exc)) from None
         if not isinstance(spec["path"], str):
             raise RecipeError(f"{where}.path", "must be a string")
         path = (base_dir / spec["path"]).resolve()

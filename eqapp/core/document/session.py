@@ -1,83 +1,44 @@
 """The window's document: a Qt-free, evented model of one editing session.
 
-The state is what a recipe holds (the clip, the decomposition, the gains, rectification)
-plus what only the window needs (selection, playhead). Views subscribe to the signals;
-heavy work (decomposing, applying gains, rectifying) runs on a :class:`LatestWinsRunner`
-and comes back through ``post``, which the window sets to "run this on the UI thread".
+The state is what a recipe holds (the clip, the decomposition, the operations, rectification)
+as one immutable :class:`~.state.EditState`, plus what only the window needs (selection,
+playhead). Views subscribe to the signals; heavy work runs as frozen requests
+(:mod:`.jobs`) on a :class:`LatestWinsRunner` and comes back through ``post``, which the
+window sets to "run this on the UI thread".
 """
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, replace
-from functools import cached_property
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 from psygnal import Signal
 
-from ..motion.bvh import load_bvh
 from ..motion.motion import Motion
 from ..motion.units import Units, guess_units
 from .display import Figure, display_points, estimate_ground, figure_of
+from .jobs import ApplyRequest, Decomposed, DecomposeRequest, Result
 from .pipeline import LatestWinsRunner, Outcome
+from .state import (
+    GAIN_RANGE,
+    ROOT_TRAVEL,
+    EditState,
+    Equalize,
+    Selection,
+)
 
-DEFAULT_DECOMPOSITION = {
-    "wavelet": "db4",
-    "transform": "swt",
-    "levels": None,
-    "rotations": "rotvec",
-}
-GAIN_RANGE = (0.0, 3.0)
-
-
-@dataclass(frozen=True)
-class EditState:
-    """Everything an undo step restores. Immutable; gains are stored normalised."""
-
-    clip: Motion | None = None
-    clip_path: Path | None = None
-    decomposition: tuple = tuple(DEFAULT_DECOMPOSITION.items())
-    gains: tuple = ()  # ((joint, ((band, gain), ...)), ...), gains of 1 left out
-    root_gains: tuple = ()
-    muted: frozenset = frozenset()
-    soloed: frozenset = frozenset()
-    rectify: bool = False
-    contacts: object = None  # eqapp.core.feet.contacts.Contacts, or None for automatic
-
-    @property
-    def gains_dict(self) -> dict[str, dict[str, float]]:
-        return {joint: dict(bands) for joint, bands in self.gains}
-
-    @cached_property
-    def gain_lookup(self) -> dict[tuple[str, str], float]:
-        """{(joint, band): gain}, built once per state (read-only: do not mutate)."""
-        return {(joint, band): g for joint, bands in self.gains for band, g in bands}
-
-    @property
-    def decomposition_dict(self) -> dict:
-        return dict(self.decomposition)
+__all__ = ["GAIN_RANGE", "ROOT_TRAVEL", "EditState", "GainTable", "Result", "Session"]
 
 
-def freeze_gains(gains: dict[str, dict[str, float]]) -> tuple:
-    out = []
-    for joint in sorted(gains):
-        bands = tuple(sorted((b, float(g)) for b, g in gains[joint].items() if g != 1.0))
-        if bands:
-            out.append((joint, bands))
-    return tuple(out)
+@dataclass(frozen=True, eq=False)
+class GainTable:
+    """Every gain at once: row 0 is the root travel, then the joints in file order."""
 
-
-@dataclass(frozen=True)
-class Result:
-    """One computed output: the edited clip and what the viewport draws of it."""
-
-    clip: Motion
-    motion: Motion
-    points: np.ndarray  # (F, P, 3) display frame
-    anchors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # display frame
-    rectified: bool = False
+    rows: tuple[str, ...]
+    bands: tuple[str, ...]
+    values: np.ndarray  # (R, B)
 
 
 class Session:
@@ -102,10 +63,9 @@ class Session:
         self.ground = 0.0
         self.figure: Figure | None = None
         self.original_points: np.ndarray | None = None
-        self.equalizer = None
-        self.contacts = None
+        self.decomposed: Decomposed | None = None
         self.result: Result | None = None
-        self.selection: tuple[str, ...] = ()
+        self.selected = Selection()
         self.frame = 0
         self._was_busy = False
         self._shown_serial = 0  # the job whose result is on screen
@@ -122,8 +82,24 @@ class Session:
         return self.state.clip_path
 
     @property
+    def equalizer(self):
+        return None if self.decomposed is None else self.decomposed.equalizer
+
+    @property
+    def contacts(self):
+        """The contacts shown and held: the user's, else those detected on the clip."""
+        if self.state.contacts is not None:
+            return self.state.contacts
+        return None if self.decomposed is None else self.decomposed.contacts
+
+    @property
     def gains(self) -> dict[str, dict[str, float]]:
-        return self.state.gains_dict
+        return self.state.gains_dict()
+
+    @property
+    def selection(self) -> tuple[str, ...]:
+        """The selected joints (the root travel is ``selected.root_travel``)."""
+        return self.selected.joints
 
     @property
     def output(self) -> Motion | None:
@@ -135,22 +111,54 @@ class Session:
 
     @property
     def dirty(self) -> bool:
-        return _edit_part(self.state) != _edit_part(self._saved)
+        return self.state.edit_key() != self._saved.edit_key()
 
     def gain(self, joint: str, band: str) -> float:
-        return self.state.gain_lookup.get((joint, band), 1.0)
+        return self.state.equalize.gain(joint, band)
 
-    # -- editing (each call is what one undo step restores) ---------------------------------
+    def root_gain(self, band: str) -> float:
+        return self.state.equalize.root_gain(band)
+
+    def selected_gain(self, band: str) -> tuple[float, bool]:
+        """(gain, mixed): the selection's gain on ``band``, mixed if the targets differ."""
+        eq = self.state.equalize
+        values = [eq.gain(j, band) for j in self.selected.joints]
+        if self.selected.root_travel:
+            values.append(eq.root_gain(band))
+        values = values or [1.0]
+        return values[0], len(set(values)) > 1
+
+    def gain_table(self) -> GainTable:
+        eq = self.state.equalize
+        names = () if self.clip is None else tuple(self.clip.skeleton.names)
+        bands = tuple(self.bands)
+        values = np.array(
+            [[eq.root_gain(b) for b in bands], *[[eq.gain(j, b) for b in bands] for j in names]]
+        ).reshape(len(names) + 1, len(bands))
+        return GainTable((ROOT_TRAVEL, *names), bands, values)
+
+    def plotted_joints(self) -> list[str]:
+        """The joints whose channels to plot: the selection, or the root joint for the
+        root travel alone (its channels hold the translation)."""
+        if self.clip is None:
+            return []
+        if not self.selected.joints and self.selected.root_travel:
+            return [self.clip.skeleton.names[0]]
+        return list(self.selected.joints)
+
+    # -- editing (each with_* is what one undo step restores) -------------------------------
 
     def load(self, path: str | Path) -> EditState:
         """Read a clip; raises BVHError and leaves the session as it was on bad input."""
+        from ..motion.bvh import load_bvh
+        from .sources import stamp_file
+
         motion = load_bvh(path)
-        return self.with_clip(motion, Path(path))
+        return replace(self.with_clip(motion, Path(path)), clip_stamp=stamp_file(path))
 
     def with_clip(self, motion: Motion, path: Path | None) -> EditState:
         """A new clip with fresh gains; the decomposition and rectify choices carry over."""
-        return replace(
-            EditState(),
+        return EditState(
             clip=motion,
             clip_path=path,
             decomposition=self.state.decomposition,
@@ -158,12 +166,33 @@ class Session:
         )
 
     def with_decomposition(self, **changes) -> EditState:
-        decomposition = {**self.state.decomposition_dict, **changes}
-        return replace(self.state, decomposition=tuple(decomposition.items()))
+        return replace(self.state, decomposition=replace(self.state.decomposition, **changes))
 
     def with_flags(self, **changes) -> EditState:
         """muted / soloed (sets of bands), rectify (bool), contacts."""
         return replace(self.state, **changes)
+
+    def with_gains(self, joints: Iterable[str], band: str, value: float) -> EditState:
+        lo, hi = GAIN_RANGE
+        value = float(np.clip(value, lo, hi))
+        return self.state.with_equalize(self.state.equalize.with_gain(joints, band, value, False))
+
+    def with_selected_gain(self, band: str, value: float) -> EditState:
+        """``band`` of every selected joint, and of the root travel if selected, to ``value``."""
+        lo, hi = GAIN_RANGE
+        value = float(np.clip(value, lo, hi))
+        sel = self.selected
+        equalize = self.state.equalize.with_gain(sel.joints, band, value, sel.root_travel)
+        return self.state.with_equalize(equalize)
+
+    def with_selection_reset(self) -> EditState:
+        """Every band of the selection back to 1."""
+        sel = self.selected
+        return self.state.with_equalize(self.state.equalize.without(sel.joints, sel.root_travel))
+
+    def with_all_gains(self, gains: dict[str, dict[str, float]], root_gains=None) -> EditState:
+        root = self.state.equalize.root_dict() if root_gains is None else root_gains
+        return self.state.with_equalize(Equalize.of(gains, root))
 
     def set_state(self, state: EditState, saved: bool = False) -> None:
         """Move to ``state`` (from an edit, an undo or a load), recomputing what changed."""
@@ -176,35 +205,31 @@ class Session:
             self._on_new_clip()
         elif state.decomposition != old.decomposition:
             self._decompose()
-        elif _output_part(state) != _output_part(old):
+        elif state.output_key() != old.output_key():
             self.gains_changed.emit()
             self.recompute()
         if self.dirty != was_dirty:
             self.dirty_changed.emit(self.dirty)
 
-    def with_gains(self, joints: Iterable[str], band: str, value: float) -> EditState:
-        lo, hi = GAIN_RANGE
-        value = float(np.clip(value, lo, hi))
-        gains = self.gains
-        for joint in joints:
-            gains.setdefault(joint, {})[band] = value
-        return replace(self.state, gains=freeze_gains(gains))
-
-    def with_all_gains(self, gains: dict[str, dict[str, float]], root_gains=None) -> EditState:
-        root = self.state.root_gains if root_gains is None else tuple(sorted(root_gains.items()))
-        return replace(self.state, gains=freeze_gains(gains), root_gains=root)
-
-    def mark_saved(self) -> None:
+    def mark_saved(self, state: EditState | None = None) -> None:
+        """``state`` (default: the current one) is what the file now holds."""
         was_dirty = self.dirty
-        self._saved = self.state
-        if was_dirty:
-            self.dirty_changed.emit(False)
+        self._saved = self.state if state is None else state
+        if was_dirty != self.dirty:
+            self.dirty_changed.emit(self.dirty)
 
-    def set_selection(self, joints: Iterable[str]) -> None:
-        joints = tuple(joints)
-        if joints != self.selection:
-            self.selection = joints
+    def set_selection(self, joints: Iterable[str], root_travel: bool = False) -> None:
+        selected = Selection(tuple(joints), bool(root_travel))
+        if selected != self.selected:
+            self.selected = selected
             self.selection_changed.emit()
+
+    def select_gain_row(self, row: int) -> None:
+        """Select what row ``row`` of :meth:`gain_table` shows."""
+        if row == 0:
+            self.set_selection((), root_travel=True)
+        else:
+            self.set_selection([self.clip.skeleton.names[row - 1]])
 
     def set_frame(self, frame: int) -> None:
         if self.clip is None:
@@ -218,9 +243,8 @@ class Session:
 
     def _on_new_clip(self) -> None:
         clip = self.state.clip
-        self.equalizer = None
+        self.decomposed = None
         self.result = None
-        self.contacts = None
         self.frame = 0
         if clip is None:
             self.units = self.figure = self.original_points = None
@@ -229,8 +253,8 @@ class Session:
             self.ground = estimate_ground(clip, self.units)
             self.figure = figure_of(clip)
             self.original_points = display_points(clip, self.units, self.ground)
-            if self.selection and not set(self.selection) <= set(clip.skeleton.names):
-                self.selection = ()
+            if not set(self.selected.joints) <= set(clip.skeleton.names):
+                self.selected = Selection()
         self.clip_changed.emit()
         self.selection_changed.emit()
         self.frame_changed.emit(0)
@@ -238,20 +262,16 @@ class Session:
             self._decompose()
 
     def _decompose(self) -> None:
-        from ..edit.equalizer import Equalizer
-
-        clip, decomposition = self.state.clip, self.state.decomposition_dict
-        self.runner.submit(
-            "decompose", lambda: (clip, Equalizer(clip, **decomposition), _contacts_or_none(clip))
-        )
+        self.runner.submit("decompose", DecomposeRequest(self.state.clip, self.state.decomposition))
         self._update_busy()
 
     def effective_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """(J, B) joint gains and (B,) root gains with mute and solo folded in."""
-        eq = self.equalizer
-        matrix = eq.gain_matrix(self._gains_of_bands(eq.bands))
-        root = np.array([dict(self.state.root_gains).get(b, 1.0) for b in eq.bands])
-        keep = np.array([self._band_audible(b) for b in eq.bands], dtype=float)
+        eq, state = self.equalizer, self.state
+        bands = eq.bands
+        matrix = eq.gain_matrix(self._gains_of_bands(bands))
+        root = np.array([state.equalize.root_gain(b) for b in bands])
+        keep = np.array([state.band_audible(b) for b in bands], dtype=float)
         return matrix * keep, root * keep
 
     def _gains_of_bands(self, bands) -> dict[str, dict[str, float]]:
@@ -265,28 +285,51 @@ class Session:
                 out[joint] = row
         return out
 
-    def _band_audible(self, band: str) -> bool:
-        if self.state.soloed:
-            return band in self.state.soloed
-        return band not in self.state.muted
+    def _apply_request(self) -> ApplyRequest:
+        matrix, root = self.effective_gains()
+        state = self.state
+        # The contacts detected once per clip, not anew per move: rectify caches its
+        # reference-only work by the identity of the reference and of these contacts.
+        return ApplyRequest(
+            self.equalizer, matrix, root, self.units, self.ground, state.rectify,
+            self.contacts, key=state.output_key(),
+        )  # fmt: skip
 
     def recompute(self) -> None:
         if self.equalizer is None:
             return
-        matrix, root = self.effective_gains()
-        job = _ApplyJob(
-            self.equalizer,
-            matrix,
-            root,
-            self.units,
-            self.ground,
-            self.state.rectify,
-            # The contacts detected once per clip, not anew per move: rectify caches its
-            # reference-only work by the identity of the reference and of these contacts.
-            self.state.contacts if self.state.contacts is not None else self.contacts,
-        )
-        self.runner.submit("apply", job)
+        self.runner.submit("apply", self._apply_request())
         self._update_busy()
+
+    def current_result(self) -> Result | None:
+        """The result of exactly the state on screen, computed here and now if the worker
+        has not delivered it yet (a save must write what is shown, not the previous edit)."""
+        state = self.state
+        if state.clip is None:
+            return None
+        result = self.result
+        if result is not None and result.clip is state.clip and result.key == state.output_key():
+            return result
+        if not self._decomposed_current():
+            self._adopt(DecomposeRequest(state.clip, state.decomposition)())
+        result = self._apply_request()()
+        # Shown now: whatever the worker still delivers for older requests is stale.
+        self._shown_serial = self.runner.latest_serials().get("apply", 0)
+        self.result = result
+        self.output_changed.emit()
+        return result
+
+    def _decomposed_current(self) -> bool:
+        d = self.decomposed
+        return (
+            d is not None
+            and d.clip is self.state.clip
+            and d.decomposition == self.state.decomposition
+        )
+
+    def _adopt(self, decomposed: Decomposed) -> None:
+        self.decomposed = decomposed
+        self.decomposition_changed.emit()
 
     def _on_outcome(self, outcome: Outcome) -> None:
         self._post(lambda: self._take_outcome(outcome))
@@ -305,11 +348,10 @@ class Session:
                 self.failed.emit(f"{outcome.job.kind} failed: {outcome.error}")
             return
         if outcome.job.kind == "decompose":
-            clip, eq, contacts = outcome.value
-            if clip is self.state.clip and self.runner.is_latest(outcome.job):
-                self.equalizer = eq
-                self.contacts = contacts if self.state.contacts is None else self.state.contacts
-                self.decomposition_changed.emit()
+            decomposed: Decomposed = outcome.value
+            latest = self.runner.is_latest(outcome.job)
+            if decomposed.clip is self.state.clip and latest and not self._decomposed_current():
+                self._adopt(decomposed)
                 self.recompute()
         elif outcome.job.kind == "apply":
             # Newer than what is shown is good enough: during a drag a new request is always
@@ -338,100 +380,6 @@ class Session:
 
     def to_recipe(self, recipe_path: str | Path | None = None) -> dict:
         """The current edit as a version-1 recipe; paths relative to ``recipe_path``'s folder."""
-        state = self.state
-        if state.clip_path is None:
-            raise ValueError("the clip has no file yet; save it as BVH first")
-        source = Path(state.clip_path).resolve()
-        if recipe_path is not None:
-            source = _relative(source, Path(recipe_path).resolve().parent)
-        gains = self._baked_gains()
-        recipe = {
-            "eqapp_recipe": 1,
-            "sources": {"clip": {"path": str(source)}},
-            "base": "clip",
-            "decomposition": state.decomposition_dict,
-            "operations": [{"op": "equalize", "gains": gains[0], "root_gains": gains[1]}],
-            "rectify": {"enabled": state.rectify, "contacts": "auto", "mode": "fast"},
-        }
-        if state.contacts is not None:
-            recipe["rectify"]["contacts"] = state.contacts.to_list()
-        return recipe
+        from .session_io import recipe_of
 
-    def _baked_gains(self) -> tuple[dict, dict]:
-        """Gains as the recipe stores them, mute and solo applied (what you see is saved)."""
-        gains = copy.deepcopy(self.gains)
-        root = dict(self.state.root_gains)
-        if self.bands:  # a recipe names only bands its decomposition has
-            gains = self._gains_of_bands(self.bands)
-            root = {b: g for b, g in root.items() if b in self.bands}
-        bands = self.bands or sorted({b for g in gains.values() for b in g} | set(root))
-        silent = [b for b in bands if not self._band_audible(b)]
-        if silent:
-            gains.setdefault("*", {})
-            for b in silent:
-                gains["*"][b] = 0.0
-                root[b] = 0.0
-                for joint_gains in gains.values():
-                    joint_gains[b] = 0.0
-        return gains, root
-
-
-def _contacts_or_none(clip: Motion):
-    """Automatic foot contacts, or None for a skeleton without recognisable feet."""
-    from ..feet.contacts import detect_contacts
-
-    try:
-        return detect_contacts(clip)
-    except ValueError:
-        return None
-
-
-def _output_part(state: EditState) -> tuple:
-    """What the output depends on, for one clip and decomposition."""
-    return (state.gains, state.root_gains, state.muted, state.soloed, state.rectify, state.contacts)
-
-
-def _edit_part(state: EditState) -> tuple:
-    """What a save records: a change here makes the session dirty."""
-    return (state.clip_path, state.decomposition, *_output_part(state))
-
-
-def _relative(path: Path, folder: Path) -> Path:
-    try:
-        return path.relative_to(folder)
-    except ValueError:
-        import os
-
-        try:
-            return Path(os.path.relpath(path, folder))
-        except ValueError:  # another drive on Windows
-            return path
-
-
-class _ApplyJob:
-    """Gains → edited clip → (rectified) → display points. Captures all its inputs."""
-
-    def __init__(self, equalizer, matrix, root, units, ground, rectify, contacts):
-        self.equalizer = equalizer
-        self.matrix = matrix
-        self.root = root
-        self.units = units
-        self.ground = ground
-        self.rectify = rectify
-        self.contacts = contacts
-
-    def __call__(self) -> Result:
-        clip = self.equalizer.motion
-        motion = self.equalizer.apply_matrix(self.matrix, self.root)
-        anchors = np.zeros((0, 3))
-        if self.rectify:
-            from ..feet.rectify import solve_rectify
-            from .display import to_display_frame
-
-            solved = solve_rectify(motion, reference=clip, contacts=self.contacts, mode="fast")
-            motion = solved.motion
-            anchors = to_display_frame(
-                np.asarray(solved.anchors).reshape(-1, 3), self.units, self.ground
-            )
-        points = display_points(motion, self.units, self.ground)
-        return Result(clip, motion, points, anchors, self.rectify)
+        return recipe_of(self.state, self.bands, recipe_path)

@@ -1,0 +1,93 @@
+"""The session's work, as frozen requests that have captured all their inputs.
+
+A request is built on the UI thread from one :class:`~.state.EditState` and run on the
+worker (or here and now, when a save needs the newest result): calling it touches no shared
+state, so a request superseded while it runs can simply be dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..motion.motion import Motion
+from ..motion.units import Units
+from .display import display_points, to_display_frame
+from .state import Decomposition
+
+
+@dataclass(frozen=True, eq=False)
+class Decomposed:
+    """A clip split into bands, and its automatically detected foot contacts (or None)."""
+
+    clip: Motion
+    decomposition: Decomposition
+    equalizer: object  # eqapp.core.edit.equalizer.Equalizer
+    contacts: object
+
+
+@dataclass(frozen=True, eq=False)
+class DecomposeRequest:
+    clip: Motion
+    decomposition: Decomposition
+
+    def __call__(self) -> Decomposed:
+        from ..edit.equalizer import Equalizer
+
+        eq = Equalizer(self.clip, **self.decomposition.as_dict())
+        return Decomposed(self.clip, self.decomposition, eq, _contacts_or_none(self.clip))
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """One computed output: the edited clip and what the viewport draws of it."""
+
+    clip: Motion
+    motion: Motion
+    points: np.ndarray  # (F, P, 3) display frame
+    anchors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) display
+    rectified: bool = False
+    key: tuple = ()  # the EditState.output_key() it was computed for
+
+
+@dataclass(frozen=True, eq=False)
+class ApplyRequest:
+    """Gains → edited clip → (rectified) → display points."""
+
+    equalizer: object  # eqapp.core.edit.equalizer.Equalizer
+    gains: np.ndarray  # (J, B) joint gains, mute and solo folded in; read-only
+    root_gains: np.ndarray  # (B,) root travel gains; read-only
+    units: Units
+    ground: float
+    rectify: bool
+    contacts: object  # the contacts rectify holds the feet to (None: automatic)
+    key: tuple = ()
+
+    def __post_init__(self) -> None:
+        for array in (self.gains, self.root_gains):
+            array.setflags(write=False)
+
+    def __call__(self) -> Result:
+        clip = self.equalizer.motion
+        motion = self.equalizer.apply_matrix(self.gains, self.root_gains)
+        anchors = np.zeros((0, 3))
+        if self.rectify:
+            from ..feet.rectify import solve_rectify
+
+            solved = solve_rectify(motion, reference=clip, contacts=self.contacts, mode="fast")
+            motion = solved.motion
+            anchors = np.asarray(solved.anchors).reshape(-1, 3)
+            anchors = to_display_frame(anchors, self.units, self.ground)
+        points = display_points(motion, self.units, self.ground)
+        return Result(clip, motion, points, anchors, self.rectify, self.key)
+
+
+def _contacts_or_none(clip: Motion):
+    """Automatic foot contacts, or None for a skeleton without recognisable feet."""
+    from ..feet.contacts import detect_contacts
+
+    try:
+        return detect_contacts(clip)
+    except ValueError:
+        return None
