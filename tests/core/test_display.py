@@ -1,0 +1,59 @@
+"""The viewport's frame: centimetres, Y up, ground at 0, for any unit and up axis."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eqapp.core.document.display import (
+    display_points,
+    estimate_ground,
+    figure_of,
+    from_display_frame,
+    to_display_frame,
+)
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.units import Units, guess_units
+
+
+def units(up: str, scale: float) -> Units:
+    return Units(unit="test", up_axis=up, scale_to_cm=scale, height=1.0)
+
+
+@pytest.mark.parametrize("up", ["y", "z"])
+def test_display_frame_round_trip(up):
+    u = units(up, 2.54)
+    p = np.random.default_rng(1).normal(size=(7, 4, 3))
+    shown = to_display_frame(p, u, ground=0.3)
+    np.testing.assert_allclose(from_display_frame(shown, u, ground=0.3), p, atol=1e-12)
+
+
+def test_z_up_becomes_y_up_right_handed_in_centimetres():
+    u = units("z", 100.0)  # metres
+    shown = to_display_frame(np.eye(3), u, ground=0.0)
+    np.testing.assert_allclose(shown, [[100, 0, 0], [0, 0, -100], [0, 100, 0]], atol=1e-12)
+    x, y, z = shown
+    np.testing.assert_allclose(np.cross(x, y), z * 100, atol=1e-9)
+
+
+def test_ground_sits_at_zero_and_ignores_a_single_low_frame(clip):
+    motion = load_bvh(clip("cmu_02_01_walk"))
+    u = guess_units(motion)
+    ground = estimate_ground(motion, u)
+    points = display_points(motion, u, ground)
+    lowest = points[..., 1].min(axis=1)
+    assert np.percentile(lowest, 5) == pytest.approx(0.0, abs=1e-9)
+    sunk = motion.channels.copy()
+    sunk[100, u.up_index] -= 1000.0  # one bad frame drops the whole body
+    # the minimum would fall by 1000; a percentile moves by less than a step's spacing
+    assert abs(estimate_ground(motion.with_channels(sunk), u) - ground) < 0.05
+
+
+def test_figure_lists_joints_then_end_sites(clip):
+    motion = load_bvh(clip("cmu_02_01_walk"))
+    figure = figure_of(motion)
+    sk = motion.skeleton
+    assert figure.n_joints == 31 and len(figure.parents) == 31 + len(sk.end_sites)
+    np.testing.assert_array_equal(figure.parents[:31], sk.parents)
+    assert all(figure.parents[31:] == [s.parent for s in sk.end_sites])
+    assert display_points(motion, guess_units(motion)).shape == (344, 38, 3)
