@@ -35,8 +35,12 @@ def main(args: argparse.Namespace) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("eqapp")
     app.setOrganizationName("eqapp")
+    from .qt.autosave import install_signal_handlers
+
     window = build_window(args.file, play=not args.no_play)
     window.show()
+    install_signal_handlers(window)
+    window.offer_recovery()
     window.statusBar().showMessage(f"Ready in {time.perf_counter() - started:.1f} s", 4000)
     code = app.exec()
     # Tear the window (and its native GL view) down while the display is still there.

@@ -7,6 +7,7 @@ asking, and closing with unsaved edits asks first.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt
@@ -28,10 +29,13 @@ from PySide6.QtWidgets import (
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from .autosave import Autosaver, orphans, read_autosave, recovered_states
 from .bindings import signals_blocked
 from .bridge import UiPoster
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
+from .file_watch import FileWatch
 from .joint_tree import QtJointTree
+from .loader import Loader
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state
 from .timeline import QtTimeline
@@ -53,6 +57,11 @@ class MainWindow(QMainWindow):
         self.undo = QUndoStack(self)
         self.output_path: Path | None = None
         self.last_error: str | None = None
+        self.loader = Loader(self, self.poster.post)
+        self.file_watch = FileWatch(self)
+        self.autosave = Autosaver(self)
+        self.prompt: QMessageBox | None = None  # the open non-modal question, if any
+        self._terminating = False
         self.setWindowTitle("eqapp")
         self.resize(1400, 900)
         self.setAcceptDrops(True)
@@ -239,6 +248,7 @@ class MainWindow(QMainWindow):
         s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
+        self.file_watch.changed.connect(self._on_file_changed)
         self.undo.cleanChanged.connect(self._update_title)
 
     # -- opening -----------------------------------------------------------------------------
@@ -248,16 +258,17 @@ class MainWindow(QMainWindow):
             return
         path, _ = QFileDialog.getOpenFileName(self, "Open BVH", self._last_folder(), BVH_FILTER)
         if path:
-            self.open_path(path)
+            self.open_path(path, background=True)
 
-    def open_path(self, path: str | Path, ask: bool = False) -> bool:
-        """Open a clip or a recipe; on bad input show the error and keep what was open."""
+    def open_path(self, path: str | Path, ask: bool = False, background: bool = False) -> bool:
+        """Open a clip or a recipe; on bad input show the error and keep what was open.
+        ``background``: read it off the UI thread (with a Cancel after half a second)."""
         path = Path(path)
         if ask and not self._may_discard("open another clip"):
             return False
         if path.suffix.lower() == ".json":
-            return self.open_recipe(path)
-        return self._open(path, self.session.load, "Cannot open the clip")
+            return self.open_recipe(path, background)
+        return self._open(path, self.session.load, "Cannot open the clip", background)
 
     def open_recipe_dialog(self) -> None:
         if not self._may_discard("open a recipe"):
@@ -266,21 +277,38 @@ class MainWindow(QMainWindow):
             self, "Open recipe", self._last_folder(), RECIPE_FILTER
         )
         if path:
-            self.open_recipe(Path(path))
+            self.open_recipe(Path(path), background=True)
 
-    def open_recipe(self, path: Path) -> bool:
-        from ..core.document.session_io import state_from_recipe
+    def open_recipe(self, path: Path, background: bool = False) -> bool:
+        from ..core.document.session_io import recipe_state
 
-        read = lambda p: state_from_recipe(self.session, p)  # noqa: E731
-        return self._open(path, read, "Cannot open the recipe")
+        read = lambda p: recipe_state(self.session, p)  # noqa: E731
+        return self._open(path, read, "Cannot open the recipe", background)
 
-    def _open(self, path: Path, read, failure: str) -> bool:
+    def _open(self, path: Path, read, failure: str, background: bool = False) -> bool:
         """One undoable open; on bad input the error is shown and nothing changes."""
+        if background:
+            self.loader.start(
+                f"Opening {path.name}…",
+                lambda: read(path),
+                lambda after: self._opened(path, after),
+                lambda exc: self.show_error(failure, _one_line(exc)),
+            )
+            return True
         try:
             after = read(path)
-        except (ValueError, OSError) as exc:
-            self.show_error(failure, str(exc))
+        except Exception as exc:  # the window never crashes on a file
+            self.show_error(failure, _one_line(exc))
             return False
+        return self._opened(path, after)
+
+    def _opened(self, path: Path, after) -> bool:
+        if isinstance(after, tuple):  # a recipe: (state, sources changed since it was saved)
+            after, changes = after
+            question = "\n".join(changes) + "\n\nOpen the recipe on the changed clip anyway?"
+            if changes and not self.confirm("The clip changed", question):
+                self.statusBar().showMessage(f"Not opened: {changes[0]}", 8000)
+                return False
         push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
         self.output_path = None
         self._remember(path)
@@ -289,6 +317,7 @@ class MainWindow(QMainWindow):
     def _on_clip(self) -> None:
         units = self.session.units
         clip = self.session.clip
+        self.file_watch.watch(self.session.clip_path, self.session.state.clip_stamp)
         if clip is None or units is None:
             self.status_units.setText("")
         else:
@@ -347,6 +376,7 @@ class MainWindow(QMainWindow):
             self.show_error("Cannot save", f"{path}: {getattr(exc, 'strerror', None) or exc}")
             return False
         self.output_path = path
+        self.file_watch.expect(path)
         self.session.mark_saved(state)
         self.undo.setClean()
         self.statusBar().showMessage(f"Saved {path}", 5000)
@@ -480,12 +510,116 @@ class MainWindow(QMainWindow):
         QMessageBox.information(self, "Keyboard shortcuts", SHORTCUTS_HELP)
 
     def closeEvent(self, event) -> None:
-        if self._may_discard("close"):
+        if self._terminating or self._may_discard("close"):
             self.timeline.set_playing(False)
             self.session.runner.shutdown()
+            if not self._terminating:
+                self.autosave.discard()  # a clean close: nothing to recover next time
             event.accept()
         else:
             event.ignore()
+
+    def terminate(self) -> None:
+        """SIGTERM or SIGHUP: autosave, then quit without asking (the next start offers
+        to recover)."""
+        self.autosave.save_now()
+        self._terminating = True
+        self.close()
+
+    # -- files changed on disk, recovery -----------------------------------------------------
+
+    def _on_file_changed(self, path: str, what: str) -> None:
+        name = Path(path).name
+        if what == "deleted":
+            text = f"{name} was deleted from disk; the clip stays open here."
+            self.statusBar().showMessage(text, 15000)
+            self.ask_later("Clip deleted", text, {})
+            return
+        text = f"{name} changed on disk."
+        self.statusBar().showMessage(text, 15000)
+        self.ask_later("Clip changed", f"{text} Reload it, keeping the edit?", {
+            "Reload": self.reload_clip,
+        })  # fmt: skip
+
+    def reload_clip(self) -> None:
+        """The clip read again from disk, with the edit (gains, bands, flags) kept."""
+        path = self.session.clip_path
+        if path is None:
+            return
+
+        def done(fresh) -> None:
+            after = replace(
+                self.session.state, clip=fresh.clip, clip_stamp=fresh.clip_stamp, contacts=None
+            )
+            push_state(self.undo, self.session, after, f"Reload {path.name}")
+
+        self.loader.start(
+            f"Reloading {path.name}…",
+            lambda: self.session.load(path),
+            done,
+            lambda exc: self.show_error("Cannot reload the clip", _one_line(exc)),
+        )
+
+    def ask_later(self, title: str, text: str, actions: dict) -> QMessageBox:
+        """A non-modal question: ``actions`` maps button texts to what they do; Ignore
+        (or OK when there are none) closes it."""
+        if self.prompt is not None:
+            self.prompt.close()
+        box = QMessageBox(QMessageBox.Icon.Question, title, text, parent=self)
+        box.setWindowModality(Qt.WindowModality.NonModal)
+        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+        for label, action in actions.items():
+            button = box.addButton(label, QMessageBox.ButtonRole.AcceptRole)
+            button.clicked.connect(action)
+        box.addButton("Ignore" if actions else "OK", QMessageBox.ButtonRole.RejectRole)
+        box.destroyed.connect(lambda *_: setattr(self, "prompt", None))
+        box.show()
+        self.prompt = box
+        return box
+
+    def offer_recovery(self, folder: Path | None = None) -> QMessageBox | None:
+        """After a crash: offer the newest autosave left behind; None when there is none."""
+        for path in orphans(folder):
+            try:
+                data = read_autosave(path)
+            except ValueError:
+                path.unlink(missing_ok=True)
+                continue
+            if not data.get("dirty") and len(data.get("history", [])) <= 1:
+                path.unlink(missing_ok=True)  # nothing was edited: nothing to offer
+                continue
+            name = Path(str(data.get("clip", "?"))).name
+            steps = len(data.get("history", [])) - 1
+            text = (
+                f"eqapp did not close cleanly. Recover the unsaved edits of {name} "
+                f"({steps} undo steps)?"
+            )
+            return self.ask_later("Recover unsaved edits", text, {
+                "Recover": lambda p=path: self.recover(p),
+                "Discard": lambda p=path: p.unlink(missing_ok=True),
+            })  # fmt: skip
+        return None
+
+    def recover(self, path: Path) -> bool:
+        """The autosaved session back, with its undo history and position."""
+        try:
+            states, index, current = recovered_states(self.session, read_autosave(path))
+        except (ValueError, OSError) as exc:
+            self.show_error("Cannot recover", _one_line(exc))
+            return False
+        base = self.undo.index()  # the steps after it (if undone) are replaced
+        name = Path(states[0].clip_path).name
+        push_state(self.undo, self.session, states[0], f"Recover {name}", saved=True)
+        for k, state in enumerate(states[1:], 1):
+            push_state(self.undo, self.session, state, f"Recovered step {k}")
+        self.undo.setIndex(base + 1 + index)
+        if current.edit_key() != self.session.state.edit_key():
+            push_state(self.undo, self.session, current, "Recovered edit")
+        self.output_path = None
+        Path(path).unlink(missing_ok=True)
+        self.autosave.save_now()
+        self.statusBar().showMessage(f"Recovered the edits of {name}", 8000)
+        return True
 
     def _update_title(self, *_args) -> None:
         path = self.session.clip_path
@@ -503,7 +637,7 @@ class MainWindow(QMainWindow):
     def dropEvent(self, event) -> None:
         urls = event.mimeData().urls()
         if urls and urls[0].isLocalFile():
-            self.open_path(urls[0].toLocalFile(), ask=True)
+            self.open_path(urls[0].toLocalFile(), ask=True, background=True)
             event.acceptProposedAction()
 
     def _recent(self) -> list[str]:
@@ -525,11 +659,21 @@ class MainWindow(QMainWindow):
         for entry in recent:
             action = self.recent_menu.addAction(Path(entry).name)
             action.setStatusTip(entry)
-            action.triggered.connect(lambda _=False, e=entry: self.open_path(e, ask=True))
+            action.triggered.connect(
+                lambda _=False, e=entry: self.open_path(e, ask=True, background=True)
+            )
         self.recent_menu.setEnabled(bool(recent))
 
     def _last_folder(self) -> str:
         return str(self.settings.value("last_folder", str(Path.home())))
+
+
+def _one_line(exc: BaseException) -> str:
+    """An error as the user reads it: one line, never a traceback."""
+    if isinstance(exc, MemoryError):
+        return "the file is too large to read"
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]
 
 
 def _same_file(a: Path, b: Path) -> bool:

@@ -33,6 +33,14 @@ def settings(tmp_path):
     shiboken6.delete(store)
 
 
+@pytest.fixture(autouse=True)
+def autosave_folder(tmp_path, monkeypatch):
+    """Every window of a test autosaves into the test's own folder, never the user's."""
+    folder = tmp_path / "autosave"
+    monkeypatch.setenv("EQAPP_AUTOSAVE_DIR", str(folder))
+    return folder
+
+
 @pytest.fixture
 def window(qtbot, settings):
     from PySide6.QtWidgets import QMessageBox

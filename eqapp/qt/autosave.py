@@ -1,0 +1,211 @@
+"""Nothing lost: the session autosaved as a recipe plus its undo history, recovery after a
+crash, and POSIX signals seen while Qt's event loop runs.
+
+The autosave file is ``session-<pid>.json`` in the platform's app-data folder (or
+``$EQAPP_AUTOSAVE_DIR``); a clean close removes it, so a file whose process is gone is
+what a crash (or SIGTERM, SIGHUP, a power cut) left behind, and the next start offers it.
+It never holds the BVH: the clip is read again from its path.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import time
+from pathlib import Path
+
+from PySide6.QtCore import QObject, QSocketNotifier, QStandardPaths, QTimer
+
+from ..core.document.session_io import edit_record, state_from_record
+from ..core.motion.bvh import atomic_write_text
+
+FOLDER_ENV = "EQAPP_AUTOSAVE_DIR"
+INTERVAL_ENV = "EQAPP_AUTOSAVE_MS"
+INTERVAL_MS = 30_000
+VERSION = 1
+
+
+def autosave_folder() -> Path:
+    """Where autosaves live: ``$EQAPP_AUTOSAVE_DIR`` (tests), else the app-data folder."""
+    folder = os.environ.get(FOLDER_ENV)
+    if not folder:
+        location = QStandardPaths.StandardLocation.AppDataLocation
+        folder = str(Path(QStandardPaths.writableLocation(location)) / "autosave")
+    return Path(folder)
+
+
+def _interval_ms() -> int:
+    try:
+        return max(10, int(os.environ.get(INTERVAL_ENV, INTERVAL_MS)))
+    except ValueError:
+        return INTERVAL_MS
+
+
+def history(stack, session) -> tuple[list, int]:
+    """(states, index): the undo steps of the clip on screen, from its opening on, and the
+    position of the current one among them."""
+    clip = session.state.clip
+    commands = [stack.command(i) for i in range(stack.count())]
+    applied = stack.index()
+    opens = [
+        i
+        for i, c in enumerate(commands[:applied])
+        if c.after.clip is clip and c.before.clip is not clip
+    ]
+    if not opens:
+        return [session.state], 0
+    start = opens[-1]
+    states = [commands[start].after]
+    for command in commands[start + 1 :]:  # redo steps too, while they edit this clip
+        if command.before.clip is not clip or command.after.clip is not clip:
+            break
+        states.append(command.after)
+    return states, applied - 1 - start
+
+
+class Autosaver(QObject):
+    """Writes the session at most ``interval_ms`` after the first change since the last
+    write (so a long drag session loses at most that much)."""
+
+    def __init__(self, window, folder: Path | None = None, interval_ms: int | None = None):
+        super().__init__(window)
+        self.window = window
+        self.folder = autosave_folder() if folder is None else Path(folder)
+        self.path = self.folder / f"session-{os.getpid()}.json"
+        self.timer = QTimer(self)
+        self.timer.setSingleShot(True)
+        self.timer.setInterval(_interval_ms() if interval_ms is None else interval_ms)
+        self.timer.timeout.connect(self.save_now)
+        window.session.gains_changed.connect(self._on_change)
+        window.session.dirty_changed.connect(self._on_change)
+        window.undo.indexChanged.connect(self._on_change)
+
+    def _on_change(self, *_args) -> None:
+        if not self.timer.isActive():
+            self.timer.start()
+
+    def payload(self) -> dict | None:
+        session = self.window.session
+        if session.clip_path is None:
+            return None
+        states, index = history(self.window.undo, session)
+        return {
+            "eqapp_autosave": VERSION,
+            "pid": os.getpid(),
+            "saved_at": time.time(),
+            "clip": str(Path(session.clip_path).resolve()),
+            "dirty": session.dirty,
+            "recipe": session.to_recipe(),  # replays with `eqapp apply`, even without eqapp
+            "history": [edit_record(s) for s in states],
+            "index": index,
+            "current": edit_record(session.state),  # mid-drag, not yet an undo step
+        }
+
+    def save_now(self) -> Path | None:
+        """Write the autosave now; a failure goes to the status bar, never stops the window."""
+        self.timer.stop()
+        try:
+            payload = self.payload()
+            if payload is None:
+                return None
+            self.folder.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(self.path, json.dumps(payload) + "\n")
+        except (OSError, ValueError) as exc:
+            self.window.statusBar().showMessage(f"Autosave failed: {exc}", 8000)
+            return None
+        return self.path
+
+    def discard(self) -> None:
+        """A clean close: nothing to recover."""
+        self.timer.stop()
+        self.path.unlink(missing_ok=True)
+
+
+# -- recovery ---------------------------------------------------------------------------------
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # someone else's process: not ours to take over
+    return True
+
+
+def orphans(folder: Path | None = None) -> list[Path]:
+    """Autosaves whose process is gone, newest first."""
+    folder = autosave_folder() if folder is None else Path(folder)
+    found = []
+    for path in folder.glob("session-*.json"):
+        try:
+            pid = int(path.stem.split("-", 1)[1])
+        except ValueError:
+            continue
+        if pid != os.getpid() and not _alive(pid):
+            found.append(path)
+    return sorted(found, key=lambda p: p.stat().st_mtime, reverse=True)
+
+
+def read_autosave(path: Path) -> dict:
+    """The autosave's JSON; ValueError naming the file if it is not one."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable autosave ({exc})") from None
+    if not isinstance(data, dict) or data.get("eqapp_autosave") != VERSION:
+        raise ValueError(f"{path}: not an eqapp autosave of version {VERSION}")
+    return data
+
+
+def recovered_states(session, data: dict) -> tuple[list, int, object]:
+    """(states, index, current) rebuilt on the clip read again from its path."""
+    base = session.load(data["clip"])
+    try:
+        states = [state_from_record(base, r) for r in data["history"]]
+        current = state_from_record(base, data["current"])
+        index = int(data["index"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"the autosave is damaged ({exc})") from None
+    if not states or not 0 <= index < len(states):
+        raise ValueError("the autosave is damaged (no undo position)")
+    return states, index, current
+
+
+# -- signals ----------------------------------------------------------------------------------
+
+
+def install_signal_handlers(window) -> None:
+    """SIGTERM and SIGHUP autosave and quit; SIGINT closes the window as its close box does.
+
+    Python runs a signal handler only when the interpreter gets control, which it does not
+    while Qt's loop waits in C; ``set_wakeup_fd`` makes the C handler write to a socket whose
+    notifier then runs a (tiny) Python slot. The handlers only schedule the work, so nothing
+    runs in the middle of a paint (where a KeyboardInterrupt used to surface).
+    """
+    reader, writer = socket.socketpair()
+    reader.setblocking(False)
+    writer.setblocking(False)
+    signal.set_wakeup_fd(writer.fileno())
+    notifier = QSocketNotifier(reader.fileno(), QSocketNotifier.Type.Read, window)
+    notifier.activated.connect(lambda *_: _drain(reader))
+    window._signal_wakeup = (reader, writer, notifier)  # kept alive with the window
+    actions = {
+        signal.SIGTERM: window.terminate,
+        signal.SIGINT: window.close,
+    }
+    if hasattr(signal, "SIGHUP"):
+        actions[signal.SIGHUP] = window.terminate
+    for signum, action in actions.items():
+        signal.signal(signum, lambda *_args, act=action: QTimer.singleShot(0, act))
+
+
+def _drain(reader: socket.socket) -> None:
+    try:
+        while reader.recv(256):
+            pass
+    except BlockingIOError:
+        pass

@@ -1,0 +1,70 @@
+"""The opened clip watched on disk: a change or a deletion is noticed, not just a touch."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6.QtCore import QFileSystemWatcher, QObject, QTimer, Signal
+
+from ..core.document.sources import stamp_file
+from ..core.document.state import SourceStamp
+
+SETTLE_MS = 300  # an editor's save is several events; look once they have settled
+
+
+class FileWatch(QObject):
+    """Emits ``changed(path, what)`` with what = "changed" or "deleted", once per new
+    content: a file rewritten with the same bytes (or only touched) says nothing."""
+
+    changed = Signal(str, str)
+
+    def __init__(self, parent: QObject | None = None):
+        super().__init__(parent)
+        self.path: Path | None = None
+        self._known: SourceStamp | None = None  # the content last loaded or reported
+        self._watcher = QFileSystemWatcher(self)
+        self._watcher.fileChanged.connect(self._soon)
+        # Editors save by writing a new file and renaming it over the old one; the watch
+        # on the old file ends there, the folder's notices the new one.
+        self._watcher.directoryChanged.connect(self._soon)
+        self._timer = QTimer(self)
+        self._timer.setSingleShot(True)
+        self._timer.setInterval(SETTLE_MS)
+        self._timer.timeout.connect(self.check)
+
+    def watch(self, path: Path | None, stamp: SourceStamp | None) -> None:
+        old = self._watcher.files() + self._watcher.directories()
+        if old:
+            self._watcher.removePaths(old)
+        self.path = None if path is None else Path(path).resolve()
+        self._known = stamp
+        if self.path is not None:
+            self._watcher.addPath(str(self.path.parent))
+            if self.path.exists():
+                self._watcher.addPath(str(self.path))
+
+    def expect(self, path: Path) -> None:
+        """We just wrote ``path`` ourselves (a save over the opened clip): not news."""
+        if self.path is not None and Path(path).resolve() == self.path:
+            self._known = stamp_file(self.path)
+
+    def _soon(self, *_args) -> None:
+        self._timer.start()
+
+    def check(self) -> None:
+        if self.path is None:
+            return
+        if not self.path.exists():
+            if self._known is not None:
+                self._known = None
+                self.changed.emit(str(self.path), "deleted")
+            return
+        if str(self.path) not in self._watcher.files():
+            self._watcher.addPath(str(self.path))
+        try:
+            now = stamp_file(self.path)
+        except OSError:
+            return
+        if now != self._known:
+            self._known = now
+            self.changed.emit(str(self.path), "changed")
