@@ -27,6 +27,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"eqapp: error: {args.file}: no such file", file=sys.stderr)
         return 2
     started = time.perf_counter()
+    from .qt.autosave import SignalRelay
+
+    signals = SignalRelay()  # first: a SIGTERM during start-up still autosaves and quits
     from PySide6.QtWidgets import QApplication
 
     from .qt.viewport import prepare_application
@@ -35,14 +38,13 @@ def main(args: argparse.Namespace) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("eqapp")
     app.setOrganizationName("eqapp")
-    from .qt.autosave import install_signal_handlers
-
     window = build_window(args.file, play=not args.no_play)
     window.show()
-    install_signal_handlers(window)
+    signals.attach(window)
     window.offer_recovery()
     window.statusBar().showMessage(f"Ready in {time.perf_counter() - started:.1f} s", 4000)
     code = app.exec()
+    signals.detach()
     # Tear the window (and its native GL view) down while the display is still there.
     import shiboken6
 

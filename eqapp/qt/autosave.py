@@ -178,29 +178,54 @@ def recovered_states(session, data: dict) -> tuple[list, int, object]:
 # -- signals ----------------------------------------------------------------------------------
 
 
-def install_signal_handlers(window) -> None:
+class SignalRelay:
     """SIGTERM and SIGHUP autosave and quit; SIGINT closes the window as its close box does.
 
-    Python runs a signal handler only when the interpreter gets control, which it does not
-    while Qt's loop waits in C; ``set_wakeup_fd`` makes the C handler write to a socket whose
-    notifier then runs a (tiny) Python slot. The handlers only schedule the work, so nothing
+    Installed first thing, so a signal during start-up is kept and acted on once the window
+    exists. Python runs a handler only when the interpreter gets control, which it does not
+    while Qt's loop waits in C: ``set_wakeup_fd`` makes the C handler write to a socket whose
+    notifier then runs a tiny Python slot. The handlers only schedule the work, so nothing
     runs in the middle of a paint (where a KeyboardInterrupt used to surface).
     """
-    reader, writer = socket.socketpair()
-    reader.setblocking(False)
-    writer.setblocking(False)
-    signal.set_wakeup_fd(writer.fileno())
-    notifier = QSocketNotifier(reader.fileno(), QSocketNotifier.Type.Read, window)
-    notifier.activated.connect(lambda *_: _drain(reader))
-    window._signal_wakeup = (reader, writer, notifier)  # kept alive with the window
-    actions = {
-        signal.SIGTERM: window.terminate,
-        signal.SIGINT: window.close,
-    }
-    if hasattr(signal, "SIGHUP"):
-        actions[signal.SIGHUP] = window.terminate
-    for signum, action in actions.items():
-        signal.signal(signum, lambda *_args, act=action: QTimer.singleShot(0, act))
+
+    def __init__(self):
+        self.window = None
+        self.pending: list[int] = []
+        self.signums = [signal.SIGTERM, signal.SIGINT]
+        if hasattr(signal, "SIGHUP"):
+            self.signums.append(signal.SIGHUP)
+        for signum in self.signums:
+            signal.signal(signum, self._on_signal)
+
+    def attach(self, window) -> None:
+        """Act on signals through ``window`` from now on (and on any that came already)."""
+        reader, writer = socket.socketpair()
+        reader.setblocking(False)
+        writer.setblocking(False)
+        signal.set_wakeup_fd(writer.fileno())
+        notifier = QSocketNotifier(reader.fileno(), QSocketNotifier.Type.Read, window)
+        notifier.activated.connect(lambda *_: _drain(reader))
+        self._wakeup = (reader, writer, notifier)
+        self.window = window
+        for signum in self.pending:
+            QTimer.singleShot(0, self._action(signum))
+        self.pending = []
+
+    def detach(self) -> None:
+        """Default handlers again (the window is gone)."""
+        self.window = None
+        signal.set_wakeup_fd(-1)
+        for signum in self.signums:
+            signal.signal(signum, signal.SIG_DFL)
+
+    def _on_signal(self, signum: int, _frame) -> None:
+        if self.window is None:
+            self.pending.append(signum)
+        else:
+            QTimer.singleShot(0, self._action(signum))
+
+    def _action(self, signum: int):
+        return self.window.close if signum == signal.SIGINT else self.window.terminate
 
 
 def _drain(reader: socket.socket) -> None:

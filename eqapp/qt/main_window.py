@@ -570,7 +570,7 @@ class MainWindow(QMainWindow):
         box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
         for label, action in actions.items():
             button = box.addButton(label, QMessageBox.ButtonRole.AcceptRole)
-            button.clicked.connect(action)
+            button.clicked.connect(lambda *_args, act=action: act())
         box.addButton("Ignore" if actions else "OK", QMessageBox.ButtonRole.RejectRole)
         box.destroyed.connect(lambda *_: setattr(self, "prompt", None))
         box.show()
