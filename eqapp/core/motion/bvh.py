@@ -13,7 +13,6 @@ import math
 import operator
 import os
 import re
-import tempfile
 import warnings
 from functools import cached_property
 from itertools import repeat
@@ -22,12 +21,30 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .atomic import NotARegularFile, atomic_write_text, read_regular_file
 from .motion import Motion
 from .skeleton import CHANNEL_NAMES, EndSite, Skeleton
 
 #: Refuse motion blocks whose values would exceed this many bytes as float64 (guards against
 #: absurd headers before anything of that size is allocated).
 MAX_MOTION_BYTES = 4 * 1024**3
+#: Refuse files larger than this before reading them (the largest real captures are ~200 MB).
+MAX_FILE_BYTES = 1024**3
+#: Refuse hierarchies nested deeper than this; real rigs stay under 40 levels.
+MAX_DEPTH = 256
+#: Refuse offsets and channel values beyond this magnitude: no unit makes them a body, and
+#: products of them would overflow later.
+MAX_MAGNITUDE = 1e9
+#: The frame times accepted, in seconds (10 000 fps .. 0.1 fps).
+FRAME_TIME_RANGE = (1e-4, 10.0)
+# A number as BVH writes it: ASCII only (float() also takes full-width digits and "1_0").
+_NUMBER_RE = re.compile(
+    r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)", re.IGNORECASE
+)
+_NUMBER_BYTES_RE = re.compile(_NUMBER_RE.pattern.encode(), re.IGNORECASE)
+_INTEGER_RE = re.compile(r"[+-]?[0-9]+")
+# Any byte that cannot appear in a finite number or between numbers.
+_NOT_NUMERIC_BYTES_RE = re.compile(rb"[^0-9eE+\-. \t\r\n\x0b\x0c]")
 
 
 class BVHError(ValueError):
@@ -66,10 +83,27 @@ def load_bvh(path: str | os.PathLike) -> Motion:
     """
     path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise BVHError(f"cannot read the file: {exc.strerror or exc}", path) from None
+        data = read_regular_file(path, MAX_FILE_BYTES)
+    except NotARegularFile as exc:
+        raise BVHError(str(exc), path) from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        reason = getattr(exc, "strerror", None) or exc
+        raise BVHError(f"cannot read the file: {reason}", path) from None
     return parse_bvh(data, path)
+
+
+def _strict_float(text: str) -> float:
+    """float() of an ASCII number as BVH writes it; ValueError for anything else."""
+    if _NUMBER_RE.fullmatch(text) is None:
+        raise ValueError(text)
+    return float(text)
+
+
+def _strict_int(text: str) -> int:
+    """int() of ASCII digits; ValueError for anything else (int() takes "1_0" and "１２")."""
+    if _INTEGER_RE.fullmatch(text) is None:
+        raise ValueError(text)
+    return int(text)
 
 
 def parse_bvh(data: bytes | str, path: str | os.PathLike | None = None) -> Motion:
@@ -100,6 +134,9 @@ class _Parser:
         if data.startswith(b"\xef\xbb\xbf"):
             data = data[3:]
             self.warnings.append("the file starts with a UTF-8 byte-order mark; ignored")
+        if b"\n" not in data and b"\r" in data:
+            data = data.replace(b"\r", b"\n")
+            self.warnings.append("the file has old Mac (CR-only) line ends; read as lines")
         if not data.endswith(b"\n"):
             self.warnings.append("the file does not end with a newline")
         match = _MOTION_RE.search(data)
@@ -157,7 +194,7 @@ class _Parser:
             tok = self._next("ROOT")
             if tok.text != "ROOT":
                 raise self.error(f"expected 'ROOT' or 'MOTION', found {tok.text[:40]!r}", tok.line)
-            self._parse_joint(tok, parent=-1)
+            self._parse_tree(tok)
         if not self.names:
             raise self.error("the hierarchy has no ROOT joint", self.last_line)
         return Skeleton(
@@ -203,7 +240,27 @@ class _Parser:
         self.name_lines[name] = keyword.line
         return name
 
-    def _parse_joint(self, keyword: _Token, parent: int) -> None:
+    def _parse_tree(self, root: _Token) -> None:
+        """The ROOT joint and everything under it, with an explicit stack of open joints (no
+        recursion, so depth costs no Python stack)."""
+        stack = [self._parse_joint(root, parent=-1)]
+        while stack:
+            tok = self._next("'JOINT', 'End Site' or '}'")
+            if tok.text == "}":
+                stack.pop()
+            elif tok.text == "JOINT":
+                if len(stack) >= MAX_DEPTH:
+                    raise self.error(f"joints nested deeper than {MAX_DEPTH} levels", tok.line)
+                stack.append(self._parse_joint(tok, parent=stack[-1]))
+            elif tok.text == "End":
+                self._parse_end_site(tok, stack[-1])
+            else:
+                raise self.error(
+                    f"expected 'JOINT', 'End Site' or '}}', found {tok.text!r}", tok.line
+                )
+
+    def _parse_joint(self, keyword: _Token, parent: int) -> int:
+        """A joint's name, OFFSET and CHANNELS; returns its index (its children follow)."""
         name = self._joint_name(keyword)
         index = len(self.names)
         self.names.append(name)
@@ -211,18 +268,7 @@ class _Parser:
         self._expect("{")
         self.offsets.append(self._parse_offset())
         self.channels.append(self._parse_channels(name))
-        while True:
-            tok = self._next("'JOINT', 'End Site' or '}'")
-            if tok.text == "}":
-                return
-            if tok.text == "JOINT":
-                self._parse_joint(tok, parent=index)
-            elif tok.text == "End":
-                self._parse_end_site(tok, index)
-            else:
-                raise self.error(
-                    f"expected 'JOINT', 'End Site' or '}}', found {tok.text!r}", tok.line
-                )
+        return index
 
     def _parse_offset(self) -> tuple[float, float, float]:
         tok = self._expect("OFFSET")
@@ -230,11 +276,15 @@ class _Parser:
         for _ in range(3):
             t = self._next("three OFFSET numbers")
             try:
-                values.append(float(t.text))
+                values.append(_strict_float(t.text))
             except ValueError:
                 raise self.error(f"expected a number in OFFSET, found {t.text!r}", t.line) from None
         if not all(map(math.isfinite, values)):
             raise self.error("OFFSET holds NaN or infinity", tok.line)
+        if max(map(abs, values)) > MAX_MAGNITUDE:
+            raise self.error(
+                f"OFFSET value beyond ±{MAX_MAGNITUDE:g} (corrupt file?): {t.text}", tok.line
+            )
         return (values[0], values[1], values[2])
 
     def _parse_channels(self, joint: str) -> tuple[str, ...]:
@@ -245,7 +295,7 @@ class _Parser:
             )
         count_tok = self._next("a channel count")
         try:
-            count = int(count_tok.text)
+            count = _strict_int(count_tok.text)
         except ValueError:
             raise self.error(
                 f"expected a channel count, found {count_tok.text!r}", tok.line
@@ -281,13 +331,13 @@ class _Parser:
         n_frames, frames_line = self._header_value(lines_iter, _FRAMES_RE, "Frames: N")
         frame_time, ft_line = self._header_value(lines_iter, _FRAME_TIME_RE, "Frame Time: T")
         try:
-            n_frames = int(n_frames)
+            n_frames = _strict_int(n_frames)
         except ValueError:
             raise self.error(
                 f"expected a whole number after 'Frames:', found {n_frames!r}", frames_line
             ) from None
         try:
-            frame_time = float(frame_time)
+            frame_time = _strict_float(frame_time)
         except ValueError:
             raise self.error(
                 f"expected a number after 'Frame Time:', found {frame_time!r}", ft_line
@@ -297,6 +347,13 @@ class _Parser:
         if not np.isfinite(frame_time) or frame_time <= 0:
             raise self.error(
                 f"'Frame Time:' must be a positive number, found {frame_time}", ft_line
+            )
+        lo, hi = FRAME_TIME_RANGE
+        if not lo <= frame_time <= hi:
+            raise self.error(
+                f"'Frame Time: {frame_time:g}' gives {1 / frame_time:.3g} fps; expected a frame "
+                f"time of {lo:g} to {hi:g} s ({1 / hi:g} to {1 / lo:g} fps)",
+                ft_line,
             )
         return _MotionHeader(n_frames, frames_line, frame_time, lines_iter.offset, lines_iter.line)
 
@@ -425,9 +482,9 @@ def _read_lines(
         return None
     if values.shape != (n_frames, n_channels):
         return None
-    # A sum is finite only if every value is (NaN and inf propagate); it is much cheaper
-    # than a mask, and an overflowing sum merely sends the block to the exact check.
-    if not np.isfinite(values.sum()) and not np.isfinite(values).all():
+    # min and max propagate NaN, so two reductions check finiteness and magnitude at once,
+    # much cheaper than a mask; a block out of range goes to the exact check for its line.
+    if not (values.min() >= -MAX_MAGNITUDE and values.max() <= MAX_MAGNITUDE):
         return None
     return values, next(counter)
 
@@ -485,8 +542,6 @@ class _MotionBlock:
         nonblank = np.flatnonzero(counts)
         blank_inside = int(np.count_nonzero(counts[: nonblank[-1]] == 0)) if nonblank.size else 0
         self.parser._warn_blank_lines(blank_inside)
-        if self.n_channels == 0:
-            return np.zeros((n_frames, 0))
         bad = np.flatnonzero(counts[nonblank] != self.n_channels)
         if bad.size:
             line = int(nonblank[bad[0]])
@@ -495,6 +550,8 @@ class _MotionBlock:
                 f"expected {self.n_channels} values on this frame line, found {found}",
                 self.first_line + line,
             )
+        if self.n_channels == 0:
+            return np.zeros((n_frames, 0))
         if nonblank.size != n_frames:
             self._frame_count_error(n_frames, nonblank)
         values = self._convert(nonblank)
@@ -526,10 +583,15 @@ class _MotionBlock:
         )
 
     def _convert(self, nonblank: np.ndarray) -> np.ndarray:
+        if _NOT_NUMERIC_BYTES_RE.search(self.body):
+            self._find_non_numeric(nonblank)  # raises unless every token is a number (nan too)
         try:
             values = np.array([float(tok) for tok in self.body.split()], dtype=np.float64)
         except ValueError:
             self._find_non_numeric(nonblank)
+            raise self.parser.error(
+                "the motion block could not be read as numbers", self.first_line
+            ) from None
         if values.size != nonblank.size * self.n_channels:
             raise self.parser.error(
                 "the motion block could not be read as numbers", self.first_line
@@ -543,22 +605,27 @@ class _MotionBlock:
                 f"{first % self.n_channels + 1}",
                 line,
             )
+        big = np.abs(values) > MAX_MAGNITUDE
+        if big.any():
+            first = int(np.flatnonzero(big)[0])
+            raise self.parser.error(
+                f"value {float(values[first]):g} in channel {first % self.n_channels + 1} is "
+                f"beyond ±{MAX_MAGNITUDE:g} (corrupt file?)",
+                self.first_line + int(nonblank[first // self.n_channels]),
+            )
         return values
 
     def _find_non_numeric(self, nonblank: np.ndarray) -> None:
-        # Slow path, only for a broken file: find the first token float() rejects.
+        # Slow path, only for a suspect block: report the first token that is not a number.
         lines = self.body.split(b"\n")
         for index in nonblank:
             for column, tok in enumerate(lines[index].split(), start=1):
-                try:
-                    float(tok)
-                except ValueError:
+                if _NUMBER_BYTES_RE.fullmatch(tok) is None:
                     found = tok.decode(errors="replace")
                     raise self.parser.error(
                         f"expected a number in channel {column}, found {found!r}",
                         self.first_line + int(index),
-                    ) from None
-        raise self.parser.error("the motion block could not be read as numbers", self.first_line)
+                    )
 
 
 # -- writing ----------------------------------------------------------------------------------
@@ -574,27 +641,32 @@ def format_hierarchy(skeleton: Skeleton) -> list[str]:
     sites: dict[int, list[EndSite]] = {}
     for site in skeleton.end_sites:
         sites.setdefault(site.parent, []).append(site)
-
-    def joint(j: int, depth: int) -> None:
+    # An explicit stack, no recursion: (joint, depth) to open, or (~joint, depth) to close.
+    stack = [(int(root), 0) for root in np.flatnonzero(skeleton.parents < 0)[::-1]]
+    while stack:
+        j, depth = stack.pop()
         pad = "\t" * depth
+        if j < 0:
+            _close_joint(lines, pad, sites.get(~j, []))
+            continue
         keyword = "ROOT" if skeleton.parents[j] < 0 else "JOINT"
         lines.append(f"{pad}{keyword} {skeleton.names[j]}")
         lines.append(pad + "{")
         lines.append(pad + "\tOFFSET " + " ".join(_num(v) for v in skeleton.offsets[j]))
         chans = skeleton.channels[j]
         lines.append(pad + f"\tCHANNELS {len(chans)}" + "".join(" " + c for c in chans))
-        for child in skeleton.children(j):
-            joint(child, depth + 1)
-        for site in sites.get(j, []):
-            lines.append(pad + "\tEnd Site")
-            lines.append(pad + "\t{")
-            lines.append(pad + "\t\tOFFSET " + " ".join(_num(v) for v in site.offset))
-            lines.append(pad + "\t}")
-        lines.append(pad + "}")
-
-    for root in np.flatnonzero(skeleton.parents < 0):
-        joint(int(root), 0)
+        stack.append((~j, depth))
+        stack.extend((int(c), depth + 1) for c in reversed(skeleton.children(j)))
     return lines
+
+
+def _close_joint(lines: list[str], pad: str, sites: list[EndSite]) -> None:
+    for site in sites:
+        lines.append(pad + "\tEnd Site")
+        lines.append(pad + "\t{")
+        lines.append(pad + "\t\tOFFSET " + " ".join(_num(v) for v in site.offset))
+        lines.append(pad + "\t}")
+    lines.append(pad + "}")
 
 
 def format_bvh(motion: Motion) -> str:
@@ -608,23 +680,10 @@ def format_bvh(motion: Motion) -> str:
 def save_bvh(motion: Motion, path: str | os.PathLike) -> None:
     """Write ``motion`` as BVH: same hierarchy, names, offsets, channel lists and orders.
 
-    The write is atomic: a temporary file in the same folder, then a rename, so a crash
+    The write is atomic and keeps the file's mode (:mod:`eqapp.core.motion.atomic`): a crash
     or a full disk never leaves a half-written file where a good one was.
     """
-    atomic_write_text(Path(path), format_bvh(motion))
+    atomic_write_text(path, format_bvh(motion))
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    # Through a symbolic link, the file it points to is replaced (the link stays a link).
-    path = Path(path).resolve()
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            os.chmod(tmp, 0o644)  # mkstemp makes it private; a saved clip is an ordinary file
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["BVHError", "atomic_write_text", "format_bvh", "load_bvh", "parse_bvh", "save_bvh"]
