@@ -19,8 +19,11 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
+import pywt
+
 from ..edit.bands import MODES, TRANSFORMS, band_names, check_wavelet, default_levels, format_bands
 from ..edit.signals import ROTATION_MODES
+from ..motion.atomic import NotARegularFile, read_regular_file
 from ..motion.bvh import load_bvh
 from ..motion.motion import Motion
 
@@ -41,6 +44,11 @@ _OPS = {
     "blend": ({"op", "clips", "weights"}, {"warp"}),
 }
 _RECTIFY_KEYS = {"enabled", "contacts", "mode"}
+#: Recipes are small; refuse larger files before reading them.
+MAX_RECIPE_BYTES = 16 * 1024**2
+#: The boundary padding of a decomposition, (filter length − 1) · 2^levels samples per side,
+#: is its work; beyond this it runs for minutes (db38 at 12 levels pads 307,200 samples).
+MAX_PADDING = 1 << 16
 
 
 class RecipeError(ValueError):
@@ -69,22 +77,69 @@ def run_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> Motio
 
 def _load(path_or_dict, base_dir) -> tuple[dict, dict[str, Motion]]:
     if isinstance(path_or_dict, Mapping):
-        raw = copy.deepcopy(dict(path_or_dict))
+        try:
+            raw = copy.deepcopy(dict(path_or_dict))
+        except RecursionError:
+            raise RecipeError("", "the recipe is nested too deeply") from None
         base = Path(base_dir) if base_dir is not None else Path.cwd()
     else:
         path = Path(path_or_dict)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise RecipeError("", f"cannot read recipe {path}: {exc.strerror or exc}") from None
-        try:
-            raw = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise RecipeError(
-                "", f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}"
-            ) from None
+        raw = _parse_json(_read_text(path), path)
         base = Path(base_dir) if base_dir is not None else path.resolve().parent
     return _validate(raw, base)
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return read_regular_file(path, MAX_RECIPE_BYTES).decode("utf-8")
+    except NotARegularFile as exc:
+        raise RecipeError("", f"{_shown(path)}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise RecipeError("", f"{_shown(path)}: not UTF-8 text (byte {exc.start})") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        reason = getattr(exc, "strerror", None) or exc
+        raise RecipeError("", f"cannot read recipe {_shown(path)}: {reason}") from None
+
+
+def _parse_json(text: str, path: Path):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise RecipeError(
+            "", f"{_shown(path)}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}"
+        ) from None
+    except RecursionError:
+        raise RecipeError("", f"{_shown(path)}: JSON nested too deeply to be a recipe") from None
+    except ValueError as exc:  # e.g. an integer of more than 4,300 digits
+        raise RecipeError("", f"{_shown(path)}: not a readable JSON recipe: {exc}") from None
+
+
+def _shown(path, limit: int = 200) -> str:
+    """A path as the user wrote it, cut short if absurdly long (the message stays a line)."""
+    text = str(path)
+    return text if len(text) <= limit else text[: limit // 2] + "…" + text[-limit // 2 :]
+
+
+def source_paths(path: str | os.PathLike) -> list[Path]:
+    """The resolved paths a recipe file names under "sources", best effort (no validation:
+    what cannot be read is left for :func:`run_recipe` to report). For the CLI's check that it
+    never writes over its inputs."""
+    path = Path(path)
+    try:
+        raw = _parse_json(_read_text(path), path)
+    except RecipeError:
+        return []
+    sources = raw.get("sources") if isinstance(raw, dict) else None
+    if not isinstance(sources, dict):
+        return []
+    paths = []
+    for spec in sources.values():
+        if isinstance(spec, dict) and isinstance(spec.get("path"), str):
+            try:
+                paths.append((path.resolve().parent / spec["path"]).resolve())
+            except (OSError, ValueError):
+                continue
+    return paths
 
 
 def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
@@ -102,11 +157,11 @@ def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
         "sources": {n: {"path": str(c.source)} for n, c in clips.items()},
     }
     base = raw["base"]
-    if base not in clips:
+    if not isinstance(base, str) or base not in clips:
         raise RecipeError("base", f"unknown source {base!r}; sources are {', '.join(clips)}")
     out["base"] = base
     out["decomposition"] = _decomposition(raw.get("decomposition", {}))
-    levels = out["decomposition"]["levels"] or default_levels(clips[base].fps)
+    levels = _check_work(out["decomposition"], clips, base)
     bands = band_names(levels)
     ops = raw.get("operations", [])
     if not isinstance(ops, list):
@@ -114,8 +169,33 @@ def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
     out["operations"] = [
         _operation(op, f"operations[{i}]", clips, base, bands) for i, op in enumerate(ops)
     ]
-    out["rectify"] = _rectify(raw.get("rectify", {"enabled": False}))
+    out["rectify"] = _rectify(raw.get("rectify", {"enabled": False}), clips[base].n_frames)
     return out, clips
+
+
+def _check_work(deco: dict, clips: dict[str, Motion], base: str) -> int:
+    """The levels the recipe decomposes into, refused when the clips are too short for them
+    (pywt's maximum level) or the padding would take minutes."""
+    wavelet = check_wavelet(deco["wavelet"])
+    levels = deco["levels"]
+    if levels is not None:
+        shortest = min(clips.values(), key=lambda c: c.n_frames)
+        most = pywt.dwt_max_level(shortest.n_frames, wavelet.dec_len)
+        if levels > most:
+            raise RecipeError(
+                "decomposition.levels",
+                f"{levels} levels need a longer clip: {wavelet.name} allows at most {most} on "
+                f"{shortest.n_frames} frames (pywt.dwt_max_level)",
+            )
+    else:
+        levels = default_levels(clips[base].fps)
+    if (wavelet.dec_len - 1) * 2**levels > MAX_PADDING:
+        raise RecipeError(
+            "decomposition",
+            f"{wavelet.name} ({wavelet.dec_len} taps) at {levels} levels is too much work; "
+            f"use a shorter wavelet or fewer levels",
+        )
+    return levels
 
 
 def _keys(obj, where: str, allowed: set[str], required: set[str]) -> None:
@@ -144,9 +224,15 @@ def _sources(sources, base_dir: Path) -> dict[str, Motion]:
         _keys(spec, where, {"path"}, {"path"})
         if not isinstance(spec["path"], str):
             raise RecipeError(f"{where}.path", "must be a string")
-        path = (base_dir / spec["path"]).resolve()
-        if not path.is_file():
-            raise RecipeError(f"{where}.path", f"no such file: {path}")
+        try:
+            path = (base_dir / spec["path"]).resolve()
+            exists = path.exists()
+        except (OSError, ValueError) as exc:  # a name too long, a NUL in it
+            reason = getattr(exc, "strerror", None) or exc
+            shown = _shown(spec["path"])
+            raise RecipeError(f"{where}.path", f"cannot use {shown}: {reason}") from None
+        if not exists:
+            raise RecipeError(f"{where}.path", f"no such file: {_shown(path)}")
         try:
             clips[name] = load_bvh(path)
         except ValueError as exc:
@@ -157,13 +243,17 @@ def _sources(sources, base_dir: Path) -> dict[str, Motion]:
 def _decomposition(spec) -> dict:
     _keys(spec, "decomposition", set(_DECOMPOSITION), set())
     out = {**_DECOMPOSITION, **spec}
+    if not isinstance(out["wavelet"], str):
+        raise RecipeError(
+            "decomposition.wavelet", f"must be a wavelet name, got {_short(out['wavelet'])}"
+        )
     try:
         check_wavelet(out["wavelet"])
     except ValueError as exc:
         raise RecipeError("decomposition.wavelet", str(exc)) from None
     choices = {"transform": TRANSFORMS, "rotations": ROTATION_MODES, "mode": MODES}
     for key, allowed in choices.items():
-        if out[key] not in allowed:
+        if not isinstance(out[key], str) or out[key] not in allowed:
             raise RecipeError(
                 f"decomposition.{key}", f"{out[key]!r} is not one of {', '.join(allowed)}"
             )
@@ -181,7 +271,7 @@ def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
     if not isinstance(op, dict) or "op" not in op:
         raise RecipeError(where, 'an operation is an object with an "op" key')
     kind = op["op"]
-    if kind not in _OPS:
+    if not isinstance(kind, str) or kind not in _OPS:
         raise RecipeError(
             f"{where}.op", f"unknown operation {kind!r}; expected one of {', '.join(_OPS)}"
         )
@@ -194,10 +284,11 @@ def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
         if op.get("root_gains") is not None:
             out["root_gains"] = _band_values(op["root_gains"], f"{where}.root_gains", bands, _gain)
         return out
-    if "warp" in op:
-        out["warp"] = _warp(op["warp"], f"{where}.warp", kind, len(op.get("clips", [0, 0])))
     if kind == "texture":
         out["texture"] = _source(op["texture"], f"{where}.texture", clips)
+        if "warp" in op:
+            frames = (clips[base].n_frames, clips[out["texture"]].n_frames)
+            out["warp"] = _warp(op["warp"], f"{where}.warp", frames)
         joints = op["joints"]
         if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
             raise RecipeError(f"{where}.joints", "must be a list of joint names")
@@ -216,12 +307,15 @@ def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
         raise RecipeError(f"{where}.clips", "must be a non-empty list of source names")
     out["clips"] = [_source(n, f"{where}.clips[{i}]", clips) for i, n in enumerate(names)]
     out["weights"] = _blend_weights(op["weights"], f"{where}.weights", bands, len(names))
+    if "warp" in op:
+        lengths = [clips[n].n_frames for n in out["clips"]]
+        out["warp"] = _warp(op["warp"], f"{where}.warp", (lengths[0], max(lengths)))
     out.setdefault("warp", None)
     return out
 
 
 def _source(name, where: str, clips) -> str:
-    if name not in clips:
+    if not isinstance(name, str) or name not in clips:
         raise RecipeError(where, f"unknown source {name!r}; sources are {', '.join(clips)}")
     return name
 
@@ -251,9 +345,21 @@ def _band_values(row, where: str, bands, check) -> dict:
 
 
 def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise RecipeError(where, f"must be a finite number, got {value!r}")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RecipeError(where, f"must be a finite number, got {_short(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise RecipeError(where, f"must be a finite number, got {_short(value)}")
+    return number
+
+
+def _short(value, limit: int = 60) -> str:
+    huge = isinstance(value, int) and value.bit_length() > 200
+    text = "a huge number" if huge else repr(value)
+    return text if len(text) <= limit else text[:limit] + "…"
 
 
 def _gain(value, where: str) -> float:
@@ -288,18 +394,19 @@ def _blend_weights(weights, where: str, bands, n_clips: int) -> dict:
     return out
 
 
-def _warp(warp, where: str, kind: str, n_clips: int):
+def _warp(warp, where: str, frames: tuple[int, int]):
+    """``frames``: the lengths of the reference clip and of the (longest) other clip."""
     if warp is None or warp == "auto":
         return warp
     if isinstance(warp, dict):
         _keys(warp, where, {"pairs"}, {"pairs"})
-        return _pairs(warp["pairs"], f"{where}.pairs")
+        return _pairs(warp["pairs"], f"{where}.pairs", frames)
     if isinstance(warp, list):
-        return _pairs(warp, where)
+        return _pairs(warp, where, frames)
     raise RecipeError(where, 'must be "auto", {"pairs": [[t_ref, t_other], ...]} or absent')
 
 
-def _pairs(pairs, where: str) -> list[list[float]]:
+def _pairs(pairs, where: str, frames: tuple[int, int]) -> list[list[float]]:
     if not isinstance(pairs, list) or not pairs:
         raise RecipeError(where, "must be a non-empty list of [t_ref, t_other] frame pairs")
     out = []
@@ -309,6 +416,11 @@ def _pairs(pairs, where: str) -> list[list[float]]:
         a, b = (_number(v, f"{where}[{i}]") for v in p)
         if a < 0 or b < 0:
             raise RecipeError(f"{where}[{i}]", "frame times cannot be negative")
+        if a > frames[0] - 1 or b > frames[1] - 1:
+            raise RecipeError(
+                f"{where}[{i}]",
+                f"{p!r} lies outside the clips (frames 0..{frames[0] - 1} and 0..{frames[1] - 1})",
+            )
         if out and not (a > out[-1][0] and b > out[-1][1]):
             raise RecipeError(
                 f"{where}[{i}]",
@@ -318,7 +430,7 @@ def _pairs(pairs, where: str) -> list[list[float]]:
     return out
 
 
-def _rectify(spec) -> dict:
+def _rectify(spec, n_frames: int) -> dict:
     _keys(spec, "rectify", _RECTIFY_KEYS, {"enabled"})
     if not isinstance(spec["enabled"], bool):
         raise RecipeError("rectify.enabled", "must be true or false")
@@ -339,11 +451,13 @@ def _rectify(spec) -> dict:
             where = f"rectify.contacts[{i}]"
             _keys(c, where, {"foot", "start", "end"}, {"foot", "start", "end"})
             if c["foot"] not in ("left", "right"):
-                raise RecipeError(f"{where}.foot", f"{c['foot']!r} is not left or right")
+                raise RecipeError(f"{where}.foot", f"{_short(c['foot'])} is not left or right")
             for key in ("start", "end"):
                 v = c[key]
-                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                    raise RecipeError(f"{where}.{key}", f"must be a frame number ≥ 0, got {v!r}")
+                if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < n_frames:
+                    raise RecipeError(
+                        f"{where}.{key}", f"must be a frame 0..{n_frames - 1}, got {_short(v)}"
+                    )
             if c["end"] < c["start"]:
                 raise RecipeError(
                     f"{where}.end", f"ends ({c['end']}) before it starts ({c['start']})"

@@ -41,7 +41,11 @@ def read_regular_file(path: str | os.PathLike, max_bytes: int) -> bytes:
     with open(fd, "rb", closefd=True) as fh:
         info = os.fstat(fd)
         _check_regular(info, max_bytes)
-        data = fh.read(max_bytes + 1)
+        # Sized by the stat (a buffer of max_bytes would be allocated in full); more than that
+        # means the file grows while read, so the rest is read up to the cap.
+        data = fh.read(info.st_size + 1)
+        if len(data) > info.st_size:
+            data += fh.read(max_bytes + 1 - len(data))
     if len(data) > max_bytes:  # grew after the stat
         raise NotARegularFile(f"the file is larger than the {_size(max_bytes)} limit")
     return data
