@@ -72,13 +72,34 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _guarded(run: Callable[[], int]) -> int:
     try:
-        return run()
+        return _flushed(run)
+    except BrokenPipeError:
+        return _reader_gone()
     except (UserError, ValueError, OSError) as exc:
         # BVHError and RecipeError are ValueErrors whose messages name file, line and key.
         print(f"eqapp: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+
+
+def _flushed(run: Callable[[], int]) -> int:
+    status = run()
+    sys.stdout.flush()  # a closed pipe shows here, inside the guard, not at exit
+    return status
+
+
+def _reader_gone() -> int:
+    """``eqapp info ... | head -1``: the reader closed the pipe. Quiet, as `cat` is: stdout
+    goes to /dev/null so the interpreter's last flush cannot complain; 141 = 128 + SIGPIPE."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    return 128 + 13
 
 
 def _one_line(exc: BaseException) -> str:

@@ -14,13 +14,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "-o", "--output", required=True, metavar="OUT.bvh", help="where to write the edited clip"
     )
+    parser.add_argument(
+        "--force", action="store_true", help="write OUT.bvh even if it is one of the inputs"
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.document.recipe import run_recipe
+    from ..core.document.recipe import run_recipe, source_paths
     from ..core.motion.bvh import save_bvh
+    from ._common import refuse_overwrite
 
+    if not args.force:
+        inputs = {"the recipe": args.recipe}
+        inputs.update({f"the source {p}": p for p in source_paths(args.recipe)})
+        refuse_overwrite(args.output, inputs)
     motion = run_recipe(args.recipe)
     save_bvh(motion, args.output)
     print(f"wrote {args.output}: {motion.n_frames} frames at {motion.fps:.4g} fps")

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
+
+from ._common import dumps
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -23,5 +24,5 @@ def run(args: argparse.Namespace) -> int:
 
     motion = load_bvh(args.file)
     info = clip_info(motion, unit=args.unit, up_axis=args.up)
-    print(json.dumps(info, indent=2) if args.json else format_info(info))
+    print(dumps(info) if args.json else format_info(info))
     return 0

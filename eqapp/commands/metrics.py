@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
+
+from ._common import dumps
 
 # (key, label, format) in the order the table prints them.
 _ROWS = (
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         )
     values = foot_metrics(motion, reference=reference)
     if args.json:
-        print(json.dumps({"file": args.file, "reference": args.reference, **values}, indent=2))
+        print(dumps({"file": args.file, "reference": args.reference, **values}))
     else:
         print(format_metrics(values))
     return 0

@@ -18,6 +18,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="R.json",
         help="draw this recipe's result, with FILE as the ghost beside it",
     )
+    p.add_argument(
+        "--force", action="store_true", help="write OUT.png even if it is one of the inputs"
+    )
     p.set_defaults(run=run)
 
 
@@ -39,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
     from ..render.composition import stage
 
     size = parse_size(args.size)
+    if not args.force:
+        _refuse_inputs(args)
     original = load_bvh(args.file)
     if not 0 <= args.frame < original.n_frames:
         raise ValueError(
@@ -60,3 +65,14 @@ def run(args: argparse.Namespace) -> int:
     write_png(Path(args.output), image)
     print(f"wrote {args.output} ({size[0]}x{size[1]}, frame {args.frame})")
     return 0
+
+
+def _refuse_inputs(args: argparse.Namespace) -> None:
+    from ..core.document.recipe import source_paths
+    from ._common import refuse_overwrite
+
+    inputs = {"the clip": args.file}
+    if args.recipe:
+        inputs["the recipe"] = args.recipe
+        inputs.update({f"the source {p}": p for p in source_paths(args.recipe)})
+    refuse_overwrite(args.output, inputs)

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 import struct
-import tempfile
 import zlib
 
 import numpy as np
+
+from ..core.motion.atomic import atomic_write_bytes
 
 __all__ = ["PNG_SIGNATURE", "encode_png", "write_png"]
 
@@ -41,18 +42,6 @@ def encode_png(rgb: np.ndarray, level: int = 6) -> bytes:
 
 
 def write_png(path: str | os.PathLike, rgb: np.ndarray) -> None:
-    """Write ``rgb`` (H, W, 3) uint8 to ``path`` as PNG, replacing any file there atomically."""
-    data = encode_png(rgb)
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``rgb`` (H, W, 3) uint8 to ``path`` as PNG, replacing any file there atomically
+    (:func:`eqapp.core.motion.atomic.atomic_write_bytes`: mode kept, a new file by the umask)."""
+    atomic_write_bytes(path, encode_png(rgb))
