@@ -38,9 +38,13 @@ def read_regular_file(path: str | os.PathLike, max_bytes: int) -> bytes:
     socket or device, or a file over ``max_bytes``, decided before anything is read. OSError
     as ``open`` raises it. A FIFO is opened non-blocking, so nothing waits for a writer."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    with open(fd, "rb", closefd=True) as fh:
+    try:
         info = os.fstat(fd)
         _check_regular(info, max_bytes)
+    except BaseException:
+        os.close(fd)
+        raise
+    with open(fd, "rb", closefd=True) as fh:
         # Sized by the stat (a buffer of max_bytes would be allocated in full); more than that
         # means the file grows while read, so the rest is read up to the cap.
         data = fh.read(info.st_size + 1)
