@@ -147,7 +147,7 @@ def test_read_regular_file_refuses_before_reading(tmp_path, kind):
     if kind == "fifo":
         os.mkfifo(path)
     start = time.monotonic()
-    with pytest.raises(atomic.NotARegularFile, match="not a regular file|folder"):
+    with pytest.raises(atomic.NotARegularFile, match=r"not a regular file|folder"):
         read_regular_file(path, 1 << 20)
     assert time.monotonic() - start < 5  # a FIFO opened blocking would wait for ever
 

@@ -1,5 +1,6 @@
 import copy
 import json
+import os
 import sys
 import types
 from pathlib import Path
@@ -202,3 +203,125 @@ def test_recipe_is_not_modified(clip_dir):
     run_recipe(recipe, base_dir=clip_dir)
     assert recipe == before
     assert json.dumps(recipe)
+
+
+HOSTILE = [
+    (("operations", 0, "gains"), [1, 2], "operations[0].gains: must map joint names"),
+    (("operations", 1, "weights"), "D1", "operations[1].weights: must map band names"),
+    (("decomposition", "wavelet"), 4, "decomposition.wavelet: must be a wavelet name, got 4"),
+    (("decomposition", "transform"), ["swt"], "decomposition.transform: ['swt'] is not one"),
+    (("decomposition", "mode"), {}, "decomposition.mode: {} is not one of"),
+    (("decomposition", "rotations"), None, "decomposition.rotations: None is not one of"),
+    (("decomposition",), None, "decomposition: must be a JSON object"),
+    (("operations", 0), None, 'operations[0]: an operation is an object with an "op" key'),
+    (("operations", 0, "gains", "LeftUpLeg"), None, "operations[0].gains.LeftUpLeg: must map"),
+    (
+        ("operations", 0, "gains", "LeftUpLeg", "A"),
+        10**400,
+        "operations[0].gains.LeftUpLeg.A: must be a finite number, got a huge number",
+    ),
+    (
+        ("operations", 0, "gains", "LeftUpLeg", "A"),
+        True,
+        "operations[0].gains.LeftUpLeg.A: must be a finite number, got True",
+    ),
+    (("operations", 2, "weights", "A"), [True, False], "operations[2].weights.A[0]: must be"),
+    (("operations", 0, "op"), ["equalize"], "operations[0].op: unknown operation ['equalize']"),
+    (("base",), ["walk"], "base: unknown source ['walk']"),
+    (("operations", 1, "texture"), {"a": 1}, "operations[1].texture: unknown source {'a': 1}"),
+    (("operations", 2, "clips", 0), ["walk"], "operations[2].clips[0]: unknown source"),
+    (("sources", "jog", "path"), "x" * 5000, "sources.jog.path: cannot use xxxx"),
+    (("sources", "jog", "path"), "a\x00b.bvh", "sources.jog.path: cannot use"),
+    (
+        ("operations", 2, "warp", "pairs"),
+        [[0, 0], [1e308, 1e308]],
+        "operations[2].warp.pairs[1]: [1e+308, 1e+308] lies outside the clips "
+        "(frames 0..343 and 0..277)",
+    ),
+    (
+        ("operations", 1, "warp"),
+        [[0, 0], [343, 300]],
+        "operations[1].warp[1]: [343, 300] lies outside the clips (frames 0..343 and 0..277)",
+    ),
+    (
+        ("rectify", "contacts"),
+        [{"foot": "left", "start": 10**400, "end": 5}],
+        "rectify.contacts[0].start: must be a frame 0..343, got a huge number",
+    ),
+    (
+        ("rectify", "contacts"),
+        [{"foot": [], "start": 1, "end": 5}],
+        "rectify.contacts[0].foot: [] is not left or right",
+    ),
+    (
+        ("decomposition", "levels"),
+        6,
+        "decomposition.levels: 6 levels need a longer clip: db4 allows at most 5 on 278 frames",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"), HOSTILE, ids=[c[2].split(":")[0] for c in HOSTILE]
+)
+def test_wrong_types_and_sizes_are_recipe_errors_naming_the_key(clip_dir, path, value, message):
+    recipe = _recipe(clip_dir)
+    _set(recipe, path, value)
+    with pytest.raises(RecipeError) as err:
+        run_recipe(recipe, base_dir=clip_dir)
+    assert str(err.value).startswith(message), str(err.value)
+    assert len(str(err.value)) < 400
+
+
+def test_a_long_wavelet_at_many_levels_is_refused_before_any_work(clip_dir):
+    """db38 at 12 levels on 344 frames ran for over 120 s."""
+    recipe = _recipe(clip_dir)
+    recipe["sources"] = {"walk": {"path": "cmu_02_01_walk.bvh"}}
+    recipe["operations"] = recipe["operations"][:1]
+    recipe["decomposition"].update(wavelet="db38", levels=12)
+    with pytest.raises(RecipeError, match=r"decomposition.levels: 12 levels need a longer clip"):
+        run_recipe(recipe, base_dir=clip_dir)
+
+
+def test_the_padding_bound_holds_for_default_levels(clip_dir, monkeypatch):
+    from eqapp.core.document import recipe as module
+
+    monkeypatch.setattr(module, "MAX_PADDING", 1000)  # db38 at the default 4 levels pads 1,200
+    recipe = _recipe(clip_dir)
+    recipe["decomposition"]["wavelet"] = "db38"
+    with pytest.raises(RecipeError, match=r"^decomposition: db38 \(76 taps\) at 4 levels"):
+        run_recipe(recipe, base_dir=clip_dir)
+
+
+def test_the_most_levels_the_clips_allow_still_run(clip_dir):
+    recipe = _recipe(clip_dir)
+    recipe["operations"] = recipe["operations"][:1]
+    recipe["decomposition"]["levels"] = 5
+    recipe["operations"][0]["gains"] = {"*": {"D5": 1.2}}
+    assert run_recipe(recipe, base_dir=clip_dir).n_frames == 344
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[" * 10_000 + "]" * 10_000, "JSON nested too deeply"),
+        ('{"eqapp_recipe": ' + "9" * 5000 + "}", "not a readable JSON recipe"),
+        (b"\xff\xfe{}", "not UTF-8 text"),
+    ],
+    ids=["deep", "huge-int", "not-utf8"],
+)
+def test_hostile_recipe_files(tmp_path, text, message):
+    path = tmp_path / "r.json"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    with pytest.raises(RecipeError, match=message) as err:
+        load_recipe(path)
+    assert str(path) in str(err.value)
+
+
+def test_a_fifo_or_folder_as_recipe_is_refused_without_waiting(tmp_path):
+    fifo = tmp_path / "r.json"
+    os.mkfifo(fifo)
+    with pytest.raises(RecipeError, match="FIFO"):
+        load_recipe(fifo)
+    with pytest.raises(RecipeError, match="folder"):
+        load_recipe(tmp_path)

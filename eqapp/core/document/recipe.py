@@ -309,7 +309,7 @@ def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
     out["weights"] = _blend_weights(op["weights"], f"{where}.weights", bands, len(names))
     if "warp" in op:
         lengths = [clips[n].n_frames for n in out["clips"]]
-        out["warp"] = _warp(op["warp"], f"{where}.warp", (lengths[0], max(lengths)))
+        out["warp"] = _warp(op["warp"], f"{where}.warp", (lengths[0], max(lengths[1:] or lengths)))
     out.setdefault("warp", None)
     return out
 
