@@ -27,6 +27,7 @@ _LAZY = {
     "Contacts": "eqapp.core.feet.contacts",
     "rectify": "eqapp.core.feet.rectify",
     "foot_metrics": "eqapp.core.feet.metrics",
+    "batch": "eqapp.batch",
 }
 
 __all__ = [

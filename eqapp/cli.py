@@ -11,12 +11,12 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from .commands import apply, info, metrics, render
+from .commands import apply, batch, info, metrics, render
 
 EXIT_USAGE = 2
 #: the subcommand that opens the window; ``eqapp FILE`` means ``eqapp open FILE``
 WINDOW = "open"
-_HEADLESS = (info, apply, metrics, render)
+_HEADLESS = (info, apply, metrics, render, batch)
 
 
 class UserError(Exception):

@@ -51,23 +51,33 @@ class RecipeError(ValueError):
         super().__init__(f"{key}: {message}" if key else message)
 
 
-def load_recipe(path: str | os.PathLike) -> dict:
-    """The recipe at ``path``, validated, with source paths made absolute."""
-    recipe, _ = _load(path, None)
+def load_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> dict:
+    """The recipe at ``path`` (or a dict, as for run_recipe), validated, with source paths
+    made absolute."""
+    recipe, _ = _load(path_or_dict, base_dir)
     return recipe
 
 
-def run_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> Motion:
+def run_recipe(
+    path_or_dict,
+    base_dir: str | os.PathLike | None = None,
+    *,
+    sources: Mapping[str, Motion] | None = None,
+) -> Motion:
     """Run a recipe (a path, or a dict whose paths are relative to ``base_dir``, default the
-    current folder) and return the edited Motion."""
-    recipe, clips = _load(path_or_dict, base_dir)
+    current folder) and return the edited Motion.
+
+    ``sources`` gives preloaded motions by source name; those sources are not read from
+    their paths (the batch runs a recipe on each clip of a library without a shared disk).
+    """
+    recipe, clips = _load(path_or_dict, base_dir, sources)
     return _run(recipe, clips)
 
 
 # -- loading and validation -----------------------------------------------------------------
 
 
-def _load(path_or_dict, base_dir) -> tuple[dict, dict[str, Motion]]:
+def _load(path_or_dict, base_dir, preloaded=None) -> tuple[dict, dict[str, Motion]]:
     if isinstance(path_or_dict, Mapping):
         raw = copy.deepcopy(dict(path_or_dict))
         base = Path(base_dir) if base_dir is not None else Path.cwd()
@@ -84,10 +94,10 @@ def _load(path_or_dict, base_dir) -> tuple[dict, dict[str, Motion]]:
                 "", f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}"
             ) from None
         base = Path(base_dir) if base_dir is not None else path.resolve().parent
-    return _validate(raw, base)
+    return _validate(raw, base, preloaded or {})
 
 
-def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
+def _validate(raw, base_dir: Path, preloaded: Mapping) -> tuple[dict, dict[str, Motion]]:
     if not isinstance(raw, dict):
         raise RecipeError("", "a recipe is a JSON object")
     _keys(raw, "", _TOP_KEYS, {"eqapp_recipe", "sources", "base"})
@@ -96,7 +106,7 @@ def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
             "eqapp_recipe",
             f"unsupported version {raw['eqapp_recipe']!r}; this build reads version {VERSION}",
         )
-    clips = _sources(raw["sources"], base_dir)
+    clips = _sources(raw["sources"], base_dir, preloaded)
     out = {
         "eqapp_recipe": VERSION,
         "sources": {n: {"path": str(c.source)} for n, c in clips.items()},
@@ -135,7 +145,7 @@ def _join(where: str, key) -> str:
     return f"{where}.{key}" if where else str(key)
 
 
-def _sources(sources, base_dir: Path) -> dict[str, Motion]:
+def _sources(sources, base_dir: Path, preloaded: Mapping) -> dict[str, Motion]:
     if not isinstance(sources, dict) or not sources:
         raise RecipeError("sources", 'must map names to {"path": ...}')
     clips = {}
@@ -144,6 +154,9 @@ def _sources(sources, base_dir: Path) -> dict[str, Motion]:
         _keys(spec, where, {"path"}, {"path"})
         if not isinstance(spec["path"], str):
             raise RecipeError(f"{where}.path", "must be a string")
+        if name in preloaded:
+            clips[name] = preloaded[name]
+            continue
         path = (base_dir / spec["path"]).resolve()
         if not path.is_file():
             raise RecipeError(f"{where}.path", f"no such file: {path}")

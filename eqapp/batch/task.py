@@ -1,0 +1,100 @@
+"""What runs on a Dask worker: one clip's bytes in, the edited clip's bytes and metrics out.
+
+Workers share no disk with the client. The recipe and its other sources (texture and blend
+clips) reach every worker once, inside a worker plugin that parses them on arrival (and
+again on any worker that joins or restarts later); each task then carries only its clip.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+from distributed import WorkerPlugin, get_worker
+
+#: single-threaded BLAS/OpenMP: one worker process per core, none oversubscribing
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+class RecipePlugin(WorkerPlugin):
+    """The validated recipe and its non-base sources as bytes; ``motions`` once set up."""
+
+    def __init__(self, name: str, recipe: dict, sources: dict[str, bytes]):
+        self.name = name
+        self.recipe = recipe
+        self.sources = sources
+        self.motions: dict = {}
+
+    def setup(self, worker=None) -> None:
+        limit_threads()
+        # Import the edit and feet code now, so no clip's time includes it.
+        from ..core.document import recipe  # noqa: F401
+        from ..core.edit import blend, equalizer, texture  # noqa: F401
+        from ..core.feet import metrics, rectify  # noqa: F401
+        from ..core.motion.bvh import parse_bvh
+
+        self.motions = {n: parse_bvh(data, n) for n, data in self.sources.items()}
+
+
+def limit_threads() -> None:
+    """One BLAS/OpenMP thread in this process (env for libraries not loaded yet)."""
+    for key, value in THREAD_ENV.items():
+        os.environ[key] = value
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
+
+
+def run_clip(plugin_name: str, rel: str, data: bytes) -> dict:
+    """Edit one clip on this worker. Never raises for a bad clip: returns
+    {"status": "ok", "output": bytes, "before", "after", "frames", "seconds"} or
+    {"status": "failed", "error": one line, "seconds"}."""
+    start = time.perf_counter()
+    plugin = get_worker().plugins[plugin_name]
+    try:
+        result = edit_clip(plugin.recipe, plugin.motions, rel, data)
+    except Exception as exc:  # one bad clip is a line in the report, never a stopped batch
+        result = {"status": "failed", "error": one_line(exc)}
+    result["seconds"] = time.perf_counter() - start
+    return result
+
+
+def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes) -> dict:
+    """The recipe run with ``data`` (BVH bytes) as its base clip; sources by name."""
+    from ..core.document.recipe import run_recipe
+    from ..core.motion.bvh import format_bvh, parse_bvh
+
+    clip = parse_bvh(data, rel)
+    out = run_recipe(recipe, sources={**sources, recipe["base"]: clip})
+    return {
+        "status": "ok",
+        "output": format_bvh(out).encode("utf-8"),
+        "frames": out.n_frames,
+        "before": clip_metrics(clip),
+        "after": clip_metrics(out, reference=clip),
+    }
+
+
+def clip_metrics(motion, reference=None) -> dict:
+    """foot_metrics of ``motion`` (contacts from ``reference`` when it has as many frames),
+    plus ``pelvis_drop_cm`` (the mean root height change from the reference); {} for a
+    clip without legs."""
+    from ..core.feet.metrics import foot_metrics
+    from ..core.motion.feet import FeetError
+
+    if reference is not None and reference.n_frames != motion.n_frames:
+        reference = None
+    try:
+        values = foot_metrics(motion, reference=reference)
+    except FeetError:
+        return {}
+    if "root_height_change_cm" in values:
+        values["pelvis_drop_cm"] = values["root_height_change_cm"]
+    return values
+
+
+def one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    if isinstance(exc, ValueError) and text:
+        return text  # BVHError and RecipeError messages name the file, line and key
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
