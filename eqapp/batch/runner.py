@@ -27,6 +27,8 @@ from .task import THREAD_ENV, RecipePlugin, one_line, run_clip
 #: clips in flight per worker thread: one running, one waiting, so no worker idles
 IN_FLIGHT_PER_THREAD = 2
 CONNECT_TIMEOUT = "10s"
+#: the local cluster's HTTP server on any free port: 8787 may be another cluster's
+LOCAL_ANY_PORT = "127.0.0.1:0"
 
 
 @dataclass
@@ -147,7 +149,7 @@ def _connect(client, scheduler: str | None, workers: int | None):
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address=LOCAL_ANY_PORT,
         silence_logs=logging.ERROR,
         env=THREAD_ENV,
     )

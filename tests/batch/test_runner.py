@@ -1,0 +1,158 @@
+"""eqapp.batch on a LocalCluster of two worker processes: outputs, report, resume, bad
+files and a worker killed mid-batch."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import eqapp
+from eqapp.batch.report import REPORT_CSV, REPORT_JSON
+from eqapp.core.document.recipe import run_recipe
+from eqapp.core.motion.bvh import format_bvh
+from tests.conftest import TINY
+
+from .conftest import LIBRARY
+
+
+def _applied(recipe_file: Path, clip: Path, tmp_path: Path) -> bytes:
+    """What `eqapp apply` writes for the recipe with ``clip`` as its base."""
+    recipe = json.loads(recipe_file.read_text())
+    recipe["sources"][recipe["base"]]["path"] = str(clip)
+    return format_bvh(run_recipe(recipe)).encode("utf-8")
+
+
+def _outputs(out: Path) -> list[str]:
+    return sorted(p.relative_to(out).as_posix() for p in out.rglob("*.bvh"))
+
+
+def test_outputs_mirror_the_tree_and_equal_apply_per_clip(library, recipe_file, client, tmp_path):
+    out = tmp_path / "out"
+    report = eqapp.batch(recipe_file, [library], out, client=client)
+    assert report.ok and report.count("ok") == len(LIBRARY)
+    assert _outputs(out) == sorted(LIBRARY)
+    for rel in LIBRARY:
+        assert (out / rel).read_bytes() == _applied(recipe_file, library / rel, tmp_path), rel
+    row = report.clips[0]
+    assert row.frames == 120 and row.seconds > 0
+    assert row.after["slide_mean_cm"] != row.before["slide_mean_cm"]
+    assert "pelvis_drop_cm" in row.after and "pelvis_drop_cm" not in row.before
+
+
+def test_the_report_is_written_as_csv_and_json(library, recipe_file, client, tmp_path):
+    out = tmp_path / "out"
+    report = eqapp.batch(recipe_file, [library / "cmu"], out, client=client)
+    data = json.loads((out / REPORT_JSON).read_text())
+    assert data["counts"] == {"ok": 3, "failed": 0, "skipped": 0}
+    assert [Path(c["input"]).name for c in data["clips"]] == [
+        "forward.bvh", "mj_scaled_m.bvh", "walk.bvh"
+    ]  # fmt: skip
+    lines = (out / REPORT_CSV).read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:4] == ["input", "output", "status", "error"]
+    first = dict(zip(header, lines[1].split(","), strict=True))
+    assert first["status"] == "ok"
+    expected = report.clips[0].after["float_mean_mm"]
+    assert float(first["after_float_mean_mm"]) == pytest.approx(expected, rel=1e-5)
+    summary = report.summary()
+    assert summary.startswith("3 ok, 0 failed, 0 skipped") and "pelvis drop cm" in summary
+
+
+def test_a_corrupt_file_fails_alone_with_one_line(library, recipe_file, client, tmp_path):
+    lib = tmp_path / "lib"
+    shutil.copytree(library / "cmu", lib)
+    (lib / "broken.bvh").write_text(TINY.replace("CHANNELS 3", "CHANNELS 3x"))
+    out = tmp_path / "out"
+    report = eqapp.batch(recipe_file, [lib], out, client=client)
+    assert (report.count("ok"), report.count("failed"), report.exit_code) == (3, 1, 1)
+    bad = next(c for c in report.clips if c.status == "failed")
+    assert bad.input.endswith("broken.bvh")
+    assert bad.error.startswith("broken.bvh:9: expected a channel count")
+    assert "\n" not in bad.error
+    assert _outputs(out) == ["jumps/forward.bvh", "mj_scaled_m.bvh", "walk.bvh"]
+    assert f"FAILED {bad.input}: {bad.error}" in report.summary()
+
+
+def test_a_clip_without_legs_succeeds_with_empty_metrics(recipe_file, client, tmp_path):
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "no_legs.bvh").write_text(TINY)
+    recipe = json.loads(recipe_file.read_text())
+    recipe["operations"] = recipe["operations"][:1]  # no texture: it needs joints below Hips
+    report = eqapp.batch(recipe, [tmp_path / "lib"], tmp_path / "out", client=client)
+    (row,) = report.clips
+    assert (row.status, row.before, row.after) == ("ok", {}, {})
+    assert (tmp_path / "out" / "no_legs.bvh").is_file()
+
+
+def test_resume_skips_what_is_up_to_date(library, recipe_file, client, tmp_path):
+    lib = tmp_path / "lib"
+    shutil.copytree(library / "cmu", lib)
+    out = tmp_path / "out"
+    eqapp.batch(recipe_file, [lib], out, client=client)
+    again = eqapp.batch(recipe_file, [lib], out, client=client, resume=True)
+    assert again.count("skipped") == 3 and again.count("ok") == 0
+    # a changed input, and an output edited by hand, are done again; the rest stay skipped
+    shutil.copy(library / "neuron" / "idle.bvh", lib / "walk.bvh")
+    (out / "jumps" / "forward.bvh").write_text("edited")
+    third = eqapp.batch(recipe_file, [lib], out, client=client, resume=True)
+    status = {Path(c.input).name: c.status for c in third.clips}
+    assert status == {"forward.bvh": "ok", "mj_scaled_m.bvh": "skipped", "walk.bvh": "ok"}
+    # another recipe (here: rectify turned on) makes every output stale
+    fourth = eqapp.batch(recipe_file, [lib], out, client=client, resume=True, rectify=True)
+    assert fourth.count("ok") == 3
+
+
+def test_a_dry_run_writes_nothing(library, recipe_file, tmp_path):
+    report = eqapp.batch(recipe_file, [library], tmp_path / "out", dry_run=True)
+    assert report.count("planned") == len(LIBRARY)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_killed_worker_leaves_no_half_written_output(library, recipe_file, client, tmp_path):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for i in range(8):
+        shutil.copy(library / "cmu" / "walk.bvh", lib / f"walk{i}.bvh")
+    out = tmp_path / "out"
+    pids = list(client.run(os.getpid).values())
+    killed = []
+
+    def kill_one(result) -> None:
+        if not killed:  # after the first clip: both workers hold clips in flight
+            killed.append(pids[0])
+            os.kill(pids[0], signal.SIGKILL)
+
+    report = eqapp.batch(recipe_file, [lib], out, client=client, on_result=kill_one)
+    client.wait_for_workers(2, timeout=60)  # the nanny restarts it, for the next tests
+    assert killed and pids[0] not in client.run(os.getpid).values()
+    assert len(report.clips) == 8
+    assert {c.status for c in report.clips} <= {"ok", "failed"}
+    done = sorted(Path(c.output).name for c in report.clips if c.status == "ok")
+    assert _outputs(out) == done
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    expected = _applied(recipe_file, library / "cmu" / "walk.bvh", tmp_path)
+    for name in done:
+        assert (out / name).read_bytes() == expected, name
+
+
+def test_eqapp_apply_writes_the_same_bytes(library, recipe_file, tmp_path):
+    """The batch's reference above is what the `eqapp apply` command itself writes."""
+    recipe = json.loads(recipe_file.read_text())
+    clip = library / "cmu" / "walk.bvh"
+    recipe["sources"][recipe["base"]]["path"] = str(clip)
+    (tmp_path / "r.json").write_text(json.dumps(recipe))
+    done = subprocess.run(
+        [sys.executable, "-m", "eqapp", "apply", tmp_path / "r.json", "-o", tmp_path / "a.bvh"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "a.bvh").read_bytes() == _applied(recipe_file, clip, tmp_path)
