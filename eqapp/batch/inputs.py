@@ -28,17 +28,18 @@ class Clip:
 
 
 def discover(inputs: list[str | os.PathLike], out_dir: Path) -> list[Clip]:
-    """The clips named by ``inputs``, each once, in a stable order; files under ``out_dir``
-    (a previous batch's outputs) are left out. Raises ValueError naming an input that
-    matches nothing."""
+    """The clips named by ``inputs``, each once, in a stable order. An ``out_dir`` inside an
+    input folder holds a previous batch's outputs: its files are left out. Raises
+    ValueError naming an input that matches nothing."""
     out_dir = Path(out_dir).absolute()
     found: dict[Path, Path] = {}  # resolved file → the path as found
     roots = []
     for item in inputs:
         root, files = _expand(str(item))
         roots.append(root)
+        nested = out_dir != root and out_dir.is_relative_to(root)
         for f in files:
-            if not _inside(f, out_dir):
+            if not (nested and f.is_relative_to(out_dir)):
                 found.setdefault(f.resolve(), f)
     if not found:
         raise ValueError("no .bvh clips found in the inputs given")
@@ -77,10 +78,6 @@ def _glob_root(pattern: str) -> Path:
             break
         parts.append(part)
     return Path(*parts).absolute() if parts else Path.cwd()
-
-
-def _inside(path: Path, folder: Path) -> bool:
-    return path.is_relative_to(folder)
 
 
 def check_no_overwrite(clips: list[Clip], out_dir: Path, protected: list[Path]) -> None:

@@ -26,7 +26,6 @@ from .task import THREAD_ENV, RecipePlugin, one_line, run_clip
 
 #: clips in flight per worker thread: one running, one waiting, so no worker idles
 IN_FLIGHT_PER_THREAD = 2
-CONNECT_TIMEOUT = "10s"
 #: the local cluster's HTTP server on any free port: 8787 may be another cluster's
 LOCAL_ANY_PORT = "127.0.0.1:0"
 
@@ -138,7 +137,8 @@ def _connect(client, scheduler: str | None, workers: int | None):
 
     if scheduler:
         try:
-            remote = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            # waits distributed.comm.timeouts.connect (Dask's config, 30 s by default)
+            remote = Client(scheduler)
         except OSError as exc:
             raise ValueError(f"{scheduler}: cannot reach the Dask scheduler ({exc})") from None
         with remote:
