@@ -23,9 +23,10 @@ from ..edit.bands import MODES, TRANSFORMS, band_names, check_wavelet, default_l
 from ..edit.signals import ROTATION_MODES
 from ..motion.bvh import load_bvh
 from ..motion.motion import Motion
+from . import sources as _stamps
+from .state import RECIPE_GAIN_LIMIT as GAIN_LIMIT
 
 VERSION = 1
-GAIN_LIMIT = 10.0
 WEIGHT_RANGE = (-0.5, 1.5)
 _TOP_KEYS = {"eqapp_recipe", "sources", "base", "decomposition", "operations", "rectify"}
 _DECOMPOSITION = {
@@ -71,6 +72,9 @@ def run_recipe(
     their paths (the batch runs a recipe on each clip of a library without a shared disk).
     """
     recipe, clips = _load(path_or_dict, base_dir, sources)
+    for name, spec in recipe["sources"].items():
+        if sources is None or name not in sources:
+            _stamps.warn_if_changed(spec["path"], spec)
     return _run(recipe, clips)
 
 
@@ -109,7 +113,7 @@ def _validate(raw, base_dir: Path, preloaded: Mapping) -> tuple[dict, dict[str, 
     clips = _sources(raw["sources"], base_dir, preloaded)
     out = {
         "eqapp_recipe": VERSION,
-        "sources": {n: {"path": str(c.source)} for n, c in clips.items()},
+        "sources": {n: {**raw["sources"][n], "path": str(c.source)} for n, c in clips.items()},
     }
     base = raw["base"]
     if base not in clips:
@@ -151,7 +155,11 @@ def _sources(sources, base_dir: Path, preloaded: Mapping) -> dict[str, Motion]:
     clips = {}
     for name, spec in sources.items():
         where = f"sources.{name}"
-        _keys(spec, where, {"path"}, {"path"})
+        _keys(spec, where, {"path", *_stamps.STAMP_KEYS}, {"path"})
+        try:
+            _stamps.check_stamp_keys(spec, where)
+        except ValueError as exc:
+            raise RecipeError("", str(exc)) from None
         if not isinstance(spec["path"], str):
             raise RecipeError(f"{where}.path", "must be a string")
         if name in preloaded:
