@@ -18,11 +18,12 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..core.threads import SINGLE_THREAD_ENV
 from .inputs import Clip, check_no_overwrite, discover
 from .manifest import Manifest, recipe_hash, sha256
 from .progress import Progress
 from .report import FAILED, OK, PLANNED, SKIPPED, ClipResult, Report
-from .task import THREAD_ENV, RecipePlugin, one_line, run_clip
+from .task import RecipePlugin, one_line, run_clip
 
 #: clips in flight per worker thread: one running, one waiting, so no worker idles
 IN_FLIGHT_PER_THREAD = 2
@@ -151,7 +152,7 @@ def _connect(client, scheduler: str | None, workers: int | None):
         host="127.0.0.1",
         dashboard_address=LOCAL_ANY_PORT,
         silence_logs=logging.ERROR,
-        env=THREAD_ENV,
+        env=SINGLE_THREAD_ENV,
     )
     with cluster, Client(cluster) as local:
         yield local

@@ -7,13 +7,11 @@ again on any worker that joins or restarts later); each task then carries only i
 
 from __future__ import annotations
 
-import os
 import time
 
 from distributed import WorkerPlugin, get_worker
 
-#: single-threaded BLAS/OpenMP: one worker process per core, none oversubscribing
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+from ..core.threads import limit_process_threads
 
 
 class RecipePlugin(WorkerPlugin):
@@ -26,7 +24,7 @@ class RecipePlugin(WorkerPlugin):
         self.motions: dict = {}
 
     def setup(self, worker=None) -> None:
-        limit_threads()
+        limit_process_threads()
         # Import the edit and feet code now, so no clip's time includes it.
         from ..core.document import recipe  # noqa: F401
         from ..core.edit import blend, equalizer, texture  # noqa: F401
@@ -34,15 +32,6 @@ class RecipePlugin(WorkerPlugin):
         from ..core.motion.bvh import parse_bvh
 
         self.motions = {n: parse_bvh(data, n) for n, data in self.sources.items()}
-
-
-def limit_threads() -> None:
-    """One BLAS/OpenMP thread in this process (env for libraries not loaded yet)."""
-    for key, value in THREAD_ENV.items():
-        os.environ[key] = value
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(limits=1)
 
 
 def run_clip(plugin_name: str, rel: str, data: bytes) -> dict:

@@ -72,7 +72,7 @@ def client():
     from distributed import Client, LocalCluster
 
     from eqapp.batch.runner import LOCAL_ANY_PORT
-    from eqapp.batch.task import THREAD_ENV
+    from eqapp.core.threads import SINGLE_THREAD_ENV
 
     with (
         LocalCluster(
@@ -81,7 +81,7 @@ def client():
             processes=True,
             host="127.0.0.1",
             dashboard_address=LOCAL_ANY_PORT,
-            env=THREAD_ENV,
+            env=SINGLE_THREAD_ENV,
         ) as cluster,
         Client(cluster) as c,
     ):

@@ -89,7 +89,7 @@ def batch_steady(root: Path, recipe: Path, clips: list[Path], workers: int) -> t
 
     import eqapp
     from eqapp.batch.runner import LOCAL_ANY_PORT
-    from eqapp.batch.task import THREAD_ENV
+    from eqapp.core.threads import SINGLE_THREAD_ENV
 
     start = time.perf_counter()
     with (
@@ -98,7 +98,7 @@ def batch_steady(root: Path, recipe: Path, clips: list[Path], workers: int) -> t
             threads_per_worker=1,
             host="127.0.0.1",
             dashboard_address=LOCAL_ANY_PORT,
-            env=THREAD_ENV,
+            env=SINGLE_THREAD_ENV,
         ) as cluster,
         Client(cluster) as client,
     ):

@@ -37,6 +37,7 @@ from ..motion.rotations import (
     rotvec_coefficients,
     rotvec_matrices_fl,
 )
+from ..threads import single_threaded
 from .bands import (
     band_hz,
     band_names,
@@ -171,7 +172,7 @@ class Equalizer:
             if root_gains.shape != (len(self.bands),):
                 raise ValueError(f"root gains must be ({len(self.bands)},); got {root_gains.shape}")
             W[:, self._root_columns] = root_gains[:, None]
-        with self._lock:
+        with self._lock, single_threaded():
             return self._apply_weights(W)
 
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:

@@ -1,0 +1,48 @@
+"""BLAS and OpenMP threads: one per process around the core's small linear algebra.
+
+The core's matrix work is many small products and banded solves. OpenBLAS would split each
+over every core; on a loaded 2-core machine those threads fight each other and every other
+process (a 33,000-row banded solve took 869 ms with 2 threads beside a busy process and
+18.5 ms with one), and two batch workers would each start their own. scikit-learn does the
+same with threadpoolctl; the controller is built once (it inspects the loaded libraries,
+~20 ms), a limit costs ~0.02 ms.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+from collections.abc import Iterator
+
+#: For worker processes started by eqapp (batch): set before numpy loads its BLAS.
+SINGLE_THREAD_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "BLIS_NUM_THREADS": "1",
+}
+
+
+@functools.cache
+def _controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+@contextlib.contextmanager
+def single_threaded() -> Iterator[None]:
+    """BLAS and OpenMP limited to one thread inside the block (nesting is fine)."""
+    if os.environ.get("EQAPP_BLAS_THREADS") == "native":  # for comparisons in benchmarks
+        yield
+        return
+    with _controller().limit(limits=1):
+        yield
+
+
+def limit_process_threads() -> None:
+    """One BLAS/OpenMP thread in this whole process, for a worker that runs many clips (the
+    environment for libraries not loaded yet, threadpoolctl for those already loaded)."""
+    os.environ.update(SINGLE_THREAD_ENV)
+    _controller().limit(limits=1)
