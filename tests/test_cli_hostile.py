@@ -81,9 +81,7 @@ def test_info_into_a_closed_pipe_ends_quietly():
 
 def test_info_piped_to_head_prints_the_first_line():
     shell = f"{sys.executable} -m eqapp info {SAMPLE} | head -1; echo status=${{PIPESTATUS[0]}}"
-    result = subprocess.run(
-        ["bash", "-c", shell], capture_output=True, text=True, timeout=60
-    )
+    result = subprocess.run(["bash", "-c", shell], capture_output=True, text=True, timeout=60)
     assert result.stdout.startswith("file:")
     assert result.stderr == ""
     assert result.stdout.strip().splitlines()[-1] in ("status=0", "status=141")

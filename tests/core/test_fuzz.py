@@ -17,6 +17,7 @@ import math
 import os
 import random
 import re
+import reprlib
 import time
 from pathlib import Path
 
@@ -328,7 +329,7 @@ def test_fuzz_recipes(fuzz_dir):
         try:
             outcomes[_check_recipe_case(recipe, fuzz_dir, run=case % 8 == 0)] += 1
         except Exception as exc:
-            shown = repr(recipe)[:2000]
+            shown = reprlib.repr(recipe)  # depth-limited: a case may hold a 10,000-deep list
             raise AssertionError(f"case {case} (seed {SEED}): {exc!r}\n{shown}") from exc
     print(f"recipe fuzz: {cases} cases, {outcomes}, failures: 0")
     assert outcomes["refused"] > 0 and outcomes["loaded"] + outcomes["ran"] > 0
