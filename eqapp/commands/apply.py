@@ -21,7 +21,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+    import warnings
+
     from ..core.document.recipe import run_recipe, source_paths
+    from ..core.document.sources import SourceChangedWarning
     from ..core.motion.bvh import save_bvh
     from ._common import refuse_overwrite
 
@@ -29,7 +33,11 @@ def run(args: argparse.Namespace) -> int:
         inputs = {"the recipe": args.recipe}
         inputs.update({f"the source {p}": p for p in source_paths(args.recipe)})
         refuse_overwrite(args.output, inputs)
-    motion = run_recipe(args.recipe)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SourceChangedWarning)
+        motion = run_recipe(args.recipe)
+    for w in caught:  # one line each on stderr, as every other message of the CLI
+        print(f"eqapp: warning: {w.message}", file=sys.stderr)
     save_bvh(motion, args.output)
     print(f"wrote {args.output}: {motion.n_frames} frames at {motion.fps:.4g} fps")
     return 0
