@@ -290,7 +290,9 @@ def _mutate_recipe(rng, recipe: dict) -> dict:
         if roll < 0.15 and isinstance(parent, dict):
             del parent[last]
         elif roll < 0.25 and isinstance(parent, dict):
-            parent[rng.choice(["extra", "", "op", "gains", "1"])] = rng.choice(HOSTILE_VALUES)
+            parent[rng.choice(["extra", "", "op", "gains", "1", "size", "sha256"])] = rng.choice(
+                HOSTILE_VALUES
+            )
         elif roll < 0.3:
             parent[last] = _deep()
         else:
