@@ -66,31 +66,36 @@ def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes) -> dict:
 
     clip = parse_bvh(data, rel)
     out = run_recipe(recipe, sources={**sources, recipe["base"]: clip})
+    before, after = clip_metrics(clip, out)
     return {
         "status": "ok",
         "output": format_bvh(out).encode("utf-8"),
         "frames": out.n_frames,
-        "before": clip_metrics(clip),
-        "after": clip_metrics(out, reference=clip),
+        "before": before,
+        "after": after,
     }
 
 
-def clip_metrics(motion, reference=None) -> dict:
-    """foot_metrics of ``motion`` (contacts from ``reference`` when it has as many frames),
-    plus ``pelvis_drop_cm`` (the mean root height change from the reference); {} for a
-    clip without legs."""
+def clip_metrics(clip, out) -> tuple[dict, dict]:
+    """foot_metrics of the input ``clip`` and of the edited ``out``, both labelled by the
+    clip's contacts (detected once); ``after`` adds ``pelvis_drop_cm`` (the mean root height
+    change from the clip). ({}, {}) for a clip without legs."""
+    from ..core.feet.contacts import detect_contacts
     from ..core.feet.metrics import foot_metrics
-    from ..core.motion.feet import FeetError
+    from ..core.motion.feet import FeetError, find_feet
+    from ..core.motion.units import guess_units
 
-    if reference is not None and reference.n_frames != motion.n_frames:
-        reference = None
     try:
-        values = foot_metrics(motion, reference=reference)
+        feet = find_feet(clip.skeleton)
     except FeetError:
-        return {}
-    if "root_height_change_cm" in values:
-        values["pelvis_drop_cm"] = values["root_height_change_cm"]
-    return values
+        return {}, {}
+    contacts = detect_contacts(clip, feet, guess_units(clip))
+    before = foot_metrics(clip, contacts=contacts, feet=feet)
+    if out.n_frames != clip.n_frames:  # a warped blend: the clip's frames cannot label it
+        return before, foot_metrics(out, feet=find_feet(out.skeleton))
+    after = foot_metrics(out, reference=clip, contacts=contacts, feet=feet)
+    after["pelvis_drop_cm"] = after["root_height_change_cm"]
+    return before, after
 
 
 def one_line(exc: BaseException) -> str:
