@@ -86,6 +86,12 @@ def test_a_dry_run_lists_the_plan_and_writes_nothing(capsys, library, recipe_fil
     assert not (tmp_path / "o").exists()
 
 
+def _blas_threads() -> int:
+    from threadpoolctl import threadpool_info
+
+    return max(lib["num_threads"] for lib in threadpool_info())
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -129,6 +135,8 @@ def scheduler(tmp_path):
 
 
 def test_a_batch_through_a_running_scheduler(capsys, library, recipe_file, scheduler, tmp_path):
+    from distributed import Client
+
     lib = tmp_path / "lib"
     shutil.copytree(library, lib)
     out = tmp_path / "out"
@@ -140,6 +148,10 @@ def test_a_batch_through_a_running_scheduler(capsys, library, recipe_file, sched
     progress = [line for line in stderr.splitlines() if line.startswith("[")]
     assert len(progress) == 5 and progress[-1].startswith("[5/5] ok ")
     assert "clips/s, ETA" in progress[0]
+    # workers started by hand (no nanny setting their environment) still run BLAS on 1 thread
+    with Client(scheduler) as c:
+        threads = c.run(_blas_threads)
+    assert len(threads) == 2 and set(threads.values()) == {1}
     (lib / "broken.bvh").write_text(TINY[:40])
     code, stdout, _ = _run(capsys, *args, "--resume")
     assert code == 1
