@@ -205,3 +205,15 @@ def test_edit_state_values_compare_by_value():
     assert a.equalize.gains == (("Hips", (("A", 2.0),)),)
     with pytest.raises(AttributeError):
         a.rectify = True  # frozen
+
+
+def test_a_preset_lays_its_gains_over_the_current_ones(session):
+    from eqapp.core.document.presets import Preset
+
+    session.set_state(session.with_gains(["Spine"], "D1", 0.5))
+    preset = Preset("p", "", {"LeftLeg": {"A": 1.5, "D9": 2.0}, "Spine": {"D2": 2.0}})
+    state = session.with_preset(preset)
+    assert state.equalize == Equalize.of({"LeftLeg": {"A": 1.5}, "Spine": {"D1": 0.5, "D2": 2.0}})
+    empty = Session(sync=True)
+    with pytest.raises(ValueError, match="open a clip first"):
+        empty.with_preset(preset)

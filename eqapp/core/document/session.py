@@ -190,6 +190,17 @@ class Session:
         sel = self.selected
         return self.state.with_equalize(self.state.equalize.without(sel.joints, sel.root_travel))
 
+    def with_preset(self, preset) -> EditState:
+        """The current gains with a preset's (a :class:`~.presets.Preset`) laid over them."""
+        from .presets import resolve_preset
+
+        if self.clip is None or self.equalizer is None:
+            raise ValueError("open a clip first")
+        gains = self.gains
+        for joint, bands in resolve_preset(preset, self.clip.skeleton, self.bands).items():
+            gains.setdefault(joint, {}).update(bands)
+        return self.with_all_gains(gains)
+
     def with_all_gains(self, gains: dict[str, dict[str, float]], root_gains=None) -> EditState:
         root = self.state.equalize.root_dict() if root_gains is None else root_gains
         return self.state.with_equalize(Equalize.of(gains, root))
