@@ -222,7 +222,7 @@ def test_a_recipe_whose_clip_changed_asks_before_opening(window, qtbot, tmp_path
     wait_output(qtbot, window)
     recipe = tmp_path / "edit.json"
     assert window.save_recipe_to(recipe)
-    clip.write_text(clip.read_text().replace("0.008333", "0.008334", 1))
+    clip.write_bytes(clip.read_bytes().replace(b"Time: .0083333", b"Time: .0083334", 1))
     asked = []
     window.confirm = lambda title, text: asked.append(text) or False
     assert not window.open_recipe(recipe)
