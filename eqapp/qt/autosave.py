@@ -175,6 +175,58 @@ def recovered_states(session, data: dict) -> tuple[list, int, object]:
     return states, index, current
 
 
+def offer_recovery(window, folder: Path | None = None):
+    """After a crash: a non-modal prompt offering the newest autosave left behind (None
+    when there is none; autosaves of sessions that had no edit are removed unasked)."""
+    for path in orphans(folder):
+        try:
+            data = read_autosave(path)
+        except ValueError:
+            path.unlink(missing_ok=True)
+            continue
+        if not data.get("dirty") and len(data.get("history", [])) <= 1:
+            path.unlink(missing_ok=True)
+            continue
+        name = Path(str(data.get("clip", "?"))).name
+        steps = len(data.get("history", [])) - 1
+        text = (
+            f"eqapp did not close cleanly. Recover the unsaved edits of {name} "
+            f"({steps} undo steps)?"
+        )
+        actions = {
+            "Recover": lambda p=path: window.recover(p),
+            "Discard": lambda p=path: p.unlink(missing_ok=True),
+        }
+        return window.ask_later("Recover unsaved edits", text, actions)
+    return None
+
+
+def recover(window, path: Path) -> bool:
+    """The autosaved session back in ``window``, with its undo history and position."""
+    from .loader import one_line
+    from .undo import push_state
+
+    session, undo = window.session, window.undo
+    try:
+        states, index, current = recovered_states(session, read_autosave(path))
+    except (ValueError, OSError) as exc:
+        window.show_error("Cannot recover", one_line(exc))
+        return False
+    base = undo.index()  # the steps after it (if undone) are replaced
+    name = Path(states[0].clip_path).name
+    push_state(undo, session, states[0], f"Recover {name}", saved=True)
+    for k, state in enumerate(states[1:], 1):
+        push_state(undo, session, state, f"Recovered step {k}")
+    undo.setIndex(base + 1 + index)
+    if current.edit_key() != session.state.edit_key():
+        push_state(undo, session, current, "Recovered edit")
+    window.output_path = None
+    Path(path).unlink(missing_ok=True)
+    window.autosave.save_now()
+    window.statusBar().showMessage(f"Recovered the edits of {name}", 8000)
+    return True
+
+
 # -- signals ----------------------------------------------------------------------------------
 
 

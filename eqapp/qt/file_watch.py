@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from PySide6.QtCore import QFileSystemWatcher, QObject, QTimer, Signal
 
 from ..core.document.sources import stamp_file
 from ..core.document.state import SourceStamp
+from .loader import one_line
+from .undo import push_state
 
 SETTLE_MS = 300  # an editor's save is several events; look once they have settled
 
@@ -68,3 +71,37 @@ class FileWatch(QObject):
         if now != self._known:
             self._known = now
             self.changed.emit(str(self.path), "changed")
+
+
+def tell_file_changed(window, path: str, what: str) -> None:
+    """The status bar says it, and a non-modal prompt offers to reload."""
+    name = Path(path).name
+    if what == "deleted":
+        text = f"{name} was deleted from disk; the clip stays open here."
+        window.statusBar().showMessage(text, 15000)
+        window.ask_later("Clip deleted", text, {})
+        return
+    text = f"{name} changed on disk."
+    window.statusBar().showMessage(text, 15000)
+    question = f"{text} Reload it, keeping the edit?"
+    window.ask_later("Clip changed", question, {"Reload": window.reload_clip})
+
+
+def reload_clip(window) -> None:
+    """The clip read again from disk, off the UI thread, with the edit (gains, bands, flags)
+    kept; one undo step."""
+    session = window.session
+    path = session.clip_path
+    if path is None:
+        return
+
+    def done(fresh) -> None:
+        after = replace(session.state, clip=fresh.clip, clip_stamp=fresh.clip_stamp, contacts=None)
+        push_state(window.undo, session, after, f"Reload {path.name}")
+
+    window.loader.start(
+        f"Reloading {path.name}…",
+        lambda: session.load(path),
+        done,
+        lambda exc: window.show_error("Cannot reload the clip", one_line(exc)),
+    )

@@ -83,3 +83,11 @@ class Loader(QObject):
             box.canceled.disconnect(self.cancel)
             box.close()
             box.deleteLater()
+
+
+def one_line(exc: BaseException) -> str:
+    """An error as the user reads it: one line, never a traceback."""
+    if isinstance(exc, MemoryError):
+        return "the file is too large to read"
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]

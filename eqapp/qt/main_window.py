@@ -7,7 +7,6 @@ asking, and closing with unsaved edits asks first.
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt
@@ -29,13 +28,13 @@ from PySide6.QtWidgets import (
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
-from .autosave import Autosaver, orphans, read_autosave, recovered_states
+from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
-from .file_watch import FileWatch
+from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
-from .loader import Loader
+from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state
 from .timeline import QtTimeline
@@ -292,13 +291,13 @@ class MainWindow(QMainWindow):
                 f"Opening {path.name}…",
                 lambda: read(path),
                 lambda after: self._opened(path, after),
-                lambda exc: self.show_error(failure, _one_line(exc)),
+                lambda exc: self.show_error(failure, one_line(exc)),
             )
             return True
         try:
             after = read(path)
         except Exception as exc:  # the window never crashes on a file
-            self.show_error(failure, _one_line(exc))
+            self.show_error(failure, one_line(exc))
             return False
         return self._opened(path, after)
 
@@ -529,36 +528,16 @@ class MainWindow(QMainWindow):
     # -- files changed on disk, recovery -----------------------------------------------------
 
     def _on_file_changed(self, path: str, what: str) -> None:
-        name = Path(path).name
-        if what == "deleted":
-            text = f"{name} was deleted from disk; the clip stays open here."
-            self.statusBar().showMessage(text, 15000)
-            self.ask_later("Clip deleted", text, {})
-            return
-        text = f"{name} changed on disk."
-        self.statusBar().showMessage(text, 15000)
-        self.ask_later("Clip changed", f"{text} Reload it, keeping the edit?", {
-            "Reload": self.reload_clip,
-        })  # fmt: skip
+        tell_file_changed(self, path, what)
 
     def reload_clip(self) -> None:
-        """The clip read again from disk, with the edit (gains, bands, flags) kept."""
-        path = self.session.clip_path
-        if path is None:
-            return
+        reload_clip(self)
 
-        def done(fresh) -> None:
-            after = replace(
-                self.session.state, clip=fresh.clip, clip_stamp=fresh.clip_stamp, contacts=None
-            )
-            push_state(self.undo, self.session, after, f"Reload {path.name}")
+    def offer_recovery(self, folder: Path | None = None) -> QMessageBox | None:
+        return offer_recovery(self, folder)
 
-        self.loader.start(
-            f"Reloading {path.name}…",
-            lambda: self.session.load(path),
-            done,
-            lambda exc: self.show_error("Cannot reload the clip", _one_line(exc)),
-        )
+    def recover(self, path: Path) -> bool:
+        return recover(self, path)
 
     def ask_later(self, title: str, text: str, actions: dict) -> QMessageBox:
         """A non-modal question: ``actions`` maps button texts to what they do; Ignore
@@ -576,50 +555,6 @@ class MainWindow(QMainWindow):
         box.show()
         self.prompt = box
         return box
-
-    def offer_recovery(self, folder: Path | None = None) -> QMessageBox | None:
-        """After a crash: offer the newest autosave left behind; None when there is none."""
-        for path in orphans(folder):
-            try:
-                data = read_autosave(path)
-            except ValueError:
-                path.unlink(missing_ok=True)
-                continue
-            if not data.get("dirty") and len(data.get("history", [])) <= 1:
-                path.unlink(missing_ok=True)  # nothing was edited: nothing to offer
-                continue
-            name = Path(str(data.get("clip", "?"))).name
-            steps = len(data.get("history", [])) - 1
-            text = (
-                f"eqapp did not close cleanly. Recover the unsaved edits of {name} "
-                f"({steps} undo steps)?"
-            )
-            return self.ask_later("Recover unsaved edits", text, {
-                "Recover": lambda p=path: self.recover(p),
-                "Discard": lambda p=path: p.unlink(missing_ok=True),
-            })  # fmt: skip
-        return None
-
-    def recover(self, path: Path) -> bool:
-        """The autosaved session back, with its undo history and position."""
-        try:
-            states, index, current = recovered_states(self.session, read_autosave(path))
-        except (ValueError, OSError) as exc:
-            self.show_error("Cannot recover", _one_line(exc))
-            return False
-        base = self.undo.index()  # the steps after it (if undone) are replaced
-        name = Path(states[0].clip_path).name
-        push_state(self.undo, self.session, states[0], f"Recover {name}", saved=True)
-        for k, state in enumerate(states[1:], 1):
-            push_state(self.undo, self.session, state, f"Recovered step {k}")
-        self.undo.setIndex(base + 1 + index)
-        if current.edit_key() != self.session.state.edit_key():
-            push_state(self.undo, self.session, current, "Recovered edit")
-        self.output_path = None
-        Path(path).unlink(missing_ok=True)
-        self.autosave.save_now()
-        self.statusBar().showMessage(f"Recovered the edits of {name}", 8000)
-        return True
 
     def _update_title(self, *_args) -> None:
         path = self.session.clip_path
@@ -666,14 +601,6 @@ class MainWindow(QMainWindow):
 
     def _last_folder(self) -> str:
         return str(self.settings.value("last_folder", str(Path.home())))
-
-
-def _one_line(exc: BaseException) -> str:
-    """An error as the user reads it: one line, never a traceback."""
-    if isinstance(exc, MemoryError):
-        return "the file is too large to read"
-    text = str(exc).strip() or type(exc).__name__
-    return text.splitlines()[0]
 
 
 def _same_file(a: Path, b: Path) -> bool:
