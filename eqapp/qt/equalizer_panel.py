@@ -16,7 +16,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from ..core.document.session import Session
+from ..core.document.session import GAIN_RANGE, Session
 from .band_slider import BandSlider
 from .undo import push_state
 
@@ -190,5 +190,5 @@ def gain_colour(gain: float) -> QColor:
     if gain < 1.0:
         t = 1.0 - gain
         return QColor(int(255 - 150 * t), int(255 - 90 * t), 255)
-    t = min(1.0, (gain - 1.0) / 2.0)
+    t = min(1.0, (gain - 1.0) / (GAIN_RANGE[1] - 1.0))
     return QColor(255, int(255 - 150 * t), int(255 - 210 * t))

@@ -173,16 +173,13 @@ class Session:
         return replace(self.state, **changes)
 
     def with_gains(self, joints: Iterable[str], band: str, value: float) -> EditState:
-        lo, hi = GAIN_RANGE
-        value = float(np.clip(value, lo, hi))
-        return self.state.with_equalize(self.state.equalize.with_gain(joints, band, value, False))
+        equalize = self.state.equalize.with_gain(joints, band, _clamp(value), False)
+        return self.state.with_equalize(equalize)
 
     def with_selected_gain(self, band: str, value: float) -> EditState:
         """``band`` of every selected joint, and of the root travel if selected, to ``value``."""
-        lo, hi = GAIN_RANGE
-        value = float(np.clip(value, lo, hi))
         sel = self.selected
-        equalize = self.state.equalize.with_gain(sel.joints, band, value, sel.root_travel)
+        equalize = self.state.equalize.with_gain(sel.joints, band, _clamp(value), sel.root_travel)
         return self.state.with_equalize(equalize)
 
     def with_selection_reset(self) -> EditState:
@@ -394,3 +391,9 @@ class Session:
         from .session_io import recipe_of
 
         return recipe_of(self.state, self.bands, recipe_path)
+
+
+def _clamp(gain: float) -> float:
+    """A gain the window sets, within the one GAIN_RANGE."""
+    lo, hi = GAIN_RANGE
+    return float(np.clip(gain, lo, hi))
