@@ -8,6 +8,7 @@ state, so a request superseded while it runs can simply be dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,10 @@ from ..motion.units import Units
 from .display import display_points, to_display_frame
 from .state import Decomposition
 
+if TYPE_CHECKING:
+    from ..edit.equalizer import Equalizer
+    from ..feet.contacts import Contacts
+
 
 @dataclass(frozen=True, eq=False)
 class Decomposed:
@@ -23,8 +28,8 @@ class Decomposed:
 
     clip: Motion
     decomposition: Decomposition
-    equalizer: object  # eqapp.core.edit.equalizer.Equalizer
-    contacts: object
+    equalizer: Equalizer
+    contacts: Contacts | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,13 +60,13 @@ class Result:
 class ApplyRequest:
     """Gains → edited clip → (rectified) → display points."""
 
-    equalizer: object  # eqapp.core.edit.equalizer.Equalizer
+    equalizer: Equalizer
     gains: np.ndarray  # (J, B) joint gains, mute and solo folded in; read-only
     root_gains: np.ndarray  # (B,) root travel gains; read-only
     units: Units
     ground: float
     rectify: bool
-    contacts: object  # the contacts rectify holds the feet to (None: automatic)
+    contacts: Contacts | None  # the contacts rectify holds the feet to (None: automatic)
     key: tuple = ()
 
     def __post_init__(self) -> None:

@@ -236,7 +236,7 @@ class Session:
         """Select what row ``row`` of :meth:`gain_table` shows."""
         if row == 0:
             self.set_selection((), root_travel=True)
-        else:
+        elif self.clip is not None:
             self.set_selection([self.clip.skeleton.names[row - 1]])
 
     def set_frame(self, frame: int) -> None:
@@ -270,6 +270,7 @@ class Session:
             self._decompose()
 
     def _decompose(self) -> None:
+        assert self.state.clip is not None  # called for a clip only
         self.runner.submit("decompose", DecomposeRequest(self.state.clip, self.state.decomposition))
         self._update_busy()
 
@@ -296,6 +297,7 @@ class Session:
     def _apply_request(self) -> ApplyRequest:
         matrix, root = self.effective_gains()
         state = self.state
+        assert self.units is not None  # guessed with the clip, before any decomposition
         # The contacts detected once per clip, not anew per move: rectify caches its
         # reference-only work by the identity of the reference and of these contacts.
         return ApplyRequest(

@@ -79,17 +79,17 @@ def recipe_of(state: EditState, bands: list[str], recipe_path: str | Path | None
     if state.clip_stamp is not None:
         spec.update(stamp_dict(state.clip_stamp))
     gains, root = baked_gains(state, bands)
-    recipe = {
+    rectify: dict = {"enabled": state.rectify, "contacts": "auto", "mode": "fast"}
+    if state.contacts is not None:
+        rectify["contacts"] = state.contacts.to_list()
+    return {
         "eqapp_recipe": 1,
         "sources": {"clip": spec},
         "base": "clip",
         "decomposition": state.decomposition.as_dict(),
         "operations": [{"op": "equalize", "gains": gains, "root_gains": root}],
-        "rectify": {"enabled": state.rectify, "contacts": "auto", "mode": "fast"},
+        "rectify": rectify,
     }
-    if state.contacts is not None:
-        recipe["rectify"]["contacts"] = state.contacts.to_list()
-    return recipe
 
 
 def baked_gains(state: EditState, bands: list[str]) -> tuple[dict, dict]:

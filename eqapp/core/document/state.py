@@ -13,9 +13,12 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from pathlib import Path
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 from ..motion.motion import Motion
+
+if TYPE_CHECKING:
+    from ..feet.contacts import Contacts
 
 #: What the window offers for a gain: sliders, value fields and clamping all use it.
 GAIN_RANGE = (0.0, 3.0)
@@ -127,7 +130,7 @@ class EditState:
     muted: frozenset = frozenset()
     soloed: frozenset = frozenset()
     rectify: bool = False
-    contacts: object = None  # eqapp.core.feet.contacts.Contacts, or None for automatic
+    contacts: Contacts | None = None  # the user's contacts, or None for automatic
 
     @property
     def equalize(self) -> Equalize:
