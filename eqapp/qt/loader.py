@@ -3,6 +3,7 @@ a big clip or a FIFO, and the clip on screen stays until the new one is ready.""
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable
 
@@ -44,7 +45,8 @@ class Loader(QObject):
                 value, error = read(), None
             except Exception as exc:  # shown to the user by ``failed``, never a crash
                 value, error = None, exc
-            self._post(lambda: self._finish(serial, value, error, done, failed))
+            with contextlib.suppress(RuntimeError):  # the window closed during the read
+                self._post(lambda: self._finish(serial, value, error, done, failed))
 
         threading.Thread(target=run, name="eqapp-load", daemon=True).start()
         self._show_timer.start()

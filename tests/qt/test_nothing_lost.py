@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PySide6.QtWidgets import QMessageBox
 
 from eqapp.core.edit.equalizer import Equalizer
@@ -163,7 +164,8 @@ def stop(app: subprocess.Popen, signum: int) -> tuple[int, str]:
     return app.returncode, err
 
 
-def test_sigterm_autosaves_and_exits_cleanly(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_autosave_and_exit_cleanly(tmp_path, signum):
     clip = tmp_path / "walk.bvh"
     shutil.copy(sample_clip(), clip)
     recipe = {
@@ -174,7 +176,7 @@ def test_sigterm_autosaves_and_exits_cleanly(tmp_path):
     }
     (tmp_path / "edit.json").write_text(json.dumps(recipe))
     app = start_app(tmp_path, "edit.json")
-    code, err = stop(app, signal.SIGTERM)
+    code, err = stop(app, signum)
     assert code == 0, err
     (saved,) = (tmp_path / "auto").glob("session-*.json")
     data = json.loads(saved.read_text())
