@@ -9,11 +9,13 @@ It never holds the BVH: the clip is read again from its path.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import socket
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from PySide6.QtCore import QObject, QSocketNotifier, QStandardPaths, QTimer
@@ -77,7 +79,8 @@ class Autosaver(QObject):
         self.timer = QTimer(self)
         self.timer.setSingleShot(True)
         self.timer.setInterval(_interval_ms() if interval_ms is None else interval_ms)
-        self.timer.timeout.connect(self.save_now)
+        self.timer.timeout.connect(lambda: self.save_now(wait=False))
+        self._writer: ThreadPoolExecutor | None = None
         window.session.gains_changed.connect(self._on_change)
         window.session.dirty_changed.connect(self._on_change)
         window.undo.indexChanged.connect(self._on_change)
@@ -103,24 +106,45 @@ class Autosaver(QObject):
             "current": edit_record(session.state),  # mid-drag, not yet an undo step
         }
 
-    def save_now(self) -> Path | None:
-        """Write the autosave now; a failure goes to the status bar, never stops the window."""
+    def save_now(self, wait: bool = True) -> Path | None:
+        """Write the autosave; a failure goes to the status bar, never stops the window.
+        ``wait=False`` (the timer's): the write and its fsync run on a writer thread, in
+        order, so a slow disk never stalls a drag."""
         self.timer.stop()
         try:
             payload = self.payload()
-            if payload is None:
-                return None
+        except ValueError as exc:
+            self._failed(exc)
+            return None
+        if payload is None:
+            return None
+        text = json.dumps(payload) + "\n"
+        if self._writer is None:
+            self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="eqapp-autosave")
+        done = self._writer.submit(self._write, text)
+        return done.result() if wait else self.path
+
+    def _write(self, text: str) -> Path | None:
+        try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(self.path, json.dumps(payload) + "\n")
-        except (OSError, ValueError) as exc:
-            self.window.statusBar().showMessage(f"Autosave failed: {exc}", 8000)
+            atomic_write_text(self.path, text)
+        except OSError as exc:
+            with contextlib.suppress(RuntimeError):  # the window may be gone by now
+                self.window.poster.post(lambda e=exc: self._failed(e))
             return None
         return self.path
 
+    def _failed(self, exc: Exception) -> None:
+        self.window.statusBar().showMessage(f"Autosave failed: {exc}", 8000)
+
     def discard(self) -> None:
-        """A clean close: nothing to recover."""
+        """A clean close: nothing to recover (after any write still under way)."""
         self.timer.stop()
-        self.path.unlink(missing_ok=True)
+        if self._writer is not None:
+            self._writer.shutdown(wait=True)
+            self._writer = None
+        with contextlib.suppress(OSError):  # closing never fails over a stale autosave
+            self.path.unlink(missing_ok=True)
 
 
 # -- recovery ---------------------------------------------------------------------------------

@@ -263,3 +263,15 @@ def test_a_bad_file_in_the_background_shows_one_line_and_keeps_the_clip(window, 
     qtbot.waitUntil(lambda: window.last_error is not None, timeout=5000)
     assert "\n" not in window.last_error and "bad.bvh:5:" in window.last_error
     assert window.session.clip is shown and not window.loader.busy
+
+
+def test_an_autosave_that_cannot_be_written_says_so_and_the_window_goes_on(window, qtbot, tmp_path):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    window.autosave.folder = blocker
+    window.autosave.path = blocker / "session-1.json"
+    window.session.set_selection(LEGS)
+    window.equalizer.sliders["A"].gain_set.emit(1.5)
+    assert window.autosave.save_now() is None
+    qtbot.waitUntil(lambda: "Autosave failed" in window.statusBar().currentMessage(), timeout=3000)
+    assert window.session.gain("LeftLeg", "A") == 1.5
