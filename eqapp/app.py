@@ -8,17 +8,30 @@ import sys
 import time
 
 
-def build_window(path=None, play: bool = True, settings=None):
-    """The main window with ``path`` (or the bundled sample) open; QApplication must exist."""
+def build_window(path=None, play: bool = True, settings=None, background: bool = False):
+    """The main window with ``path`` (or the bundled sample) open; QApplication must exist.
+    ``background``: the window shows at once and the file is read off the UI thread (with a
+    Cancel), playing once it is there."""
     from .qt.main_window import MainWindow
     from .resources import sample_clip
 
     window = MainWindow(settings=settings)
     target = path or sample_clip()
-    opened = window.open_path(target)
-    if play and opened:
+    if background:
+        if play:
+            _play_when_opened(window)
+        window.open_path(target, background=True)
+    elif window.open_path(target) and play:
         window.timeline.set_playing(True)
     return window
+
+
+def _play_when_opened(window) -> None:
+    def start() -> None:
+        window.session.clip_changed.disconnect(start)
+        window.timeline.set_playing(True)
+
+    window.session.clip_changed.connect(start)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -38,7 +51,8 @@ def main(args: argparse.Namespace) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("eqapp")
     app.setOrganizationName("eqapp")
-    window = build_window(args.file, play=not args.no_play)
+    # The user's file is read off the UI thread: a big clip never holds up the window.
+    window = build_window(args.file, play=not args.no_play, background=bool(args.file))
     window.show()
     signals.attach(window)
     window.offer_recovery()

@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shiboken6
 from PySide6.QtWidgets import QMessageBox
 
+from eqapp.core.document.sources import stamp_file
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.motion.bvh import load_bvh
 from eqapp.qt.band_slider import gain_to_position, position_to_gain
@@ -166,23 +168,34 @@ def stop(app: subprocess.Popen, signum: int) -> tuple[int, str]:
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_and_sighup_autosave_and_exit_cleanly(tmp_path, signum):
-    clip = tmp_path / "walk.bvh"
-    shutil.copy(sample_clip(), clip)
-    recipe = {
-        "eqapp_recipe": 1,
-        "sources": {"w": {"path": "walk.bvh"}},
-        "base": "w",
-        "operations": [{"op": "equalize", "gains": {"LeftLeg": {"A": 1.5}}}],
-    }
-    (tmp_path / "edit.json").write_text(json.dumps(recipe))
-    app = start_app(tmp_path, "edit.json")
+    app = start_app(tmp_path)  # the bundled sample, opened before signals are acted on
     code, err = stop(app, signum)
     assert code == 0, err
     (saved,) = (tmp_path / "auto").glob("session-*.json")
     data = json.loads(saved.read_text())
-    assert data["clip"] == str(clip.resolve()) and data["pid"] == app.pid
-    assert data["recipe"]["operations"][0]["gains"] == {"LeftLeg": {"A": 1.5}}
+    assert data["clip"] == str(sample_clip().resolve()) and data["pid"] == app.pid
+    assert data["recipe"]["sources"]["clip"]["sha256"] == stamp_file(sample_clip()).sha256
+    assert data["history"][0]["gains"] == {} and not data["dirty"]
     assert "Traceback" not in err
+
+
+def test_a_file_given_at_start_is_read_in_the_background(qtbot, settings, tmp_path):
+    from eqapp.app import build_window
+
+    clip = tmp_path / "walk.bvh"
+    shutil.copy(sample_clip(), clip)
+    win = build_window(clip, play=True, settings=settings, background=True)
+    try:
+        assert win.session.clip is None and win.loader.busy  # the window is up already
+        qtbot.waitUntil(lambda: win.session.clip_path == clip, timeout=10000)
+        assert win.timeline.playing
+        wait_output(qtbot, win)
+    finally:
+        win.timeline.set_playing(False)
+        win.session.mark_saved()
+        win.close()
+        win.session.runner.shutdown()
+        shiboken6.delete(win)  # now, while the X server is still there (see conftest)
 
 
 def test_sigint_closes_like_the_close_box(tmp_path):
