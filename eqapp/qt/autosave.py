@@ -236,6 +236,8 @@ def recover(window, path: Path) -> bool:
     except (ValueError, OSError) as exc:
         window.show_error("Cannot recover", one_line(exc))
         return False
+    if window.loader.busy:  # the file given at start would land over the recovered edit
+        window.loader.cancel()
     base = undo.index()  # the steps after it (if undone) are replaced
     name = Path(states[0].clip_path).name
     push_state(undo, session, states[0], f"Recover {name}", saved=True)
