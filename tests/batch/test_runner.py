@@ -82,7 +82,10 @@ def test_a_corrupt_file_fails_alone_with_one_line(library, recipe_file, client, 
 
 def test_a_clip_without_legs_succeeds_with_empty_metrics(recipe_file, client, tmp_path):
     (tmp_path / "lib").mkdir()
-    (tmp_path / "lib" / "no_legs.bvh").write_text(TINY)
+    # 64 frames: the recipe's 3 levels need that many (pywt's maximum level for db4)
+    frames = TINY.split("Frame Time: 0.04\n")[1]
+    long_tiny = TINY.replace("Frames: 2", "Frames: 64").replace(frames, frames * 32)
+    (tmp_path / "lib" / "no_legs.bvh").write_text(long_tiny)
     recipe = json.loads(recipe_file.read_text())
     recipe["operations"] = recipe["operations"][:1]  # no texture: it needs joints below Hips
     report = eqapp.batch(recipe, [tmp_path / "lib"], tmp_path / "out", client=client)
