@@ -14,8 +14,8 @@ __version__ = "0.1.0"
 # command line starts quickly.
 _LAZY = {
     "Equalizer": "eqapp.core.edit.equalizer",
-    "joint_groups": "eqapp.core.motion.groups",
-    "mirror_joint": "eqapp.core.motion.groups",
+    "joint_groups": "eqapp.core.motion.roles",
+    "mirror_joint": "eqapp.core.motion.roles",
     "suggest_warp": "eqapp.core.edit.warp",
     "time_warp": "eqapp.core.edit.warp",
     "texture": "eqapp.core.edit.texture",

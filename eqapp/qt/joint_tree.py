@@ -111,13 +111,13 @@ class QtJointTree(QWidget):
 
 
 def _groups(skeleton) -> dict[str, list[str]]:
-    from ..core.motion.groups import joint_groups
+    from ..core.motion.roles import joint_groups
 
     return joint_groups(skeleton)
 
 
 def _with_mirrors(skeleton, names: list[str]) -> list[str]:
-    from ..core.motion.groups import mirror_joint
+    from ..core.motion.roles import mirror_joint
 
     out = list(names)
     for name in names:

@@ -35,13 +35,27 @@ def test_contacts_match_hand_checked_frames(name):
 
 
 @pytest.mark.parametrize("name", sorted(HAND))
-def test_frame_rate_independent(name):
+@pytest.mark.parametrize("step", [2, 4, 5])  # 60, 30 and 24 fps
+def test_frame_rate_independent(name, step):
     m = load(name)
-    m30 = m.with_channels(m.channels[::4], frame_time=m.frame_time * 4)
-    c, c30 = detect_contacts(m), detect_contacts(m30)
+    m = m.with_channels(m.channels[1:])  # without cgspeed's T-pose frame
+    coarse = m.with_channels(m.channels[::step], frame_time=m.frame_time * step)
+    c, c_coarse = detect_contacts(m), detect_contacts(coarse)
     for foot in c.feet:
-        scaled = [(4 * s, 4 * e) for s, e in c30.intervals(foot)]
-        _close(scaled, c.intervals(foot), 8)
+        scaled = [(step * s, step * e) for s, e in c_coarse.intervals(foot)]
+        _close(scaled, c.intervals(foot), step + 1)  # within one frame at the coarse rate
+
+
+def test_ground_tilt_is_bounded_and_zero_in_place():
+    from eqapp.core.feet.contacts import MAX_TILT_DEG
+
+    for name in ("cmu_02_01_walk", "cmu_unidentified_jog", "cmu_131_03_mj_start_hop_stop"):
+        c = detect_contacts(load(name))
+        assert np.degrees(np.arctan(np.hypot(*c.ground[1:]))) <= MAX_TILT_DEG + 1e-9
+    # A clip whose feet stay within a step of one place has a level ground.
+    m = load("cmu_131_03_mj_start_hop_stop")
+    c = detect_contacts(m.with_channels(m.channels[:120]))
+    assert c.ground[1:] == (0.0, 0.0)
 
 
 def test_ground_and_heights():

@@ -5,7 +5,7 @@ import eqapp
 from eqapp.core.feet import rectify as rectify_module
 from eqapp.core.feet.metrics import foot_metrics
 from eqapp.core.feet.rectify import RectifyError, rectify, solve_rectify
-from eqapp.core.motion.feet import FeetError
+from eqapp.core.motion.roles import FeetError
 from eqapp.core.motion.skeleton import EndSite, Skeleton
 
 from ._rectify_clips import JOG, WALKS, load, long_steps

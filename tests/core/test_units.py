@@ -120,7 +120,9 @@ def test_override_unit_and_up():
     assert "(guessed)" in guess_units(m).describe()
 
 
-@pytest.mark.parametrize(("unit", "up"), [("furlong", None), (None, "x"), ("CM ", None)])
+@pytest.mark.parametrize(
+    ("unit", "up"), [("furlong", None), (None, "w"), (None, "--y"), ("CM ", None)]
+)
 def test_bad_override_raises(unit, up):
     m = parse_bvh(figure(170.0))
     with pytest.raises(ValueError, match=r"unknown (unit|up axis)"):

@@ -44,7 +44,7 @@ def builtin_presets() -> list[Preset]:
 def resolve_preset(preset: Preset, skeleton: Skeleton, bands: list[str]) -> dict:
     """{joint: {band: gain}} for this skeleton; bands it lacks (D4 on a 3-level split) are
     skipped, a key that is neither a group nor a joint is an error naming it."""
-    from ..motion.groups import joint_groups
+    from ..motion.roles import joint_groups
 
     groups = joint_groups(skeleton)
     out: dict[str, dict[str, float]] = {}

@@ -2,11 +2,14 @@
 
 Detected on the *original* clip (the edited one keeps the frame labels): a part is planted
 when it is near the ground and slow, with hysteresis, a median filter, short blips dropped
-and short gaps filled. Thresholds are in centimetres and seconds (through guess_units and
-the frame rate), so a clip gives the same contacts at 30, 100 or 120 fps.
+and short gaps filled. Any rig, any rate: lengths are in leg lengths (thigh + shin) and
+heights along the motion's own up axis, so a rig in m, mm or inches gives the contacts it
+gives in cm; time is in seconds, on a fixed 120 Hz grid the foot paths are resampled to,
+so 24, 30, 60 and 120 fps give the same contact times (a 24 fps run's 3-frame stances too).
 
 The ground is a plane fitted to the slow foot samples, not the single lowest frame: CMU
-captures drift several centimetres over a walk (a slightly tilted floor calibration).
+captures drift several centimetres over a walk (a slightly tilted floor calibration). Its
+tilt is bounded (MAX_TILT_DEG) and zero unless the stances span several steps.
 """
 
 from __future__ import annotations
@@ -15,23 +18,29 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 from scipy.signal import butter, filtfilt
 
-from ..motion.feet import SIDES, Foot, find_feet
+from ..motion.roles import SIDES, Foot, find_feet, leg_length
 from ..motion.units import Units, guess_units
 
 PARTS = ("heel", "toe")
 
-# Tuned on the CMU walks and jog (see tests/core/test_contacts.py): stance speeds of the
-# low-passed points stay under ~15 cm/s, heel strike and toe-off pass 30–50 cm/s.
-SPEED_IN_CM_S = 20.0
-SPEED_OUT_CM_S = 35.0
-HEIGHT_IN_CM = 5.0
-HEIGHT_OUT_CM = 7.0
+# Lengths in leg lengths (thigh + shin; ~80 cm for the CMU subjects the values were tuned
+# on, the cm figures in brackets), times in seconds. Stance speeds of the low-passed points
+# stay under ~0.2 legs/s; heel strike and toe-off pass 0.4-0.6 legs/s.
+SPEED_IN = 0.25  # legs/s (20 cm/s)
+SPEED_OUT = 0.44  # legs/s (35 cm/s)
+HEIGHT_IN = 0.0625  # legs (5 cm)
+HEIGHT_OUT = 0.0875  # legs (7 cm)
+TRIM = 0.0125  # legs (1 cm): a planted point is within this of its lowest in the contact
+KEEP_BAND = 0.0375  # legs (3 cm): the ground fit keeps samples this near the low envelope
 SMOOTH_HZ = 6.0
-TRIM_CM = 1.0  # a planted point is within this of its lowest height in the contact
-MIN_SECONDS = 0.1  # blips shorter than this are dropped, gaps shorter are filled (≥ 3 frames)
+MIN_SECONDS = 0.1  # blips shorter than this are dropped, gaps shorter are filled
+GRID_HZ = 120.0  # detection runs on this time grid, whatever the clip's frame rate
+TILT_SPAN = 2.0  # legs: a ground tilt is fitted only along axes the stances span this far
+MAX_TILT_DEG = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,30 +194,58 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     ValueError) when the feet cannot be found.
     """
     if feet is None or isinstance(feet, Mapping):
-        feet = find_feet(motion.skeleton, feet)
+        feet = find_feet(motion, feet)
     units = units or guess_units(motion)
-    up, cm, fps = units.up_index, units.scale_to_cm, motion.fps
-    points = {k: _lowpass(v * cm, fps) for k, v in foot_points(motion, feet).items()}
-    speed = {
-        k: np.linalg.norm(np.gradient(v, axis=0), axis=-1) * fps if len(v) > 1 else np.zeros(len(v))
-        for k, v in points.items()
+    up, sign = units.up_index, units.up_sign
+    legs = leg_length(motion, feet) or units.body_length or 1.0
+    flip = np.ones(3)
+    flip[up] = sign  # heights grow upwards, whichever way the rig's up axis points
+    times = np.arange(motion.n_frames) / motion.fps
+    grid = _grid(times)
+    points = {
+        k: _lowpass(_resampled(v * flip / legs, times, grid), GRID_HZ)
+        for k, v in foot_points(motion, feet).items()
     }
-    ground_cm, heights_cm = fit_ground(points, speed, up)
+    speed = {k: _speed(v) for k, v in points.items()}
+    ground, heights = fit_ground(points, speed, up)
+    at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
     masks = {}
     for key, p in points.items():
-        h = p[:, up] - _plane(ground_cm, p, up) - heights_cm[key]
-        masks[key] = _clean(_hysteresis(speed[key], h), fps)
+        h = p[:, up] - _plane(ground, p, up) - heights[key]
+        mask = _clean(_hysteresis(speed[key], h), GRID_HZ)
         if key[1] == "heel":  # a heel rolls off slowly; a toe carries the foot to the end
-            masks[key] = _trim(masks[key], h, fps)
-    c0, c1, c2 = ground_cm
+            mask = _trim(mask, h, GRID_HZ)
+        masks[key] = mask[at]
+    c0, c1, c2 = ground
     return Contacts(
         masks,
         up,
-        cm,
-        (c0 / cm, c1, c2),
-        {k: v / cm for k, v in heights_cm.items()},
+        units.scale_to_cm,
+        (sign * c0 * legs, sign * c1, sign * c2),
+        {k: v * legs for k, v in heights.items()},
         tuple(f.name for f in feet),
     )
+
+
+def _grid(times: np.ndarray) -> np.ndarray:
+    if len(times) < 2:
+        return times
+    return np.arange(0.0, times[-1] + 0.5 / GRID_HZ, 1.0 / GRID_HZ)
+
+
+def _resampled(x: np.ndarray, times: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """(F, 3) samples at ``times`` → (G, 3) at ``grid``; monotone cubic (no overshoot)."""
+    if len(times) < 2 or (len(grid) == len(times) and np.allclose(grid, times)):
+        return x
+    if len(times) < 4:
+        return np.stack([np.interp(grid, times, x[:, a]) for a in range(3)], axis=1)
+    return PchipInterpolator(times, x, axis=0)(grid)
+
+
+def _speed(p: np.ndarray) -> np.ndarray:
+    if len(p) < 2:
+        return np.zeros(len(p))
+    return np.linalg.norm(np.gradient(p, axis=0), axis=-1) * GRID_HZ
 
 
 def _lowpass(x: np.ndarray, fps: float) -> np.ndarray:
@@ -225,17 +262,19 @@ def _plane(coef, p: np.ndarray, up: int) -> np.ndarray:
 
 
 def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
-    """Ground plane (cm) and each part's planted height above it, from the slow samples.
+    """Ground plane and each part's planted height above it, from the slow samples, all in
+    leg lengths (points (G, 3) per part, up growing upwards).
 
     Least squares with one intercept per part and a shared tilt, refit twice without the
-    samples far above the plane (a foot resting on a step, a slow swing).
+    samples far above the plane (a foot resting on a step, a slow swing). The tilt is fitted
+    only along axes the slow samples span TILT_SPAN legs, and bounded to MAX_TILT_DEG.
     """
     keys = list(points)
     h1, h2 = _horizontal(up)
     rows, ys, part = [], [], []
     for i, k in enumerate(keys):
         p = points[k]
-        slow = speed[k] < SPEED_IN_CM_S
+        slow = speed[k] < SPEED_IN
         if slow.sum() < 3:  # nothing slow: fall back on the lowest fifth of the frames
             slow = p[:, up] <= np.percentile(p[:, up], 20)
         rows.append(p[slow][:, [h1, h2]])
@@ -244,11 +283,15 @@ def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
     X, y, part = np.concatenate(rows), np.concatenate(ys), np.concatenate(part)
     onehot = np.eye(len(keys))[part]
     spread = np.ptp(X, axis=0) if len(X) else np.zeros(2)
-    tilt_ok = spread > 50.0  # fit a tilt only over a metre-scale walk, not in place
+    tilt_ok = spread > TILT_SPAN
     keep = np.ones(len(y), dtype=bool)
     for _ in range(3):
         A = np.hstack([X[:, tilt_ok], onehot])
         coef, *_ = np.linalg.lstsq(A[keep], y[keep], rcond=None)
+        tilt = np.zeros(2)
+        tilt[tilt_ok] = coef[: tilt_ok.sum()]
+        tilt = _bounded(tilt)
+        coef = np.concatenate([tilt[tilt_ok], _intercepts(X, y, onehot, keep, tilt)])
         resid = y - A @ coef
         # The planted samples are the low ones: keep a band around the low envelope.
         low = np.array(
@@ -257,20 +300,32 @@ def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
                 for i in range(len(keys))
             ]
         )
-        keep = resid - low[part] < 3.0
-    tilt = np.zeros(2)
-    tilt[tilt_ok] = coef[: tilt_ok.sum()]
+        keep = resid - low[part] < KEEP_BAND
     intercepts = coef[tilt_ok.sum() :] + low
     base = float(intercepts.min())
     heights = {k: float(intercepts[i] - base) for i, k in enumerate(keys)}
     return np.array([base, tilt[0], tilt[1]]), heights
 
 
+def _bounded(tilt: np.ndarray) -> np.ndarray:
+    limit = np.tan(np.deg2rad(MAX_TILT_DEG))
+    norm = float(np.linalg.norm(tilt))
+    return tilt if norm <= limit else tilt * (limit / norm)
+
+
+def _intercepts(X, y, onehot, keep, tilt) -> np.ndarray:
+    """Per-part intercepts with the tilt held fixed (least squares: the mean residual)."""
+    resid = y - X @ tilt
+    counts = onehot[keep].sum(axis=0)
+    sums = onehot[keep].T @ resid[keep]
+    return np.where(counts > 0, sums / np.maximum(counts, 1), 0.0)
+
+
 def _hysteresis(speed: np.ndarray, height: np.ndarray) -> np.ndarray:
     # Enter when slow and low, leave when fast or high; in between keep the last decision
     # (vectorised: forward-fill the index of the last decisive frame).
-    enter = (speed < SPEED_IN_CM_S) & (height < HEIGHT_IN_CM)
-    leave = (speed > SPEED_OUT_CM_S) | (height > HEIGHT_OUT_CM)
+    enter = (speed < SPEED_IN) & (height < HEIGHT_IN)
+    leave = (speed > SPEED_OUT) | (height > HEIGHT_OUT)
     decisive = enter | leave
     idx = np.where(decisive, np.arange(len(speed)), -1)
     idx = np.maximum.accumulate(idx)
@@ -290,7 +345,7 @@ def _clean(mask: np.ndarray, fps: float) -> np.ndarray:
 
 
 def _trim(mask: np.ndarray, height: np.ndarray, fps: float) -> np.ndarray:
-    """Cut each contact's ends where the point is more than TRIM_CM above its lowest.
+    """Cut each contact's ends where the point is more than TRIM above its lowest.
 
     Slow and low is not yet planted: a heel rolling off (or a toe coming down) moves
     slowly for a while; the other part carries the foot then.
@@ -299,7 +354,7 @@ def _trim(mask: np.ndarray, height: np.ndarray, fps: float) -> np.ndarray:
     shortest = max(3, round(MIN_SECONDS * fps))
     for s, e in mask_intervals(mask):
         h = height[s : e + 1]
-        near = np.flatnonzero(h <= h.min() + TRIM_CM)
+        near = np.flatnonzero(h <= h.min() + TRIM)
         mask[s : e + 1] = False
         if near[-1] - near[0] + 1 >= shortest:
             mask[s + near[0] : s + near[-1] + 1] = True

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..motion.feet import find_feet, leg_joints
+from ..motion.roles import find_feet, leg_joints
 from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
 
@@ -47,7 +47,7 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     base = reference if reference is not None else motion
     units = guess_units(base)
     if feet is None or isinstance(feet, dict):
-        feet = find_feet(motion.skeleton, feet)
+        feet = find_feet(base, feet)
     if contacts is None:
         contacts = detect_contacts(base, feet, units)
     if contacts.n_frames != motion.n_frames:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..motion.feet import Foot, find_feet
+from ..motion.roles import Foot, find_feet
 from ..motion.motion import Motion, motion_from_local
 from ..motion.rotations import euler_from_entries
 from ..motion.units import guess_units
@@ -96,7 +96,7 @@ def solve_rectify(
     if mode not in ("fast", "optimize"):
         raise RectifyError(f"unknown rectify mode {mode!r}; expected 'fast' or 'optimize'")
     if feet is None or isinstance(feet, dict):
-        feet = find_feet(edited.skeleton, feet)
+        feet = find_feet(reference if reference is not None else edited, feet)
     source = reference if reference is not None else edited
     if source.n_frames != edited.n_frames:
         raise RectifyError(
