@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..motion.roles import Foot, find_feet
 from ..motion.motion import Motion, motion_from_local
+from ..motion.roles import Foot, find_feet
 from ..motion.rotations import euler_from_entries
 from ..motion.units import guess_units
 from .banded import Banded, seconds_to_weight
