@@ -546,15 +546,19 @@ RECIPES = {
     "game_inch_24": ("game", ("along_x", "root:Reference"), "inch", 24),
     "neuron_cm": ("neuron", ("positions", "fingers"), "cm", None),
     "cmu_zroot_mm_120": ("cmu", ("root_z:Root",), "mm", 120),
+    # The clip's own rate with the rest-pose and twist changes, so outputs compare frame by frame.
+    "cc_y_cm": ("cc", ("bones_y", "twist_sibling", "root:RL_BoneRoot", "face"), "cm", None),
+    "daz_cm": ("daz", ("twist_chain",), "cm", None),
+    "makehuman165_m": ("makehuman165", ("bones_y", "twist_chain", "multi_toe"), "m", None),
 }  # fmt: skip
 
 
-def build_rig(clip: str, recipe: str) -> ZooRig:
+def build_rig(clip: str, recipe: str, motion: Motion | None = None) -> ZooRig:
+    """The canonical clip (or ``motion``, on its skeleton: an edit of it) as ``recipe``."""
     convention, steps, unit, fps = RECIPES[recipe]
     c = CONVENTIONS[convention]
-    motion = canonical(clip)
-    labels = role_labels(motion)
-    b = Build.of(motion)
+    labels = role_labels(canonical(clip))
+    b = Build.of(canonical(clip) if motion is None else motion)
     _renamed(b, labels, c)
     world, up = np.eye(3), "y"
     for step in steps:

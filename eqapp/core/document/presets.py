@@ -12,6 +12,9 @@ from pathlib import Path
 from ..motion.skeleton import Skeleton
 
 
+_LEG_GROUPS = ("legs", "left leg", "right leg", "thighs", "knees", "ankles")
+
+
 @dataclass(frozen=True)
 class Preset:
     name: str
@@ -42,13 +45,21 @@ def builtin_presets() -> list[Preset]:
 
 
 def resolve_preset(preset: Preset, skeleton: Skeleton, bands: list[str]) -> dict:
-    """{joint: {band: gain}} for this skeleton; bands it lacks (D4 on a 3-level split) are
-    skipped, a key that is neither a group nor a joint is an error naming it."""
+    """{joint: {band: gain}} for this skeleton (or a clip: its motion finds unnamed legs);
+    bands it lacks (D4 on a 3-level split) are skipped, a key that is neither a group nor a
+    joint is an error naming it, and so is a leg group on a skeleton without legs."""
     from ..motion.roles import joint_groups
 
     groups = joint_groups(skeleton)
+    skeleton = getattr(skeleton, "skeleton", skeleton)
     out: dict[str, dict[str, float]] = {}
     for key, band_gains in preset.gains.items():
+        if key in groups and not groups[key] and key in _LEG_GROUPS:
+            raise ValueError(
+                f"preset {preset.name!r}: this skeleton has no legs eqapp recognises (no "
+                f"{key}); the preset needs thighs, knees and ankles named like "
+                f"LeftUpLeg/thigh_l/CC_Base_L_Thigh, or a clip whose motion shows two legs"
+            )
         if key in groups:
             joints = groups[key]
         elif key in skeleton.names:

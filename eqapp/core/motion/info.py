@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .motion import Motion
+from .roles import find_roles
 from .units import guess_units, unit_warnings
 
 
@@ -34,6 +35,7 @@ def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = Non
         "unit_guessed": units.guessed,
         "up_axis": units.up_axis,
         "height_cm": units.height * units.scale_to_cm,
+        "roles": find_roles(motion).summary(sk.names),
         "warnings": list(motion.warnings) + unit_warnings(motion, units) + pose_warnings(motion),
     }
 
@@ -56,6 +58,19 @@ def pose_warnings(motion: Motion) -> list[str]:
     return []
 
 
+def _role_lines(roles: dict) -> list[str]:
+    """ "roles:" lines: how they were found, then one line per chain."""
+    if not roles:
+        return []
+    found = {"names": "by name", "motion": "from the motion", "none": "none"}
+    lines = [f"roles:       {found.get(roles['found_by'], roles['found_by'])}"]
+    for key in ("left leg", "right leg", "left arm", "right arm"):
+        lines.append(f"  {key + ':':<11}{' > '.join(roles[key]) if key in roles else 'not found'}")
+    trunk = [roles[k] for k in ("pelvis", "head") if roles.get(k)]
+    lines.append(f"  {'trunk:':<11}{' … '.join(trunk) or 'not found'}")
+    return lines
+
+
 def format_info(info: dict) -> str:
     positions = info["joints_with_position_channels"]
     lines = [
@@ -71,6 +86,7 @@ def format_info(info: dict) -> str:
         f"{'guessed' if info['unit_guessed'] else 'set'}; "
         f"height {info['height_cm']:.0f} cm)",
         f"up axis:     {info['up_axis'].upper()}",
+        *_role_lines(info.get("roles", {})),
     ]
     lines += [f"warning:     {w}" for w in info["warnings"]] or ["warnings:    none"]
     return "\n".join(lines)

@@ -1,0 +1,85 @@
+"""Any rig: on every zoo rig, eqapp finds the canonical clip's unit, up axis, roles and
+contact frames, and rectify gives the canonical joint positions.
+
+The zoo (tests/zoo/rigs.py) re-expresses a few short free clips in 15 exporter conventions:
+names, rest poses along X or bones along local +Y, m/cm/mm/inch, Z-up, static helper roots,
+twist joints, face/finger/toe joints, 24/30/60/120 fps. The posed motion is the same, so
+every answer must be too.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from . import compare
+from .rigs import CLIPS, RECIPES, canonical, zoo_rigs
+
+RIGS = [(clip, recipe) for clip in CLIPS for recipe in RECIPES]
+SAME_RATE = [  # outputs compare frame by frame
+    (c, r) for c, r in RIGS if RECIPES[r][3] in (None, round(canonical(c).fps))
+]
+# Twist joints *between* thigh and knee (Daz lThighTwist, MakeHuman upperleg02): rectify's
+# two-bone IK takes the knee's parent for the hip.
+IN_CHAIN = {"daz_cm", "makehuman165_m"}
+ITEM_4 = pytest.mark.xfail(
+    strict=True,
+    reason="issue #10 item 4: rectify assumes thigh -> knee -> ankle is a parent chain; "
+    "twist joints between them (Daz, MakeHuman 165) break its IK",
+)
+
+
+def _rig(clip, recipe):
+    return next(r for r in zoo_rigs(clip) if r.name == f"{clip}/{recipe}")
+
+
+def _ids(rigs):
+    return [f"{c}-{r}" for c, r in rigs]
+
+
+def test_the_zoo_covers_the_conventions_of_issue_10():
+    conventions = {RECIPES[r][0] for r in RECIPES}
+    assert len(conventions) >= 12
+    assert {RECIPES[r][2] for r in RECIPES} >= {"m", "cm", "mm", "inch"}
+    assert {RECIPES[r][3] for r in RECIPES} >= {24, 30, 60, 120}
+    steps = {s.split(":")[0] for r in RECIPES for s in RECIPES[r][1]}
+    assert steps >= {"along_x", "bones_y", "z_up", "root", "twist_chain", "face", "multi_toe"}
+
+
+@pytest.mark.parametrize(("clip", "recipe"), RIGS, ids=_ids(RIGS))
+def test_units_and_up(clip, recipe):
+    assert compare.unit_problems(_rig(clip, recipe)) == []
+
+
+@pytest.mark.parametrize(("clip", "recipe"), RIGS, ids=_ids(RIGS))
+def test_roles(clip, recipe):
+    assert compare.role_problems(_rig(clip, recipe)) == []
+
+
+@pytest.mark.parametrize(("clip", "recipe"), RIGS, ids=_ids(RIGS))
+def test_contact_frames(clip, recipe):
+    rig = _rig(clip, recipe)
+    assert any(compare.contact_times(canonical(clip)).values())
+    assert compare.contact_offset_frames(rig) <= 1.0 + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("clip", "recipe"),
+    [pytest.param(c, r, marks=ITEM_4) if r in IN_CHAIN else (c, r) for c, r in SAME_RATE],
+    ids=_ids(SAME_RATE),
+)
+def test_rectify_of_the_same_edit(clip, recipe):
+    rig = _rig(clip, recipe)
+    mine, theirs = compare.rectified_pair(rig)
+    assert compare.position_error(rig, mine, theirs) < 1e-3
+
+
+# The equalizer sees an in-chain twist joint's own rotation, and the knee's rotation less it:
+# the edit itself differs there, so those rigs are left to the rectify-only test above.
+EDITABLE = [r for r in SAME_RATE if r[1] not in IN_CHAIN]
+
+
+@pytest.mark.parametrize(("clip", "recipe"), EDITABLE, ids=_ids(EDITABLE))
+def test_longer_steps_and_rectify(clip, recipe):
+    rig = _rig(clip, recipe)
+    canon_out = compare.repaired(canonical(clip))
+    assert compare.position_error(rig, compare.repaired(rig.motion), canon_out) < 1e-3
