@@ -11,7 +11,6 @@ from pathlib import Path
 
 from ..motion.skeleton import Skeleton
 
-
 _LEG_GROUPS = ("legs", "left leg", "right leg", "thighs", "knees", "ankles")
 
 
