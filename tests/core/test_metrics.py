@@ -55,3 +55,24 @@ def test_penetration_counts_a_sunken_clip():
     ch[:, 1] -= 1.0 / eqapp.guess_units(m).scale_to_cm  # 1 cm down
     out = foot_metrics(m.with_channels(ch), reference=m)
     assert out["penetration_max_mm"] >= 10 - 1e-6
+
+
+def test_posture_metrics_of_the_large_step_edit():
+    from eqapp.core.feet.metrics import posture_metrics
+
+    original = load("cmu_02_01_walk")
+    same = posture_metrics(original, original)
+    assert same == {"pelvis_drop_cm": 0.0, "knee_past_straight_deg": 0.0, "knee_swing_ratio": 1.0}
+    edited = posture_metrics(long_steps("cmu_02_01_walk"), original)
+    assert 1.4 < edited["knee_swing_ratio"] < 1.6  # gain 1.5 on the knees' approximation
+    assert edited["knee_past_straight_deg"] > 5  # the edit hyperextends the knees
+    assert edited["pelvis_drop_cm"] == 0.0  # the edit leaves the root alone
+
+
+def test_travel_is_the_pelvis_not_a_static_helper_root():
+    from tests.zoo.rigs import build_rig, canonical
+
+    rig = build_rig("cmu_02_01_walk", "unreal_z_cm")  # a still "root" above the pelvis
+    travel = foot_metrics(rig.motion)["root_travel_cm"]
+    assert travel > 100
+    assert travel == pytest.approx(foot_metrics(canonical("cmu_02_01_walk"))["root_travel_cm"])

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..motion.roles import find_feet, leg_joints
+from ..motion.roles import find_feet, find_roles, leg_joints
 from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
 
@@ -59,13 +59,16 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     index = np.clip(np.round(times * motion.fps).astype(int), 0, motion.n_frames - 1)
     out = _foot_terms(contacts, feet, P, R, index, cm)
     out["jitter_cm"] = _jitter(P * cm)
-    out["root_travel_cm"] = _travel(P[:, 0] * cm, contacts.up_index)
+    # The pelvis is the "root" measured: a static helper root above it (Reference,
+    # RL_BoneRoot) never travels.
+    root = find_roles(base).pelvis or 0
+    out["root_travel_cm"] = _travel(P[:, root] * cm, contacts.up_index)
     out["bone_length_change"] = _bone_change(motion, base)
     if reference is not None:
         _, Pr, _ = _resampled(reference)
-        out["reference_root_travel_cm"] = _travel(Pr[:, 0] * cm, contacts.up_index)
+        out["reference_root_travel_cm"] = _travel(Pr[:, root] * cm, contacts.up_index)
         if reference.n_frames == motion.n_frames:
-            out.update(_deviation(motion, P * cm, Pr * cm, feet, contacts.up_index))
+            out.update(_deviation(motion, P * cm, Pr * cm, feet, contacts.up_index, root))
     out["frames"] = len(times)
     return out
 
@@ -148,16 +151,73 @@ def _bone_change(motion, base) -> float:
     return float(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
 
 
-def _deviation(motion, P, Pr, feet, up) -> dict:
+def _deviation(motion, P, Pr, feet, up, root: int = 0) -> dict:
     legs = leg_joints(motion.skeleton, feet)
-    rel = P - P[:, :1]
-    rel_r = Pr - Pr[:, :1]
+    rel = P - P[:, root : root + 1]
+    rel_r = Pr - Pr[:, root : root + 1]
     dist = np.linalg.norm(rel - rel_r, axis=-1)  # (F, J); the root itself is 0
-    upper = ~legs
-    upper[0] = False
+    body = _below(motion.skeleton.parents, root)  # not the root, nor helpers above it
+    upper = ~legs & body
     return {
-        "deviation_cm": float(dist[:, 1:].mean()),
+        "deviation_cm": float(dist[:, body].mean()) if body.any() else 0.0,
         "deviation_upper_cm": float(dist[:, upper].mean()) if upper.any() else 0.0,
         "deviation_legs_cm": float(dist[:, legs].mean()) if legs.any() else 0.0,
-        "root_height_change_cm": float(np.abs(P[:, 0, up] - Pr[:, 0, up]).mean()),
+        "root_height_change_cm": float(np.abs(P[:, root, up] - Pr[:, root, up]).mean()),
     }
+
+
+def _below(parents: np.ndarray, root: int) -> np.ndarray:
+    """(J,) mask of the joints strictly below ``root``."""
+    mask = np.zeros(len(parents), dtype=bool)
+    for j, p in enumerate(parents):
+        if p >= 0 and (p == root or mask[p]):
+            mask[j] = True
+    return mask
+
+
+def posture_metrics(motion, reference) -> dict:
+    """How the body's posture changed from ``reference`` (same skeleton and length).
+
+    - ``pelvis_drop_cm``: mean of how much lower the pelvis is than the reference's (along
+      the reference's up axis; negative when higher).
+    - ``knee_past_straight_deg``: the most a knee bends the wrong way (hyperextends), beyond
+      the reference's own most-extended frame of that knee.
+    - ``knee_swing_ratio``: knee flexion range (5th-95th percentile) over the reference's.
+    """
+    units = guess_units(reference)
+    feet = find_feet(reference)
+    cm = units.scale_to_cm
+    pelvis = find_roles(reference).pelvis or 0
+    up = units.up_sign * np.eye(3)[units.up_index]
+    drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
+    flex_ref = knee_flexion(reference, feet)
+    typical = np.sign(np.median(flex_ref, axis=0))  # the way each knee bends in most frames
+    typical = np.where(typical == 0, 1.0, typical)
+    flex, flex_ref = knee_flexion(motion, feet) * typical, flex_ref * typical
+    past = np.maximum(0.0, flex_ref.min(axis=0) - flex.min(axis=0))  # per knee, degrees
+    spread = np.percentile(flex, 95, axis=0) - np.percentile(flex, 5, axis=0)
+    spread_ref = np.percentile(flex_ref, 95, axis=0) - np.percentile(flex_ref, 5, axis=0)
+    return {
+        "pelvis_drop_cm": float(drop.mean() * cm),
+        "knee_past_straight_deg": float(max(past.max(), 0.0)),
+        "knee_swing_ratio": float(spread.mean() / max(spread_ref.mean(), 1e-9)),
+    }
+
+
+def knee_flexion(motion, feet) -> np.ndarray:
+    """(F, n_feet) signed knee bend in degrees, 0 straight: the sign is the bend's side
+    about the hips' left-right axis, so a knee bending the other way than usual changes sign.
+    """
+    P = motion.global_positions()
+    lateral = P[:, feet[0].hip] - P[:, feet[-1].hip]  # (F, 3) left − right
+    out = []
+    for f in feet:
+        thigh = P[:, f.knee] - P[:, f.hip]
+        shin = P[:, f.ankle] - P[:, f.knee]
+        cos = np.sum(thigh * shin, axis=-1) / (
+            np.linalg.norm(thigh, axis=-1) * np.linalg.norm(shin, axis=-1) + 1e-12
+        )
+        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        side = np.sign(np.sum(np.cross(thigh, shin) * lateral, axis=-1))
+        out.append(angle * np.where(side == 0, 1.0, side))
+    return np.stack(out, axis=1)
