@@ -25,8 +25,8 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import solveh_banded
 
-from ..motion.roles import Foot
 from ..motion.motion import Motion
+from ..motion.roles import Foot
 from ..motion.rotations import axis_angle_matrices, exp_rotvecs, log_matrices
 from .banded import seconds_to_weight
 from .ik import REACH_MARGIN, knee_hinge
