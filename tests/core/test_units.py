@@ -143,3 +143,47 @@ def test_unusual_height_warns():
     warnings = unit_warnings(m, u)
     assert any("unusual for a person" in w for w in warnings)
     assert np.isfinite(u.scale_to_cm)
+
+
+def _turned(motion, W):
+    """The clip with its whole world turned by W (3, 3): an upside-down or X-up capture."""
+    from tests.zoo.rigs import Build
+
+    b = Build.of(motion)
+    b.R[:, 0] = W @ b.R[:, 0]
+    b.T[:, 0] = b.T[:, 0] @ W.T
+    return b.motion()
+
+
+@pytest.mark.parametrize(
+    ("axis", "degrees", "up", "sign"),
+    [("x", 180, "y", -1), ("z", -90, "x", 1), ("z", 90, "x", -1), ("x", -90, "z", -1)],
+)
+def test_up_from_the_motion_any_axis_any_sign(axis, degrees, up, sign):
+    from scipy.spatial.transform import Rotation
+
+    from eqapp.core.feet.contacts import detect_contacts
+    from tests.conftest import CLIP_DIR
+
+    walk = eqapp.load_bvh(CLIP_DIR / "cmu_02_01_walk.bvh")
+    walk = walk.with_channels(walk.channels[1:])
+    turned = _turned(walk, Rotation.from_euler(axis, degrees, degrees=True).as_matrix())
+    u = guess_units(turned)
+    assert (u.up_axis, u.up_sign, u.unit) == (up, sign, "cmu")
+    a, b = detect_contacts(walk), detect_contacts(turned)
+    for foot in a.feet:
+        assert a.intervals(foot) == b.intervals(foot)
+
+
+@pytest.mark.parametrize("up", ["x", "y", "z"])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_display_frame_puts_any_up_on_plus_y(up, sign):
+    from eqapp.core.document.display import from_display_frame, to_display_frame
+    from eqapp.core.motion.units import Units
+
+    units = Units("cm", up, 1.0, 170.0, up_sign=sign)
+    point = np.zeros(3)
+    point["xyz".index(up)] = sign * 10.0  # 10 above a ground at 2
+    shown = to_display_frame(point, units, ground=2.0)
+    assert shown == pytest.approx([0.0, 8.0, 0.0])
+    assert from_display_frame(shown, units, ground=2.0) == pytest.approx(point)

@@ -32,22 +32,33 @@ def figure_of(motion: Motion) -> Figure:
 def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
     """File-unit points (..., 3) → centimetres, Y up, the ground plane at 0."""
     p = (np.asarray(points) - _up_vector(units) * ground) * units.scale_to_cm
-    if units.up_axis == "z":  # rotate Z-up into Y-up, keeping the frame right-handed
-        p = np.stack([p[..., 0], p[..., 2], -p[..., 1]], axis=-1)
-    return p
+    return p @ _to_y_up(units).T
 
 
 def from_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
-    p = np.asarray(points, dtype=np.float64)
-    if units.up_axis == "z":
-        p = np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
+    p = np.asarray(points, dtype=np.float64) @ _to_y_up(units)
     return p / units.scale_to_cm + _up_vector(units) * ground
 
 
 def _up_vector(units: Units) -> np.ndarray:
     v = np.zeros(3)
-    v[units.up_index] = 1.0
+    v[units.up_index] = units.up_sign
     return v
+
+
+# Right-handed turns taking each up direction onto +Y (Z-up: x, z, -y as before).
+_TO_Y_UP = {
+    ("y", 1): np.eye(3),
+    ("z", 1): np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]]),
+    ("x", 1): np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]]),
+    ("y", -1): np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -1]]),
+    ("z", -1): np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),
+    ("x", -1): np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]]),
+}
+
+
+def _to_y_up(units: Units) -> np.ndarray:
+    return _TO_Y_UP[(units.up_axis, units.up_sign)]
 
 
 def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndarray:
@@ -62,5 +73,5 @@ def estimate_ground(motion: Motion, units: Units) -> float:
     A percentile, not the minimum, so one noisy frame does not sink the floor.
     """
     points = np.concatenate([motion.global_positions(), motion.end_site_positions()], axis=1)
-    lowest = points[..., units.up_index].min(axis=1)
+    lowest = (points[..., units.up_index] * units.up_sign).min(axis=1)
     return float(np.percentile(lowest, 5))
