@@ -256,3 +256,61 @@ def test_root_helpers_face_and_twists_stay_out_of_limbs():
 def test_side_names(name, side, mirror):
     assert joint_side(name) == side
     assert mirror_name(name) == mirror
+
+
+def _chain(names):
+    """(name, parent) pairs for one chain."""
+    return [(n, names[i - 1] if i else None) for i, n in enumerate(names)]
+
+
+@pytest.mark.parametrize(
+    ("chains", "thigh", "knee", "ankle", "toe"),
+    [
+        (  # 3ds Max biped: spaces, Toe0 is a toe digit, Nub ends are helpers
+            [["Bip01", "Bip01 Pelvis"], ["Bip01 Pelvis", "Bip01 {S} Thigh", "Bip01 {S} Calf",
+             "Bip01 {S} Foot", "Bip01 {S} Toe0", "Bip01 {S} Toe0Nub"]],
+            "Bip01 {S} Thigh", "Bip01 {S} Calf", "Bip01 {S} Foot", None,
+        ),
+        (  # Unreal with IK helper bones that also say "foot"
+            [["root", "pelvis", "thigh_{s}", "calf_{s}", "foot_{s}", "ball_{s}"],
+             ["root", "ik_foot_root", "ik_foot_{s}"]],
+            "thigh_{s}", "calf_{s}", "foot_{s}", "ball_{s}",
+        ),
+        (  # Daz: an in-chain twist joint and metatarsals between foot and toe
+            [["hip", "pelvis", "{s}ThighBend", "{s}ThighTwist", "{s}Shin", "{s}Foot",
+              "{s}Metatarsals", "{s}Toe"]],
+            "{s}ThighBend", "{s}Shin", "{s}Foot", "{s}Toe",
+        ),
+        (  # MakeHuman 165: numbered segments, five toes without End Sites
+            [["root", "pelvis.{S}", "upperleg01.{S}", "upperleg02.{S}", "lowerleg01.{S}",
+              "lowerleg02.{S}", "foot.{S}", "toe1-1.{S}"], ["foot.{S}", "toe2-1.{S}"]],
+            "upperleg01.{S}", "lowerleg01.{S}", "foot.{S}", None,
+        ),
+        (  # Xsens
+            [["Pelvis", "L5", "L3"], ["Pelvis", "{Side}UpperLeg", "{Side}LowerLeg",
+             "{Side}Foot", "{Side}Toe"]],
+            "{Side}UpperLeg", "{Side}LowerLeg", "{Side}Foot", "{Side}Toe",
+        ),
+    ],
+)  # fmt: skip
+def test_leg_chains_of_other_exporters(chains, thigh, knee, ankle, toe):
+    pairs, seen = [], set()
+    for side in ("left", "right"):
+        tokens = {"S": side[0].upper(), "s": side[0], "Side": side.capitalize()}
+        for chain in chains:
+            for name, parent in _chain([n.format(**tokens) for n in chain]):
+                if name not in seen:
+                    seen.add(name)
+                    pairs.append((name, parent))
+    sk = _skeleton(pairs)
+    feet = find_feet(sk)
+    for f in feet:
+        tokens = {"S": f.name[0].upper(), "s": f.name[0], "Side": f.name.capitalize()}
+        names = sk.names
+        assert (names[f.hip], names[f.knee], names[f.ankle]) == tuple(
+            n.format(**tokens) for n in (thigh, knee, ankle)
+        )
+        if toe is None:
+            assert f.toe_joint == f.ankle  # toe digits: the point is their mean
+        else:
+            assert names[f.toe_joint] == toe.format(**tokens)

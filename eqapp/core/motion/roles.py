@@ -347,6 +347,9 @@ def _foot(skeleton, side, hip, knee, ankle, kinds, roles) -> Foot | None:
     the ankle's End Site."""
     children = skeleton.children(ankle)
     toes = [c for c in children if kinds[c] == "body" and roles[c] == "toe"]
+    if not toes:  # Daz: lFoot → lMetatarsals → lToe
+        grandchildren = [g for c in children for g in skeleton.children(c)]
+        toes = [g for g in grandchildren if kinds[g] == "body" and roles[g] == "toe"]
     if toes:
         return Foot(side, hip, knee, ankle, toes[0], (0.0, 0.0, 0.0))
     digits = [c for c in children if kinds[c] == "toe"]
