@@ -83,3 +83,12 @@ def test_longer_steps_and_rectify(clip, recipe):
     rig = _rig(clip, recipe)
     canon_out = compare.repaired(canonical(clip))
     assert compare.position_error(rig, compare.repaired(rig.motion), canon_out) < 1e-3
+
+
+@pytest.mark.parametrize(("clip", "recipe"), SAME_RATE, ids=_ids(SAME_RATE))
+def test_foot_metrics(clip, recipe):
+    from eqapp.core.feet.metrics import foot_metrics
+
+    mine, theirs = foot_metrics(_rig(clip, recipe).motion), foot_metrics(canonical(clip))
+    for key in ("slide_mean_cm", "penetration_max_mm", "skate_ratio", "root_travel_cm"):
+        assert mine[key] == pytest.approx(theirs[key], rel=1e-6, abs=1e-9), key

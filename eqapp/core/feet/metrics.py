@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..motion.roles import find_feet, find_roles, leg_joints
+from ..motion.roles import find_feet, find_roles, leg_joints, leg_length
 from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
 
 METRIC_FPS = 30.0
-SKATE_HEIGHT_CM = 5.0
-SKATE_SPEED_CM_S = 50.0
+# In leg lengths (thigh + shin), so a child's rig and one in mm are judged alike; the cm
+# figures are for an 80 cm leg.
+SKATE_HEIGHT = 0.0625  # legs (5 cm)
+SKATE_SPEED = 0.625  # legs/s (50 cm/s)
 
 
 def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=None) -> dict:
@@ -27,8 +29,8 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     - ``penetration_max_mm``, ``penetration_mean_mm``: depth of heel and toe points below
       their planted height above the ground, on every frame (mean over all point-frames).
     - ``float_mean_mm``: height of the planted point above its planted height during contact.
-    - ``skate_ratio``: fraction of foot-frame pairs with the toe below 5 cm in both frames
-      and moving horizontally faster than 0.5 m/s.
+    - ``skate_ratio``: fraction of foot-frame pairs with the toe below 1/16 of a leg length
+      (5 cm) in both frames and moving horizontally faster than 0.625 legs/s (0.5 m/s).
     - ``jitter_cm``: mean magnitude of the third difference of joint positions, cm/frame³.
     - ``deviation_cm``, ``deviation_upper_cm``, ``deviation_legs_cm`` (with a reference of
       the same length): mean distance per joint from the reference with each clip's root
@@ -55,9 +57,10 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
             f"contacts cover {contacts.n_frames} frames, the clip has {motion.n_frames}"
         )
     cm = units.scale_to_cm
-    times, P, R = _resampled(motion)
+    times, P, toes = _resampled(motion, feet)
     index = np.clip(np.round(times * motion.fps).astype(int), 0, motion.n_frames - 1)
-    out = _foot_terms(contacts, feet, P, R, index, cm)
+    legs_cm = (leg_length(base, feet) or units.body_length) * cm
+    out = _foot_terms(contacts, feet, P, toes, index, cm, legs_cm)
     out["jitter_cm"] = _jitter(P * cm)
     # The pelvis is the "root" measured: a static helper root above it (Reference,
     # RL_BoneRoot) never travels.
@@ -73,28 +76,33 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     return out
 
 
-def _resampled(motion):
-    P, R = motion.global_positions(), motion.global_matrices()
+def _resampled(motion, feet=()):
+    """(times, positions (T, J, 3), toe points (T, n_feet, 3)) at METRIC_FPS, linear in
+    time; toe points are interpolated as points (not rebuilt from interpolated matrices),
+    so a toe End Site and a toe joint at the same place measure the same."""
+    P = motion.global_positions()
+    J = P.shape[1]
+    if feet:
+        R = motion.global_matrices()
+        P = np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
     if abs(motion.fps - METRIC_FPS) < 1e-6 or motion.n_frames < 2:
-        return np.arange(motion.n_frames) / motion.fps, P, R
+        return np.arange(motion.n_frames) / motion.fps, P[:, :J], P[:, J:]
     times = np.arange(0.0, (motion.n_frames - 1) / motion.fps + 1e-9, 1.0 / METRIC_FPS)
     x = times * motion.fps
     i0 = np.minimum(np.floor(x).astype(int), motion.n_frames - 2)
     a = (x - i0)[:, None, None]
     Pi = (1 - a) * P[i0] + a * P[i0 + 1]
-    # Matrices only carry the toe offset: the nearer frame is close enough at 30 fps.
-    Ri = R[np.where(a[:, 0, 0] < 0.5, i0, i0 + 1)]
-    return times, Pi, Ri
+    return times, Pi[:, :J], Pi[:, J:]
 
 
-def _foot_terms(contacts, feet, P, R, index, cm) -> dict:
+def _foot_terms(contacts, feet, P, toes, index, cm, legs_cm) -> dict:
     up = contacts.up_index
     horiz = [a for a in range(3) if a != up]
     slides, depths, floats, skate = [], [], [], []
     n_contact = 0
-    for f in feet:
+    for i, f in enumerate(feet):
         heel_p = P[:, f.ankle]
-        toe_p = f.toe_position(P, R)
+        toe_p = toes[:, i]
         heel_m = contacts.mask(f.name, "heel")[index]
         toe_m = contacts.mask(f.name, "toe")[index]
         clear = {}
@@ -111,8 +119,9 @@ def _foot_terms(contacts, feet, P, R, index, cm) -> dict:
         height = np.where(heel_m, clear["heel"], clear["toe"])
         floats.append(np.maximum(0.0, height[planted]))
         toe_speed = np.linalg.norm(np.diff(toe_p[:, horiz], axis=0), axis=-1) * cm * METRIC_FPS
-        low = (clear["toe"][1:] < SKATE_HEIGHT_CM) & (clear["toe"][:-1] < SKATE_HEIGHT_CM)
-        skate.append(low & (toe_speed > SKATE_SPEED_CM_S))
+        high = SKATE_HEIGHT * legs_cm
+        low = (clear["toe"][1:] < high) & (clear["toe"][:-1] < high)
+        skate.append(low & (toe_speed > SKATE_SPEED * legs_cm))
     slide = np.concatenate(slides)
     depth = np.concatenate(depths)
     flt = np.concatenate(floats)
