@@ -80,7 +80,7 @@ class QtJointTree(QWidget):
                 self.items[sk.names[parent]].addChild(item)
             self.items[name] = item
         self.tree.expandAll()
-        self._groups = _groups(clip.skeleton)
+        self._groups = _groups(clip)  # the clip: its motion finds unnamed legs
         for key, button in self.group_buttons.items():
             button.setEnabled(bool(self._groups.get(key)))
 
@@ -112,10 +112,10 @@ class QtJointTree(QWidget):
             self._syncing = False
 
 
-def _groups(skeleton) -> dict[str, list[str]]:
+def _groups(clip) -> dict[str, list[str]]:
     from ..core.motion.roles import joint_groups
 
-    return joint_groups(skeleton)
+    return joint_groups(clip)
 
 
 def _with_mirrors(skeleton, names: list[str]) -> list[str]:

@@ -13,6 +13,6 @@ def preset_state(session: Session, preset: Preset) -> EditState:
     if session.clip is None or session.equalizer is None:
         raise ValueError("open a clip first")
     gains = session.gains
-    for joint, bands in resolve_preset(preset, session.clip.skeleton, session.bands).items():
+    for joint, bands in resolve_preset(preset, session.clip, session.bands).items():
         gains.setdefault(joint, {}).update(bands)
     return session.with_all_gains(gains)

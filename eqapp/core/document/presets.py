@@ -9,6 +9,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..motion.motion import Motion
 from ..motion.skeleton import Skeleton
 
 _LEG_GROUPS = ("legs", "left leg", "right leg", "thighs", "knees", "ankles")
@@ -43,7 +44,7 @@ def builtin_presets() -> list[Preset]:
     return [load_preset(p) for p in sorted(folder.glob("*.json"))]
 
 
-def resolve_preset(preset: Preset, skeleton: Skeleton, bands: list[str]) -> dict:
+def resolve_preset(preset: Preset, skeleton: Skeleton | Motion, bands: list[str]) -> dict:
     """{joint: {band: gain}} for this skeleton (or a clip: its motion finds unnamed legs);
     bands it lacks (D4 on a 3-level split) are skipped, a key that is neither a group nor a
     joint is an error naming it, and so is a leg group on a skeleton without legs."""
