@@ -107,3 +107,21 @@ def test_masks_are_boolean_per_part():
     assert heel.dtype == bool and np.array_equal(any_, heel | toe)
     with pytest.raises(ValueError, match="unknown contact part"):
         c.mask("left", "knee")
+
+
+def test_sprint_stances_of_three_frames_at_24_fps():
+    """The jog played 3x faster (0.14 s stances, the body at ~9 m/s), resampled to 24 fps:
+    every stance is found, 3 frames long, where the clip's own rate puts it."""
+    from tests.zoo.rigs import Build, canonical, resampled
+
+    jog = canonical("cmu_unidentified_jog")
+    sprint = jog.with_channels(jog.channels, frame_time=jog.frame_time / 3)
+    b = Build.of(sprint)
+    resampled(b, 24.0)
+    c24, native = detect_contacts(b.motion()), detect_contacts(sprint)
+    for foot in c24.feet:
+        found, truth = c24.intervals(foot), native.intervals(foot)
+        assert len(found) == len(truth) == 2
+        for (s, e), (ts, te) in zip(found, truth, strict=True):
+            assert e - s + 1 == 3
+            assert abs(s - ts * 24 / sprint.fps) <= 1 and abs(e - te * 24 / sprint.fps) <= 1

@@ -36,7 +36,9 @@ HEIGHT_IN = 0.0625  # legs (5 cm)
 HEIGHT_OUT = 0.0875  # legs (7 cm)
 TRIM = 0.0125  # legs (1 cm): a planted point is within this of its lowest in the contact
 KEEP_BAND = 0.0375  # legs (3 cm): the ground fit keeps samples this near the low envelope
-SMOOTH_HZ = 6.0
+SMOOTH_HZ = 6.0  # heights: removes marker noise, keeps the steps
+SPEED_HZ = 10.0  # speeds: keeps a sprint's 0.1 s stances
+STANCE_FRACTION = 0.15  # a planted foot moves at most this fraction of the body's speed
 MIN_SECONDS = 0.1  # blips shorter than this are dropped, gaps shorter are filled
 GRID_HZ = 120.0  # detection runs on this time grid, whatever the clip's frame rate
 TILT_SPAN = 2.0  # legs: a ground tilt is fitted only along axes the stances span this far
@@ -202,11 +204,14 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     flip[up] = sign  # heights grow upwards, whichever way the rig's up axis points
     times = np.arange(motion.n_frames) / motion.fps
     grid = _grid(times)
-    points = {
-        k: _lowpass(_resampled(v * flip / legs, times, grid), GRID_HZ)
-        for k, v in foot_points(motion, feet).items()
+    raw = {
+        k: _resampled(v * flip / legs, times, grid) for k, v in foot_points(motion, feet).items()
     }
-    speed = {k: _speed(v) for k, v in points.items()}
+    # Heights (and the ground) from the 6 Hz paths, speeds from 10 Hz ones: a sprint's
+    # 0.1 s stance survives 10 Hz, while a walk's ground and heights stay as tuned.
+    points = {k: _lowpass(v, GRID_HZ) for k, v in raw.items()}
+    gait = _gait_factor(motion, feet, flip / legs, times, grid, up)
+    speed = {k: _speed(_lowpass(v, GRID_HZ, SPEED_HZ)) / gait for k, v in raw.items()}
     ground, heights = fit_ground(points, speed, up)
     at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
     masks = {}
@@ -225,6 +230,18 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         {k: v * legs for k, v in heights.items()},
         tuple(f.name for f in feet),
     )
+
+
+def _gait_factor(motion, feet, scale, times, grid, up) -> np.ndarray:
+    """(G,) how much faster than a walk the body travels: a planted foot rolls faster in a
+    run or a sprint, so foot speeds are measured against the body's (the hips' midpoint,
+    horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION · body speed = SPEED_IN."""
+    P = motion.global_positions()
+    hips = np.mean([P[:, f.hip] for f in feet], axis=0) * scale
+    hips = _resampled(hips, times, grid)
+    hips[:, up] = 0.0
+    body = _speed(_lowpass(hips, GRID_HZ, 2.0))
+    return np.maximum(1.0, STANCE_FRACTION * body / SPEED_IN)
 
 
 def _grid(times: np.ndarray) -> np.ndarray:
@@ -248,11 +265,12 @@ def _speed(p: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.gradient(p, axis=0), axis=-1) * GRID_HZ
 
 
-def _lowpass(x: np.ndarray, fps: float) -> np.ndarray:
-    # A 6 Hz low-pass keeps the walk's steps and removes marker noise; filtfilt keeps phase.
-    if fps <= 2 * SMOOTH_HZ or len(x) <= 9:
+def _lowpass(x: np.ndarray, fps: float, hz: float | None = None) -> np.ndarray:
+    # A low-pass keeps the steps and removes marker noise; filtfilt keeps phase.
+    hz = SMOOTH_HZ if hz is None else hz
+    if fps <= 2 * hz or len(x) <= 9:
         return x
-    b, a = butter(2, SMOOTH_HZ / (fps / 2))
+    b, a = butter(2, hz / (fps / 2))
     return filtfilt(b, a, x, axis=0)
 
 
