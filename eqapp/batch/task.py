@@ -69,7 +69,7 @@ def clip_metrics(motion, reference=None) -> dict:
     plus ``pelvis_drop_cm`` (the mean root height change from the reference); {} for a
     clip without legs."""
     from ..core.feet.metrics import foot_metrics
-    from ..core.motion.feet import FeetError
+    from ..core.motion.roles import FeetError
 
     if reference is not None and reference.n_frames != motion.n_frames:
         reference = None
