@@ -71,17 +71,17 @@ def clip_metrics(clip, out) -> tuple[dict, dict]:
     change from the clip). ({}, {}) for a clip without legs."""
     from ..core.feet.contacts import detect_contacts
     from ..core.feet.metrics import foot_metrics
-    from ..core.motion.feet import FeetError, find_feet
+    from ..core.motion.roles import FeetError, find_feet
     from ..core.motion.units import guess_units
 
     try:
-        feet = find_feet(clip.skeleton)
+        feet = find_feet(clip)
     except FeetError:
         return {}, {}
     contacts = detect_contacts(clip, feet, guess_units(clip))
     before = foot_metrics(clip, contacts=contacts, feet=feet)
     if out.n_frames != clip.n_frames:  # a warped blend: the clip's frames cannot label it
-        return before, foot_metrics(out, feet=find_feet(out.skeleton))
+        return before, foot_metrics(out, feet=find_feet(out))
     after = foot_metrics(out, reference=clip, contacts=contacts, feet=feet)
     after["pelvis_drop_cm"] = after["root_height_change_cm"]
     return before, after

@@ -194,7 +194,7 @@ class Session:
         if self.clip is None or self.equalizer is None:
             raise ValueError("open a clip first")
         gains = self.gains
-        for joint, bands in resolve_preset(preset, self.clip.skeleton, self.bands).items():
+        for joint, bands in resolve_preset(preset, self.clip, self.bands).items():
             gains.setdefault(joint, {}).update(bands)
         return self.with_all_gains(gains)
 

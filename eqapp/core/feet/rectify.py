@@ -37,7 +37,6 @@ from functools import cached_property
 
 import numpy as np
 
-from ..motion.feet import Foot, find_feet
 from ..motion.kinematics import (
     cross_fl,
     descendants,
@@ -47,6 +46,7 @@ from ..motion.kinematics import (
     matvec_fl,
 )
 from ..motion.motion import Motion, motion_from_local
+from ..motion.roles import Foot, find_feet
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
 from ..motion.units import guess_units
 from .banded import Banded, seconds_to_weight
@@ -96,7 +96,7 @@ def solve_rectify(
     if mode not in ("fast", "optimize"):
         raise RectifyError(f"unknown rectify mode {mode!r}; expected 'fast' or 'optimize'")
     if feet is None or isinstance(feet, dict):
-        feet = find_feet(edited.skeleton, feet)
+        feet = find_feet(reference if reference is not None else edited, feet)
     source = reference if reference is not None else edited
     if source.n_frames != edited.n_frames:
         raise RectifyError(
