@@ -51,7 +51,7 @@ def resolve_preset(preset: Preset, skeleton: Skeleton | Motion, bands: list[str]
     from ..motion.roles import joint_groups
 
     groups = joint_groups(skeleton)
-    skeleton = getattr(skeleton, "skeleton", skeleton)
+    names = skeleton.skeleton.names if isinstance(skeleton, Motion) else skeleton.names
     out: dict[str, dict[str, float]] = {}
     for key, band_gains in preset.gains.items():
         if key in groups and not groups[key] and key in _LEG_GROUPS:
@@ -62,7 +62,7 @@ def resolve_preset(preset: Preset, skeleton: Skeleton | Motion, bands: list[str]
             )
         if key in groups:
             joints = groups[key]
-        elif key in skeleton.names:
+        elif key in names:
             joints = [key]
         else:
             raise ValueError(

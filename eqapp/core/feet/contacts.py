@@ -60,6 +60,7 @@ class Contacts:
     ground: tuple[float, float, float] = (0.0, 0.0, 0.0)
     heights: Mapping[tuple[str, str], float] = field(default_factory=dict)
     feet: tuple[str, ...] = SIDES
+    _intervals: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         masks = {}
@@ -68,7 +69,6 @@ class Contacts:
             arr.setflags(write=False)
             masks[key] = arr
         object.__setattr__(self, "masks", masks)
-        object.__setattr__(self, "_intervals", {})
 
     @property
     def n_frames(self) -> int:
@@ -289,7 +289,9 @@ def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
     """
     keys = list(points)
     h1, h2 = _horizontal(up)
-    rows, ys, part = [], [], []
+    rows: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    part: list[np.ndarray] = []
     for i, k in enumerate(keys):
         p = points[k]
         slow = speed[k] < SPEED_IN
@@ -298,8 +300,8 @@ def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
         rows.append(p[slow][:, [h1, h2]])
         ys.append(p[slow, up])
         part.append(np.full(slow.sum(), i))
-    X, y, part = np.concatenate(rows), np.concatenate(ys), np.concatenate(part)
-    onehot = np.eye(len(keys))[part]
+    X, y, part_of = np.concatenate(rows), np.concatenate(ys), np.concatenate(part)
+    onehot = np.eye(len(keys))[part_of]
     spread = np.ptp(X, axis=0) if len(X) else np.zeros(2)
     tilt_ok = spread > TILT_SPAN
     keep = np.ones(len(y), dtype=bool)
@@ -314,11 +316,11 @@ def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
         # The planted samples are the low ones: keep a band around the low envelope.
         low = np.array(
             [
-                np.percentile(resid[part == i], 10) if np.any(part == i) else 0.0
+                np.percentile(resid[part_of == i], 10) if np.any(part_of == i) else 0.0
                 for i in range(len(keys))
             ]
         )
-        keep = resid - low[part] < KEEP_BAND
+        keep = resid - low[part_of] < KEEP_BAND
     intercepts = coef[tilt_ok.sum() :] + low
     base = float(intercepts.min())
     heights = {k: float(intercepts[i] - base) for i, k in enumerate(keys)}

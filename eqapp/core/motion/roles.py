@@ -52,6 +52,11 @@ class FeetError(ValueError):
     """The skeleton's feet could not be found (or the names given do not make legs)."""
 
 
+def _point(v) -> tuple[float, float, float]:
+    x, y, z = (float(c) for c in v)
+    return x, y, z
+
+
 @dataclass(frozen=True)
 class Foot:
     """One leg. ``toe_joint`` carries the toe point at ``toe_offset`` in its own frame."""
@@ -355,11 +360,11 @@ def _foot(skeleton, side, hip, knee, ankle, kinds, roles) -> Foot | None:
     digits = [c for c in children if kinds[c] == "toe"]
     if digits:
         offset = np.mean(skeleton.offsets[digits], axis=0)
-        return Foot(side, hip, knee, ankle, ankle, tuple(float(v) for v in offset))
+        return Foot(side, hip, knee, ankle, ankle, _point(offset))
     sites = [s for s in skeleton.end_sites if s.parent == ankle]
     bodies = [c for c in children if kinds[c] == "body"]
     if sites:
-        return Foot(side, hip, knee, ankle, ankle, tuple(float(v) for v in sites[0].offset))
+        return Foot(side, hip, knee, ankle, ankle, _point(sites[0].offset))
     if len(bodies) == 1:  # an unnamed toe joint
         return Foot(side, hip, knee, ankle, bodies[0], (0.0, 0.0, 0.0))
     return None
@@ -461,7 +466,9 @@ def _leaf_points(skeleton: Skeleton, motion) -> tuple[np.ndarray, list[int], lis
     """(F, L, 3) positions of every chain end (End Sites, childless joints), their parent
     joints, and their offsets in the parent's frame (None for a joint)."""
     P, R = motion.global_positions(), motion.global_matrices()
-    ends, parents, offsets = [], [], []
+    ends: list[np.ndarray] = []
+    parents: list[int] = []
+    offsets: list[tuple[float, float, float] | None] = []
     for s in skeleton.end_sites:
         ends.append(P[:, s.parent] + R[:, s.parent] @ np.asarray(s.offset, float))
         parents.append(s.parent)
@@ -496,7 +503,7 @@ def _foot_leaves(skeleton, motion):
                 continue
             if not _separate_limbs(skeleton, P, ends, parents, a, b):
                 continue
-            score = np.linalg.norm(v[a] + v[b])
+            score = float(np.linalg.norm(v[a] + v[b]))
             if score > best:
                 best, pair = score, (a, b)
     if pair is None:
@@ -556,7 +563,7 @@ def _leg_by_motion(skeleton, P, down, end_joint: int, end_offset):
     if ankle_at > 0:
         toe, offset = chain[ankle_at - 1], (0.0, 0.0, 0.0)
     elif end_offset is not None:
-        toe, offset = ankle, tuple(float(x) for x in end_offset)
+        toe, offset = ankle, _point(end_offset)
     else:
         return None
     return chain[hip_at], chain[knee_at], ankle, toe, offset
@@ -605,8 +612,8 @@ def _left_first(feet, P, R, down) -> tuple[Foot, Foot]:
     left_dir = np.cross(-down, forward)
     mid = (P[:, recs[0][2]] + P[:, recs[1][2]]) / 2
     score = [float(((P[:, r[2]] - mid) @ left_dir).mean()) for r in recs]
-    order = sorted(range(2), key=lambda i: -score[i])
-    return tuple(Foot(side, *recs[i][:5]) for side, i in zip(SIDES, order, strict=True))
+    first, second = sorted(range(2), key=lambda i: -score[i])
+    return Foot(SIDES[0], *recs[first][:5]), Foot(SIDES[1], *recs[second][:5])
 
 
 # -- the callers' views ---------------------------------------------------------------------

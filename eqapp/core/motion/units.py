@@ -113,10 +113,10 @@ def _parsed_axis(text: str) -> tuple[int, int]:
 def _gravity_axis(motion, roles) -> tuple[int, int]:
     """(axis, sign) of up: ankle → hip over the frames, else pelvis → head, else the two
     chain ends hanging farthest below the root, else the rest skeleton's tallest extent."""
-    up = None
+    up: np.ndarray | None = None
     if motion.n_frames and roles.feet:
         P = motion.global_positions()
-        up = sum(_mean_direction(P[:, f.hip] - P[:, f.ankle]) for f in roles.feet)
+        up = np.sum([_mean_direction(P[:, f.hip] - P[:, f.ankle]) for f in roles.feet], axis=0)
     elif motion.n_frames and roles.pelvis is not None and roles.head is not None:
         P = motion.global_positions()
         up = _mean_direction(P[:, roles.head] - P[:, roles.pelvis])
