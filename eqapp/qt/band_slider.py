@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtGui import QColor, QPainter
 from PySide6.QtWidgets import (
+    QAbstractSpinBox,
     QDoubleSpinBox,
+    QHBoxLayout,
     QLabel,
     QSizePolicy,
     QSlider,
+    QStyle,
+    QStyleOptionSlider,
     QToolButton,
     QVBoxLayout,
     QWidget,
@@ -16,6 +21,17 @@ from PySide6.QtWidgets import (
 
 STEPS = 1000
 _MID = STEPS // 2
+#: Gains the scale beside each slider marks (the scale is not linear: finer around 1).
+TICK_GAINS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
+#: Width of one band's column: constant, so the dock does not change width from clip to clip.
+BAND_WIDTH = 58
+#: What each kind of band holds, for tooltips.
+BAND_HELP = {
+    "A": "A (approximation): the slow part of the motion, below the detail bands: "
+    "the stride and the big swings",
+    "D": "D{n} (detail {n}): one octave of faster motion; D1 is the finest (jitter, "
+    "impacts), higher numbers are slower (style, bounce)",
+}
 
 
 def position_to_gain(position: int) -> float:
@@ -33,12 +49,68 @@ def gain_to_position(gain: float) -> int:
     return round(float(np.interp(gain, _TABLE_GAIN, _TABLE_POS)))
 
 
+def band_help(band: str) -> str:
+    """One sentence on what ``band`` ("A", "D1", ...) holds."""
+    if band == "A":
+        return BAND_HELP["A"]
+    return BAND_HELP["D"].format(n=band[1:])
+
+
 class _ResettableSlider(QSlider):
     reset_requested = Signal()
 
     def mouseDoubleClickEvent(self, event) -> None:
         self.reset_requested.emit()
         event.accept()
+
+    def tick_y(self, gain: float) -> float:
+        """Pixel row of the handle's centre at ``gain``."""
+        option = QStyleOptionSlider()
+        self.initStyleOption(option)
+        style = self.style()
+        groove = style.subControlRect(
+            QStyle.ComplexControl.CC_Slider, option, QStyle.SubControl.SC_SliderGroove, self
+        )
+        handle = style.subControlRect(
+            QStyle.ComplexControl.CC_Slider, option, QStyle.SubControl.SC_SliderHandle, self
+        )
+        span = groove.height() - handle.height()
+        offset = QStyle.sliderPositionFromValue(0, STEPS, gain_to_position(gain), span, True)
+        return groove.top() + offset + handle.height() / 2.0
+
+    def paintEvent(self, event) -> None:
+        super().paintEvent(event)
+        painter = QPainter(self)
+        painter.setPen(QColor(90, 90, 90))
+        for gain in TICK_GAINS:
+            y = self.tick_y(gain)
+            length = 7 if gain in (0.0, 1.0, 2.0, 3.0) else 4
+            painter.drawLine(QPointF(0, y), QPointF(length, y))
+            painter.drawLine(QPointF(self.width() - length, y), QPointF(self.width(), y))
+        painter.end()
+
+
+class GainScale(QWidget):
+    """The gain figures beside a slider, at the heights the (non-linear) slider puts them."""
+
+    def __init__(self, slider: _ResettableSlider, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.slider = slider
+        self.setFixedWidth(18)
+        self.setSizePolicy(QSizePolicy.Policy.Fixed, QSizePolicy.Policy.Expanding)
+
+    def paintEvent(self, _event) -> None:
+        painter = QPainter(self)
+        font = painter.font()
+        font.setPointSizeF(max(6.0, font.pointSizeF() * 0.75))
+        painter.setFont(font)
+        painter.setPen(QColor(90, 90, 90))
+        for gain in (0.0, 1.0, 2.0, 3.0):
+            y = self.slider.y() - self.y() + self.slider.tick_y(gain)
+            rect = QRectF(0, y - 7, self.width() - 2, 14)
+            align = Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter
+            painter.drawText(rect, align, f"{gain:g}")
+        painter.end()
 
 
 class BandSlider(QWidget):
@@ -56,16 +128,20 @@ class BandSlider(QWidget):
         super().__init__(parent)
         self.band = band
         self._updating = False
+        self.mixed: tuple[float, float] | None = None
+        self.audible = True
+        self.setFixedWidth(BAND_WIDTH)
         self.title = QLabel(f"<b>{band}</b>")
         self.title.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.hz = QLabel(_hz_text(hz))
+        self.title.setToolTip(band_help(band))
+        self.hz = QLabel()
         self.hz.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.hz.setToolTip(f"{band}: {hz[0]:.3g}–{hz[1]:.3g} Hz")
+        self.set_hz(hz)
         self.slider = _ResettableSlider(Qt.Orientation.Vertical)
         self.slider.setRange(0, STEPS)
         self.slider.setPageStep(25)
         self.slider.setValue(_MID)
-        self.slider.setMinimumHeight(120)
+        self.slider.setMinimumHeight(100)
         self.slider.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Expanding)
         self.slider.setToolTip("Drag to boost or cut this band; double-click resets to 1")
         self.slider.setObjectName(f"slider_{band}")
@@ -75,15 +151,31 @@ class BandSlider(QWidget):
         self.field.setSingleStep(0.05)
         self.field.setValue(1.0)
         self.field.setKeyboardTracking(False)
-        self.solo = _toggle("S", "Solo: hear only this band (and other soloed ones)")
-        self.mute = _toggle("M", "Mute: silence this band")
+        self.field.setButtonSymbols(QAbstractSpinBox.ButtonSymbols.NoButtons)
+        self.field.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.field.setFixedWidth(BAND_WIDTH - 6)
+        self.field.setToolTip("Gain of this band: type a value (0–3)")
+        self.solo = _toggle("S", "Solo: hear only this band (and other soloed ones)", "solo")
+        self.mute = _toggle("M", "Mute: silence this band", "mute")
+        self.scale = GainScale(self.slider)
+        column = QHBoxLayout()
+        column.setContentsMargins(0, 0, 0, 0)
+        column.setSpacing(0)
+        column.addWidget(self.scale)
+        column.addWidget(self.slider, 1)
+        flags = QHBoxLayout()
+        flags.setContentsMargins(0, 0, 0, 0)
+        flags.setSpacing(2)
+        flags.addWidget(self.solo)
+        flags.addWidget(self.mute)
         layout = QVBoxLayout(self)
-        layout.setContentsMargins(2, 2, 2, 2)
+        layout.setContentsMargins(1, 2, 1, 2)
+        layout.setSpacing(3)
         for w in (self.title, self.hz):
             layout.addWidget(w)
-        layout.addWidget(self.slider, 1, Qt.AlignmentFlag.AlignHCenter)
-        for w in (self.field, self.solo, self.mute):
-            layout.addWidget(w, 0, Qt.AlignmentFlag.AlignHCenter)
+        layout.addLayout(column, 1)
+        layout.addWidget(self.field, 0, Qt.AlignmentFlag.AlignHCenter)
+        layout.addLayout(flags)
         self.slider.sliderPressed.connect(self.drag_started)
         self.slider.sliderReleased.connect(self.drag_finished)
         self.slider.valueChanged.connect(self._on_slider)
@@ -92,21 +184,46 @@ class BandSlider(QWidget):
         self.solo.toggled.connect(self.solo_toggled)
         self.mute.toggled.connect(self.mute_toggled)
 
-    def set_gain(self, gain: float, mixed: bool = False) -> None:
-        """Show ``gain`` without emitting anything (the model is the source of truth)."""
+    def set_gain(self, gain: float, mixed: tuple[float, float] | None = None) -> None:
+        """Show ``gain`` without emitting anything (the model is the source of truth).
+
+        ``mixed`` is the (lowest, highest) gain when the selected joints differ: the field
+        then reads "≈mean" (its tooltip gives the range) and the slider sits at ``gain``,
+        their mean; a new value sets them all alike."""
         self._updating = True
         try:
             self.slider.setValue(gain_to_position(gain))
             self.field.setValue(gain)
-            self.field.setPrefix("~" if mixed else "")
+            if mixed is None:
+                self.field.setPrefix("")
+                self.field.setToolTip("Gain of this band: type a value (0–3)")
+            else:
+                low, high = mixed
+                self.field.setPrefix("≈")
+                self.field.setToolTip(
+                    f"Mixed: the selected joints hold {low:.2f}–{high:.2f} (mean {gain:.2f}); "
+                    "a new value sets them all"
+                )
+            self.mixed = mixed
         finally:
             self._updating = False
 
-    def set_flags(self, solo: bool, mute: bool) -> None:
+    def set_flags(self, solo: bool, mute: bool, audible: bool = True) -> None:
+        """Solo/mute checks, and the band greyed out when it is not heard (muted, or
+        another band is soloed)."""
         for button, value in ((self.solo, solo), (self.mute, mute)):
             button.blockSignals(True)
             button.setChecked(value)
             button.blockSignals(False)
+        if audible != self.audible:
+            self.audible = audible
+            for label in (self.title, self.hz, self.field):
+                label.setStyleSheet("" if audible else SILENT_STYLE)
+            self.title.setText(f"<b>{self.band}</b>" if audible else f"<s>{self.band}</s>")
+
+    def set_hz(self, hz: tuple[float, float]) -> None:
+        self.hz.setText(_hz_text(hz))
+        self.hz.setToolTip(f"{self.band}: {hz[0]:.3g}–{hz[1]:.3g} Hz. {band_help(self.band)}")
 
     def gain(self) -> float:
         return float(self.field.value())
@@ -128,15 +245,28 @@ class BandSlider(QWidget):
             self.gain_set.emit(float(value))
 
 
-def _toggle(text: str, tip: str) -> QToolButton:
+#: Solo on: yellow; mute on: red, as on a mixing desk, so "on" reads at a glance.
+TOGGLE_STYLE = {
+    "solo": "QToolButton:checked { background: #f2c230; color: black; font-weight: bold;"
+    " border: 1px solid #9a7a10; border-radius: 3px; }",
+    "mute": "QToolButton:checked { background: #d9453a; color: white; font-weight: bold;"
+    " border: 1px solid #8a2018; border-radius: 3px; }",
+}
+#: A band that is not heard: its labels and field greyed.
+SILENT_STYLE = "color: #a8a8a8;"
+
+
+def _toggle(text: str, tip: str, kind: str) -> QToolButton:
     button = QToolButton()
     button.setText(text)
     button.setCheckable(True)
     button.setToolTip(tip)
-    button.setFixedWidth(28)
+    button.setFixedWidth(26)
+    button.setStyleSheet(TOGGLE_STYLE[kind])
     return button
 
 
 def _hz_text(hz: tuple[float, float]) -> str:
+    """Two short lines, so every band's column is as narrow as the widest figure."""
     low, high = hz
-    return f"0–{high:.3g} Hz" if low <= 0 else f"{low:.3g}–{high:.3g} Hz"
+    return f"0–{high:.3g}\nHz" if low <= 0 else f"{low:.3g}–{high:.3g}\nHz"

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QUndoStack
 from PySide6.QtWidgets import (
     QAbstractItemView,
+    QFrame,
     QHBoxLayout,
     QHeaderView,
     QLabel,
     QPushButton,
+    QScrollArea,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
@@ -19,10 +21,35 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import Session
-from .band_slider import BandSlider
+from .band_slider import BAND_WIDTH, BandSlider
 from .undo import push_state
 
 ROOT_ITEM = "Root travel"  # the pseudo-joint whose gains are the root translation's
+#: Bands the panel is as wide as; more scroll sideways. The width never follows a clip.
+SHOWN_BANDS = 6
+PANEL_WIDTH = SHOWN_BANDS * (BAND_WIDTH + 4) + 24
+
+
+class _BandStrip(QScrollArea):
+    """The sliders side by side; as wide as SHOWN_BANDS whatever the clip has."""
+
+    def __init__(self):
+        super().__init__()
+        self.setWidgetResizable(True)
+        self.setFrameShape(QFrame.Shape.NoFrame)
+        self.setVerticalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        inner = QWidget()
+        self.row = QHBoxLayout(inner)
+        self.row.setContentsMargins(0, 0, 0, 0)
+        self.row.setSpacing(4)
+        self.row.addStretch(1)
+        self.setWidget(inner)
+
+    def sizeHint(self) -> QSize:
+        return QSize(PANEL_WIDTH, super().sizeHint().height())
+
+    def minimumSizeHint(self) -> QSize:
+        return QSize(PANEL_WIDTH, 280)
 
 
 class QtEqualizerPanel(QWidget):
@@ -40,11 +67,12 @@ class QtEqualizerPanel(QWidget):
         top = QHBoxLayout()
         top.addWidget(self.heading, 1)
         top.addWidget(self.reset)
-        self.strip = QHBoxLayout()
-        self.strip.setSpacing(4)
+        self.band_strip = _BandStrip()
+        self.strip = self.band_strip.row
         layout = QVBoxLayout(self)
+        layout.setContentsMargins(4, 4, 4, 4)
         layout.addLayout(top)
-        layout.addLayout(self.strip, 1)
+        layout.addWidget(self.band_strip, 1)
         session.decomposition_changed.connect(self._rebuild)
         session.selection_changed.connect(self._refresh)
         session.gains_changed.connect(self._refresh)
@@ -53,14 +81,20 @@ class QtEqualizerPanel(QWidget):
     # -- building ------------------------------------------------------------------------
 
     def _rebuild(self) -> None:
+        eq = self.session.equalizer
+        if eq is None:
+            # Computing: the sliders stay, greyed, as placeholders; the dock keeps its look.
+            self._refresh()
+            return
+        if list(eq.bands) == list(self.sliders):
+            for band, slider in self.sliders.items():  # same bands: no widget churn
+                slider.set_hz(eq.band_hz[band])
+            self._refresh()
+            return
         for slider in self.sliders.values():
             self.strip.removeWidget(slider)
             slider.deleteLater()
         self.sliders = {}
-        eq = self.session.equalizer
-        if eq is None:
-            self._refresh()
-            return
         for band in eq.bands:
             slider = BandSlider(band, eq.band_hz[band])
             slider.drag_started.connect(self._on_drag_started)
@@ -69,7 +103,7 @@ class QtEqualizerPanel(QWidget):
             slider.gain_set.connect(lambda g, b=band: self._on_set(b, g))
             slider.solo_toggled.connect(lambda on, b=band: self._on_flag("soloed", b, on))
             slider.mute_toggled.connect(lambda on, b=band: self._on_flag("muted", b, on))
-            self.strip.addWidget(slider)
+            self.strip.insertWidget(self.strip.count() - 1, slider)
             self.sliders[band] = slider
         self._refresh()
 
@@ -88,8 +122,11 @@ class QtEqualizerPanel(QWidget):
         state = self.session.state
         for band, slider in self.sliders.items():
             values = [self._gain(j, band) for j in joints] or [1.0]
-            slider.set_gain(values[0], mixed=len(set(values)) > 1)
-            slider.set_flags(band in state.soloed, band in state.muted)
+            low, high = min(values), max(values)
+            mean = sum(values) / len(values)
+            slider.set_gain(mean, mixed=(low, high) if high > low else None)
+            audible = band in state.soloed if state.soloed else band not in state.muted
+            slider.set_flags(band in state.soloed, band in state.muted, audible)
 
     # -- editing ---------------------------------------------------------------------------
 

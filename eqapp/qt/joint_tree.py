@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QSize, Qt
 from PySide6.QtWidgets import (
     QAbstractItemView,
     QCheckBox,
     QGridLayout,
+    QHeaderView,
+    QLineEdit,
     QPushButton,
+    QSizePolicy,
     QTreeWidget,
     QTreeWidgetItem,
     QVBoxLayout,
@@ -37,6 +40,16 @@ class QtJointTree(QWidget):
         self._syncing = False
         self.tree = QTreeWidget()
         self.tree.setHeaderHidden(True)
+        # Deep names (Perception Neuron's fingers) scroll sideways instead of being cut.
+        self.tree.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAsNeeded)
+        self.tree.header().setSectionResizeMode(0, QHeaderView.ResizeMode.ResizeToContents)
+        self.tree.header().setStretchLastSection(False)
+        self.tree.setIndentation(12)
+        self.filter = QLineEdit()
+        self.filter.setPlaceholderText("Filter joints…")
+        self.filter.setClearButtonEnabled(True)
+        self.filter.setToolTip("Show only joints whose name contains this text")
+        self.filter.textChanged.connect(self.apply_filter)
         self.tree.setSelectionMode(QAbstractItemView.SelectionMode.ExtendedSelection)
         self.tree.itemSelectionChanged.connect(self._on_tree_selection)
         self.mirror = QCheckBox("Link left/right")
@@ -48,6 +61,8 @@ class QtJointTree(QWidget):
         for k, (label, key) in enumerate(GROUP_BUTTONS):
             button = QPushButton(label)
             button.setToolTip(f"Select the {key} joints")
+            button.setMinimumWidth(30)
+            button.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
             button.clicked.connect(lambda _=False, key=key: self.select_group(key))
             grid.addWidget(button, k // 4, k % 4)
             self.group_buttons[key] = button
@@ -55,14 +70,40 @@ class QtJointTree(QWidget):
         layout.setContentsMargins(2, 2, 2, 2)
         layout.addLayout(grid)
         layout.addWidget(self.mirror)
+        layout.addWidget(self.filter)
         layout.addWidget(self.tree, 1)
+        self.placeholder = QPushButton("Open a clip…  (Ctrl+O)")
+        self.placeholder.setToolTip("Open a BVH clip, or drop one on the window")
+        layout.addWidget(self.placeholder)
+        self._groups: dict[str, list[str]] = {}
         session.clip_changed.connect(self._rebuild)
         session.selection_changed.connect(self._show_selection)
+        self._rebuild()
+
+    def sizeHint(self) -> QSize:
+        return QSize(210, 400)
+
+    def minimumSizeHint(self) -> QSize:
+        return QSize(150, 200)
+
+    def apply_filter(self, text: str) -> None:
+        """Hide joints whose name lacks ``text`` (case-insensitive); a match's ancestors stay
+        shown so the hierarchy still reads."""
+        needle = text.strip().lower()
+        for item in self.items.values():
+            item.setHidden(bool(needle))
+        for name, item in self.items.items():
+            if needle in name.lower():
+                while item is not None:
+                    item.setHidden(False)
+                    item = item.parent()
 
     def _rebuild(self) -> None:
         self.tree.clear()
         self.items = {}
         clip = self.session.clip
+        self.placeholder.setVisible(clip is None)
+        self.tree.setVisible(clip is not None)
         if clip is None:
             return
         root_item = QTreeWidgetItem([ROOT_ITEM])
@@ -81,6 +122,7 @@ class QtJointTree(QWidget):
                 self.items[sk.names[parent]].addChild(item)
             self.items[name] = item
         self.tree.expandAll()
+        self.apply_filter(self.filter.text())
         self._groups = _groups(clip.skeleton)
         for key, button in self.group_buttons.items():
             button.setEnabled(bool(self._groups.get(key)))

@@ -7,11 +7,13 @@ asking, and closing with unsaved edits asks first.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
-from PySide6.QtCore import QSettings, Qt
+from PySide6.QtCore import QEventLoop, QSettings, Qt
 from PySide6.QtGui import QAction, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
+    QApplication,
     QComboBox,
     QDockWidget,
     QFileDialog,
@@ -22,17 +24,18 @@ from PySide6.QtWidgets import (
     QSpinBox,
     QSplitter,
     QTabWidget,
-    QVBoxLayout,
     QWidget,
 )
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from .bridge import UiPoster
+from .dialogs import ShortcutsDialog, recent_labels, start_folder
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
 from .joint_tree import QtJointTree
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state
+from .shortcuts import redo_keys
 from .timeline import QtTimeline
 from .undo import push_state
 from .viewport import QtViewport
@@ -52,6 +55,7 @@ class MainWindow(QMainWindow):
         self.undo = QUndoStack(self)
         self.output_path: Path | None = None
         self.last_error: str | None = None
+        self.shortcuts_dialog: ShortcutsDialog | None = None
         self.setWindowTitle("eqapp")
         self.resize(1400, 900)
         self.setAcceptDrops(True)
@@ -78,19 +82,20 @@ class MainWindow(QMainWindow):
         split.setStretchFactor(0, 3)
         split.setStretchFactor(1, 2)
         split.setChildrenCollapsible(False)
-        central = QWidget()
-        column = QVBoxLayout(central)
-        column.setContentsMargins(0, 0, 0, 0)
-        column.setSpacing(0)
-        column.addWidget(split, 1)
-        column.addWidget(self.timeline)
-        self.setCentralWidget(central)
+        self.setCentralWidget(split)
         eq_tabs = QTabWidget()
         eq_tabs.addTab(self.equalizer, "Equalizer")
         eq_tabs.addTab(self.matrix, "All gains")
         eq_tabs.addTab(self.decomposition, "Bands")
         self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
         self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
+        # The timeline spans the whole width, under the docks, as in Maya or Blender: in the
+        # middle column alone its scrub bar shrank to nothing on a 1024-px screen.
+        timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
+        timeline.setTitleBarWidget(QWidget())
+        timeline.setFeatures(QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
+        for corner in (Qt.Corner.BottomLeftCorner, Qt.Corner.BottomRightCorner):
+            self.setCorner(corner, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.status_units = QLabel("")
         self.status_busy = QLabel("")
         self.statusBar().addPermanentWidget(self.status_busy)
@@ -176,7 +181,7 @@ class MainWindow(QMainWindow):
         undo = self.undo.createUndoAction(self, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
         redo = self.undo.createRedoAction(self, "&Redo")
-        redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence.StandardKey.Redo])
+        redo.setShortcuts(redo_keys())
         e.addAction(undo)
         e.addAction(redo)
         e.addSeparator()
@@ -237,6 +242,7 @@ class MainWindow(QMainWindow):
         s.gains_changed.connect(self._show_flags)
         s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
+        self.joint_tree.placeholder.clicked.connect(self.open_dialog)
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
         self.undo.cleanChanged.connect(self._update_title)
 
@@ -246,6 +252,7 @@ class MainWindow(QMainWindow):
         if not self._may_discard("open another clip"):
             return
         path, _ = QFileDialog.getOpenFileName(self, "Open BVH", self._last_folder(), BVH_FILTER)
+        self._repaint_after_dialog()
         if path:
             self.open_path(path)
 
@@ -256,7 +263,22 @@ class MainWindow(QMainWindow):
             return False
         if path.suffix.lower() == ".json":
             return self.open_recipe(path)
-        return self._open(path, self.session.load, "Cannot open the clip")
+        return self._open(path, self._load_clip, "Cannot open the clip")
+
+    def _load_clip(self, path: Path):
+        """A new clip starts with Repair Feet off, as every other edit starts neutral: left
+        on from the previous clip it changed an unedited clip with no "*" in the title."""
+        after = self.session.load(path)
+        if after.rectify:
+            self.statusBar().showMessage("Repair Feet is off for the new clip (Ctrl+R)", 8000)
+        return replace(after, rectify=False)
+
+    def _repaint_after_dialog(self) -> None:
+        """A closed dialog's pixels stay on the native 3D view (and on the plot) until
+        their next paint, and the load that follows keeps the event loop busy: paint now."""
+        self.repaint()
+        self.viewport.update()
+        QApplication.processEvents(QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents)
 
     def open_recipe_dialog(self) -> None:
         if not self._may_discard("open a recipe"):
@@ -264,6 +286,7 @@ class MainWindow(QMainWindow):
         path, _ = QFileDialog.getOpenFileName(
             self, "Open recipe", self._last_folder(), RECIPE_FILTER
         )
+        self._repaint_after_dialog()
         if path:
             self.open_recipe(Path(path))
 
@@ -313,13 +336,15 @@ class MainWindow(QMainWindow):
             return False
         suggestion = self._suggested_output()
         path, _ = QFileDialog.getSaveFileName(self, "Save edited BVH", str(suggestion), BVH_FILTER)
+        self._repaint_after_dialog()
         return bool(path) and self.save_to(Path(path))
 
     def _suggested_output(self) -> Path:
         clip_path = self.session.clip_path
         if clip_path is None:
             return Path(self._last_folder()) / "edited.bvh"
-        return clip_path.with_name(f"{clip_path.stem}_eq.bvh")
+        folder = start_folder(clip_path.parent, self._last_folder())
+        return folder / f"{clip_path.stem}_eq.bvh"
 
     def save_to(self, path: Path) -> bool:
         """Write the edited clip; asks before replacing the clip that was opened."""
@@ -352,6 +377,7 @@ class MainWindow(QMainWindow):
     def save_recipe_dialog(self) -> bool:
         suggestion = self._suggested_output().with_suffix(".json")
         path, _ = QFileDialog.getSaveFileName(self, "Save recipe", str(suggestion), RECIPE_FILTER)
+        self._repaint_after_dialog()
         return bool(path) and self.save_recipe_to(Path(path))
 
     def save_recipe_to(self, path: Path) -> bool:
@@ -476,7 +502,10 @@ class MainWindow(QMainWindow):
         return answer == QMessageBox.StandardButton.Discard
 
     def show_shortcuts(self) -> None:
-        QMessageBox.information(self, "Keyboard shortcuts", SHORTCUTS_HELP)
+        if self.shortcuts_dialog is None:
+            self.shortcuts_dialog = ShortcutsDialog(self)
+        self.shortcuts_dialog.show()
+        self.shortcuts_dialog.raise_()
 
     def closeEvent(self, event) -> None:
         if self._may_discard("close"):
@@ -521,14 +550,21 @@ class MainWindow(QMainWindow):
     def _fill_recent(self) -> None:
         self.recent_menu.clear()
         recent = self._recent()
-        for entry in recent:
-            action = self.recent_menu.addAction(Path(entry).name)
+        for entry, label in zip(recent, recent_labels(recent), strict=True):
+            action = self.recent_menu.addAction(label)
             action.setStatusTip(entry)
             action.triggered.connect(lambda _=False, e=entry: self.open_path(e, ask=True))
         self.recent_menu.setEnabled(bool(recent))
 
     def _last_folder(self) -> str:
-        return str(self.settings.value("last_folder", str(Path.home())))
+        """Where Open dialogs start: the last folder used, or the open clip's, or the
+        working folder; never inside the Python installation (the bundled sample's)."""
+        clip_path = self.session.clip_path
+        last = self.settings.value("last_folder", "")
+        candidates = [last if isinstance(last, str) else None, Path.cwd()]
+        if clip_path is not None:
+            candidates.insert(1, clip_path.parent)
+        return str(start_folder(*candidates))
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -544,15 +580,3 @@ def _rectify_available() -> bool:
     except ImportError:
         return False
     return True
-
-
-SHORTCUTS_HELP = """\
-Space — play / pause
-← / → — previous / next frame
-F — frame the character;  R — follow the root
-G — show the original as a ghost;  B — beside the edit or over it
-Ctrl+Z / Ctrl+Shift+Z — undo / redo (one slider drag is one step)
-Ctrl+O — open a clip;  Ctrl+S — save the edited clip;  Ctrl+Alt+S — save the recipe
-Ctrl+R — repair feet (rectify)
-Viewport: left drag orbits, right or middle drag pans, the wheel zooms.
-Sliders: double-click resets a band to 1."""

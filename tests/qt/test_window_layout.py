@@ -1,0 +1,101 @@
+"""The window at a small laptop's size (1024x700): everything inside it, nothing squashed."""
+
+from __future__ import annotations
+
+import pytest
+from PySide6.QtCore import QPoint, QRect
+from PySide6.QtWidgets import QAbstractScrollArea, QWidget
+
+from tests.qt.conftest import save_shot, wait_output
+
+SMALL = (1024, 700)
+
+
+def _inside_scroll_area(widget: QWidget) -> bool:
+    parent = widget.parentWidget()
+    while parent is not None:
+        if isinstance(parent, QAbstractScrollArea):
+            return True
+        parent = parent.parentWidget()
+    return False
+
+
+def _outside(window) -> list[str]:
+    """Visible widgets (not scrolled content) that stick out of the window."""
+    bounds = window.rect()
+    out = []
+    for widget in window.findChildren(QWidget):
+        if not widget.isVisible() or widget.isWindow() or _inside_scroll_area(widget):
+            continue
+        rect = QRect(widget.mapTo(window, QPoint(0, 0)), widget.size())
+        if not bounds.contains(rect):
+            out.append(f"{type(widget).__name__} {widget.objectName()!r} at {rect}")
+    return out
+
+
+@pytest.fixture
+def small_window(window, qtbot):
+    window.resize(*SMALL)
+    qtbot.waitUntil(lambda: (window.width(), window.height()) == SMALL, timeout=5000)
+    qtbot.wait(100)  # let the docks and splitters settle
+    return window
+
+
+def test_the_window_can_be_1024x700(window):
+    hint = window.minimumSizeHint()
+    assert hint.width() <= SMALL[0] and hint.height() <= SMALL[1], hint
+
+
+def test_every_widget_is_inside_the_window_at_1024x700(small_window):
+    assert _outside(small_window) == []
+    save_shot(small_window, "layout_1024x700")
+
+
+def test_equalizer_controls_are_whole_at_1024x700(small_window):
+    bounds = small_window.rect()
+    panel = small_window.equalizer
+    assert len(panel.sliders) >= 5
+    parts = [panel.reset] + [
+        w for s in panel.sliders.values() for w in (s.field, s.solo, s.mute, s.hz, s.slider)
+    ]
+    for part in parts:
+        rect = QRect(part.mapTo(small_window, QPoint(0, 0)), part.size())
+        assert bounds.contains(rect), (part, rect)
+        assert part.visibleRegion().boundingRect().size() == part.size(), part
+
+
+def test_scrub_slider_keeps_its_length_at_1024x700(small_window):
+    timeline = small_window.timeline
+    assert timeline.slider.width() >= 200
+    label = QRect(timeline.time_label.mapTo(small_window, QPoint(0, 0)), timeline.time_label.size())
+    loop = QRect(timeline.loop.mapTo(small_window, QPoint(0, 0)), timeline.loop.size())
+    assert not label.intersects(loop)
+
+
+def test_docks_keep_their_width_from_clip_to_clip(small_window, qtbot):
+    from tests.qt.conftest import wait_output as wait
+
+    dock = small_window.findChild(QWidget, "dock_equalizer")
+    width = dock.width()
+    before = small_window.session.output
+    small_window.open_path(_other_clip())
+    wait(qtbot, small_window, previous=before)
+    qtbot.wait(100)
+    assert dock.width() == width
+
+
+def _other_clip():
+    from pathlib import Path
+
+    return Path(__file__).parents[1] / "data" / "perception_neuron_milad_idle.bvh"
+
+
+def test_bands_show_while_the_clip_decomposes(window, qtbot):
+    """Placeholder sliders, disabled, while computing: the dock does not empty and refill."""
+    before = window.session.output
+    window.open_path(_other_clip())
+    assert len(window.equalizer.sliders) >= 4
+    assert not any(s.isEnabled() for s in window.equalizer.sliders.values()) or (
+        window.session.equalizer is not None
+    )
+    wait_output(qtbot, window, previous=before)
