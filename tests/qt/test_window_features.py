@@ -198,17 +198,17 @@ def test_dropping_a_bvh_opens_it(window, qtbot, tmp_path):
 
 
 def test_recent_files_list_updates(window, qtbot, tmp_path):
-    first = window.recent_menu.actions()
-    assert [a.text() for a in first] == ["sample_walk.bvh"]
+    def names_shown():
+        return [a.text().split("  (")[0] for a in window.recent_menu.actions()]
+
+    assert names_shown() == ["sample_walk.bvh"]
     other = tmp_path / "other_walk.bvh"
     shutil.copy(sample_clip(), other)
     assert window.open_path(other)
     wait_output(qtbot, window)
-    names = [a.text() for a in window.recent_menu.actions()]
-    assert names == ["other_walk.bvh", "sample_walk.bvh"]
+    assert names_shown() == ["other_walk.bvh", "sample_walk.bvh"]
     assert window.open_path(sample_clip())  # reopening moves it to the top, no duplicate
-    names = [a.text() for a in window.recent_menu.actions()]
-    assert names == ["sample_walk.bvh", "other_walk.bvh"]
+    assert names_shown() == ["sample_walk.bvh", "other_walk.bvh"]
     window.recent_menu.actions()[1].trigger()
     qtbot.waitUntil(lambda: window.session.clip_path == other.resolve(), timeout=5000)
 
