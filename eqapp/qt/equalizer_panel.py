@@ -26,7 +26,7 @@ from .undo import push_state
 
 ROOT_ITEM = "Root travel"  # the pseudo-joint whose gains are the root translation's
 #: Bands the panel is as wide as; more scroll sideways. The width never follows a clip.
-SHOWN_BANDS = 6
+SHOWN_BANDS = 5
 PANEL_WIDTH = SHOWN_BANDS * (BAND_WIDTH + 4) + 24
 
 

@@ -1,5 +1,9 @@
 """Curves of the selected joint: input solid, output dashed (the paper's figure 3), and bands.
 
+Rotations (degrees, unwrapped) and positions (file units) have a plot each, with their unit
+on the axis; legends sit in the bar above the plots, never over a curve. Bands are drawn
+in lanes, each scaled to its own peak, so D1 reads beside A.
+
 Curves are made once per channel layout and then only fed with ``setData``; downsampling
 and clip-to-view keep long clips cheap.
 """
@@ -15,11 +19,15 @@ from PySide6.QtWidgets import (
     QGraphicsItem,
     QHBoxLayout,
     QLabel,
+    QSizePolicy,
+    QSplitter,
     QVBoxLayout,
     QWidget,
 )
 
 from ..core.document.session import Session
+from ..render.curves import band_lanes, unwrap_degrees, unwrap_like
+from .band_slider import band_help
 from .equalizer_panel import ROOT_ITEM
 
 PLAYHEAD_MS = 50
@@ -37,15 +45,23 @@ COLOURS = (
 def _plot(title: str) -> pg.PlotWidget:
     widget = pg.PlotWidget(background=(250, 250, 250))
     item = widget.getPlotItem()
-    item.setTitle(title, color=(40, 40, 40), size="9pt")
+    if title:
+        item.setTitle(title, color=(40, 40, 40), size="9pt")
     item.showGrid(x=True, y=True, alpha=0.25)
     item.setDownsampling(auto=True, mode="peak")
     item.setClipToView(True)
-    item.addLegend(offset=(5, 5), labelTextColor=(40, 40, 40))
     for axis in ("left", "bottom"):
         item.getAxis(axis).setTextPen((60, 60, 60))
     item.setLabel("bottom", "frame")
     return widget
+
+
+def _swatches(entries: list[tuple[str, tuple]], note: str = "") -> str:
+    """A one-line legend as rich text: a coloured bar and a name per curve."""
+    parts = [
+        f"<span style='color: rgb{colour}'>&#9644;</span>&nbsp;{name}" for name, colour in entries
+    ]
+    return "&nbsp;&nbsp;".join(parts) + (f"&nbsp;&nbsp;<i>{note}</i>" if note else "")
 
 
 def _pen(colour, style=Qt.PenStyle.SolidLine):
@@ -92,31 +108,78 @@ class QtSignalPlots(QWidget):
         super().__init__(parent)
         self.session = session
         self.joint: str | None = None
-        self.channel_plot = _plot("Channels: input solid, output dashed")
-        self.band_plot = _plot("Bands of the filtered signal")
+        self.channel_plot = _plot("")
+        self.channel_plot.setLabel("left", "rotation (°)")
+        self.position_plot = _plot("")
+        self.position_plot.setXLink(self.channel_plot)
+        self.band_plot = _plot("")
+        self.band_plot.setXLink(self.channel_plot)
         self.band_plot.setVisible(False)
         self.show_bands = QCheckBox("Show bands")
-        self.show_bands.setToolTip("Plot each wavelet band of one component of the joint's signal")
+        self.show_bands.setToolTip(
+            "Plot each wavelet band of one component of the joint's filtered signal, "
+            "each in its own lane. " + band_help("A") + ". " + band_help("D1")
+        )
         self.component = QComboBox()
         self.component.setEnabled(False)
+        self.component.setToolTip(
+            "Which component of the signal the bands show: rotvec.x/y/z are the rotation "
+            "as a vector (the axis times the angle) around the joint's mean pose"
+        )
         self.title = QLabel("")
+        self.legend = QLabel("")
+        self.legend.setToolTip("Solid: the input clip; dashed: the edited output")
+        self.band_legend = QLabel("")
+        self.band_legend.setVisible(False)
+        for label in (self.legend, self.band_legend):  # never what sets the window's width
+            label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+            label.setMinimumWidth(40)
+            label.setWordWrap(True)
+        self.band_legend.setToolTip(
+            "Bands, each scaled to its own lane; the figures are each band's peak"
+        )
+        self.placeholder = QLabel("Open a clip (Ctrl+O) and select a joint to see its curves")
+        self.placeholder.setAlignment(Qt.AlignmentFlag.AlignCenter)
         bar = QHBoxLayout()
-        bar.addWidget(self.title, 1)
+        bar.addWidget(self.title)
+        bar.addWidget(self.legend, 1)
         bar.addWidget(self.show_bands)
         bar.addWidget(self.component)
+        column = QWidget()
+        stack = QVBoxLayout(column)
+        stack.setContentsMargins(0, 0, 0, 0)
+        stack.setSpacing(0)
+        stack.addWidget(self.channel_plot, 1)
+        stack.addWidget(self.position_plot, 1)
+        bands = QWidget()
+        band_column = QVBoxLayout(bands)
+        band_column.setContentsMargins(0, 0, 0, 0)
+        band_column.addWidget(self.band_legend)
+        band_column.addWidget(self.band_plot, 1)
+        self.bands_box = bands
+        bands.setVisible(False)
+        # Side by side: stacked under the channels the bands squashed both plots flat.
+        self.split = QSplitter(Qt.Orientation.Horizontal)
+        self.split.addWidget(column)
+        self.split.addWidget(bands)
+        self.split.setChildrenCollapsible(False)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
         layout.addLayout(bar)
-        layout.addWidget(self.channel_plot, 1)
-        layout.addWidget(self.band_plot, 1)
+        layout.addWidget(self.split, 1)
+        layout.addWidget(self.placeholder, 1)
         self.playheads = [
-            pg.InfiniteLine(angle=90, pen=pg.mkPen((30, 30, 30), width=1)) for _ in range(2)
+            pg.InfiniteLine(angle=90, pen=pg.mkPen((30, 30, 30), width=1)) for _ in range(3)
         ]
-        self.channel_plot.addItem(self.playheads[0])
-        self.band_plot.addItem(self.playheads[1])
+        for plot, line in zip(
+            (self.channel_plot, self.position_plot, self.band_plot), self.playheads, strict=True
+        ):
+            plot.addItem(line)
         self.inputs: list[pg.PlotDataItem] = []
         self.outputs: list[pg.PlotDataItem] = []
         self.band_curves: list[pg.PlotDataItem] = []
+        self._rotation_columns: list[bool] = []
+        self._unwrapped_input: np.ndarray | None = None
         self._frame = 0
         # Repainting the plot costs a few ms on every move of the playhead or new output;
         # while playing or dragging, the plot follows at most 20 times a second.
@@ -129,6 +192,7 @@ class QtSignalPlots(QWidget):
         session.output_changed.connect(self._output_throttle)
         session.decomposition_changed.connect(self._update_bands)
         session.frame_changed.connect(self._on_frame)
+        self._on_selection()
 
     # -- layout of curves ------------------------------------------------------------------
 
@@ -138,9 +202,16 @@ class QtSignalPlots(QWidget):
         if ROOT_ITEM in self.session.selection and clip is not None and not selection:
             selection = [clip.skeleton.names[0]]
         self.joint = self._most_moving(selection) if selection and clip is not None else None
+        self.split.setVisible(self.joint is not None)
+        self.placeholder.setVisible(self.joint is None)
+        self.placeholder.setText(
+            "Open a clip (Ctrl+O) to see its curves"
+            if clip is None
+            else "Select a joint (in the tree or the 3D view) to see its curves"
+        )
         labels = self._channel_labels()
         self._make_curves(labels)
-        self.title.setText(f"<b>{self.joint}</b>" if self.joint else "Select a joint to plot it")
+        self.title.setText(f"<b>{self.joint}</b>" if self.joint else "")
         self._update_input()
         self._update_output()
         self._fill_components()
@@ -165,15 +236,31 @@ class QtSignalPlots(QWidget):
         return list(sk.channels[sk.index(self.joint)])
 
     def _make_curves(self, labels: list[str]) -> None:
-        item = self.channel_plot.getPlotItem()
+        plots = {True: self.channel_plot.getPlotItem(), False: self.position_plot.getPlotItem()}
         for curve in self.inputs + self.outputs:
-            item.removeItem(curve)
+            for item in plots.values():
+                item.removeItem(curve)  # a no-op on the plot that does not hold it
         self.inputs, self.outputs = [], []
+        self._rotation_columns = [label.lower().endswith("rotation") for label in labels]
         for k, label in enumerate(labels):
             colour = COLOURS[k % len(COLOURS)]
-            unit = "°" if label.endswith("rotation") else ""
-            self.inputs.append(_cached(item.plot(pen=_pen(colour), name=f"{label}{unit}")))
+            item = plots[self._rotation_columns[k]]
+            self.inputs.append(_cached(item.plot(pen=_pen(colour), name=label)))
             self.outputs.append(_cached(item.plot(pen=_pen(colour, Qt.PenStyle.DashLine))))
+        has_positions = not all(self._rotation_columns)
+        self.position_plot.setVisible(has_positions)
+        self.channel_plot.setVisible(any(self._rotation_columns) or not labels)
+        units = self.session.units
+        unit = units.unit if units is not None else "file units"
+        self.position_plot.setLabel("left", f"position ({unit})")
+        entries = [
+            (
+                label[0] + label[1:].replace("rotation", " rot").replace("position", " pos"),
+                COLOURS[k % len(COLOURS)],
+            )
+            for k, label in enumerate(labels)
+        ]
+        self.legend.setText(_swatches(entries, "solid: input, dashed: output") if labels else "")
 
     def _columns(self) -> np.ndarray:
         sk = self.session.clip.skeleton
@@ -181,10 +268,24 @@ class QtSignalPlots(QWidget):
         start = sk.channel_starts[j]
         return np.arange(start, start + len(sk.channels[j]))
 
+    def _display(self, data: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
+        """(F, k) channels as drawn: rotation columns unwrapped (on the input's branch)."""
+        rot = np.array(self._rotation_columns, dtype=bool)
+        if not rot.any():
+            return data
+        out = np.array(data, dtype=np.float64)
+        if reference is None:
+            out[:, rot] = unwrap_degrees(data[:, rot])
+        else:
+            out[:, rot] = unwrap_like(data[:, rot], reference[:, rot])
+        return out
+
     def _update_input(self) -> None:
         if self.joint is None:
+            self._unwrapped_input = None
             return
-        data = self.session.clip.channels[:, self._columns()]
+        data = self._display(self.session.clip.channels[:, self._columns()], None)
+        self._unwrapped_input = data
         for k, curve in enumerate(self.inputs):
             curve.setData(data[:, k], skipFiniteCheck=True)
 
@@ -194,7 +295,7 @@ class QtSignalPlots(QWidget):
             for curve in self.outputs:
                 curve.setData([])
             return
-        data = output.channels[:, self._columns()]
+        data = self._display(output.channels[:, self._columns()], self._unwrapped_input)
         for k, curve in enumerate(self.outputs):
             curve.setData(data[:, k], skipFiniteCheck=True)
         if self.band_plot.isVisible():
@@ -203,7 +304,9 @@ class QtSignalPlots(QWidget):
     # -- bands -------------------------------------------------------------------------------
 
     def _on_show_bands(self, on: bool) -> None:
+        self.bands_box.setVisible(on)
         self.band_plot.setVisible(on)
+        self.band_legend.setVisible(on)
         self.component.setEnabled(on)
         self._update_bands()
 
@@ -232,9 +335,22 @@ class QtSignalPlots(QWidget):
                 _cached(item.plot(pen=_pen(COLOURS[i % len(COLOURS)]), name=name))
                 for i, name in enumerate(names)
             ]
-        for curve, name in zip(self.band_curves, names, strict=True):
+        component = self.component.currentText() or ""
+        scale, unit = _component_unit(component, self.session.units)
+        signals = {}
+        for name in names:
             signal = np.asarray(bands[name])
-            curve.setData(signal[:, min(k, signal.shape[1] - 1)], skipFiniteCheck=True)
+            signals[name] = scale * signal[:, min(k, signal.shape[1] - 1)]
+        lanes, ticks, peaks = band_lanes(signals)
+        for curve, name in zip(self.band_curves, names, strict=True):
+            curve.setData(lanes[name], skipFiniteCheck=True)
+        item.getAxis("left").setTicks([ticks, []])
+        item.setYRange(-0.5, len(names) - 0.5, padding=0.02)
+        entries = [
+            (f"{name} ±{peaks[name]:.3g}{unit}", COLOURS[i % len(COLOURS)])
+            for i, name in enumerate(names)
+        ]
+        self.band_legend.setText(_swatches(entries))
 
     def _on_frame(self, frame: int) -> None:
         self._frame = frame
@@ -244,3 +360,14 @@ class QtSignalPlots(QWidget):
         for line in self.playheads:
             if line.value() != self._frame:
                 line.setValue(self._frame)
+
+
+def _component_unit(component: str, units) -> tuple[float, str]:
+    """(factor, unit) to show a band of ``component``: rotation vectors in degrees, Euler
+    angles in degrees, positions in the file's unit."""
+    name = component.lower()
+    if name.startswith("rotvec"):
+        return float(np.degrees(1.0)), "°"
+    if name.endswith("rotation"):
+        return 1.0, "°"
+    return 1.0, f" {units.unit}" if units is not None else ""

@@ -241,10 +241,16 @@ def test_band_plot_draws_one_curve_per_band(window, qtbot):
     assert len(plots.band_curves) == len(bands)
     names = [item.name() for item in plots.band_curves]
     assert names == bands
-    total = sum(np.asarray(c.getData()[1]) for c in plots.band_curves)
-    assert np.ptp(total) > 1.0  # the bands of a swinging knee, not flat lines
+    # Lanes: band k (top first) fills its own lane around n-1-k, none of them flat.
+    n = len(bands)
+    for k, curve in enumerate(plots.band_curves):
+        y = np.asarray(curve.getData()[1])
+        assert np.all(np.abs(y - (n - 1 - k)) <= 0.5) and np.ptp(y) > 0.3
+    assert all(band in plots.band_legend.text() for band in bands)  # D2, D1 included
+    peaks = plots.band_legend.text()
+    assert "°" in peaks  # rotation vectors shown in degrees, with their unit
     plots.component.setCurrentIndex(1)
-    assert not np.allclose(plots.band_curves[0].getData()[1], total)
+    assert plots.band_legend.text() != peaks
 
 
 def test_space_and_arrow_keys_step_the_frame(active_window, qtbot):

@@ -46,9 +46,14 @@ def test_the_window_can_be_1024x700(window):
     assert hint.width() <= SMALL[0] and hint.height() <= SMALL[1], hint
 
 
-def test_every_widget_is_inside_the_window_at_1024x700(small_window):
+@pytest.mark.parametrize("bands", [False, True])
+def test_every_widget_is_inside_the_window_at_1024x700(small_window, qtbot, bands):
+    small_window.plots.show_bands.setChecked(bands)
+    small_window.session.set_selection(["Hips"])  # positions and rotations: two plots
+    qtbot.wait(100)
+    assert (small_window.width(), small_window.height()) == SMALL
     assert _outside(small_window) == []
-    save_shot(small_window, "layout_1024x700")
+    save_shot(small_window, f"layout_1024x700{'_bands' if bands else ''}")
 
 
 def test_equalizer_controls_are_whole_at_1024x700(small_window):

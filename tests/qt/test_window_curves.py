@@ -1,0 +1,56 @@
+"""The curve plots: rotations and positions on their own axes, Euler curves unwrapped,
+legends beside the plots rather than over the curves."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eqapp.render.curves import band_lanes, unwrap_degrees, unwrap_like
+
+
+def test_unwrap_removes_the_180_jump():
+    turning = np.linspace(150.0, 210.0, 61)
+    wrapped = (turning + 180.0) % 360.0 - 180.0
+    assert np.abs(np.diff(wrapped)).max() > 300
+    np.testing.assert_allclose(unwrap_degrees(wrapped[:, None])[:, 0], turning)
+
+
+def test_output_is_drawn_on_the_inputs_branch():
+    reference = np.array([[170.0], [190.0]])
+    out = unwrap_like(np.array([[-185.0], [-165.0]]), reference)
+    np.testing.assert_allclose(out[:, 0], [175.0, 195.0])
+
+
+def test_band_lanes_scale_each_band_to_its_lane():
+    t = np.linspace(0, 1, 200)
+    curves, ticks, peaks = band_lanes({"A": 40 * np.sin(6 * t), "D1": 0.1 * np.sin(90 * t)})
+    assert ticks == [(1.0, "A"), (0.0, "D1")]
+    assert peaks["A"] > 30 and peaks["D1"] < 0.11
+    assert np.ptp(curves["D1"]) > 0.6 and np.abs(curves["D1"]).max() <= 0.5
+
+
+def test_root_positions_and_rotations_have_separate_labelled_axes(window):
+    plots = window.plots
+    window.session.set_selection(["Hips"])
+    assert plots.position_plot.isVisible() and plots.channel_plot.isVisible()
+    left = plots.position_plot.getPlotItem().getAxis("left").labelText
+    assert "position" in left and window.session.units.unit in left
+    assert "°" in plots.channel_plot.getPlotItem().getAxis("left").labelText
+    assert "X pos" in plots.legend.text() and "Z rot" in plots.legend.text()
+    assert plots.channel_plot.getPlotItem().legend is None  # nothing drawn over the curves
+    window.session.set_selection(["LeftLeg"])
+    assert not plots.position_plot.isVisible()
+
+
+def test_a_wrapping_euler_channel_is_drawn_without_jumps(window):
+    hips = window.session.clip.skeleton.index("Hips")
+    columns = window.session.clip.skeleton.rotation_columns[hips]
+    window.session.set_selection(["Hips"])
+    plots = window.plots
+    raw = window.session.clip.channels[:, columns]
+    for k, curve in enumerate(
+        c for c, rot in zip(plots.inputs, plots._rotation_columns, strict=True) if rot
+    ):
+        drawn = np.asarray(curve.getData()[1])
+        assert np.abs(np.diff(drawn)).max() < 180
+        np.testing.assert_allclose((drawn - raw[:, k] + 180) % 360 - 180, 0, atol=1e-6)
