@@ -199,6 +199,14 @@ class MainWindow(QMainWindow):
         )
         self._action(v, "&Follow Root", self.viewport.set_follow_root, "R", True, True)
         self._action(v, "&Frame the Character", self.viewport.frame_character, "F")
+        cameras = v.addMenu("&Camera")
+        for label, name, key in (
+            ("&Front", "front", "1"),
+            ("&Side", "side", "3"),
+            ("&Top", "top", "7"),
+            ("&Reset", "reset", "0"),
+        ):
+            self._action(cameras, label, lambda _=False, n=name: self.viewport.look_from(n), key)
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
         p = bar.addMenu("&Presets")
         for preset in builtin_presets():

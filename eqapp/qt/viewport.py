@@ -7,6 +7,8 @@ milliseconds per update. A native child window keeps the rest of the window on t
 backing store; only the 3D view swaps GL buffers.
 
 Left drag orbits, right or middle drag pans, the wheel zooms; F frames the character.
+A left click (no drag) on a joint selects it, Ctrl+click adds or removes it; a click on
+empty ground clears the selection, as in Maya and Blender.
 Input arrives on the GL window and is forwarded to :class:`QtViewport`.
 """
 
@@ -22,8 +24,10 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from ..core.document.session import Session
 from ..render import OrbitCamera, SkeletonScene
-from ..render.composition import ghost_offset, stage
+from ..render.camera import nearest_on_screen
+from ..render.composition import footprints, screen_ghost_offset, stage
 from ..render.libraries import context_libraries
+from .equalizer_panel import ROOT_ITEM
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
 
@@ -112,12 +116,19 @@ _DRAG_EVENTS = (QEvent.Type.DragEnter, QEvent.Type.DragMove, QEvent.Type.Drop)
 class QtViewport(QWidget):
     frames_drawn = Signal(int)
     gl_failed = Signal(str)
+    #: Pixels a click may be off a joint's drawn centre and still pick it.
+    PICK_RADIUS = 14.0
+    #: Pixels the mouse may move between press and release for the press to be a click.
+    CLICK_SLOP = 4.0
 
     def __init__(self, session: Session, parent=None):
         super().__init__(parent)
         self.setMinimumSize(320, 240)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
-        tip = "Left drag: orbit · right/middle drag: pan · wheel: zoom · F: frame"
+        tip = (
+            "Click a joint: select it (Ctrl adds) · left drag: orbit · right/middle drag: pan"
+            " · wheel: zoom · F: frame · 1/3/7: front/side/top · 0: reset"
+        )
         self.setToolTip(tip)
         self.window_gl = _GLWindow(self)
         self.container = QWidget.createWindowContainer(self.window_gl, self)
@@ -137,10 +148,12 @@ class QtViewport(QWidget):
         self.samples = 0
         self._msaa = None  # (size, multisampled framebuffer) when antialiasing
         self._drag: tuple[Qt.MouseButton, QPointF] | None = None
+        self._press: QPointF | None = None
         self._follow_offset = np.zeros(3)
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._on_frame)
         session.output_changed.connect(lambda: self.update())
+        session.selection_changed.connect(self._on_selection)
 
     def sizeHint(self) -> QSize:
         return QSize()  # no preference, as a QOpenGLWidget: the splitter's stretch decides
@@ -148,9 +161,22 @@ class QtViewport(QWidget):
     # -- what to draw -------------------------------------------------------------------------
 
     def ghost_offset(self) -> np.ndarray:
-        if not self.side_by_side:
+        """Beside the edit on screen: along the view's right, whichever way the clip turns."""
+        if not self.side_by_side or self.session.original_points is None:
             return np.zeros(3)
-        return ghost_offset(self.session.original_points)
+        right, _up, _back = self.camera.basis()
+        return screen_ghost_offset(self.session.original_points, right)
+
+    def selected_points(self) -> np.ndarray:
+        """Figure indices (K,) of the selected joints (the root travel item: the root)."""
+        clip = self.session.clip
+        if clip is None:
+            return np.zeros(0, dtype=np.intp)
+        index = {name: k for k, name in enumerate(clip.skeleton.names)}
+        picked = [index[n] for n in self.session.selection if n in index]
+        if ROOT_ITEM in self.session.selection:
+            picked.append(0)
+        return np.array(sorted(set(picked)), dtype=np.intp)
 
     def skeletons(self) -> list:
         session = self.session
@@ -164,13 +190,75 @@ class QtViewport(QWidget):
             edited,
             self.show_ghost,
             self.side_by_side,
+            offset=self.ghost_offset(),
+            selected=self.selected_points(),
         )
 
-    def contact_points(self) -> np.ndarray | None:
+    def contact_points(self):
+        """Footprints near the character, the one under a foot now marked (see
+        :func:`eqapp.render.composition.footprints`)."""
         result = self.session.result
         if result is None or not len(result.anchors):
             return None
-        return result.anchors
+        frame = min(self.session.frame, len(result.points) - 1)
+        pose = result.points[frame]
+        feet = pose[pose[:, 1] <= np.percentile(pose[:, 1], 15)]  # the lowest points
+        stature = float(np.ptp(self.session.original_points[0, :, 1]))
+        points, colours = footprints(result.anchors, feet, stature)
+        return (points, colours) if len(points) else None
+
+    # -- picking and views ------------------------------------------------------------------
+
+    def joint_at(self, x: float, y: float) -> str | None:
+        """The joint drawn nearest to widget position (x, y), on the edit or on the ghost."""
+        clip = self.session.clip
+        skeletons = self.skeletons()
+        if clip is None or not skeletons:
+            return None
+        n = clip.skeleton.n_joints
+        figures = [p[:n] for p, par, _style in skeletons if len(par) and par.max() >= 0]
+        points = np.vstack(figures)
+        size = (max(1, self.width()), max(1, self.height()))
+        pixels, visible = self.camera.project(points, size)
+        best = nearest_on_screen(pixels, visible, (x, y), self.PICK_RADIUS)
+        return None if best is None else clip.skeleton.names[best % n]
+
+    def click(self, x: float, y: float, add: bool = False) -> None:
+        """Select the joint under (x, y); ``add`` toggles it in the selection."""
+        name = self.joint_at(x, y)
+        selection = list(self.session.selection)
+        if add:
+            if name is None:
+                return
+            selection = (
+                [j for j in selection if j != name]
+                if name in selection
+                else [
+                    *selection,
+                    name,
+                ]
+            )
+        else:
+            selection = [] if name is None else [name]
+        self.session.set_selection(selection)
+
+    def facing_yaw(self) -> float:
+        """Yaw of the way the character travels (its front), 0 when it stays in place."""
+        points = self.session.original_points
+        if points is None or len(points) < 2:
+            return 0.0
+        travel = points[-1, 0] - points[0, 0]
+        if np.hypot(travel[0], travel[2]) < 20.0:
+            return 0.0
+        return float(np.arctan2(travel[0], travel[2]))
+
+    def look_from(self, name: str) -> None:
+        """Front, side or top view of the character (or "reset"), framed."""
+        self.camera.look_from(name, self.facing_yaw())
+        self.frame_character()
+
+    def _on_selection(self) -> None:
+        self.update()
 
     def frame_character(self) -> None:
         """Fit the current pose, with the ghost where it stands, into the view."""
@@ -286,6 +374,7 @@ class QtViewport(QWidget):
 
     def mousePressEvent(self, event) -> None:
         self._drag = (event.button(), event.position())
+        self._press = event.position() if event.button() == Qt.MouseButton.LeftButton else None
         self.setFocus()
 
     def mouseMoveEvent(self, event) -> None:
@@ -296,6 +385,11 @@ class QtViewport(QWidget):
         self._drag = (button, event.position())
         h = max(1, self.height())
         if button == Qt.MouseButton.LeftButton:
+            if self._press is not None:
+                moved = event.position() - self._press
+                if abs(moved.x()) + abs(moved.y()) <= self.CLICK_SLOP:
+                    return  # still a click, not yet an orbit
+                self._press = None
             self.camera.orbit(-delta.x() * 0.01, delta.y() * 0.01)
         else:
             self.camera.pan(-delta.x() / h, delta.y() / h)
@@ -303,8 +397,15 @@ class QtViewport(QWidget):
                 self._follow_offset = self.camera.target - self._root_now()
         self.update()
 
-    def mouseReleaseEvent(self, _event) -> None:
+    def mouseReleaseEvent(self, event) -> None:
         self._drag = None
+        press, self._press = self._press, None
+        if press is None or event.button() != Qt.MouseButton.LeftButton:
+            return
+        moved = event.position() - press
+        if abs(moved.x()) + abs(moved.y()) <= self.CLICK_SLOP:
+            add = bool(event.modifiers() & Qt.KeyboardModifier.ControlModifier)
+            self.click(event.position().x(), event.position().y(), add)
 
     def wheelEvent(self, event) -> None:
         steps = event.angleDelta().y() / 120.0

@@ -19,7 +19,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["PITCH_LIMIT", "OrbitCamera", "gl_bytes", "look_at", "perspective"]
+__all__ = [
+    "PITCH_LIMIT",
+    "VIEW_PRESETS",
+    "OrbitCamera",
+    "gl_bytes",
+    "look_at",
+    "nearest_on_screen",
+    "perspective",
+]
 
 #: Largest |pitch| (radians): the view never reaches the pole, so it never flips.
 PITCH_LIMIT = math.radians(85.0)
@@ -27,6 +35,30 @@ PITCH_LIMIT = math.radians(85.0)
 FRAME_FILL = 0.65
 _MIN_DISTANCE = 1.0
 _MAX_DISTANCE = 1.0e6
+_DEFAULT_YAW = math.radians(30.0)
+_DEFAULT_PITCH = math.radians(12.0)
+#: (yaw, pitch) of the named views, yaw relative to the direction the character faces:
+#: "front" looks at its face, "side" at its left flank, "top" straight down (almost).
+VIEW_PRESETS = {
+    "front": (0.0, math.radians(5.0)),
+    "side": (math.radians(90.0), math.radians(5.0)),
+    "top": (0.0, PITCH_LIMIT),
+    "reset": (_DEFAULT_YAW, _DEFAULT_PITCH),
+}
+
+
+def nearest_on_screen(
+    pixels: np.ndarray, visible: np.ndarray, xy: tuple[float, float], max_px: float
+) -> int | None:
+    """Index of the visible point of ``pixels`` (N, 2) nearest to ``xy``, if within
+    ``max_px`` pixels; None otherwise (a click on empty space)."""
+    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+    if not len(pixels):
+        return None
+    d = np.linalg.norm(pixels - np.asarray(xy, dtype=np.float64), axis=1)
+    d[~np.asarray(visible, dtype=bool)] = np.inf
+    best = int(np.argmin(d))
+    return best if d[best] <= max_px else None
 
 
 def gl_bytes(matrix: np.ndarray) -> bytes:
@@ -66,8 +98,8 @@ class OrbitCamera:
 
     target: np.ndarray = field(default_factory=lambda: np.array([0.0, 90.0, 0.0]))
     distance: float = 400.0
-    yaw: float = math.radians(30.0)
-    pitch: float = math.radians(12.0)
+    yaw: float = _DEFAULT_YAW
+    pitch: float = _DEFAULT_PITCH
     fov_y: float = 40.0
 
     def __post_init__(self) -> None:
@@ -109,6 +141,29 @@ class OrbitCamera:
     def projection_matrix(self, aspect: float) -> np.ndarray:
         """View → clip for a viewport of width/height ``aspect``, 4x4 float32."""
         return perspective(self.fov_y, max(float(aspect), 1e-6), self.near, self.far)
+
+    def project(self, points: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """World points (N, 3) → ((N, 2) pixel positions, x right and y *down* as in Qt, in a
+        (w, h) viewport; (N,) True where the point is in front of the camera)."""
+        w, h = (max(int(v), 1) for v in size)
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        clip = (
+            np.c_[pts, np.ones(len(pts))]
+            @ (self.projection_matrix(w / h).astype(np.float64) @ self.view_matrix()).T
+        )
+        front = clip[:, 3] > 1e-9
+        ndc = clip[:, :2] / np.where(front, clip[:, 3], 1.0)[:, None]
+        pixels = np.c_[(ndc[:, 0] + 1.0) * 0.5 * w, (1.0 - ndc[:, 1]) * 0.5 * h]
+        return pixels, front & np.all(np.isfinite(pts), axis=1)
+
+    def look_from(self, name: str, facing_yaw: float = 0.0) -> None:
+        """Turn to a named view of :data:`VIEW_PRESETS`; ``facing_yaw`` is the yaw of the
+        direction the character faces (0: towards +Z), so "front" sees its face."""
+        yaw, pitch = VIEW_PRESETS[name]
+        if name != "reset":
+            yaw += facing_yaw
+        self.yaw = float((yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        self.pitch = float(np.clip(pitch, -PITCH_LIMIT, PITCH_LIMIT))
 
     # -- interaction -------------------------------------------------------------------------
     def orbit(self, d_yaw: float, d_pitch: float) -> None:

@@ -1,4 +1,5 @@
-"""How the edit and its original share the stage: colours, and the ghost's place beside it.
+"""How the edit and its original share the stage: colours, the ghost's place beside it,
+the selected joints' highlight and the footprints on the ground.
 
 Used by the window's viewport and by ``eqapp render``, so both draw the same picture.
 """
@@ -11,6 +12,13 @@ from .scene import SkeletonStyle
 
 EDITED_STYLE = SkeletonStyle(color=(0.95, 0.45, 0.12), alpha=1.0)
 GHOST_STYLE = SkeletonStyle.ghost(color=(0.25, 0.55, 1.0), alpha=0.38)
+#: Selected joints: larger yellow spheres around the edit's joints.
+SELECTED_STYLE = SkeletonStyle(color=(1.0, 0.86, 0.1), alpha=1.0, joint_scale=2.4)
+#: Footprints: the current one bright, the others fading with distance (rgb; alpha varies).
+FOOTPRINT_NOW = (1.0, 0.9, 0.1)
+FOOTPRINT = (0.05, 0.85, 0.75)
+#: Footprints farther than this many statures from the character are not drawn.
+FOOTPRINT_REACH = 2.5
 
 
 def ghost_offset(points: np.ndarray) -> np.ndarray:
@@ -24,8 +32,24 @@ def ghost_offset(points: np.ndarray) -> np.ndarray:
     across = np.array([-travel[2], 0.0, travel[0]])
     if np.linalg.norm(across) < 20.0:  # standing more or less still: step to the side
         across = np.array([-1.0, 0.0, 0.0])
+    return across / np.linalg.norm(across) * _spacing(points)
+
+
+def screen_ghost_offset(points: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """The ghost a body apart along the view's horizontal ``right`` (3,): beside the edit on
+    screen whichever way the character turns (a fixed world offset put it inside the edit
+    once the character turned towards it)."""
+    if points is None or not np.size(points):
+        return np.zeros(3)
+    flat = np.array([right[0], 0.0, right[2]], dtype=np.float64)
+    norm = np.linalg.norm(flat)
+    flat = flat / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
+    return -flat * _spacing(points)
+
+
+def _spacing(points: np.ndarray) -> float:
     stature = float(np.ptp(points[0, :, 1]))
-    return across / np.linalg.norm(across) * max(0.6 * stature, 60.0)
+    return max(0.6 * stature, 60.0)
 
 
 def stage(
@@ -35,16 +59,48 @@ def stage(
     edited: np.ndarray | None,
     show_ghost: bool = True,
     side_by_side: bool = True,
+    offset: np.ndarray | None = None,
+    selected: np.ndarray | None = None,
 ) -> list:
     """The skeleton list for SkeletonScene.render at ``frame``.
 
     Without an edit the original is drawn solid; with one, the edit is solid and the
-    original a translucent ghost, beside it or over it.
+    original a translucent ghost, beside it (by ``offset``, or :func:`ghost_offset`) or over
+    it. ``selected``: indices of points to highlight on the solid figure.
     """
     if edited is None:
-        return [(original[frame], parents, EDITED_STYLE)]
-    out = [(edited[min(frame, len(edited) - 1)], parents, EDITED_STYLE)]
-    if show_ghost:
-        offset = ghost_offset(original) if side_by_side else np.zeros(3)
-        out.append((original[frame] + offset, parents, GHOST_STYLE))
+        out = [(original[frame], parents, EDITED_STYLE)]
+    else:
+        out = [(edited[min(frame, len(edited) - 1)], parents, EDITED_STYLE)]
+        if show_ghost:
+            if not side_by_side:
+                offset = np.zeros(3)
+            elif offset is None:
+                offset = ghost_offset(original)
+            out.append((original[frame] + offset, parents, GHOST_STYLE))
+    if selected is not None and len(selected):
+        pose = out[0][0][np.asarray(selected, dtype=np.intp)]
+        out.insert(1, (pose, np.full(len(pose), -1, dtype=np.intp), SELECTED_STYLE))
     return out
+
+
+def footprints(anchors: np.ndarray, feet_now: np.ndarray, stature: float):
+    """(points (N, 3), colours (N, 4)) of the footprints worth drawing now.
+
+    ``anchors`` (N, 3): every stance's anchor of the clip; ``feet_now`` (K, 3): where the
+    feet are this frame. A footprint under a foot now is bright yellow; the others fade
+    out with distance and are left out beyond FOOTPRINT_REACH statures."""
+    anchors = np.asarray(anchors, dtype=np.float64).reshape(-1, 3)
+    feet = np.asarray(feet_now, dtype=np.float64).reshape(-1, 3)
+    if not len(anchors) or not len(feet):
+        return anchors, np.zeros((len(anchors), 4))
+    gap = anchors[:, None, [0, 2]] - feet[None, :, [0, 2]]
+    near = np.linalg.norm(gap, axis=2).min(axis=1)  # (N,) horizontal, to the nearest foot
+    reach = FOOTPRINT_REACH * max(stature, 1.0)
+    keep = near < reach
+    alpha = np.clip(1.0 - near / reach, 0.0, 1.0) * 0.9 + 0.1
+    colours = np.tile((*FOOTPRINT, 1.0), (len(anchors), 1))
+    colours[:, 3] = alpha
+    now = near < 0.12 * max(stature, 1.0)
+    colours[now] = (*FOOTPRINT_NOW, 1.0)
+    return anchors[keep], colours[keep]

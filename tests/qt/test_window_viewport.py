@@ -1,0 +1,102 @@
+"""The 3D view as a user handles it: click a joint to select it, the selection highlighted,
+camera views from the keyboard, the ghost beside the edit on screen."""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import QPoint, Qt
+from PySide6.QtTest import QTest
+
+from eqapp.render.composition import SELECTED_STYLE
+from tests.qt.conftest import grab, save_shot
+
+
+def _screen_position(viewport, joint: str) -> QPoint:
+    """Where ``joint`` of the edit is drawn in the viewport now, in widget pixels."""
+    k = viewport.session.clip.skeleton.index(joint)
+    pose = viewport.skeletons()[0][0]
+    pixels, visible = viewport.camera.project(pose[[k]], (viewport.width(), viewport.height()))
+    assert visible[0]
+    return QPoint(round(pixels[0, 0]), round(pixels[0, 1]))
+
+
+def test_clicking_a_joint_selects_it(active_window, qtbot):
+    view = active_window.viewport
+    spot = _screen_position(view, "Head")
+    QTest.mouseClick(
+        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, spot
+    )
+    qtbot.waitUntil(lambda: active_window.session.selection == ("Head",), timeout=3000)
+    assert active_window.joint_tree.items["Head"].isSelected()
+    # Ctrl+click adds a second joint; a click on empty sky clears, as in Maya and Blender.
+    foot = _screen_position(view, "LeftHand")
+    QTest.mouseClick(
+        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier, foot
+    )
+    assert set(active_window.session.selection) == {"Head", "LeftHand"}
+    QTest.mouseClick(
+        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, QPoint(3, 3)
+    )
+    assert active_window.session.selection == ()
+
+
+def test_a_drag_orbits_and_does_not_select(active_window, qtbot):
+    view = active_window.viewport
+    before = active_window.session.selection
+    yaw = view.camera.yaw
+    spot = _screen_position(view, "Head")
+    QTest.mousePress(
+        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, spot
+    )
+    QTest.mouseMove(view.window_gl, spot + QPoint(40, 0))
+    QTest.mouseRelease(
+        view.window_gl,
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.NoModifier,
+        spot + QPoint(40, 0),
+    )
+    assert active_window.session.selection == before
+    assert view.camera.yaw != yaw
+
+
+def test_selected_joints_are_highlighted_in_the_view(window, qtbot):
+    view = window.viewport
+    window.session.set_selection(["Head"])
+    highlight = [s for s in view.skeletons() if s[2] is SELECTED_STYLE]
+    assert len(highlight) == 1 and len(highlight[0][0]) == 1
+    spot = _screen_position(view, "Head")
+    box = (slice(max(0, spot.y() - 15), spot.y() + 15), slice(max(0, spot.x() - 15), spot.x() + 15))
+
+    def yellow_near_head() -> int:
+        img = grab(view)[box].astype(int)
+        return int(((img[..., 0] > 200) & (img[..., 1] > 170) & (img[..., 2] < 90)).sum())
+
+    shown = yellow_near_head()
+    window.session.set_selection([])
+    assert shown > 40 and yellow_near_head() < shown // 5  # the orange shading has a few
+
+
+def test_camera_keys_give_front_side_top_and_reset(active_window, qtbot):
+    view = active_window.viewport
+    QTest.keyClick(active_window, Qt.Key.Key_7)
+    assert view.camera.back[1] > 0.99  # top: looking down
+    QTest.keyClick(active_window, Qt.Key.Key_1)
+    assert abs(view.camera.pitch) < 0.1
+    front = view.camera.yaw
+    QTest.keyClick(active_window, Qt.Key.Key_3)
+    assert abs(abs((view.camera.yaw - front + np.pi) % (2 * np.pi) - np.pi) - np.pi / 2) < 1e-6
+    QTest.keyClick(active_window, Qt.Key.Key_0)
+    np.testing.assert_allclose(view.camera.yaw, np.radians(30.0))
+    save_shot(active_window, "camera_reset")
+
+
+def test_ghost_stays_beside_the_edit_on_screen_when_the_view_turns(window):
+    view = window.viewport
+    for yaw in np.linspace(-3.0, 3.0, 5):
+        view.camera.yaw = float(yaw)
+        edit, ghost = view.skeletons()[0][0], view.skeletons()[-1][0]
+        size = (view.width(), view.height())
+        a, _ = view.camera.project(edit, size)
+        b, _ = view.camera.project(ghost, size)
+        # The two figures' screen extents do not overlap sideways.
+        assert a[:, 0].min() > b[:, 0].max() or b[:, 0].min() > a[:, 0].max()
