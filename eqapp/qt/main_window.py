@@ -29,12 +29,13 @@ from PySide6.QtWidgets import (
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from ..core.motion.info import pose_warnings
 from .bridge import UiPoster
 from .dialogs import ShortcutsDialog, recent_labels, start_folder
-from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
+from .equalizer_panel import ROOT_ITEM, QtEqualizerPanel, QtGainMatrix
 from .joint_tree import QtJointTree
 from .plots import QtSignalPlots
-from .presets import Preset, builtin_presets, preset_state
+from .presets import Preset, builtin_presets, preset_state, preset_summary
 from .shortcuts import redo_keys
 from .timeline import QtTimeline
 from .undo import push_state
@@ -56,6 +57,7 @@ class MainWindow(QMainWindow):
         self.output_path: Path | None = None
         self.last_error: str | None = None
         self.shortcuts_dialog: ShortcutsDialog | None = None
+        self.copied_gains: dict[str, float] | None = None
         self.setWindowTitle("eqapp")
         self.resize(1400, 900)
         self.setAcceptDrops(True)
@@ -175,6 +177,13 @@ class MainWindow(QMainWindow):
         )
         self._action(f, "Save Edited BVH &As…", self.save_as_dialog, "Ctrl+Shift+S")
         self._action(f, "Save Recipe…", self.save_recipe_dialog, "Ctrl+Alt+S")
+        self._action(
+            f,
+            "&Export Frame Range…",
+            self.export_range_dialog,
+            "Ctrl+E",
+            tip="Save the edited frames of the loop region ([ and ] set it) as BVH",
+        )
         f.addSeparator()
         self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
         e = bar.addMenu("&Edit")
@@ -186,6 +195,37 @@ class MainWindow(QMainWindow):
         e.addAction(redo)
         e.addSeparator()
         self._action(e, "Reset All Gains", self.reset_all)
+        e.addSeparator()
+        self._action(
+            e,
+            "&Copy Gains",
+            self.copy_gains,
+            "Ctrl+Shift+C",
+            tip="Remember the gains of the first selected joint",
+        )
+        self.paste_action = self._action(
+            e,
+            "&Paste Gains",
+            self.paste_gains,
+            "Ctrl+Shift+V",
+            tip="Give every selected joint the copied gains",
+        )
+        self.paste_action.setEnabled(False)
+        self._action(
+            e,
+            "&Mirror Gains to the Other Side",
+            self.mirror_gains,
+            "Ctrl+M",
+            tip="Give each selected joint's left/right twin the same gains",
+        )
+        e.addSeparator()
+        self.trim_action = self._action(
+            e,
+            "&Trim the T-pose First Frame",
+            self.trim_first_frame,
+            tip="Drop frame 0 when it is a converter's calibration T-pose (eqapp info warns)",
+        )
+        self.trim_action.setEnabled(False)
         v = bar.addMenu("&View")
         self._action(v, "Show &Original (ghost)", self._set_ghost, "G", True, True)
         self._action(
@@ -209,13 +249,17 @@ class MainWindow(QMainWindow):
             self._action(cameras, label, lambda _=False, n=name: self.viewport.look_from(n), key)
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
         p = bar.addMenu("&Presets")
+        p.setToolTipsVisible(True)
+        self.preset_actions: list[tuple[QAction, Preset]] = []
         for preset in builtin_presets():
-            self._action(
+            action = self._action(
                 p,
                 preset.name,
                 lambda _=False, pr=preset: self.apply_preset(pr),
                 tip=preset.description,
             )
+            self.preset_actions.append((action, preset))
+        p.aboutToShow.connect(self._describe_presets)
         t = bar.addMenu("&Tools")
         self.rectify_action = self._action(
             t,
@@ -228,6 +272,19 @@ class MainWindow(QMainWindow):
         )
         h = bar.addMenu("&Help")
         self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        marks = (
+            ("Loop Region Start", "[", self.timeline.mark_in),
+            ("Loop Region End", "]", self.timeline.mark_out),
+            ("Clear Loop Region", "\\", self.timeline.clear_region),
+            ("First Frame", "Home", lambda: self.timeline.go_to(0)),
+            ("Last Frame", "End", lambda: self.timeline.go_to(-1)),
+        )
+        for text, key, slot in marks:
+            mark = QAction(text, self)
+            mark.setShortcut(QKeySequence(key))
+            mark.triggered.connect(slot)
+            mark.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
+            self.addAction(mark)
         play = QAction("Play/Pause", self)
         play.setShortcut(QKeySequence(Qt.Key.Key_Space))
         play.triggered.connect(self.timeline.toggle)
@@ -327,6 +384,13 @@ class MainWindow(QMainWindow):
             )
             for warning in clip.warnings:
                 self.statusBar().showMessage(f"Note: {warning}", 8000)
+            tpose = pose_warnings(clip)
+            self.trim_action.setEnabled(bool(tpose))
+            if tpose:
+                self.statusBar().showMessage(
+                    "Frame 0 looks like a calibration T-pose: Edit › Trim the T-pose First Frame",
+                    15000,
+                )
         self._update_title()
         if clip is not None and not self.session.selection:
             self.joint_tree.select_group("legs")
@@ -398,14 +462,120 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"Saved recipe {path}", 5000)
         return True
 
+    def export_range_dialog(self) -> bool:
+        if self.session.output is None:
+            self.show_error("Nothing to export", "Open a clip first; the edit is still computing.")
+            return False
+        first, last = self.timeline.clock.bounds(self.session.output.n_frames)
+        suggestion = self._suggested_output().with_name(
+            f"{self._suggested_output().stem}_{first}-{last}.bvh"
+        )
+        path, _ = QFileDialog.getSaveFileName(
+            self, f"Export frames {first}–{last}", str(suggestion), BVH_FILTER
+        )
+        self._repaint_after_dialog()
+        return bool(path) and self.export_range_to(Path(path))
+
+    def export_range_to(self, path: Path) -> bool:
+        """Write the edited frames of the loop region (the whole clip without one)."""
+        output = self.session.output
+        if output is None:
+            self.show_error("Nothing to export", "The edit is still computing; try again.")
+            return False
+        first, last = self.timeline.clock.bounds(output.n_frames)
+        opened = self.session.clip_path
+        if opened is not None and _same_file(Path(path), opened):
+            self.show_error("Not over the original", f"{Path(path).name} is the clip you opened.")
+            return False
+        try:
+            save_bvh(output.with_channels(output.channels[first : last + 1]), Path(path))
+        except OSError as exc:
+            self.show_error("Cannot export", f"{path}: {exc.strerror or exc}")
+            return False
+        self.statusBar().showMessage(f"Exported frames {first}–{last} to {path}", 5000)
+        return True
+
     # -- editing -----------------------------------------------------------------------------
+
+    def copy_gains(self) -> None:
+        joints = [j for j in self.session.selection if j != ROOT_ITEM]
+        if not joints:
+            self.statusBar().showMessage("Select a joint to copy its gains", 4000)
+            return
+        self.copied_gains = dict(self.session.gains.get(joints[0], {}))
+        self.paste_action.setEnabled(True)
+        self.statusBar().showMessage(f"Copied the gains of {joints[0]}", 4000)
+
+    def paste_gains(self) -> None:
+        joints = [j for j in self.session.selection if j != ROOT_ITEM]
+        if self.copied_gains is None or not joints:
+            return
+        gains = self.session.gains
+        for joint in joints:
+            gains[joint] = dict(self.copied_gains)
+        after = self.session.with_all_gains(gains)
+        push_state(self.undo, self.session, after, f"Paste gains to {len(joints)} joint(s)")
+
+    def mirror_gains(self) -> None:
+        from ..core.motion.groups import mirror_joint
+
+        clip = self.session.clip
+        joints = [j for j in self.session.selection if j != ROOT_ITEM]
+        if clip is None or not joints:
+            return
+        gains = self.session.gains
+        twins = {j: mirror_joint(clip.skeleton, j) for j in joints}
+        for joint, twin in twins.items():
+            if twin and twin not in joints:
+                gains[twin] = dict(gains.get(joint, {}))
+        after = self.session.with_all_gains(gains)
+        push_state(self.undo, self.session, after, "Mirror gains")
+
+    def trim_first_frame(self) -> None:
+        """Drop frame 0 (a cgspeed calibration T-pose): the clip is replaced by its frames
+        1… and the edit recomputes; undo brings the frame back."""
+        clip = self.session.clip
+        if clip is None or clip.n_frames < 3:
+            return
+        trimmed = clip.with_channels(clip.channels[1:])
+        after = replace(self.session.state, clip=trimmed)
+        push_state(self.undo, self.session, after, "Trim the first frame")
+        self.trim_action.setEnabled(False)
+        self.statusBar().showMessage("Trimmed frame 0; saving writes the trimmed clip", 8000)
 
     def reset_all(self) -> None:
         push_state(self.undo, self.session, self.session.with_all_gains({}, {}), "Reset all gains")
 
+    def _describe_presets(self) -> None:
+        """Each preset's tooltip names the joints and bands it changes on this clip."""
+        for action, preset in self.preset_actions:
+            action.setToolTip(preset_summary(self.session, preset))
+
+    def ask_preset(self, preset: Preset) -> str:
+        """ "replace", "merge" or "cancel" when gains are already set (overridden in tests)."""
+        box = QMessageBox(
+            QMessageBox.Icon.Question,
+            f"Preset {preset.name}",
+            f"Some joints already have gains. Replace them with {preset.name}'s, or lay "
+            f"{preset.name} over them?",
+            parent=self,
+        )
+        replace_button = box.addButton("Replace", QMessageBox.ButtonRole.AcceptRole)
+        merge_button = box.addButton("Merge", QMessageBox.ButtonRole.ActionRole)
+        box.addButton(QMessageBox.StandardButton.Cancel)
+        box.setDefaultButton(replace_button)
+        box.exec()
+        clicked = box.clickedButton()
+        return {replace_button: "replace", merge_button: "merge"}.get(clicked, "cancel")
+
     def apply_preset(self, preset: Preset) -> None:
+        mode = "replace"
+        if self.session.state.gains or self.session.state.root_gains:
+            mode = self.ask_preset(preset)
+            if mode == "cancel":
+                return
         try:
-            after = preset_state(self.session, preset)
+            after = preset_state(self.session, preset, merge=mode == "merge")
         except ValueError as exc:
             self.show_error("Cannot apply the preset", str(exc))
             return

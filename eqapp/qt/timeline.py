@@ -23,6 +23,9 @@ from PySide6.QtWidgets import (
 from ..core.document.session import Session
 
 SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0)
+#: Left and right feet in the contact strip: green and purple, not the 3D view's blue ghost
+#: and orange edit, so a strip colour never reads as "original" or "edit".
+FOOT_COLOURS = (QColor(40, 170, 110), QColor(150, 90, 200))
 
 
 class Playback:
@@ -32,6 +35,7 @@ class Playback:
         self.fps = fps
         self.speed = 1.0
         self.loop = True
+        self.region: tuple[int, int] | None = None  # (first, last) frame of the loop region
         self._start_time = 0.0
         self._start_frame = 0
 
@@ -39,14 +43,22 @@ class Playback:
         self._start_time = time.perf_counter() if now is None else now
         self._start_frame = frame
 
+    def bounds(self, n_frames: int) -> tuple[int, int]:
+        """(first, last) frame playback stays in: the loop region, or the whole clip."""
+        if self.region is None:
+            return 0, n_frames - 1
+        first, last = self.region
+        return max(0, min(first, n_frames - 1)), max(0, min(last, n_frames - 1))
+
     def frame_at(self, now: float, n_frames: int) -> tuple[int, bool]:
         """(frame, still playing) at wall-clock time ``now``."""
+        first, last = self.bounds(n_frames)
         frame = self._start_frame + int((now - self._start_time) * self.fps * self.speed)
-        if frame < n_frames:
+        if frame <= last:
             return frame, True
         if self.loop:
-            return frame % n_frames, True
-        return n_frames - 1, False
+            return first + (frame - first) % (last - first + 1), True
+        return last, False
 
 
 class ContactStrip(QWidget):
@@ -55,9 +67,13 @@ class ContactStrip(QWidget):
     def __init__(self, session: Session, parent: QWidget | None = None):
         super().__init__(parent)
         self.session = session
-        self.setMinimumHeight(14)
-        self.setMaximumHeight(22)
-        self.setToolTip("Foot contacts detected on the original clip (left above, right below)")
+        self.region: tuple[int, int] | None = None
+        self.setMinimumHeight(20)
+        self.setMaximumHeight(26)
+        self.setToolTip(
+            "Foot contacts detected on the original clip: left foot green (top row), "
+            "right foot purple (bottom row)"
+        )
 
     def paintEvent(self, _event) -> None:
         painter = QPainter(self)
@@ -70,13 +86,22 @@ class ContactStrip(QWidget):
         feet = list(contacts.feet)
         height = self.height() / max(1, len(feet))
         scale = self.width() / max(1, clip.n_frames)
-        colours = (QColor(60, 120, 220), QColor(220, 110, 40))
+        region = self.region
+        if region is not None:
+            first, last = region
+            shade = QRectF(first * scale, 0, (last - first + 1) * scale, self.height())
+            painter.fillRect(shade, QColor(250, 215, 90))
         for row, foot in enumerate(feet):
+            colour = FOOT_COLOURS[row % 2]
             for start, end in contacts.intervals(foot):
                 rect = QRectF(
                     start * scale, row * height + 1, (end - start + 1) * scale, height - 2
                 )
-                painter.fillRect(rect, colours[row % 2])
+                painter.fillRect(rect, colour)
+            painter.setPen(QColor(60, 60, 60))
+            painter.drawText(
+                QRectF(2, row * height, 12, height), Qt.AlignmentFlag.AlignVCenter, "LR"[row % 2]
+            )
         x = self.session.frame * scale
         painter.setPen(QColor(20, 20, 20))
         painter.drawLine(int(x), 0, int(x), self.height())
@@ -129,11 +154,16 @@ class QtTimeline(QWidget):
         self.speed.setToolTip("Playback speed")
         self.speed.currentIndexChanged.connect(self._on_speed)
         self.contacts = ContactStrip(session)
+        self.region_label = QLabel("")
+        self.region_label.setToolTip(
+            "Loop region: [ and ] set its first and last frame at the playhead, \\ clears it;"
+            " File › Export Frame Range saves just these frames"
+        )
         row = QHBoxLayout()
         for w in (self.back, self.play, self.forward):
             row.addWidget(w)
         row.addWidget(self.slider, 1)
-        for w in (self.frame_box, self.time_label, self.loop, self.speed):
+        for w in (self.frame_box, self.time_label, self.region_label, self.loop, self.speed):
             row.addWidget(w)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 2, 4, 2)
@@ -144,7 +174,44 @@ class QtTimeline(QWidget):
         session.frame_changed.connect(self._show_frame)
         session.decomposition_changed.connect(lambda: self.contacts.update())
 
+    # -- loop region -------------------------------------------------------------------------
+
+    @property
+    def region(self) -> tuple[int, int] | None:
+        return self.clock.region
+
+    def set_region(self, region: tuple[int, int] | None) -> None:
+        """Loop (and export) frames ``first..last``; None for the whole clip."""
+        if region is not None:
+            first, last = sorted(int(v) for v in region)
+            region = (first, last)
+        self.clock.region = region
+        self.contacts.region = region
+        self.region_label.setText("" if region is None else f"loop {region[0]}–{region[1]}")
+        self.contacts.update()
+        if self.playing:
+            self.clock.start(self.session.frame)
+
+    def mark_in(self) -> None:
+        """The loop region starts at the playhead (and ends where it ended, or at the end)."""
+        clip = self.session.clip
+        if clip is None:
+            return
+        last = self.region[1] if self.region else clip.n_frames - 1
+        self.set_region((self.session.frame, max(last, self.session.frame)))
+
+    def mark_out(self) -> None:
+        clip = self.session.clip
+        if clip is None:
+            return
+        first = self.region[0] if self.region else 0
+        self.set_region((min(first, self.session.frame), self.session.frame))
+
+    def clear_region(self) -> None:
+        self.set_region(None)
+
     def _on_clip(self) -> None:
+        self.set_region(None)
         clip = self.session.clip
         n = 1 if clip is None else clip.n_frames
         for w in (self.slider, self.frame_box):
@@ -183,8 +250,10 @@ class QtTimeline(QWidget):
             return
         if on and self.session.clip is not None:
             frame = self.session.frame
-            if not self.clock.loop and frame >= self.session.clip.n_frames - 1:
-                frame = 0
+            first, last = self.clock.bounds(self.session.clip.n_frames)
+            if not first <= frame < last:
+                frame = first
+                self.session.set_frame(frame)
             self.clock.start(frame)
             self.timer.start()
         else:
@@ -202,6 +271,14 @@ class QtTimeline(QWidget):
 
     def toggle(self) -> None:
         self.set_playing(not self.playing)
+
+    def go_to(self, frame: int) -> None:
+        """Jump to ``frame`` (negative counts from the end), paused."""
+        clip = self.session.clip
+        if clip is None:
+            return
+        self.set_playing(False)
+        self.session.set_frame(frame % clip.n_frames)
 
     def step(self, delta: int) -> None:
         self.set_playing(False)

@@ -392,8 +392,9 @@ def _output_part(state: EditState) -> tuple:
 
 
 def _edit_part(state: EditState) -> tuple:
-    """What a save records: a change here makes the session dirty."""
-    return (state.clip_path, state.decomposition, *_output_part(state))
+    """What a save records: a change here makes the session dirty (the clip by identity:
+    trimming frames off the opened clip is an edit too)."""
+    return (state.clip_path, id(state.clip), state.decomposition, *_output_part(state))
 
 
 def _relative(path: Path, folder: Path) -> Path:

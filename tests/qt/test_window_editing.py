@@ -1,0 +1,133 @@
+"""Editing tools an animator reaches for: loop region and frame-range export, trimming the
+T-pose frame, presets that replace (or ask), copying and mirroring gains."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+from PySide6.QtTest import QTest
+
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.qt.band_slider import gain_to_position
+from eqapp.qt.presets import preset_summary
+from eqapp.qt.timeline import FOOT_COLOURS, Playback
+from eqapp.render.composition import EDITED_STYLE, GHOST_STYLE
+from tests.qt.conftest import drag, wait_output
+
+DATA = Path(__file__).parents[1] / "data"
+
+
+def _preset(window, name: str):
+    return next(p for _a, p in window.preset_actions if p.name == name)
+
+
+def test_playback_loops_inside_the_region():
+    clock = Playback(fps=100.0)
+    clock.region = (10, 19)
+    clock.start(10, now=0.0)
+    assert clock.frame_at(0.05, 100) == (15, True)
+    assert clock.frame_at(0.12, 100) == (12, True)  # 22 wraps to 12
+    clock.loop = False
+    assert clock.frame_at(0.5, 100) == (19, False)
+
+
+def test_loop_region_keys_and_export_of_the_range(active_window, qtbot, tmp_path):
+    window = active_window
+    session = window.session
+    session.set_frame(20)
+    QTest.keyClick(window, Qt.Key.Key_BracketLeft)
+    session.set_frame(119)
+    QTest.keyClick(window, Qt.Key.Key_BracketRight)
+    assert window.timeline.region == (20, 119)
+    assert "20–119" in window.timeline.region_label.text()
+    drag(window.equalizer.sliders["A"], gain_to_position(1.5))
+    output = wait_output(qtbot, window)
+    out = tmp_path / "range.bvh"
+    assert window.export_range_to(out)
+    saved = load_bvh(out)
+    assert saved.n_frames == 100
+    np.testing.assert_allclose(saved.channels, output.channels[20:120], atol=1e-4)
+    QTest.keyClick(window, Qt.Key.Key_Backslash)
+    assert window.timeline.region is None
+
+
+def test_playing_starts_inside_the_region(window):
+    window.timeline.set_region((50, 80))
+    window.session.set_frame(5)
+    window.timeline.set_playing(True)
+    assert window.session.frame == 50
+    window.timeline.set_playing(False)
+
+
+def test_a_calibration_t_pose_is_offered_for_trimming(window, qtbot):
+    before = window.session.output
+    window.open_path(DATA / "cmu_02_01_walk.bvh")  # cgspeed: frame 0 is a T-pose
+    wait_output(qtbot, window, previous=before)
+    assert window.trim_action.isEnabled()
+    assert "T-pose" in window.statusBar().currentMessage()
+    n = window.session.clip.n_frames
+    first_real = window.session.clip.channels[1].copy()
+    window.trim_action.trigger()
+    wait_output(qtbot, window)
+    assert window.session.clip.n_frames == n - 1
+    np.testing.assert_array_equal(window.session.clip.channels[0], first_real)
+    assert window.session.dirty and window.isWindowModified()
+    window.undo.undo()
+    assert window.session.clip.n_frames == n and not window.session.dirty
+
+
+def test_the_sample_walk_has_nothing_to_trim(window):
+    assert not window.trim_action.isEnabled()
+
+
+def test_a_preset_replaces_the_gains_after_asking(window, qtbot):
+    session = window.session
+    session.set_selection(["Spine"])
+    drag(window.equalizer.sliders["D1"], gain_to_position(2.0))
+    asked = []
+    window.ask_preset = lambda preset: asked.append(preset.name) or "replace"
+    window.apply_preset(_preset(window, "Longer steps"))
+    assert asked == ["Longer steps"]
+    assert session.gain("Spine", "D1") == 1.0  # replaced, not merged
+    assert session.gain("LeftUpLeg", "A") == pytest.approx(1.5)
+    window.undo.undo()
+    assert session.gain("Spine", "D1") == pytest.approx(2.0, abs=0.01)
+    window.ask_preset = lambda preset: "merge"
+    window.apply_preset(_preset(window, "Longer steps"))
+    assert session.gain("Spine", "D1") == pytest.approx(2.0, abs=0.01)
+    assert session.gain("LeftUpLeg", "A") == pytest.approx(1.5)
+    window.ask_preset = lambda preset: "cancel"
+    count = window.undo.count()
+    window.apply_preset(_preset(window, "Longer steps"))
+    assert window.undo.count() == count
+
+
+def test_a_preset_says_which_joints_it_changes(window):
+    text = preset_summary(window.session, _preset(window, "Longer steps"))
+    assert "LeftUpLeg" in text and "A ×1.5" in text and "Replaces" in text
+
+
+def test_copy_paste_and_mirror_gains(window, qtbot):
+    session = window.session
+    session.set_selection(["LeftArm"])
+    drag(window.equalizer.sliders["D2"], gain_to_position(0.5))
+    window.copy_gains()
+    session.set_selection(["Spine", "Neck"])
+    window.paste_gains()
+    assert session.gain("Spine", "D2") == pytest.approx(0.5, abs=0.01)
+    assert session.gain("Neck", "D2") == pytest.approx(0.5, abs=0.01)
+    session.set_selection(["LeftArm"])
+    window.mirror_gains()
+    assert session.gain("RightArm", "D2") == pytest.approx(0.5, abs=0.01)
+    window.undo.undo()
+    assert session.gain("RightArm", "D2") == 1.0
+
+
+def test_contact_strip_colours_are_not_the_views_colours():
+    views = [tuple(round(255 * c) for c in s.color) for s in (EDITED_STYLE, GHOST_STYLE)]
+    for colour in FOOT_COLOURS:
+        rgb = np.array(colour.getRgb()[:3])
+        assert all(np.abs(rgb - np.array(v)).sum() > 120 for v in views)
