@@ -5,21 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.motion.rotations import unwrap_degrees  # the one home of angle unwrapping
+
 __all__ = ["band_lanes", "unwrap_degrees", "unwrap_like"]
-
-
-def unwrap_degrees(angles: np.ndarray) -> np.ndarray:
-    """(F, k) angles in degrees with the 360° jumps removed along frames: a joint turning
-    past 180° reads as one smooth curve, not a vertical line to -180."""
-    angles = np.asarray(angles, dtype=np.float64)
-    return np.unwrap(angles, period=360.0, axis=0)
 
 
 def unwrap_like(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """``angles`` (F, k) unwrapped, then shifted by whole turns so that each column starts
     where ``reference`` (F, k, already unwrapped) starts: the output curve lies on the input's
     branch, never 360° away from it."""
-    out = unwrap_degrees(angles)
+    out = unwrap_degrees(np.asarray(angles, dtype=np.float64))
     if len(out) and len(reference):
         turns = np.round((reference[0] - out[0]) / 360.0)
         out = out + 360.0 * turns
