@@ -36,6 +36,7 @@ from .equalizer_panel import ROOT_ITEM, QtEqualizerPanel, QtGainMatrix
 from .joint_tree import QtJointTree
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state, preset_summary
+from .progress import BusyIndicator
 from .shortcuts import redo_keys
 from .timeline import QtTimeline
 from .undo import push_state
@@ -99,7 +100,8 @@ class MainWindow(QMainWindow):
         for corner in (Qt.Corner.BottomLeftCorner, Qt.Corner.BottomRightCorner):
             self.setCorner(corner, Qt.DockWidgetArea.BottomDockWidgetArea)
         self.status_units = QLabel("")
-        self.status_busy = QLabel("")
+        self.status_busy = BusyIndicator()
+        self.status_busy.cancel_requested.connect(self.cancel_computation)
         self.statusBar().addPermanentWidget(self.status_busy)
         self.statusBar().addPermanentWidget(self.status_units)
 
@@ -305,7 +307,7 @@ class MainWindow(QMainWindow):
         s.clip_changed.connect(self._on_clip)
         s.decomposition_changed.connect(self._show_decomposition)
         s.gains_changed.connect(self._show_flags)
-        s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
+        s.busy_changed.connect(self._on_busy)
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
         self.joint_tree.placeholder.clicked.connect(self.open_dialog)
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
@@ -379,9 +381,9 @@ class MainWindow(QMainWindow):
         if clip is None or units is None:
             self.status_units.setText("")
         else:
-            self.status_units.setText(
-                f"{clip.n_frames} frames · {clip.fps:.4g} fps · {units.describe()}"
-            )
+            # Short, so messages and errors on the left keep their room; the rest on hover.
+            self.status_units.setText(f"{clip.n_frames} frames · {clip.fps:.4g} fps · {units.unit}")
+            self.status_units.setToolTip(units.describe())
             for warning in clip.warnings:
                 self.statusBar().showMessage(f"Note: {warning}", 8000)
             tpose = pose_warnings(clip)
@@ -639,6 +641,19 @@ class MainWindow(QMainWindow):
         self.viewport.side_by_side = on
         self.viewport.update()
 
+    def _on_busy(self, busy: bool) -> None:
+        what = "decomposing…" if self.session.equalizer is None else "computing…"
+        if busy and self.session.state.rectify:
+            what = "repairing feet…"
+        self.status_busy.set_busy(busy, what)
+
+    def cancel_computation(self) -> None:
+        """Back to before the change being computed (its result is then never shown)."""
+        if self.session.busy and self.undo.canUndo():
+            label = self.undo.undoText()
+            self.undo.undo()
+            self.statusBar().showMessage(f"Cancelled: {label}", 5000)
+
     # -- talking to the user ---------------------------------------------------------------
 
     def show_error(self, title: str, message: str) -> None:
@@ -651,6 +666,7 @@ class MainWindow(QMainWindow):
         box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
         box.open()
         self.statusBar().showMessage(f"{title}: {message}", 10000)
+        self.statusBar().setToolTip(f"{title}: {message}")  # the whole line, if cut off
 
     def confirm(self, title: str, question: str) -> bool:
         answer = QMessageBox.question(self, title, question)

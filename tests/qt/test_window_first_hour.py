@@ -144,3 +144,46 @@ def test_starting_on_a_bad_file_prompts_to_open(qtbot, settings, tmp_path):
     assert "bad.bvh" in win.statusBar().currentMessage()
     win.close()
     shiboken6.delete(win)
+
+
+def test_progress_shows_only_for_long_work_and_cancel_goes_back(window, qtbot):
+    from eqapp.qt.progress import BusyIndicator
+
+    indicator = BusyIndicator()
+    indicator.set_busy(True)
+    qtbot.wait(200)
+    indicator.set_busy(False)
+    qtbot.wait(450)
+    assert not indicator.isVisible() and not indicator.isVisibleTo(None)  # a quick job: nothing
+    indicator.set_busy(True, "decomposing…")
+    qtbot.waitUntil(lambda: not indicator.isHidden(), timeout=2000)
+    assert indicator.label.text() == "decomposing…"
+    indicator.set_busy(False)
+    assert indicator.isHidden()
+
+    clip = window.session.clip
+    window.open_path(DATA / "optitrack_arena_louise_long.bvh")
+    assert window.session.busy
+    window.cancel_computation()
+    assert window.session.clip is clip
+    wait_output(qtbot, window)
+    assert "Cancelled" in window.statusBar().currentMessage()
+
+
+def test_status_bar_leaves_room_for_messages(window):
+    units = window.status_units
+    assert len(units.text()) < 50 and "rest height" in units.toolTip()
+
+
+def test_the_view_is_repainted_before_a_chosen_clip_loads(window, qtbot, monkeypatch):
+    """What a closed file dialog covered is painted again before the (blocking) load."""
+    from PySide6.QtWidgets import QFileDialog
+
+    path = str(DATA / "cmu_02_01_walk.bvh")
+    monkeypatch.setattr(QFileDialog, "getOpenFileName", lambda *a, **k: (path, ""))
+    drawn_before = window.viewport.draw_count
+    seen = []
+    load = window.session.load
+    window.session.load = lambda p: seen.append(window.viewport.draw_count) or load(p)
+    window.open_dialog()
+    assert seen and seen[0] > drawn_before
