@@ -90,6 +90,40 @@ class _ResettableSlider(QSlider):
         painter.end()
 
 
+class EnergyMeter(QWidget):
+    """Two thin bars: the band's share of the selection's motion before (grey) and after
+    the gains (colour), on one scale; the figures are in the tooltip."""
+
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.before = self.after = 0.0
+        self.setFixedHeight(12)
+        self.setToolTip("Band energy of the selected joints: grey before, colour after the gains")
+
+    def set_values(self, before: float, after: float) -> None:
+        if (before, after) == (self.before, self.after):
+            return
+        self.before, self.after = before, after
+        self.setToolTip(
+            f"Share of the selected joints' motion in this band: {100 * before:.0f} % in the "
+            f"original, {100 * after:.0f} % after the gains (grey: before, colour: after)"
+        )
+        self.update()
+
+    def paintEvent(self, _event) -> None:
+        painter = QPainter(self)
+        w, h = self.width(), self.height()
+        painter.fillRect(0, 0, w, h, QColor(235, 235, 235))
+        top = max(self.before, self.after, 1e-9)
+        full = max(top, 0.5)  # half of the energy fills the bar; more overflows to the end
+        for row, (value, colour) in enumerate(
+            ((self.before, QColor(150, 150, 150)), (self.after, QColor(235, 120, 40)))
+        ):
+            length = min(1.0, value / full) * w
+            painter.fillRect(QRectF(0, 1 + row * h / 2, length, h / 2 - 1), colour)
+        painter.end()
+
+
 class GainScale(QWidget):
     """The gain figures beside a slider, at the heights the (non-linear) slider puts them."""
 
@@ -158,6 +192,7 @@ class BandSlider(QWidget):
         self.solo = _toggle("S", "Solo: hear only this band (and other soloed ones)", "solo")
         self.mute = _toggle("M", "Mute: silence this band", "mute")
         self.scale = GainScale(self.slider)
+        self.meter = EnergyMeter()
         column = QHBoxLayout()
         column.setContentsMargins(0, 0, 0, 0)
         column.setSpacing(0)
@@ -171,7 +206,7 @@ class BandSlider(QWidget):
         layout = QVBoxLayout(self)
         layout.setContentsMargins(1, 2, 1, 2)
         layout.setSpacing(3)
-        for w in (self.title, self.hz):
+        for w in (self.title, self.hz, self.meter):
             layout.addWidget(w)
         layout.addLayout(column, 1)
         layout.addWidget(self.field, 0, Qt.AlignmentFlag.AlignHCenter)

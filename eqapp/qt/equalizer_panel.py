@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import Session
+from ..render.curves import band_feedback, band_shares
 from .band_slider import BAND_WIDTH, BandSlider
 from .undo import push_state
 
@@ -59,6 +60,8 @@ class QtEqualizerPanel(QWidget):
         self.undo = undo
         self.sliders: dict[str, BandSlider] = {}
         self._drag_before = None
+        self._shares_key = None
+        self._shares = None  # (rows (K,), shares (K, B)) of the selected joints
         self.heading = QLabel("Select joints to equalize")
         self.heading.setWordWrap(True)
         self.reset = QPushButton("Reset")
@@ -127,6 +130,33 @@ class QtEqualizerPanel(QWidget):
             slider.set_gain(mean, mixed=(low, high) if high > low else None)
             audible = band in state.soloed if state.soloed else band not in state.muted
             slider.set_flags(band in state.soloed, band in state.muted, audible)
+        self._show_feedback()
+
+    def _selection_shares(self):
+        """(rows, (K, B) band shares) of the selected joints, once per clip and selection."""
+        eq = self.session.equalizer
+        key = (id(eq), self.session.selection)
+        if key != self._shares_key:
+            names = [j for j in self.session.selection if j in eq.joint_names]
+            rows = [eq.joint_names.index(j) for j in names]
+            shares = [band_shares(eq.components(j)) for j in names]
+            self._shares = (rows, shares)
+            self._shares_key = key
+        return self._shares
+
+    def _show_feedback(self) -> None:
+        """Each band's energy in the selection before and after the gains, by its slider."""
+        eq = self.session.equalizer
+        if eq is None or list(self.sliders) != list(eq.bands):
+            return
+        rows, shares = self._selection_shares()
+        gains, _root = self.session.effective_gains()
+        before, after = band_feedback(shares, gains[rows]) if rows else (None, None)
+        for b, slider in enumerate(self.sliders.values()):
+            slider.meter.set_values(
+                0.0 if before is None else float(before[b]),
+                0.0 if after is None else float(after[b]),
+            )
 
     # -- editing ---------------------------------------------------------------------------
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..core.motion.rotations import unwrap_degrees  # the one home of angle unwrapping
 
-__all__ = ["band_lanes", "unwrap_degrees", "unwrap_like"]
+__all__ = ["band_feedback", "band_lanes", "band_shares", "unwrap_degrees", "unwrap_like"]
 
 
 def unwrap_like(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -38,3 +38,25 @@ def band_lanes(bands: dict[str, np.ndarray], gap: float = 0.15) -> tuple[dict, l
         ticks.append((centre, name))
         peaks[name] = peak
     return curves, ticks, peaks
+
+
+def band_shares(components: dict[str, np.ndarray]) -> np.ndarray:
+    """(B,) each band's share of one joint's signal energy (summing to 1; zeros for a joint
+    that does not move). ``components``: band → (F, k) as ``Equalizer.components`` gives."""
+    energy = np.array([float(np.mean(np.sum(np.square(c), axis=1))) for c in components.values()])
+    total = energy.sum()
+    return energy / total if total > 0 else np.zeros_like(energy)
+
+
+def band_feedback(shares: np.ndarray, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(before, after) (B,) band energy of a selection, as shares of its original energy.
+
+    ``shares`` (J, B): :func:`band_shares` per selected joint; ``gains`` (J, B): their
+    effective gains (mute and solo folded in). Energy scales with the square of a gain."""
+    shares = np.asarray(shares, dtype=np.float64).reshape(-1, np.shape(gains)[-1])
+    if not len(shares):
+        zero = np.zeros(np.shape(gains)[-1])
+        return zero, zero
+    before = shares.mean(axis=0)
+    after = (np.square(np.asarray(gains, dtype=np.float64)) * shares).mean(axis=0)
+    return before, after

@@ -187,3 +187,18 @@ def test_the_view_is_repainted_before_a_chosen_clip_loads(window, qtbot, monkeyp
     window.session.load = lambda p: seen.append(window.viewport.draw_count) or load(p)
     window.open_dialog()
     assert seen and seen[0] > drawn_before
+
+
+def test_each_band_shows_its_energy_before_and_after(window, qtbot):
+    session = window.session
+    session.set_selection(["LeftUpLeg"])
+    meters = {b: s.meter for b, s in window.equalizer.sliders.items()}
+    assert sum(m.before for m in meters.values()) == pytest.approx(1.0)
+    assert meters["A"].before > meters["D1"].before  # a thigh's swing is slow
+    before_a = meters["A"].before
+    drag(window.equalizer.sliders["A"], gain_to_position(2.0))
+    assert meters["A"].after == pytest.approx(4.0 * before_a, rel=0.02)  # energy ~ gain²
+    assert meters["D1"].after == pytest.approx(meters["D1"].before)
+    window.equalizer.sliders["A"].mute.click()
+    assert meters["A"].after == 0.0
+    assert "%" in meters["A"].toolTip()
