@@ -114,12 +114,12 @@ class EnergyMeter(QWidget):
         painter = QPainter(self)
         w, h = self.width(), self.height()
         painter.fillRect(0, 0, w, h, QColor(235, 235, 235))
-        top = max(self.before, self.after, 1e-9)
-        full = max(top, 0.5)  # half of the energy fills the bar; more overflows to the end
         for row, (value, colour) in enumerate(
             ((self.before, QColor(150, 150, 150)), (self.after, QColor(235, 120, 40)))
         ):
-            length = min(1.0, value / full) * w
+            # On an amplitude scale (square root of the energy share), so a detail band
+            # with 2 % of the energy still shows; all of the energy fills the bar.
+            length = min(1.0, float(np.sqrt(max(value, 0.0)))) * w
             painter.fillRect(QRectF(0, 1 + row * h / 2, length, h / 2 - 1), colour)
         painter.end()
 

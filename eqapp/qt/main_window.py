@@ -90,7 +90,7 @@ class MainWindow(QMainWindow):
         eq_tabs.addTab(self.equalizer, "Equalizer")
         eq_tabs.addTab(self.matrix, "All gains")
         eq_tabs.addTab(self.decomposition, "Bands")
-        self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
+        joints = self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
         self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
         # The timeline spans the whole width, under the docks, as in Maya or Blender: in the
         # middle column alone its scrub bar shrank to nothing on a 1024-px screen.
@@ -99,6 +99,8 @@ class MainWindow(QMainWindow):
         timeline.setFeatures(QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
         for corner in (Qt.Corner.BottomLeftCorner, Qt.Corner.BottomRightCorner):
             self.setCorner(corner, Qt.DockWidgetArea.BottomDockWidgetArea)
+        # Docks open at their minimum width; the tree gets room for typical joint names.
+        self.resizeDocks([joints], [230], Qt.Orientation.Horizontal)
         self.status_units = QLabel("")
         self.status_busy = BusyIndicator()
         self.status_busy.cancel_requested.connect(self.cancel_computation)

@@ -59,7 +59,8 @@ def _plot(title: str) -> pg.PlotWidget:
 def _swatches(entries: list[tuple[str, tuple]], note: str = "") -> str:
     """A one-line legend as rich text: a coloured bar and a name per curve."""
     parts = [
-        f"<span style='color: rgb{colour}'>&#9644;</span>&nbsp;{name}" for name, colour in entries
+        f"<span style='color: rgb{colour}'>&#9644;</span>&nbsp;{name.replace(' ', '&nbsp;')}"
+        for name, colour in entries
     ]
     return "&nbsp;&nbsp;".join(parts) + (f"&nbsp;&nbsp;<i>{note}</i>" if note else "")
 
@@ -260,7 +261,7 @@ class QtSignalPlots(QWidget):
             )
             for k, label in enumerate(labels)
         ]
-        self.legend.setText(_swatches(entries, "solid: input, dashed: output") if labels else "")
+        self.legend.setText(_swatches(entries, "solid&nbsp;in, dashed&nbsp;out") if labels else "")
 
     def _columns(self) -> np.ndarray:
         sk = self.session.clip.skeleton

@@ -41,6 +41,8 @@ SHORTCUTS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
             ("Ctrl+Z", "undo (one slider drag is one step)"),
             ("Ctrl+Shift+Z or Ctrl+Y", "redo"),
             ("Ctrl+R", "repair feet (rectify)"),
+            ("Ctrl+Shift+C / Ctrl+Shift+V", "copy / paste the gains of a joint"),
+            ("Ctrl+M", "mirror the selected joints' gains to the other side"),
             ("Double-click a slider", "reset that band to 1"),
         ),
     ),

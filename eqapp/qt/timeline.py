@@ -98,10 +98,6 @@ class ContactStrip(QWidget):
                     start * scale, row * height + 1, (end - start + 1) * scale, height - 2
                 )
                 painter.fillRect(rect, colour)
-            painter.setPen(QColor(60, 60, 60))
-            painter.drawText(
-                QRectF(2, row * height, 12, height), Qt.AlignmentFlag.AlignVCenter, "LR"[row % 2]
-            )
         x = self.session.frame * scale
         painter.setPen(QColor(20, 20, 20))
         painter.drawLine(int(x), 0, int(x), self.height())
