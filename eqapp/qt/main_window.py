@@ -124,6 +124,10 @@ class MainWindow(QMainWindow):
         self.wavelet_box = QComboBox()
         self.wavelet_box.addItems(WAVELETS)
         self.wavelet_box.setEditable(True)
+        self.wavelet_box.setToolTip(
+            "The wavelet the bands are cut with (PyWavelets name): db4 is Daubechies' 4-tap "
+            "wavelet (smooth, the default); haar is the simplest; sym/coif are near-symmetric"
+        )
         self.transform_box = QComboBox()
         self.transform_box.addItems(["swt", "dwt"])
         self.transform_box.setToolTip(
