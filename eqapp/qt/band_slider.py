@@ -19,6 +19,9 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from ..core.document.state import GAIN_RANGE
+from .bindings import signals_blocked
+
 STEPS = 1000
 _MID = STEPS // 2
 #: Gains the scale beside each slider marks (the scale is not linear: finer around 1).
@@ -35,9 +38,11 @@ BAND_HELP = {
 
 
 def position_to_gain(position: int) -> float:
-    """Slider steps → gain 0…3, 1 at the middle, finer around 1 (where edits are subtle)."""
+    """Slider steps → gain over GAIN_RANGE (0…3), 1 at the middle, finer around 1 (where
+    edits are subtle)."""
     x = (position - _MID) / _MID
-    span = 1.0 if x < 0 else 2.0
+    lo, hi = GAIN_RANGE
+    span = 1.0 - lo if x < 0 else hi - 1.0
     return float(1.0 + span * (0.35 * x + 0.65 * x**3))
 
 
@@ -180,7 +185,7 @@ class BandSlider(QWidget):
         self.slider.setToolTip("Drag to boost or cut this band; double-click resets to 1")
         self.slider.setObjectName(f"slider_{band}")
         self.field = QDoubleSpinBox()
-        self.field.setRange(0.0, 3.0)
+        self.field.setRange(*GAIN_RANGE)
         self.field.setDecimals(2)
         self.field.setSingleStep(0.05)
         self.field.setValue(1.0)
@@ -246,10 +251,9 @@ class BandSlider(QWidget):
     def set_flags(self, solo: bool, mute: bool, audible: bool = True) -> None:
         """Solo/mute checks, and the band greyed out when it is not heard (muted, or
         another band is soloed)."""
-        for button, value in ((self.solo, solo), (self.mute, mute)):
-            button.blockSignals(True)
-            button.setChecked(value)
-            button.blockSignals(False)
+        with signals_blocked(self.solo, self.mute):
+            self.solo.setChecked(solo)
+            self.mute.setChecked(mute)
         if audible != self.audible:
             self.audible = audible
             for label in (self.title, self.hz, self.field):

@@ -28,7 +28,7 @@ from PySide6.QtWidgets import (
 from ..core.document.session import Session
 from ..render.curves import band_lanes, unwrap_degrees, unwrap_like
 from .band_slider import band_help
-from .equalizer_panel import ROOT_ITEM
+from .bindings import signals_blocked
 
 PLAYHEAD_MS = 50
 OUTPUT_MS = 50
@@ -199,10 +199,8 @@ class QtSignalPlots(QWidget):
 
     def _on_selection(self) -> None:
         clip = self.session.clip
-        selection = [j for j in self.session.selection if j != ROOT_ITEM]
-        if ROOT_ITEM in self.session.selection and clip is not None and not selection:
-            selection = [clip.skeleton.names[0]]
-        self.joint = self._most_moving(selection) if selection and clip is not None else None
+        selection = self.session.plotted_joints()
+        self.joint = self._most_moving(selection) if selection else None
         self.split.setVisible(self.joint is not None)
         self.placeholder.setVisible(self.joint is None)
         self.placeholder.setText(
@@ -313,11 +311,10 @@ class QtSignalPlots(QWidget):
 
     def _fill_components(self) -> None:
         eq = self.session.equalizer
-        self.component.blockSignals(True)
-        self.component.clear()
-        if eq is not None and self.joint is not None:
-            self.component.addItems(list(eq.channel_names(self.joint)))
-        self.component.blockSignals(False)
+        with signals_blocked(self.component):
+            self.component.clear()
+            if eq is not None and self.joint is not None:
+                self.component.addItems(list(eq.channel_names(self.joint)))
 
     def _update_bands(self) -> None:
         item = self.band_plot.getPlotItem()

@@ -27,7 +27,6 @@ from ..render import OrbitCamera, SkeletonScene
 from ..render.camera import nearest_on_screen
 from ..render.composition import footprints, screen_ghost_offset, stage
 from ..render.libraries import context_libraries
-from .equalizer_panel import ROOT_ITEM
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
 
@@ -174,7 +173,7 @@ class QtViewport(QWidget):
             return np.zeros(0, dtype=np.intp)
         index = {name: k for k, name in enumerate(clip.skeleton.names)}
         picked = [index[n] for n in self.session.selection if n in index]
-        if ROOT_ITEM in self.session.selection:
+        if self.session.selected.root_travel:
             picked.append(0)
         return np.array(sorted(set(picked)), dtype=np.intp)
 

@@ -36,7 +36,7 @@ def test_root_positions_and_rotations_have_separate_labelled_axes(window):
     left = plots.position_plot.getPlotItem().getAxis("left").labelText
     assert "position" in left and window.session.units.unit in left
     assert "°" in plots.channel_plot.getPlotItem().getAxis("left").labelText
-    assert "X pos" in plots.legend.text() and "Z rot" in plots.legend.text()
+    assert "X&nbsp;pos" in plots.legend.text() and "Z&nbsp;rot" in plots.legend.text()
     assert plots.channel_plot.getPlotItem().legend is None  # nothing drawn over the curves
     window.session.set_selection(["LeftLeg"])
     assert not plots.position_plot.isVisible()

@@ -186,6 +186,8 @@ def test_the_view_is_repainted_before_a_chosen_clip_loads(window, qtbot, monkeyp
     load = window.session.load
     window.session.load = lambda p: seen.append(window.viewport.draw_count) or load(p)
     window.open_dialog()
+    qtbot.waitUntil(lambda: window.session.clip_path == Path(path), timeout=20000)
+    wait_output(qtbot, window)
     assert seen and seen[0] > drawn_before
 
 
