@@ -87,6 +87,10 @@ def test_docks_keep_their_width_from_clip_to_clip(small_window, qtbot):
     wait(qtbot, small_window, previous=before)
     qtbot.wait(100)
     assert dock.width() == width
+    # Perception Neuron's deep finger joints: the tree scrolls sideways, names are whole.
+    tree = small_window.joint_tree.tree
+    assert tree.horizontalScrollBar().maximum() > 0
+    assert tree.columnWidth(0) > tree.viewport().width()
 
 
 def _other_clip():
@@ -99,8 +103,8 @@ def test_bands_show_while_the_clip_decomposes(window, qtbot):
     """Placeholder sliders, disabled, while computing: the dock does not empty and refill."""
     before = window.session.output
     window.open_path(_other_clip())
-    assert len(window.equalizer.sliders) >= 4
-    assert not any(s.isEnabled() for s in window.equalizer.sliders.values()) or (
-        window.session.equalizer is not None
-    )
+    assert window.session.equalizer is None  # decomposing: its result is posted later
+    sliders = window.equalizer.sliders
+    assert len(sliders) >= 4 and not any(s.isEnabled() for s in sliders.values())
     wait_output(qtbot, window, previous=before)
+    assert all(s.isEnabled() for s in window.equalizer.sliders.values())
