@@ -111,8 +111,10 @@ class QtSignalPlots(QWidget):
         self.joint: str | None = None
         self.channel_plot = _plot("")
         self.channel_plot.setLabel("left", "rotation (°)")
+        self.channel_plot.setLabel("bottom", "frame  (solid: input, dashed: output)")
         self.position_plot = _plot("")
         self.position_plot.setXLink(self.channel_plot)
+        self.position_plot.setLabel("bottom", "frame  (solid: input, dashed: output)")
         self.band_plot = _plot("")
         self.band_plot.setXLink(self.channel_plot)
         self.band_plot.setVisible(False)
@@ -259,7 +261,7 @@ class QtSignalPlots(QWidget):
             )
             for k, label in enumerate(labels)
         ]
-        self.legend.setText(_swatches(entries, "solid&nbsp;in, dashed&nbsp;out") if labels else "")
+        self.legend.setText(_swatches(entries) if labels else "")
 
     def _columns(self) -> np.ndarray:
         sk = self.session.clip.skeleton
