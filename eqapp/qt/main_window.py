@@ -180,7 +180,26 @@ class MainWindow(QMainWindow):
 
     def _build_menus(self) -> None:
         bar = self.menuBar()
-        f = bar.addMenu("&File")
+        self._file_menu(bar.addMenu("&File"))
+        self._edit_menu(bar.addMenu("&Edit"))
+        self._view_menu(bar.addMenu("&View"))
+        self._presets_menu(bar.addMenu("&Presets"))
+        t = bar.addMenu("&Tools")
+        self.rectify_action = self._action(
+            t,
+            "&Repair Feet (rectify)",
+            self._set_rectify,
+            "Ctrl+R",
+            True,
+            False,
+            tip="Keep planted feet on the ground and still, as in the original",
+        )
+        h = bar.addMenu("&Help")
+        self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        self._timeline_keys()
+        self._fill_recent()
+
+    def _file_menu(self, f) -> None:
         self._action(f, "&Open BVH…", self.open_dialog, QKeySequence.StandardKey.Open)
         self.recent_menu = f.addMenu("Open &Recent")
         self._action(f, "Open Re&cipe…", self.open_recipe_dialog)
@@ -203,7 +222,8 @@ class MainWindow(QMainWindow):
         )
         f.addSeparator()
         self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
-        e = bar.addMenu("&Edit")
+
+    def _edit_menu(self, e) -> None:
         undo = self.undo.createUndoAction(self, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
         redo = self.undo.createRedoAction(self, "&Redo")
@@ -243,7 +263,8 @@ class MainWindow(QMainWindow):
             tip="Drop frame 0 when it is a converter's calibration T-pose (eqapp info warns)",
         )
         self.trim_action.setEnabled(False)
-        v = bar.addMenu("&View")
+
+    def _view_menu(self, v) -> None:
         self._action(v, "Show &Original (ghost)", self._set_ghost, "G", True, True)
         self._action(
             v,
@@ -265,7 +286,8 @@ class MainWindow(QMainWindow):
         ):
             self._action(cameras, label, lambda _=False, n=name: self.viewport.look_from(n), key)
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
-        p = bar.addMenu("&Presets")
+
+    def _presets_menu(self, p) -> None:
         p.setToolTipsVisible(True)
         self.preset_actions: list[tuple[QAction, Preset]] = []
         for preset in builtin_presets():
@@ -277,18 +299,9 @@ class MainWindow(QMainWindow):
             )
             self.preset_actions.append((action, preset))
         p.aboutToShow.connect(self._describe_presets)
-        t = bar.addMenu("&Tools")
-        self.rectify_action = self._action(
-            t,
-            "&Repair Feet (rectify)",
-            self._set_rectify,
-            "Ctrl+R",
-            True,
-            False,
-            tip="Keep planted feet on the ground and still, as in the original",
-        )
-        h = bar.addMenu("&Help")
-        self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+
+    def _timeline_keys(self) -> None:
+        """Keys of the timeline, bound on the window (no menu entry)."""
         marks = (
             ("Loop Region Start", "[", self.timeline.mark_in),
             ("Loop Region End", "]", self.timeline.mark_out),
@@ -314,7 +327,6 @@ class MainWindow(QMainWindow):
         for action in (play, step_back, step_on):
             action.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
             self.addAction(action)
-        self._fill_recent()
 
     def _connect(self) -> None:
         s = self.session
