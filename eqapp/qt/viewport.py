@@ -226,20 +226,14 @@ class QtViewport(QWidget):
         """Select the joint under (x, y); ``add`` toggles it in the selection."""
         name = self.joint_at(x, y)
         selection = list(self.session.selection)
-        if add:
-            if name is None:
-                return
-            selection = (
-                [j for j in selection if j != name]
-                if name in selection
-                else [
-                    *selection,
-                    name,
-                ]
-            )
-        else:
+        if not add:
             selection = [] if name is None else [name]
-        self.session.set_selection(selection)
+        elif name in selection:
+            selection.remove(name)
+        elif name is not None:
+            selection.append(name)
+        keep_root = add and self.session.selected.root_travel
+        self.session.set_selection(selection, root_travel=keep_root)
 
     def facing_yaw(self) -> float:
         """Yaw of the way the character travels (its front), 0 when it stays in place."""
