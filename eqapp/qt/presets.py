@@ -20,11 +20,9 @@ def preset_targets(session: Session, preset: Preset) -> dict[str, dict[str, floa
 
 def preset_state(session: Session, preset: Preset, merge: bool = False) -> EditState:
     """The preset's gains alone (``merge``: laid over the current gains)."""
-    targets = preset_targets(session, preset)
-    gains = session.gains if merge else {}
-    for joint, bands in targets.items():
-        gains.setdefault(joint, {}).update(bands)
-    return session.with_all_gains(gains, None if merge else {})
+    if merge:
+        return session.with_preset(preset)
+    return session.with_all_gains(preset_targets(session, preset), {})
 
 
 def preset_summary(session: Session, preset: Preset, limit: int = 6) -> str:

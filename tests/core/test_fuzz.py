@@ -17,6 +17,7 @@ import math
 import os
 import random
 import re
+import reprlib
 import time
 from pathlib import Path
 
@@ -289,7 +290,9 @@ def _mutate_recipe(rng, recipe: dict) -> dict:
         if roll < 0.15 and isinstance(parent, dict):
             del parent[last]
         elif roll < 0.25 and isinstance(parent, dict):
-            parent[rng.choice(["extra", "", "op", "gains", "1"])] = rng.choice(HOSTILE_VALUES)
+            parent[rng.choice(["extra", "", "op", "gains", "1", "size", "sha256"])] = rng.choice(
+                HOSTILE_VALUES
+            )
         elif roll < 0.3:
             parent[last] = _deep()
         else:
@@ -328,7 +331,7 @@ def test_fuzz_recipes(fuzz_dir):
         try:
             outcomes[_check_recipe_case(recipe, fuzz_dir, run=case % 8 == 0)] += 1
         except Exception as exc:
-            shown = repr(recipe)[:2000]
+            shown = reprlib.repr(recipe)  # depth-limited: a case may hold a 10,000-deep list
             raise AssertionError(f"case {case} (seed {SEED}): {exc!r}\n{shown}") from exc
     print(f"recipe fuzz: {cases} cases, {outcomes}, failures: 0")
     assert outcomes["refused"] > 0 and outcomes["loaded"] + outcomes["ran"] > 0

@@ -14,8 +14,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
+import shiboken6
 from PySide6.QtWidgets import QMessageBox
 
+from eqapp.core.document.sources import stamp_file
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.motion.bvh import load_bvh
 from eqapp.qt.band_slider import gain_to_position, position_to_gain
@@ -163,24 +166,36 @@ def stop(app: subprocess.Popen, signum: int) -> tuple[int, str]:
     return app.returncode, err
 
 
-def test_sigterm_autosaves_and_exits_cleanly(tmp_path):
-    clip = tmp_path / "walk.bvh"
-    shutil.copy(sample_clip(), clip)
-    recipe = {
-        "eqapp_recipe": 1,
-        "sources": {"w": {"path": "walk.bvh"}},
-        "base": "w",
-        "operations": [{"op": "equalize", "gains": {"LeftLeg": {"A": 1.5}}}],
-    }
-    (tmp_path / "edit.json").write_text(json.dumps(recipe))
-    app = start_app(tmp_path, "edit.json")
-    code, err = stop(app, signal.SIGTERM)
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_autosave_and_exit_cleanly(tmp_path, signum):
+    app = start_app(tmp_path)  # the bundled sample, opened before signals are acted on
+    code, err = stop(app, signum)
     assert code == 0, err
     (saved,) = (tmp_path / "auto").glob("session-*.json")
     data = json.loads(saved.read_text())
-    assert data["clip"] == str(clip.resolve()) and data["pid"] == app.pid
-    assert data["recipe"]["operations"][0]["gains"] == {"LeftLeg": {"A": 1.5}}
+    assert data["clip"] == str(sample_clip().resolve()) and data["pid"] == app.pid
+    assert data["recipe"]["sources"]["clip"]["sha256"] == stamp_file(sample_clip()).sha256
+    assert data["history"][0]["gains"] == {} and not data["dirty"]
     assert "Traceback" not in err
+
+
+def test_a_file_given_at_start_is_read_in_the_background(qtbot, settings, tmp_path):
+    from eqapp.app import build_window
+
+    clip = tmp_path / "walk.bvh"
+    shutil.copy(sample_clip(), clip)
+    win = build_window(clip, play=True, settings=settings, background=True)
+    try:
+        assert win.session.clip is None and win.loader.busy  # the window is up already
+        qtbot.waitUntil(lambda: win.session.clip_path == clip, timeout=10000)
+        assert win.timeline.playing
+        wait_output(qtbot, win)
+    finally:
+        win.timeline.set_playing(False)
+        win.session.mark_saved()
+        win.close()
+        win.session.runner.shutdown()
+        shiboken6.delete(win)  # now, while the X server is still there (see conftest)
 
 
 def test_sigint_closes_like_the_close_box(tmp_path):
@@ -222,7 +237,7 @@ def test_a_recipe_whose_clip_changed_asks_before_opening(window, qtbot, tmp_path
     wait_output(qtbot, window)
     recipe = tmp_path / "edit.json"
     assert window.save_recipe_to(recipe)
-    clip.write_text(clip.read_text().replace("0.008333", "0.008334", 1))
+    clip.write_bytes(clip.read_bytes().replace(b"Time: .0083333", b"Time: .0083334", 1))
     asked = []
     window.confirm = lambda title, text: asked.append(text) or False
     assert not window.open_recipe(recipe)
@@ -261,3 +276,15 @@ def test_a_bad_file_in_the_background_shows_one_line_and_keeps_the_clip(window, 
     qtbot.waitUntil(lambda: window.last_error is not None, timeout=5000)
     assert "\n" not in window.last_error and "bad.bvh:5:" in window.last_error
     assert window.session.clip is shown and not window.loader.busy
+
+
+def test_an_autosave_that_cannot_be_written_says_so_and_the_window_goes_on(window, qtbot, tmp_path):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    window.autosave.folder = blocker
+    window.autosave.path = blocker / "session-1.json"
+    window.session.set_selection(LEGS)
+    window.equalizer.sliders["A"].gain_set.emit(1.5)
+    assert window.autosave.save_now() is None
+    qtbot.waitUntil(lambda: "Autosave failed" in window.statusBar().currentMessage(), timeout=3000)
+    assert window.session.gain("LeftLeg", "A") == 1.5
