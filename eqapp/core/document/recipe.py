@@ -166,7 +166,7 @@ def _validate(raw, base_dir: Path, preloaded: Mapping) -> tuple[dict, dict[str, 
             f"unsupported version {raw['eqapp_recipe']!r}; this build reads version {VERSION}",
         )
     clips = _sources(raw["sources"], base_dir, preloaded)
-    out = {
+    out: dict = {
         "eqapp_recipe": VERSION,
         "sources": {n: {**raw["sources"][n], "path": str(c.source)} for n, c in clips.items()},
     }
@@ -430,7 +430,7 @@ def _warp(warp, where: str, frames: tuple[int, int]):
 def _pairs(pairs, where: str, frames: tuple[int, int]) -> list[list[float]]:
     if not isinstance(pairs, list) or not pairs:
         raise RecipeError(where, "must be a non-empty list of [t_ref, t_other] frame pairs")
-    out = []
+    out: list[list[float]] = []
     for i, p in enumerate(pairs):
         if not isinstance(p, list) or len(p) != 2:
             raise RecipeError(f"{where}[{i}]", f"must be a [t_ref, t_other] pair, got {p!r}")
