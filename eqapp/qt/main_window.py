@@ -7,11 +7,13 @@ asking, and closing with unsaved edits asks first.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
-from PySide6.QtCore import QSettings, Qt
+from PySide6.QtCore import QEventLoop, QSettings, Qt
 from PySide6.QtGui import QAction, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
+    QApplication,
     QComboBox,
     QDockWidget,
     QFileDialog,
@@ -22,21 +24,24 @@ from PySide6.QtWidgets import (
     QSpinBox,
     QSplitter,
     QTabWidget,
-    QVBoxLayout,
     QWidget,
 )
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from ..core.motion.info import pose_warnings
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
+from .dialogs import ShortcutsDialog, recent_labels, start_folder
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
 from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
-from .presets import Preset, builtin_presets, preset_state
+from .presets import Preset, builtin_presets, preset_state, preset_summary
+from .progress import BusyIndicator
+from .shortcuts import redo_keys
 from .timeline import QtTimeline
 from .undo import push_state
 from .viewport import QtViewport
@@ -56,6 +61,8 @@ class MainWindow(QMainWindow):
         self.undo = QUndoStack(self)
         self.output_path: Path | None = None
         self.last_error: str | None = None
+        self.shortcuts_dialog: ShortcutsDialog | None = None
+        self.copied_gains: dict[str, float] | None = None
         self.loader = Loader(self, self.poster.post)
         self.file_watch = FileWatch(self)
         self.autosave = Autosaver(self)
@@ -87,21 +94,25 @@ class MainWindow(QMainWindow):
         split.setStretchFactor(0, 3)
         split.setStretchFactor(1, 2)
         split.setChildrenCollapsible(False)
-        central = QWidget()
-        column = QVBoxLayout(central)
-        column.setContentsMargins(0, 0, 0, 0)
-        column.setSpacing(0)
-        column.addWidget(split, 1)
-        column.addWidget(self.timeline)
-        self.setCentralWidget(central)
+        self.setCentralWidget(split)
         eq_tabs = QTabWidget()
         eq_tabs.addTab(self.equalizer, "Equalizer")
         eq_tabs.addTab(self.matrix, "All gains")
         eq_tabs.addTab(self.decomposition, "Bands")
-        self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
+        joints = self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
         self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
+        # The timeline spans the whole width, under the docks, as in Maya or Blender: in the
+        # middle column alone its scrub bar shrank to nothing on a 1024-px screen.
+        timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
+        timeline.setTitleBarWidget(QWidget())
+        timeline.setFeatures(QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
+        for corner in (Qt.Corner.BottomLeftCorner, Qt.Corner.BottomRightCorner):
+            self.setCorner(corner, Qt.DockWidgetArea.BottomDockWidgetArea)
+        # Docks open at their minimum width; the tree gets room for typical joint names.
+        self.resizeDocks([joints], [230], Qt.Orientation.Horizontal)
         self.status_units = QLabel("")
-        self.status_busy = QLabel("")
+        self.status_busy = BusyIndicator()
+        self.status_busy.cancel_requested.connect(self.cancel_computation)
         self.statusBar().addPermanentWidget(self.status_busy)
         self.statusBar().addPermanentWidget(self.status_units)
 
@@ -122,6 +133,10 @@ class MainWindow(QMainWindow):
         self.wavelet_box = QComboBox()
         self.wavelet_box.addItems(WAVELETS)
         self.wavelet_box.setEditable(True)
+        self.wavelet_box.setToolTip(
+            "The wavelet the bands are cut with (PyWavelets name): db4 is Daubechies' 4-tap "
+            "wavelet (smooth, the default); haar is the simplest; sym/coif are near-symmetric"
+        )
         self.transform_box = QComboBox()
         self.transform_box.addItems(["swt", "dwt"])
         self.transform_box.setToolTip(
@@ -165,7 +180,26 @@ class MainWindow(QMainWindow):
 
     def _build_menus(self) -> None:
         bar = self.menuBar()
-        f = bar.addMenu("&File")
+        self._file_menu(bar.addMenu("&File"))
+        self._edit_menu(bar.addMenu("&Edit"))
+        self._view_menu(bar.addMenu("&View"))
+        self._presets_menu(bar.addMenu("&Presets"))
+        t = bar.addMenu("&Tools")
+        self.rectify_action = self._action(
+            t,
+            "&Repair Feet (rectify)",
+            self._set_rectify,
+            "Ctrl+R",
+            True,
+            False,
+            tip="Keep planted feet on the ground and still, as in the original",
+        )
+        h = bar.addMenu("&Help")
+        self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        self._timeline_keys()
+        self._fill_recent()
+
+    def _file_menu(self, f) -> None:
         self._action(f, "&Open BVH…", self.open_dialog, QKeySequence.StandardKey.Open)
         self.recent_menu = f.addMenu("Open &Recent")
         self._action(f, "Open Re&cipe…", self.open_recipe_dialog)
@@ -179,18 +213,58 @@ class MainWindow(QMainWindow):
         )
         self._action(f, "Save Edited BVH &As…", self.save_as_dialog, "Ctrl+Shift+S")
         self._action(f, "Save Recipe…", self.save_recipe_dialog, "Ctrl+Alt+S")
+        self._action(
+            f,
+            "&Export Frame Range…",
+            self.export_range_dialog,
+            "Ctrl+E",
+            tip="Save the edited frames of the loop region ([ and ] set it) as BVH",
+        )
         f.addSeparator()
         self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
-        e = bar.addMenu("&Edit")
+
+    def _edit_menu(self, e) -> None:
         undo = self.undo.createUndoAction(self, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
         redo = self.undo.createRedoAction(self, "&Redo")
-        redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence.StandardKey.Redo])
+        redo.setShortcuts(redo_keys())
         e.addAction(undo)
         e.addAction(redo)
         e.addSeparator()
         self._action(e, "Reset All Gains", self.reset_all)
-        v = bar.addMenu("&View")
+        e.addSeparator()
+        self._action(
+            e,
+            "&Copy Gains",
+            self.copy_gains,
+            "Ctrl+Shift+C",
+            tip="Remember the gains of the first selected joint",
+        )
+        self.paste_action = self._action(
+            e,
+            "&Paste Gains",
+            self.paste_gains,
+            "Ctrl+Shift+V",
+            tip="Give every selected joint the copied gains",
+        )
+        self.paste_action.setEnabled(False)
+        self._action(
+            e,
+            "&Mirror Gains to the Other Side",
+            self.mirror_gains,
+            "Ctrl+M",
+            tip="Give each selected joint's left/right twin the same gains",
+        )
+        e.addSeparator()
+        self.trim_action = self._action(
+            e,
+            "&Trim the T-pose First Frame",
+            self.trim_first_frame,
+            tip="Drop frame 0 when it is a converter's calibration T-pose (eqapp info warns)",
+        )
+        self.trim_action.setEnabled(False)
+
+    def _view_menu(self, v) -> None:
         self._action(v, "Show &Original (ghost)", self._set_ghost, "G", True, True)
         self._action(
             v,
@@ -203,27 +277,44 @@ class MainWindow(QMainWindow):
         )
         self._action(v, "&Follow Root", self.viewport.set_follow_root, "R", True, True)
         self._action(v, "&Frame the Character", self.viewport.frame_character, "F")
+        cameras = v.addMenu("&Camera")
+        for label, name, key in (
+            ("&Front", "front", "1"),
+            ("&Side", "side", "3"),
+            ("&Top", "top", "7"),
+            ("&Reset", "reset", "0"),
+        ):
+            self._action(cameras, label, lambda _=False, n=name: self.viewport.look_from(n), key)
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
-        p = bar.addMenu("&Presets")
+
+    def _presets_menu(self, p) -> None:
+        p.setToolTipsVisible(True)
+        self.preset_actions: list[tuple[QAction, Preset]] = []
         for preset in builtin_presets():
-            self._action(
+            action = self._action(
                 p,
                 preset.name,
                 lambda _=False, pr=preset: self.apply_preset(pr),
                 tip=preset.description,
             )
-        t = bar.addMenu("&Tools")
-        self.rectify_action = self._action(
-            t,
-            "&Repair Feet (rectify)",
-            self._set_rectify,
-            "Ctrl+R",
-            True,
-            False,
-            tip="Keep planted feet on the ground and still, as in the original",
+            self.preset_actions.append((action, preset))
+        p.aboutToShow.connect(self._describe_presets)
+
+    def _timeline_keys(self) -> None:
+        """Keys of the timeline, bound on the window (no menu entry)."""
+        marks = (
+            ("Loop Region Start", "[", self.timeline.mark_in),
+            ("Loop Region End", "]", self.timeline.mark_out),
+            ("Clear Loop Region", "\\", self.timeline.clear_region),
+            ("First Frame", "Home", lambda: self.timeline.go_to(0)),
+            ("Last Frame", "End", lambda: self.timeline.go_to(-1)),
         )
-        h = bar.addMenu("&Help")
-        self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        for text, key, slot in marks:
+            mark = QAction(text, self)
+            mark.setShortcut(QKeySequence(key))
+            mark.triggered.connect(slot)
+            mark.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
+            self.addAction(mark)
         play = QAction("Play/Pause", self)
         play.setShortcut(QKeySequence(Qt.Key.Key_Space))
         play.triggered.connect(self.timeline.toggle)
@@ -236,7 +327,6 @@ class MainWindow(QMainWindow):
         for action in (play, step_back, step_on):
             action.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
             self.addAction(action)
-        self._fill_recent()
 
     def _connect(self) -> None:
         s = self.session
@@ -244,8 +334,9 @@ class MainWindow(QMainWindow):
         s.clip_changed.connect(self._on_clip)
         s.decomposition_changed.connect(self._show_decomposition)
         s.gains_changed.connect(self._show_flags)
-        s.busy_changed.connect(lambda busy: self.status_busy.setText("computing…" if busy else ""))
+        s.busy_changed.connect(self._on_busy)
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
+        self.joint_tree.placeholder.clicked.connect(self.open_dialog)
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
         self.file_watch.changed.connect(self._on_file_changed)
         self.undo.cleanChanged.connect(self._update_title)
@@ -256,6 +347,7 @@ class MainWindow(QMainWindow):
         if not self._may_discard("open another clip"):
             return
         path, _ = QFileDialog.getOpenFileName(self, "Open BVH", self._last_folder(), BVH_FILTER)
+        self._repaint_after_dialog()
         if path:
             self.open_path(path, background=True)
 
@@ -267,7 +359,20 @@ class MainWindow(QMainWindow):
             return False
         if path.suffix.lower() == ".json":
             return self.open_recipe(path, background)
-        return self._open(path, self.session.load, "Cannot open the clip", background)
+        return self._open(path, self._load_clip, "Cannot open the clip", background)
+
+    def _load_clip(self, path: Path):
+        """A new clip starts with Repair Feet off, as every other edit starts neutral: left
+        on from the previous clip it changed an unedited clip with no "*" in the title.
+        (May run off the UI thread: it only reads.)"""
+        return replace(self.session.load(path), rectify=False)
+
+    def _repaint_after_dialog(self) -> None:
+        """A closed dialog's pixels stay on the native 3D view (and on the plot) until
+        their next paint, and the load that follows keeps the event loop busy: paint now."""
+        self.repaint()
+        self.viewport.update()
+        QApplication.processEvents(QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents)
 
     def open_recipe_dialog(self) -> None:
         if not self._may_discard("open a recipe"):
@@ -275,6 +380,7 @@ class MainWindow(QMainWindow):
         path, _ = QFileDialog.getOpenFileName(
             self, "Open recipe", self._last_folder(), RECIPE_FILTER
         )
+        self._repaint_after_dialog()
         if path:
             self.open_recipe(Path(path), background=True)
 
@@ -308,6 +414,8 @@ class MainWindow(QMainWindow):
             if changes and not self.confirm("The clip changed", question):
                 self.statusBar().showMessage(f"Not opened: {changes[0]}", 8000)
                 return False
+        if self.session.state.rectify and not after.rectify:
+            self.statusBar().showMessage("Repair Feet is off for the new clip (Ctrl+R)", 8000)
         push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
         self.output_path = None
         self._remember(path)
@@ -320,11 +428,18 @@ class MainWindow(QMainWindow):
         if clip is None or units is None:
             self.status_units.setText("")
         else:
-            self.status_units.setText(
-                f"{clip.n_frames} frames · {clip.fps:.4g} fps · {units.describe()}"
-            )
+            # Short, so messages and errors on the left keep their room; the rest on hover.
+            self.status_units.setText(f"{clip.n_frames} frames · {clip.fps:.4g} fps · {units.unit}")
+            self.status_units.setToolTip(units.describe())
             for warning in clip.warnings:
                 self.statusBar().showMessage(f"Note: {warning}", 8000)
+            tpose = pose_warnings(clip)
+            self.trim_action.setEnabled(bool(tpose))
+            if tpose:
+                self.statusBar().showMessage(
+                    "Frame 0 looks like a calibration T-pose: Edit › Trim the T-pose First Frame",
+                    15000,
+                )
         self._update_title()
         if clip is not None and not self.session.selection:
             self.joint_tree.select_group("legs")
@@ -342,13 +457,15 @@ class MainWindow(QMainWindow):
             return False
         suggestion = self._suggested_output()
         path, _ = QFileDialog.getSaveFileName(self, "Save edited BVH", str(suggestion), BVH_FILTER)
+        self._repaint_after_dialog()
         return bool(path) and self.save_to(Path(path))
 
     def _suggested_output(self) -> Path:
         clip_path = self.session.clip_path
         if clip_path is None:
             return Path(self._last_folder()) / "edited.bvh"
-        return clip_path.with_name(f"{clip_path.stem}_eq.bvh")
+        folder = start_folder(clip_path.parent, self._last_folder())
+        return folder / f"{clip_path.stem}_eq.bvh"
 
     def save_to(self, path: Path) -> bool:
         """Write the edited clip; asks before replacing the clip that was opened."""
@@ -384,6 +501,7 @@ class MainWindow(QMainWindow):
     def save_recipe_dialog(self) -> bool:
         suggestion = self._suggested_output().with_suffix(".json")
         path, _ = QFileDialog.getSaveFileName(self, "Save recipe", str(suggestion), RECIPE_FILTER)
+        self._repaint_after_dialog()
         return bool(path) and self.save_recipe_to(Path(path))
 
     def save_recipe_to(self, path: Path) -> bool:
@@ -396,14 +514,121 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"Saved recipe {path}", 5000)
         return True
 
+    def export_range_dialog(self) -> bool:
+        if self.session.output is None:
+            self.show_error("Nothing to export", "Open a clip first; the edit is still computing.")
+            return False
+        first, last = self.timeline.clock.bounds(self.session.output.n_frames)
+        suggestion = self._suggested_output().with_name(
+            f"{self._suggested_output().stem}_{first}-{last}.bvh"
+        )
+        path, _ = QFileDialog.getSaveFileName(
+            self, f"Export frames {first}–{last}", str(suggestion), BVH_FILTER
+        )
+        self._repaint_after_dialog()
+        return bool(path) and self.export_range_to(Path(path))
+
+    def export_range_to(self, path: Path) -> bool:
+        """Write the edited frames of the loop region (the whole clip without one)."""
+        output = self.session.output
+        if output is None:
+            self.show_error("Nothing to export", "The edit is still computing; try again.")
+            return False
+        first, last = self.timeline.clock.bounds(output.n_frames)
+        opened = self.session.clip_path
+        if opened is not None and _same_file(Path(path), opened):
+            self.show_error("Not over the original", f"{Path(path).name} is the clip you opened.")
+            return False
+        try:
+            save_bvh(output.with_channels(output.channels[first : last + 1]), Path(path))
+        except OSError as exc:
+            self.show_error("Cannot export", f"{path}: {exc.strerror or exc}")
+            return False
+        self.statusBar().showMessage(f"Exported frames {first}–{last} to {path}", 5000)
+        return True
+
     # -- editing -----------------------------------------------------------------------------
+
+    def copy_gains(self) -> None:
+        joints = list(self.session.selection)
+        if not joints:
+            self.statusBar().showMessage("Select a joint to copy its gains", 4000)
+            return
+        self.copied_gains = dict(self.session.gains.get(joints[0], {}))
+        self.paste_action.setEnabled(True)
+        self.statusBar().showMessage(f"Copied the gains of {joints[0]}", 4000)
+
+    def paste_gains(self) -> None:
+        joints = list(self.session.selection)
+        if self.copied_gains is None or not joints:
+            return
+        gains = self.session.gains
+        for joint in joints:
+            gains[joint] = dict(self.copied_gains)
+        after = self.session.with_all_gains(gains)
+        push_state(self.undo, self.session, after, f"Paste gains to {len(joints)} joint(s)")
+
+    def mirror_gains(self) -> None:
+        from ..core.motion.roles import mirror_joint
+
+        clip = self.session.clip
+        joints = list(self.session.selection)
+        if clip is None or not joints:
+            return
+        gains = self.session.gains
+        twins = {j: mirror_joint(clip.skeleton, j) for j in joints}
+        for joint, twin in twins.items():
+            if twin and twin not in joints:
+                gains[twin] = dict(gains.get(joint, {}))
+        after = self.session.with_all_gains(gains)
+        push_state(self.undo, self.session, after, "Mirror gains")
+
+    def trim_first_frame(self) -> None:
+        """Drop frame 0 (a cgspeed calibration T-pose): the clip is replaced by its frames
+        1… and the edit recomputes; undo brings the frame back."""
+        clip = self.session.clip
+        if clip is None or clip.n_frames < 3:
+            return
+        trimmed = clip.with_channels(clip.channels[1:])
+        after = replace(self.session.state, clip=trimmed)
+        push_state(self.undo, self.session, after, "Trim the first frame")
+        self.trim_action.setEnabled(False)
+        self.statusBar().showMessage("Trimmed frame 0; saving writes the trimmed clip", 8000)
 
     def reset_all(self) -> None:
         push_state(self.undo, self.session, self.session.with_all_gains({}, {}), "Reset all gains")
 
+    def _describe_presets(self) -> None:
+        """Each preset's tooltip names the joints and bands it changes on this clip."""
+        for action, preset in self.preset_actions:
+            action.setToolTip(preset_summary(self.session, preset))
+
+    def ask_preset(self, preset: Preset) -> str:
+        """ "replace", "merge" or "cancel" when gains are already set (overridden in tests)."""
+        box = QMessageBox(
+            QMessageBox.Icon.Question,
+            f"Preset {preset.name}",
+            f"Some joints already have gains. Replace them with {preset.name}'s, or lay "
+            f"{preset.name} over them?",
+            parent=self,
+        )
+        replace_button = box.addButton("Replace", QMessageBox.ButtonRole.AcceptRole)
+        merge_button = box.addButton("Merge", QMessageBox.ButtonRole.ActionRole)
+        box.addButton(QMessageBox.StandardButton.Cancel)
+        box.setDefaultButton(replace_button)
+        box.exec()
+        clicked = box.clickedButton()
+        return {replace_button: "replace", merge_button: "merge"}.get(clicked, "cancel")
+
     def apply_preset(self, preset: Preset) -> None:
+        mode = "replace"
+        equalize = self.session.state.equalize
+        if equalize.gains or equalize.root_gains:
+            mode = self.ask_preset(preset)
+            if mode == "cancel":
+                return
         try:
-            after = preset_state(self.session, preset)
+            after = preset_state(self.session, preset, merge=mode == "merge")
         except ValueError as exc:
             self.show_error("Cannot apply the preset", str(exc))
             return
@@ -465,6 +690,19 @@ class MainWindow(QMainWindow):
         self.viewport.side_by_side = on
         self.viewport.update()
 
+    def _on_busy(self, busy: bool) -> None:
+        what = "decomposing…" if self.session.equalizer is None else "computing…"
+        if busy and self.session.state.rectify:
+            what = "repairing feet…"
+        self.status_busy.set_busy(busy, what)
+
+    def cancel_computation(self) -> None:
+        """Back to before the change being computed (its result is then never shown)."""
+        if self.session.busy and self.undo.canUndo():
+            label = self.undo.undoText()
+            self.undo.undo()
+            self.statusBar().showMessage(f"Cancelled: {label}", 5000)
+
     # -- talking to the user ---------------------------------------------------------------
 
     def show_error(self, title: str, message: str) -> None:
@@ -477,6 +715,7 @@ class MainWindow(QMainWindow):
         box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
         box.open()
         self.statusBar().showMessage(f"{title}: {message}", 10000)
+        self.statusBar().setToolTip(f"{title}: {message}")  # the whole line, if cut off
 
     def confirm(self, title: str, question: str) -> bool:
         answer = QMessageBox.question(self, title, question)
@@ -506,7 +745,10 @@ class MainWindow(QMainWindow):
         return answer == QMessageBox.StandardButton.Discard
 
     def show_shortcuts(self) -> None:
-        QMessageBox.information(self, "Keyboard shortcuts", SHORTCUTS_HELP)
+        if self.shortcuts_dialog is None:
+            self.shortcuts_dialog = ShortcutsDialog(self)
+        self.shortcuts_dialog.show()
+        self.shortcuts_dialog.raise_()
 
     def closeEvent(self, event) -> None:
         if self._terminating or self._may_discard("close"):
@@ -591,8 +833,8 @@ class MainWindow(QMainWindow):
     def _fill_recent(self) -> None:
         self.recent_menu.clear()
         recent = self._recent()
-        for entry in recent:
-            action = self.recent_menu.addAction(Path(entry).name)
+        for entry, label in zip(recent, recent_labels(recent), strict=True):
+            action = self.recent_menu.addAction(label)
             action.setStatusTip(entry)
             action.triggered.connect(
                 lambda _=False, e=entry: self.open_path(e, ask=True, background=True)
@@ -600,7 +842,14 @@ class MainWindow(QMainWindow):
         self.recent_menu.setEnabled(bool(recent))
 
     def _last_folder(self) -> str:
-        return str(self.settings.value("last_folder", str(Path.home())))
+        """Where Open dialogs start: the last folder used, or the open clip's, or the
+        working folder; never inside the Python installation (the bundled sample's)."""
+        clip_path = self.session.clip_path
+        last = self.settings.value("last_folder", "")
+        candidates = [last if isinstance(last, str) else None, Path.cwd()]
+        if clip_path is not None:
+            candidates.insert(1, clip_path.parent)
+        return str(start_folder(*candidates))
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -616,15 +865,3 @@ def _rectify_available() -> bool:
     except ImportError:
         return False
     return True
-
-
-SHORTCUTS_HELP = """\
-Space — play / pause
-← / → — previous / next frame
-F — frame the character;  R — follow the root
-G — show the original as a ghost;  B — beside the edit or over it
-Ctrl+Z / Ctrl+Shift+Z — undo / redo (one slider drag is one step)
-Ctrl+O — open a clip;  Ctrl+S — save the edited clip;  Ctrl+Alt+S — save the recipe
-Ctrl+R — repair feet (rectify)
-Viewport: left drag orbits, right or middle drag pans, the wheel zooms.
-Sliders: double-click resets a band to 1."""
