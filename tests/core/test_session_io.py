@@ -89,7 +89,7 @@ def test_star_gains_expand_to_every_joint(session, walk, tmp_path):
     assert state.equalize.gain("Hips", "D1") == 2.0 and state.equalize.gain("Spine", "D1") == 0.5
 
 
-def test_a_texture_recipe_is_refused_by_name(session, clip, tmp_path):
+def test_a_texture_recipe_opens_as_a_stack(session, clip, tmp_path):
     recipe = {
         "eqapp_recipe": 1,
         "sources": {"a": {"path": str(clip(WALK))}, "b": {"path": str(clip(WALK))}},
@@ -98,8 +98,9 @@ def test_a_texture_recipe_is_refused_by_name(session, clip, tmp_path):
     }
     path = tmp_path / "t.json"
     path.write_text(json.dumps(recipe))
-    with pytest.raises(ValueError, match="also has texture"):
-        recipe_state(session, path)
+    state, _ = recipe_state(session, path)
+    assert [op.op for op in state.operations] == ["texture"]
+    assert [s.name for s in state.sources] == ["b"]
 
 
 def test_a_changed_source_is_named_by_the_window_and_warned_on_replay(session, walk, tmp_path):

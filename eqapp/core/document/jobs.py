@@ -69,18 +69,23 @@ class ApplyRequest:
             array.setflags(write=False)
 
     def __call__(self) -> Result:
-        clip = self.equalizer.motion
         motion = self.equalizer.apply_matrix(self.gains, self.root_gains)
-        anchors = np.zeros((0, 3))
-        if self.rectify:
-            from ..feet.rectify import solve_rectify
+        return finish(self.equalizer.motion, motion, self)
 
-            solved = solve_rectify(motion, reference=clip, contacts=self.contacts, mode="fast")
-            motion = solved.motion
-            anchors = np.asarray(solved.anchors).reshape(-1, 3)
-            anchors = to_display_frame(anchors, self.units, self.ground)
-        points = display_points(motion, self.units, self.ground)
-        return Result(clip, motion, points, anchors, self.rectify, self.key)
+
+def finish(clip: Motion, motion: Motion, how) -> Result:
+    """The edited ``motion`` of ``clip`` rectified (if ``how.rectify``) and in the display
+    frame; ``how`` carries units, ground, rectify, contacts and key (a request)."""
+    anchors = np.zeros((0, 3))
+    if how.rectify:
+        from ..feet.rectify import solve_rectify
+
+        solved = solve_rectify(motion, reference=clip, contacts=how.contacts, mode="fast")
+        motion = solved.motion
+        anchors = np.asarray(solved.anchors).reshape(-1, 3)
+        anchors = to_display_frame(anchors, how.units, how.ground)
+    points = display_points(motion, how.units, how.ground)
+    return Result(clip, motion, points, anchors, how.rectify, how.key)
 
 
 def _contacts_or_none(clip: Motion):

@@ -37,9 +37,9 @@ _DECOMPOSITION = {
     "mode": "antireflect",
 }
 _OPS = {
-    "equalize": ({"op"}, {"gains", "root_gains"}),
-    "texture": ({"op", "texture", "joints", "weights"}, {"warp"}),
-    "blend": ({"op", "clips", "weights"}, {"warp"}),
+    "equalize": ({"op"}, {"gains", "root_gains", "enabled"}),
+    "texture": ({"op", "texture", "joints", "weights"}, {"warp", "enabled"}),
+    "blend": ({"op", "clips", "weights"}, {"warp", "enabled"}),
 }
 _RECTIFY_KEYS = {"enabled", "contacts", "mode"}
 
@@ -56,6 +56,11 @@ def load_recipe(path: str | os.PathLike) -> dict:
     """The recipe at ``path``, validated, with source paths made absolute."""
     recipe, _ = _load(path, None)
     return recipe
+
+
+def read_recipe(path: str | os.PathLike) -> tuple[dict, dict[str, Motion]]:
+    """(recipe, clips): the validated recipe at ``path`` and its source clips by name."""
+    return _load(path, None)
 
 
 def run_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> Motion:
@@ -196,6 +201,10 @@ def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
     _keys(op, where, required | optional, required)
     skeleton = clips[base].skeleton
     out: dict = {"op": kind}
+    if "enabled" in op:  # a disabled operation is kept in the recipe and skipped
+        if not isinstance(op["enabled"], bool):
+            raise RecipeError(f"{where}.enabled", "must be true or false")
+        out["enabled"] = op["enabled"]
     if kind == "equalize":
         out["gains"] = _gains(op.get("gains", {}), f"{where}.gains", skeleton.names, bands)
         if op.get("root_gains") is not None:
@@ -371,6 +380,8 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
     current = base
     for i, op in enumerate(recipe["operations"]):
         where = f"operations[{i}]"
+        if not op.get("enabled", True):
+            continue
         try:
             if op["op"] == "equalize":
                 eq = Equalizer(current, **deco)

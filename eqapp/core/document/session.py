@@ -21,6 +21,7 @@ from ..motion.units import Units, guess_units
 from .display import Figure, display_points, estimate_ground, figure_of
 from .jobs import ApplyRequest, Decomposed, DecomposeRequest, Result
 from .pipeline import LatestWinsRunner, Outcome
+from .stack import Stack, StackCache, StackRequest, effective_operations, is_plain, sources_of
 from .state import (
     GAIN_RANGE,
     ROOT_TRAVEL,
@@ -45,6 +46,7 @@ class Session:
     clip_changed = Signal()
     decomposition_changed = Signal()
     gains_changed = Signal()
+    operations_changed = Signal()  # the stack or its active operation
     selection_changed = Signal()
     frame_changed = Signal(int)
     output_changed = Signal()
@@ -67,6 +69,8 @@ class Session:
         self.result: Result | None = None
         self.selected = Selection()
         self.frame = 0
+        self.stack_cache = StackCache()
+        self.solo_operation: int | None = None  # "solo this operation": a view, not an edit
         self._was_busy = False
         self._shown_serial = 0  # the job whose result is on screen
         self._taken: dict[str, int] = {}  # kind -> newest serial whose outcome was handled
@@ -201,6 +205,8 @@ class Session:
         self.state = state
         if saved:
             self._saved = state
+        if (state.operations, state.active) != (old.operations, old.active):
+            self.operations_changed.emit()
         if state.clip is not old.clip:
             self._on_new_clip()
         elif state.decomposition != old.decomposition:
@@ -245,6 +251,8 @@ class Session:
         clip = self.state.clip
         self.decomposed = None
         self.result = None
+        self.stack_cache.clear()
+        self.solo_operation = None
         self.frame = 0
         if clip is None:
             self.units = self.figure = self.original_points = None
@@ -285,14 +293,34 @@ class Session:
                 out[joint] = row
         return out
 
-    def _apply_request(self) -> ApplyRequest:
-        matrix, root = self.effective_gains()
+    def result_key(self) -> tuple:
+        """What the output on screen depends on: the edit, and the soloed operation."""
+        return (*self.state.output_key(), self.solo_operation)
+
+    def set_solo_operation(self, index: int | None) -> None:
+        if index != self.solo_operation:
+            self.solo_operation = index
+            self.recompute()
+
+    def _apply_request(self):
         state = self.state
+        if not is_plain(state) or self.solo_operation is not None:
+            return self._stack_request()
+        matrix, root = self.effective_gains()
         # The contacts detected once per clip, not anew per move: rectify caches its
         # reference-only work by the identity of the reference and of these contacts.
         return ApplyRequest(
             self.equalizer, matrix, root, self.units, self.ground, state.rectify,
-            self.contacts, key=state.output_key(),
+            self.contacts, key=self.result_key(),
+        )  # fmt: skip
+
+    def _stack_request(self) -> StackRequest:
+        state = self.state
+        ops = effective_operations(state, self.bands, self.solo_operation)
+        stack = Stack(state.clip, self.equalizer, state.decomposition, ops, sources_of(state))
+        return StackRequest(
+            stack, self.stack_cache, self.units, self.ground, state.rectify, self.contacts,
+            key=self.result_key(),
         )  # fmt: skip
 
     def recompute(self) -> None:
@@ -308,7 +336,7 @@ class Session:
         if state.clip is None:
             return None
         result = self.result
-        if result is not None and result.clip is state.clip and result.key == state.output_key():
+        if result is not None and result.clip is state.clip and result.key == self.result_key():
             return result
         if not self._decomposed_current():
             self._adopt(DecomposeRequest(state.clip, state.decomposition)())

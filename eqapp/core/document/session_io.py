@@ -3,12 +3,14 @@ edit records the autosave keeps of every undo step."""
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 
-from .sources import changed_sources, stamp_dict
+from .operations import BASE, Blend, Source, Texture
+from .sources import changed_sources, stamp_dict, stamp_file
 from .state import Decomposition, EditState, Equalize
 
 
@@ -18,35 +20,49 @@ def state_from_recipe(session, path: str | Path) -> EditState:
 
 
 def recipe_state(session, path: str | Path) -> tuple[EditState, list[str]]:
-    """(state, changes): the state a recipe describes and, per source that changed on disk
-    since the recipe was saved, one message (the window asks before going on)."""
-    from .recipe import load_recipe
+    """(state, changes): the state a recipe describes (any recipe ``eqapp apply`` runs) and,
+    per source that changed on disk since the recipe was saved, one message (the window asks
+    before going on)."""
+    from .recipe import read_recipe
 
-    recipe = load_recipe(path)
-    ops = recipe.get("operations", [])
-    others = [op["op"] for op in ops if op["op"] != "equalize"]
-    if others:
-        raise ValueError(
-            f"{path}: the window edits equalize recipes; this one also has "
-            f"{', '.join(sorted(set(others)))} — run it with `eqapp apply`"
-        )
-    if len(ops) > 1:
-        raise ValueError(
-            f"{path}: the window edits one equalize operation; this recipe has {len(ops)}"
-        )
-    source = Path(recipe["sources"][recipe["base"]]["path"])
-    state = session.load(source)
+    recipe, clips = read_recipe(path)
+    base = recipe["base"]
+    state = session.load(Path(recipe["sources"][base]["path"]))
     motion = state.clip
-    gains, root = {}, {}
-    if ops:
-        gains = _expand_star(ops[0].get("gains", {}), motion.skeleton.names)
-        root = dict(ops[0].get("root_gains") or {})
+    names = {n: (BASE if n == base else n) for n in recipe["sources"]}
+    ops = tuple(_operation(op, names, motion) for op in recipe["operations"])
+    used = {n for op in recipe["operations"] for n in _inputs(op)} - {base}
+    paths = {n: Path(spec["path"]) for n, spec in recipe["sources"].items() if n in used}
+    sources = tuple(Source(n, p, clips[n], stamp_file(p)) for n, p in paths.items())
     state = replace(
-        state.with_equalize(Equalize.of(gains, root)),
+        state,
+        operations=ops or (Equalize(),),
+        sources=sources,
         decomposition=Decomposition.from_dict(recipe.get("decomposition", {})),
         **_rectify_fields(motion, recipe.get("rectify") or {}),
     )
     return state, changed_sources(recipe)
+
+
+def _inputs(op: Mapping) -> list[str]:
+    return [op["texture"]] if op["op"] == "texture" else list(op.get("clips", []))
+
+
+def _operation(op: Mapping, names: Mapping[str, str], motion):
+    """One validated recipe operation as a stack value; ``names``: recipe source → clip name."""
+    enabled = bool(op.get("enabled", True))
+    if op["op"] == "texture":
+        value = Texture.of(names[op["texture"]], op["joints"], op["weights"], op.get("warp"))
+    elif op["op"] == "blend":
+        clips = [names[c] for c in op["clips"]]
+        value = Blend.of(clips, op["weights"], op.get("warp"))
+    else:
+        gains = _expand_star(op.get("gains", {}), motion.skeleton.names)
+        root = op.get("root_gains")
+        if root is None:  # as Equalizer.apply: the root travel follows the root joint
+            root = gains.get(motion.skeleton.names[0], {})
+        value = Equalize.of(gains, dict(root))
+    return replace(value, enabled=enabled)
 
 
 def _rectify_fields(motion, rectify: Mapping) -> dict:
@@ -69,27 +85,59 @@ def _expand_star(gains: dict, names) -> dict:
 
 def recipe_of(state: EditState, bands: list[str], recipe_path: str | Path | None = None) -> dict:
     """``state`` as a version-1 recipe: source paths relative to ``recipe_path``'s folder,
-    with the size and hash the clip had when it was read; mute and solo baked in."""
+    with the size and hash each clip had when it was read; mute and solo baked into the
+    edited equalize; a disabled operation kept with ``"enabled": false``."""
     if state.clip_path is None:
         raise ValueError("the clip has no file yet; save it as BVH first")
-    source = Path(state.clip_path).resolve()
-    if recipe_path is not None:
-        source = _relative(source, Path(recipe_path).resolve().parent)
-    spec: dict = {"path": str(source)}
-    if state.clip_stamp is not None:
-        spec.update(stamp_dict(state.clip_stamp))
-    gains, root = baked_gains(state, bands)
+    folder = None if recipe_path is None else Path(recipe_path).resolve().parent
+    base = _base_name(state)
+    sources = {base: _source_spec(state.clip_path, state.clip_stamp, folder)}
+    for source in state.sources:
+        sources[source.name] = _source_spec(source.path, source.stamp, folder)
+    names = {BASE: base, **{s.name: s.name for s in state.sources}}
     recipe = {
         "eqapp_recipe": 1,
-        "sources": {"clip": spec},
-        "base": "clip",
+        "sources": sources,
+        "base": base,
         "decomposition": state.decomposition.as_dict(),
-        "operations": [{"op": "equalize", "gains": gains, "root_gains": root}],
+        "operations": _recipe_operations(state, bands, names),
         "rectify": {"enabled": state.rectify, "contacts": "auto", "mode": "fast"},
     }
     if state.contacts is not None:
         recipe["rectify"]["contacts"] = state.contacts.to_list()
     return recipe
+
+
+def _base_name(state: EditState) -> str:
+    taken = {s.name for s in state.sources}
+    name, k = "clip", 2
+    while name in taken:
+        name, k = f"clip_{k}", k + 1
+    return name
+
+
+def _source_spec(path, stamp, folder: Path | None) -> dict:
+    source = Path(path).resolve()
+    spec: dict = {"path": str(source if folder is None else _relative(source, folder))}
+    if stamp is not None:
+        spec.update(stamp_dict(stamp))
+    return spec
+
+
+def _recipe_operations(state: EditState, bands: list[str], names: Mapping[str, str]) -> list:
+    out = []
+    edited = state.equalize_index()
+    for index, op in enumerate(state.operations):
+        if not isinstance(op, Equalize):
+            out.append(op.recipe(names))
+            continue
+        if index == edited:
+            gains, root = baked_gains(state, bands)
+        else:
+            gains, root = op.gains_dict(), op.root_dict()
+        entry = {"op": "equalize", "gains": gains, "root_gains": root}
+        out.append(entry if op.enabled else {**entry, "enabled": False})
+    return out
 
 
 def baked_gains(state: EditState, bands: list[str]) -> tuple[dict, dict]:
@@ -137,7 +185,24 @@ def edit_record(state: EditState) -> dict:
         "soloed": sorted(state.soloed),
         "rectify": state.rectify,
         "contacts": None if state.contacts is None else state.contacts.to_list(),
+        "operations": [_record_operation(op) for op in state.operations],
+        "sources": {s.name: str(s.path) for s in state.sources},
+        "active": state.active,
     }
+
+
+def _record_operation(op) -> dict:
+    if isinstance(op, Equalize):
+        entry = {"op": "equalize", "gains": op.gains_dict(), "root_gains": op.root_dict()}
+        return entry if op.enabled else {**entry, "enabled": False}
+    return op.recipe(_Same())
+
+
+class _Same(dict):
+    """A name map that maps every name to itself."""
+
+    def __missing__(self, key):
+        return key
 
 
 def state_from_record(base: EditState, record: Mapping) -> EditState:
@@ -156,4 +221,17 @@ def state_from_record(base: EditState, record: Mapping) -> EditState:
         rectify=bool(record["rectify"]),
         contacts=contacts,
     )
-    return state.with_equalize(Equalize.of(record["gains"], record["root_gains"]))
+    if "operations" not in record:  # a record from before the operation stack
+        return state.with_equalize(Equalize.of(record["gains"], record["root_gains"]))
+    sources = tuple(_recorded_source(n, str(p)) for n, p in record["sources"].items())
+    ops = tuple(_operation(op, _Same(), base.clip) for op in record["operations"])
+    return replace(state, operations=ops, sources=sources, active=int(record["active"]))
+
+
+@functools.lru_cache(maxsize=8)
+def _recorded_source(name: str, path: str) -> Source:
+    """One Source per file for all the records of an autosave (their states then share it,
+    as the undo steps did)."""
+    from ..motion.bvh import load_bvh
+
+    return Source(name, Path(path), load_bvh(path), stamp_file(path))

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from ..motion.motion import Motion
+from .operations import Blend, Source, Texture
 
 #: What the window offers for a gain: sliders, value fields and clamping all use it.
 GAIN_RANGE = (0.0, 3.0)
@@ -62,6 +63,7 @@ class Equalize:
 
     gains: tuple[tuple[str, BandGains], ...] = ()  # sorted by joint, empty rows left out
     root_gains: BandGains = ()
+    enabled: bool = True
     op: ClassVar[str] = "equalize"
 
     @classmethod
@@ -95,16 +97,16 @@ class Equalize:
         roots = self.root_dict()
         if root:
             roots[band] = value
-        return Equalize.of(gains, roots)
+        return replace(Equalize.of(gains, roots), enabled=self.enabled)
 
     def without(self, joints: Iterable[str], root: bool) -> Equalize:
         """Every band of ``joints`` (and of the root travel if ``root``) back to 1."""
         drop = set(joints)
         gains = {j: row for j, row in self.gains_dict().items() if j not in drop}
-        return Equalize.of(gains, {} if root else self.root_dict())
+        return replace(Equalize.of(gains, {} if root else self.root_dict()), enabled=self.enabled)
 
 
-Operation = Equalize  # texture and blend operations join this union with the operation stack
+Operation = Equalize | Texture | Blend  # the stack: eqapp.core.document.stack edits it
 
 
 @dataclass(frozen=True)
@@ -124,6 +126,8 @@ class EditState:
     clip_stamp: SourceStamp | None = None
     decomposition: Decomposition = field(default_factory=Decomposition)
     operations: tuple[Operation, ...] = (Equalize(),)
+    sources: tuple[Source, ...] = ()  # the clips texture and blend read besides ``clip``
+    active: int = 0  # the operation the panels edit (not part of the edit)
     muted: frozenset = frozenset()
     soloed: frozenset = frozenset()
     rectify: bool = False
@@ -131,12 +135,24 @@ class EditState:
 
     @property
     def equalize(self) -> Equalize:
-        """The equalize operation the window edits (the first one)."""
-        return next(op for op in self.operations if isinstance(op, Equalize))
+        """The equalize operation the window edits: the active one, else the first (a
+        neutral one, not yet in the stack, when there is none)."""
+        index = self.equalize_index()
+        return Equalize() if index is None else self.operations[index]
+
+    def equalize_index(self) -> int | None:
+        ops = self.operations
+        if 0 <= self.active < len(ops) and isinstance(ops[self.active], Equalize):
+            return self.active
+        return next((i for i, op in enumerate(ops) if isinstance(op, Equalize)), None)
 
     def with_equalize(self, equalize: Equalize) -> EditState:
+        """The edited equalize replaced (put first in the stack if it had none)."""
         ops = list(self.operations)
-        ops[ops.index(self.equalize)] = equalize
+        index = self.equalize_index()
+        if index is None:
+            return replace(self, operations=(equalize, *ops), active=0)
+        ops[index] = equalize
         return replace(self, operations=tuple(ops))
 
     def gains_dict(self) -> dict[str, dict[str, float]]:
@@ -147,6 +163,8 @@ class EditState:
         return (
             self.decomposition,
             self.operations,
+            self.sources,
+            self.equalize_index(),  # mute and solo act on the edited equalize
             self.muted,
             self.soloed,
             self.rectify,

@@ -41,20 +41,58 @@ def blend(
     if len(clips) < 1:
         raise ValueError("blend needs at least one clip")
     check_options(transform, mode, levels)
-    ref = clips[0]
-    levels = default_levels(ref.fps) if levels is None else levels
-    names = band_names(levels)
-    W = check_blend_weights(weights, names, len(clips))
-    warps = _per_clip_warps(warp, len(clips))
-    smap = SignalMap(ref, rotations)
-    S = np.zeros_like(smap.signals)
-    for k, clip in enumerate(clips):
-        if not W[:, k].any():
-            continue
-        signals = smap.signals if k == 0 else smap.signals_of(align_to(ref, clip, warps[k - 1]))
-        bands = decompose(signals, wavelet, transform, levels, mode)
-        S += np.tensordot(W[:, k], bands, axes=1)
-    return smap.to_motion(S)
+    levels = default_levels(clips[0].fps) if levels is None else levels
+    W = check_blend_weights(weights, band_names(levels), len(clips))
+    mix = BlendMix(clips, warp, wavelet, transform, levels, rotations, mode, W.any(axis=0))
+    return mix.apply(W)
+
+
+class BlendMix:
+    """The blend prepared once: every clip aligned to the first and decomposed in its signal
+    frame, so a weight change is one weighted sum over the cached bands."""
+
+    def __init__(
+        self,
+        clips: Sequence[Motion],
+        warp=None,
+        wavelet: str = "db4",
+        transform: str = "swt",
+        levels: int | None = None,
+        rotations: str = "rotvec",
+        mode: str = "antireflect",
+        needed: Sequence[bool] | None = None,
+    ):
+        """``needed``: per clip, whether to decompose it (default all; a clip left out must
+        get zero weights in :meth:`apply`)."""
+        if len(clips) < 1:
+            raise ValueError("blend needs at least one clip")
+        check_options(transform, mode, levels)
+        ref = clips[0]
+        self.levels = default_levels(ref.fps) if levels is None else levels
+        self.bands = band_names(self.levels)
+        warps = _per_clip_warps(warp, len(clips))
+        self.smap = SignalMap(ref, rotations)
+        needed = [True] * len(clips) if needed is None else list(needed)
+        self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
+        for k, clip in enumerate(clips):
+            if not needed[k]:
+                self.clip_bands.append(None)
+                continue
+            signals = self.smap.signals
+            if k:
+                signals = self.smap.signals_of(align_to(ref, clip, warps[k - 1]))
+            self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
+
+    def apply(self, W: np.ndarray) -> Motion:
+        """``W``: (B, n_clips) weights in :attr:`bands` order (:func:`check_blend_weights`)."""
+        S = np.zeros_like(self.smap.signals)
+        for k, bands in enumerate(self.clip_bands):
+            if not W[:, k].any():
+                continue
+            if bands is None:
+                raise ValueError(f"clip {k} was not prepared for a nonzero weight")
+            S += np.tensordot(W[:, k], bands, axes=1)
+        return self.smap.to_motion(S)
 
 
 def check_blend_weights(weights: Mapping[str, Sequence[float]], names, n_clips: int) -> np.ndarray:

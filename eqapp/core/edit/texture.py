@@ -40,27 +40,67 @@ def texture(
     """
     check_options(transform, mode, levels)
     levels = default_levels(dominating.fps) if levels is None else levels
-    names = band_names(levels)
+    w = texture_weights(weights, band_names(levels))
+    mix = TextureMix(
+        dominating, texture_clip, joints, warp, wavelet, transform, levels, rotations, mode,
+        align=bool(w.any()),
+    )  # fmt: skip
+    return mix.apply(w)
+
+
+class TextureMix:
+    """The texture operation prepared once (both clips aligned and the difference of their
+    signals on ``joints`` decomposed), so a weight change is one weighted sum: eq. 3 is
+    linear in the weights, S_n = S_d + Σ_j w_j·(D_tj − D_dj)."""
+
+    def __init__(
+        self,
+        dominating: Motion,
+        texture_clip: Motion,
+        joints: Sequence[str],
+        warp="auto",
+        wavelet: str = "db4",
+        transform: str = "swt",
+        levels: int | None = None,
+        rotations: str = "rotvec",
+        mode: str = "antireflect",
+        align: bool = True,
+    ):
+        check_options(transform, mode, levels)
+        self.levels = default_levels(dominating.fps) if levels is None else levels
+        self.bands = band_names(self.levels)
+        for j in joints:
+            dominating.skeleton.index(j)
+            if j not in texture_clip.skeleton.names:
+                raise KeyError(f"the texture clip has no joint named {j!r}")
+        self.smap = SignalMap(dominating, rotations)
+        self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
+        if not joints or not align:
+            return
+        aligned = align_to(dominating, texture_clip, warp)
+        sk = dominating.skeleton
+        self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
+        S_t = self.smap.signals_of(aligned, strict=False)[:, self.cols]
+        S_d = self.smap.signals[:, self.cols]
+        self.details = decompose(S_t - S_d, wavelet, transform, self.levels, mode)
+
+    def apply(self, w: np.ndarray) -> Motion:
+        """``w``: (B,) weights in :attr:`bands` order (see :func:`texture_weights`)."""
+        if self.details is None or not np.any(w):
+            return self.smap.to_motion(self.smap.signals)
+        S = np.array(self.smap.signals)
+        S[:, self.cols] += np.tensordot(np.asarray(w, dtype=np.float64), self.details, axes=1)
+        return self.smap.to_motion(S)
+
+
+def texture_weights(weights: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
+    """(B,) weights in ``names`` order, 0 for a band not named; raises naming the band."""
     w = np.zeros(len(names))
     for band, value in weights.items():
         if band not in names:
-            raise KeyError(f"unknown band {band!r}; bands are {format_bands(names)}")
-        w[names.index(band)] = check_weight(value, band)
-    for j in joints:
-        dominating.skeleton.index(j)
-        if j not in texture_clip.skeleton.names:
-            raise KeyError(f"the texture clip has no joint named {j!r}")
-    smap = SignalMap(dominating, rotations)
-    if not joints or not w.any():
-        return smap.to_motion(smap.signals)
-    aligned = align_to(dominating, texture_clip, warp)
-    cols = np.concatenate([smap.joint_columns[dominating.skeleton.index(j)] for j in joints])
-    S_t = smap.signals_of(aligned, strict=False)[:, cols]
-    S_d = smap.signals[:, cols]
-    bands = decompose(S_t - S_d, wavelet, transform, levels, mode)  # (B, F, k), linear
-    S = np.array(smap.signals)
-    S[:, cols] += np.tensordot(w, bands, axes=1)
-    return smap.to_motion(S)
+            raise KeyError(f"unknown band {band!r}; bands are {format_bands(list(names))}")
+        w[list(names).index(band)] = check_weight(value, band)
+    return w
 
 
 def check_weight(value, where: str) -> float:

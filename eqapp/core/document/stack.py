@@ -1,0 +1,234 @@
+"""The operation stack: edited like layers, computed from cached preparations.
+
+Editing: pure functions from one :class:`~.state.EditState` to the next (add, move, enable,
+delete, replace, select), so the window records each as one undo step.
+
+Computing: the operations run in order on the opened clip, as ``eqapp apply`` runs a recipe
+(:func:`eqapp.core.document.recipe.run_recipe`), with the same functions, so the results agree.
+What does not depend on an operation's weights is prepared once and cached by everything it
+depends on (the operations before it, the decomposition, the clips): the equalizer's bands,
+the texture's aligned and decomposed difference, the blend's aligned and decomposed clips.
+A weight drag on one operation is then one weighted sum there plus whatever follows it.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from ..motion.motion import Motion
+from .operations import BASE, Source, Texture
+from .state import Decomposition, EditState, Equalize, Operation
+
+# -- editing -----------------------------------------------------------------------------------
+
+
+def with_operation(state: EditState, op: Operation, at: int | None = None) -> EditState:
+    """``op`` inserted at ``at`` (default: after the active one) and made active."""
+    ops = list(state.operations)
+    at = min(state.active + 1, len(ops)) if at is None else at
+    ops.insert(at, op)
+    return replace(state, operations=tuple(ops), active=at)
+
+
+def with_replaced(state: EditState, index: int, op: Operation) -> EditState:
+    ops = list(state.operations)
+    ops[index] = op
+    return replace(state, operations=tuple(ops))
+
+
+def with_moved(state: EditState, index: int, to: int) -> EditState:
+    """Operation ``index`` moved to position ``to``; it stays the active one."""
+    ops = list(state.operations)
+    to = max(0, min(len(ops) - 1, to))
+    ops.insert(to, ops.pop(index))
+    return replace(state, operations=tuple(ops), active=to)
+
+
+def with_enabled(state: EditState, index: int, on: bool) -> EditState:
+    return with_replaced(state, index, replace(state.operations[index], enabled=bool(on)))
+
+
+def without_operation(state: EditState, index: int) -> EditState:
+    ops = list(state.operations)
+    del ops[index]
+    active = max(0, min(state.active if state.active < index else state.active - 1, len(ops) - 1))
+    return replace(state, operations=tuple(ops), active=active, sources=_used(state, ops))
+
+
+def with_active(state: EditState, index: int) -> EditState:
+    return replace(state, active=int(index))
+
+
+def with_source(state: EditState, source: Source) -> EditState:
+    """``source`` added (replacing one of the same name)."""
+    kept = tuple(s for s in state.sources if s.name != source.name)
+    return replace(state, sources=(*kept, source))
+
+
+def unique_name(state: EditState, stem: str) -> str:
+    """A source name not yet taken, from a file stem."""
+    taken = {s.name for s in state.sources} | {BASE}
+    name, k = stem or "clip", 2
+    while name in taken:
+        name, k = f"{stem}_{k}", k + 1
+    return name
+
+
+def _used(state: EditState, ops: Sequence[Operation]) -> tuple[Source, ...]:
+    names = {n for op in ops if not isinstance(op, Equalize) for n in op.inputs()}
+    return tuple(s for s in state.sources if s.name in names)
+
+
+def describe(op: Operation) -> str:
+    """One line for the stack's list."""
+    if isinstance(op, Equalize):
+        joints = len(op.gains)
+        return f"Equalize · {joints} joint{'s' if joints != 1 else ''} changed"
+    if isinstance(op, Texture):
+        name = op.texture or "this clip"
+        return f"Texture from {name} · {len(op.joints)} joints"
+    names = ", ".join(c or "this clip" for c in op.clips)
+    return f"Blend {names}"
+
+
+def solo_of(ops: Sequence[Operation], index: int) -> tuple[Operation, ...]:
+    """The stack with only operation ``index`` enabled ("solo this operation")."""
+    return tuple(replace(op, enabled=(k == index)) for k, op in enumerate(ops))
+
+
+# -- computing ---------------------------------------------------------------------------------
+
+
+class StackCache:
+    """Preparations by what they depend on; a few kept, least recently used dropped.
+    Shared by the UI thread (a save computes now) and the worker, hence the lock."""
+
+    def __init__(self, size: int = 12):
+        self._size = size
+        self._lock = threading.Lock()
+        self._entries: OrderedDict = OrderedDict()
+
+    def get(self, key, make: Callable[[], object]):
+        with self._lock:
+            if key in self._entries:
+                self._entries.move_to_end(key)
+                return self._entries[key]
+        value = make()  # outside the lock: a long preparation blocks no reader
+        with self._lock:
+            self._entries[key] = value
+            while len(self._entries) > self._size:
+                self._entries.popitem(last=False)
+        return value
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+
+
+@dataclass(frozen=True, eq=False)
+class Stack:
+    """Everything the stack's output depends on, captured for the worker."""
+
+    clip: Motion
+    equalizer: object  # the Equalizer of ``clip`` under ``decomposition`` (already built)
+    decomposition: Decomposition
+    operations: tuple[Operation, ...]  # mute and solo already baked into the gains
+    sources: Mapping[str, Motion]
+
+    def run(self, cache: StackCache) -> Motion:
+        current = self.clip
+        for index, op in enumerate(self.operations):
+            if op.enabled:
+                current = self._step(index, op, current, cache)
+        return current
+
+    def _step(self, index: int, op: Operation, current: Motion, cache: StackCache) -> Motion:
+        before = (self.clip, self.decomposition, _enabled(self.operations[:index]))
+        if isinstance(op, Equalize):
+            eq = self.equalizer
+            if current is not self.clip:
+                eq = cache.get((*before, "equalize"), lambda: self._equalizer(current))
+            return eq.apply(op.gains_dict(), op.root_dict())
+        deco = self.decomposition.as_dict()
+        if isinstance(op, Texture):
+            from ..edit.texture import TextureMix, texture_weights
+
+            clip = self._clip(op.texture, self.clip)
+            key = (*before, "texture", clip, op.joints, op.warp)
+            mix = cache.get(key, lambda: TextureMix(current, clip, op.joints, op.warp, **deco))
+            return mix.apply(texture_weights(dict(op.weights), mix.bands))
+        from ..edit.blend import BlendMix, check_blend_weights
+
+        clips = tuple(self._clip(n, current) for n in op.clips)
+        key = (*before, "blend", clips, op.warp)
+        warp = _blend_warp(op.warp)
+        mix = cache.get(key, lambda: BlendMix(clips, warp, **deco))
+        return mix.apply(check_blend_weights(dict(op.weights), mix.bands, len(clips)))
+
+    def _equalizer(self, motion: Motion):
+        from ..edit.equalizer import Equalizer
+
+        return Equalizer(motion, **self.decomposition.as_dict())
+
+    def _clip(self, name: str, base: Motion) -> Motion:
+        if name == BASE:
+            return base
+        try:
+            return self.sources[name]
+        except KeyError:
+            raise ValueError(f"no clip named {name!r} is open for this operation") from None
+
+
+def _enabled(ops: Sequence[Operation]) -> tuple[Operation, ...]:
+    """What an output depends on: the enabled operations (a disabled one changes nothing)."""
+    return tuple(op for op in ops if op.enabled)
+
+
+def _blend_warp(warp):
+    return list(warp) if isinstance(warp, tuple) else warp
+
+
+def is_plain(state: EditState) -> bool:
+    """True for the stack the session computes on its fast path: one enabled equalize."""
+    ops = state.operations
+    return len(ops) == 1 and isinstance(ops[0], Equalize) and ops[0].enabled
+
+
+@dataclass(frozen=True, eq=False)
+class StackRequest:
+    """The whole stack → edited clip → (rectified) → display points, for the runner."""
+
+    stack: Stack
+    cache: StackCache
+    units: object  # eqapp.core.motion.units.Units
+    ground: float
+    rectify: bool
+    contacts: object
+    key: tuple = ()
+
+    def __call__(self):
+        from .jobs import finish
+
+        return finish(self.stack.clip, self.stack.run(self.cache), self)
+
+
+def effective_operations(state: EditState, bands: Sequence[str], solo: int | None = None):
+    """The operations as they compute: the edited equalize with mute and solo baked in (as a
+    saved recipe holds them), and only operation ``solo`` enabled when one is soloed."""
+    from .session_io import baked_gains
+
+    ops = list(state.operations)
+    index = state.equalize_index()
+    if index is not None and (state.muted or state.soloed):
+        gains, root = baked_gains(state, list(bands))
+        ops[index] = replace(Equalize.of(gains, root), enabled=ops[index].enabled)
+    if solo is not None and 0 <= solo < len(ops):
+        ops = list(solo_of(ops, solo))
+    return tuple(ops)
+
+
+def sources_of(state: EditState) -> dict[str, Motion]:
+    return {s.name: s.motion for s in state.sources}
