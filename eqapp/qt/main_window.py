@@ -29,6 +29,7 @@ from PySide6.QtWidgets import (
 
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from . import operations_panel
 from .autosave import Autosaver, orphans, read_autosave, recovered_states
 from .bindings import signals_blocked
 from .bridge import UiPoster
@@ -67,6 +68,7 @@ class MainWindow(QMainWindow):
         self.setAcceptDrops(True)
         self._build_widgets()
         self._build_menus()
+        operations_panel.install(self)  # the operation stack, texture, blend, A/B
         self._connect()
         self._update_title()
 

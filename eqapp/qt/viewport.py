@@ -132,6 +132,7 @@ class QtViewport(QWidget):
         self.scene: SkeletonScene | None = None
         self.side_by_side = True
         self.show_ghost = True
+        self.bypass = False  # A/B: the unedited clip drawn in the edit's place
         self.follow_root = True
         self.draw_count = 0
         self.samples = 0
@@ -156,7 +157,7 @@ class QtViewport(QWidget):
         session = self.session
         if session.figure is None or session.original_points is None:
             return []
-        edited = None if session.result is None else session.result.points
+        edited = None if session.result is None or self.bypass else session.result.points
         return stage(
             session.frame,
             session.figure.parents,

@@ -140,13 +140,20 @@ class Stack:
 
     def run(self, cache: StackCache) -> Motion:
         current = self.clip
+        last = max((i for i, op in enumerate(self.operations) if op.enabled), default=-1)
         for index, op in enumerate(self.operations):
-            if op.enabled:
-                current = self._step(index, op, current, cache)
+            if not op.enabled:
+                continue
+            if index == last:
+                return self._step(index, op, current, cache)
+            # An intermediate result is the next operation's input: kept, so a drag on a
+            # later operation does not recompute the earlier ones.
+            key = (*self._prefix(index + 1), "out")
+            current = cache.get(key, lambda i=index, o=op, c=current: self._step(i, o, c, cache))
         return current
 
     def _step(self, index: int, op: Operation, current: Motion, cache: StackCache) -> Motion:
-        before = (self.clip, self.decomposition, _enabled(self.operations[:index]))
+        before = self._prefix(index)
         if isinstance(op, Equalize):
             eq = self.equalizer
             if current is not self.clip:
@@ -167,6 +174,11 @@ class Stack:
         warp = _blend_warp(op.warp)
         mix = cache.get(key, lambda: BlendMix(clips, warp, **deco))
         return mix.apply(check_blend_weights(dict(op.weights), mix.bands, len(clips)))
+
+    def _prefix(self, end: int) -> tuple:
+        """What the input of operation ``end`` depends on."""
+        sources = tuple(sorted(self.sources.items(), key=lambda kv: kv[0]))
+        return (self.clip, self.decomposition, sources, _enabled(self.operations[:end]))
 
     def _equalizer(self, motion: Motion):
         from ..edit.equalizer import Equalizer
@@ -232,3 +244,16 @@ def effective_operations(state: EditState, bands: Sequence[str], solo: int | Non
 
 def sources_of(state: EditState) -> dict[str, Motion]:
     return {s.name: s.motion for s in state.sources}
+
+
+def load_source(state: EditState, path) -> Source:
+    """A clip read for texture or blend, named after its file (unique in ``state``);
+    raises BVHError (a ValueError) on bad input."""
+    from pathlib import Path
+
+    from ..motion.bvh import load_bvh
+    from .sources import stamp_file
+
+    path = Path(path)
+    motion = load_bvh(path)
+    return Source(unique_name(state, path.stem), path, motion, stamp_file(path))

@@ -1,0 +1,242 @@
+"""The operation stack as a list of layers: a checkbox enables, drag or the arrows reorder,
++ adds equalize / texture / blend, − deletes; selecting one shows its panel below. Every
+change is one undo step. A/B: hold backslash (or check A/B) to see the unedited clip in the
+edit's place; Solo shows only the selected operation's step."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QEvent, QObject, Qt
+from PySide6.QtGui import QAction, QKeySequence, QUndoStack
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QHBoxLayout,
+    QLabel,
+    QListWidget,
+    QListWidgetItem,
+    QMenu,
+    QStackedWidget,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from ..core.document import stack
+from ..core.document.operations import BASE, Blend, Texture
+from ..core.document.session import Session
+from ..core.document.state import Equalize
+from .bindings import signals_blocked
+from .undo import push_state
+
+
+class OperationEdits:
+    """Edits of the active operation: live while dragging, one undo step per drag."""
+
+    def __init__(self, session: Session, undo: QUndoStack):
+        self.session = session
+        self.undo = undo
+        self._before = None
+
+    @property
+    def index(self) -> int:
+        return self.session.state.active
+
+    @property
+    def op(self):
+        ops = self.session.state.operations
+        return ops[self.index] if 0 <= self.index < len(ops) else None
+
+    def begin(self) -> None:
+        self._before = self.session.state
+
+    def drag(self, op) -> None:
+        self.session.set_state(stack.with_replaced(self.session.state, self.index, op))
+
+    def end(self, label: str) -> None:
+        before, self._before = self._before, None
+        if before is not None and before is not self.session.state:
+            push_state(self.undo, self.session, self.session.state, label, before=before)
+
+    def set(self, op, label: str) -> None:
+        if self._before is not None:  # the drag records the step
+            return
+        self.push(stack.with_replaced(self.session.state, self.index, op), label)
+
+    def push(self, after, label: str) -> None:
+        push_state(self.undo, self.session, after, label)
+
+
+class QtOperationsPanel(QWidget):
+    def __init__(self, session: Session, undo: QUndoStack, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.session = session
+        self.edits = OperationEdits(session, undo)
+        self.list = QListWidget()
+        self.list.setDragDropMode(QAbstractItemView.DragDropMode.InternalMove)
+        self.list.setToolTip("Operations run top to bottom; drag to reorder, check to enable")
+        self.list.setMaximumHeight(120)
+        self.list.currentRowChanged.connect(self._on_row)
+        self.list.itemChanged.connect(self._on_check)
+        self.list.model().rowsMoved.connect(self._on_moved)
+        self.add_button = _tool("+", "Add an operation after the selected one")
+        menu = QMenu(self.add_button)
+        menu.addAction("Equalize", lambda: self.add(Equalize()))
+        menu.addAction("Texture", lambda: self.add(Texture(BASE)))
+        menu.addAction("Blend", lambda: self.add(Blend.of([BASE], {})))
+        self.add_button.setMenu(menu)
+        self.add_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
+        self.delete_button = _tool("−", "Delete the selected operation")
+        self.delete_button.clicked.connect(self.delete)
+        self.up_button = _tool("↑", "Move the selected operation up (earlier)")
+        self.up_button.clicked.connect(lambda: self.move(-1))
+        self.down_button = _tool("↓", "Move the selected operation down (later)")
+        self.down_button.clicked.connect(lambda: self.move(1))
+        self.solo_button = _tool("Solo", "Show only the selected operation's step")
+        self.solo_button.setCheckable(True)
+        self.solo_button.toggled.connect(self._on_solo)
+        self.ab_button = _tool("A/B", "Show the unedited clip in the edit's place (hold \\)")
+        self.ab_button.setCheckable(True)
+        buttons = QHBoxLayout()
+        for b in (self.add_button, self.delete_button, self.up_button, self.down_button):
+            buttons.addWidget(b)
+        buttons.addStretch(1)
+        buttons.addWidget(self.solo_button)
+        buttons.addWidget(self.ab_button)
+        self.pages = QStackedWidget()
+        note = QLabel("Equalize: drag the bands in the Equalizer panel.")
+        note.setWordWrap(True)
+        self.pages.addWidget(note)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(4, 4, 4, 4)
+        layout.addWidget(self.list)
+        layout.addLayout(buttons)
+        layout.addWidget(self.pages, 1)
+        self.panels: dict[type, QWidget] = {Equalize: note}
+        session.operations_changed.connect(self.refresh)
+        session.clip_changed.connect(self.refresh)
+        self.refresh()
+
+    def add_panel(self, kind: type, panel: QWidget) -> None:
+        self.pages.addWidget(panel)
+        self.panels[kind] = panel
+        self.refresh()
+
+    # -- showing ------------------------------------------------------------------------------
+
+    def refresh(self) -> None:
+        state = self.session.state
+        with signals_blocked(self.list, self.list.model()):
+            self.list.clear()
+            for op in state.operations:
+                item = QListWidgetItem(stack.describe(op))
+                flags = item.flags() | Qt.ItemFlag.ItemIsUserCheckable
+                item.setFlags(flags | Qt.ItemFlag.ItemIsDragEnabled)
+                item.setCheckState(Qt.CheckState.Checked if op.enabled else Qt.CheckState.Unchecked)
+                self.list.addItem(item)
+            if state.operations:
+                self.list.setCurrentRow(min(state.active, len(state.operations) - 1))
+        op = self.edits.op
+        self.pages.setCurrentWidget(self.panels.get(type(op), self.panels[Equalize]))
+        self.delete_button.setEnabled(len(state.operations) > 0)
+        if self.session.solo_operation is not None and self.session.solo_operation != state.active:
+            self.session.set_solo_operation(state.active if self.solo_button.isChecked() else None)
+
+    # -- editing ------------------------------------------------------------------------------
+
+    def add(self, op) -> None:
+        self.edits.push(stack.with_operation(self.session.state, op), f"Add {op.op}")
+
+    def delete(self) -> None:
+        op = self.edits.op
+        if op is not None:
+            after = stack.without_operation(self.session.state, self.edits.index)
+            self.edits.push(after, f"Delete {op.op}")
+
+    def move(self, step: int) -> None:
+        index = self.edits.index
+        to = index + step
+        if 0 <= to < len(self.session.state.operations):
+            self.edits.push(stack.with_moved(self.session.state, index, to), "Reorder")
+
+    def _on_row(self, row: int) -> None:
+        state = self.session.state
+        if 0 <= row < len(state.operations) and row != state.active:
+            # Which operation is shown is no edit: no undo step (an undo brings it back).
+            self.session.set_state(stack.with_active(state, row))
+
+    def _on_check(self, item: QListWidgetItem) -> None:
+        row = self.list.row(item)
+        on = item.checkState() == Qt.CheckState.Checked
+        op = self.session.state.operations[row]
+        if op.enabled != on:
+            after = stack.with_enabled(self.session.state, row, on)
+            self.edits.push(after, f"{'Enable' if on else 'Disable'} {op.op}")
+
+    def _on_moved(self, _parent, start: int, _end: int, _dest, row: int) -> None:
+        to = row if row < start else row - 1
+        if to != start:
+            self.edits.push(stack.with_moved(self.session.state, start, to), "Reorder")
+        else:
+            self.refresh()
+
+    def _on_solo(self, on: bool) -> None:
+        self.session.set_solo_operation(self.session.state.active if on else None)
+
+
+def _tool(text: str, tip: str) -> QToolButton:
+    button = QToolButton()
+    button.setText(text)
+    button.setToolTip(tip)
+    return button
+
+
+class BypassKey(QObject):
+    """Backslash held = A/B on, released = off (auto-repeat ignored)."""
+
+    def __init__(self, window, set_bypass):
+        super().__init__(window)
+        self.window = window
+        self.set_bypass = set_bypass
+
+    def eventFilter(self, obj, event) -> bool:
+        kind = event.type()
+        if kind not in (QEvent.Type.KeyPress, QEvent.Type.KeyRelease):
+            return False
+        if event.key() != Qt.Key.Key_Backslash or not self.window.isActiveWindow():
+            return False
+        if not event.isAutoRepeat():
+            self.set_bypass(kind == QEvent.Type.KeyPress)
+        return True
+
+
+def install(window) -> QtOperationsPanel:
+    """The operations dock, its texture and blend panels, and A/B, in ``window``."""
+    from PySide6.QtWidgets import QApplication
+
+    from .blend_panel import QtBlendPanel
+    from .texture_panel import QtTexturePanel
+
+    panel = QtOperationsPanel(window.session, window.undo)
+    panel.add_panel(Texture, QtTexturePanel(window, panel.edits))
+    panel.add_panel(Blend, QtBlendPanel(window, panel.edits))
+    window._dock("Operations", panel, Qt.DockWidgetArea.RightDockWidgetArea)
+    window.operations = panel
+
+    def set_bypass(on: bool) -> None:
+        with signals_blocked(panel.ab_button):
+            panel.ab_button.setChecked(on)
+        window.viewport.bypass = on
+        window.viewport.update()
+        window.statusBar().showMessage("A/B: the unedited clip" if on else "", 2000)
+
+    panel.ab_button.toggled.connect(set_bypass)
+    window.set_bypass = set_bypass
+    window.bypass_key = BypassKey(window, set_bypass)
+    QApplication.instance().installEventFilter(window.bypass_key)
+    action = QAction("A/B: Unedited Clip (hold \\)", window)
+    action.setCheckable(True)
+    action.setShortcut(QKeySequence("Ctrl+\\"))
+    action.toggled.connect(panel.ab_button.setChecked)
+    view = next((a.menu() for a in window.menuBar().actions() if a.text() == "&View"), None)
+    if view is not None:
+        view.addAction(action)
+    return panel

@@ -1,0 +1,186 @@
+"""Style texturing: the texture clip, the joints, one weight per band (in Hz) and the warp."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from PySide6.QtWidgets import (
+    QComboBox,
+    QFileDialog,
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from ..core.document import stack
+from ..core.document.operations import BASE, Texture
+from .bindings import signals_blocked
+from .weight_slider import WeightSlider, hz_label
+
+WARPS = ("none", "auto", "pins")
+BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
+
+
+def warp_choice(warp) -> str:
+    return "none" if warp is None else "auto" if warp == "auto" else "pins"
+
+
+def clip_label(name: str) -> str:
+    return "this clip" if name == BASE else name
+
+
+class QtTexturePanel(QWidget):
+    """Edits the active texture operation (through ``edits``, one undo step per change)."""
+
+    def __init__(self, window, edits, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.window = window
+        self.session = window.session
+        self.edits = edits
+        self.sliders: dict[str, WeightSlider] = {}
+        self.clip_box = QComboBox()
+        self.clip_box.setToolTip("The clip whose details are put onto this one")
+        self.clip_box.activated.connect(self._on_clip)
+        self.open_button = QPushButton("Open…")
+        self.open_button.setToolTip("Read another BVH as the texture clip")
+        self.open_button.clicked.connect(self.open_dialog)
+        clip_row = QHBoxLayout()
+        clip_row.addWidget(self.clip_box, 1)
+        clip_row.addWidget(self.open_button)
+        self.joints_label = QLabel()
+        self.joints_label.setWordWrap(True)
+        self.joints_button = QPushButton("Use Selected Joints")
+        self.joints_button.setToolTip("Texture the joints selected in the tree or the 3D view")
+        self.joints_button.clicked.connect(self.use_selection)
+        self.warp_box = QComboBox()
+        self.warp_box.addItems(WARPS)
+        self.warp_box.setToolTip(
+            "none: clips already in phase; auto: dynamic time warping; pins: your pairs"
+        )
+        self.warp_box.activated.connect(self._on_warp)
+        form = QFormLayout()
+        form.addRow("Texture clip", clip_row)
+        form.addRow("Joints", self.joints_label)
+        form.addRow("", self.joints_button)
+        form.addRow("Time warp", self.warp_box)
+        self.bands = QVBoxLayout()
+        self.bands.setSpacing(2)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        heading = QLabel("<b>Style texturing</b> — details from the texture clip, per band")
+        heading.setWordWrap(True)
+        layout.addWidget(heading)
+        layout.addLayout(form)
+        layout.addLayout(self.bands)
+        layout.addStretch(1)
+        self.session.decomposition_changed.connect(self._rebuild)
+        self.session.operations_changed.connect(self.refresh)
+        self._rebuild()
+
+    @property
+    def op(self) -> Texture | None:
+        op = self.edits.op
+        return op if isinstance(op, Texture) else None
+
+    # -- showing ------------------------------------------------------------------------------
+
+    def _rebuild(self) -> None:
+        for slider in self.sliders.values():
+            self.bands.removeWidget(slider)
+            slider.deleteLater()
+        self.sliders = {}
+        eq = self.session.equalizer
+        for band in [] if eq is None else eq.bands:
+            label = hz_label(band, eq.band_hz[band])
+            slider = WeightSlider(label, f"{band}: 0 keeps this clip's, 1 takes the texture's")
+            slider.drag_started.connect(self.edits.begin)
+            slider.weight_dragged.connect(lambda w, b=band: self._drag(b, w))
+            slider.drag_finished.connect(lambda b=band: self.edits.end(f"Texture {b}"))
+            slider.weight_set.connect(lambda w, b=band: self._set(b, w))
+            self.bands.addWidget(slider)
+            self.sliders[band] = slider
+        self.refresh()
+
+    def refresh(self) -> None:
+        op = self.op
+        if op is None:
+            return
+        with signals_blocked(self.clip_box, self.warp_box):
+            self.clip_box.clear()
+            names = [BASE, *(s.name for s in self.session.state.sources)]
+            for name in names:
+                self.clip_box.addItem(clip_label(name), name)
+            self.clip_box.setCurrentIndex(names.index(op.texture) if op.texture in names else 0)
+            self.warp_box.setCurrentText(warp_choice(op.warp))
+        joints = ", ".join(op.joints) if op.joints else "none yet: select joints, then use them"
+        self.joints_label.setText(joints)
+        for band, slider in self.sliders.items():
+            slider.set_weight(op.weight(band))
+
+    # -- editing ------------------------------------------------------------------------------
+
+    def _drag(self, band: str, weight: float) -> None:
+        if self.op is not None:
+            self.edits.drag(self.op.with_weight(band, weight))
+
+    def _set(self, band: str, weight: float) -> None:
+        if self.op is not None:
+            self.edits.set(self.op.with_weight(band, weight), f"Texture {band} {weight:.2f}")
+
+    def _on_clip(self, index: int) -> None:
+        name = self.clip_box.itemData(index)
+        if self.op is not None and name != self.op.texture:
+            self.edits.set(replace(self.op, texture=name), f"Texture from {clip_label(name)}")
+
+    def _on_warp(self, index: int) -> None:
+        choice = WARPS[index]
+        op = self.op
+        if op is None or choice == warp_choice(op.warp):
+            return
+        if choice == "pins":
+            pins = getattr(self.window, "warp_pins", None)
+            if pins is not None:
+                pins.edit()  # the pins editor fills them (Suggest runs DTW)
+            return
+        self.edits.set(replace(op, warp=None if choice == "none" else "auto"), f"Warp {choice}")
+
+    def use_selection(self) -> None:
+        op = self.op
+        if op is None:
+            return
+        clip = self._clip(op.texture)
+        joints = tuple(j for j in self.session.selection if j in clip.skeleton.names)
+        self.edits.set(replace(op, joints=joints), f"Texture {len(joints)} joints")
+
+    def _clip(self, name: str):
+        sources = stack.sources_of(self.session.state)
+        return self.session.clip if name == BASE else sources[name]
+
+    def open_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open texture clip", self.window._last_folder(), BVH_FILTER
+        )
+        if path:
+            self.open_clip(Path(path))
+
+    def open_clip(self, path: Path) -> None:
+        """Read ``path`` off the UI thread and make it this operation's texture clip."""
+        state = self.session.state
+        self.window.loader.start(
+            f"Opening {Path(path).name}…",
+            lambda: stack.load_source(state, path),
+            self._opened,
+            lambda exc: self.window.show_error("Cannot open the clip", str(exc).splitlines()[0]),
+        )
+
+    def _opened(self, source) -> None:
+        op = self.op
+        if op is None:
+            return
+        after = stack.with_source(self.session.state, source)
+        after = stack.with_replaced(after, after.active, replace(op, texture=source.name))
+        self.edits.push(after, f"Texture from {source.name}")

@@ -1,0 +1,190 @@
+"""The operation stack, texture and blend panels and A/B in the real window."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+
+from eqapp.core.document.operations import Blend, Texture
+from eqapp.core.document.recipe import run_recipe
+from eqapp.core.document.state import Equalize
+from tests.qt.conftest import LEGS, save_shot, wait_output
+
+WALK = "cmu_02_01_walk"
+JOG = "cmu_unidentified_jog"
+
+
+def _drag(weight_slider, weight: float) -> None:
+    s = weight_slider.slider
+    s.setSliderDown(True)
+    for value in np.linspace(s.value(), weight * 1000, 6).astype(int)[1:]:
+        s.setValue(int(value))
+    s.setSliderDown(False)
+
+
+def _add(window, qtbot, kind: str):
+    menu = window.operations.add_button.menu()
+    action = next(a for a in menu.actions() if a.text() == kind)
+    before = window.session.output
+    action.trigger()
+    return wait_output(qtbot, window, previous=before)
+
+
+def _ops(window) -> list[str]:
+    return [op.op for op in window.session.state.operations]
+
+
+def _open_source(window, qtbot, opener, path):
+    count = len(window.session.state.sources)
+    opener(path)
+    qtbot.waitUntil(lambda: len(window.session.state.sources) > count, timeout=20000)
+    return wait_output(qtbot, window)
+
+
+def _same_as_apply(window, tmp_path) -> None:
+    path = tmp_path / "from_window.json"
+    path.write_text(json.dumps(window.session.to_recipe(path)))
+    expected = run_recipe(path).channels
+    np.testing.assert_allclose(window.session.output.channels, expected, atol=1e-9)
+
+
+def test_texture_panel_drag_is_one_undo_step_and_matches_apply(window, qtbot, clip, tmp_path):
+    session = window.session
+    _add(window, qtbot, "Texture")
+    assert _ops(window) == ["equalize", "texture"] and session.state.active == 1
+    panel = window.operations.panels[Texture]
+    assert window.operations.pages.currentWidget() is panel
+    _open_source(window, qtbot, panel.open_clip, clip(WALK))
+    assert session.state.operations[1].texture == "cmu_02_01_walk"
+    assert panel.clip_box.currentText() == "cmu_02_01_walk"
+    session.set_selection(LEGS)
+    panel.use_selection()
+    assert session.state.operations[1].joints == LEGS
+    assert "Hz" in panel.sliders["D1"].label.text()
+    steps = window.undo.count()
+    before = wait_output(qtbot, window)
+    _drag(panel.sliders["D1"], 1.0)
+    _drag(panel.sliders["D2"], 0.8)
+    after = wait_output(qtbot, window, previous=before)
+    assert window.undo.count() == steps + 2  # one step per drag
+    assert session.state.operations[1].weight("D1") == pytest.approx(1.0)
+    assert panel.sliders["D2"].value_label.text() == "0.80"
+    assert not np.allclose(after.channels, before.channels, atol=1e-6)
+    _same_as_apply(window, tmp_path)
+    save_shot(window, "method_texture")
+    window.undo.undo()
+    undone = wait_output(qtbot, window, previous=after)
+    assert session.state.operations[1].weight("D2") == 0.0
+    assert panel.sliders["D2"].value_label.text() == "0.00"
+    assert not np.allclose(undone.channels, after.channels, atol=1e-6)
+
+
+def test_blend_panel_keeps_the_sum_rule_visibly(window, qtbot, clip, tmp_path):
+    session = window.session
+    _add(window, qtbot, "Blend")
+    panel = window.operations.panels[Blend]
+    _open_source(window, qtbot, panel.add_clip, clip(WALK))
+    op = session.state.operations[1]
+    assert len(op.clips) == 2
+    assert panel.sliders["A", 0].isEnabled() and not panel.sliders["A", 1].isEnabled()
+    before = wait_output(qtbot, window)
+    _drag(panel.sliders["A", 0], 0.3)
+    after = wait_output(qtbot, window, previous=before)
+    row = session.state.operations[1].row("A")
+    assert row == pytest.approx((0.3, 0.7), abs=1e-9)
+    assert panel.sliders["A", 1].value_label.text() == "0.70"  # the follower shows its weight
+    assert not np.allclose(after.channels, before.channels, atol=1e-6)
+    _same_as_apply(window, tmp_path)
+    save_shot(window, "method_blend")
+    # a row that breaks the rule (as a hand-written recipe may) is red until Normalise
+    from eqapp.core.document import stack
+
+    bad = session.state.operations[1].with_row("D1", [0.5, 0.8])
+    session.set_state(stack.with_replaced(session.state, 1, bad))
+    assert "c0392b" in panel.sliders["D1", 0].value_label.styleSheet()
+    assert panel.normalise_button.isEnabled()
+    panel.normalise_button.click()
+    assert session.state.operations[1].row_valid("D1")
+    assert panel.sliders["D1", 0].value_label.styleSheet() == ""
+
+
+def test_stack_list_enables_reorders_and_deletes(window, qtbot):
+    session = window.session
+    _add(window, qtbot, "Texture")
+    _add(window, qtbot, "Equalize")
+    assert _ops(window) == ["equalize", "texture", "equalize"]
+    listing = window.operations.list
+    assert listing.count() == 3
+    listing.item(1).setCheckState(Qt.CheckState.Unchecked)
+    assert session.state.operations[1].enabled is False
+    window.operations.list.setCurrentRow(2)
+    window.operations.up_button.click()
+    assert _ops(window) == ["equalize", "equalize", "texture"]
+    assert session.state.active == 1
+    window.operations.delete_button.click()
+    assert _ops(window) == ["equalize", "texture"]
+    steps = window.undo.count()
+    window.undo.undo()
+    window.undo.undo()
+    assert _ops(window) == ["equalize", "texture", "equalize"]
+    assert window.undo.count() == steps
+
+
+def test_the_equalizer_edits_the_selected_equalize(window, qtbot):
+    session = window.session
+    _add(window, qtbot, "Equalize")
+    session.set_selection(LEGS)
+    from eqapp.qt.band_slider import gain_to_position
+    from tests.qt.conftest import drag
+
+    drag(window.equalizer.sliders["A"], gain_to_position(1.5))
+    first, second = session.state.operations
+    assert first == Equalize() and second.gain("LeftUpLeg", "A") == pytest.approx(1.5, abs=0.01)
+
+
+def test_bypass_key_and_solo(active_window, qtbot):
+    window = active_window
+    session = window.session
+    session.set_selection(LEGS)
+    session.set_state(session.with_selected_gain("A", 2.0))
+    edited = wait_output(qtbot, window)
+    assert window.viewport.skeletons()[0][0] is not session.original_points[session.frame]
+    qtbot.keyPress(window, Qt.Key.Key_Backslash)
+    assert window.viewport.bypass and window.operations.ab_button.isChecked()
+    drawn = window.viewport.skeletons()
+    assert len(drawn) == 1  # the unedited clip alone, in the edit's place
+    np.testing.assert_allclose(drawn[0][0], session.original_points[session.frame])
+    qtbot.keyRelease(window, Qt.Key.Key_Backslash)
+    assert not window.viewport.bypass and len(window.viewport.skeletons()) == 2
+    _add(window, qtbot, "Blend")
+    window.operations.list.setCurrentRow(1)
+    window.operations.solo_button.setChecked(True)
+    soloed = wait_output(qtbot, window, previous=session.output)
+    # the blend of the clip with itself alone: the unedited clip, not the boosted one
+    np.testing.assert_allclose(soloed.channels, session.clip.channels, atol=1e-6)
+    window.operations.solo_button.setChecked(False)
+    back = wait_output(qtbot, window, previous=soloed)
+    np.testing.assert_allclose(back.channels, edited.channels, atol=1e-9)
+
+
+def test_a_texture_recipe_opens_in_the_window(window, qtbot, clip, tmp_path):
+    recipe = {
+        "eqapp_recipe": 1,
+        "sources": {"walk": {"path": str(clip(WALK))}, "jog": {"path": str(clip(JOG))}},
+        "base": "walk",
+        "operations": [
+            {"op": "texture", "texture": "jog", "joints": ["Hips", "LeftUpLeg"],
+             "weights": {"D1": 1.0, "D2": 0.5}, "warp": "auto"},
+        ],
+    }  # fmt: skip
+    path = tmp_path / "texture.json"
+    path.write_text(json.dumps(recipe))
+    before = window.session.output
+    assert window.open_path(path)
+    after = wait_output(qtbot, window, previous=before)
+    assert window.last_error is None
+    assert _ops(window) == ["texture"] and window.operations.list.count() == 1
+    np.testing.assert_allclose(after.channels, run_recipe(path).channels, atol=1e-9)
