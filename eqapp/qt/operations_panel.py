@@ -24,6 +24,7 @@ from ..core.document import stack
 from ..core.document.operations import BASE, Blend, Texture
 from ..core.document.session import Session
 from ..core.document.state import Equalize
+from ..render.scene import SkeletonStyle
 from .bindings import signals_blocked
 from .undo import push_state
 
@@ -124,7 +125,8 @@ class QtOperationsPanel(QWidget):
 
     def refresh(self) -> None:
         state = self.session.state
-        with signals_blocked(self.list, self.list.model()):
+        # The list's signals only: blocking its model's would keep the view from seeing rows.
+        with signals_blocked(self.list):
             self.list.clear()
             for op in state.operations:
                 item = QListWidgetItem(stack.describe(op))
@@ -220,6 +222,12 @@ def install(window) -> QtOperationsPanel:
     panel.add_panel(Blend, QtBlendPanel(window, panel.edits))
     window._dock("Operations", panel, Qt.DockWidgetArea.RightDockWidgetArea)
     window.operations = panel
+    from .warp_pins import QtWarpPins
+
+    window.warp_pins = QtWarpPins(window, panel.edits)
+    pins_dock = window._dock("Time warp", window.warp_pins, Qt.DockWidgetArea.BottomDockWidgetArea)
+    pins_dock.hide()
+    window.warp_pins.shown = pins_dock.show
 
     def set_bypass(on: bool) -> None:
         with signals_blocked(panel.ab_button):
@@ -229,6 +237,8 @@ def install(window) -> QtOperationsPanel:
         window.statusBar().showMessage("A/B: the unedited clip" if on else "", 2000)
 
     panel.ab_button.toggled.connect(set_bypass)
+    window.viewport.extra_skeletons = _source_ghosts(window)
+    window.session.operations_changed.connect(window.viewport.update)
     window.set_bypass = set_bypass
     window.bypass_key = BypassKey(window, set_bypass)
     QApplication.instance().installEventFilter(window.bypass_key)
@@ -240,3 +250,32 @@ def install(window) -> QtOperationsPanel:
     if view is not None:
         view.addAction(action)
     return panel
+
+
+SOURCE_GHOST = SkeletonStyle.ghost(color=(0.2, 0.7, 0.35), alpha=0.38)
+
+
+def _source_ghosts(window):
+    """What the viewport draws besides the edit: each clip the selected texture or blend
+    reads, at the frame its warp matches, on the other side of the edit from the original."""
+    from ..core.document.ghosts import GhostCache, ghost_frame, op_sources
+
+    cache = GhostCache()
+
+    def skeletons(frame: int) -> list:
+        session = window.session
+        ops = session.state.operations
+        if not 0 <= session.state.active < len(ops) or window.viewport.bypass:
+            return []
+        op = ops[session.state.active]
+        offset = -window.viewport.ghost_offset()
+        out = []
+        for k, source in enumerate(op_sources(op, session.state.sources)):
+            ghost = cache.ghost(source)
+            f = ghost_frame(op, len(ghost.points), frame)
+            start = session.original_points[0, 0] - ghost.points[0, 0]  # starts where it does
+            start[1] = 0.0
+            out.append((ghost.points[f] + start + offset * (k + 1), ghost.parents, SOURCE_GHOST))
+        return out
+
+    return skeletons

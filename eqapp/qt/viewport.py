@@ -133,6 +133,7 @@ class QtViewport(QWidget):
         self.side_by_side = True
         self.show_ghost = True
         self.bypass = False  # A/B: the unedited clip drawn in the edit's place
+        self.extra_skeletons = lambda _frame: []  # more ghosts: the clips operations read
         self.follow_root = True
         self.draw_count = 0
         self.samples = 0
@@ -158,7 +159,7 @@ class QtViewport(QWidget):
         if session.figure is None or session.original_points is None:
             return []
         edited = None if session.result is None or self.bypass else session.result.points
-        return stage(
+        drawn = stage(
             session.frame,
             session.figure.parents,
             session.original_points,
@@ -166,6 +167,7 @@ class QtViewport(QWidget):
             self.show_ghost,
             self.side_by_side,
         )
+        return drawn + (self.extra_skeletons(session.frame) if self.show_ghost else [])
 
     def contact_points(self) -> np.ndarray | None:
         result = self.session.result

@@ -118,6 +118,10 @@ def test_stack_list_enables_reorders_and_deletes(window, qtbot):
     assert _ops(window) == ["equalize", "texture", "equalize"]
     listing = window.operations.list
     assert listing.count() == 3
+    # the view shows every row (not only the model holding them)
+    assert all(listing.visualItemRect(listing.item(k)).height() > 0 for k in range(3))
+    tops = [listing.visualItemRect(listing.item(k)).top() for k in range(3)]
+    assert tops == sorted(tops) and tops[0] < tops[2]
     listing.item(1).setCheckState(Qt.CheckState.Unchecked)
     assert session.state.operations[1].enabled is False
     window.operations.list.setCurrentRow(2)
@@ -188,3 +192,22 @@ def test_a_texture_recipe_opens_in_the_window(window, qtbot, clip, tmp_path):
     assert window.last_error is None
     assert _ops(window) == ["texture"] and window.operations.list.count() == 1
     np.testing.assert_allclose(after.channels, run_recipe(path).channels, atol=1e-9)
+
+
+def test_the_texture_clip_plays_as_its_own_ghost(window, qtbot, clip):
+    session = window.session
+    _add(window, qtbot, "Texture")
+    assert len(window.viewport.skeletons()) == 2  # no texture clip yet: edit and original
+    panel = window.operations.panels[Texture]
+    _open_source(window, qtbot, panel.open_clip, clip(JOG))
+    drawn = window.viewport.skeletons()
+    assert len(drawn) == 3
+    ghost = drawn[2][0]
+    session.set_frame(100)
+    later = window.viewport.skeletons()[2][0]
+    assert not np.allclose(ghost, later)  # it plays
+    # against the edit: on the other side from the original
+    root, original = drawn[0][0][0], drawn[1][0][0]
+    assert np.dot(ghost[0] - root, original - root) < 0
+    window.operations.list.setCurrentRow(0)  # the equalize: no texture ghost
+    assert len(window.viewport.skeletons()) == 2
