@@ -701,5 +701,6 @@ G — show the original as a ghost;  B — beside the edit or over it
 Ctrl+Z / Ctrl+Shift+Z — undo / redo (one slider drag is one step)
 Ctrl+O — open a clip;  Ctrl+S — save the edited clip;  Ctrl+Alt+S — save the recipe
 Ctrl+R — repair feet (rectify)
+\\ (hold) — A/B: the unedited clip in the edit's place;  Ctrl+\\ keeps it
 Viewport: left drag orbits, right or middle drag pans, the wheel zooms.
 Sliders: double-click resets a band to 1."""

@@ -63,6 +63,11 @@ class PinsView(QWidget):
         self.n_ref = self.n_other = 1
         self.names = ("reference", "other")
         self._grab: tuple[int, int] | None = None
+        self.frame = 0  # the playhead, on the reference
+
+    def set_frame(self, frame: int) -> None:
+        self.frame = frame
+        self.update()
 
     def show_pins(self, pairs, n_ref: int, n_other: int, names) -> None:
         self.pairs, self.n_ref, self.n_other, self.names = tuple(pairs), n_ref, n_other, names
@@ -111,6 +116,7 @@ class PinsView(QWidget):
             p.drawText(QPointF(MARGIN, label_y), f"{self.names[track]} · {n} frames")
         if len(self.pairs) > 1:
             self._paint_compression(p)
+            self._paint_playhead(p)
         for k in range(len(self.pairs)):
             top, bottom = self.end_point(k, 0), self.end_point(k, 1)
             pen = QPen(QColor(40, 90, 200), 2 if self._grab and self._grab[0] == k else 1)
@@ -121,6 +127,20 @@ class PinsView(QWidget):
             p.drawEllipse(bottom, 4, 4)
         p.end()
 
+    def _paint_playhead(self, p: QPainter) -> None:
+        """The frame playing, and the other clip's frame the warp shows against it."""
+        ref, other = zip(*self.pairs, strict=True)
+        h = float(np.interp(self.frame, ref, other))
+        top = QPointF(self._x(self.frame, 0), self._track_y(0))
+        bottom = QPointF(self._x(h, 1), self._track_y(1) + TRACK)
+        p.setPen(QPen(QColor(230, 120, 20), 2, Qt.PenStyle.DashLine))
+        p.drawLine(top, bottom)
+        p.setPen(QColor(150, 40, 30))
+        right = self.width() - MARGIN
+        label = "red: compressed (low-passed first)"
+        p.drawText(QRectF(right - 260, self.height() - MARGIN + 2, 260, 14),
+                   int(Qt.AlignmentFlag.AlignRight), label)  # fmt: skip
+
     def _paint_compression(self, p: QPainter) -> None:
         """The other clip's stretches that play faster than recorded, shaded red."""
         y = self._track_y(1)
@@ -128,7 +148,7 @@ class PinsView(QWidget):
         for a0, a1, slope in compressed_spans(self.pairs, self.n_ref):
             h0, h1 = np.interp(a0, ref, other), np.interp(a1, ref, other)
             x0, x1 = self._x(h0, 1), self._x(h1, 1)
-            alpha = int(min(200, 60 + 80 * (slope - 1.0)))
+            alpha = int(min(230, 120 + 110 * (slope - 1.0)))
             p.fillRect(QRectF(x0, y, x1 - x0, TRACK), QColor(220, 60, 40, alpha))
 
     # -- mouse --------------------------------------------------------------------------------
@@ -201,6 +221,7 @@ class QtWarpPins(QWidget):
         self.view.pins_set.connect(lambda pairs: self.edits.set(self._with(pairs), "Warp pins"))
         self.suggested.connect(self._on_suggested)
         self.session.operations_changed.connect(self.refresh)
+        self.session.frame_changed.connect(self.view.set_frame)
         self._serial = 0
         self.shown = lambda: None  # the window shows the pins' dock
 
@@ -243,6 +264,8 @@ class QtWarpPins(QWidget):
         self.heading.setText(f"<b>Time warp</b> · {op.op} · {kind}")
         names = ("this clip (reference)", "this clip" if other == BASE else other)
         self.view.show_pins(pairs, self.session.clip.n_frames, clip.n_frames, names)
+        if pairs:
+            self.shown()  # an operation with pins shows them
 
     def suggest(self) -> None:
         op, other = self._target()
