@@ -515,6 +515,7 @@ class MainWindow(QMainWindow):
         if self._terminating or self._may_discard("close"):
             self.timeline.set_playing(False)
             self.session.runner.shutdown()
+            self.contact_editor.runner.shutdown()
             if not self._terminating:
                 self.autosave.discard()  # a clean close: nothing to recover next time
             event.accept()

@@ -105,6 +105,7 @@ class QtOperationsPanel(QWidget):
         self.pages = QStackedWidget()
         note = QLabel("Equalize: drag the bands in the Equalizer panel.")
         note.setWordWrap(True)
+        note.setAlignment(Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignLeft)
         self.pages.addWidget(note)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)
@@ -228,6 +229,10 @@ def install(window) -> QtOperationsPanel:
     pins_dock = window._dock("Time warp", window.warp_pins, Qt.DockWidgetArea.BottomDockWidgetArea)
     pins_dock.hide()
     window.warp_pins.shown = pins_dock.show
+    from .contact_editor import install as install_contacts
+
+    install_contacts(window)
+    window.tabifyDockWidget(window.contacts_dock, pins_dock)
 
     def set_bypass(on: bool) -> None:
         with signals_blocked(panel.ab_button):

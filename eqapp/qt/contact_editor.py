@@ -1,0 +1,228 @@
+"""Foot contacts you can edit: one row per foot, the planted intervals as bars; drag an end,
+double-click to add an interval, right-click to delete one. Edits become the recipe's
+``rectify.contacts`` (one undo step each). Below: the result's foot metrics, recomputed off
+the UI thread after every change."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtGui import QColor, QPainter
+from PySide6.QtWidgets import QLabel, QSizePolicy, QVBoxLayout, QWidget
+
+from ..core.document import contact_edits
+from ..core.document.pipeline import LatestWinsRunner
+from .undo import push_state
+
+ROW = 22
+MARGIN = 48  # room for the foot's name
+GRAB = 6
+COLOURS = {"left": QColor(40, 110, 210), "right": QColor(225, 110, 30)}
+
+
+class ContactRows(QWidget):
+    """Emits ``drag_started``, ``contacts_dragged(c)``, ``drag_finished``, ``contacts_set(c)``."""
+
+    drag_started = Signal()
+    contacts_dragged = Signal(object)
+    drag_finished = Signal()
+    contacts_set = Signal(object)
+
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.contacts = None
+        self.fps = 30.0
+        self.frame = 0
+        self._grab = None  # (foot, interval, side)
+        self.setMinimumHeight(2 * ROW + 8)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
+        self.setToolTip("Drag an interval's end; double-click adds one; right-click deletes one")
+
+    def show_contacts(self, contacts, fps: float) -> None:
+        self.contacts, self.fps = contacts, fps
+        self.update()
+
+    def _feet(self) -> list[str]:
+        return [] if self.contacts is None else list(self.contacts.feet)
+
+    def _x(self, frame: float) -> float:
+        n = max(self.contacts.n_frames - 1, 1)
+        return MARGIN + (self.width() - MARGIN - 6) * frame / n
+
+    def _frame(self, x: float) -> int:
+        n = max(self.contacts.n_frames - 1, 1)
+        f = round((x - MARGIN) / max(self.width() - MARGIN - 6, 1) * n)
+        return int(min(max(f, 0), n))
+
+    def _row_of(self, y: float) -> str | None:
+        feet = self._feet()
+        k = int((y - 4) // ROW)
+        return feet[k] if 0 <= k < len(feet) else None
+
+    def end_point(self, foot: str, interval, side: str) -> QPointF:
+        """Where ``interval``'s start or end sits (for tests and the mouse)."""
+        k = self._feet().index(foot)
+        frame = interval[0] if side == "start" else interval[1]
+        return QPointF(self._x(frame), 4 + k * ROW + ROW / 2)
+
+    def paintEvent(self, _event) -> None:
+        p = QPainter(self)
+        p.fillRect(self.rect(), QColor(248, 248, 248))
+        if self.contacts is None:
+            p.drawText(self.rect(), int(Qt.AlignmentFlag.AlignCenter), "no feet recognised")
+            return
+        for k, foot in enumerate(self._feet()):
+            y = 4 + k * ROW
+            p.setPen(QColor(60, 60, 60))
+            p.drawText(QRectF(2, y, MARGIN - 4, ROW), int(Qt.AlignmentFlag.AlignVCenter), foot)
+            p.fillRect(
+                QRectF(MARGIN, y + 3, self.width() - MARGIN - 6, ROW - 6), QColor(225, 225, 225)
+            )
+            for s, e in self.contacts.intervals(foot):
+                x0, x1 = self._x(s), self._x(e)
+                p.fillRect(
+                    QRectF(x0, y + 3, max(x1 - x0, 2), ROW - 6),
+                    COLOURS.get(foot, QColor(90, 90, 90)),
+                )
+                p.fillRect(QRectF(x0 - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
+                p.fillRect(QRectF(x1 - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
+        x = self._x(self.frame)
+        p.setPen(QColor(200, 30, 30))
+        p.drawLine(QPointF(x, 0), QPointF(x, self.height()))
+        p.end()
+
+    def _pick(self, pos: QPointF):
+        foot = self._row_of(pos.y())
+        if foot is None or self.contacts is None:
+            return None
+        for interval in self.contacts.intervals(foot):
+            for side in ("start", "end"):
+                if abs(self.end_point(foot, interval, side).x() - pos.x()) <= GRAB:
+                    return foot, interval, side
+        return None
+
+    def mousePressEvent(self, event) -> None:
+        if self.contacts is None:
+            return
+        pos = event.position()
+        foot = self._row_of(pos.y())
+        if event.button() == Qt.MouseButton.RightButton and foot is not None:
+            frame = self._frame(pos.x())
+            if contact_edits.interval_at(self.contacts, foot, frame) is not None:
+                self.contacts_set.emit(contact_edits.deleted(self.contacts, foot, frame))
+            return
+        self._grab = self._pick(pos)
+        if self._grab is not None:
+            self.drag_started.emit()
+
+    def mouseMoveEvent(self, event) -> None:
+        if self._grab is None:
+            return
+        foot, interval, side = self._grab
+        frame = self._frame(event.position().x())
+        contacts, interval = contact_edits.moved_end(self.contacts, foot, interval, side, frame)
+        self._grab = (foot, interval, side)
+        self.contacts = contacts
+        self.update()
+        self.contacts_dragged.emit(contacts)
+
+    def mouseReleaseEvent(self, _event) -> None:
+        if self._grab is not None:
+            self._grab = None
+            self.drag_finished.emit()
+
+    def mouseDoubleClickEvent(self, event) -> None:
+        foot = self._row_of(event.position().y())
+        if foot is not None and self.contacts is not None:
+            frame = self._frame(event.position().x())
+            self.contacts_set.emit(contact_edits.added(self.contacts, foot, frame, self.fps))
+
+
+class QtContactEditor(QWidget):
+    metrics_ready = Signal(object)  # from the metrics thread
+
+    def __init__(self, window, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.window = window
+        self.session = window.session
+        self.rows = ContactRows()
+        self.metrics = QLabel("")
+        self.metrics.setToolTip(
+            "Foot metrics of the result: slide of planted feet, deepest penetration, float "
+            "above the ground during contact, and the pelvis height's mean change"
+        )
+        self.values: dict | None = None
+        self.show_dock = lambda _on: None  # the window shows and hides the dock
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(4, 2, 4, 2)
+        layout.addWidget(self.rows)
+        layout.addWidget(self.metrics)
+        self._before = None
+        self.rows.drag_started.connect(self._begin)
+        self.rows.contacts_dragged.connect(self._live)
+        self.rows.drag_finished.connect(lambda: self._end("Move a contact"))
+        self.rows.contacts_set.connect(self._set)
+        self.runner = LatestWinsRunner(lambda outcome: self.metrics_ready.emit(outcome))
+        self.metrics_ready.connect(self._show_metrics)
+        s = self.session
+        s.decomposition_changed.connect(self.refresh)
+        s.gains_changed.connect(self.refresh)
+        s.output_changed.connect(self._measure)
+        s.frame_changed.connect(self._on_frame)
+
+    def refresh(self) -> None:
+        clip = self.session.clip
+        self.rows.show_contacts(self.session.contacts, clip.fps if clip is not None else 30.0)
+        self.follow_rectify(self.session.state.rectify)
+
+    def follow_rectify(self, on: bool) -> None:
+        """The editor shows while the feet are repaired (its contacts are what holds them)."""
+        self.show_dock(on)
+
+    def _on_frame(self, frame: int) -> None:
+        self.rows.frame = frame
+        self.rows.update()
+
+    def _begin(self) -> None:
+        self._before = self.session.state
+
+    def _live(self, contacts) -> None:
+        self.session.set_state(self.session.with_flags(contacts=contacts))
+
+    def _end(self, label: str) -> None:
+        before, self._before = self._before, None
+        if before is not None and before is not self.session.state:
+            push_state(self.window.undo, self.session, self.session.state, label, before=before)
+
+    def _set(self, contacts) -> None:
+        after = self.session.with_flags(contacts=contacts)
+        push_state(self.window.undo, self.session, after, "Edit contacts")
+
+    def _measure(self) -> None:
+        s = self.session
+        output, clip, contacts = s.output, s.clip, s.contacts
+        if output is None or contacts is None or output.n_frames != clip.n_frames:
+            self.metrics.setText("")
+            return
+        self.runner.submit("metrics", lambda: contact_edits.live_metrics(output, clip, contacts))
+
+    def _show_metrics(self, outcome) -> None:
+        if not self.runner.is_latest(outcome.job):
+            return
+        if outcome.error is not None:
+            self.metrics.setText(f"metrics: {outcome.error}")
+            return
+        v = self.values = outcome.value
+        self.metrics.setText(
+            f"slide {v['slide']:.2f} cm/frame · penetration {v['penetration']:.1f} mm · "
+            f"float {v['float']:.1f} mm · pelvis drop {v['pelvis_drop']:.1f} cm"
+        )
+
+
+def install(window) -> QtContactEditor:
+    editor = QtContactEditor(window)
+    dock = window._dock("Contacts", editor, Qt.DockWidgetArea.BottomDockWidgetArea)
+    window.contact_editor = editor
+    window.contacts_dock = dock
+    dock.hide()
+    editor.show_dock = lambda on: dock.setVisible(on) if dock.isVisible() != on else None
+    return editor

@@ -1,0 +1,80 @@
+"""Contacts edited in the window: drag an interval's end, add, delete; each one undo step,
+saved in the recipe's rectify.contacts; the result's foot metrics follow every change."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from PySide6.QtCore import QPoint, Qt
+
+from eqapp.core.document import contact_edits
+from eqapp.core.document.recipe import run_recipe
+from tests.qt.conftest import save_shot, wait_output
+
+
+def _repairing(window, qtbot):
+    before = window.session.output
+    window.rectify_action.setChecked(True)
+    wait_output(qtbot, window, previous=before)
+    editor = window.contact_editor
+    qtbot.waitUntil(lambda: editor.values is not None, timeout=20000)
+    return editor
+
+
+def test_moved_end_stays_clear_of_neighbours(window):
+    contacts = window.session.contacts
+    foot = contacts.feet[0]
+    first, second = contacts.intervals(foot)[:2]
+    edited, iv = contact_edits.moved_end(contacts, foot, first, "end", second[0] + 50)
+    assert iv == (first[0], second[0] - 2) and edited.intervals(foot)[1] == second
+    edited, iv = contact_edits.moved_end(contacts, foot, first, "start", first[1] + 9)
+    assert iv == (first[1], first[1])  # at least one frame long
+
+
+def test_contact_editing_in_the_window(window, qtbot, tmp_path):
+    session = window.session
+    editor = _repairing(window, qtbot)
+    assert window.contacts_dock.isVisible()
+    metrics = dict(editor.values)
+    assert set(metrics) == {"slide", "penetration", "float", "pelvis_drop"}
+    assert "slide" in editor.metrics.text() and "pelvis drop" in editor.metrics.text()
+    rows = editor.rows
+    foot = session.contacts.feet[0]
+    interval = session.contacts.intervals(foot)[1]
+    steps = window.undo.count()
+    start = rows.end_point(foot, interval, "end").toPoint()
+    qtbot.mousePress(rows, Qt.MouseButton.LeftButton, pos=start)
+    for dx in (-4, -8, -12):
+        qtbot.mouseMove(rows, start + QPoint(dx, 0))
+    qtbot.mouseRelease(rows, Qt.MouseButton.LeftButton, pos=start + QPoint(-12, 0))
+    assert window.undo.count() == steps + 1
+    moved = session.state.contacts.intervals(foot)[1]
+    assert moved[0] == interval[0] and moved[1] < interval[1]
+    out = wait_output(qtbot, window)
+    qtbot.waitUntil(lambda: editor.values != metrics, timeout=20000)  # the metrics followed
+    save_shot(window, "method_contacts")
+    path = tmp_path / "contacts.json"
+    path.write_text(json.dumps(session.to_recipe(path)))
+    saved = json.loads(path.read_text())["rectify"]["contacts"]
+    assert {"foot": foot, "start": moved[0], "end": moved[1]} in saved
+    assert run_recipe(path).n_frames == out.n_frames
+    # right-click deletes the interval, double-click adds one
+    count = len(session.state.contacts.intervals(foot))
+    middle = (
+        rows.end_point(foot, moved, "start")
+        + (rows.end_point(foot, moved, "end") - rows.end_point(foot, moved, "start")) / 2
+    )
+    qtbot.mouseClick(rows, Qt.MouseButton.RightButton, pos=middle.toPoint())
+    assert len(session.state.contacts.intervals(foot)) == count - 1
+    qtbot.mouseDClick(rows, Qt.MouseButton.LeftButton, pos=middle.toPoint())
+    assert len(session.state.contacts.intervals(foot)) == count
+    window.undo.undo()
+    window.undo.undo()
+    window.undo.undo()
+    assert session.state.contacts is None  # back to the detected ones
+    window.rectify_action.setChecked(False)
+    assert not window.contacts_dock.isVisible()
+    np.testing.assert_array_equal(
+        session.contacts.mask(foot), window.session.decomposed.contacts.mask(foot)
+    )
