@@ -177,22 +177,30 @@ class Session:
         return replace(self.state, **changes)
 
     def with_gains(self, joints: Iterable[str], band: str, value: float) -> EditState:
-        lo, hi = GAIN_RANGE
-        value = float(np.clip(value, lo, hi))
-        return self.state.with_equalize(self.state.equalize.with_gain(joints, band, value, False))
+        equalize = self.state.equalize.with_gain(joints, band, _clamp(value), False)
+        return self.state.with_equalize(equalize)
 
     def with_selected_gain(self, band: str, value: float) -> EditState:
         """``band`` of every selected joint, and of the root travel if selected, to ``value``."""
-        lo, hi = GAIN_RANGE
-        value = float(np.clip(value, lo, hi))
         sel = self.selected
-        equalize = self.state.equalize.with_gain(sel.joints, band, value, sel.root_travel)
+        equalize = self.state.equalize.with_gain(sel.joints, band, _clamp(value), sel.root_travel)
         return self.state.with_equalize(equalize)
 
     def with_selection_reset(self) -> EditState:
         """Every band of the selection back to 1."""
         sel = self.selected
         return self.state.with_equalize(self.state.equalize.without(sel.joints, sel.root_travel))
+
+    def with_preset(self, preset) -> EditState:
+        """The current gains with a preset's (a :class:`~.presets.Preset`) laid over them."""
+        from .presets import resolve_preset
+
+        if self.clip is None or self.equalizer is None:
+            raise ValueError("open a clip first")
+        gains = self.gains
+        for joint, bands in resolve_preset(preset, self.clip.skeleton, self.bands).items():
+            gains.setdefault(joint, {}).update(bands)
+        return self.with_all_gains(gains)
 
     def with_all_gains(self, gains: dict[str, dict[str, float]], root_gains=None) -> EditState:
         root = self.state.equalize.root_dict() if root_gains is None else root_gains
@@ -234,7 +242,7 @@ class Session:
         """Select what row ``row`` of :meth:`gain_table` shows."""
         if row == 0:
             self.set_selection((), root_travel=True)
-        else:
+        elif self.clip is not None:
             self.set_selection([self.clip.skeleton.names[row - 1]])
 
     def set_frame(self, frame: int) -> None:
@@ -270,6 +278,7 @@ class Session:
             self._decompose()
 
     def _decompose(self) -> None:
+        assert self.state.clip is not None  # called for a clip only
         self.runner.submit("decompose", DecomposeRequest(self.state.clip, self.state.decomposition))
         self._update_busy()
 
@@ -304,6 +313,7 @@ class Session:
 
     def _apply_request(self):
         state = self.state
+        assert self.units is not None  # guessed with the clip, before any decomposition
         if not is_plain(state) or self.solo_operation is not None:
             return self._stack_request()
         matrix, root = self.effective_gains()
@@ -411,3 +421,9 @@ class Session:
         from .session_io import recipe_of
 
         return recipe_of(self.state, self.bands, recipe_path)
+
+
+def _clamp(gain: float) -> float:
+    """A gain the window sets, within the one GAIN_RANGE."""
+    lo, hi = GAIN_RANGE
+    return float(np.clip(gain, lo, hi))
