@@ -36,9 +36,29 @@ STALL_BUDGET_MS = 50.0
 DTW_BUDGET_S = 1.0
 
 
+class Timed:
+    """The session's runner with each request's own compute time recorded (worker side)."""
+
+    def __init__(self, runner):
+        self.runner, self.times = runner, []
+        self._submit = runner.submit
+        runner.submit = self.submit
+
+    def submit(self, kind, run, **meta):
+        def timed():
+            t = time.perf_counter()
+            value = run()
+            self.times.append((kind, (time.perf_counter() - t) * 1e3))
+            return value
+
+        return self._submit(kind, timed, **meta)
+
+
 def drag(app, window, slider, values, QTimer, Qt) -> dict:
     """``slider`` dragged through ``values``; latencies of the results that arrived."""
     session = window.session
+    timed = window.session.runner.submit.__self__
+    timed.times.clear()
     sent, delivered = [], {}
     session_out = lambda: delivered.setdefault(len(sent) - 1, time.perf_counter())  # noqa: E731
     session.output_changed.connect(session_out)
@@ -65,8 +85,8 @@ def drag(app, window, slider, values, QTimer, Qt) -> dict:
     gaps = beat.stop()
     session.output_changed.disconnect(session_out)
     compute = np.array([delivered[k] - sent[k] for k in delivered if k >= 0]) * 1e3
-    print(f"  {len(sent)} steps, {len(delivered)} results shown", file=sys.stderr)
-    return {"compute": compute, "stall": float(gaps.max()), "steps": len(sent)}
+    own = np.array([ms for kind, ms in timed.times if kind == "apply"])
+    return {"compute": compute, "own": own, "stall": float(gaps.max()), "steps": len(sent)}
 
 
 def sweep(lo: int, hi: int, steps: int) -> np.ndarray:
@@ -128,11 +148,15 @@ def dtw_bench(app, QTimer, Qt) -> dict:
     return out
 
 
-def _row(name: str, comp: np.ndarray, stall: float, peer: float | None) -> str:
+def _row(name: str, run: dict, peer: float | None) -> str:
+    comp, own, stall = run["compute"], run["own"], run["stall"]
     med, p95 = np.median(comp), np.percentile(comp, 95)
-    ratio = "" if peer is None else f"{med / peer:5.2f}x peer"
+    ratio = "" if peer is None else f"{np.median(own) / peer:5.2f}x"
     verdict = "ok" if med <= RESULT_BUDGET_MS and stall < STALL_BUDGET_MS else "OVER"
-    return f"{name:28s} {med:7.1f} / {p95:7.1f} ms  stall {stall:6.1f} ms  {ratio:>12s}  {verdict}"
+    return (
+        f"{name:26s} {med:6.1f} / {p95:6.1f} ms  {np.median(own):6.1f} ms {ratio:>6s}  "
+        f"{len(comp):3d}/{run['steps']:3d}  {stall:6.1f} ms  {verdict}"
+    )
 
 
 def main() -> None:
@@ -160,6 +184,7 @@ def main() -> None:
     window = build_window(args.clip, play=False, settings=settings)
     window.resize(1400, 900)
     window.show()
+    Timed(window.session.runner)
     wait(app, lambda: window.session.output is not None and not window.session.busy, 60)
     window.joint_tree.select_group("legs")
     window.session.failed.connect(lambda msg: print("failed:", msg, file=sys.stderr))
@@ -186,17 +211,23 @@ def main() -> None:
         f"clip: {args.clip.name} ({clip.n_frames} frames, {clip.skeleton.n_joints} joints); "
         f"other: {args.other.name}; {args.steps} steps each way, every 16 ms"
     )
-    print(f"{'drag':28s} {'result median / p95':>22s}  {'longest stall':>13s}")
-    p = float(np.median(peer["compute"]))
-    print(_row("equalize A (peer)", peer["compute"], peer["stall"], None))
-    print(_row("texture D1 (legs, auto)", texture["compute"], texture["stall"], p))
-    print(_row("blend A (2 clips)", blend["compute"], blend["stall"], p))
+    print(
+        f"{'drag':26s} {'result median / p95':>20s}  {'compute (vs peer)':>17s}  "
+        f"{'shown':>7s}  {'stall':>9s}"
+    )
+    p = float(np.median(peer["own"]))
+    print(_row("equalize A (peer)", peer, None))
+    print(_row("texture D1 (legs, auto)", texture, p))
+    print(_row("blend A (2 clips)", blend, p))
     verdict = "ok" if dtw["seconds"] < DTW_BUDGET_S and dtw["stall"] < STALL_BUDGET_MS else "OVER"
     print(
         f"DTW 3000 x 3000 frames: {dtw['seconds']:.2f} s on a worker ({len(dtw['pairs'])} pairs), "
         f"longest UI stall meanwhile {dtw['stall']:.1f} ms; budget {DTW_BUDGET_S:g} s  {verdict}"
     )
-    print("budgets: result <= 16 ms median, stall < 50 ms (result = request to delivered output)")
+    print(
+        "result: newest setValue -> its output delivered on the UI thread; compute: one "
+        "request's own time on the worker; budgets: result <= 16 ms median, stall < 50 ms"
+    )
     window.session.mark_saved()
     window.close()
     window.session.runner.shutdown()

@@ -213,7 +213,7 @@ def test_recent_files_list_updates(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: window.session.clip_path == other.resolve(), timeout=5000)
 
 
-def test_texture_recipe_gives_a_clear_error_and_keeps_the_clip(window, tmp_path):
+def test_texture_recipe_opens_as_an_operation_stack(window, tmp_path):
     shutil.copy(sample_clip(), tmp_path / "walk.bvh")
     recipe = {
         "eqapp_recipe": 1,
@@ -226,10 +226,10 @@ def test_texture_recipe_gives_a_clear_error_and_keeps_the_clip(window, tmp_path)
     path = tmp_path / "texture.json"
     path.write_text(json.dumps(recipe))
     clip = window.session.clip
-    assert window.open_path(path) is False
-    assert window.session.clip is clip
-    assert "texture" in window.last_error and "eqapp apply" in window.last_error
-    assert window.undo.count() == 1
+    assert window.open_path(path) is True  # issue #11: the window edits every recipe
+    assert window.session.clip is not clip and window.last_error is None
+    assert [op.op for op in window.session.state.operations] == ["texture"]
+    assert window.undo.count() == 2
 
 
 def test_band_plot_draws_one_curve_per_band(window, qtbot):
