@@ -327,6 +327,7 @@ class Session:
     def _stack_request(self) -> StackRequest:
         state = self.state
         ops = effective_operations(state, self.bands, self.solo_operation)
+        assert state.clip is not None  # a request is built only for a decomposed clip
         stack = Stack(state.clip, self.equalizer, state.decomposition, ops, sources_of(state))
         return StackRequest(
             stack, self.stack_cache, self.units, self.ground, state.rectify, self.contacts,

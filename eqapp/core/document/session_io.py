@@ -95,17 +95,17 @@ def recipe_of(state: EditState, bands: list[str], recipe_path: str | Path | None
     for source in state.sources:
         sources[source.name] = _source_spec(source.path, source.stamp, folder)
     names = {BASE: base, **{s.name: s.name for s in state.sources}}
-    recipe = {
+    rectify: dict = {"enabled": state.rectify, "contacts": "auto", "mode": "fast"}
+    if state.contacts is not None:
+        rectify["contacts"] = state.contacts.to_list()
+    return {
         "eqapp_recipe": 1,
         "sources": sources,
         "base": base,
         "decomposition": state.decomposition.as_dict(),
         "operations": _recipe_operations(state, bands, names),
-        "rectify": {"enabled": state.rectify, "contacts": "auto", "mode": "fast"},
+        "rectify": rectify,
     }
-    if state.contacts is not None:
-        recipe["rectify"]["contacts"] = state.contacts.to_list()
-    return recipe
 
 
 def _base_name(state: EditState) -> str:

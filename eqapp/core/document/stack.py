@@ -17,6 +17,7 @@ import threading
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 from ..motion.motion import Motion
 from .operations import BASE, Source, Texture
@@ -149,13 +150,13 @@ class Stack:
             # An intermediate result is the next operation's input: kept, so a drag on a
             # later operation does not recompute the earlier ones.
             key = (*self._prefix(index + 1), "out")
-            current = cache.get(key, lambda i=index, o=op, c=current: self._step(i, o, c, cache))
+            current = cache.get(key, _Step(self, index, op, current, cache))
         return current
 
     def _step(self, index: int, op: Operation, current: Motion, cache: StackCache) -> Motion:
         before = self._prefix(index)
         if isinstance(op, Equalize):
-            eq = self.equalizer
+            eq: Any = self.equalizer
             if current is not self.clip:
                 eq = cache.get((*before, "equalize"), lambda: self._equalizer(current))
             return eq.apply(op.gains_dict(), op.root_dict())
@@ -165,15 +166,15 @@ class Stack:
 
             clip = self._clip(op.texture, self.clip)
             key = (*before, "texture", clip, op.joints, op.warp)
-            mix = cache.get(key, lambda: TextureMix(current, clip, op.joints, op.warp, **deco))
+            mix: Any = cache.get(key, lambda: TextureMix(current, clip, op.joints, op.warp, **deco))
             return mix.apply(texture_weights(dict(op.weights), mix.bands))
         from ..edit.blend import BlendMix, check_blend_weights
 
         clips = tuple(self._clip(n, current) for n in op.clips)
         key = (*before, "blend", clips, op.warp)
         warp = _blend_warp(op.warp)
-        mix = cache.get(key, lambda: BlendMix(clips, warp, **deco))
-        return mix.apply(check_blend_weights(dict(op.weights), mix.bands, len(clips)))
+        blend: Any = cache.get(key, lambda: BlendMix(clips, warp, **deco))
+        return blend.apply(check_blend_weights(dict(op.weights), blend.bands, len(clips)))
 
     def _prefix(self, end: int) -> tuple:
         """What the input of operation ``end`` depends on."""
@@ -192,6 +193,20 @@ class Stack:
             return self.sources[name]
         except KeyError:
             raise ValueError(f"no clip named {name!r} is open for this operation") from None
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One operation of a run, as the cache's ``make``."""
+
+    stack: Stack
+    index: int
+    op: Operation
+    current: Motion
+    cache: StackCache
+
+    def __call__(self) -> Motion:
+        return self.stack._step(self.index, self.op, self.current, self.cache)
 
 
 def _enabled(ops: Sequence[Operation]) -> tuple[Operation, ...]:

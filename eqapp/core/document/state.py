@@ -141,7 +141,8 @@ class EditState:
         """The equalize operation the window edits: the active one, else the first (a
         neutral one, not yet in the stack, when there is none)."""
         index = self.equalize_index()
-        return Equalize() if index is None else self.operations[index]
+        op = None if index is None else self.operations[index]
+        return op if isinstance(op, Equalize) else Equalize()
 
     def equalize_index(self) -> int | None:
         ops = self.operations

@@ -43,7 +43,8 @@ def blend(
     check_options(transform, mode, levels)
     levels = default_levels(clips[0].fps) if levels is None else levels
     W = check_blend_weights(weights, band_names(levels), len(clips))
-    mix = BlendMix(clips, warp, wavelet, transform, levels, rotations, mode, W.any(axis=0))
+    needed = [bool(v) for v in np.any(W, axis=0)]  # a clip weighted 0 everywhere is not read
+    mix = BlendMix(clips, warp, wavelet, transform, levels, rotations, mode, needed)
     return mix.apply(W)
 
 
