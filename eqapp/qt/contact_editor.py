@@ -224,5 +224,6 @@ def install(window) -> QtContactEditor:
     window.contact_editor = editor
     window.contacts_dock = dock
     dock.hide()
-    editor.show_dock = lambda on: dock.setVisible(on) if dock.isVisible() != on else None
+    # isHidden, not isVisible: before the window is shown every dock is invisible.
+    editor.show_dock = lambda on: dock.setVisible(on) if dock.isHidden() == on else None
     return editor

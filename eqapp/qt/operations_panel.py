@@ -14,6 +14,7 @@ from PySide6.QtWidgets import (
     QListWidget,
     QListWidgetItem,
     QMenu,
+    QScrollArea,
     QStackedWidget,
     QToolButton,
     QVBoxLayout,
@@ -75,6 +76,7 @@ class QtOperationsPanel(QWidget):
         self.list.setDragDropMode(QAbstractItemView.DragDropMode.InternalMove)
         self.list.setToolTip("Operations run top to bottom; drag to reorder, check to enable")
         self.list.setMaximumHeight(120)
+        self.list.setMinimumHeight(48)
         self.list.currentRowChanged.connect(self._on_row)
         self.list.itemChanged.connect(self._on_check)
         self.list.model().rowsMoved.connect(self._on_moved)
@@ -111,7 +113,12 @@ class QtOperationsPanel(QWidget):
         layout.setContentsMargins(4, 4, 4, 4)
         layout.addWidget(self.list)
         layout.addLayout(buttons)
-        layout.addWidget(self.pages, 1)
+        # Scrolled, so the panels never widen or heighten the window (it fits 1024x700).
+        scroll = QScrollArea()
+        scroll.setWidgetResizable(True)
+        scroll.setFrameShape(QScrollArea.Shape.NoFrame)
+        scroll.setWidget(self.pages)
+        layout.addWidget(scroll, 1)
         self.panels: dict[type, QWidget] = {Equalize: note}
         session.operations_changed.connect(self.refresh)
         session.clip_changed.connect(self.refresh)
