@@ -30,6 +30,7 @@ from PySide6.QtWidgets import (
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import pose_warnings
+from . import operations_panel
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
@@ -73,6 +74,7 @@ class MainWindow(QMainWindow):
         self.setAcceptDrops(True)
         self._build_widgets()
         self._build_menus()
+        operations_panel.install(self)  # the operation stack, texture, blend, A/B
         self._connect()
         self._update_title()
 
@@ -305,7 +307,7 @@ class MainWindow(QMainWindow):
         marks = (
             ("Loop Region Start", "[", self.timeline.mark_in),
             ("Loop Region End", "]", self.timeline.mark_out),
-            ("Clear Loop Region", "\\", self.timeline.clear_region),
+            ("Clear Loop Region", "Alt+[", self.timeline.clear_region),
             ("First Frame", "Home", lambda: self.timeline.go_to(0)),
             ("Last Frame", "End", lambda: self.timeline.go_to(-1)),
         )
@@ -754,6 +756,7 @@ class MainWindow(QMainWindow):
         if self._terminating or self._may_discard("close"):
             self.timeline.set_playing(False)
             self.session.runner.shutdown()
+            self.contact_editor.runner.shutdown()
             if not self._terminating:
                 self.autosave.discard()  # a clean close: nothing to recover next time
             event.accept()

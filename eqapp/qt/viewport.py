@@ -142,6 +142,8 @@ class QtViewport(QWidget):
         self.scene: SkeletonScene | None = None
         self.side_by_side = True
         self.show_ghost = True
+        self.bypass = False  # A/B: the unedited clip drawn in the edit's place
+        self.extra_skeletons = lambda _frame: []  # more ghosts: the clips operations read
         self.follow_root = True
         self.draw_count = 0
         self.samples = 0
@@ -181,8 +183,8 @@ class QtViewport(QWidget):
         session = self.session
         if session.figure is None or session.original_points is None:
             return []
-        edited = None if session.result is None else session.result.points
-        return stage(
+        edited = None if session.result is None or self.bypass else session.result.points
+        drawn = stage(
             session.frame,
             session.figure.parents,
             session.original_points,
@@ -192,6 +194,7 @@ class QtViewport(QWidget):
             offset=self.ghost_offset(),
             selected=self.selected_points(),
         )
+        return drawn + (self.extra_skeletons(session.frame) if self.show_ghost else [])
 
     def contact_points(self):
         """Footprints near the character, the one under a foot now marked (see
