@@ -203,3 +203,28 @@ def test_kill_during_saves_leaves_old_or_new_never_truncated(tmp_path):
         f"orphans after next save: {orphans}"
     )
     assert (truncated, orphans) == (0, 0)
+
+
+def test_a_character_device_is_written_to_never_replaced():
+    """``-o /dev/null`` discards the output; as root, a rename would have put a regular file
+    in /dev/null's place."""
+    atomic_write_bytes("/dev/null", b"discarded")
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    assert not [n for n in os.listdir("/dev") if n.startswith(".null.")]
+
+
+def test_a_folder_target_is_refused(tmp_path):
+    with pytest.raises(OSError) as info:
+        atomic_write_bytes(tmp_path, b"x")
+    assert info.value.filename == str(tmp_path) and "folder" in str(info.value)
+
+
+def test_a_pipe_is_written_to_never_replaced(tmp_path):
+    """``eqapp apply r.json -o /dev/stdout | gzip``: /dev/stdout is a pipe."""
+    read, write = os.pipe()
+    try:
+        atomic_write_bytes(f"/proc/self/fd/{write}", b"through the pipe")
+        assert os.read(read, 100) == b"through the pipe"
+    finally:
+        os.close(read)
+        os.close(write)

@@ -12,6 +12,10 @@ A hard link is replaced, not written through: the target's other names keep the 
 as with Qt's QSaveFile, git and most editors' default. Writing in place would keep the link,
 but a kill or a full disk part-way would leave a truncated file, and not losing the file comes
 first.
+
+A target that is not a regular file is never replaced: a character device or a pipe
+(``/dev/null``, ``/dev/stdout``) is written to directly; a folder, socket or block device is
+refused.
 """
 
 from __future__ import annotations
@@ -82,15 +86,19 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     (disk full, no permission, missing folder) is raised naming ``path`` as given, never the
     temporary file."""
     try:
-        _write(Path(os.path.realpath(path)), data)
+        info = _existing(Path(path))  # os.stat follows /dev/stdout's magic link; realpath not
+        if info is not None and not stat.S_ISREG(info.st_mode):
+            _write_special(Path(path), info, data)
+        else:
+            _write(Path(os.path.realpath(path)), info, data)
     except OSError as exc:
         code = exc.errno if exc.errno is not None else errno.EIO
         reason = exc.strerror or str(exc)
         raise OSError(code, f"cannot write the file: {reason}", os.fspath(path)) from None
 
 
-def _write(target: Path, data: bytes) -> None:
-    mode = _existing_mode(target)
+def _write(target: Path, info: os.stat_result | None, data: bytes) -> None:
+    mode = None if info is None else stat.S_IMODE(info.st_mode)
     for stale in stale_temp_files(target):
         stale.unlink(missing_ok=True)
     tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{_TEMP_SUFFIX}")
@@ -111,11 +119,26 @@ def _write(target: Path, data: bytes) -> None:
     _fsync_folder(target.parent)
 
 
-def _existing_mode(target: Path) -> int | None:
+def _existing(target: Path) -> os.stat_result | None:
     try:
-        return stat.S_IMODE(os.stat(target).st_mode)
+        return os.stat(target)
     except FileNotFoundError:
         return None
+
+
+def _write_special(target: Path, info: os.stat_result, data: bytes) -> None:
+    """A character device or a pipe (``-o /dev/null``, ``-o /dev/stdout | gzip``) is written
+    to, as ``cp`` would; it must never be replaced by a regular file (as root, a rename would
+    do that to /dev/null). A folder, socket or block device is refused."""
+    if stat.S_ISDIR(info.st_mode):
+        raise IsADirectoryError(errno.EISDIR, "Is a folder")
+    if not (stat.S_ISCHR(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise OSError(errno.EINVAL, "not a regular file (a socket or block device)")
+    fd = os.open(target, os.O_WRONLY)
+    try:
+        _write_all(fd, data)
+    finally:
+        os.close(fd)
 
 
 def _write_all(fd: int, data: bytes) -> None:
