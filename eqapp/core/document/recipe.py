@@ -60,25 +60,36 @@ class RecipeError(ValueError):
         super().__init__(f"{key}: {message}" if key else message)
 
 
-def load_recipe(path: str | os.PathLike) -> dict:
-    """The recipe at ``path``, validated, with source paths made absolute."""
-    recipe, _ = _load(path, None)
+def load_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> dict:
+    """The recipe at ``path`` (or a dict, as for run_recipe), validated, with source paths
+    made absolute."""
+    recipe, _ = _load(path_or_dict, base_dir)
     return recipe
 
 
-def run_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> Motion:
+def run_recipe(
+    path_or_dict,
+    base_dir: str | os.PathLike | None = None,
+    *,
+    sources: Mapping[str, Motion] | None = None,
+) -> Motion:
     """Run a recipe (a path, or a dict whose paths are relative to ``base_dir``, default the
-    current folder) and return the edited Motion."""
-    recipe, clips = _load(path_or_dict, base_dir)
-    for spec in recipe["sources"].values():
-        _stamps.warn_if_changed(spec["path"], spec)
+    current folder) and return the edited Motion.
+
+    ``sources`` gives preloaded motions by source name; those sources are not read from
+    their paths (the batch runs a recipe on each clip of a library without a shared disk).
+    """
+    recipe, clips = _load(path_or_dict, base_dir, sources)
+    for name, spec in recipe["sources"].items():
+        if sources is None or name not in sources:
+            _stamps.warn_if_changed(spec["path"], spec)
     return _run(recipe, clips)
 
 
 # -- loading and validation -----------------------------------------------------------------
 
 
-def _load(path_or_dict, base_dir) -> tuple[dict, dict[str, Motion]]:
+def _load(path_or_dict, base_dir, preloaded=None) -> tuple[dict, dict[str, Motion]]:
     if isinstance(path_or_dict, Mapping):
         try:
             raw = copy.deepcopy(dict(path_or_dict))
@@ -89,7 +100,7 @@ def _load(path_or_dict, base_dir) -> tuple[dict, dict[str, Motion]]:
         path = Path(path_or_dict)
         raw = _parse_json(_read_text(path), path)
         base = Path(base_dir) if base_dir is not None else path.resolve().parent
-    return _validate(raw, base)
+    return _validate(raw, base, preloaded or {})
 
 
 def _read_text(path: Path) -> str:
@@ -145,7 +156,7 @@ def source_paths(path: str | os.PathLike) -> list[Path]:
     return paths
 
 
-def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
+def _validate(raw, base_dir: Path, preloaded: Mapping) -> tuple[dict, dict[str, Motion]]:
     if not isinstance(raw, dict):
         raise RecipeError("", "a recipe is a JSON object")
     _keys(raw, "", _TOP_KEYS, {"eqapp_recipe", "sources", "base"})
@@ -154,8 +165,8 @@ def _validate(raw, base_dir: Path) -> tuple[dict, dict[str, Motion]]:
             "eqapp_recipe",
             f"unsupported version {raw['eqapp_recipe']!r}; this build reads version {VERSION}",
         )
-    clips = _sources(raw["sources"], base_dir)
-    out = {
+    clips = _sources(raw["sources"], base_dir, preloaded)
+    out: dict = {
         "eqapp_recipe": VERSION,
         "sources": {n: {**raw["sources"][n], "path": str(c.source)} for n, c in clips.items()},
     }
@@ -218,7 +229,7 @@ def _join(where: str, key) -> str:
     return f"{where}.{key}" if where else str(key)
 
 
-def _sources(sources, base_dir: Path) -> dict[str, Motion]:
+def _sources(sources, base_dir: Path, preloaded: Mapping) -> dict[str, Motion]:
     if not isinstance(sources, dict) or not sources:
         raise RecipeError("sources", 'must map names to {"path": ...}')
     clips = {}
@@ -231,6 +242,9 @@ def _sources(sources, base_dir: Path) -> dict[str, Motion]:
             raise RecipeError("", str(exc)) from None
         if not isinstance(spec["path"], str):
             raise RecipeError(f"{where}.path", "must be a string")
+        if name in preloaded:
+            clips[name] = preloaded[name]
+            continue
         try:
             path = (base_dir / spec["path"]).resolve()
             exists = path.exists()
@@ -416,7 +430,7 @@ def _warp(warp, where: str, frames: tuple[int, int]):
 def _pairs(pairs, where: str, frames: tuple[int, int]) -> list[list[float]]:
     if not isinstance(pairs, list) or not pairs:
         raise RecipeError(where, "must be a non-empty list of [t_ref, t_other] frame pairs")
-    out = []
+    out: list[list[float]] = []
     for i, p in enumerate(pairs):
         if not isinstance(p, list) or len(p) != 2:
             raise RecipeError(f"{where}[{i}]", f"must be a [t_ref, t_other] pair, got {p!r}")
