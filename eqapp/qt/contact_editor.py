@@ -11,12 +11,14 @@ from PySide6.QtWidgets import QLabel, QSizePolicy, QVBoxLayout, QWidget
 
 from ..core.document import contact_edits
 from ..core.document.pipeline import LatestWinsRunner
+from .timeline import FOOT_COLOURS
 from .undo import push_state
 
 ROW = 22
 MARGIN = 48  # room for the foot's name
 GRAB = 6
-COLOURS = {"left": QColor(40, 110, 210), "right": QColor(225, 110, 30)}
+#: the timeline strip's foot colours, so one foot reads the same in both places
+COLOURS = dict(zip(("left", "right"), FOOT_COLOURS, strict=True))
 
 
 class ContactRows(QWidget):
