@@ -507,6 +507,14 @@ class MainWindow(QMainWindow):
         return bool(path) and self.save_recipe_to(Path(path))
 
     def save_recipe_to(self, path: Path) -> bool:
+        """Write the edit as a recipe; asks before replacing a BVH clip (the opened one, or any
+        file that reads as BVH) with JSON."""
+        path = Path(path)
+        if _holds_motion(path, self.session.clip_path) and not self.confirm(
+            "Replace a clip with a recipe?",
+            f"{path.name} is a BVH clip. Replace it with the recipe (JSON text)?",
+        ):
+            return False
         try:
             recipe = self.session.to_recipe(path)
             atomic_write_text(Path(path), json.dumps(recipe, indent=2) + "\n")
@@ -856,10 +864,28 @@ class MainWindow(QMainWindow):
 
 
 def _same_file(a: Path, b: Path) -> bool:
+    """The same file by path, symlink or hard link."""
     try:
-        return a.resolve() == Path(b).resolve()
+        if a.resolve() == Path(b).resolve():
+            return True
+        sa, sb = a.stat(), Path(b).stat()
     except OSError:
         return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def _holds_motion(path: Path, opened: Path | None) -> bool:
+    """Whether ``path`` is the opened clip or an existing file that starts like BVH."""
+    if opened is not None and _same_file(path, opened):
+        return True
+    if not path.is_file():  # new, a folder, a FIFO (opening one would block): nothing to read
+        return False
+    try:
+        with open(path, "rb") as f:
+            head = f.read(64).lstrip(b"\xef\xbb\xbf \t\r\n")
+    except OSError:  # unreadable: nothing we could tell
+        return False
+    return head.upper().startswith(b"HIERARCHY")
 
 
 def _rectify_available() -> bool:

@@ -288,3 +288,23 @@ def test_an_autosave_that_cannot_be_written_says_so_and_the_window_goes_on(windo
     assert window.autosave.save_now() is None
     qtbot.waitUntil(lambda: "Autosave failed" in window.statusBar().currentMessage(), timeout=3000)
     assert window.session.gain("LeftLeg", "A") == 1.5
+
+
+def test_save_recipe_asks_before_replacing_a_clip(window, tmp_path):
+    # the window fixture answers "no" to every confirmation
+    clip = window.session.clip_path
+    before = clip.read_bytes()
+    assert not window.save_recipe_to(clip)
+    assert clip.read_bytes() == before
+    other = tmp_path / "walk_copy.bvh"
+    other.write_bytes(before)
+    link = tmp_path / "hard.json"
+    link.hardlink_to(other)
+    assert not window.save_recipe_to(other) and not window.save_recipe_to(link)
+    assert other.read_bytes() == before
+    fresh = tmp_path / "edit.json"
+    assert window.save_recipe_to(fresh)
+    assert fresh.read_text().lstrip().startswith("{")
+    window.confirm = lambda *args: True
+    assert window.save_recipe_to(other)
+    assert other.read_text().lstrip().startswith("{")
