@@ -1,0 +1,156 @@
+"""Posture measures and hinge limits: is a repaired body still a body?
+
+Glossary: F frames, L legs (or any hinge chains: hip → knee → ankle, shoulder → elbow →
+wrist). A *hinge* is the axis (3,) a chain's middle joint bends about, fixed in that joint's
+own frame and estimated from the ORIGINAL clip (an edit that bends a knee backwards must not
+turn the hinge round with it). *Flexion* is the signed angle (radians here, degrees in the
+measures) of the lower bone against the upper one about that hinge: 0 straight, + bent the
+way the original bends, − bent backwards (past straight).
+
+Measures (all take the chains as Foot records or (top, middle, end) joint triples):
+
+- :func:`knee_flexion` (F, L) degrees about the reference's hinge;
+- :func:`knee_past_range` (F, L) degrees past the reference's own flexion range (0 inside);
+- :func:`knee_swing` cm: the fore-aft range of each knee's position relative to the pelvis
+  along the travel direction, mean over legs (the longer-step edit widens it);
+- :func:`pelvis_drop` cm: mean over frames of (edited root height − repaired root height).
+
+:func:`hinge_limits` and :func:`limit_flexion` are the joint limit rectify applies (knees);
+they take any chain, so an elbow can be limited the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..motion.units import guess_units
+from .ik import knee_hinge, soft_limit
+
+LIMIT_MARGIN_DEG = 2.0  # how far past the original's own range a hinge may bend
+
+
+def chain_of(leg) -> tuple[int, int, int]:
+    """(top, middle, end) joints of a Foot record or of a joint triple."""
+    chain = getattr(leg, "chain", leg)
+    return int(chain[0]), int(chain[1]), int(chain[2])
+
+
+def hinge_axis(reference, leg) -> np.ndarray:
+    """(3,) the middle joint's hinge in its own frame, from the reference's frames."""
+    top, mid, end = chain_of(leg)
+    P, R = reference.global_positions(), reference.global_matrices()
+    return knee_hinge(P[:, top], P[:, mid], P[:, end], R[:, mid])
+
+
+def flexion(motion, leg, hinge: np.ndarray) -> np.ndarray:
+    """(F,) signed flexion (radians) of ``motion``'s chain about ``hinge`` (middle's frame)."""
+    top, mid, end = chain_of(leg)
+    P, R = motion.global_positions(), motion.global_matrices()
+    return flexion_of(P[:, top], P[:, mid], P[:, end], R[:, mid] @ hinge)
+
+
+def flexion_of(top, mid, end, axis) -> np.ndarray:
+    """(F,) signed angle of (end − mid) against (mid − top) about the world ``axis`` (F, 3)."""
+    upper, lower = mid - top, end - mid
+    sin = np.einsum("fa,fa->f", np.cross(upper, lower), axis)
+    return np.arctan2(sin, np.einsum("fa,fa->f", upper, lower))
+
+
+@dataclass(frozen=True)
+class HingeLimits:
+    """A chain's allowed flexion (radians): the reference's own range widened by ``margin``,
+    never below straight unless the reference itself went there."""
+
+    hinge: np.ndarray  # (3,) in the middle joint's frame
+    low: float
+    high: float
+    margin: float
+
+    def limit(self, flex: np.ndarray) -> np.ndarray:
+        """``flex`` (F,) kept within [low − margin, high + margin], smoothly (C¹)."""
+        return limit_flexion(flex, self)
+
+
+def hinge_limits(reference, leg, margin_deg: float = LIMIT_MARGIN_DEG) -> HingeLimits:
+    """The limits of a chain from the reference clip's own frames."""
+    hinge = hinge_axis(reference, leg)
+    flex = flexion(reference, leg, hinge)
+    low = float(flex.min()) if len(flex) else 0.0
+    high = float(flex.max()) if len(flex) else 0.0
+    return HingeLimits(hinge, low, high, np.radians(margin_deg))
+
+
+def limit_flexion(flex: np.ndarray, limits: HingeLimits) -> np.ndarray:
+    """Flexion (…) clamped into the limits' range plus margin, with soft shoulders half the
+    margin wide: values inside the reference's own range are returned unchanged. Below, the
+    bound is straight (0) when the reference never went past it by more than the margin."""
+    m = limits.margin
+    low = max(limits.low - m, min(limits.low, 0.0))
+    high = limits.high + m
+    if low > limits.low - m / 2:  # a bound closer than the margin: no room for the shoulder
+        low = limits.low - m / 2
+    return soft_limit(flex, np.float64(low), np.float64(high), np.float64(max(m / 2, 1e-6)))
+
+
+# -- measures ---------------------------------------------------------------------------------
+
+
+def knee_flexion(motion, feet: Sequence, reference=None) -> np.ndarray:
+    """(F, L) degrees of each leg's knee flexion about the (reference's) hinge."""
+    ref = motion if reference is None else reference
+    out = [flexion(motion, f, hinge_axis(ref, f)) for f in feet]
+    return np.degrees(np.stack(out, axis=1)) if out else np.zeros((motion.n_frames, 0))
+
+
+def knee_past_range(motion, reference, feet: Sequence) -> np.ndarray:
+    """(F, L) degrees each knee bends past the reference's own flexion range (0 inside)."""
+    out = []
+    for f in feet:
+        hinge = hinge_axis(reference, f)
+        own = np.degrees(flexion(reference, f, hinge))
+        flex = np.degrees(flexion(motion, f, hinge))
+        out.append(np.maximum(np.maximum(own.min() - flex, flex - own.max()), 0.0))
+    return np.stack(out, axis=1) if out else np.zeros((motion.n_frames, 0))
+
+
+def travel_direction(motion, up: int) -> np.ndarray:
+    """(3,) unit horizontal direction of the root's travel (principal axis of its path)."""
+    p = motion.global_positions()[:, 0].copy()
+    p[:, up] = 0.0
+    d = p[-1] - p[0]
+    centred = p - p.mean(axis=0)
+    if len(p) > 1 and np.abs(centred).max() > 0:
+        axis = np.linalg.svd(centred, full_matrices=False)[2][0]
+        axis[up] = 0.0
+        d = axis * (1.0 if axis @ d >= 0 else -1.0)
+    norm = np.linalg.norm(d)
+    if norm == 0:
+        d = np.eye(3)[(up + 1) % 3]
+        norm = 1.0
+    return d / norm
+
+
+def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> float:
+    """cm: fore-aft range of each knee relative to the pelvis along the travel direction,
+    mean over legs. ``direction`` (3,): the travel direction (default the clip's own)."""
+    units = guess_units(motion)
+    if direction is None:
+        direction = travel_direction(motion, units.up_index)
+    P = motion.global_positions()
+    ranges = []
+    for f in feet:
+        along = (P[:, chain_of(f)[1]] - P[:, 0]) @ direction
+        ranges.append(float(along.max() - along.min()))
+    return float(np.mean(ranges)) * units.scale_to_cm if ranges else 0.0
+
+
+def pelvis_drop(edited, repaired) -> float:
+    """cm: mean over frames of (edited root height − repaired root height)."""
+    units = guess_units(edited)
+    up = units.up_index
+    e = edited.global_positions()[:, 0, up]
+    r = repaired.global_positions()[:, 0, up]
+    return float(np.mean(e - r)) * units.scale_to_cm
