@@ -20,7 +20,13 @@ from _clips import load_clip
 
 from eqapp.core.feet.contacts import detect_contacts
 from eqapp.core.feet.metrics import foot_metrics
-from eqapp.core.feet.posture import knee_past_range, knee_swing, pelvis_drop, travel_direction
+from eqapp.core.feet.posture import (
+    knee_flexion,
+    knee_past_range,
+    knee_swing,
+    pelvis_drop,
+    travel_direction,
+)
 from eqapp.core.feet.rectify import find_feet, rectify
 from eqapp.core.motion.units import guess_units
 
@@ -54,7 +60,7 @@ def row(name: str, mode: str, original, edited, limits: bool) -> str:
     dev, dev99 = deviation(same, original, units.scale_to_cm)
     m = foot_metrics(fixed, reference=original, contacts=contacts, feet=feet)
     past = knee_past_range(fixed, original, feet)
-    back = knee_past_range(fixed, original, feet) > 0
+    back = knee_flexion(fixed, feet, reference=original) < 0
     direction = travel_direction(original, units.up_index)
     swing = knee_swing(fixed, feet, direction) / knee_swing(original, feet, direction)
     travel = m["root_travel_cm"] / m["reference_root_travel_cm"]
@@ -75,7 +81,7 @@ def edited_row(name: str, original, edited) -> str:
     travel = m["root_travel_cm"] / m["reference_root_travel_cm"]
     return (
         f"{name[:21]:<22}{'edited':<9}{'':>6}{'':>7}{m['slide_mean_cm']:7.3f}"
-        f"{m['penetration_max_mm']:6.1f}{'':>6}{past.max():6.1f}{100 * (past > 0).mean():6.1f}"
+        f"{m['penetration_max_mm']:6.1f}{'':>6}{past.max():6.1f}{100 * (knee_flexion(edited, feet, reference=original) < 0).mean():6.1f}"
         f"{swing:7.2f}{travel:7.2f}"
     )
 
@@ -85,7 +91,7 @@ def main(limits: bool = True) -> None:
         "dev/dev99: rectify of the UNEDITED clip, cm from its input (mean, 99th pct); the rest "
         "on the large-step edit repaired: slide cm/frame on contacts (30 fps), pen max mm, "
         "drop = pelvis lowered cm (mean), past = knees past the original's own flexion range "
-        "(max deg), back% = frames x legs past it, swing and travel / the original's"
+        "(max deg), back% = frames x legs past straight, swing and travel / the original's"
     )
     print(f"joint limits {'on' if limits else 'off'}\n")
     print(HEADER)

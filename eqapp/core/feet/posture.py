@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..motion.kinematics import cross_fl, dot_fl
 from ..motion.units import guess_units
 from .ik import knee_hinge, soft_limit
 
@@ -59,6 +60,12 @@ def flexion_of(top, mid, end, axis) -> np.ndarray:
     return np.arctan2(sin, np.einsum("fa,fa->f", upper, lower))
 
 
+def flexion_of_fl(top, mid, end, axis) -> np.ndarray:
+    """:func:`flexion_of` frames last: positions and axes (3, ...), flexion (...)."""
+    upper, lower = mid - top, end - mid
+    return np.arctan2(dot_fl(cross_fl(upper, lower), axis), dot_fl(upper, lower))
+
+
 @dataclass(frozen=True)
 class HingeLimits:
     """A chain's allowed flexion (radians): the reference's own range widened by ``margin``,
@@ -70,8 +77,16 @@ class HingeLimits:
     margin: float
 
     def limit(self, flex: np.ndarray) -> np.ndarray:
-        """``flex`` (F,) kept within [low − margin, high + margin], smoothly (C¹)."""
+        """``flex`` (F,) kept within :meth:`bounds`, smoothly (C¹)."""
         return limit_flexion(flex, self)
+
+    def bounds(self) -> tuple[float, float]:
+        """The hard (low, high) flexion: the own range plus the margin; below, straight (0)
+        unless the reference itself went past straight (then its own minimum, at least half
+        the margin of room)."""
+        m = self.margin
+        low = min(max(self.low - m, min(self.low, 0.0)), self.low - m / 2)
+        return low, self.high + m
 
 
 def hinge_limits(reference, leg, margin_deg: float = LIMIT_MARGIN_DEG) -> HingeLimits:
@@ -87,12 +102,17 @@ def limit_flexion(flex: np.ndarray, limits: HingeLimits) -> np.ndarray:
     """Flexion (…) clamped into the limits' range plus margin, with soft shoulders half the
     margin wide: values inside the reference's own range are returned unchanged. Below, the
     bound is straight (0) when the reference never went past it by more than the margin."""
-    m = limits.margin
-    low = max(limits.low - m, min(limits.low, 0.0))
-    high = limits.high + m
-    if low > limits.low - m / 2:  # a bound closer than the margin: no room for the shoulder
-        low = limits.low - m / 2
-    return soft_limit(flex, np.float64(low), np.float64(high), np.float64(max(m / 2, 1e-6)))
+    low, high = limits.bounds()
+    return soft_limit(flex, low, high, np.float64(max(limits.margin / 2, 1e-6)))
+
+
+def limit_flexions(flex: np.ndarray, limits: Sequence[HingeLimits]) -> np.ndarray:
+    """Flexion (L, ...) of L chains, each kept within its own limits (:func:`limit_flexion`)."""
+    bounds = np.array([lim.bounds() for lim in limits])  # (L, 2)
+    shape = (len(limits),) + (1,) * (np.ndim(flex) - 1)
+    width = np.array([max(lim.margin / 2, 1e-6) for lim in limits]).reshape(shape)
+    low, high = bounds[:, 0].reshape(shape), bounds[:, 1].reshape(shape)
+    return soft_limit(flex, low, high, width)
 
 
 # -- measures ---------------------------------------------------------------------------------

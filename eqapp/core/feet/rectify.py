@@ -15,8 +15,12 @@ Contacts come from the original clip. Fast mode, in order:
 5. Root height: lowered, smoothly, where a planted leg would have to over-stretch more
    than the reference's own leg does at its anchors (on frames where the legs are the
    reference's; an unedited clip keeps its hips).
-6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the ankle set to the target foot
-   orientation; channels written back through motion_from_local (continuous Euler).
+6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the knee bending about its
+   hinge taken from the ORIGINAL's own frames (the edit may bend a knee backwards; its hinge
+   must not turn round with it) and, with ``limits`` on, kept within the original's own
+   flexion range (eqapp.core.feet.posture.hinge_limits), the hip swinging the limited leg
+   toward the target; the ankle set to the target foot orientation; channels written back
+   through motion_from_local (continuous Euler).
 
 Everything that depends only on the reference clip and its contacts (masks, stances,
 pivots, the factored smoothing systems) is kept between calls in a small cache keyed on the
@@ -39,7 +43,6 @@ import numpy as np
 
 from ..motion.feet import Foot, find_feet
 from ..motion.kinematics import (
-    cross_fl,
     descendants,
     dot_fl,
     forward_kinematics_fl,
@@ -51,8 +54,9 @@ from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
 from ..motion.units import guess_units
 from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
-from .ik import REACH_MARGIN, _two_bone_ik_fl, knee_hinge
+from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
+from .posture import HingeLimits, flexion_of_fl, hinge_limits, limit_flexions
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
@@ -80,9 +84,14 @@ def rectify(
     contacts: Contacts | None = None,
     mode: str = "fast",
     feet=None,
+    limits: bool = True,
 ) -> Motion:
-    """The edited clip with its feet planted where the reference's (original's) were."""
-    return solve_rectify(edited, reference, contacts, mode, feet).motion
+    """The edited clip with its feet planted where the reference's (original's) were.
+
+    ``limits``: keep each knee within the reference's own flexion range (plus
+    posture.LIMIT_MARGIN_DEG, never past straight unless the reference was), in both modes.
+    """
+    return solve_rectify(edited, reference, contacts, mode, feet, limits).motion
 
 
 def solve_rectify(
@@ -91,6 +100,7 @@ def solve_rectify(
     contacts: Contacts | None = None,
     mode: str = "fast",
     feet=None,
+    limits: bool = True,
 ) -> RectifyResult:
     """rectify() with the anchors it planted, for the window to draw."""
     if mode not in ("fast", "optimize"):
@@ -111,7 +121,7 @@ def solve_rectify(
         )
     if edited.skeleton.position_columns[0] == {}:
         raise RectifyError("the root has no position channels, so the root cannot travel")
-    return _Solver(edited, source, contacts, feet).solve(mode)
+    return _Solver(edited, source, contacts, feet, limits).solve(mode)
 
 
 # -- a few joints of a clip, frames first --------------------------------------------------
@@ -226,6 +236,7 @@ class _FootPlan:
     stretch: np.ndarray  # (F,) how far the reference stretched the leg (hip → ankle)
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
+    knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -269,8 +280,8 @@ def _within_stances(stances, n: int) -> np.ndarray | None:
     return both
 
 
-def _foot_plan(f: Foot, contacts: Contacts, world, fps: float) -> _FootPlan:
-    Rg, pg = world
+def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _FootPlan:
+    Rg, pg = source.world_fl()
     planted = contacts.mask(f.name)
     heel = contacts.mask(f.name, "heel")
     stances = contacts.intervals(f.name)
@@ -291,6 +302,7 @@ def _foot_plan(f: Foot, contacts: Contacts, world, fps: float) -> _FootPlan:
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
+        knee=hinge_limits(source, f),
     )
 
 
@@ -305,7 +317,7 @@ class _Prepared:
         self.feet, self.fps = feet, fps
         n = contacts.n_frames
         world = source.world_fl()
-        self.foot = {f.name: _foot_plan(f, contacts, world, fps) for f in feet}
+        self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
         self.root = None
         if n >= 3:
@@ -361,8 +373,16 @@ def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared
 
 
 class _Solver:
-    def __init__(self, edited: Motion, source: Motion, contacts: Contacts, feet: tuple[Foot, ...]):
+    def __init__(
+        self,
+        edited: Motion,
+        source: Motion,
+        contacts: Contacts,
+        feet: tuple[Foot, ...],
+        limits: bool = True,
+    ):
         self.edited, self.source, self.contacts, self.feet = edited, source, contacts, feet
+        self.limits = limits
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -623,11 +643,20 @@ class _Solver:
         move = shift.T[:, None, :]
         hip, knee, ankle = (self.world_p[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
         knee_G = self.world_R[:, :, knees]  # (3, 3, L, F)
-        axis_local = self._hinges(hip, knee, ankle, knee_G)  # (3, L)
+        plans = [self.prep.foot[f.name] for f in self.feet]
+        axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
         target = np.stack([targets[f.name].T for f in self.feet], axis=1)
+        limit = None
+        if self.limits:
+            flex = flexion_of_fl(hip, knee, ankle, axis)  # (L, F), the edited knees
+            knee_limits = [plan.knee for plan in plans]
+
+            def limit(bend):
+                return limit_flexions(flex + bend, knee_limits) - flex
+
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
-            hip, knee, ankle, target, axis, reached=False
+            hip, knee, ankle, target, axis, reached=False, limit=limit, up=self.up
         )
         parent_G = self.world_R[:, :, [parents[j] for j in hips]]
         hip_G = matmul_fl(swing, self.world_R[:, :, hips])
@@ -646,17 +675,4 @@ class _Solver:
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
-        return out
-
-    def _hinges(self, hip, knee, ankle, knee_G) -> np.ndarray:
-        """Each leg's knee hinge axis (3, L) in the knee frame (ik.knee_hinge, all legs)."""
-        thigh = knee - hip
-        local = np.einsum("bakf,bkf->ak", knee_G, cross_fl(thigh, ankle - knee))
-        size = np.sqrt(np.sum(local**2, axis=0))
-        scale = np.mean(np.sqrt(dot_fl(thigh, thigh)), axis=-1) ** 2
-        out = local / np.where(size > 0, size, 1.0)
-        for i in np.flatnonzero(size <= 1e-6 * scale):  # legs straight all clip long
-            out[:, i] = knee_hinge(
-                hip[:, i].T, knee[:, i].T, ankle[:, i].T, np.moveaxis(knee_G[:, :, i], -1, 0)
-            )
         return out
