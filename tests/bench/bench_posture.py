@@ -76,12 +76,13 @@ def edited_row(name: str, original, edited) -> str:
     feet = find_feet(original.skeleton)
     direction = travel_direction(original, units.up_index)
     past = knee_past_range(edited, original, feet)
+    back = knee_flexion(edited, feet, reference=original) < 0
     swing = knee_swing(edited, feet, direction) / knee_swing(original, feet, direction)
     m = foot_metrics(edited, reference=original, feet=feet)
     travel = m["root_travel_cm"] / m["reference_root_travel_cm"]
     return (
         f"{name[:21]:<22}{'edited':<9}{'':>6}{'':>7}{m['slide_mean_cm']:7.3f}"
-        f"{m['penetration_max_mm']:6.1f}{'':>6}{past.max():6.1f}{100 * (knee_flexion(edited, feet, reference=original) < 0).mean():6.1f}"
+        f"{m['penetration_max_mm']:6.1f}{'':>6}{past.max():6.1f}{100 * back.mean():6.1f}"
         f"{swing:7.2f}{travel:7.2f}"
     )
 

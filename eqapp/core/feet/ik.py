@@ -87,15 +87,14 @@ def two_bone_ik_fl(hip, knee, ankle, target, axis, softness=0.002):
 
 
 def _two_bone_ik_fl(
-    hip, knee, ankle, target, axis, softness=0.002, reached=True, limit=None, up=None
+    hip, knee, ankle, target, axis, softness=0.002, reached=True, limit=None, floor=None
 ):
     # two_bone_ik_fl, and the bend's cosine and sine (no trigonometric calls: the bend is
     # α − β with cos α, sin α = A/r, B/r and cos β the law-of-cosines term). ``reached``:
     # False to skip the reached positions (None instead). ``limit``: bend → allowed bend
     # (a joint limit); the hip then swings the limited leg toward the target, and where the
-    # limited leg is longer than the target's distance and ``up`` (an axis index) is given,
-    # toward the point at the target's height (the foot passes fore or aft, not through
-    # the floor).
+    # limited leg would pass below ``floor`` = (up axis index, lowest end height (...) from
+    # the hip), toward the floor's height in the target's direction (_above_floor).
     u = hip - knee
     v = ankle - knee
     n = unit_fl(axis)
@@ -127,25 +126,29 @@ def _two_bone_ik_fl(
         cb, sb = np.cos(bend), np.sin(bend)
     new_v = v * cb + n_x_v * sb + n * (nv * (1.0 - cb))  # Rodrigues
     leg = new_v - u  # ankle − hip after the bend
-    if limit is not None and up is not None:
-        to_target = _at_target_height(to_target, leg, up)
+    if limit is not None and floor is not None:
+        to_target = _above_floor(to_target, leg, floor[0], floor[1])
     swing = rotation_between_fl(leg, to_target)  # (ankle − hip after the bend) → target
     at = hip + to_target * (d / np.where(dist > 0, dist, 1.0)) if reached else None
     return swing, bend, at, cb, sb
 
 
-def _at_target_height(to_target: np.ndarray, leg: np.ndarray, up: int) -> np.ndarray:
-    """Where a leg (3, ...) longer than ``to_target`` (3, ...) should point: the target's
-    height, its horizontal direction, the leg's length (unchanged where the leg is shorter)."""
-    length2 = dot_fl(leg, leg)
-    height = to_target[up]
+def _above_floor(to_target: np.ndarray, leg: np.ndarray, up: int, floor: np.ndarray):
+    """Where a leg (3, ...) should point so its end stays at or above ``floor`` (...,
+    relative to the hip along ``up``): toward the target, unless a leg longer than the
+    target's distance would pass below the floor that way; then at the floor's height,
+    in the target's horizontal direction (the foot passes fore or aft instead)."""
+    length = np.sqrt(dot_fl(leg, leg))
+    dist = np.sqrt(dot_fl(to_target, to_target))
+    end_height = to_target[up] * length / np.where(dist > 0, dist, 1.0)
+    height = np.minimum(floor, length)
+    below = end_height < height
+    if not below.any():
+        return to_target
     horiz = np.array(to_target, copy=True)
     horiz[up] = 0.0
-    h2 = dot_fl(horiz, horiz)
-    longer = length2 > h2 + height * height
-    if not longer.any():
-        return to_target
-    scale = np.sqrt(np.maximum(length2 - height * height, 0.0) / np.where(h2 > 0, h2, 1.0))
+    h = np.sqrt(dot_fl(horiz, horiz))
+    scale = np.sqrt(np.maximum(length * length - height * height, 0.0)) / np.where(h > 0, h, 1.0)
     aim = horiz * scale
     aim[up] = height
-    return np.where(longer & (h2 > 0), aim, to_target)
+    return np.where(below & (h > 0), aim, to_target)

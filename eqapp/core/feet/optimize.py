@@ -11,8 +11,10 @@ Minimised (positions in cm):
   + Σ w_s |Δ²x|²                 (the change is smooth in time)
 
 subject to the ankle above its floor (heel and toe over the ground) and the knee not past
-the fast solve's straightness, both as heavy residuals on the frames where they bind (an
-active set, re-checked after every Gauss–Newton step). The normal equations are banded
+the fast solve's straightness and, with joint limits on, within the original's own flexion
+range (signed, about the original's hinge: never backwards), all as heavy residuals on the
+frames where they bind (an active set, re-checked after every Gauss–Newton step; the knees
+are then put exactly inside their limits). The normal equations are banded
 (two frames either side), so each step is one ``solveh_banded``: no dense matrix anywhere.
 The foot keeps the fast solve's orientation.
 """
@@ -29,7 +31,8 @@ from ..motion.feet import Foot
 from ..motion.motion import Motion
 from ..motion.rotations import axis_angle_matrices, exp_rotvecs, log_matrices
 from .banded import seconds_to_weight
-from .ik import REACH_MARGIN, knee_hinge
+from .ik import REACH_MARGIN
+from .posture import flexion_of
 
 CONTACT_W = 1e4  # per cm²: planted ankles on their targets
 LIMIT_W = 1e4  # floors and knee straightness, where they bind
@@ -90,6 +93,7 @@ class _Leg:
     target: np.ndarray  # (F, 3) ankle targets of the fast solve
     floor: np.ndarray  # (F,) lowest ankle height
     flex_min: np.ndarray | None = None  # (F,) least knee flexion allowed
+    flex_max: float = np.inf  # most knee flexion allowed (the joint limit)
 
     @property
     def columns(self) -> np.ndarray:
@@ -170,7 +174,20 @@ def optimize(solver, shift, targets, foot_R):
             lam /= 3.0
         else:
             lam *= 10.0
+    if solver.limits:
+        state = _within_limits(problem, state, solver)
     return state.root, _local_rotations(problem, state, solver, foot_R)
+
+
+def _within_limits(problem: _Problem, state: _State, solver) -> _State:
+    """The state with every knee's bend put inside its joint limit (the heavy residual
+    leaves a little slack; the limit holds in every mode)."""
+    bends = []
+    for leg in problem.legs:
+        flex = _leg_now(problem.joints, leg, state)[-1]
+        knee = solver.prep.foot[leg.foot.name].knee
+        bends.append(state.bends[leg.index] + knee.limit(flex) - flex)
+    return replace(state, bends=tuple(bends))
 
 
 def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State]:
@@ -181,12 +198,7 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State
         hip_R = joints.rotation(f.hip)
         parent_R = joints.rotation(parents[f.hip])
         hips.append(parent_R @ fast_local[f.hip] @ np.swapaxes(hip_R, -1, -2))  # vs edited
-        hinge = knee_hinge(
-            joints.position(f.hip),
-            joints.position(f.knee),
-            joints.position(f.ankle),
-            joints.rotation(f.knee),
-        )
+        hinge = solver.prep.foot[f.name].knee.hinge  # the original's, not the edited clip's
         # The fast knee: L_knee · R(axis, θ); recover θ from the fast local rotation.
         rel = np.swapaxes(joints.local_rotation(f.knee), -1, -2) @ fast_local[f.knee]
         bends.append(np.einsum("fa,a->f", log_matrices(rel), hinge))
@@ -205,10 +217,7 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State
         )
     state = _State(shift.copy(), tuple(hips), tuple(bends))
     cm = solver.contacts.scale_to_cm
-    legs = [
-        replace(leg, flex_min=np.minimum(_leg_now(joints, leg, state)[-1], _straight(leg)))
-        for leg in legs
-    ]
+    legs = [_with_limits(solver, joints, leg, state) for leg in legs]
     scale = np.ones(3 + 4 * len(legs))
     for leg in legs:
         scale[3 + 4 * leg.index : 6 + 4 * leg.index] = float(np.mean(leg.thigh + leg.shin)) * cm
@@ -216,6 +225,20 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State
     w_d = ROOT_W * scale**2  # a radian of hip or knee costs what a leg's length of root does
     w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
     return _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s), state
+
+
+def _with_limits(solver, joints: Joints, leg: _Leg, state: _State) -> _Leg:
+    """The leg with its knee bounds: not straighter than the fast solve (nor than
+    REACH_MARGIN), and with joint limits on within the original's range (half its margin,
+    so the heavy residual's slack stays inside the margin)."""
+    flex_min = np.minimum(_leg_now(joints, leg, state)[-1], _straight(leg))
+    flex_max = np.inf
+    if solver.limits:
+        knee = solver.prep.foot[leg.foot.name].knee
+        low, high = knee.bounds()
+        flex_min = np.maximum(flex_min, low + knee.margin / 2)
+        flex_max = high - knee.margin / 2
+    return replace(leg, flex_min=flex_min, flex_max=flex_max)
 
 
 def _straight(leg: _Leg) -> np.ndarray:
@@ -254,17 +277,23 @@ def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
     err = (ankle - leg.target) * cm
     low = (leg.floor - ankle[:, up]) * cm
     bent = leg.flex_min - flex
+    over = flex - leg.flex_max
     floor_on = active[0] | (low > 0)
-    knee_on = active[1] | (bent > 0)
+    knee_on = active[1] | (bent > 0) | (over > 0)
+    nearest = np.where(over > bent, -over, bent)  # toward the bound it is past (or nearer)
+    shin = leg.shin * cm  # a radian of knee is a shin's length of ankle, in cm
     Jk = np.zeros((n, 1, 7))
-    Jk[:, 0, 6] = 1.0
+    Jk[:, 0, 6] = shin
     rows = [
         _Residual(leg.planted, cols, J, -err, CONTACT_W),
         _Residual(floor_on, cols, J[:, up : up + 1], low[:, None], LIMIT_W),
-        _Residual(knee_on, cols, Jk, bent[:, None], LIMIT_W),
+        _Residual(knee_on, cols, Jk, (shin * nearest)[:, None], LIMIT_W),
     ]
     cost = CONTACT_W * np.sum(err[leg.planted] ** 2)
-    cost += LIMIT_W * (np.sum(np.maximum(low, 0) ** 2) + np.sum(np.maximum(bent, 0) ** 2))
+    knee_cost = np.sum((shin * np.maximum(bent, 0)) ** 2) + np.sum(
+        (shin * np.maximum(over, 0)) ** 2
+    )
+    cost += LIMIT_W * (np.sum(np.maximum(low, 0) ** 2) + knee_cost)
     return rows, cost, (floor_on, knee_on)
 
 
@@ -292,8 +321,8 @@ def _leg_now(joints, leg: _Leg, state: _State):
     bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
     knee_world = hip_world @ joints.local_rotation(f.knee) @ bend
     ankle = knee + np.einsum("fab,fb->fa", knee_world, joints.local_translation(f.ankle))
-    flex = _flexion_at(np.linalg.norm(ankle - hip, axis=-1), leg.thigh, leg.shin)
-    return hip, knee, ankle, knee_world @ leg.hinge, flex
+    axis = knee_world @ leg.hinge
+    return hip, knee, ankle, axis, flexion_of(hip, knee, ankle, axis)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:

@@ -99,20 +99,22 @@ def hinge_limits(reference, leg, margin_deg: float = LIMIT_MARGIN_DEG) -> HingeL
 
 
 def limit_flexion(flex: np.ndarray, limits: HingeLimits) -> np.ndarray:
-    """Flexion (…) clamped into the limits' range plus margin, with soft shoulders half the
-    margin wide: values inside the reference's own range are returned unchanged. Below, the
-    bound is straight (0) when the reference never went past it by more than the margin."""
-    low, high = limits.bounds()
-    return soft_limit(flex, low, high, np.float64(max(limits.margin / 2, 1e-6)))
+    """Flexion (…) kept within the limits' :meth:`~HingeLimits.bounds`, with soft (C¹)
+    shoulders as wide as the room between the reference's own range and the bound, so
+    values inside the reference's own range are returned unchanged."""
+    return limit_flexions(np.asarray(flex)[None], [limits])[0]
 
 
 def limit_flexions(flex: np.ndarray, limits: Sequence[HingeLimits]) -> np.ndarray:
     """Flexion (L, ...) of L chains, each kept within its own limits (:func:`limit_flexion`)."""
-    bounds = np.array([lim.bounds() for lim in limits])  # (L, 2)
     shape = (len(limits),) + (1,) * (np.ndim(flex) - 1)
-    width = np.array([max(lim.margin / 2, 1e-6) for lim in limits]).reshape(shape)
+    bounds = np.array([lim.bounds() for lim in limits])  # (L, 2)
+    own = np.array([(lim.low, lim.high) for lim in limits])
     low, high = bounds[:, 0].reshape(shape), bounds[:, 1].reshape(shape)
-    return soft_limit(flex, low, high, width)
+    w_low = np.maximum(own[:, 0] - bounds[:, 0], 1e-6).reshape(shape)
+    w_high = np.maximum(bounds[:, 1] - own[:, 1], 1e-6).reshape(shape)
+    out = soft_limit(flex, np.float64(-np.inf), high, w_high)
+    return soft_limit(out, low, np.float64(np.inf), w_low)
 
 
 # -- measures ---------------------------------------------------------------------------------

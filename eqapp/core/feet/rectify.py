@@ -627,6 +627,19 @@ class _Solver:
         return thigh + shin
 
     # 6. IK
+    def _floors(self, target: np.ndarray, hip: np.ndarray, foot_R) -> np.ndarray:
+        """(L, F) the lowest ankle height allowed (heel and toe over the ground at their
+        planted heights, the foot at its target orientation), from each hip (3, L, F)."""
+        out = np.empty(target.shape[1:])
+        c, up = self.contacts, self.up
+        for i, f in enumerate(self.feet):
+            ankle = target[:, i].T
+            toe_vec = self._toe_vec_fl(f, foot_R[f.name]).T
+            heel = c.ground_height(ankle) + c.heights[(f.name, "heel")]
+            toe = c.ground_height(ankle + toe_vec) + c.heights[(f.name, "toe")] - toe_vec[:, up]
+            out[i] = np.maximum(heel, toe) - hip[up, i]
+        return out
+
     def ik(self, shift, targets, foot_R) -> dict[int, np.ndarray]:
         """ik_fl with frames first: foot orientations and the result (F, 3, 3)."""
         last = {k: np.moveaxis(v, 0, -1) for k, v in foot_R.items()}
@@ -647,8 +660,9 @@ class _Solver:
         axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
         target = np.stack([targets[f.name].T for f in self.feet], axis=1)
-        limit = None
+        limit = floor = None
         if self.limits:
+            floor = (self.up, self._floors(target, hip, foot_R))
             flex = flexion_of_fl(hip, knee, ankle, axis)  # (L, F), the edited knees
             knee_limits = [plan.knee for plan in plans]
 
@@ -656,7 +670,7 @@ class _Solver:
                 return limit_flexions(flex + bend, knee_limits) - flex
 
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
-            hip, knee, ankle, target, axis, reached=False, limit=limit, up=self.up
+            hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
         parent_G = self.world_R[:, :, [parents[j] for j in hips]]
         hip_G = matmul_fl(swing, self.world_R[:, :, hips])
