@@ -47,3 +47,41 @@ def test_bad_weights(clips):
         blend([walk, jog], {"A": [2.0, -1.0]})
     with pytest.raises(ValueError, match="2 clips"):
         blend([walk, jog], {"A": [1.0]})
+
+
+def _turned(motion, degrees: float, shift):
+    """``motion`` with its root turned about Y (CMU is Y-up) and moved: same walk, another
+    direction and place."""
+    from eqapp.core.motion.motion import motion_from_local
+
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    Q = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    L, T = np.array(motion.local_matrices()), np.array(motion.local_translations())
+    L[:, 0] = Q @ L[:, 0]
+    T[:, 0] = T[:, 0] @ Q.T + np.asarray(shift, dtype=float)
+    return motion_from_local(motion, L, T)
+
+
+def _travel(motion) -> float:
+    p = motion.global_positions()[:, 0][:, [0, 2]]
+    return float(np.linalg.norm(p[-1] - p[0]))
+
+
+@pytest.mark.parametrize("degrees", (90.0, 180.0))
+def test_a_blend_of_walks_in_different_directions_still_walks(clips, degrees):
+    walk, _ = clips
+    other = _turned(walk, degrees, (150.0, 0.0, -80.0))
+    assert abs(_travel(other) - _travel(walk)) < 1e-6 * _travel(walk)
+    out = blend([walk, other], {b: [0.5, 0.5] for b in ALL})
+    assert _travel(out) >= 0.8 * (_travel(walk) + _travel(other)) / 2
+    # It faces the reference's way: the blend of a clip with itself turned is the clip.
+    np.testing.assert_allclose(out.global_positions(), walk.global_positions(), atol=1e-3)
+
+
+def test_texture_from_a_turned_clip_is_the_clips_own_texture(clips):
+    from eqapp.core.edit.texture import texture
+
+    walk, _ = clips
+    other = _turned(walk, 120.0, (40.0, 0.0, 300.0))
+    out = texture(walk, other, ["Hips"], {"A": 1.0, "D1": 1.0}, warp=None)
+    np.testing.assert_allclose(out.global_positions(), walk.global_positions(), atol=1e-3)

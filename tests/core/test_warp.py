@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from eqapp.core.edit.warp import check_pairs, resample, suggest_warp, time_warp, warp_function
+from eqapp.core.edit.warp import (
+    align_to,
+    check_pairs,
+    resample,
+    suggest_warp,
+    time_warp,
+    warp_function,
+)
 
 from ._clips import load_clip
 
@@ -66,3 +73,18 @@ def test_bad_pairs():
         check_pairs([(0, 0), (10, 5), (20, 4)])
     with pytest.raises(ValueError, match="pairs"):
         check_pairs([1, 2, 3])
+
+
+@pytest.mark.parametrize("ref_fps", (24, 30, 60, 120))
+@pytest.mark.parametrize("other_fps", (24, 30, 60, 120))
+def test_warp_lasts_the_references_duration_at_any_frame_rates(clip_dir, ref_fps, other_fps):
+    # Two pieces of one real walk (different lengths), each resampled to its own rate.
+    walk = load_clip(clip_dir, "cmu_02_01_walk")
+    ref = resample(walk.with_channels(walk.channels[:240]), ref_fps)
+    other = resample(walk.with_channels(walk.channels[20:290]), other_fps)
+    out = time_warp(other, suggest_warp(ref, other), fps=ref_fps)
+    duration = (ref.n_frames - 1) / ref_fps
+    assert out.fps == pytest.approx(ref_fps)
+    assert abs((out.n_frames - 1) / out.fps - duration) <= 1.0 / ref_fps + 1e-9
+    aligned = align_to(ref, other)
+    assert aligned.n_frames == ref.n_frames and aligned.fps == pytest.approx(ref_fps)

@@ -2,8 +2,10 @@
 
 S = Σ_b Σ_k w_bk · band_b(S_k): each band has one weight per clip, weights in [−0.5, 1.5]
 summing to 1 (mild extrapolation only). The first clip is the reference: the others are put in
-phase with it (frame rate, length, warp) and expressed in its signal frame (mean rotations and
-travel line), so the blended travel is the blend of the travels.
+phase with it (frame rate, length, warp), turned about the up axis to its heading and moved to
+its start (:func:`~eqapp.core.edit.signals.align_heading`), and expressed in its signal frame
+(mean rotations and travel line), so the blended travel is the blend of the travels: a walk
+blended with one going another way still walks, the reference's way.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .signals import SignalMap
+from .signals import SignalMap, align_heading
 from .texture import check_weight
 from .warp import align_to
 
@@ -51,7 +53,11 @@ def blend(
     for k, clip in enumerate(clips):
         if not W[:, k].any():
             continue
-        signals = smap.signals if k == 0 else smap.signals_of(align_to(ref, clip, warps[k - 1]))
+        if k == 0:
+            signals = smap.signals
+        else:
+            aligned = align_heading(ref, align_to(ref, clip, warps[k - 1]), smap.up_axis)
+            signals = smap.signals_of(aligned)
         bands = decompose(signals, wavelet, transform, levels, mode)
         S += np.tensordot(W[:, k], bands, axes=1)
     return smap.to_motion(S)

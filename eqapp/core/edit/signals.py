@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..motion.motion import Motion, euler_channels
+from ..motion.motion import Motion, euler_channels, motion_from_local
 from ..motion.rotations import (
     align_angles,
     compose_exp,
@@ -58,7 +58,8 @@ class SignalMap:
         sk = self.skeleton = motion.skeleton
         if up_axis is None:
             up_axis = guess_units(motion).up_axis
-        self.up_index = "xyz".index(up_axis.lower())
+        self.up_axis = up_axis.lower()
+        self.up_index = "xyz".index(self.up_axis)
         self._own_q: np.ndarray | None = None  # the clip's quaternions while building
         self._layout()
         self._reference_quantities()
@@ -294,7 +295,49 @@ def _euler_motion(smap: SignalMap, S: np.ndarray) -> Motion:
     return Motion(smap.skeleton, smap.motion.frame_time, channels)
 
 
-# -- rotations ---------------------------------------------------------------------------------
+# -- turning another clip to this one's heading ----------------------------------------------------
+
+
+def heading(motion: Motion, up: int, axis: int) -> np.ndarray:
+    """(F,) radians: the root's yaw about ``up``, the angle of its local ``axis`` (0, 1 or 2)
+    in the horizontal plane (from the lower to the higher horizontal axis)."""
+    a, b = (k for k in range(3) if k != up)
+    v = motion.global_matrices()[:, 0, :, axis]  # (F, 3) the root's axis in the world
+    return np.arctan2(v[:, b], v[:, a])
+
+
+def facing_axis(motion: Motion, up: int) -> int:
+    """The root's local axis that lies most level over the clip (its heading reads best)."""
+    R = motion.global_matrices()[:, 0]
+    return int(np.argmin(np.abs(R[:, up, :]).mean(axis=0)))
+
+
+def align_heading(reference: Motion, other: Motion, up_axis: str | None = None) -> Motion:
+    """``other`` turned about the up axis to ``reference``'s heading and moved so its root
+    starts where the reference's does (horizontally), frame for frame; the pose unchanged.
+
+    Heading: the root's yaw (:func:`heading`), its difference to the reference's averaged on
+    the circle over the frames the clips share (put them in phase first). The up axis is
+    eqapp.core.motion.units' guess for ``reference`` unless given.
+    """
+    if other.n_frames == 0 or reference.n_frames == 0:
+        return other
+    up = "xyz".index((up_axis or guess_units(reference).up_axis).lower())
+    axis = facing_axis(reference, up)
+    n = min(reference.n_frames, other.n_frames)
+    turn = heading(reference, up, axis)[:n] - heading(other, up, axis)[:n]
+    angle = float(np.arctan2(np.sin(turn).mean(), np.cos(turn).mean()))
+    a, b = (k for k in range(3) if k != up)
+    Q = np.eye(3)
+    Q[a, a], Q[a, b], Q[b, a], Q[b, b] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
+    L = np.array(other.local_matrices())
+    T = np.array(other.local_translations())
+    L[:, 0] = Q @ L[:, 0]
+    T[:, 0] = T[:, 0] @ Q.T
+    shift = reference.local_translations()[0, 0] - T[0, 0]
+    shift[up] = 0.0
+    T[:, 0] += shift
+    return motion_from_local(other, L, T)
 
 
 # -- matching another clip by joint names ---------------------------------------------------------

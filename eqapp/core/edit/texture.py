@@ -2,7 +2,8 @@
 
 The approximation of a dominating clip d keeps the overall motion; on chosen joints, each
 detail band D_j is mixed with the texture clip t's, weight w_j per band. The texture clip is
-first put in phase with the dominating one (:func:`eqapp.core.edit.warp.align_to`). Both clips are
+first put in phase with the dominating one (:func:`eqapp.core.edit.warp.align_to`) and turned to
+its heading and start (:func:`eqapp.core.edit.signals.align_heading`). Both clips are
 expressed in the dominating clip's signal frame (its mean rotations), so their bands mix as
 like with like.
 """
@@ -15,7 +16,7 @@ import numpy as np
 
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .signals import SignalMap
+from .signals import SignalMap, align_heading
 from .warp import align_to
 
 WEIGHT_RANGE = (-0.5, 1.5)
@@ -53,7 +54,7 @@ def texture(
     smap = SignalMap(dominating, rotations)
     if not joints or not w.any():
         return smap.to_motion(smap.signals)
-    aligned = align_to(dominating, texture_clip, warp)
+    aligned = align_heading(dominating, align_to(dominating, texture_clip, warp), smap.up_axis)
     cols = np.concatenate([smap.joint_columns[dominating.skeleton.index(j)] for j in joints])
     S_t = smap.signals_of(aligned, strict=False)[:, cols]
     S_d = smap.signals[:, cols]

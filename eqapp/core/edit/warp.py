@@ -54,18 +54,28 @@ def warp_function(pairs: Pairs, n_frames: int) -> np.ndarray:
     return h
 
 
-def time_warp(motion: Motion, pairs: Pairs, target_frames: int | None = None) -> Motion:
+def time_warp(
+    motion: Motion, pairs: Pairs, target_frames: int | None = None, fps: float | None = None
+) -> Motion:
     """The clip re-timed: output frame t is ``motion`` at h(t), h through ``pairs``.
 
-    ``target_frames``: output length; by default up to the last pair's t_ref. Times past
-    either end of ``motion`` hold its first or last frame.
+    Units: each pair is (t_ref, t_other) with t_ref in OUTPUT frames (the reference's, at
+    ``fps``) and t_other in ``motion``'s own frames — what :func:`suggest_warp` returns, so
+    ``time_warp(other, suggest_warp(ref, other), fps=ref.fps)`` lasts as long as ``ref``
+    whatever the two frame rates. ``fps``: the output's frame rate (default ``motion``'s,
+    right only when both clips share it). ``target_frames``: output length; by default up
+    to the last pair's t_ref. Times past either end of ``motion`` hold its first or last
+    frame.
     """
     arr = check_pairs(pairs)
     if target_frames is None:
         target_frames = int(np.floor(arr[-1, 0] + 1e-9)) + 1
     if target_frames < 1:
         raise ValueError(f"target_frames must be at least 1, got {target_frames}")
-    return sample(motion, warp_function(arr, target_frames), motion.frame_time)
+    if fps is not None and not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    frame_time = motion.frame_time if fps is None else 1.0 / fps
+    return sample(motion, warp_function(arr, target_frames), frame_time)
 
 
 def resample(motion: Motion, fps: float) -> Motion:
@@ -119,7 +129,9 @@ def _filtered_transforms(motion: Motion, slope: np.ndarray) -> tuple[np.ndarray,
 def suggest_warp(
     reference: Motion, other: Motion, max_pairs: int = 32
 ) -> list[tuple[float, float]]:
-    """(t_ref, t_other) frame pairs aligning ``other`` to ``reference`` (for :func:`time_warp`).
+    """(t_ref, t_other) frame pairs aligning ``other`` to ``reference`` (for :func:`time_warp`):
+    t_ref in ``reference``'s frames, t_other in ``other``'s own frames (any two frame rates;
+    pass ``fps=reference.fps`` to time_warp).
 
     Slope-limited dynamic time warping (local slope between 1/2 and 2) on pose features (local
     joint rotations of the joints the clips share, except the root's heading), both ends
@@ -251,4 +263,4 @@ def align_to(reference: Motion, other: Motion, warp="auto") -> Motion:
         pairs = suggest_warp(reference, other)
     else:
         pairs = [(a, b * ratio) for a, b in check_pairs(warp)]
-    return time_warp(other, pairs, target_frames=n_ref)
+    return time_warp(other, pairs, target_frames=n_ref, fps=reference.fps)
