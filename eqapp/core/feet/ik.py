@@ -141,8 +141,8 @@ def _above_floor(to_target: np.ndarray, leg: np.ndarray, up: int, floor: np.ndar
     length = np.sqrt(dot_fl(leg, leg))
     dist = np.sqrt(dot_fl(to_target, to_target))
     end_height = to_target[up] * length / np.where(dist > 0, dist, 1.0)
-    height = np.minimum(floor, length)
-    below = end_height < height
+    height = np.minimum(floor, to_target[up])  # a target under its floor: its own height
+    below = (end_height < height) & (length > dist * (1 + 1e-9))
     if not below.any():
         return to_target
     horiz = np.array(to_target, copy=True)

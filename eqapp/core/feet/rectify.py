@@ -627,6 +627,33 @@ class _Solver:
         return thigh + shin
 
     # 6. IK
+    def _eased_limit(self, flex: np.ndarray, limits, planted) -> np.ndarray:
+        """(L, F) the change that puts flexions (L, F) inside their joint limits, eased in
+        and out over EASE_S: a fast knee crosses a limit's soft shoulder within a frame, a
+        corner the eye (and the jitter metric) sees. Exact on the frames past the limit;
+        none on the other planted frames (per leg, (F,) bool: the foot stays on its anchor);
+        re-pinned where the easing itself crossed the other bound."""
+        change = np.zeros_like(flex)
+        # Overdamped (second = first²/16 against a unit ridge): it decays over EASE_S
+        # without the overshoot a spline fit carries past a steep pinned edge.
+        first = seconds_to_weight(EASE_S, self.fps, 1)
+        second = first * first / 16
+        for i in range(len(flex)):
+            pinned = np.array(planted[i], dtype=bool)
+            want = np.zeros(flex.shape[1])
+            for _ in range(3):
+                now = flex[i] + change[i]
+                miss = limit_flexions(now[None], [limits[i]])[0] - now
+                bad = np.abs(miss) > 1e-6
+                if not bad.any():
+                    break
+                want[bad] = change[i, bad] + miss[bad]
+                pinned |= bad
+                system = Banded(np.where(pinned, 1e6, 0.0), second, first, 1.0)
+                change[i] = system.solve(want[:, None]).ravel()
+                change[i, pinned] = want[pinned]
+        return change
+
     def _floors(self, target: np.ndarray, hip: np.ndarray, foot_R) -> np.ndarray:
         """(L, F) the lowest ankle height allowed (heel and toe over the ground at their
         planted heights, the foot at its target orientation), from each hip (3, L, F)."""
@@ -665,9 +692,10 @@ class _Solver:
             floor = (self.up, self._floors(target, hip, foot_R))
             flex = flexion_of_fl(hip, knee, ankle, axis)  # (L, F), the edited knees
             knee_limits = [plan.knee for plan in plans]
+            planted = [plan.planted for plan in plans]
 
             def limit(bend):
-                return limit_flexions(flex + bend, knee_limits) - flex
+                return bend + self._eased_limit(flex + bend, knee_limits, planted)
 
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
