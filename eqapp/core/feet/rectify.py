@@ -64,6 +64,8 @@ EASE_S = 0.12
 DROP_SMOOTH_S = 0.3
 ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x the cost
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
+ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
+ROLL_STEPS = 41  # roll angles tried (1 degree apart)
 
 
 class RectifyError(ValueError):
@@ -196,6 +198,14 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
     for j, M in local.items():
         L[:, j] = np.moveaxis(M, -1, 0)
     return motion_from_local(edited, L, T)
+
+
+def _rodrigues(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
+    """(F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians)."""
+    c, s = np.cos(angle), np.sin(angle)
+    c, s = np.broadcast_to(c, len(v))[:, None], np.broadcast_to(s, len(v))[:, None]
+    kv = np.sum(k * v, axis=-1, keepdims=True)
+    return v * c + np.cross(k, v) * s + k * kv * (1 - c)
 
 
 # -- what depends only on the reference clip and its contacts -------------------------------
@@ -383,6 +393,8 @@ class _Solver:
     ):
         self.edited, self.source, self.contacts, self.feet = edited, source, contacts, feet
         self.limits = limits
+        self.roll = True
+        self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -410,6 +422,7 @@ class _Solver:
         else:
             known = {}
             local = self.ik_fl(shift, targets, foot_R, known)
+        local.update(self._flat_toes())
         motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
@@ -425,11 +438,32 @@ class _Solver:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta)
             targets[f.name] = target
             anchors += foot_anchors
+        self.rolls = {}
+        if self.roll:
+            allowance = self._same_legs() * self._own_need()
+            for f in self.feet:
+                targets[f.name], foot_R[f.name], _, R = self._roll(
+                    f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance
+                )
+                if R is not None:
+                    self.rolls[f] = (R, foot_R[f.name])
         drop = self._root_drop(targets, delta) * self.movable[self.up]
         shift = np.zeros((self.edited.n_frames, 3))
         shift[:, self.horiz] = delta
         shift[:, self.up] = -drop
         return shift, targets, foot_R, anchors
+
+    def _flat_toes(self) -> dict[int, np.ndarray]:
+        """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
+        world orientation they had before the roll (flat on the ground, the foot bending at
+        the ball)."""
+        out = {}
+        for f, (R, rolled) in self.rolls.items():
+            if f.toe_joint != f.ankle:
+                unrolled = matmul_fl(R, rolled, transpose_a=True)
+                flat = matmul_fl(unrolled, self.local_R[:, :, f.toe_joint])
+                out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
+        return out
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
@@ -572,23 +606,60 @@ class _Solver:
         return own
 
     def _need(self, targets, delta) -> np.ndarray:
-        """(F,) how far the root must come down for the planted legs to reach, ≥ 0."""
-        n = self.edited.n_frames
-        need = np.zeros(n)
+        """(F,) how far the root must come down for the planted legs to reach, ≥ 0 (a
+        swinging leg that falls short of its eased target just passes a little higher)."""
+        need = np.zeros(self.edited.n_frames)
         for f in self.feet:
-            hip = np.array(self._position(f.hip))
-            hip[:, self.horiz] += delta
-            # As far as the original stretched that leg, at least REACH_MARGIN of its length.
-            full = self._reach(f)
-            reach = np.minimum(
-                np.maximum(REACH_MARGIN * full, self.prep.foot[f.name].stretch), 0.999 * full
-            )
-            d = targets[f.name] - hip
-            horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
-            height = hip[:, self.up] - targets[f.name][:, self.up]
-            allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
-            need = np.maximum(need, height - allowed)
-        return np.maximum(need, 0.0)
+            leg = self._leg_need(f, targets[f.name], delta)
+            need = np.maximum(need, np.where(self.prep.foot[f.name].planted, leg, 0.0))
+        return need
+
+    def _leg_need(self, f: Foot, target: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """(F,) how far one leg's hip must come down for its ankle to reach ``target``
+        (F, 3), ≥ 0: as far as the original stretched that leg, at least REACH_MARGIN of
+        its length."""
+        hip = np.array(self._position(f.hip))
+        hip[:, self.horiz] += delta
+        full = self._reach(f)
+        reach = np.minimum(
+            np.maximum(REACH_MARGIN * full, self.prep.foot[f.name].stretch), 0.999 * full
+        )
+        d = target - hip
+        horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
+        allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
+        return np.maximum(d[:, self.up] * -1.0 - allowed, 0.0)
+
+    # 4b. foot roll
+    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance):
+        """The foot rolled heel → toe about its toe point where the leg would otherwise need
+        the hips lower than ``allowance`` (F,) (the reference's own shortfall): a longer step
+        reaches by lifting the heel, not by crouching. The roll (radians, (F,)) is the least
+        that reaches, smoothed like the root drop and at most ROLL_MAX_DEG.
+
+        Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3) and
+        the roll rotation (3, 3, F) (None when the foot need not roll)."""
+        excess = self._leg_need(f, target, delta) - allowance
+        if not (excess > 1e-9 * self.prep.leg_size).any():
+            return target, foot_R, toe_vec, None
+        pivot = target + toe_vec
+        back = -toe_vec  # toe point → ankle
+        k = np.cross(back, np.eye(3)[self.up])
+        k /= np.maximum(np.linalg.norm(k, axis=-1, keepdims=True), 1e-12)
+        angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
+        need = np.empty((len(angles), len(target)))
+        for i, a in enumerate(angles):  # the least roll that reaches, on a grid
+            rolled = pivot + _rodrigues(back, k, a)
+            need[i] = self._leg_need(f, rolled, delta)
+        ok = need <= allowance + 1e-9 * self.prep.leg_size
+        first = np.where(ok.any(axis=0), ok.argmax(axis=0), len(angles) - 1)
+        heel = self.contacts.mask(f.name, "heel")  # the heel stays down while it is planted
+        toe_only = self.prep.foot[f.name].planted & ~heel  # the original's heel is up
+        wanted = np.where((excess > 0) & toe_only, angles[first], 0.0)
+        if not wanted.any():
+            return target, foot_R, toe_vec, None
+        roll = self._eased(wanted, heel | (wanted > 0))
+        R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
+        return pivot + _rodrigues(back, k, roll), matmul_fl(R, foot_R), matvec_fl(R, toe_vec.T).T, R
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.
@@ -627,6 +698,15 @@ class _Solver:
         return thigh + shin
 
     # 6. IK
+    def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
+        """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
+        (an overdamped banded solve: no overshoot past a steep pinned edge)."""
+        first = seconds_to_weight(EASE_S, self.fps, 1)
+        system = Banded(np.where(pinned, 1e6, 0.0), first * first / 16, first, 1.0)
+        out = system.solve(values[:, None]).ravel()
+        out[pinned] = values[pinned]
+        return out
+
     def _eased_limit(self, flex: np.ndarray, limits, planted) -> np.ndarray:
         """(L, F) the change that puts flexions (L, F) inside their joint limits, eased in
         and out over EASE_S: a fast knee crosses a limit's soft shoulder within a frame, a
@@ -634,10 +714,6 @@ class _Solver:
         none on the other planted frames (per leg, (F,) bool: the foot stays on its anchor);
         re-pinned where the easing itself crossed the other bound."""
         change = np.zeros_like(flex)
-        # Overdamped (second = first²/16 against a unit ridge): it decays over EASE_S
-        # without the overshoot a spline fit carries past a steep pinned edge.
-        first = seconds_to_weight(EASE_S, self.fps, 1)
-        second = first * first / 16
         for i in range(len(flex)):
             pinned = np.array(planted[i], dtype=bool)
             want = np.zeros(flex.shape[1])
@@ -649,9 +725,7 @@ class _Solver:
                     break
                 want[bad] = change[i, bad] + miss[bad]
                 pinned |= bad
-                system = Banded(np.where(pinned, 1e6, 0.0), second, first, 1.0)
-                change[i] = system.solve(want[:, None]).ravel()
-                change[i, pinned] = want[pinned]
+                change[i] = self._eased(want, pinned)
         return change
 
     def _floors(self, target: np.ndarray, hip: np.ndarray, foot_R) -> np.ndarray:
