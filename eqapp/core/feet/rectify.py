@@ -66,6 +66,8 @@ ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x 
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
 ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
 ROLL_STEPS = 41  # roll angles tried (1 degree apart)
+ROLL_HEEL_W = 10.0  # how firmly a planted heel stays down (vs 1 in the air): the roll starts
+# rising a few frames before the original's heel-off instead of with a corner
 
 
 class RectifyError(ValueError):
@@ -198,6 +200,31 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
     for j, M in local.items():
         L[:, j] = np.moveaxis(M, -1, 0)
     return motion_from_local(edited, L, T)
+
+
+def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(F,) where each column of y (len(x), F), falling along x, first reaches 0: linear
+    between the grid points x; x[-1] where it never does."""
+    ok = y <= 0
+    i = np.where(ok.any(axis=0), ok.argmax(axis=0), len(x) - 1)
+    j = np.maximum(i - 1, 0)
+    cols = np.arange(y.shape[1])
+    y0, y1 = y[j, cols], y[i, cols]
+    t = np.where((i > 0) & (y0 > y1), y0 / np.where(y0 > y1, y0 - y1, 1.0), 1.0)
+    return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
+
+
+def _nearest_true(mask: np.ndarray) -> np.ndarray:
+    """(F,) for each frame the index of the nearest True frame of ``mask`` (itself where
+    True; every frame where there is none)."""
+    frames = np.arange(len(mask))
+    hits = np.flatnonzero(mask)
+    if len(hits) == 0:
+        return frames
+    after = np.clip(np.searchsorted(hits, frames), 0, len(hits) - 1)
+    before = np.clip(after - 1, 0, len(hits) - 1)
+    pick = np.where(np.abs(hits[before] - frames) <= np.abs(hits[after] - frames), before, after)
+    return hits[pick]
 
 
 def _rodrigues(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
@@ -617,13 +644,15 @@ class _Solver:
     def _leg_need(self, f: Foot, target: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """(F,) how far one leg's hip must come down for its ankle to reach ``target``
         (F, 3), ≥ 0: as far as the original stretched that leg, at least REACH_MARGIN of
-        its length."""
+        its length; with joint limits on, no straighter than the original's own knee ever
+        was (a leg held at its limit cannot follow its target)."""
         hip = np.array(self._position(f.hip))
         hip[:, self.horiz] += delta
         full = self._reach(f)
-        reach = np.minimum(
-            np.maximum(REACH_MARGIN * full, self.prep.foot[f.name].stretch), 0.999 * full
-        )
+        plan = self.prep.foot[f.name]
+        reach = np.minimum(np.maximum(REACH_MARGIN * full, plan.stretch), 0.999 * full)
+        if self.limits:
+            reach = np.minimum(reach, self._length_at(f, plan.knee.low))
         d = target - hip
         horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
         allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
@@ -645,19 +674,20 @@ class _Solver:
         back = -toe_vec  # toe point → ankle
         k = np.cross(back, np.eye(3)[self.up])
         k /= np.maximum(np.linalg.norm(k, axis=-1, keepdims=True), 1e-12)
+        # A foot in the air rolls about the axis of its nearest planted frame (pointing down
+        # after toe-off, its own would be ill-defined and flip).
+        k = k[_nearest_true(self.prep.foot[f.name].planted)]
         angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
         need = np.empty((len(angles), len(target)))
         for i, a in enumerate(angles):  # the least roll that reaches, on a grid
             rolled = pivot + _rodrigues(back, k, a)
             need[i] = self._leg_need(f, rolled, delta)
-        ok = need <= allowance + 1e-9 * self.prep.leg_size
-        first = np.where(ok.any(axis=0), ok.argmax(axis=0), len(angles) - 1)
         heel = self.contacts.mask(f.name, "heel")  # the heel stays down while it is planted
         toe_only = self.prep.foot[f.name].planted & ~heel  # the original's heel is up
-        wanted = np.where((excess > 0) & toe_only, angles[first], 0.0)
+        wanted = np.where((excess > 0) & toe_only, _crossing(angles, need - allowance), 0.0)
         if not wanted.any():
             return target, foot_R, toe_vec, None
-        roll = self._eased(wanted, heel | (wanted > 0))
+        roll = np.minimum(self._smooth_above(wanted, heel), angles[-1])
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
         return pivot + _rodrigues(back, k, roll), matmul_fl(R, foot_R), matvec_fl(R, toe_vec.T).T, R
 
@@ -692,12 +722,35 @@ class _Solver:
             w[under] += 1e2 * second**0.5
         return np.maximum(drop, need)
 
+    def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
+        """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
+        a2 = dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee])
+        b2 = dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle])
+        return np.sqrt(a2 + b2 + 2 * np.sqrt(a2 * b2) * np.cos(max(flexion, 0.0)))
+
     def _reach(self, f: Foot) -> np.ndarray:
         thigh = np.sqrt(dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee]))
         shin = np.sqrt(dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle]))
         return thigh + shin
 
     # 6. IK
+    def _smooth_above(self, values: np.ndarray, zero: np.ndarray) -> np.ndarray:
+        """(F,) a smooth curve at or above ``values`` (F,) ≥ 0, eased to 0 elsewhere and held
+        near 0 (weight ROLL_HEEL_W) on the ``zero`` frames: a banded solve re-pinned where it
+        dips under, like the root drop's."""
+        first = seconds_to_weight(EASE_S, self.fps, 1)
+        second = first * first / 16
+        w = np.where(zero, ROLL_HEEL_W, 1.0)
+        tol = 1e-4 * max(float(values.max()), 1e-9)
+        out = values
+        for _ in range(ENVELOPE_PASSES):
+            out = Banded(w, second, first, 1e-9).solve(values[:, None]).ravel()
+            under = (out < values - tol) & ~zero
+            if not under.any():
+                break
+            w[under] += 1e2 * second**0.5
+        return np.maximum(out, values)
+
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
         (an overdamped banded solve: no overshoot past a steep pinned edge)."""
