@@ -127,6 +127,7 @@ CASES = [
         "rectify.contacts[0].end: ends (5) before it starts (9)",
     ),
     (("rectify", "enabled"), "yes", "rectify.enabled: must be true or false"),
+    (("rectify", "limits"), "on", "rectify.limits: must be true or false"),
     (("sources",), _DELETE, "sources: missing"),
 ]
 
@@ -166,19 +167,22 @@ def test_rectify_is_called_with_the_base_as_reference(clip_dir, monkeypatch):
     calls = []
     fake = types.ModuleType("eqapp.core.feet.rectify")
 
-    def rectify(edited, reference=None, contacts=None, mode="fast"):
-        calls.append((edited, reference, contacts, mode))
+    def rectify(edited, reference=None, contacts=None, mode="fast", limits=True):
+        calls.append((edited, reference, contacts, mode, limits))
         return edited
 
     fake.rectify = rectify
     monkeypatch.setitem(sys.modules, "eqapp.core.feet.rectify", fake)
     contacts = [{"foot": "left", "start": 10, "end": 40}]
     run_recipe(_with_rectify(clip_dir, contacts=contacts, mode="optimize"), base_dir=clip_dir)
-    _edited, reference, got, mode = calls[0]
+    _edited, reference, got, mode, limits = calls[0]
     assert reference.n_frames == 344 and reference.source.endswith("cmu_02_01_walk.bvh")
     assert got.to_list() == contacts and mode == "optimize"  # the list, as a Contacts
+    assert limits is True  # joint limits on unless the recipe turns them off
     run_recipe(_with_rectify(clip_dir), base_dir=clip_dir)
     assert calls[1][2] is None and calls[1][3] == "fast"
+    run_recipe(_with_rectify(clip_dir, limits=False), base_dir=clip_dir)
+    assert calls[2][4] is False
 
 
 def test_rectify_with_hand_made_contacts_runs_for_real(clip_dir):

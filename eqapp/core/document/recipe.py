@@ -41,7 +41,7 @@ _OPS = {
     "texture": ({"op", "texture", "joints", "weights"}, {"warp"}),
     "blend": ({"op", "clips", "weights"}, {"warp"}),
 }
-_RECTIFY_KEYS = {"enabled", "contacts", "mode"}
+_RECTIFY_KEYS = {"enabled", "contacts", "mode", "limits"}
 
 
 class RecipeError(ValueError):
@@ -333,7 +333,10 @@ def _rectify(spec) -> dict:
         "enabled": spec["enabled"],
         "contacts": spec.get("contacts", "auto"),
         "mode": spec.get("mode", "fast"),
+        "limits": spec.get("limits", True),
     }
+    if not isinstance(out["limits"], bool):
+        raise RecipeError("rectify.limits", "must be true or false")
     if out["mode"] not in ("fast", "optimize"):
         raise RecipeError("rectify.mode", f"{out['mode']!r} is not one of fast, optimize")
     contacts = out["contacts"]
@@ -406,5 +409,11 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
                 contacts = Contacts.from_list(base, rect["contacts"])
             except ValueError as exc:
                 raise RecipeError("rectify.contacts", str(exc)) from None
-        current = rectify(current, reference=base, contacts=contacts, mode=rect["mode"])
+        current = rectify(
+            current,
+            reference=base,
+            contacts=contacts,
+            mode=rect["mode"],
+            limits=rect.get("limits", True),
+        )
     return current

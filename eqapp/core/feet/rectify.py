@@ -66,8 +66,8 @@ ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x 
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
 ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
 ROLL_STEPS = 41  # roll angles tried (1 degree apart)
-ROLL_HEEL_W = 10.0  # how firmly a planted heel stays down (vs 1 in the air): the roll starts
-# rising a few frames before the original's heel-off instead of with a corner
+ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
+# frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
 
 class RectifyError(ValueError):
@@ -603,7 +603,27 @@ class _Solver:
         """
         need = self._need(targets, delta)
         need = np.maximum(need - self._same_legs() * self._own_need(), 0.0)
-        return self._upper_envelope(need) if need.any() else need
+        drop = self._upper_envelope(need) if need.any() else need
+        rise = self._rise(targets, delta) if self.limits else None
+        if rise is not None and rise.any():  # a knee at its limit cannot fold further
+            drop = drop - self._upper_envelope(rise)
+        return drop
+
+    def _rise(self, targets, delta) -> np.ndarray:
+        """(F,) how far the root must come UP for the planted legs to reach down to their
+        targets with the knees no more bent than their limits allow, ≥ 0."""
+        rise = np.zeros(self.edited.n_frames)
+        for f in self.feet:
+            plan = self.prep.foot[f.name]
+            shortest = self._length_at(f, plan.knee.bounds()[1] - plan.knee.margin / 2)
+            hip = np.array(self._position(f.hip))
+            hip[:, self.horiz] += delta
+            d = targets[f.name] - hip
+            horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
+            lowest = np.sqrt(np.maximum(shortest**2 - horiz2, 0.0))  # the hip's least height
+            leg = np.maximum(lowest + d[:, self.up], 0.0)
+            rise = np.maximum(rise, np.where(plan.planted, leg, 0.0))
+        return rise
 
     def _same_legs(self) -> np.ndarray:
         """(F,) 1 where the edited legs (hip → ankle) are the reference's, → 0 as they
@@ -726,7 +746,7 @@ class _Solver:
         """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
         a2 = dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee])
         b2 = dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle])
-        return np.sqrt(a2 + b2 + 2 * np.sqrt(a2 * b2) * np.cos(max(flexion, 0.0)))
+        return np.sqrt(a2 + b2 + 2 * np.sqrt(a2 * b2) * np.cos(min(max(flexion, 0.0), np.pi)))
 
     def _reach(self, f: Foot) -> np.ndarray:
         thigh = np.sqrt(dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee]))
