@@ -49,7 +49,9 @@ def table() -> None:
             print(f"{name[:25]:<26}{label:<7}{cells}")
 
 
-def timing(name: str, mode: str, repeats: int, warm: bool, cached: bool = True) -> list[float]:
+def timing(
+    name: str, mode: str, repeats: int, warm: bool, cached: bool = True, limits: bool = True
+) -> list[float]:
     """Seconds per solve. ``warm``: the edited clip straight from Equalizer.apply, its
     transforms cached, as the window hands it over; else rebuilt from channels (no FK).
     ``cached``: the work that depends only on the reference and its contacts kept between
@@ -68,7 +70,8 @@ def timing(name: str, mode: str, repeats: int, warm: bool, cached: bool = True) 
         if not cached:
             rectify_module._PREPARED.clear()
         t = time.perf_counter()
-        solve_rectify(fresh, motion, contacts, mode=mode)
+        extra = {} if limits else {"limits": False}  # runs on older code too, for comparison
+        solve_rectify(fresh, motion, contacts, mode=mode, **extra)
         times.append(time.perf_counter() - t)
     return times
 
@@ -79,15 +82,17 @@ if __name__ == "__main__":
     name = "cmu_01_01_playground_forward_jumps"
     n = clips.load(name).n_frames
     runs = (
-        ("fast", 30, True, True),
-        ("fast", 15, True, False),
-        ("fast", 15, False, True),
-        ("optimize", 3, True, True),
+        ("fast", 30, True, True, True),
+        ("fast", 30, True, True, False),
+        ("fast", 15, True, False, True),
+        ("fast", 15, False, True, True),
+        ("optimize", 3, True, True, True),
     )
-    for mode, repeats, warm, cached in runs:
-        t = timing(name, mode, repeats, warm, cached)
+    for mode, repeats, warm, cached, limits in runs:
+        t = timing(name, mode, repeats, warm, cached, limits)
         how = "edited from Equalizer.apply" if warm else "edited with no cached FK"
         how += "" if cached else ", reference work redone"
+        how += "" if limits else ", joint limits off"
         print(
             f"{mode:<9} {name} ({n} frames x 31 joints, {how}): "
             f"median {statistics.median(t) * 1e3:.1f} ms"

@@ -228,9 +228,10 @@ def _nearest_true(mask: np.ndarray) -> np.ndarray:
 
 
 def _rodrigues(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
-    """(F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians)."""
-    c, s = np.cos(angle), np.sin(angle)
-    c, s = np.broadcast_to(c, len(v))[:, None], np.broadcast_to(s, len(v))[:, None]
+    """(..., F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians,
+    (..., F) or broadcastable to it)."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
     kv = np.sum(k * v, axis=-1, keepdims=True)
     return v * c + np.cross(k, v) * s + k * kv * (1 - c)
 
@@ -422,6 +423,7 @@ class _Solver:
         self.limits = limits
         self.roll = True
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
+        self._reaches: dict[str, np.ndarray] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -661,22 +663,33 @@ class _Solver:
             need = np.maximum(need, np.where(self.prep.foot[f.name].planted, leg, 0.0))
         return need
 
-    def _leg_need(self, f: Foot, target: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    def _leg_need(self, f: Foot, target: np.ndarray, delta: np.ndarray, frames=None):
         """(F,) how far one leg's hip must come down for its ankle to reach ``target``
-        (F, 3), ≥ 0: as far as the original stretched that leg, at least REACH_MARGIN of
-        its length; with joint limits on, no straighter than the original's own knee ever
-        was (a leg held at its limit cannot follow its target)."""
+        (F, 3), ≥ 0 (only the ``frames``, an index, when given: target (..., n, 3)). As far
+        as the original stretched that leg, at least REACH_MARGIN of its length; with joint
+        limits on, no straighter than the original's own knee ever was (a leg held at its
+        limit cannot follow its target)."""
         hip = np.array(self._position(f.hip))
         hip[:, self.horiz] += delta
-        full = self._reach(f)
-        plan = self.prep.foot[f.name]
-        reach = np.minimum(np.maximum(REACH_MARGIN * full, plan.stretch), 0.999 * full)
-        if self.limits:
-            reach = np.minimum(reach, self._length_at(f, plan.knee.low))
+        reach = self._leg_reach(f)
+        if frames is not None:
+            hip, reach = hip[frames], reach[frames]
         d = target - hip
-        horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
+        horiz2 = np.sum(d[..., self.horiz] ** 2, axis=-1)
         allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
-        return np.maximum(d[:, self.up] * -1.0 - allowed, 0.0)
+        return np.maximum(d[..., self.up] * -1.0 - allowed, 0.0)
+
+    def _leg_reach(self, f: Foot) -> np.ndarray:
+        """(F,) the hip → ankle distance a planted leg may stretch to (see _leg_need)."""
+        reach = self._reaches.get(f.name)
+        if reach is None:
+            full = self._reach(f)
+            plan = self.prep.foot[f.name]
+            reach = np.minimum(np.maximum(REACH_MARGIN * full, plan.stretch), 0.999 * full)
+            if self.limits:
+                reach = np.minimum(reach, self._length_at(f, plan.knee.low))
+            self._reaches[f.name] = reach
+        return reach
 
     # 4b. foot roll
     def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance):
@@ -697,16 +710,17 @@ class _Solver:
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
         # after toe-off, its own would be ill-defined and flip).
         k = k[_nearest_true(self.prep.foot[f.name].planted)]
-        angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
-        need = np.empty((len(angles), len(target)))
-        for i, a in enumerate(angles):  # the least roll that reaches, on a grid
-            rolled = pivot + _rodrigues(back, k, a)
-            need[i] = self._leg_need(f, rolled, delta)
         heel = self.contacts.mask(f.name, "heel")  # the heel stays down while it is planted
         toe_only = self.prep.foot[f.name].planted & ~heel  # the original's heel is up
-        wanted = np.where((excess > 0) & toe_only, _crossing(angles, need - allowance), 0.0)
-        if not wanted.any():
+        frames = np.flatnonzero((excess > 0) & toe_only)
+        if len(frames) == 0:
             return target, foot_R, toe_vec, None
+        # The least roll that reaches, on a grid of angles (A,) × those frames.
+        angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
+        rolled = pivot[frames] + _rodrigues(back[frames], k[frames], angles[:, None])
+        need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
+        wanted = np.zeros(len(target))
+        wanted[frames] = _crossing(angles, need)
         roll = np.minimum(self._smooth_above(wanted, heel), angles[-1])
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
         return pivot + _rodrigues(back, k, roll), matmul_fl(R, foot_R), matvec_fl(R, toe_vec.T).T, R
