@@ -3,6 +3,7 @@ a big clip or a FIFO, and the clip on screen stays until the new one is ready.""
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable
 
@@ -44,7 +45,8 @@ class Loader(QObject):
                 value, error = read(), None
             except Exception as exc:  # shown to the user by ``failed``, never a crash
                 value, error = None, exc
-            self._post(lambda: self._finish(serial, value, error, done, failed))
+            with contextlib.suppress(RuntimeError):  # the window closed during the read
+                self._post(lambda: self._finish(serial, value, error, done, failed))
 
         threading.Thread(target=run, name="eqapp-load", daemon=True).start()
         self._show_timer.start()
@@ -83,3 +85,11 @@ class Loader(QObject):
             box.canceled.disconnect(self.cancel)
             box.close()
             box.deleteLater()
+
+
+def one_line(exc: BaseException) -> str:
+    """An error as the user reads it: one line, never a traceback."""
+    if isinstance(exc, MemoryError):
+        return "the file is too large to read"
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]
