@@ -19,13 +19,8 @@ SAME_RATE = [  # outputs compare frame by frame
     (c, r) for c, r in RIGS if RECIPES[r][3] in (None, round(canonical(c).fps))
 ]
 # Twist joints *between* thigh and knee (Daz lThighTwist, MakeHuman upperleg02): rectify's
-# two-bone IK takes the knee's parent for the hip.
+# two-bone IK carries the joints between hip and knee along with the hip's swing.
 IN_CHAIN = {"daz_cm", "makehuman165_m"}
-ITEM_4 = pytest.mark.xfail(
-    strict=True,
-    reason="issue #10 item 4: rectify assumes thigh -> knee -> ankle is a parent chain; "
-    "twist joints between them (Daz, MakeHuman 165) break its IK",
-)
 
 
 def _rig(clip, recipe):
@@ -64,7 +59,7 @@ def test_contact_frames(clip, recipe):
 
 @pytest.mark.parametrize(
     ("clip", "recipe"),
-    [pytest.param(c, r, marks=ITEM_4) if r in IN_CHAIN else (c, r) for c, r in SAME_RATE],
+    SAME_RATE,
     ids=_ids(SAME_RATE),
 )
 def test_rectify_of_the_same_edit(clip, recipe):

@@ -92,6 +92,8 @@ class _Leg:
     planted: np.ndarray  # (F,) bool
     target: np.ndarray  # (F, 3) ankle targets of the fast solve
     floor: np.ndarray  # (F,) lowest ankle height
+    thigh_offset: np.ndarray | None = None  # (F, 3) knee − hip in the hip's frame
+    between: np.ndarray | None = None  # (F, 3, 3) hip → knee's parent (twist joints)
     flex_min: np.ndarray | None = None  # (F,) least knee flexion allowed
     flex_max: float = np.inf  # most knee flexion allowed (the joint limit)
 
@@ -208,8 +210,12 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State
                 index=i,
                 hip_R=hip_R,
                 hinge=hinge,
-                thigh=np.linalg.norm(joints.local_translation(f.knee), axis=-1),
-                shin=np.linalg.norm(joints.local_translation(f.ankle), axis=-1),
+                thigh=np.linalg.norm(joints.position(f.knee) - joints.position(f.hip), axis=-1),
+                shin=np.linalg.norm(joints.position(f.ankle) - joints.position(f.knee), axis=-1),
+                thigh_offset=np.einsum(
+                    "fba,fb->fa", hip_R, joints.position(f.knee) - joints.position(f.hip)
+                ),
+                between=np.swapaxes(hip_R, -1, -2) @ joints.rotation(parents[f.knee]),
                 planted=solver.contacts.mask(f.name),
                 target=targets[f.name],
                 floor=_floor(solver, f, targets[f.name], foot_R[f.name]),
@@ -307,7 +313,7 @@ def _local_rotations(problem: _Problem, state: _State, solver, foot_R) -> dict:
         out[f.hip] = np.swapaxes(joints.rotation(parents[f.hip]), -1, -2) @ hip_world
         bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
         out[f.knee] = joints.local_rotation(f.knee) @ bend
-        knee_world = hip_world @ out[f.knee]
+        knee_world = hip_world @ leg.between @ out[f.knee]
         out[f.ankle] = np.swapaxes(knee_world, -1, -2) @ foot_R[f.name]
     return out
 
@@ -317,9 +323,9 @@ def _leg_now(joints, leg: _Leg, state: _State):
     f = leg.foot
     hip = joints.position(f.hip) + state.root
     hip_world = state.hips[leg.index] @ leg.hip_R
-    knee = hip + np.einsum("fab,fb->fa", hip_world, joints.local_translation(f.knee))
+    knee = hip + np.einsum("fab,fb->fa", hip_world, leg.thigh_offset)
     bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
-    knee_world = hip_world @ joints.local_rotation(f.knee) @ bend
+    knee_world = hip_world @ leg.between @ joints.local_rotation(f.knee) @ bend
     ankle = knee + np.einsum("fab,fb->fa", knee_world, joints.local_translation(f.ankle))
     axis = knee_world @ leg.hinge
     return hip, knee, ankle, axis, flexion_of(hip, knee, ankle, axis)

@@ -756,15 +756,21 @@ class _Solver:
             w[under] += 1e2 * second**0.5
         return np.maximum(drop, need)
 
+    def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:
+        """(F,) squared hip → knee and knee → ankle distances (twist joints between them
+        included: on Daz or MakeHuman rigs the knee's parent is a thigh twist)."""
+        p = self.world_p
+        thigh, shin = p[:, f.knee] - p[:, f.hip], p[:, f.ankle] - p[:, f.knee]
+        return dot_fl(thigh, thigh), dot_fl(shin, shin)
+
     def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
         """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
-        a2 = dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee])
-        b2 = dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle])
+        a2, b2 = self._bones2(f)
         return np.sqrt(a2 + b2 + 2 * np.sqrt(a2 * b2) * np.cos(min(max(flexion, 0.0), np.pi)))
 
     def _reach(self, f: Foot) -> np.ndarray:
-        thigh = np.sqrt(dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee]))
-        shin = np.sqrt(dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle]))
+        a2, b2 = self._bones2(f)
+        thigh, shin = np.sqrt(a2), np.sqrt(b2)
         return thigh + shin
 
     # 6. IK
@@ -866,7 +872,11 @@ class _Solver:
         hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(self.local_R[:, :, knees], bend_R)
-        new_knee_G = matmul_fl(hip_G, knee_local)  # = swing · knee_G · bend_R
+        # = swing · knee_G · bend_R; ``between``: the joints between hip and knee (twists)
+        between = matmul_fl(
+            self.world_R[:, :, hips], self.world_R[:, :, [parents[j] for j in knees]], True
+        )
+        new_knee_G = matmul_fl(matmul_fl(hip_G, between), knee_local)
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
         out = {}
