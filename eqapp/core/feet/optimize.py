@@ -89,11 +89,11 @@ class _Leg:
     hinge: np.ndarray  # (3,) knee hinge axis, knee frame
     thigh: np.ndarray  # (F,) length
     shin: np.ndarray  # (F,)
+    thigh_offset: np.ndarray  # (F, 3) knee − hip in the hip's frame
+    between: np.ndarray  # (F, 3, 3) hip → knee's parent (twist joints between them)
     planted: np.ndarray  # (F,) bool
     target: np.ndarray  # (F, 3) ankle targets of the fast solve
     floor: np.ndarray  # (F,) lowest ankle height
-    thigh_offset: np.ndarray | None = None  # (F, 3) knee − hip in the hip's frame
-    between: np.ndarray | None = None  # (F, 3, 3) hip → knee's parent (twist joints)
     flex_min: np.ndarray | None = None  # (F,) least knee flexion allowed
     flex_max: float = np.inf  # most knee flexion allowed (the joint limit)
 

@@ -148,7 +148,7 @@ def travel_direction(motion, up: int) -> np.ndarray:
         axis = np.linalg.svd(centred, full_matrices=False)[2][0]
         axis[up] = 0.0
         d = axis * (1.0 if axis @ d >= 0 else -1.0)
-    norm = np.linalg.norm(d)
+    norm = float(np.linalg.norm(d))
     if norm == 0:
         d = np.eye(3)[(up + 1) % 3]
         norm = 1.0
