@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QUndoStack
 from PySide6.QtWidgets import (
     QAbstractItemView,
+    QFrame,
     QHBoxLayout,
     QHeaderView,
     QLabel,
     QPushButton,
+    QScrollArea,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
@@ -17,8 +19,35 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import GAIN_RANGE, Session
-from .band_slider import BandSlider
+from ..render.curves import band_feedback, band_shares
+from .band_slider import BAND_WIDTH, BandSlider
 from .undo import push_state
+
+#: Bands the panel is as wide as; more scroll sideways. The width never follows a clip.
+SHOWN_BANDS = 5
+PANEL_WIDTH = SHOWN_BANDS * (BAND_WIDTH + 4) + 24
+
+
+class _BandStrip(QScrollArea):
+    """The sliders side by side; as wide as SHOWN_BANDS whatever the clip has."""
+
+    def __init__(self):
+        super().__init__()
+        self.setWidgetResizable(True)
+        self.setFrameShape(QFrame.Shape.NoFrame)
+        self.setVerticalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        inner = QWidget()
+        self.row = QHBoxLayout(inner)
+        self.row.setContentsMargins(0, 0, 0, 0)
+        self.row.setSpacing(4)
+        self.row.addStretch(1)
+        self.setWidget(inner)
+
+    def sizeHint(self) -> QSize:
+        return QSize(PANEL_WIDTH, super().sizeHint().height())
+
+    def minimumSizeHint(self) -> QSize:
+        return QSize(PANEL_WIDTH, 280)
 
 
 class QtEqualizerPanel(QWidget):
@@ -28,6 +57,8 @@ class QtEqualizerPanel(QWidget):
         self.undo = undo
         self.sliders: dict[str, BandSlider] = {}
         self._drag_before = None
+        self._shares_key = None
+        self._shares = None  # (rows (K,), shares (K, B)) of the selected joints
         self.heading = QLabel("Select joints to equalize")
         self.heading.setWordWrap(True)
         self.reset = QPushButton("Reset")
@@ -36,11 +67,12 @@ class QtEqualizerPanel(QWidget):
         top = QHBoxLayout()
         top.addWidget(self.heading, 1)
         top.addWidget(self.reset)
-        self.strip = QHBoxLayout()
-        self.strip.setSpacing(4)
+        self.band_strip = _BandStrip()
+        self.strip = self.band_strip.row
         layout = QVBoxLayout(self)
+        layout.setContentsMargins(4, 4, 4, 4)
         layout.addLayout(top)
-        layout.addLayout(self.strip, 1)
+        layout.addWidget(self.band_strip, 1)
         session.decomposition_changed.connect(self._rebuild)
         session.selection_changed.connect(self._refresh)
         session.gains_changed.connect(self._refresh)
@@ -49,14 +81,20 @@ class QtEqualizerPanel(QWidget):
     # -- building ------------------------------------------------------------------------
 
     def _rebuild(self) -> None:
+        eq = self.session.equalizer
+        if eq is None:
+            # Computing: the sliders stay, greyed, as placeholders; the dock keeps its look.
+            self._refresh()
+            return
+        if list(eq.bands) == list(self.sliders):
+            for band, slider in self.sliders.items():  # same bands: no widget churn
+                slider.set_hz(eq.band_hz[band])
+            self._refresh()
+            return
         for slider in self.sliders.values():
             self.strip.removeWidget(slider)
             slider.deleteLater()
         self.sliders = {}
-        eq = self.session.equalizer
-        if eq is None:
-            self._refresh()
-            return
         for band in eq.bands:
             slider = BandSlider(band, eq.band_hz[band])
             slider.drag_started.connect(self._on_drag_started)
@@ -65,7 +103,7 @@ class QtEqualizerPanel(QWidget):
             slider.gain_set.connect(lambda g, b=band: self._on_set(b, g))
             slider.solo_toggled.connect(lambda on, b=band: self._on_flag("soloed", b, on))
             slider.mute_toggled.connect(lambda on, b=band: self._on_flag("muted", b, on))
-            self.strip.addWidget(slider)
+            self.strip.insertWidget(self.strip.count() - 1, slider)
             self.sliders[band] = slider
         self._refresh()
 
@@ -83,9 +121,46 @@ class QtEqualizerPanel(QWidget):
             self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
         state = self.session.state
         for band, slider in self.sliders.items():
-            gain, mixed = self.session.selected_gain(band)
-            slider.set_gain(gain, mixed=mixed)
-            slider.set_flags(band in state.soloed, band in state.muted)
+            values = self._selected_gains(band)
+            low, high = min(values), max(values)
+            mean = sum(values) / len(values)
+            slider.set_gain(mean, mixed=(low, high) if high > low else None)
+            slider.set_flags(band in state.soloed, band in state.muted, state.band_audible(band))
+        self._show_feedback()
+
+    def _selected_gains(self, band: str) -> list[float]:
+        """Every selected target's gain on ``band`` (joints, then the root travel)."""
+        selected = self.session.selected
+        values = [self.session.gain(j, band) for j in selected.joints]
+        if selected.root_travel:
+            values.append(self.session.root_gain(band))
+        return values or [1.0]
+
+    def _selection_shares(self):
+        """(rows, (K, B) band shares) of the selected joints, once per clip and selection."""
+        eq = self.session.equalizer
+        key = (id(eq), self.session.selection)
+        if key != self._shares_key:
+            names = [j for j in self.session.selection if j in eq.joint_names]
+            rows = [eq.joint_names.index(j) for j in names]
+            shares = [band_shares(eq.components(j)) for j in names]
+            self._shares = (rows, shares)
+            self._shares_key = key
+        return self._shares
+
+    def _show_feedback(self) -> None:
+        """Each band's energy in the selection before and after the gains, by its slider."""
+        eq = self.session.equalizer
+        if eq is None or list(self.sliders) != list(eq.bands):
+            return
+        rows, shares = self._selection_shares()
+        gains, _root = self.session.effective_gains()
+        before, after = band_feedback(shares, gains[rows]) if rows else (None, None)
+        for b, slider in enumerate(self.sliders.values()):
+            slider.meter.set_values(
+                0.0 if before is None else float(before[b]),
+                0.0 if after is None else float(after[b]),
+            )
 
     # -- editing ---------------------------------------------------------------------------
 

@@ -198,17 +198,17 @@ def test_dropping_a_bvh_opens_it(window, qtbot, tmp_path):
 
 
 def test_recent_files_list_updates(window, qtbot, tmp_path):
-    first = window.recent_menu.actions()
-    assert [a.text() for a in first] == ["sample_walk.bvh"]
+    def names_shown():
+        return [a.text().split("  (")[0] for a in window.recent_menu.actions()]
+
+    assert names_shown() == ["sample_walk.bvh"]
     other = tmp_path / "other_walk.bvh"
     shutil.copy(sample_clip(), other)
     assert window.open_path(other)
     wait_output(qtbot, window)
-    names = [a.text() for a in window.recent_menu.actions()]
-    assert names == ["other_walk.bvh", "sample_walk.bvh"]
+    assert names_shown() == ["other_walk.bvh", "sample_walk.bvh"]
     assert window.open_path(sample_clip())  # reopening moves it to the top, no duplicate
-    names = [a.text() for a in window.recent_menu.actions()]
-    assert names == ["sample_walk.bvh", "other_walk.bvh"]
+    assert names_shown() == ["sample_walk.bvh", "other_walk.bvh"]
     window.recent_menu.actions()[1].trigger()
     qtbot.waitUntil(lambda: window.session.clip_path == other.resolve(), timeout=5000)
 
@@ -241,10 +241,16 @@ def test_band_plot_draws_one_curve_per_band(window, qtbot):
     assert len(plots.band_curves) == len(bands)
     names = [item.name() for item in plots.band_curves]
     assert names == bands
-    total = sum(np.asarray(c.getData()[1]) for c in plots.band_curves)
-    assert np.ptp(total) > 1.0  # the bands of a swinging knee, not flat lines
+    # Lanes: band k (top first) fills its own lane around n-1-k, none of them flat.
+    n = len(bands)
+    for k, curve in enumerate(plots.band_curves):
+        y = np.asarray(curve.getData()[1])
+        assert np.all(np.abs(y - (n - 1 - k)) <= 0.5) and np.ptp(y) > 0.3
+    assert all(band in plots.band_legend.text() for band in bands)  # D2, D1 included
+    peaks = plots.band_legend.text()
+    assert "°" in peaks  # rotation vectors shown in degrees, with their unit
     plots.component.setCurrentIndex(1)
-    assert not np.allclose(plots.band_curves[0].getData()[1], total)
+    assert plots.band_legend.text() != peaks
 
 
 def test_space_and_arrow_keys_step_the_frame(active_window, qtbot):

@@ -157,8 +157,10 @@ class EditState:
         )
 
     def edit_key(self) -> tuple:
-        """What a save records: a change here makes the session dirty."""
-        return (self.clip_path, *self.output_key())
+        """What a save records: a change here makes the session dirty (the clip's length
+        too: trimming frames off the opened clip is an edit)."""
+        frames = None if self.clip is None else self.clip.n_frames
+        return (self.clip_path, frames, *self.output_key())
 
     def band_audible(self, band: str) -> bool:
         if self.soloed:
