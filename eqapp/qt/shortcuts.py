@@ -18,7 +18,7 @@ SHORTCUTS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
             ("← / →", "previous / next frame"),
             ("Home / End", "first / last frame"),
             ("[ / ]", "loop region starts / ends at the current frame"),
-            ("\\", "clear the loop region"),
+            ("Alt+[", "clear the loop region"),
         ),
     ),
     (
@@ -44,6 +44,8 @@ SHORTCUTS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
             ("Ctrl+Shift+C / Ctrl+Shift+V", "copy / paste the gains of a joint"),
             ("Ctrl+M", "mirror the selected joints' gains to the other side"),
             ("Double-click a slider", "reset that band to 1"),
+            ("\\ (hold)", "A/B: the unedited clip in the edit's place"),
+            ("Ctrl+\\", "A/B on until pressed again"),
         ),
     ),
     (

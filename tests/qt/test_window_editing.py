@@ -50,7 +50,7 @@ def test_loop_region_keys_and_export_of_the_range(active_window, qtbot, tmp_path
     saved = load_bvh(out)
     assert saved.n_frames == 100
     np.testing.assert_allclose(saved.channels, output.channels[20:120], atol=1e-4)
-    QTest.keyClick(window, Qt.Key.Key_Backslash)
+    QTest.keyClick(window, Qt.Key.Key_BracketLeft, Qt.KeyboardModifier.AltModifier)
     assert window.timeline.region is None
 
 
