@@ -44,7 +44,7 @@ _OPS = {
     "texture": ({"op", "texture", "joints", "weights"}, {"warp", "enabled"}),
     "blend": ({"op", "clips", "weights"}, {"warp", "enabled"}),
 }
-_RECTIFY_KEYS = {"enabled", "contacts", "mode"}
+_RECTIFY_KEYS = {"enabled", "contacts", "mode", "limits"}
 #: Recipes are small; refuse larger files before reading them.
 MAX_RECIPE_BYTES = 16 * 1024**2
 #: The boundary padding of a decomposition, (filter length − 1) · 2^levels samples per side,
@@ -468,7 +468,10 @@ def _rectify(spec, n_frames: int) -> dict:
         "enabled": spec["enabled"],
         "contacts": spec.get("contacts", "auto"),
         "mode": spec.get("mode", "fast"),
+        "limits": spec.get("limits", True),
     }
+    if not isinstance(out["limits"], bool):
+        raise RecipeError("rectify.limits", "must be true or false")
     if out["mode"] not in ("fast", "optimize"):
         raise RecipeError("rectify.mode", f"{out['mode']!r} is not one of fast, optimize")
     contacts = out["contacts"]
@@ -545,5 +548,11 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
                 contacts = Contacts.from_list(base, rect["contacts"])
             except ValueError as exc:
                 raise RecipeError("rectify.contacts", str(exc)) from None
-        current = rectify(current, reference=base, contacts=contacts, mode=rect["mode"])
+        current = rectify(
+            current,
+            reference=base,
+            contacts=contacts,
+            mode=rect["mode"],
+            limits=rect.get("limits", True),
+        )
     return current

@@ -2,7 +2,8 @@
 
 The approximation of a dominating clip d keeps the overall motion; on chosen joints, each
 detail band D_j is mixed with the texture clip t's, weight w_j per band. The texture clip is
-first put in phase with the dominating one (:func:`eqapp.core.edit.warp.align_to`). Both clips are
+first put in phase with the dominating one (:func:`eqapp.core.edit.warp.align_to`) and turned to
+its heading and start (:func:`eqapp.core.edit.signals.align_heading`). Both clips are
 expressed in the dominating clip's signal frame (its mean rotations), so their bands mix as
 like with like.
 """
@@ -15,7 +16,7 @@ import numpy as np
 
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .signals import SignalMap
+from .signals import SignalMap, align_heading
 from .warp import align_to
 
 WEIGHT_RANGE = (-0.5, 1.5)
@@ -77,7 +78,8 @@ class TextureMix:
         self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
         if not joints or not align:
             return
-        aligned = align_to(dominating, texture_clip, warp)
+        in_phase = align_to(dominating, texture_clip, warp)
+        aligned = align_heading(dominating, in_phase, self.smap.up_axis)
         sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
         S_t = self.smap.signals_of(aligned, strict=False)[:, self.cols]

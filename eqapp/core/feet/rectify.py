@@ -15,8 +15,12 @@ Contacts come from the original clip. Fast mode, in order:
 5. Root height: lowered, smoothly, where a planted leg would have to over-stretch more
    than the reference's own leg does at its anchors (on frames where the legs are the
    reference's; an unedited clip keeps its hips).
-6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the ankle set to the target foot
-   orientation; channels written back through motion_from_local (continuous Euler).
+6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the knee bending about its
+   hinge taken from the ORIGINAL's own frames (the edit may bend a knee backwards; its hinge
+   must not turn round with it) and, with ``limits`` on, kept within the original's own
+   flexion range (eqapp.core.feet.posture.hinge_limits), the hip swinging the limited leg
+   toward the target; the ankle set to the target foot orientation; channels written back
+   through motion_from_local (continuous Euler).
 
 Everything that depends only on the reference clip and its contacts (masks, stances,
 pivots, the factored smoothing systems) is kept between calls in a small cache keyed on the
@@ -38,7 +42,6 @@ from functools import cached_property
 import numpy as np
 
 from ..motion.kinematics import (
-    cross_fl,
     descendants,
     dot_fl,
     forward_kinematics_fl,
@@ -51,8 +54,9 @@ from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
 from ..motion.units import guess_units
 from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
-from .ik import REACH_MARGIN, _two_bone_ik_fl, knee_hinge
+from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
+from .posture import HingeLimits, flexion_of_fl, hinge_limits, limit_flexions
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
@@ -60,6 +64,10 @@ EASE_S = 0.12
 DROP_SMOOTH_S = 0.3
 ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x the cost
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
+ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
+ROLL_STEPS = 41  # roll angles tried (1 degree apart)
+ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
+# frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
 
 class RectifyError(ValueError):
@@ -80,9 +88,14 @@ def rectify(
     contacts: Contacts | None = None,
     mode: str = "fast",
     feet=None,
+    limits: bool = True,
 ) -> Motion:
-    """The edited clip with its feet planted where the reference's (original's) were."""
-    return solve_rectify(edited, reference, contacts, mode, feet).motion
+    """The edited clip with its feet planted where the reference's (original's) were.
+
+    ``limits``: keep each knee within the reference's own flexion range (plus
+    posture.LIMIT_MARGIN_DEG, never past straight unless the reference was), in both modes.
+    """
+    return solve_rectify(edited, reference, contacts, mode, feet, limits).motion
 
 
 def solve_rectify(
@@ -91,6 +104,7 @@ def solve_rectify(
     contacts: Contacts | None = None,
     mode: str = "fast",
     feet=None,
+    limits: bool = True,
 ) -> RectifyResult:
     """rectify() with the anchors it planted, for the window to draw."""
     if mode not in ("fast", "optimize"):
@@ -111,7 +125,7 @@ def solve_rectify(
         )
     if edited.skeleton.position_columns[0] == {}:
         raise RectifyError("the root has no position channels, so the root cannot travel")
-    return _Solver(edited, source, contacts, feet).solve(mode)
+    return _Solver(edited, source, contacts, feet, limits).solve(mode)
 
 
 # -- a few joints of a clip, frames first --------------------------------------------------
@@ -188,6 +202,40 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
     return motion_from_local(edited, L, T)
 
 
+def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(F,) where each column of y (len(x), F), falling along x, first reaches 0: linear
+    between the grid points x; x[-1] where it never does."""
+    ok = y <= 0
+    i = np.where(ok.any(axis=0), ok.argmax(axis=0), len(x) - 1)
+    j = np.maximum(i - 1, 0)
+    cols = np.arange(y.shape[1])
+    y0, y1 = y[j, cols], y[i, cols]
+    t = np.where((i > 0) & (y0 > y1), y0 / np.where(y0 > y1, y0 - y1, 1.0), 1.0)
+    return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
+
+
+def _nearest_true(mask: np.ndarray) -> np.ndarray:
+    """(F,) for each frame the index of the nearest True frame of ``mask`` (itself where
+    True; every frame where there is none)."""
+    frames = np.arange(len(mask))
+    hits = np.flatnonzero(mask)
+    if len(hits) == 0:
+        return frames
+    after = np.clip(np.searchsorted(hits, frames), 0, len(hits) - 1)
+    before = np.clip(after - 1, 0, len(hits) - 1)
+    pick = np.where(np.abs(hits[before] - frames) <= np.abs(hits[after] - frames), before, after)
+    return hits[pick]
+
+
+def _rodrigues(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
+    """(..., F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians,
+    (..., F) or broadcastable to it)."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    kv = np.sum(k * v, axis=-1, keepdims=True)
+    return v * c + np.cross(k, v) * s + k * kv * (1 - c)
+
+
 # -- what depends only on the reference clip and its contacts -------------------------------
 
 
@@ -226,6 +274,7 @@ class _FootPlan:
     stretch: np.ndarray  # (F,) how far the reference stretched the leg (hip → ankle)
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
+    knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -269,8 +318,8 @@ def _within_stances(stances, n: int) -> np.ndarray | None:
     return both
 
 
-def _foot_plan(f: Foot, contacts: Contacts, world, fps: float) -> _FootPlan:
-    Rg, pg = world
+def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _FootPlan:
+    Rg, pg = source.world_fl()
     planted = contacts.mask(f.name)
     heel = contacts.mask(f.name, "heel")
     stances = contacts.intervals(f.name)
@@ -291,6 +340,7 @@ def _foot_plan(f: Foot, contacts: Contacts, world, fps: float) -> _FootPlan:
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
+        knee=hinge_limits(source, f),
     )
 
 
@@ -305,7 +355,7 @@ class _Prepared:
         self.feet, self.fps = feet, fps
         n = contacts.n_frames
         world = source.world_fl()
-        self.foot = {f.name: _foot_plan(f, contacts, world, fps) for f in feet}
+        self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
         self.root = None
         if n >= 3:
@@ -361,8 +411,19 @@ def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared
 
 
 class _Solver:
-    def __init__(self, edited: Motion, source: Motion, contacts: Contacts, feet: tuple[Foot, ...]):
+    def __init__(
+        self,
+        edited: Motion,
+        source: Motion,
+        contacts: Contacts,
+        feet: tuple[Foot, ...],
+        limits: bool = True,
+    ):
         self.edited, self.source, self.contacts, self.feet = edited, source, contacts, feet
+        self.limits = limits
+        self.roll = True
+        self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
+        self._reaches: dict[str, np.ndarray] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -390,6 +451,7 @@ class _Solver:
         else:
             known = {}
             local = self.ik_fl(shift, targets, foot_R, known)
+        local.update(self._flat_toes())
         motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
@@ -405,11 +467,32 @@ class _Solver:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta)
             targets[f.name] = target
             anchors += foot_anchors
+        self.rolls = {}
+        if self.roll:
+            allowance = self._same_legs() * self._own_need()
+            for f in self.feet:
+                targets[f.name], foot_R[f.name], _, R = self._roll(
+                    f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance
+                )
+                if R is not None:
+                    self.rolls[f] = (R, foot_R[f.name])
         drop = self._root_drop(targets, delta) * self.movable[self.up]
         shift = np.zeros((self.edited.n_frames, 3))
         shift[:, self.horiz] = delta
         shift[:, self.up] = -drop
         return shift, targets, foot_R, anchors
+
+    def _flat_toes(self) -> dict[int, np.ndarray]:
+        """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
+        world orientation they had before the roll (flat on the ground, the foot bending at
+        the ball)."""
+        out = {}
+        for f, (R, rolled) in self.rolls.items():
+            if f.toe_joint != f.ankle:
+                unrolled = matmul_fl(R, rolled, transpose_a=True)
+                flat = matmul_fl(unrolled, self.local_R[:, :, f.toe_joint])
+                out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
+        return out
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
@@ -522,7 +605,27 @@ class _Solver:
         """
         need = self._need(targets, delta)
         need = np.maximum(need - self._same_legs() * self._own_need(), 0.0)
-        return self._upper_envelope(need) if need.any() else need
+        drop = self._upper_envelope(need) if need.any() else need
+        rise = self._rise(targets, delta) if self.limits else None
+        if rise is not None and rise.any():  # a knee at its limit cannot fold further
+            drop = drop - self._upper_envelope(rise)
+        return drop
+
+    def _rise(self, targets, delta) -> np.ndarray:
+        """(F,) how far the root must come UP for the planted legs to reach down to their
+        targets with the knees no more bent than their limits allow, ≥ 0."""
+        rise = np.zeros(self.edited.n_frames)
+        for f in self.feet:
+            plan = self.prep.foot[f.name]
+            shortest = self._length_at(f, plan.knee.bounds()[1] - plan.knee.margin / 2)
+            hip = np.array(self._position(f.hip))
+            hip[:, self.horiz] += delta
+            d = targets[f.name] - hip
+            horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
+            lowest = np.sqrt(np.maximum(shortest**2 - horiz2, 0.0))  # the hip's least height
+            leg = np.maximum(lowest + d[:, self.up], 0.0)
+            rise = np.maximum(rise, np.where(plan.planted, leg, 0.0))
+        return rise
 
     def _same_legs(self) -> np.ndarray:
         """(F,) 1 where the edited legs (hip → ankle) are the reference's, → 0 as they
@@ -552,23 +655,75 @@ class _Solver:
         return own
 
     def _need(self, targets, delta) -> np.ndarray:
-        """(F,) how far the root must come down for the planted legs to reach, ≥ 0."""
-        n = self.edited.n_frames
-        need = np.zeros(n)
+        """(F,) how far the root must come down for the planted legs to reach, ≥ 0 (a
+        swinging leg that falls short of its eased target just passes a little higher)."""
+        need = np.zeros(self.edited.n_frames)
         for f in self.feet:
-            hip = np.array(self._position(f.hip))
-            hip[:, self.horiz] += delta
-            # As far as the original stretched that leg, at least REACH_MARGIN of its length.
+            leg = self._leg_need(f, targets[f.name], delta)
+            need = np.maximum(need, np.where(self.prep.foot[f.name].planted, leg, 0.0))
+        return need
+
+    def _leg_need(self, f: Foot, target: np.ndarray, delta: np.ndarray, frames=None):
+        """(F,) how far one leg's hip must come down for its ankle to reach ``target``
+        (F, 3), ≥ 0 (only the ``frames``, an index, when given: target (..., n, 3)). As far
+        as the original stretched that leg, at least REACH_MARGIN of its length; with joint
+        limits on, no straighter than the original's own knee ever was (a leg held at its
+        limit cannot follow its target)."""
+        hip = np.array(self._position(f.hip))
+        hip[:, self.horiz] += delta
+        reach = self._leg_reach(f)
+        if frames is not None:
+            hip, reach = hip[frames], reach[frames]
+        d = target - hip
+        horiz2 = np.sum(d[..., self.horiz] ** 2, axis=-1)
+        allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
+        return np.maximum(d[..., self.up] * -1.0 - allowed, 0.0)
+
+    def _leg_reach(self, f: Foot) -> np.ndarray:
+        """(F,) the hip → ankle distance a planted leg may stretch to (see _leg_need)."""
+        reach = self._reaches.get(f.name)
+        if reach is None:
             full = self._reach(f)
-            reach = np.minimum(
-                np.maximum(REACH_MARGIN * full, self.prep.foot[f.name].stretch), 0.999 * full
-            )
-            d = targets[f.name] - hip
-            horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
-            height = hip[:, self.up] - targets[f.name][:, self.up]
-            allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
-            need = np.maximum(need, height - allowed)
-        return np.maximum(need, 0.0)
+            plan = self.prep.foot[f.name]
+            reach = np.minimum(np.maximum(REACH_MARGIN * full, plan.stretch), 0.999 * full)
+            if self.limits:
+                reach = np.minimum(reach, self._length_at(f, plan.knee.low))
+            self._reaches[f.name] = reach
+        return reach
+
+    # 4b. foot roll
+    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance):
+        """The foot rolled heel → toe about its toe point where the leg would otherwise need
+        the hips lower than ``allowance`` (F,) (the reference's own shortfall): a longer step
+        reaches by lifting the heel, not by crouching. The roll (radians, (F,)) is the least
+        that reaches, smoothed like the root drop and at most ROLL_MAX_DEG.
+
+        Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3) and
+        the roll rotation (3, 3, F) (None when the foot need not roll)."""
+        excess = self._leg_need(f, target, delta) - allowance
+        if not (excess > 1e-9 * self.prep.leg_size).any():
+            return target, foot_R, toe_vec, None
+        pivot = target + toe_vec
+        back = -toe_vec  # toe point → ankle
+        k = np.cross(back, np.eye(3)[self.up])
+        k /= np.maximum(np.linalg.norm(k, axis=-1, keepdims=True), 1e-12)
+        # A foot in the air rolls about the axis of its nearest planted frame (pointing down
+        # after toe-off, its own would be ill-defined and flip).
+        k = k[_nearest_true(self.prep.foot[f.name].planted)]
+        heel = self.contacts.mask(f.name, "heel")  # the heel stays down while it is planted
+        toe_only = self.prep.foot[f.name].planted & ~heel  # the original's heel is up
+        frames = np.flatnonzero((excess > 0) & toe_only)
+        if len(frames) == 0:
+            return target, foot_R, toe_vec, None
+        # The least roll that reaches, on a grid of angles (A,) × those frames.
+        angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
+        rolled = pivot[frames] + _rodrigues(back[frames], k[frames], angles[:, None])
+        need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
+        wanted = np.zeros(len(target))
+        wanted[frames] = _crossing(angles, need)
+        roll = np.minimum(self._smooth_above(wanted, heel), angles[-1])
+        R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
+        return pivot + _rodrigues(back, k, roll), matmul_fl(R, foot_R), matvec_fl(R, toe_vec.T).T, R
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.
@@ -601,12 +756,84 @@ class _Solver:
             w[under] += 1e2 * second**0.5
         return np.maximum(drop, need)
 
+    def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:
+        """(F,) squared hip → knee and knee → ankle distances (twist joints between them
+        included: on Daz or MakeHuman rigs the knee's parent is a thigh twist)."""
+        p = self.world_p
+        thigh, shin = p[:, f.knee] - p[:, f.hip], p[:, f.ankle] - p[:, f.knee]
+        return dot_fl(thigh, thigh), dot_fl(shin, shin)
+
+    def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
+        """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
+        a2, b2 = self._bones2(f)
+        return np.sqrt(a2 + b2 + 2 * np.sqrt(a2 * b2) * np.cos(min(max(flexion, 0.0), np.pi)))
+
     def _reach(self, f: Foot) -> np.ndarray:
-        thigh = np.sqrt(dot_fl(self.local_t[:, f.knee], self.local_t[:, f.knee]))
-        shin = np.sqrt(dot_fl(self.local_t[:, f.ankle], self.local_t[:, f.ankle]))
+        a2, b2 = self._bones2(f)
+        thigh, shin = np.sqrt(a2), np.sqrt(b2)
         return thigh + shin
 
     # 6. IK
+    def _smooth_above(self, values: np.ndarray, zero: np.ndarray) -> np.ndarray:
+        """(F,) a smooth curve at or above ``values`` (F,) ≥ 0, eased to 0 elsewhere and held
+        near 0 (weight ROLL_HEEL_W) on the ``zero`` frames: a banded solve re-pinned where it
+        dips under, like the root drop's."""
+        first = seconds_to_weight(EASE_S, self.fps, 1)
+        second = first * first / 16
+        w = np.where(zero, ROLL_HEEL_W, 1.0)
+        tol = 1e-4 * max(float(values.max()), 1e-9)
+        out = values
+        for _ in range(ENVELOPE_PASSES):
+            out = Banded(w, second, first, 1e-9).solve(values[:, None]).ravel()
+            under = (out < values - tol) & ~zero
+            if not under.any():
+                break
+            w[under] += 1e2 * second**0.5
+        return np.maximum(out, values)
+
+    def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
+        """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
+        (an overdamped banded solve: no overshoot past a steep pinned edge)."""
+        first = seconds_to_weight(EASE_S, self.fps, 1)
+        system = Banded(np.where(pinned, 1e6, 0.0), first * first / 16, first, 1.0)
+        out = system.solve(values[:, None]).ravel()
+        out[pinned] = values[pinned]
+        return out
+
+    def _eased_limit(self, flex: np.ndarray, limits, planted) -> np.ndarray:
+        """(L, F) the change that puts flexions (L, F) inside their joint limits, eased in
+        and out over EASE_S: a fast knee crosses a limit's soft shoulder within a frame, a
+        corner the eye (and the jitter metric) sees. Exact on the frames past the limit;
+        none on the other planted frames (per leg, (F,) bool: the foot stays on its anchor);
+        re-pinned where the easing itself crossed the other bound."""
+        change = np.zeros_like(flex)
+        for i in range(len(flex)):
+            pinned = np.array(planted[i], dtype=bool)
+            want = np.zeros(flex.shape[1])
+            for _ in range(3):
+                now = flex[i] + change[i]
+                miss = limit_flexions(now[None], [limits[i]])[0] - now
+                bad = np.abs(miss) > 1e-6
+                if not bad.any():
+                    break
+                want[bad] = change[i, bad] + miss[bad]
+                pinned |= bad
+                change[i] = self._eased(want, pinned)
+        return change
+
+    def _floors(self, target: np.ndarray, hip: np.ndarray, foot_R) -> np.ndarray:
+        """(L, F) the lowest ankle height allowed (heel and toe over the ground at their
+        planted heights, the foot at its target orientation), from each hip (3, L, F)."""
+        out = np.empty(target.shape[1:])
+        c, up = self.contacts, self.up
+        for i, f in enumerate(self.feet):
+            ankle = target[:, i].T
+            toe_vec = self._toe_vec_fl(f, foot_R[f.name]).T
+            heel = c.ground_height(ankle) + c.heights[(f.name, "heel")]
+            toe = c.ground_height(ankle + toe_vec) + c.heights[(f.name, "toe")] - toe_vec[:, up]
+            out[i] = np.maximum(heel, toe) - hip[up, i]
+        return out
+
     def ik(self, shift, targets, foot_R) -> dict[int, np.ndarray]:
         """ik_fl with frames first: foot orientations and the result (F, 3, 3)."""
         last = {k: np.moveaxis(v, 0, -1) for k, v in foot_R.items()}
@@ -623,18 +850,33 @@ class _Solver:
         move = shift.T[:, None, :]
         hip, knee, ankle = (self.world_p[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
         knee_G = self.world_R[:, :, knees]  # (3, 3, L, F)
-        axis_local = self._hinges(hip, knee, ankle, knee_G)  # (3, L)
+        plans = [self.prep.foot[f.name] for f in self.feet]
+        axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
         target = np.stack([targets[f.name].T for f in self.feet], axis=1)
+        limit = floor = None
+        if self.limits:
+            floor = (self.up, self._floors(target, hip, foot_R))
+            flex = flexion_of_fl(hip, knee, ankle, axis)  # (L, F), the edited knees
+            knee_limits = [plan.knee for plan in plans]
+            planted = [plan.planted for plan in plans]
+
+            def limit(bend):
+                return bend + self._eased_limit(flex + bend, knee_limits, planted)
+
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
-            hip, knee, ankle, target, axis, reached=False
+            hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
         parent_G = self.world_R[:, :, [parents[j] for j in hips]]
         hip_G = matmul_fl(swing, self.world_R[:, :, hips])
         hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(self.local_R[:, :, knees], bend_R)
-        new_knee_G = matmul_fl(hip_G, knee_local)  # = swing · knee_G · bend_R
+        # = swing · knee_G · bend_R; ``between``: the joints between hip and knee (twists)
+        between = matmul_fl(
+            self.world_R[:, :, hips], self.world_R[:, :, [parents[j] for j in knees]], True
+        )
+        new_knee_G = matmul_fl(matmul_fl(hip_G, between), knee_local)
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
         out = {}
@@ -646,17 +888,4 @@ class _Solver:
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
-        return out
-
-    def _hinges(self, hip, knee, ankle, knee_G) -> np.ndarray:
-        """Each leg's knee hinge axis (3, L) in the knee frame (ik.knee_hinge, all legs)."""
-        thigh = knee - hip
-        local = np.einsum("bakf,bkf->ak", knee_G, cross_fl(thigh, ankle - knee))
-        size = np.sqrt(np.sum(local**2, axis=0))
-        scale = np.mean(np.sqrt(dot_fl(thigh, thigh)), axis=-1) ** 2
-        out = local / np.where(size > 0, size, 1.0)
-        for i in np.flatnonzero(size <= 1e-6 * scale):  # legs straight all clip long
-            out[:, i] = knee_hinge(
-                hip[:, i].T, knee[:, i].T, ankle[:, i].T, np.moveaxis(knee_G[:, :, i], -1, 0)
-            )
         return out
