@@ -52,6 +52,7 @@ from ..motion.motion import Motion, motion_from_local
 from ..motion.roles import Foot, find_feet
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
 from ..motion.units import guess_units
+from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
@@ -125,7 +126,9 @@ def solve_rectify(
         )
     if edited.skeleton.position_columns[0] == {}:
         raise RectifyError("the root has no position channels, so the root cannot travel")
-    return _Solver(edited, source, contacts, feet, limits).solve(mode)
+    # small banded solves and 3x3 products: BLAS threads only fight each other and the cores
+    with single_threaded():
+        return _Solver(edited, source, contacts, feet, limits).solve(mode)
 
 
 # -- a few joints of a clip, frames first --------------------------------------------------
