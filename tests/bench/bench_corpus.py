@@ -25,7 +25,7 @@ from tests.zoo.rigs import CLIPS, zoo_rigs  # noqa: E402
 DATA = ROOT / "tests" / "data"
 HEAD = (
     "| clip | roles | unit | up | contacts L/R (frames) | slide cm/fr | pen. mm | float mm "
-    "| pelvis drop cm | knee past straight ° | knee swing × | travel × | zoo check |"
+    "| pelvis drop cm | knee past range ° | knee swing × | travel × | zoo check |"
 )
 
 
@@ -69,7 +69,7 @@ def edit_cells(motion) -> list[str]:
         (before["penetration_max_mm"], after["penetration_max_mm"], "{:.1f}"),
         (before["float_mean_mm"], after["float_mean_mm"], "{:.1f}"),
         (pb["pelvis_drop_cm"], pa["pelvis_drop_cm"], "{:.1f}"),
-        (pb["knee_past_straight_deg"], pa["knee_past_straight_deg"], "{:.1f}"),
+        (pb["knee_past_range_deg"], pa["knee_past_range_deg"], "{:.1f}"),
         (pb["knee_swing_ratio"], pa["knee_swing_ratio"], "{:.2f}"),
         (before["root_travel_cm"] / travel, after["root_travel_cm"] / travel, "{:.2f}"),
     )

@@ -11,6 +11,7 @@ import numpy as np
 from ..motion.roles import find_feet, find_roles, leg_joints, leg_length
 from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
+from .posture import knee_past_range, knee_swing, pelvis_drop, travel_direction
 
 METRIC_FPS = 30.0
 # In leg lengths (thigh + shin), so a child's rig and one in mm are judged alike; the cm
@@ -185,48 +186,20 @@ def _below(parents: np.ndarray, root: int) -> np.ndarray:
 
 
 def posture_metrics(motion, reference) -> dict:
-    """How the body's posture changed from ``reference`` (same skeleton and length).
+    """How the body's posture changed from ``reference`` (same skeleton and length), with
+    :mod:`.posture`'s measures:
 
-    - ``pelvis_drop_cm``: mean of how much lower the pelvis is than the reference's (along
-      the reference's up axis; negative when higher).
-    - ``knee_past_straight_deg``: the most a knee bends the wrong way (hyperextends), beyond
-      the reference's own most-extended frame of that knee.
-    - ``knee_swing_ratio``: knee flexion range (5th-95th percentile) over the reference's.
+    - ``pelvis_drop_cm``: mean of how much lower the pelvis is than the reference's;
+    - ``knee_past_range_deg``: the most a knee bends past the reference's own flexion range
+      (about the reference's hinge: backwards past straight, or further than it ever bent);
+    - ``knee_swing_ratio``: the knees' fore-aft swing relative to the pelvis, along the
+      reference's travel, over the reference's.
     """
-    units = guess_units(reference)
     feet = find_feet(reference)
-    cm = units.scale_to_cm
-    pelvis = find_roles(reference).pelvis or 0
-    up = units.up_sign * np.eye(3)[units.up_index]
-    drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
-    flex_ref = knee_flexion(reference, feet)
-    typical = np.sign(np.median(flex_ref, axis=0))  # the way each knee bends in most frames
-    typical = np.where(typical == 0, 1.0, typical)
-    flex, flex_ref = knee_flexion(motion, feet) * typical, flex_ref * typical
-    past = np.maximum(0.0, flex_ref.min(axis=0) - flex.min(axis=0))  # per knee, degrees
-    spread = np.percentile(flex, 95, axis=0) - np.percentile(flex, 5, axis=0)
-    spread_ref = np.percentile(flex_ref, 95, axis=0) - np.percentile(flex_ref, 5, axis=0)
+    direction = travel_direction(reference, guess_units(reference).up_index)
+    swing = knee_swing(motion, feet, direction) / max(knee_swing(reference, feet, direction), 1e-9)
     return {
-        "pelvis_drop_cm": float(drop.mean() * cm),
-        "knee_past_straight_deg": float(max(past.max(), 0.0)),
-        "knee_swing_ratio": float(spread.mean() / max(spread_ref.mean(), 1e-9)),
+        "pelvis_drop_cm": pelvis_drop(reference, motion),
+        "knee_past_range_deg": float(knee_past_range(motion, reference, feet).max(initial=0.0)),
+        "knee_swing_ratio": float(swing),
     }
-
-
-def knee_flexion(motion, feet) -> np.ndarray:
-    """(F, n_feet) signed knee bend in degrees, 0 straight: the sign is the bend's side
-    about the hips' left-right axis, so a knee bending the other way than usual changes sign.
-    """
-    P = motion.global_positions()
-    lateral = P[:, feet[0].hip] - P[:, feet[-1].hip]  # (F, 3) left − right
-    out = []
-    for f in feet:
-        thigh = P[:, f.knee] - P[:, f.hip]
-        shin = P[:, f.ankle] - P[:, f.knee]
-        cos = np.sum(thigh * shin, axis=-1) / (
-            np.linalg.norm(thigh, axis=-1) * np.linalg.norm(shin, axis=-1) + 1e-12
-        )
-        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-        side = np.sign(np.sum(np.cross(thigh, shin) * lateral, axis=-1))
-        out.append(angle * np.where(side == 0, 1.0, side))
-    return np.stack(out, axis=1)

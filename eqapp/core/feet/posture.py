@@ -13,7 +13,8 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
 - :func:`knee_past_range` (F, L) degrees past the reference's own flexion range (0 inside);
 - :func:`knee_swing` cm: the fore-aft range of each knee's position relative to the pelvis
   along the travel direction, mean over legs (the longer-step edit widens it);
-- :func:`pelvis_drop` cm: mean over frames of (edited root height − repaired root height).
+- :func:`pelvis_drop` cm: mean over frames of how much lower the pelvis is than the
+  reference's.
 
 :func:`hinge_limits` and :func:`limit_flexion` are the joint limit rectify applies (knees);
 they take any chain, so an elbow can be limited the same way.
@@ -169,10 +170,14 @@ def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> f
     return float(np.mean(ranges)) * units.scale_to_cm if ranges else 0.0
 
 
-def pelvis_drop(edited, repaired) -> float:
-    """cm: mean over frames of (edited root height − repaired root height)."""
-    units = guess_units(edited)
-    up = units.up_index
-    e = edited.global_positions()[:, 0, up]
-    r = repaired.global_positions()[:, 0, up]
-    return float(np.mean(e - r)) * units.scale_to_cm
+def pelvis_drop(reference, motion) -> float:
+    """cm: mean over frames of how much lower ``motion``'s pelvis is than ``reference``'s,
+    along the reference's up axis (negative when higher). The pelvis is the roles' (a static
+    helper root above it would never drop)."""
+    from ..motion.roles import find_roles
+
+    units = guess_units(reference)
+    pelvis = find_roles(reference).pelvis or 0
+    up = units.up_sign * np.eye(3)[units.up_index]
+    drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
+    return float(drop.mean()) * units.scale_to_cm
