@@ -46,3 +46,8 @@ def limit_process_threads() -> None:
     environment for libraries not loaded yet, threadpoolctl for those already loaded)."""
     os.environ.update(SINGLE_THREAD_ENV)
     _controller().limit(limits=1)
+
+
+def blas_threads() -> int:
+    """The most threads any loaded BLAS/OpenMP library of this process would use now."""
+    return max((lib["num_threads"] for lib in _controller().info()), default=1)

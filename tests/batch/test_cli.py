@@ -16,6 +16,7 @@ import pytest
 
 from eqapp.batch.report import REPORT_JSON
 from eqapp.cli import main
+from eqapp.core.threads import blas_threads
 from tests.conftest import TINY
 
 DASK = Path(sys.executable).with_name("dask")
@@ -86,12 +87,6 @@ def test_a_dry_run_lists_the_plan_and_writes_nothing(capsys, library, recipe_fil
     assert not (tmp_path / "o").exists()
 
 
-def _blas_threads() -> int:
-    from threadpoolctl import threadpool_info
-
-    return max(lib["num_threads"] for lib in threadpool_info())
-
-
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -150,7 +145,8 @@ def test_a_batch_through_a_running_scheduler(capsys, library, recipe_file, sched
     assert "clips/s, ETA" in progress[0]
     # workers started by hand (no nanny setting their environment) still run BLAS on 1 thread
     with Client(scheduler) as c:
-        threads = c.run(_blas_threads)
+        # a function of the installed package: the workers cannot import this test module
+        threads = c.run(blas_threads)
     assert len(threads) == 2 and set(threads.values()) == {1}
     (lib / "broken.bvh").write_text(TINY[:40])
     code, stdout, _ = _run(capsys, *args, "--resume")
