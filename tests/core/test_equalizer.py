@@ -154,6 +154,45 @@ def test_incremental_edits_match_a_fresh_equalizer(walk):
         np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)
 
 
+def test_successive_results_stay_correct_and_independent(walk):
+    # the results share the joints a move leaves alone: an older one must not change when a
+    # newer one is made, and each must be what a fresh equalizer gives for its own gains
+    from eqapp.core.motion.motion import Motion
+
+    eq = Equalizer(walk)
+    steps = [
+        ({"LeftUpLeg": {"A": 1.7}}, None),
+        ({"LeftUpLeg": {"A": 1.7}, "Spine": {"D1": 0.2}}, {"A": 0.5}),
+        ({"LeftUpLeg": {"A": 1.0}, "Spine": {"D1": 0.2}}, {"A": 1.0}),
+        ({"*": {"A": 0.3}}, None),
+    ]
+    results = []
+    for gains, root in steps:
+        out = eq.apply(gains, root)
+        out.global_positions()  # each result's arrays built before the next move
+        results.append(out)
+    for (gains, root), out in zip(steps, results, strict=True):
+        fresh = Equalizer(walk).apply(gains, root)
+        np.testing.assert_array_equal(out.channels, fresh.channels)
+        np.testing.assert_array_equal(out.global_positions(), fresh.global_positions())
+        np.testing.assert_array_equal(out.world_fl()[0], fresh.world_fl()[0])
+        np.testing.assert_array_equal(out.local_rotations_fl(), fresh.local_rotations_fl())
+        plain = Motion(walk.skeleton, walk.frame_time, out.channels)
+        np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)
+    assert not np.allclose(results[0].channels, results[1].channels)
+    assert not results[0].channels.flags.writeable
+    assert not results[0].global_positions().flags.writeable
+
+
+def test_a_result_pickles_with_its_arrays(walk):
+    import pickle
+
+    out = Equalizer(walk).apply({"LeftLeg": {"D1": 0.0}})
+    back = pickle.loads(pickle.dumps(out))
+    np.testing.assert_array_equal(back.channels, out.channels)
+    np.testing.assert_allclose(back.global_positions(), out.global_positions(), atol=1e-9)
+
+
 def test_gain_matrix(walk):
     eq = Equalizer(walk)
     G = eq.gain_matrix({"*": {"D1": 0.0}, "LeftLeg": {"A": 1.5, "D1": 2.0}})

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import as_index, descendants, forward_kinematics_fl
+from ..motion.kinematics import as_index, descendants
 from ..motion.motion import Motion, euler_channels
 from ..motion.rotations import (
     align_angles,
@@ -195,9 +195,16 @@ class Equalizer:
         Rg0, pg0 = (np.ascontiguousarray(a) for a in m.world_fl())
         for a in (R0, t0, Rg0, pg0):
             a.setflags(write=False)
+        J = sk.n_joints
         self._input_state = _State(
-            np.ones_like(self._bands[:, :, 0].T), m.channels, R0, t0, Rg0, pg0
+            np.ones_like(self._bands[:, :, 0].T),
+            {},
+            tuple(R0[:, :, j] for j in range(J)),
+            tuple(t0[:, j] for j in range(J)),
+            tuple(Rg0[:, :, j] for j in range(J)),
+            tuple(pg0[:, j] for j in range(J)),
         )
+        self._input_state.motion = self._motion_from(m.channels, R0, t0, Rg0, pg0)
         self._state = self._input_state
         self._ref_fl = np.ascontiguousarray(m.channels.T)  # (C, F) the reference channels
         self._ref_fl.setflags(write=False)
@@ -212,52 +219,46 @@ class Equalizer:
             self._exp_K = rotvec_coefficients(smap._mean_q)  # (Jr, 9, 10)
 
     def _apply_weights(self, W: np.ndarray) -> Motion:
+        """Copy-on-write at joint granularity: the new state's per-joint arrays are the last
+        state's own (shared, never written) except for the joints this change touches."""
         last = self._state
         changed_cols = np.flatnonzero(np.any(W != last.W, axis=0))
         if not changed_cols.size:
             return self._motion_of(last)
         sk = self.motion.skeleton
-        n_joints = sk.n_joints
         unit_cols = np.all(W == 1.0, axis=0)
         joints_changed = np.unique(self._column_joint[changed_cols])
-        channels = np.array(last.channels)
-        R, t = last.R, last.t
+        patches = dict(last.patches)  # channel column → (F,) values, where not the input's
+        R, t = list(last.R), list(last.t)
         rot_joints = joints_changed[self._rotating[joints_changed]]
         if rot_joints.size:
-            # every joint rewritten: no need to start from a copy of the last result
-            R = np.empty_like(last.R) if rot_joints.size == n_joints else np.array(last.R)
-            self._update_rotations(rot_joints, W, unit_cols, R, channels)
+            self._update_rotations(rot_joints, W, unit_cols, R, patches)
         t_cols = changed_cols[self._col_kind[changed_cols] == 1]
         if t_cols.size:
-            t = np.array(last.t)
-            self._update_translations(t_cols, W, unit_cols, t, channels)
-        moved = descendants(sk.parents, joints_changed)
-        if moved.size == n_joints:
-            Rg, pg = np.empty_like(last.Rg), np.empty_like(last.pg)
-        else:
-            Rg, pg = np.array(last.Rg), np.array(last.pg)
-        forward_kinematics_fl(sk.parents, R, t, Rg, pg, moved)
-        channels.setflags(write=False)
-        for a in (R, t, Rg, pg):
+            self._update_translations(t_cols, W, unit_cols, t, patches)
+        Rg, pg = list(last.Rg), list(last.pg)
+        _forward_pieces(sk.parents, R, t, Rg, pg, descendants(sk.parents, joints_changed))
+        for a in (*patches.values(), *R, *t, *Rg, *pg):
             a.setflags(write=False)
-        self._state = _State(W, channels, R, t, Rg, pg)
+        self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
         return self._motion_of(self._state)
 
-    def _update_rotations(self, joints, W, unit_cols, R, channels) -> None:
+    def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
         smap, sk, base = self._map, self.motion.skeleton, self._input_state
         n_rot = 3 if self.rotations == "rotvec" else None
         edited = []
         for j in joints:
             cols = smap.joint_columns[j][: n_rot or len(sk.rotation_orders[j])]
             if unit_cols[cols].all():  # back to the input exactly
-                R[:, :, j] = base.R[:, :, j]
-                channels[:, sk.rotation_columns[j]] = base.channels[:, sk.rotation_columns[j]]
+                R[j] = base.R[j]
+                for c in sk.rotation_columns[j]:
+                    patches.pop(int(c), None)
             else:
                 edited.append(j)
         if not edited:
             return
         if self.rotations == "euler":
-            self._euler_update(np.array(edited, dtype=np.intp), W, R, channels)
+            self._euler_update(np.array(edited, dtype=np.intp), W, R, patches)
             return
         # grouped by rotation order (each group's Euler angles in one go), in chunks of joints
         # small enough for the temporaries to stay in cache
@@ -270,72 +271,97 @@ class Equalizer:
             stop = start + 1
             while stop < len(joints) and stop - start < _CHUNK and orders[joints[stop]] == order:
                 stop += 1
-            self._rotvec_chunk(joints[start:stop], W, K[start:stop], R, channels)
+            self._rotvec_chunk(joints[start:stop], W, K[start:stop], R, patches)
             start = stop
 
-    def _rotvec_chunk(self, joints, W, K, R, channels) -> None:
+    def _rotvec_chunk(self, joints, W, K, R, patches) -> None:
         """R and the Euler channels of ``joints`` (one rotation order) from the weights W."""
         sk, smap = self.motion.skeleton, self._map
         cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
         c = as_index(cols)  # consecutive columns: the bands are read in place, not gathered
         S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
-        index = as_index(joints)
-        inplace = isinstance(index, slice)
-        Rj = R[:, :, index] if inplace else np.empty((3, 3, *S[:, 0].shape))
+        Rj = np.empty((3, 3, *S[:, 0].shape))
         rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
-        if not inplace:
-            R[:, :, joints] = Rj
+        for i, j in enumerate(joints):
+            R[j] = Rj[:, :, i]
         order = sk.rotation_orders[joints[0]]
         if len(order) != 3:
-            _partial_channels(self, joints, Rj, channels)
+            _partial_channels(self, joints, Rj, patches)
             return
         rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
         span = as_index(rc.reshape(-1))
-        if isinstance(span, slice):  # consecutive channels: views, no gather or scatter
+        if isinstance(span, slice):  # consecutive channels: a view of the reference
             n_frames = self._ref_fl.shape[1]
             ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
-            angles = euler_nearest_fl(order, Rj, ref)  # (3, k, F)
-            view = channels[:, span]
-            view.shape = (n_frames, len(joints), 3)  # raises rather than copy
-            view[...] = angles.transpose(2, 1, 0)
         else:
-            angles = euler_nearest_fl(order, Rj, self._ref_fl[rc.T])
-            channels[:, rc.T] = angles.transpose(2, 0, 1)
+            ref = self._ref_fl[rc.T]
+        angles = euler_nearest_fl(order, Rj, ref)  # (3, k, F)
+        for i in range(len(joints)):
+            for a in range(3):
+                patches[int(rc[i, a])] = angles[a, i]
 
-    def _euler_update(self, joints, W, R, channels) -> None:
-        smap, sk, base = self._map, self.motion.skeleton, self._input_state
+    def _euler_update(self, joints, W, R, patches) -> None:
+        smap, sk, base = self._map, self.motion.skeleton, self.motion
         for j in joints:
             cols = smap.joint_columns[j][: len(sk.rotation_orders[j])]
             k0 = np.searchsorted(smap._euler_cols, cols)
             angles = smap._euler_mean[k0][:, None] + self.weighted_sum(W, cols)  # (k, F)
             rc = sk.rotation_columns[j]
             angles = align_angles(angles.T, base.channels[:, rc])
-            channels[:, rc] = angles
+            for a, c in enumerate(rc):
+                patches[int(c)] = angles[:, a]
             M = euler_to_matrices(sk.rotation_orders[j], angles)  # (F, 3, 3)
-            R[:, :, j] = M.transpose(1, 2, 0)
+            R[j] = M.transpose(1, 2, 0)
 
-    def _update_translations(self, cols, W, unit_cols, t, channels) -> None:
+    def _update_translations(self, cols, W, unit_cols, t, patches) -> None:
         smap, base = self._map, self._input_state
         S = self.weighted_sum(W, cols)
         for c, row in zip(cols, S, strict=True):
             k = self._t_index[int(c)]
-            j, axis, chan = smap._t_joint[k], smap._t_axis[k], smap._t_chan[k]
-            value = base.channels[:, chan] if unit_cols[c] else row + self._trend_fl[k]
-            t[axis, j] = value
-            channels[:, chan] = value
+            j, axis, chan = smap._t_joint[k], smap._t_axis[k], int(smap._t_chan[k])
+            if not t[j].flags.writeable:  # the last state's (or the input's): copy on write
+                t[j] = np.array(t[j])
+            if unit_cols[c]:
+                t[j][axis] = base.t[j][axis]
+                patches.pop(chan, None)
+            else:
+                t[j][axis] = row + self._trend_fl[k]
+                patches[chan] = t[j][axis]
 
     def _motion_of(self, state: _State) -> Motion:
-        # the state's channels are read-only and never written again: shared, not copied
+        """The state's Motion: its full arrays assembled from the per-joint pieces on first
+        use (a slider move that only draws positions never builds the channels or rotations)."""
+        if state.motion is None:
+            sk, base = self.motion.skeleton, self.motion.channels
+            state.motion = Motion.from_arrays(
+                sk,
+                self.motion.frame_time,
+                None,
+                n_frames=self.motion.n_frames,
+                source=self.motion.source,
+                deferred={
+                    "channels": lambda: _patched(base, state.patches),
+                    "local_rotations_fl": lambda: np.stack(state.R, axis=2),
+                    "local_translations_fl": lambda: np.stack(state.t, axis=1),
+                    "rotations_fl": lambda: np.stack(state.Rg, axis=2),
+                    "positions_fl": lambda: np.stack(state.pg, axis=1),
+                    "global_p": lambda: _frames_first_positions(state.pg),
+                },
+            )
+        return state.motion
+
+    def _motion_from(self, channels, R, t, Rg, pg) -> Motion:
+        # the input's arrays are read-only and never written: shared, not copied
         return Motion.from_arrays(
             self.motion.skeleton,
             self.motion.frame_time,
-            state.channels,
+            channels,
             copy=False,
             source=self.motion.source,
-            local_rotations_fl=state.R,
-            local_translations_fl=state.t,
-            rotations_fl=state.Rg,
-            positions_fl=state.pg,
+            local_rotations_fl=R,
+            local_translations_fl=t,
+            rotations_fl=Rg,
+            positions_fl=pg,
         )
 
     # -- names -----------------------------------------------------------------------------
@@ -365,27 +391,63 @@ class Equalizer:
         return out
 
 
-@dataclass(frozen=True)
+@dataclass
 class _State:
-    """The last result: weights (B, n), channels (F, C), local and global transforms frames-last."""
+    """One result, per joint and read-only, so the next result shares what it leaves alone:
+    weights (B, n); ``patches`` channel column → (F,) values where they are not the input's;
+    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions."""
 
     W: np.ndarray
-    channels: np.ndarray
-    R: np.ndarray  # (3, 3, J, F)
-    t: np.ndarray  # (3, J, F)
-    Rg: np.ndarray
-    pg: np.ndarray
+    patches: dict[int, np.ndarray]
+    R: tuple[np.ndarray, ...]
+    t: tuple[np.ndarray, ...]
+    Rg: tuple[np.ndarray, ...]
+    pg: tuple[np.ndarray, ...]
+    motion: Motion | None = None
 
 
-def _partial_channels(eq: Equalizer, joints, Rj, channels) -> None:
+def _forward_pieces(parents, R, t, Rg, pg, joints) -> None:
+    """Forward kinematics of ``joints`` (parents first) into new arrays in the lists Rg, pg.
+
+    The per-joint form of :func:`~eqapp.core.motion.kinematics.forward_kinematics_fl` (same
+    einsums, so the same values to the bit), on lists of per-joint arrays.
+    """
+    for j in joints:
+        p = parents[j]
+        if p < 0:
+            Rg[j], pg[j] = R[j], t[j]
+            continue
+        Rg[j] = np.einsum("amf,mbf->abf", Rg[p], R[j])
+        out = np.einsum("amf,mf->af", Rg[p], t[j])
+        out += pg[p]
+        pg[j] = out
+
+
+def _patched(base: np.ndarray, patches: dict[int, np.ndarray]) -> np.ndarray:
+    """(F, C) ``base`` with the columns in ``patches`` replaced."""
+    out = np.array(base)
+    for c, values in patches.items():
+        out[:, c] = values
+    return out
+
+
+def _frames_first_positions(pg: tuple[np.ndarray, ...]) -> np.ndarray:
+    """(F, J, 3) positions from per-joint (3, F) ones."""
+    out = np.empty((pg[0].shape[-1], len(pg), 3))
+    for j, p in enumerate(pg):
+        out[:, j] = p.T
+    return out
+
+
+def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:
     # Joints with one or two rotation channels: rare; through the general (slower) path.
     sk = eq.motion.skeleton
     R = np.broadcast_to(np.eye(3), (Rj.shape[-1], sk.n_joints, 3, 3)).copy()
     R[:, joints] = Rj.transpose(3, 2, 0, 1)
-    full = euler_channels(sk, R, eq._input_state.channels)
+    full = euler_channels(sk, R, eq.motion.channels)
     for j in joints:
-        rc = sk.rotation_columns[j]
-        channels[:, rc] = full[:, rc]
+        for c in sk.rotation_columns[j]:
+            patches[int(c)] = full[:, c]
 
 
 def _few(names, limit: int = 8) -> str:

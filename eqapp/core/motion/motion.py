@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,6 +38,8 @@ __all__ = ["Motion", "euler_channels", "forward_kinematics", "motion_from_local"
 
 #: The cache keys of the frames-last arrays from_arrays takes, in its keyword order.
 _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "positions_fl")
+#: What from_arrays' ``deferred`` may compute: those, the channels and the (F, J, 3) positions.
+_DEFERRABLE = (*_ARRAYS, "channels", "global_p")
 
 
 class Motion:
@@ -69,6 +71,8 @@ class Motion:
         local_translations_fl: np.ndarray | None = None,
         rotations_fl: np.ndarray | None = None,
         positions_fl: np.ndarray | None = None,
+        n_frames: int | None = None,
+        deferred: Mapping[str, Callable[[], np.ndarray]] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -76,33 +80,70 @@ class Motion:
         arrays — local rotations (3, 3, J, F) and translations (3, J, F), global rotations
         (3, 3, J, F) and positions (3, J, F) — must be what the channels give; they are made
         read-only and kept (not copied). Global ones go in pairs.
+
+        ``deferred``: key → a function computing that array on first use (the equalizer
+        assembles its per-joint pieces only when asked). Keys: the four keywords above,
+        "channels" (then ``channels`` is None and ``n_frames`` given) and "global_p" (what
+        :meth:`global_positions` returns). The function must return a fresh float64 array of
+        the documented shape; it is called at most once per array kept.
         """
-        channels = np.asarray(channels, dtype=np.float64)
+        deferred = dict(deferred or {})
+        if unknown := set(deferred) - set(_DEFERRABLE):
+            raise ValueError(f"cannot defer {sorted(unknown)}; only {_DEFERRABLE}")
         self = cls.__new__(cls)
-        self._take(skeleton, frame_time, channels.copy() if copy else channels, warnings, source)
-        if (rotations_fl is None) != (positions_fl is None):
+        if channels is None:
+            if "channels" not in deferred or n_frames is None:
+                raise ValueError("channels, or deferred channels and n_frames, are needed")
+            self._take(skeleton, frame_time, None, warnings, source, n_frames)
+        else:
+            channels = np.asarray(channels, dtype=np.float64)
+            self._take(
+                skeleton, frame_time, channels.copy() if copy else channels, warnings, source
+            )
+        if (rotations_fl is None) != (positions_fl is None) or (
+            ("rotations_fl" in deferred) != ("positions_fl" in deferred)
+        ):
             raise ValueError("global rotations and positions go together")
         given = (local_rotations_fl, local_translations_fl, rotations_fl, positions_fl)
         for key, value in zip(_ARRAYS, given, strict=True):
             if value is not None:
                 value.setflags(write=False)
                 self._cache[key] = value
+        self._deferred = deferred
         return self
 
-    def _take(self, skeleton, frame_time, channels, warnings, source) -> None:
-        if channels.ndim != 2 or channels.shape[1] != skeleton.n_channels:
+    def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
+        if channels is not None and (
+            channels.ndim != 2 or channels.shape[1] != skeleton.n_channels
+        ):
             raise ValueError(
                 f"channels must be (frames, {skeleton.n_channels}); got {channels.shape}"
             )
         if not frame_time > 0:
             raise ValueError(f"frame_time must be positive, got {frame_time}")
-        channels.setflags(write=False)
+        if channels is not None:
+            channels.setflags(write=False)
         self.skeleton = skeleton
         self.frame_time = float(frame_time)
-        self.channels = channels
+        self._channels = channels
+        self._n_frames = int(channels.shape[0] if channels is not None else n_frames)
         self.warnings = tuple(warnings)
         self.source = None if source is None else str(source)
         self._cache: dict[str, np.ndarray] = {}
+        self._deferred: dict[str, Callable[[], np.ndarray]] = {}
+
+    @property
+    def channels(self) -> np.ndarray:
+        """(F, C) the channel matrix in file units (read-only)."""
+        if self._channels is None:
+            self._channels = self._cached("channels", lambda: None)
+        return self._channels
+
+    def __getstate__(self) -> dict:
+        # deferred arrays are computed by closures (not picklable): computed now, or dropped
+        state = dict(self.__dict__, _channels=self.channels, _deferred={})
+        state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
+        return state
 
     def __repr__(self) -> str:
         return (
@@ -112,7 +153,7 @@ class Motion:
 
     @property
     def n_frames(self) -> int:
-        return self.channels.shape[0]
+        return self._n_frames
 
     @property
     def fps(self) -> float:
@@ -134,7 +175,7 @@ class Motion:
     def _cached(self, key: str, compute) -> np.ndarray:
         value = self._cache.get(key)
         if value is None:
-            value = compute()
+            value = self._deferred.pop(key, compute)()
             value.setflags(write=False)
             self._cache[key] = value
         return value
@@ -202,6 +243,8 @@ class Motion:
         cached = self._cache.get("rotations_fl")
         if cached is not None:
             return cached, self._cache["positions_fl"]
+        if "rotations_fl" in self._deferred:
+            return self._cached("rotations_fl", None), self._cached("positions_fl", None)
         R_global, p_global = forward_kinematics_fl(
             self.skeleton.parents, self.local_rotations_fl(), self.local_translations_fl()
         )
