@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import as_index, descendants
+from ..motion.kinematics import as_index, descendants, frames_first
 from ..motion.motion import Motion, euler_channels
 from ..motion.rotations import (
     align_angles,
@@ -237,11 +237,12 @@ class Equalizer:
         if t_cols.size:
             self._update_translations(t_cols, W, unit_cols, t, patches)
         Rg, pg = list(last.Rg), list(last.pg)
-        _forward_pieces(sk.parents, R, t, Rg, pg, descendants(sk.parents, joints_changed))
+        moved = descendants(sk.parents, joints_changed)
+        _forward_pieces(sk.parents, R, t, Rg, pg, moved)
         for a in (*patches.values(), *R, *t, *Rg, *pg):
             a.setflags(write=False)
         self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
-        return self._motion_of(self._state)
+        return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
         smap, sk, base = self._map, self.motion.skeleton, self._input_state
@@ -328,26 +329,36 @@ class Equalizer:
                 t[j][axis] = row + self._trend_fl[k]
                 patches[chan] = t[j][axis]
 
-    def _motion_of(self, state: _State) -> Motion:
+    def _motion_of(self, state: _State, last: _State | None = None, moved=()) -> Motion:
         """The state's Motion: its full arrays assembled from the per-joint pieces on first
-        use (a slider move that only draws positions never builds the channels or rotations)."""
-        if state.motion is None:
-            sk, base = self.motion.skeleton, self.motion.channels
-            state.motion = Motion.from_arrays(
-                sk,
-                self.motion.frame_time,
-                None,
-                n_frames=self.motion.n_frames,
-                source=self.motion.source,
-                deferred={
-                    "channels": lambda: _patched(base, state.patches),
-                    "local_rotations_fl": lambda: np.stack(state.R, axis=2),
-                    "local_translations_fl": lambda: np.stack(state.t, axis=1),
-                    "rotations_fl": lambda: np.stack(state.Rg, axis=2),
-                    "positions_fl": lambda: np.stack(state.pg, axis=1),
-                    "global_p": lambda: _frames_first_positions(state.pg),
-                },
-            )
+        use (a slider move that only draws positions never builds the channels or rotations).
+
+        The channels and the (F, J, 3) positions are copied from ``last``'s result when that
+        one has built them, and only the columns of this move (``moved`` joints) rewritten.
+        """
+        if state.motion is not None:
+            return state.motion
+        # the closures hold arrays, never a state or a Motion: no cycles, no chains of results
+        base, patches = self.motion.channels, state.patches
+        R, t, Rg, pg = state.R, state.t, state.Rg, state.pg
+        built = {} if last is None or last.motion is None else last.motion._cache
+        prev_ch, prev_p = built.get("channels"), built.get("global_p")
+        changed = () if prev_ch is None else _changed_columns(last.patches, patches)
+        state.motion = Motion.from_arrays(
+            self.motion.skeleton,
+            self.motion.frame_time,
+            None,
+            n_frames=self.motion.n_frames,
+            source=self.motion.source,
+            deferred={
+                "channels": lambda: _patched(prev_ch, base, patches, changed),
+                "local_rotations_fl": lambda: np.stack(R, axis=2),
+                "local_translations_fl": lambda: np.stack(t, axis=1),
+                "rotations_fl": lambda: np.stack(Rg, axis=2),
+                "positions_fl": lambda: np.stack(pg, axis=1),
+                "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
+            },
+        )
         return state.motion
 
     def _motion_from(self, channels, R, t, Rg, pg) -> Motion:
@@ -423,19 +434,28 @@ def _forward_pieces(parents, R, t, Rg, pg, joints) -> None:
         pg[j] = out
 
 
-def _patched(base: np.ndarray, patches: dict[int, np.ndarray]) -> np.ndarray:
-    """(F, C) ``base`` with the columns in ``patches`` replaced."""
-    out = np.array(base)
-    for c, values in patches.items():
-        out[:, c] = values
+def _changed_columns(old: dict, new: dict) -> list[int]:
+    """Channel columns whose patch differs between two states (set, replaced or dropped)."""
+    return [c for c in new if old.get(c) is not new[c]] + [c for c in old if c not in new]
+
+
+def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
+    """(F, C) channels: ``prev`` with the ``changed`` columns rewritten, or (without ``prev``)
+    ``base`` with every patched column replaced."""
+    out = np.array(base if prev is None else prev)
+    for c in patches if prev is None else changed:
+        out[:, c] = patches[c] if c in patches else base[:, c]
     return out
 
 
-def _frames_first_positions(pg: tuple[np.ndarray, ...]) -> np.ndarray:
-    """(F, J, 3) positions from per-joint (3, F) ones."""
-    out = np.empty((pg[0].shape[-1], len(pg), 3))
-    for j, p in enumerate(pg):
-        out[:, j] = p.T
+def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
+    """(F, J, 3) positions: ``prev`` with the ``moved`` joints rewritten, or all of them from
+    the per-joint (3, F) ones."""
+    if prev is None:
+        return frames_first(np.stack(pg, axis=1), copy=True)
+    out = np.array(prev)
+    for j in moved:
+        out[:, j] = pg[j].T
     return out
 
 
