@@ -185,3 +185,32 @@ def test_overwrite_replaces_the_old_content(tiny_text, tmp_path):
     a = parse_bvh(tiny_text)
     save_bvh(a, target)
     assert_same_clip(a, eqapp.load_bvh(target))
+
+
+def _row_by_row(motion: eqapp.Motion) -> str:
+    """The writer as it was before it streamed blocks: one %-format per frame, one string."""
+    from eqapp.core.motion.bvh import _num, format_hierarchy
+
+    lines = format_hierarchy(motion.skeleton)
+    lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {_num(motion.frame_time)}"]
+    row = " ".join(["%.9g"] * motion.skeleton.n_channels)
+    return "\n".join(lines + [row % tuple(r) for r in motion.channels.tolist()]) + "\n"
+
+
+@pytest.mark.parametrize("n_frames", [0, 1, 2049])
+def test_streamed_writer_gives_the_same_bytes_in_any_block_size(clip_path, tmp_path, n_frames):
+    from eqapp.core.motion.bvh import iter_bvh, load_bvh
+
+    clip = load_bvh(clip_path)
+    rng = np.random.default_rng(n_frames)
+    channels = np.resize(clip.channels, (n_frames, clip.skeleton.n_channels))
+    if n_frames:  # awkward values too: -0, subnormal, huge, tiny
+        channels[0, :4] = [-0.0, 5e-324, 1.234567891e17, -1e-9]
+        channels[-1] = rng.normal(0, 1e4, channels.shape[1])
+    motion = clip.with_channels(channels)
+    want = _row_by_row(motion)
+    assert format_bvh(motion) == want
+    for block in (1, 3, 1000):
+        assert "".join(iter_bvh(motion, block)) == want
+    save_bvh(motion, tmp_path / "out.bvh")
+    assert (tmp_path / "out.bvh").read_bytes() == want.encode("utf-8")

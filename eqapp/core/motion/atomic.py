@@ -21,6 +21,7 @@ import os
 import re
 import secrets
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "read_regular_file", "stale_temp_files"]
@@ -77,8 +78,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Replace the file at ``path`` with ``data`` atomically (module docstring). Any OSError
+def atomic_write_bytes(path: str | os.PathLike, data: bytes | Iterable[bytes]) -> None:
+    """Replace the file at ``path`` with ``data`` (bytes, or an iterable of chunks written in
+    turn, so a long file is never one string) atomically (module docstring). Any OSError
     (disk full, no permission, missing folder) is raised naming ``path`` as given, never the
     temporary file."""
     try:
@@ -89,7 +91,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         raise OSError(code, f"cannot write the file: {reason}", os.fspath(path)) from None
 
 
-def _write(target: Path, data: bytes) -> None:
+def _write(target: Path, data: bytes | Iterable[bytes]) -> None:
     mode = _existing_mode(target)
     for stale in stale_temp_files(target):
         stale.unlink(missing_ok=True)
@@ -100,7 +102,8 @@ def _write(target: Path, data: bytes) -> None:
         try:
             if mode is not None:
                 os.fchmod(fd, mode)
-            _write_all(fd, data)
+            for chunk in (data,) if isinstance(data, bytes | bytearray | memoryview) else data:
+                _write_all(fd, chunk)
             os.fsync(fd)
         finally:
             os.close(fd)

@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .atomic import NotARegularFile, atomic_write_text, read_regular_file
+from .atomic import NotARegularFile, atomic_write_bytes, atomic_write_text, read_regular_file
 from .motion import Motion
 from .skeleton import CHANNEL_NAMES, EndSite, Skeleton
 
@@ -676,21 +676,46 @@ def _close_joint(lines: list[str], pad: str, sites: list[EndSite]) -> None:
     lines.append(pad + "}")
 
 
+#: Frames formatted per chunk of the streamed writer: a few MB of text at a time.
+_BLOCK_FRAMES = 2048
+
+
 def format_bvh(motion: Motion) -> str:
+    """The BVH text of ``motion`` (the bytes :func:`save_bvh` writes)."""
+    return "".join(iter_bvh(motion))
+
+
+def iter_bvh(motion: Motion, block: int = _BLOCK_FRAMES):
+    """The BVH text of ``motion`` in chunks: the header, then ``block`` frames at a time, so a
+    long clip is never held as one string. Each block is one %-format of its values (no
+    per-frame Python work); the text is the same whatever the block size."""
     lines = format_hierarchy(motion.skeleton)
     lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {_num(motion.frame_time)}"]
-    row = " ".join(["%.9g"] * motion.skeleton.n_channels)
-    body = [row % tuple(r) for r in motion.channels.tolist()]
-    return "\n".join(lines + body) + "\n"
+    yield "\n".join(lines) + "\n"
+    row = " ".join(["%.9g"] * motion.skeleton.n_channels) + "\n"
+    channels, full = motion.channels, row * block
+    for start in range(0, motion.n_frames, block):
+        values = channels[start : start + block]
+        text = full if len(values) == block else row * len(values)
+        yield text % tuple(values.ravel().tolist())
 
 
 def save_bvh(motion: Motion, path: str | os.PathLike) -> None:
     """Write ``motion`` as BVH: same hierarchy, names, offsets, channel lists and orders.
 
     The write is atomic and keeps the file's mode (:mod:`eqapp.core.motion.atomic`): a crash
-    or a full disk never leaves a half-written file where a good one was.
+    or a full disk never leaves a half-written file where a good one was. The text is
+    streamed to the file a block of frames at a time (:func:`iter_bvh`).
     """
-    atomic_write_text(path, format_bvh(motion))
+    atomic_write_bytes(path, (chunk.encode("utf-8") for chunk in iter_bvh(motion)))
 
 
-__all__ = ["BVHError", "atomic_write_text", "format_bvh", "load_bvh", "parse_bvh", "save_bvh"]
+__all__ = [
+    "BVHError",
+    "atomic_write_text",
+    "format_bvh",
+    "iter_bvh",
+    "load_bvh",
+    "parse_bvh",
+    "save_bvh",
+]
