@@ -50,8 +50,11 @@ def run(args: argparse.Namespace) -> int:
             f"--frame: {args.file} has frames 0 to {original.n_frames - 1}, not {args.frame}"
         )
     units = guess_units(original)
-    ground = estimate_ground(original, units)
-    base = display_points(original, units, ground)
+    ground = estimate_ground(_frames_of(original, _ground_sample(original.n_frames)), units)
+    # only the frames drawn: the one asked for, and the first and last (the ghost's offset
+    # follows the line of travel); a sub-clip's FK gives those frames' points exactly
+    shown = [0, args.frame, original.n_frames - 1]
+    base = display_points(_frames_of(original, shown), units, ground)
     edited = None
     if args.recipe:
         from ..core.document.recipe import run_recipe
@@ -59,12 +62,33 @@ def run(args: argparse.Namespace) -> int:
         result = run_recipe(args.recipe)
         if result.skeleton.n_joints != original.skeleton.n_joints:
             raise ValueError(f"--recipe: its result has another skeleton than {args.file}")
-        edited = display_points(result, units, ground)
-    skeletons = stage(args.frame, figure_of(original).parents, base, edited)
+        at = min(args.frame, result.n_frames - 1)
+        edited = display_points(_frames_of(result, [at]), units, ground)
+    skeletons = stage(1, figure_of(original).parents, base, edited)
     image = render_image(skeletons, size=size)
     write_png(Path(args.output), image)
     print(f"wrote {args.output} ({size[0]}x{size[1]}, frame {args.frame})")
     return 0
+
+
+#: Frames the ground estimate looks at, evenly spread: every frame of a clip up to this long.
+GROUND_FRAMES = 4096
+
+
+def _ground_sample(n_frames: int):
+    """Frame numbers for the ground estimate: all of them, or GROUND_FRAMES evenly spread."""
+    import numpy as np  # not at import time: building the CLI's parser stays light
+
+    if n_frames <= GROUND_FRAMES:
+        return np.arange(n_frames)
+    return np.unique(np.linspace(0, n_frames - 1, GROUND_FRAMES).round().astype(np.intp))
+
+
+def _frames_of(motion, frames):
+    """The clip cut down to ``frames`` (a sequence of frame numbers, repeats allowed)."""
+    import numpy as np
+
+    return motion.with_channels(motion.channels[np.asarray(frames, dtype=np.intp)])
 
 
 def _refuse_inputs(args: argparse.Namespace) -> None:
