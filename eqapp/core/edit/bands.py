@@ -100,12 +100,17 @@ def decompose(
     return out[..., 0] if squeeze else out
 
 
+#: Signals decomposed per step: the FFT temporaries (complex, B times the signal) stay small.
+_SIGNAL_CHUNK = 8
+
+
 def decompose_frames_last(
     x: np.ndarray,
     wavelet: str | pywt.Wavelet = "db4",
     transform: str = "swt",
     levels: int = 4,
     mode: str = "antireflect",
+    dtype=np.float64,
 ) -> np.ndarray:
     """Like :func:`decompose` for signals held frames last, (n, F) → (n, J+1, F) contiguous.
 
@@ -114,30 +119,42 @@ def decompose_frames_last(
     the kernels are the bands of a unit impulse (one PyWavelets call, cached), and every
     signal's bands come from one real FFT, a product and one inverse FFT — the same bands
     as ``pywt.mra`` to rounding, many times faster. The decimated transform is not
-    shift-invariant and goes through ``pywt.mra``.
+    shift-invariant and goes through ``pywt.mra``. A few signals at a time, written into the
+    result (of ``dtype``: float32 halves the equalizer's biggest array), so the temporaries
+    never hold every signal's padded spectra at once.
     """
     check_options(transform, mode, levels)
     wav = check_wavelet(wavelet)
     x = np.asarray(x, dtype=np.float64)
     n_signals, n_frames = x.shape
+    out = np.zeros((n_signals, levels + 1, n_frames), dtype=dtype)
     if n_frames == 0 or n_signals == 0:
-        return np.zeros((n_signals, levels + 1, n_frames))
+        return out
+    for start in range(0, n_signals, _SIGNAL_CHUNK):
+        rows = slice(start, start + _SIGNAL_CHUNK)
+        out[rows] = _decompose_rows(x[rows], wav, transform, levels, mode)
+    return out
+
+
+def _decompose_rows(x, wav, transform: str, levels: int, mode: str) -> np.ndarray:
+    """(k, B, F) float64 bands of (k, F) signals (see :func:`decompose_frames_last`)."""
+    n_frames = x.shape[1]
     block = 2**levels
     pad = (wav.dec_len - 1) * block
     right = _padded_length(n_frames + 2 * pad, block, transform) - n_frames - pad
-    padded = _extend(x, pad, right, mode)  # (n, N)
+    padded = _extend(x, pad, right, mode)  # (k, N)
     if transform == "swt":
         size = padded.shape[1]
         spectra = _swt_kernel_spectra(_wavelet_key(wav), levels, size)  # (B, N//2 + 1)
-        X = scipy.fft.rfft(padded, axis=-1)  # (n, N//2 + 1)
-        Y = X[:, None, :] * spectra[None]  # (n, B, N//2 + 1)
-        bands = scipy.fft.irfft(Y, n=size, axis=-1)  # (n, B, N)
+        X = scipy.fft.rfft(padded, axis=-1)  # (k, N//2 + 1)
+        Y = X[:, None, :] * spectra[None]  # (k, B, N//2 + 1)
+        bands = scipy.fft.irfft(Y, n=size, axis=-1)  # (k, B, N)
     else:
         bands = np.stack(
             pywt.mra(padded, wav, level=levels, axis=-1, transform=transform, mode="periodization"),
             axis=1,
         )
-    return np.ascontiguousarray(bands[:, :, pad : pad + n_frames])
+    return bands[:, :, pad : pad + n_frames]
 
 
 def _padded_length(minimum: int, block: int, transform: str) -> int:
