@@ -451,7 +451,7 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
     """(F, J, 3) positions: ``prev`` with the ``moved`` joints rewritten, or all of them from
     the per-joint (3, F) ones."""
-    if prev is None:
+    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: one transpose is cheaper
         return frames_first(np.stack(pg, axis=1), copy=True)
     out = np.array(prev)
     for j in moved:
