@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..motion.feet import find_feet, leg_joints
+from ..motion.roles import find_feet, find_roles, leg_joints, leg_length
 from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
 
 METRIC_FPS = 30.0
-SKATE_HEIGHT_CM = 5.0
-SKATE_SPEED_CM_S = 50.0
+# In leg lengths (thigh + shin), so a child's rig and one in mm are judged alike; the cm
+# figures are for an 80 cm leg.
+SKATE_HEIGHT = 0.0625  # legs (5 cm)
+SKATE_SPEED = 0.625  # legs/s (50 cm/s)
 
 
 def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=None) -> dict:
@@ -27,8 +29,8 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     - ``penetration_max_mm``, ``penetration_mean_mm``: depth of heel and toe points below
       their planted height above the ground, on every frame (mean over all point-frames).
     - ``float_mean_mm``: height of the planted point above its planted height during contact.
-    - ``skate_ratio``: fraction of foot-frame pairs with the toe below 5 cm in both frames
-      and moving horizontally faster than 0.5 m/s.
+    - ``skate_ratio``: fraction of foot-frame pairs with the toe below 1/16 of a leg length
+      (5 cm) in both frames and moving horizontally faster than 0.625 legs/s (0.5 m/s).
     - ``jitter_cm``: mean magnitude of the third difference of joint positions, cm/frame³.
     - ``deviation_cm``, ``deviation_upper_cm``, ``deviation_legs_cm`` (with a reference of
       the same length): mean distance per joint from the reference with each clip's root
@@ -47,7 +49,7 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     base = reference if reference is not None else motion
     units = guess_units(base)
     if feet is None or isinstance(feet, dict):
-        feet = find_feet(motion.skeleton, feet)
+        feet = find_feet(base, feet)
     if contacts is None:
         contacts = detect_contacts(base, feet, units)
     if contacts.n_frames != motion.n_frames:
@@ -55,43 +57,52 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
             f"contacts cover {contacts.n_frames} frames, the clip has {motion.n_frames}"
         )
     cm = units.scale_to_cm
-    times, P, R = _resampled(motion)
+    times, P, toes = _resampled(motion, feet)
     index = np.clip(np.round(times * motion.fps).astype(int), 0, motion.n_frames - 1)
-    out = _foot_terms(contacts, feet, P, R, index, cm)
+    legs_cm = (leg_length(base, feet) or units.body_length) * cm
+    out = _foot_terms(contacts, feet, P, toes, index, cm, legs_cm)
     out["jitter_cm"] = _jitter(P * cm)
-    out["root_travel_cm"] = _travel(P[:, 0] * cm, contacts.up_index)
+    # The pelvis is the "root" measured: a static helper root above it (Reference,
+    # RL_BoneRoot) never travels.
+    root = find_roles(base).pelvis or 0
+    out["root_travel_cm"] = _travel(P[:, root] * cm, contacts.up_index)
     out["bone_length_change"] = _bone_change(motion, base)
     if reference is not None:
         _, Pr, _ = _resampled(reference)
-        out["reference_root_travel_cm"] = _travel(Pr[:, 0] * cm, contacts.up_index)
+        out["reference_root_travel_cm"] = _travel(Pr[:, root] * cm, contacts.up_index)
         if reference.n_frames == motion.n_frames:
-            out.update(_deviation(motion, P * cm, Pr * cm, feet, contacts.up_index))
+            out.update(_deviation(motion, P * cm, Pr * cm, feet, contacts.up_index, root))
     out["frames"] = len(times)
     return out
 
 
-def _resampled(motion):
-    P, R = motion.global_positions(), motion.global_matrices()
+def _resampled(motion, feet=()):
+    """(times, positions (T, J, 3), toe points (T, n_feet, 3)) at METRIC_FPS, linear in
+    time; toe points are interpolated as points (not rebuilt from interpolated matrices),
+    so a toe End Site and a toe joint at the same place measure the same."""
+    P = motion.global_positions()
+    J = P.shape[1]
+    if feet:
+        R = motion.global_matrices()
+        P = np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
     if abs(motion.fps - METRIC_FPS) < 1e-6 or motion.n_frames < 2:
-        return np.arange(motion.n_frames) / motion.fps, P, R
+        return np.arange(motion.n_frames) / motion.fps, P[:, :J], P[:, J:]
     times = np.arange(0.0, (motion.n_frames - 1) / motion.fps + 1e-9, 1.0 / METRIC_FPS)
     x = times * motion.fps
     i0 = np.minimum(np.floor(x).astype(int), motion.n_frames - 2)
     a = (x - i0)[:, None, None]
     Pi = (1 - a) * P[i0] + a * P[i0 + 1]
-    # Matrices only carry the toe offset: the nearer frame is close enough at 30 fps.
-    Ri = R[np.where(a[:, 0, 0] < 0.5, i0, i0 + 1)]
-    return times, Pi, Ri
+    return times, Pi[:, :J], Pi[:, J:]
 
 
-def _foot_terms(contacts, feet, P, R, index, cm) -> dict:
+def _foot_terms(contacts, feet, P, toes, index, cm, legs_cm) -> dict:
     up = contacts.up_index
     horiz = [a for a in range(3) if a != up]
     slides, depths, floats, skate = [], [], [], []
     n_contact = 0
-    for f in feet:
+    for i, f in enumerate(feet):
         heel_p = P[:, f.ankle]
-        toe_p = f.toe_position(P, R)
+        toe_p = toes[:, i]
         heel_m = contacts.mask(f.name, "heel")[index]
         toe_m = contacts.mask(f.name, "toe")[index]
         clear = {}
@@ -108,8 +119,9 @@ def _foot_terms(contacts, feet, P, R, index, cm) -> dict:
         height = np.where(heel_m, clear["heel"], clear["toe"])
         floats.append(np.maximum(0.0, height[planted]))
         toe_speed = np.linalg.norm(np.diff(toe_p[:, horiz], axis=0), axis=-1) * cm * METRIC_FPS
-        low = (clear["toe"][1:] < SKATE_HEIGHT_CM) & (clear["toe"][:-1] < SKATE_HEIGHT_CM)
-        skate.append(low & (toe_speed > SKATE_SPEED_CM_S))
+        high = SKATE_HEIGHT * legs_cm
+        low = (clear["toe"][1:] < high) & (clear["toe"][:-1] < high)
+        skate.append(low & (toe_speed > SKATE_SPEED * legs_cm))
     slide = np.concatenate(slides)
     depth = np.concatenate(depths)
     flt = np.concatenate(floats)
@@ -148,16 +160,73 @@ def _bone_change(motion, base) -> float:
     return float(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
 
 
-def _deviation(motion, P, Pr, feet, up) -> dict:
+def _deviation(motion, P, Pr, feet, up, root: int = 0) -> dict:
     legs = leg_joints(motion.skeleton, feet)
-    rel = P - P[:, :1]
-    rel_r = Pr - Pr[:, :1]
+    rel = P - P[:, root : root + 1]
+    rel_r = Pr - Pr[:, root : root + 1]
     dist = np.linalg.norm(rel - rel_r, axis=-1)  # (F, J); the root itself is 0
-    upper = ~legs
-    upper[0] = False
+    body = _below(motion.skeleton.parents, root)  # not the root, nor helpers above it
+    upper = ~legs & body
     return {
-        "deviation_cm": float(dist[:, 1:].mean()),
+        "deviation_cm": float(dist[:, body].mean()) if body.any() else 0.0,
         "deviation_upper_cm": float(dist[:, upper].mean()) if upper.any() else 0.0,
         "deviation_legs_cm": float(dist[:, legs].mean()) if legs.any() else 0.0,
-        "root_height_change_cm": float(np.abs(P[:, 0, up] - Pr[:, 0, up]).mean()),
+        "root_height_change_cm": float(np.abs(P[:, root, up] - Pr[:, root, up]).mean()),
     }
+
+
+def _below(parents: np.ndarray, root: int) -> np.ndarray:
+    """(J,) mask of the joints strictly below ``root``."""
+    mask = np.zeros(len(parents), dtype=bool)
+    for j, p in enumerate(parents):
+        if p >= 0 and (p == root or mask[p]):
+            mask[j] = True
+    return mask
+
+
+def posture_metrics(motion, reference) -> dict:
+    """How the body's posture changed from ``reference`` (same skeleton and length).
+
+    - ``pelvis_drop_cm``: mean of how much lower the pelvis is than the reference's (along
+      the reference's up axis; negative when higher).
+    - ``knee_past_straight_deg``: the most a knee bends the wrong way (hyperextends), beyond
+      the reference's own most-extended frame of that knee.
+    - ``knee_swing_ratio``: knee flexion range (5th-95th percentile) over the reference's.
+    """
+    units = guess_units(reference)
+    feet = find_feet(reference)
+    cm = units.scale_to_cm
+    pelvis = find_roles(reference).pelvis or 0
+    up = units.up_sign * np.eye(3)[units.up_index]
+    drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
+    flex_ref = knee_flexion(reference, feet)
+    typical = np.sign(np.median(flex_ref, axis=0))  # the way each knee bends in most frames
+    typical = np.where(typical == 0, 1.0, typical)
+    flex, flex_ref = knee_flexion(motion, feet) * typical, flex_ref * typical
+    past = np.maximum(0.0, flex_ref.min(axis=0) - flex.min(axis=0))  # per knee, degrees
+    spread = np.percentile(flex, 95, axis=0) - np.percentile(flex, 5, axis=0)
+    spread_ref = np.percentile(flex_ref, 95, axis=0) - np.percentile(flex_ref, 5, axis=0)
+    return {
+        "pelvis_drop_cm": float(drop.mean() * cm),
+        "knee_past_straight_deg": float(max(past.max(), 0.0)),
+        "knee_swing_ratio": float(spread.mean() / max(spread_ref.mean(), 1e-9)),
+    }
+
+
+def knee_flexion(motion, feet) -> np.ndarray:
+    """(F, n_feet) signed knee bend in degrees, 0 straight: the sign is the bend's side
+    about the hips' left-right axis, so a knee bending the other way than usual changes sign.
+    """
+    P = motion.global_positions()
+    lateral = P[:, feet[0].hip] - P[:, feet[-1].hip]  # (F, 3) left − right
+    out = []
+    for f in feet:
+        thigh = P[:, f.knee] - P[:, f.hip]
+        shin = P[:, f.ankle] - P[:, f.knee]
+        cos = np.sum(thigh * shin, axis=-1) / (
+            np.linalg.norm(thigh, axis=-1) * np.linalg.norm(shin, axis=-1) + 1e-12
+        )
+        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        side = np.sign(np.sum(np.cross(thigh, shin) * lateral, axis=-1))
+        out.append(angle * np.where(side == 0, 1.0, side))
+    return np.stack(out, axis=1)
