@@ -205,8 +205,21 @@ def measure(path: Path, step: str, runs: int) -> dict:
     return _result(ms, motion)
 
 
+def _peak_rss() -> int:
+    """Bytes: this process's peak RSS. VmHWM, not ru_maxrss: Linux carries the parent's
+    ru_maxrss into a child across fork and exec, so a big driver would inflate every child."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
+
+
 def _result(ms: float, motion) -> dict:
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
+    peak = _peak_rss()
     return {"ms": ms, "peak": peak, "channels": 0 if motion is None else motion.channels.nbytes}
 
 
