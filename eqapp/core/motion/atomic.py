@@ -25,6 +25,7 @@ import os
 import re
 import secrets
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "read_regular_file", "stale_temp_files"]
@@ -81,8 +82,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Replace the file at ``path`` with ``data`` atomically (module docstring). Any OSError
+def atomic_write_bytes(path: str | os.PathLike, data: bytes | Iterable[bytes]) -> None:
+    """Replace the file at ``path`` with ``data`` (bytes, or an iterable of chunks written in
+    turn, so a long file is never one string) atomically (module docstring). Any OSError
     (disk full, no permission, missing folder) is raised naming ``path`` as given, never the
     temporary file."""
     try:
@@ -97,7 +99,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         raise OSError(code, f"cannot write the file: {reason}", os.fspath(path)) from None
 
 
-def _write(target: Path, info: os.stat_result | None, data: bytes) -> None:
+def _write(target: Path, info: os.stat_result | None, data: bytes | Iterable[bytes]) -> None:
     mode = None if info is None else stat.S_IMODE(info.st_mode)
     for stale in stale_temp_files(target):
         stale.unlink(missing_ok=True)
@@ -108,7 +110,7 @@ def _write(target: Path, info: os.stat_result | None, data: bytes) -> None:
         try:
             if mode is not None:
                 os.fchmod(fd, mode)
-            _write_all(fd, data)
+            _write_chunks(fd, data)
             os.fsync(fd)
         finally:
             os.close(fd)
@@ -126,7 +128,7 @@ def _existing(target: Path) -> os.stat_result | None:
         return None
 
 
-def _write_special(target: Path, info: os.stat_result, data: bytes) -> None:
+def _write_special(target: Path, info: os.stat_result, data: bytes | Iterable[bytes]) -> None:
     """A character device or a pipe (``-o /dev/null``, ``-o /dev/stdout | gzip``) is written
     to, as ``cp`` would; it must never be replaced by a regular file (as root, a rename would
     do that to /dev/null). A folder, socket or block device is refused."""
@@ -136,9 +138,14 @@ def _write_special(target: Path, info: os.stat_result, data: bytes) -> None:
         raise OSError(errno.EINVAL, "not a regular file (a socket or block device)")
     fd = os.open(target, os.O_WRONLY)
     try:
-        _write_all(fd, data)
+        _write_chunks(fd, data)
     finally:
         os.close(fd)
+
+
+def _write_chunks(fd: int, data: bytes | Iterable[bytes]) -> None:
+    for chunk in (data,) if isinstance(data, bytes | bytearray | memoryview) else data:
+        _write_all(fd, chunk)
 
 
 def _write_all(fd: int, data: bytes) -> None:
