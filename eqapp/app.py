@@ -45,8 +45,10 @@ def main(args: argparse.Namespace) -> int:
     signals = SignalRelay()  # first: a SIGTERM during start-up still autosaves and quits
     from PySide6.QtWidgets import QApplication
 
+    from .core.threads import limit_process_threads
     from .qt.viewport import prepare_application
 
+    limit_process_threads()  # the window's maths is small; BLAS threads only fight the UI's
     prepare_application()
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("eqapp")

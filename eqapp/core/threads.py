@@ -31,11 +31,16 @@ def _controller():
     return ThreadpoolController()
 
 
+#: set once the whole process runs one thread (the window, a batch worker): the per-call
+#: limit, ~0.7 ms of set_num_threads calls, is then skipped
+_process_limited = False
+
+
 @contextlib.contextmanager
 def single_threaded() -> Iterator[None]:
     """BLAS and OpenMP limited to one thread inside the block (nesting is fine)."""
-    if os.environ.get("EQAPP_BLAS_THREADS") == "native":  # for comparisons in benchmarks
-        yield
+    if _process_limited or os.environ.get("EQAPP_BLAS_THREADS") == "native":
+        yield  # already one thread, or native threads asked for (benchmark comparisons)
         return
     with _controller().limit(limits=1):
         yield
@@ -44,8 +49,10 @@ def single_threaded() -> Iterator[None]:
 def limit_process_threads() -> None:
     """One BLAS/OpenMP thread in this whole process, for a worker that runs many clips (the
     environment for libraries not loaded yet, threadpoolctl for those already loaded)."""
+    global _process_limited
     os.environ.update(SINGLE_THREAD_ENV)
     _controller().limit(limits=1)
+    _process_limited = True
 
 
 def blas_threads() -> int:

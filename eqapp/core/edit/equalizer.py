@@ -341,9 +341,10 @@ class Equalizer:
         # the closures hold arrays, never a state or a Motion: no cycles, no chains of results
         base, patches = self.motion.channels, state.patches
         R, t, Rg, pg = state.R, state.t, state.Rg, state.pg
-        built = {} if last is None or last.motion is None else last.motion._cache
-        prev_ch, prev_p = built.get("channels"), built.get("global_p")
-        changed = () if prev_ch is None else _changed_columns(last.patches, patches)
+        previous = None if last is None else last.motion
+        prev_ch = None if previous is None else previous.computed("channels")
+        prev_p = None if previous is None else previous.computed("global_p")
+        changed = () if last is None or prev_ch is None else _changed_columns(last.patches, patches)
         state.motion = Motion.from_arrays(
             self.motion.skeleton,
             self.motion.frame_time,

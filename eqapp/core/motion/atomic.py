@@ -148,7 +148,7 @@ def _write_chunks(fd: int, data: bytes | Iterable[bytes]) -> None:
         _write_all(fd, chunk)
 
 
-def _write_all(fd: int, data: bytes) -> None:
+def _write_all(fd: int, data: bytes | bytearray | memoryview) -> None:
     view = memoryview(data)
     while view:
         view = view[os.write(fd, view) :]

@@ -62,7 +62,7 @@ class Motion:
         cls,
         skeleton: Skeleton,
         frame_time: float,
-        channels: np.ndarray,
+        channels: np.ndarray | None,
         *,
         copy: bool = True,
         warnings: Sequence[str] = (),
@@ -171,6 +171,12 @@ class Motion:
             channels,
             source=self.source,
         )
+
+    def computed(self, key: str) -> np.ndarray | None:
+        """A derived array by its cache key if it has been computed (or handed over), else
+        None; never computes it. For code that can reuse a previous clip's work."""
+        value = self._cache.get(key)
+        return value if isinstance(value, np.ndarray) else None
 
     def _cached(self, key: str, compute) -> np.ndarray:
         value = self._cache.get(key)
