@@ -31,8 +31,15 @@ def figure_of(motion: Motion) -> Figure:
 
 def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
     """File-unit points (..., 3) → centimetres, Y up, the ground plane at 0."""
-    p = (np.asarray(points) - _up_vector(units) * ground) * units.scale_to_cm
-    return p @ _to_y_up(units).T
+    p = np.asarray(points, dtype=np.float64) - _up_vector(units) * ground
+    p *= units.scale_to_cm
+    # The turn is a signed permutation of the axes: a column gather, not a (slow) matmul of
+    # many rows by a 3×3 (a third of a slider move's display work on a 2,752-frame clip).
+    M = _to_y_up(units)
+    if np.array_equal(M, np.eye(3)):
+        return p
+    columns = np.abs(M).argmax(axis=1)
+    return p[..., columns] * M[np.arange(3), columns]
 
 
 def from_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:

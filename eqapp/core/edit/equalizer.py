@@ -358,6 +358,9 @@ class Equalizer:
                 "rotations_fl": lambda: np.stack(Rg, axis=2),
                 "positions_fl": lambda: np.stack(pg, axis=1),
                 "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
+                # the End Sites from their parents' pieces: drawing a result never has to
+                # assemble the whole (3, 3, J, F) world rotations
+                "end_sites": lambda: _end_sites(self.motion.skeleton, Rg, pg),
             },
         )
         return state.motion
@@ -446,6 +449,18 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     out = np.array(base if prev is None else prev)
     for c in patches if prev is None else changed:
         out[:, c] = patches[c] if c in patches else base[:, c]
+    return out
+
+
+def _end_sites(skeleton, Rg, pg) -> np.ndarray:
+    """(F, E, 3) End Site positions from per-joint world rotations (3, 3, F) and positions
+    (3, F): each site's parent's position plus its rotated offset."""
+    sites = skeleton.end_sites
+    n_frames = pg[0].shape[-1] if len(pg) else 0
+    out = np.empty((n_frames, len(sites), 3))
+    for e, site in enumerate(sites):
+        p = site.parent
+        out[:, e] = (pg[p] + np.einsum("abf,b->af", Rg[p], np.asarray(site.offset))).T
     return out
 
 

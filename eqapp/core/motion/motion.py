@@ -38,8 +38,9 @@ __all__ = ["Motion", "euler_channels", "forward_kinematics", "motion_from_local"
 
 #: The cache keys of the frames-last arrays from_arrays takes, in its keyword order.
 _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "positions_fl")
-#: What from_arrays' ``deferred`` may compute: those, the channels and the (F, J, 3) positions.
-_DEFERRABLE = (*_ARRAYS, "channels", "global_p")
+#: What from_arrays' ``deferred`` may compute: those, the channels, the (F, J, 3) positions
+#: and the (F, E, 3) End Sites.
+_DEFERRABLE = (*_ARRAYS, "channels", "global_p", "end_sites")
 
 
 class Motion:
