@@ -135,14 +135,25 @@ class QtOperationsPanel(QWidget):
         state = self.session.state
         # The list's signals only: blocking its model's would keep the view from seeing rows.
         with signals_blocked(self.list):
-            self.list.clear()
-            for op in state.operations:
-                item = QListWidgetItem(stack.describe(op))
-                flags = item.flags() | Qt.ItemFlag.ItemIsUserCheckable
-                item.setFlags(flags | Qt.ItemFlag.ItemIsDragEnabled)
-                item.setCheckState(Qt.CheckState.Checked if op.enabled else Qt.CheckState.Unchecked)
-                self.list.addItem(item)
-            if state.operations:
+            if self.list.count() != len(state.operations):
+                self.list.clear()
+                for _ in state.operations:
+                    item = QListWidgetItem()
+                    flags = item.flags() | Qt.ItemFlag.ItemIsUserCheckable
+                    item.setFlags(flags | Qt.ItemFlag.ItemIsDragEnabled)
+                    self.list.addItem(item)
+            # rows updated in place: every gain step of a drag comes through here
+            for row, op in enumerate(state.operations):
+                item = self.list.item(row)
+                text = stack.describe(op)
+                if item.text() != text:
+                    item.setText(text)
+                check = Qt.CheckState.Checked if op.enabled else Qt.CheckState.Unchecked
+                if item.checkState() != check:
+                    item.setCheckState(check)
+            if state.operations and self.list.currentRow() != min(
+                state.active, len(state.operations) - 1
+            ):
                 self.list.setCurrentRow(min(state.active, len(state.operations) - 1))
         op = self.edits.op
         self.pages.setCurrentWidget(self.panels.get(type(op), self.panels[Equalize]))
