@@ -23,7 +23,7 @@ from PySide6.QtWidgets import (
 from ..core.document import stack
 from ..core.document.operations import Blend
 from .bindings import signals_blocked
-from .texture_panel import BVH_FILTER, WARPS, clip_label, warp_choice
+from .texture_panel import BVH_FILTER, WARPS, clip_label, open_source, warp_choice
 from .weight_slider import WeightSlider, hz_label
 
 
@@ -147,18 +147,10 @@ class QtBlendPanel(QWidget):
             self.add_clip(Path(path))
 
     def add_clip(self, path: Path) -> None:
-        state = self.session.state
-        self.window.loader.start(
-            f"Opening {Path(path).name}…",
-            lambda: stack.load_source(state, path),
-            self._opened,
-            lambda exc: self.window.show_error("Cannot open the clip", str(exc).splitlines()[0]),
-        )
+        """Read ``path`` off the UI thread and add it to this blend."""
 
-    def _opened(self, source) -> None:
-        op = self.op
-        if op is None:
-            return
-        after = stack.with_source(self.session.state, source)
-        after = stack.with_replaced(after, after.active, op.with_clip(source.name))
-        self.edits.push(after, f"Blend in {source.name}")
+        def use(after, op, source):
+            after = stack.with_replaced(after, after.active, op.with_clip(source.name))
+            return after, f"Blend in {source.name}"
+
+        open_source(self, path, use)

@@ -169,18 +169,30 @@ class QtTexturePanel(QWidget):
 
     def open_clip(self, path: Path) -> None:
         """Read ``path`` off the UI thread and make it this operation's texture clip."""
-        state = self.session.state
-        self.window.loader.start(
-            f"Opening {Path(path).name}…",
-            lambda: stack.load_source(state, path),
-            self._opened,
-            lambda exc: self.window.show_error("Cannot open the clip", str(exc).splitlines()[0]),
-        )
 
-    def _opened(self, source) -> None:
-        op = self.op
+        def use(after, op, source):
+            after = stack.with_replaced(after, after.active, replace(op, texture=source.name))
+            return after, f"Texture from {source.name}"
+
+        open_source(self, path, use)
+
+
+def open_source(panel, path: Path, use) -> None:
+    """Read ``path`` off the UI thread as a source clip of the stack, then push
+    ``use(state with the source, the panel's operation, source)`` → (state, undo label) as
+    one undo step (nothing when the panel's operation is gone meanwhile)."""
+    state = panel.session.state
+
+    def opened(source) -> None:
+        op = panel.op
         if op is None:
             return
-        after = stack.with_source(self.session.state, source)
-        after = stack.with_replaced(after, after.active, replace(op, texture=source.name))
-        self.edits.push(after, f"Texture from {source.name}")
+        after, label = use(stack.with_source(panel.session.state, source), op, source)
+        panel.edits.push(after, label)
+
+    panel.window.loader.start(
+        f"Opening {Path(path).name}…",
+        lambda: stack.load_source(state, path),
+        opened,
+        lambda exc: panel.window.show_error("Cannot open the clip", str(exc).splitlines()[0]),
+    )
