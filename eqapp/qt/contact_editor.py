@@ -5,12 +5,23 @@ the UI thread after every change."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QPainter
-from PySide6.QtWidgets import QLabel, QSizePolicy, QVBoxLayout, QWidget
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QHBoxLayout,
+    QLabel,
+    QSizePolicy,
+    QVBoxLayout,
+    QWidget,
+)
 
 from ..core.document import contact_edits
 from ..core.document.pipeline import LatestWinsRunner
+from .bindings import signals_blocked
 from .timeline import FOOT_COLOURS
 from .undo import push_state
 
@@ -157,7 +168,25 @@ class QtContactEditor(QWidget):
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 2, 4, 2)
         layout.addWidget(self.rows)
-        layout.addWidget(self.metrics)
+        bottom = QHBoxLayout()
+        bottom.addWidget(self.metrics, 1)
+        self.mode = QComboBox()
+        self.mode.addItems(["fast", "optimize"])
+        self.mode.setToolTip(
+            "fast: IK per frame with smoothed corrections (live while dragging); optimize: a "
+            "spacetime least-squares polish of it (slower, less crouching, a little more jitter)"
+        )
+        self.limits = QCheckBox("Knee limits")
+        self.limits.setToolTip(
+            "Keep each knee within the original clip's own flexion range (2° margin), never "
+            "bending backwards; off, the repair may straighten or overbend the knees"
+        )
+        bottom.addWidget(QLabel("Repair"))
+        bottom.addWidget(self.mode)
+        bottom.addWidget(self.limits)
+        layout.addLayout(bottom)
+        self.mode.currentTextChanged.connect(lambda m: self._set_repair(mode=m))
+        self.limits.toggled.connect(lambda on: self._set_repair(limits=on))
         self._before = None
         self.rows.drag_started.connect(self._begin)
         self.rows.contacts_dragged.connect(self._live)
@@ -174,7 +203,18 @@ class QtContactEditor(QWidget):
     def refresh(self) -> None:
         clip = self.session.clip
         self.rows.show_contacts(self.session.contacts, clip.fps if clip is not None else 30.0)
+        repair = self.session.state.repair
+        with signals_blocked(self.mode, self.limits):
+            self.mode.setCurrentText(repair.mode)
+            self.limits.setChecked(repair.limits)
         self.follow_rectify(self.session.state.rectify)
+
+    def _set_repair(self, **change) -> None:
+        """A repair option changed: one undo step (the recipe's rectify.mode / limits)."""
+        repair = replace(self.session.state.repair, **change)
+        if repair != self.session.state.repair:
+            after = self.session.with_flags(repair=repair)
+            push_state(self.window.undo, self.session, after, "Repair options")
 
     def follow_rectify(self, on: bool) -> None:
         """The editor shows while the feet are repaired (its contacts are what holds them)."""

@@ -78,3 +78,25 @@ def test_contact_editing_in_the_window(window, qtbot, tmp_path):
     np.testing.assert_array_equal(
         session.contacts.mask(foot), window.session.decomposed.contacts.mask(foot)
     )
+
+
+def test_repair_mode_and_knee_limits_in_the_panel(window, qtbot, tmp_path):
+    session = window.session
+    editor = _repairing(window, qtbot)
+    fast = session.output
+    editor.limits.setChecked(False)
+    assert session.state.repair.limits is False and window.undo.undoText() == "Repair options"
+    free = wait_output(qtbot, window, previous=fast)
+    assert not np.allclose(free.channels, fast.channels)  # the limits changed the repair
+    editor.mode.setCurrentText("optimize")
+    assert session.state.repair.mode == "optimize"
+    wait_output(qtbot, window, previous=free)
+    path = tmp_path / "repair.json"
+    assert window.save_recipe_to(path)
+    rect = json.loads(path.read_text())["rectify"]
+    assert (rect["enabled"], rect["mode"], rect["limits"]) == (True, "optimize", False)
+    np.testing.assert_allclose(session.output.channels, run_recipe(path).channels, atol=1e-9)
+    window.undo.undo()
+    window.undo.undo()
+    assert session.state.repair.mode == "fast" and session.state.repair.limits
+    assert editor.mode.currentText() == "fast" and editor.limits.isChecked()

@@ -15,7 +15,7 @@ import numpy as np
 from ..motion.motion import Motion
 from ..motion.units import Units
 from .display import display_points, to_display_frame
-from .state import Decomposition
+from .state import Decomposition, Repair
 
 if TYPE_CHECKING:
     from ..edit.equalizer import Equalizer
@@ -68,6 +68,7 @@ class ApplyRequest:
     rectify: bool
     contacts: Contacts | None  # the contacts rectify holds the feet to (None: automatic)
     key: tuple = ()
+    repair: Repair = field(default_factory=Repair)
 
     def __post_init__(self) -> None:
         for array in (self.gains, self.root_gains):
@@ -85,7 +86,10 @@ def finish(clip: Motion, motion: Motion, how) -> Result:
     if how.rectify:
         from ..feet.rectify import solve_rectify
 
-        solved = solve_rectify(motion, reference=clip, contacts=how.contacts, mode="fast")
+        repair = how.repair
+        solved = solve_rectify(
+            motion, reference=clip, contacts=how.contacts, mode=repair.mode, limits=repair.limits
+        )
         motion = solved.motion
         anchors = np.asarray(solved.anchors).reshape(-1, 3)
         anchors = to_display_frame(anchors, how.units, how.ground)

@@ -167,13 +167,14 @@ class Session:
             clip_path=path,
             decomposition=self.state.decomposition,
             rectify=self.state.rectify,
+            repair=self.state.repair,
         )
 
     def with_decomposition(self, **changes) -> EditState:
         return replace(self.state, decomposition=replace(self.state.decomposition, **changes))
 
     def with_flags(self, **changes) -> EditState:
-        """muted / soloed (sets of bands), rectify (bool), contacts."""
+        """muted / soloed (sets of bands), rectify (bool), repair (a Repair), contacts."""
         return replace(self.state, **changes)
 
     def with_gains(self, joints: Iterable[str], band: str, value: float) -> EditState:
@@ -321,7 +322,7 @@ class Session:
         # reference-only work by the identity of the reference and of these contacts.
         return ApplyRequest(
             self.equalizer, matrix, root, self.units, self.ground, state.rectify,
-            self.contacts, key=self.result_key(),
+            self.contacts, key=self.result_key(), repair=state.repair,
         )  # fmt: skip
 
     def _stack_request(self) -> StackRequest:
@@ -331,7 +332,7 @@ class Session:
         stack = Stack(state.clip, self.equalizer, state.decomposition, ops, sources_of(state))
         return StackRequest(
             stack, self.stack_cache, self.units, self.ground, state.rectify, self.contacts,
-            key=self.result_key(),
+            key=self.result_key(), repair=state.repair,
         )  # fmt: skip
 
     def recompute(self) -> None:

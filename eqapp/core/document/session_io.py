@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .operations import BASE, Blend, Source, Texture
 from .sources import changed_sources, stamp_dict, stamp_file
-from .state import Decomposition, EditState, Equalize
+from .state import Decomposition, EditState, Equalize, Repair
 
 
 def state_from_recipe(session, path: str | Path) -> EditState:
@@ -71,7 +71,8 @@ def _rectify_fields(motion, rectify: Mapping) -> dict:
         from ..feet.contacts import Contacts
 
         contacts = Contacts.from_list(motion, rectify["contacts"])
-    return {"rectify": bool(rectify.get("enabled", False)), "contacts": contacts}
+    repair = Repair(rectify.get("mode", "fast"), bool(rectify.get("limits", True)))
+    return {"rectify": bool(rectify.get("enabled", False)), "repair": repair, "contacts": contacts}
 
 
 def _expand_star(gains: dict, names) -> dict:
@@ -95,7 +96,12 @@ def recipe_of(state: EditState, bands: list[str], recipe_path: str | Path | None
     for source in state.sources:
         sources[source.name] = _source_spec(source.path, source.stamp, folder)
     names = {BASE: base, **{s.name: s.name for s in state.sources}}
-    rectify: dict = {"enabled": state.rectify, "contacts": "auto", "mode": "fast"}
+    rectify: dict = {
+        "enabled": state.rectify,
+        "contacts": "auto",
+        "mode": state.repair.mode,
+        "limits": state.repair.limits,
+    }
     if state.contacts is not None:
         rectify["contacts"] = state.contacts.to_list()
     return {
@@ -184,6 +190,7 @@ def edit_record(state: EditState) -> dict:
         "muted": sorted(state.muted),
         "soloed": sorted(state.soloed),
         "rectify": state.rectify,
+        "repair": {"mode": state.repair.mode, "limits": state.repair.limits},
         "contacts": None if state.contacts is None else state.contacts.to_list(),
         "operations": [_record_operation(op) for op in state.operations],
         "sources": {s.name: str(s.path) for s in state.sources},
@@ -219,6 +226,7 @@ def state_from_record(base: EditState, record: Mapping) -> EditState:
         muted=frozenset(record["muted"]),
         soloed=frozenset(record["soloed"]),
         rectify=bool(record["rectify"]),
+        repair=Repair(**record.get("repair", {})),
         contacts=contacts,
     )
     if "operations" not in record:  # a record from before the operation stack

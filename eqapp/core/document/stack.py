@@ -16,12 +16,12 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ..motion.motion import Motion
 from .operations import BASE, Source, Texture
-from .state import Decomposition, EditState, Equalize, Operation
+from .state import Decomposition, EditState, Equalize, Operation, Repair
 
 # -- editing -----------------------------------------------------------------------------------
 
@@ -235,6 +235,7 @@ class StackRequest:
     rectify: bool
     contacts: object
     key: tuple = ()
+    repair: Repair = field(default_factory=Repair)
 
     def __call__(self):
         from .jobs import finish

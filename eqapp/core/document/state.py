@@ -121,6 +121,19 @@ class SourceStamp:
 
 
 @dataclass(frozen=True)
+class Repair:
+    """How the feet are repaired when rectify is on: the solver ("fast" or "optimize") and
+    whether the knees keep to the original's own range (the recipe's rectify.mode/limits)."""
+
+    mode: str = "fast"
+    limits: bool = True
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("fast", "optimize"):
+            raise ValueError(f"unknown repair mode {self.mode!r}; expected fast or optimize")
+
+
+@dataclass(frozen=True)
 class EditState:
     """Everything an undo step restores."""
 
@@ -134,6 +147,7 @@ class EditState:
     muted: frozenset = frozenset()
     soloed: frozenset = frozenset()
     rectify: bool = False
+    repair: Repair = field(default_factory=Repair)
     contacts: Contacts | None = None  # the user's contacts, or None for automatic
 
     @property
@@ -172,6 +186,7 @@ class EditState:
             self.muted,
             self.soloed,
             self.rectify,
+            self.repair,
             self.contacts,
         )
 
