@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QPainter
 from PySide6.QtWidgets import (
     QCheckBox,
@@ -29,6 +29,9 @@ ROW = 22
 MARGIN = 48  # room for the foot's name
 GRAB = 6
 #: the timeline strip's foot colours, so one foot reads the same in both places
+#: how long the results must pause before the foot metrics are measured again
+MEASURE_AFTER_MS = 120
+
 COLOURS = dict(zip(("left", "right"), FOOT_COLOURS, strict=True))
 
 
@@ -197,7 +200,12 @@ class QtContactEditor(QWidget):
         s = self.session
         s.decomposition_changed.connect(self.refresh)
         s.gains_changed.connect(self.refresh)
-        s.output_changed.connect(self._measure)
+        # Measuring re-runs forward kinematics at 30 fps on a worker: while a slider drags it
+        # competed with the edit itself for the two cores on every step, and ran even with the
+        # feet not being repaired. Now only while repairing, once the results pause.
+        self._measure_later = QTimer(self, singleShot=True, interval=MEASURE_AFTER_MS)
+        self._measure_later.timeout.connect(self._measure)
+        s.output_changed.connect(self._on_output)
         s.frame_changed.connect(self._on_frame)
 
     def refresh(self) -> None:
@@ -238,6 +246,10 @@ class QtContactEditor(QWidget):
     def _set(self, contacts) -> None:
         after = self.session.with_flags(contacts=contacts)
         push_state(self.window.undo, self.session, after, "Edit contacts")
+
+    def _on_output(self) -> None:
+        if self.session.state.rectify:
+            self._measure_later.start()
 
     def _measure(self) -> None:
         s = self.session
