@@ -8,12 +8,14 @@ status 2; nothing prints a traceback at the user.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 
 from .commands import apply, batch, info, metrics, render
 
 EXIT_USAGE = 2
+EXIT_INTERNAL = 70  # sysexits' EX_SOFTWARE
 #: the subcommand that opens the window; ``eqapp FILE`` means ``eqapp open FILE``
 WINDOW = "open"
 _HEADLESS = (info, apply, metrics, render, batch)
@@ -81,6 +83,15 @@ def _guarded(run: Callable[[], int]) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:  # a bug of ours: still one line, the traceback on request
+        if os.environ.get("EQAPP_DEBUG"):
+            raise
+        print(
+            f"eqapp: internal error: {type(exc).__name__}: {_one_line(exc)} "
+            "(a bug; run with EQAPP_DEBUG=1 for the traceback and please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
 
 
 def _flushed(run: Callable[[], int]) -> int:

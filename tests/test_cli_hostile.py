@@ -85,3 +85,19 @@ def test_info_piped_to_head_prints_the_first_line():
     assert result.stdout.startswith("file:")
     assert result.stderr == ""
     assert result.stdout.strip().splitlines()[-1] in ("status=0", "status=141")
+
+
+def test_a_bug_is_one_line_with_the_traceback_on_request(monkeypatch, capsys):
+    from eqapp import cli
+
+    def broken(args):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(cli.info, "run", broken)
+    monkeypatch.delenv("EQAPP_DEBUG", raising=False)
+    assert cli.main(["info", "x.bvh"]) == cli.EXIT_INTERNAL
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error: ZeroDivisionError" in err
+    monkeypatch.setenv("EQAPP_DEBUG", "1")
+    with pytest.raises(ZeroDivisionError):
+        cli.main(["info", "x.bvh"])
