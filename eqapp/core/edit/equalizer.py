@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import as_index, descendants, frames_first
+from ..motion.kinematics import as_index, child_world, descendants, end_sites_fl, frames_first
 from ..motion.motion import Motion, euler_channels
 from ..motion.rotations import (
     align_angles,
@@ -422,20 +422,14 @@ class _State:
 
 
 def _forward_pieces(parents, R, t, Rg, pg, joints) -> None:
-    """Forward kinematics of ``joints`` (parents first) into new arrays in the lists Rg, pg.
-
-    The per-joint form of :func:`~eqapp.core.motion.kinematics.forward_kinematics_fl` (same
-    einsums, so the same values to the bit), on lists of per-joint arrays.
-    """
+    """Forward kinematics of ``joints`` (parents first) into new arrays in the lists Rg, pg
+    of per-joint arrays, by the kernel's own step (the same values to the bit)."""
     for j in joints:
         p = parents[j]
         if p < 0:
             Rg[j], pg[j] = R[j], t[j]
-            continue
-        Rg[j] = np.einsum("amf,mbf->abf", Rg[p], R[j])
-        out = np.einsum("amf,mf->af", Rg[p], t[j])
-        out += pg[p]
-        pg[j] = out
+        else:
+            Rg[j], pg[j] = child_world(Rg[p], pg[p], R[j], t[j])
 
 
 def _changed_columns(old: dict, new: dict) -> list[int]:
@@ -453,15 +447,15 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
 
 
 def _end_sites(skeleton, Rg, pg) -> np.ndarray:
-    """(F, E, 3) End Site positions from per-joint world rotations (3, 3, F) and positions
-    (3, F): each site's parent's position plus its rotated offset."""
+    """(F, E, 3) End Site positions from the per-joint world rotations and positions of
+    their parents only (stacked: a few joints, not the whole body)."""
     sites = skeleton.end_sites
-    n_frames = pg[0].shape[-1] if len(pg) else 0
-    out = np.empty((n_frames, len(sites), 3))
-    for e, site in enumerate(sites):
-        p = site.parent
-        out[:, e] = (pg[p] + np.einsum("abf,b->af", Rg[p], np.asarray(site.offset))).T
-    return out
+    if not sites:
+        return np.zeros((pg[0].shape[-1] if pg else 0, 0, 3))
+    parents = [s.parent for s in sites]
+    offsets = np.array([s.offset for s in sites])  # (E, 3)
+    parent_R = np.stack([Rg[p] for p in parents], axis=2)
+    return end_sites_fl(offsets, parent_R, np.stack([pg[p] for p in parents], axis=1))
 
 
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:

@@ -62,15 +62,30 @@ def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced
             Rg[:, :, j] = local
             pg[:, j] = t[:, j]
             continue
-        A = Rg[:, :, p]
         if j in known:
             Rg[:, :, j] = known[j]
-        else:
-            np.einsum("amf,mbf->abf", A, local, out=Rg[:, :, j])
-        out = pg[:, j]
-        np.einsum("amf,mf->af", A, t[:, j], out=out)
-        out += pg[:, p]
+            local = None
+        child_world(Rg[:, :, p], pg[:, p], local, t[:, j], Rg[:, :, j], pg[:, j])
     return Rg, pg
+
+
+def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None):
+    """A joint's world rotation (3, 3, F) and position (3, F) from its parent's and its own
+    local ``R`` (None: keep ``out_R``, already known) and ``t``; into ``out_R``/``out_p``
+    when given, else new arrays. The one step of forward kinematics, frames last.
+    """
+    if R is not None:
+        out_R = np.einsum("amf,mbf->abf", parent_R, R, out=out_R)
+    out_p = np.einsum("amf,mf->af", parent_R, t, out=out_p)
+    out_p += parent_p
+    return out_R, out_p
+
+
+def end_sites_fl(offsets: np.ndarray, parent_R: np.ndarray, parent_p: np.ndarray) -> np.ndarray:
+    """(F, E, 3) End Site positions: each site's parent position (3, E, F) plus its offset
+    (E, 3) turned by the parent's world rotation (3, 3, E, F)."""
+    out = parent_p + np.einsum("abef,eb->aef", parent_R, offsets)
+    return frames_first(out, copy=True)
 
 
 def forward_kinematics(parents, local_R: np.ndarray, local_t: np.ndarray):

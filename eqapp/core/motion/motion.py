@@ -21,7 +21,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .kinematics import as_index, forward_kinematics, forward_kinematics_fl, frames_first
+from .kinematics import (
+    as_index,
+    end_sites_fl,
+    forward_kinematics,
+    forward_kinematics_fl,
+    frames_first,
+)
 from .rotations import (
     _euler_entries,
     align_angles,
@@ -84,8 +90,9 @@ class Motion:
 
         ``deferred``: key → a function computing that array on first use (the equalizer
         assembles its per-joint pieces only when asked). Keys: the four keywords above,
-        "channels" (then ``channels`` is None and ``n_frames`` given) and "global_p" (what
-        :meth:`global_positions` returns). The function must return a fresh float64 array of
+        "channels" (then ``channels`` is None and ``n_frames`` given), "global_p" (what
+        :meth:`global_positions` returns) and "end_sites" (:meth:`end_site_positions`).
+        The function must return a fresh float64 array of
         the documented shape; it is called at most once per array kept.
         """
         deferred = dict(deferred or {})
@@ -283,9 +290,7 @@ class Motion:
         R_global, p_global = self.world_fl()
         parents = np.array([s.parent for s in sites])
         offsets = np.array([s.offset for s in sites])  # (E, 3)
-        # (3, E, F): p + R · offset
-        out = p_global[:, parents] + np.einsum("abef,eb->aef", R_global[:, :, parents], offsets)
-        return frames_first(out, copy=True)
+        return end_sites_fl(offsets, R_global[:, :, parents], p_global[:, parents])
 
 
 def euler_channels(
