@@ -50,7 +50,7 @@ from ..motion.kinematics import (
 )
 from ..motion.motion import Motion, motion_from_local
 from ..motion.roles import Foot, find_feet
-from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
+from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
@@ -131,7 +131,7 @@ def solve_rectify(
         return _Solver(edited, source, contacts, feet, limits).solve(mode)
 
 
-# -- a few joints of a clip, frames first --------------------------------------------------
+# -- the repaired clip -----------------------------------------------------------------------
 
 
 def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
@@ -228,15 +228,6 @@ def _nearest_true(mask: np.ndarray) -> np.ndarray:
     before = np.clip(after - 1, 0, len(hits) - 1)
     pick = np.where(np.abs(hits[before] - frames) <= np.abs(hits[after] - frames), before, after)
     return hits[pick]
-
-
-def _rodrigues(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
-    """(..., F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians,
-    (..., F) or broadcastable to it)."""
-    angle = np.asarray(angle, dtype=float)
-    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
-    kv = np.sum(k * v, axis=-1, keepdims=True)
-    return v * c + np.cross(k, v) * s + k * kv * (1 - c)
 
 
 # -- what depends only on the reference clip and its contacts -------------------------------
@@ -720,13 +711,18 @@ class _Solver:
             return target, foot_R, toe_vec, None
         # The least roll that reaches, on a grid of angles (A,) × those frames.
         angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
-        rolled = pivot[frames] + _rodrigues(back[frames], k[frames], angles[:, None])
+        rolled = pivot[frames] + rotate_about(back[frames], k[frames], angles[:, None])
         need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
         roll = np.minimum(self._smooth_above(wanted, heel), angles[-1])
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
-        return pivot + _rodrigues(back, k, roll), matmul_fl(R, foot_R), matvec_fl(R, toe_vec.T).T, R
+        return (
+            pivot + rotate_about(back, k, roll),
+            matmul_fl(R, foot_R),
+            matvec_fl(R, toe_vec.T).T,
+            R,
+        )
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.

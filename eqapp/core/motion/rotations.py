@@ -437,6 +437,15 @@ def rotation_between_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return R
 
 
+def rotate_about(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
+    """(..., F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians,
+    (..., F) or broadcastable to it): Rodrigues' formula, no matrices built."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    kv = np.sum(k * v, axis=-1, keepdims=True)
+    return v * c + np.cross(k, v) * s + k * kv * (1 - c)
+
+
 # -- frames-first twins --------------------------------------------------------------------
 
 
