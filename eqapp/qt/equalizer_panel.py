@@ -121,20 +121,12 @@ class QtEqualizerPanel(QWidget):
             self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
         state = self.session.state
         for band, slider in self.sliders.items():
-            values = self._selected_gains(band)
+            values = self.session.selected_gains(band)
             low, high = min(values), max(values)
             mean = sum(values) / len(values)
             slider.set_gain(mean, mixed=(low, high) if high > low else None)
             slider.set_flags(band in state.soloed, band in state.muted, state.band_audible(band))
         self._show_feedback()
-
-    def _selected_gains(self, band: str) -> list[float]:
-        """Every selected target's gain on ``band`` (joints, then the root travel)."""
-        selected = self.session.selected
-        values = [self.session.gain(j, band) for j in selected.joints]
-        if selected.root_travel:
-            values.append(self.session.root_gain(band))
-        return values or [1.0]
 
     def _selection_shares(self):
         """(rows, (K, B) band shares) of the selected joints, once per clip and selection."""

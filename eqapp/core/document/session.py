@@ -123,13 +123,18 @@ class Session:
     def root_gain(self, band: str) -> float:
         return self.state.equalize.root_gain(band)
 
-    def selected_gain(self, band: str) -> tuple[float, bool]:
-        """(gain, mixed): the selection's gain on ``band``, mixed if the targets differ."""
+    def selected_gains(self, band: str) -> list[float]:
+        """Every selected target's gain on ``band``: the joints, then the root travel
+        ([1.0] when nothing is selected)."""
         eq = self.state.equalize
         values = [eq.gain(j, band) for j in self.selected.joints]
         if self.selected.root_travel:
             values.append(eq.root_gain(band))
-        values = values or [1.0]
+        return values or [1.0]
+
+    def selected_gain(self, band: str) -> tuple[float, bool]:
+        """(gain, mixed): the selection's gain on ``band``, mixed if the targets differ."""
+        values = self.selected_gains(band)
         return values[0], len(set(values)) > 1
 
     def gain_table(self) -> GainTable:
