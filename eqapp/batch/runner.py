@@ -227,7 +227,7 @@ def _submit(dask_client, name: str, job: Job, clip: Clip, manifest):
 
 def _collect(future, clip: Clip, input_sha: str, job: Job, manifest: Manifest) -> ClipResult:
     """The clip's result, its output written atomically and recorded in the manifest."""
-    from ..core.motion.bvh import atomic_write_text
+    from ..core.motion.atomic import atomic_write_bytes
 
     output = clip.output(job.out_dir)
     row = ClipResult(str(clip.path), str(output), FAILED)
@@ -242,7 +242,7 @@ def _collect(future, clip: Clip, input_sha: str, job: Job, manifest: Manifest) -
         return row
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(output, result["output"].decode("utf-8"))
+        atomic_write_bytes(output, result["output"])  # the worker's bytes, as they are
     except OSError as exc:
         row.error = f"cannot write {output}: {exc.strerror or exc}"
         return row
