@@ -31,7 +31,7 @@ def figure_of(motion: Motion) -> Figure:
 
 def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
     """File-unit points (..., 3) → centimetres, Y up, the ground plane at 0."""
-    p = np.asarray(points, dtype=np.float64) - _up_vector(units) * ground
+    p = np.asarray(points, dtype=np.float64) - units.up_vector * ground
     p *= units.scale_to_cm
     # The turn is a signed permutation of the axes: a column gather, not a (slow) matmul of
     # many rows by a 3×3 (a third of a slider move's display work on a 2,752-frame clip).
@@ -44,13 +44,7 @@ def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> n
 
 def from_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64) @ _to_y_up(units)
-    return p / units.scale_to_cm + _up_vector(units) * ground
-
-
-def _up_vector(units: Units) -> np.ndarray:
-    v = np.zeros(3)
-    v[units.up_index] = units.up_sign
-    return v
+    return p / units.scale_to_cm + units.up_vector * ground
 
 
 # Right-handed turns taking each up direction onto +Y (Z-up: x, z, -y as before).

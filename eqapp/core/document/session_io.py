@@ -14,11 +14,6 @@ from .sources import changed_sources, stamp_dict, stamp_file
 from .state import Decomposition, EditState, Equalize, Repair
 
 
-def state_from_recipe(session, path: str | Path) -> EditState:
-    """The edit state a recipe describes; raises ValueError naming what the window can't edit."""
-    return recipe_state(session, path)[0]
-
-
 def recipe_state(session, path: str | Path) -> tuple[EditState, list[str]]:
     """(state, changes): the state a recipe describes (any recipe ``eqapp apply`` runs) and,
     per source that changed on disk since the recipe was saved, one message (the window asks

@@ -178,6 +178,6 @@ def pelvis_drop(reference, motion) -> float:
 
     units = guess_units(reference)
     pelvis = find_roles(reference).pelvis or 0
-    up = units.up_sign * np.eye(3)[units.up_index]
+    up = units.up_vector
     drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
     return float(drop.mean()) * units.scale_to_cm

@@ -357,11 +357,6 @@ def unwrap_degrees_last(D: np.ndarray) -> None:
     D[..., 1:] -= step
 
 
-def euler_from_matrices(order: str, R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Intrinsic Tait–Bryan angles (degrees) of R = R_i(a)·R_j(b)·R_k(c), b in [-90°, 90°]."""
-    return euler_from_entries(order, lambda a, b: R[..., a, b])
-
-
 def align_angles(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Shift ``angles`` (degrees) by whole turns to sit nearest ``reference``, continuously."""
     d = angles - reference
