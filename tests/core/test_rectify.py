@@ -56,14 +56,17 @@ def test_anchors_for_the_window(case):
     assert all(s <= e for s, e in fixed.anchor_frames)
 
 
+@pytest.mark.parametrize("mode", ("fast", "optimize"))
 @pytest.mark.parametrize("name", CLIPS)
-def test_unedited_clip_nearly_unchanged(name):
-    # The hips drop only for the stretch an edit adds, so only the legs move (0.2-0.4 cm).
+def test_unedited_clip_nearly_unchanged(name, mode):
+    # The hips drop only for the stretch an edit adds, so only the legs move (fast 0.3 cm;
+    # optimize 0.3-0.6 cm: it keeps the fast root path, where its root cost 1 per cm² it
+    # moved the whole body 0.7-1.3 cm).
     m = load(name)
-    out = rectify(m, reference=m)
+    out = rectify(m, reference=m, mode=mode)
     scale = eqapp.guess_units(m).scale_to_cm
     dev = np.linalg.norm(out.global_positions() - m.global_positions(), axis=-1).mean() * scale
-    assert dev <= 0.5
+    assert dev <= (0.6 if mode == "optimize" else 0.5)
 
 
 def test_api_and_errors():
@@ -93,7 +96,9 @@ def test_optimize_mode_keeps_the_feet_and_stays_near_the_edit():
     after = foot_metrics(opt, reference=original)
     assert after["slide_mean_cm"] <= 0.05
     assert after["slide_p95_cm"] <= 0.2
-    assert after["penetration_max_mm"] <= 1.0
+    # issue #10's 2 mm (1.3 here: the floor is a heavy residual, not a hard bound, and the
+    # root, held near the fast path, no longer lifts the body off it)
+    assert after["penetration_max_mm"] <= 2.0
     assert after["float_mean_mm"] <= 5.0
     assert after["bone_length_change"] < 1e-6
     vs_edit = foot_metrics(opt, reference=edited, contacts=None)

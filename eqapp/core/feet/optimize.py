@@ -6,8 +6,9 @@ the knee's extra bend θ (1) about its hinge — 3 + 4·legs columns, frame-majo
 
 Minimised (positions in cm):
 
-    Σ w_c |ankle − target|² on planted frames (the fast solve's anchors, toe pivots included)
-  + Σ w_d |x|²                   (stay near the edited motion: root, hip, knee)
+    Σ w_c |ankle − target|² on planted frames (where the fast solve put them: its anchors)
+  + Σ w_d |x − x_fast_root|²     (stay near the edited motion: hip, knee; the root near
+                                  the fast solve's path, which carries the longer travel)
   + Σ w_s |Δ²x|²                 (the change is smooth in time)
 
 subject to the ankle above its floor (heel and toe over the ground) and the knee not past
@@ -36,7 +37,10 @@ from .posture import flexion_of
 
 CONTACT_W = 1e4  # per cm²: planted ankles on their targets
 LIMIT_W = 1e4  # floors and knee straightness, where they bind
-ROOT_W = 1.0  # per cm² of root offset
+# Per cm² of root offset from the fast solve's: a root offset moves the whole body (some 25
+# joints), a hip rotation one leg, so the root costs what 25 joints moving that far do (at
+# 1, the optimizer shifted an unedited clip's whole body 0.6-1.2 cm to ease its legs).
+ROOT_W = 25.0
 SMOOTH_S = 0.1  # seconds: time constant of the smoothness term (0.05: 1.5–1.9x jitter)
 STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
 
@@ -146,6 +150,7 @@ class _Problem:
     cm: float  # centimetres per file unit
     w_d: np.ndarray  # (k,) deviation weights
     w_s: float  # smoothness weight
+    prior: np.ndarray  # (F, k) x the deviation term pulls toward (the fast root shift, in cm)
 
 
 @dataclass(frozen=True)
@@ -224,13 +229,20 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State
     state = _State(shift.copy(), tuple(hips), tuple(bends))
     cm = solver.contacts.scale_to_cm
     legs = [_with_limits(solver, joints, leg, state) for leg in legs]
+    # Planted ankles stay where the fast solve put them: on the anchor where it reaches,
+    # short of it where the reference's own leg fell short (an unedited clip keeps its
+    # legs; chasing the anchor there would pull the root down).
+    legs = [replace(leg, target=_leg_now(joints, leg, state)[2]) for leg in legs]
     scale = np.ones(3 + 4 * len(legs))
     for leg in legs:
         scale[3 + 4 * leg.index : 6 + 4 * leg.index] = float(np.mean(leg.thigh + leg.shin)) * cm
         scale[6 + 4 * leg.index] = float(np.mean(leg.shin)) * cm
-    w_d = ROOT_W * scale**2  # a radian of hip or knee costs what a leg's length of root does
+    w_d = scale**2  # a radian of hip or knee costs what a leg's length of root does…
+    w_d[:3] *= ROOT_W  # …before the root's weight for moving the whole body
     w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
-    return _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s), state
+    prior = np.zeros((len(shift), len(scale)))
+    prior[:, :3] = shift * cm
+    return _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s, prior), state
 
 
 def _with_limits(solver, joints: Joints, leg: _Leg, state: _State) -> _Leg:
@@ -267,7 +279,8 @@ def linearise(problem: _Problem, state: _State, active) -> _Linear:
     x = state.deviation()
     xs = x.copy()
     xs[:, :3] *= problem.cm
-    cost += np.sum(problem.w_d * xs**2) + problem.w_s * np.sum(np.diff(xs, 2, axis=0) ** 2)
+    cost += np.sum(problem.w_d * (xs - problem.prior) ** 2)
+    cost += problem.w_s * np.sum(np.diff(xs, 2, axis=0) ** 2)
     return _Linear(tuple(rows), x, float(cost), tuple(now_active))
 
 
@@ -374,7 +387,7 @@ def _solve(n: int, k: int, lin: _Linear, problem: _Problem, lam: float = 0.0) ->
     U = sparse.diags(np.tile(unit, n))
     H = (U @ H.tocsr() @ U).tocsr()
     H = H + sparse.diags(np.tile((1.0 + lam) * w_d, n))
-    g = (U @ rhs.reshape(-1)) - np.tile(w_d, n) * xs.reshape(-1)
+    g = (U @ rhs.reshape(-1)) - np.tile(w_d, n) * (xs - problem.prior).reshape(-1)
     D = sparse.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n - 2, n)) if n >= 3 else None
     if D is not None:
         DD = sparse.kron((D.T @ D).tocsr(), sparse.diags(w_s * np.ones(k)))
