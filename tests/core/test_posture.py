@@ -149,3 +149,69 @@ def test_the_large_step_edit_repaired_keeps_the_body(clip_dir, name):
     # The swing the edit added survives in part (1.04-1.35x the original's; the edit's own
     # is 1.06-1.43x): issue #10 asks 1.3x, met on the walk cmu_02_01 only.
     assert knee_swing(fixed, feet, direction) > knee_swing(original, feet, direction)
+
+
+def _arm(elbow_degrees) -> "object":
+    """A hand-made arm: shoulder (root) → elbow → wrist, 10 units each, hanging down (−Y),
+    the elbow bending about its own Z by ``elbow_degrees`` (F,)."""
+    import eqapp
+    from eqapp.core.motion.skeleton import EndSite, Skeleton
+
+    sk = Skeleton(
+        ("shoulder", "elbow", "wrist"),
+        np.array([-1, 0, 1]),
+        np.array([(0, 0, 0), (0, -10, 0), (0, -10, 0)], float),
+        (("Xposition", "Yposition", "Zposition", "Zrotation"), ("Zrotation",), ("Zrotation",)),
+        (EndSite(2, (0, -5, 0)),),
+    )
+    ch = np.zeros((len(elbow_degrees), 6))
+    ch[:, 4] = elbow_degrees
+    return eqapp.Motion(sk, 1 / 30, ch)
+
+
+def test_limited_hinges_by_hand():
+    # Own range 30..90 degrees about +Z, margin 2: backwards (-20) and overbent (150) come
+    # back to the soft bounds 28 and 92; inside the range nothing turns.
+    from eqapp.core.feet.posture import limited_hinges
+
+    reference = _arm(np.linspace(30.0, 90.0, 7))
+    edited = _arm(np.array([-20.0, 29.0, 30.0, 60.0, 90.0, 91.0, 150.0]))
+    assert np.allclose(hinge_axis(reference, (0, 1, 2)), [0, 0, 1])
+    out = limited_hinges(edited, reference, [(0, 1, 2)])
+    R = out[1]
+    got = np.degrees(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    want = np.degrees(
+        limit_flexion(
+            np.radians(edited.channels[:, 4]), HingeLimits(np.eye(3)[2], *np.radians([30, 90, 2]))
+        )
+    )
+    assert np.allclose(got, want, atol=1e-9)
+    assert got[0] == pytest.approx(28.0, abs=1e-6) and got[-1] == pytest.approx(92.0, abs=1e-6)
+    assert np.allclose(got[2:5], [30.0, 60.0, 90.0], atol=1e-12)
+    # the soft shoulders, 2 degrees wide: 30 - 2 (1 - exp(-(30 - 29) / 2)), and above
+    assert got[1] == pytest.approx(30 - 2 * (1 - np.exp(-0.5)), abs=1e-9)
+    assert got[5] == pytest.approx(90 + 2 * (1 - np.exp(-0.5)), abs=1e-9)
+    assert limited_hinges(reference, reference, [(0, 1, 2)]) == {}  # nothing to turn
+
+
+@pytest.mark.parametrize("name", GAITS)
+def test_rectify_keeps_edited_elbows_in_range(clip_dir, name):
+    # "Livelier arms" (A x 1.6 on the arms) bends elbows 10-190 degrees past the clip's
+    # own range; with limits on rectify brings them back, off it leaves them.
+    from eqapp.core.motion.roles import find_roles
+    from tests.zoo.compare import long_steps
+
+    original = load_clip(clip_dir, name)
+    arms = [(a.shoulder, a.elbow, a.wrist) for a in find_roles(original).arms]
+    assert len(arms) == 2  # both CMU arms found
+    edited = long_steps(original, "Livelier arms")
+    assert knee_past_range(edited, original, arms).max() > 10.0
+    fixed = rectify(edited, reference=original)
+    assert knee_past_range(fixed, original, arms).max() <= LIMIT_MARGIN_DEG + 1e-6
+    loose = rectify(edited, reference=original, limits=False)
+    assert np.allclose(
+        loose.global_positions()[:, arms[0][2]], edited.global_positions()[:, arms[0][2]]
+    )
+    same = rectify(original, reference=original)
+    wrists = [a[2] for a in arms]
+    assert np.allclose(same.global_positions()[:, wrists], original.global_positions()[:, wrists])

@@ -93,10 +93,10 @@ def contact_offset_frames(rig: ZooRig) -> float:
     return worst
 
 
-def long_steps(motion: Motion) -> Motion:
-    """The "Longer steps" preset applied through the equalizer."""
+def long_steps(motion: Motion, preset_name: str = "Longer steps") -> Motion:
+    """The "Longer steps" preset (or another built-in) applied through the equalizer."""
     eq = Equalizer(motion)
-    preset = next(p for p in builtin_presets() if p.name == "Longer steps")
+    preset = next(p for p in builtin_presets() if p.name == preset_name)
     return eq.apply(resolve_preset(preset, motion.skeleton, list(eq.bands)))
 
 
@@ -105,11 +105,12 @@ def repaired(motion: Motion) -> Motion:
     return rectify(long_steps(motion), reference=motion)
 
 
-def rectified_pair(rig: ZooRig) -> tuple[Motion, Motion]:
-    """(rig's, canonical's) rectify of the canonical "Longer steps" edit, the edit itself
-    re-expressed in the rig: rectify alone, whatever the equalizer does with the rig."""
+def rectified_pair(rig: ZooRig, preset_name: str = "Longer steps") -> tuple[Motion, Motion]:
+    """(rig's, canonical's) rectify of the canonical "Longer steps" (or another preset's)
+    edit, the edit itself re-expressed in the rig: rectify alone, whatever the equalizer
+    does with the rig."""
     canon = canonical(rig.clip)
-    edited = long_steps(canon)
+    edited = long_steps(canon, preset_name)
     recipe = rig.name.split("/", 1)[1]
     mine = rectify(build_rig(rig.clip, recipe, edited).motion, reference=rig.motion)
     return mine, rectify(edited, reference=canon)

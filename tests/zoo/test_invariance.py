@@ -68,6 +68,23 @@ def test_rectify_of_the_same_edit(clip, recipe):
     assert compare.position_error(rig, mine, theirs) < 1e-3
 
 
+ARM_RIGS = [r for r in SAME_RATE if r[0] == "cmu_02_01_walk"]
+
+
+@pytest.mark.parametrize(("clip", "recipe"), ARM_RIGS, ids=_ids(ARM_RIGS))
+def test_elbow_limits_hold_on_every_rig(clip, recipe):
+    # "Livelier arms" hyperextends the walk's elbows (up to 21 degrees past their range):
+    # rectify keeps them within LIMIT_MARGIN_DEG on the rig as on the canonical clip.
+    from eqapp.core.feet.posture import LIMIT_MARGIN_DEG, knee_past_range
+    from eqapp.core.motion.roles import find_roles
+
+    rig = _rig(clip, recipe)
+    mine, theirs = compare.rectified_pair(rig, "Livelier arms")
+    assert compare.position_error(rig, mine, theirs) < 1e-3
+    arms = [(a.shoulder, a.elbow, a.wrist) for a in find_roles(rig.motion).arms]
+    assert knee_past_range(mine, rig.motion, arms).max() <= LIMIT_MARGIN_DEG + 1e-6
+
+
 # The equalizer sees an in-chain twist joint's own rotation, and the knee's rotation less it:
 # the edit itself differs there, so those rigs are left to the rectify-only test above.
 EDITABLE = [r for r in SAME_RATE if r[1] not in IN_CHAIN]

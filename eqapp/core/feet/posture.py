@@ -17,7 +17,8 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
   reference's.
 
 :func:`hinge_limits` and :func:`limit_flexion` are the joint limit rectify applies (knees);
-they take any chain, so an elbow can be limited the same way.
+they take any chain: :func:`limited_hinges` keeps other hinges (elbows) in their range by
+turning the middle joint about its hinge, which rectify applies to the arms.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion.kinematics import cross_fl, dot_fl
+from ..motion.rotations import axis_angle_matrices, rotate_about
 from ..motion.units import guess_units
 from .ik import knee_hinge, soft_limit
 
@@ -116,6 +118,41 @@ def limit_flexions(flex: np.ndarray, limits: Sequence[HingeLimits]) -> np.ndarra
     w_high = np.maximum(bounds[:, 1] - own[:, 1], 1e-6).reshape(shape)
     out = soft_limit(flex, np.float64(-np.inf), high, w_high)
     return soft_limit(out, low, np.float64(np.inf), w_low)
+
+
+def limited_hinges(
+    motion, reference, chains: Sequence, margin_deg: float = LIMIT_MARGIN_DEG
+) -> dict[int, np.ndarray]:
+    """Middle joint → new local rotation (F, 3, 3) for each chain (Arm/Foot records or
+    (top, middle, end) triples) of ``motion`` that bends past the reference's own range
+    (:func:`hinge_limits`): the joint turned about its hinge by the least that puts its
+    flexion at :func:`limit_flexion`'s value (unchanged inside the range, so chains that
+    stay inside are left out). Everything below it turns with it."""
+    out = {}
+    P, R = motion.global_positions(), motion.global_matrices()
+    for chain in chains:
+        top, mid, end = chain_of(_chain_joints(chain))
+        limits = hinge_limits(reference, (top, mid, end), margin_deg)
+        axis = R[:, mid] @ limits.hinge  # (F, 3) world hinge
+        upper, lower = P[:, mid] - P[:, top], P[:, end] - P[:, mid]
+        flex = flexion_of(-upper, 0 * upper, lower, axis)
+        want = limits.limit(flex)
+        if np.abs(want - flex).max(initial=0.0) < 1e-9:
+            continue
+        turn = want - flex
+        for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
+            now = flexion_of(-upper, 0 * upper, rotate_about(lower, axis, turn), axis)
+            turn += want - now
+        local = motion.local_matrices()[:, mid]
+        out[mid] = local @ axis_angle_matrices(limits.hinge, turn)
+    return out
+
+
+def _chain_joints(chain):
+    """(top, middle, end) of an Arm record (shoulder → elbow → wrist), a Foot or a triple."""
+    if hasattr(chain, "elbow"):
+        return chain.shoulder, chain.elbow, chain.wrist
+    return chain
 
 
 # -- measures ---------------------------------------------------------------------------------
