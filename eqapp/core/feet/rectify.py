@@ -21,6 +21,8 @@ Contacts come from the original clip. Fast mode, in order:
    flexion range (eqapp.core.feet.posture.hinge_limits), the hip swinging the limited leg
    toward the target; the ankle set to the target foot orientation; channels written back
    through motion_from_local (continuous Euler).
+7. With ``limits`` on, the elbows likewise kept within the original's own flexion range
+   (posture.limited_hinges: the elbow turned about its hinge, the hand with it).
 
 Everything that depends only on the reference clip and its contacts (masks, stances,
 pivots, the factored smoothing systems) is kept between calls in a small cache keyed on the
@@ -49,7 +51,7 @@ from ..motion.kinematics import (
     matvec_fl,
 )
 from ..motion.motion import Motion, motion_from_local
-from ..motion.roles import Foot, find_feet
+from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
@@ -57,7 +59,7 @@ from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
-from .posture import HingeLimits, flexion_of_fl, hinge_limits, limit_flexions
+from .posture import HingeLimits, flexion_of_fl, hinge_limits, limit_flexions, limited_hinges
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
@@ -93,7 +95,7 @@ def rectify(
 ) -> Motion:
     """The edited clip with its feet planted where the reference's (original's) were.
 
-    ``limits``: keep each knee within the reference's own flexion range (plus
+    ``limits``: keep each knee and elbow within the reference's own flexion range (plus
     posture.LIMIT_MARGIN_DEG, never past straight unless the reference was), in both modes.
     """
     return solve_rectify(edited, reference, contacts, mode, feet, limits).motion
@@ -446,6 +448,10 @@ class _Solver:
             known = {}
             local = self.ik_fl(shift, targets, foot_R, known)
         local.update(self._flat_toes())
+        if self.limits:  # the elbows too: an arm edit must not hyperextend them either
+            arms = find_roles(self.source).arms
+            elbows = limited_hinges(self.edited, self.source, arms)
+            local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
         motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
