@@ -125,3 +125,29 @@ def test_sprint_stances_of_three_frames_at_24_fps():
         for (s, e), (ts, te) in zip(found, truth, strict=True):
             assert e - s + 1 == 3
             assert abs(s - ts * 24 / sprint.fps) <= 1 and abs(e - te * 24 / sprint.fps) <= 1
+
+
+@pytest.mark.parametrize("name", ["cmu_131_03_mj_start_hop_stop", "cmu_02_01_walk"])
+def test_a_stance_never_wanders_farther_than_drift(name):
+    # The hop's left foot shuffles 13 cm through one 2.8 s stance (frames 419-758): anchored
+    # as one, rectify dragged an unedited ankle 9 cm. Split where it moves, each stance's
+    # planted points (heel and toe apart) stay within DRIFT legs of their middle.
+    from eqapp.core.feet.contacts import DRIFT, foot_points
+    from eqapp.core.motion.roles import find_feet, leg_length
+
+    m = load(name)
+    feet = find_feet(m)
+    c = detect_contacts(m, feet)
+    legs = leg_length(m, feet)
+    horiz = [a for a in range(3) if a != c.up_index]
+    points = foot_points(m, feet)
+    n = 0
+    for f in feet:
+        for s, e in c.intervals(f.name):
+            for part in ("heel", "toe"):
+                on = s + np.flatnonzero(c.mask(f.name, part)[s : e + 1])
+                q = points[(f.name, part)][on][:, horiz]
+                if len(q):
+                    n += 1
+                    assert np.abs(q - np.median(q, axis=0)).max() <= 1.2 * DRIFT * legs
+    assert n >= 10

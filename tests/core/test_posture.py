@@ -136,7 +136,8 @@ def test_the_large_step_edit_repaired_keeps_the_body(clip_dir, name):
     d = np.linalg.norm(same.global_positions() - original.global_positions(), axis=-1)
     d *= units.scale_to_cm
     assert d.mean() <= 0.5
-    assert np.percentile(d, 99) <= (8.0 if "hop" in name else 5.0)  # the hop: 7.6 cm
+    # (the hop's: 7.6 cm while its shuffling 2.8 s stance was one anchor; 3.2 split)
+    assert np.percentile(d, 99) <= 5.0
     edited = eqapp.Equalizer(original).apply(gains_for(original))
     fixed = rectify(edited, original, contacts, feet=feet)
     m = foot_metrics(fixed, reference=original, contacts=contacts, feet=feet)

@@ -43,6 +43,9 @@ MIN_SECONDS = 0.1  # blips shorter than this are dropped, gaps shorter are fille
 GRID_HZ = 120.0  # detection runs on this time grid, whatever the clip's frame rate
 TILT_SPAN = 2.0  # legs: a ground tilt is fitted only along axes the stances span this far
 MAX_TILT_DEG = 2.0
+# legs (4 cm): a stance whose planted point wanders farther than this from its middle is
+# a shuffle or a pivot, several stances: anchored as one, the foot would be dragged that far.
+DRIFT = 0.05
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,7 +223,10 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         mask = _clean(_hysteresis(speed[key], h), GRID_HZ)
         if key[1] == "heel":  # a heel rolls off slowly; a toe carries the foot to the end
             mask = _trim(mask, h, GRID_HZ)
-        masks[key] = mask[at]
+        masks[key] = mask
+    for f in feet:
+        _split_drifts(masks, points, speed, f.name, up)
+    masks = {k: m[at] for k, m in masks.items()}
     c0, c1, c2 = ground
     return Contacts(
         masks,
@@ -379,6 +385,35 @@ def _trim(mask: np.ndarray, height: np.ndarray, fps: float) -> np.ndarray:
         if near[-1] - near[0] + 1 >= shortest:
             mask[s + near[0] : s + near[-1] + 1] = True
     return mask
+
+
+def _split_drifts(masks, points, speed, foot: str, up: int) -> None:
+    """Split (in place) each of the foot's stances where a planted point (the heel's over
+    its planted frames, the toe's over its own; (G, 3) in legs) wanders more than DRIFT from
+    its middle: the foot is let go for MIN_SECONDS where that point moves fastest, and each
+    part is checked again."""
+    parts = [(masks[(foot, part)], points[(foot, part)], speed[(foot, part)]) for part in PARTS]
+    horiz = list(_horizontal(up))
+    gap = max(3, round(MIN_SECONDS * GRID_HZ))
+    todo = mask_intervals(parts[0][0] | parts[1][0])
+    while todo:
+        s, e = todo.pop()
+        if e - s + 1 < 4 * gap:
+            continue  # each part keeps MIN_SECONDS at least
+        drift = []
+        for mask, p, _ in parts:
+            on = s + np.flatnonzero(mask[s : e + 1])
+            q = p[on][:, horiz]
+            drift.append(np.abs(q - np.median(q, axis=0)).max() if len(on) else 0.0)
+        worst = int(np.argmax(drift))
+        if drift[worst] <= DRIFT:
+            continue
+        first = s + gap + gap // 2
+        c = first + int(np.argmax(parts[worst][2][first : e - gap - gap // 2 + 1]))
+        a, b = c - gap // 2, c - gap // 2 + gap - 1
+        for mask, _, _ in parts:
+            mask[a : b + 1] = False
+        todo += [(s, a - 1), (b + 1, e)]
 
 
 def _fill_gaps(mask: np.ndarray, longest: int) -> np.ndarray:
