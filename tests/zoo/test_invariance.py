@@ -9,6 +9,7 @@ every answer must be too.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from . import compare
@@ -104,3 +105,18 @@ def test_foot_metrics(clip, recipe):
     mine, theirs = foot_metrics(_rig(clip, recipe).motion), foot_metrics(canonical(clip))
     for key in ("slide_mean_cm", "penetration_max_mm", "skate_ratio", "root_travel_cm"):
         assert mine[key] == pytest.approx(theirs[key], rel=1e-6, abs=1e-9), key
+
+
+@pytest.mark.parametrize(("clip", "recipe"), ARM_RIGS, ids=_ids(ARM_RIGS))
+def test_posture_measures(clip, recipe):
+    # Knee swing and travel are about the pelvis: a static helper root above it (Reference,
+    # RL_BoneRoot) never travels, and measured from it the swing was the whole walk's length.
+    from eqapp.core.feet.posture import knee_swing, travel_direction
+    from eqapp.core.motion.roles import find_feet
+    from eqapp.core.motion.units import guess_units
+
+    rig, canon = _rig(clip, recipe).motion, canonical(clip)
+    swing = knee_swing(rig, find_feet(rig))
+    assert swing == pytest.approx(knee_swing(canon, find_feet(canon)), rel=1e-6)
+    up = guess_units(rig).up_index
+    assert abs(travel_direction(rig, up) @ (np.array(guess_units(rig).up_vector))) < 1e-9

@@ -176,9 +176,16 @@ def knee_past_range(motion, reference, feet: Sequence) -> np.ndarray:
     return np.stack(out, axis=1) if out else np.zeros((motion.n_frames, 0))
 
 
+def _pelvis(motion) -> int:
+    """The pelvis joint (the roles'; a static helper root above it never travels)."""
+    from ..motion.roles import find_roles
+
+    return find_roles(motion).pelvis or 0
+
+
 def travel_direction(motion, up: int) -> np.ndarray:
-    """(3,) unit horizontal direction of the root's travel (principal axis of its path)."""
-    p = motion.global_positions()[:, 0].copy()
+    """(3,) unit horizontal direction of the pelvis's travel (principal axis of its path)."""
+    p = motion.global_positions()[:, _pelvis(motion)].copy()
     p[:, up] = 0.0
     d = p[-1] - p[0]
     centred = p - p.mean(axis=0)
@@ -200,21 +207,19 @@ def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> f
     if direction is None:
         direction = travel_direction(motion, units.up_index)
     P = motion.global_positions()
+    pelvis = _pelvis(motion)
     ranges = []
     for f in feet:
-        along = (P[:, chain_of(f)[1]] - P[:, 0]) @ direction
+        along = (P[:, chain_of(f)[1]] - P[:, pelvis]) @ direction
         ranges.append(float(along.max() - along.min()))
     return float(np.mean(ranges)) * units.scale_to_cm if ranges else 0.0
 
 
 def pelvis_drop(reference, motion) -> float:
     """cm: mean over frames of how much lower ``motion``'s pelvis is than ``reference``'s,
-    along the reference's up axis (negative when higher). The pelvis is the roles' (a static
-    helper root above it would never drop)."""
-    from ..motion.roles import find_roles
-
+    along the reference's up axis (negative when higher)."""
     units = guess_units(reference)
-    pelvis = find_roles(reference).pelvis or 0
+    pelvis = _pelvis(reference)
     up = units.up_vector
     drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
     return float(drop.mean()) * units.scale_to_cm
