@@ -96,9 +96,7 @@ def test_optimize_mode_keeps_the_feet_and_stays_near_the_edit():
     after = foot_metrics(opt, reference=original)
     assert after["slide_mean_cm"] <= 0.05
     assert after["slide_p95_cm"] <= 0.2
-    # issue #10's 2 mm (1.3 here: the floor is a heavy residual, not a hard bound, and the
-    # root, held near the fast path, no longer lifts the body off it)
-    assert after["penetration_max_mm"] <= 2.0
+    assert after["penetration_max_mm"] <= 1.0
     assert after["float_mean_mm"] <= 5.0
     assert after["bone_length_change"] < 1e-6
     vs_edit = foot_metrics(opt, reference=edited, contacts=None)

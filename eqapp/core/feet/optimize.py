@@ -22,7 +22,7 @@ The foot keeps the fast solve's orientation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import sparse
@@ -37,6 +37,11 @@ from .posture import flexion_of
 
 CONTACT_W = 1e4  # per cm²: planted ankles on their targets
 LIMIT_W = 1e4  # floors and knee straightness, where they bind
+# The deviation term pulls a swinging foot back toward the edit's, which may be in the
+# ground: while a floor is still missed by more than FLOOR_TOL_CM after the steps, the
+# limits' weight grows tenfold and the steps run again (at most PENALTY_ROUNDS times).
+FLOOR_TOL_CM = 0.05
+PENALTY_ROUNDS = 3
 # Per cm² of root offset from the fast solve's: a root offset moves the whole body (some 25
 # joints), a hip rotation one leg, so the root costs what 25 joints moving that far do (at
 # 1, the optimizer shifted an unedited clip's whole body 0.6-1.2 cm to ease its legs).
@@ -151,6 +156,8 @@ class _Problem:
     w_d: np.ndarray  # (k,) deviation weights
     w_s: float  # smoothness weight
     prior: np.ndarray  # (F, k) x the deviation term pulls toward (the fast root shift, in cm)
+    limit_w: float = LIMIT_W  # floors and knee limits
+    slope: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) ground rise per unit
 
 
 @dataclass(frozen=True)
@@ -171,19 +178,40 @@ def optimize(solver, shift, targets, foot_R):
     n = solver.edited.n_frames
     active = tuple((np.zeros(n, bool), np.zeros(n, bool)) for _ in problem.legs)
     lin = linearise(problem, state, active)
+    state, lin = _descend(problem, state, lin)
+    for _round in range(PENALTY_ROUNDS):
+        if _floor_miss_cm(problem, state) <= FLOOR_TOL_CM:
+            break
+        problem = replace(problem, limit_w=10 * problem.limit_w)
+        state, lin = _descend(problem, state, linearise(problem, state, lin.active))
+    if solver.limits:
+        state = _within_limits(problem, state, solver)
+    return state.root, _local_rotations(problem, state, solver, foot_R)
+
+
+def _descend(problem: _Problem, state: _State, lin: _Linear) -> tuple[_State, _Linear]:
+    """STEPS Levenberg–Marquardt trials from ``state``; a step is kept if the cost falls."""
+    n, k = len(state.root), 3 + 4 * len(problem.legs)
     lam = 1.0
     for _step in range(STEPS):
-        dx = _solve(n, 3 + 4 * len(problem.legs), lin, problem, lam)
-        trial = state.stepped(dx)
+        trial = state.stepped(_solve(n, k, lin, problem, lam))
         t_lin = linearise(problem, trial, lin.active)
         if t_lin.cost < lin.cost:
             state, lin = trial, t_lin
             lam /= 3.0
         else:
             lam *= 10.0
-    if solver.limits:
-        state = _within_limits(problem, state, solver)
-    return state.root, _local_rotations(problem, state, solver, foot_R)
+    return state, lin
+
+
+def _floor_miss_cm(problem: _Problem, state: _State) -> float:
+    """The most any ankle is below its floor (cm, 0 when none is)."""
+    miss = 0.0
+    for leg in problem.legs:
+        ankle = _leg_now(problem.joints, leg, state)[2]
+        floor = leg.floor + (ankle - leg.target) @ problem.slope
+        miss = max(miss, float(np.max(floor - ankle[:, problem.up])) * problem.cm)
+    return miss
 
 
 def _within_limits(problem: _Problem, state: _State, solver) -> _State:
@@ -242,7 +270,10 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State
     w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
     prior = np.zeros((len(shift), len(scale)))
     prior[:, :3] = shift * cm
-    return _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s, prior), state
+    ground = solver.contacts.ground_height
+    slope = ground(np.eye(3)) - ground(np.zeros(3))  # a tilted plane: linear in x
+    problem = _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s, prior, slope=slope)
+    return problem, state
 
 
 def _with_limits(solver, joints: Joints, leg: _Leg, state: _State) -> _Leg:
@@ -280,7 +311,7 @@ def linearise(problem: _Problem, state: _State, active) -> _Linear:
     xs = x.copy()
     xs[:, :3] *= problem.cm
     cost += np.sum(problem.w_d * (xs - problem.prior) ** 2)
-    cost += problem.w_s * np.sum(np.diff(xs, 2, axis=0) ** 2)
+    cost += problem.w_s * np.sum(np.diff(xs - problem.prior, 2, axis=0) ** 2)
     return _Linear(tuple(rows), x, float(cost), tuple(now_active))
 
 
@@ -294,7 +325,9 @@ def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
     J = np.concatenate([eye, d_om, d_th[:, :, None]], axis=2) * cm  # (F, 3, 7)
     cols = leg.columns
     err = (ankle - leg.target) * cm
-    low = (leg.floor - ankle[:, up]) * cm
+    # The floor was taken under the target; on a tilted ground it moves with the ankle.
+    low = (leg.floor + (ankle - leg.target) @ problem.slope - ankle[:, up]) * cm
+    J_floor = J[:, up : up + 1] - np.einsum("a,fak->fk", problem.slope, J)[:, None]
     bent = leg.flex_min - flex
     over = flex - leg.flex_max
     floor_on = active[0] | (low > 0)
@@ -305,14 +338,14 @@ def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
     Jk[:, 0, 6] = shin
     rows = [
         _Residual(leg.planted, cols, J, -err, CONTACT_W),
-        _Residual(floor_on, cols, J[:, up : up + 1], low[:, None], LIMIT_W),
-        _Residual(knee_on, cols, Jk, (shin * nearest)[:, None], LIMIT_W),
+        _Residual(floor_on, cols, J_floor, low[:, None], problem.limit_w),
+        _Residual(knee_on, cols, Jk, (shin * nearest)[:, None], problem.limit_w),
     ]
     cost = CONTACT_W * np.sum(err[leg.planted] ** 2)
     knee_cost = np.sum((shin * np.maximum(bent, 0)) ** 2) + np.sum(
         (shin * np.maximum(over, 0)) ** 2
     )
-    cost += LIMIT_W * (np.sum(np.maximum(low, 0) ** 2) + knee_cost)
+    cost += problem.limit_w * (np.sum(np.maximum(low, 0) ** 2) + knee_cost)
     return rows, cost, (floor_on, knee_on)
 
 
@@ -392,7 +425,7 @@ def _solve(n: int, k: int, lin: _Linear, problem: _Problem, lam: float = 0.0) ->
     if D is not None:
         DD = sparse.kron((D.T @ D).tocsr(), sparse.diags(w_s * np.ones(k)))
         H = H + DD
-        g = g - DD @ xs.reshape(-1)
+        g = g - DD @ (xs - problem.prior).reshape(-1)
     band = 3 * k - 1
     ab = np.zeros((band + 1, n * k))
     Hc = H.tocsr()
