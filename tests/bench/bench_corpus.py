@@ -23,9 +23,11 @@ from tests.zoo import compare  # noqa: E402
 from tests.zoo.rigs import CLIPS, zoo_rigs  # noqa: E402
 
 DATA = ROOT / "tests" / "data"
+EDIT_CELLS = 8
 HEAD = (
     "| clip | roles | unit | up | contacts L/R (frames) | slide cm/fr | pen. mm | float mm "
-    "| pelvis drop cm | knee past range ° | knee swing × | travel × | zoo check |"
+    "| pelvis drop cm | knee past range ° | knee swing × | stride swing × | travel × "
+    "| zoo check |"
 )
 
 
@@ -60,7 +62,7 @@ def edit_cells(motion) -> list[str]:
         edited = compare.long_steps(motion)
         fixed = compare.repaired(motion)
     except ValueError as exc:
-        return [f"({str(exc)[:40]})"] + [""] * 6
+        return [f"({str(exc)[:40]})"] + [""] * (EDIT_CELLS - 1)
     before, after = foot_metrics(edited, motion), foot_metrics(fixed, motion)
     pb, pa = posture_metrics(edited, motion), posture_metrics(fixed, motion)
     travel = before["reference_root_travel_cm"] or 1.0
@@ -71,6 +73,7 @@ def edit_cells(motion) -> list[str]:
         (pb["pelvis_drop_cm"], pa["pelvis_drop_cm"], "{:.1f}"),
         (pb["knee_past_range_deg"], pa["knee_past_range_deg"], "{:.1f}"),
         (pb["knee_swing_ratio"], pa["knee_swing_ratio"], "{:.2f}"),
+        (pb["stride_swing_ratio"], pa["stride_swing_ratio"], "{:.2f}"),
         (before["root_travel_cm"] / travel, after["root_travel_cm"] / travel, "{:.2f}"),
     )
     return [f"{fmt.format(b)} → {fmt.format(a)}" for b, a, fmt in pairs]
@@ -92,11 +95,11 @@ def main(edit: bool = True) -> None:
     print("|" + "---|" * (HEAD.count("|") - 1))
     for path in sorted(DATA.glob("*.bvh")):
         motion = trimmed(load_bvh(path))
-        cells = describe(motion) + (edit_cells(motion) if edit else [""] * 7) + [""]
+        cells = describe(motion) + (edit_cells(motion) if edit else [""] * EDIT_CELLS) + [""]
         print(f"| {path.stem} | " + " | ".join(cells) + " |")
     for clip in CLIPS:
         for rig in zoo_rigs(clip):
-            cells = describe(rig.motion) + (edit_cells(rig.motion) if edit else [""] * 7)
+            cells = describe(rig.motion) + (edit_cells(rig.motion) if edit else [""] * EDIT_CELLS)
             print(f"| zoo {rig.name} | " + " | ".join([*cells, zoo_check(rig)]) + " |")
     print(f"\n({time.perf_counter() - start:.0f} s)")
 

@@ -216,3 +216,29 @@ def test_rectify_keeps_edited_elbows_in_range(clip_dir, name):
     same = rectify(original, reference=original)
     wrists = [a[2] for a in arms]
     assert np.allclose(same.global_positions()[:, wrists], original.global_positions()[:, wrists])
+
+
+def test_stride_swing_sees_the_steps_not_a_crouch(clip_dir):
+    # cmu_131_01 starts crouched: the whole-clip knee range is that crouch's, which the edit
+    # folds deeper and repair (feet on the ground) unfolds: 1.18 -> 1.05. Per stride the
+    # edit widens the steps 1.35x and repair keeps them.
+    import eqapp
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.feet.posture import stride_swing_ratio
+
+    from ._rectify_clips import gains_for
+
+    original = load_clip(clip_dir, "cmu_131_01_mj_start_walk_stop")
+    feet = find_feet(original)
+    contacts = detect_contacts(original, feet)
+    assert stride_swing_ratio(original, original, feet, contacts) == 1.0
+    edited = eqapp.Equalizer(original).apply(gains_for(original))
+    fixed = rectify(edited, original, contacts, feet=feet)
+    assert stride_swing_ratio(edited, original, feet, contacts) > 1.3
+    assert stride_swing_ratio(fixed, original, feet, contacts) > 1.3
+    direction = travel_direction(original, guess_units(original).up_index)
+    whole = knee_swing(fixed, feet, direction) / knee_swing(original, feet, direction)
+    assert whole < 1.15
+    standing = original.with_channels(np.repeat(original.channels[:1], original.n_frames, 0))
+    c_still = detect_contacts(standing, feet)
+    assert np.isnan(stride_swing_ratio(standing, standing, feet, c_still))  # no stride

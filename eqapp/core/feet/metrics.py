@@ -11,7 +11,13 @@ import numpy as np
 from ..motion.roles import find_feet, find_roles, leg_joints, leg_length
 from ..motion.units import guess_units
 from .contacts import Contacts, detect_contacts
-from .posture import knee_past_range, knee_swing, pelvis_drop, travel_direction
+from .posture import (
+    knee_past_range,
+    knee_swing,
+    pelvis_drop,
+    stride_swing_ratio,
+    travel_direction,
+)
 
 METRIC_FPS = 30.0
 # In leg lengths (thigh + shin), so a child's rig and one in mm are judged alike; the cm
@@ -193,13 +199,18 @@ def posture_metrics(motion, reference) -> dict:
     - ``knee_past_range_deg``: the most a knee bends past the reference's own flexion range
       (about the reference's hinge: backwards past straight, or further than it ever bent);
     - ``knee_swing_ratio``: the knees' fore-aft swing relative to the pelvis, along the
-      reference's travel, over the reference's.
+      reference's travel, over the reference's;
+    - ``stride_swing_ratio``: the same per stride along the body's heading, median over
+      the reference's strides (NaN without one): a crouch, a stop or a turn, which the
+      whole-clip range also sees, left out.
     """
     feet = find_feet(reference)
+    contacts = detect_contacts(reference, feet)
     direction = travel_direction(reference, guess_units(reference).up_index)
     swing = knee_swing(motion, feet, direction) / max(knee_swing(reference, feet, direction), 1e-9)
     return {
         "pelvis_drop_cm": pelvis_drop(reference, motion),
         "knee_past_range_deg": float(knee_past_range(motion, reference, feet).max(initial=0.0)),
         "knee_swing_ratio": float(swing),
+        "stride_swing_ratio": stride_swing_ratio(motion, reference, feet, contacts),
     }

@@ -13,6 +13,9 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
 - :func:`knee_past_range` (F, L) degrees past the reference's own flexion range (0 inside);
 - :func:`knee_swing` cm: the fore-aft range of each knee's position relative to the pelvis
   along the travel direction, mean over legs (the longer-step edit widens it);
+- :func:`stride_swing_ratio`: the same swing per stride (heel strike to heel strike of
+  one foot, while the body travels), along the body's own heading, the edited clip's over
+  the reference's — what a longer step widens, on clips that also stand, crouch or turn;
 - :func:`pelvis_drop` cm: mean over frames of how much lower the pelvis is than the
   reference's.
 
@@ -23,6 +26,7 @@ turning the middle joint about its hinge, which rectify applies to the arms.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,6 +38,8 @@ from ..motion.units import guess_units
 from .ik import knee_hinge, soft_limit
 
 LIMIT_MARGIN_DEG = 2.0  # how far past the original's own range a hinge may bend
+TRAVELLING = 0.25  # legs/s (20 cm/s): a body slower than this is standing, not striding
+STRIDE_MAX_S = 2.0  # a longer gap between one foot's strikes is a pause, not a stride
 
 
 def chain_of(leg) -> tuple[int, int, int]:
@@ -213,6 +219,57 @@ def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> f
         along = (P[:, chain_of(f)[1]] - P[:, pelvis]) @ direction
         ranges.append(float(along.max() - along.min()))
     return float(np.mean(ranges)) * units.scale_to_cm if ranges else 0.0
+
+
+def stride_swing_ratio(motion, reference, feet: Sequence, contacts) -> float:
+    """The knees' fore-aft swing per stride, ``motion``'s over ``reference``'s (same
+    length): per leg the median over the reference's strides (one foot's contact start to
+    its next, under STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
+    of it) of the ratio of the knee's range about the pelvis along the reference's heading;
+    mean over legs. NaN without a stride."""
+    up = guess_units(reference).up_vector
+    P0, P1 = reference.global_positions(), motion.global_positions()
+    pelvis = _pelvis(reference)
+    travelling = _travelling(reference, feet, pelvis)
+    heading = _heading(P0, feet, up)
+    ratios = []
+    for f in feet:
+        knee = chain_of(f)[1]
+        a0 = np.einsum("fa,fa->f", P0[:, knee] - P0[:, pelvis], heading)
+        a1 = np.einsum("fa,fa->f", P1[:, knee] - P1[:, pelvis], heading)
+        strikes = [s for s, _ in contacts.intervals(f.name)]
+        per = [
+            np.ptp(a1[s:e]) / max(np.ptp(a0[s:e]), 1e-12)
+            for s, e in itertools.pairwise(strikes)
+            if e - s < STRIDE_MAX_S * reference.fps and travelling[s:e].mean() >= 0.9
+        ]
+        if per:
+            ratios.append(float(np.median(per)))
+    return float(np.mean(ratios)) if ratios else float("nan")
+
+
+def _travelling(motion, feet: Sequence, pelvis: int) -> np.ndarray:
+    """(F,) bool: the pelvis moves horizontally faster than TRAVELLING legs/s (smoothed
+    over a quarter second)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    from ..motion.roles import leg_length
+
+    units = guess_units(motion)
+    up = units.up_vector
+    velocity = np.gradient(motion.global_positions()[:, pelvis], axis=0) * motion.fps
+    speed = np.linalg.norm(velocity - np.outer(velocity @ up, up), axis=-1)
+    legs = leg_length(motion, feet) or units.body_length
+    return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
+
+
+def _heading(P: np.ndarray, feet: Sequence, up: np.ndarray) -> np.ndarray:
+    """(F, 3) unit horizontal facing of the body, up × (one hip → the other): its sign
+    depends on the legs' order, which a range does not see."""
+    side = P[:, chain_of(feet[0])[0]] - P[:, chain_of(feet[-1])[0]]
+    side = side - np.outer(side @ up, up)
+    facing = np.cross(up, side)
+    return facing / np.maximum(np.linalg.norm(facing, axis=-1, keepdims=True), 1e-12)
 
 
 def pelvis_drop(reference, motion) -> float:
