@@ -221,7 +221,7 @@ def test_rectify_keeps_edited_elbows_in_range(clip_dir, name):
 def test_stride_swing_sees_the_steps_not_a_crouch(clip_dir):
     # cmu_131_01 starts crouched: the whole-clip knee range is that crouch's, which the edit
     # folds deeper and repair (feet on the ground) unfolds: 1.18 -> 1.05. Per stride the
-    # edit widens the steps 1.35x and repair keeps them.
+    # edit widens the steps 1.34x and repair keeps them (1.42).
     import eqapp
     from eqapp.core.feet.contacts import detect_contacts
     from eqapp.core.feet.posture import stride_swing_ratio

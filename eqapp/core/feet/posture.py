@@ -13,9 +13,10 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
 - :func:`knee_past_range` (F, L) degrees past the reference's own flexion range (0 inside);
 - :func:`knee_swing` cm: the fore-aft range of each knee's position relative to the pelvis
   along the travel direction, mean over legs (the longer-step edit widens it);
-- :func:`stride_swing_ratio`: the same swing per stride (heel strike to heel strike of
-  one foot, while the body travels), along the body's own heading, the edited clip's over
-  the reference's — what a longer step widens, on clips that also stand, crouch or turn;
+- :func:`stride_swing_ratio`: the same swing per stride (:func:`strides`: heel strike to
+  heel strike of one foot, while the body travels), along the body's own heading, the
+  edited clip's over the reference's — what a longer step widens, on clips that also
+  stand, crouch or turn;
 - :func:`pelvis_drop` cm: mean over frames of how much lower the pelvis is than the
   reference's.
 
@@ -223,44 +224,53 @@ def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> f
 
 def stride_swing_ratio(motion, reference, feet: Sequence, contacts) -> float:
     """The knees' fore-aft swing per stride, ``motion``'s over ``reference``'s (same
-    length): per leg the median over the reference's strides (one foot's contact start to
-    its next, under STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
-    of it) of the ratio of the knee's range about the pelvis along the reference's heading;
-    mean over legs. NaN without a stride."""
+    length): per leg, the knee's range about the pelvis along the reference's heading summed
+    over the reference's strides (:func:`strides`), over the reference's sum (a big step
+    weighs more than a small one); mean over legs. NaN without a stride."""
     up = guess_units(reference).up_vector
     P0, P1 = reference.global_positions(), motion.global_positions()
     pelvis = _pelvis(reference)
-    travelling = _travelling(reference, feet, pelvis)
     heading = _heading(P0, feet, up)
     ratios = []
-    for f in feet:
+    for f, spans in zip(feet, strides(reference, feet, contacts), strict=True):
         knee = chain_of(f)[1]
         a0 = np.einsum("fa,fa->f", P0[:, knee] - P0[:, pelvis], heading)
         a1 = np.einsum("fa,fa->f", P1[:, knee] - P1[:, pelvis], heading)
-        strikes = [s for s, _ in contacts.intervals(f.name)]
-        per = [
-            np.ptp(a1[s:e]) / max(np.ptp(a0[s:e]), 1e-12)
-            for s, e in itertools.pairwise(strikes)
-            if e - s < STRIDE_MAX_S * reference.fps and travelling[s:e].mean() >= 0.9
-        ]
-        if per:
-            ratios.append(float(np.median(per)))
+        if spans:
+            mine = sum(np.ptp(a1[s:e]) for s, e in spans)
+            ratios.append(float(mine / max(sum(np.ptp(a0[s:e]) for s, e in spans), 1e-12)))
     return float(np.mean(ratios)) if ratios else float("nan")
 
 
-def _travelling(motion, feet: Sequence, pelvis: int) -> np.ndarray:
-    """(F,) bool: the pelvis moves horizontally faster than TRAVELLING legs/s (smoothed
-    over a quarter second)."""
+def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
+    """Per leg, the (start, end) frames of its strides: one contact's start to the next's,
+    shorter than STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
+    of it and carrying the body a quarter of a leg at least (less is a shuffle, not a
+    step)."""
     from scipy.ndimage import gaussian_filter1d
 
     from ..motion.roles import leg_length
 
     units = guess_units(motion)
     up = units.up_vector
-    velocity = np.gradient(motion.global_positions()[:, pelvis], axis=0) * motion.fps
-    speed = np.linalg.norm(velocity - np.outer(velocity @ up, up), axis=-1)
+    p = motion.global_positions()[:, _pelvis(motion)]
+    p = p - np.outer(p @ up, up)
+    speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
     legs = leg_length(motion, feet) or units.body_length
-    return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
+    travelling = gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
+    out = []
+    for f in feet:
+        starts = [s for s, _ in contacts.intervals(f.name)]
+        out.append(
+            [
+                (s, e)
+                for s, e in itertools.pairwise(starts)
+                if e - s < STRIDE_MAX_S * motion.fps
+                and travelling[s:e].mean() >= 0.9
+                and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
+            ]
+        )
+    return out
 
 
 def _heading(P: np.ndarray, feet: Sequence, up: np.ndarray) -> np.ndarray:
