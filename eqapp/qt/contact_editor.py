@@ -179,10 +179,11 @@ class QtContactEditor(QWidget):
             "fast: IK per frame with smoothed corrections (live while dragging); optimize: a "
             "spacetime least-squares polish of it (slower, less crouching, a little more jitter)"
         )
-        self.limits = QCheckBox("Knee limits")
+        self.limits = QCheckBox("Joint limits")
         self.limits.setToolTip(
-            "Keep each knee within the original clip's own flexion range (2° margin), never "
-            "bending backwards; off, the repair may straighten or overbend the knees"
+            "Keep each knee and elbow within the original clip's own flexion range (2° "
+            "margin), never bending backwards; off, the repair may straighten or overbend the "
+            "knees and leaves the elbows as edited"
         )
         bottom.addWidget(QLabel("Repair"))
         bottom.addWidget(self.mode)
