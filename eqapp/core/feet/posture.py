@@ -247,6 +247,33 @@ def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     shorter than STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
     of it and carrying the body a quarter of a leg at least (less is a shuffle, not a
     step)."""
+    from ..motion.roles import leg_length
+
+    units = guess_units(motion)
+    up = units.up_vector
+    p = motion.global_positions()[:, _pelvis(motion)]
+    p = p - np.outer(p @ up, up)
+    legs = leg_length(motion, feet) or units.body_length
+    moving = travelling(motion, feet)
+    out = []
+    for f in feet:
+        starts = [s for s, _ in contacts.intervals(f.name)]
+        out.append(
+            [
+                (s, e)
+                for s, e in itertools.pairwise(starts)
+                if e - s < STRIDE_MAX_S * motion.fps
+                and moving[s:e].mean() >= 0.9
+                and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
+            ]
+        )
+    return out
+
+
+def travelling(motion, feet: Sequence) -> np.ndarray:
+    """(F,) bool: the pelvis moves horizontally faster than TRAVELLING legs/s (its speed
+    smoothed over a quarter of a second): the body is going somewhere, not standing,
+    swaying or turning on the spot."""
     from scipy.ndimage import gaussian_filter1d
 
     from ..motion.roles import leg_length
@@ -257,20 +284,7 @@ def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     p = p - np.outer(p @ up, up)
     speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
     legs = leg_length(motion, feet) or units.body_length
-    travelling = gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
-    out = []
-    for f in feet:
-        starts = [s for s, _ in contacts.intervals(f.name)]
-        out.append(
-            [
-                (s, e)
-                for s, e in itertools.pairwise(starts)
-                if e - s < STRIDE_MAX_S * motion.fps
-                and travelling[s:e].mean() >= 0.9
-                and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
-            ]
-        )
-    return out
+    return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
 
 
 def _heading(P: np.ndarray, feet: Sequence, up: np.ndarray) -> np.ndarray:
