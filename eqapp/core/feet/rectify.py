@@ -59,7 +59,14 @@ from .banded import Banded, seconds_to_weight
 from .contacts import Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
-from .posture import HingeLimits, flexion_of_fl, hinge_limits, limit_flexions, limited_hinges
+from .posture import (
+    HingeLimits,
+    flexion_of_fl,
+    hinge_limits,
+    limit_flexions,
+    limited_hinges,
+    travelling,
+)
 
 # Smoothing time constants (seconds): how quickly corrections ease in and out.
 ROOT_SMOOTH_S = 0.08
@@ -353,6 +360,9 @@ class _Prepared:
         world = source.world_fl()
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
+        moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
+        #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
+        self.travelling = (moving[1:] + moving[:-1]) / 2
         self.root = None
         if n >= 3:
             w = np.zeros(n)
@@ -542,6 +552,10 @@ class _Solver:
         Only the slide the edit *added* goes into the root (an unedited clip keeps its
         path); what the original itself slid is taken out by the IK on the anchors. (The
         pivot offsets are the same on both clips, so they drop out of the difference.)
+        And only while the reference travels (posture.travelling): standing, swaying or
+        turning on the spot, the slide an edit adds to a foot is a change of pose that the
+        leg takes (the OptiTrack clip turns 230 degrees on the spot with feet the edit put
+        27 cm forward; travelling that sweep took its root 80 cm off the edit's path).
         """
         n = self.edited.n_frames
         prep = self.prep
@@ -551,8 +565,48 @@ class _Solver:
         for f in self.feet:
             both = prep.foot[f.name].both
             assert both is not None  # the root solve exists only for clips of 3+ frames
-            g -= both[:, None] * np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
-        return prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g)
+            step = np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
+            g -= both[:, None] * step
+        g *= prep.travelling[:, None]
+        return self._stopped(prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g))
+
+    def _stopped(self, delta: np.ndarray) -> np.ndarray:
+        """The root offset (F, 2) brought to rest after the last planted frame, over
+        ROOT_SMOOTH_S: nothing constrains it there, and the smooth solve carries on at its
+        last speed (22 s after the OptiTrack clip's last stance, 60 cm). Before the first,
+        the pinned start already holds it still."""
+        covered = np.flatnonzero(self.prep.root_c > 0)
+        if len(covered) == 0 or covered[-1] + 2 >= len(delta):
+            return delta
+        last = covered[-1] + 1  # the last frame a planted foot constrains
+        tau = max(ROOT_SMOOTH_S * self.fps, 1.0)
+        after = np.arange(1, len(delta) - last)[:, None]
+        speed = delta[last] - delta[last - 1]
+        out = delta.copy()
+        out[last + 1 :] = delta[last] + speed * tau * (1.0 - np.exp(-after / tau))
+        return out
+
+    def _turning(self) -> tuple[int, np.ndarray, np.ndarray]:
+        """The edited body's pelvis joint and its turn about the up axis per frame pair:
+        cosine and sine (F − 1,) of the hips' (one hip → the other) change of direction."""
+        pelvis = find_roles(self.source).pelvis or 0
+        side = (
+            self.world_p[self.horiz, self.feet[0].hip] - self.world_p[self.horiz, self.feet[-1].hip]
+        )
+        side = side / np.maximum(np.linalg.norm(side, axis=0), 1e-12)  # (2, F)
+        a, b = side[:, :-1], side[:, 1:]
+        return pelvis, np.sum(a * b, axis=0), a[0] * b[1] - a[1] * b[0]
+
+    def _turn_slide(self, f: Foot, turn) -> np.ndarray:
+        """(F − 1, 2) the edited ankle's horizontal step that is the body's turn carrying
+        the edit's displacement of the ankle from the pelvis, (Q − I)·d: the displacement
+        itself is the edit's pose, not a step the body took."""
+        pelvis, cos, sin = turn
+        ref_p = self.source.world_fl()[1]
+        d = self.world_p[self.horiz, f.ankle] - self.world_p[self.horiz, pelvis]
+        d = (d - (ref_p[self.horiz, f.ankle] - ref_p[self.horiz, pelvis]))[:, :-1]
+        turned = np.stack([cos * d[0] - sin * d[1], sin * d[0] + cos * d[1]])
+        return (turned - d).T
 
     # 3–4. anchors and ankle targets
     def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
