@@ -195,6 +195,24 @@ def test_limited_hinges_by_hand():
     assert limited_hinges(reference, reference, [(0, 1, 2)]) == {}  # nothing to turn
 
 
+def test_limited_hinges_skips_chains_that_bend_as_the_reference(monkeypatch):
+    # An unedited arm (the same channels below the shoulder) is not measured at all: a
+    # legs-only edit pays next to nothing for the elbow pass. A changed shoulder alone
+    # does not move the flexion either, so it is skipped too; a changed elbow is measured.
+    from eqapp.core.feet import posture
+
+    reference = _arm(np.linspace(30.0, 90.0, 7))
+    calls = []
+    real = posture.hinge_limits
+    monkeypatch.setattr(posture, "hinge_limits", lambda *a, **k: calls.append(a) or real(*a, **k))
+    shoulder = reference.with_channels(reference.channels + np.eye(6)[3] * 40.0)
+    assert posture.limited_hinges(shoulder, reference, [(0, 1, 2)]) == {}
+    assert calls == []
+    bent = reference.with_channels(reference.channels + np.eye(6)[4] * 1.0)
+    assert 1 in posture.limited_hinges(bent, reference, [(0, 1, 2)])
+    assert len(calls) == 1
+
+
 @pytest.mark.parametrize("name", GAITS)
 def test_rectify_keeps_edited_elbows_in_range(clip_dir, name):
     # "Livelier arms" (A x 1.6 on the arms) bends elbows 10-190 degrees past the clip's

@@ -134,11 +134,17 @@ def limited_hinges(
     (top, middle, end) triples) of ``motion`` that bends past the reference's own range
     (:func:`hinge_limits`): the joint turned about its hinge by the least that puts its
     flexion at :func:`limit_flexion`'s value (unchanged inside the range, so chains that
-    stay inside are left out). Everything below it turns with it."""
+    stay inside are left out, as are, without a look at their flexion, chains that bend
+    exactly as the reference's: an unedited clip or a legs-only edit costs next to nothing).
+    Everything below it turns with it."""
     out = {}
-    P, R = motion.global_positions(), motion.global_matrices()
+    P = R = None
     for chain in chains:
         top, mid, end = chain_of(_chain_joints(chain))
+        if _bends_as_reference(motion, reference, top, end):
+            continue
+        if P is None:
+            P, R = motion.global_positions(), motion.global_matrices()
         limits = hinge_limits(reference, (top, mid, end), margin_deg)
         axis = R[:, mid] @ limits.hinge  # (F, 3) world hinge
         upper, lower = P[:, mid] - P[:, top], P[:, end] - P[:, mid]
@@ -153,6 +159,23 @@ def limited_hinges(
         local = motion.local_matrices()[:, mid]
         out[mid] = local @ axis_angle_matrices(limits.hinge, turn)
     return out
+
+
+def _bends_as_reference(motion, reference, top: int, end: int) -> bool:
+    """True when the joints from below ``top`` down to ``end``'s parent (the middle joint
+    and any twist joints) have the reference's channels on every frame, on the same
+    skeleton: the chain's flexion is then the reference's own, inside its range."""
+    sk = motion.skeleton
+    if sk is not reference.skeleton or motion.n_frames != reference.n_frames:
+        return False
+    joints, j = [], int(sk.parents[end])
+    while j != top and j >= 0:
+        joints.append(j)
+        j = int(sk.parents[j])
+    if j != top:
+        return False
+    cols = [c for j in joints for c in (*sk.rotation_columns[j], *sk.position_columns[j].values())]
+    return bool(np.array_equal(motion.channels[:, cols], reference.channels[:, cols]))
 
 
 def _chain_joints(chain):
