@@ -32,6 +32,10 @@ from .bindings import signals_blocked
 
 PLAYHEAD_MS = 50
 OUTPUT_MS = 50
+#: Room the y range leaves above and below the curves (a share of their span): a slider
+#: drag that grows them a little keeps the axes as they are instead of re-fitting them,
+#: and re-generating their ticks, on every step.
+Y_HEADROOM = 0.12
 COLOURS = (
     (230, 90, 70),
     (90, 180, 90),
@@ -50,10 +54,39 @@ def _plot(title: str) -> pg.PlotWidget:
     item.showGrid(x=True, y=True, alpha=0.25)
     item.setDownsampling(auto=True, mode="peak")
     item.setClipToView(True)
+    # The plots fit their own ranges (see QtSignalPlots._fit): pyqtgraph's auto range
+    # re-fits on every new curve, before the paint, and asks for a second paint when the
+    # range moved — two repaints and new axis ticks per slider step.
+    item.getViewBox().disableAutoRange()
     for axis in ("left", "bottom"):
         item.getAxis(axis).setTextPen((60, 60, 60))
     item.setLabel("bottom", "frame")
     return widget
+
+
+def _data_span(arrays) -> tuple[float, float] | None:
+    """(lowest, highest) finite value of ``arrays`` (each (F,)), None when there is none."""
+    lows, highs = [], []
+    for a in arrays:
+        a = np.asarray(a, dtype=np.float64)
+        a = a[np.isfinite(a)]
+        if a.size:
+            lows.append(a.min())
+            highs.append(a.max())
+    return (float(min(lows)), float(max(highs))) if lows else None
+
+
+def y_range_for(span: tuple[float, float], shown: tuple[float, float]) -> tuple | None:
+    """The y range to set for curves spanning ``span`` while ``shown`` is on screen, or None
+    to keep it: kept while it holds the curves and is at most twice as tall as they need."""
+    lo, hi = span
+    room = max(hi - lo, 1e-6 * max(1.0, abs(lo), abs(hi)))
+    want = (lo - Y_HEADROOM * room, hi + Y_HEADROOM * room)
+    s_lo, s_hi = shown
+    holds = s_lo <= lo and hi <= s_hi
+    if holds and (s_hi - s_lo) <= 2.0 * (want[1] - want[0]):
+        return None
+    return want
 
 
 def _swatches(entries: list[tuple[str, tuple]], note: str = "") -> str:
@@ -184,6 +217,9 @@ class QtSignalPlots(QWidget):
         self._rotation_columns: list[bool] = []
         self._unwrapped_input: np.ndarray | None = None
         self._frame = 0
+        self._user_range = False  # the user zoomed or panned a plot: stop fitting it
+        for plot in (self.channel_plot, self.position_plot):
+            plot.getViewBox().sigRangeChangedManually.connect(self._on_user_range)
         # Repainting the plot costs a few ms on every move of the playhead or new output;
         # while playing or dragging, the plot follows at most 20 times a second.
         self._playhead_throttle = _Throttle(self, PLAYHEAD_MS, self._move_playheads)
@@ -213,9 +249,13 @@ class QtSignalPlots(QWidget):
         labels = self._channel_labels()
         self._make_curves(labels)
         self.title.setText(f"<b>{self.joint}</b>" if self.joint else "")
+        self._user_range = False
+        for plot in (self.channel_plot, self.position_plot):
+            plot.getViewBox().disableAutoRange()  # the "A" button's fit ends with the joint
         self._update_input()
         self._update_output()
         self._fill_components()
+        self._fit_x()
 
     def _most_moving(self, joints: list[str]) -> str:
         """The first selected joint whose channels move: "Legs" starts with a hip joint
@@ -295,12 +335,41 @@ class QtSignalPlots(QWidget):
         if self.joint is None or output is None:
             for curve in self.outputs:
                 curve.setData([])
+            if self._unwrapped_input is not None:
+                self._fit_y(self._unwrapped_input[:0])
             return
         data = self._display(output.channels[:, self._columns()], self._unwrapped_input)
         for k, curve in enumerate(self.outputs):
             curve.setData(data[:, k], skipFiniteCheck=True)
+        self._fit_y(data)
         if self.band_plot.isVisible():
             self._update_bands()
+
+    # -- ranges --------------------------------------------------------------------------
+
+    def _on_user_range(self, *_args) -> None:
+        self._user_range = True
+
+    def _fit_x(self) -> None:
+        clip = self.session.clip
+        if clip is None or self._user_range:
+            return
+        self.channel_plot.setXRange(0, max(1, clip.n_frames - 1), padding=0.01)
+
+    def _fit_y(self, output: np.ndarray) -> None:
+        """Each plot's y range to hold its input and output curves (``output`` (F, k) as
+        drawn), changed only when they outgrow it (see :func:`y_range_for`)."""
+        if self._user_range or self._unwrapped_input is None:
+            return
+        rot = np.array(self._rotation_columns, dtype=bool)
+        for plot, columns in ((self.channel_plot, rot), (self.position_plot, ~rot)):
+            vb = plot.getViewBox()
+            if not columns.any() or any(vb.autoRangeEnabled()):
+                continue  # no curves, or the user asked pyqtgraph to fit ("A" button)
+            span = _data_span([*self._unwrapped_input[:, columns].T, *output[:, columns].T])
+            want = None if span is None else y_range_for(span, tuple(vb.viewRange()[1]))
+            if want is not None:
+                vb.setYRange(*want, padding=0.0)
 
     # -- bands -------------------------------------------------------------------------------
 

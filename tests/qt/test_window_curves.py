@@ -54,3 +54,34 @@ def test_a_wrapping_euler_channel_is_drawn_without_jumps(window):
         drawn = np.asarray(curve.getData()[1])
         assert np.abs(np.diff(drawn)).max() < 180
         np.testing.assert_allclose((drawn - raw[:, k] + 180) % 360 - 180, 0, atol=1e-6)
+
+
+def test_y_range_is_kept_while_it_holds_the_curves():
+    from eqapp.qt.plots import y_range_for
+
+    assert y_range_for((0.0, 10.0), (-2.0, 12.0)) is None  # holds them, not too tall
+    grown = y_range_for((0.0, 20.0), (-2.0, 12.0))
+    assert grown is not None and grown[0] < 0.0 and grown[1] > 20.0
+    shrunk = y_range_for((0.0, 1.0), (-2.0, 12.0))  # far too tall: fitted again
+    assert shrunk is not None and shrunk[1] - shrunk[0] < 2.0
+
+
+def test_plots_fit_input_and_output_and_follow_a_boost(window, qtbot):
+    from tests.qt.conftest import wait_output
+
+    session, plots = window.session, window.plots
+    session.set_selection(["LeftUpLeg"])
+    box = plots.channel_plot.getViewBox()
+    low, high = box.viewRange()[1]
+    drawn = np.concatenate([np.asarray(c.getData()[1]) for c in plots.inputs])
+    assert low <= drawn.min() and drawn.max() <= high
+    assert (high - low) < 2.0 * np.ptp(drawn) + 1e-6
+    x0, x1 = box.viewRange()[0]
+    assert x0 <= 0 and x1 >= session.clip.n_frames - 1
+    previous = session.result
+    session.set_state(session.with_selected_gain("A", 3.0))
+    wait_output(qtbot, window, previous)
+    out = plots._display(session.output.channels[:, plots._columns()], plots._unwrapped_input)
+    assert out.max() > high or out.min() < low  # the boost leaves the first range
+    qtbot.waitUntil(lambda: box.viewRange()[1][1] >= out.max(), timeout=5000)
+    assert box.viewRange()[1][0] <= out.min()
