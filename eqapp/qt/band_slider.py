@@ -70,18 +70,28 @@ class _ResettableSlider(QSlider):
 
     def tick_y(self, gain: float) -> float:
         """Pixel row of the handle's centre at ``gain``."""
-        option = QStyleOptionSlider()
-        self.initStyleOption(option)
-        style = self.style()
-        groove = style.subControlRect(
-            QStyle.ComplexControl.CC_Slider, option, QStyle.SubControl.SC_SliderGroove, self
-        )
-        handle = style.subControlRect(
-            QStyle.ComplexControl.CC_Slider, option, QStyle.SubControl.SC_SliderHandle, self
-        )
-        span = groove.height() - handle.height()
+        top, span, handle = self._track()
         offset = QStyle.sliderPositionFromValue(0, STEPS, gain_to_position(gain), span, True)
-        return groove.top() + offset + handle.height() / 2.0
+        return top + offset + handle / 2.0
+
+    def _track(self) -> tuple[int, int, int]:
+        """(groove top, travel, handle height) in pixels, asked of the style once per size:
+        the ticks are painted on every move of the handle, and asking cost ~8 style calls
+        per tick."""
+        size = (self.width(), self.height())
+        if getattr(self, "_track_size", None) != size:
+            option = QStyleOptionSlider()
+            self.initStyleOption(option)
+            style, cc = self.style(), QStyle.ComplexControl.CC_Slider
+            groove = style.subControlRect(cc, option, QStyle.SubControl.SC_SliderGroove, self)
+            handle = style.subControlRect(cc, option, QStyle.SubControl.SC_SliderHandle, self)
+            self._track_geometry = (
+                groove.top(),
+                groove.height() - handle.height(),
+                handle.height(),
+            )
+            self._track_size = size
+        return self._track_geometry
 
     def paintEvent(self, event) -> None:
         super().paintEvent(event)
@@ -230,9 +240,13 @@ class BandSlider(QWidget):
         ``mixed`` is the (lowest, highest) gain when the selected joints differ: the field
         then reads "≈mean" (its tooltip gives the range) and the slider sits at ``gain``,
         their mean; a new value sets them all alike."""
+        position = gain_to_position(gain)
+        shown = self.slider.value() == position and self.field.value() == round(gain, 2)
+        if shown and mixed == self.mixed:
+            return  # a drag step refreshes every band; most show what they showed
         self._updating = True
         try:
-            self.slider.setValue(gain_to_position(gain))
+            self.slider.setValue(position)
             self.field.setValue(gain)
             if mixed is None:
                 self.field.setPrefix("")
@@ -251,9 +265,10 @@ class BandSlider(QWidget):
     def set_flags(self, solo: bool, mute: bool, audible: bool = True) -> None:
         """Solo/mute checks, and the band greyed out when it is not heard (muted, or
         another band is soloed)."""
-        with signals_blocked(self.solo, self.mute):
-            self.solo.setChecked(solo)
-            self.mute.setChecked(mute)
+        if (self.solo.isChecked(), self.mute.isChecked()) != (solo, mute):
+            with signals_blocked(self.solo, self.mute):
+                self.solo.setChecked(solo)
+                self.mute.setChecked(mute)
         if audible != self.audible:
             self.audible = audible
             for label in (self.title, self.hz, self.field):

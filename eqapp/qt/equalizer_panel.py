@@ -59,6 +59,7 @@ class QtEqualizerPanel(QWidget):
         self._drag_before = None
         self._shares_key = None
         self._shares = None  # (rows (K,), shares (K, B)) of the selected joints
+        self._shown_selection = None  # what the heading and enabled sliders show
         self.heading = QLabel("Select joints to equalize")
         self.heading.setWordWrap(True)
         self.reset = QPushButton("Reset")
@@ -108,8 +109,25 @@ class QtEqualizerPanel(QWidget):
         self._refresh()
 
     def _refresh(self) -> None:
+        self._show_selection()
+        state = self.session.state
+        for band, slider in self.sliders.items():
+            values = self.session.selected_gains(band)
+            low, high = min(values), max(values)
+            mean = sum(values) / len(values)
+            slider.set_gain(mean, mixed=(low, high) if high > low else None)
+            slider.set_flags(band in state.soloed, band in state.muted, state.band_audible(band))
+        self._show_feedback()
+
+    def _show_selection(self) -> None:
+        """Heading and enabled sliders; only when the selection or the bands changed (every
+        drag step refreshes the panel)."""
         selected = self.session.selected
         enabled = bool(selected) and self.session.equalizer is not None
+        key = (selected, enabled, tuple(self.sliders))
+        if key == self._shown_selection:
+            return
+        self._shown_selection = key
         for slider in self.sliders.values():
             slider.setEnabled(enabled)
         self.reset.setEnabled(enabled)
@@ -119,14 +137,6 @@ class QtEqualizerPanel(QWidget):
             labels = selected.labels()
             names, more = ", ".join(labels[:4]), len(labels) - 4
             self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
-        state = self.session.state
-        for band, slider in self.sliders.items():
-            values = self.session.selected_gains(band)
-            low, high = min(values), max(values)
-            mean = sum(values) / len(values)
-            slider.set_gain(mean, mixed=(low, high) if high > low else None)
-            slider.set_flags(band in state.soloed, band in state.muted, state.band_audible(band))
-        self._show_feedback()
 
     def _selection_shares(self):
         """(rows, (K, B) band shares) of the selected joints, once per clip and selection."""
