@@ -129,13 +129,18 @@ class QtJointTree(QWidget):
     def select_group(self, key: str) -> None:
         self.session.set_selection(self._groups.get(key, []))
 
+    def linked(self, names: list[str]) -> list[str]:
+        """``names`` and, with "Link left/right" on, their mirrors."""
+        if self.mirror.isChecked() and self.session.clip is not None:
+            return _with_mirrors(self.session.clip.skeleton, names)
+        return list(names)
+
     def _on_tree_selection(self) -> None:
         if self._syncing:
             return
         items = self.tree.selectedItems()
         names = [it.data(0, Qt.ItemDataRole.UserRole) for it in items if it is not self.root_item]
-        if self.mirror.isChecked() and self.session.clip is not None:
-            names = _with_mirrors(self.session.clip.skeleton, names)
+        names = self.linked(names)
         ordered = [n for n in self.items if n in set(names)]
         self.session.set_selection(ordered, root_travel=self.root_item in items)
 

@@ -84,6 +84,7 @@ class MainWindow(QMainWindow):
         s = self.session
         self.viewport = QtViewport(s)
         self.joint_tree = QtJointTree(s)
+        self.viewport.linked = self.joint_tree.linked  # a click in the view links as the tree
         self.equalizer = QtEqualizerPanel(s, self.undo)
         self.matrix = QtGainMatrix(s)
         self.plots = QtSignalPlots(s)

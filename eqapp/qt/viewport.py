@@ -15,6 +15,7 @@ Input arrives on the GL window and is forwarded to :class:`QtViewport`.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 import numpy as np
 from PySide6.QtCore import QEvent, QPointF, QSize, Qt, Signal
@@ -145,6 +146,9 @@ class QtViewport(QWidget):
         self.bypass = False  # A/B: the unedited clip drawn in the edit's place
         self.extra_skeletons = lambda _frame: []  # more ghosts: the clips operations read
         self.follow_root = True
+        # Joints a click selects with the one under the mouse: the window links in the
+        # mirrors when the joint tree's "Link left/right" is on, as a click in the tree does.
+        self.linked: Callable[[list[str]], list[str]] = lambda names: names
         self.draw_count = 0
         self.samples = 0
         self._msaa = None  # (size, multisampled framebuffer) when antialiasing
@@ -226,15 +230,17 @@ class QtViewport(QWidget):
         return None if best is None else clip.skeleton.names[best % n]
 
     def click(self, x: float, y: float, add: bool = False) -> None:
-        """Select the joint under (x, y); ``add`` toggles it in the selection."""
+        """Select the joint under (x, y) (and what :attr:`linked` adds to it); ``add``
+        toggles them in the selection."""
         name = self.joint_at(x, y)
+        picked = [] if name is None else self.linked([name])
         selection = list(self.session.selection)
         if not add:
-            selection = [] if name is None else [name]
+            selection = picked
         elif name in selection:
-            selection.remove(name)
-        elif name is not None:
-            selection.append(name)
+            selection = [n for n in selection if n not in picked]
+        else:
+            selection += [n for n in picked if n not in selection]
         keep_root = add and self.session.selected.root_travel
         self.session.set_selection(selection, root_travel=keep_root)
 

@@ -20,24 +20,34 @@ def _screen_position(viewport, joint: str) -> QPoint:
     return QPoint(round(pixels[0, 0]), round(pixels[0, 1]))
 
 
+def _click(view, spot: QPoint, ctrl: bool = False) -> None:
+    modifier = Qt.KeyboardModifier.ControlModifier if ctrl else Qt.KeyboardModifier.NoModifier
+    QTest.mouseClick(view.window_gl, Qt.MouseButton.LeftButton, modifier, spot)
+
+
 def test_clicking_a_joint_selects_it(active_window, qtbot):
     view = active_window.viewport
-    spot = _screen_position(view, "Head")
-    QTest.mouseClick(
-        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, spot
-    )
+    active_window.joint_tree.mirror.setChecked(False)
+    _click(view, _screen_position(view, "Head"))
     qtbot.waitUntil(lambda: active_window.session.selection == ("Head",), timeout=3000)
     assert active_window.joint_tree.items["Head"].isSelected()
     # Ctrl+click adds a second joint; a click on empty sky clears, as in Maya and Blender.
-    foot = _screen_position(view, "LeftHand")
-    QTest.mouseClick(
-        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier, foot
-    )
+    _click(view, _screen_position(view, "LeftHand"), ctrl=True)
     assert set(active_window.session.selection) == {"Head", "LeftHand"}
-    QTest.mouseClick(
-        view.window_gl, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, QPoint(3, 3)
-    )
+    _click(view, QPoint(3, 3))
     assert active_window.session.selection == ()
+
+
+def test_a_click_with_link_left_right_selects_the_mirror_too(active_window, qtbot):
+    view, session = active_window.viewport, active_window.session
+    assert active_window.joint_tree.mirror.isChecked()  # on by default, as in the tree
+    _click(view, _screen_position(view, "LeftHand"))
+    qtbot.waitUntil(lambda: set(session.selection) == {"LeftHand", "RightHand"}, timeout=3000)
+    assert active_window.joint_tree.items["RightHand"].isSelected()
+    _click(view, _screen_position(view, "Head"), ctrl=True)  # no mirror: itself only
+    assert set(session.selection) == {"LeftHand", "RightHand", "Head"}
+    _click(view, _screen_position(view, "RightHand"), ctrl=True)  # toggles the pair off
+    assert session.selection == ("Head",)
 
 
 def test_a_drag_orbits_and_does_not_select(active_window, qtbot):
