@@ -597,11 +597,14 @@ class MainWindow(QMainWindow):
     def trim_first_frame(self) -> None:
         """Drop frame 0 (a cgspeed calibration T-pose): the clip is replaced by its frames
         1… and the edit recomputes; undo brings the frame back."""
-        clip = self.session.clip
+        state = self.session.state
+        clip = state.clip
         if clip is None or clip.n_frames < 3:
             return
+        first, last = state.clip_frames or (0, clip.n_frames - 1)
+        # Recorded as the file's frames, so a saved recipe (and `eqapp apply`) trims too.
         trimmed = clip.with_channels(clip.channels[1:])
-        after = replace(self.session.state, clip=trimmed)
+        after = replace(state, clip=trimmed, clip_frames=(first + 1, last))
         push_state(self.undo, self.session, after, "Trim the first frame")
         self.trim_action.setEnabled(False)
         self.statusBar().showMessage("Trimmed frame 0; saving writes the trimmed clip", 8000)

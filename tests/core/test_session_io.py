@@ -151,3 +151,66 @@ def test_recipe_of_needs_a_file(session):
     state = session.with_clip(session.clip, None)
     with pytest.raises(ValueError, match="no file yet"):
         recipe_of(state, session.bands)
+
+
+# -- trim: the file's frames a session keeps ------------------------------------------------
+
+
+def trim_first(session):
+    """What the window's Trim does: drop frame 0 (the cgspeed T-pose) of the opened file."""
+    from dataclasses import replace
+
+    state = session.state
+    n = state.clip.n_frames
+    trimmed = state.clip.with_channels(state.clip.channels[1:])
+    session.set_state(replace(state, clip=trimmed, clip_frames=(1, n - 1)))
+
+
+def test_a_trimmed_clip_is_recorded_and_apply_replays_it(session, walk, tmp_path):
+    file_frames = session.clip.channels.copy()
+    trim_first(session)
+    edit(session)
+    path = tmp_path / "trimmed.json"
+    recipe = session.to_recipe(path)
+    assert recipe["sources"]["clip"]["frames"] == [1, len(file_frames) - 1]
+    path.write_text(json.dumps(recipe))
+    replayed = run_recipe(path)
+    assert replayed.n_frames == len(file_frames) - 1
+    np.testing.assert_allclose(replayed.channels, session.output.channels, atol=1e-9)
+
+
+def test_opening_a_trimmed_recipe_restores_the_trim(session, walk, tmp_path):
+    first_real = session.clip.channels[1].copy()
+    trim_first(session)
+    edit(session)
+    path = tmp_path / "trimmed.json"
+    path.write_text(json.dumps(session.to_recipe(path)))
+    fresh = Session(sync=True)
+    state, changes = recipe_state(fresh, path)
+    assert changes == []
+    assert state.clip_frames == session.state.clip_frames
+    np.testing.assert_array_equal(state.clip.channels[0], first_real)
+    fresh.set_state(state, saved=True)
+    assert fresh.state.edit_key()[:3] == session.state.edit_key()[:3]  # path, length, frames
+    np.testing.assert_allclose(fresh.output.channels, session.output.channels, atol=1e-9)
+
+
+def test_an_untrimmed_recipe_names_no_frames(session, tmp_path):
+    assert "frames" not in session.to_recipe(tmp_path / "r.json")["sources"]["clip"]
+
+
+def test_the_trim_is_an_edit_and_survives_the_autosave_record(session):
+    base = session.state
+    trim_first(session)
+    assert session.dirty
+    again = state_from_record(base, json.loads(json.dumps(edit_record(session.state))))
+    assert again.clip_frames == session.state.clip_frames
+    np.testing.assert_array_equal(again.clip.channels, session.clip.channels)
+
+
+@pytest.mark.parametrize("frames", [[5, 2], [0, 10**6], [-1, 3], [1], "1-3", [1.0, 3]])
+def test_bad_source_frames_name_the_key(walk, tmp_path, frames):
+    recipe = {"eqapp_recipe": 1, "sources": {"clip": {"path": str(walk), "frames": frames}}}
+    recipe["base"] = "clip"
+    with pytest.raises(RecipeError, match=r"^sources\.clip\.frames: must be \[first, last\]"):
+        run_recipe(recipe)

@@ -131,3 +131,26 @@ def test_contact_strip_colours_are_not_the_views_colours():
     for colour in FOOT_COLOURS:
         rgb = np.array(colour.getRgb()[:3])
         assert all(np.abs(rgb - np.array(v)).sum() > 120 for v in views)
+
+
+def test_a_trim_goes_into_the_recipe_and_comes_back_with_it(window, qtbot, tmp_path):
+    from eqapp.core.document.recipe import run_recipe
+
+    before = window.session.output
+    window.open_path(DATA / "cmu_02_01_walk.bvh")
+    wait_output(qtbot, window, previous=before)
+    n = window.session.clip.n_frames
+    window.trim_action.trigger()
+    wait_output(qtbot, window)
+    shown = window.session.output.channels.copy()
+    path = tmp_path / "trimmed.json"
+    assert window.save_recipe_to(path)
+    np.testing.assert_allclose(run_recipe(path).channels, shown, atol=1e-9)  # apply = window
+    window.open_path(DATA / "cmu_02_01_walk.bvh")  # the whole clip again
+    wait_output(qtbot, window)
+    assert window.session.clip.n_frames == n
+    assert window.open_recipe(path)
+    wait_output(qtbot, window)
+    assert window.session.clip.n_frames == n - 1
+    assert window.session.state.clip_frames == (1, n - 1)
+    np.testing.assert_allclose(window.session.output.channels, shown, atol=1e-9)

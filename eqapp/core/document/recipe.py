@@ -8,6 +8,9 @@ joints and bands, weights outside [−0.5, 1.5], blend weights not summing to 1,
 warps, missing files. Nothing is silently defaulted.
 
 In a "blend", a clip named like the base stands for the motion as edited so far.
+
+A source may keep only some of its file's frames: ``"frames": [first, last]`` (inclusive,
+counted from 0 in the file), as the window's Trim records a dropped calibration T-pose.
 """
 
 from __future__ import annotations
@@ -240,30 +243,58 @@ def _sources(sources, base_dir: Path, preloaded: Mapping) -> dict[str, Motion]:
     clips = {}
     for name, spec in sources.items():
         where = f"sources.{name}"
-        _keys(spec, where, {"path", *_stamps.STAMP_KEYS}, {"path"})
+        _keys(spec, where, {"path", "frames", *_stamps.STAMP_KEYS}, {"path"})
         try:
             _stamps.check_stamp_keys(spec, where)
         except ValueError as exc:
             raise RecipeError("", str(exc)) from None
         if not isinstance(spec["path"], str):
             raise RecipeError(f"{where}.path", "must be a string")
-        if name in preloaded:
-            clips[name] = preloaded[name]
-            continue
-        try:
-            path = (base_dir / spec["path"]).resolve()
-            exists = path.exists()
-        except (OSError, ValueError) as exc:  # a name too long, a NUL in it
-            reason = getattr(exc, "strerror", None) or exc
-            shown = _shown(spec["path"])
-            raise RecipeError(f"{where}.path", f"cannot use {shown}: {reason}") from None
-        if not exists:
-            raise RecipeError(f"{where}.path", f"no such file: {_shown(path)}")
-        try:
-            clips[name] = load_bvh(path)
-        except ValueError as exc:
-            raise RecipeError(f"{where}.path", str(exc)) from None
+        clips[name] = _framed(_source_clip(name, spec, where, base_dir, preloaded), spec, where)
     return clips
+
+
+def _source_clip(name, spec, where: str, base_dir: Path, preloaded: Mapping) -> Motion:
+    """The file's whole clip (or the preloaded one)."""
+    if name in preloaded:
+        return preloaded[name]
+    try:
+        path = (base_dir / spec["path"]).resolve()
+        exists = path.exists()
+    except (OSError, ValueError) as exc:  # a name too long, a NUL in it
+        reason = getattr(exc, "strerror", None) or exc
+        shown = _shown(spec["path"])
+        raise RecipeError(f"{where}.path", f"cannot use {shown}: {reason}") from None
+    if not exists:
+        raise RecipeError(f"{where}.path", f"no such file: {_shown(path)}")
+    try:
+        return load_bvh(path)
+    except ValueError as exc:
+        raise RecipeError(f"{where}.path", str(exc)) from None
+
+
+def _framed(clip: Motion, spec: Mapping, where: str) -> Motion:
+    """``clip`` cut to the source's ``frames`` [first, last], if it names them."""
+    if "frames" not in spec:
+        return clip
+    frames = spec["frames"]
+    n = clip.n_frames
+    ok = isinstance(frames, list) and len(frames) == 2
+    ok = ok and all(isinstance(f, int) and not isinstance(f, bool) for f in frames)
+    if not ok or not 0 <= frames[0] <= frames[1] < n:
+        raise RecipeError(
+            f"{where}.frames",
+            f"must be [first, last] with 0 <= first <= last < {n} (the file's frames), "
+            f"got {_short(frames)}",
+        )
+    return trimmed(clip, (frames[0], frames[1]))
+
+
+def trimmed(clip: Motion, frames: tuple[int, int] | None) -> Motion:
+    """Frames ``first..last`` (inclusive) of ``clip``, or the clip itself for None or all."""
+    if frames is None or (frames[0] == 0 and frames[1] == clip.n_frames - 1):
+        return clip
+    return clip.with_channels(clip.channels[frames[0] : frames[1] + 1])
 
 
 def _decomposition(spec) -> dict:

@@ -22,7 +22,8 @@ def recipe_state(session, path: str | Path) -> tuple[EditState, list[str]]:
 
     recipe, clips = read_recipe(path)
     base = recipe["base"]
-    state = session.load(Path(recipe["sources"][base]["path"]))
+    spec = recipe["sources"][base]
+    state = with_frames(session.load(Path(spec["path"])), spec.get("frames"))
     motion = state.clip
     names = {n: (BASE if n == base else n) for n in recipe["sources"]}
     ops = tuple(_operation(op, names, motion) for op in recipe["operations"])
@@ -37,6 +38,17 @@ def recipe_state(session, path: str | Path) -> tuple[EditState, list[str]]:
         **_rectify_fields(motion, recipe.get("rectify") or {}),
     )
     return state, changed_sources(recipe)
+
+
+def with_frames(state: EditState, frames) -> EditState:
+    """``state`` (its clip the whole file) with only the file's ``frames`` [first, last]
+    of the clip (None: all), as a recipe's ``sources.*.frames`` or a trim keeps them."""
+    from .recipe import trimmed
+
+    if frames is None or state.clip is None:
+        return state
+    first, last = int(frames[0]), int(frames[1])
+    return replace(state, clip=trimmed(state.clip, (first, last)), clip_frames=(first, last))
 
 
 def _inputs(op: Mapping) -> list[str]:
@@ -88,6 +100,8 @@ def recipe_of(state: EditState, bands: list[str], recipe_path: str | Path | None
     folder = None if recipe_path is None else Path(recipe_path).resolve().parent
     base = _base_name(state)
     sources = {base: _source_spec(state.clip_path, state.clip_stamp, folder)}
+    if state.clip_frames is not None:
+        sources[base]["frames"] = list(state.clip_frames)
     for source in state.sources:
         sources[source.name] = _source_spec(source.path, source.stamp, folder)
     names = {BASE: base, **{s.name: s.name for s in state.sources}}
@@ -190,6 +204,7 @@ def edit_record(state: EditState) -> dict:
         "operations": [_record_operation(op) for op in state.operations],
         "sources": {s.name: str(s.path) for s in state.sources},
         "active": state.active,
+        "frames": None if state.clip_frames is None else list(state.clip_frames),
     }
 
 
@@ -210,6 +225,7 @@ class _Same(dict):
 def state_from_record(base: EditState, record: Mapping) -> EditState:
     """``base`` (the clip as loaded) with an :func:`edit_record` laid over it.
     Raises ValueError/KeyError/TypeError on a record that is not one."""
+    base = with_frames(base, record.get("frames"))
     contacts = record.get("contacts")
     if contacts is not None:
         from ..feet.contacts import Contacts

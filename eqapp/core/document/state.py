@@ -140,6 +140,9 @@ class EditState:
     clip: Motion | None = None
     clip_path: Path | None = None
     clip_stamp: SourceStamp | None = None
+    #: The file's frames (first, last) inclusive that ``clip`` holds; None: all of them
+    #: (a trimmed calibration T-pose is (1, F - 1); recipes keep it as sources.*.frames).
+    clip_frames: tuple[int, int] | None = None
     decomposition: Decomposition = field(default_factory=Decomposition)
     operations: tuple[Operation, ...] = (Equalize(),)
     sources: tuple[Source, ...] = ()  # the clips texture and blend read besides ``clip``
@@ -194,7 +197,7 @@ class EditState:
         """What a save records: a change here makes the session dirty (the clip's length
         too: trimming frames off the opened clip is an edit)."""
         frames = None if self.clip is None else self.clip.n_frames
-        return (self.clip_path, frames, *self.output_key())
+        return (self.clip_path, frames, self.clip_frames, *self.output_key())
 
     def band_audible(self, band: str) -> bool:
         if self.soloed:
