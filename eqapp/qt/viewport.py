@@ -26,7 +26,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 from ..core.document.session import Session
 from ..render import OrbitCamera, SkeletonScene
 from ..render.camera import nearest_on_screen
-from ..render.composition import footprints, screen_ghost_offset, stage
+from ..render.composition import feet_now, foot_points, footprints, screen_ghost_offset, stage
 from ..render.libraries import context_libraries
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
@@ -155,6 +155,7 @@ class QtViewport(QWidget):
         self._drag: tuple[Qt.MouseButton, QPointF] | None = None
         self._press: QPointF | None = None
         self._follow_offset = np.zeros(3)
+        self._foot_points = np.zeros(0, dtype=np.intp)  # figure points a footprint is left by
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._on_frame)
         session.output_changed.connect(lambda: self.update())
@@ -207,8 +208,7 @@ class QtViewport(QWidget):
         if result is None or not len(result.anchors):
             return None
         frame = min(self.session.frame, len(result.points) - 1)
-        pose = result.points[frame]
-        feet = pose[pose[:, 1] <= np.percentile(pose[:, 1], 15)]  # the lowest points
+        feet = feet_now(result.points[frame], self._foot_points)
         stature = float(np.ptp(self.session.original_points[0, :, 1]))
         points, colours = footprints(result.anchors, feet, stature)
         return (points, colours) if len(points) else None
@@ -287,6 +287,8 @@ class QtViewport(QWidget):
         self.update()
 
     def _on_clip(self) -> None:
+        clip = self.session.clip
+        self._foot_points = np.zeros(0, dtype=np.intp) if clip is None else foot_points(clip)
         self.frame_character()
 
     def _on_frame(self, _frame: int) -> None:

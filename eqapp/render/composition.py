@@ -84,6 +84,36 @@ def stage(
     return out
 
 
+def foot_points(motion) -> np.ndarray:
+    """Figure indices (K,) of what leaves a footprint: each foot's ankle (from the
+    skeleton's roles) and everything below it — toe joints, toe digits, their End Sites.
+    Not the lowest points: a low-hanging helper, a skirt bone or a finger would count as a
+    foot. Empty without two legs.
+
+    Figure points are the joints, then the End Sites (see ``display.figure_of``)."""
+    from ..core.motion.roles import FeetError, find_feet
+
+    try:
+        feet = find_feet(motion)
+    except FeetError:
+        return np.zeros(0, dtype=np.intp)
+    sk = motion.skeleton
+    joints = {foot.ankle for foot in feet}
+    for j, parent in enumerate(sk.parents):  # parents come before their children
+        if parent in joints:
+            joints.add(j)
+    sites = [sk.n_joints + k for k, site in enumerate(sk.end_sites) if site.parent in joints]
+    return np.array(sorted(joints) + sites, dtype=np.intp)
+
+
+def feet_now(pose: np.ndarray, feet: np.ndarray) -> np.ndarray:
+    """(K, 3) where the feet are in ``pose`` (P, 3): the ``feet`` points (:func:`foot_points`),
+    or, for a figure without legs, its lowest 15 % of points."""
+    if len(feet):
+        return pose[feet]
+    return pose[pose[:, 1] <= np.percentile(pose[:, 1], 15)]
+
+
 def footprints(anchors: np.ndarray, feet_now: np.ndarray, stature: float):
     """(points (N, 3), colours (N, 4)) of the footprints worth drawing now.
 

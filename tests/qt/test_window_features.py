@@ -137,6 +137,9 @@ def test_repair_feet_rectifies_and_draws_anchors(window, qtbot):
     fixed = wait_output(qtbot, window, previous=plain)
     assert session.result.rectified and session.state.rectify
     assert window.viewport.contact_points() is not None
+    sk = session.clip.skeleton
+    feet = [sk.names[p] for p in window.viewport._foot_points if p < sk.n_joints]
+    assert set(feet) == {"LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase"}  # roles
     assert not np.allclose(fixed.channels, plain.channels)
     window.viewport.frame_character()
     qtbot.wait(50)
