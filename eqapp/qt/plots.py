@@ -228,7 +228,13 @@ class QtSignalPlots(QWidget):
         self.component.currentIndexChanged.connect(self._update_bands)
         session.selection_changed.connect(self._on_selection)
         session.clip_changed.connect(self._on_selection)
-        session.output_changed.connect(self._output_throttle)
+        # After the 3D view's paint, not before it: the view asked for its paint (a zero
+        # timer) when the same output arrived, and a new result shows there first.
+        self._after_paint = QTimer(self)
+        self._after_paint.setSingleShot(True)
+        self._after_paint.setInterval(0)
+        self._after_paint.timeout.connect(self._output_throttle)
+        session.output_changed.connect(lambda: self._after_paint.start())
         session.decomposition_changed.connect(self._update_bands)
         session.frame_changed.connect(self._on_frame)
         self._on_selection()
