@@ -6,9 +6,10 @@ edit's place; Solo shows only the selected operation's step."""
 from __future__ import annotations
 
 from PySide6.QtCore import QEvent, QObject, Qt
-from PySide6.QtGui import QAction, QKeySequence, QUndoStack
+from PySide6.QtGui import QAction, QKeySequence, QShortcut, QUndoStack
 from PySide6.QtWidgets import (
     QAbstractItemView,
+    QApplication,
     QHBoxLayout,
     QLabel,
     QListWidget,
@@ -211,28 +212,50 @@ def _tool(text: str, tip: str) -> QToolButton:
 
 
 class BypassKey(QObject):
-    """Backslash held = A/B on, released = off (auto-repeat ignored)."""
+    """Backslash held = A/B on, released = off (auto-repeat ignored).
+
+    The press is a shortcut; only while the key is held does an application-wide event
+    filter wait for its release. A filter installed for good ran Python for every event of
+    the application (each paint, timer and mouse move): 5 % of the UI thread in playback."""
 
     def __init__(self, window, set_bypass):
         super().__init__(window)
         self.window = window
         self.set_bypass = set_bypass
+        self.held = False
+        self.shortcut = QShortcut(QKeySequence(Qt.Key.Key_Backslash), window)
+        self.shortcut.setContext(Qt.ShortcutContext.ApplicationShortcut)
+        self.shortcut.setAutoRepeat(False)
+        self.shortcut.activated.connect(self._pressed)
+
+    def _pressed(self) -> None:
+        if self.held or not self.window.isActiveWindow():
+            return
+        self.held = True
+        QApplication.instance().installEventFilter(self)
+        self.set_bypass(True)
+
+    def _released(self) -> None:
+        self.held = False
+        QApplication.instance().removeEventFilter(self)
+        self.set_bypass(False)
 
     def eventFilter(self, obj, event) -> bool:
         kind = event.type()
+        if kind == QEvent.Type.ApplicationDeactivate:
+            self._released()  # the release will go to another application
+            return False
         if kind not in (QEvent.Type.KeyPress, QEvent.Type.KeyRelease):
             return False
-        if event.key() != Qt.Key.Key_Backslash or not self.window.isActiveWindow():
+        if event.key() != Qt.Key.Key_Backslash:
             return False
-        if not event.isAutoRepeat():
-            self.set_bypass(kind == QEvent.Type.KeyPress)
+        if kind == QEvent.Type.KeyRelease and not event.isAutoRepeat():
+            self._released()
         return True
 
 
 def install(window) -> QtOperationsPanel:
     """The operations dock, its texture and blend panels, and A/B, in ``window``."""
-    from PySide6.QtWidgets import QApplication
-
     from .blend_panel import QtBlendPanel
     from .texture_panel import QtTexturePanel
 
@@ -264,7 +287,6 @@ def install(window) -> QtOperationsPanel:
     window.session.operations_changed.connect(window.viewport.update)
     window.set_bypass = set_bypass
     window.bypass_key = BypassKey(window, set_bypass)
-    QApplication.instance().installEventFilter(window.bypass_key)
     action = QAction("A/B: Unedited Clip (hold \\)", window)
     action.setCheckable(True)
     action.setShortcut(QKeySequence("Ctrl+\\"))

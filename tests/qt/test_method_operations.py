@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt
+from PySide6.QtTest import QTest
 
 from eqapp.core.document.operations import Blend, Texture
 from eqapp.core.document.recipe import run_recipe
@@ -169,6 +170,12 @@ def test_bypass_key_and_solo(active_window, qtbot):
     np.testing.assert_allclose(drawn[0][0], session.original_points[session.frame])
     qtbot.keyRelease(window, Qt.Key.Key_Backslash)
     assert not window.viewport.bypass and len(_bodies(window)) == 2
+    # From the 3D view too: a native window of its own, where key events arrive first.
+    gl = window.viewport.window_gl
+    QTest.keyPress(gl, Qt.Key.Key_Backslash)
+    assert window.viewport.bypass
+    QTest.keyRelease(gl, Qt.Key.Key_Backslash, Qt.KeyboardModifier.NoModifier, -1)
+    assert not window.viewport.bypass
     _add(window, qtbot, "Blend")
     window.operations.list.setCurrentRow(1)
     window.operations.solo_button.setChecked(True)
