@@ -66,18 +66,26 @@ def gl_bytes(matrix: np.ndarray) -> bytes:
     return np.asarray(matrix, dtype=np.float32).tobytes(order="F")
 
 
+def _cross(a, b) -> tuple[float, float, float]:
+    """a × b of two 3-vectors in plain floats: numpy's cross and norm on (3,) arrays cost
+    tens of microseconds each, and every paint of the 3D view asks for several."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _unit(v) -> tuple[float, float, float]:
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
 def look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     """View matrix (4x4 float32) of a camera at ``eye`` looking at ``target``."""
-    eye = np.asarray(eye, dtype=np.float64)
-    forward = np.asarray(target, dtype=np.float64) - eye
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, forward)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = right, true_up, -forward
-    m[:3, 3] = -m[:3, :3] @ eye
-    return m.astype(np.float32)
+    e = [float(c) for c in eye]
+    forward = _unit([float(t) - c for t, c in zip(target, e, strict=True)])
+    right = _unit(_cross(forward, [float(c) for c in up]))
+    true_up = _cross(right, forward)
+    rows = (right, true_up, tuple(-f for f in forward))
+    m = [[*row, -(row[0] * e[0] + row[1] * e[1] + row[2] * e[2])] for row in rows]
+    return np.array([*m, [0.0, 0.0, 0.0, 1.0]], dtype=np.float32)
 
 
 def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
@@ -131,7 +139,7 @@ class OrbitCamera:
         """(right, up, back) unit vectors of the view, each (3,)."""
         back = self.back
         right = np.array([math.cos(self.yaw), 0.0, -math.sin(self.yaw)])
-        return right, np.cross(back, right), back
+        return right, np.array(_cross(back, right)), back
 
     # -- matrices ----------------------------------------------------------------------------
     def view_matrix(self) -> np.ndarray:
