@@ -57,11 +57,21 @@ def _plot(title: str) -> pg.PlotWidget:
     # The plots fit their own ranges (see QtSignalPlots._fit): pyqtgraph's auto range
     # re-fits on every new curve, before the paint, and asks for a second paint when the
     # range moved — two repaints and new axis ticks per slider step.
-    item.getViewBox().disableAutoRange()
+    box = item.getViewBox()
+    box.disableAutoRange()
+    # A fixed range means no range change when the plot is shown or resized, and the
+    # curves' downsampling stayed as chosen for the old width (a hidden plot's: jagged).
+    box.sigResized.connect(lambda _box, item=item: _redisplay(item))
     for axis in ("left", "bottom"):
         item.getAxis(axis).setTextPen((60, 60, 60))
     item.setLabel("bottom", "frame")
     return widget
+
+
+def _redisplay(item: pg.PlotItem) -> None:
+    """Each curve of ``item`` downsampled afresh for the plot's present size."""
+    for curve in item.listDataItems():
+        curve.viewRangeChanged()
 
 
 def _data_span(arrays) -> tuple[float, float] | None:

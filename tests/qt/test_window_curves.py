@@ -85,3 +85,19 @@ def test_plots_fit_input_and_output_and_follow_a_boost(window, qtbot):
     assert out.max() > high or out.min() < low  # the boost leaves the first range
     qtbot.waitUntil(lambda: box.viewRange()[1][1] >= out.max(), timeout=5000)
     assert box.viewRange()[1][0] <= out.min()
+
+
+def test_curves_shown_later_are_drawn_at_their_plots_width(window, qtbot):
+    """A plot made visible (bands, positions) downsamples for its width, not its hidden one."""
+    session, plots = window.session, window.plots
+    session.set_selection(["LeftLeg"])
+    plots.show_bands.setChecked(True)
+    session.set_selection(["Hips"])  # the position plot appears
+    qtbot.wait(200)
+    n = session.clip.n_frames
+    for plot, curves in ((plots.band_plot, plots.band_curves), (plots.position_plot, None)):
+        width = plot.getViewBox().width()
+        assert width > 200
+        for curve in curves or plot.getPlotItem().listDataItems():
+            shown = len(curve.getData()[0])
+            assert shown >= min(n, width), (plot, shown, width)
