@@ -262,7 +262,9 @@ def install(window) -> QtOperationsPanel:
     panel = QtOperationsPanel(window.session, window.undo)
     panel.add_panel(Texture, QtTexturePanel(window, panel.edits))
     panel.add_panel(Blend, QtBlendPanel(window, panel.edits))
-    window._dock("Operations", panel, Qt.DockWidgetArea.RightDockWidgetArea)
+    ops_dock = window._dock("Operations", panel, Qt.DockWidgetArea.RightDockWidgetArea)
+    # The sliders first: split evenly, a 700-px screen left them 150 px for 0 to 3.
+    window.resizeDocks([window.equalizer_dock, ops_dock], [3, 1], Qt.Orientation.Vertical)
     window.operations = panel
     from .warp_pins import QtWarpPins
 

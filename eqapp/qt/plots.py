@@ -105,7 +105,8 @@ def _swatches(entries: list[tuple[str, tuple]], note: str = "") -> str:
         f"<span style='color: rgb{colour}'>&#9644;</span>&nbsp;{name.replace(' ', '&nbsp;')}"
         for name, colour in entries
     ]
-    return "&nbsp;&nbsp;".join(parts) + (f"&nbsp;&nbsp;<i>{note}</i>" if note else "")
+    # Entries apart by a breaking space: a narrow plot wraps the legend between them.
+    return "&nbsp; ".join(parts) + (f"&nbsp; <i>{note.replace(' ', '&nbsp;')}</i>" if note else "")
 
 
 def _pen(colour, style=Qt.PenStyle.SolidLine):
@@ -154,10 +155,10 @@ class QtSignalPlots(QWidget):
         self.joint: str | None = None
         self.channel_plot = _plot("")
         self.channel_plot.setLabel("left", "rotation (°)")
-        self.channel_plot.setLabel("bottom", "frame  (solid: input, dashed: output)")
+        # "frame" alone under the axes: a 1024-px window cut the longer label; the legend
+        # says which line is which.
         self.position_plot = _plot("")
         self.position_plot.setXLink(self.channel_plot)
-        self.position_plot.setLabel("bottom", "frame  (solid: input, dashed: output)")
         self.band_plot = _plot("")
         self.band_plot.setXLink(self.channel_plot)
         self.band_plot.setVisible(False)
@@ -317,7 +318,7 @@ class QtSignalPlots(QWidget):
             )
             for k, label in enumerate(labels)
         ]
-        self.legend.setText(_swatches(entries) if labels else "")
+        self.legend.setText(_swatches(entries, "solid: input, dashed: output") if labels else "")
 
     def _columns(self) -> np.ndarray:
         sk = self.session.clip.skeleton
