@@ -103,7 +103,8 @@ class MainWindow(QMainWindow):
         eq_tabs.addTab(self.matrix, "All gains")
         eq_tabs.addTab(self.decomposition, "Bands")
         joints = self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
-        self.equalizer_dock = self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
+        right = Qt.DockWidgetArea.RightDockWidgetArea
+        self.equalizer_dock = self._dock("Equalizer", eq_tabs, right)
         # The timeline spans the whole width, under the docks, as in Maya or Blender: in the
         # middle column alone its scrub bar shrank to nothing on a 1024-px screen.
         timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)

@@ -34,7 +34,7 @@ __all__ = [
     "shader_source",
 ]
 
-SHADER_NAMES = ("bones", "contacts", "ground", "sky")
+SHADER_NAMES = ("backdrop", "bones", "contacts", "ground", "sky")
 _INCLUDE_NAMES = ("common",)
 _MIN_BONE_LENGTH = 1e-4  # cm: shorter bones are skipped
 _INSTANCE_FLOATS = 8
@@ -204,6 +204,17 @@ class _Slot:
 Skeleton = tuple[np.ndarray, np.ndarray, SkeletonStyle]
 
 
+@dataclass
+class _Backdrop:
+    """Ground and sky of one view, drawn once: ``key`` is the view (size, matrices, ground)."""
+
+    key: tuple
+    size: tuple[int, int]
+    color: moderngl.Texture
+    depth: moderngl.Renderbuffer
+    framebuffer: moderngl.Framebuffer
+
+
 class SkeletonScene:
     """Draws skeletons, ground grid, sky and contact anchors with one moderngl context."""
 
@@ -228,6 +239,9 @@ class SkeletonScene:
         self._contact_capacity = 64
         self._contact_buf = ctx.buffer(reserve=self._contact_capacity * 28, dynamic=True)
         self._contact_vao = self._make_contact_vao()
+        self._backdrop_vao = ctx.vertex_array(self._progs["backdrop"], [])
+        self._backdrop: _Backdrop | None = None
+        self._last_view: tuple | None = None
 
     # -- resources ---------------------------------------------------------------------------
     def _make_contact_vao(self) -> moderngl.VertexArray:
@@ -261,7 +275,9 @@ class SkeletonScene:
             slot.vao.release()
             slot.buffer.release()
         self._slots.clear()
+        self._drop_backdrop()
         owned = [self._sky_vao, self._ground_vao, self._contact_vao, self._contact_buf]
+        owned.append(self._backdrop_vao)
         for obj in [*owned, self._mesh_vbo, self._mesh_ibo, *self._progs.values()]:
             obj.release()
         self._progs.clear()
@@ -296,22 +312,85 @@ class SkeletonScene:
         fbo.use()  # moderngl applies a framebuffer's colour mask when it is bound
         view, proj = camera.view_matrix(), camera.projection_matrix(w / h)
         vp = proj @ view
-        from_below = camera.eye[1] < ground_height
+        height = float(ground_height)
+        from_below = camera.eye[1] < height
         opaque = [s for s in skeletons if not s[2].is_ghost]
         ghosts = [s for s in skeletons if s[2].is_ghost]
-        if not from_below:
+        view_key = (w, h, gl_bytes(vp), tuple(camera.target), camera.distance, height)
+        if not from_below and self._backdrop_ready(view_key, vp, camera, height):
+            self._draw_backdrop(fbo, vp, camera, height)
+            # After the ground's depth, not before it: ties go to the bones, as when they
+            # were drawn first.
+            ctx.depth_func = "<="
+            self._draw_skeletons(fbo, vp, camera, opaque)
+            ctx.depth_func = "<"
+            if contacts is not None:
+                self._draw_contacts(fbo, vp, camera, contacts, height)
+        elif not from_below:
             # Opaque bones first: the ground and sky behind them then fail the depth test
             # before they are shaded.
             self._draw_skeletons(fbo, vp, camera, opaque)
-            self._draw_ground(fbo, vp, camera, float(ground_height), alpha=1.0)
-        self._draw_sky(camera, (w, h))
-        if contacts is not None:
-            self._draw_contacts(fbo, vp, camera, contacts, float(ground_height))
-        if from_below:
+            self._draw_ground(fbo, vp, camera, height, alpha=1.0)
+            self._draw_sky(camera, (w, h))
+            if contacts is not None:
+                self._draw_contacts(fbo, vp, camera, contacts, height)
+        else:
+            self._draw_sky(camera, (w, h))
+            if contacts is not None:
+                self._draw_contacts(fbo, vp, camera, contacts, height)
             self._draw_skeletons(fbo, vp, camera, opaque)
         self._draw_skeletons(fbo, vp, camera, ghosts, first_slot=len(opaque))
         if from_below:
-            self._draw_ground(fbo, vp, camera, float(ground_height), alpha=_GROUND_ALPHA_BELOW)
+            self._draw_ground(fbo, vp, camera, height, alpha=_GROUND_ALPHA_BELOW)
+
+    # -- the backdrop of an unchanged view ---------------------------------------------------
+    def _backdrop_ready(self, key: tuple, vp, camera: OrbitCamera, height: float) -> bool:
+        """True when the ground and sky of this view are cached (made on the second frame in
+        a row with the same view: a slider drag repaints the same view, playback following
+        the root a new one each frame, and there a cache would only cost)."""
+        last, self._last_view = self._last_view, key
+        if self._backdrop is not None and self._backdrop.key == key:
+            return True
+        if key != last:
+            return False
+        w, h = key[0], key[1]
+        if self._backdrop is None or self._backdrop.size != (w, h):
+            self._drop_backdrop()
+            color = self.ctx.texture((w, h), 4)
+            depth = self.ctx.depth_renderbuffer((w, h))
+            target = self.ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
+            self._backdrop = _Backdrop(key, (w, h), color, depth, target)
+        backdrop = self._backdrop
+        backdrop.key = key
+        target = backdrop.framebuffer
+        target.use()
+        self.ctx.viewport = (0, 0, w, h)
+        target.depth_mask = True
+        target.clear(*_SKY_CLEAR, depth=1.0)
+        self._draw_ground(target, vp, camera, height, alpha=1.0)
+        self._draw_sky(camera, (w, h))
+        return True
+
+    def _draw_backdrop(self, fbo, vp, camera: OrbitCamera, height: float) -> None:
+        """The cached ground and sky copied in, then the ground's depth drawn (colour
+        masked: no shading) so the skeletons still hide behind it."""
+        assert self._backdrop is not None  # _backdrop_ready said so
+        fbo.use()
+        self.ctx.enable_only(moderngl.NOTHING)
+        self._backdrop.color.use(0)
+        self._progs["backdrop"]["image"].value = 0
+        self._backdrop_vao.render(moderngl.TRIANGLES, vertices=3)
+        fbo.color_mask = (False, False, False, False)
+        fbo.use()
+        self._draw_ground(fbo, vp, camera, height, alpha=1.0)
+        fbo.color_mask = (True, True, True, True)
+        fbo.use()
+
+    def _drop_backdrop(self) -> None:
+        if self._backdrop is not None:
+            for obj in (self._backdrop.framebuffer, self._backdrop.color, self._backdrop.depth):
+                obj.release()
+        self._backdrop = None
 
     def _draw_sky(self, camera: OrbitCamera, size: tuple[int, int]) -> None:
         prog = self._progs["sky"]

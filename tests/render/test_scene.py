@@ -143,7 +143,7 @@ def test_many_skeletons_and_large_ones(scene, fbo, colour_mask):
 def test_shaders_load_by_name_and_unknown_names_list_known_ones(ctx):
     for name in SHADER_NAMES:
         load_program(ctx, name).release()
-    with pytest.raises(KeyError, match="known shaders: bones"):
+    with pytest.raises(KeyError, match="known shaders: backdrop, bones"):
         shader_source("nope")
 
 
@@ -161,3 +161,31 @@ def test_capsule_mesh_is_closed_and_faces_outward():
     volume = np.einsum("ij,ij->i", v0, np.cross(v1, v2)).sum() / 6.0
     exact = np.pi * 2.0 + 4.0 / 3.0 * np.pi
     assert 0.85 * exact < volume <= exact  # positive: counter-clockwise seen from outside
+
+
+def _read(fbo) -> np.ndarray:
+    return np.frombuffer(fbo.read(components=3), dtype=np.uint8).reshape(240, 320, 3).copy()
+
+
+def test_an_unchanged_view_draws_its_cached_backdrop_to_the_same_pixels(scene, fbo):
+    """The second frame of a view caches its ground and sky; every frame looks the same,
+    feet through the floor hidden, footprints and ghosts included."""
+    pose = np.array([[0, 90, 0], [0, 160, 0], [-12, -8, 0], [12, 0, 0], [0, 178, 0]], float)
+    parents = np.array([-1, 0, 0, 0, 1])
+    cam = OrbitCamera(target=np.array([0.0, 60.0, 0.0]), distance=260.0, yaw=0.3, pitch=0.35)
+    ghost = (pose + np.array([40.0, 0.0, 0.0]), parents, SkeletonStyle.ghost())
+    frame = [(pose, parents, RED), ghost]
+    contacts = (np.array([[-12.0, 0.0, 0.0], [30.0, 0.0, 20.0]]), [0.1, 0.9, 0.2])
+    shots = []
+    for _ in range(3):
+        scene.render(fbo, (320, 240), cam, frame, contacts=contacts)
+        shots.append(_read(fbo))
+        assert (scene._backdrop is not None) == (len(shots) > 1)
+    np.testing.assert_array_equal(shots[1], shots[0])
+    np.testing.assert_array_equal(shots[2], shots[0])
+    cam.orbit(0.2, 0.0)  # a new view: drawn directly again, then cached anew
+    scene.render(fbo, (320, 240), cam, frame, contacts=contacts)
+    moved = _read(fbo)
+    assert np.abs(moved.astype(int) - shots[0]).sum() > 1000
+    scene.render(fbo, (320, 240), cam, frame, contacts=contacts)
+    np.testing.assert_array_equal(_read(fbo), moved)
