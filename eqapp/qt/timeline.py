@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 
 from PySide6.QtCore import QRectF, Qt, QTimer, Signal
-from PySide6.QtGui import QColor, QPainter
+from PySide6.QtGui import QColor, QPainter, QPixmap
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -69,6 +69,7 @@ class ContactStrip(QWidget):
         super().__init__(parent)
         self.session = session
         self.region: tuple[int, int] | None = None
+        self._cached = None  # (size, region, ratio), contacts, clip, the strip's pixmap
         self.setMinimumHeight(20)
         self.setMaximumHeight(26)
         self.setToolTip(
@@ -78,18 +79,48 @@ class ContactStrip(QWidget):
 
     def paintEvent(self, _event) -> None:
         painter = QPainter(self)
-        painter.fillRect(self.rect(), QColor(235, 235, 235))
-        contacts = self.session.contacts
+        painter.drawPixmap(0, 0, self._strip())
         clip = self.session.clip
-        if contacts is None or clip is None:
-            painter.end()
+        if self.session.contacts is not None and clip is not None:
+            x = self.session.frame * self.width() / max(1, clip.n_frames)
+            painter.setPen(QColor(20, 20, 20))
+            painter.drawLine(int(x), 0, int(x), self.height())
+        painter.end()
+
+    def move_playhead(self, old: int, new: int) -> None:
+        """Repaint the two columns the playhead leaves and enters, not the whole strip."""
+        clip = self.session.clip
+        if clip is None:
             return
+        scale = self.width() / max(1, clip.n_frames)
+        for frame in (old, new):
+            self.update(int(frame * scale) - 1, 0, 3, self.height())
+
+    def _strip(self) -> QPixmap:
+        """The strip without its playhead, drawn again only when what it shows changes (it
+        was redrawn, every interval of both feet, on every frame of playback)."""
+        contacts, clip = self.session.contacts, self.session.clip
+        key = (self.size(), self.region, self.devicePixelRatio())
+        cached = self._cached
+        if cached is not None and cached[0] == key and cached[1] is contacts and cached[2] is clip:
+            return cached[3]
+        ratio = self.devicePixelRatio()
+        pixmap = QPixmap(self.size() * ratio)
+        pixmap.setDevicePixelRatio(ratio)
+        painter = QPainter(pixmap)
+        painter.fillRect(self.rect(), QColor(235, 235, 235))
+        if contacts is not None and clip is not None:
+            self._paint_contacts(painter, contacts, clip.n_frames)
+        painter.end()
+        self._cached = (key, contacts, clip, pixmap)
+        return pixmap
+
+    def _paint_contacts(self, painter: QPainter, contacts, n_frames: int) -> None:
         feet = list(contacts.feet)
         height = self.height() / max(1, len(feet))
-        scale = self.width() / max(1, clip.n_frames)
-        region = self.region
-        if region is not None:
-            first, last = region
+        scale = self.width() / max(1, n_frames)
+        if self.region is not None:
+            first, last = self.region
             shade = QRectF(first * scale, 0, (last - first + 1) * scale, self.height())
             painter.fillRect(shade, QColor(250, 215, 90))
         for row, foot in enumerate(feet):
@@ -99,10 +130,6 @@ class ContactStrip(QWidget):
                     start * scale, row * height + 1, (end - start + 1) * scale, height - 2
                 )
                 painter.fillRect(rect, colour)
-        x = self.session.frame * scale
-        painter.setPen(QColor(20, 20, 20))
-        painter.drawLine(int(x), 0, int(x), self.height())
-        painter.end()
 
 
 class QtTimeline(QWidget):
@@ -170,6 +197,7 @@ class QtTimeline(QWidget):
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._show_frame)
         session.decomposition_changed.connect(lambda: self.contacts.update())
+        session.output_changed.connect(lambda: self.contacts.update())  # edited contacts
 
     # -- loop region -------------------------------------------------------------------------
 
@@ -219,13 +247,14 @@ class QtTimeline(QWidget):
         self._show_frame(self.session.frame)
 
     def _show_frame(self, frame: int) -> None:
+        old = self.slider.value()
         with signals_blocked(self.slider, self.frame_box):
             for w in (self.slider, self.frame_box):
                 w.setValue(frame)
         clip = self.session.clip
         if clip is not None:
             self.time_label.setText(f"{frame * clip.frame_time:6.2f} / {clip.duration:.2f} s")
-        self.contacts.update()
+        self.contacts.move_playhead(old, frame)
 
     def _on_scrub(self, frame: int) -> None:
         self.session.set_frame(frame)

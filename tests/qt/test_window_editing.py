@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt
+from PySide6.QtGui import QColor
 from PySide6.QtTest import QTest
 
 from eqapp.core.motion.bvh import load_bvh
@@ -154,3 +155,23 @@ def test_a_trim_goes_into_the_recipe_and_comes_back_with_it(window, qtbot, tmp_p
     assert window.session.clip.n_frames == n - 1
     assert window.session.state.clip_frames == (1, n - 1)
     np.testing.assert_allclose(window.session.output.channels, shown, atol=1e-9)
+
+
+def test_the_contact_strip_moves_its_playhead_without_redrawing_the_feet(window, qtbot):
+    strip, session = window.timeline.contacts, window.session
+    n = session.clip.n_frames
+
+    def dark_column(frame: int) -> bool:
+        image = strip.grab().toImage()
+        x = int(frame * strip.width() / n)
+        return QColor(image.pixel(x, strip.height() // 2)).value() < 60
+
+    session.set_frame(40)
+    qtbot.waitUntil(lambda: dark_column(40), timeout=3000)
+    drawn = strip._cached[3]
+    session.set_frame(200)
+    qtbot.waitUntil(lambda: dark_column(200), timeout=3000)
+    assert not dark_column(40)
+    assert strip._cached[3] is drawn  # the feet's intervals were not painted again
+    window.timeline.set_region((10, 60))
+    qtbot.waitUntil(lambda: strip._cached[3] is not drawn, timeout=3000)  # the region shows
