@@ -7,6 +7,7 @@ from pathlib import Path
 
 from PySide6.QtCore import QFileSystemWatcher, QObject, QTimer, Signal
 
+from ..core.document.session_io import with_frames
 from ..core.document.sources import stamp_file
 from ..core.document.state import SourceStamp
 from .loader import one_line
@@ -96,7 +97,17 @@ def reload_clip(window) -> None:
         return
 
     def done(fresh) -> None:
-        after = replace(session.state, clip=fresh.clip, clip_stamp=fresh.clip_stamp, contacts=None)
+        frames = session.state.clip_frames
+        if frames is not None and frames[1] >= fresh.clip.n_frames:
+            frames = None  # the file got shorter than the trim: all of it
+        fresh = with_frames(fresh, frames)  # a trim is kept, as the rest of the edit
+        after = replace(
+            session.state,
+            clip=fresh.clip,
+            clip_stamp=fresh.clip_stamp,
+            clip_frames=fresh.clip_frames,
+            contacts=None,
+        )
         push_state(window.undo, session, after, f"Reload {path.name}")
 
     window.loader.start(

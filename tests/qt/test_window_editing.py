@@ -3,6 +3,7 @@ T-pose frame, presets that replace (or ask), copying and mirroring gains."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -175,3 +176,19 @@ def test_the_contact_strip_moves_its_playhead_without_redrawing_the_feet(window,
     assert strip._cached[3] is drawn  # the feet's intervals were not painted again
     window.timeline.set_region((10, 60))
     qtbot.waitUntil(lambda: strip._cached[3] is not drawn, timeout=3000)  # the region shows
+
+
+def test_reloading_a_trimmed_clip_keeps_the_trim(window, qtbot, tmp_path):
+    clip = tmp_path / "walk.bvh"
+    shutil.copy(DATA / "cmu_02_01_walk.bvh", clip)
+    assert window.open_path(clip)
+    wait_output(qtbot, window)
+    n = window.session.clip.n_frames
+    window.trim_action.trigger()
+    wait_output(qtbot, window)
+    trimmed = window.session.clip
+    window.reload_clip()
+    qtbot.waitUntil(lambda: window.session.clip is not trimmed, timeout=10000)
+    assert window.session.state.clip_frames == (1, n - 1)
+    np.testing.assert_array_equal(window.session.clip.channels, load_bvh(clip).channels[1:])
+    wait_output(qtbot, window)
