@@ -54,7 +54,7 @@ def _plot(title: str) -> pg.PlotWidget:
     item.showGrid(x=True, y=True, alpha=0.25)
     item.setDownsampling(auto=True, mode="peak")
     item.setClipToView(True)
-    # The plots fit their own ranges (see QtSignalPlots._fit): pyqtgraph's auto range
+    # The plots fit their own ranges (QtSignalPlots._fit_x/_fit_y): pyqtgraph's auto range
     # re-fits on every new curve, before the paint, and asks for a second paint when the
     # range moved — two repaints and new axis ticks per slider step.
     box = item.getViewBox()
@@ -229,6 +229,7 @@ class QtSignalPlots(QWidget):
         self._unwrapped_input: np.ndarray | None = None
         self._frame = 0
         self._user_range = False  # the user zoomed or panned a plot: stop fitting it
+        self._refit = True
         for plot in (self.channel_plot, self.position_plot):
             plot.getViewBox().sigRangeChangedManually.connect(self._on_user_range)
         # Repainting the plot costs a few ms on every move of the playhead or new output;
@@ -267,6 +268,7 @@ class QtSignalPlots(QWidget):
         self._make_curves(labels)
         self.title.setText(f"<b>{self.joint}</b>" if self.joint else "")
         self._user_range = False
+        self._refit = True  # a new joint's curves: fitted afresh, not only when outgrown
         for plot in (self.channel_plot, self.position_plot):
             plot.getViewBox().disableAutoRange()  # the "A" button's fit ends with the joint
         self._update_input()
@@ -384,9 +386,13 @@ class QtSignalPlots(QWidget):
             if not columns.any() or any(vb.autoRangeEnabled()):
                 continue  # no curves, or the user asked pyqtgraph to fit ("A" button)
             span = _data_span([*self._unwrapped_input[:, columns].T, *output[:, columns].T])
-            want = None if span is None else y_range_for(span, tuple(vb.viewRange()[1]))
+            if span is None:
+                continue
+            shown = (np.inf, -np.inf) if self._refit else tuple(vb.viewRange()[1])
+            want = y_range_for(span, shown)
             if want is not None:
                 vb.setYRange(*want, padding=0.0)
+        self._refit = False
 
     # -- bands -------------------------------------------------------------------------------
 

@@ -101,3 +101,14 @@ def test_curves_shown_later_are_drawn_at_their_plots_width(window, qtbot):
         for curve in curves or plot.getPlotItem().listDataItems():
             shown = len(curve.getData()[0])
             assert shown >= min(n, width), (plot, shown, width)
+
+
+def test_another_joint_is_fitted_afresh_not_kept_in_a_roomier_range(window, qtbot):
+    session, plots = window.session, window.plots
+    session.set_selection(["LeftUpLeg"])
+    session.set_selection(["RightFoot"])  # the hip's range would hold it, loosely
+    box = plots.channel_plot.getViewBox()
+    drawn = np.concatenate([np.asarray(c.getData()[1]) for c in plots.inputs])
+    low, high = box.viewRange()[1]
+    assert low <= drawn.min() and drawn.max() <= high
+    assert high - low <= (1 + 2 * 0.12) * np.ptp(drawn) + 1e-6
