@@ -9,6 +9,7 @@ every answer must be too.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from . import compare
@@ -68,6 +69,23 @@ def test_rectify_of_the_same_edit(clip, recipe):
     assert compare.position_error(rig, mine, theirs) < 1e-3
 
 
+ARM_RIGS = [r for r in SAME_RATE if r[0] == "cmu_02_01_walk"]
+
+
+@pytest.mark.parametrize(("clip", "recipe"), ARM_RIGS, ids=_ids(ARM_RIGS))
+def test_elbow_limits_hold_on_every_rig(clip, recipe):
+    # "Livelier arms" hyperextends the walk's elbows (up to 21 degrees past their range):
+    # rectify keeps them within LIMIT_MARGIN_DEG on the rig as on the canonical clip.
+    from eqapp.core.feet.posture import LIMIT_MARGIN_DEG, knee_past_range
+    from eqapp.core.motion.roles import find_roles
+
+    rig = _rig(clip, recipe)
+    mine, theirs = compare.rectified_pair(rig, "Livelier arms")
+    assert compare.position_error(rig, mine, theirs) < 1e-3
+    arms = [(a.shoulder, a.elbow, a.wrist) for a in find_roles(rig.motion).arms]
+    assert knee_past_range(mine, rig.motion, arms).max() <= LIMIT_MARGIN_DEG + 1e-6
+
+
 # The equalizer sees an in-chain twist joint's own rotation, and the knee's rotation less it:
 # the edit itself differs there, so those rigs are left to the rectify-only test above.
 EDITABLE = [r for r in SAME_RATE if r[1] not in IN_CHAIN]
@@ -87,3 +105,18 @@ def test_foot_metrics(clip, recipe):
     mine, theirs = foot_metrics(_rig(clip, recipe).motion), foot_metrics(canonical(clip))
     for key in ("slide_mean_cm", "penetration_max_mm", "skate_ratio", "root_travel_cm"):
         assert mine[key] == pytest.approx(theirs[key], rel=1e-6, abs=1e-9), key
+
+
+@pytest.mark.parametrize(("clip", "recipe"), ARM_RIGS, ids=_ids(ARM_RIGS))
+def test_posture_measures(clip, recipe):
+    # Knee swing and travel are about the pelvis: a static helper root above it (Reference,
+    # RL_BoneRoot) never travels, and measured from it the swing was the whole walk's length.
+    from eqapp.core.feet.posture import knee_swing, travel_direction
+    from eqapp.core.motion.roles import find_feet
+    from eqapp.core.motion.units import guess_units
+
+    rig, canon = _rig(clip, recipe).motion, canonical(clip)
+    swing = knee_swing(rig, find_feet(rig))
+    assert swing == pytest.approx(knee_swing(canon, find_feet(canon)), rel=1e-6)
+    up = guess_units(rig).up_index
+    assert abs(travel_direction(rig, up) @ (np.array(guess_units(rig).up_vector))) < 1e-9
