@@ -84,6 +84,7 @@ class MainWindow(QMainWindow):
         s = self.session
         self.viewport = QtViewport(s)
         self.joint_tree = QtJointTree(s)
+        self.viewport.linked = self.joint_tree.linked  # a click in the view links as the tree
         self.equalizer = QtEqualizerPanel(s, self.undo)
         self.matrix = QtGainMatrix(s)
         self.plots = QtSignalPlots(s)
@@ -102,7 +103,8 @@ class MainWindow(QMainWindow):
         eq_tabs.addTab(self.matrix, "All gains")
         eq_tabs.addTab(self.decomposition, "Bands")
         joints = self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
-        self._dock("Equalizer", eq_tabs, Qt.DockWidgetArea.RightDockWidgetArea)
+        right = Qt.DockWidgetArea.RightDockWidgetArea
+        self.equalizer_dock = self._dock("Equalizer", eq_tabs, right)
         # The timeline spans the whole width, under the docks, as in Maya or Blender: in the
         # middle column alone its scrub bar shrank to nothing on a 1024-px screen.
         timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
@@ -596,11 +598,14 @@ class MainWindow(QMainWindow):
     def trim_first_frame(self) -> None:
         """Drop frame 0 (a cgspeed calibration T-pose): the clip is replaced by its frames
         1… and the edit recomputes; undo brings the frame back."""
-        clip = self.session.clip
+        state = self.session.state
+        clip = state.clip
         if clip is None or clip.n_frames < 3:
             return
+        first, last = state.clip_frames or (0, clip.n_frames - 1)
+        # Recorded as the file's frames, so a saved recipe (and `eqapp apply`) trims too.
         trimmed = clip.with_channels(clip.channels[1:])
-        after = replace(self.session.state, clip=trimmed)
+        after = replace(state, clip=trimmed, clip_frames=(first + 1, last))
         push_state(self.undo, self.session, after, "Trim the first frame")
         self.trim_action.setEnabled(False)
         self.statusBar().showMessage("Trimmed frame 0; saving writes the trimmed clip", 8000)

@@ -15,6 +15,7 @@ Input arrives on the GL window and is forwarded to :class:`QtViewport`.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 import numpy as np
 from PySide6.QtCore import QEvent, QPointF, QSize, Qt, Signal
@@ -25,7 +26,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 from ..core.document.session import Session
 from ..render import OrbitCamera, SkeletonScene
 from ..render.camera import nearest_on_screen
-from ..render.composition import footprints, screen_ghost_offset, stage
+from ..render.composition import feet_now, foot_points, footprints, screen_ghost_offset, stage
 from ..render.libraries import context_libraries
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
@@ -145,12 +146,16 @@ class QtViewport(QWidget):
         self.bypass = False  # A/B: the unedited clip drawn in the edit's place
         self.extra_skeletons = lambda _frame: []  # more ghosts: the clips operations read
         self.follow_root = True
+        # Joints a click selects with the one under the mouse: the window links in the
+        # mirrors when the joint tree's "Link left/right" is on, as a click in the tree does.
+        self.linked: Callable[[list[str]], list[str]] = lambda names: names
         self.draw_count = 0
         self.samples = 0
         self._msaa = None  # (size, multisampled framebuffer) when antialiasing
         self._drag: tuple[Qt.MouseButton, QPointF] | None = None
         self._press: QPointF | None = None
         self._follow_offset = np.zeros(3)
+        self._foot_points = np.zeros(0, dtype=np.intp)  # figure points a footprint is left by
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._on_frame)
         session.output_changed.connect(lambda: self.update())
@@ -203,8 +208,7 @@ class QtViewport(QWidget):
         if result is None or not len(result.anchors):
             return None
         frame = min(self.session.frame, len(result.points) - 1)
-        pose = result.points[frame]
-        feet = pose[pose[:, 1] <= np.percentile(pose[:, 1], 15)]  # the lowest points
+        feet = feet_now(result.points[frame], self._foot_points)
         stature = float(np.ptp(self.session.original_points[0, :, 1]))
         points, colours = footprints(result.anchors, feet, stature)
         return (points, colours) if len(points) else None
@@ -226,15 +230,17 @@ class QtViewport(QWidget):
         return None if best is None else clip.skeleton.names[best % n]
 
     def click(self, x: float, y: float, add: bool = False) -> None:
-        """Select the joint under (x, y); ``add`` toggles it in the selection."""
+        """Select the joint under (x, y) (and what :attr:`linked` adds to it); ``add``
+        toggles them in the selection."""
         name = self.joint_at(x, y)
+        picked = [] if name is None else self.linked([name])
         selection = list(self.session.selection)
         if not add:
-            selection = [] if name is None else [name]
+            selection = picked
         elif name in selection:
-            selection.remove(name)
-        elif name is not None:
-            selection.append(name)
+            selection = [n for n in selection if n not in picked]
+        else:
+            selection += [n for n in picked if n not in selection]
         keep_root = add and self.session.selected.root_travel
         self.session.set_selection(selection, root_travel=keep_root)
 
@@ -281,6 +287,8 @@ class QtViewport(QWidget):
         self.update()
 
     def _on_clip(self) -> None:
+        clip = self.session.clip
+        self._foot_points = np.zeros(0, dtype=np.intp) if clip is None else foot_points(clip)
         self.frame_character()
 
     def _on_frame(self, _frame: int) -> None:
