@@ -260,3 +260,32 @@ def test_stride_swing_sees_the_steps_not_a_crouch(clip_dir):
     standing = original.with_channels(np.repeat(original.channels[:1], original.n_frames, 0))
     c_still = detect_contacts(standing, feet)
     assert np.isnan(stride_swing_ratio(standing, standing, feet, c_still))  # no stride
+
+
+def test_reach_offsets_by_hand():
+    # Hips 20 apart, 100 up. The left foot 15 out to the side is 101.1 away (may be 100 at
+    # most), the right one under its hip 95 away (must be 96 at least, its knee at the
+    # limit): lowering the body helps one and hurts the other; shifting it toward the left
+    # foot satisfies both. A frame with both inside is left alone; so is a leg not planted.
+    from eqapp.core.feet.posture import reach_offsets
+
+    hips = np.array([[[-10.0, 100.0, 0.0]] * 3, [[10.0, 100.0, 0.0]] * 3])  # (L=2, F=3, 3)
+    targets = np.array(
+        [
+            [[-25.0, 0.0, 0.0], [-10.0, 2.0, 0.0], [-25.0, 0.0, 0.0]],
+            [[10.0, 5.0, 0.0], [10.0, 2.0, 0.0], [10.0, 5.0, 0.0]],
+        ]
+    )
+    shortest = np.full((2, 3), 96.0)
+    shortest[0] = 0.0
+    longest = np.full((2, 3), 100.0)
+    active = np.ones((2, 3))
+    active[:, 2] = [1.0, 0.0]  # frame 2: only the left foot planted
+    move = reach_offsets(hips, targets, shortest, longest, active, np.ones(3, bool))
+    dist = np.linalg.norm(targets - (hips + move), axis=-1)
+    assert dist[0, 0] <= 100.0 + 1e-4 and dist[1, 0] >= 96.0 - 1e-4
+    assert move[0, 0] < -1.0 and abs(move[0, 2]) < 1e-12  # toward the left foot
+    assert np.all(move[1] == 0.0)  # both legs inside their shells
+    assert dist[0, 2] == pytest.approx(100.0, abs=1e-4)  # pulled toward the left foot only
+    flat = reach_offsets(hips, targets, shortest, longest, active, np.array([False, True, True]))
+    assert np.all(flat[:, 0] == 0.0)  # a root that cannot move along x does not

@@ -327,3 +327,61 @@ def pelvis_drop(reference, motion) -> float:
     up = units.up_vector
     drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
     return float(drop.mean()) * units.scale_to_cm
+
+
+# -- reach ------------------------------------------------------------------------------------
+
+REACH_STEPS = 8  # Gauss-Newton steps on the legs' shells (curved, so a few)
+
+
+def reach_offsets(
+    hips: np.ndarray,
+    targets: np.ndarray,
+    shortest: np.ndarray,
+    longest: np.ndarray,
+    active: np.ndarray,
+    movable: np.ndarray,
+) -> np.ndarray:
+    """(F, 3) the least move of the body (all L hips (L, F, 3) together) that puts each
+    active leg's hip → target distance within [shortest, longest] (L, F): a planted knee
+    that may fold no further than its limit needs its hip farther from the foot, and the
+    other leg must still reach. Per frame where a leg is outside its shell, the least-norm
+    step that puts the legs outside (and those already put) on their shell's bound,
+    linearised and repeated; only along the ``movable`` (3,) bool axes, and no farther
+    than the hips are apart (a body shifted past its own hips leaves the stance: there the
+    knee limit has the last word). Zero where every leg is inside."""
+    out = np.zeros(hips.shape[1:])
+    frames = np.flatnonzero((_shell_miss(hips, targets, shortest, longest, active) > 0).any(0))
+    if len(frames) == 0:
+        return out
+    h, t = hips[:, frames], targets[:, frames]
+    lo, hi, on = shortest[:, frames], longest[:, frames], active[:, frames] > 0
+    width = np.linalg.norm(h[0] - h[-1], axis=-1) if len(h) > 1 else np.inf
+    c = np.zeros((len(frames), 3))
+    held = np.zeros(lo.shape, dtype=bool)  # (L, n) legs put on a bound
+    bound = np.zeros(lo.shape)  # the bound each held leg is put on
+    for _ in range(REACH_STEPS):
+        v = t - h - c  # (L, n, 3)
+        dist = np.linalg.norm(v, axis=-1)
+        for missed, value in ((on & (dist < lo), lo), (on & (dist > hi), hi)):
+            bound = np.where(missed, value, bound)
+            held |= missed
+        want = np.where(held, dist - bound, 0.0)  # how far each held leg must move, along v
+        if not (np.abs(want) > 1e-9 * hi).any():
+            break
+        G = np.where(held[..., None], v / np.maximum(dist, 1e-12)[..., None] * movable, 0.0)
+        G = np.moveaxis(G, 0, 1)  # (n, L, 3): a unit move of c along G[i] shortens leg i
+        M = G @ np.swapaxes(G, 1, 2) + 1e-12 * np.eye(len(h))
+        y = np.linalg.solve(M, np.moveaxis(want, 0, 1)[..., None])[..., 0]
+        c += np.einsum("nl,nla->na", y, G)
+        norm = np.linalg.norm(c, axis=-1)
+        c *= np.minimum(1.0, width / np.maximum(norm, 1e-12))[:, None]
+    out[frames] = c
+    return out
+
+
+def _shell_miss(hips, targets, shortest, longest, active) -> np.ndarray:
+    """(L, F) how far each active leg's hip → target distance is outside [shortest,
+    longest], ≥ 0."""
+    dist = np.linalg.norm(targets - hips, axis=-1)
+    return active * np.maximum(np.maximum(shortest - dist, dist - longest), 0.0)
