@@ -8,7 +8,9 @@ from eqapp.core.document.presets import builtin_presets, resolve_preset
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.feet.contacts import detect_contacts
 from eqapp.core.feet.metrics import foot_metrics
+from eqapp.core.feet.posture import LIMIT_MARGIN_DEG, knee_past_range
 from eqapp.core.feet.rectify import rectify
+from eqapp.core.motion.roles import find_roles
 from eqapp.core.motion.units import guess_units
 
 from ._rectify_clips import load
@@ -54,7 +56,13 @@ def test_root_comes_to_rest_after_the_last_contact(repaired):
 
 def test_planted_feet_stay_planted_with_joint_limits(repaired):
     # The idle clip slid 0.143 cm/frame with limits on (0.000 off): the root travelled the
-    # edit's stance change, and the limited knees could not follow the feet back.
-    motion, _, fixed, contacts = repaired
-    m = foot_metrics(fixed, reference=motion, contacts=contacts)
-    assert m["slide_mean_cm"] <= 0.05
+    # edit's stance change (0.025 once it did not), and the drop that let the farther
+    # leg reach folded the nearer knee past its range; now the body shifts toward the
+    # farther foot, and the feet stay as planted as without limits, the knees in range.
+    motion, edited, fixed, contacts = repaired
+    loose = rectify(edited, reference=motion, contacts=contacts, limits=False)
+    slide = foot_metrics(fixed, reference=motion, contacts=contacts)["slide_mean_cm"]
+    free = foot_metrics(loose, reference=motion, contacts=contacts)["slide_mean_cm"]
+    assert slide <= 0.05 and slide <= free + 0.005
+    feet = find_roles(motion).feet
+    assert knee_past_range(fixed, motion, feet).max() <= LIMIT_MARGIN_DEG + 1e-6

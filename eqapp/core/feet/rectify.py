@@ -65,6 +65,7 @@ from .posture import (
     hinge_limits,
     limit_flexions,
     limited_hinges,
+    reach_offsets,
     travelling,
 )
 
@@ -490,7 +491,33 @@ class _Solver:
         shift = np.zeros((self.edited.n_frames, 3))
         shift[:, self.horiz] = delta
         shift[:, self.up] = -drop
+        if self.limits:
+            shift += self._within_reach(targets, shift)
         return shift, targets, foot_R, anchors
+
+    def _within_reach(self, targets, shift) -> np.ndarray:
+        """(F, 3) the root moved, smoothly, where a planted knee would otherwise have to
+        fold past the original's own range to reach its anchor (or the other leg would
+        over-stretch): the drop is vertical and serves the farther leg, so on a wide
+        stance it folded the nearer one (the idle clip: 8 degrees). The body shifts
+        toward the farther foot instead (posture.reach_offsets), eased over EASE_S. Where
+        the legs are the reference's, a miss is the reference's own (it slid): left alone,
+        as the drop leaves it, so an unedited clip keeps its hips."""
+        hips = np.stack([self.world_p[:, f.hip].T + shift for f in self.feet])  # (L, F, 3)
+        target = np.stack([targets[f.name] for f in self.feet])
+        dist = np.linalg.norm(target - hips, axis=-1)
+        plans = [self.prep.foot[f.name] for f in self.feet]
+        shortest = np.stack(
+            [self._length_at(f, p.knee.high) for f, p in zip(self.feet, plans, strict=True)]
+        )
+        longest = np.maximum(np.stack([self._leg_reach(f) for f in self.feet]), dist)
+        planted = np.stack([p.planted for p in plans]).astype(float)
+        move = reach_offsets(hips, target, shortest, longest, planted, self.movable)
+        move *= (1.0 - self._same_legs())[:, None]
+        pinned = np.any(np.abs(move) > 1e-9 * self.prep.leg_size, axis=1)
+        if not pinned.any():
+            return move
+        return np.stack([self._eased(move[:, a], pinned) for a in range(3)], axis=1)
 
     def _flat_toes(self) -> dict[int, np.ndarray]:
         """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
