@@ -262,6 +262,21 @@ def test_stride_swing_sees_the_steps_not_a_crouch(clip_dir):
     assert np.isnan(stride_swing_ratio(standing, standing, feet, c_still))  # no stride
 
 
+def test_a_shuffle_while_turning_is_no_stride(clip_dir):
+    # The OptiTrack clip turns on the spot: between two strikes of the right foot its pelvis
+    # moves 22 cm (a quarter leg) while the foot itself moves 5; that read as the clip's one
+    # stride, and its swing ratio as 5.8x. Every stride of a walk moves the foot a step.
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.feet.posture import strides
+
+    turning = load_clip(clip_dir, "optitrack_arena_louise_long")
+    feet = find_feet(turning)
+    assert strides(turning, feet, detect_contacts(turning, feet)) == [[], []]
+    walk = load_clip(clip_dir, "cmu_02_01_walk")
+    feet = find_feet(walk)
+    assert [len(s) for s in strides(walk, feet, detect_contacts(walk, feet))] == [2, 2]
+
+
 def test_reach_offsets_by_hand():
     # Hips 20 apart, 100 up. The left foot 15 out to the side is 101.1 away (may be 100 at
     # most), the right one under its hip 95 away (must be 96 at least, its knee at the

@@ -268,19 +268,23 @@ def stride_swing_ratio(motion, reference, feet: Sequence, contacts) -> float:
 def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     """Per leg, the (start, end) frames of its strides: one contact's start to the next's,
     shorter than STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
-    of it and carrying the body a quarter of a leg at least (less is a shuffle, not a
-    step)."""
+    of it, carrying the body and the foot itself (the ankle, strike to strike) a quarter of
+    a leg at least: less is a shuffle, not a step (the OptiTrack clip's turn moves the
+    pelvis 22 cm while the striking foot moves 5)."""
     from ..motion.roles import leg_length
 
     units = guess_units(motion)
     up = units.up_vector
-    p = motion.global_positions()[:, _pelvis(motion)]
+    P = motion.global_positions()
+    p = P[:, _pelvis(motion)]
     p = p - np.outer(p @ up, up)
     legs = leg_length(motion, feet) or units.body_length
     moving = travelling(motion, feet)
     out = []
     for f in feet:
         starts = [s for s, _ in contacts.intervals(f.name)]
+        ankle = P[:, chain_of(f)[2]]
+        ankle = ankle - np.outer(ankle @ up, up)
         out.append(
             [
                 (s, e)
@@ -288,6 +292,7 @@ def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
                 if e - s < STRIDE_MAX_S * motion.fps
                 and moving[s:e].mean() >= 0.9
                 and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
+                and np.linalg.norm(ankle[e] - ankle[s]) >= 0.25 * legs
             ]
         )
     return out
