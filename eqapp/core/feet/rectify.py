@@ -503,6 +503,9 @@ class _Solver:
         toward the farther foot instead (posture.reach_offsets), eased over EASE_S. Where
         the legs are the reference's, a miss is the reference's own (it slid): left alone,
         as the drop leaves it, so an unedited clip keeps its hips."""
+        edited = 1.0 - self._same_legs()
+        if edited.max(initial=0.0) < 1e-9:  # an unedited clip: nothing to move
+            return np.zeros_like(shift)
         hips = np.stack([self.world_p[:, f.hip].T + shift for f in self.feet])  # (L, F, 3)
         target = np.stack([targets[f.name] for f in self.feet])
         dist = np.linalg.norm(target - hips, axis=-1)
@@ -513,7 +516,7 @@ class _Solver:
         longest = np.maximum(np.stack([self._leg_reach(f) for f in self.feet]), dist)
         planted = np.stack([p.planted for p in plans]).astype(float)
         move = reach_offsets(hips, target, shortest, longest, planted, self.movable)
-        move *= (1.0 - self._same_legs())[:, None]
+        move *= edited[:, None]
         pinned = np.any(np.abs(move) > 1e-9 * self.prep.leg_size, axis=1)
         if not pinned.any():
             return move
