@@ -85,3 +85,23 @@ def test_texture_from_a_turned_clip_is_the_clips_own_texture(clips):
     other = _turned(walk, 120.0, (40.0, 0.0, 300.0))
     out = texture(walk, other, ["Hips"], {"A": 1.0, "D1": 1.0}, warp=None)
     np.testing.assert_allclose(out.global_positions(), walk.global_positions(), atol=1e-3)
+
+
+def test_incremental_weight_changes_equal_the_whole_rebuild(clips):
+    from eqapp.core.edit.blend import BlendMix, check_blend_weights
+
+    walk, jog = clips
+    mix = BlendMix([walk, jog], warp="auto", levels=4)
+    steps = (
+        {"A": [0.7, 0.3]},
+        {"A": [0.65, 0.35]},
+        {"A": [0.65, 0.35], "D2": [-0.5, 1.5]},
+        {"D1": [0.5, 0.5]},
+        {},  # back to the reference alone
+    )
+    for weights in steps:
+        W = check_blend_weights(weights, mix.bands, 2)
+        fast, whole = mix.apply(W), mix.rebuild(W)
+        np.testing.assert_allclose(fast.channels, whole.channels, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.global_positions(), whole.global_positions(), atol=1e-9)
+    np.testing.assert_allclose(fast.channels, walk.channels, atol=1e-9)

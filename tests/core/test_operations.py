@@ -140,6 +140,20 @@ def test_a_weight_change_reuses_the_preparation(texture_recipe, monkeypatch):
     assert calls == [1]
 
 
+@pytest.mark.parametrize("recipe", ["texture_recipe", "blend_recipe"])
+def test_a_weight_drag_ends_where_eqapp_apply_is(recipe, request):
+    """Every step of a drag goes through the incremental engines; the last result, and one
+    halfway, equal a whole run of the same recipe."""
+    session = _opened(request.getfixturevalue(recipe))
+    op = session.state.operations[1]
+    for k, w in enumerate(np.linspace(0.1, 0.9, 6)):
+        changed = op.with_weight("D1", w) if isinstance(op, Texture) else op.with_weight("A", 0, w)
+        session.set_state(stack.with_replaced(session.state, 1, changed))
+        if k in (2, 5):
+            expected = _run_state(session, session.state)
+            np.testing.assert_allclose(session.output.channels, expected, rtol=0, atol=1e-9)
+
+
 def _run_state(session, state):
     from eqapp.core.document.session_io import recipe_of
 

@@ -52,3 +52,40 @@ def test_bad_arguments(clips):
         texture(walk, jog, ["Hips"], {"D9": 1.0})
     with pytest.raises(KeyError):
         texture(walk, jog, ["Nope"], {"D1": 1.0})
+
+
+# -- the window's incremental path equals the whole rebuild ------------------------------------
+
+TEXTURE_STEPS = ([0, 0, 0.3, 0.5, 1.0], [0, 0, 0.35, 0.5, 1.0], [1.5, -0.5, 0, 0, 0.2], [0] * 5)
+
+
+@pytest.mark.parametrize("joints", (["LeftUpLeg", "LeftLeg"], ["Hips", "Spine1", "RightFoot"]))
+def test_incremental_weight_changes_equal_the_whole_rebuild(clips, joints):
+    from eqapp.core.edit.texture import TextureMix
+
+    walk, jog = clips
+    mix = TextureMix(walk, jog, joints, warp="auto")
+    for w in map(np.array, TEXTURE_STEPS):
+        fast, whole = mix.apply(w), mix.rebuild(w)
+        np.testing.assert_allclose(fast.channels, whole.channels, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fast.global_positions(), whole.global_positions(), atol=1e-9)
+        np.testing.assert_allclose(fast.end_site_positions(), whole.end_site_positions(),
+                                   atol=1e-9)  # fmt: skip
+
+
+def test_a_weight_change_recomputes_only_the_textured_joints_and_below(clips):
+    from eqapp.core.edit.texture import TextureMix
+
+    walk, jog = clips
+    sk = walk.skeleton
+    mix = TextureMix(walk, jog, ["LeftLeg"], warp=None)
+    out = mix.apply(np.array([0.0, 0.5, 1.0, 1.0, 1.0]))
+    below = {sk.index(n) for n in ("LeftFoot", "LeftToeBase")}  # the knee turns them
+    p, p0 = out.global_positions(), walk.global_positions()
+    for j in range(sk.n_joints):
+        if j in below:
+            assert not np.allclose(p[:, j], p0[:, j], atol=1e-3), sk.names[j]
+        else:  # the dominating clip's own arrays, to the bit (a rebuild differs by ~1e-13)
+            assert np.array_equal(p[:, j], p0[:, j]), sk.names[j]
+    untouched = np.setdiff1d(np.arange(sk.n_channels), sk.rotation_columns[sk.index("LeftLeg")])
+    assert np.array_equal(out.channels[:, untouched], walk.channels[:, untouched])

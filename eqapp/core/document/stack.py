@@ -166,15 +166,32 @@ class Stack:
 
             clip = self._clip(op.texture, self.clip)
             key = (*before, "texture", clip, op.joints, op.warp)
-            mix: Any = cache.get(key, lambda: TextureMix(current, clip, op.joints, op.warp, **deco))
+
+            def texture_mix():
+                eq = self._equalizer_of(current, current, before, cache)
+                return TextureMix(current, clip, op.joints, op.warp, **deco, equalizer=eq)
+
+            mix: Any = cache.get(key, texture_mix)
             return mix.apply(texture_weights(dict(op.weights), mix.bands))
         from ..edit.blend import BlendMix, check_blend_weights
 
         clips = tuple(self._clip(n, current) for n in op.clips)
         key = (*before, "blend", clips, op.warp)
-        warp = _blend_warp(op.warp)
-        blend: Any = cache.get(key, lambda: BlendMix(clips, warp, **deco))
+
+        def blend_mix():
+            eq = self._equalizer_of(clips[0], current, before, cache)
+            return BlendMix(clips, _blend_warp(op.warp), **deco, equalizer=eq)
+
+        blend: Any = cache.get(key, blend_mix)
         return blend.apply(check_blend_weights(dict(op.weights), blend.bands, len(clips)))
+
+    def _equalizer_of(self, motion: Motion, current: Motion, before: tuple, cache: StackCache):
+        """``motion``'s equalizer: the session's for the opened clip, the one an equalize
+        at this point of the stack would use for ``current``, else one kept by clip."""
+        if motion is self.clip:
+            return self.equalizer
+        key = (*before, "equalize") if motion is current else ("equalize", motion, before[1])
+        return cache.get(key, lambda: self._equalizer(motion))
 
     def _prefix(self, end: int) -> tuple:
         """What the input of operation ``end`` depends on."""

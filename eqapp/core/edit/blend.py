@@ -5,19 +5,27 @@ summing to 1 (mild extrapolation only). The first clip is the reference: the oth
 phase with it (frame rate, length, warp), turned about the up axis to its heading and moved to
 its start (:func:`~eqapp.core.edit.signals.align_heading`), and expressed in its signal frame
 (mean rotations and travel line), so the blended travel is the blend of the travels: a walk
-blended with one going another way still walks, the reference's way.
+blended with one going another way still walks, the reference's way. Nothing is turned back
+after mixing: the reference is the frame the result lives in (the blend takes its heading and
+start), so the others' turn and shift are only the alignment.
+
+:meth:`BlendMix.rebuild` computes a result whole (``eqapp apply``); :meth:`BlendMix.apply`
+gives the same through the reference's equalizer engine (the window's weight drags), which
+reuses its per-joint arrays and recomputes only the joints whose signals a change moves.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
+from .equalizer import Equalizer
 from .signals import SignalMap, align_heading
-from .texture import check_weight
+from .texture import check_weight, engine_base
 from .warp import align_to
 
 SUM_TOLERANCE = 1e-6
@@ -47,12 +55,16 @@ def blend(
     W = check_blend_weights(weights, band_names(levels), len(clips))
     needed = [bool(v) for v in np.any(W, axis=0)]  # a clip weighted 0 everywhere is not read
     mix = BlendMix(clips, warp, wavelet, transform, levels, rotations, mode, needed)
-    return mix.apply(W)
+    return mix.rebuild(W)
 
 
 class BlendMix:
     """The blend prepared once: every clip aligned to the first and decomposed in its signal
-    frame, so a weight change is one weighted sum over the cached bands."""
+    frame, so a weight change is one weighted sum over the cached bands.
+
+    ``equalizer``: the first clip's :class:`~.equalizer.Equalizer` under the same
+    decomposition; its bands are the first clip's (one is built on first need otherwise).
+    """
 
     def __init__(
         self,
@@ -64,6 +76,7 @@ class BlendMix:
         rotations: str = "rotvec",
         mode: str = "antireflect",
         needed: Sequence[bool] | None = None,
+        equalizer: Equalizer | None = None,
     ):
         """``needed``: per clip, whether to decompose it (default all; a clip left out must
         get zero weights in :meth:`apply`)."""
@@ -73,6 +86,11 @@ class BlendMix:
         ref = clips[0]
         self.levels = default_levels(ref.fps) if levels is None else levels
         self.bands = band_names(self.levels)
+        self._options = {"wavelet": wavelet, "transform": transform, "levels": self.levels}
+        self._options |= {"rotations": rotations, "mode": mode}
+        self._equalizer = equalizer
+        self._engine: Equalizer | None = None
+        self._engine_lock = threading.Lock()
         warps = _per_clip_warps(warp, len(clips))
         self.smap = SignalMap(ref, rotations)
         needed = [True] * len(clips) if needed is None else list(needed)
@@ -81,22 +99,51 @@ class BlendMix:
             if not needed[k]:
                 self.clip_bands.append(None)
                 continue
+            if not k and equalizer is not None:  # the reference's bands are the equalizer's
+                self.clip_bands.append(engine_base(equalizer, ref, self._options).band_arrays)
+                continue
             signals = self.smap.signals
             if k:
                 in_phase = align_to(ref, clip, warps[k - 1])
                 signals = self.smap.signals_of(align_heading(ref, in_phase, self.smap.up_axis))
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
 
-    def apply(self, W: np.ndarray) -> Motion:
-        """``W``: (B, n_clips) weights in :attr:`bands` order (:func:`check_blend_weights`)."""
+    def rebuild(self, W: np.ndarray) -> Motion:
+        """The result for ``W`` (B, n_clips) weights in :attr:`bands` order
+        (:func:`check_blend_weights`), computed whole from the blended signals."""
         S = np.zeros_like(self.smap.signals)
-        for k, bands in enumerate(self.clip_bands):
-            if not W[:, k].any():
-                continue
-            if bands is None:
-                raise ValueError(f"clip {k} was not prepared for a nonzero weight")
-            S += np.tensordot(W[:, k], bands, axes=1)
+        for k in self._weighted(W):
+            S += np.tensordot(W[:, k], self.clip_bands[k], axes=1)
         return self.smap.to_motion(S)
+
+    def apply(self, W: np.ndarray) -> Motion:
+        """:meth:`rebuild`'s result, incrementally: a joint whose blended signals did not
+        change since the previous call keeps its arrays (and skips forward kinematics)."""
+        self._weighted(W)
+        W = np.asarray(W, dtype=np.float64)
+        flat = W.T.reshape(-1)  # clip-major: the engine's components are clip 0's bands, ...
+        return self.engine().apply_weights(np.repeat(flat[:, None], self.smap.n_signals, 1))
+
+    def engine(self) -> Equalizer:
+        """The reference's equalizer over its bands and every other clip's (built once)."""
+        with self._engine_lock:
+            if self._engine is None:
+                if any(b is None for b in self.clip_bands):
+                    raise ValueError("every clip must be prepared for weight changes")
+                eq = engine_base(self._equalizer, self.smap.motion, self._options)
+                n, n_frames = self.smap.n_signals, eq.motion.n_frames
+                others = [b.transpose(2, 0, 1) for b in self.clip_bands[1:]]  # (n, B, F) each
+                extra = np.concatenate(others, axis=1) if others else np.zeros((n, 0, n_frames))
+                self._engine = eq.mixer(extra)
+            return self._engine
+
+    def _weighted(self, W: np.ndarray) -> list[int]:
+        """The clips ``W`` weighs (raises for one left unprepared)."""
+        used = [k for k in range(len(self.clip_bands)) if W[:, k].any()]
+        for k in used:
+            if self.clip_bands[k] is None:
+                raise ValueError(f"clip {k} was not prepared for a nonzero weight")
+        return used
 
 
 def check_blend_weights(weights: Mapping[str, Sequence[float]], names, n_clips: int) -> np.ndarray:

@@ -22,6 +22,7 @@ transforms are handed to :meth:`Motion.from_arrays`, so ``global_positions()`` i
 
 from __future__ import annotations
 
+import copy
 import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -92,6 +93,7 @@ class Equalizer:
             self._map.signals.T, self.wavelet, transform, self.levels, mode
         )
         self._bands.setflags(write=False)
+        self._identity = np.ones(self._bands.shape[1::-1])  # (B, n) the weights of the clip
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
         self._lock = threading.Lock()
@@ -172,8 +174,33 @@ class Equalizer:
             if root_gains.shape != (len(self.bands),):
                 raise ValueError(f"root gains must be ({len(self.bands)},); got {root_gains.shape}")
             W[:, self._root_columns] = root_gains[:, None]
+        return self.apply_weights(W)
+
+    def apply_weights(self, W: np.ndarray) -> Motion:
+        """The clip of Σ_k W[k, c]·component_k[c] per signal column c: ``W`` (K, n), the
+        components this clip's bands (K = B) or, for a :meth:`mixer`, those and its extra ones."""
+        W = np.asarray(W, dtype=np.float64)
+        if W.shape != self._identity.shape:
+            raise ValueError(f"weights must be {self._identity.shape}; got {W.shape}")
         with self._lock, single_threaded():
             return self._apply_weights(W)
+
+    def mixer(self, extra: np.ndarray) -> Equalizer:
+        """This clip's incremental engine over its bands and ``extra`` (n, K, F) additive
+        components of the same signal columns, frames last (texture and blend: bands of other
+        clips in this clip's signal frame). Its :meth:`apply_weights` takes (B + K, n) weights;
+        1 on the bands and 0 on ``extra`` give this clip back exactly."""
+        extra = np.asarray(extra, dtype=np.float64)
+        n, _, n_frames = self._bands.shape
+        if extra.ndim != 3 or extra.shape[0] != n or extra.shape[2] != n_frames:
+            raise ValueError(f"extra components must be ({n}, K, {n_frames}); got {extra.shape}")
+        new = copy.copy(self)
+        new._bands = np.concatenate([self._bands, extra], axis=1)
+        new._bands.setflags(write=False)
+        new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
+        new._lock = threading.Lock()
+        new._prepare_fast_path()
+        return new
 
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
@@ -197,7 +224,7 @@ class Equalizer:
             a.setflags(write=False)
         J = sk.n_joints
         self._input_state = _State(
-            np.ones_like(self._bands[:, :, 0].T),
+            self._identity,
             {},
             tuple(R0[:, :, j] for j in range(J)),
             tuple(t0[:, j] for j in range(J)),
@@ -226,7 +253,7 @@ class Equalizer:
         if not changed_cols.size:
             return self._motion_of(last)
         sk = self.motion.skeleton
-        unit_cols = np.all(W == 1.0, axis=0)
+        unit_cols = np.all(self._identity == W, axis=0)  # columns back to the input's
         joints_changed = np.unique(self._column_joint[changed_cols])
         patches = dict(last.patches)  # channel column → (F,) values, where not the input's
         R, t = list(last.R), list(last.t)

@@ -5,17 +5,25 @@ detail band D_j is mixed with the texture clip t's, weight w_j per band. The tex
 first put in phase with the dominating one (:func:`eqapp.core.edit.warp.align_to`) and turned to
 its heading and start (:func:`eqapp.core.edit.signals.align_heading`). Both clips are
 expressed in the dominating clip's signal frame (its mean rotations), so their bands mix as
-like with like.
+like with like. The result stays in the dominating clip's frame (its heading, path and start):
+the texture clip lends details, never its direction, so nothing is turned back.
+
+Two ways to compute the same result: :meth:`TextureMix.rebuild` (one shot, as ``eqapp apply``
+runs it: the whole clip from the mixed signals) and :meth:`TextureMix.apply` (the window's
+weight drags: the equalizer's incremental engine, which recomputes only the textured joints and
+their descendants' forward kinematics).
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
+from .equalizer import Equalizer
 from .signals import SignalMap, align_heading
 from .warp import align_to
 
@@ -46,13 +54,17 @@ def texture(
         dominating, texture_clip, joints, warp, wavelet, transform, levels, rotations, mode,
         align=bool(w.any()),
     )  # fmt: skip
-    return mix.apply(w)
+    return mix.rebuild(w)
 
 
 class TextureMix:
     """The texture operation prepared once (both clips aligned and the difference of their
     signals on ``joints`` decomposed), so a weight change is one weighted sum: eq. 3 is
-    linear in the weights, S_n = S_d + Σ_j w_j·(D_tj − D_dj)."""
+    linear in the weights, S_n = S_d + Σ_j w_j·(D_tj − D_dj).
+
+    ``equalizer``: the dominating clip's :class:`~.equalizer.Equalizer` under the same
+    decomposition, whose bands :meth:`apply` reuses (one is built on first need otherwise).
+    """
 
     def __init__(
         self,
@@ -66,9 +78,15 @@ class TextureMix:
         rotations: str = "rotvec",
         mode: str = "antireflect",
         align: bool = True,
+        equalizer: Equalizer | None = None,
     ):
         check_options(transform, mode, levels)
         self.levels = default_levels(dominating.fps) if levels is None else levels
+        self._options = {"wavelet": wavelet, "transform": transform, "levels": self.levels}
+        self._options |= {"rotations": rotations, "mode": mode}
+        self._equalizer = equalizer
+        self._engine: Equalizer | None = None
+        self._engine_lock = threading.Lock()
         self.bands = band_names(self.levels)
         for j in joints:
             dominating.skeleton.index(j)
@@ -86,13 +104,50 @@ class TextureMix:
         S_d = self.smap.signals[:, self.cols]
         self.details = decompose(S_t - S_d, wavelet, transform, self.levels, mode)
 
-    def apply(self, w: np.ndarray) -> Motion:
-        """``w``: (B,) weights in :attr:`bands` order (see :func:`texture_weights`)."""
+    def rebuild(self, w: np.ndarray) -> Motion:
+        """The result for ``w`` (B,) weights in :attr:`bands` order (see
+        :func:`texture_weights`), computed whole from the mixed signals."""
         if self.details is None or not np.any(w):
             return self.smap.to_motion(self.smap.signals)
         S = np.array(self.smap.signals)
         S[:, self.cols] += np.tensordot(np.asarray(w, dtype=np.float64), self.details, axes=1)
         return self.smap.to_motion(S)
+
+    def apply(self, w: np.ndarray) -> Motion:
+        """:meth:`rebuild`'s result, incrementally: only the columns of the textured joints
+        are summed again, and only those joints and their descendants go through forward
+        kinematics; every other joint is the previous result's (or the dominating clip's)."""
+        if self.details is None:
+            return self.rebuild(w)
+        engine = self.engine()
+        n_bands = len(self.bands)
+        W = np.zeros((2 * n_bands, self.smap.n_signals))
+        W[:n_bands] = 1.0
+        W[n_bands:, self.cols] = np.asarray(w, dtype=np.float64)[:, None]
+        return engine.apply_weights(W)
+
+    def engine(self) -> Equalizer:
+        """The dominating clip's equalizer over its bands and the texture's differences
+        (built once; :meth:`apply` weighs the first 1 and the others by ``w``)."""
+        with self._engine_lock:
+            if self._engine is None:
+                eq = engine_base(self._equalizer, self.smap.motion, self._options)
+                extra = np.zeros((self.smap.n_signals, len(self.bands), eq.motion.n_frames))
+                extra[self.cols] = self.details.transpose(2, 0, 1)
+                self._engine = eq.mixer(extra)
+                self._equalizer = None  # its bands are copied into the engine's
+            return self._engine
+
+
+def engine_base(equalizer: Equalizer | None, motion: Motion, options: dict) -> Equalizer:
+    """``equalizer`` if it is ``motion``'s under ``options`` (the decomposition), else a new one."""
+    if equalizer is None:
+        return Equalizer(motion, **options)
+    ours = (equalizer.levels, equalizer.rotations, equalizer.transform, equalizer.mode)
+    wanted = (options["levels"], options["rotations"], options["transform"], options["mode"])
+    if equalizer.motion is not motion or ours != wanted:
+        raise ValueError("the equalizer given is not of this clip under this decomposition")
+    return equalizer
 
 
 def texture_weights(weights: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
