@@ -1,7 +1,9 @@
-"""Foot contacts you can edit: one row per foot, the planted intervals as bars; drag an end,
-double-click to add an interval, right-click to delete one. Edits become the recipe's
-``rectify.contacts`` (one undo step each). Below: the result's foot metrics, recomputed off
-the UI thread after every change."""
+"""Foot contacts you can edit: one row per foot, the planted intervals as bars (heel in the
+upper half, toe in the lower); drag an end, double-click to add an interval, right-click to
+delete one. Edits become the recipe's ``rectify.contacts`` (one undo step each). Under each
+foot's row a thin one shows the contacts found on the repaired result, heel and toe likewise,
+so what the repair made of them reads against what it was asked to hold. Below: the result's
+foot metrics. Both are recomputed off the UI thread once the results pause."""
 
 from __future__ import annotations
 
@@ -26,6 +28,8 @@ from .timeline import FOOT_COLOURS
 from .undo import push_state
 
 ROW = 22
+RESULT_ROW = 10  # the thin row under each foot: the repaired result's contacts
+BLOCK = ROW + RESULT_ROW
 MARGIN = 48  # room for the foot's name
 GRAB = 6
 #: the timeline strip's foot colours, so one foot reads the same in both places
@@ -46,15 +50,24 @@ class ContactRows(QWidget):
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
         self.contacts = None
+        self.result_contacts = None  # found on the repaired result (None: not measured yet)
         self.fps = 30.0
         self.frame = 0
         self._grab = None  # (foot, interval, side)
-        self.setMinimumHeight(2 * ROW + 8)
+        self.setMinimumHeight(2 * BLOCK + 8)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
         self.setToolTip("Drag an interval's end; double-click adds one; right-click deletes one")
 
     def show_contacts(self, contacts, fps: float) -> None:
         self.contacts, self.fps = contacts, fps
+        self.update()
+
+    def show_result(self, contacts) -> None:
+        """The contacts found on the repaired result (same frames), or None to clear."""
+        fits = contacts is not None and self.contacts is not None
+        self.result_contacts = (
+            contacts if fits and contacts.n_frames == self.contacts.n_frames else None
+        )
         self.update()
 
     def _feet(self) -> list[str]:
@@ -71,14 +84,14 @@ class ContactRows(QWidget):
 
     def _row_of(self, y: float) -> str | None:
         feet = self._feet()
-        k = int((y - 4) // ROW)
-        return feet[k] if 0 <= k < len(feet) else None
+        k, within = divmod(y - 4, BLOCK)
+        return feet[int(k)] if 0 <= k < len(feet) and within < ROW else None
 
     def end_point(self, foot: str, interval, side: str) -> QPointF:
         """Where ``interval``'s start or end sits (for tests and the mouse)."""
         k = self._feet().index(foot)
         frame = interval[0] if side == "start" else interval[1]
-        return QPointF(self._x(frame), 4 + k * ROW + ROW / 2)
+        return QPointF(self._x(frame), 4 + k * BLOCK + ROW / 2)
 
     def paintEvent(self, _event) -> None:
         p = QPainter(self)
@@ -87,24 +100,33 @@ class ContactRows(QWidget):
             p.drawText(self.rect(), int(Qt.AlignmentFlag.AlignCenter), "no feet recognised")
             return
         for k, foot in enumerate(self._feet()):
-            y = 4 + k * ROW
+            y = 4 + k * BLOCK
+            colour = COLOURS.get(foot, QColor(90, 90, 90))
             p.setPen(QColor(60, 60, 60))
             p.drawText(QRectF(2, y, MARGIN - 4, ROW), int(Qt.AlignmentFlag.AlignVCenter), foot)
-            p.fillRect(
-                QRectF(MARGIN, y + 3, self.width() - MARGIN - 6, ROW - 6), QColor(225, 225, 225)
-            )
+            self._paint_parts(p, self.contacts, foot, y + 3, ROW - 6, colour)
             for s, e in self.contacts.intervals(foot):
-                x0, x1 = self._x(s), self._x(e)
-                p.fillRect(
-                    QRectF(x0, y + 3, max(x1 - x0, 2), ROW - 6),
-                    COLOURS.get(foot, QColor(90, 90, 90)),
-                )
-                p.fillRect(QRectF(x0 - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
-                p.fillRect(QRectF(x1 - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
+                for x in (self._x(s), self._x(e)):  # the ends one drags
+                    p.fillRect(QRectF(x - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
+            if self.result_contacts is not None and foot in self.result_contacts.feet:
+                p.setPen(QColor(110, 110, 110))
+                label = QRectF(2, y + ROW - 2, MARGIN - 4, RESULT_ROW)
+                p.drawText(label, int(Qt.AlignmentFlag.AlignVCenter), "result")
+                self._paint_parts(p, self.result_contacts, foot, y + ROW, RESULT_ROW - 3,
+                                  colour.lighter(135))  # fmt: skip
         x = self._x(self.frame)
         p.setPen(QColor(200, 30, 30))
         p.drawLine(QPointF(x, 0), QPointF(x, self.height()))
         p.end()
+
+    def _paint_parts(self, p: QPainter, contacts, foot: str, y: float, h: float, colour) -> None:
+        """``foot``'s heel intervals in the upper half of the band at ``y``, toe in the lower."""
+        p.fillRect(QRectF(MARGIN, y, self.width() - MARGIN - 6, h), QColor(225, 225, 225))
+        for row, part in enumerate(("heel", "toe")):
+            shade = colour if part == "heel" else colour.darker(125)
+            for s, e in contacts.intervals(foot, part):
+                x0, x1 = self._x(s), self._x(e)
+                p.fillRect(QRectF(x0, y + row * h / 2, max(x1 - x0, 2), h / 2), shade)
 
     def _pick(self, pos: QPointF):
         foot = self._row_of(pos.y())
@@ -211,6 +233,8 @@ class QtContactEditor(QWidget):
     def refresh(self) -> None:
         clip = self.session.clip
         self.rows.show_contacts(self.session.contacts, clip.fps if clip is not None else 30.0)
+        if not self.session.state.rectify:
+            self.rows.show_result(None)
         repair = self.session.state.repair
         with signals_blocked(self.mode, self.limits):
             self.mode.setCurrentText(repair.mode)
@@ -257,7 +281,13 @@ class QtContactEditor(QWidget):
         if output is None or contacts is None or output.n_frames != clip.n_frames:
             self.metrics.setText("")
             return
-        self.runner.submit("metrics", lambda: contact_edits.live_metrics(output, clip, contacts))
+        units = s.units
+
+        def measure():
+            metrics = contact_edits.live_metrics(output, clip, contacts)
+            return metrics, contact_edits.detected(output, units)
+
+        self.runner.submit("metrics", measure)
 
     def _show_metrics(self, outcome) -> None:
         if not self.runner.is_latest(outcome.job):
@@ -265,7 +295,9 @@ class QtContactEditor(QWidget):
         if outcome.error is not None:
             self.metrics.setText(f"metrics: {outcome.error}")
             return
-        v = self.values = outcome.value
+        v, found = outcome.value
+        self.values = v
+        self.rows.show_result(found)
         self.metrics.setText(
             f"slide {v['slide']:.2f} cm/frame · penetration {v['penetration']:.1f} mm · "
             f"float {v['float']:.1f} mm · pelvis drop {v['pelvis_drop']:.1f} cm"

@@ -100,3 +100,37 @@ def test_repair_mode_and_knee_limits_in_the_panel(window, qtbot, tmp_path):
     window.undo.undo()
     assert session.state.repair.mode == "fast" and session.state.repair.limits
     assert editor.mode.currentText() == "fast" and editor.limits.isChecked()
+
+
+def test_the_strip_shows_the_repaired_results_contacts_under_the_held_ones(window, qtbot):
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.qt.contact_editor import BLOCK, MARGIN, ROW
+
+    session = window.session
+    session.set_state(session.with_all_gains({"LeftUpLeg": {"A": 1.6}, "RightUpLeg": {"A": 1.6}}))
+    editor = _repairing(window, qtbot)
+    rows = editor.rows
+    qtbot.waitUntil(lambda: rows.result_contacts is not None, timeout=20000)
+    found = detect_contacts(session.output, units=session.units)
+    assert session.result.rectified
+    for foot in found.feet:
+        for part in ("heel", "toe"):
+            np.testing.assert_array_equal(rows.result_contacts.mask(foot, part),
+                                          found.mask(foot, part))  # fmt: skip
+    held = session.contacts  # the original's, which the repair holds: not what it shows here
+    assert any(not np.array_equal(found.mask(f, p), held.mask(f, p))
+               for f in found.feet for p in ("heel", "toe"))  # fmt: skip
+    # painted: under each foot's row, the result's heel (upper half) where it is planted
+    image = rows.grab().toImage()
+    foot = found.feet[0]
+    start, end = found.intervals(foot, "heel")[0]
+    x = round(rows._x((start + end) / 2))
+    y_heel = 4 + ROW + 2  # the result row's upper half, first foot
+    assert image.pixelColor(x, y_heel).name() != "#e1e1e1"  # not the empty groove
+    planted = found.mask(foot)
+    free = next(f for f in range(end, found.n_frames) if not planted[f - 3 : f + 4].any())
+    assert image.pixelColor(round(rows._x(free)), y_heel).name() == "#e1e1e1"
+    assert rows._row_of(4 + ROW + 3) is None  # the result row is not editable
+    assert rows._row_of(4 + BLOCK + 3) == found.feet[1] and MARGIN > 0
+    window.rectify_action.setChecked(False)
+    assert rows.result_contacts is None

@@ -52,3 +52,14 @@ def live_metrics(motion, reference, contacts) -> dict[str, float]:
         "float": m["float_mean_mm"],
         "pelvis_drop": m.get("root_height_change_cm", 0.0),
     }
+
+
+def detected(motion, units=None) -> Contacts | None:
+    """The contacts found on ``motion`` (the repaired result, to show beside the ones held),
+    or None for a skeleton without recognisable feet."""
+    from ..feet.contacts import detect_contacts
+
+    try:
+        return detect_contacts(motion, units=units)
+    except ValueError:
+        return None
