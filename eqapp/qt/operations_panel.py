@@ -295,7 +295,8 @@ def _source_ghosts(window):
         out = []
         for k, source in enumerate(op_sources(op, session.state.sources)):
             ghost = cache.ghost(source)
-            f = ghost_frame(op, len(ghost.points), frame)
+            times = session.stack_cache.times(source.motion, op.warp)
+            f = ghost_frame(op, len(ghost.points), frame, times)
             start = session.original_points[0, 0] - ghost.points[0, 0]  # starts where it does
             start[1] = 0.0
             out.append((ghost.points[f] + start + offset * (k + 1), ghost.parents, SOURCE_GHOST))

@@ -125,7 +125,7 @@ def test_a_weight_change_reuses_the_preparation(texture_recipe, monkeypatch):
 
     session = _opened(texture_recipe)
     calls = []
-    monkeypatch.setattr(texture, "align_to", lambda *a: calls.append(1) or warp.align_to(*a))
+    monkeypatch.setattr(texture, "alignment", lambda *a: calls.append(1) or warp.alignment(*a))
     tex = session.state.operations[1]
     for w in (0.2, 0.4, 0.9):
         session.set_state(stack.with_replaced(session.state, 1, tex.with_weight("D1", w)))

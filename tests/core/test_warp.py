@@ -3,6 +3,7 @@ import pytest
 
 from eqapp.core.edit.warp import (
     align_to,
+    alignment,
     check_pairs,
     resample,
     suggest_warp,
@@ -88,3 +89,21 @@ def test_warp_lasts_the_references_duration_at_any_frame_rates(clip_dir, ref_fps
     assert abs((out.n_frames - 1) / out.fps - duration) <= 1.0 / ref_fps + 1e-9
     aligned = align_to(ref, other)
     assert aligned.n_frames == ref.n_frames and aligned.fps == pytest.approx(ref_fps)
+
+
+def test_alignment_says_which_frame_of_the_other_clip_each_frame_shows(walk):
+    """The times a ghost of the other clip plays: its own frames, at any two frame rates."""
+    other = walk.with_channels(walk.channels[10:250])
+    pins = [(0, 0), (100, 60), (200, 150)]
+    aligned, times = alignment(walk, other, pins)
+    np.testing.assert_allclose(times, np.clip(warp_function(pins, walk.n_frames), 0, 239))
+    np.testing.assert_allclose(aligned.channels[100], other.channels[60], atol=1e-9)
+    slow = resample(other, 60)  # the same clip at half the rate: its frames are half as many
+    _, times = alignment(walk, slow, None)  # in phase: the same instant
+    instant = np.arange(walk.n_frames) * slow.fps / walk.fps
+    np.testing.assert_allclose(times, np.minimum(instant, slow.n_frames - 1), atol=1e-3)
+    aligned, times = alignment(walk, slow, "auto")
+    pairs = suggest_warp(walk, resample(slow, walk.fps))
+    expected = np.clip(warp_function(pairs, walk.n_frames), 0, None) * slow.fps / walk.fps
+    np.testing.assert_allclose(times, np.minimum(expected, slow.n_frames - 1), atol=1e-3)
+    assert np.abs(times - instant).max() > 2  # DTW moved it

@@ -217,3 +217,30 @@ def test_the_texture_clip_plays_as_its_own_ghost(window, qtbot, clip):
     assert np.dot(ghost[0] - root, original - root) < 0
     window.operations.list.setCurrentRow(0)  # the equalize: no texture ghost
     assert len(_bodies(window)) == 2
+
+
+def test_an_auto_warped_texture_clip_plays_warped_against_the_reference(window, qtbot, clip):
+    from eqapp.core.document.ghosts import GhostCache
+
+    session = window.session
+    _add(window, qtbot, "Texture")
+    panel = window.operations.panels[Texture]
+    _open_source(window, qtbot, panel.open_clip, clip(JOG))
+    session.set_selection(LEGS)
+    before = session.output
+    panel.use_selection()
+    wait_output(qtbot, window, previous=before)
+    source = session.state.sources[0]
+    assert session.state.operations[1].warp == "auto"
+    times = session.stack_cache.times(source.motion, "auto")
+    assert times is not None and len(times) == session.clip.n_frames
+    points = GhostCache().ghost(source).points
+    session.set_frame(0)
+    first = _bodies(window)[2][0]
+    frame = int(np.argmax(np.abs(times - np.arange(len(times)))))  # where DTW moved most
+    session.set_frame(frame)
+    shown = _bodies(window)[2][0]
+    warped = points[round(times[frame])] - points[round(times[0])]
+    np.testing.assert_allclose(shown - first, warped, atol=1e-6)
+    unwarped = points[min(frame, len(points) - 1)] - points[0]
+    assert not np.allclose(shown - first, unwarped, atol=1.0)

@@ -1,8 +1,10 @@
 """The clips texture and blend read, drawn as their own ghosts beside the edit.
 
 Each source clip's display points are computed once (cached by the Source) and shown at the
-frame the operation's warp puts against the reference's frame: h(t) through the pins, t for
-clips in phase (and for "auto", whose pairs are the worker's and not shown).
+frame the operation's warp puts against the reference's frame: the times the operation's
+preparation aligned the clip by (dynamic time warping for "auto", h(t) through the pins, the
+same instant for clips in phase, whatever the two frame rates), noted in the stack's cache;
+until the worker has prepared it, h(t) through the pins, else the same frame number.
 """
 
 from __future__ import annotations
@@ -47,11 +49,15 @@ class GhostCache:
         return ghost
 
 
-def ghost_frame(op, n_other: int, frame: int) -> int:
-    """The other clip's frame shown against reference ``frame`` under ``op``'s warp."""
+def ghost_frame(op, n_other: int, frame: int, times=None) -> int:
+    """The other clip's frame shown against reference ``frame`` under ``op``'s warp;
+    ``times``: (F_ref,) the other clip's frame time per reference frame, as its preparation
+    aligned it (:meth:`~.stack.StackCache.times`), when known."""
     warp = op.warp
     t = float(frame)
-    if isinstance(warp, tuple) and warp and not isinstance(warp[0][0], tuple):
+    if times is not None and len(times):
+        t = float(times[min(max(frame, 0), len(times) - 1)])
+    elif isinstance(warp, tuple) and warp and not isinstance(warp[0][0], tuple):
         from ..edit.warp import warp_function
 
         t = float(warp_function(warp, frame + 1)[frame])

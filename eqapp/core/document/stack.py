@@ -111,6 +111,7 @@ class StackCache:
         self._size = size
         self._lock = threading.Lock()
         self._entries: OrderedDict = OrderedDict()
+        self._times: dict = {}  # (id of a source clip, warp) -> (clip, times)
 
     def get(self, key, make: Callable[[], object]):
         with self._lock:
@@ -127,6 +128,19 @@ class StackCache:
     def clear(self) -> None:
         with self._lock:
             self._entries.clear()
+            self._times.clear()
+
+    def note_times(self, clip: Motion, warp, times) -> None:
+        """What the newest preparation aligning ``clip`` under ``warp`` took: (F_ref,) its
+        own frame time per reference frame (for its ghost; None drops it)."""
+        with self._lock:
+            self._times[id(clip), warp] = (clip, times)
+
+    def times(self, clip: Motion, warp):
+        """:meth:`note_times`'s times of ``clip`` under ``warp``, or None before any."""
+        with self._lock:
+            hit = self._times.get((id(clip), warp))
+        return hit[1] if hit is not None and hit[0] is clip else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,6 +186,7 @@ class Stack:
                 return TextureMix(current, clip, op.joints, op.warp, **deco, equalizer=eq)
 
             mix: Any = cache.get(key, texture_mix)
+            cache.note_times(clip, op.warp, mix.times)
             return mix.apply(texture_weights(dict(op.weights), mix.bands))
         from ..edit.blend import BlendMix, check_blend_weights
 
@@ -183,6 +198,8 @@ class Stack:
             return BlendMix(clips, _blend_warp(op.warp), **deco, equalizer=eq)
 
         blend: Any = cache.get(key, blend_mix)
+        for clip, times in zip(clips[1:], blend.times[1:], strict=True):
+            cache.note_times(clip, op.warp, times)
         return blend.apply(check_blend_weights(dict(op.weights), blend.bands, len(clips)))
 
     def _equalizer_of(self, motion: Motion, current: Motion, before: tuple, cache: StackCache):

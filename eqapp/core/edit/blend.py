@@ -26,7 +26,7 @@ from .bands import band_names, check_options, decompose, default_levels, format_
 from .equalizer import Equalizer
 from .signals import SignalMap, align_heading
 from .texture import check_weight, engine_base
-from .warp import align_to
+from .warp import alignment
 
 SUM_TOLERANCE = 1e-6
 
@@ -95,6 +95,8 @@ class BlendMix:
         self.smap = SignalMap(ref, rotations)
         needed = [True] * len(clips) if needed is None else list(needed)
         self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
+        #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
+        self.times: list[np.ndarray | None] = [None] * len(clips)
         for k, clip in enumerate(clips):
             if not needed[k]:
                 self.clip_bands.append(None)
@@ -104,7 +106,7 @@ class BlendMix:
                 continue
             signals = self.smap.signals
             if k:
-                in_phase = align_to(ref, clip, warps[k - 1])
+                in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 signals = self.smap.signals_of(align_heading(ref, in_phase, self.smap.up_axis))
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
 

@@ -25,7 +25,7 @@ from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
 from .signals import SignalMap, align_heading
-from .warp import align_to
+from .warp import alignment
 
 WEIGHT_RANGE = (-0.5, 1.5)
 
@@ -94,9 +94,11 @@ class TextureMix:
                 raise KeyError(f"the texture clip has no joint named {j!r}")
         self.smap = SignalMap(dominating, rotations)
         self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
+        #: (F,) per frame, the texture clip's own frame time the aligned clip shows (or None)
+        self.times: np.ndarray | None = None
         if not joints or not align:
             return
-        in_phase = align_to(dominating, texture_clip, warp)
+        in_phase, self.times = alignment(dominating, texture_clip, warp)
         aligned = align_heading(dominating, in_phase, self.smap.up_axis)
         sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])

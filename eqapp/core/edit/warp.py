@@ -249,18 +249,27 @@ def align_to(reference: Motion, other: Motion, warp="auto") -> Motion:
     own frames, or None for clips already in phase (frame t at the same time t; past the end of
     a shorter clip its last frame is held).
     """
+    return alignment(reference, other, warp)[0]
+
+
+def alignment(reference: Motion, other: Motion, warp="auto") -> tuple[Motion, np.ndarray]:
+    """:func:`align_to`'s clip, and the times it took: (F_ref,) for each reference frame the
+    time in ``other``'s own frames that aligned frame shows (what a ghost of ``other`` plays)."""
     if isinstance(warp, str) and warp != "auto":
         raise ValueError(f"warp must be 'auto', a list of frame pairs or None; got {warp!r}")
     ratio = reference.fps / other.fps
+    own = other
     if abs(ratio - 1.0) > 1e-6:
         other = resample(other, reference.fps)
     n_ref = reference.n_frames
     if warp is None:
-        if other.n_frames == n_ref:
-            return other
         pairs = [(0.0, 0.0)]
     elif isinstance(warp, str):
         pairs = suggest_warp(reference, other)
     else:
         pairs = [(a, b * ratio) for a, b in check_pairs(warp)]
-    return time_warp(other, pairs, target_frames=n_ref, fps=reference.fps)
+    h = np.clip(warp_function(pairs, n_ref), 0.0, other.n_frames - 1) / ratio
+    h = np.minimum(h, own.n_frames - 1)
+    if warp is None and other.n_frames == n_ref:
+        return other, h
+    return time_warp(other, pairs, target_frames=n_ref, fps=reference.fps), h
