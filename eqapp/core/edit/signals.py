@@ -28,6 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..motion.motion import Motion, euler_channels, motion_from_local
+from ..motion.roles import find_roles
 from ..motion.rotations import (
     align_angles,
     compose_exp,
@@ -298,45 +299,67 @@ def _euler_motion(smap: SignalMap, S: np.ndarray) -> Motion:
 # -- turning another clip to this one's heading ----------------------------------------------------
 
 
-def heading(motion: Motion, up: int, axis: int) -> np.ndarray:
-    """(F,) radians: the root's yaw about ``up``, the angle of its local ``axis`` (0, 1 or 2)
+def body_root(motion: Motion) -> int:
+    """The joint whose world transform carries the body's heading and travel: the pelvis when
+    it has position channels of its own (a still helper root above it — RL_BoneRoot,
+    Reference, an armature root — carries neither), else the skeleton's root."""
+    pelvis = find_roles(motion).pelvis
+    if pelvis is not None and motion.skeleton.position_columns[pelvis]:
+        return int(pelvis)
+    return 0
+
+
+def heading(motion: Motion, up: int, axis: int, joint: int = 0) -> np.ndarray:
+    """(F,) radians: ``joint``'s yaw about ``up``, the angle of its local ``axis`` (0, 1 or 2)
     in the horizontal plane (from the lower to the higher horizontal axis)."""
     a, b = (k for k in range(3) if k != up)
-    v = motion.global_matrices()[:, 0, :, axis]  # (F, 3) the root's axis in the world
+    v = motion.global_matrices()[:, joint, :, axis]  # (F, 3) the joint's axis in the world
     return np.arctan2(v[:, b], v[:, a])
 
 
-def facing_axis(motion: Motion, up: int) -> int:
-    """The root's local axis that lies most level over the clip (its heading reads best)."""
-    R = motion.global_matrices()[:, 0]
+def facing_axis(motion: Motion, up: int, joint: int = 0) -> int:
+    """``joint``'s local axis that lies most level over the clip (its heading reads best)."""
+    R = motion.global_matrices()[:, joint]
     return int(np.argmin(np.abs(R[:, up, :]).mean(axis=0)))
 
 
 def align_heading(reference: Motion, other: Motion, up_axis: str | None = None) -> Motion:
-    """``other`` turned about the up axis to ``reference``'s heading and moved so its root
+    """``other`` turned about the up axis to ``reference``'s heading and moved so its body
     starts where the reference's does (horizontally), frame for frame; the pose unchanged.
 
-    Heading: the root's yaw (:func:`heading`), its difference to the reference's averaged on
-    the circle over the frames the clips share (put them in phase first). The up axis is
+    Heading: the yaw of the body's root (:func:`body_root`, the pelvis under any still helper
+    root; :func:`heading`), its difference to the reference's averaged on the circle over
+    the frames the clips share (put them in phase first). The turn is applied at that joint,
+    as a turn of the world about the up axis (whatever its parents hold). The up axis is
     eqapp.core.motion.units' guess for ``reference`` unless given.
     """
     if other.n_frames == 0 or reference.n_frames == 0:
         return other
     up = "xyz".index((up_axis or guess_units(reference).up_axis).lower())
-    axis = facing_axis(reference, up)
+    j_ref = body_root(reference)
+    name = reference.skeleton.names[j_ref]
+    j = other.skeleton.names.index(name) if name in other.skeleton.names else body_root(other)
+    axis = facing_axis(reference, up, j_ref)
     n = min(reference.n_frames, other.n_frames)
-    turn = heading(reference, up, axis)[:n] - heading(other, up, axis)[:n]
+    turn = heading(reference, up, axis, j_ref)[:n] - heading(other, up, axis, j)[:n]
     angle = float(np.arctan2(np.sin(turn).mean(), np.cos(turn).mean()))
     a, b = (k for k in range(3) if k != up)
     Q = np.eye(3)
     Q[a, a], Q[a, b], Q[b, a], Q[b, b] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
     L = np.array(other.local_matrices())
     T = np.array(other.local_translations())
-    L[:, 0] = Q @ L[:, 0]
-    T[:, 0] = T[:, 0] @ Q.T
-    shift = reference.local_translations()[0, 0] - T[0, 0]
+    parent = other.skeleton.parents[j]
+    if parent < 0:
+        Pr, Pp = np.eye(3), np.zeros(3)
+    else:  # the parents' world transform, per frame (F, 3, 3) and (F, 3)
+        Pr, Pp = other.global_matrices()[:, parent], other.global_positions()[:, parent]
+    # world = Pr·t + Pp turned by Q; the local rotation turned by Prᵀ·Q·Pr
+    L[:, j] = np.swapaxes(Pr, -1, -2) @ Q @ Pr @ L[:, j]
+    world = np.einsum("...ij,...j->...i", Pr, T[:, j]) + Pp
+    world = world @ Q.T
+    shift = reference.global_positions()[0, j_ref] - world[0]
     shift[up] = 0.0
-    T[:, 0] += shift
+    T[:, j] = np.einsum("...ji,...j->...i", Pr, world + shift - Pp)
     return motion_from_local(other, L, T)
 
 
