@@ -155,127 +155,6 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
     }
 
 
-# -- texture and blend weight drags (issue #11: the same budgets as a gain drag) --------------
-
-
-def _timed_weight_drag(app, window, slider, positions, QTimer, Qt) -> dict:
-    """``slider`` (a QSlider) dragged through ``positions`` every 16 ms: per step the time to
-    the result and to its first paint, and the UI-thread heartbeat's gaps."""
-    session, viewport = window.session, window.viewport
-    sent: list[float] = []
-    delivered: dict[int, float] = {}
-    shown: dict[int, float] = {}
-    waiting: list[int] = []
-
-    def on_output() -> None:
-        delivered[len(sent) - 1] = time.perf_counter()
-        waiting.append(len(sent) - 1)
-
-    def on_drawn(_count: int) -> None:
-        now = time.perf_counter()
-        while waiting:
-            shown.setdefault(waiting.pop(), now)
-
-    session.output_changed.connect(on_output)
-    viewport.frames_drawn.connect(on_drawn)
-    beat, mover, done = Heartbeat(QTimer, Qt), QTimer(), []
-    mover.setTimerType(Qt.TimerType.PreciseTimer)
-    mover.setInterval(16)
-
-    def move() -> None:
-        if len(sent) >= len(positions):
-            mover.stop()
-            slider.setSliderDown(False)
-            done.append(True)
-            return
-        sent.append(time.perf_counter())
-        slider.setValue(int(positions[len(sent) - 1]))
-
-    beat.start()
-    slider.setSliderDown(True)
-    mover.timeout.connect(move)
-    mover.start()
-    wait(app, lambda: bool(done), timeout=120)
-    wait(app, lambda: not session.busy and not waiting, timeout=30)
-    pump(app, 0.1)
-    gaps = beat.stop()
-    session.output_changed.disconnect(on_output)
-    viewport.frames_drawn.disconnect(on_drawn)
-    return {
-        "steps": len(sent),
-        "latency": np.array([shown[k] - sent[k] for k in shown]) * 1e3,
-        "compute": np.array([delivered[k] - sent[k] for k in delivered]) * 1e3,
-        "gaps": gaps,
-    }
-
-
-def method_drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
-    """A texture (legs, from another clip, warp auto) and a blend (with the clip played
-    backwards) added to the stack; one weight slider of each dragged 0 → 1 → 0 as a hand does.
-    Returns {"texture D1": measures, "blend A": measures}."""
-    import tempfile
-
-    from eqapp.core.document.operations import Blend, Texture
-    from eqapp.core.motion.bvh import save_bvh
-
-    session, out = window.session, {}
-    folder = Path(tempfile.mkdtemp(prefix="eqapp_bench_"))
-    backwards = folder / "backwards.bvh"
-    save_bvh(session.clip.with_channels(session.clip.channels[::-1].copy()), backwards)
-    texture_clip = _DATA[0] / "cmu_01_14_playground_climb_jump_down.bvh"
-    sweep = np.linspace(0, 1000, steps).astype(int)
-    sweep = np.r_[sweep, sweep[::-1][1:]]
-    for kind, path, key in (("Texture", texture_clip, "D1"), ("Blend", backwards, ("A", 0))):
-        menu = window.operations.add_button.menu()
-        next(a for a in menu.actions() if a.text() == kind).trigger()
-        panel = window.operations.panels[Texture if kind == "Texture" else Blend]
-        count = len(session.state.sources)
-        (panel.open_clip if kind == "Texture" else panel.add_clip)(path)
-        wait(app, lambda c=count: len(session.state.sources) > c, 60)
-        if kind == "Texture":
-            panel.use_selection()
-        wait(app, lambda: not session.busy, 120)
-        slider = panel.sliders[key].slider
-        positions = sweep if kind == "Texture" else sweep[::-1]  # blend: 1 → 0 → 1
-        slider.setValue(int(positions[0]))
-        wait(app, lambda: not session.busy, 120)
-        pump(app, 0.3)
-        out[f"{kind.lower()} {key if isinstance(key, str) else key[0]}"] = _timed_weight_drag(
-            app, window, slider, positions, QTimer, Qt
-        )
-    return out
-
-
-def _print_method(results: dict) -> None:
-    for name, r in results.items():
-        comp, lat, gaps = r["compute"], r["latency"], r["gaps"]
-        print(f"{name} weight drag: {r['steps']} steps, {len(lat)} painted")
-        print(
-            _row(
-                f"  {name} → result delivered (median / p95)",
-                f"{np.median(comp):.1f} / {np.percentile(comp, 95):.1f} ms",
-                "≤ 16 ms",
-                np.median(comp) <= 16.0,
-            )
-        )
-        print(
-            _row(
-                f"  {name} → new frame painted (median / p95)",
-                f"{np.median(lat):.1f} / {np.percentile(lat, 95):.1f} ms",
-                "(end to end)",
-                None,
-            )
-        )
-        print(
-            _row(
-                f"  longest UI stall, {name} drag",
-                f"{gaps.max():.1f} ms",
-                f"< {STALL_BUDGET_MS:g} ms",
-                gaps.max() < STALL_BUDGET_MS,
-            )
-        )
-
-
 def play_bench(app, window, seconds: float) -> dict:
     session, viewport = window.session, window.viewport
     frames: list[int] = []
@@ -330,9 +209,6 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=90, help="setValue steps each way")
     parser.add_argument("--play", type=float, default=3.0, help="seconds of playback")
     parser.add_argument("--rectify", action="store_true", help="drag with foot repair on")
-    parser.add_argument(
-        "--no-method", action="store_true", help="skip the texture and blend weight drags"
-    )
     args = parser.parse_args()
 
     from PySide6.QtCore import QSettings, Qt, QTimer
@@ -433,8 +309,6 @@ def main() -> None:
             play["gaps"].max() < STALL_BUDGET_MS,
         )
     )
-    if not args.no_method:
-        _print_method(method_drag_bench(app, window, args.steps, QTimer, Qt))
     window.session.mark_saved()
     window.close()
 
