@@ -126,7 +126,12 @@ class MainWindow(QMainWindow):
             QDockWidget.DockWidgetFeature.DockWidgetMovable
             | QDockWidget.DockWidgetFeature.DockWidgetFloatable
         )
-        self.addDockWidget(area, dock)
+        # Bottom docks (contacts, time-warp pins) stack over the timeline at its full width;
+        # Qt's default puts them beside it, where the pins and rows were cramped into a corner.
+        if area == Qt.DockWidgetArea.BottomDockWidgetArea:
+            self.addDockWidget(area, dock, Qt.Orientation.Vertical)
+        else:
+            self.addDockWidget(area, dock)
         return dock
 
     def _decomposition_form(self) -> QWidget:
