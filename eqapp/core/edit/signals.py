@@ -14,8 +14,9 @@ position channel it has (by axis, X Y Z).
   the mean pose, with no Euler wrap or gimbal jump.
 - ``rotations="euler"`` (paper-faithful): each rotation channel, unwrapped over frames, minus its
   mean.
-- Translations: a root's horizontal axes keep a least-squares line aside (the travel), so a
-  clip's ends do not ring; every other position channel (the root's height too) keeps its mean.
+- Translations: the body root's horizontal axes (the pelvis's under a still helper root, see
+  :func:`body_root`) keep a least-squares line aside (the travel), so a clip's ends do not
+  ring; every other position channel (the root's height too) keeps its mean.
 
 The inverse writes BVH Euler channels that follow the template clip's convention: per frame the
 Euler solution (of the two, and whole turns) nearest the reference channels, then made
@@ -125,11 +126,14 @@ class SignalMap:
         self._t_joint = np.array(t_joint, dtype=np.intp)
         self._t_axis = np.array(t_axis, dtype=np.intp)
         self._t_chan = np.array(t_chan, dtype=np.intp)
-        roots = sk.parents[self._t_joint] < 0
+        # The body's travel is its root's, the pelvis under a still helper root (RL_BoneRoot,
+        # Reference): there a gain on the hips scaled the whole walk's length.
+        body = body_root(self.motion)
+        roots = self._t_joint == body
         self.translation_columns = self._t_cols
-        #: signal columns of the root's translation (the ones ``root_gains`` act on)
+        #: signal columns of the body root's translation (the ones ``root_gains`` act on)
         self.root_translation_columns = self._t_cols[roots]
-        self._travel = roots & (self._t_axis != self.up_index)
+        self._travel = roots & (self._t_axis != _local_up(self.motion, body, self.up_index))
 
     def _reference_quantities(self) -> None:
         m = self.motion
@@ -307,6 +311,16 @@ def body_root(motion: Motion) -> int:
     if pelvis is not None and motion.skeleton.position_columns[pelvis]:
         return int(pelvis)
     return 0
+
+
+def _local_up(motion: Motion, joint: int, up: int) -> int:
+    """The axis of ``joint``'s translation channels (its parent's frame) nearest the world's
+    ``up``: a still Z-up armature root above a Y-up body leaves the body's height on Y."""
+    parent = motion.skeleton.parents[joint]
+    if parent < 0 or motion.n_frames == 0:
+        return up
+    R = motion.global_matrices()[0, parent]  # world from the parent's frame
+    return int(np.argmax(np.abs(R[up])))
 
 
 def heading(motion: Motion, up: int, axis: int, joint: int = 0) -> np.ndarray:

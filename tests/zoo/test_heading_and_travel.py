@@ -1,7 +1,8 @@
-"""Any rig, blend and texture: a clip blended or textured with itself walking another way
-(turned about the up axis at the body's root, started elsewhere) is the clip again, on every
-zoo rig — static helper roots (RL_BoneRoot, Reference, a Z-up armature root) included, where
-the body's heading and travel are the pelvis's, not the skeleton root's."""
+"""Any rig, the body's heading and travel: a clip blended or textured with itself walking
+another way (turned about the up axis at the body's root, started elsewhere) is the clip again,
+and gains on the hips or the root travel act alike, on every zoo rig — static helper roots
+(RL_BoneRoot, Reference, a Z-up armature root) included, where the body's heading and travel are
+the pelvis's, not the skeleton root's."""
 
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ from eqapp.core.motion.units import guess_units
 from .rigs import RECIPES, zoo_rigs
 
 CLIP = "cmu_02_01_walk"
+#: twist joints between thigh and knee change what the equalizer sees of the legs
+IN_CHAIN_TWIST = {"daz_cm", "makehuman165_m", "daz_cm_30", "makehuman165_m_60"}
 
 
 def _rig(recipe):
@@ -72,3 +75,26 @@ def test_a_texture_from_itself_walking_elsewhere_is_the_walk(recipe):
     scale = guess_units(walk).scale_to_cm
     error = np.abs(out.global_positions() - walk.global_positions()).max() * scale
     assert error < 0.1
+
+
+# The equalizer's signals on those rigs: the body's travel is the pelvis's (kept aside as a
+# line, as the canonical root's), so a gain on the hips' bands — or on the root travel — acts on
+# the same motion whatever helper sits above the hips (a 1.3 gain on A stretched the walk by
+# 1.3x on RL_BoneRoot, Reference and Z-up armature rigs).
+SAME_RATE = [r for r in RECIPES if RECIPES[r][3] in (None, 120) and r not in IN_CHAIN_TWIST]
+
+
+@pytest.mark.parametrize("recipe", SAME_RATE)
+def test_hips_and_root_travel_gains_act_alike_on_every_rig(recipe):
+    from eqapp.core.edit.equalizer import Equalizer
+
+    from . import compare
+    from .rigs import canonical
+
+    rig = _rig(recipe)
+    canon = canonical(CLIP)
+    gains, root = {"A": 1.3, "D1": 0.5}, {"A": 1.2}
+    theirs = Equalizer(canon).apply({"Hips": gains}, root)
+    pelvis = rig.motion.skeleton.names[body_root(rig.motion)]
+    mine = Equalizer(rig.motion).apply({pelvis: gains}, root)
+    assert compare.position_error(rig, mine, theirs) < 1e-3
