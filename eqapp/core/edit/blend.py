@@ -10,8 +10,9 @@ after mixing: the reference is the frame the result lives in (the blend takes it
 start), so the others' turn and shift are only the alignment.
 
 :meth:`BlendMix.rebuild` computes a result whole (``eqapp apply``); :meth:`BlendMix.apply`
-gives the same through the reference's equalizer engine (the window's weight drags), which
-reuses its per-joint arrays and recomputes only the joints whose signals a change moves.
+gives the same through the reference's equalizer engine (the window's weight drags). A blend
+weight is per band for the whole body, so a change moves every joint; the engine saves the
+rebuild's whole-clip assembly and, for weights back at the reference's own, copies it exactly.
 """
 
 from __future__ import annotations
@@ -119,8 +120,8 @@ class BlendMix:
         return self.smap.to_motion(S)
 
     def apply(self, W: np.ndarray) -> Motion:
-        """:meth:`rebuild`'s result, incrementally: a joint whose blended signals did not
-        change since the previous call keeps its arrays (and skips forward kinematics)."""
+        """:meth:`rebuild`'s result, through the engine (the per-joint arrays of the previous
+        call are replaced joint by joint; weights (1, 0, …) give the reference itself)."""
         self._weighted(W)
         W = np.asarray(W, dtype=np.float64)
         flat = W.T.reshape(-1)  # clip-major: the engine's components are clip 0's bands, ...
