@@ -89,3 +89,14 @@ def test_a_weight_change_recomputes_only_the_textured_joints_and_below(clips):
             assert np.array_equal(p[:, j], p0[:, j]), sk.names[j]
     untouched = np.setdiff1d(np.arange(sk.n_channels), sk.rotation_columns[sk.index("LeftLeg")])
     assert np.array_equal(out.channels[:, untouched], walk.channels[:, untouched])
+
+
+def test_weights_on_no_joints_give_the_dominating_clip_without_work(clips):
+    from eqapp.core.edit.texture import TextureMix
+
+    walk, jog = clips
+    mix = TextureMix(walk, jog, [], warp=None)
+    out = mix.apply(np.array([0.0, 1.0, 1.0, 0.5, 0.2]))
+    assert out is not walk  # a result of its own (the window takes each as new)
+    np.testing.assert_array_equal(out.channels, walk.channels)
+    np.testing.assert_array_equal(out.global_positions(), walk.global_positions())

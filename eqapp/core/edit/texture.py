@@ -119,8 +119,8 @@ class TextureMix:
         """:meth:`rebuild`'s result, incrementally: only the columns of the textured joints
         are summed again, and only those joints and their descendants go through forward
         kinematics; every other joint is the previous result's (or the dominating clip's)."""
-        if self.details is None:
-            return self.rebuild(w)
+        if self.details is None:  # no joints yet: the dominating clip, as a new result
+            return _alike(self.smap.motion)
         engine = self.engine()
         n_bands = len(self.bands)
         W = np.zeros((2 * n_bands, self.smap.n_signals))
@@ -139,6 +139,23 @@ class TextureMix:
                 self._engine = eq.mixer(extra)
                 self._equalizer = None  # its bands are copied into the engine's
             return self._engine
+
+
+def _alike(motion: Motion) -> Motion:
+    """A new clip sharing ``motion``'s (read-only) arrays: a result equal to it, at no cost
+    once its transforms are known."""
+    Rg, pg = motion.world_fl()
+    return Motion.from_arrays(
+        motion.skeleton,
+        motion.frame_time,
+        motion.channels,
+        copy=False,
+        source=motion.source,
+        local_rotations_fl=motion.local_rotations_fl(),
+        local_translations_fl=motion.local_translations_fl(),
+        rotations_fl=Rg,
+        positions_fl=pg,
+    )
 
 
 def engine_base(equalizer: Equalizer | None, motion: Motion, options: dict) -> Equalizer:
