@@ -23,6 +23,9 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
 :func:`hinge_limits` and :func:`limit_flexion` are the joint limit rectify applies (knees);
 they take any chain: :func:`limited_hinges` keeps other hinges (elbows) in their range by
 turning the middle joint about its hinge, which rectify applies to the arms.
+:func:`reach_offsets` is the least move of the body that lets limited planted legs reach
+their feet; :func:`travelling` says when the body is going somewhere (strides, and the
+frames on which rectify's root travels the slide an edit adds).
 """
 
 from __future__ import annotations
