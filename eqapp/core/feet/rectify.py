@@ -6,7 +6,9 @@ Contacts come from the original clip. Fast mode, in order:
    the edited one, the correction eased in and out by a banded least-squares solve.
 2. Root travel: the horizontal root offset δ(t) that makes the planted points still — the
    velocity of each planted point plus δ̇ is driven to zero, δ kept smooth (banded solve).
-   Longer steps therefore travel farther instead of sliding.
+   Longer steps therefore travel farther instead of sliding; only while the original
+   travels (standing or turning on the spot, a foot the edit moved is a pose the leg takes),
+   and the offset comes to rest after the last contact.
 3. Anchors: one per stance, the mean planted position after the root offset, on the
    ground plane; a toe-only contact pivots about the toe point of the same stance.
 4. Ankle targets: the anchors on contact frames, the edited ankle plus a smoothly eased
@@ -14,7 +16,9 @@ Contacts come from the original clip. Fast mode, in order:
    ground on every frame.
 5. Root height: lowered, smoothly, where a planted leg would have to over-stretch more
    than the reference's own leg does at its anchors (on frames where the legs are the
-   reference's; an unedited clip keeps its hips).
+   reference's; an unedited clip keeps its hips). With ``limits`` on, the body also shifts
+   toward the farther foot where a planted knee would otherwise fold past its own range
+   (posture.reach_offsets).
 6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the knee bending about its
    hinge taken from the ORIGINAL's own frames (the edit may bend a knee backwards; its hinge
    must not turn round with it) and, with ``limits`` on, kept within the original's own
