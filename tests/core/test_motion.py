@@ -330,3 +330,58 @@ def test_motion_copies_its_channels_and_with_channels_keeps_the_skeleton():
     n = m.with_channels(np.ones((4, 3)))
     assert n.skeleton is sk and n.n_frames == 4 and n.frame_time == 0.1
     assert "1 joints, 2 frames" in repr(m)
+
+
+def _from_pieces(m: Motion, **extra) -> tuple[Motion, dict]:
+    R, t = m.local_rotations_fl(), m.local_translations_fl()
+    Rg, pg = m.world_fl()
+    J = m.skeleton.n_joints
+    pieces = {
+        "local_rotations_fl": [R[:, :, j].copy() for j in range(J)],
+        "local_translations_fl": [t[:, j].copy() for j in range(J)],
+        "rotations_fl": [Rg[:, :, j].copy() for j in range(J)],
+        "positions_fl": [pg[:, j].copy() for j in range(J)],
+    }
+    return Motion.from_arrays(m.skeleton, m.frame_time, m.channels, pieces=pieces, **extra), pieces
+
+
+def test_a_clip_built_from_pieces_gives_them_back_and_assembles_the_same_arrays(clip):
+    import pickle
+
+    m = eqapp.load_bvh(clip("cmu_02_01_walk"))
+    built, pieces = _from_pieces(m)
+    ankle = m.skeleton.index("LeftFoot")
+    # handed out as they were given, nothing assembled
+    assert built.joint_pieces("positions_fl")[ankle] is pieces["positions_fl"][ankle]
+    assert built.computed("positions_fl") is None and built.computed("rotations_fl") is None
+    np.testing.assert_array_equal(built.end_site_positions(), m.end_site_positions())
+    np.testing.assert_array_equal(built.global_positions(), m.global_positions())
+    assert built.computed("rotations_fl") is None  # neither needed the (3, 3, J, F) rotations
+    for mine, theirs in zip(built.world_fl(), m.world_fl(), strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+    np.testing.assert_array_equal(built.local_rotations_fl(), m.local_rotations_fl())
+    assert not built.joint_pieces("rotations_fl")[ankle].flags.writeable
+    # a clip without pieces hands out views of its whole arrays
+    np.testing.assert_array_equal(
+        m.joint_pieces("rotations_fl")[ankle], m.world_fl()[0][:, :, ankle]
+    )
+    again = pickle.loads(pickle.dumps(built))
+    np.testing.assert_array_equal(again.global_positions(), m.global_positions())
+    with pytest.raises(KeyError, match="pieces"):
+        m.joint_pieces("global_p")
+
+
+def test_pieces_must_be_one_per_joint_and_global_ones_go_together(clip):
+    m = eqapp.load_bvh(clip("cmu_02_01_walk"))
+    pg = m.joint_pieces("positions_fl")
+    with pytest.raises(ValueError, match="together"):
+        Motion.from_arrays(m.skeleton, m.frame_time, m.channels, pieces={"positions_fl": pg})
+    with pytest.raises(ValueError, match="one per joint"):
+        Motion.from_arrays(
+            m.skeleton,
+            m.frame_time,
+            m.channels,
+            pieces={"local_translations_fl": m.joint_pieces("local_translations_fl")[:3]},
+        )
+    with pytest.raises(ValueError, match="pieces"):
+        Motion.from_arrays(m.skeleton, m.frame_time, m.channels, pieces={"global_p": pg})

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import as_index, child_world, descendants, end_sites_fl, frames_first
+from ..motion.kinematics import as_index, descendants, forward_pieces, frames_first
 from ..motion.motion import Motion, euler_channels
 from ..motion.rotations import (
     align_angles,
@@ -238,7 +238,7 @@ class Equalizer:
             self._update_translations(t_cols, W, unit_cols, t, patches)
         Rg, pg = list(last.Rg), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
-        _forward_pieces(sk.parents, R, t, Rg, pg, moved)
+        forward_pieces(sk.parents, R, t, Rg, pg, moved)
         for a in (*patches.values(), *R, *t, *Rg, *pg):
             a.setflags(write=False)
         self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
@@ -353,14 +353,14 @@ class Equalizer:
             source=self.motion.source,
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
-                "local_rotations_fl": lambda: np.stack(R, axis=2),
-                "local_translations_fl": lambda: np.stack(t, axis=1),
-                "rotations_fl": lambda: np.stack(Rg, axis=2),
-                "positions_fl": lambda: np.stack(pg, axis=1),
                 "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
-                # the End Sites from their parents' pieces: drawing a result never has to
-                # assemble the whole (3, 3, J, F) world rotations
-                "end_sites": lambda: _end_sites(self.motion.skeleton, Rg, pg),
+            },
+            # assembled on first use; rectify and the End Sites take a few joints' pieces
+            pieces={
+                "local_rotations_fl": R,
+                "local_translations_fl": t,
+                "rotations_fl": Rg,
+                "positions_fl": pg,
             },
         )
         return state.motion
@@ -421,17 +421,6 @@ class _State:
     motion: Motion | None = None
 
 
-def _forward_pieces(parents, R, t, Rg, pg, joints) -> None:
-    """Forward kinematics of ``joints`` (parents first) into new arrays in the lists Rg, pg
-    of per-joint arrays, by the kernel's own step (the same values to the bit)."""
-    for j in joints:
-        p = parents[j]
-        if p < 0:
-            Rg[j], pg[j] = R[j], t[j]
-        else:
-            Rg[j], pg[j] = child_world(Rg[p], pg[p], R[j], t[j])
-
-
 def _changed_columns(old: dict, new: dict) -> list[int]:
     """Channel columns whose patch differs between two states (set, replaced or dropped)."""
     return [c for c in new if old.get(c) is not new[c]] + [c for c in old if c not in new]
@@ -444,18 +433,6 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     for c in patches if prev is None else changed:
         out[:, c] = patches[c] if c in patches else base[:, c]
     return out
-
-
-def _end_sites(skeleton, Rg, pg) -> np.ndarray:
-    """(F, E, 3) End Site positions from the per-joint world rotations and positions of
-    their parents only (stacked: a few joints, not the whole body)."""
-    sites = skeleton.end_sites
-    if not sites:
-        return np.zeros((pg[0].shape[-1] if pg else 0, 0, 3))
-    parents = [s.parent for s in sites]
-    offsets = np.array([s.offset for s in sites])  # (E, 3)
-    parent_R = np.stack([Rg[p] for p in parents], axis=2)
-    return end_sites_fl(offsets, parent_R, np.stack([pg[p] for p in parents], axis=1))
 
 
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:

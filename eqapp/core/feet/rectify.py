@@ -44,7 +44,7 @@ import numpy as np
 from ..motion.kinematics import (
     descendants,
     dot_fl,
-    forward_kinematics_fl,
+    forward_pieces,
     matmul_fl,
     matvec_fl,
 )
@@ -134,17 +134,6 @@ def solve_rectify(
 # -- the repaired clip -----------------------------------------------------------------------
 
 
-def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
-    """A copy of (3, 3, J, F) ``src`` with the joints ``skip`` left uninitialised."""
-    out = np.empty_like(src)
-    keep = np.ones(src.shape[2], dtype=bool)
-    keep[skip] = False
-    edges = np.diff(np.concatenate([[0], keep.astype(np.int8), [0]]))
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-        out[:, :, a:b] = src[:, :, a:b]
-    return out
-
-
 def _motion_with(
     edited: Motion,
     shift: np.ndarray,
@@ -152,24 +141,46 @@ def _motion_with(
     known: dict[int, np.ndarray] | None = None,
 ) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
-    (joint → (3, 3, F) local rotation, frames last) turned; everything else copied unchanged.
+    (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
 
-    Only those joints' Euler channels are recomputed (nearest the edited channels). The
-    output's translations and global transforms are handed to Motion.from_arrays,
-    forward kinematics redone only below the turned joints: the other joints just move with
-    the root. (Its local rotations are left to be derived from the channels if asked for.)
+    The output is built from per-joint pieces (Motion.from_arrays): the joints' global
+    rotations are shared with ``edited`` (forward kinematics redone only below the turned
+    joints: the others just move with the root), so a slider move never copies the body.
+    Its channels are computed on first use (only the turned joints' Euler channels anew,
+    nearest the edited channels); its local rotations from those if asked for.
     ``known``: new global rotations (joint → (3, 3, F)) the caller already has.
     """
     sk = edited.skeleton
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
         return _motion_with_slow(edited, shift, local)
-    R_fl, t_fl = edited.local_rotations_fl(), edited.local_translations_fl()
-    Rg_fl, pg_fl = edited.world_fl()
+    move = shift.T  # (3, F)
+    t = list(edited.joint_pieces("local_translations_fl"))
+    t[0] = t[0] + move
+    Rg = list(edited.joint_pieces("rotations_fl"))
+    pg = [p + move for p in edited.joint_pieces("positions_fl")]
+    below = descendants(sk.parents, list(local))
+    R = edited.joint_pieces("local_rotations_fl")
+    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
+    root_t = t[0]
+    return Motion.from_arrays(
+        sk,
+        edited.frame_time,
+        None,
+        n_frames=edited.n_frames,
+        source=edited.source,
+        deferred={"channels": lambda: _channels_with(edited, root_t, local)},
+        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
+    )
+
+
+def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarray]):
+    """(F, C) ``edited``'s channels with the root's position channels from ``root_t`` (3, F)
+    and the Euler channels of the joints of ``local`` (three-axis orders) from those local
+    rotations (3, 3, F), nearest the edited channels."""
+    sk = edited.skeleton
     channels = np.array(edited.channels)
-    t = t_fl.copy()
-    t[:, 0] += shift.T
     for axis, column in sk.position_columns[0].items():
-        channels[:, column] = t[axis, 0]
+        channels[:, column] = root_t[axis]
     by_order: dict[str, list[int]] = {}
     for j in local:
         by_order.setdefault(sk.rotation_orders[j], []).append(j)
@@ -179,20 +190,7 @@ def _motion_with(
         R = np.stack([local[j] for j in joints], axis=2)  # (3, 3, k, F)
         angles = euler_nearest_fl(order, R, by_columns[cols.T])  # (3, k, F)
         channels[:, cols.T] = angles.transpose(2, 0, 1)
-    below = descendants(sk.parents, list(local))
-    Rg = _copy_joints(Rg_fl, below)
-    pg = pg_fl + shift.T[:, None, :]
-    forward_kinematics_fl(sk.parents, R_fl, t, Rg, pg, below, replaced=local, known=known)
-    return Motion.from_arrays(
-        sk,
-        edited.frame_time,
-        channels,
-        copy=False,
-        source=edited.source,
-        local_translations_fl=t,
-        rotations_fl=Rg,
-        positions_fl=pg,
-    )
+    return channels
 
 
 def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
@@ -203,6 +201,11 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
     for j, M in local.items():
         L[:, j] = np.moveaxis(M, -1, 0)
     return motion_from_local(edited, L, T)
+
+
+def _stacked(pieces: tuple[np.ndarray, ...], joints) -> np.ndarray:
+    """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
+    return np.stack([pieces[j] for j in joints], axis=-2)
 
 
 def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -422,8 +425,12 @@ class _Solver:
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
-        self.local_R, self.local_t = edited.local_rotations_fl(), edited.local_translations_fl()
-        self.world_R, self.world_p = edited.world_fl()
+        # per joint, frames last (3, 3, F) / (3, F): the legs' few joints are all a solve
+        # reads, so the edited clip's whole arrays are never assembled
+        self.local_R = edited.joint_pieces("local_rotations_fl")
+        self.local_t = edited.joint_pieces("local_translations_fl")
+        self.world_R = edited.joint_pieces("rotations_fl")
+        self.world_p = edited.joint_pieces("positions_fl")
         root_columns = edited.skeleton.position_columns[0]
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
@@ -433,7 +440,7 @@ class _Solver:
         return Joints(self.edited)
 
     def _position(self, j: int) -> np.ndarray:  # (F, 3) view
-        return self.world_p[:, j].T
+        return self.world_p[j].T
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
@@ -484,7 +491,7 @@ class _Solver:
         for f, (R, rolled) in self.rolls.items():
             if f.toe_joint != f.ankle:
                 unrolled = matmul_fl(R, rolled, transpose_a=True)
-                flat = matmul_fl(unrolled, self.local_R[:, :, f.toe_joint])
+                flat = matmul_fl(unrolled, self.local_R[f.toe_joint])
                 out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
         return out
 
@@ -492,7 +499,7 @@ class _Solver:
     def _foot_orientations(self) -> dict[str, np.ndarray]:
         """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
         ankles = [f.ankle for f in self.feet]
-        edited = self.world_R[:, :, ankles]  # (3, 3, L, F)
+        edited = _stacked(self.world_R, ankles)  # (3, 3, L, F)
         want = np.stack([self.prep.foot[f.name].ankle_R for f in self.feet], axis=2)
         corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
         eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
@@ -511,9 +518,7 @@ class _Solver:
         offset = np.asarray(f.toe_offset, dtype=float)
         if f.toe_joint == f.ankle:
             return matvec_fl(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
-        local = self.local_t[:, f.toe_joint] + matvec_fl(
-            self.local_R[:, :, f.toe_joint], offset[:, None]
-        )
+        local = self.local_t[f.toe_joint] + matvec_fl(self.local_R[f.toe_joint], offset[:, None])
         return matvec_fl(foot_R, local)
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
@@ -545,7 +550,7 @@ class _Solver:
         for f in self.feet:
             both = prep.foot[f.name].both
             assert both is not None  # the root solve exists only for clips of 3+ frames
-            g -= both[:, None] * np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
+            g -= both[:, None] * np.diff(self.world_p[f.ankle][self.horiz], axis=1).T
         return prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g)
 
     # 3–4. anchors and ankle targets
@@ -627,7 +632,7 @@ class _Solver:
         d2 = np.zeros(self.edited.n_frames)
         for f in self.feet:
             leg = self.prep.foot[f.name].leg_vector
-            diff = self.world_p[:, f.ankle] - self.world_p[:, f.hip] - leg
+            diff = self.world_p[f.ankle] - self.world_p[f.hip] - leg
             d2 += dot_fl(diff, diff)
         return np.exp(d2 * (-1.0 / (SAME_LEGS * self.prep.leg_size) ** 2))
 
@@ -759,7 +764,7 @@ class _Solver:
         """(F,) squared hip → knee and knee → ankle distances (twist joints between them
         included: on Daz or MakeHuman rigs the knee's parent is a thigh twist)."""
         p = self.world_p
-        thigh, shin = p[:, f.knee] - p[:, f.hip], p[:, f.ankle] - p[:, f.knee]
+        thigh, shin = p[f.knee] - p[f.hip], p[f.ankle] - p[f.knee]
         return dot_fl(thigh, thigh), dot_fl(shin, shin)
 
     def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
@@ -847,8 +852,8 @@ class _Solver:
         knees = [f.knee for f in self.feet]
         ankles = [f.ankle for f in self.feet]
         move = shift.T[:, None, :]
-        hip, knee, ankle = (self.world_p[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
-        knee_G = self.world_R[:, :, knees]  # (3, 3, L, F)
+        hip, knee, ankle = (_stacked(self.world_p, js) + move for js in (hips, knees, ankles))
+        knee_G = _stacked(self.world_R, knees)  # (3, 3, L, F)
         plans = [self.prep.foot[f.name] for f in self.feet]
         axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
@@ -866,15 +871,14 @@ class _Solver:
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
-        parent_G = self.world_R[:, :, [parents[j] for j in hips]]
-        hip_G = matmul_fl(swing, self.world_R[:, :, hips])
+        hips_G = _stacked(self.world_R, hips)
+        parent_G = _stacked(self.world_R, [parents[j] for j in hips])
+        hip_G = matmul_fl(swing, hips_G)
         hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
-        knee_local = matmul_fl(self.local_R[:, :, knees], bend_R)
+        knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
         # = swing · knee_G · bend_R; ``between``: the joints between hip and knee (twists)
-        between = matmul_fl(
-            self.world_R[:, :, hips], self.world_R[:, :, [parents[j] for j in knees]], True
-        )
+        between = matmul_fl(hips_G, _stacked(self.world_R, [parents[j] for j in knees]), True)
         new_knee_G = matmul_fl(matmul_fl(hip_G, between), knee_local)
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)

@@ -69,6 +69,23 @@ def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced
     return Rg, pg
 
 
+def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None) -> None:
+    """:func:`forward_kinematics_fl` on per-joint arrays: for ``joints`` (parents first), new
+    global rotations (3, 3, F) and positions (3, F) into the lists ``Rg``, ``pg`` from the
+    sequences of local ``R`` and ``t`` (``replaced``, ``known`` as there); the same values to
+    the bit. A clip that changes a few joints shares the other joints' arrays."""
+    replaced, known = replaced or {}, known or {}
+    for j in joints:
+        local = replaced.get(j, R[j])
+        p = parents[j]
+        if p < 0:
+            Rg[j], pg[j] = local, t[j]
+        elif j in known:
+            Rg[j], pg[j] = known[j], child_world(Rg[p], pg[p], None, t[j])[1]
+        else:
+            Rg[j], pg[j] = child_world(Rg[p], pg[p], local, t[j])
+
+
 def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None):
     """A joint's world rotation (3, 3, F) and position (3, F) from its parent's and its own
     local ``R`` (None: keep ``out_R``, already known) and ``t``; into ``out_R``/``out_p``

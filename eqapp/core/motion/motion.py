@@ -80,6 +80,7 @@ class Motion:
         positions_fl: np.ndarray | None = None,
         n_frames: int | None = None,
         deferred: Mapping[str, Callable[[], np.ndarray]] | None = None,
+        pieces: Mapping[str, Sequence[np.ndarray]] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -94,10 +95,18 @@ class Motion:
         :meth:`global_positions` returns) and "end_sites" (:meth:`end_site_positions`).
         The function must return a fresh float64 array of
         the documented shape; it is called at most once per array kept.
+
+        ``pieces``: key (one of the four keywords above) → one array per joint, (3, 3, F) or
+        (3, F), kept read-only as they are; the whole array is stacked from them on first
+        use, and :meth:`joint_pieces` hands them out without stacking (code that touches a
+        few joints, or builds a new clip sharing most of them, never assembles the body).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
             raise ValueError(f"cannot defer {sorted(unknown)}; only {_DEFERRABLE}")
+        pieces = {key: tuple(parts) for key, parts in (pieces or {}).items()}
+        if unknown := set(pieces) - set(_ARRAYS):
+            raise ValueError(f"cannot take {sorted(unknown)} as pieces; only {_ARRAYS}")
         self = cls.__new__(cls)
         if channels is None:
             if "channels" not in deferred or n_frames is None:
@@ -108,16 +117,24 @@ class Motion:
             self._take(
                 skeleton, frame_time, channels.copy() if copy else channels, warnings, source
             )
-        if (rotations_fl is None) != (positions_fl is None) or (
-            ("rotations_fl" in deferred) != ("positions_fl" in deferred)
+        if (
+            (rotations_fl is None) != (positions_fl is None)
+            or (("rotations_fl" in deferred) != ("positions_fl" in deferred))
+            or (("rotations_fl" in pieces) != ("positions_fl" in pieces))
         ):
             raise ValueError("global rotations and positions go together")
+        for parts in pieces.values():
+            if len(parts) != skeleton.n_joints:
+                raise ValueError(f"pieces must be one per joint ({skeleton.n_joints})")
+            for part in parts:
+                part.setflags(write=False)
         given = (local_rotations_fl, local_translations_fl, rotations_fl, positions_fl)
         for key, value in zip(_ARRAYS, given, strict=True):
             if value is not None:
                 value.setflags(write=False)
                 self._cache[key] = value
         self._deferred = deferred
+        self._pieces = pieces
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
@@ -139,6 +156,7 @@ class Motion:
         self.source = None if source is None else str(source)
         self._cache: dict[str, np.ndarray] = {}
         self._deferred: dict[str, Callable[[], np.ndarray]] = {}
+        self._pieces: dict[str, tuple[np.ndarray, ...]] = {}
 
     @property
     def channels(self) -> np.ndarray:
@@ -148,8 +166,9 @@ class Motion:
         return self._channels
 
     def __getstate__(self) -> dict:
-        # deferred arrays are computed by closures (not picklable): computed now, or dropped
-        state = dict(self.__dict__, _channels=self.channels, _deferred={})
+        # deferred arrays are computed by closures (not picklable): computed now, or dropped;
+        # so are the per-joint pieces (the channels give them again)
+        state = dict(self.__dict__, _channels=self.channels, _deferred={}, _pieces={})
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
 
@@ -189,10 +208,35 @@ class Motion:
     def _cached(self, key: str, compute) -> np.ndarray:
         value = self._cache.get(key)
         if value is None:
-            value = self._deferred.pop(key, compute)()
+            parts = self._pieces.get(key)
+            if parts is not None:
+                value = np.stack(parts, axis=-2)
+            else:
+                value = self._deferred.pop(key, compute)()
             value.setflags(write=False)
             self._cache[key] = value
         return value
+
+    def joint_pieces(self, key: str) -> tuple[np.ndarray, ...]:
+        """Per joint, one of the frames-last arrays (key: "local_rotations_fl" (3, 3, F),
+        "local_translations_fl", "rotations_fl" (3, 3, F) or "positions_fl" (3, F)), read-only:
+        the pieces the clip was built from, else views of the whole array (computed if need
+        be). For code that touches a few joints, or shares most of them with a new clip."""
+        parts = self._pieces.get(key)
+        if parts is None:
+            whole = self._whole(key)
+            parts = tuple(whole[..., j, :] for j in range(self.skeleton.n_joints))
+            self._pieces[key] = parts
+        return parts
+
+    def _whole(self, key: str) -> np.ndarray:
+        if key in ("rotations_fl", "positions_fl"):
+            return self.world_fl()[key == "positions_fl"]
+        if key == "local_rotations_fl":
+            return self.local_rotations_fl()
+        if key == "local_translations_fl":
+            return self.local_translations_fl()
+        raise KeyError(f"no per-joint pieces of {key!r}; only {_ARRAYS}")
 
     # -- local ------------------------------------------------------------------------------
 
@@ -257,7 +301,7 @@ class Motion:
         cached = self._cache.get("rotations_fl")
         if cached is not None:
             return cached, self._cache["positions_fl"]
-        if "rotations_fl" in self._deferred:
+        if "rotations_fl" in self._deferred or "rotations_fl" in self._pieces:
             return self._cached("rotations_fl", None), self._cached("positions_fl", None)
         R_global, p_global = forward_kinematics_fl(
             self.skeleton.parents, self.local_rotations_fl(), self.local_translations_fl()
@@ -269,7 +313,16 @@ class Motion:
 
     def global_positions(self) -> np.ndarray:
         """(F, J, 3) joint positions in file units."""
-        return self._cached("global_p", lambda: frames_first(self.world_fl()[1], copy=True))
+        return self._cached("global_p", self._frames_first_positions)
+
+    def _frames_first_positions(self) -> np.ndarray:
+        parts = self._pieces.get("positions_fl") if "positions_fl" not in self._cache else None
+        if parts is None:
+            return frames_first(self.world_fl()[1], copy=True)
+        out = np.empty((self.n_frames, len(parts), 3))
+        for j, p in enumerate(parts):  # no (3, J, F) assembled on the way
+            out[:, j] = p.T
+        return out
 
     def global_matrices(self) -> np.ndarray:
         """(F, J, 3, 3) joint rotations in world space."""
@@ -287,10 +340,15 @@ class Motion:
         sites = self.skeleton.end_sites
         if not sites:
             return np.zeros((self.n_frames, 0, 3))
-        R_global, p_global = self.world_fl()
-        parents = np.array([s.parent for s in sites])
+        parents = [s.parent for s in sites]
         offsets = np.array([s.offset for s in sites])  # (E, 3)
-        return end_sites_fl(offsets, R_global[:, :, parents], p_global[:, parents])
+        if "rotations_fl" in self._cache or "rotations_fl" not in self._pieces:
+            R_global, p_global = self.world_fl()
+            return end_sites_fl(offsets, R_global[:, :, parents], p_global[:, parents])
+        # the parents' pieces only: drawing a clip never assembles its (3, 3, J, F) rotations
+        R, p = self._pieces["rotations_fl"], self._pieces["positions_fl"]
+        parent_R = np.stack([R[j] for j in parents], axis=2)
+        return end_sites_fl(offsets, parent_R, np.stack([p[j] for j in parents], axis=1))
 
 
 def euler_channels(
