@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.linalg import solveh_banded
-from scipy.linalg.lapack import dpbsv, dpbtrf, dpbtrs
+from scipy.linalg.lapack import dpbtrf, dpbtrs
 
 
 def banded_smooth(
@@ -66,10 +66,7 @@ class Banded:
     def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
         self.w = w
         self.matrix = np.asfortranarray(banded_matrix(w, second, first, ridge, c))
-        factor, info = dpbtrf(self.matrix)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
-        self.factor = factor
+        self.factor = _cholesky(self.matrix)
 
     def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
         """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
@@ -86,7 +83,30 @@ class Banded:
         """x of the same system with data weights ``w`` instead, for y (n, k)."""
         matrix = self.matrix.copy(order="F")
         matrix[-1] += w - self.w
-        _, x, info = dpbsv(matrix, np.asfortranarray(w[:, None] * y), overwrite_ab=1, overwrite_b=1)
+        # = dpbsv (which is dpbtrf then dpbtrs), to the bit, with the faster factorisation
+        x, info = dpbtrs(_cholesky(matrix), np.asfortranarray(w[:, None] * y), overwrite_b=1)
         if info != 0:
-            raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
+            raise ValueError(f"dpbtrs: illegal argument {-info}")
         return x
+
+
+def _cholesky(upper: np.ndarray) -> np.ndarray:
+    """The Cholesky factor of a pentadiagonal matrix, both in LAPACK's upper band form (3, n).
+
+    dpbtrf's lower-form loop runs ~2.5× faster than its upper one (OpenBLAS), and gives the
+    same factor to the bit (U = Lᵀ, the same operations); it is moved back to the upper form
+    for dpbtrs, whose upper solve keeps the results what they were.
+    """
+    n = upper.shape[1]
+    lower = np.zeros((3, n), order="F")
+    lower[0] = upper[2]
+    lower[1, :-1] = upper[1, 1:]
+    lower[2, :-2] = upper[0, 2:]
+    factor, info = dpbtrf(lower, lower=1, overwrite_ab=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
+    out = np.zeros((3, n), order="F")
+    out[2] = factor[0]
+    out[1, 1:] = factor[1, :-1]
+    out[0, 2:] = factor[2, :-2]
+    return out

@@ -203,6 +203,12 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
     return motion_from_local(edited, L, T)
 
 
+def _roll_system(w: np.ndarray, fps: float) -> Banded:
+    """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
+    first = seconds_to_weight(EASE_S, fps, 1)
+    return Banded(w, first * first / 16, first, 1e-9)
+
+
 def _stacked(pieces: tuple[np.ndarray, ...], joints) -> np.ndarray:
     """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
     return np.stack([pieces[j] for j in joints], axis=-2)
@@ -272,6 +278,10 @@ class _FootPlan:
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
     knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
+    heel: np.ndarray  # (F,) bool, the heel planted
+    toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
+    nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
+    roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -331,6 +341,10 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         planted=planted,
         stances=stances,
         pivots=_pivots(heel, contacts.mask(f.name, "toe") & ~heel, stances),
+        heel=heel,
+        toe_only=planted & ~heel,
+        nearest_planted=_nearest_true(planted),
+        roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
         ankle_R=np.array(Rg[:, :, f.ankle]),
@@ -353,6 +367,8 @@ class _Prepared:
         n = contacts.n_frames
         world = source.world_fl()
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
+        #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
+        self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
         self.root = None
         if n >= 3:
@@ -421,6 +437,7 @@ class _Solver:
         self.roll = True
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
+        self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -500,7 +517,7 @@ class _Solver:
         """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
         ankles = [f.ankle for f in self.feet]
         edited = _stacked(self.world_R, ankles)  # (3, 3, L, F)
-        want = np.stack([self.prep.foot[f.name].ankle_R for f in self.feet], axis=2)
+        want = self.prep.ankles_R
         corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
         eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
         out = matmul_fl(exp_fl(eased), edited)
@@ -578,7 +595,7 @@ class _Solver:
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
-        eased[plan.planted] = want[plan.planted]
+        eased[frames] = want[frames]  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
 
     def _above_ground(self, f: Foot, ankle: np.ndarray, toe_vec: np.ndarray) -> np.ndarray:
@@ -708,10 +725,10 @@ class _Solver:
         k /= np.maximum(np.linalg.norm(k, axis=-1, keepdims=True), 1e-12)
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
         # after toe-off, its own would be ill-defined and flip).
-        k = k[_nearest_true(self.prep.foot[f.name].planted)]
-        heel = self.contacts.mask(f.name, "heel")  # the heel stays down while it is planted
-        toe_only = self.prep.foot[f.name].planted & ~heel  # the original's heel is up
-        frames = np.flatnonzero((excess > 0) & toe_only)
+        plan = self.prep.foot[f.name]
+        k = k[plan.nearest_planted]
+        # the heel stays down while it is planted; the foot rolls where the original's is up
+        frames = np.flatnonzero((excess > 0) & plan.toe_only)
         if len(frames) == 0:
             return target, foot_R, toe_vec, None
         # The least roll that reaches, on a grid of angles (A,) × those frames.
@@ -720,7 +737,7 @@ class _Solver:
         need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
-        roll = np.minimum(self._smooth_above(wanted, heel), angles[-1])
+        roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
         return (
             pivot + rotate_about(back, k, roll),
@@ -763,9 +780,12 @@ class _Solver:
     def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:
         """(F,) squared hip → knee and knee → ankle distances (twist joints between them
         included: on Daz or MakeHuman rigs the knee's parent is a thigh twist)."""
-        p = self.world_p
-        thigh, shin = p[f.knee] - p[f.hip], p[f.ankle] - p[f.knee]
-        return dot_fl(thigh, thigh), dot_fl(shin, shin)
+        bones = self._bones.get(f.name)
+        if bones is None:
+            p = self.world_p
+            thigh, shin = p[f.knee] - p[f.hip], p[f.ankle] - p[f.knee]
+            bones = self._bones[f.name] = (dot_fl(thigh, thigh), dot_fl(shin, shin))
+        return bones
 
     def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
         """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
@@ -778,18 +798,20 @@ class _Solver:
         return thigh + shin
 
     # 6. IK
-    def _smooth_above(self, values: np.ndarray, zero: np.ndarray) -> np.ndarray:
+    def _smooth_above(self, values: np.ndarray, plan: _FootPlan) -> np.ndarray:
         """(F,) a smooth curve at or above ``values`` (F,) ≥ 0, eased to 0 elsewhere and held
-        near 0 (weight ROLL_HEEL_W) on the ``zero`` frames: a banded solve re-pinned where it
-        dips under, like the root drop's."""
-        first = seconds_to_weight(EASE_S, self.fps, 1)
-        second = first * first / 16
-        w = np.where(zero, ROLL_HEEL_W, 1.0)
+        near 0 (weight ROLL_HEEL_W) on the foot's heel frames: a banded solve re-pinned where
+        it dips under, like the root drop's."""
+        second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
+        system = plan.roll_ease  # the first pass's, kept with the reference's work
+        w = system.w.copy()
         tol = 1e-4 * max(float(values.max()), 1e-9)
         out = values
-        for _ in range(ENVELOPE_PASSES):
-            out = Banded(w, second, first, 1e-9).solve(values[:, None]).ravel()
-            under = (out < values - tol) & ~zero
+        for i in range(ENVELOPE_PASSES):
+            if i:
+                system = _roll_system(w, self.fps)
+            out = system.solve(values[:, None]).ravel()
+            under = (out < values - tol) & ~plan.heel
             if not under.any():
                 break
             w[under] += 1e2 * second**0.5
