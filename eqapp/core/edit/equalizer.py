@@ -28,7 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import as_index, descendants, forward_pieces, frames_first
+from ..motion.kinematics import (
+    as_index,
+    descendants,
+    forward_pieces,
+    frames_first_pieces,
+)
 from ..motion.motion import Motion, euler_channels
 from ..motion.rotations import (
     align_angles,
@@ -438,12 +443,9 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
     """(F, J, 3) positions: ``prev`` with the ``moved`` joints rewritten, or all of them from
     the per-joint (3, F) ones."""
-    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: one transpose is cheaper
-        return frames_first(np.stack(pg, axis=1), copy=True)
-    out = np.array(prev)
-    for j in moved:
-        out[:, j] = pg[j].T
-    return out
+    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: write them all
+        return frames_first_pieces(pg)
+    return frames_first_pieces(pg, np.array(prev), moved)
 
 
 def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:

@@ -17,6 +17,18 @@ def frames_first(array: np.ndarray, copy: bool = False) -> np.ndarray:
     return np.ascontiguousarray(view) if copy else view
 
 
+def frames_first_pieces(parts, out: np.ndarray | None = None, joints=None) -> np.ndarray:
+    """(F, J, 3) from per-joint (3, F) vectors ``parts`` (all of them, or only ``joints``
+    written into ``out``): through a (3, J, F) view of the output, so each joint is read
+    contiguously (twice as fast as stacking to (3, J, F) and copying its transpose)."""
+    if out is None:
+        out = np.empty((parts[0].shape[-1], len(parts), 3))
+    view = out.transpose(2, 1, 0)
+    for j in range(len(parts)) if joints is None else joints:
+        view[:, j] = parts[j]
+    return out
+
+
 def frames_last(array: np.ndarray) -> np.ndarray:
     """(F, J, 3) → (3, J, F) and (F, J, 3, 3) → (3, 3, J, F), contiguous."""
     if array.ndim == 3:
@@ -103,6 +115,16 @@ def end_sites_fl(offsets: np.ndarray, parent_R: np.ndarray, parent_p: np.ndarray
     (E, 3) turned by the parent's world rotation (3, 3, E, F)."""
     out = parent_p + np.einsum("abef,eb->aef", parent_R, offsets)
     return frames_first(out, copy=True)
+
+
+def end_sites_pieces(offsets: np.ndarray, parent_R, parent_p) -> np.ndarray:
+    """:func:`end_sites_fl` from per-site sequences of the parents' rotations (3, 3, F) and
+    positions (3, F): no (3, 3, E, F) stack of the parents' rotations is built."""
+    out = np.empty((parent_p[0].shape[-1] if len(parent_p) else 0, len(offsets), 3))
+    view = out.transpose(2, 1, 0)
+    for e, offset in enumerate(offsets):
+        np.add(parent_p[e], np.einsum("abf,b->af", parent_R[e], offset), out=view[:, e])
+    return out
 
 
 def forward_kinematics(parents, local_R: np.ndarray, local_t: np.ndarray):

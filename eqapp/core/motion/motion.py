@@ -24,9 +24,11 @@ import numpy as np
 from .kinematics import (
     as_index,
     end_sites_fl,
+    end_sites_pieces,
     forward_kinematics,
     forward_kinematics_fl,
     frames_first,
+    frames_first_pieces,
 )
 from .rotations import (
     _euler_entries,
@@ -319,10 +321,7 @@ class Motion:
         parts = self._pieces.get("positions_fl") if "positions_fl" not in self._cache else None
         if parts is None:
             return frames_first(self.world_fl()[1], copy=True)
-        out = np.empty((self.n_frames, len(parts), 3))
-        for j, p in enumerate(parts):  # no (3, J, F) assembled on the way
-            out[:, j] = p.T
-        return out
+        return frames_first_pieces(parts)  # no (3, J, F) assembled on the way
 
     def global_matrices(self) -> np.ndarray:
         """(F, J, 3, 3) joint rotations in world space."""
@@ -347,8 +346,7 @@ class Motion:
             return end_sites_fl(offsets, R_global[:, :, parents], p_global[:, parents])
         # the parents' pieces only: drawing a clip never assembles its (3, 3, J, F) rotations
         R, p = self._pieces["rotations_fl"], self._pieces["positions_fl"]
-        parent_R = np.stack([R[j] for j in parents], axis=2)
-        return end_sites_fl(offsets, parent_R, np.stack([p[j] for j in parents], axis=1))
+        return end_sites_pieces(offsets, [R[j] for j in parents], [p[j] for j in parents])
 
 
 def euler_channels(
