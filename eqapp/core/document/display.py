@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..motion.kinematics import frames_first_pieces
 from ..motion.motion import Motion
 from ..motion.units import Units
 
@@ -31,7 +32,13 @@ def figure_of(motion: Motion) -> Figure:
 
 def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:
     """File-unit points (..., 3) → centimetres, Y up, the ground plane at 0."""
-    p = np.asarray(points, dtype=np.float64) - units.up_vector * ground
+    return _to_display_in_place(np.array(points, dtype=np.float64), units, ground)
+
+
+def _to_display_in_place(p: np.ndarray, units: Units, ground: float) -> np.ndarray:
+    """to_display_frame of float64 ``p`` (..., 3), which it overwrites (and returns, when
+    no turn is needed)."""
+    p -= units.up_vector * ground
     p *= units.scale_to_cm
     # The turn is a signed permutation of the axes: a column gather, not a (slow) matmul of
     # many rows by a 3×3 (a third of a slider move's display work on a 2,752-frame clip).
@@ -63,9 +70,15 @@ def _to_y_up(units: Units) -> np.ndarray:
 
 
 def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndarray:
-    """(F, P, 3) joints then End Sites, in the display frame."""
-    points = np.concatenate([motion.global_positions(), motion.end_site_positions()], axis=1)
-    return to_display_frame(points, units, ground)
+    """(F, P, 3) joints then End Sites, in the display frame. The joints' (3, F) positions
+    are written straight into the output (a slider move's result never assembles its
+    (F, J, 3) positions, nor copies them into a concatenation)."""
+    parts = motion.joint_pieces("positions_fl")
+    sites = motion.end_site_positions()
+    points = np.empty((motion.n_frames, len(parts) + sites.shape[1], 3))
+    frames_first_pieces(parts, points[:, : len(parts)])
+    points[:, len(parts) :] = sites
+    return _to_display_in_place(points, units, ground)
 
 
 def estimate_ground(motion: Motion, units: Units) -> float:
