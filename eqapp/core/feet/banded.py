@@ -37,10 +37,17 @@ def banded_smooth(
 
 def banded_matrix(w, second, first=0.0, ridge=1e-9, c=None) -> np.ndarray:
     """The upper banded form (3, n) of banded_smooth's pentadiagonal normal matrix."""
+    diag, off1, off2 = _bands(w, second, first, ridge, c)
+    return np.vstack([off2, off1, diag])
+
+
+def _bands(w, second, first, ridge, c) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """banded_matrix's diagonal and its first and second off-diagonals, (n,) each:
+    off1[j] couples (j − 1, j), off2[j] couples (j − 2, j)."""
     n = len(w)
     diag = w + ridge
-    off1 = np.zeros(n)  # off1[j] couples (j-1, j)
-    off2 = np.zeros(n)  # off2[j] couples (j-2, j)
+    off1 = np.zeros(n)
+    off2 = np.zeros(n)
     cc = np.full(n - 1, first) + (0.0 if c is None else c)
     diag[:-1] += cc
     diag[1:] += cc
@@ -52,7 +59,7 @@ def banded_matrix(w, second, first=0.0, ridge=1e-9, c=None) -> np.ndarray:
         off1[1:-1] -= 2 * second
         off1[2:] -= 2 * second
         off2[2:] += second
-    return np.vstack([off2, off1, diag])
+    return diag, off1, off2
 
 
 def seconds_to_weight(seconds: float, fps: float, order: int) -> float:
@@ -65,8 +72,14 @@ class Banded:
 
     def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
         self.w = w
-        self.matrix = np.asfortranarray(banded_matrix(w, second, first, ridge, c))
-        self.factor = _cholesky(self.matrix)
+        self.bands = _bands(w, second, first, ridge, c)  # diagonal, off-diagonals (n,)
+        self.factor = _cholesky(*self.bands)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The upper banded form (3, n) (banded_matrix's)."""
+        diag, off1, off2 = self.bands
+        return np.vstack([off2, off1, diag])
 
     def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
         """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
@@ -74,39 +87,44 @@ class Banded:
         if cg is not None:
             rhs[:-1] -= cg
             rhs[1:] += cg
-        x, info = dpbtrs(self.factor, rhs, overwrite_b=1)
-        if info != 0:
-            raise ValueError(f"dpbtrs: illegal argument {-info}")
-        return x
+        return _solve(self.factor, rhs)
 
     def solve_reweighted(self, w: np.ndarray, y: np.ndarray) -> np.ndarray:
         """x of the same system with data weights ``w`` instead, for y (n, k)."""
-        matrix = self.matrix.copy(order="F")
-        matrix[-1] += w - self.w
+        diag, off1, off2 = self.bands
         # = dpbsv (which is dpbtrf then dpbtrs), to the bit, with the faster factorisation
-        x, info = dpbtrs(_cholesky(matrix), np.asfortranarray(w[:, None] * y), overwrite_b=1)
-        if info != 0:
-            raise ValueError(f"dpbtrs: illegal argument {-info}")
-        return x
+        factor = _cholesky(diag + (w - self.w), off1, off2)
+        return _solve(factor, np.asfortranarray(w[:, None] * y))
 
 
-def _cholesky(upper: np.ndarray) -> np.ndarray:
-    """The Cholesky factor of a pentadiagonal matrix, both in LAPACK's upper band form (3, n).
+def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    x, info = dpbtrs(factor, rhs, overwrite_b=1)
+    if info != 0:
+        raise ValueError(f"dpbtrs: illegal argument {-info}")
+    return x
+
+
+def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarray:
+    """The Cholesky factor of a pentadiagonal matrix (_bands), in LAPACK's upper band form
+    (3, n), Fortran order.
 
     dpbtrf's lower-form loop runs ~2.5× faster than its upper one (OpenBLAS), and gives the
-    same factor to the bit (U = Lᵀ, the same operations); it is moved back to the upper form
-    for dpbtrs, whose upper solve keeps the results what they were.
+    same factor to the bit (U = Lᵀ, the same operations); it is moved to the upper form for
+    dpbtrs, whose upper solve keeps the results what they were. (An (n, 3) array is the
+    Fortran-ordered (3, n) band form, transposed.)
     """
-    n = upper.shape[1]
-    lower = np.zeros((3, n), order="F")
-    lower[0] = upper[2]
-    lower[1, :-1] = upper[1, 1:]
-    lower[2, :-2] = upper[0, 2:]
-    factor, info = dpbtrf(lower, lower=1, overwrite_ab=1)
+    n = len(diag)
+    lower = np.empty((n, 3))
+    lower[:, 0] = diag
+    lower[:-1, 1] = off1[1:]
+    lower[:-2, 2] = off2[2:]
+    lower[-2:, 2] = lower[-1:, 1] = 0.0
+    factor, info = dpbtrf(lower.T, lower=1, overwrite_ab=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
-    out = np.zeros((3, n), order="F")
-    out[2] = factor[0]
-    out[1, 1:] = factor[1, :-1]
-    out[0, 2:] = factor[2, :-2]
-    return out
+    upper = np.empty((n, 3))
+    upper[:, 2] = factor[0]
+    upper[1:, 1] = factor[1, :-1]
+    upper[2:, 0] = factor[2, :-2]
+    upper[:2, 0] = upper[:1, 1] = 0.0
+    return upper.T

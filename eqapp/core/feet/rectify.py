@@ -153,12 +153,14 @@ def _motion_with(
     sk = edited.skeleton
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
         return _motion_with_slow(edited, shift, local)
-    move = shift.T  # (3, F)
+    move = np.ascontiguousarray(shift.T)  # (3, F)
     t = list(edited.joint_pieces("local_translations_fl"))
     t[0] = t[0] + move
     Rg = list(edited.joint_pieces("rotations_fl"))
-    pg = [p + move for p in edited.joint_pieces("positions_fl")]
     below = descendants(sk.parents, list(local))
+    pg = list(edited.joint_pieces("positions_fl"))
+    redone = set(below.tolist())
+    pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
     R = edited.joint_pieces("local_rotations_fl")
     forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
     root_t = t[0]
@@ -207,6 +209,21 @@ def _roll_system(w: np.ndarray, fps: float) -> Banded:
     """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
     first = seconds_to_weight(EASE_S, fps, 1)
     return Banded(w, first * first / 16, first, 1e-9)
+
+
+def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
+    """(F, 3) v × e_up for vectors v (F, 3): np.cross's values, without its generality."""
+    out = np.zeros_like(v)
+    a, b = (up + 1) % 3, (up + 2) % 3
+    out[:, a] = v[:, b]
+    np.negative(v[:, a], out=out[:, b])
+    return out
+
+
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
+    n = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+    return v / np.maximum(n, 1e-12)[:, None]
 
 
 def _stacked(pieces: tuple[np.ndarray, ...], joints) -> np.ndarray:
@@ -438,6 +455,7 @@ class _Solver:
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._hips: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -504,13 +522,15 @@ class _Solver:
         """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
         world orientation they had before the roll (flat on the ground, the foot bending at
         the ball)."""
-        out = {}
-        for f, (R, rolled) in self.rolls.items():
-            if f.toe_joint != f.ankle:
-                unrolled = matmul_fl(R, rolled, transpose_a=True)
-                flat = matmul_fl(unrolled, self.local_R[f.toe_joint])
-                out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
-        return out
+        feet = [f for f in self.rolls if f.toe_joint != f.ankle]
+        if not feet:
+            return {}
+        # the feet side by side (3, 3, L, F): one product of each kind for both
+        R, rolled = (np.stack([self.rolls[f][k] for f in feet], axis=2) for k in (0, 1))
+        unrolled = matmul_fl(R, rolled, transpose_a=True)
+        flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
+        toes = matmul_fl(rolled, flat, transpose_a=True)
+        return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
@@ -634,11 +654,8 @@ class _Solver:
         for f in self.feet:
             plan = self.prep.foot[f.name]
             shortest = self._length_at(f, plan.knee.bounds()[1] - plan.knee.margin / 2)
-            hip = np.array(self._position(f.hip))
-            hip[:, self.horiz] += delta
-            d = targets[f.name] - hip
-            horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
-            lowest = np.sqrt(np.maximum(shortest**2 - horiz2, 0.0))  # the hip's least height
+            d = targets[f.name] - self._hip_at(f, delta)
+            lowest = np.sqrt(np.maximum(shortest**2 - self._horiz2(d), 0.0))  # least hip height
             leg = np.maximum(lowest + d[:, self.up], 0.0)
             rise = np.maximum(rise, np.where(plan.planted, leg, 0.0))
         return rise
@@ -685,15 +702,30 @@ class _Solver:
         as the original stretched that leg, at least REACH_MARGIN of its length; with joint
         limits on, no straighter than the original's own knee ever was (a leg held at its
         limit cannot follow its target)."""
-        hip = np.array(self._position(f.hip))
-        hip[:, self.horiz] += delta
+        hip = self._hip_at(f, delta)
         reach = self._leg_reach(f)
         if frames is not None:
             hip, reach = hip[frames], reach[frames]
         d = target - hip
-        horiz2 = np.sum(d[..., self.horiz] ** 2, axis=-1)
-        allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
+        allowed = np.sqrt(np.maximum(reach**2 - self._horiz2(d), 0.0))
         return np.maximum(d[..., self.up] * -1.0 - allowed, 0.0)
+
+    def _horiz2(self, d: np.ndarray) -> np.ndarray:
+        """(...,) squared horizontal length of vectors d (..., 3)."""
+        a, b = self.horiz
+        return d[..., a] ** 2 + d[..., b] ** 2
+
+    def _hip_at(self, f: Foot, delta: np.ndarray) -> np.ndarray:
+        """(F, 3) the foot's hip moved by the root offset ``delta`` (F, 2), read-only: kept
+        for the solve (every step of one plan gets the same offset)."""
+        kept = self._hips.get(f.name)
+        if kept is not None and kept[0] is delta:
+            return kept[1]
+        hip = np.array(self._position(f.hip))
+        hip[:, self.horiz] += delta
+        hip.setflags(write=False)
+        self._hips[f.name] = (delta, hip)
+        return hip
 
     def _leg_reach(self, f: Foot) -> np.ndarray:
         """(F,) the hip → ankle distance a planted leg may stretch to (see _leg_need)."""
@@ -721,12 +753,10 @@ class _Solver:
             return target, foot_R, toe_vec, None
         pivot = target + toe_vec
         back = -toe_vec  # toe point → ankle
-        k = np.cross(back, np.eye(3)[self.up])
-        k /= np.maximum(np.linalg.norm(k, axis=-1, keepdims=True), 1e-12)
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
         # after toe-off, its own would be ill-defined and flip).
         plan = self.prep.foot[f.name]
-        k = k[plan.nearest_planted]
+        k = _unit_rows(_cross_up(back[plan.nearest_planted], self.up))
         # the heel stays down while it is planted; the foot rolls where the original's is up
         frames = np.flatnonzero((excess > 0) & plan.toe_only)
         if len(frames) == 0:
