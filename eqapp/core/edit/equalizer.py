@@ -6,8 +6,8 @@ Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (
 The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
 (n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
 the cached bands (one batched matrix product), the inverse signal map (rotation vector →
-M·exp(v), in closed form), Euler channels (closed form, nearest the input's), and forward
-kinematics — and all of it only for the joints whose gains changed since the previous call
+M·exp(v), in closed form), forward kinematics and Euler channels (closed form, nearest the
+input's; computed when the channels are first asked for) — and all of it only for the joints whose gains changed since the previous call
 (and, for forward kinematics, their descendants): the rest is taken from the previous result.
 A slider drag on one joint therefore costs a few joints' work, whatever else is set; a change
 of every joint runs the same code on all of them, grouped by rotation order and in chunks of
@@ -16,8 +16,9 @@ of every joint runs the same code on all of them, grouped by rotation order and 
 Gains act around the mean pose: every gain 0 gives the mean pose, every gain 1 the clip itself
 (a joint whose gains are all 1 is copied from the input exactly).
 
-The returned Motion's channels are always computed (they are the truth); its local and global
-transforms are handed to :meth:`Motion.from_arrays`, so ``global_positions()`` is a lookup.
+The returned Motion's channels (the truth) are assembled on first use, its local and global
+transforms handed over per joint (:meth:`Motion.from_arrays` ``pieces``): drawing a result
+(positions, End Sites) or rectifying it never builds the channels nor their Euler angles.
 """
 
 from __future__ import annotations
@@ -245,7 +246,8 @@ class Equalizer:
         moved = descendants(sk.parents, joints_changed)
         forward_pieces(sk.parents, R, t, Rg, pg, moved)
         for a in (*patches.values(), *R, *t, *Rg, *pg):
-            a.setflags(write=False)
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
         self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
         return self._motion_of(self._state, last, moved)
 
@@ -301,10 +303,10 @@ class Equalizer:
             ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
         else:
             ref = self._ref_fl[rc.T]
-        angles = euler_nearest_fl(order, Rj, ref)  # (3, k, F)
+        later = _EulerLater(order, Rj, ref)  # the channels are computed when asked for
         for i in range(len(joints)):
             for a in range(3):
-                patches[int(rc[i, a])] = angles[a, i]
+                patches[int(rc[i, a])] = _LaterColumn(later, a, i)
 
     def _euler_update(self, joints, W, R, patches) -> None:
         smap, sk, base = self._map, self.motion.skeleton, self.motion
@@ -414,11 +416,12 @@ class Equalizer:
 @dataclass
 class _State:
     """One result, per joint and read-only, so the next result shares what it leaves alone:
-    weights (B, n); ``patches`` channel column → (F,) values where they are not the input's;
+    weights (B, n); ``patches`` channel column → (F,) values (or a _LaterColumn) where they
+    are not the input's;
     per joint local rotations (3, 3, F), translations (3, F), global rotations and positions."""
 
     W: np.ndarray
-    patches: dict[int, np.ndarray]
+    patches: dict[int, np.ndarray | _LaterColumn]
     R: tuple[np.ndarray, ...]
     t: tuple[np.ndarray, ...]
     Rg: tuple[np.ndarray, ...]
@@ -436,8 +439,42 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     ``base`` with every patched column replaced."""
     out = np.array(base if prev is None else prev)
     for c in patches if prev is None else changed:
-        out[:, c] = patches[c] if c in patches else base[:, c]
+        value = patches.get(c)
+        if value is None:
+            out[:, c] = base[:, c]
+        else:
+            out[:, c] = value.values() if isinstance(value, _LaterColumn) else value
     return out
+
+
+class _EulerLater:
+    """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
+    input's, computed on first use: a slider move that only draws positions never needs them
+    (euler_nearest_fl is a fifth of a change of every joint's gains). Holds arrays only."""
+
+    def __init__(self, order: str, R: np.ndarray, reference: np.ndarray):
+        self.order, self.R, self.reference = order, R, reference
+        self._angles: np.ndarray | None = None
+
+    def angles(self) -> np.ndarray:
+        if self._angles is None:  # two threads may both compute it: the same values
+            angles = euler_nearest_fl(self.order, self.R, self.reference)
+            angles.setflags(write=False)
+            self._angles = angles
+        return self._angles
+
+
+@dataclass(frozen=True, eq=False)
+class _LaterColumn:
+    """One channel column of an _EulerLater chunk: its ``axis`` of its ``joint``-th joint."""
+
+    chunk: _EulerLater
+    axis: int
+    joint: int
+
+    def values(self) -> np.ndarray:
+        """(F,) the column's values."""
+        return self.chunk.angles()[self.axis, self.joint]
 
 
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:

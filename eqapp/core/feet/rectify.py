@@ -768,9 +768,10 @@ class _Solver:
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
-        R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
+        cos_sin = np.cos(roll), np.sin(roll)
+        R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
         return (
-            pivot + rotate_about(back, k, roll),
+            pivot + rotate_about(back, k, roll, cos_sin),
             matmul_fl(R, foot_R),
             matvec_fl(R, toe_vec.T).T,
             R,

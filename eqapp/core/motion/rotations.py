@@ -432,12 +432,15 @@ def rotation_between_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return R
 
 
-def rotate_about(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
+def rotate_about(v: np.ndarray, k: np.ndarray, angle, cos_sin=None) -> np.ndarray:
     """(..., F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians,
-    (..., F) or broadcastable to it): Rodrigues' formula, no matrices built."""
-    angle = np.asarray(angle, dtype=float)
-    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
-    kv = np.sum(k * v, axis=-1, keepdims=True)
+    (..., F) or broadcastable to it): Rodrigues' formula, no matrices built. ``cos_sin``:
+    the angle's (cos, sin) when already known (``angle`` then unused)."""
+    if cos_sin is None:
+        angle = np.asarray(angle, dtype=float)
+        cos_sin = np.cos(angle), np.sin(angle)
+    c, s = cos_sin[0][..., None], cos_sin[1][..., None]
+    kv = (k[..., 0] * v[..., 0] + k[..., 1] * v[..., 1] + k[..., 2] * v[..., 2])[..., None]
     return v * c + np.cross(k, v) * s + k * kv * (1 - c)
 
 
