@@ -76,6 +76,30 @@ def timing(
     return times
 
 
+def session_timing(name: str, repeats: int) -> list[float]:
+    """Seconds per slider move in the window's document with rectify on (Session, run
+    synchronously): the gains of both thighs' band A changed, the equalizer's result
+    rectified and turned into display points, as the worker does for every move. BLAS is
+    limited to one thread for the process, as the window does at start-up."""
+    from eqapp.core.document.session import Session
+    from eqapp.core.threads import limit_process_threads
+
+    limit_process_threads()
+    session = Session(sync=True)
+    session.set_state(session.load(clips.clip_dir() / f"{name}.bvh"), saved=True)
+    session.set_state(session.with_flags(rectify=True))
+    legs = [j for j in clips.gains_for(session.clip) if "Up" in j or "Hip" in j]
+    states = [session.with_gains(legs, "A", 1.2 + 0.003 * k) for k in range(repeats + 1)]
+    session.set_state(states[0])  # warm-up: the reference's plan is kept from here on
+    times = []
+    for state in states[1:]:
+        t = time.perf_counter()
+        session.set_state(state)
+        times.append(time.perf_counter() - t)
+    assert session.result is not None and session.result.rectified
+    return times
+
+
 if __name__ == "__main__":
     table()
     print()
@@ -95,5 +119,10 @@ if __name__ == "__main__":
         how += "" if limits else ", joint limits off"
         print(
             f"{mode:<9} {name} ({n} frames x 31 joints, {how}): "
-            f"median {statistics.median(t) * 1e3:.1f} ms"
+            f"median {statistics.median(t) * 1e3:.1f} ms (budget 10 ms)"
         )
+    t = session_timing(name, 30)
+    print(
+        f"window slider move, rectify on (Session: apply + rectify + display points) on {name}: "
+        f"median {statistics.median(t) * 1e3:.1f} ms (budget 10 ms)"
+    )

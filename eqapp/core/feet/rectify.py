@@ -455,7 +455,7 @@ class _Solver:
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self._hips: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -593,8 +593,7 @@ class _Solver:
     # 3–4. anchors and ankle targets
     def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
         offset = self._planted_offsets(f, toe_vec)
-        ankle = np.array(self._position(f.ankle))
-        ankle[:, self.horiz] += delta
+        ankle = self._moved(f.ankle, delta)
         plan = self.prep.foot[f.name]
         want = ankle.copy()
         anchors = []
@@ -603,14 +602,15 @@ class _Solver:
         frames, stance = plan.stance_frames.frames, plan.stance_frames.stance
         starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
         if len(frames):
-            points = ankle[frames] + offset[frames]
+            planted_offset = offset[frames]
+            points = ankle[frames] + planted_offset
             means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
             means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
-            want[frames] = means[stance] - offset[frames]
+            want[frames] = means[stance] - planted_offset
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
-            pivot = np.any(offset[frames] != 0, axis=-1)
+            pivot = np.any(planted_offset != 0, axis=-1)
             at = frames[pivot]
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
@@ -716,16 +716,20 @@ class _Solver:
         return d[..., a] ** 2 + d[..., b] ** 2
 
     def _hip_at(self, f: Foot, delta: np.ndarray) -> np.ndarray:
-        """(F, 3) the foot's hip moved by the root offset ``delta`` (F, 2), read-only: kept
-        for the solve (every step of one plan gets the same offset)."""
-        kept = self._hips.get(f.name)
+        """(F, 3) the foot's hip moved by the root offset ``delta`` (F, 2), read-only."""
+        return self._moved(f.hip, delta)
+
+    def _moved(self, j: int, delta: np.ndarray) -> np.ndarray:
+        """(F, 3) joint j moved by the root offset ``delta`` (F, 2), read-only: kept for the
+        solve (every step of one plan gets the same offset)."""
+        kept = self._moved_joints.get(j)
         if kept is not None and kept[0] is delta:
             return kept[1]
-        hip = np.array(self._position(f.hip))
-        hip[:, self.horiz] += delta
-        hip.setflags(write=False)
-        self._hips[f.name] = (delta, hip)
-        return hip
+        p = np.array(self._position(j))
+        p[:, self.horiz] += delta
+        p.setflags(write=False)
+        self._moved_joints[j] = (delta, p)
+        return p
 
     def _leg_reach(self, f: Foot) -> np.ndarray:
         """(F,) the hip → ankle distance a planted leg may stretch to (see _leg_need)."""
