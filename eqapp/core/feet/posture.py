@@ -13,25 +13,34 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
 - :func:`knee_past_range` (F, L) degrees past the reference's own flexion range (0 inside);
 - :func:`knee_swing` cm: the fore-aft range of each knee's position relative to the pelvis
   along the travel direction, mean over legs (the longer-step edit widens it);
+- :func:`stride_swing_ratio`: the same swing per stride (:func:`strides`: heel strike to
+  heel strike of one foot, while the body travels), along the body's own heading, the
+  edited clip's over the reference's — what a longer step widens, on clips that also
+  stand, crouch or turn;
 - :func:`pelvis_drop` cm: mean over frames of how much lower the pelvis is than the
   reference's.
 
 :func:`hinge_limits` and :func:`limit_flexion` are the joint limit rectify applies (knees);
-they take any chain, so an elbow can be limited the same way.
+they take any chain: :func:`limited_hinges` keeps other hinges (elbows) in their range by
+turning the middle joint about its hinge, which rectify applies to the arms.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..motion.kinematics import cross_fl, dot_fl
+from ..motion.rotations import axis_angle_matrices, rotate_about
 from ..motion.units import guess_units
 from .ik import knee_hinge, soft_limit
 
 LIMIT_MARGIN_DEG = 2.0  # how far past the original's own range a hinge may bend
+TRAVELLING = 0.25  # legs/s (20 cm/s): a body slower than this is standing, not striding
+STRIDE_MAX_S = 2.0  # a longer gap between one foot's strikes is a pause, not a stride
 
 
 def chain_of(leg) -> tuple[int, int, int]:
@@ -118,6 +127,41 @@ def limit_flexions(flex: np.ndarray, limits: Sequence[HingeLimits]) -> np.ndarra
     return soft_limit(out, low, np.float64(np.inf), w_low)
 
 
+def limited_hinges(
+    motion, reference, chains: Sequence, margin_deg: float = LIMIT_MARGIN_DEG
+) -> dict[int, np.ndarray]:
+    """Middle joint → new local rotation (F, 3, 3) for each chain (Arm/Foot records or
+    (top, middle, end) triples) of ``motion`` that bends past the reference's own range
+    (:func:`hinge_limits`): the joint turned about its hinge by the least that puts its
+    flexion at :func:`limit_flexion`'s value (unchanged inside the range, so chains that
+    stay inside are left out). Everything below it turns with it."""
+    out = {}
+    P, R = motion.global_positions(), motion.global_matrices()
+    for chain in chains:
+        top, mid, end = chain_of(_chain_joints(chain))
+        limits = hinge_limits(reference, (top, mid, end), margin_deg)
+        axis = R[:, mid] @ limits.hinge  # (F, 3) world hinge
+        upper, lower = P[:, mid] - P[:, top], P[:, end] - P[:, mid]
+        flex = flexion_of(-upper, 0 * upper, lower, axis)
+        want = limits.limit(flex)
+        if np.abs(want - flex).max(initial=0.0) < 1e-9:
+            continue
+        turn = want - flex
+        for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
+            now = flexion_of(-upper, 0 * upper, rotate_about(lower, axis, turn), axis)
+            turn += want - now
+        local = motion.local_matrices()[:, mid]
+        out[mid] = local @ axis_angle_matrices(limits.hinge, turn)
+    return out
+
+
+def _chain_joints(chain):
+    """(top, middle, end) of an Arm record (shoulder → elbow → wrist), a Foot or a triple."""
+    if hasattr(chain, "elbow"):
+        return chain.shoulder, chain.elbow, chain.wrist
+    return chain
+
+
 # -- measures ---------------------------------------------------------------------------------
 
 
@@ -139,9 +183,16 @@ def knee_past_range(motion, reference, feet: Sequence) -> np.ndarray:
     return np.stack(out, axis=1) if out else np.zeros((motion.n_frames, 0))
 
 
+def _pelvis(motion) -> int:
+    """The pelvis joint (the roles'; a static helper root above it never travels)."""
+    from ..motion.roles import find_roles
+
+    return find_roles(motion).pelvis or 0
+
+
 def travel_direction(motion, up: int) -> np.ndarray:
-    """(3,) unit horizontal direction of the root's travel (principal axis of its path)."""
-    p = motion.global_positions()[:, 0].copy()
+    """(3,) unit horizontal direction of the pelvis's travel (principal axis of its path)."""
+    p = motion.global_positions()[:, _pelvis(motion)].copy()
     p[:, up] = 0.0
     d = p[-1] - p[0]
     centred = p - p.mean(axis=0)
@@ -163,21 +214,79 @@ def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> f
     if direction is None:
         direction = travel_direction(motion, units.up_index)
     P = motion.global_positions()
+    pelvis = _pelvis(motion)
     ranges = []
     for f in feet:
-        along = (P[:, chain_of(f)[1]] - P[:, 0]) @ direction
+        along = (P[:, chain_of(f)[1]] - P[:, pelvis]) @ direction
         ranges.append(float(along.max() - along.min()))
     return float(np.mean(ranges)) * units.scale_to_cm if ranges else 0.0
 
 
+def stride_swing_ratio(motion, reference, feet: Sequence, contacts) -> float:
+    """The knees' fore-aft swing per stride, ``motion``'s over ``reference``'s (same
+    length): per leg, the knee's range about the pelvis along the reference's heading summed
+    over the reference's strides (:func:`strides`), over the reference's sum (a big step
+    weighs more than a small one); mean over legs. NaN without a stride."""
+    up = guess_units(reference).up_vector
+    P0, P1 = reference.global_positions(), motion.global_positions()
+    pelvis = _pelvis(reference)
+    heading = _heading(P0, feet, up)
+    ratios = []
+    for f, spans in zip(feet, strides(reference, feet, contacts), strict=True):
+        knee = chain_of(f)[1]
+        a0 = np.einsum("fa,fa->f", P0[:, knee] - P0[:, pelvis], heading)
+        a1 = np.einsum("fa,fa->f", P1[:, knee] - P1[:, pelvis], heading)
+        if spans:
+            mine = sum(np.ptp(a1[s:e]) for s, e in spans)
+            ratios.append(float(mine / max(sum(np.ptp(a0[s:e]) for s, e in spans), 1e-12)))
+    return float(np.mean(ratios)) if ratios else float("nan")
+
+
+def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
+    """Per leg, the (start, end) frames of its strides: one contact's start to the next's,
+    shorter than STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
+    of it and carrying the body a quarter of a leg at least (less is a shuffle, not a
+    step)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    from ..motion.roles import leg_length
+
+    units = guess_units(motion)
+    up = units.up_vector
+    p = motion.global_positions()[:, _pelvis(motion)]
+    p = p - np.outer(p @ up, up)
+    speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
+    legs = leg_length(motion, feet) or units.body_length
+    travelling = gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
+    out = []
+    for f in feet:
+        starts = [s for s, _ in contacts.intervals(f.name)]
+        out.append(
+            [
+                (s, e)
+                for s, e in itertools.pairwise(starts)
+                if e - s < STRIDE_MAX_S * motion.fps
+                and travelling[s:e].mean() >= 0.9
+                and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
+            ]
+        )
+    return out
+
+
+def _heading(P: np.ndarray, feet: Sequence, up: np.ndarray) -> np.ndarray:
+    """(F, 3) unit horizontal facing of the body, up × (one hip → the other): its sign
+    depends on the legs' order, which a range does not see."""
+    side = P[:, chain_of(feet[0])[0]] - P[:, chain_of(feet[-1])[0]]
+    side = side - np.outer(side @ up, up)
+    facing = np.cross(up, side)
+    return facing / np.maximum(np.linalg.norm(facing, axis=-1, keepdims=True), 1e-12)
+
+
 def pelvis_drop(reference, motion) -> float:
     """cm: mean over frames of how much lower ``motion``'s pelvis is than ``reference``'s,
-    along the reference's up axis (negative when higher). The pelvis is the roles' (a static
-    helper root above it would never drop)."""
-    from ..motion.roles import find_roles
-
+    along the reference's up axis (negative when higher)."""
     units = guess_units(reference)
-    pelvis = find_roles(reference).pelvis or 0
+    pelvis = _pelvis(reference)
     up = units.up_vector
     drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
     return float(drop.mean()) * units.scale_to_cm
