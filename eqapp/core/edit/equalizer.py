@@ -7,8 +7,9 @@ The clip is decomposed in ``__init__`` and its bands cached as one array (held f
 (n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
 the cached bands (one batched matrix product), the inverse signal map (rotation vector →
 M·exp(v), in closed form), forward kinematics and Euler channels (closed form, nearest the
-input's; computed when the channels are first asked for) — and all of it only for the joints whose gains changed since the previous call
-(and, for forward kinematics, their descendants): the rest is taken from the previous result.
+input's; computed when the channels are first asked for) — and all of it only for the joints
+whose gains changed since the previous call (and, for forward kinematics, their descendants):
+the rest is taken from the previous result.
 A slider drag on one joint therefore costs a few joints' work, whatever else is set; a change
 of every joint runs the same code on all of them, grouped by rotation order and in chunks of
 :data:`_CHUNK` joints so the temporaries stay in cache.

@@ -128,31 +128,45 @@ def limit_flexions(flex: np.ndarray, limits: Sequence[HingeLimits]) -> np.ndarra
 
 
 def limited_hinges(
-    motion, reference, chains: Sequence, margin_deg: float = LIMIT_MARGIN_DEG
+    motion, reference, chains: Sequence, margin_deg: float = LIMIT_MARGIN_DEG, limits=None
 ) -> dict[int, np.ndarray]:
     """Middle joint → new local rotation (F, 3, 3) for each chain (Arm/Foot records or
     (top, middle, end) triples) of ``motion`` that bends past the reference's own range
     (:func:`hinge_limits`): the joint turned about its hinge by the least that puts its
     flexion at :func:`limit_flexion`'s value (unchanged inside the range, so chains that
-    stay inside are left out). Everything below it turns with it."""
+    stay inside are left out). Everything below it turns with it. ``limits``: the chains'
+    HingeLimits when already known (rectify keeps them with the reference's work).
+
+    Only the chains' joints are read (Motion.joint_pieces): a clip built from per-joint
+    pieces never assembles its whole (F, J, 3, 3) rotations here."""
     out = {}
-    P, R = motion.global_positions(), motion.global_matrices()
-    for chain in chains:
+    P = motion.joint_pieces("positions_fl")
+    for i, chain in enumerate(chains):
         top, mid, end = chain_of(_chain_joints(chain))
-        limits = hinge_limits(reference, (top, mid, end), margin_deg)
-        axis = R[:, mid] @ limits.hinge  # (F, 3) world hinge
-        upper, lower = P[:, mid] - P[:, top], P[:, end] - P[:, mid]
+        known = limits is not None
+        lim = limits[i] if known else hinge_limits(reference, (top, mid, end), margin_deg)
+        R_mid = _frames_first_matrices(motion.joint_pieces("rotations_fl")[mid])
+        axis = R_mid @ lim.hinge  # (F, 3) world hinge
+        # contiguous (F, 3), as the frames-first arrays were: einsum sums strided rows in
+        # another order
+        upper = np.ascontiguousarray((P[mid] - P[top]).T)
+        lower = np.ascontiguousarray((P[end] - P[mid]).T)
         flex = flexion_of(-upper, 0 * upper, lower, axis)
-        want = limits.limit(flex)
+        want = lim.limit(flex)
         if np.abs(want - flex).max(initial=0.0) < 1e-9:
             continue
         turn = want - flex
         for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
             now = flexion_of(-upper, 0 * upper, rotate_about(lower, axis, turn), axis)
             turn += want - now
-        local = motion.local_matrices()[:, mid]
-        out[mid] = local @ axis_angle_matrices(limits.hinge, turn)
+        local = _frames_first_matrices(motion.joint_pieces("local_rotations_fl")[mid])
+        out[mid] = local @ axis_angle_matrices(lim.hinge, turn)
     return out
+
+
+def _frames_first_matrices(piece: np.ndarray) -> np.ndarray:
+    # (3, 3, F) → (F, 3, 3), contiguous (a matmul of a strided view rounds differently)
+    return np.ascontiguousarray(np.moveaxis(piece, -1, 0))
 
 
 def _chain_joints(chain):

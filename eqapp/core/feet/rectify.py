@@ -399,6 +399,7 @@ class _Prepared:
         self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
         #: the drop the reference itself would need (_Solver._own_need), once asked for
         self.own_need: np.ndarray | None = None
+        self._elbows: tuple | None = None
         self.leg_size = max(
             (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
         )
@@ -415,6 +416,16 @@ class _Prepared:
                 c += both
                 g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
         return c, g_ref
+
+    def elbows(self) -> tuple[tuple, tuple[HingeLimits, ...]]:
+        """The reference's arms and their elbows' hinge limits, found once."""
+        if self._elbows is None:
+            source = self.source()
+            assert source is not None  # a solve holds its reference
+            arms = tuple(find_roles(source).arms)
+            limits = tuple(hinge_limits(source, (a.shoulder, a.elbow, a.wrist)) for a in arms)
+            self._elbows = (arms, limits)
+        return self._elbows
 
     def matches(self, source, contacts, feet, fps) -> bool:
         return (
@@ -491,8 +502,8 @@ class _Solver:
             local = self.ik_fl(shift, targets, foot_R, known)
         local.update(self._flat_toes())
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
-            arms = find_roles(self.source).arms
-            elbows = limited_hinges(self.edited, self.source, arms)
+            arms, limits = self.prep.elbows()
+            elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
         motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
