@@ -126,3 +126,26 @@ def test_cached_reference_work_gives_the_same_result():
     foot, (s, _e) = first.anchor_feet[0], first.anchor_frames[0]
     fewer = solve_rectify(edited, original, contacts.remove(foot, s))
     assert len(fewer.anchors) == len(first.anchors) - 1
+
+
+def test_a_slider_move_rectified_and_drawn_assembles_no_whole_body_arrays():
+    # The window's path (equalizer result → rectify → display points) reads per-joint pieces:
+    # neither clip builds its (3, 3, J, F) rotations, nor its channels (Euler angles), and
+    # the channels asked for afterwards are what a clip rebuilt from scratch gives.
+    from eqapp.core.document.display import display_points
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.motion.units import guess_units
+
+    original = load(WALKS[0])
+    contacts = detect_contacts(original)
+    eq = eqapp.Equalizer(original)
+    solve_rectify(eq.apply({"LeftUpLeg": {"A": 1.3}}), original, contacts)  # the plan, kept
+    edited = eq.apply({"LeftUpLeg": {"A": 1.5}, "RightUpLeg": {"A": 1.5}})
+    fixed = solve_rectify(edited, original, contacts).motion
+    points = display_points(fixed, guess_units(original))
+    for clip in (edited, fixed):
+        for key in ("rotations_fl", "local_rotations_fl", "channels"):
+            assert clip.computed(key) is None, key
+    again = eqapp.Motion(fixed.skeleton, fixed.frame_time, fixed.channels)
+    np.testing.assert_allclose(again.global_positions(), fixed.global_positions(), atol=1e-9)
+    assert points.shape == (original.n_frames, 31 + 7, 3)
