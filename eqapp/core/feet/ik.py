@@ -114,7 +114,8 @@ def _two_bone_ik_fl(
     d = soft_limit(dist, d_min, d_max, width)
     # u·R(δ)v = C + A cos δ + B sin δ must equal (|u|² + |v|² − d²)/2. Of the two roots,
     # α − acos(·) is the one on the flexion side of straight (straight is at α + π).
-    cos_term = np.clip((uu + vv - d * d) / 2 - C, -r, r) / r
+    # np.clip's values, without its ~5x dispatch cost on array bounds
+    cos_term = np.minimum(np.maximum((uu + vv - d * d) / 2 - C, -r), r) / r
     ca = np.where(hyp > 0, A / r, 1.0)  # α = atan2(B, A)
     sa = np.where(hyp > 0, B / r, 0.0)
     sin_term = np.sqrt(np.maximum(1.0 - cos_term * cos_term, 0.0))  # β = acos(cos_term)
