@@ -3,11 +3,13 @@ T-pose frame, presets that replace (or ask), copying and mirroring gains."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt
+from PySide6.QtGui import QColor
 from PySide6.QtTest import QTest
 
 from eqapp.core.motion.bvh import load_bvh
@@ -131,3 +133,62 @@ def test_contact_strip_colours_are_not_the_views_colours():
     for colour in FOOT_COLOURS:
         rgb = np.array(colour.getRgb()[:3])
         assert all(np.abs(rgb - np.array(v)).sum() > 120 for v in views)
+
+
+def test_a_trim_goes_into_the_recipe_and_comes_back_with_it(window, qtbot, tmp_path):
+    from eqapp.core.document.recipe import run_recipe
+
+    before = window.session.output
+    window.open_path(DATA / "cmu_02_01_walk.bvh")
+    wait_output(qtbot, window, previous=before)
+    n = window.session.clip.n_frames
+    window.trim_action.trigger()
+    wait_output(qtbot, window)
+    shown = window.session.output.channels.copy()
+    path = tmp_path / "trimmed.json"
+    assert window.save_recipe_to(path)
+    np.testing.assert_allclose(run_recipe(path).channels, shown, atol=1e-9)  # apply = window
+    window.open_path(DATA / "cmu_02_01_walk.bvh")  # the whole clip again
+    wait_output(qtbot, window)
+    assert window.session.clip.n_frames == n
+    assert window.open_recipe(path)
+    wait_output(qtbot, window)
+    assert window.session.clip.n_frames == n - 1
+    assert window.session.state.clip_frames == (1, n - 1)
+    np.testing.assert_allclose(window.session.output.channels, shown, atol=1e-9)
+
+
+def test_the_contact_strip_moves_its_playhead_without_redrawing_the_feet(window, qtbot):
+    strip, session = window.timeline.contacts, window.session
+    n = session.clip.n_frames
+
+    def dark_column(frame: int) -> bool:
+        image = strip.grab().toImage()
+        x = int(frame * strip.width() / n)
+        return QColor(image.pixel(x, strip.height() // 2)).value() < 60
+
+    session.set_frame(40)
+    qtbot.waitUntil(lambda: dark_column(40), timeout=3000)
+    drawn = strip._cached[3]
+    session.set_frame(200)
+    qtbot.waitUntil(lambda: dark_column(200), timeout=3000)
+    assert not dark_column(40)
+    assert strip._cached[3] is drawn  # the feet's intervals were not painted again
+    window.timeline.set_region((10, 60))
+    qtbot.waitUntil(lambda: strip._cached[3] is not drawn, timeout=3000)  # the region shows
+
+
+def test_reloading_a_trimmed_clip_keeps_the_trim(window, qtbot, tmp_path):
+    clip = tmp_path / "walk.bvh"
+    shutil.copy(DATA / "cmu_02_01_walk.bvh", clip)
+    assert window.open_path(clip)
+    wait_output(qtbot, window)
+    n = window.session.clip.n_frames
+    window.trim_action.trigger()
+    wait_output(qtbot, window)
+    trimmed = window.session.clip
+    window.reload_clip()
+    qtbot.waitUntil(lambda: window.session.clip is not trimmed, timeout=10000)
+    assert window.session.state.clip_frames == (1, n - 1)
+    np.testing.assert_array_equal(window.session.clip.channels, load_bvh(clip).channels[1:])
+    wait_output(qtbot, window)
