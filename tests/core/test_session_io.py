@@ -103,6 +103,28 @@ def test_a_texture_recipe_opens_as_a_stack(session, clip, tmp_path):
     assert [s.name for s in state.sources] == ["b"]
 
 
+def test_a_trimmed_texture_source_keeps_its_frames_in_the_recipe_and_the_record(
+    session, walk, tmp_path
+):
+    recipe = {
+        "eqapp_recipe": 1,
+        "sources": {"a": {"path": str(walk)}, "b": {"path": str(walk), "frames": [4, 300]}},
+        "base": "a",
+        "operations": [{"op": "texture", "texture": "b", "joints": ["Hips"], "weights": {"D1": 1}}],
+    }
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps(recipe))
+    state, _ = recipe_state(session, path)
+    (source,) = state.sources
+    assert source.frames == (4, 300) and source.motion.n_frames == 297
+    assert recipe_of(state, [], path)["sources"]["b"]["frames"] == [4, 300]
+    base = session.with_clip(session.clip, session.clip_path)
+    again = state_from_record(base, json.loads(json.dumps(edit_record(state))))
+    (source,) = again.sources
+    assert source.frames == (4, 300)
+    np.testing.assert_array_equal(source.motion.channels, state.sources[0].motion.channels)
+
+
 def test_a_changed_source_is_named_by_the_window_and_warned_on_replay(session, walk, tmp_path):
     path = tmp_path / "edit.json"
     path.write_text(json.dumps(session.to_recipe(path)))

@@ -192,3 +192,46 @@ def test_reloading_a_trimmed_clip_keeps_the_trim(window, qtbot, tmp_path):
     assert window.session.state.clip_frames == (1, n - 1)
     np.testing.assert_array_equal(window.session.clip.channels, load_bvh(clip).channels[1:])
     wait_output(qtbot, window)
+
+
+def test_trimmed_texture_and_blend_sources_survive_a_save(window, qtbot, tmp_path):
+    """A hand-written recipe's frames on texture and blend sources: the window keeps them,
+    saves them, and apply of the saved recipe is what the window shows."""
+    import json
+
+    from eqapp.core.document.recipe import read_recipe, run_recipe
+
+    walk, jog = DATA / "cmu_02_01_walk.bvh", DATA / "cmu_unidentified_jog.bvh"
+    n_walk, n_jog = load_bvh(walk).n_frames, load_bvh(jog).n_frames
+    trims = {"jog": [5, n_jog - 20], "walk_b": [3, n_walk - 8]}
+    recipe = {
+        "eqapp_recipe": 1,
+        "sources": {
+            "walk": {"path": str(walk), "frames": [1, n_walk - 1]},
+            "jog": {"path": str(jog), "frames": trims["jog"]},
+            "walk_b": {"path": str(walk), "frames": trims["walk_b"]},
+        },
+        "base": "walk",
+        "operations": [
+            {"op": "texture", "texture": "jog", "joints": ["LeftUpLeg", "RightUpLeg"],
+             "weights": {"D1": 1.0, "D2": 0.5}, "warp": "auto"},
+            {"op": "blend", "clips": ["walk", "walk_b"], "weights": {"A": [0.5, 0.5]},
+             "warp": [[0, 0], [n_walk - 12, n_walk - 12]]},
+        ],
+    }  # fmt: skip
+    path = tmp_path / "hand.json"
+    path.write_text(json.dumps(recipe))
+    before = window.session.output
+    assert window.open_recipe(path)
+    shown = wait_output(qtbot, window, previous=before).channels.copy()
+    assert window.last_error is None
+    np.testing.assert_allclose(shown, run_recipe(path).channels, atol=1e-9)
+    saved = tmp_path / "saved.json"
+    assert window.save_recipe_to(saved)
+    sources = json.loads(saved.read_text())["sources"]
+    for name, frames in trims.items():
+        assert sources[name]["frames"] == frames
+    assert sources[json.loads(saved.read_text())["base"]]["frames"] == [1, n_walk - 1]
+    _recipe, clips = read_recipe(saved)
+    assert clips["jog"].n_frames == trims["jog"][1] - trims["jog"][0] + 1
+    np.testing.assert_allclose(run_recipe(saved).channels, shown, atol=1e-9)

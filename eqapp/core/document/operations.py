@@ -35,6 +35,9 @@ class Source:
     path: Path
     motion: Motion
     stamp: object = None  # state.SourceStamp, or None
+    #: The file's frames (first, last) inclusive that ``motion`` holds; None: all of them
+    #: (the recipe's ``sources.<name>.frames``, kept so a re-save does not drop it).
+    frames: tuple[int, int] | None = None
 
 
 def warp_of(value) -> Warp:

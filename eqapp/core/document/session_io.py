@@ -28,8 +28,8 @@ def recipe_state(session, path: str | Path) -> tuple[EditState, list[str]]:
     names = {n: (BASE if n == base else n) for n in recipe["sources"]}
     ops = tuple(_operation(op, names, motion) for op in recipe["operations"])
     used = {n for op in recipe["operations"] for n in _inputs(op)} - {base}
-    paths = {n: Path(spec["path"]) for n, spec in recipe["sources"].items() if n in used}
-    sources = tuple(Source(n, p, clips[n], stamp_file(p)) for n, p in paths.items())
+    specs = {n: spec for n, spec in recipe["sources"].items() if n in used}
+    sources = tuple(_recipe_source(n, spec, clips[n]) for n, spec in specs.items())
     state = replace(
         state,
         operations=ops or (Equalize(),),
@@ -40,6 +40,16 @@ def recipe_state(session, path: str | Path) -> tuple[EditState, list[str]]:
     return state, changed_sources(recipe)
 
 
+def _recipe_source(name: str, spec: Mapping, motion) -> Source:
+    """A recipe's source as the stack holds it, its ``frames`` kept for the next save."""
+    path = Path(spec["path"])
+    return Source(name, path, motion, stamp_file(path), _frames(spec.get("frames")))
+
+
+def _frames(frames) -> tuple[int, int] | None:
+    return None if frames is None else (int(frames[0]), int(frames[1]))
+
+
 def with_frames(state: EditState, frames) -> EditState:
     """``state`` (its clip the whole file) with only the file's ``frames`` [first, last]
     of the clip (None: all), as a recipe's ``sources.*.frames`` or a trim keeps them."""
@@ -47,8 +57,8 @@ def with_frames(state: EditState, frames) -> EditState:
 
     if frames is None or state.clip is None:
         return state
-    first, last = int(frames[0]), int(frames[1])
-    return replace(state, clip=trimmed(state.clip, (first, last)), clip_frames=(first, last))
+    frames = _frames(frames)
+    return replace(state, clip=trimmed(state.clip, frames), clip_frames=frames)
 
 
 def _inputs(op: Mapping) -> list[str]:
@@ -99,11 +109,9 @@ def recipe_of(state: EditState, bands: list[str], recipe_path: str | Path | None
         raise ValueError("the clip has no file yet; save it as BVH first")
     folder = None if recipe_path is None else Path(recipe_path).resolve().parent
     base = _base_name(state)
-    sources = {base: _source_spec(state.clip_path, state.clip_stamp, folder)}
-    if state.clip_frames is not None:
-        sources[base]["frames"] = list(state.clip_frames)
-    for source in state.sources:
-        sources[source.name] = _source_spec(source.path, source.stamp, folder)
+    sources = {base: _source_spec(state.clip_path, state.clip_stamp, state.clip_frames, folder)}
+    for s in state.sources:
+        sources[s.name] = _source_spec(s.path, s.stamp, s.frames, folder)
     names = {BASE: base, **{s.name: s.name for s in state.sources}}
     rectify: dict = {
         "enabled": state.rectify,
@@ -131,11 +139,14 @@ def _base_name(state: EditState) -> str:
     return name
 
 
-def _source_spec(path, stamp, folder: Path | None) -> dict:
+def _source_spec(path, stamp, frames, folder: Path | None) -> dict:
+    """A recipe's source: its path, the file's size and hash, the frames the clip keeps."""
     source = Path(path).resolve()
     spec: dict = {"path": str(source if folder is None else _relative(source, folder))}
     if stamp is not None:
         spec.update(stamp_dict(stamp))
+    if frames is not None:
+        spec["frames"] = list(frames)
     return spec
 
 
@@ -203,6 +214,7 @@ def edit_record(state: EditState) -> dict:
         "contacts": None if state.contacts is None else state.contacts.to_list(),
         "operations": [_record_operation(op) for op in state.operations],
         "sources": {s.name: str(s.path) for s in state.sources},
+        "source_frames": {s.name: list(s.frames) for s in state.sources if s.frames},
         "active": state.active,
         "frames": None if state.clip_frames is None else list(state.clip_frames),
     }
@@ -242,15 +254,20 @@ def state_from_record(base: EditState, record: Mapping) -> EditState:
     )
     if "operations" not in record:  # a record from before the operation stack
         return state.with_equalize(Equalize.of(record["gains"], record["root_gains"]))
-    sources = tuple(_recorded_source(n, str(p)) for n, p in record["sources"].items())
+    trims = record.get("source_frames", {})  # none in records from before source trims
+    sources = tuple(
+        _recorded_source(n, str(p), _frames(trims.get(n))) for n, p in record["sources"].items()
+    )
     ops = tuple(_operation(op, _Same(), base.clip) for op in record["operations"])
     return replace(state, operations=ops, sources=sources, active=int(record["active"]))
 
 
 @functools.lru_cache(maxsize=8)
-def _recorded_source(name: str, path: str) -> Source:
+def _recorded_source(name: str, path: str, frames: tuple[int, int] | None) -> Source:
     """One Source per file for all the records of an autosave (their states then share it,
-    as the undo steps did)."""
+    as the undo steps did); ``frames``: the file's frames it keeps, None for all."""
     from ..motion.bvh import load_bvh
+    from .recipe import trimmed
 
-    return Source(name, Path(path), load_bvh(path), stamp_file(path))
+    motion = trimmed(load_bvh(path), frames)
+    return Source(name, Path(path), motion, stamp_file(path), frames)
