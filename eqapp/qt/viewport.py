@@ -26,7 +26,14 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 from ..core.document.session import Session
 from ..render import OrbitCamera, SkeletonScene
 from ..render.camera import nearest_on_screen
-from ..render.composition import feet_now, foot_points, footprints, screen_ghost_offset, stage
+from ..render.composition import (
+    feet_now,
+    foot_points,
+    footprints,
+    planted_now,
+    screen_ghost_offset,
+    stage,
+)
 from ..render.libraries import context_libraries
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
@@ -210,7 +217,8 @@ class QtViewport(QWidget):
         frame = min(self.session.frame, len(result.points) - 1)
         feet = feet_now(result.points[frame], self._foot_points)
         stature = float(np.ptp(self.session.original_points[0, :, 1]))
-        points, colours = footprints(result.anchors, feet, stature)
+        now = planted_now(result.anchor_frames, self.session.frame)
+        points, colours = footprints(result.anchors, feet, stature, now)
         return (points, colours) if len(points) else None
 
     # -- picking and views ------------------------------------------------------------------

@@ -114,12 +114,21 @@ def feet_now(pose: np.ndarray, feet: np.ndarray) -> np.ndarray:
     return pose[pose[:, 1] <= np.percentile(pose[:, 1], 15)]
 
 
-def footprints(anchors: np.ndarray, feet_now: np.ndarray, stature: float):
-    """(points (N, 3), colours (N, 4)) of the footprints worth drawing now.
+def planted_now(stances: np.ndarray, frame: int) -> np.ndarray:
+    """(N,) bool: the footprints whose stance [first, last] (``stances`` (N, 2) frames, the
+    contact intervals they were planted for) holds ``frame``: those a foot stands on now."""
+    stances = np.asarray(stances).reshape(-1, 2)
+    return (stances[:, 0] <= frame) & (frame <= stances[:, 1])
+
+
+def footprints(anchors: np.ndarray, feet_now: np.ndarray, stature: float, now: np.ndarray):
+    """(points (N', 3), colours (N', 4)) of the footprints worth drawing now.
 
     ``anchors`` (N, 3): every stance's anchor of the clip; ``feet_now`` (K, 3): where the
-    feet are this frame. A footprint under a foot now is bright yellow; the others fade
-    out with distance and are left out beyond FOOTPRINT_REACH statures."""
+    feet are this frame; ``now`` (N,) bool: the footprints a foot is planted on this frame
+    (:func:`planted_now`), bright yellow. Not the footprints a foot is near: a foot swinging
+    over an old footprint does not stand on it. The others fade out with distance and are
+    left out beyond FOOTPRINT_REACH statures."""
     anchors = np.asarray(anchors, dtype=np.float64).reshape(-1, 3)
     feet = np.asarray(feet_now, dtype=np.float64).reshape(-1, 3)
     if not len(anchors) or not len(feet):
@@ -127,10 +136,10 @@ def footprints(anchors: np.ndarray, feet_now: np.ndarray, stature: float):
     gap = anchors[:, None, [0, 2]] - feet[None, :, [0, 2]]
     near = np.linalg.norm(gap, axis=2).min(axis=1)  # (N,) horizontal, to the nearest foot
     reach = FOOTPRINT_REACH * max(stature, 1.0)
-    keep = near < reach
+    now = np.asarray(now, dtype=bool).reshape(len(anchors))
+    keep = (near < reach) | now
     alpha = np.clip(1.0 - near / reach, 0.0, 1.0) * 0.9 + 0.1
     colours = np.tile((*FOOTPRINT, 1.0), (len(anchors), 1))
     colours[:, 3] = alpha
-    now = near < 0.12 * max(stature, 1.0)
     colours[now] = (*FOOTPRINT_NOW, 1.0)
     return anchors[keep], colours[keep]

@@ -13,6 +13,7 @@ from PySide6.QtGui import QDropEvent
 from PySide6.QtTest import QTest
 
 from eqapp.qt.band_slider import gain_to_position
+from eqapp.render.composition import FOOTPRINT_NOW
 from eqapp.resources import sample_clip
 from tests.qt.conftest import LEGS, drag, grab, save_shot, wait_output
 
@@ -141,6 +142,15 @@ def test_repair_feet_rectifies_and_draws_anchors(window, qtbot):
     feet = [sk.names[p] for p in window.viewport._foot_points if p < sk.n_joints]
     assert set(feet) == {"LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase"}  # roles
     assert not np.allclose(fixed.channels, plain.channels)
+    contacts = session.contacts  # what the contact strip shows
+    swing = int(np.flatnonzero(~contacts.mask("left") & contacts.mask("right"))[5])
+    session.set_frame(swing)  # the left foot swings: only the right's footprint is "now"
+    points, colours = window.viewport.contact_points()
+    lit = points[np.all(np.isclose(colours[:, :3], FOOTPRINT_NOW), axis=1)]
+    (right,) = [s for s in contacts.intervals("right") if s[0] <= swing <= s[1]]
+    row = np.all(session.result.anchor_frames == right, axis=1)
+    assert row.sum() == 1
+    np.testing.assert_allclose(lit, session.result.anchors[row])
     window.viewport.frame_character()
     qtbot.wait(50)
     assert edited_pixels(window.viewport) > 200, "skeleton gone with rectify on"

@@ -52,6 +52,8 @@ class Result:
     motion: Motion
     points: np.ndarray  # (F, P, 3) display frame
     anchors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) display
+    #: (K, 2) each anchor's stance [first, last] frames: its foot's contact interval
+    anchor_frames: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
     rectified: bool = False
     key: tuple = ()  # the EditState.output_key() it was computed for
 
@@ -82,7 +84,7 @@ class ApplyRequest:
 def finish(clip: Motion, motion: Motion, how) -> Result:
     """The edited ``motion`` of ``clip`` rectified (if ``how.rectify``) and in the display
     frame; ``how`` carries units, ground, rectify, contacts and key (a request)."""
-    anchors = np.zeros((0, 3))
+    anchors, frames = np.zeros((0, 3)), np.zeros((0, 2), dtype=int)
     if how.rectify:
         from ..feet.rectify import solve_rectify
 
@@ -93,8 +95,9 @@ def finish(clip: Motion, motion: Motion, how) -> Result:
         motion = solved.motion
         anchors = np.asarray(solved.anchors).reshape(-1, 3)
         anchors = to_display_frame(anchors, how.units, how.ground)
+        frames = np.asarray(solved.anchor_frames, dtype=int).reshape(-1, 2)
     points = display_points(motion, how.units, how.ground)
-    return Result(clip, motion, points, anchors, how.rectify, how.key)
+    return Result(clip, motion, points, anchors, frames, how.rectify, how.key)
 
 
 def _contacts_or_none(clip: Motion):
