@@ -75,7 +75,8 @@ def test_selected_joints_are_drawn_as_highlighted_spheres():
 
 def test_footprints_mark_the_current_one_and_leave_out_far_ones():
     anchors = np.array([[0.0, 0, 0], [60.0, 0, 0], [2000.0, 0, 0]])
-    points, colours = footprints(anchors, feet_now=np.array([[2.0, 5.0, 1.0]]), stature=170)
+    now = np.array([True, False, False])  # the first one's stance holds this frame
+    points, colours = footprints(anchors, np.array([[2.0, 5.0, 1.0]]), 170, now)
     assert len(points) == 2  # the one 20 m away is not drawn
     np.testing.assert_allclose(colours[0, :3], FOOTPRINT_NOW)
     assert colours[1, 3] < 1.0 and not np.allclose(colours[1, :3], FOOTPRINT_NOW)
