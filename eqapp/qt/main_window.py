@@ -10,7 +10,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from PySide6.QtCore import QEventLoop, QSettings, Qt
+from PySide6.QtCore import QEventLoop, QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
     QApplication,
@@ -28,6 +28,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import Session
+from ..core.document.state import Equalize
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import pose_warnings
 from . import operations_panel
@@ -69,6 +70,8 @@ class MainWindow(QMainWindow):
         self.autosave = Autosaver(self)
         self.prompt: QMessageBox | None = None  # the open non-modal question, if any
         self._terminating = False
+        self._shown = False
+        self._right_kind: type | None = None  # the operation kind the right column fits
         self.setWindowTitle("eqapp")
         self.resize(1400, 900)
         self.setAcceptDrops(True)
@@ -344,6 +347,35 @@ class MainWindow(QMainWindow):
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
         self.file_watch.changed.connect(self._on_file_changed)
         self.undo.cleanChanged.connect(self._update_title)
+        s.operations_changed.connect(self._fit_right_column)
+
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        if not self._shown:
+            self._shown = True
+            # The splitter shared the column out before the window had its size (the empty
+            # plots at their minimum while a clip loads): then the curves kept 100 px of a
+            # 700-px screen. Shared once the window is laid out: stage 3, curves 2.
+            QTimer.singleShot(0, self, self._share_stage)  # not after the window is gone
+
+    def _share_stage(self) -> None:
+        split = self.centralWidget()
+        total = sum(split.sizes())
+        split.setSizes([total * 3 // 5, total - total * 3 // 5])
+
+    def _fit_right_column(self) -> None:
+        """The right column's room to what is edited: the equalizer's sliders while an
+        equalize is active, the Operations dock's texture or blend panel while one of those
+        is (at 700 px its panel had a 70-px scroll area). Only when the kind changes, so a
+        split the user dragged stays while they edit."""
+        kind = type(self.operations.edits.op)
+        kind = Equalize if kind is type(None) else kind
+        if kind is self._right_kind:
+            return
+        self._right_kind = kind
+        docks = [self.equalizer_dock, self.operations.parentWidget()]
+        share = [3, 1] if kind is Equalize else [1, 3]
+        self.resizeDocks(docks, share, Qt.Orientation.Vertical)
 
     # -- opening -----------------------------------------------------------------------------
 

@@ -76,8 +76,6 @@ class QtOperationsPanel(QWidget):
         self.list = QListWidget()
         self.list.setDragDropMode(QAbstractItemView.DragDropMode.InternalMove)
         self.list.setToolTip("Operations run top to bottom; drag to reorder, check to enable")
-        self.list.setMaximumHeight(120)
-        self.list.setMinimumHeight(48)
         self.list.currentRowChanged.connect(self._on_row)
         self.list.itemChanged.connect(self._on_check)
         self.list.model().rowsMoved.connect(self._on_moved)
@@ -156,11 +154,19 @@ class QtOperationsPanel(QWidget):
                 state.active, len(state.operations) - 1
             ):
                 self.list.setCurrentRow(min(state.active, len(state.operations) - 1))
+        self._fit_list()
         op = self.edits.op
         self.pages.setCurrentWidget(self.panels.get(type(op), self.panels[Equalize]))
         self.delete_button.setEnabled(len(state.operations) > 0)
         if self.session.solo_operation is not None and self.session.solo_operation != state.active:
             self.session.set_solo_operation(state.active if self.solo_button.isChecked() else None)
+
+    def _fit_list(self) -> None:
+        """The list as high as its rows (two to five): left to grow, it took the room of
+        the texture or blend panel below it on a 700-px screen."""
+        rows = min(5, max(2, self.list.count()))
+        row = self.list.sizeHintForRow(0) if self.list.count() else self.list.fontMetrics().height()
+        self.list.setFixedHeight(rows * max(row, 1) + 2 * self.list.frameWidth() + 4)
 
     # -- editing ------------------------------------------------------------------------------
 

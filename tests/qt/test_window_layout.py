@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from PySide6.QtCore import QPoint, QRect
 from PySide6.QtWidgets import QAbstractScrollArea, QWidget
 
+from eqapp.core.document.operations import Texture
 from tests.qt.conftest import save_shot, wait_output
 
 SMALL = (1024, 700)
@@ -108,3 +111,71 @@ def test_bands_show_while_the_clip_decomposes(window, qtbot):
     assert len(sliders) >= 4 and not any(s.isEnabled() for s in sliders.values())
     wait_output(qtbot, window, previous=before)
     assert all(s.isEnabled() for s in window.equalizer.sliders.values())
+
+
+@pytest.fixture
+def background_window(qtbot, settings):
+    """The window as the app opens it: shown at once, the clip read off the UI thread."""
+    import shiboken6
+    from PySide6.QtWidgets import QMessageBox
+
+    from eqapp.app import build_window
+
+    win = build_window(play=False, settings=settings, background=True)
+    win.ask_save = lambda doing: QMessageBox.StandardButton.Discard
+    win.confirm = lambda *args: False
+    win.show()
+    qtbot.waitExposed(win)
+    wait_output(qtbot, win)
+    yield win
+    win.session.mark_saved()
+    win.close()
+    win.session.runner.shutdown()
+    shiboken6.delete(win)
+
+
+def test_the_curves_keep_their_share_when_the_clip_loads_after_the_window_shows(
+    background_window, qtbot
+):
+    window = background_window
+    window.resize(*SMALL)
+    qtbot.waitUntil(lambda: (window.width(), window.height()) == SMALL, timeout=5000)
+    qtbot.wait(100)
+    stage, curves = window.centralWidget().sizes()
+    assert curves >= 0.3 * (stage + curves), (stage, curves)  # it was 100 px of 600
+
+
+def test_a_texture_panel_gets_the_right_columns_room_at_1024x700(small_window, qtbot, tmp_path):
+    import json
+
+    data = Path(__file__).parents[1] / "data"
+    recipe = {
+        "eqapp_recipe": 1,
+        "sources": {"walk": {"path": str(data / "cmu_02_01_walk.bvh")},
+                    "jog": {"path": str(data / "cmu_unidentified_jog.bvh")}},
+        "base": "walk",
+        "operations": [{"op": "equalize", "gains": {}},
+                       {"op": "texture", "texture": "jog", "joints": ["LeftUpLeg"],
+                        "weights": {"D1": 1.0}}],
+    }  # fmt: skip
+    path = tmp_path / "texture.json"
+    path.write_text(json.dumps(recipe))
+    before = small_window.session.output
+    assert small_window.open_recipe(path)
+    wait_output(qtbot, small_window, previous=before)
+    ops = small_window.operations
+    dock = ops.parentWidget()
+    ops.list.setCurrentRow(0)
+    qtbot.wait(100)
+    sliders = small_window.equalizer.sliders["A"].slider.height()
+    equalize_room = dock.height()
+    ops.list.setCurrentRow(1)  # the texture: its panel needs the room now
+    panel = ops.panels[Texture]
+    qtbot.waitUntil(lambda: panel.isVisible(), timeout=3000)
+    qtbot.wait(100)
+    assert dock.height() > equalize_room + 50
+    assert panel.visibleRegion().boundingRect().height() >= 130  # it had a 70-px window
+    ops.list.setCurrentRow(0)  # back to the equalize: the sliders get their length back
+    qtbot.wait(100)
+    assert small_window.equalizer.sliders["A"].slider.height() == sliders
+    assert ops.list.height() < 80  # two rows, not the room of the panel below
