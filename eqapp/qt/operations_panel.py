@@ -16,6 +16,7 @@ from PySide6.QtWidgets import (
     QListWidgetItem,
     QMenu,
     QScrollArea,
+    QSizePolicy,
     QStackedWidget,
     QToolButton,
     QVBoxLayout,
@@ -156,7 +157,11 @@ class QtOperationsPanel(QWidget):
                 self.list.setCurrentRow(min(state.active, len(state.operations) - 1))
         self._fit_list()
         op = self.edits.op
-        self.pages.setCurrentWidget(self.panels.get(type(op), self.panels[Equalize]))
+        page = self.panels.get(type(op), self.panels[Equalize])
+        for other in self.panels.values():  # the stack as high as the page shown, not the
+            policy = QSizePolicy.Policy.Preferred if other is page else QSizePolicy.Policy.Ignored
+            other.setSizePolicy(policy, policy)  # highest: a one-line note got a scroll bar
+        self.pages.setCurrentWidget(page)
         self.delete_button.setEnabled(len(state.operations) > 0)
         if self.session.solo_operation is not None and self.session.solo_operation != state.active:
             self.session.set_solo_operation(state.active if self.solo_button.isChecked() else None)
