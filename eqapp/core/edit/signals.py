@@ -14,8 +14,9 @@ position channel it has (by axis, X Y Z).
   the mean pose, with no Euler wrap or gimbal jump.
 - ``rotations="euler"`` (paper-faithful): each rotation channel, unwrapped over frames, minus its
   mean.
-- Translations: a root's horizontal axes keep a least-squares line aside (the travel), so a
-  clip's ends do not ring; every other position channel (the root's height too) keeps its mean.
+- Translations: the body root's horizontal axes (the pelvis's under a still helper root, see
+  :func:`body_root`) keep a least-squares line aside (the travel), so a clip's ends do not
+  ring; every other position channel (the root's height too) keeps its mean.
 
 The inverse writes BVH Euler channels that follow the template clip's convention: per frame the
 Euler solution (of the two, and whole turns) nearest the reference channels, then made
@@ -28,6 +29,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..motion.motion import Motion, euler_channels, motion_from_local
+from ..motion.roles import find_roles
 from ..motion.rotations import (
     align_angles,
     compose_exp,
@@ -124,11 +126,14 @@ class SignalMap:
         self._t_joint = np.array(t_joint, dtype=np.intp)
         self._t_axis = np.array(t_axis, dtype=np.intp)
         self._t_chan = np.array(t_chan, dtype=np.intp)
-        roots = sk.parents[self._t_joint] < 0
+        # The body's travel is its root's, the pelvis under a still helper root (RL_BoneRoot,
+        # Reference): there a gain on the hips scaled the whole walk's length.
+        body = body_root(self.motion)
+        roots = self._t_joint == body
         self.translation_columns = self._t_cols
-        #: signal columns of the root's translation (the ones ``root_gains`` act on)
+        #: signal columns of the body root's translation (the ones ``root_gains`` act on)
         self.root_translation_columns = self._t_cols[roots]
-        self._travel = roots & (self._t_axis != self.up_index)
+        self._travel = roots & (self._t_axis != _local_up(self.motion, body, self.up_index))
 
     def _reference_quantities(self) -> None:
         m = self.motion
@@ -298,45 +303,77 @@ def _euler_motion(smap: SignalMap, S: np.ndarray) -> Motion:
 # -- turning another clip to this one's heading ----------------------------------------------------
 
 
-def heading(motion: Motion, up: int, axis: int) -> np.ndarray:
-    """(F,) radians: the root's yaw about ``up``, the angle of its local ``axis`` (0, 1 or 2)
+def body_root(motion: Motion) -> int:
+    """The joint whose world transform carries the body's heading and travel: the pelvis when
+    it has position channels of its own (a still helper root above it — RL_BoneRoot,
+    Reference, an armature root — carries neither), else the skeleton's root."""
+    pelvis = find_roles(motion).pelvis
+    if pelvis is not None and motion.skeleton.position_columns[pelvis]:
+        return int(pelvis)
+    return 0
+
+
+def _local_up(motion: Motion, joint: int, up: int) -> int:
+    """The axis of ``joint``'s translation channels (its parent's frame) nearest the world's
+    ``up``: a still Z-up armature root above a Y-up body leaves the body's height on Y."""
+    parent = motion.skeleton.parents[joint]
+    if parent < 0 or motion.n_frames == 0:
+        return up
+    R = motion.global_matrices()[0, parent]  # world from the parent's frame
+    return int(np.argmax(np.abs(R[up])))
+
+
+def heading(motion: Motion, up: int, axis: int, joint: int = 0) -> np.ndarray:
+    """(F,) radians: ``joint``'s yaw about ``up``, the angle of its local ``axis`` (0, 1 or 2)
     in the horizontal plane (from the lower to the higher horizontal axis)."""
     a, b = (k for k in range(3) if k != up)
-    v = motion.global_matrices()[:, 0, :, axis]  # (F, 3) the root's axis in the world
+    v = motion.global_matrices()[:, joint, :, axis]  # (F, 3) the joint's axis in the world
     return np.arctan2(v[:, b], v[:, a])
 
 
-def facing_axis(motion: Motion, up: int) -> int:
-    """The root's local axis that lies most level over the clip (its heading reads best)."""
-    R = motion.global_matrices()[:, 0]
+def facing_axis(motion: Motion, up: int, joint: int = 0) -> int:
+    """``joint``'s local axis that lies most level over the clip (its heading reads best)."""
+    R = motion.global_matrices()[:, joint]
     return int(np.argmin(np.abs(R[:, up, :]).mean(axis=0)))
 
 
 def align_heading(reference: Motion, other: Motion, up_axis: str | None = None) -> Motion:
-    """``other`` turned about the up axis to ``reference``'s heading and moved so its root
+    """``other`` turned about the up axis to ``reference``'s heading and moved so its body
     starts where the reference's does (horizontally), frame for frame; the pose unchanged.
 
-    Heading: the root's yaw (:func:`heading`), its difference to the reference's averaged on
-    the circle over the frames the clips share (put them in phase first). The up axis is
+    Heading: the yaw of the body's root (:func:`body_root`, the pelvis under any still helper
+    root; :func:`heading`), its difference to the reference's averaged on the circle over
+    the frames the clips share (put them in phase first). The turn is applied at that joint,
+    as a turn of the world about the up axis (whatever its parents hold). The up axis is
     eqapp.core.motion.units' guess for ``reference`` unless given.
     """
     if other.n_frames == 0 or reference.n_frames == 0:
         return other
     up = "xyz".index((up_axis or guess_units(reference).up_axis).lower())
-    axis = facing_axis(reference, up)
+    j_ref = body_root(reference)
+    name = reference.skeleton.names[j_ref]
+    j = other.skeleton.names.index(name) if name in other.skeleton.names else body_root(other)
+    axis = facing_axis(reference, up, j_ref)
     n = min(reference.n_frames, other.n_frames)
-    turn = heading(reference, up, axis)[:n] - heading(other, up, axis)[:n]
+    turn = heading(reference, up, axis, j_ref)[:n] - heading(other, up, axis, j)[:n]
     angle = float(np.arctan2(np.sin(turn).mean(), np.cos(turn).mean()))
     a, b = (k for k in range(3) if k != up)
     Q = np.eye(3)
     Q[a, a], Q[a, b], Q[b, a], Q[b, b] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
     L = np.array(other.local_matrices())
     T = np.array(other.local_translations())
-    L[:, 0] = Q @ L[:, 0]
-    T[:, 0] = T[:, 0] @ Q.T
-    shift = reference.local_translations()[0, 0] - T[0, 0]
+    parent = other.skeleton.parents[j]
+    if parent < 0:
+        Pr, Pp = np.eye(3), np.zeros(3)
+    else:  # the parents' world transform, per frame (F, 3, 3) and (F, 3)
+        Pr, Pp = other.global_matrices()[:, parent], other.global_positions()[:, parent]
+    # world = Pr·t + Pp turned by Q; the local rotation turned by Prᵀ·Q·Pr
+    L[:, j] = np.swapaxes(Pr, -1, -2) @ Q @ Pr @ L[:, j]
+    world = np.einsum("...ij,...j->...i", Pr, T[:, j]) + Pp
+    world = world @ Q.T
+    shift = reference.global_positions()[0, j_ref] - world[0]
     shift[up] = 0.0
-    T[:, 0] += shift
+    T[:, j] = np.einsum("...ji,...j->...i", Pr, world + shift - Pp)
     return motion_from_local(other, L, T)
 
 
