@@ -375,10 +375,10 @@ class MainWindow(QMainWindow):
         split the user dragged stays while they edit."""
         kind = type(self.operations.edits.op)
         kind = Equalize if kind is type(None) else kind
-        if kind is self._right_kind:
-            return
-        self._right_kind = kind
         docks = [self.equalizer_dock, self.operations.parentWidget()]
+        if kind is self._right_kind or any(d.isFloating() or not d.isVisible() for d in docks):
+            return  # the same kind, or one is not in the column (floating, hidden, not shown)
+        self._right_kind = kind
         share = [3, 1] if kind is Equalize else [1, 3]
         self.resizeDocks(docks, share, Qt.Orientation.Vertical)
 
