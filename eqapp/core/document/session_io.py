@@ -254,7 +254,7 @@ def state_from_record(base: EditState, record: Mapping) -> EditState:
     )
     if "operations" not in record:  # a record from before the operation stack
         return state.with_equalize(Equalize.of(record["gains"], record["root_gains"]))
-    trims = record.get("source_frames", {})  # none in records from before source trims
+    trims = dict(record.get("source_frames", {}))  # none in records before source trims
     sources = tuple(
         _recorded_source(n, str(p), _frames(trims.get(n))) for n, p in record["sources"].items()
     )
