@@ -23,6 +23,9 @@ Measures (all take the chains as Foot records or (top, middle, end) joint triple
 :func:`hinge_limits` and :func:`limit_flexion` are the joint limit rectify applies (knees);
 they take any chain: :func:`limited_hinges` keeps other hinges (elbows) in their range by
 turning the middle joint about its hinge, which rectify applies to the arms.
+:func:`reach_offsets` is the least move of the body that lets limited planted legs reach
+their feet; :func:`travelling` says when the body is going somewhere (strides, and the
+frames on which rectify's root travels the slide an edit adds).
 """
 
 from __future__ import annotations
@@ -134,11 +137,17 @@ def limited_hinges(
     (top, middle, end) triples) of ``motion`` that bends past the reference's own range
     (:func:`hinge_limits`): the joint turned about its hinge by the least that puts its
     flexion at :func:`limit_flexion`'s value (unchanged inside the range, so chains that
-    stay inside are left out). Everything below it turns with it."""
+    stay inside are left out, as are, without a look at their flexion, chains that bend
+    exactly as the reference's: an unedited clip or a legs-only edit costs next to nothing).
+    Everything below it turns with it."""
     out = {}
-    P, R = motion.global_positions(), motion.global_matrices()
+    P = R = None
     for chain in chains:
         top, mid, end = chain_of(_chain_joints(chain))
+        if _bends_as_reference(motion, reference, top, end):
+            continue
+        if P is None:
+            P, R = motion.global_positions(), motion.global_matrices()
         limits = hinge_limits(reference, (top, mid, end), margin_deg)
         axis = R[:, mid] @ limits.hinge  # (F, 3) world hinge
         upper, lower = P[:, mid] - P[:, top], P[:, end] - P[:, mid]
@@ -153,6 +162,23 @@ def limited_hinges(
         local = motion.local_matrices()[:, mid]
         out[mid] = local @ axis_angle_matrices(limits.hinge, turn)
     return out
+
+
+def _bends_as_reference(motion, reference, top: int, end: int) -> bool:
+    """True when the joints from below ``top`` down to ``end``'s parent (the middle joint
+    and any twist joints) have the reference's channels on every frame, on the same
+    skeleton: the chain's flexion is then the reference's own, inside its range."""
+    sk = motion.skeleton
+    if sk is not reference.skeleton or motion.n_frames != reference.n_frames:
+        return False
+    joints, j = [], int(sk.parents[end])
+    while j != top and j >= 0:
+        joints.append(j)
+        j = int(sk.parents[j])
+    if j != top:
+        return False
+    cols = [c for j in joints for c in (*sk.rotation_columns[j], *sk.position_columns[j].values())]
+    return bool(np.array_equal(motion.channels[:, cols], reference.channels[:, cols]))
 
 
 def _chain_joints(chain):
@@ -245,8 +271,40 @@ def stride_swing_ratio(motion, reference, feet: Sequence, contacts) -> float:
 def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     """Per leg, the (start, end) frames of its strides: one contact's start to the next's,
     shorter than STRIDE_MAX_S, the pelvis travelling faster than TRAVELLING legs/s on 90 %
-    of it and carrying the body a quarter of a leg at least (less is a shuffle, not a
-    step)."""
+    of it, carrying the body and the foot itself (the ankle, strike to strike) a quarter of
+    a leg at least: less is a shuffle, not a step (the OptiTrack clip's turn moves the
+    pelvis 22 cm while the striking foot moves 5)."""
+    from ..motion.roles import leg_length
+
+    units = guess_units(motion)
+    up = units.up_vector
+    P = motion.global_positions()
+    p = P[:, _pelvis(motion)]
+    p = p - np.outer(p @ up, up)
+    legs = leg_length(motion, feet) or units.body_length
+    moving = travelling(motion, feet)
+    out = []
+    for f in feet:
+        starts = [s for s, _ in contacts.intervals(f.name)]
+        ankle = P[:, chain_of(f)[2]]
+        ankle = ankle - np.outer(ankle @ up, up)
+        out.append(
+            [
+                (s, e)
+                for s, e in itertools.pairwise(starts)
+                if e - s < STRIDE_MAX_S * motion.fps
+                and moving[s:e].mean() >= 0.9
+                and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
+                and np.linalg.norm(ankle[e] - ankle[s]) >= 0.25 * legs
+            ]
+        )
+    return out
+
+
+def travelling(motion, feet: Sequence) -> np.ndarray:
+    """(F,) bool: the pelvis moves horizontally faster than TRAVELLING legs/s (its speed
+    smoothed over a quarter of a second): the body is going somewhere, not standing,
+    swaying or turning on the spot."""
     from scipy.ndimage import gaussian_filter1d
 
     from ..motion.roles import leg_length
@@ -257,20 +315,7 @@ def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     p = p - np.outer(p @ up, up)
     speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
     legs = leg_length(motion, feet) or units.body_length
-    travelling = gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
-    out = []
-    for f in feet:
-        starts = [s for s, _ in contacts.intervals(f.name)]
-        out.append(
-            [
-                (s, e)
-                for s, e in itertools.pairwise(starts)
-                if e - s < STRIDE_MAX_S * motion.fps
-                and travelling[s:e].mean() >= 0.9
-                and np.linalg.norm(p[e] - p[s]) >= 0.25 * legs
-            ]
-        )
-    return out
+    return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
 
 
 def _heading(P: np.ndarray, feet: Sequence, up: np.ndarray) -> np.ndarray:
@@ -290,3 +335,61 @@ def pelvis_drop(reference, motion) -> float:
     up = units.up_vector
     drop = (reference.global_positions()[:, pelvis] - motion.global_positions()[:, pelvis]) @ up
     return float(drop.mean()) * units.scale_to_cm
+
+
+# -- reach ------------------------------------------------------------------------------------
+
+REACH_STEPS = 8  # Gauss-Newton steps on the legs' shells (curved, so a few)
+
+
+def reach_offsets(
+    hips: np.ndarray,
+    targets: np.ndarray,
+    shortest: np.ndarray,
+    longest: np.ndarray,
+    active: np.ndarray,
+    movable: np.ndarray,
+) -> np.ndarray:
+    """(F, 3) the least move of the body (all L hips (L, F, 3) together) that puts each
+    active leg's hip → target distance within [shortest, longest] (L, F): a planted knee
+    that may fold no further than its limit needs its hip farther from the foot, and the
+    other leg must still reach. Per frame where a leg is outside its shell, the least-norm
+    step that puts the legs outside (and those already put) on their shell's bound,
+    linearised and repeated; only along the ``movable`` (3,) bool axes, and no farther
+    than the hips are apart (a body shifted past its own hips leaves the stance: there the
+    knee limit has the last word). Zero where every leg is inside."""
+    out = np.zeros(hips.shape[1:])
+    frames = np.flatnonzero((_shell_miss(hips, targets, shortest, longest, active) > 0).any(0))
+    if len(frames) == 0:
+        return out
+    h, t = hips[:, frames], targets[:, frames]
+    lo, hi, on = shortest[:, frames], longest[:, frames], active[:, frames] > 0
+    width = np.linalg.norm(h[0] - h[-1], axis=-1) if len(h) > 1 else np.inf
+    c = np.zeros((len(frames), 3))
+    held = np.zeros(lo.shape, dtype=bool)  # (L, n) legs put on a bound
+    bound = np.zeros(lo.shape)  # the bound each held leg is put on
+    for _ in range(REACH_STEPS):
+        v = t - h - c  # (L, n, 3)
+        dist = np.linalg.norm(v, axis=-1)
+        for missed, value in ((on & (dist < lo), lo), (on & (dist > hi), hi)):
+            bound = np.where(missed, value, bound)
+            held |= missed
+        want = np.where(held, dist - bound, 0.0)  # how far each held leg must move, along v
+        if not (np.abs(want) > 1e-9 * hi).any():
+            break
+        G = np.where(held[..., None], v / np.maximum(dist, 1e-12)[..., None] * movable, 0.0)
+        G = np.moveaxis(G, 0, 1)  # (n, L, 3): a unit move of c along G[i] shortens leg i
+        M = G @ np.swapaxes(G, 1, 2) + 1e-12 * np.eye(len(h))
+        y = np.linalg.solve(M, np.moveaxis(want, 0, 1)[..., None])[..., 0]
+        c += np.einsum("nl,nla->na", y, G)
+        norm = np.linalg.norm(c, axis=-1)
+        c *= np.minimum(1.0, width / np.maximum(norm, 1e-12))[:, None]
+    out[frames] = c
+    return out
+
+
+def _shell_miss(hips, targets, shortest, longest, active) -> np.ndarray:
+    """(L, F) how far each active leg's hip → target distance is outside [shortest,
+    longest], ≥ 0."""
+    dist = np.linalg.norm(targets - hips, axis=-1)
+    return active * np.maximum(np.maximum(shortest - dist, dist - longest), 0.0)
