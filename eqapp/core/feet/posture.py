@@ -302,7 +302,7 @@ def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     P = motion.global_positions()
     p = P[:, _pelvis(motion)]
     p = p - np.outer(p @ up, up)
-    legs = leg_length(motion, feet) or units.body_length
+    legs = leg_length(motion, tuple(feet)) or units.body_length
     moving = travelling(motion, feet)
     out = []
     for f in feet:
@@ -335,7 +335,7 @@ def travelling(motion, feet: Sequence) -> np.ndarray:
     p = motion.global_positions()[:, _pelvis(motion)]
     p = p - np.outer(p @ up, up)
     speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
-    legs = leg_length(motion, feet) or units.body_length
+    legs = leg_length(motion, tuple(feet)) or units.body_length
     return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
 
 

@@ -136,7 +136,7 @@ class Motion:
                 value.setflags(write=False)
                 self._cache[key] = value
         self._deferred = deferred
-        self._pieces = pieces
+        self._pieces = {key: tuple(parts) for key, parts in pieces.items()}
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
