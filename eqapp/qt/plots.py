@@ -322,11 +322,11 @@ class QtSignalPlots(QWidget):
         ]
         self.legend.setText(_swatches(entries, "solid: input, dashed: output") if labels else "")
 
-    def _columns(self) -> np.ndarray:
-        sk = self.session.clip.skeleton
-        j = sk.index(self.joint)
-        start = sk.channel_starts[j]
-        return np.arange(start, start + len(sk.channels[j]))
+    def _joint_channels(self, motion) -> np.ndarray:
+        """(F, k) the shown joint's channels of ``motion``: only that joint's columns are
+        computed (an equalizer result's Euler channels are built on demand; the whole body's
+        on the UI thread cost more than the rest of a plot update)."""
+        return motion.joint_channels([motion.skeleton.index(self.joint)])
 
     def _display(self, data: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
         """(F, k) channels as drawn: rotation columns unwrapped (on the input's branch)."""
@@ -344,7 +344,7 @@ class QtSignalPlots(QWidget):
         if self.joint is None:
             self._unwrapped_input = None
             return
-        data = self._display(self.session.clip.channels[:, self._columns()], None)
+        data = self._display(self._joint_channels(self.session.clip), None)
         self._unwrapped_input = data
         for k, curve in enumerate(self.inputs):
             curve.setData(data[:, k], skipFiniteCheck=True)
@@ -357,7 +357,7 @@ class QtSignalPlots(QWidget):
             if self._unwrapped_input is not None:
                 self._fit_y(self._unwrapped_input[:0])
             return
-        data = self._display(output.channels[:, self._columns()], self._unwrapped_input)
+        data = self._display(self._joint_channels(output), self._unwrapped_input)
         for k, curve in enumerate(self.outputs):
             curve.setData(data[:, k], skipFiniteCheck=True)
         self._fit_y(data)

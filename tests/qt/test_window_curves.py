@@ -81,10 +81,34 @@ def test_plots_fit_input_and_output_and_follow_a_boost(window, qtbot):
     previous = session.result
     session.set_state(session.with_selected_gain("A", 3.0))
     wait_output(qtbot, window, previous)
-    out = plots._display(session.output.channels[:, plots._columns()], plots._unwrapped_input)
+    out = plots._display(plots._joint_channels(session.output), plots._unwrapped_input)
     assert out.max() > high or out.min() < low  # the boost leaves the first range
     qtbot.waitUntil(lambda: box.viewRange()[1][1] >= out.max(), timeout=5000)
     assert box.viewRange()[1][0] <= out.min()
+
+
+def test_the_output_curves_build_only_the_shown_joints_channels(window, qtbot):
+    """A new result is plotted from its joint's columns: the whole body's Euler channels are
+    not assembled on the UI thread (they are computed on demand), yet drawn as they are."""
+    from tests.qt.conftest import wait_output
+
+    session, plots = window.session, window.plots
+    session.set_selection(["LeftUpLeg"])
+    previous = session.result
+    session.set_state(session.with_selected_gain("A", 2.0))
+    output = wait_output(qtbot, window, previous)
+    sk = session.clip.skeleton
+    j = sk.index(plots.joint)
+    columns = sk.channel_starts[j] + np.arange(len(sk.channels[j]))
+
+    def drawn() -> np.ndarray:
+        return np.stack([np.asarray(c.getData()[1]) for c in plots.outputs], axis=1)
+
+    expected = plots._display(output.joint_channels([j]), plots._unwrapped_input)
+    qtbot.waitUntil(lambda: drawn().shape == expected.shape and np.array_equal(drawn(), expected))
+    assert output.computed("channels") is None  # neither the plot nor the rest built them
+    whole = plots._display(output.channels[:, columns], plots._unwrapped_input)
+    assert drawn().tobytes() == whole.tobytes()
 
 
 def test_curves_shown_later_are_drawn_at_their_plots_width(window, qtbot):

@@ -386,6 +386,7 @@ class Equalizer:
             None,
             n_frames=self.motion.n_frames,
             source=self.motion.source,
+            channel_columns=lambda columns: _patched_columns(base, patches, columns),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
                 "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
@@ -472,6 +473,19 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
             out[:, c] = base[:, c]
         else:
             out[:, c] = value.values() if isinstance(value, _LaterColumn) else value
+    return out
+
+
+def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np.ndarray:
+    """(F, k) the ``columns`` of what :func:`_patched` gives, from those columns alone: only
+    their chunks' Euler angles are computed (and kept for the whole matrix)."""
+    out = np.empty((base.shape[0], len(columns)))
+    for k, c in enumerate(columns):
+        value = patches.get(int(c))
+        if value is None:
+            out[:, k] = base[:, c]
+        else:
+            out[:, k] = value.values() if isinstance(value, _LaterColumn) else value
     return out
 
 

@@ -83,6 +83,7 @@ class Motion:
         n_frames: int | None = None,
         deferred: Mapping[str, Callable[[], np.ndarray]] | None = None,
         pieces: Mapping[str, Sequence[np.ndarray]] | None = None,
+        channel_columns: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -102,6 +103,10 @@ class Motion:
         (3, F), kept read-only as they are; the whole array is stacked from them on first
         use, and :meth:`joint_pieces` hands them out without stacking (code that touches a
         few joints, or builds a new clip sharing most of them, never assembles the body).
+
+        ``channel_columns``: with deferred channels, a function (k,) columns → a fresh (F, k)
+        array equal to ``channels[:, columns]``, for :meth:`joint_channels` while the whole
+        matrix is not built (a plot of one joint never assembles the body's Euler channels).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
@@ -137,6 +142,7 @@ class Motion:
                 self._cache[key] = value
         self._deferred = deferred
         self._pieces = {key: tuple(parts) for key, parts in pieces.items()}
+        self._channel_columns = channel_columns if channels is None else None
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
@@ -159,6 +165,7 @@ class Motion:
         self._cache: dict[str, np.ndarray] = {}
         self._deferred: dict[str, Callable[[], np.ndarray]] = {}
         self._pieces: dict[str, tuple[np.ndarray, ...]] = {}
+        self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def channels(self) -> np.ndarray:
@@ -167,10 +174,25 @@ class Motion:
             self._channels = self._cached("channels", lambda: None)
         return self._channels
 
+    def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
+        """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
+        ``channels[:, columns]``, from those columns alone while the whole matrix is not built
+        and the clip can give a few (``from_arrays``' ``channel_columns``)."""
+        sk = self.skeleton
+        columns = np.concatenate(
+            [np.arange(len(sk.channels[j]), dtype=np.intp) + sk.channel_starts[j] for j in joints]
+            or [np.zeros(0, dtype=np.intp)]
+        )
+        if self._channels is None and self._channel_columns is not None:
+            return self._channel_columns(columns)
+        return self.channels[:, columns]
+
     def __getstate__(self) -> dict:
         # deferred arrays are computed by closures (not picklable): computed now, or dropped;
         # so are the per-joint pieces (the channels give them again)
-        state = dict(self.__dict__, _channels=self.channels, _deferred={}, _pieces={})
+        state = dict(
+            self.__dict__, _channels=self.channels, _deferred={}, _pieces={}, _channel_columns=None
+        )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
 
