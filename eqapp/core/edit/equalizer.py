@@ -478,25 +478,28 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
 
 def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np.ndarray:
     """(F, k) the ``columns`` of what :func:`_patched` gives, from those columns alone: only
-    their chunks' Euler angles are computed (and kept for the whole matrix)."""
+    their joints' Euler angles are computed."""
     out = np.empty((base.shape[0], len(columns)))
     for k, c in enumerate(columns):
         value = patches.get(int(c))
         if value is None:
             out[:, k] = base[:, c]
         else:
-            out[:, k] = value.values() if isinstance(value, _LaterColumn) else value
+            out[:, k] = value.joint_values() if isinstance(value, _LaterColumn) else value
     return out
 
 
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
     input's, computed on first use: a slider move that only draws positions never needs them
-    (euler_nearest_fl is a fifth of a change of every joint's gains). Holds arrays only."""
+    (euler_nearest_fl is a fifth of a change of every joint's gains), and a plot of one joint
+    computes that joint's alone (the same elementwise arithmetic: the same bits). Holds arrays
+    only."""
 
     def __init__(self, order: str, R: np.ndarray, reference: np.ndarray):
         self.order, self.R, self.reference = order, R, reference
         self._angles: np.ndarray | None = None
+        self._joints: dict[int, np.ndarray] = {}
 
     def angles(self) -> np.ndarray:
         if self._angles is None:  # two threads may both compute it: the same values
@@ -504,6 +507,18 @@ class _EulerLater:
             angles.setflags(write=False)
             self._angles = angles
         return self._angles
+
+    def joint_angles(self, i: int) -> np.ndarray:
+        """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built."""
+        if self._angles is not None:
+            return self._angles[:, i]
+        one = self._joints.get(i)
+        if one is None:
+            R, reference = self.R[:, :, i : i + 1], self.reference[:, i : i + 1]
+            one = euler_nearest_fl(self.order, R, reference)[:, 0]
+            one.setflags(write=False)
+            self._joints[i] = one
+        return one
 
 
 @dataclass(frozen=True, eq=False)
@@ -515,8 +530,12 @@ class _LaterColumn:
     joint: int
 
     def values(self) -> np.ndarray:
-        """(F,) the column's values."""
+        """(F,) the column's values (the whole chunk's angles computed)."""
         return self.chunk.angles()[self.axis, self.joint]
+
+    def joint_values(self) -> np.ndarray:
+        """(F,) the column's values (only its joint's angles computed)."""
+        return self.chunk.joint_angles(self.joint)[self.axis]
 
 
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
