@@ -10,6 +10,7 @@ import pytest
 
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.feet.rectify import rectify
+from eqapp.core.motion.bvh import format_bvh, load_bvh, save_bvh
 
 from ._clips import frames, load_clip
 
@@ -89,3 +90,17 @@ def test_joint_channels_are_a_fresh_array_for_the_plot(clip_dir):
     first += 1.0  # the caller's to write: the result's channels stay as they were
     assert _same_bits(out.joint_channels([3]), out.channels[:, _columns(clip, [3])])
     assert not np.array_equal(first, out.joint_channels([3]))
+
+
+def test_a_result_plotted_first_saves_its_whole_channels(clip_dir, tmp_path):
+    clip = frames(load_clip(clip_dir, "cmu_131_03_mj_start_hop_stop"), 200)
+    gains = {"*": {"A": 1.4}, "LeftKnee": {"D1": 2.0}}
+    plotted = Equalizer(clip).apply(gains)
+    knee = clip.skeleton.index("LeftKnee")
+    plotted.joint_channels([knee])  # what the window's plot asks for first
+    save_bvh(plotted, tmp_path / "out.bvh")
+    expected = Equalizer(clip).apply(gains)
+    assert (tmp_path / "out.bvh").read_text() == format_bvh(expected)
+    again = load_bvh(tmp_path / "out.bvh")
+    np.testing.assert_allclose(again.channels, expected.channels, atol=1e-4)
+    assert np.ptp(again.channels[:, clip.skeleton.rotation_columns[knee]]) > 1.0
