@@ -206,3 +206,55 @@ def test_the_first_equalize_is_created_when_a_stack_has_none(texture_recipe):
     assert tex_only.equalize == Equalize() and tex_only.equalize_index() is None
     edited = tex_only.with_equalize(Equalize.of({"Hips": {"A": 2.0}}))
     assert [op.op for op in edited.operations] == ["equalize", "texture"]
+
+
+@pytest.fixture
+def texture_blend_recipe(clip, tmp_path):
+    """A texture followed by a blend that reads the textured clip as its reference."""
+    return _write(tmp_path, {
+        "eqapp_recipe": 1,
+        "sources": {"walk": {"path": str(clip(WALK))}, "jog": {"path": str(clip(JOG))}},
+        "base": "walk",
+        "operations": [
+            {"op": "texture", "texture": "jog", "joints": ["Hips", "LeftUpLeg", "LeftLeg"],
+             "weights": {"D1": 0.5, "A": 0.3}, "warp": "auto"},
+            {"op": "blend", "clips": ["walk", "jog"],
+             "weights": {"A": [0.6, 0.4], "D2": [1.2, -0.2]},
+             "warp": [[0, 0], [120, 100], [300, 260]]},
+        ],
+    })  # fmt: skip
+
+
+def test_a_texture_step_before_a_blend_derives_the_blend(texture_blend_recipe, monkeypatch):
+    """A texture weight step changes a few joints of the blend's reference: the blend is
+    derived from its last preparation (not aligned and decomposed again), and every step —
+    the blend's own weights moved between, a step back — equals a whole run to 1e-9."""
+    from eqapp.core.edit import blend, warp
+
+    session = _opened(texture_blend_recipe)
+    calls = []
+    monkeypatch.setattr(blend, "alignment", lambda *a: calls.append(1) or warp.alignment(*a))
+    tex = session.state.operations[0]
+    steps = [("tex", 0.7), ("tex", 0.9), ("blend", 0.3), ("tex", 1.2), ("tex", 0.7)]
+    for kind, w in steps:
+        ops = session.state.operations
+        changed = tex.with_weight("D1", w) if kind == "tex" else ops[1].with_weight("A", 0, w)
+        session.set_state(stack.with_replaced(session.state, 0 if kind == "tex" else 1, changed))
+        calls_now = list(calls)
+        expected = _run_state(session, session.state)
+        calls.clear()
+        assert calls_now == []  # the blend was never aligned again
+        np.testing.assert_allclose(session.output.channels, expected, rtol=0, atol=1e-9)
+    assert not np.allclose(session.output.channels, session.clip.channels, atol=1e-3)
+
+
+def test_a_blend_with_an_auto_warp_is_prepared_again(texture_blend_recipe, monkeypatch):
+    """Its alignment depends on every pose of the reference: no derivation, same result."""
+    recipe = json.loads(texture_blend_recipe.read_text())
+    recipe["operations"][1]["warp"] = "auto"
+    texture_blend_recipe.write_text(json.dumps(recipe))
+    session = _opened(texture_blend_recipe)
+    tex = session.state.operations[0]
+    session.set_state(stack.with_replaced(session.state, 0, tex.with_weight("D1", 0.9)))
+    expected = _run_state(session, session.state)
+    np.testing.assert_allclose(session.output.channels, expected, rtol=0, atol=1e-9)

@@ -19,6 +19,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from ..motion.motion import Motion
 from .operations import BASE, Source, Texture
 from .state import Decomposition, EditState, Equalize, Operation, Repair
@@ -112,6 +114,7 @@ class StackCache:
         self._lock = threading.Lock()
         self._entries: OrderedDict = OrderedDict()
         self._times: dict = {}  # (id of a source clip, warp) -> (clip, times)
+        self._latest: dict = {}  # an operation's place -> its newest preparation
 
     def get(self, key, make: Callable[[], object]):
         with self._lock:
@@ -129,6 +132,18 @@ class StackCache:
         with self._lock:
             self._entries.clear()
             self._times.clear()
+            self._latest.clear()
+
+    def latest(self, place):
+        """The preparation :meth:`note_latest` last kept for ``place``, or None."""
+        with self._lock:
+            return self._latest.get(place)
+
+    def note_latest(self, place, value) -> None:
+        """``value`` the newest preparation of the operation at ``place`` (what the next one
+        there, after an earlier operation's step, is derived from)."""
+        with self._lock:
+            self._latest[place] = value
 
     def note_times(self, clip: Motion, warp, times) -> None:
         """What the newest preparation aligning ``clip`` under ``warp`` took: (F_ref,) its
@@ -193,14 +208,27 @@ class Stack:
         clips = tuple(self._clip(n, current) for n in op.clips)
         key = (*before, "blend", clips, op.warp)
 
+        # Where the blend reads the edit so far as its reference only, an earlier operation's
+        # step changes a few joints of it: the newest preparation here is derived from
+        # (:meth:`BlendMix.rereferenced`), not the whole blend prepared again.
+        place = (index, op.clips, op.warp, *self._prefix(0))
+        derivable = op.clips[0] == BASE and BASE not in op.clips[1:]
+
         def blend_mix():
+            previous = cache.latest(place) if derivable else None
+            derived = None if previous is None else _rereferenced(previous, current)
+            if derived is not None:
+                return derived
             eq = self._equalizer_of(clips[0], current, before, cache)
             return BlendMix(clips, _blend_warp(op.warp), **deco, equalizer=eq)
 
         blend: Any = cache.get(key, blend_mix)
         for clip, times in zip(clips[1:], blend.times[1:], strict=True):
             cache.note_times(clip, op.warp, times)
-        return blend.apply(check_blend_weights(dict(op.weights), blend.bands, len(clips)))
+        out = blend.apply(check_blend_weights(dict(op.weights), blend.bands, len(clips)))
+        if derivable:
+            cache.note_latest(place, blend)
+        return out
 
     def _equalizer_of(self, motion: Motion, current: Motion, before: tuple, cache: StackCache):
         """``motion``'s equalizer: the session's for the opened clip, the one an equalize
@@ -241,6 +269,28 @@ class _Step:
 
     def __call__(self) -> Motion:
         return self.stack._step(self.index, self.op, self.current, self.cache)
+
+
+def _rereferenced(mix, reference: Motion):
+    """``mix`` (a BlendMix) for ``reference`` as its first clip, derived when the two first
+    clips differ on few joints' channels (else None: prepare it whole)."""
+    old = mix.smap.motion
+    if old.skeleton.names != reference.skeleton.names or old.n_frames != reference.n_frames:
+        return None
+    differs = np.any(old.channels != reference.channels, axis=0)  # (C,) channel columns
+    joints = np.unique(_channel_joint(reference.skeleton)[differs])
+    if 2 * len(joints) > reference.skeleton.n_joints:
+        return None
+    return mix.rereferenced(reference, joints.tolist())
+
+
+def _channel_joint(skeleton) -> np.ndarray:
+    """(C,) the joint each channel column belongs to."""
+    out = np.zeros(skeleton.n_channels, dtype=np.intp)
+    for j in range(skeleton.n_joints):
+        out[list(skeleton.rotation_columns[j])] = j
+        out[list(skeleton.position_columns[j].values())] = j
+    return out
 
 
 def _enabled(ops: Sequence[Operation]) -> tuple[Operation, ...]:

@@ -17,6 +17,7 @@ rebuild's whole-clip assembly and, for weights back at the reference's own, copi
 
 from __future__ import annotations
 
+import copy
 import threading
 from collections.abc import Mapping, Sequence
 
@@ -25,7 +26,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
-from .signals import SignalMap, align_heading
+from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
 from .warp import alignment
 
@@ -92,8 +93,10 @@ class BlendMix:
         self._equalizer = equalizer
         self._engine: Equalizer | None = None
         self._engine_lock = threading.Lock()
-        warps = _per_clip_warps(warp, len(clips))
+        warps = self._warps = _per_clip_warps(warp, len(clips))
         self.smap = SignalMap(ref, rotations)
+        self._in_phase: list[Motion | None] = [None] * len(clips)  # each other clip in phase
+        self._turns: list = [None] * len(clips)  # and the heading turn put on it
         needed = [True] * len(clips) if needed is None else list(needed)
         self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
         #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
@@ -108,8 +111,66 @@ class BlendMix:
             signals = self.smap.signals
             if k:
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
-                signals = self.smap.signals_of(align_heading(ref, in_phase, self.smap.up_axis))
+                self._in_phase[k] = in_phase
+                if ref.n_frames and in_phase.n_frames:
+                    self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
+                    in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
+                signals = self.smap.signals_of(in_phase)
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
+
+    def rereferenced(self, reference: Motion, joints) -> BlendMix | None:
+        """This blend with ``reference`` for its first clip, a clip like the current first
+        clip but for the channels of ``joints`` (indices; an earlier operation's weight step),
+        at the cost of what that changes: the columns of ``joints`` (their mean rotations
+        moved) of every clip, and of an other clip's body root when its heading turn moved;
+        the engine keeps its last result for every other joint. None when the blend cannot be
+        derived so: an "auto" warp (the alignment depends on the reference's every pose),
+        Euler signals, another frame rate or length, or no engine built yet."""
+        ref = self.smap.motion
+        if (
+            self._engine is None
+            or self.smap.rotations != "rotvec"
+            or any(isinstance(w, str) for w in self._warps)
+            or reference.frame_time != ref.frame_time
+            or reference.skeleton.names != ref.skeleton.names
+            or reference.n_frames != ref.n_frames
+            or not ref.n_frames
+        ):
+            return None
+        new = copy.copy(self)
+        new.smap = smap = self.smap.rereferenced(reference, joints)
+        new._equalizer, new._engine_lock = None, threading.Lock()
+        full = np.array(self._engine.band_arrays.transpose(2, 0, 1))  # (n, K·B, F), a copy
+        touched = set(int(j) for j in joints)
+        new._turns = list(self._turns)
+        self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
+        for k in range(1, len(self.clip_bands)):
+            new._turns[k] = turn = heading_turn(reference, self._in_phase[k], smap.up_axis)
+            redo, root = set(touched), None
+            if not _same_turn(turn, self._turns[k]):
+                j, angle, shift = turn
+                L, T = turned_root(self._in_phase[k], j, angle, shift, smap.up_index)
+                redo.add(j)
+                root = (j, L, T)
+            signals = smap.joint_signals(self._in_phase[k], redo, root)
+            self._redo(full, k, signals, redo)
+            touched |= redo
+        full.setflags(write=False)
+        B = len(self.bands)
+        new.clip_bands = [
+            full[:, k * B : (k + 1) * B].transpose(1, 2, 0) for k in range(len(self.clip_bands))
+        ]
+        new._engine = self._engine.rereferenced(reference, smap, full, sorted(touched))
+        return new
+
+    def _redo(self, full: np.ndarray, k: int, signals: np.ndarray, joints) -> None:
+        """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``."""
+        if not joints:
+            return
+        o = self._options
+        bands = decompose(signals, o["wavelet"], o["transform"], self.levels, o["mode"])
+        B = len(self.bands)
+        full[self.smap.columns(joints), k * B : (k + 1) * B] = bands.transpose(2, 0, 1)
 
     def rebuild(self, W: np.ndarray) -> Motion:
         """The result for ``W`` (B, n_clips) weights in :attr:`bands` order
@@ -147,6 +208,10 @@ class BlendMix:
             if self.clip_bands[k] is None:
                 raise ValueError(f"clip {k} was not prepared for a nonzero weight")
         return used
+
+
+def _same_turn(a, b) -> bool:
+    return a[0] == b[0] and a[1] == b[1] and np.array_equal(a[2], b[2])
 
 
 def check_blend_weights(weights: Mapping[str, Sequence[float]], names, n_clips: int) -> np.ndarray:

@@ -202,6 +202,30 @@ class Equalizer:
         new._prepare_fast_path()
         return new
 
+    def rereferenced(self, motion: Motion, smap: SignalMap, bands: np.ndarray, joints) -> Equalizer:
+        """This engine for ``motion``, a clip like this one's but for the channels of
+        ``joints`` (indices; an earlier edit's step), with ``smap`` its signal map and
+        ``bands`` (n, K, F) its components: the last result is kept for every other joint, so
+        the next :meth:`apply_weights` recomputes only ``joints`` and their descendants."""
+        new = copy.copy(self)
+        new.motion, new._map = motion, smap
+        new._bands = np.asarray(bands, dtype=np.float64)
+        if new._bands.shape != self._bands.shape:
+            raise ValueError(f"components must be {self._bands.shape}; got {new._bands.shape}")
+        new._bands.setflags(write=False)
+        new._lock = threading.Lock()
+        new._prepare_fast_path()
+        with self._lock:
+            last, sk = self._state, motion.skeleton
+        cols = np.isin(self._column_joint, np.asarray(list(joints), dtype=np.intp))
+        W = np.array(last.W)
+        W[:, cols] = np.nan  # never equal: those columns are computed at the next call
+        mine = {int(c) for j in joints for c in sk.rotation_columns[j]}
+        mine |= {int(c) for j in joints for c in sk.position_columns[j].values()}
+        patches = {c: v for c, v in last.patches.items() if c not in mine}
+        new._state = _State(W, patches, last.R, last.t, last.Rg, last.pg)
+        return new
+
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
         over ``columns`` (all by default)."""

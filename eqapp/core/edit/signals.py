@@ -25,6 +25,8 @@ continuous, so with every gain 1 the channels come back as they were, wraps and 
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -34,6 +36,7 @@ from ..motion.rotations import (
     align_angles,
     compose_exp,
     continuous_log,
+    euler_to_quaternions,
     mean_quaternions,
     unwrap_degrees,
 )
@@ -135,10 +138,12 @@ class SignalMap:
         self.root_translation_columns = self._t_cols[roots]
         self._travel = roots & (self._t_axis != _local_up(self.motion, body, self.up_index))
 
-    def _reference_quantities(self) -> None:
+    def _reference_quantities(self, rotations: bool = True) -> None:
         m = self.motion
         frames = np.arange(m.n_frames, dtype=np.float64)
-        if self.rotations == "rotvec" and len(self._rot_joints):
+        if not rotations:
+            pass
+        elif self.rotations == "rotvec" and len(self._rot_joints):
             own_q = self._own_q = m.local_quaternions()  # reused by signals_of(m) just after
             q = own_q[:, self._rot_joints]
             self._mean_q = mean_quaternions(q)
@@ -154,6 +159,60 @@ class SignalMap:
             line[0, self._travel] = icept
             line[1, self._travel] = slope
         self._t_line = line
+
+    # -- a clip that differs on a few joints --------------------------------------------------
+
+    def rereferenced(self, motion: Motion, joints) -> SignalMap:
+        """The map of ``motion``, a clip like this map's (same skeleton and frames) but for the
+        channels of ``joints`` (indices): only their means and columns are computed again (and
+        the translations' lines, a few columns), the rest is shared. Equals SignalMap(motion)
+        (rotvec; the up axis kept)."""
+        if self.rotations != "rotvec":
+            raise ValueError("only a rotvec signal map is derived for a few joints")
+        if motion.skeleton.names != self.skeleton.names or motion.n_frames != self.motion.n_frames:
+            raise ValueError("the clip must have this map's joints and frames")
+        new = copy.copy(self)
+        new.motion = motion
+        k = np.flatnonzero(np.isin(self._rot_joints, np.asarray(list(joints), dtype=np.intp)))
+        q = _joint_quaternions(motion, self._rot_joints[k])
+        new._mean_q, new._mean_R = np.array(self._mean_q), np.array(self._mean_R)
+        new._mean_q[k] = mean_quaternions(q)
+        new._mean_R[k] = Rotation.from_quat(new._mean_q[k]).as_matrix()
+        new._reference_quantities(rotations=False)
+        S = np.array(self.signals)
+        S[:, self._rot_cols[k]] = continuous_log(q, new._mean_q[k])
+        S[:, self._t_cols] = motion.channels[:, self._t_chan] - new._trend(motion.n_frames)
+        S.setflags(write=False)
+        new.signals = S
+        return new
+
+    def columns(self, joints) -> np.ndarray:
+        """The signal columns of ``joints`` (indices), in order."""
+        return np.concatenate([self.joint_columns[j] for j in sorted(set(joints))] or [[]])
+
+    def joint_signals(self, other: Motion, joints, root=None) -> np.ndarray:
+        """(F_other, c) the :meth:`columns` of ``joints`` of :meth:`signals_of` ``other``
+        (strict=False), computed for those joints only (rotvec). ``root``: (j, L (F, 3, 3),
+        T (F, 3)) a joint of ``other`` whose local transform is taken from these instead
+        (:func:`turned_root`'s, a clip turned at its root)."""
+        index = _joint_index(self.skeleton, other.skeleton, False)
+        out = np.zeros((other.n_frames, self.n_signals))
+        k = np.flatnonzero(np.isin(self._rot_joints, np.asarray(list(joints), dtype=np.intp)))
+        theirs = index[self._rot_joints[k]]
+        q = np.zeros((other.n_frames, len(k), 4))
+        q[..., 3] = 1.0
+        q[:, theirs >= 0] = _joint_quaternions(other, theirs[theirs >= 0])
+        if root is not None and (theirs == root[0]).any():
+            q[:, theirs == root[0]] = Rotation.from_matrix(root[1]).as_quat()[:, None]
+        out[:, self._rot_cols[k]] = continuous_log(q, self._mean_q[k])
+        picked = np.isin(self._t_joint, np.asarray(list(joints), dtype=np.intp))
+        t = _other_translations(other, index[self._t_joint[picked]], self._t_axis[picked])
+        if root is not None:
+            mine = index[self._t_joint[picked]] == root[0]
+            t[:, mine] = root[2][:, self._t_axis[picked][mine]]
+        trend = self._trend(other.n_frames)[:, picked]
+        out[:, self._t_cols[picked]] = t - trend
+        return out[:, self.columns(joints)]
 
     # -- forward ----------------------------------------------------------------------------
 
@@ -349,32 +408,71 @@ def align_heading(reference: Motion, other: Motion, up_axis: str | None = None) 
     """
     if other.n_frames == 0 or reference.n_frames == 0:
         return other
-    up = "xyz".index((up_axis or guess_units(reference).up_axis).lower())
+    up_axis = up_axis or guess_units(reference).up_axis
+    return turned(other, heading_turn(reference, other, up_axis), up_axis)
+
+
+def heading_turn(reference: Motion, other: Motion, up_axis: str) -> tuple[int, float, np.ndarray]:
+    """What :func:`align_heading` turns and moves ``other`` by: the joint it turns at (the
+    body root), the angle (radians) about the up axis and the (3,) horizontal shift after
+    the turn (what a cache compares)."""
+    up = "xyz".index(up_axis.lower())
     j_ref = body_root(reference)
-    name = reference.skeleton.names[j_ref]
-    j = other.skeleton.names.index(name) if name in other.skeleton.names else body_root(other)
+    j = _body_root_of(reference, other)
     axis = facing_axis(reference, up, j_ref)
     n = min(reference.n_frames, other.n_frames)
     turn = heading(reference, up, axis, j_ref)[:n] - heading(other, up, axis, j)[:n]
     angle = float(np.arctan2(np.sin(turn).mean(), np.cos(turn).mean()))
+    world = _turned_root(other, j, _turn_matrix(angle, up))[2]
+    shift = reference.global_positions()[0, j_ref] - world[0]
+    shift[up] = 0.0
+    return j, angle, shift
+
+
+def turned(other: Motion, turn: tuple[int, float, np.ndarray], up_axis: str) -> Motion:
+    """``other`` turned about the up axis at joint ``j`` by ``angle`` and moved by ``shift``
+    (``turn`` = (j, angle, shift), :func:`heading_turn`'s); the pose unchanged."""
+    up = "xyz".index(up_axis.lower())
+    j, angle, shift = turn
+    L, T = np.array(other.local_matrices()), np.array(other.local_translations())
+    L[:, j], T[:, j] = turned_root(other, j, angle, shift, up)
+    return motion_from_local(other, L, T)
+
+
+def turned_root(
+    other: Motion, j: int, angle: float, shift: np.ndarray, up: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint ``j``'s local rotations (F, 3, 3) and translations (F, 3) in :func:`turned`'s
+    clip (the only joint it changes)."""
+    Pr, Pp, world, Lj = _turned_root(other, j, _turn_matrix(angle, up))
+    return Lj, np.einsum("...ji,...j->...i", Pr, world + shift - Pp)
+
+
+def _turn_matrix(angle: float, up: int) -> np.ndarray:
     a, b = (k for k in range(3) if k != up)
     Q = np.eye(3)
     Q[a, a], Q[a, b], Q[b, a], Q[b, b] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
-    L = np.array(other.local_matrices())
-    T = np.array(other.local_translations())
+    return Q
+
+
+def _turned_root(other: Motion, j: int, Q: np.ndarray):
+    """Joint ``j``'s parents' world transform (F, 3, 3), (F, 3), its world position turned by
+    ``Q`` (F, 3) and its local rotation turned (F, 3, 3)."""
     parent = other.skeleton.parents[j]
     if parent < 0:
         Pr, Pp = np.eye(3), np.zeros(3)
     else:  # the parents' world transform, per frame (F, 3, 3) and (F, 3)
         Pr, Pp = other.global_matrices()[:, parent], other.global_positions()[:, parent]
     # world = Pr·t + Pp turned by Q; the local rotation turned by Prᵀ·Q·Pr
-    L[:, j] = np.swapaxes(Pr, -1, -2) @ Q @ Pr @ L[:, j]
-    world = np.einsum("...ij,...j->...i", Pr, T[:, j]) + Pp
-    world = world @ Q.T
-    shift = reference.global_positions()[0, j_ref] - world[0]
-    shift[up] = 0.0
-    T[:, j] = np.einsum("...ji,...j->...i", Pr, world + shift - Pp)
-    return motion_from_local(other, L, T)
+    Lj = np.swapaxes(Pr, -1, -2) @ Q @ Pr @ other.local_matrices()[:, j]
+    world = np.einsum("...ij,...j->...i", Pr, other.local_translations()[:, j]) + Pp
+    return Pr, Pp, world @ Q.T, Lj
+
+
+def _body_root_of(reference: Motion, other: Motion) -> int:
+    """``other``'s joint matching ``reference``'s body root (by name, else its own)."""
+    name = reference.skeleton.names[body_root(reference)]
+    return other.skeleton.names.index(name) if name in other.skeleton.names else body_root(other)
 
 
 # -- matching another clip by joint names ---------------------------------------------------------
@@ -390,6 +488,20 @@ def _joint_index(skeleton: Skeleton, other: Skeleton, strict: bool) -> np.ndarra
         missing = [n for n, k in zip(skeleton.names, index, strict=True) if k < 0]
         raise KeyError(f"the other clip has no joint named {', '.join(map(repr, missing[:5]))}")
     return index
+
+
+def _joint_quaternions(motion: Motion, joints: np.ndarray) -> np.ndarray:
+    """(F, k, 4) local quaternions of ``joints`` (k indices), as Motion.local_quaternions
+    computes them (from the channels, scalar part made non-negative)."""
+    sk = motion.skeleton
+    out = np.zeros((motion.n_frames, len(joints), 4))
+    out[..., 3] = 1.0
+    for i, j in enumerate(joints):
+        if sk.rotation_orders[j]:
+            angles = motion.channels[:, sk.rotation_columns[j]]
+            out[:, i] = euler_to_quaternions(sk.rotation_orders[j], angles)
+    out *= np.where(out[..., 3:] < 0, -1.0, 1.0)
+    return out
 
 
 def _other_quaternions(other: Motion, index: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
