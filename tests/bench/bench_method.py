@@ -7,7 +7,8 @@ Opens the clip (cmu_01_01 by default) in ``eqapp.app.build_window`` and drags, a
 would (one ``setValue`` every 16 ms), three sliders in turn: the equalizer's A on the legs
 (the peer: the gain drag the budgets were set for), a texture weight (D1, texture from
 cmu_01_14 on the legs and hips, warp auto) and a blend weight (A, the textured clip and the
-clip itself read again: a blend needs the same joints, and cmu_01_14 has no fingers).
+clip itself read again: a blend needs the same joints, and cmu_01_14 has no fingers), then
+the texture's D2 again with the blend after it (each step changes the blend's reference).
 For each: slider → result delivered (median, p95) and the longest UI stall (5 ms heartbeat),
 as tests/bench/bench_gui.py measures them, with the ratio to the peer measured in this run.
 Then dynamic time warping of two 3,000-frame clips on a worker thread while the heartbeat
@@ -120,6 +121,21 @@ def set_up_blend(app, window, other: Path) -> None:
     wait(app, lambda: not s.busy, timeout=120)
 
 
+def drag_texture_again(app, window, steps: int, QTimer, Qt) -> dict:
+    """The texture (an earlier operation) made active again and a weight of it dragged: the
+    blend after it reads each step's result as its reference."""
+    from eqapp.core.document import stack
+    from eqapp.core.document.operations import Texture
+
+    s = window.session
+    index = next(k for k, op in enumerate(s.state.operations) if isinstance(op, Texture))
+    s.set_state(stack.with_active(s.state, index))
+    wait(app, lambda: not s.busy, timeout=120)
+    pump(app, 0.2)
+    slider = window.operations.panels[Texture].sliders["D2"].slider
+    return drag(app, window, slider, sweep(0, 1000, steps), QTimer, Qt)
+
+
 def dtw_bench(app, QTimer, Qt) -> dict:
     from eqapp.core.edit.warp import suggest_warp
     from eqapp.core.motion.bvh import load_bvh
@@ -204,6 +220,7 @@ def main() -> None:
     set_up_blend(app, window, args.clip)
     blend_slider = window.operations.panels[Blend].sliders["A", 0].slider
     blend = drag(app, window, blend_slider, sweep(1000, 300, args.steps), QTimer, Qt)
+    then_blend = drag_texture_again(app, window, args.steps, QTimer, Qt)
     dtw = dtw_bench(app, QTimer, Qt)
 
     clip = window.session.clip
@@ -219,6 +236,7 @@ def main() -> None:
     print(_row("equalize A (peer)", peer, None))
     print(_row("texture D1 (legs, auto)", texture, p))
     print(_row("blend A (2 clips)", blend, p))
+    print(_row("texture D2, blend after it", then_blend, p))
     verdict = "ok" if dtw["seconds"] < DTW_BUDGET_S and dtw["stall"] < STALL_BUDGET_MS else "OVER"
     print(
         f"DTW 3000 x 3000 frames: {dtw['seconds']:.2f} s on a worker ({len(dtw['pairs'])} pairs), "

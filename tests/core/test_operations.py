@@ -124,8 +124,10 @@ def test_a_weight_change_reuses_the_preparation(texture_recipe, monkeypatch):
     from eqapp.core.edit import texture, warp
 
     session = _opened(texture_recipe)
-    calls = []
-    monkeypatch.setattr(texture, "alignment", lambda *a: calls.append(1) or warp.alignment(*a))
+    calls, align = [], warp.alignment
+    counted = lambda *a: calls.append(1) or align(*a)  # noqa: E731
+    monkeypatch.setattr(texture, "alignment", counted)
+    monkeypatch.setattr(warp, "alignment", counted)  # the stack aligns for the texture too
     tex = session.state.operations[1]
     for w in (0.2, 0.4, 0.9):
         session.set_state(stack.with_replaced(session.state, 1, tex.with_weight("D1", w)))
@@ -258,3 +260,28 @@ def test_a_blend_with_an_auto_warp_is_prepared_again(texture_blend_recipe, monke
     session.set_state(stack.with_replaced(session.state, 0, tex.with_weight("D1", 0.9)))
     expected = _run_state(session, session.state)
     np.testing.assert_allclose(session.output.channels, expected, rtol=0, atol=1e-9)
+
+
+def test_a_texture_without_joints_knows_its_warp_for_the_ghost(texture_recipe):
+    """The ghost of an "auto" warped texture clip plays warped before any joint is chosen."""
+    from eqapp.core.edit.warp import alignment
+
+    session = _opened(texture_recipe)
+    tex = session.state.operations[1]
+    session.set_state(stack.with_replaced(session.state, 1, Texture(tex.texture, (), (), "auto")))
+    source = session.state.sources[0]
+    times = session.stack_cache.times(source.motion, "auto")
+    assert times is not None
+    expected = alignment(_equalized(session), source.motion, "auto")[1]  # the texture's input
+    np.testing.assert_allclose(times, expected, atol=1e-9)
+    assert np.abs(times - np.arange(len(times))).max() > 2  # DTW moved it: not the same frame
+
+
+def _equalized(session):
+    """The stack's first operation's result (the texture's input)."""
+    from dataclasses import replace
+
+    from eqapp.core.document.session_io import recipe_of
+
+    ops = stack.solo_of(session.state.operations, 0)
+    return run_recipe(recipe_of(replace(session.state, operations=ops), session.bands))

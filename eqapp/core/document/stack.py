@@ -198,7 +198,14 @@ class Stack:
 
             def texture_mix():
                 eq = self._equalizer_of(current, current, before, cache)
-                return TextureMix(current, clip, op.joints, op.warp, **deco, equalizer=eq)
+                # aligned (DTW for "auto") with or without joints, so the ghost plays warped
+                # from the start, and choosing joints later does not align again
+                aligned = cache.get(
+                    (*before, "aligned", clip, op.warp), lambda: _aligned(current, clip, op.warp)
+                )
+                return TextureMix(
+                    current, clip, op.joints, op.warp, **deco, equalizer=eq, aligned=aligned
+                )
 
             mix: Any = cache.get(key, texture_mix)
             cache.note_times(clip, op.warp, mix.times)
@@ -269,6 +276,12 @@ class _Step:
 
     def __call__(self) -> Motion:
         return self.stack._step(self.index, self.op, self.current, self.cache)
+
+
+def _aligned(reference: Motion, clip: Motion, warp):
+    from ..edit.warp import alignment
+
+    return alignment(reference, clip, _blend_warp(warp))
 
 
 def _rereferenced(mix, reference: Motion):

@@ -386,14 +386,14 @@ def heading(motion: Motion, up: int, axis: int, joint: int = 0) -> np.ndarray:
     """(F,) radians: ``joint``'s yaw about ``up``, the angle of its local ``axis`` (0, 1 or 2)
     in the horizontal plane (from the lower to the higher horizontal axis)."""
     a, b = (k for k in range(3) if k != up)
-    v = motion.global_matrices()[:, joint, :, axis]  # (F, 3) the joint's axis in the world
-    return np.arctan2(v[:, b], v[:, a])
+    v = motion.world_fl()[0][:, axis, joint]  # (3, F) the joint's axis in the world
+    return np.arctan2(v[b], v[a])
 
 
 def facing_axis(motion: Motion, up: int, joint: int = 0) -> int:
     """``joint``'s local axis that lies most level over the clip (its heading reads best)."""
-    R = motion.global_matrices()[:, joint]
-    return int(np.argmin(np.abs(R[:, up, :]).mean(axis=0)))
+    R = motion.world_fl()[0][up, :, joint]  # (3, F) the up row of its world rotation
+    return int(np.argmin(np.abs(R).mean(axis=1)))
 
 
 def align_heading(reference: Motion, other: Motion, up_axis: str | None = None) -> Motion:
@@ -424,7 +424,7 @@ def heading_turn(reference: Motion, other: Motion, up_axis: str) -> tuple[int, f
     turn = heading(reference, up, axis, j_ref)[:n] - heading(other, up, axis, j)[:n]
     angle = float(np.arctan2(np.sin(turn).mean(), np.cos(turn).mean()))
     world = _turned_root(other, j, _turn_matrix(angle, up))[2]
-    shift = reference.global_positions()[0, j_ref] - world[0]
+    shift = reference.world_fl()[1][:, j_ref, 0] - world[0]
     shift[up] = 0.0
     return j, angle, shift
 

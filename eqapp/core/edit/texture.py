@@ -79,7 +79,11 @@ class TextureMix:
         mode: str = "antireflect",
         align: bool = True,
         equalizer: Equalizer | None = None,
+        aligned: tuple[Motion, np.ndarray] | None = None,
     ):
+        """``aligned``: :func:`~.warp.alignment`'s result for the two clips under ``warp``
+        when already known (then its times are kept even with no joints: a ghost plays the
+        texture clip warped before any joint is chosen)."""
         check_options(transform, mode, levels)
         self.levels = default_levels(dominating.fps) if levels is None else levels
         self._options = {"wavelet": wavelet, "transform": transform, "levels": self.levels}
@@ -95,10 +99,10 @@ class TextureMix:
         self.smap = SignalMap(dominating, rotations)
         self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
         #: (F,) per frame, the texture clip's own frame time the aligned clip shows (or None)
-        self.times: np.ndarray | None = None
+        self.times: np.ndarray | None = None if aligned is None else aligned[1]
         if not joints or not align:
             return
-        in_phase, self.times = alignment(dominating, texture_clip, warp)
+        in_phase, self.times = aligned or alignment(dominating, texture_clip, warp)
         aligned = align_heading(dominating, in_phase, self.smap.up_axis)
         sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
