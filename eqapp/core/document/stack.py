@@ -279,9 +279,11 @@ class _Step:
 
 
 def _aligned(reference: Motion, clip: Motion, warp):
+    """``clip`` on ``reference``'s joint names and unit (for a texture), put in phase with it."""
+    from ..edit.matching import matched
     from ..edit.warp import alignment
 
-    return alignment(reference, clip, _blend_warp(warp))
+    return alignment(reference, matched(reference, clip, "texture", ()), _blend_warp(warp))
 
 
 def _rereferenced(mix, reference: Motion):

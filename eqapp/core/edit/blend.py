@@ -26,6 +26,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
+from .matching import matched
 from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
 from .warp import alignment
@@ -97,6 +98,8 @@ class BlendMix:
         self.smap = SignalMap(ref, rotations)
         self._in_phase: list[Motion | None] = [None] * len(clips)  # each other clip in phase
         self._turns: list = [None] * len(clips)  # and the heading turn put on it
+        #: per clip, the signal columns of the reference's joints it lacks (the reference's)
+        self._missing: list[np.ndarray] = [np.zeros(0, dtype=np.intp)] * len(clips)
         needed = [True] * len(clips) if needed is None else list(needed)
         self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
         #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
@@ -110,12 +113,15 @@ class BlendMix:
                 continue
             signals = self.smap.signals
             if k:
+                clip = matched(ref, clip, "blend")  # on the reference's names and unit
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 self._in_phase[k] = in_phase
                 if ref.n_frames and in_phase.n_frames:
                     self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
                     in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
-                signals = self.smap.signals_of(in_phase)
+                signals = self.smap.signals_of(in_phase, strict=False)
+                self._missing[k] = self._lacking(in_phase)
+                signals[:, self._missing[k]] = self.smap.signals[:, self._missing[k]]
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
 
     def rereferenced(self, reference: Motion, joints) -> BlendMix | None:
@@ -153,6 +159,9 @@ class BlendMix:
                 redo.add(j)
                 root = (j, L, T)
             signals = smap.joint_signals(self._in_phase[k], redo, root)
+            cols = smap.columns(redo)
+            lacking = np.isin(cols, self._missing[k])
+            signals[:, lacking] = smap.signals[:, cols[lacking]]
             self._redo(full, k, signals, redo)
             touched |= redo
         full.setflags(write=False)
@@ -162,6 +171,12 @@ class BlendMix:
         ]
         new._engine = self._engine.rereferenced(reference, smap, full, sorted(touched))
         return new
+
+    def _lacking(self, clip: Motion) -> np.ndarray:
+        """The signal columns of the reference's joints ``clip`` has no joint named as."""
+        theirs = set(clip.skeleton.names)
+        sk = self.smap.skeleton
+        return self.smap.columns([j for j in range(sk.n_joints) if sk.names[j] not in theirs])
 
     def _redo(self, full: np.ndarray, k: int, signals: np.ndarray, joints) -> None:
         """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``."""

@@ -188,7 +188,8 @@ class SignalMap:
 
     def columns(self, joints) -> np.ndarray:
         """The signal columns of ``joints`` (indices), in order."""
-        return np.concatenate([self.joint_columns[j] for j in sorted(set(joints))] or [[]])
+        picked = [self.joint_columns[j] for j in sorted(set(joints))]
+        return np.concatenate(picked) if picked else np.zeros(0, dtype=np.intp)
 
     def joint_signals(self, other: Motion, joints, root=None) -> np.ndarray:
         """(F_other, c) the :meth:`columns` of ``joints`` of :meth:`signals_of` ``other``

@@ -24,6 +24,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
+from .matching import clip_name, matched
 from .signals import SignalMap, align_heading
 from .warp import alignment
 
@@ -94,15 +95,22 @@ class TextureMix:
         self.bands = band_names(self.levels)
         for j in joints:
             dominating.skeleton.index(j)
-            if j not in texture_clip.skeleton.names:
-                raise KeyError(f"the texture clip has no joint named {j!r}")
         self.smap = SignalMap(dominating, rotations)
         self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
         #: (F,) per frame, the texture clip's own frame time the aligned clip shows (or None)
         self.times: np.ndarray | None = None if aligned is None else aligned[1]
         if not joints or not align:
             return
-        in_phase, self.times = aligned or alignment(dominating, texture_clip, warp)
+        # on the dominating clip's joint names (by name or role) and unit, then in phase
+        in_phase, self.times = aligned or alignment(
+            dominating, matched(dominating, texture_clip, "texture", ()), warp
+        )
+        lacking = [j for j in joints if j not in in_phase.skeleton.names]
+        if lacking:
+            raise ValueError(
+                f"texture: {clip_name(texture_clip)} has no joint matching "
+                f"{', '.join(lacking)} of {clip_name(dominating)} (by name or by role)"
+            )
         aligned = align_heading(dominating, in_phase, self.smap.up_axis)
         sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])

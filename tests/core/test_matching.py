@@ -1,0 +1,97 @@
+"""Blend and texture over the joints two clips share: by name, else by skeleton role; the rest
+of the body from the reference; one clear line when they share too little."""
+
+import numpy as np
+import pytest
+
+from eqapp.core.edit.blend import blend
+from eqapp.core.edit.matching import joint_matches, matched
+from eqapp.core.edit.texture import texture
+from eqapp.core.motion.motion import Motion
+from eqapp.core.motion.skeleton import Skeleton
+
+from ._clips import load_clip
+
+ALL = ("A", "D4", "D3", "D2", "D1")
+JUMPS, CLIMB = "cmu_01_01_playground_forward_jumps", "cmu_01_14_playground_climb_jump_down"
+
+
+@pytest.fixture(scope="module")
+def cmu(clip_dir):
+    return load_clip(clip_dir, JUMPS), load_clip(clip_dir, CLIMB)
+
+
+def test_two_cmu_clips_with_other_finger_names_blend(cmu):
+    jumps, climb = cmu
+    assert set(jumps.skeleton.names) != set(climb.skeleton.names)  # LFingers vs LeftHandIndex1
+    out = blend([jumps, climb], {b: [0.5, 0.5] for b in ALL})
+    sk = jumps.skeleton
+    leg = sk.rotation_columns[sk.index("LeftLeg")]
+    assert np.abs(out.channels[:, leg] - jumps.channels[:, leg]).max() > 5.0  # blended
+    # the joints the climb lacks keep the reference's motion, whatever the weights
+    own = [n for n in sk.names if n not in climb.skeleton.names]
+    assert own
+    for name in own:
+        cols = sk.rotation_columns[sk.index(name)]
+        np.testing.assert_allclose(out.channels[:, cols], jumps.channels[:, cols], atol=1e-9)
+
+
+def test_texture_from_a_clip_with_other_finger_names(cmu):
+    jumps, climb = cmu
+    out = texture(jumps, climb, ["LeftUpLeg", "LeftLeg"], {"D1": 1.0, "D2": 1.0}, warp=None)
+    col = jumps.skeleton.rotation_columns[jumps.skeleton.index("LeftLeg")]
+    assert np.abs(out.channels[:, col] - jumps.channels[:, col]).max() > 0.5
+
+
+def _upper_body(motion: Motion) -> Motion:
+    """``motion`` without its legs (the hips, spine, arms and head only)."""
+    sk = motion.skeleton
+    keep = [0] + [j for j in range(sk.n_joints) if _above(sk, j, sk.index("LowerBack"))]
+    new = {j: i for i, j in enumerate(keep)}
+    parents = [new.get(int(sk.parents[j]), -1) for j in keep]
+    skeleton = Skeleton(
+        tuple(sk.names[j] for j in keep), parents, sk.offsets[keep],
+        tuple(sk.channels[j] for j in keep),
+    )  # fmt: skip
+    cols = np.concatenate(
+        [np.arange(sk.channel_starts[j], sk.channel_starts[j] + len(sk.channels[j])) for j in keep]
+    )
+    return Motion(skeleton, motion.frame_time, motion.channels[:, cols], source="upper_body.bvh")
+
+
+def _above(sk, j, top) -> bool:
+    while j >= 0:
+        if j == top:
+            return True
+        j = int(sk.parents[j])
+    return False
+
+
+def test_a_clip_without_legs_gives_one_line_naming_both(cmu):
+    jumps, _ = cmu
+    torso = _upper_body(jumps)
+    with pytest.raises(
+        ValueError, match=r"^blend: upper_body\.bvh shares too little with cmu_01_01"
+    ) as err:
+        blend([jumps, torso], {"A": [0.5, 0.5]})
+    assert "LeftUpLeg" in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(
+        ValueError, match=r"^texture: upper_body\.bvh has no joint matching LeftLeg"
+    ):
+        texture(jumps, torso, ["LeftLeg"], {"D1": 1.0}, warp=None)
+    out = texture(jumps, torso, ["Spine"], {"D1": 1.0}, warp=None)  # what it has still mixes
+    assert out.n_frames == jumps.n_frames
+
+
+def test_matching_by_role_where_names_differ(cmu):
+    jumps, _ = cmu
+    sk = jumps.skeleton
+    names = [n.replace("LeftUpLeg", "thigh_l").replace("LeftLeg", "calf_l") for n in sk.names]
+    other = Motion(
+        Skeleton(tuple(names), sk.parents, sk.offsets, sk.channels, sk.end_sites),
+        jumps.frame_time, jumps.channels,
+    )  # fmt: skip
+    matches = joint_matches(jumps, other)
+    assert matches[sk.index("LeftUpLeg")] == names.index("thigh_l")
+    assert matches[sk.index("LeftLeg")] == names.index("calf_l")
+    assert matched(jumps, other).skeleton.names == sk.names
