@@ -235,7 +235,7 @@ class QtContactEditor(QWidget):
         clip = self.session.clip
         self.rows.show_contacts(self.session.contacts, clip.fps if clip is not None else 30.0)
         if not self.session.state.rectify:
-            self.rows.show_result(None)
+            self._show_result(None)
         repair = self.session.state.repair
         with signals_blocked(self.mode, self.limits):
             self.mode.setCurrentText(repair.mode)
@@ -290,6 +290,13 @@ class QtContactEditor(QWidget):
 
         self.runner.submit("metrics", measure)
 
+    def _show_result(self, found) -> None:
+        """The result's contacts in the editor's thin rows and under the timeline's strip."""
+        self.rows.show_result(found)
+        timeline = getattr(self.window, "timeline", None)
+        if timeline is not None:
+            timeline.contacts.show_result(found)
+
     def _show_metrics(self, outcome) -> None:
         if not self.runner.is_latest(outcome.job):
             return
@@ -298,7 +305,7 @@ class QtContactEditor(QWidget):
             return
         v, found = outcome.value
         self.values = v
-        self.rows.show_result(found)
+        self._show_result(found)
         self.metrics.setText(
             f"slide {v['slide']:.2f} cm/frame · penetration {v['penetration']:.1f} mm · "
             f"float {v['float']:.1f} mm · pelvis drop {v['pelvis_drop']:.1f} cm"

@@ -63,19 +63,30 @@ class Playback:
 
 
 class ContactStrip(QWidget):
-    """One row per foot; filled where the foot is planted (detected on the original)."""
+    """One row per foot; filled where the foot is held planted (the contacts detected on the
+    original, or as edited in the contact editor), and — as the contact editor shows them —
+    a thin dark line at the row's foot where the repaired result plants it."""
 
     def __init__(self, session: Session, parent: QWidget | None = None):
         super().__init__(parent)
         self.session = session
         self.region: tuple[int, int] | None = None
-        self._cached = None  # (size, region, ratio), contacts, clip, the strip's pixmap
+        self.result_contacts = None  # found on the repaired result (None: not measured)
+        self._cached = None  # (size, region, ratio, result), contacts, clip, the pixmap
         self.setMinimumHeight(20)
         self.setMaximumHeight(26)
         self.setToolTip(
-            "Foot contacts detected on the original clip: left foot green (top row), "
-            "right foot purple (bottom row)"
+            "Foot contacts held (detected on the original clip, or as edited): left foot "
+            "green (top row), right foot purple (bottom row); the thin dark line under a row: "
+            "where the repaired result plants that foot"
         )
+
+    def show_result(self, contacts) -> None:
+        """The contacts found on the repaired result (same frames as the clip), or None."""
+        clip = self.session.clip
+        fits = contacts is not None and clip is not None and contacts.n_frames == clip.n_frames
+        self.result_contacts = contacts if fits else None
+        self.update()
 
     def paintEvent(self, _event) -> None:
         painter = QPainter(self)
@@ -100,7 +111,7 @@ class ContactStrip(QWidget):
         """The strip without its playhead, drawn again only when what it shows changes (it
         was redrawn, every interval of both feet, on every frame of playback)."""
         contacts, clip = self.session.contacts, self.session.clip
-        key = (self.size(), self.region, self.devicePixelRatio())
+        key = (self.size(), self.region, self.devicePixelRatio(), id(self.result_contacts))
         cached = self._cached
         if cached is not None and cached[0] == key and cached[1] is contacts and cached[2] is clip:
             return cached[3]
@@ -130,6 +141,16 @@ class ContactStrip(QWidget):
                     start * scale, row * height + 1, (end - start + 1) * scale, height - 2
                 )
                 painter.fillRect(rect, colour)
+            result = self.result_contacts
+            if result is None or foot not in result.feet:
+                continue
+            for start, end in result.intervals(foot):
+                line = QRectF(start * scale, (row + 1) * height - 3, (end - start + 1) * scale, 2)
+                painter.fillRect(line, RESULT_LINE)
+
+
+#: the repaired result's contacts under each foot's row
+RESULT_LINE = QColor(40, 40, 40)
 
 
 class QtTimeline(QWidget):

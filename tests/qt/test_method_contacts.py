@@ -134,3 +134,30 @@ def test_the_strip_shows_the_repaired_results_contacts_under_the_held_ones(windo
     assert rows._row_of(4 + BLOCK + 3) == found.feet[1] and MARGIN > 0
     window.rectify_action.setChecked(False)
     assert rows.result_contacts is None
+
+
+def test_the_timeline_strip_shows_the_results_contacts_as_the_editor_does(window, qtbot):
+    """The strip under the scrub bar and the contact editor agree: held contacts as bars,
+    the repaired result's as a thin dark line at the foot of each row."""
+    from eqapp.qt.timeline import RESULT_LINE
+
+    session = window.session
+    session.set_state(session.with_all_gains({"LeftUpLeg": {"A": 1.6}, "RightUpLeg": {"A": 1.6}}))
+    editor = _repairing(window, qtbot)
+    strip = window.timeline.contacts
+    qtbot.waitUntil(lambda: strip.result_contacts is not None, timeout=20000)
+    assert strip.result_contacts is editor.rows.result_contacts
+    found, held = strip.result_contacts, session.contacts
+    image = strip.grab().toImage()
+    height = strip.height() / len(found.feet)
+    scale = strip.width() / session.clip.n_frames
+    foot = found.feet[0]
+    planted = found.mask(foot)
+    start, end = found.intervals(foot)[0]
+    y = int(height - 2)  # the first row's result line
+    assert image.pixelColor(int((start + end) / 2 * scale), y) == RESULT_LINE
+    free = next(f for f in range(end, found.n_frames) if not planted[max(0, f - 3) : f + 4].any())
+    assert image.pixelColor(int(free * scale), y) != RESULT_LINE
+    assert held is not found
+    window.rectify_action.setChecked(False)
+    assert strip.result_contacts is None
