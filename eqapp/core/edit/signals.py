@@ -193,7 +193,8 @@ class SignalMap:
 
     def joint_signals(self, other: Motion, joints, root=None) -> np.ndarray:
         """(F_other, c) the :meth:`columns` of ``joints`` of :meth:`signals_of` ``other``
-        (strict=False), computed for those joints only (rotvec). ``root``: (j, L (F, 3, 3),
+        (strict=False), computed for those joints only (rotvec; ``other``'s quaternions
+        are computed once and kept by it, for a clip mixed again and again). ``root``: (j, L (F, 3, 3),
         T (F, 3)) a joint of ``other`` whose local transform is taken from these instead
         (:func:`turned_root`'s, a clip turned at its root)."""
         index = _joint_index(self.skeleton, other.skeleton, False)
@@ -202,7 +203,7 @@ class SignalMap:
         theirs = index[self._rot_joints[k]]
         q = np.zeros((other.n_frames, len(k), 4))
         q[..., 3] = 1.0
-        q[:, theirs >= 0] = _joint_quaternions(other, theirs[theirs >= 0])
+        q[:, theirs >= 0] = other.local_quaternions()[:, theirs[theirs >= 0]]  # kept by other
         if root is not None and (theirs == root[0]).any():
             q[:, theirs == root[0]] = Rotation.from_matrix(root[1]).as_quat()[:, None]
         out[:, self._rot_cols[k]] = continuous_log(q, self._mean_q[k])
