@@ -194,9 +194,9 @@ class SignalMap:
     def joint_signals(self, other: Motion, joints, root=None) -> np.ndarray:
         """(F_other, c) the :meth:`columns` of ``joints`` of :meth:`signals_of` ``other``
         (strict=False), computed for those joints only (rotvec; ``other``'s quaternions
-        are computed once and kept by it, for a clip mixed again and again). ``root``: (j, L (F, 3, 3),
-        T (F, 3)) a joint of ``other`` whose local transform is taken from these instead
-        (:func:`turned_root`'s, a clip turned at its root)."""
+        are computed once and kept by it, for a clip mixed again and again). ``root``: (j,
+        L (F, 3, 3), T (F, 3)) a joint of ``other`` whose local transform is taken from these
+        instead (:func:`turned_root`'s, a clip turned at its root)."""
         index = _joint_index(self.skeleton, other.skeleton, False)
         out = np.zeros((other.n_frames, self.n_signals))
         k = np.flatnonzero(np.isin(self._rot_joints, np.asarray(list(joints), dtype=np.intp)))
