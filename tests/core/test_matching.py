@@ -95,3 +95,27 @@ def test_matching_by_role_where_names_differ(cmu):
     assert matches[sk.index("LeftUpLeg")] == names.index("thigh_l")
     assert matches[sk.index("LeftLeg")] == names.index("calf_l")
     assert matched(jumps, other).skeleton.names == sk.names
+
+
+def test_a_blend_derived_for_an_edited_reference_equals_a_fresh_one(cmu):
+    """BlendMix.rereferenced (an earlier operation's step) with a clip lacking some of the
+    reference's joints: the edited joints include one it lacks and the body root (the heading
+    turn moves), and the result equals the blend prepared afresh and rebuilt whole."""
+    from eqapp.core.edit.blend import BlendMix, check_blend_weights
+
+    jumps, climb = cmu
+    mix = BlendMix([jumps, climb])
+    W = check_blend_weights({"A": [0.4, 0.6], "D1": [1.2, -0.2]}, mix.bands, 2)
+    mix.apply(W)  # the engine the derivation starts from
+    sk = jumps.skeleton
+    joints = [sk.index(n) for n in ("Hips", "LFingers", "LeftLeg")]
+    channels = np.array(jumps.channels)
+    wave = np.sin(np.arange(jumps.n_frames) / 9.0)[:, None]
+    for j in joints:
+        channels[:, sk.rotation_columns[j]] += 6.0 * wave
+    edited = jumps.with_channels(channels)
+    derived = mix.rereferenced(edited, joints)
+    assert derived is not None
+    expected = BlendMix([edited, climb]).rebuild(W)
+    np.testing.assert_allclose(derived.apply(W).channels, expected.channels, rtol=0, atol=1e-9)
+    assert not np.allclose(expected.channels, mix.apply(W).channels, atol=1e-3)

@@ -151,19 +151,8 @@ class BlendMix:
         new._turns = list(self._turns)
         self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
         for k in range(1, len(self.clip_bands)):
-            new._turns[k] = turn = heading_turn(reference, self._in_phase[k], smap.up_axis)
-            redo, root = set(touched), None
-            if not _same_turn(turn, self._turns[k]):
-                j, angle, shift = turn
-                L, T = turned_root(self._in_phase[k], j, angle, shift, smap.up_index)
-                redo.add(j)
-                root = (j, L, T)
-            signals = smap.joint_signals(self._in_phase[k], redo, root)
-            cols = smap.columns(redo)
-            lacking = np.isin(cols, self._missing[k])
-            signals[:, lacking] = smap.signals[:, cols[lacking]]
-            self._redo(full, k, signals, redo)
-            touched |= redo
+            new._turns[k] = heading_turn(reference, self._in_phase[k], smap.up_axis)
+            touched |= self._redo_other(full, k, smap, new._turns[k], set(touched))
         full.setflags(write=False)
         B = len(self.bands)
         new.clip_bands = [
@@ -171,6 +160,23 @@ class BlendMix:
         ]
         new._engine = self._engine.rereferenced(reference, smap, full, sorted(touched))
         return new
+
+    def _redo_other(self, full: np.ndarray, k: int, smap: SignalMap, turn, redo: set) -> set:
+        """Other clip ``k``'s bands of the joints ``redo`` in ``full`` under the new reference's
+        map ``smap`` and heading ``turn`` (and of its body root when the turn moved); returns
+        the joints redone."""
+        root = None
+        if not _same_turn(turn, self._turns[k]):
+            j, angle, shift = turn
+            L, T = turned_root(self._in_phase[k], j, angle, shift, smap.up_index)
+            redo.add(j)
+            root = (j, L, T)
+        signals = smap.joint_signals(self._in_phase[k], redo, root)
+        cols = smap.columns(redo)
+        lacking = np.isin(cols, self._missing[k])  # the reference's own, as at preparation
+        signals[:, lacking] = smap.signals[:, cols[lacking]]
+        self._redo(full, k, signals, redo)
+        return redo
 
     def _lacking(self, clip: Motion) -> np.ndarray:
         """The signal columns of the reference's joints ``clip`` has no joint named as."""
