@@ -50,7 +50,7 @@ import numpy as np
 from ..motion.kinematics import (
     descendants,
     dot_fl,
-    forward_kinematics_fl,
+    forward_pieces,
     matmul_fl,
     matvec_fl,
 )
@@ -148,17 +148,6 @@ def solve_rectify(
 # -- the repaired clip -----------------------------------------------------------------------
 
 
-def _copy_joints(src: np.ndarray, skip: np.ndarray) -> np.ndarray:
-    """A copy of (3, 3, J, F) ``src`` with the joints ``skip`` left uninitialised."""
-    out = np.empty_like(src)
-    keep = np.ones(src.shape[2], dtype=bool)
-    keep[skip] = False
-    edges = np.diff(np.concatenate([[0], keep.astype(np.int8), [0]]))
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-        out[:, :, a:b] = src[:, :, a:b]
-    return out
-
-
 def _motion_with(
     edited: Motion,
     shift: np.ndarray,
@@ -166,24 +155,48 @@ def _motion_with(
     known: dict[int, np.ndarray] | None = None,
 ) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
-    (joint → (3, 3, F) local rotation, frames last) turned; everything else copied unchanged.
+    (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
 
-    Only those joints' Euler channels are recomputed (nearest the edited channels). The
-    output's translations and global transforms are handed to Motion.from_arrays,
-    forward kinematics redone only below the turned joints: the other joints just move with
-    the root. (Its local rotations are left to be derived from the channels if asked for.)
+    The output is built from per-joint pieces (Motion.from_arrays): the joints' global
+    rotations are shared with ``edited`` (forward kinematics redone only below the turned
+    joints: the others just move with the root), so a slider move never copies the body.
+    Its channels are computed on first use (only the turned joints' Euler channels anew,
+    nearest the edited channels); its local rotations from those if asked for.
     ``known``: new global rotations (joint → (3, 3, F)) the caller already has.
     """
     sk = edited.skeleton
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
         return _motion_with_slow(edited, shift, local)
-    R_fl, t_fl = edited.local_rotations_fl(), edited.local_translations_fl()
-    Rg_fl, pg_fl = edited.world_fl()
+    move = np.ascontiguousarray(shift.T)  # (3, F)
+    t = list(edited.joint_pieces("local_translations_fl"))
+    t[0] = t[0] + move
+    Rg = list(edited.joint_pieces("rotations_fl"))
+    below = descendants(sk.parents, list(local))
+    pg = list(edited.joint_pieces("positions_fl"))
+    redone = set(below.tolist())
+    pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
+    R = edited.joint_pieces("local_rotations_fl")
+    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
+    root_t = t[0]
+    return Motion.from_arrays(
+        sk,
+        edited.frame_time,
+        None,
+        n_frames=edited.n_frames,
+        source=edited.source,
+        deferred={"channels": lambda: _channels_with(edited, root_t, local)},
+        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
+    )
+
+
+def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarray]):
+    """(F, C) ``edited``'s channels with the root's position channels from ``root_t`` (3, F)
+    and the Euler channels of the joints of ``local`` (three-axis orders) from those local
+    rotations (3, 3, F), nearest the edited channels."""
+    sk = edited.skeleton
     channels = np.array(edited.channels)
-    t = t_fl.copy()
-    t[:, 0] += shift.T
     for axis, column in sk.position_columns[0].items():
-        channels[:, column] = t[axis, 0]
+        channels[:, column] = root_t[axis]
     by_order: dict[str, list[int]] = {}
     for j in local:
         by_order.setdefault(sk.rotation_orders[j], []).append(j)
@@ -193,20 +206,7 @@ def _motion_with(
         R = np.stack([local[j] for j in joints], axis=2)  # (3, 3, k, F)
         angles = euler_nearest_fl(order, R, by_columns[cols.T])  # (3, k, F)
         channels[:, cols.T] = angles.transpose(2, 0, 1)
-    below = descendants(sk.parents, list(local))
-    Rg = _copy_joints(Rg_fl, below)
-    pg = pg_fl + shift.T[:, None, :]
-    forward_kinematics_fl(sk.parents, R_fl, t, Rg, pg, below, replaced=local, known=known)
-    return Motion.from_arrays(
-        sk,
-        edited.frame_time,
-        channels,
-        copy=False,
-        source=edited.source,
-        local_translations_fl=t,
-        rotations_fl=Rg,
-        positions_fl=pg,
-    )
+    return channels
 
 
 def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
@@ -217,6 +217,32 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
     for j, M in local.items():
         L[:, j] = np.moveaxis(M, -1, 0)
     return motion_from_local(edited, L, T)
+
+
+def _roll_system(w: np.ndarray, fps: float) -> Banded:
+    """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
+    first = seconds_to_weight(EASE_S, fps, 1)
+    return Banded(w, first * first / 16, first, 1e-9)
+
+
+def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
+    """(F, 3) v × e_up for vectors v (F, 3): np.cross's values, without its generality."""
+    out = np.zeros_like(v)
+    a, b = (up + 1) % 3, (up + 2) % 3
+    out[:, a] = v[:, b]
+    np.negative(v[:, a], out=out[:, b])
+    return out
+
+
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
+    n = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+    return v / np.maximum(n, 1e-12)[:, None]
+
+
+def _stacked(pieces: tuple[np.ndarray, ...], joints) -> np.ndarray:
+    """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
+    return np.stack([pieces[j] for j in joints], axis=-2)
 
 
 def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -283,6 +309,10 @@ class _FootPlan:
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
     knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
+    heel: np.ndarray  # (F,) bool, the heel planted
+    toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
+    nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
+    roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -342,6 +372,10 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         planted=planted,
         stances=stances,
         pivots=_pivots(heel, contacts.mask(f.name, "toe") & ~heel, stances),
+        heel=heel,
+        toe_only=planted & ~heel,
+        nearest_planted=_nearest_true(planted),
+        roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
         ankle_R=np.array(Rg[:, :, f.ankle]),
@@ -364,6 +398,8 @@ class _Prepared:
         n = contacts.n_frames
         world = source.world_fl()
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
+        #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
+        self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
@@ -378,6 +414,7 @@ class _Prepared:
         self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
         #: the drop the reference itself would need (_Solver._own_need), once asked for
         self.own_need: np.ndarray | None = None
+        self._elbows: tuple | None = None
         self.leg_size = max(
             (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
         )
@@ -394,6 +431,16 @@ class _Prepared:
                 c += both
                 g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
         return c, g_ref
+
+    def elbows(self) -> tuple[tuple, tuple[HingeLimits, ...]]:
+        """The reference's arms and their elbows' hinge limits, found once."""
+        if self._elbows is None:
+            source = self.source()
+            assert source is not None  # a solve holds its reference
+            arms = tuple(find_roles(source).arms)
+            limits = tuple(hinge_limits(source, (a.shoulder, a.elbow, a.wrist)) for a in arms)
+            self._elbows = (arms, limits)
+        return self._elbows
 
     def matches(self, source, contacts, feet, fps) -> bool:
         return (
@@ -435,12 +482,18 @@ class _Solver:
         self.roll = True
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
+        self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
-        self.local_R, self.local_t = edited.local_rotations_fl(), edited.local_translations_fl()
-        self.world_R, self.world_p = edited.world_fl()
+        # per joint, frames last (3, 3, F) / (3, F): the legs' few joints are all a solve
+        # reads, so the edited clip's whole arrays are never assembled
+        self.local_R = edited.joint_pieces("local_rotations_fl")
+        self.local_t = edited.joint_pieces("local_translations_fl")
+        self.world_R = edited.joint_pieces("rotations_fl")
+        self.world_p = edited.joint_pieces("positions_fl")
         root_columns = edited.skeleton.position_columns[0]
         self.movable = np.array([a in root_columns for a in range(3)])  # root axes
 
@@ -450,7 +503,7 @@ class _Solver:
         return Joints(self.edited)
 
     def _position(self, j: int) -> np.ndarray:  # (F, 3) view
-        return self.world_p[:, j].T
+        return self.world_p[j].T
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
@@ -464,8 +517,8 @@ class _Solver:
             local = self.ik_fl(shift, targets, foot_R, known)
         local.update(self._flat_toes())
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
-            arms = find_roles(self.source).arms
-            elbows = limited_hinges(self.edited, self.source, arms)
+            arms, limits = self.prep.elbows()
+            elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
         motion = _motion_with(self.edited, shift, local, known)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
@@ -510,7 +563,7 @@ class _Solver:
         edited = 1.0 - self._same_legs()
         if edited.max(initial=0.0) < 1e-9:  # an unedited clip: nothing to move
             return np.zeros_like(shift)
-        hips = np.stack([self.world_p[:, f.hip].T + shift for f in self.feet])  # (L, F, 3)
+        hips = np.stack([self.world_p[f.hip].T + shift for f in self.feet])  # (L, F, 3)
         target = np.stack([targets[f.name] for f in self.feet])
         dist = np.linalg.norm(target - hips, axis=-1)
         plans = [self.prep.foot[f.name] for f in self.feet]
@@ -530,20 +583,22 @@ class _Solver:
         """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
         world orientation they had before the roll (flat on the ground, the foot bending at
         the ball)."""
-        out = {}
-        for f, (R, rolled) in self.rolls.items():
-            if f.toe_joint != f.ankle:
-                unrolled = matmul_fl(R, rolled, transpose_a=True)
-                flat = matmul_fl(unrolled, self.local_R[:, :, f.toe_joint])
-                out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
-        return out
+        feet = [f for f in self.rolls if f.toe_joint != f.ankle]
+        if not feet:
+            return {}
+        # the feet side by side (3, 3, L, F): one product of each kind for both
+        R, rolled = (np.stack([self.rolls[f][k] for f in feet], axis=2) for k in (0, 1))
+        unrolled = matmul_fl(R, rolled, transpose_a=True)
+        flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
+        toes = matmul_fl(rolled, flat, transpose_a=True)
+        return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
         """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
         ankles = [f.ankle for f in self.feet]
-        edited = self.world_R[:, :, ankles]  # (3, 3, L, F)
-        want = np.stack([self.prep.foot[f.name].ankle_R for f in self.feet], axis=2)
+        edited = _stacked(self.world_R, ankles)  # (3, 3, L, F)
+        want = self.prep.ankles_R
         corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
         eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
         out = matmul_fl(exp_fl(eased), edited)
@@ -561,9 +616,7 @@ class _Solver:
         offset = np.asarray(f.toe_offset, dtype=float)
         if f.toe_joint == f.ankle:
             return matvec_fl(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
-        local = self.local_t[:, f.toe_joint] + matvec_fl(
-            self.local_R[:, :, f.toe_joint], offset[:, None]
-        )
+        local = self.local_t[f.toe_joint] + matvec_fl(self.local_R[f.toe_joint], offset[:, None])
         return matvec_fl(foot_R, local)
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
@@ -599,8 +652,7 @@ class _Solver:
         for f in self.feet:
             both = prep.foot[f.name].both
             assert both is not None  # the root solve exists only for clips of 3+ frames
-            step = np.diff(self.world_p[self.horiz, f.ankle], axis=1).T
-            g -= both[:, None] * step
+            g -= both[:, None] * np.diff(self.world_p[f.ankle][self.horiz], axis=1).T
         g *= prep.travelling[:, None]
         return self._stopped(prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g))
 
@@ -620,33 +672,10 @@ class _Solver:
         out[last + 1 :] = delta[last] + speed * tau * (1.0 - np.exp(-after / tau))
         return out
 
-    def _turning(self) -> tuple[int, np.ndarray, np.ndarray]:
-        """The edited body's pelvis joint and its turn about the up axis per frame pair:
-        cosine and sine (F − 1,) of the hips' (one hip → the other) change of direction."""
-        pelvis = find_roles(self.source).pelvis or 0
-        side = (
-            self.world_p[self.horiz, self.feet[0].hip] - self.world_p[self.horiz, self.feet[-1].hip]
-        )
-        side = side / np.maximum(np.linalg.norm(side, axis=0), 1e-12)  # (2, F)
-        a, b = side[:, :-1], side[:, 1:]
-        return pelvis, np.sum(a * b, axis=0), a[0] * b[1] - a[1] * b[0]
-
-    def _turn_slide(self, f: Foot, turn) -> np.ndarray:
-        """(F − 1, 2) the edited ankle's horizontal step that is the body's turn carrying
-        the edit's displacement of the ankle from the pelvis, (Q − I)·d: the displacement
-        itself is the edit's pose, not a step the body took."""
-        pelvis, cos, sin = turn
-        ref_p = self.source.world_fl()[1]
-        d = self.world_p[self.horiz, f.ankle] - self.world_p[self.horiz, pelvis]
-        d = (d - (ref_p[self.horiz, f.ankle] - ref_p[self.horiz, pelvis]))[:, :-1]
-        turned = np.stack([cos * d[0] - sin * d[1], sin * d[0] + cos * d[1]])
-        return (turned - d).T
-
     # 3–4. anchors and ankle targets
     def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
         offset = self._planted_offsets(f, toe_vec)
-        ankle = np.array(self._position(f.ankle))
-        ankle[:, self.horiz] += delta
+        ankle = self._moved(f.ankle, delta)
         plan = self.prep.foot[f.name]
         want = ankle.copy()
         anchors = []
@@ -655,19 +684,20 @@ class _Solver:
         frames, stance = plan.stance_frames.frames, plan.stance_frames.stance
         starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
         if len(frames):
-            points = ankle[frames] + offset[frames]
+            planted_offset = offset[frames]
+            points = ankle[frames] + planted_offset
             means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
             means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
-            want[frames] = means[stance] - offset[frames]
+            want[frames] = means[stance] - planted_offset
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
-            pivot = np.any(offset[frames] != 0, axis=-1)
+            pivot = np.any(planted_offset != 0, axis=-1)
             at = frames[pivot]
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
-        eased[plan.planted] = want[plan.planted]
+        eased[frames] = want[frames]  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
 
     def _above_ground(self, f: Foot, ankle: np.ndarray, toe_vec: np.ndarray) -> np.ndarray:
@@ -706,11 +736,8 @@ class _Solver:
         for f in self.feet:
             plan = self.prep.foot[f.name]
             shortest = self._length_at(f, plan.knee.bounds()[1] - plan.knee.margin / 2)
-            hip = np.array(self._position(f.hip))
-            hip[:, self.horiz] += delta
-            d = targets[f.name] - hip
-            horiz2 = np.sum(d[:, self.horiz] ** 2, axis=-1)
-            lowest = np.sqrt(np.maximum(shortest**2 - horiz2, 0.0))  # the hip's least height
+            d = targets[f.name] - self._hip_at(f, delta)
+            lowest = np.sqrt(np.maximum(shortest**2 - self._horiz2(d), 0.0))  # least hip height
             leg = np.maximum(lowest + d[:, self.up], 0.0)
             rise = np.maximum(rise, np.where(plan.planted, leg, 0.0))
         return rise
@@ -721,7 +748,7 @@ class _Solver:
         d2 = np.zeros(self.edited.n_frames)
         for f in self.feet:
             leg = self.prep.foot[f.name].leg_vector
-            diff = self.world_p[:, f.ankle] - self.world_p[:, f.hip] - leg
+            diff = self.world_p[f.ankle] - self.world_p[f.hip] - leg
             d2 += dot_fl(diff, diff)
         return np.exp(d2 * (-1.0 / (SAME_LEGS * self.prep.leg_size) ** 2))
 
@@ -757,15 +784,34 @@ class _Solver:
         as the original stretched that leg, at least REACH_MARGIN of its length; with joint
         limits on, no straighter than the original's own knee ever was (a leg held at its
         limit cannot follow its target)."""
-        hip = np.array(self._position(f.hip))
-        hip[:, self.horiz] += delta
+        hip = self._hip_at(f, delta)
         reach = self._leg_reach(f)
         if frames is not None:
             hip, reach = hip[frames], reach[frames]
         d = target - hip
-        horiz2 = np.sum(d[..., self.horiz] ** 2, axis=-1)
-        allowed = np.sqrt(np.maximum(reach**2 - horiz2, 0.0))
+        allowed = np.sqrt(np.maximum(reach**2 - self._horiz2(d), 0.0))
         return np.maximum(d[..., self.up] * -1.0 - allowed, 0.0)
+
+    def _horiz2(self, d: np.ndarray) -> np.ndarray:
+        """(...,) squared horizontal length of vectors d (..., 3)."""
+        a, b = self.horiz
+        return d[..., a] ** 2 + d[..., b] ** 2
+
+    def _hip_at(self, f: Foot, delta: np.ndarray) -> np.ndarray:
+        """(F, 3) the foot's hip moved by the root offset ``delta`` (F, 2), read-only."""
+        return self._moved(f.hip, delta)
+
+    def _moved(self, j: int, delta: np.ndarray) -> np.ndarray:
+        """(F, 3) joint j moved by the root offset ``delta`` (F, 2), read-only: kept for the
+        solve (every step of one plan gets the same offset)."""
+        kept = self._moved_joints.get(j)
+        if kept is not None and kept[0] is delta:
+            return kept[1]
+        p = np.array(self._position(j))
+        p[:, self.horiz] += delta
+        p.setflags(write=False)
+        self._moved_joints[j] = (delta, p)
+        return p
 
     def _leg_reach(self, f: Foot) -> np.ndarray:
         """(F,) the hip → ankle distance a planted leg may stretch to (see _leg_need)."""
@@ -793,14 +839,12 @@ class _Solver:
             return target, foot_R, toe_vec, None
         pivot = target + toe_vec
         back = -toe_vec  # toe point → ankle
-        k = np.cross(back, np.eye(3)[self.up])
-        k /= np.maximum(np.linalg.norm(k, axis=-1, keepdims=True), 1e-12)
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
         # after toe-off, its own would be ill-defined and flip).
-        k = k[_nearest_true(self.prep.foot[f.name].planted)]
-        heel = self.contacts.mask(f.name, "heel")  # the heel stays down while it is planted
-        toe_only = self.prep.foot[f.name].planted & ~heel  # the original's heel is up
-        frames = np.flatnonzero((excess > 0) & toe_only)
+        plan = self.prep.foot[f.name]
+        k = _unit_rows(_cross_up(back[plan.nearest_planted], self.up))
+        # the heel stays down while it is planted; the foot rolls where the original's is up
+        frames = np.flatnonzero((excess > 0) & plan.toe_only)
         if len(frames) == 0:
             return target, foot_R, toe_vec, None
         # The least roll that reaches, on a grid of angles (A,) × those frames.
@@ -809,10 +853,11 @@ class _Solver:
         need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
-        roll = np.minimum(self._smooth_above(wanted, heel), angles[-1])
-        R = axis_angle_fl(np.ascontiguousarray(k.T), roll)
+        roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
+        cos_sin = np.cos(roll), np.sin(roll)
+        R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
         return (
-            pivot + rotate_about(back, k, roll),
+            pivot + rotate_about(back, k, roll, cos_sin),
             matmul_fl(R, foot_R),
             matvec_fl(R, toe_vec.T).T,
             R,
@@ -852,9 +897,12 @@ class _Solver:
     def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:
         """(F,) squared hip → knee and knee → ankle distances (twist joints between them
         included: on Daz or MakeHuman rigs the knee's parent is a thigh twist)."""
-        p = self.world_p
-        thigh, shin = p[:, f.knee] - p[:, f.hip], p[:, f.ankle] - p[:, f.knee]
-        return dot_fl(thigh, thigh), dot_fl(shin, shin)
+        bones = self._bones.get(f.name)
+        if bones is None:
+            p = self.world_p
+            thigh, shin = p[f.knee] - p[f.hip], p[f.ankle] - p[f.knee]
+            bones = self._bones[f.name] = (dot_fl(thigh, thigh), dot_fl(shin, shin))
+        return bones
 
     def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
         """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
@@ -867,18 +915,20 @@ class _Solver:
         return thigh + shin
 
     # 6. IK
-    def _smooth_above(self, values: np.ndarray, zero: np.ndarray) -> np.ndarray:
+    def _smooth_above(self, values: np.ndarray, plan: _FootPlan) -> np.ndarray:
         """(F,) a smooth curve at or above ``values`` (F,) ≥ 0, eased to 0 elsewhere and held
-        near 0 (weight ROLL_HEEL_W) on the ``zero`` frames: a banded solve re-pinned where it
-        dips under, like the root drop's."""
-        first = seconds_to_weight(EASE_S, self.fps, 1)
-        second = first * first / 16
-        w = np.where(zero, ROLL_HEEL_W, 1.0)
+        near 0 (weight ROLL_HEEL_W) on the foot's heel frames: a banded solve re-pinned where
+        it dips under, like the root drop's."""
+        second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
+        system = plan.roll_ease  # the first pass's, kept with the reference's work
+        w = system.w.copy()
         tol = 1e-4 * max(float(values.max()), 1e-9)
         out = values
-        for _ in range(ENVELOPE_PASSES):
-            out = Banded(w, second, first, 1e-9).solve(values[:, None]).ravel()
-            under = (out < values - tol) & ~zero
+        for i in range(ENVELOPE_PASSES):
+            if i:
+                system = _roll_system(w, self.fps)
+            out = system.solve(values[:, None]).ravel()
+            under = (out < values - tol) & ~plan.heel
             if not under.any():
                 break
             w[under] += 1e2 * second**0.5
@@ -941,8 +991,8 @@ class _Solver:
         knees = [f.knee for f in self.feet]
         ankles = [f.ankle for f in self.feet]
         move = shift.T[:, None, :]
-        hip, knee, ankle = (self.world_p[:, js] + move for js in (hips, knees, ankles))  # (3, L, F)
-        knee_G = self.world_R[:, :, knees]  # (3, 3, L, F)
+        hip, knee, ankle = (_stacked(self.world_p, js) + move for js in (hips, knees, ankles))
+        knee_G = _stacked(self.world_R, knees)  # (3, 3, L, F)
         plans = [self.prep.foot[f.name] for f in self.feet]
         axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
         axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
@@ -960,15 +1010,14 @@ class _Solver:
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
-        parent_G = self.world_R[:, :, [parents[j] for j in hips]]
-        hip_G = matmul_fl(swing, self.world_R[:, :, hips])
+        hips_G = _stacked(self.world_R, hips)
+        parent_G = _stacked(self.world_R, [parents[j] for j in hips])
+        hip_G = matmul_fl(swing, hips_G)
         hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
-        knee_local = matmul_fl(self.local_R[:, :, knees], bend_R)
+        knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
         # = swing · knee_G · bend_R; ``between``: the joints between hip and knee (twists)
-        between = matmul_fl(
-            self.world_R[:, :, hips], self.world_R[:, :, [parents[j] for j in knees]], True
-        )
+        between = matmul_fl(hips_G, _stacked(self.world_R, [parents[j] for j in knees]), True)
         new_knee_G = matmul_fl(matmul_fl(hip_G, between), knee_local)
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
