@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import threading
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -89,7 +90,11 @@ class BlendMix:
         ref = clips[0]
         self.levels = default_levels(ref.fps) if levels is None else levels
         self.bands = band_names(self.levels)
-        self._options = {"wavelet": wavelet, "transform": transform, "levels": self.levels}
+        self._options: dict[str, Any] = {
+            "wavelet": wavelet,
+            "transform": transform,
+            "levels": self.levels,
+        }
         self._options |= {"rotations": rotations, "mode": mode}
         self._equalizer = equalizer
         self._engine: Equalizer | None = None
@@ -151,7 +156,7 @@ class BlendMix:
         new._turns = list(self._turns)
         self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
         for k in range(1, len(self.clip_bands)):
-            new._turns[k] = heading_turn(reference, self._in_phase[k], smap.up_axis)
+            new._turns[k] = heading_turn(reference, self._other(k), smap.up_axis)
             touched |= self._redo_other(full, k, smap, new._turns[k], set(touched))
         full.setflags(write=False)
         B = len(self.bands)
@@ -166,17 +171,25 @@ class BlendMix:
         map ``smap`` and heading ``turn`` (and of its body root when the turn moved); returns
         the joints redone."""
         root = None
+        clip = self._other(k)
         if not _same_turn(turn, self._turns[k]):
             j, angle, shift = turn
-            L, T = turned_root(self._in_phase[k], j, angle, shift, smap.up_index)
+            L, T = turned_root(clip, j, angle, shift, smap.up_index)
             redo.add(j)
             root = (j, L, T)
-        signals = smap.joint_signals(self._in_phase[k], redo, root)
+        signals = smap.joint_signals(clip, redo, root)
         cols = smap.columns(redo)
         lacking = np.isin(cols, self._missing[k])  # the reference's own, as at preparation
         signals[:, lacking] = smap.signals[:, cols[lacking]]
         self._redo(full, k, signals, redo)
         return redo
+
+    def _other(self, k: int) -> Motion:
+        """Other clip ``k`` in phase with the reference (every clip is, once the engine is
+        built: it raises for one left unprepared)."""
+        clip = self._in_phase[k]
+        assert clip is not None
+        return clip
 
     def _lacking(self, clip: Motion) -> np.ndarray:
         """The signal columns of the reference's joints ``clip`` has no joint named as."""
@@ -198,7 +211,7 @@ class BlendMix:
         (:func:`check_blend_weights`), computed whole from the blended signals."""
         S = np.zeros_like(self.smap.signals)
         for k in self._weighted(W):
-            S += np.tensordot(W[:, k], self.clip_bands[k], axes=1)
+            S += np.tensordot(W[:, k], self._bands(k), axes=1)
         return self.smap.to_motion(S)
 
     def apply(self, W: np.ndarray) -> Motion:
@@ -217,10 +230,16 @@ class BlendMix:
                     raise ValueError("every clip must be prepared for weight changes")
                 eq = engine_base(self._equalizer, self.smap.motion, self._options)
                 n, n_frames = self.smap.n_signals, eq.motion.n_frames
-                others = [b.transpose(2, 0, 1) for b in self.clip_bands[1:]]  # (n, B, F) each
+                others = [self._bands(k).transpose(2, 0, 1) for k in range(1, len(self.clip_bands))]
                 extra = np.concatenate(others, axis=1) if others else np.zeros((n, 0, n_frames))
                 self._engine = eq.mixer(extra)
             return self._engine
+
+    def _bands(self, k: int) -> np.ndarray:
+        """Clip ``k``'s (B, F, C) bands (the callers have checked it was prepared)."""
+        bands = self.clip_bands[k]
+        assert bands is not None
+        return bands
 
     def _weighted(self, W: np.ndarray) -> list[int]:
         """The clips ``W`` weighs (raises for one left unprepared)."""

@@ -111,10 +111,10 @@ class TextureMix:
                 f"texture: {clip_name(texture_clip)} has no joint matching "
                 f"{', '.join(lacking)} of {clip_name(dominating)} (by name or by role)"
             )
-        aligned = align_heading(dominating, in_phase, self.smap.up_axis)
+        turned = align_heading(dominating, in_phase, self.smap.up_axis)
         sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
-        S_t = self.smap.signals_of(aligned, strict=False)[:, self.cols]
+        S_t = self.smap.signals_of(turned, strict=False)[:, self.cols]
         S_d = self.smap.signals[:, self.cols]
         self.details = decompose(S_t - S_d, wavelet, transform, self.levels, mode)
 
@@ -145,6 +145,7 @@ class TextureMix:
         (built once; :meth:`apply` weighs the first 1 and the others by ``w``)."""
         with self._engine_lock:
             if self._engine is None:
+                assert self.details is not None  # apply() returns early without joints
                 eq = engine_base(self._equalizer, self.smap.motion, self._options)
                 extra = np.zeros((self.smap.n_signals, len(self.bands), eq.motion.n_frames))
                 extra[self.cols] = self.details.transpose(2, 0, 1)
