@@ -168,7 +168,7 @@ class QtSignalPlots(QWidget):
             "each in its own lane. " + band_help("A") + ". " + band_help("D1")
         )
         self.component = QComboBox()
-        self.component.setEnabled(False)
+        self.component.setVisible(False)  # an empty box beside "Show bands" read as broken
         self.component.setToolTip(
             "Which component of the signal the bands show: rotvec.x/y/z are the rotation "
             "as a vector (the axis times the angle) around the joint's mean pose"
@@ -400,7 +400,7 @@ class QtSignalPlots(QWidget):
         self.bands_box.setVisible(on)
         self.band_plot.setVisible(on)
         self.band_legend.setVisible(on)
-        self.component.setEnabled(on)
+        self.component.setVisible(on)
         self._update_bands()
 
     def _fill_components(self) -> None:

@@ -248,8 +248,10 @@ def test_texture_recipe_opens_as_an_operation_stack(window, tmp_path):
 def test_band_plot_draws_one_curve_per_band(window, qtbot):
     plots = window.plots
     window.session.set_selection(["LeftLeg"])
+    assert not plots.component.isVisible()  # no empty component box while bands are off
     menu_action(window, "View", "Show Bands in Curves").trigger()
     assert plots.show_bands.isChecked() and plots.band_plot.isVisible()
+    assert plots.component.isVisible() and plots.component.count() == 3
     bands = window.session.bands
     assert len(plots.band_curves) == len(bands)
     names = [item.name() for item in plots.band_curves]
