@@ -272,8 +272,9 @@ class Motion:
         return self._cached("global_p", lambda: frames_first(self.world_fl()[1], copy=True))
 
     def global_matrices(self) -> np.ndarray:
-        """(F, J, 3, 3) joint rotations in world space."""
-        return self._cached("global_R", lambda: frames_first(self.world_fl()[0], copy=True))
+        """(F, J, 3, 3) joint rotations in world space: a read-only view of the frames-last
+        array (a copy would hold the clip's biggest array twice, 2.9x the channels)."""
+        return frames_first(self.world_fl()[0])
 
     def global_quaternions(self) -> np.ndarray:
         """(F, J, 4) joint rotations in world space, scalar-last."""
