@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import copy
 import threading
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -268,7 +268,7 @@ class Equalizer:
         _forward_pieces(sk.parents, R, t, Rg, pg, moved)
         for a in (*patches.values(), *R, *t, *Rg, *pg):
             a.setflags(write=False)
-        self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
+        self._state = _State(W, patches, R, t, Rg, pg)
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
@@ -380,10 +380,10 @@ class Equalizer:
             source=self.motion.source,
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
-                "local_rotations_fl": lambda: np.stack(R, axis=2),
-                "local_translations_fl": lambda: np.stack(t, axis=1),
-                "rotations_fl": lambda: np.stack(Rg, axis=2),
-                "positions_fl": lambda: np.stack(pg, axis=1),
+                "local_rotations_fl": lambda: _stacked(R, axis=2),
+                "local_translations_fl": lambda: _stacked(t, axis=1),
+                "rotations_fl": lambda: _stacked(Rg, axis=2),
+                "positions_fl": lambda: _stacked(pg, axis=1),
                 "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
                 # the End Sites from their parents' pieces: drawing a result never has to
                 # assemble the whole (3, 3, J, F) world rotations
@@ -437,14 +437,15 @@ class Equalizer:
 class _State:
     """One result, per joint and read-only, so the next result shares what it leaves alone:
     weights (B, n); ``patches`` channel column → (F,) values where they are not the input's;
-    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions."""
+    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions.
+    The per-joint sequences are only ever rebound to views of their stack (:func:`_stacked`)."""
 
     W: np.ndarray
     patches: dict[int, np.ndarray]
-    R: tuple[np.ndarray, ...]
-    t: tuple[np.ndarray, ...]
-    Rg: tuple[np.ndarray, ...]
-    pg: tuple[np.ndarray, ...]
+    R: Sequence[np.ndarray]
+    t: Sequence[np.ndarray]
+    Rg: Sequence[np.ndarray]
+    pg: Sequence[np.ndarray]
     motion: Motion | None = None
 
 
@@ -457,6 +458,17 @@ def _forward_pieces(parents, R, t, Rg, pg, joints) -> None:
             Rg[j], pg[j] = R[j], t[j]
         else:
             Rg[j], pg[j] = child_world(Rg[p], pg[p], R[j], t[j])
+
+
+def _stacked(pieces: list[np.ndarray], axis: int) -> np.ndarray:
+    """The per-joint ``pieces`` stacked along ``axis`` (read-only); the list's entries then
+    become views of it, so a result asked for its whole arrays (rectify asks) holds each
+    transform once, not as pieces and a stack (the rotations alone are 2.9x the channels)."""
+    full = np.stack(pieces, axis=axis)
+    full.setflags(write=False)  # before the views: they are read-only too
+    lead = (slice(None),) * axis
+    pieces[:] = [full[(*lead, j)] for j in range(len(pieces))]
+    return full
 
 
 def _changed_columns(old: dict, new: dict) -> list[int]:
