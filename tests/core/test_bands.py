@@ -100,3 +100,51 @@ def test_a_custom_wavelet_object_works():
     np.testing.assert_allclose(
         decompose(x, custom, levels=2), decompose(x, "db2", levels=2), atol=1e-12
     )
+
+
+# -- stored bands: the signals in float64, the details in float32 ------------------------------
+
+DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / "data"
+
+
+@pytest.fixture(scope="module")
+def clip_signals():
+    from eqapp.core.edit.signals import SignalMap
+    from eqapp.core.motion.bvh import load_bvh
+
+    out = []
+    for name in ("cmu_01_01_playground_forward_jumps.bvh", "cmu_unidentified_jog.bvh"):
+        out.append(np.ascontiguousarray(SignalMap(load_bvh(DATA / name)).signals.T))  # (n, F)
+    return out
+
+
+def test_stored_bands_weigh_like_float64_bands_within_1e_6_of_each_column(clip_signals):
+    from eqapp.core.edit.bands import decompose_frames_last, stored_bands
+
+    for k, S in enumerate(clip_signals):
+        full = decompose_frames_last(S, "db4", "swt", 4)  # (n, B, F) float64
+        held = stored_bands(S, "db4", "swt", 4)
+        assert held.details.dtype == np.float32 and held.shape == full.shape
+        W = np.random.default_rng(k).uniform(0.0, 3.0, (5, S.shape[0]))
+        want = np.einsum("bn,nbf->nf", W, full)
+        got = held.weighted(W)
+        scale = np.abs(want).max(axis=1, keepdims=True)
+        assert (np.abs(got - want) <= 1e-6 * scale).all()  # measured 1.0e-7 of the scale
+        rows = np.array([4, 5, 6, 40, 2])  # gathered rows, in any order
+        np.testing.assert_allclose(held.weighted(W, rows), got[rows], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(held.full(), full, rtol=0, atol=1e-6 * np.abs(S).max())
+
+
+def test_stored_bands_sum_to_the_signal_and_equal_gains_scale_it_exactly(clip_signals):
+    from eqapp.core.edit.bands import stored_bands
+
+    S = clip_signals[1]
+    held = stored_bands(S, "sym5", "swt", 3)
+    np.testing.assert_allclose(held.full().sum(axis=1), S, rtol=0, atol=1e-12)
+    W = np.full((4, S.shape[0]), 1.7)
+    np.testing.assert_array_equal(held.weighted(W), 1.7 * S)
+    extra = np.random.default_rng(3).normal(size=(S.shape[0], 2, S.shape[1]))
+    mixed = held.with_extra(extra)
+    W2 = np.concatenate([W, np.full((2, S.shape[0]), 0.5)])
+    np.testing.assert_allclose(mixed.weighted(W2), 1.7 * S + 0.5 * extra.sum(1), atol=1e-12)
+    np.testing.assert_array_equal(mixed.band(slice(0, 3), 5), extra[:3, 1])
