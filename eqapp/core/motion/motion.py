@@ -47,6 +47,8 @@ _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "posit
 #: What from_arrays' ``deferred`` may compute: those, the channels, the (F, J, 3) positions
 #: and the (F, E, 3) End Sites.
 _DEFERRABLE = (*_ARRAYS, "channels", "global_p", "end_sites")
+#: Frames per step where a whole-clip computation's temporaries would be many times the clip.
+_FRAME_BLOCK = 8192
 
 
 class Motion:
@@ -246,7 +248,11 @@ class Motion:
         out[..., 3] = 1.0
         for order, joints in sk.joints_by_order.items():
             columns = np.stack([sk.rotation_columns[j] for j in joints])  # (k, n)
-            out[:, joints] = euler_to_quaternions(order, self.channels[:, columns])
+            # a block of frames at a time: the product's temporaries (9x the channels at
+            # once over a whole long clip) stay small; the values are per frame, unchanged
+            for start in range(0, self.n_frames, _FRAME_BLOCK):
+                rows = slice(start, start + _FRAME_BLOCK)
+                out[rows, joints] = euler_to_quaternions(order, self.channels[rows][:, columns])
         out *= np.where(out[..., 3:] < 0, -1.0, 1.0)
         return out
 
