@@ -44,3 +44,18 @@ def test_a_stacked_result_holds_its_transforms_once_and_the_next_move_is_unchang
     np.testing.assert_array_equal(moved.global_positions(), fresh.global_positions())
     np.testing.assert_array_equal(moved.channels, fresh.channels)
     np.testing.assert_array_equal(out.global_positions(), pg.transpose(2, 1, 0))
+
+
+def test_a_result_s_channels_hold_its_patches_and_later_moves_are_unchanged():
+    m = _clip()
+    eq = Equalizer(m)
+    G = np.ones((len(eq.joint_names), len(eq.bands)))
+    G[[2, 7], 0] = 1.4
+    out = eq.apply_matrix(G)
+    channels = out.channels
+    patches = eq._state.patches
+    assert patches and all(np.shares_memory(v, channels) for v in patches.values())
+    for G_next in (G.copy(), G.copy()):
+        G_next[7, 0], G_next[11, 2] = 1.0, 0.6  # one joint back to 1, another moved
+        moved = eq.apply_matrix(G_next).channels
+        np.testing.assert_array_equal(moved, Equalizer(m).apply_matrix(G_next).channels)

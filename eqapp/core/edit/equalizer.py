@@ -477,10 +477,14 @@ def _changed_columns(old: dict, new: dict) -> list[int]:
 
 def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     """(F, C) channels: ``prev`` with the ``changed`` columns rewritten, or (without ``prev``)
-    ``base`` with every patched column replaced."""
+    ``base`` with every patched column replaced. The patches then become views of its
+    columns (read-only), so a result's channels are held once, not also as patches."""
     out = np.array(base if prev is None else prev)
     for c in patches if prev is None else changed:
         out[:, c] = patches[c] if c in patches else base[:, c]
+    out.setflags(write=False)
+    for c in patches:
+        patches[c] = out[:, c]
     return out
 
 
