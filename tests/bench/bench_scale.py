@@ -2,6 +2,7 @@
 
     python tests/bench/bench_scale.py [--frames 1000,3000,...] [--rig-frames 600,3000,...]
         [--steps load,...] [--runs N]
+    python tests/bench/bench_scale.py --memory 100000
 
 Clips: cmu_01_01 (31 joints) tiled to 1k/3k/10k/30k/100k frames, its root's horizontal travel
 (X and Z, the clip is Y-up) continued from tile to tile rather than jumping back; and a
@@ -17,6 +18,10 @@ alone (the process's peak through load and the steps before it, then this one). 
 - ``all``: every joint's gains at once (apply_matrix, median); ``rectify``: rectify(mode="fast")
   of an edit with the reference's plan already cached (the window's path, median);
 - ``save``: save_bvh of the edited clip.
+
+``--memory N``: instead, the pipeline load → Equalizer → apply → rectify → save (and, for the
+window's path, three more rectified moves) on the 31-joint clip tiled to N frames, in one
+process each, with the RSS after each step and the peak so far, in channel-matrix units.
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -205,6 +210,65 @@ def measure(path: Path, step: str, runs: int) -> dict:
     return _result(ms, motion)
 
 
+def _rss_pair() -> tuple[int, int]:
+    """Bytes: this process's (current, peak) RSS."""
+    out = {}
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(("VmRSS:", "VmHWM:")):
+                out[line[:5]] = int(line.split()[1]) * 1024
+    return out["VmRSS"], out["VmHWM"]
+
+
+def breakdown(path: Path, window: bool) -> list:
+    """[(step, seconds, RSS after, peak so far)] through the whole pipeline in this process."""
+    from eqapp.core.edit.equalizer import Equalizer
+    from eqapp.core.feet.rectify import rectify
+    from eqapp.core.motion.bvh import load_bvh, save_bvh
+
+    rows, state = [], {}
+
+    def step(name, fn, key=None):
+        start = time.perf_counter()
+        state[key or name] = fn()  # the window holds only its latest result
+        rows.append((name, time.perf_counter() - start, *_rss_pair()))
+
+    step("load", lambda: load_bvh(path))
+    motion = state["load"]
+    step("equalizer", lambda: Equalizer(motion))
+    eq = state["equalizer"]
+    G = np.ones((len(eq.joint_names), len(eq.bands)))
+    G[:, 0] = 1.3
+    step("apply", lambda: eq.apply_matrix(G))
+    step("rectify", lambda: rectify(state["apply"], motion))
+    if window:  # the window: each move rectified against the reference's cached plan
+        for k in range(3):
+            G[:, 0] = 1.31 + 0.01 * k
+            move = lambda: rectify(eq.apply_matrix(G), motion)  # noqa: E731
+            step(f"move+rectify {k + 1}", move, "rectify")
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            step("save", lambda: save_bvh(state["rectify"], Path(tmp) / "out.bvh"))
+    return [rows, motion.channels.nbytes]
+
+
+def _print_breakdown(n_frames: int) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = _build(Path(tmp), "cmu31", n_frames)
+        for window in (False, True):
+            cmd = [sys.executable, __file__, "--one", str(path), "window" if window else "batch"]
+            done = subprocess.run(cmd, capture_output=True, text=True, check=True)
+            rows, channels = json.loads(done.stdout.strip().splitlines()[-1])
+            title = "window path" if window else "load + Equalizer + apply + rectify + save"
+            print(f"\n{n_frames} frames x 31 joints, {title} (channels {channels / 2**20:.0f} MB)")
+            for name, seconds, rss, peak in rows:
+                print(
+                    f"  {name:>16}: {seconds:6.1f} s, RSS {rss / 2**20:6.0f} MB "
+                    f"({rss / channels:4.1f}x), peak so far {peak / 2**20:6.0f} MB "
+                    f"({peak / channels:4.1f}x)"
+                )
+
+
 def _peak_rss() -> int:
     """Bytes: this process's peak RSS. VmHWM, not ru_maxrss: Linux carries the parent's
     ru_maxrss into a child across fork and exec, so a big driver would inflate every child."""
@@ -303,12 +367,19 @@ def main() -> None:
     parser.add_argument("--rig-frames", default="600,3000,10000")
     parser.add_argument("--steps", default=",".join(STEPS))
     parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--memory", type=int, metavar="N", help="the peak's breakdown at N frames")
     parser.add_argument(
         "--before", metavar="TREE", help="also run each measurement on this checkout; print ratios"
     )
     args = parser.parse_args()
+    if args.one and args.one[1] in ("batch", "window"):
+        print(json.dumps(breakdown(Path(args.one[0]), args.one[1] == "window")))
+        return
     if args.one:
         print(json.dumps(measure(Path(args.one[0]), args.one[1], args.runs)))
+        return
+    if args.memory:
+        _print_breakdown(args.memory)
         return
     steps = args.steps.split(",")
     print(f"load average before: {os.getloadavg()}, {os.cpu_count()} cores")
