@@ -195,6 +195,24 @@ def test_limited_hinges_by_hand():
     assert limited_hinges(reference, reference, [(0, 1, 2)]) == {}  # nothing to turn
 
 
+def test_limited_hinges_skips_chains_that_bend_as_the_reference(monkeypatch):
+    # An unedited arm (the same channels below the shoulder) is not measured at all: a
+    # legs-only edit pays next to nothing for the elbow pass. A changed shoulder alone
+    # does not move the flexion either, so it is skipped too; a changed elbow is measured.
+    from eqapp.core.feet import posture
+
+    reference = _arm(np.linspace(30.0, 90.0, 7))
+    calls = []
+    real = posture.hinge_limits
+    monkeypatch.setattr(posture, "hinge_limits", lambda *a, **k: calls.append(a) or real(*a, **k))
+    shoulder = reference.with_channels(reference.channels + np.eye(6)[3] * 40.0)
+    assert posture.limited_hinges(shoulder, reference, [(0, 1, 2)]) == {}
+    assert calls == []
+    bent = reference.with_channels(reference.channels + np.eye(6)[4] * 1.0)
+    assert 1 in posture.limited_hinges(bent, reference, [(0, 1, 2)])
+    assert len(calls) == 1
+
+
 @pytest.mark.parametrize("name", GAITS)
 def test_rectify_keeps_edited_elbows_in_range(clip_dir, name):
     # "Livelier arms" (A x 1.6 on the arms) bends elbows 10-190 degrees past the clip's
@@ -242,3 +260,47 @@ def test_stride_swing_sees_the_steps_not_a_crouch(clip_dir):
     standing = original.with_channels(np.repeat(original.channels[:1], original.n_frames, 0))
     c_still = detect_contacts(standing, feet)
     assert np.isnan(stride_swing_ratio(standing, standing, feet, c_still))  # no stride
+
+
+def test_a_shuffle_while_turning_is_no_stride(clip_dir):
+    # The OptiTrack clip turns on the spot: between two strikes of the right foot its pelvis
+    # moves 22 cm (a quarter leg) while the foot itself moves 5; that read as the clip's one
+    # stride, and its swing ratio as 5.8x. Every stride of a walk moves the foot a step.
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.feet.posture import strides
+
+    turning = load_clip(clip_dir, "optitrack_arena_louise_long")
+    feet = find_feet(turning)
+    assert strides(turning, feet, detect_contacts(turning, feet)) == [[], []]
+    walk = load_clip(clip_dir, "cmu_02_01_walk")
+    feet = find_feet(walk)
+    assert [len(s) for s in strides(walk, feet, detect_contacts(walk, feet))] == [2, 2]
+
+
+def test_reach_offsets_by_hand():
+    # Hips 20 apart, 100 up. The left foot 15 out to the side is 101.1 away (may be 100 at
+    # most), the right one under its hip 95 away (must be 96 at least, its knee at the
+    # limit): lowering the body helps one and hurts the other; shifting it toward the left
+    # foot satisfies both. A frame with both inside is left alone; so is a leg not planted.
+    from eqapp.core.feet.posture import reach_offsets
+
+    hips = np.array([[[-10.0, 100.0, 0.0]] * 3, [[10.0, 100.0, 0.0]] * 3])  # (L=2, F=3, 3)
+    targets = np.array(
+        [
+            [[-25.0, 0.0, 0.0], [-10.0, 2.0, 0.0], [-25.0, 0.0, 0.0]],
+            [[10.0, 5.0, 0.0], [10.0, 2.0, 0.0], [10.0, 5.0, 0.0]],
+        ]
+    )
+    shortest = np.full((2, 3), 96.0)
+    shortest[0] = 0.0
+    longest = np.full((2, 3), 100.0)
+    active = np.ones((2, 3))
+    active[:, 2] = [1.0, 0.0]  # frame 2: only the left foot planted
+    move = reach_offsets(hips, targets, shortest, longest, active, np.ones(3, bool))
+    dist = np.linalg.norm(targets - (hips + move), axis=-1)
+    assert dist[0, 0] <= 100.0 + 1e-4 and dist[1, 0] >= 96.0 - 1e-4
+    assert move[0, 0] < -1.0 and abs(move[0, 2]) < 1e-12  # toward the left foot
+    assert np.all(move[1] == 0.0)  # both legs inside their shells
+    assert dist[0, 2] == pytest.approx(100.0, abs=1e-4)  # pulled toward the left foot only
+    flat = reach_offsets(hips, targets, shortest, longest, active, np.array([False, True, True]))
+    assert np.all(flat[:, 0] == 0.0)  # a root that cannot move along x does not

@@ -6,9 +6,10 @@ Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (
 The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
 (n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
 the cached bands (one batched matrix product), the inverse signal map (rotation vector →
-M·exp(v), in closed form), Euler channels (closed form, nearest the input's), and forward
-kinematics — and all of it only for the joints whose gains changed since the previous call
-(and, for forward kinematics, their descendants): the rest is taken from the previous result.
+M·exp(v), in closed form), forward kinematics and Euler channels (closed form, nearest the
+input's; computed when the channels are first asked for) — and all of it only for the joints
+whose gains changed since the previous call (and, for forward kinematics, their descendants):
+the rest is taken from the previous result.
 A slider drag on one joint therefore costs a few joints' work, whatever else is set; a change
 of every joint runs the same code on all of them, grouped by rotation order and in chunks of
 :data:`_CHUNK` joints so the temporaries stay in cache.
@@ -16,20 +17,26 @@ of every joint runs the same code on all of them, grouped by rotation order and 
 Gains act around the mean pose: every gain 0 gives the mean pose, every gain 1 the clip itself
 (a joint whose gains are all 1 is copied from the input exactly).
 
-The returned Motion's channels are always computed (they are the truth); its local and global
-transforms are handed to :meth:`Motion.from_arrays`, so ``global_positions()`` is a lookup.
+The returned Motion's channels (the truth) are assembled on first use, its local and global
+transforms handed over per joint (:meth:`Motion.from_arrays` ``pieces``): drawing a result
+(positions, End Sites) or rectifying it never builds the channels nor their Euler angles.
 """
 
 from __future__ import annotations
 
 import copy
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import as_index, child_world, descendants, end_sites_fl, frames_first
+from ..motion.kinematics import (
+    as_index,
+    descendants,
+    forward_pieces,
+    frames_first_pieces,
+)
 from ..motion.motion import Motion, euler_channels
 from ..motion.rotations import (
     align_angles,
@@ -264,10 +271,11 @@ class Equalizer:
             self._update_translations(t_cols, W, unit_cols, t, patches)
         Rg, pg = list(last.Rg), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
-        _forward_pieces(sk.parents, R, t, Rg, pg, moved)
+        forward_pieces(sk.parents, R, t, Rg, pg, moved)
         for a in (*patches.values(), *R, *t, *Rg, *pg):
-            a.setflags(write=False)
-        self._state = _State(W, patches, R, t, Rg, pg)
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
@@ -322,10 +330,10 @@ class Equalizer:
             ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
         else:
             ref = self._ref_fl[rc.T]
-        angles = euler_nearest_fl(order, Rj, ref)  # (3, k, F)
+        later = _EulerLater(order, Rj, ref)  # the channels are computed when asked for
         for i in range(len(joints)):
             for a in range(3):
-                patches[int(rc[i, a])] = angles[a, i]
+                patches[int(rc[i, a])] = _LaterColumn(later, a, i)
 
     def _euler_update(self, joints, W, R, patches) -> None:
         smap, sk, base = self._map, self.motion.skeleton, self.motion
@@ -379,14 +387,14 @@ class Equalizer:
             source=self.motion.source,
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
-                "local_rotations_fl": lambda: _stacked(R, axis=2),
-                "local_translations_fl": lambda: _stacked(t, axis=1),
-                "rotations_fl": lambda: _stacked(Rg, axis=2),
-                "positions_fl": lambda: _stacked(pg, axis=1),
                 "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
-                # the End Sites from their parents' pieces: drawing a result never has to
-                # assemble the whole (3, 3, J, F) world rotations
-                "end_sites": lambda: _end_sites(self.motion.skeleton, Rg, pg),
+            },
+            # assembled on first use; rectify and the End Sites take a few joints' pieces
+            pieces={
+                "local_rotations_fl": R,
+                "local_translations_fl": t,
+                "rotations_fl": Rg,
+                "positions_fl": pg,
             },
         )
         return state.motion
@@ -435,39 +443,17 @@ class Equalizer:
 @dataclass
 class _State:
     """One result, per joint and read-only, so the next result shares what it leaves alone:
-    weights (B, n); ``patches`` channel column → (F,) values where they are not the input's;
-    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions.
-    The per-joint sequences are only ever rebound to views of their stack (:func:`_stacked`)."""
+    weights (B, n); ``patches`` channel column → (F,) values (or a _LaterColumn) where they
+    are not the input's;
+    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions."""
 
     W: np.ndarray
-    patches: dict[int, np.ndarray]
-    R: Sequence[np.ndarray]
-    t: Sequence[np.ndarray]
-    Rg: Sequence[np.ndarray]
-    pg: Sequence[np.ndarray]
+    patches: dict[int, np.ndarray | _LaterColumn]
+    R: tuple[np.ndarray, ...]
+    t: tuple[np.ndarray, ...]
+    Rg: tuple[np.ndarray, ...]
+    pg: tuple[np.ndarray, ...]
     motion: Motion | None = None
-
-
-def _forward_pieces(parents, R, t, Rg, pg, joints) -> None:
-    """Forward kinematics of ``joints`` (parents first) into new arrays in the lists Rg, pg
-    of per-joint arrays, by the kernel's own step (the same values to the bit)."""
-    for j in joints:
-        p = parents[j]
-        if p < 0:
-            Rg[j], pg[j] = R[j], t[j]
-        else:
-            Rg[j], pg[j] = child_world(Rg[p], pg[p], R[j], t[j])
-
-
-def _stacked(pieces: list[np.ndarray], axis: int) -> np.ndarray:
-    """The per-joint ``pieces`` stacked along ``axis`` (read-only); the list's entries then
-    become views of it, so a result asked for its whole arrays (rectify asks) holds each
-    transform once, not as pieces and a stack (the rotations alone are 2.9x the channels)."""
-    full = np.stack(pieces, axis=axis)
-    full.setflags(write=False)  # before the views: they are read-only too
-    lead = (slice(None),) * axis
-    pieces[:] = [full[(*lead, j)] for j in range(len(pieces))]
-    return full
 
 
 def _changed_columns(old: dict, new: dict) -> list[int]:
@@ -481,34 +467,53 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     columns (read-only), so a result's channels are held once, not also as patches."""
     out = np.array(base if prev is None else prev)
     for c in patches if prev is None else changed:
-        out[:, c] = patches[c] if c in patches else base[:, c]
+        value = patches.get(c)
+        if value is None:
+            out[:, c] = base[:, c]
+        else:
+            out[:, c] = value.values() if isinstance(value, _LaterColumn) else value
     out.setflags(write=False)
-    for c in patches:
+    for c in patches:  # the Euler chunks' angles (1x the channels) are let go
         patches[c] = out[:, c]
     return out
 
 
-def _end_sites(skeleton, Rg, pg) -> np.ndarray:
-    """(F, E, 3) End Site positions from the per-joint world rotations and positions of
-    their parents only (stacked: a few joints, not the whole body)."""
-    sites = skeleton.end_sites
-    if not sites:
-        return np.zeros((pg[0].shape[-1] if pg else 0, 0, 3))
-    parents = [s.parent for s in sites]
-    offsets = np.array([s.offset for s in sites])  # (E, 3)
-    parent_R = np.stack([Rg[p] for p in parents], axis=2)
-    return end_sites_fl(offsets, parent_R, np.stack([pg[p] for p in parents], axis=1))
+class _EulerLater:
+    """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
+    input's, computed on first use: a slider move that only draws positions never needs them
+    (euler_nearest_fl is a fifth of a change of every joint's gains). Holds arrays only."""
+
+    def __init__(self, order: str, R: np.ndarray, reference: np.ndarray):
+        self.order, self.R, self.reference = order, R, reference
+        self._angles: np.ndarray | None = None
+
+    def angles(self) -> np.ndarray:
+        if self._angles is None:  # two threads may both compute it: the same values
+            angles = euler_nearest_fl(self.order, self.R, self.reference)
+            angles.setflags(write=False)
+            self._angles = angles
+        return self._angles
+
+
+@dataclass(frozen=True, eq=False)
+class _LaterColumn:
+    """One channel column of an _EulerLater chunk: its ``axis`` of its ``joint``-th joint."""
+
+    chunk: _EulerLater
+    axis: int
+    joint: int
+
+    def values(self) -> np.ndarray:
+        """(F,) the column's values."""
+        return self.chunk.angles()[self.axis, self.joint]
 
 
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
     """(F, J, 3) positions: ``prev`` with the ``moved`` joints rewritten, or all of them from
     the per-joint (3, F) ones."""
-    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: one transpose is cheaper
-        return frames_first(np.stack(pg, axis=1), copy=True)
-    out = np.array(prev)
-    for j in moved:
-        out[:, j] = pg[j].T
-    return out
+    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: write them all
+        return frames_first_pieces(pg)
+    return frames_first_pieces(pg, np.array(prev), moved)
 
 
 def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:
