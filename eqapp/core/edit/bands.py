@@ -21,8 +21,6 @@ import numpy as np
 import pywt
 import scipy.fft
 
-from ..motion.kinematics import as_index
-
 TRANSFORMS = ("swt", "dwt")
 #: Boundary extensions (PyWavelets' names; see ``pywt.Modes``).
 MODES = ("antireflect", "symmetric", "reflect", "periodic", "constant", "zero")
@@ -113,10 +111,8 @@ def decompose_frames_last(
     levels: int = 4,
     mode: str = "antireflect",
     dtype=np.float64,
-    details_only: bool = False,
 ) -> np.ndarray:
-    """Like :func:`decompose` for signals held frames last, (n, F) → (n, J+1, F) contiguous
-    (``details_only``: D_J … D1 alone, (n, J, F)).
+    """Like :func:`decompose` for signals held frames last, (n, F) → (n, J+1, F) contiguous.
 
     The stationary transform on the periodically closed, padded signal is linear and
     shift-invariant, so each band is a circular convolution of the signal with one kernel:
@@ -131,92 +127,13 @@ def decompose_frames_last(
     wav = check_wavelet(wavelet)
     x = np.asarray(x, dtype=np.float64)
     n_signals, n_frames = x.shape
-    first = 1 if details_only else 0
-    out = np.zeros((n_signals, levels + 1 - first, n_frames), dtype=dtype)
+    out = np.zeros((n_signals, levels + 1, n_frames), dtype=dtype)
     if n_frames == 0 or n_signals == 0:
         return out
     for start in range(0, n_signals, _SIGNAL_CHUNK):
         rows = slice(start, start + _SIGNAL_CHUNK)
-        out[rows] = _decompose_rows(x[rows], wav, transform, levels, mode)[:, first:]
+        out[rows] = _decompose_rows(x[rows], wav, transform, levels, mode)
     return out
-
-
-def stored_bands(
-    x: np.ndarray,
-    wavelet: str | pywt.Wavelet = "db4",
-    transform: str = "swt",
-    levels: int = 4,
-    mode: str = "antireflect",
-) -> StoredBands:
-    """The bands of (n, F) signals ``x`` (frames last) held as :class:`StoredBands`."""
-    signals = np.ascontiguousarray(x, dtype=np.float64)
-    details = decompose_frames_last(signals, wavelet, transform, levels, mode, np.float32, True)
-    return StoredBands(signals, details)
-
-
-#: Signals per step of :meth:`StoredBands.weighted` (its float64 copy of their details).
-_WEIGHTED_CHUNK = 24
-
-
-class StoredBands:
-    """The additive bands of n signals, frames last, in 3 signals' worth of memory, not B:
-    the signals S (n, F) in float64 and the details D_J … D1 (n, J, F) in float32, with
-    A = S − ΣD; then optional extra components (n, K, F) float64 (another clip's bands).
-
-    Σ_b W[b]·band_b = W[0]·S + Σ_{b≥1} (W[b] − W[0])·D_b: the float32 rounding touches only
-    the details, which are small beside the signal (against float64 bands, random gains
-    0–3: ≤ 1e-7 of a column's largest value; the equalizer's channels ≤ 4e-7 on every test
-    clip), and equal gains on every band give W[0]·S exactly. Read-only.
-    """
-
-    def __init__(self, signals: np.ndarray, details: np.ndarray, extra: np.ndarray | None = None):
-        self.signals, self.details = signals, details  # (n, F) float64, (n, J, F) float32
-        self.extra = extra  # (n, K, F) float64 or None
-        for a in (signals, details, extra):
-            if a is not None:
-                a.setflags(write=False)
-        k = 0 if extra is None else extra.shape[1]
-        self.shape = (signals.shape[0], details.shape[1] + 1 + k, signals.shape[1])
-
-    def with_extra(self, extra: np.ndarray) -> StoredBands:
-        """These bands followed by ``extra`` (n, K, F) components (after any already held)."""
-        if self.extra is not None:
-            extra = np.concatenate([self.extra, extra], axis=1)
-        return StoredBands(self.signals, self.details, extra)
-
-    def weighted(self, W: np.ndarray, rows=slice(None)) -> np.ndarray:
-        """(k, F) float64 Σ_b W[b, c]·band_b[c] for the signal ``rows`` (a slice or indices)
-        and per-column weights ``W`` (K, n) over every column."""
-        if isinstance(rows, slice):
-            rows = np.arange(self.shape[0])[rows]
-        if len(rows) > _WEIGHTED_CHUNK:  # the float64 copy of the details stays small
-            parts = range(0, len(rows), _WEIGHTED_CHUNK)
-            return np.concatenate(
-                [self.weighted(W, rows[k : k + _WEIGHTED_CHUNK]) for k in parts], axis=0
-            )
-        rows = as_index(rows)  # consecutive: views, not gathers
-        n_bands = self.details.shape[1] + 1
-        w = W[:, rows]
-        out = w[0][:, None] * self.signals[rows]
-        # float64 products of the float32 details (matmul casts them: a chunk at a time)
-        out += np.matmul((w[1:n_bands] - w[0]).T[:, None, :], self.details[rows])[:, 0]
-        if self.extra is not None:
-            out += np.matmul(w[n_bands:].T[:, None, :], self.extra[rows])[:, 0]
-        return out
-
-    def band(self, rows, k: int) -> np.ndarray:
-        """(len(rows), F) float64 band ``k`` (0 = A) of the signal ``rows``."""
-        J = self.details.shape[1]
-        if k == 0:
-            return self.signals[rows] - self.details[rows].sum(axis=1, dtype=np.float64)
-        if k <= J:
-            return self.details[rows, k - 1].astype(np.float64)
-        return np.array(self.extra[rows, k - 1 - J])
-
-    def full(self) -> np.ndarray:
-        """(n, K, F) float64 every band of every signal (a new array)."""
-        rows = slice(None)
-        return np.stack([self.band(rows, k) for k in range(self.shape[1])], axis=1)
 
 
 def _decompose_rows(x, wav, transform: str, levels: int, mode: str) -> np.ndarray:

@@ -23,14 +23,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..motion.motion import Motion
-from .bands import (
-    band_names,
-    check_options,
-    decompose,
-    default_levels,
-    format_bands,
-    stored_bands,
-)
+from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
 from .signals import SignalMap, align_heading
 from .texture import check_weight, engine_base
@@ -116,10 +109,6 @@ class BlendMix:
             if k:
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 signals = self.smap.signals_of(align_heading(ref, in_phase, self.smap.up_axis))
-            if not k:  # the reference's bands as its engine holds them (float32 details)
-                held = stored_bands(signals.T, wavelet, transform, self.levels, mode)
-                self.clip_bands.append(held.full().transpose(1, 2, 0))
-                continue
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
 
     def rebuild(self, W: np.ndarray) -> Motion:

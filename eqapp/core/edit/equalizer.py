@@ -51,8 +51,8 @@ from .bands import (
     band_names,
     check_options,
     check_wavelet,
+    decompose_frames_last,
     default_levels,
-    stored_bands,
 )
 from .bands import format_bands as _format_bands
 from .signals import SignalMap
@@ -96,10 +96,10 @@ class Equalizer:
         self.joint_names = tuple(motion.skeleton.names)
         self._joint_index = {name: j for j, name in enumerate(self.joint_names)}
         self._band_index = {b: k for k, b in enumerate(self.bands)}
-        self._bands = stored_bands(  # (n, B, F): the signals and their float32 details
+        self._bands = decompose_frames_last(  # (n, B, F)
             self._map.signals.T, self.wavelet, transform, self.levels, mode
         )
-        self._map.signals = self._bands.signals.T  # the same values, held once
+        self._bands.setflags(write=False)
         self._identity = np.ones(self._bands.shape[1::-1])  # (B, n) the weights of the clip
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
@@ -116,8 +116,8 @@ class Equalizer:
 
     @property
     def band_arrays(self) -> np.ndarray:
-        """The bands of every signal column, (B, F, n) float64 (built on each call)."""
-        return self._bands.full().transpose(1, 2, 0)
+        """The cached bands of every signal column, (B, F, n) (a read-only view)."""
+        return self._bands.transpose(1, 2, 0)
 
     def channel_names(self, joint: str) -> list[str]:
         """Names of the joint's filtered components ("rotvec.x"… or "Zrotation"…, "Xposition"…)."""
@@ -130,7 +130,7 @@ class Equalizer:
     def components(self, joint: str) -> dict[str, np.ndarray]:
         """Band → (F, k) signal of that joint; the bands sum to :meth:`signal`."""
         cols = self._map.joint_columns[self._joint(joint)]
-        return {b: self._bands.band(cols, k).T.copy() for k, b in enumerate(self.bands)}
+        return {b: self._bands[cols, k].T.copy() for k, b in enumerate(self.bands)}
 
     # -- gains -----------------------------------------------------------------------------
 
@@ -202,7 +202,8 @@ class Equalizer:
         if extra.ndim != 3 or extra.shape[0] != n or extra.shape[2] != n_frames:
             raise ValueError(f"extra components must be ({n}, K, {n_frames}); got {extra.shape}")
         new = copy.copy(self)
-        new._bands = self._bands.with_extra(extra)
+        new._bands = np.concatenate([self._bands, extra], axis=1)
+        new._bands.setflags(write=False)
         new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
         new._lock = threading.Lock()
         new._prepare_fast_path()
@@ -212,11 +213,11 @@ class Equalizer:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
         over ``columns`` (all by default)."""
         if columns is None:
-            return self._bands.weighted(W)
+            return np.matmul(W.T[:, None, :], self._bands)[:, 0]
         columns = np.asarray(columns, dtype=np.intp)
         if 4 * len(columns) > W.shape[1]:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
-        return self._bands.weighted(W, columns)
+        return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
 
     # -- the incremental fast path -----------------------------------------------------------
 
@@ -314,7 +315,7 @@ class Equalizer:
         sk, smap = self.motion.skeleton, self._map
         cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
         c = as_index(cols)  # consecutive columns: the bands are read in place, not gathered
-        S = self._bands.weighted(W, c).reshape(len(joints), 3, -1)
+        S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
         Rj = np.empty((3, 3, *S[:, 0].shape))
         rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
         for i, j in enumerate(joints):
