@@ -209,6 +209,30 @@ class Equalizer:
         new._prepare_fast_path()
         return new
 
+    def rereferenced(self, motion: Motion, smap: SignalMap, bands: np.ndarray, joints) -> Equalizer:
+        """This engine for ``motion``, a clip like this one's but for the channels of
+        ``joints`` (indices; an earlier edit's step), with ``smap`` its signal map and
+        ``bands`` (n, K, F) its components: the last result is kept for every other joint, so
+        the next :meth:`apply_weights` recomputes only ``joints`` and their descendants."""
+        new = copy.copy(self)
+        new.motion, new._map = motion, smap
+        new._bands = np.asarray(bands, dtype=np.float64)
+        if new._bands.shape != self._bands.shape:
+            raise ValueError(f"components must be {self._bands.shape}; got {new._bands.shape}")
+        new._bands.setflags(write=False)
+        new._lock = threading.Lock()
+        new._prepare_fast_path()
+        with self._lock:
+            last, sk = self._state, motion.skeleton
+        cols = np.isin(self._column_joint, np.asarray(list(joints), dtype=np.intp))
+        W = np.array(last.W)
+        W[:, cols] = np.nan  # never equal: those columns are computed at the next call
+        mine = {int(c) for j in joints for c in sk.rotation_columns[j]}
+        mine |= {int(c) for j in joints for c in sk.position_columns[j].values()}
+        patches = {c: v for c, v in last.patches.items() if c not in mine}
+        new._state = _State(W, patches, last.R, last.t, last.Rg, last.pg)
+        return new
+
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
         over ``columns`` (all by default)."""
@@ -386,6 +410,7 @@ class Equalizer:
             None,
             n_frames=self.motion.n_frames,
             source=self.motion.source,
+            channel_columns=lambda columns: _patched_columns(base, patches, columns),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
                 "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
@@ -479,14 +504,30 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     return out
 
 
+def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np.ndarray:
+    """(F, k) the ``columns`` of what :func:`_patched` gives, from those columns alone: only
+    their joints' Euler angles are computed."""
+    out = np.empty((base.shape[0], len(columns)))
+    for k, c in enumerate(columns):
+        value = patches.get(int(c))
+        if value is None:
+            out[:, k] = base[:, c]
+        else:
+            out[:, k] = value.joint_values() if isinstance(value, _LaterColumn) else value
+    return out
+
+
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
     input's, computed on first use: a slider move that only draws positions never needs them
-    (euler_nearest_fl is a fifth of a change of every joint's gains). Holds arrays only."""
+    (euler_nearest_fl is a fifth of a change of every joint's gains), and a plot of one joint
+    computes that joint's alone (the same elementwise arithmetic: the same bits). Holds arrays
+    only."""
 
     def __init__(self, order: str, R: np.ndarray, reference: np.ndarray):
         self.order, self.R, self.reference = order, R, reference
         self._angles: np.ndarray | None = None
+        self._joints: dict[int, np.ndarray] = {}
 
     def angles(self) -> np.ndarray:
         if self._angles is None:  # two threads may both compute it: the same values
@@ -494,6 +535,18 @@ class _EulerLater:
             angles.setflags(write=False)
             self._angles = angles
         return self._angles
+
+    def joint_angles(self, i: int) -> np.ndarray:
+        """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built."""
+        if self._angles is not None:
+            return self._angles[:, i]
+        one = self._joints.get(i)
+        if one is None:
+            R, reference = self.R[:, :, i : i + 1], self.reference[:, i : i + 1]
+            one = euler_nearest_fl(self.order, R, reference)[:, 0]
+            one.setflags(write=False)
+            self._joints[i] = one
+        return one
 
 
 @dataclass(frozen=True, eq=False)
@@ -505,8 +558,12 @@ class _LaterColumn:
     joint: int
 
     def values(self) -> np.ndarray:
-        """(F,) the column's values."""
+        """(F,) the column's values (the whole chunk's angles computed)."""
         return self.chunk.angles()[self.axis, self.joint]
+
+    def joint_values(self) -> np.ndarray:
+        """(F,) the column's values (only its joint's angles computed)."""
+        return self.chunk.joint_angles(self.joint)[self.axis]
 
 
 def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
