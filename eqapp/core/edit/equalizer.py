@@ -489,7 +489,8 @@ def _changed_columns(old: dict, new: dict) -> list[int]:
 
 def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     """(F, C) channels: ``prev`` with the ``changed`` columns rewritten, or (without ``prev``)
-    ``base`` with every patched column replaced."""
+    ``base`` with every patched column replaced. The patches then become views of its
+    columns (read-only), so a result's channels are held once, not also as patches."""
     out = np.array(base if prev is None else prev)
     for c in patches if prev is None else changed:
         value = patches.get(c)
@@ -497,6 +498,9 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
             out[:, c] = base[:, c]
         else:
             out[:, c] = value.values() if isinstance(value, _LaterColumn) else value
+    out.setflags(write=False)
+    for c in patches:  # the Euler chunks' angles (1x the channels) are let go
+        patches[c] = out[:, c]
     return out
 
 
