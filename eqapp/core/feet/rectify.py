@@ -153,6 +153,7 @@ def _motion_with(
     shift: np.ndarray,
     local: dict[int, np.ndarray],
     known: dict[int, np.ndarray] | None = None,
+    later=None,
 ) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
     (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
@@ -162,16 +163,21 @@ def _motion_with(
     joints: the others just move with the root), so a slider move never copies the body.
     Its channels are computed on first use (only the turned joints' Euler channels anew,
     nearest the edited channels); its local rotations from those if asked for.
-    ``known``: new global rotations (joint → (3, 3, F)) the caller already has.
+    ``known``: new global rotations (joint → (3, 3, F)) the caller already has; ``later``:
+    None, or a function giving the local rotations of more turned joints, all in ``known``
+    (only the channels need them).
     """
     sk = edited.skeleton
+    turned = [*local, *(known or {})]
+    if later is not None and any(len(sk.rotation_orders[j]) != 3 for j in turned):
+        local, later = {**local, **later()}, None
     if any(len(sk.rotation_orders[j]) != 3 for j in local):
         return _motion_with_slow(edited, shift, local)
     move = np.ascontiguousarray(shift.T)  # (3, F)
     t = list(edited.joint_pieces("local_translations_fl"))
     t[0] = t[0] + move
     Rg = list(edited.joint_pieces("rotations_fl"))
-    below = descendants(sk.parents, list(local))
+    below = descendants(sk.parents, list(dict.fromkeys(turned)))
     pg = list(edited.joint_pieces("positions_fl"))
     redone = set(below.tolist())
     pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
@@ -184,9 +190,13 @@ def _motion_with(
         None,
         n_frames=edited.n_frames,
         source=edited.source,
-        deferred={"channels": lambda: _channels_with(edited, root_t, local)},
+        deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
         pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
     )
+
+
+def _all_local(local: dict, later) -> dict:
+    return local if later is None else {**local, **later()}
 
 
 def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarray]):
@@ -508,19 +518,21 @@ class _Solver:
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
         known: dict[int, np.ndarray] | None = None
+        later = None
         if mode == "optimize":
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)
             local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
         else:
             known = {}
-            local = self.ik_fl(shift, targets, foot_R, known)
+            # the hips' and ankles' local rotations only feed the channels: made if asked for
+            local, later = self._ik_parts(shift, targets, foot_R, known)
         local.update(self._flat_toes())
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
             arms, limits = self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
-        motion = _motion_with(self.edited, shift, local, known)
+        motion = _motion_with(self.edited, shift, local, known, later)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
 
@@ -986,6 +998,12 @@ class _Solver:
         """New local rotations of each leg's hip, knee and ankle (joint → (3, 3, F)), both
         legs in one vectorised solve; foot orientations (3, 3, F). ``known``: a dict to
         receive the new global rotations of those joints."""
+        local, later = self._ik_parts(shift, targets, foot_R, known)
+        return {**local, **later()}
+
+    def _ik_parts(self, shift, targets, foot_R, known=None):
+        """ik_fl's knees' local rotations, and a function giving the hips' and ankles'
+        (from the global rotations, which go into ``known`` as there)."""
         parents = self.edited.skeleton.parents
         hips = [f.hip for f in self.feet]
         knees = [f.knee for f in self.feet]
@@ -1011,23 +1029,28 @@ class _Solver:
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
         hips_G = _stacked(self.world_R, hips)
-        parent_G = _stacked(self.world_R, [parents[j] for j in hips])
         hip_G = matmul_fl(swing, hips_G)
-        hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
         # = swing · knee_G · bend_R; ``between``: the joints between hip and knee (twists)
         between = matmul_fl(hips_G, _stacked(self.world_R, [parents[j] for j in knees]), True)
         new_knee_G = matmul_fl(matmul_fl(hip_G, between), knee_local)
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
-        ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
-        out = {}
-        for i, f in enumerate(self.feet):
-            out[f.hip] = hip_local[:, :, i]
-            out[f.knee] = knee_local[:, :, i]
-            out[f.ankle] = ankle_local[:, :, i]
-            if known is not None:
+        out = {f.knee: knee_local[:, :, i] for i, f in enumerate(self.feet)}
+        if known is not None:
+            for i, f in enumerate(self.feet):
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
-        return out
+
+        def later() -> dict[int, np.ndarray]:
+            parent_G = _stacked(self.world_R, [parents[j] for j in hips])
+            hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
+            ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
+            rest = {}
+            for i, f in enumerate(self.feet):
+                rest[f.hip] = hip_local[:, :, i]
+                rest[f.ankle] = ankle_local[:, :, i]
+            return rest
+
+        return out, later
