@@ -1001,6 +1001,17 @@ class _Solver:
         local, later = self._ik_parts(shift, targets, foot_R, known)
         return {**local, **later()}
 
+    def _knees_world(self, hips, knees, hips_G, hip_G, knee_local) -> np.ndarray:
+        """(3, 3, L, F) the knees' new global rotations under the new hips ``hip_G``: FK's
+        one step where the knee hangs from the hip, else through ``between``, the joints
+        between hip and knee (twists) as they were."""
+        parents = self.edited.skeleton.parents
+        knee_parents = [parents[j] for j in knees]
+        if knee_parents == list(hips):
+            return matmul_fl(hip_G, knee_local)
+        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
+        return matmul_fl(matmul_fl(hip_G, between), knee_local)
+
     def _ik_parts(self, shift, targets, foot_R, known=None):
         """ik_fl's knees' local rotations, and a function giving the hips' and ankles'
         (from the global rotations, which go into ``known`` as there)."""
@@ -1032,9 +1043,7 @@ class _Solver:
         hip_G = matmul_fl(swing, hips_G)
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
-        # = swing · knee_G · bend_R; ``between``: the joints between hip and knee (twists)
-        between = matmul_fl(hips_G, _stacked(self.world_R, [parents[j] for j in knees]), True)
-        new_knee_G = matmul_fl(matmul_fl(hip_G, between), knee_local)
+        new_knee_G = self._knees_world(hips, knees, hips_G, hip_G, knee_local)
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         out = {f.knee: knee_local[:, :, i] for i, f in enumerate(self.feet)}
         if known is not None:
