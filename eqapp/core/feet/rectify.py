@@ -81,6 +81,8 @@ ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x 
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
 ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
 ROLL_STEPS = 41  # roll angles tried (1 degree apart)
+_ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) the grid
+_ROLL_ANGLES.setflags(write=False)
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
@@ -860,7 +862,7 @@ class _Solver:
         if len(frames) == 0:
             return target, foot_R, toe_vec, None
         # The least roll that reaches, on a grid of angles (A,) × those frames.
-        angles = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))
+        angles = _ROLL_ANGLES
         rolled = pivot[frames] + rotate_about(back[frames], k[frames], angles[:, None])
         need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
         wanted = np.zeros(len(target))
