@@ -24,6 +24,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
+from .matching import clip_name, matched
 from .signals import SignalMap, align_heading
 from .warp import alignment
 
@@ -79,7 +80,11 @@ class TextureMix:
         mode: str = "antireflect",
         align: bool = True,
         equalizer: Equalizer | None = None,
+        aligned: tuple[Motion, np.ndarray] | None = None,
     ):
+        """``aligned``: :func:`~.warp.alignment`'s result for the two clips under ``warp``
+        when already known (then its times are kept even with no joints: a ghost plays the
+        texture clip warped before any joint is chosen)."""
         check_options(transform, mode, levels)
         self.levels = default_levels(dominating.fps) if levels is None else levels
         self._options = {"wavelet": wavelet, "transform": transform, "levels": self.levels}
@@ -90,19 +95,26 @@ class TextureMix:
         self.bands = band_names(self.levels)
         for j in joints:
             dominating.skeleton.index(j)
-            if j not in texture_clip.skeleton.names:
-                raise KeyError(f"the texture clip has no joint named {j!r}")
         self.smap = SignalMap(dominating, rotations)
         self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
         #: (F,) per frame, the texture clip's own frame time the aligned clip shows (or None)
-        self.times: np.ndarray | None = None
+        self.times: np.ndarray | None = None if aligned is None else aligned[1]
         if not joints or not align:
             return
-        in_phase, self.times = alignment(dominating, texture_clip, warp)
-        aligned = align_heading(dominating, in_phase, self.smap.up_axis)
+        # on the dominating clip's joint names (by name or role) and unit, then in phase
+        in_phase, self.times = aligned or alignment(
+            dominating, matched(dominating, texture_clip, "texture", ()), warp
+        )
+        lacking = [j for j in joints if j not in in_phase.skeleton.names]
+        if lacking:
+            raise ValueError(
+                f"texture: {clip_name(texture_clip)} has no joint matching "
+                f"{', '.join(lacking)} of {clip_name(dominating)} (by name or by role)"
+            )
+        turned = align_heading(dominating, in_phase, self.smap.up_axis)
         sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
-        S_t = self.smap.signals_of(aligned, strict=False)[:, self.cols]
+        S_t = self.smap.signals_of(turned, strict=False)[:, self.cols]
         S_d = self.smap.signals[:, self.cols]
         self.details = decompose(S_t - S_d, wavelet, transform, self.levels, mode)
 
@@ -133,6 +145,7 @@ class TextureMix:
         (built once; :meth:`apply` weighs the first 1 and the others by ``w``)."""
         with self._engine_lock:
             if self._engine is None:
+                assert self.details is not None  # apply() returns early without joints
                 eq = engine_base(self._equalizer, self.smap.motion, self._options)
                 extra = np.zeros((self.smap.n_signals, len(self.bands), eq.motion.n_frames))
                 extra[self.cols] = self.details.transpose(2, 0, 1)
