@@ -31,14 +31,7 @@ from eqapp.core.feet.posture import (
 from eqapp.core.feet.rectify import find_feet, rectify
 from eqapp.core.motion.units import guess_units
 
-CLIPS = (
-    "cmu_02_01_walk",
-    "cmu_131_01_mj_start_walk_stop",
-    "cmu_131_02_mj_start_walk_stop",
-    "cmu_131_03_mj_start_hop_stop",
-    "cmu_unidentified_jog",
-    "cmu_01_01_playground_forward_jumps",
-)
+CLIPS = clips.GAITS
 HEADER = (
     f"{'clip':<22}{'mode':<9}{'dev':>6}{'dev99':>7}{'slide':>7}{'pen':>6}"
     f"{'drop':>6}{'past':>6}{'back%':>6}{'swing':>7}{'stride':>7}{'travel':>7}"

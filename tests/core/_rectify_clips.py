@@ -12,6 +12,8 @@ import eqapp
 
 WALKS = ("cmu_02_01_walk", "cmu_131_01_mj_start_walk_stop", "cmu_131_02_mj_start_walk_stop")
 JOG = "cmu_unidentified_jog"
+# every walk, run and jump clip: the posture checks and bench_posture run over these
+GAITS = (*WALKS, "cmu_131_03_mj_start_hop_stop", JOG, "cmu_01_01_playground_forward_jumps")
 LONG_STEPS = {
     "LeftUpLeg": {"A": 1.5},
     "RightUpLeg": {"A": 1.5},

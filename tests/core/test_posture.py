@@ -18,6 +18,7 @@ from eqapp.core.feet.rectify import find_feet, rectify
 from eqapp.core.motion.units import guess_units
 
 from ._clips import load_clip
+from ._rectify_clips import GAITS
 
 
 @pytest.fixture(scope="module")
@@ -107,16 +108,6 @@ def test_knee_swing_and_pelvis_drop_measure_what_they_say(walk):
     ch = np.array(walk.channels)
     ch[:, walk.skeleton.position_columns[0][units.up_index]] -= 3.0 / units.scale_to_cm
     assert pelvis_drop(walk, walk.with_channels(ch)) == pytest.approx(3.0)
-
-
-GAITS = (
-    "cmu_02_01_walk",
-    "cmu_131_01_mj_start_walk_stop",
-    "cmu_131_02_mj_start_walk_stop",
-    "cmu_131_03_mj_start_hop_stop",
-    "cmu_unidentified_jog",
-    "cmu_01_01_playground_forward_jumps",
-)
 
 
 @pytest.mark.parametrize("name", GAITS)

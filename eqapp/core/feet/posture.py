@@ -295,20 +295,14 @@ def strides(motion, feet: Sequence, contacts) -> list[list[tuple[int, int]]]:
     of it, carrying the body and the foot itself (the ankle, strike to strike) a quarter of
     a leg at least: less is a shuffle, not a step (the OptiTrack clip's turn moves the
     pelvis 22 cm while the striking foot moves 5)."""
-    from ..motion.roles import leg_length
-
-    units = guess_units(motion)
-    up = units.up_vector
+    up, legs = _up_and_legs(motion, feet)
     P = motion.global_positions()
-    p = P[:, _pelvis(motion)]
-    p = p - np.outer(p @ up, up)
-    legs = leg_length(motion, tuple(feet)) or units.body_length
+    p = _on_ground(P[:, _pelvis(motion)], up)
     moving = travelling(motion, feet)
     out = []
     for f in feet:
         starts = [s for s, _ in contacts.intervals(f.name)]
-        ankle = P[:, chain_of(f)[2]]
-        ankle = ankle - np.outer(ankle @ up, up)
+        ankle = _on_ground(P[:, chain_of(f)[2]], up)
         out.append(
             [
                 (s, e)
@@ -328,23 +322,30 @@ def travelling(motion, feet: Sequence) -> np.ndarray:
     swaying or turning on the spot."""
     from scipy.ndimage import gaussian_filter1d
 
+    up, legs = _up_and_legs(motion, feet)
+    p = _on_ground(motion.global_positions()[:, _pelvis(motion)], up)
+    speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
+    return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
+
+
+def _up_and_legs(motion, feet: Sequence) -> tuple[np.ndarray, float]:
+    """The clip's (3,) up vector and its leg length (the body's length without legs)."""
     from ..motion.roles import leg_length
 
     units = guess_units(motion)
-    up = units.up_vector
-    p = motion.global_positions()[:, _pelvis(motion)]
-    p = p - np.outer(p @ up, up)
-    speed = np.linalg.norm(np.gradient(p, axis=0), axis=-1) * motion.fps
-    legs = leg_length(motion, tuple(feet)) or units.body_length
-    return gaussian_filter1d(speed, 0.25 * motion.fps) > TRAVELLING * legs
+    return units.up_vector, leg_length(motion, tuple(feet)) or units.body_length
+
+
+def _on_ground(v: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """(F, 3) vectors with their component along the unit ``up`` (3,) taken out."""
+    return v - np.outer(v @ up, up)
 
 
 def _heading(P: np.ndarray, feet: Sequence, up: np.ndarray) -> np.ndarray:
     """(F, 3) unit horizontal facing of the body, up × (one hip → the other): its sign
     depends on the legs' order, which a range does not see."""
     side = P[:, chain_of(feet[0])[0]] - P[:, chain_of(feet[-1])[0]]
-    side = side - np.outer(side @ up, up)
-    facing = np.cross(up, side)
+    facing = np.cross(up, _on_ground(side, up))
     return facing / np.maximum(np.linalg.norm(facing, axis=-1, keepdims=True), 1e-12)
 
 
