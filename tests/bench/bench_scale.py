@@ -195,11 +195,12 @@ def measure(path: Path, step: str, runs: int) -> dict:
     G[:, 0] = 1.3
     edited = eq.apply_matrix(G)
     if step == "rectify":
-        rectify(edited, motion)  # the reference's plan, cached as the window has it
+        contacts = _contacts(motion)  # detected once, as the window holds them
+        rectify(edited, motion, contacts)  # the reference's plan, cached as the window has it
 
         def fix(k):
             G[:, 0] = 1.3 + 0.01 * k
-            rectify(eq.apply_matrix(G), motion)
+            rectify(eq.apply_matrix(G), motion, contacts)
 
         return _result(_median_ms(fix, max(3, runs // 4)), motion)
     fixed = rectify(edited, motion)
@@ -208,6 +209,16 @@ def measure(path: Path, step: str, runs: int) -> dict:
         save_bvh(fixed, Path(tmp) / "out.bvh")
         ms = (time.perf_counter() - start) * 1e3
     return _result(ms, motion)
+
+
+def _contacts(motion):
+    """The reference's contacts, detected once: rectify caches its reference-only plan by the
+    identity of the reference and of these (new contacts per call would mean a new plan)."""
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.motion.roles import find_feet
+    from eqapp.core.motion.units import guess_units
+
+    return detect_contacts(motion, find_feet(motion), guess_units(motion))
 
 
 def _rss_pair() -> tuple[int, int]:
@@ -240,11 +251,12 @@ def breakdown(path: Path, window: bool) -> list:
     G = np.ones((len(eq.joint_names), len(eq.bands)))
     G[:, 0] = 1.3
     step("apply", lambda: eq.apply_matrix(G))
-    step("rectify", lambda: rectify(state["apply"], motion))
+    contacts = _contacts(motion) if window else None  # the window detects them once
+    step("rectify", lambda: rectify(state["apply"], motion, contacts))
     if window:  # the window: each move rectified against the reference's cached plan
         for k in range(3):
             G[:, 0] = 1.31 + 0.01 * k
-            move = lambda: rectify(eq.apply_matrix(G), motion)  # noqa: E731
+            move = lambda: rectify(eq.apply_matrix(G), motion, contacts)  # noqa: E731
             step(f"move+rectify {k + 1}", move, "rectify")
     else:
         with tempfile.TemporaryDirectory() as tmp:

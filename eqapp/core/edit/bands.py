@@ -139,9 +139,7 @@ def decompose_frames_last(
 def _decompose_rows(x, wav, transform: str, levels: int, mode: str) -> np.ndarray:
     """(k, B, F) float64 bands of (k, F) signals (see :func:`decompose_frames_last`)."""
     n_frames = x.shape[1]
-    block = 2**levels
-    pad = (wav.dec_len - 1) * block
-    right = _padded_length(n_frames + 2 * pad, block, transform) - n_frames - pad
+    pad, right = _padding(n_frames, wav, levels, transform)
     padded = _extend(x, pad, right, mode)  # (k, N)
     if transform == "swt":
         size = padded.shape[1]
@@ -155,6 +153,67 @@ def _decompose_rows(x, wav, transform: str, levels: int, mode: str) -> np.ndarra
             axis=1,
         )
     return bands[:, :, pad : pad + n_frames]
+
+
+def _padding(n_frames: int, wav: pywt.Wavelet, levels: int, transform: str) -> tuple[int, int]:
+    """Samples of boundary extension before and after a clip of ``n_frames``."""
+    block = 2**levels
+    pad = (wav.dec_len - 1) * block
+    return pad, _padded_length(n_frames + 2 * pad, block, transform) - n_frames - pad
+
+
+class SpectralBands:
+    """The stationary-transform bands (n, B, F) of n signals (F, frames last), held as the
+    spectra of the padded signals, (n, N//2 + 1) complex, and the B kernel spectra.
+
+    A band is the signal circularly convolved with its kernel (see
+    :func:`decompose_frames_last`), so a weighted sum of bands is one inverse FFT of the
+    signal's spectrum times the weighted sum of the kernels' spectra: the same values to
+    rounding, from about one number per frame and signal instead of B. What a long clip's
+    equalizer holds; the sum costs an inverse FFT per signal, so a short clip's keeps the
+    bands themselves (faster to sum, and small).
+    """
+
+    def __init__(self, x: np.ndarray, wavelet="db4", levels: int = 4, mode="antireflect"):
+        check_options("swt", mode, levels)
+        wav = check_wavelet(wavelet)
+        x = np.asarray(x, dtype=np.float64)
+        n_signals, n_frames = x.shape
+        self.shape = (n_signals, levels + 1, n_frames)
+        self._pad, right = _padding(n_frames, wav, levels, "swt")
+        self._size = n_frames + self._pad + right
+        #: (B, N//2 + 1) the kernels' spectra (cached per length, wavelet and levels)
+        self.kernels = _swt_kernel_spectra(_wavelet_key(wav), levels, self._size)
+        self.spectra = np.empty((n_signals, self._size // 2 + 1), dtype=np.complex128)
+        for start in range(0, n_signals, _SIGNAL_CHUNK):
+            rows = slice(start, start + _SIGNAL_CHUNK)
+            padded = _extend(x[rows], self._pad, right, mode) if n_frames else x[rows]
+            self.spectra[rows] = scipy.fft.rfft(padded, n=self._size, axis=-1)
+        self.spectra.setflags(write=False)
+
+    def weighted_sum(self, weights: np.ndarray, rows=None) -> np.ndarray:
+        """(k, F) Σ_b weights[i, b] · band_b of signal rows[i] (all signals by default):
+        ``weights`` (k, B)."""
+        spectra = self.spectra if rows is None else self.spectra[rows]
+        n_frames = self.shape[2]
+        out = np.empty((len(spectra), n_frames))
+        for start in range(0, len(out), _SIGNAL_CHUNK):  # the spectra's temporaries stay small
+            k = slice(start, start + _SIGNAL_CHUNK)
+            Y = weights[k] @ self.kernels
+            Y *= spectra[k]
+            whole = scipy.fft.irfft(Y, n=self._size, axis=-1)
+            out[k] = whole[:, self._pad : self._pad + n_frames]
+        return out
+
+    def bands(self, rows=None) -> np.ndarray:
+        """(k, B, F) the bands of signal ``rows`` (all by default), float64."""
+        rows = np.arange(self.shape[0]) if rows is None else np.asarray(rows).reshape(-1)
+        n_bands = self.shape[1]
+        eye = np.eye(n_bands)
+        out = np.empty((len(rows), n_bands, self.shape[2]))
+        for b in range(n_bands):
+            out[:, b] = self.weighted_sum(np.broadcast_to(eye[b], (len(rows), n_bands)), rows)
+        return out
 
 
 def _padded_length(minimum: int, block: int, transform: str) -> int:

@@ -47,6 +47,7 @@ from ..motion.rotations import (
 )
 from ..threads import single_threaded
 from .bands import (
+    SpectralBands,
     band_hz,
     band_names,
     check_options,
@@ -58,6 +59,10 @@ from .bands import format_bands as _format_bands
 from .signals import SignalMap
 
 WILDCARD = "*"
+#: Above this many bytes of float64 bands (n signals · B · F · 8) a stationary-transform
+#: equalizer holds the signals' spectra instead (:class:`~.bands.SpectralBands`: B times
+#: less memory, an inverse FFT per summed signal); below it the bands, faster to sum.
+DENSE_BANDS_BYTES = 128 * 2**20
 #: Joints per step of the rotation update: the temporaries stay in cache.
 _CHUNK = 8
 
@@ -96,10 +101,7 @@ class Equalizer:
         self.joint_names = tuple(motion.skeleton.names)
         self._joint_index = {name: j for j, name in enumerate(self.joint_names)}
         self._band_index = {b: k for k, b in enumerate(self.bands)}
-        self._bands = decompose_frames_last(  # (n, B, F)
-            self._map.signals.T, self.wavelet, transform, self.levels, mode
-        )
-        self._bands.setflags(write=False)
+        self._bands = _decomposed(self._map.signals.T, self.wavelet, transform, self.levels, mode)
         self._identity = np.ones(self._bands.shape[1::-1])  # (B, n) the weights of the clip
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
@@ -117,7 +119,7 @@ class Equalizer:
     @property
     def band_arrays(self) -> np.ndarray:
         """The cached bands of every signal column, (B, F, n) (a read-only view)."""
-        return self._bands.transpose(1, 2, 0)
+        return self._dense_bands().transpose(1, 2, 0)
 
     def channel_names(self, joint: str) -> list[str]:
         """Names of the joint's filtered components ("rotvec.x"… or "Zrotation"…, "Xposition"…)."""
@@ -130,7 +132,10 @@ class Equalizer:
     def components(self, joint: str) -> dict[str, np.ndarray]:
         """Band → (F, k) signal of that joint; the bands sum to :meth:`signal`."""
         cols = self._map.joint_columns[self._joint(joint)]
-        return {b: self._bands[cols, k].T.copy() for k, b in enumerate(self.bands)}
+        bands = self._bands.bands(cols) if isinstance(self._bands, SpectralBands) else None
+        if bands is None:
+            bands = self._bands[cols]
+        return {b: bands[:, k].T.copy() for k, b in enumerate(self.bands)}
 
     # -- gains -----------------------------------------------------------------------------
 
@@ -202,7 +207,7 @@ class Equalizer:
         if extra.ndim != 3 or extra.shape[0] != n or extra.shape[2] != n_frames:
             raise ValueError(f"extra components must be ({n}, K, {n_frames}); got {extra.shape}")
         new = copy.copy(self)
-        new._bands = np.concatenate([self._bands, extra], axis=1)
+        new._bands = np.concatenate([self._dense_bands(), extra], axis=1)
         new._bands.setflags(write=False)
         new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
         new._lock = threading.Lock()
@@ -236,6 +241,8 @@ class Equalizer:
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
         over ``columns`` (all by default)."""
+        if isinstance(self._bands, SpectralBands):
+            return self._bands.weighted_sum(W.T if columns is None else W.T[columns], columns)
         if columns is None:
             return np.matmul(W.T[:, None, :], self._bands)[:, 0]
         columns = np.asarray(columns, dtype=np.intp)
@@ -243,29 +250,34 @@ class Equalizer:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
         return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
 
+    def _dense_bands(self) -> np.ndarray:
+        """(n, K, F) the components as one array (computed when held as spectra)."""
+        if isinstance(self._bands, SpectralBands):
+            return self._bands.bands()
+        return self._bands
+
     # -- the incremental fast path -----------------------------------------------------------
 
     def _prepare_fast_path(self) -> None:
         m, smap, sk = self.motion, self._map, self.motion.skeleton
         # the input's frames-last transforms, contiguous (a no-op for a clip that has them)
         R0 = np.ascontiguousarray(m.local_rotations_fl())  # (3, 3, J, F)
-        t0 = np.ascontiguousarray(m.local_translations_fl())  # (3, J, F)
-        Rg0, pg0 = (np.ascontiguousarray(a) for a in m.world_fl())
-        for a in (R0, t0, Rg0, pg0):
+        # per joint (3, F), a constant OFFSET broadcast (no memory)
+        t0 = m.joint_pieces("local_translations_fl")
+        Rg0, pg0 = m.world_fl()  # pg0 may be a view of the (F, J, 3) positions: not copied
+        for a in (R0, Rg0, pg0):
             a.setflags(write=False)
         J = sk.n_joints
         self._input_state = _State(
             self._identity,
             {},
             tuple(R0[:, :, j] for j in range(J)),
-            tuple(t0[:, j] for j in range(J)),
+            t0,
             tuple(Rg0[:, :, j] for j in range(J)),
             tuple(pg0[:, j] for j in range(J)),
         )
         self._input_state.motion = self._motion_from(m.channels, R0, t0, Rg0, pg0)
         self._state = self._input_state
-        self._ref_fl = np.ascontiguousarray(m.channels.T)  # (C, F) the reference channels
-        self._ref_fl.setflags(write=False)
         # per signal column: is it a rotation column, and which
         n = smap.n_signals
         self._col_kind = np.zeros(n, dtype=np.int8)  # 0 rotation, 1 translation
@@ -339,7 +351,10 @@ class Equalizer:
         sk, smap = self.motion.skeleton, self._map
         cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
         c = as_index(cols)  # consecutive columns: the bands are read in place, not gathered
-        S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
+        if isinstance(self._bands, SpectralBands):
+            S = self._bands.weighted_sum(W.T[c], c).reshape(len(joints), 3, -1)
+        else:
+            S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
         Rj = np.empty((3, 3, *S[:, 0].shape))
         rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
         for i, j in enumerate(joints):
@@ -349,13 +364,8 @@ class Equalizer:
             _partial_channels(self, joints, Rj, patches)
             return
         rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        span = as_index(rc.reshape(-1))
-        if isinstance(span, slice):  # consecutive channels: a view of the reference
-            n_frames = self._ref_fl.shape[1]
-            ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
-        else:
-            ref = self._ref_fl[rc.T]
-        later = _EulerLater(order, Rj, ref)  # the channels are computed when asked for
+        # the channels are computed when asked for, nearest the input's (read then)
+        later = _EulerLater(order, Rj, self.motion.channels, rc)
         for i in range(len(joints)):
             for a in range(3):
                 patches[int(rc[i, a])] = _LaterColumn(later, a, i)
@@ -434,9 +444,9 @@ class Equalizer:
             copy=False,
             source=self.motion.source,
             local_rotations_fl=R,
-            local_translations_fl=t,
             rotations_fl=Rg,
             positions_fl=pg,
+            pieces={"local_translations_fl": t},
         )
 
     # -- names -----------------------------------------------------------------------------
@@ -519,15 +529,21 @@ def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np
 
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
-    input's, computed on first use: a slider move that only draws positions never needs them
-    (euler_nearest_fl is a fifth of a change of every joint's gains), and a plot of one joint
-    computes that joint's alone (the same elementwise arithmetic: the same bits). Holds arrays
-    only."""
+    input's ``channels`` (F, C) in columns ``rc`` (k, 3), computed on first use: a slider move
+    that only draws positions never needs them (euler_nearest_fl is a fifth of a change of
+    every joint's gains), and a plot of one joint computes that joint's alone (the same
+    elementwise arithmetic: the same bits). Holds arrays only; the reference columns are
+    gathered when used (a (C, F) copy of the channels kept for them was 1x the channels)."""
 
-    def __init__(self, order: str, R: np.ndarray, reference: np.ndarray):
-        self.order, self.R, self.reference = order, R, reference
+    def __init__(self, order: str, R: np.ndarray, channels: np.ndarray, rc: np.ndarray):
+        self.order, self.R, self.channels, self.rc = order, R, channels, rc
         self._angles: np.ndarray | None = None
         self._joints: dict[int, np.ndarray] = {}
+
+    @property
+    def reference(self) -> np.ndarray:
+        """(3, k, F) the input's angles of the chunk's joints."""
+        return self.channels[:, self.rc].transpose(2, 1, 0)
 
     def angles(self) -> np.ndarray:
         if self._angles is None:  # two threads may both compute it: the same values
@@ -542,7 +558,8 @@ class _EulerLater:
             return self._angles[:, i]
         one = self._joints.get(i)
         if one is None:
-            R, reference = self.R[:, :, i : i + 1], self.reference[:, i : i + 1]
+            R = self.R[:, :, i : i + 1]
+            reference = self.channels[:, self.rc[i : i + 1]].transpose(2, 1, 0)
             one = euler_nearest_fl(self.order, R, reference)[:, 0]
             one.setflags(write=False)
             self._joints[i] = one
@@ -583,6 +600,16 @@ def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:
     for j in joints:
         for c in sk.rotation_columns[j]:
             patches[int(c)] = full[:, c]
+
+
+def _decomposed(x, wavelet: str, transform: str, levels: int, mode: str):
+    """(n, B, F) read-only bands of the (n, F) signals ``x``, or for a long clip's stationary
+    transform their :class:`SpectralBands` (see :data:`DENSE_BANDS_BYTES`)."""
+    if transform == "swt" and x.size * (levels + 1) * 8 > DENSE_BANDS_BYTES:
+        return SpectralBands(x, wavelet, levels, mode)
+    bands = decompose_frames_last(x, wavelet, transform, levels, mode)
+    bands.setflags(write=False)
+    return bands
 
 
 def _few(names, limit: int = 8) -> str:

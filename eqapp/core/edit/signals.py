@@ -44,6 +44,8 @@ from ..motion.skeleton import Skeleton
 from ..motion.units import guess_units
 
 ROTATION_MODES = ("rotvec", "euler")
+#: Joints per step of the log map (its temporaries stay small on a long clip).
+_JOINT_CHUNK = 8
 _AXES = "XYZ"
 
 
@@ -144,7 +146,8 @@ class SignalMap:
         if not rotations:
             pass
         elif self.rotations == "rotvec" and len(self._rot_joints):
-            own_q = self._own_q = m.local_quaternions()  # reused by signals_of(m) just after
+            # reused by signals_of(m) just after, then let go (not kept by the clip: 1.3x)
+            own_q = self._own_q = m.local_quaternions(keep=False)
             q = own_q[:, self._rot_joints]
             self._mean_q = mean_quaternions(q)
             self._mean_R = Rotation.from_quat(self._mean_q).as_matrix()
@@ -228,8 +231,14 @@ class SignalMap:
         out = np.zeros((n_frames, self.n_signals))
         if self.rotations == "rotvec" and len(self._rot_joints):
             own = self._own_q if other is self.motion else None
-            q = _other_quaternions(other, index[self._rot_joints], own)
-            out[:, self._rot_cols] = continuous_log(q, self._mean_q)
+            q = other.local_quaternions() if own is None else own
+            joints = index[self._rot_joints]
+            # a few joints at a time: the log's temporaries over every joint were 6x the
+            # channels (per joint the same values)
+            for start in range(0, len(joints), _JOINT_CHUNK):
+                k = slice(start, start + _JOINT_CHUNK)
+                qk = _other_quaternions(q, joints[k])
+                out[:, self._rot_cols[k]] = continuous_log(qk, self._mean_q[k])
         elif self.rotations == "euler" and len(self._euler_cols):
             out[:, self._euler_cols] = self._euler_signals(other, index)
         if len(self._t_cols):
@@ -506,9 +515,9 @@ def _joint_quaternions(motion: Motion, joints: np.ndarray) -> np.ndarray:
     return out
 
 
-def _other_quaternions(other: Motion, index: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
-    q = other.local_quaternions() if q is None else q
-    out = np.empty((other.n_frames, len(index), 4))
+def _other_quaternions(q: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(F, k, 4) the quaternions (F, J, 4) of joints ``index`` (identity where −1)."""
+    out = np.empty((q.shape[0], len(index), 4))
     out[:] = (0.0, 0.0, 0.0, 1.0)
     ok = index >= 0
     out[:, ok] = q[:, index[ok]]
@@ -516,8 +525,11 @@ def _other_quaternions(other: Motion, index: np.ndarray, q: np.ndarray | None = 
 
 
 def _other_translations(other: Motion, index: np.ndarray, axes: np.ndarray) -> np.ndarray:
-    t = other.local_translations()
+    """(F, k) local translation ``axes[i]`` of joint ``index[i]`` of ``other`` (0 where the
+    index is −1), from its pieces: no (F, J, 3) array of constant OFFSETs is built."""
+    t = other.joint_pieces("local_translations_fl")
     out = np.zeros((other.n_frames, len(index)))
-    ok = index >= 0
-    out[:, ok] = t[:, index[ok], axes[ok]]
+    for i, (j, axis) in enumerate(zip(index, axes, strict=True)):
+        if j >= 0:
+            out[:, i] = t[j][axis]
     return out

@@ -468,6 +468,9 @@ _PREPARED_KEEP = 4
 
 
 def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
+    # an entry whose reference or contacts are gone can never match: let its plans go (a
+    # caller passing no contacts detects new ones per call, and held 4 dead plans)
+    _PREPARED[:] = [e for e in _PREPARED if e.source() is not None and e.contacts() is not None]
     for entry in list(_PREPARED):
         if entry.matches(source, contacts, feet, fps):
             return entry

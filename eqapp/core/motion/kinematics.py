@@ -56,28 +56,30 @@ def descendants(parents: np.ndarray, joints) -> np.ndarray:
 def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced=None, known=None):
     """Global rotations (3, 3, J, F) and positions (3, J, F) from local ``R`` and ``t``.
 
-    In place for ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new
-    arrays if None); the other joints' globals are taken as they are. ``replaced``: joint →
+    ``t``: (3, J, F), or a sequence of per-joint (3, F) (a Motion's pieces, constant OFFSETs
+    broadcast). In place for ``joints`` (all by default; parents-first order) of ``Rg``/``pg``
+    (new arrays if None); the other joints' globals are taken as they are. ``replaced``: joint →
     (3, 3, F) local rotations to use instead of ``R``'s; ``known``: joint → (3, 3, F) global
     rotations the caller already has (not recomputed).
 
     Per joint one einsum for the rotation and one for the offset: einsum's sum-of-products
     loops run over the frames, faster than the 3×3 product written out as row operations.
     """
+    t_of = (lambda j: t[:, j]) if isinstance(t, np.ndarray) else t.__getitem__
     if Rg is None:
-        Rg, pg = np.empty_like(R), np.empty_like(t)
+        Rg, pg = np.empty_like(R), np.empty((3, *R.shape[2:]))
     replaced, known = replaced or {}, known or {}
     for j in range(len(parents)) if joints is None else joints:
         local = replaced[j] if j in replaced else R[:, :, j]
         p = parents[j]
         if p < 0:
             Rg[:, :, j] = local
-            pg[:, j] = t[:, j]
+            pg[:, j] = t_of(j)
             continue
         if j in known:
             Rg[:, :, j] = known[j]
             local = None
-        child_world(Rg[:, :, p], pg[:, p], local, t[:, j], Rg[:, :, j], pg[:, j])
+        child_world(Rg[:, :, p], pg[:, p], local, t_of(j), Rg[:, :, j], pg[:, j])
     return Rg, pg
 
 

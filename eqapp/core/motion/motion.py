@@ -192,7 +192,7 @@ class Motion:
     def __getstate__(self) -> dict:
         # deferred arrays are computed by closures (not picklable): computed now, or dropped;
         # so are the per-joint pieces (the channels give them again)
-        state = dict(
+        state: dict[str, object] = dict(
             self.__dict__, _channels=self.channels, _deferred={}, _pieces={}, _channel_columns=None
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
@@ -249,6 +249,10 @@ class Motion:
         the pieces the clip was built from, else views of the whole array (computed if need
         be). For code that touches a few joints, or shares most of them with a new clip."""
         parts = self._pieces.get(key)
+        if parts is None and key == "local_translations_fl" and key not in self._cache:
+            parts = self._translation_pieces()
+            for part in parts:
+                part.setflags(write=False)
         if parts is None:
             whole = self._whole(key)
             parts = tuple(whole[..., j, :] for j in range(self.skeleton.n_joints))
@@ -274,6 +278,24 @@ class Motion:
         """(3, J, F) :meth:`local_translations`, frames last."""
         return self._cached("local_translations_fl", self._compute_local_t_fl)
 
+    def _translation_pieces(self) -> tuple[np.ndarray, ...]:
+        """Per joint (3, F): a joint without position channels gets its OFFSET broadcast
+        over the frames (a read-only view, no memory), one with them a (3, F) array."""
+        sk, n = self.skeleton, self.n_frames
+        out = []
+        for j, columns in enumerate(sk.position_columns):
+            offset = sk.offsets[j][:, None]
+            if not columns:
+                out.append(np.broadcast_to(offset, (3, n)))
+                continue
+            t = np.empty((3, n))
+            t[...] = offset
+            channels = self.joint_channels([j])
+            for axis, column in columns.items():
+                t[axis] = channels[:, column - sk.channel_starts[j]]
+            out.append(t)
+        return tuple(out)
+
     def _compute_local_t_fl(self) -> np.ndarray:
         sk = self.skeleton
         t = np.empty((3, sk.n_joints, self.n_frames))
@@ -296,18 +318,25 @@ class Motion:
         out = np.zeros((3, 3, sk.n_joints, self.n_frames))
         for a in range(3):
             out[a, a] = 1.0
-        channels_t = np.ascontiguousarray(self.channels.T)  # (C, F)
         for order, joints in sk.joints_by_order.items():
             columns = np.stack([sk.rotation_columns[j] for j in joints], axis=1)  # (n, k)
-            entries = _euler_entries(order, channels_t[columns])  # angles (n, k, F)
             rows = as_index(joints)
-            for a in range(3):
-                for b in range(3):
-                    out[a, b, rows] = entries[a][b]
+            # a block of frames at a time: the nine entries' temporaries over a whole long
+            # clip were 9x the channels; the values are per frame, unchanged
+            for start in range(0, self.n_frames, _FRAME_BLOCK):
+                frames = slice(start, start + _FRAME_BLOCK)
+                angles = self.channels[frames][:, columns].transpose(1, 2, 0)  # (n, k, f)
+                entries = _euler_entries(order, angles)
+                for a in range(3):
+                    for b in range(3):
+                        out[a, b, rows, frames] = entries[a][b]
         return out
 
-    def local_quaternions(self) -> np.ndarray:
-        """(F, J, 4) local rotations as scalar-last quaternions with w ≥ 0."""
+    def local_quaternions(self, keep: bool = True) -> np.ndarray:
+        """(F, J, 4) local rotations as scalar-last quaternions with w ≥ 0. ``keep=False``:
+        not cached when computed (for code that needs them once: 1.3x the channels)."""
+        if not keep and "local_q" not in self._cache:
+            return self._compute_local_q()
         return self._cached("local_q", self._compute_local_q)
 
     def _compute_local_q(self) -> np.ndarray:
@@ -333,12 +362,22 @@ class Motion:
             return cached, self._cache["positions_fl"]
         if "rotations_fl" in self._deferred or "rotations_fl" in self._pieces:
             return self._cached("rotations_fl", None), self._cached("positions_fl", None)
+        R = self.local_rotations_fl()
+        # the positions computed into a frames-first array seen frames last: it is also
+        # what global_positions() returns (no second copy of them for the (F, J, 3) layout)
+        positions = np.empty((self.n_frames, self.skeleton.n_joints, 3))
         R_global, p_global = forward_kinematics_fl(
-            self.skeleton.parents, self.local_rotations_fl(), self.local_translations_fl()
+            self.skeleton.parents,
+            R,
+            self.joint_pieces("local_translations_fl"),  # no (3, J, F) of constant offsets
+            np.empty_like(R),
+            positions.transpose(2, 1, 0),
         )
         for key, value in (("rotations_fl", R_global), ("positions_fl", p_global)):
             value.setflags(write=False)
             self._cache[key] = value
+        positions.setflags(write=False)
+        self._cache.setdefault("global_p", positions)
         return R_global, p_global
 
     def global_positions(self) -> np.ndarray:

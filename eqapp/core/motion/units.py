@@ -70,12 +70,13 @@ def rest_points(motion) -> np.ndarray:
     """Joint and End Site positions of the rest pose, position channels averaged in."""
     sk = motion.skeleton
     offsets = np.array(sk.offsets, copy=True)
-    if motion.n_frames:
-        mean_t = motion.local_translations().mean(axis=0)
-        for j, columns in enumerate(sk.position_columns):
-            if sk.parents[j] >= 0:  # a root's position is where it is, not how long it is
-                for axis in columns:
-                    offsets[j, axis] = mean_t[j, axis]
+    for j, columns in enumerate(sk.position_columns):
+        # a root's position is where it is, not how long it is; the joint's own channels
+        # only: a long clip's (F, J, 3) translations are not built for a few means
+        if motion.n_frames and columns and sk.parents[j] >= 0:
+            mean = motion.joint_channels([j]).mean(axis=0)
+            for axis, column in columns.items():
+                offsets[j, axis] = mean[column - sk.channel_starts[j]]
     pos = np.zeros((sk.n_joints, 3))
     for j, p in enumerate(sk.parents):
         pos[j] = offsets[j] if p < 0 else pos[p] + offsets[j]
