@@ -100,3 +100,31 @@ def test_a_custom_wavelet_object_works():
     np.testing.assert_allclose(
         decompose(x, custom, levels=2), decompose(x, "db2", levels=2), atol=1e-12
     )
+
+
+@pytest.mark.parametrize("mode", ["antireflect", "symmetric", "periodic", "zero"])
+@pytest.mark.parametrize("wavelet", WAVELETS)
+@pytest.mark.parametrize("n", [1, 2, 17, 343, 1000])
+def test_spectral_bands_equal_the_bands_they_stand_for(mode, wavelet, n):
+    from eqapp.core.edit.bands import SpectralBands, decompose_frames_last
+
+    rng = np.random.default_rng(n)
+    x = rng.normal(size=(11, n)).cumsum(axis=1)  # (signals, frames): more than one chunk
+    dense = decompose_frames_last(x, wavelet, "swt", 3, mode)
+    spectral = SpectralBands(x, wavelet, 3, mode)
+    assert spectral.shape == dense.shape
+    scale = np.abs(x).max()
+    np.testing.assert_allclose(spectral.bands(), dense, rtol=0, atol=1e-12 * scale)
+    W = rng.uniform(-1, 3, size=(11, 4))  # per signal, per band
+    want = np.einsum("kb,kbf->kf", W, dense)
+    np.testing.assert_allclose(spectral.weighted_sum(W), want, rtol=0, atol=1e-12 * scale)
+    rows = np.array([9, 2, 5])
+    got = spectral.weighted_sum(W[rows], rows)
+    np.testing.assert_allclose(got, want[rows], rtol=0, atol=1e-12 * scale)
+    got = spectral.weighted_sum(W[3:6], slice(3, 6))
+    np.testing.assert_allclose(got, want[3:6], rtol=0, atol=1e-12 * scale)
+    # all weights 1: the signal back (what Equalizer.signal() gives for a long clip)
+    ones = spectral.weighted_sum(np.ones((11, 4)))
+    np.testing.assert_allclose(ones, x, rtol=0, atol=1e-12 * scale)
+    if n >= 1000:  # about one number per frame and signal (and padding), not one per band
+        assert 3 * spectral.spectra.nbytes < dense.nbytes

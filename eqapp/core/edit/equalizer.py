@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import copy
 import threading
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +37,7 @@ from ..motion.kinematics import (
     forward_pieces,
     frames_first_pieces,
 )
-from ..motion.motion import Motion, euler_channels
+from ..motion.motion import Motion, OverlayPieces, euler_channels
 from ..motion.rotations import (
     align_angles,
     euler_nearest_fl,
@@ -102,6 +102,8 @@ class Equalizer:
         self._joint_index = {name: j for j, name in enumerate(self.joint_names)}
         self._band_index = {b: k for k, b in enumerate(self.bands)}
         self._bands = _decomposed(self._map.signals.T, self.wavelet, transform, self.levels, mode)
+        if isinstance(self._bands, SpectralBands):
+            self._map.forget_signals()  # the spectra give them back: see signal()
         self._identity = np.ones(self._bands.shape[1::-1])  # (B, n) the weights of the clip
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
@@ -127,7 +129,10 @@ class Equalizer:
 
     def signal(self, joint: str) -> np.ndarray:
         """(F, k) the joint's unfiltered signal (around its mean; translations detrended)."""
-        return np.array(self._map.signals[:, self._map.joint_columns[self._joint(joint)]])
+        cols = self._map.joint_columns[self._joint(joint)]
+        if isinstance(self._bands, SpectralBands):  # the bands' sum, without the clip's map
+            return self._bands.weighted_sum(np.ones((len(cols), len(self.bands))), cols).T
+        return np.array(self._map.signals[:, cols])
 
     def components(self, joint: str) -> dict[str, np.ndarray]:
         """Band → (F, k) signal of that joint; the bands sum to :meth:`signal`."""
@@ -260,18 +265,19 @@ class Equalizer:
 
     def _prepare_fast_path(self) -> None:
         m, smap, sk = self.motion, self._map, self.motion.skeleton
-        # the input's frames-last transforms, contiguous (a no-op for a clip that has them)
-        R0 = np.ascontiguousarray(m.local_rotations_fl())  # (3, 3, J, F)
+        # the input's frames-last transforms: its local rotations per joint, each made when
+        # first read (a slider move's descendants; a change of every joint reads none)
+        R0 = self._input_R = m.joint_pieces("local_rotations_fl")
         # per joint (3, F), a constant OFFSET broadcast (no memory)
         t0 = m.joint_pieces("local_translations_fl")
         Rg0, pg0 = m.world_fl()  # pg0 may be a view of the (F, J, 3) positions: not copied
-        for a in (R0, Rg0, pg0):
+        for a in (Rg0, pg0):
             a.setflags(write=False)
         J = sk.n_joints
         self._input_state = _State(
             self._identity,
             {},
-            tuple(R0[:, :, j] for j in range(J)),
+            OverlayPieces(R0, {}),
             t0,
             tuple(Rg0[:, :, j] for j in range(J)),
             tuple(pg0[:, j] for j in range(J)),
@@ -299,7 +305,7 @@ class Equalizer:
         unit_cols = np.all(self._identity == W, axis=0)  # columns back to the input's
         joints_changed = np.unique(self._column_joint[changed_cols])
         patches = dict(last.patches)  # channel column → (F,) values, where not the input's
-        R, t = list(last.R), list(last.t)
+        R, t = OverlayPieces(self._input_R, last.R.own), list(last.t)
         rot_joints = joints_changed[self._rotating[joints_changed]]
         if rot_joints.size:
             self._update_rotations(rot_joints, W, unit_cols, R, patches)
@@ -309,20 +315,20 @@ class Equalizer:
         Rg, pg = list(last.Rg), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
         forward_pieces(sk.parents, R, t, Rg, pg, moved)
-        for a in (*patches.values(), *R, *t, *Rg, *pg):
+        for a in (*patches.values(), *R.own.values(), *t, *Rg, *pg):
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
-        self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
+        self._state = _State(W, patches, R, tuple(t), tuple(Rg), tuple(pg))
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
-        smap, sk, base = self._map, self.motion.skeleton, self._input_state
+        smap, sk = self._map, self.motion.skeleton
         n_rot = 3 if self.rotations == "rotvec" else None
         edited = []
         for j in joints:
             cols = smap.joint_columns[j][: n_rot or len(sk.rotation_orders[j])]
             if unit_cols[cols].all():  # back to the input exactly
-                R[j] = base.R[j]
+                R.own.pop(j, None)
                 for c in sk.rotation_columns[j]:
                     patches.pop(int(c), None)
             else:
@@ -358,7 +364,7 @@ class Equalizer:
         Rj = np.empty((3, 3, *S[:, 0].shape))
         rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
         for i, j in enumerate(joints):
-            R[j] = Rj[:, :, i]
+            R.own[j] = Rj[:, :, i]
         order = sk.rotation_orders[joints[0]]
         if len(order) != 3:
             _partial_channels(self, joints, Rj, patches)
@@ -381,7 +387,7 @@ class Equalizer:
             for a, c in enumerate(rc):
                 patches[int(c)] = angles[:, a]
             M = euler_to_matrices(sk.rotation_orders[j], angles)  # (F, 3, 3)
-            R[j] = M.transpose(1, 2, 0)
+            R.own[j] = M.transpose(1, 2, 0)
 
     def _update_translations(self, cols, W, unit_cols, t, patches) -> None:
         smap, base = self._map, self._input_state
@@ -443,10 +449,9 @@ class Equalizer:
             channels,
             copy=False,
             source=self.motion.source,
-            local_rotations_fl=R,
             rotations_fl=Rg,
             positions_fl=pg,
-            pieces={"local_translations_fl": t},
+            pieces={"local_rotations_fl": R, "local_translations_fl": t},
         )
 
     # -- names -----------------------------------------------------------------------------
@@ -481,12 +486,13 @@ class _State:
     """One result, per joint and read-only, so the next result shares what it leaves alone:
     weights (B, n); ``patches`` channel column → (F,) values (or a _LaterColumn) where they
     are not the input's;
-    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions."""
+    per joint local rotations (3, 3, F: the input's, made when read, where not its own),
+    translations (3, F), global rotations and positions."""
 
     W: np.ndarray
     patches: dict[int, np.ndarray | _LaterColumn]
-    R: tuple[np.ndarray, ...]
-    t: tuple[np.ndarray, ...]
+    R: OverlayPieces
+    t: Sequence[np.ndarray]
     Rg: tuple[np.ndarray, ...]
     pg: tuple[np.ndarray, ...]
     motion: Motion | None = None

@@ -70,10 +70,31 @@ class SignalMap:
         self._own_q: np.ndarray | None = None  # the clip's quaternions while building
         self._layout()
         self._reference_quantities()
-        self.signals = self.signals_of(motion)
-        self.signals.setflags(write=False)
+        signals = self.signals_of(motion)
+        signals.setflags(write=False)
+        self._signals: np.ndarray | None = signals
         self._own_q = None
         self.joint_names = sk.names
+
+    @property
+    def signals(self) -> np.ndarray:
+        """(F, n) the clip's own signals (read-only; computed again after
+        :meth:`forget_signals`)."""
+        if self._signals is None:
+            signals = self.signals_of(self.motion)
+            signals.setflags(write=False)
+            self._signals = signals
+        return self._signals
+
+    @signals.setter
+    def signals(self, value: np.ndarray) -> None:
+        self._signals = value
+
+    def forget_signals(self) -> None:
+        """Let the signals go (1x the channels) for an owner that has what it needs of them
+        (a long clip's equalizer: its bands' spectra give them back); asked for again, they
+        are computed from the clip."""
+        self._signals = None
 
     # -- layout -----------------------------------------------------------------------------
 
@@ -231,7 +252,10 @@ class SignalMap:
         out = np.zeros((n_frames, self.n_signals))
         if self.rotations == "rotvec" and len(self._rot_joints):
             own = self._own_q if other is self.motion else None
-            q = other.local_quaternions() if own is None else own
+            # another clip keeps its quaternions (mixed again and again); this map's own
+            # clip not: they are 1.3x its channels, and needed again only after
+            # forget_signals
+            q = other.local_quaternions(keep=other is not self.motion) if own is None else own
             joints = index[self._rot_joints]
             # a few joints at a time: the log's temporaries over every joint were 6x the
             # channels (per joint the same values)

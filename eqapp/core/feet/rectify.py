@@ -42,6 +42,7 @@ the anchors, floors and knee limits as heavy residuals.
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -252,7 +253,7 @@ def _unit_rows(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(n, 1e-12)[:, None]
 
 
-def _stacked(pieces: tuple[np.ndarray, ...], joints) -> np.ndarray:
+def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
     """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
     return np.stack([pieces[j] for j in joints], axis=-2)
 

@@ -14,10 +14,11 @@ documented (F, J, ...) layout.
 
 from __future__ import annotations
 
+import operator
 import os
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
@@ -42,7 +43,14 @@ from .skeleton import Skeleton
 if TYPE_CHECKING:  # scipy.spatial takes a second to import: only where it is used
     from scipy.spatial.transform import Rotation
 
-__all__ = ["Motion", "euler_channels", "forward_kinematics", "motion_from_local"]
+__all__ = [
+    "LazyPieces",
+    "Motion",
+    "OverlayPieces",
+    "euler_channels",
+    "forward_kinematics",
+    "motion_from_local",
+]
 
 #: The cache keys of the frames-last arrays from_arrays takes, in its keyword order.
 _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "positions_fl")
@@ -51,6 +59,83 @@ _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "posit
 _DEFERRABLE = (*_ARRAYS, "channels", "global_p", "end_sites")
 #: Frames per step where a whole-clip computation's temporaries would be many times the clip.
 _FRAME_BLOCK = 8192
+
+
+class LazyPieces(Sequence[np.ndarray]):
+    """Per-joint arrays made on first use and kept, read-only: ``compute(j)`` gives joint
+    ``j``'s. A clip's local rotations as :meth:`Motion.joint_pieces` hands them out: code
+    that reads a few joints' (a slider move's descendants, rectify's legs) never makes the
+    body's (2.9x the channels)."""
+
+    def __init__(self, n: int, compute: Callable[[int], np.ndarray]):
+        self._n, self._compute = n, compute
+        self._done: dict[int, np.ndarray] = {}
+        self._whole: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return self._n
+
+    @overload
+    def __getitem__(self, j: int) -> np.ndarray: ...
+    @overload
+    def __getitem__(self, j: slice) -> Sequence[np.ndarray]: ...
+    def __getitem__(self, j):
+        if isinstance(j, slice):
+            return tuple(self[i] for i in range(self._n)[j])
+        j = operator.index(j)
+        if not -self._n <= j < self._n:
+            raise IndexError(f"joint {j} out of range ({self._n} joints)")
+        j %= self._n
+        part = self._done.get(j)
+        if part is None:  # two threads may both compute it: the same values
+            part = self._compute(j)
+            part.setflags(write=False)
+            self._done[j] = part
+        return part
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return (self[j] for j in range(self._n))
+
+    def made(self) -> int:
+        """How many joints' arrays have been made (or adopted)."""
+        return len(self._done)
+
+    def adopt(self, whole: np.ndarray) -> None:
+        """Every joint's array from now on a view of ``whole`` (..., J, F), the copies made
+        so far let go."""
+        if whole is not self._whole:
+            self._whole = whole
+            self._done = {j: whole[..., j, :] for j in range(self._n)}
+
+
+class OverlayPieces(Sequence[np.ndarray]):
+    """Per joint ``own[j]`` where given, else ``base[j]``: a clip that replaces a few joints'
+    arrays of another's pieces (a :class:`LazyPieces` among them), without reading the
+    others'."""
+
+    def __init__(self, base: Sequence[np.ndarray], own: Mapping[int, np.ndarray]):
+        self.base, self.own = base, dict(own)
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    @overload
+    def __getitem__(self, j: int) -> np.ndarray: ...
+    @overload
+    def __getitem__(self, j: slice) -> Sequence[np.ndarray]: ...
+    def __getitem__(self, j):
+        if isinstance(j, slice):
+            return tuple(self[i] for i in range(len(self))[j])
+        j = operator.index(j)
+        part = self.own.get(j % len(self) if -len(self) <= j < len(self) else j)
+        return self.base[j] if part is None else part
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return (self[j] for j in range(len(self)))
+
+
+#: Pieces from_arrays keeps as they are: read-only already, their arrays made when read.
+_LAZY = (LazyPieces, OverlayPieces)
 
 
 class Motion:
@@ -113,8 +198,12 @@ class Motion:
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
             raise ValueError(f"cannot defer {sorted(unknown)}; only {_DEFERRABLE}")
-        pieces = {key: tuple(parts) for key, parts in (pieces or {}).items()}
-        if unknown := set(pieces) - set(_ARRAYS):
+        # lazy pieces are kept as they are (their arrays made when read), others as a tuple
+        kept: dict[str, Sequence[np.ndarray]] = {
+            key: parts if isinstance(parts, _LAZY) else tuple(parts)
+            for key, parts in (pieces or {}).items()
+        }
+        if unknown := set(kept) - set(_ARRAYS):
             raise ValueError(f"cannot take {sorted(unknown)} as pieces; only {_ARRAYS}")
         self = cls.__new__(cls)
         if channels is None:
@@ -129,21 +218,22 @@ class Motion:
         if (
             (rotations_fl is None) != (positions_fl is None)
             or (("rotations_fl" in deferred) != ("positions_fl" in deferred))
-            or (("rotations_fl" in pieces) != ("positions_fl" in pieces))
+            or (("rotations_fl" in kept) != ("positions_fl" in kept))
         ):
             raise ValueError("global rotations and positions go together")
-        for parts in pieces.values():
+        for parts in kept.values():
             if len(parts) != skeleton.n_joints:
                 raise ValueError(f"pieces must be one per joint ({skeleton.n_joints})")
-            for part in parts:
-                part.setflags(write=False)
+            if not isinstance(parts, _LAZY):
+                for part in parts:
+                    part.setflags(write=False)
         given = (local_rotations_fl, local_translations_fl, rotations_fl, positions_fl)
         for key, value in zip(_ARRAYS, given, strict=True):
             if value is not None:
                 value.setflags(write=False)
                 self._cache[key] = value
         self._deferred = deferred
-        self._pieces = {key: tuple(parts) for key, parts in pieces.items()}
+        self._pieces = kept
         self._channel_columns = channel_columns if channels is None else None
         return self
 
@@ -166,7 +256,8 @@ class Motion:
         self.source = None if source is None else str(source)
         self._cache: dict[str, np.ndarray] = {}
         self._deferred: dict[str, Callable[[], np.ndarray]] = {}
-        self._pieces: dict[str, tuple[np.ndarray, ...]] = {}
+        self._pieces: dict[str, Sequence[np.ndarray]] = {}
+        self._lazy_R: LazyPieces | None = None  # the local rotations' per-joint pieces
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
@@ -243,12 +334,19 @@ class Motion:
             self._cache[key] = value
         return value
 
-    def joint_pieces(self, key: str) -> tuple[np.ndarray, ...]:
+    def joint_pieces(self, key: str) -> Sequence[np.ndarray]:
         """Per joint, one of the frames-last arrays (key: "local_rotations_fl" (3, 3, F),
         "local_translations_fl", "rotations_fl" (3, 3, F) or "positions_fl" (3, F)), read-only:
         the pieces the clip was built from, else views of the whole array (computed if need
-        be). For code that touches a few joints, or shares most of them with a new clip."""
+        be); the local rotations, while not built whole, a :class:`LazyPieces` (each joint's
+        made from its channels when read). For code that touches a few joints, or shares
+        most of them with a new clip."""
         parts = self._pieces.get(key)
+        lazy = key == "local_rotations_fl" and key not in self._cache and key not in self._deferred
+        if parts is None and lazy:
+            if self._lazy_R is None:
+                self._lazy_R = LazyPieces(self.skeleton.n_joints, self._local_rotation)
+            return self._lazy_R
         if parts is None and key == "local_translations_fl" and key not in self._cache:
             parts = self._translation_pieces()
             for part in parts:
@@ -311,25 +409,48 @@ class Motion:
 
     def local_rotations_fl(self) -> np.ndarray:
         """(3, 3, J, F) :meth:`local_matrices`, frames last."""
-        return self._cached("local_rotations_fl", self._compute_local_R_fl)
+        whole = self._cached("local_rotations_fl", self._compute_local_R_fl)
+        if self._lazy_R is not None:
+            self._lazy_R.adopt(whole)  # the joints made one by one: now views of the whole
+        return whole
 
-    def _compute_local_R_fl(self) -> np.ndarray:
+    def _compute_local_R_fl(self, frames: slice | None = None) -> np.ndarray:
+        """(3, 3, J, f) the local rotations of ``frames`` (all by default)."""
         sk = self.skeleton
-        out = np.zeros((3, 3, sk.n_joints, self.n_frames))
+        n = len(range(self.n_frames)[frames or slice(None)])
+        out = np.zeros((3, 3, sk.n_joints, n))
         for a in range(3):
             out[a, a] = 1.0
+        start0 = 0 if frames is None else frames.start or 0
         for order, joints in sk.joints_by_order.items():
             columns = np.stack([sk.rotation_columns[j] for j in joints], axis=1)  # (n, k)
             rows = as_index(joints)
             # a block of frames at a time: the nine entries' temporaries over a whole long
             # clip were 9x the channels; the values are per frame, unchanged
-            for start in range(0, self.n_frames, _FRAME_BLOCK):
-                frames = slice(start, start + _FRAME_BLOCK)
-                angles = self.channels[frames][:, columns].transpose(1, 2, 0)  # (n, k, f)
+            for start in range(0, n, _FRAME_BLOCK):
+                block = slice(start, min(start + _FRAME_BLOCK, n))
+                span = slice(start0 + block.start, start0 + block.stop)
+                angles = self.channels[span][:, columns].transpose(1, 2, 0)  # (n, k, f)
                 entries = _euler_entries(order, angles)
                 for a in range(3):
                     for b in range(3):
-                        out[a, b, rows, frames] = entries[a][b]
+                        out[a, b, rows, block] = entries[a][b]
+        return out
+
+    def _local_rotation(self, j: int) -> np.ndarray:
+        """(3, 3, F) joint ``j``'s local rotations from its channels alone (the same
+        elementwise arithmetic as the whole array's: the same values); a joint without
+        rotation channels, the identity broadcast (no memory)."""
+        sk = self.skeleton
+        order = sk.rotation_orders[j]
+        if not order:
+            return np.broadcast_to(np.eye(3)[:, :, None], (3, 3, self.n_frames))
+        columns = sk.rotation_columns[j] - sk.channel_starts[j]
+        entries = _euler_entries(order, self.joint_channels([j])[:, columns].T)  # (k, F)
+        out = np.empty((3, 3, self.n_frames))
+        for a in range(3):
+            for b in range(3):
+                out[a, b] = entries[a][b]
         return out
 
     def local_quaternions(self, keep: bool = True) -> np.ndarray:
@@ -362,23 +483,35 @@ class Motion:
             return cached, self._cache["positions_fl"]
         if "rotations_fl" in self._deferred or "rotations_fl" in self._pieces:
             return self._cached("rotations_fl", None), self._cached("positions_fl", None)
-        R = self.local_rotations_fl()
-        # the positions computed into a frames-first array seen frames last: it is also
-        # what global_positions() returns (no second copy of them for the (F, J, 3) layout)
-        positions = np.empty((self.n_frames, self.skeleton.n_joints, 3))
-        R_global, p_global = forward_kinematics_fl(
-            self.skeleton.parents,
-            R,
-            self.joint_pieces("local_translations_fl"),  # no (3, J, F) of constant offsets
-            np.empty_like(R),
-            positions.transpose(2, 1, 0),
-        )
+        R_global, p_global, positions = self._forward_kinematics()
         for key, value in (("rotations_fl", R_global), ("positions_fl", p_global)):
             value.setflags(write=False)
             self._cache[key] = value
         positions.setflags(write=False)
         self._cache.setdefault("global_p", positions)
         return R_global, p_global
+
+    def _forward_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Global rotations (3, 3, J, F), positions (3, J, F) and the same positions' (F, J, 3)
+        array: they are computed into a frames-first array seen frames last, which is also
+        what global_positions() returns (no second copy for that layout). A block of frames
+        at a time from local rotations made per block, unless the clip has them whole: its
+        (3, 3, J, F) local rotations are never built for it."""
+        sk, n = self.skeleton, self.n_frames
+        key = "local_rotations_fl"
+        given = key in self._pieces or key in self._deferred  # the clip's own: as they are
+        whole = self.local_rotations_fl() if given else self._cache.get(key)
+        t = self.joint_pieces("local_translations_fl")  # no (3, J, F) of constant offsets
+        R_global = np.empty((3, 3, sk.n_joints, n))
+        positions = np.empty((n, sk.n_joints, 3))
+        p_global = positions.transpose(2, 1, 0)
+        for start in range(0, n, _FRAME_BLOCK):
+            f = slice(start, start + _FRAME_BLOCK)
+            R = whole[..., f] if whole is not None else self._compute_local_R_fl(f)
+            forward_kinematics_fl(
+                sk.parents, R, [p[:, f] for p in t], R_global[..., f], p_global[..., f]
+            )
+        return R_global, p_global, positions
 
     def global_positions(self) -> np.ndarray:
         """(F, J, 3) joint positions in file units."""
