@@ -12,7 +12,8 @@ from eqapp.core.edit import equalizer
 from eqapp.core.edit.bands import SpectralBands
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.motion.bvh import load_bvh
-from eqapp.core.motion.kinematics import forward_kinematics
+from eqapp.core.motion.kinematics import descendants, forward_kinematics
+from eqapp.core.motion.motion import LazyPieces, OverlayPieces
 
 CLIP = Path(__file__).resolve().parents[1] / "data" / "cmu_01_01_playground_forward_jumps.bvh"
 
@@ -104,7 +105,7 @@ def test_constant_offsets_are_broadcast_pieces_and_positions_one_array():
     # frames-first reference kernel
     R, p = forward_kinematics(sk.parents, m.local_matrices(), m.local_translations())
     fresh = load_bvh(CLIP)
-    Rg, pg = fresh.world_fl()
+    pg = fresh.world_fl()[1]
     assert np.shares_memory(fresh.global_positions(), pg)
     np.testing.assert_allclose(fresh.global_positions(), p, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fresh.global_matrices(), R, rtol=0, atol=1e-15)
@@ -130,3 +131,78 @@ def test_rectify_without_contacts_keeps_no_dead_plans():
     gc.collect()
     assert all(e.source() is not None and e.contacts() is not None for e in rect._PREPARED[1:])
     assert len(rect._PREPARED) <= 1
+
+
+def test_forward_kinematics_by_blocks_of_frames_gives_the_same_bits(monkeypatch):
+    from eqapp.core.motion import motion as motion_module
+
+    whole = _clip()
+    Rg, pg = whole.world_fl()
+    local = whole.local_rotations_fl()
+    monkeypatch.setattr(motion_module, "_FRAME_BLOCK", 97)  # many blocks, a ragged last one
+    blocks = _clip()
+    np.testing.assert_array_equal(blocks.world_fl()[0], Rg)
+    np.testing.assert_array_equal(blocks.world_fl()[1], pg)
+    np.testing.assert_array_equal(blocks.local_rotations_fl(), local)
+    assert np.shares_memory(blocks.global_positions(), blocks.world_fl()[1])
+
+
+def test_local_rotations_are_made_per_joint_only_where_read():
+    m = _clip()
+    sk = m.skeleton
+    eq = Equalizer(m)
+    lazy = m.joint_pieces("local_rotations_fl")
+    assert isinstance(lazy, LazyPieces) and lazy.made() == 0  # FK and the map made none
+    assert m.computed("local_rotations_fl") is None
+    G = np.ones((len(eq.joint_names), len(eq.bands)))
+    G[:, 0] = 1.3  # every joint: none of the input's rotations is needed
+    eq.apply_matrix(G).global_positions()
+    assert lazy.made() == 0
+    G = np.ones_like(G)
+    G[2, 0] = 1.3  # one joint: its descendants' input rotations, nothing else
+    Equalizer(m).apply_matrix(G).global_positions()
+    below = set(descendants(sk.parents, [2]).tolist())
+    assert 0 < lazy.made() <= len(below)
+    whole = load_bvh(CLIP).local_rotations_fl()
+    for j in range(sk.n_joints):  # the same bits as the whole array's, made or not
+        np.testing.assert_array_equal(lazy[j], whole[:, :, j])
+        assert not lazy[j].flags.writeable
+    assert lazy[-1] is lazy[sk.n_joints - 1] and len(lazy[2:5]) == 3
+    np.testing.assert_array_equal(m.local_rotations_fl(), whole)
+    assert all(np.shares_memory(lazy[j], m.local_rotations_fl()) for j in range(sk.n_joints))
+
+
+def test_overlay_pieces_read_their_own_then_the_base():
+    base = [np.full((3, 4), float(j)) for j in range(5)]
+    mine = np.zeros((3, 4))
+    overlay = OverlayPieces(base, {2: mine})
+    assert len(overlay) == 5 and overlay[2] is mine and overlay[-2] is base[3]
+    assert [p[0, 0] for p in overlay] == [0.0, 1.0, 0.0, 3.0, 4.0]
+    assert overlay[-3] is mine and len(overlay[1:3]) == 2
+
+
+def test_a_spare_positions_array_is_rewritten_only_when_nobody_holds_it():
+    """Successive moves' positions reuse a gone result's array (rewriting the joints that
+    differ): the values stay those of a fresh engine, and an array still held (or a view
+    of it) is never written."""
+    m = _clip()
+    eq = Equalizer(m)
+    rng = np.random.default_rng(5)
+    held, shown = [], None
+    for k in range(12):
+        G = np.ones((len(eq.joint_names), len(eq.bands)))
+        G[rng.choice(len(G), 2, replace=False), rng.integers(len(eq.bands))] = 1.0 + 0.05 * k
+        if k == 6:
+            G = rng.uniform(0.5, 1.5, G.shape)  # every joint
+        result = eq.apply_matrix(G)
+        P = result.global_positions()
+        want = Equalizer(m).apply_matrix(G).global_positions()
+        np.testing.assert_allclose(P, want, rtol=0, atol=1e-12)
+        if k % 3 == 0:
+            held.append((P.copy(), P[:, 3]))  # a view kept: its array must stay as it is
+        shown = result if k % 2 else None  # the window holds some results while moving on
+        del result, P
+        gc.collect()
+    assert shown is None or shown.n_frames == m.n_frames
+    for values, view in held:
+        np.testing.assert_array_equal(values[:, 3], view)

@@ -25,7 +25,9 @@ transforms handed over per joint (:meth:`Motion.from_arrays` ``pieces``): drawin
 from __future__ import annotations
 
 import copy
+import sys
 import threading
+import weakref
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -108,6 +110,7 @@ class Equalizer:
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
         self._lock = threading.Lock()
+        self._spare = _SparePositions()
         self._prepare_fast_path()
 
     def __repr__(self) -> str:
@@ -215,7 +218,7 @@ class Equalizer:
         new._bands = np.concatenate([self._dense_bands(), extra], axis=1)
         new._bands.setflags(write=False)
         new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
-        new._lock = threading.Lock()
+        new._lock, new._spare = threading.Lock(), _SparePositions()
         new._prepare_fast_path()
         return new
 
@@ -230,7 +233,7 @@ class Equalizer:
         if new._bands.shape != self._bands.shape:
             raise ValueError(f"components must be {self._bands.shape}; got {new._bands.shape}")
         new._bands.setflags(write=False)
-        new._lock = threading.Lock()
+        new._lock, new._spare = threading.Lock(), _SparePositions()
         new._prepare_fast_path()
         with self._lock:
             last, sk = self._state, motion.skeleton
@@ -419,7 +422,11 @@ class Equalizer:
         previous = None if last is None else last.motion
         prev_ch = None if previous is None else previous.computed("channels")
         prev_p = None if previous is None else previous.computed("global_p")
+        # weakly: once the last result is gone its array may be the spare, rewritten in place
+        prev_p_ref = None if prev_p is None else weakref.ref(prev_p)
+        del prev_p
         changed = () if last is None or prev_ch is None else _changed_columns(last.patches, patches)
+        spare, made = self._spare, dict[str, object]()
         state.motion = Motion.from_arrays(
             self.motion.skeleton,
             self.motion.frame_time,
@@ -429,7 +436,7 @@ class Equalizer:
             channel_columns=lambda columns: _patched_columns(base, patches, columns),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
-                "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
+                "global_p": lambda: spare.positions(prev_p_ref, pg, moved, made),
             },
             # assembled on first use; rectify and the End Sites take a few joints' pieces
             pieces={
@@ -439,6 +446,7 @@ class Equalizer:
                 "positions_fl": pg,
             },
         )
+        weakref.finalize(state.motion, spare.release, made)  # its positions: the next spare
         return state.motion
 
     def _motion_from(self, channels, R, t, Rg, pg) -> Motion:
@@ -589,12 +597,46 @@ class _LaterColumn:
         return self.chunk.joint_angles(self.joint)[self.axis]
 
 
-def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
-    """(F, J, 3) positions: ``prev`` with the ``moved`` joints rewritten, or all of them from
-    the per-joint (3, F) ones."""
-    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: write them all
-        return frames_first_pieces(pg)
-    return frames_first_pieces(pg, np.array(prev), moved)
+class _SparePositions:
+    """The (F, J, 3) positions array of a result gone, for a later result's: copying the
+    previous result's array (to rewrite the joints that moved) cost as much as a one-joint
+    move's maths on a long clip (1x the channels read and written); a spare one needs only
+    the joints whose (3, F) positions differ from those it was filled from (a drag on one
+    joint: the same few joints). Holds one array at most, and weak references only to the
+    pieces; an array someone still holds (or a view of it) is never written."""
+
+    def __init__(self):
+        self._free: list[tuple[np.ndarray, tuple]] = []
+
+    def positions(self, prev_ref, pg, moved, made: dict) -> np.ndarray:
+        """(F, J, 3) positions of the per-joint (3, F) ``pg``: into a spare array, else the
+        last result's (``prev_ref``, a weak reference, or None) copied with the ``moved``
+        joints rewritten, else all of them. ``made`` records the array and what it holds
+        (see :meth:`release`)."""
+        out, stale = self._take(pg)
+        prev = None if out is not None or prev_ref is None else prev_ref()
+        if out is None and (prev is None or 4 * len(moved) > len(pg)):
+            out = frames_first_pieces(pg)  # most joints moved: write them all
+        elif out is None:
+            out = frames_first_pieces(pg, np.array(prev), moved)
+        else:
+            frames_first_pieces(pg, out, None if 4 * len(stale) > len(pg) else stale)
+        made["array"], made["refs"] = out, tuple(weakref.ref(p) for p in pg)
+        return out
+
+    def _take(self, pg):
+        while self._free:
+            out, refs = self._free.pop()
+            # held here and by the call only: nobody else has it or a view of it
+            if sys.getrefcount(out) <= 2 and len(refs) == len(pg):
+                out.setflags(write=True)
+                return out, [j for j, ref in enumerate(refs) if ref() is not pg[j]]
+        return None, None
+
+    def release(self, made: dict) -> None:
+        """A result is gone: its positions array (if it made one) becomes the spare."""
+        if "array" in made:
+            self._free[:] = [(made.pop("array"), made.pop("refs"))]
 
 
 def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:

@@ -19,13 +19,14 @@ def frames_first(array: np.ndarray, copy: bool = False) -> np.ndarray:
 
 def frames_first_pieces(parts, out: np.ndarray | None = None, joints=None) -> np.ndarray:
     """(F, J, 3) from per-joint (3, F) vectors ``parts`` (all of them, or only ``joints``
-    written into ``out``): through a (3, J, F) view of the output, so each joint is read
-    contiguously (twice as fast as stacking to (3, J, F) and copying its transpose)."""
+    written into ``out``): each joint's components read contiguously (twice as fast as
+    stacking to (3, J, F) and copying its transpose)."""
     if out is None:
         out = np.empty((parts[0].shape[-1], len(parts), 3))
-    view = out.transpose(2, 1, 0)
     for j in range(len(parts)) if joints is None else joints:
-        view[:, j] = parts[j]
+        joint, part = out[:, j], parts[j]
+        for axis in range(3):  # a component at a time: a quarter faster than one assignment
+            joint[:, axis] = part[axis]
     return out
 
 
