@@ -15,6 +15,7 @@ Input arrives on the GL window and is forwarded to :class:`QtViewport`.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable
 
 import numpy as np
@@ -37,6 +38,7 @@ from ..render.composition import (
 from ..render.libraries import context_libraries
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "swr", "software")
+GIL_SWITCH_INTERVAL_S = 0.001
 
 
 def gl_format(samples: int = 0) -> QSurfaceFormat:
@@ -61,8 +63,15 @@ def prepare_application() -> None:
     ``QT_QPA_UPDATE_IDLE_TIME=0``: Qt delays every ``QWindow.requestUpdate`` by 5 ms to
     coalesce them. The viewport asks for one paint per playback tick, so that delay put
     5 ms of idling into every frame: 48 → 62 draws/s on llvmpipe. Updates asked for in one
-    pass of the event loop still become one paint."""
+    pass of the event loop still become one paint.
+
+    The GIL switch interval, 5 ms by default, is how long the session's worker waits for the
+    GIL each time it takes it back from a UI thread busy in Python (plots, paint). A slider
+    step's numpy work drops and retakes the GIL many times, so 2.8 ms of compute took 16-34 ms
+    in the window. At 1 ms, under the same load, the drag's p95 to the result went 37-57 →
+    23-25 ms and its longest stall 54-90 → 28-40 ms (bench_gui, alternating runs)."""
     os.environ.setdefault("QT_QPA_UPDATE_IDLE_TIME", "0")
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     QSurfaceFormat.setDefaultFormat(gl_format())
 
 

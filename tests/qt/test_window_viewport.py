@@ -4,6 +4,7 @@ camera views from the keyboard, the ghost beside the edit on screen."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtTest import QTest
 
@@ -110,3 +111,14 @@ def test_ghost_stays_beside_the_edit_on_screen_when_the_view_turns(window):
         b, _ = view.camera.project(ghost, size)
         # The two figures' screen extents do not overlap sideways.
         assert a[:, 0].min() > b[:, 0].max() or b[:, 0].min() > a[:, 0].max()
+
+
+def test_the_app_hands_the_gil_to_the_session_worker_within_a_millisecond():
+    # conftest ran prepare_application() as the app does; Python's default is 5 ms, which
+    # made a slider step's worker wait behind the UI thread's paint (see prepare_application).
+    import sys
+
+    from eqapp.qt.viewport import GIL_SWITCH_INTERVAL_S
+
+    assert GIL_SWITCH_INTERVAL_S <= 0.001
+    assert sys.getswitchinterval() == pytest.approx(GIL_SWITCH_INTERVAL_S)
