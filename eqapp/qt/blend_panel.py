@@ -35,8 +35,7 @@ class QtBlendPanel(QWidget):
         self.edits = edits
         self.sliders: dict[tuple[str, int], WeightSlider] = {}
         self._shape: tuple = ()
-        heading = QLabel("<b>Blend</b> — band by band; the last clip's weight follows")
-        heading.setWordWrap(True)
+        self.setToolTip("Blend: the clips mixed band by band; the last clip's weight follows")
         self.add_button = QPushButton("Add Clip…")
         self.add_button.setToolTip("Read another BVH and blend it in (weight 0 to start)")
         self.add_button.clicked.connect(self.open_dialog)
@@ -57,7 +56,6 @@ class QtBlendPanel(QWidget):
         self.grid.setVerticalSpacing(2)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        layout.addWidget(heading)
         layout.addLayout(top)
         layout.addLayout(self.grid)
         layout.addStretch(1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
@@ -18,6 +19,7 @@ from PySide6.QtWidgets import (
 
 from ..core.document import stack
 from ..core.document.operations import BASE, Texture
+from ..core.motion.info import pose_warnings
 from .bindings import signals_blocked
 from .weight_slider import WeightSlider, hz_label
 
@@ -51,29 +53,31 @@ class QtTexturePanel(QWidget):
         clip_row = QHBoxLayout()
         clip_row.addWidget(self.clip_box, 1)
         clip_row.addWidget(self.open_button)
-        self.joints_label = QLabel()
-        self.joints_label.setWordWrap(True)
-        self.joints_button = QPushButton("Use Selected Joints")
-        self.joints_button.setToolTip("Texture the joints selected in the tree or the 3D view")
-        self.joints_button.clicked.connect(self.use_selection)
         self.warp_box = QComboBox()
         self.warp_box.addItems(WARPS)
         self.warp_box.setToolTip(
             "none: clips already in phase; auto: dynamic time warping; pins: your pairs"
         )
         self.warp_box.activated.connect(self._on_warp)
+        clip_row.addWidget(QLabel("Warp"))
+        clip_row.addWidget(self.warp_box)
+        self.joints_label = QLabel()
+        self.joints_label.setMinimumWidth(40)
+        self.joints_button = QPushButton("Use Selected")
+        self.joints_button.setToolTip("Texture the joints selected in the tree or the 3D view")
+        self.joints_button.clicked.connect(self.use_selection)
+        joints_row = QHBoxLayout()
+        joints_row.addWidget(self.joints_label, 1)
+        joints_row.addWidget(self.joints_button)
+        # One row each, the weights right under them: at 1024x700 the panel has ~180 px.
         form = QFormLayout()
-        form.addRow("Texture clip", clip_row)
-        form.addRow("Joints", self.joints_label)
-        form.addRow("", self.joints_button)
-        form.addRow("Time warp", self.warp_box)
+        form.addRow("Texture", clip_row)
+        form.addRow("Joints", joints_row)
         self.bands = QVBoxLayout()
         self.bands.setSpacing(2)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        heading = QLabel("<b>Style texturing</b> — details from the texture clip, per band")
-        heading.setWordWrap(True)
-        layout.addWidget(heading)
+        self.setToolTip("Style texturing: the texture clip's details, band by band, on the joints")
         layout.addLayout(form)
         layout.addLayout(self.bands)
         layout.addStretch(1)
@@ -116,10 +120,27 @@ class QtTexturePanel(QWidget):
                 self.clip_box.addItem(clip_label(name), name)
             self.clip_box.setCurrentIndex(names.index(op.texture) if op.texture in names else 0)
             self.warp_box.setCurrentText(warp_choice(op.warp))
-        joints = ", ".join(op.joints) if op.joints else "none yet: select joints, then use them"
-        self.joints_label.setText(joints)
+        self._show_joints(op.joints)
         for band, slider in self.sliders.items():
             slider.set_weight(op.weight(band))
+
+    def _show_joints(self, joints: tuple[str, ...]) -> None:
+        """One line, elided to the room there is; every name in the tooltip."""
+        if not joints:
+            self.joints_label.setText("none yet")
+            self.joints_label.setToolTip("Select joints in the tree or the 3D view, then use them")
+            return
+        text = f"{len(joints)}: {', '.join(joints)}"
+        metrics = self.joints_label.fontMetrics()
+        width = max(self.joints_label.width(), 120)
+        elided = metrics.elidedText(text, Qt.TextElideMode.ElideRight, width)
+        self.joints_label.setText(elided)
+        self.joints_label.setToolTip("\n".join(joints))
+
+    def resizeEvent(self, event) -> None:
+        super().resizeEvent(event)
+        if self.op is not None:
+            self._show_joints(self.op.joints)
 
     # -- editing ------------------------------------------------------------------------------
 
@@ -189,10 +210,26 @@ def open_source(panel, path: Path, use) -> None:
             return
         after, label = use(stack.with_source(panel.session.state, source), op, source)
         panel.edits.push(after, label)
+        if pose_warnings(source.motion):
+            _trim_calibration_frame(panel, source)
 
     panel.window.loader.start(
         f"Opening {Path(path).name}…",
         lambda: stack.load_source(state, path),
         opened,
         lambda exc: panel.window.show_error("Cannot open the clip", str(exc).splitlines()[0]),
+    )
+
+
+def _trim_calibration_frame(panel, source) -> None:
+    """Drop a source's calibration T-pose frame 0 as an undo step of its own: its jump into
+    the first real pose is all detail bands, so a texture or blend took it onto frame 0.
+    Recorded as the file's frames, as the opened clip's trim is."""
+    motion = source.motion
+    trimmed = replace(
+        source, motion=motion.with_channels(motion.channels[1:]), frames=(1, motion.n_frames - 1)
+    )
+    panel.edits.push(stack.with_source(panel.session.state, trimmed), f"Trim {source.name}")
+    panel.window.statusBar().showMessage(
+        f"{source.name}: frame 0 was a calibration T-pose and is trimmed (Undo keeps it)", 8000
     )

@@ -11,6 +11,22 @@ from .bindings import signals_blocked
 SCALE = 1000  # slider steps per unit of weight
 
 
+class _ScrollSafeSlider(QSlider):
+    """A slider that takes the wheel only once clicked or tabbed to: the weights live in a
+    scrolled panel, and a wheel turned to scroll it changed whichever weight passed under
+    the pointer."""
+
+    def __init__(self, orientation: Qt.Orientation):
+        super().__init__(orientation)
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+
+    def wheelEvent(self, event) -> None:
+        if self.hasFocus():
+            super().wheelEvent(event)
+        else:
+            event.ignore()  # to the scroll area
+
+
 class WeightSlider(QWidget):
     """Emits ``drag_started``, ``weight_dragged(w)`` while dragging, ``drag_finished``, and
     ``weight_set(w)`` for one-shot changes (keys, wheel, a click on the groove)."""
@@ -25,7 +41,7 @@ class WeightSlider(QWidget):
         self.label = QLabel(label)
         self.label.setMinimumWidth(92)
         self.label.setToolTip(tip)
-        self.slider = QSlider(Qt.Orientation.Horizontal)
+        self.slider = _ScrollSafeSlider(Qt.Orientation.Horizontal)
         lo, hi = WEIGHT_RANGE
         self.slider.setRange(round(lo * SCALE), round(hi * SCALE))
         self.slider.setPageStep(SCALE // 10)

@@ -58,9 +58,11 @@ def test_texture_panel_drag_is_one_undo_step_and_matches_apply(window, qtbot, cl
     assert _ops(window) == ["equalize", "texture"] and session.state.active == 1
     panel = window.operations.panels[Texture]
     assert window.operations.pages.currentWidget() is panel
-    _open_source(window, qtbot, panel.open_clip, clip(WALK))
-    assert session.state.operations[1].texture == "cmu_02_01_walk"
-    assert panel.clip_box.currentText() == "cmu_02_01_walk"
+    # Not the walk: the sample clip is that walk without its T-pose frame, which an opened
+    # source loses too, so its details would be the clip's own.
+    _open_source(window, qtbot, panel.open_clip, clip(JOG))
+    assert session.state.operations[1].texture == JOG
+    assert panel.clip_box.currentText() == JOG
     session.set_selection(LEGS)
     panel.use_selection()
     assert session.state.operations[1].joints == LEGS
@@ -87,7 +89,7 @@ def test_blend_panel_keeps_the_sum_rule_visibly(window, qtbot, clip, tmp_path):
     session = window.session
     _add(window, qtbot, "Blend")
     panel = window.operations.panels[Blend]
-    _open_source(window, qtbot, panel.add_clip, clip(WALK))
+    _open_source(window, qtbot, panel.add_clip, clip(JOG))
     op = session.state.operations[1]
     assert len(op.clips) == 2
     assert panel.sliders["A", 0].isEnabled() and not panel.sliders["A", 1].isEnabled()
@@ -110,6 +112,53 @@ def test_blend_panel_keeps_the_sum_rule_visibly(window, qtbot, clip, tmp_path):
     panel.normalise_button.click()
     assert session.state.operations[1].row_valid("D1")
     assert panel.sliders["D1", 0].value_label.styleSheet() == ""
+
+
+def test_a_t_pose_source_clip_is_trimmed_as_an_undo_step_of_its_own(window, qtbot, clip):
+    from eqapp.core.motion.bvh import load_bvh
+
+    session = window.session
+    _add(window, qtbot, "Texture")
+    panel = window.operations.panels[Texture]
+    whole = load_bvh(clip(WALK))  # cgspeed: frame 0 is a calibration T-pose
+    _open_source(window, qtbot, panel.open_clip, clip(WALK))
+    (source,) = session.state.sources
+    assert source.frames == (1, whole.n_frames - 1)
+    np.testing.assert_array_equal(source.motion.channels, whole.channels[1:])
+    assert "T-pose" in window.statusBar().currentMessage()
+    window.undo.undo()  # the trim only: the texture clip stays, whole
+    (source,) = session.state.sources
+    assert source.frames is None and source.motion.n_frames == whole.n_frames
+    assert session.state.operations[1].texture == WALK
+    window.undo.undo()  # then the opening
+    assert session.state.sources == () and session.state.operations[1].texture != WALK
+
+
+def test_the_wheel_scrolls_the_panel_instead_of_changing_a_weight_passed_over(active_window, qtbot):
+    window = active_window
+    from PySide6.QtCore import QPoint, QPointF
+    from PySide6.QtGui import QWheelEvent
+    from PySide6.QtWidgets import QApplication
+
+    _add(window, qtbot, "Texture")
+    slider = window.operations.panels[Texture].sliders["A"].slider
+
+    def wheel() -> None:
+        centre = QPointF(slider.rect().center())
+        event = QWheelEvent(
+            centre, QPointF(slider.mapToGlobal(centre.toPoint())), QPoint(), QPoint(0, -120),
+            Qt.MouseButton.NoButton, Qt.KeyboardModifier.NoModifier,
+            Qt.ScrollPhase.NoScrollPhase, False,
+        )  # fmt: skip
+        QApplication.sendEvent(slider, event)
+
+    before = slider.value()
+    wheel()
+    assert slider.value() == before  # not focused: the wheel goes on to the scroll area
+    slider.setFocus()
+    qtbot.waitUntil(slider.hasFocus, timeout=2000)
+    wheel()
+    assert slider.value() != before  # clicked or tabbed to: the wheel sets it
 
 
 def test_stack_list_enables_reorders_and_deletes(window, qtbot):

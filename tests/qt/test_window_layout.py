@@ -175,6 +175,8 @@ def test_a_texture_panel_gets_the_right_columns_room_at_1024x700(small_window, q
     qtbot.wait(100)
     assert dock.height() > equalize_room + 50
     assert panel.visibleRegion().boundingRect().height() >= 130  # it had a 70-px window
+    for slider in panel.sliders.values():  # every weight on screen without scrolling
+        assert slider.visibleRegion().boundingRect() == slider.rect(), slider.label.text()
     ops.list.setCurrentRow(0)  # back to the equalize: the sliders get their length back
     qtbot.wait(100)
     assert small_window.equalizer.sliders["A"].slider.height() == sliders
