@@ -192,7 +192,7 @@ class Motion:
     def __getstate__(self) -> dict:
         # deferred arrays are computed by closures (not picklable): computed now, or dropped;
         # so are the per-joint pieces (the channels give them again)
-        state = dict(
+        state: dict = dict(
             self.__dict__, _channels=self.channels, _deferred={}, _pieces={}, _channel_columns=None
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}

@@ -608,7 +608,7 @@ def _left_first(feet, P, R, down) -> tuple[Foot, Foot]:
     for hip, knee, ankle, toe, offset in feet:
         tip = P[:, toe] + R[:, toe] @ np.asarray(offset, float)
         recs.append((hip, knee, ankle, toe, offset, tip - P[:, ankle]))
-    forward = sum(r[5] for r in recs).mean(axis=0)
+    forward = np.sum([r[5] for r in recs], axis=0).mean(axis=0)
     left_dir = np.cross(-down, forward)
     mid = (P[:, recs[0][2]] + P[:, recs[1][2]]) / 2
     score = [float(((P[:, r[2]] - mid) @ left_dir).mean()) for r in recs]
