@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable
 
 import numpy as np
-from PySide6.QtCore import QEvent, QObject, QPointF, QSize, Qt, Signal
+from PySide6.QtCore import QEvent, QPointF, QSize, Qt, Signal
 from PySide6.QtGui import QImage, QSurfaceFormat
 from PySide6.QtOpenGL import QOpenGLWindow
 from PySide6.QtWidgets import QVBoxLayout, QWidget
@@ -113,27 +113,17 @@ class _GLWindow(QOpenGLWindow):
     def keyPressEvent(self, event) -> None:
         self._owner.keyPressEvent(event)
 
-
-class _DropForwarder(QObject):
-    """A file dragged over the 3D view lands on its native window, not on the main window
-    that opens dropped files: this hands the drag on. A filter, not an ``event()`` override
-    of the GL window: with one, every paint ran inside a Python call and the buffer swap, where
-    llvmpipe rasterises, held the GIL (half the GIL's time during a drag, py-spy --gil), so
-    the session's worker could not compute while the 3D view drew."""
-
-    def __init__(self, owner: QtViewport):
-        super().__init__(owner)
-        self._owner = owner
-
-    def eventFilter(self, obj, event) -> bool:
-        if event.type() not in _DRAG_EVENTS:
-            return False
-        top = self._owner.window()
-        if event.type() == QEvent.Type.Drop:
-            top.dropEvent(event)
-        else:
-            top.dragEnterEvent(event)
-        return True
+    def event(self, event) -> bool:
+        # A file dragged over the 3D view lands on this native window, not on the main
+        # window that opens dropped files: hand the drag to it.
+        if event.type() in _DRAG_EVENTS:
+            top = self._owner.window()
+            if event.type() == QEvent.Type.Drop:
+                top.dropEvent(event)
+            else:
+                top.dragEnterEvent(event)
+            return True
+        return super().event(event)
 
 
 _DRAG_EVENTS = (QEvent.Type.DragEnter, QEvent.Type.DragMove, QEvent.Type.Drop)
@@ -157,7 +147,6 @@ class QtViewport(QWidget):
         )
         self.setToolTip(tip)
         self.window_gl = _GLWindow(self)
-        self.window_gl.installEventFilter(_DropForwarder(self))
         self.container = QWidget.createWindowContainer(self.window_gl, self)
         self.container.setFocusPolicy(Qt.FocusPolicy.NoFocus)
         self.container.setToolTip(tip)
