@@ -88,6 +88,18 @@ def pump(app, seconds: float) -> None:
     wait(app, lambda: time.perf_counter() >= end, timeout=seconds + 5)
 
 
+def thread_cpu() -> dict[str, float]:
+    """CPU seconds so far of the UI thread, the session's workers and the whole process
+    (llvmpipe's threads included): far less sensitive to a busy machine than wall clock."""
+    import threading
+
+    worker = 0.0
+    for thread in threading.enumerate():
+        if thread.name.startswith("eqapp") and thread.ident is not None:
+            worker += time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
+    return {"ui": time.thread_time(), "worker": worker, "process": time.process_time()}
+
+
 def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
     from eqapp.qt.band_slider import gain_to_position
 
@@ -129,6 +141,7 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
         slider.setValue(int(positions[k]))
 
     undo_before = window.undo.count()
+    cpu_before = thread_cpu()
     beat.start()
     slider.setSliderDown(True)
     mover.timeout.connect(move)
@@ -139,6 +152,7 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
     pump(app, 0.1)
     gaps = beat.stop()
     elapsed = time.perf_counter() - started
+    cpu = {k: (v - cpu_before[k]) * 1e3 / len(sent) for k, v in thread_cpu().items()}
     session.output_changed.disconnect(on_output)
     viewport.frames_drawn.disconnect(on_drawn)
     latency = np.array([shown[k] - sent[k] for k in shown]) * 1e3
@@ -152,6 +166,7 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
         "elapsed": elapsed,
         "undo_steps": window.undo.count() - undo_before,
         "gain": session.gain("LeftUpLeg", "A"),
+        "cpu": cpu,
     }
 
 
@@ -280,6 +295,15 @@ def main() -> None:
         _row(
             "heartbeat gaps over 20 ms during the drag",
             f"{int((gaps > 20).sum())} of {len(gaps)}",
+            "",
+            None,
+        )
+    )
+    cpu = drag["cpu"]
+    print(
+        _row(
+            "CPU per step: UI thread / worker / process",
+            f"{cpu['ui']:.1f} / {cpu['worker']:.1f} / {cpu['process']:.1f} ms",
             "",
             None,
         )
