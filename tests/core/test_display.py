@@ -57,3 +57,24 @@ def test_figure_lists_joints_then_end_sites(clip):
     np.testing.assert_array_equal(figure.parents[:31], sk.parents)
     assert all(figure.parents[31:] == [s.parent for s in sk.end_sites])
     assert display_points(motion, guess_units(motion)).shape == (344, 38, 3)
+
+
+@pytest.mark.parametrize("up", ["y", "z", "x"])
+def test_frame_points_are_the_display_points_a_frame_at_a_time(clip, up):
+    from eqapp.core.document.display import FramePoints
+    from eqapp.core.edit.equalizer import Equalizer
+
+    motion = load_bvh(clip("cmu_02_01_walk"))
+    eq = Equalizer(motion)
+    edited = eq.apply({"LeftUpLeg": {"A": 1.6}, "Spine": {"D2": 2.0}})  # pieces, not arrays
+    u = Units(unit="test", up_axis=up, scale_to_cm=2.54, height=1.0)
+    whole = display_points(edited, u, ground=0.7)
+    lazy = FramePoints(edited, u, ground=0.7)
+    assert lazy.shape == whole.shape and len(lazy) == len(whole)
+    for f in (0, 1, 171, len(whole) - 1, -1, -len(whole)):
+        np.testing.assert_allclose(lazy[f], whole[f], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lazy[10, :, 1], whole[10, :, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(lazy), whole, rtol=0, atol=1e-12)
+    with pytest.raises(IndexError):
+        lazy[len(whole)]
+    assert not lazy[5].flags.writeable  # a frame is shared with the next caller

@@ -81,6 +81,60 @@ def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndar
     return _to_display_in_place(points, units, ground)
 
 
+class FramePoints:
+    """:func:`display_points` of a motion, computed a frame at a time as it is drawn.
+
+    The window draws one frame of a result, and most results are replaced by the next
+    slider step before they are drawn at all: computing every frame's points for each was a
+    third of a gain step's worker time. The joints' world pieces are taken (computed if need
+    be) where this is made, on the worker; a frame is then a gather of 3-vectors. An int index
+    gives that frame's (P, 3); any other index, or ``np.asarray``, the whole (F, P, 3)."""
+
+    def __init__(self, motion: Motion, units: Units, ground: float = 0.0):
+        self._motion, self._units, self._ground = motion, units, ground
+        self._positions = motion.joint_pieces("positions_fl")
+        sites = motion.skeleton.end_sites
+        rotations = motion.joint_pieces("rotations_fl") if sites else ()
+        self._sites = [(rotations[s.parent], self._positions[s.parent], s.offset) for s in sites]
+        self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
+        self.dtype = np.dtype(np.float64)
+        self._whole: np.ndarray | None = None
+        self._last: tuple[int, np.ndarray] | None = None
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def frame(self, f: int) -> np.ndarray:
+        """(P, 3) joints then End Sites at frame ``f``, in the display frame."""
+        f = range(self.shape[0])[f]  # negative frames as numpy counts them; IndexError past
+        if self._last is not None and self._last[0] == f:
+            return self._last[1]
+        points = np.empty(self.shape[1:])
+        n = len(self._positions)
+        for j, p in enumerate(self._positions):
+            points[j] = p[:, f]
+        for e, (R, p, offset) in enumerate(self._sites):
+            points[n + e] = p[:, f] + R[:, :, f] @ offset
+        points = _to_display_in_place(points, self._units, self._ground)
+        points.flags.writeable = False  # shared with the next caller of the same frame
+        self._last = (f, points)
+        return points
+
+    def whole(self) -> np.ndarray:
+        if self._whole is None:
+            self._whole = display_points(self._motion, self._units, self._ground)
+        return self._whole
+
+    def __getitem__(self, key):
+        if isinstance(key, (int, np.integer)):
+            return self.frame(int(key))
+        return self.whole()[key]
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        whole = self.whole()
+        return whole if dtype is None else whole.astype(dtype)
+
+
 def estimate_ground(motion: Motion, units: Units) -> float:
     """Ground height in file units: a low percentile of the lowest point per frame.
 

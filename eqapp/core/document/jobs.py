@@ -14,7 +14,7 @@ import numpy as np
 
 from ..motion.motion import Motion
 from ..motion.units import Units
-from .display import display_points, to_display_frame
+from .display import FramePoints, to_display_frame
 from .state import Decomposition, Repair
 
 if TYPE_CHECKING:
@@ -50,7 +50,7 @@ class Result:
 
     clip: Motion
     motion: Motion
-    points: np.ndarray  # (F, P, 3) display frame
+    points: FramePoints  # (F, P, 3) display frame, computed a frame at a time
     anchors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) display
     #: (K, 2) each anchor's stance [first, last] frames: its foot's contact interval
     anchor_frames: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
@@ -96,7 +96,7 @@ def finish(clip: Motion, motion: Motion, how) -> Result:
         anchors = np.asarray(solved.anchors).reshape(-1, 3)
         anchors = to_display_frame(anchors, how.units, how.ground)
         frames = np.asarray(solved.anchor_frames, dtype=int).reshape(-1, 2)
-    points = display_points(motion, how.units, how.ground)
+    points = FramePoints(motion, how.units, how.ground)
     return Result(clip, motion, points, anchors, frames, how.rectify, how.key)
 
 
