@@ -79,7 +79,8 @@ def timing(
 def session_timing(name: str, repeats: int) -> list[float]:
     """Seconds per slider move in the window's document with rectify on (Session, run
     synchronously): the gains of both thighs' band A changed, the equalizer's result
-    rectified and turned into display points, as the worker does for every move. BLAS is
+    rectified and its current frame turned into display points, as the window does for every
+    move. BLAS is
     limited to one thread for the process, as the window does at start-up."""
     from eqapp.core.document.session import Session
     from eqapp.core.threads import limit_process_threads
@@ -95,6 +96,7 @@ def session_timing(name: str, repeats: int) -> list[float]:
     for state in states[1:]:
         t = time.perf_counter()
         session.set_state(state)
+        session.result.points[session.frame]  # the one frame the viewport then draws
         times.append(time.perf_counter() - t)
     assert session.result is not None and session.result.rectified
     return times
