@@ -60,13 +60,24 @@ def test_anchors_for_the_window(case):
 @pytest.mark.parametrize("name", CLIPS)
 def test_unedited_clip_nearly_unchanged(name, mode):
     # The hips drop only for the stretch an edit adds, so only the legs move (fast 0.3 cm;
-    # optimize 0.3-0.6 cm: it keeps the fast root path, where its root cost 1 per cm² it
-    # moved the whole body 0.7-1.3 cm).
+    # optimize 0.1-0.3 cm: it polishes the legs on the fast root path — with the root an
+    # unknown it lifted cmu_131_02's whole body 1.1 cm to spare one leg a toe lift: 0.56).
     m = load(name)
     out = rectify(m, reference=m, mode=mode)
     scale = eqapp.guess_units(m).scale_to_cm
     dev = np.linalg.norm(out.global_positions() - m.global_positions(), axis=-1).mean() * scale
-    assert dev <= (0.6 if mode == "optimize" else 0.5)
+    assert dev <= 0.5
+
+
+@pytest.mark.parametrize("name", CLIPS)
+def test_optimize_keeps_the_fast_root_path(name):
+    # The root's travel, drop and rise are the fast solve's rules; optimize polishes legs.
+    original, edited = load(name), long_steps(name)
+    fast = rectify(edited, reference=original)
+    polished = rectify(edited, reference=original, mode="optimize")
+    np.testing.assert_allclose(
+        polished.global_positions()[:, 0], fast.global_positions()[:, 0], rtol=0, atol=1e-9
+    )
 
 
 def test_api_and_errors():

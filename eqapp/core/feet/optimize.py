@@ -1,14 +1,17 @@
 """``rectify(mode="optimize")``: a spacetime least-squares polish of the fast result.
 
-Glossary: F frames; per frame the unknowns x are the root offset r (3) from the edited
-clip, and per leg the hip's world rotation from the edited one (rotation vector ω, 3) and
-the knee's extra bend θ (1) about its hinge — 3 + 4·legs columns, frame-major.
+Glossary: F frames; the root follows the fast solve's path (its travel, its drop where
+reach requires one, its rise where a knee at its limit cannot fold: the fast solve's rules,
+in one place), and each leg is its own problem: per frame the unknowns x are the hip's
+world rotation from the edited one (rotation vector ω, 3) and the knee's extra bend θ (1)
+about its hinge — 4 columns, frame-major. (With the root an unknown too, the legs were one
+problem of 3 + 4·legs columns, and the root rose 1.1 cm on an unedited clip to ease one
+foot's lift off the floor: the whole body moved to spare one leg.)
 
-Minimised (positions in cm):
+Minimised per leg (positions in cm):
 
     Σ w_c |ankle − target|² on planted frames (where the fast solve put them: its anchors)
-  + Σ w_d |x − x_fast_root|²     (stay near the edited motion: hip, knee; the root near
-                                  the fast solve's path, which carries the longer travel)
+  + Σ w_d |x|²                   (stay near the edited motion: hip, knee)
   + Σ w_s |Δ²x|²                 (the change is smooth in time)
 
 subject to the ankle above its floor (heel and toe over the ground) and the knee not past
@@ -17,7 +20,8 @@ range (signed, about the original's hinge: never backwards), all as heavy residu
 frames where they bind (an active set, re-checked after every Gauss–Newton step; the knees
 are then put exactly inside their limits). The normal equations are banded
 (two frames either side), so each step is one ``solveh_banded``: no dense matrix anywhere.
-The foot keeps the fast solve's orientation.
+The foot keeps the fast solve's orientation. The floor reruns (see PENALTY_ROUNDS) are
+per leg: only a leg that still misses its floor is solved again, from where it stopped.
 """
 
 from __future__ import annotations
@@ -25,7 +29,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy import sparse
 from scipy.linalg import solveh_banded
 
 from ..motion.motion import Motion
@@ -42,10 +45,6 @@ LIMIT_W = 1e4  # floors and knee straightness, where they bind
 # limits' weight grows tenfold and the steps run again (at most PENALTY_ROUNDS times).
 FLOOR_TOL_CM = 0.05
 PENALTY_ROUNDS = 3
-# Per cm² of root offset from the fast solve's: a root offset moves the whole body (some 25
-# joints), a hip rotation one leg, so the root costs what 25 joints moving that far do (at
-# 1, the optimizer shifted an unedited clip's whole body 0.6-1.2 cm to ease its legs).
-ROOT_W = 25.0
 SMOOTH_S = 0.1  # seconds: time constant of the smoothness term (0.05: 1.5–1.9x jitter)
 STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
 
@@ -100,6 +99,7 @@ class _Leg:
     shin: np.ndarray  # (F,)
     thigh_offset: np.ndarray  # (F, 3) knee − hip in the hip's frame
     between: np.ndarray  # (F, 3, 3) hip → knee's parent (twist joints between them)
+    knee_rest: np.ndarray  # (F, 3, 3) between · the edited knee's local rotation
     planted: np.ndarray  # (F,) bool
     target: np.ndarray  # (F, 3) ankle targets of the fast solve
     floor: np.ndarray  # (F,) lowest ankle height
@@ -108,30 +108,25 @@ class _Leg:
 
     @property
     def columns(self) -> np.ndarray:
-        """The unknowns this leg's residuals touch: the root's three, then its own four."""
-        return np.r_[0:3, 3 + 4 * self.index : 7 + 4 * self.index]
+        """The unknowns this leg's residuals touch: its four, in its own problem."""
+        return np.arange(4)
 
 
 @dataclass(frozen=True)
 class _State:
-    """A point of the search: the root offset (F, 3), per leg the hip's world rotation
-    change Q (F, 3, 3) and the knee's extra bend θ (F,)."""
+    """A point of one leg's search: the root offset (F, 3) (the fast solve's, fixed), the
+    hip's world rotation change Q (F, 3, 3) and the knee's extra bend θ (F,)."""
 
     root: np.ndarray
-    hips: tuple[np.ndarray, ...]
-    bends: tuple[np.ndarray, ...]
+    hip: np.ndarray
+    bend: np.ndarray
 
     def deviation(self) -> np.ndarray:
-        """(F, k) x: root offset (file units), hip rotation vectors, knee bends."""
-        parts = [self.root]
-        for Q, theta in zip(self.hips, self.bends, strict=True):
-            parts += [log_matrices(Q), theta[:, None]]
-        return np.concatenate(parts, axis=1)
+        """(F, 4) x: the hip's rotation vector and the knee's bend."""
+        return np.concatenate([log_matrices(self.hip), self.bend[:, None]], axis=1)
 
     def stepped(self, dx: np.ndarray) -> _State:
-        hips = tuple(exp_rotvecs(dx[:, 3 + 4 * i : 6 + 4 * i]) @ Q for i, Q in enumerate(self.hips))
-        bends = tuple(theta + dx[:, 6 + 4 * i] for i, theta in enumerate(self.bends))
-        return _State(self.root + dx[:, :3], hips, bends)
+        return _State(self.root, exp_rotvecs(dx[:, :3]) @ self.hip, self.bend + dx[:, 3])
 
 
 @dataclass(frozen=True)
@@ -147,15 +142,14 @@ class _Residual:
 
 @dataclass(frozen=True)
 class _Problem:
-    """Everything that stays fixed while the solver iterates."""
+    """Everything about one leg that stays fixed while the solver iterates."""
 
     joints: Joints  # of the edited clip
-    legs: tuple[_Leg, ...]
+    leg: _Leg
     up: int
     cm: float  # centimetres per file unit
-    w_d: np.ndarray  # (k,) deviation weights
+    w_d: np.ndarray  # (4,) deviation weights
     w_s: float  # smoothness weight
-    prior: np.ndarray  # (F, k) x the deviation term pulls toward (the fast root shift, in cm)
     limit_w: float = LIMIT_W  # floors and knee limits
     slope: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) ground rise per unit
 
@@ -168,33 +162,42 @@ class _Linear:
     rows: tuple[_Residual, ...]
     x: np.ndarray
     cost: float
-    active: tuple[tuple[np.ndarray, np.ndarray], ...]
+    active: tuple[np.ndarray, np.ndarray]
 
 
 def optimize(solver, shift, targets, foot_R):
-    """(shift, local rotations joint → (F, 3, 3)) refined from the fast solve's."""
+    """(shift, local rotations joint → (F, 3, 3)) refined from the fast solve's: the root
+    stays on the fast solve's path (``shift``), each leg is polished on its own."""
     fast_local = solver.ik(shift, targets, foot_R)
-    problem, state = _setup(solver, shift, targets, foot_R, fast_local)
-    n = solver.edited.n_frames
-    active = tuple((np.zeros(n, bool), np.zeros(n, bool)) for _ in problem.legs)
-    lin = linearise(problem, state, active)
+    local = {}
+    for problem, state in _setup(solver, shift, targets, foot_R, fast_local):
+        state = _solve_leg(problem, state)
+        if solver.limits:
+            state = _within_limits(problem, state, solver)
+        local.update(_local_rotations(problem, state, solver, foot_R))
+    return shift, local
+
+
+def _solve_leg(problem: _Problem, state: _State) -> _State:
+    """The leg's Levenberg–Marquardt descent, then while its floor is missed the same
+    descent with the limits weighted tenfold, from where the last stopped (a leg that holds
+    its floor is not solved again)."""
+    n = len(state.root)
+    lin = linearise(problem, state, (np.zeros(n, bool), np.zeros(n, bool)))
     state, lin = _descend(problem, state, lin)
     for _round in range(PENALTY_ROUNDS):
         if _floor_miss_cm(problem, state) <= FLOOR_TOL_CM:
             break
         problem = replace(problem, limit_w=10 * problem.limit_w)
         state, lin = _descend(problem, state, linearise(problem, state, lin.active))
-    if solver.limits:
-        state = _within_limits(problem, state, solver)
-    return state.root, _local_rotations(problem, state, solver, foot_R)
+    return state
 
 
 def _descend(problem: _Problem, state: _State, lin: _Linear) -> tuple[_State, _Linear]:
     """STEPS Levenberg–Marquardt trials from ``state``; a step is kept if the cost falls."""
-    n, k = len(state.root), 3 + 4 * len(problem.legs)
     lam = 1.0
     for _step in range(STEPS):
-        trial = state.stepped(_solve(n, k, lin, problem, lam))
+        trial = state.stepped(_solve(lin, problem, lam))
         t_lin = linearise(problem, trial, lin.active)
         if t_lin.cost < lin.cost:
             state, lin = trial, t_lin
@@ -205,75 +208,67 @@ def _descend(problem: _Problem, state: _State, lin: _Linear) -> tuple[_State, _L
 
 
 def _floor_miss_cm(problem: _Problem, state: _State) -> float:
-    """The most any ankle is below its floor (cm, 0 when none is)."""
-    miss = 0.0
-    for leg in problem.legs:
-        ankle = _leg_now(problem.joints, leg, state)[2]
-        floor = leg.floor + (ankle - leg.target) @ problem.slope
-        miss = max(miss, float(np.max(floor - ankle[:, problem.up])) * problem.cm)
-    return miss
+    """The most the leg's ankle is below its floor (cm, 0 when it is not)."""
+    leg = problem.leg
+    ankle = _leg_now(problem.joints, leg, state)[2]
+    floor = leg.floor + (ankle - leg.target) @ problem.slope
+    return max(0.0, float(np.max(floor - ankle[:, problem.up])) * problem.cm)
 
 
 def _within_limits(problem: _Problem, state: _State, solver) -> _State:
-    """The state with every knee's bend put inside its joint limit (the heavy residual
+    """The state with the knee's bend put inside its joint limit (the heavy residual
     leaves a little slack; the limit holds in every mode)."""
-    bends = []
-    for leg in problem.legs:
-        flex = _leg_now(problem.joints, leg, state)[-1]
-        knee = solver.prep.foot[leg.foot.name].knee
-        bends.append(state.bends[leg.index] + knee.limit(flex) - flex)
-    return replace(state, bends=tuple(bends))
+    leg = problem.leg
+    flex = _leg_now(problem.joints, leg, state)[-1]
+    knee = solver.prep.foot[leg.foot.name].knee
+    return replace(state, bend=state.bend + knee.limit(flex) - flex)
 
 
-def _setup(solver, shift, targets, foot_R, fast_local) -> tuple[_Problem, _State]:
+def _setup(solver, shift, targets, foot_R, fast_local) -> list[tuple[_Problem, _State]]:
+    """Per leg its problem and the fast solve's state."""
     joints = solver.joints
     parents = solver.edited.skeleton.parents
-    legs, hips, bends = [], [], []
+    cm = solver.contacts.scale_to_cm
+    w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
+    ground = solver.contacts.ground_height
+    slope = ground(np.eye(3)) - ground(np.zeros(3))  # a tilted plane: linear in x
+    out = []
     for i, f in enumerate(solver.feet):
         hip_R = joints.rotation(f.hip)
         parent_R = joints.rotation(parents[f.hip])
-        hips.append(parent_R @ fast_local[f.hip] @ np.swapaxes(hip_R, -1, -2))  # vs edited
+        hip = parent_R @ fast_local[f.hip] @ np.swapaxes(hip_R, -1, -2)  # vs edited
         hinge = solver.prep.foot[f.name].knee.hinge  # the original's, not the edited clip's
         # The fast knee: L_knee · R(axis, θ); recover θ from the fast local rotation.
         rel = np.swapaxes(joints.local_rotation(f.knee), -1, -2) @ fast_local[f.knee]
-        bends.append(np.einsum("fa,a->f", log_matrices(rel), hinge))
-        legs.append(
-            _Leg(
-                foot=f,
-                index=i,
-                hip_R=hip_R,
-                hinge=hinge,
-                thigh=np.linalg.norm(joints.position(f.knee) - joints.position(f.hip), axis=-1),
-                shin=np.linalg.norm(joints.position(f.ankle) - joints.position(f.knee), axis=-1),
-                thigh_offset=np.einsum(
-                    "fba,fb->fa", hip_R, joints.position(f.knee) - joints.position(f.hip)
-                ),
-                between=np.swapaxes(hip_R, -1, -2) @ joints.rotation(parents[f.knee]),
-                planted=solver.contacts.mask(f.name),
-                target=targets[f.name],
-                floor=_floor(solver, f, targets[f.name], foot_R[f.name]),
-            )
+        bend = np.einsum("fa,a->f", log_matrices(rel), hinge)
+        between = np.swapaxes(hip_R, -1, -2) @ joints.rotation(parents[f.knee])
+        leg = _Leg(
+            foot=f,
+            index=i,
+            hip_R=hip_R,
+            hinge=hinge,
+            thigh=np.linalg.norm(joints.position(f.knee) - joints.position(f.hip), axis=-1),
+            shin=np.linalg.norm(joints.position(f.ankle) - joints.position(f.knee), axis=-1),
+            thigh_offset=np.einsum(
+                "fba,fb->fa", hip_R, joints.position(f.knee) - joints.position(f.hip)
+            ),
+            between=between,
+            knee_rest=between @ joints.local_rotation(f.knee),
+            planted=solver.contacts.mask(f.name),
+            target=targets[f.name],
+            floor=_floor(solver, f, targets[f.name], foot_R[f.name]),
         )
-    state = _State(shift.copy(), tuple(hips), tuple(bends))
-    cm = solver.contacts.scale_to_cm
-    legs = [_with_limits(solver, joints, leg, state) for leg in legs]
-    # Planted ankles stay where the fast solve put them: on the anchor where it reaches,
-    # short of it where the reference's own leg fell short (an unedited clip keeps its
-    # legs; chasing the anchor there would pull the root down).
-    legs = [replace(leg, target=_leg_now(joints, leg, state)[2]) for leg in legs]
-    scale = np.ones(3 + 4 * len(legs))
-    for leg in legs:
-        scale[3 + 4 * leg.index : 6 + 4 * leg.index] = float(np.mean(leg.thigh + leg.shin)) * cm
-        scale[6 + 4 * leg.index] = float(np.mean(leg.shin)) * cm
-    w_d = scale**2  # a radian of hip or knee costs what a leg's length of root does…
-    w_d[:3] *= ROOT_W  # …before the root's weight for moving the whole body
-    w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
-    prior = np.zeros((len(shift), len(scale)))
-    prior[:, :3] = shift * cm
-    ground = solver.contacts.ground_height
-    slope = ground(np.eye(3)) - ground(np.zeros(3))  # a tilted plane: linear in x
-    problem = _Problem(joints, tuple(legs), solver.up, cm, w_d, w_s, prior, slope=slope)
-    return problem, state
+        state = _State(shift, hip, bend)
+        leg = _with_limits(solver, joints, leg, state)
+        # The planted ankle stays where the fast solve put it: on the anchor where it
+        # reaches, short of it where the reference's own leg fell short (an unedited clip
+        # keeps its legs; chasing the anchor there would pull the knee straight).
+        leg = replace(leg, target=_leg_now(joints, leg, state)[2])
+        scale = np.full(4, float(np.mean(leg.thigh + leg.shin)) * cm)
+        scale[3] = float(np.mean(leg.shin)) * cm
+        w_d = scale**2  # a radian of hip or knee costs what moving the ankle that far does
+        out.append((_Problem(joints, leg, solver.up, cm, w_d, w_s, slope=slope), state))
+    return out
 
 
 def _with_limits(solver, joints: Joints, leg: _Leg, state: _State) -> _Leg:
@@ -298,31 +293,23 @@ def _straight(leg: _Leg) -> np.ndarray:
 def linearise(problem: _Problem, state: _State, active) -> _Linear:
     """The residual rows, x and cost at ``state``; a pure function of its arguments.
 
-    ``active``: per leg, the frames where the floor and the knee limit bound at the last
-    accepted state; a limit binds where it did or where it is violated now.
+    ``active``: the frames where the floor and the knee limit bound at the last accepted
+    state; a limit binds where it did or where it is violated now.
     """
-    rows, cost, now_active = [], 0.0, []
-    for leg in problem.legs:
-        leg_rows, leg_cost, leg_active = _leg_residuals(problem, leg, state, active[leg.index])
-        rows += leg_rows
-        cost += leg_cost
-        now_active.append(leg_active)
+    rows, cost, now_active = _leg_residuals(problem, problem.leg, state, active)
     x = state.deviation()
-    xs = x.copy()
-    xs[:, :3] *= problem.cm
-    cost += np.sum(problem.w_d * (xs - problem.prior) ** 2)
-    cost += problem.w_s * np.sum(np.diff(xs - problem.prior, 2, axis=0) ** 2)
-    return _Linear(tuple(rows), x, float(cost), tuple(now_active))
+    cost += np.sum(problem.w_d * x**2)
+    cost += problem.w_s * np.sum(np.diff(x, 2, axis=0) ** 2)
+    return _Linear(tuple(rows), x, float(cost), now_active)
 
 
 def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
-    """One leg's contact, floor and knee-limit rows, their cost, and where limits bind."""
+    """The leg's contact, floor and knee-limit rows, their cost, and where limits bind."""
     n, cm, up = len(leg.planted), problem.cm, problem.up
     hip, knee, ankle, axis, flex = _leg_now(problem.joints, leg, state)
     d_om = -_skew(ankle - hip)  # d ankle / d ω
     d_th = np.cross(axis, ankle - knee)  # d ankle / d θ
-    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
-    J = np.concatenate([eye, d_om, d_th[:, :, None]], axis=2) * cm  # (F, 3, 7)
+    J = np.concatenate([d_om, d_th[:, :, None]], axis=2) * cm  # (F, 3, 4)
     cols = leg.columns
     err = (ankle - leg.target) * cm
     # The floor was taken under the target; on a tilted ground it moves with the ankle.
@@ -334,8 +321,8 @@ def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
     knee_on = active[1] | (bent > 0) | (over > 0)
     nearest = np.where(over > bent, -over, bent)  # toward the bound it is past (or nearer)
     shin = leg.shin * cm  # a radian of knee is a shin's length of ankle, in cm
-    Jk = np.zeros((n, 1, 7))
-    Jk[:, 0, 6] = shin
+    Jk = np.zeros((n, 1, 4))
+    Jk[:, 0, 3] = shin
     rows = [
         _Residual(leg.planted, cols, J, -err, CONTACT_W),
         _Residual(floor_on, cols, J_floor, low[:, None], problem.limit_w),
@@ -350,17 +337,17 @@ def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
 
 
 def _local_rotations(problem: _Problem, state: _State, solver, foot_R) -> dict:
-    """joint → (F, 3, 3) local rotations of each leg's hip, knee and ankle at ``state``."""
+    """joint → (F, 3, 3) local rotations of the leg's hip, knee and ankle at ``state``."""
     joints, parents = problem.joints, solver.edited.skeleton.parents
+    leg = problem.leg
+    f = leg.foot
     out = {}
-    for leg in problem.legs:
-        f = leg.foot
-        hip_world = state.hips[leg.index] @ leg.hip_R
-        out[f.hip] = np.swapaxes(joints.rotation(parents[f.hip]), -1, -2) @ hip_world
-        bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
-        out[f.knee] = joints.local_rotation(f.knee) @ bend
-        knee_world = hip_world @ leg.between @ out[f.knee]
-        out[f.ankle] = np.swapaxes(knee_world, -1, -2) @ foot_R[f.name]
+    hip_world = state.hip @ leg.hip_R
+    out[f.hip] = np.swapaxes(joints.rotation(parents[f.hip]), -1, -2) @ hip_world
+    bend = axis_angle_matrices(leg.hinge, state.bend)
+    out[f.knee] = joints.local_rotation(f.knee) @ bend
+    knee_world = hip_world @ leg.between @ out[f.knee]
+    out[f.ankle] = np.swapaxes(knee_world, -1, -2) @ foot_R[f.name]
     return out
 
 
@@ -368,10 +355,10 @@ def _leg_now(joints, leg: _Leg, state: _State):
     """Hip, knee, ankle (F, 3), the knee's world hinge axis and flexion, at ``state``."""
     f = leg.foot
     hip = joints.position(f.hip) + state.root
-    hip_world = state.hips[leg.index] @ leg.hip_R
+    hip_world = state.hip @ leg.hip_R
     knee = hip + np.einsum("fab,fb->fa", hip_world, leg.thigh_offset)
-    bend = axis_angle_matrices(leg.hinge, state.bends[leg.index])
-    knee_world = hip_world @ leg.between @ joints.local_rotation(f.knee) @ bend
+    bend = axis_angle_matrices(leg.hinge, state.bend)
+    knee_world = hip_world @ (leg.knee_rest @ bend)
     ankle = knee + np.einsum("fab,fb->fa", knee_world, joints.local_translation(f.ankle))
     axis = knee_world @ leg.hinge
     return hip, knee, ankle, axis, flexion_of(hip, knee, ankle, axis)
@@ -399,11 +386,15 @@ def _floor(solver, f, target, foot_R) -> np.ndarray:
     return np.maximum(heel, toe)
 
 
-def _solve(n: int, k: int, lin: _Linear, problem: _Problem, lam: float = 0.0) -> np.ndarray:
-    """The Gauss–Newton step dx (F, k) of the linearised problem, by one banded solve."""
-    cm, w_d, w_s = problem.cm, problem.w_d, problem.w_s
-    xs = lin.x.copy()
-    xs[:, :3] *= cm  # root offsets in cm, like every other residual
+def _solve(lin: _Linear, problem: _Problem, lam: float = 0.0) -> np.ndarray:
+    """The Gauss–Newton step dx (F, 4) of the linearised problem, by one banded solve.
+
+    The normal matrix is written straight into ``solveh_banded``'s upper band form (the
+    unknowns frame-major, so frame f's component c is row f·k + c): the per-frame blocks of
+    the residuals and the deviation on offsets below k, the smoothness (DᵀD ⊗ I, D the
+    second difference) on offsets 0, k and 2k."""
+    w_d, w_s = problem.w_d, problem.w_s
+    n, k = lin.x.shape
     blocks = np.zeros((n, k, k))
     rhs = np.zeros((n, k))
     for row in lin.rows:
@@ -411,27 +402,41 @@ def _solve(n: int, k: int, lin: _Linear, problem: _Problem, lam: float = 0.0) ->
             continue
         Jn, rn = row.J[row.on], row.r[row.on]
         frames = np.flatnonzero(row.on)
-        blocks[np.ix_(frames, row.cols, row.cols)] += row.w * np.einsum("fmi,fmj->fij", Jn, Jn)
-        rhs[np.ix_(frames, row.cols)] += row.w * np.einsum("fmi,fm->fi", Jn, rn)
-    # The root's unknown is in file units, every residual in cm: solve for it in cm.
-    unit = np.ones(k)
-    unit[:3] = 1.0 / cm
-    H = sparse.bsr_matrix((blocks, np.arange(n), np.arange(n + 1)), shape=(n * k, n * k))
-    U = sparse.diags(np.tile(unit, n))
-    H = (U @ H.tocsr() @ U).tocsr()
-    H = H + sparse.diags(np.tile((1.0 + lam) * w_d, n))
-    g = (U @ rhs.reshape(-1)) - np.tile(w_d, n) * (xs - problem.prior).reshape(-1)
-    D = sparse.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n - 2, n)) if n >= 3 else None
-    if D is not None:
-        DD = sparse.kron((D.T @ D).tocsr(), sparse.diags(w_s * np.ones(k)))
-        H = H + DD
-        g = g - DD @ (xs - problem.prior).reshape(-1)
-    band = 3 * k - 1
+        blocks[frames] += row.w * np.einsum("fmi,fmj->fij", Jn, Jn)
+        rhs[frames] += row.w * np.einsum("fmi,fm->fi", Jn, rn)
+    blocks[:, np.arange(k), np.arange(k)] += (1.0 + lam) * w_d
+    g = rhs - w_d * lin.x
+    band = 2 * k if n >= 3 else k - 1
     ab = np.zeros((band + 1, n * k))
-    Hc = H.tocsr()
-    for d in range(band + 1):
-        diag = Hc.diagonal(d)
-        ab[band - d, d:] = diag
-    dxs = solveh_banded(ab, g, check_finite=False).reshape(n, k)
-    dxs[:, :3] /= cm
-    return dxs
+    for d in range(k):  # within a frame: element (f·k + i, f·k + i + d)
+        diag = np.zeros((n, k))
+        diag[:, : k - d] = blocks[:, np.arange(k - d), np.arange(d, k)]
+        ab[band - d, d:] = diag.reshape(-1)[: n * k - d]
+    if n >= 3:
+        smooth = _second_difference_normal(n)
+        for m, values in enumerate(smooth):  # frame f with f + m, each component alike
+            ab[band - m * k, m * k :] += w_s * np.repeat(values, k)
+        g -= w_s * _dtd(lin.x)
+    return solveh_banded(ab, g.reshape(-1), check_finite=False).reshape(n, k)
+
+
+def _second_difference_normal(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The diagonals 0, 1, 2 of DᵀD, D the (n − 2, n) second difference (n ≥ 3)."""
+    d0 = np.zeros(n)
+    d0[: n - 2] += 1.0
+    d0[1 : n - 1] += 4.0
+    d0[2:] += 1.0
+    d1 = np.zeros(n - 1)
+    d1[: n - 2] -= 2.0
+    d1[1:] -= 2.0
+    return d0, d1, np.ones(n - 2)
+
+
+def _dtd(x: np.ndarray) -> np.ndarray:
+    """DᵀD x along frames (axis 0) for x (n, k), D the second difference."""
+    y = x[:-2] - 2.0 * x[1:-1] + x[2:]
+    out = np.zeros_like(x)
+    out[:-2] += y
+    out[1:-1] -= 2.0 * y
+    out[2:] += y
+    return out

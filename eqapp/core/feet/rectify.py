@@ -34,9 +34,9 @@ identity of the reference Motion and the Contacts object (both immutable; held w
 the window rectifies every slider change against the same pair. The legs are solved
 together, components first and frames last (vectorised, no per-frame Python).
 
-``mode="optimize"`` refines the root and leg rotations of the fast result with a spacetime
-least-squares solve (eqapp.core.feet.optimize): closest to the edited motion and smooth,
-the anchors, floors and knee limits as heavy residuals.
+``mode="optimize"`` refines the leg rotations of the fast result, on its root path, with a
+spacetime least-squares solve per leg (eqapp.core.feet.optimize): closest to the edited
+motion and smooth, the anchors, floors and knee limits as heavy residuals.
 """
 
 from __future__ import annotations
