@@ -34,7 +34,7 @@ from eqapp.core.motion.units import guess_units
 CLIPS = clips.GAITS
 HEADER = (
     f"{'clip':<22}{'mode':<9}{'dev':>6}{'dev99':>7}{'slide':>7}{'pen':>6}"
-    f"{'drop':>6}{'past':>6}{'back%':>6}{'swing':>7}{'stride':>7}{'travel':>7}"
+    f"{'drop':>6}{'past':>6}{'back%':>6}{'swing':>7}{'stride':>7}{'step':>6}{'travel':>7}"
 )
 
 
@@ -58,11 +58,12 @@ def row(name: str, mode: str, original, edited, limits: bool) -> str:
     direction = travel_direction(original, units.up_index)
     swing = knee_swing(fixed, feet, direction) / knee_swing(original, feet, direction)
     stride = stride_swing_ratio(fixed, original, feet, contacts)
+    step = stride_swing_ratio(fixed, original, feet, contacts, part=2)
     travel = m["root_travel_cm"] / m["reference_root_travel_cm"]
     return (
         f"{name[:21]:<22}{mode:<9}{dev:6.2f}{dev99:7.2f}{m['slide_mean_cm']:7.3f}"
         f"{m['penetration_max_mm']:6.1f}{pelvis_drop(edited, fixed):6.1f}{past.max():6.1f}"
-        f"{100 * back.mean():6.1f}{swing:7.2f}{stride:7.2f}{travel:7.2f}"
+        f"{100 * back.mean():6.1f}{swing:7.2f}{stride:7.2f}{step:6.2f}{travel:7.2f}"
     )
 
 
@@ -73,13 +74,15 @@ def edited_row(name: str, original, edited) -> str:
     past = knee_past_range(edited, original, feet)
     back = knee_flexion(edited, feet, reference=original) < 0
     swing = knee_swing(edited, feet, direction) / knee_swing(original, feet, direction)
-    stride = stride_swing_ratio(edited, original, feet, detect_contacts(original, feet, units))
+    contacts = detect_contacts(original, feet, units)
+    stride = stride_swing_ratio(edited, original, feet, contacts)
+    step = stride_swing_ratio(edited, original, feet, contacts, part=2)
     m = foot_metrics(edited, reference=original, feet=feet)
     travel = m["root_travel_cm"] / m["reference_root_travel_cm"]
     return (
         f"{name[:21]:<22}{'edited':<9}{'':>6}{'':>7}{m['slide_mean_cm']:7.3f}"
         f"{m['penetration_max_mm']:6.1f}{'':>6}{past.max():6.1f}{100 * back.mean():6.1f}"
-        f"{swing:7.2f}{stride:7.2f}{travel:7.2f}"
+        f"{swing:7.2f}{stride:7.2f}{step:6.2f}{travel:7.2f}"
     )
 
 
@@ -89,7 +92,8 @@ def main(limits: bool = True) -> None:
         "on the large-step edit repaired: slide cm/frame on contacts (30 fps), pen max mm, "
         "drop = pelvis lowered cm (mean), past = knees past the original's own flexion range "
         "(max deg), back% = frames x legs past straight, swing (whole clip, along the travel), "
-        "stride (per stride, along the body's heading) and travel / the original's"
+        "stride (the knees per stride, along the body's heading), step (the ankles likewise) "
+        "and travel / the original's"
     )
     print(f"joint limits {'on' if limits else 'off'}\n")
     print(HEADER)

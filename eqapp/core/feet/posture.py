@@ -269,18 +269,19 @@ def knee_swing(motion, feet: Sequence, direction: np.ndarray | None = None) -> f
     return float(np.mean(ranges)) * units.scale_to_cm if ranges else 0.0
 
 
-def stride_swing_ratio(motion, reference, feet: Sequence, contacts) -> float:
+def stride_swing_ratio(motion, reference, feet: Sequence, contacts, part: int = 1) -> float:
     """The knees' fore-aft swing per stride, ``motion``'s over ``reference``'s (same
     length): per leg, the knee's range about the pelvis along the reference's heading summed
     over the reference's strides (:func:`strides`), over the reference's sum (a big step
-    weighs more than a small one); mean over legs. NaN without a stride."""
+    weighs more than a small one); mean over legs. NaN without a stride. ``part``: the
+    chain's joint measured, 1 the knee (the thigh's swing), 2 the ankle (the step itself)."""
     up = guess_units(reference).up_vector
     P0, P1 = reference.global_positions(), motion.global_positions()
     pelvis = _pelvis(reference)
     heading = _heading(P0, feet, up)
     ratios = []
     for f, spans in zip(feet, strides(reference, feet, contacts), strict=True):
-        knee = chain_of(f)[1]
+        knee = chain_of(f)[part]
         a0 = np.einsum("fa,fa->f", P0[:, knee] - P0[:, pelvis], heading)
         a1 = np.einsum("fa,fa->f", P1[:, knee] - P1[:, pelvis], heading)
         if spans:
