@@ -23,10 +23,10 @@ from tests.zoo import compare  # noqa: E402
 from tests.zoo.rigs import CLIPS, zoo_rigs  # noqa: E402
 
 DATA = ROOT / "tests" / "data"
-EDIT_CELLS = 8
+EDIT_CELLS = 9
 HEAD = (
     "| clip | roles | unit | up | contacts L/R (frames) | slide cm/fr | pen. mm | float mm "
-    "| pelvis drop cm | knee past range ° | knee swing × | stride swing × | travel × "
+    "| pelvis drop cm | knee past range ° | knee swing × | stride swing × | step × | travel × "
     "| zoo check |"
 )
 
@@ -74,6 +74,7 @@ def edit_cells(motion) -> list[str]:
         (pb["knee_past_range_deg"], pa["knee_past_range_deg"], "{:.1f}"),
         (pb["knee_swing_ratio"], pa["knee_swing_ratio"], "{:.2f}"),
         (pb["stride_swing_ratio"], pa["stride_swing_ratio"], "{:.2f}"),
+        (pb["stride_step_ratio"], pa["stride_step_ratio"], "{:.2f}"),
         (before["root_travel_cm"] / travel, after["root_travel_cm"] / travel, "{:.2f}"),
     )
     return [f"{fmt.format(b)} → {fmt.format(a)}" for b, a, fmt in pairs]

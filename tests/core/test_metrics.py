@@ -67,10 +67,12 @@ def test_posture_metrics_of_the_large_step_edit():
         "knee_past_range_deg": 0.0,
         "knee_swing_ratio": 1.0,
         "stride_swing_ratio": 1.0,
+        "stride_step_ratio": 1.0,
     }
     edited = posture_metrics(long_steps("cmu_02_01_walk"), original)
     assert 1.4 < edited["knee_swing_ratio"] < 1.6  # gain 1.5 on the knees' approximation
     assert 1.4 < edited["stride_swing_ratio"] < 1.6
+    assert 1.4 < edited["stride_step_ratio"] < 1.6  # the ankles: longer steps
     assert edited["knee_past_range_deg"] > 5  # the edit hyperextends the knees
     assert edited["pelvis_drop_cm"] == 0.0  # the edit leaves the root alone
 

@@ -202,7 +202,8 @@ def posture_metrics(motion, reference) -> dict:
       reference's travel, over the reference's;
     - ``stride_swing_ratio``: the same per stride along the body's heading, median over
       the reference's strides (NaN without one): a crouch, a stop or a turn, which the
-      whole-clip range also sees, left out.
+      whole-clip range also sees, left out;
+    - ``stride_step_ratio``: the same for the ankles (the steps themselves).
     """
     feet = find_feet(reference)
     contacts = detect_contacts(reference, feet)
@@ -213,4 +214,5 @@ def posture_metrics(motion, reference) -> dict:
         "knee_past_range_deg": float(knee_past_range(motion, reference, feet).max(initial=0.0)),
         "knee_swing_ratio": float(swing),
         "stride_swing_ratio": stride_swing_ratio(motion, reference, feet, contacts),
+        "stride_step_ratio": stride_swing_ratio(motion, reference, feet, contacts, part=2),
     }
