@@ -206,3 +206,17 @@ def test_a_spare_positions_array_is_rewritten_only_when_nobody_holds_it():
     assert shown is None or shown.n_frames == m.n_frames
     for values, view in held:
         np.testing.assert_array_equal(values[:, 3], view)
+
+
+def test_a_clip_with_rotations_made_per_joint_pickles_without_them():
+    import pickle
+
+    m = _clip()
+    m.joint_pieces("local_rotations_fl")[3]  # one joint's made
+    m.world_fl()
+    back = pickle.loads(pickle.dumps(m))
+    assert back._lazy_R is None
+    np.testing.assert_array_equal(
+        back.joint_pieces("local_rotations_fl")[3], m.local_rotations_fl()[:, :, 3]
+    )
+    np.testing.assert_array_equal(back.global_positions(), m.global_positions())

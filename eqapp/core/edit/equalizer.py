@@ -4,7 +4,9 @@ Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (
 :mod:`eqapp.core.edit.signals`); G a (J, B) gain matrix.
 
 The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
-(n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
+(n, B, F), so a signal's bands are one contiguous block) or, for a long clip, as its padded
+signals' spectra (:class:`~.bands.SpectralBands`, B times smaller; see
+:data:`DENSE_BANDS_BYTES`). A gain change is a weighted sum over
 the cached bands (one batched matrix product), the inverse signal map (rotation vector →
 M·exp(v), in closed form), forward kinematics and Euler channels (closed form, nearest the
 input's; computed when the channels are first asked for) — and all of it only for the joints

@@ -284,7 +284,12 @@ class Motion:
         # deferred arrays are computed by closures (not picklable): computed now, or dropped;
         # so are the per-joint pieces (the channels give them again)
         state: dict = dict(
-            self.__dict__, _channels=self.channels, _deferred={}, _pieces={}, _channel_columns=None
+            self.__dict__,
+            _channels=self.channels,
+            _deferred={},
+            _pieces={},
+            _channel_columns=None,
+            _lazy_R=None,
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
