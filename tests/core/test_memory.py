@@ -220,3 +220,55 @@ def test_a_clip_with_rotations_made_per_joint_pickles_without_them():
         back.joint_pieces("local_rotations_fl")[3], m.local_rotations_fl()[:, :, 3]
     )
     np.testing.assert_array_equal(back.global_positions(), m.global_positions())
+
+
+def _everything(out):
+    """A result's arrays a reader can ask for, by name."""
+    return {
+        "channels": out.channels,
+        "positions": out.global_positions(),
+        "end sites": out.end_site_positions(),
+        "local rotations": out.local_rotations_fl(),
+        "world rotations": out.world_fl()[0],
+    }
+
+
+@pytest.mark.parametrize("bands_bytes", [None, 0])  # dense bands, spectral bands
+def test_a_long_clip_s_edited_rotations_held_as_rotation_vectors_give_the_same_bits(
+    monkeypatch, bands_bytes
+):
+    """Above DENSE_ROTATIONS_BYTES a result holds its edited joints' rotation vectors, not
+    their matrices, and rebuilds the matrices when read: every output is the same to the bit
+    as the matrices' path, through a drag of moves (a joint back to 1, one joint, a band)."""
+    m = _clip()
+    if bands_bytes is not None:
+        monkeypatch.setattr(equalizer, "DENSE_BANDS_BYTES", bands_bytes)
+    dense = Equalizer(m)
+    monkeypatch.setattr(equalizer, "DENSE_ROTATIONS_BYTES", 0)
+    compact = Equalizer(m)
+    assert compact._compact and not dense._compact
+    for G in _moves(dense):
+        a, b = dense.apply_matrix(G), compact.apply_matrix(G)
+        # only the joints' rotation vectors are held: a function, not (3, 3, F) matrices
+        own = compact._state.R.own
+        assert own and not any(isinstance(v, np.ndarray) for v in own.values())
+        for j in range(m.skeleton.n_joints):  # one joint's matrices alone, then all of them
+            key = "local_rotations_fl"
+            np.testing.assert_array_equal(b.joint_pieces(key)[j], a.joint_pieces(key)[j])
+        one = m.skeleton.names.index("LeftUpLeg")
+        np.testing.assert_array_equal(b.joint_channels([one]), a.joint_channels([one]))
+        for (name, x), y in zip(_everything(a).items(), _everything(b).values(), strict=True):
+            np.testing.assert_array_equal(y, x, err_msg=name)
+
+
+def test_a_compact_result_s_rotations_are_held_in_a_third_of_the_matrices(monkeypatch):
+    """What the compact path keeps of an every-joint change: its rotation vectors (3 values
+    a frame and joint), not the 9 of the matrices."""
+    m = _clip()
+    monkeypatch.setattr(equalizer, "DENSE_ROTATIONS_BYTES", 0)
+    eq = Equalizer(m)
+    G = np.full((len(eq.joint_names), len(eq.bands)), 1.2)
+    eq.apply_matrix(G)
+    own = eq._state.R.own
+    held = {id(v.chunk.S): v.chunk.S for v in own.values()}  # type: ignore[union-attr]
+    assert sum(S.nbytes for S in held.values()) == 3 * 8 * m.n_frames * len(own)

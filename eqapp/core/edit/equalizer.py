@@ -67,6 +67,11 @@ WILDCARD = "*"
 #: equalizer holds the signals' spectra instead (:class:`~.bands.SpectralBands`: B times
 #: less memory, an inverse FFT per summed signal); below it the bands, faster to sum.
 DENSE_BANDS_BYTES = 128 * 2**20
+#: Above this many bytes of a result's float64 local rotations (9 · 8 · J · F) the rotation
+#: vectors' edited joints are held as their rotation vectors (3 values a frame, not 9) and
+#: the matrices rebuilt each time they are read (:class:`_RotvecChunk`); below it the
+#: matrices, faster to read again.
+DENSE_ROTATIONS_BYTES = 128 * 2**20
 #: Joints per step of the rotation update: the temporaries stay in cache.
 _CHUNK = 8
 
@@ -298,6 +303,7 @@ class Equalizer:
         self._rotating = np.array([bool(o) for o in sk.rotation_orders])
         if self.rotations == "rotvec" and len(smap._rot_joints):
             self._exp_K = rotvec_coefficients(smap._mean_q)  # (Jr, 9, 10)
+        self._compact = 72 * int(self._rotating.sum()) * m.n_frames > DENSE_ROTATIONS_BYTES
 
     def _apply_weights(self, W: np.ndarray) -> Motion:
         """Copy-on-write at joint granularity: the new state's per-joint arrays are the last
@@ -366,13 +372,18 @@ class Equalizer:
             S = self._bands.weighted_sum(W.T[c], c).reshape(len(joints), 3, -1)
         else:
             S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
-        Rj = np.empty((3, 3, *S[:, 0].shape))
-        rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
-        for i, j in enumerate(joints):
-            R.own[j] = Rj[:, :, i]
+        chunk = _RotvecChunk(K, S)
+        Rj: np.ndarray | _RotvecChunk = chunk
+        if self._compact:  # a long clip: the matrices rebuilt when read (forward kinematics next)
+            for i, j in enumerate(joints):
+                R.own[j] = chunk.joint(i)
+        else:
+            Rj = chunk.matrices()
+            for i, j in enumerate(joints):
+                R.own[j] = Rj[:, :, i]
         order = sk.rotation_orders[joints[0]]
         if len(order) != 3:
-            _partial_channels(self, joints, Rj, patches)
+            _partial_channels(self, joints, chunk.matrices() if self._compact else Rj, patches)
             return
         rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
         # the channels are computed when asked for, nearest the input's (read then)
@@ -543,6 +554,40 @@ def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np
     return out
 
 
+class _RotvecChunk:
+    """The local rotations M · exp(v) of one chunk of joints held as their rotation vectors
+    ``S`` (k, 3, F) and M's coefficients ``K`` (k, 9, 10): a third of the (3, 3, k, F)
+    matrices, which :meth:`matrices` rebuilds (the same elementwise arithmetic per joint as
+    the whole chunk's: the same values)."""
+
+    def __init__(self, K: np.ndarray, S: np.ndarray):
+        S.setflags(write=False)
+        self.K, self.S = K, S
+
+    def matrices(self, joints: slice = slice(None)) -> np.ndarray:
+        """(3, 3, k, F) the rotations of the chunk's ``joints`` (all by default)."""
+        K, S = self.K[joints], self.S[joints]
+        out = np.empty((3, 3, *S[:, 0].shape))
+        return rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], out)
+
+    def joint(self, i: int) -> _RotvecJoint:
+        """What gives the chunk's ``i``-th joint's (3, 3, F) rotations when called."""
+        return _RotvecJoint(self, i)
+
+
+@dataclass(frozen=True, eq=False)
+class _RotvecJoint:
+    """One joint of a :class:`_RotvecChunk`: called, its (3, 3, F) rotations, read-only."""
+
+    chunk: _RotvecChunk
+    joint: int
+
+    def __call__(self) -> np.ndarray:
+        out = self.chunk.matrices(slice(self.joint, self.joint + 1))[:, :, 0]
+        out.setflags(write=False)
+        return out
+
+
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
     input's ``channels`` (F, C) in columns ``rc`` (k, 3), computed on first use: a slider move
@@ -551,7 +596,10 @@ class _EulerLater:
     elementwise arithmetic: the same bits). Holds arrays only; the reference columns are
     gathered when used (a (C, F) copy of the channels kept for them was 1x the channels)."""
 
-    def __init__(self, order: str, R: np.ndarray, channels: np.ndarray, rc: np.ndarray):
+    def __init__(
+        self, order: str, R: np.ndarray | _RotvecChunk, channels: np.ndarray, rc: np.ndarray
+    ):
+        # R: the chunk's (3, 3, k, F) rotations, or (a long clip) what rebuilds them when used
         self.order, self.R, self.channels, self.rc = order, R, channels, rc
         self._angles: np.ndarray | None = None
         self._joints: dict[int, np.ndarray] = {}
@@ -563,7 +611,8 @@ class _EulerLater:
 
     def angles(self) -> np.ndarray:
         if self._angles is None:  # two threads may both compute it: the same values
-            angles = euler_nearest_fl(self.order, self.R, self.reference)
+            R = self.R if isinstance(self.R, np.ndarray) else self.R.matrices()
+            angles = euler_nearest_fl(self.order, R, self.reference)
             angles.setflags(write=False)
             self._angles = angles
         return self._angles
@@ -574,8 +623,9 @@ class _EulerLater:
             return self._angles[:, i]
         one = self._joints.get(i)
         if one is None:
-            R = self.R[:, :, i : i + 1]
-            reference = self.channels[:, self.rc[i : i + 1]].transpose(2, 1, 0)
+            at = slice(i, i + 1)
+            R = self.R[:, :, at] if isinstance(self.R, np.ndarray) else self.R.matrices(at)
+            reference = self.channels[:, self.rc[at]].transpose(2, 1, 0)
             one = euler_nearest_fl(self.order, R, reference)[:, 0]
             one.setflags(write=False)
             self._joints[i] = one

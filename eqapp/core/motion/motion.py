@@ -111,9 +111,15 @@ class LazyPieces(Sequence[np.ndarray]):
 class OverlayPieces(Sequence[np.ndarray]):
     """Per joint ``own[j]`` where given, else ``base[j]``: a clip that replaces a few joints'
     arrays of another's pieces (a :class:`LazyPieces` among them), without reading the
-    others'."""
+    others'. An ``own`` value that is not an array is a function giving it, called on every
+    read and nothing kept (a long clip's edited rotations, rebuilt from what is held of them
+    in a third of the memory)."""
 
-    def __init__(self, base: Sequence[np.ndarray], own: Mapping[int, np.ndarray]):
+    def __init__(
+        self,
+        base: Sequence[np.ndarray],
+        own: Mapping[int, np.ndarray | Callable[[], np.ndarray]],
+    ):
         self.base, self.own = base, dict(own)
 
     def __len__(self) -> int:
@@ -128,7 +134,9 @@ class OverlayPieces(Sequence[np.ndarray]):
             return tuple(self[i] for i in range(len(self))[j])
         j = operator.index(j)
         part = self.own.get(j % len(self) if -len(self) <= j < len(self) else j)
-        return self.base[j] if part is None else part
+        if part is None:
+            return self.base[j]
+        return part if isinstance(part, np.ndarray) else part()
 
     def __iter__(self) -> Iterator[np.ndarray]:
         return (self[j] for j in range(len(self)))
