@@ -21,7 +21,9 @@ alone (the process's peak through load and the steps before it, then this one). 
 
 ``--memory N``: instead, the pipeline load → Equalizer → apply → rectify → save (and, for the
 window's path, three more rectified moves) on the 31-joint clip tiled to N frames, in one
-process each, with the RSS after each step and the peak so far, in channel-matrix units.
+process each, with the RSS after each step and the peak so far, in channel-matrix units; the
+window's path twice, the second time with the heap's free pages returned to the system after
+each step (``release_free_memory``, as the window would when idle after a result).
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -231,10 +233,13 @@ def _rss_pair() -> tuple[int, int]:
     return out["VmRSS"], out["VmHWM"]
 
 
-def breakdown(path: Path, window: bool) -> list:
-    """[(step, seconds, RSS after, peak so far)] through the whole pipeline in this process."""
+def breakdown(path: Path, window: bool, trim: bool = False) -> list:
+    """[(step, seconds, RSS after, peak so far)] through the whole pipeline in this process;
+    ``trim``: the heap's free pages returned after each step (the session idle after a
+    result: eqapp.core.memory.release_free_memory)."""
     from eqapp.core.edit.equalizer import Equalizer
     from eqapp.core.feet.rectify import rectify
+    from eqapp.core.memory import release_free_memory
     from eqapp.core.motion.bvh import load_bvh, save_bvh
 
     rows, state = [], {}
@@ -242,6 +247,8 @@ def breakdown(path: Path, window: bool) -> list:
     def step(name, fn, key=None):
         start = time.perf_counter()
         state[key or name] = fn()  # the window holds only its latest result
+        if trim:
+            release_free_memory()
         rows.append((name, time.perf_counter() - start, *_rss_pair()))
 
     step("load", lambda: load_bvh(path))
@@ -267,11 +274,15 @@ def breakdown(path: Path, window: bool) -> list:
 def _print_breakdown(n_frames: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = _build(Path(tmp), "cmu31", n_frames)
-        for window in (False, True):
-            cmd = [sys.executable, __file__, "--one", str(path), "window" if window else "batch"]
+        for mode in ("batch", "window", "window-trim"):
+            cmd = [sys.executable, __file__, "--one", str(path), mode]
             done = subprocess.run(cmd, capture_output=True, text=True, check=True)
             rows, channels = json.loads(done.stdout.strip().splitlines()[-1])
-            title = "window path" if window else "load + Equalizer + apply + rectify + save"
+            title = {
+                "batch": "load + Equalizer + apply + rectify + save",
+                "window": "window path",
+                "window-trim": "window path, the heap's free pages returned after each step",
+            }[mode]
             print(f"\n{n_frames} frames x 31 joints, {title} (channels {channels / 2**20:.0f} MB)")
             for name, seconds, rss, peak in rows:
                 print(
@@ -384,8 +395,9 @@ def main() -> None:
         "--before", metavar="TREE", help="also run each measurement on this checkout; print ratios"
     )
     args = parser.parse_args()
-    if args.one and args.one[1] in ("batch", "window"):
-        print(json.dumps(breakdown(Path(args.one[0]), args.one[1] == "window")))
+    if args.one and args.one[1] in ("batch", "window", "window-trim"):
+        mode = args.one[1]
+        print(json.dumps(breakdown(Path(args.one[0]), mode != "batch", mode == "window-trim")))
         return
     if args.one:
         print(json.dumps(measure(Path(args.one[0]), args.one[1], args.runs)))
