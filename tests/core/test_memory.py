@@ -272,3 +272,23 @@ def test_a_compact_result_s_rotations_are_held_in_a_third_of_the_matrices(monkey
     own = eq._state.R.own
     held = {id(v.chunk.S): v.chunk.S for v in own.values()}  # type: ignore[union-attr]
     assert sum(S.nbytes for S in held.values()) == 3 * 8 * m.n_frames * len(own)
+
+
+@pytest.mark.parametrize("order", ["ZYX", "XZY"])
+def test_euler_nearest_a_few_joints_at_a_time_gives_the_same_bits(monkeypatch, order):
+    """euler_nearest_fl over many joints of a long clip runs a few joints at a time (its
+    temporaries were 10x the angles): the same values as all at once, wraps and gimbal
+    lock included."""
+    from eqapp.core.motion import rotations
+    from eqapp.core.motion.rotations import euler_nearest_fl, euler_to_matrices
+
+    rng = np.random.default_rng(3)
+    angles = rng.uniform(-400, 400, (500, 7, 3))  # whole turns off the principal values
+    angles[::50, 2, 1] = 90.0  # gimbal lock on a few frames of one joint
+    R = euler_to_matrices(order, angles).transpose(2, 3, 1, 0)  # (3, 3, k, F)
+    reference = np.cumsum(rng.normal(0, 30, (3, 7, 500)), axis=-1)
+    whole = euler_nearest_fl(order, R, reference)
+    monkeypatch.setattr(rotations, "_EULER_ELEMENTS", 1000)  # two joints a step, then one
+    np.testing.assert_array_equal(euler_nearest_fl(order, R, reference), whole)
+    monkeypatch.setattr(rotations, "_EULER_ELEMENTS", 1)
+    np.testing.assert_array_equal(euler_nearest_fl(order, R, reference), whole)

@@ -529,12 +529,24 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
     ``base`` with every patched column replaced. The patches then become views of its
     columns (read-only), so a result's channels are held once, not also as patches."""
     out = np.array(base if prev is None else prev)
-    for c in patches if prev is None else changed:
+    columns = list(patches if prev is None else changed)
+    # a chunk's angles let go once its columns are written: they are never all held at once
+    left: dict[_EulerLater, int] = {}
+    for c in columns:
+        value = patches.get(c)
+        if isinstance(value, _LaterColumn):
+            left[value.chunk] = left.get(value.chunk, 0) + 1
+    for c in columns:
         value = patches.get(c)
         if value is None:
             out[:, c] = base[:, c]
+        elif isinstance(value, _LaterColumn):
+            out[:, c] = value.values()
+            left[value.chunk] -= 1
+            if not left[value.chunk]:
+                value.chunk.forget()
         else:
-            out[:, c] = value.values() if isinstance(value, _LaterColumn) else value
+            out[:, c] = value
     out.setflags(write=False)
     for c in patches:  # the Euler chunks' angles (1x the channels) are let go
         patches[c] = out[:, c]
@@ -616,6 +628,11 @@ class _EulerLater:
             angles.setflags(write=False)
             self._angles = angles
         return self._angles
+
+    def forget(self) -> None:
+        """Let the angles go (the channels that needed them hold them now); computed again,
+        the same values, if asked for."""
+        self._angles = None
 
     def joint_angles(self, i: int) -> np.ndarray:
         """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built."""

@@ -281,6 +281,10 @@ def rotvec_matrices_fl(
     return out
 
 
+#: Joint-frames per step of euler_nearest_fl (a joint at least): its temporaries stay small.
+_EULER_ELEMENTS = 2**18
+
+
 def euler_nearest_fl(order: str, R: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """(3, k, F) Euler channels (degrees) of matrices R (3, 3, k, F) in ``order``, frames last,
     following ``reference`` (3, k, F), in closed form on rows of F values.
@@ -288,7 +292,16 @@ def euler_nearest_fl(order: str, R: np.ndarray, reference: np.ndarray) -> np.nda
     Of (a, b, c) and (a+180, 180−b, c+180), in whole turns nearest the reference, the closer
     per frame (the two squared distances differ by 2·180² − 360(|Δa| + |Δc|) + Δb'² − Δb²,
     Δ wrapped into ±180°); then the offset from the reference is unwrapped over frames.
+    Over many joints of a long clip, a few joints at a time (the same values: per joint and
+    frame, the unwrap per joint): its temporaries were 10x the (k, F) angles at once.
     """
+    per_step = max(1, _EULER_ELEMENTS // max(R.shape[-1], 1))
+    if R.shape[2] > per_step:
+        out = np.empty(reference.shape)
+        for start in range(0, R.shape[2], per_step):
+            part = slice(start, start + per_step)
+            out[:, part] = euler_nearest_fl(order, R[:, :, part], reference[:, part])
+        return out
     i, j, k = ("XYZ".index(a) for a in order)
     if len({i, j, k}) != 3:
         raise ValueError(f"rotation order {order} repeats an axis; BVH channels name each once")
