@@ -141,11 +141,11 @@ def test_the_large_step_edit_repaired_keeps_the_body(clip_dir, name):
     # The swing the edit added survives in part (1.04-1.35x the original's; the edit's own
     # is 1.06-1.43x): issue #10 asks 1.3x, met on the walk cmu_02_01 only.
     assert knee_swing(fixed, feet, direction) > knee_swing(original, feet, direction)
-    # Per stride: the knees 1.27-1.42x (1.3x missed on cmu_131_02 and the hop, whose edit
-    # itself gives 1.30), the steps themselves (the ankles' fore-aft range) 1.35-1.44x.
+    # Per stride: the knees 1.29-1.51x (1.3x missed on the hop, whose edit itself gives
+    # 1.30), the steps themselves (the ankles' fore-aft range) 1.35-1.92x.
     from eqapp.core.feet.posture import stride_swing_ratio
 
-    assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.25
+    assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.28
     assert stride_swing_ratio(fixed, original, feet, contacts, part=2) >= 1.3
 
 
@@ -301,3 +301,49 @@ def test_reach_offsets_by_hand():
     assert dist[0, 2] == pytest.approx(100.0, abs=1e-4)  # pulled toward the left foot only
     flat = reach_offsets(hips, targets, shortest, longest, active, np.array([False, True, True]))
     assert np.all(flat[:, 0] == 0.0)  # a root that cannot move along x does not
+
+
+def test_a_landing_held_above_the_ground_comes_down_along_the_legs_swing(clip_dir):
+    # cmu_131_02: the edit lands the right foot 7-9 cm above the ground, its knee still bent
+    # 88 degrees (the original's 75). Put straight down, the knee straightened and the thigh
+    # went back to the original's angle: 1.27x the original's stride swing. Along the leg's
+    # swing, the body carried over the farther anchor to the toe-off, the swing survives.
+    import eqapp
+    from eqapp.core.feet import rectify as module
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.feet.metrics import foot_metrics
+    from eqapp.core.feet.posture import _heading, stride_swing_ratio
+
+    from ._rectify_clips import gains_for
+
+    original = load_clip(clip_dir, "cmu_131_02_mj_start_walk_stop")
+    units = guess_units(original)
+    feet = find_feet(original.skeleton)
+    contacts = detect_contacts(original, feet, units)
+    edited = eqapp.Equalizer(original).apply(gains_for(original))
+    solver = module._Solver(edited, original, contacts, feet)
+    foot_R = solver._foot_orientations()
+    toe_vec = {f.name: solver._toe_vec_fl(f, foot_R[f.name]).T for f in feet}
+    delta = solver._root_offset() * solver.movable[solver.horiz]
+    moves, carry = solver._landings(toe_vec, delta)
+    heading = _heading(original.global_positions(), feet, units.up_vector)
+    legs = solver.prep.leg_size
+    for f in feet:
+        plan = solver.prep.foot[f.name]
+        starts = np.array([s for s, _ in plan.stances])
+        move = moves[f.name]
+        assert np.all(move[:, units.up_index] == 0)  # along the ground (then on its plane)
+        assert np.linalg.norm(move, axis=-1).max() <= module.LANDING_REACH * legs + 1e-9
+        assert np.all(move[starts == 0] == 0)  # a stance the clip opens with is no landing
+        # forward: the heading of this rig's legs' order points backwards (-), the moves
+        # of the landings the edit holds up (over 1 % of a leg) all go the other way
+        along = np.einsum("sa,sa->s", move, heading[starts])
+        big = np.linalg.norm(move, axis=-1) > 0.01 * legs
+        assert big.sum() >= 5 and np.all(along[big] < 0)
+    assert np.abs(carry).max() > 0  # the body travels over the farther anchors
+    for mode, before in (("fast", 1.27), ("optimize", 1.39)):
+        fixed = rectify(edited, original, contacts, mode=mode, feet=feet)
+        assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.5 > before
+        m = foot_metrics(fixed, reference=original, contacts=contacts, feet=feet)
+        assert m["slide_mean_cm"] <= 0.05 and m["penetration_max_mm"] <= 2.0
+        assert knee_past_range(fixed, original, feet).max() <= LIMIT_MARGIN_DEG

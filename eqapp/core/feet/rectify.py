@@ -83,6 +83,8 @@ ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
 ROLL_STEPS = 41  # roll angles tried (1 degree apart)
 _ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) the grid
 _ROLL_ANGLES.setflags(write=False)
+LANDING_REACH = 0.25  # legs: how far along its swing a landing foot may come down
+LANDING_STEPS = 33  # knee openings tried between the edit's flexion and the reference's
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
@@ -321,6 +323,7 @@ class _FootPlan:
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
     knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
+    landing_flexion: np.ndarray  # (stances,) the reference's knee flexion at each stance's start
     heel: np.ndarray  # (F,) bool, the heel planted
     toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
@@ -380,6 +383,10 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
             w, seconds_to_weight(EASE_S, fps, 2), 1e-3 * seconds_to_weight(EASE_S, fps, 1), 1.0
         )
     leg = pg[:, f.ankle] - pg[:, f.hip]
+    knee = hinge_limits(source, f)
+    first = np.array([st for st, _ in stances], dtype=int)
+    axis = matvec_fl(Rg[:, :, f.knee, first], np.repeat(knee.hinge[:, None], len(first), 1))
+    hip, mid, end = (pg[:, j, first] for j in (f.hip, f.knee, f.ankle))
     return _FootPlan(
         planted=planted,
         stances=stances,
@@ -394,7 +401,8 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
-        knee=hinge_limits(source, f),
+        knee=knee,
+        landing_flexion=flexion_of_fl(hip, mid, end, axis),
     )
 
 
@@ -492,6 +500,7 @@ class _Solver:
         self.edited, self.source, self.contacts, self.feet = edited, source, contacts, feet
         self.limits = limits
         self.roll = True
+        self.land_along_swing = True
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -544,9 +553,16 @@ class _Solver:
         foot_R = self._foot_orientations()
         toe_vec = {f.name: self._toe_vec_fl(f, foot_R[f.name]).T for f in self.feet}
         delta = self._root_offset() * self.movable[self.horiz]
+        moves: dict[str, np.ndarray] = {}
+        if self.land_along_swing:
+            landed, carry = self._landings(toe_vec, delta)
+            if landed:
+                carry *= self.movable[self.horiz]
+                delta = delta + carry
+                moves = self._anchor_moves(landed, carry)
         targets, anchors = {}, []
         for f in self.feet:
-            target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta)
+            target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta, moves.get(f.name))
             targets[f.name] = target
             anchors += foot_anchors
         self.rolls = {}
@@ -687,8 +703,9 @@ class _Solver:
         return out
 
     # 3–4. anchors and ankle targets
-    def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
-        offset = self._planted_offsets(f, toe_vec)
+    def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray, moves=None):
+        """(F, 3) the foot's ankle targets and its anchors. ``moves``: (S, 3) horizontal
+        moves of its stances' anchors (_landings), or None."""
         ankle = self._moved(f.ankle, delta)
         plan = self.prep.foot[f.name]
         want = ankle.copy()
@@ -696,23 +713,130 @@ class _Solver:
         heel_h = self.contacts.heights[(f.name, "heel")]
         toe_h = self.contacts.heights[(f.name, "toe")]
         frames, stance = plan.stance_frames.frames, plan.stance_frames.stance
-        starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
         if len(frames):
-            planted_offset = offset[frames]
-            points = ankle[frames] + planted_offset
-            means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
-            means[:, self.up] = self.contacts.ground_height(means)
+            means, planted_offset, pivot = self._stance_means(f, toe_vec, ankle)
+            if moves is not None:
+                means += moves
+                means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
             want[frames] = means[stance] - planted_offset
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
-            pivot = np.any(planted_offset != 0, axis=-1)
             at = frames[pivot]
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
         eased[frames] = want[frames]  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
+
+    def _stance_means(self, f: Foot, toe_vec: np.ndarray, ankle: np.ndarray):
+        """Per stance of the foot, the mean planted point (S, 3) on the ground; per planted
+        frame the ankle-to-anchor offset (n, 3) and whether the foot pivots on its toe (n,)."""
+        plan = self.prep.foot[f.name]
+        frames = plan.stance_frames.frames
+        starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
+        planted_offset = self._planted_offsets(f, toe_vec)[frames]
+        points = ankle[frames] + planted_offset
+        means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
+        means[:, self.up] = self.contacts.ground_height(means)
+        return means, planted_offset, np.any(planted_offset != 0, axis=-1)
+
+    def _landings(self, toe_vec, delta) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Per foot with a landing to move, the (S, 3) moves of its stances' anchors along
+        the landing leg's swing (_landing_shifts), and the (F, 2) root travel that carries
+        the body over them (every move in by the end of its stance): a
+        foot put down farther forward is passed over by the toe-off as in the edit (else the
+        step's forward swing is won at the landing and lost again at the toe-off)."""
+        moves, carry = {}, np.zeros_like(delta)
+        for f in self.feet:
+            plan = self.prep.foot[f.name]
+            frames = plan.stance_frames.frames
+            if not len(frames):
+                continue
+            ankle = self._moved(f.ankle, delta)
+            means, _, pivot = self._stance_means(f, toe_vec[f.name], ankle)
+            landing = frames[plan.stance_frames.starts]
+            lift = np.where(
+                pivot[plan.stance_frames.starts],
+                self.contacts.heights[(f.name, "toe")] - toe_vec[f.name][landing, self.up],
+                self.contacts.heights[(f.name, "heel")],
+            )
+            move = self._landing_shifts(f, delta, ankle, landing, means[:, self.up] + lift)
+            if not move.any():
+                continue
+            moves[f.name] = move
+            for (s, e), m in zip(plan.stances, move[:, self.horiz], strict=True):
+                if m.any():
+                    carry += np.outer(self._passing(s, e), m)
+        return moves, carry
+
+    def _anchor_moves(self, moves, carry) -> dict[str, np.ndarray]:
+        """Per foot, (S, 3) the moves of its anchors from their stances' mean planted points
+        with the root ``carry`` (F, 2) in: each anchor where its landing put it (``moves``)
+        with the carry as it was at the landing (the body, carried on during the stance,
+        passes over the foot; a planted foot does not travel with it)."""
+        out = {}
+        for f in self.feet:
+            plan = self.prep.foot[f.name]
+            frames = plan.stance_frames.frames
+            if not len(frames):
+                continue
+            move = np.array(moves.get(f.name, np.zeros((len(plan.stances), 3))))
+            starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
+            mean_carry = np.add.reduceat(carry[frames], starts, axis=0) / sizes[:, None]
+            move[:, self.horiz] += carry[frames[starts]] - mean_carry
+            out[f.name] = move
+        return out
+
+    def _passing(self, s: int, e: int) -> np.ndarray:
+        """(F,) 0 up to frame s, 1 from e, rising in between with continuous speed and
+        acceleration (the integral of a sin² window: a constant ramp's corners show as a
+        jolt of the hips)."""
+        out = np.zeros(self.edited.n_frames)
+        out[e:] = 1.0
+        if e > s:
+            u = (np.arange(s, e) - s) / (e - s)
+            out[s:e] = u - np.sin(2 * np.pi * u) / (2 * np.pi)
+        return out
+
+    def _landing_shifts(self, f: Foot, delta, ankle, landing, height) -> np.ndarray:
+        """(S, 3) horizontal moves of the stances' anchors: where the edit holds a landing
+        foot above its planted ``height`` (S,) at the stance's first frame (``landing``,
+        (S,)), the foot comes down along the leg's own swing — the hip and thigh as they
+        are, the knee opening toward the reference's flexion at that landing — instead of
+        straight down, so a step the edit lengthened keeps its knee and thigh forward. The
+        move is where the opening ankle first meets that height (the lowest it comes, if it
+        does not), at most LANDING_REACH legs; zero where the knee is no more bent than the
+        reference's (an unedited clip), for a stance the clip opens with, or where the foot
+        is already down."""
+        out = np.zeros((len(landing), 3))
+        plan = self.prep.foot[f.name]
+        hip = self._moved(f.hip, delta)[landing]
+        knee = self._moved(f.knee, delta)[landing]
+        at = ankle[landing]
+        axis = matvec_fl(
+            self.world_R[f.knee][:, :, landing],
+            np.repeat(plan.knee.hinge[:, None], len(landing), 1),
+        ).T
+        flex = flexion_of_fl(hip.T, knee.T, at.T, axis.T)
+        opening = flex - plan.landing_flexion
+        above = at[:, self.up] - height
+        tol = 1e-6 * self.prep.leg_size
+        go = np.flatnonzero((landing > 0) & (opening > 1e-9) & (above > tol))
+        if len(go) == 0:
+            return out
+        grid = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]
+        lower = at[go] - knee[go]
+        swung = knee[go] + rotate_about(lower, axis[go], -grid * opening[go])  # (G, n, 3)
+        gap = swung[..., self.up] - height[go]
+        met = (gap <= 0).any(axis=0)
+        u = np.where(met, _crossing(grid[:, 0], gap), grid[gap.argmin(axis=0), 0])
+        moved = knee[go] + rotate_about(lower, axis[go], -u * opening[go]) - at[go]
+        moved[:, self.up] = 0.0
+        norm = np.linalg.norm(moved, axis=-1)
+        most = LANDING_REACH * self.prep.leg_size
+        out[go] = moved * np.minimum(1.0, most / np.maximum(norm, 1e-12))[:, None]
+        return out
 
     def _above_ground(self, f: Foot, ankle: np.ndarray, toe_vec: np.ndarray) -> np.ndarray:
         ground = self.contacts.ground_height
