@@ -160,3 +160,35 @@ def test_a_slider_move_rectified_and_drawn_assembles_no_whole_body_arrays():
     again = eqapp.Motion(fixed.skeleton, fixed.frame_time, fixed.channels)
     np.testing.assert_allclose(again.global_positions(), fixed.global_positions(), atol=1e-9)
     assert points.shape == (original.n_frames, 31 + 7, 3)
+
+
+def test_an_eased_correction_comes_to_zero_at_a_free_clip_end():
+    # Pinned on frames 9-27 (rising steeply over frames 9-12), free before: the smooth solve
+    # used to carry the pinned edge's slope on to the clip's first frame, -26 degrees of a
+    # knee correction that should have eased to 0 (the cut jog's toe 3.5 mm into the ground)
+    walk = load("cmu_02_01_walk")
+    solver = rectify_module._Solver(walk, walk, rectify_module.detect_contacts(walk), _feet(walk))
+    n = 60
+    values = np.zeros(n)
+    values[9:28] = np.minimum(np.arange(19) * 4.0, 13.0)
+    pinned = np.zeros(n, dtype=bool)
+    pinned[9:28] = True
+    out = solver._eased(values, pinned)
+    assert np.array_equal(out[pinned], values[pinned])
+    assert abs(out[0]) < 1e-3 * values.max()
+    assert out[:9].min() > -0.1 * values.max()  # no swing the other way
+
+
+def test_the_cut_jogs_swing_foot_stays_above_the_ground_before_its_first_contact():
+    from tests.zoo import compare
+    from tests.zoo.rigs import canonical
+
+    jog = canonical("cmu_unidentified_jog")  # 277 frames, the right foot lands at frame 29
+    fixed = rectify(compare.long_steps(jog), reference=jog)
+    assert foot_metrics(fixed, reference=jog)["penetration_max_mm"] <= 2.0  # was 3.5
+
+
+def _feet(motion):
+    from eqapp.core.motion.roles import find_feet
+
+    return find_feet(motion)

@@ -1074,10 +1074,23 @@ class _Solver:
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
-        (an overdamped banded solve: no overshoot past a steep pinned edge)."""
+        (an overdamped banded solve: no overshoot past a steep pinned edge), never past
+        zero: where the solve swings to the other sign of the nearest nonzero pinned value (it
+        does near a free clip end, which continues a steep edge's slope: the cut jog's
+        knee, 9 frames from a limit at the clip's start, was straightened 26 degrees
+        there and its toe went 3.5 mm into the ground), those frames are pinned at zero
+        and the solve repeated."""
         first = seconds_to_weight(EASE_S, self.fps, 1)
-        system = Banded(np.where(pinned, 1e6, 0.0), first * first / 16, first, 1.0)
-        out = system.solve(values[:, None]).ravel()
+        w = np.where(pinned, 1e6, 0.0)
+        y = np.where(pinned, values, 0.0)
+        signed = pinned & (values != 0)
+        near = values[_nearest_true(signed)] if signed.any() else np.zeros_like(y)
+        for _ in range(ENVELOPE_PASSES):
+            out = Banded(w, first * first / 16, first, 1.0).solve(y[:, None]).ravel()
+            past = (w == 0) & (out * near < 0)
+            if not past.any():
+                break
+            w[past] = 1e6
         out[pinned] = values[pinned]
         return out
 
