@@ -271,6 +271,14 @@ def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
 
 
+def _passing(n: int) -> np.ndarray:
+    """(n,) 0 → 1 over n frames (1 on the frame after), with continuous speed and
+    acceleration at both ends: the integral of a sin² window (a constant-speed ramp's
+    corners show as a jolt of the hips)."""
+    u = np.arange(n) / max(n, 1)
+    return u - np.sin(2 * np.pi * u) / (2 * np.pi)
+
+
 def _nearest_true(mask: np.ndarray) -> np.ndarray:
     """(F,) for each frame the index of the nearest True frame of ``mask`` (itself where
     True; every frame where there is none)."""
@@ -747,7 +755,7 @@ class _Solver:
         the body over them (every move in by the end of its stance): a
         foot put down farther forward is passed over by the toe-off as in the edit (else the
         step's forward swing is won at the landing and lost again at the toe-off)."""
-        moves, carry = {}, np.zeros_like(delta)
+        moves, ramps, steps = {}, np.zeros_like(delta), np.zeros_like(delta)
         for f in self.feet:
             plan = self.prep.foot[f.name]
             frames = plan.stance_frames.frames
@@ -765,10 +773,12 @@ class _Solver:
             if not move.any():
                 continue
             moves[f.name] = move
-            for (s, e), m in zip(plan.stances, move[:, self.horiz], strict=True):
-                if m.any():
-                    carry += np.outer(self._passing(s, e), m)
-        return moves, carry
+            for k in np.flatnonzero(move.any(axis=1)):
+                s, e = plan.stances[k]
+                m = move[k, self.horiz]
+                ramps[s:e] += _passing(e - s)[:, None] * m
+                steps[e] += m  # and the whole move from frame e on
+        return moves, ramps + np.cumsum(steps, axis=0)
 
     def _anchor_moves(self, moves, carry) -> dict[str, np.ndarray]:
         """Per foot, (S, 3) the moves of its anchors from their stances' mean planted points
@@ -786,17 +796,6 @@ class _Solver:
             mean_carry = np.add.reduceat(carry[frames], starts, axis=0) / sizes[:, None]
             move[:, self.horiz] += carry[frames[starts]] - mean_carry
             out[f.name] = move
-        return out
-
-    def _passing(self, s: int, e: int) -> np.ndarray:
-        """(F,) 0 up to frame s, 1 from e, rising in between with continuous speed and
-        acceleration (the integral of a sin² window: a constant ramp's corners show as a
-        jolt of the hips)."""
-        out = np.zeros(self.edited.n_frames)
-        out[e:] = 1.0
-        if e > s:
-            u = (np.arange(s, e) - s) / (e - s)
-            out[s:e] = u - np.sin(2 * np.pi * u) / (2 * np.pi)
         return out
 
     def _landing_shifts(self, f: Foot, delta, ankle, landing, height) -> np.ndarray:
