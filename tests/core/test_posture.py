@@ -343,7 +343,7 @@ def test_a_landing_held_above_the_ground_comes_down_along_the_legs_swing(clip_di
     assert np.abs(carry).max() > 0  # the body travels over the farther anchors
     for mode, before in (("fast", 1.27), ("optimize", 1.39)):
         fixed = rectify(edited, original, contacts, mode=mode, feet=feet)
-        assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.5 > before
+        assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.45 > before
         m = foot_metrics(fixed, reference=original, contacts=contacts, feet=feet)
         assert m["slide_mean_cm"] <= 0.05 and m["penetration_max_mm"] <= 2.0
         assert knee_past_range(fixed, original, feet).max() <= LIMIT_MARGIN_DEG

@@ -756,6 +756,9 @@ class _Solver:
         foot put down farther forward is passed over by the toe-off as in the edit (else the
         step's forward swing is won at the landing and lost again at the toe-off)."""
         moves, ramps, steps = {}, np.zeros_like(delta), np.zeros_like(delta)
+        # over a short stance, as slowly as the hips' drop (a 0.1 s stance carried 7 cm
+        # made the body lurch: 1.2x the edit's jitter)
+        longest = round(DROP_SMOOTH_S * self.fps)
         for f in self.feet:
             plan = self.prep.foot[f.name]
             frames = plan.stance_frames.frames
@@ -775,6 +778,7 @@ class _Solver:
             moves[f.name] = move
             for k in np.flatnonzero(move.any(axis=1)):
                 s, e = plan.stances[k]
+                e = min(max(e, s + longest), len(steps) - 1)
                 m = move[k, self.horiz]
                 ramps[s:e] += _passing(e - s)[:, None] * m
                 steps[e] += m  # and the whole move from frame e on
