@@ -312,7 +312,8 @@ def test_a_landing_held_above_the_ground_comes_down_along_the_legs_swing(clip_di
     from eqapp.core.feet import rectify as module
     from eqapp.core.feet.contacts import detect_contacts
     from eqapp.core.feet.metrics import foot_metrics
-    from eqapp.core.feet.posture import _heading, stride_swing_ratio
+    from eqapp.core.feet.posture import stride_swing_ratio
+    from eqapp.core.motion.roles import find_roles
 
     from ._rectify_clips import gains_for
 
@@ -326,20 +327,22 @@ def test_a_landing_held_above_the_ground_comes_down_along_the_legs_swing(clip_di
     toe_vec = {f.name: solver._toe_vec_fl(f, foot_R[f.name]).T for f in feet}
     delta = solver._root_offset() * solver.movable[solver.horiz]
     moves, carry = solver._landings(toe_vec, delta)
-    heading = _heading(original.global_positions(), feet, units.up_vector)
+    path = original.global_positions()[:, find_roles(original).pelvis]
     legs = solver.prep.leg_size
     for f in feet:
         plan = solver.prep.foot[f.name]
         starts = np.array([s for s, _ in plan.stances])
+        ends = np.array([e for _, e in plan.stances])
         move = moves[f.name]
         assert np.all(move[:, units.up_index] == 0)  # along the ground (then on its plane)
         assert np.linalg.norm(move, axis=-1).max() <= module.LANDING_REACH * legs + 1e-9
         assert np.all(move[starts == 0] == 0)  # a stance the clip opens with is no landing
-        # forward: the heading of this rig's legs' order points backwards (-), the moves
-        # of the landings the edit holds up (over 1 % of a leg) all go the other way
-        along = np.einsum("sa,sa->s", move, heading[starts])
-        big = np.linalg.norm(move, axis=-1) > 0.01 * legs
-        assert big.sum() >= 5 and np.all(along[big] < 0)
+        # forward: along the way the original's pelvis travels over the stance
+        travel = path[ends] - path[starts]
+        travel[:, units.up_index] = 0
+        along = np.einsum("sa,sa->s", move, travel) / np.linalg.norm(travel, axis=-1)
+        assert np.allclose(along, np.linalg.norm(move, axis=-1))
+        assert (along > 0.01 * legs).sum() >= 4  # the landings the edit holds up
     assert np.abs(carry).max() > 0  # the body travels over the farther anchors
     for mode, before in (("fast", 1.27), ("optimize", 1.39)):
         fixed = rectify(edited, original, contacts, mode=mode, feet=feet)

@@ -443,6 +443,11 @@ class _Prepared:
         #: the drop the reference itself would need (_Solver._own_need), once asked for
         self.own_need: np.ndarray | None = None
         self._elbows: tuple | None = None
+        pelvis = find_roles(source).pelvis or 0
+        path = np.array(world[1][:, pelvis].T)
+        path[:, contacts.up_index] = 0.0
+        #: (F, 3) the reference pelvis's path on the ground (its up component zero)
+        self.pelvis_path = path
         self.leg_size = max(
             (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
         )
@@ -766,13 +771,13 @@ class _Solver:
                 continue
             ankle = self._moved(f.ankle, delta)
             means, _, pivot = self._stance_means(f, toe_vec[f.name], ankle)
-            landing = frames[plan.stance_frames.starts]
+            landing = frames[plan.stance_frames.starts]  # the stances' first frames
             lift = np.where(
                 pivot[plan.stance_frames.starts],
                 self.contacts.heights[(f.name, "toe")] - toe_vec[f.name][landing, self.up],
                 self.contacts.heights[(f.name, "heel")],
             )
-            move = self._landing_shifts(f, delta, ankle, landing, means[:, self.up] + lift)
+            move = self._landing_shifts(f, delta, ankle, plan.stances, means[:, self.up] + lift)
             if not move.any():
                 continue
             moves[f.name] = move
@@ -802,16 +807,21 @@ class _Solver:
             out[f.name] = move
         return out
 
-    def _landing_shifts(self, f: Foot, delta, ankle, landing, height) -> np.ndarray:
+    def _landing_shifts(self, f: Foot, delta, ankle, stances, height) -> np.ndarray:
         """(S, 3) horizontal moves of the stances' anchors: where the edit holds a landing
-        foot above its planted ``height`` (S,) at the stance's first frame (``landing``,
-        (S,)), the foot comes down along the leg's own swing — the hip and thigh as they
-        are, the knee opening toward the reference's flexion at that landing — instead of
-        straight down, so a step the edit lengthened keeps its knee and thigh forward. The
-        move is where the opening ankle first meets that height (the lowest it comes, if it
-        does not), at most LANDING_REACH legs; zero where the knee is no more bent than the
-        reference's (an unedited clip), for a stance the clip opens with, or where the foot
-        is already down."""
+        foot above its planted ``height`` (S,) at the first frame of its stance (``stances``,
+        (start, end) frames), the foot comes down along the leg's own swing — the hip and
+        thigh as they are, the knee opening toward the reference's flexion at that landing
+        — instead of straight down, so a step the edit lengthened keeps its knee and thigh
+        forward. The move is where the opening ankle first meets that height (the lowest it
+        comes, if it does not), along the direction the reference's pelvis travels over the
+        stance and only forward (a knee folded past a right angle opens the foot backwards
+        and aside first: cmu_131_01 kneels at 160 degrees), at most LANDING_REACH legs;
+        zero for a step the edit did not lengthen, where the knee is no more bent than the
+        reference's (an unedited clip), for a stance the clip opens with, where the foot
+        is already down, or where the reference does not travel (standing or turning on
+        the spot, the body is not carried over a foot: posture.travelling)."""
+        landing = np.array([st for st, _ in stances], dtype=int)
         out = np.zeros((len(landing), 3))
         plan = self.prep.foot[f.name]
         hip = self._moved(f.hip, delta)[landing]
@@ -824,8 +834,12 @@ class _Solver:
         flex = flexion_of_fl(hip.T, knee.T, at.T, axis.T)
         opening = flex - plan.landing_flexion
         above = at[:, self.up] - height
-        tol = 1e-6 * self.prep.leg_size
-        go = np.flatnonzero((landing > 0) & (opening > 1e-9) & (above > tol))
+        legs = self.prep.leg_size
+        tol = 1e-6 * legs
+        moving = np.zeros(len(landing), dtype=bool)
+        later = landing > 0
+        moving[later] = self.prep.travelling[landing[later] - 1] > 0
+        go = np.flatnonzero(moving & (opening > 1e-9) & (above > tol))
         if len(go) == 0:
             return out
         grid = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]
@@ -835,10 +849,15 @@ class _Solver:
         met = (gap <= 0).any(axis=0)
         u = np.where(met, _crossing(grid[:, 0], gap), grid[gap.argmin(axis=0), 0])
         moved = knee[go] + rotate_about(lower, axis[go], -u * opening[go]) - at[go]
-        moved[:, self.up] = 0.0
-        norm = np.linalg.norm(moved, axis=-1)
-        most = LANDING_REACH * self.prep.leg_size
-        out[go] = moved * np.minimum(1.0, most / np.maximum(norm, 1e-12))[:, None]
+        path = self.prep.pelvis_path  # (F, 3) on the ground
+        ends = np.array([e for _, e in stances], dtype=int)[go]
+        travel = _unit_rows(path[ends] - path[landing[go]])
+        ahead = np.clip(np.einsum("na,na->n", moved, travel), 0.0, LANDING_REACH * legs)
+        # only a step the edit lengthened: its foot ahead of the hip farther than the
+        # reference's (cmu_131_01 lands one kneeling step 15 cm shorter, knee at 160°)
+        longer = at[go] - hip[go] - plan.leg_vector[:, landing[go]].T
+        ahead *= np.einsum("na,na->n", longer, travel) > 0
+        out[go] = travel * ahead[:, None]
         return out
 
     def _above_ground(self, f: Foot, ankle: np.ndarray, toe_vec: np.ndarray) -> np.ndarray:
@@ -1078,11 +1097,13 @@ class _Solver:
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
         (an overdamped banded solve: no overshoot past a steep pinned edge), never past
-        zero: where the solve swings to the other sign of the nearest nonzero pinned value (it
-        does near a free clip end, which continues a steep edge's slope: the cut jog's
-        knee, 9 frames from a limit at the clip's start, was straightened 26 degrees
-        there and its toe went 3.5 mm into the ground), those frames are pinned at zero
-        and the solve repeated."""
+        zero: where the solve swings to the other sign of the nearest nonzero pinned
+        value, those frames are pinned at zero and the solve repeated. It does swing so
+        near a free clip end, which continues a steep edge's slope (the cut jog's knee,
+        9 frames from a limit at the clip's start, was straightened 26 degrees there and
+        its toe went 3.5 mm into the ground), and between a steep edge and pins of the
+        other sign (13 degrees more straightening before the cut jog's knee reached its
+        limit at frame 130: its toe 2.2 mm into the ground)."""
         first = seconds_to_weight(EASE_S, self.fps, 1)
         w = np.where(pinned, 1e6, 0.0)
         y = np.where(pinned, values, 0.0)
