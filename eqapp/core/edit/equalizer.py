@@ -4,7 +4,9 @@ Glossary: J joints, B bands ("A", "DJ", …, "D1"), F frames, n signal columns (
 :mod:`eqapp.core.edit.signals`); G a (J, B) gain matrix.
 
 The clip is decomposed in ``__init__`` and its bands cached as one array (held frames-last,
-(n, B, F), so a signal's bands are one contiguous block). A gain change is a weighted sum over
+(n, B, F), so a signal's bands are one contiguous block) or, for a long clip, as its padded
+signals' spectra (:class:`~.bands.SpectralBands`, B times smaller; see
+:data:`DENSE_BANDS_BYTES`). A gain change is a weighted sum over
 the cached bands (one batched matrix product), the inverse signal map (rotation vector →
 M·exp(v), in closed form), forward kinematics and Euler channels (closed form, nearest the
 input's; computed when the channels are first asked for) — and all of it only for the joints
@@ -25,8 +27,10 @@ transforms handed over per joint (:meth:`Motion.from_arrays` ``pieces``): drawin
 from __future__ import annotations
 
 import copy
+import sys
 import threading
-from collections.abc import Mapping
+import weakref
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +41,7 @@ from ..motion.kinematics import (
     forward_pieces,
     frames_first_pieces,
 )
-from ..motion.motion import Motion, euler_channels
+from ..motion.motion import Motion, OverlayPieces, euler_channels
 from ..motion.rotations import (
     align_angles,
     euler_nearest_fl,
@@ -47,6 +51,7 @@ from ..motion.rotations import (
 )
 from ..threads import single_threaded
 from .bands import (
+    SpectralBands,
     band_hz,
     band_names,
     check_options,
@@ -58,6 +63,10 @@ from .bands import format_bands as _format_bands
 from .signals import SignalMap
 
 WILDCARD = "*"
+#: Above this many bytes of float64 bands (n signals · B · F · 8) a stationary-transform
+#: equalizer holds the signals' spectra instead (:class:`~.bands.SpectralBands`: B times
+#: less memory, an inverse FFT per summed signal); below it the bands, faster to sum.
+DENSE_BANDS_BYTES = 128 * 2**20
 #: Joints per step of the rotation update: the temporaries stay in cache.
 _CHUNK = 8
 
@@ -96,14 +105,14 @@ class Equalizer:
         self.joint_names = tuple(motion.skeleton.names)
         self._joint_index = {name: j for j, name in enumerate(self.joint_names)}
         self._band_index = {b: k for k, b in enumerate(self.bands)}
-        self._bands = decompose_frames_last(  # (n, B, F)
-            self._map.signals.T, self.wavelet, transform, self.levels, mode
-        )
-        self._bands.setflags(write=False)
+        self._bands = _decomposed(self._map.signals.T, self.wavelet, transform, self.levels, mode)
+        if isinstance(self._bands, SpectralBands):
+            self._map.forget_signals()  # the spectra give them back: see signal()
         self._identity = np.ones(self._bands.shape[1::-1])  # (B, n) the weights of the clip
         self._column_joint = self._map.column_joint
         self._root_columns = self._map.root_translation_columns
         self._lock = threading.Lock()
+        self._spare = _SparePositions()
         self._prepare_fast_path()
 
     def __repr__(self) -> str:
@@ -117,7 +126,7 @@ class Equalizer:
     @property
     def band_arrays(self) -> np.ndarray:
         """The cached bands of every signal column, (B, F, n) (a read-only view)."""
-        return self._bands.transpose(1, 2, 0)
+        return self._dense_bands().transpose(1, 2, 0)
 
     def channel_names(self, joint: str) -> list[str]:
         """Names of the joint's filtered components ("rotvec.x"… or "Zrotation"…, "Xposition"…)."""
@@ -125,12 +134,18 @@ class Equalizer:
 
     def signal(self, joint: str) -> np.ndarray:
         """(F, k) the joint's unfiltered signal (around its mean; translations detrended)."""
-        return np.array(self._map.signals[:, self._map.joint_columns[self._joint(joint)]])
+        cols = self._map.joint_columns[self._joint(joint)]
+        if isinstance(self._bands, SpectralBands):  # the bands' sum, without the clip's map
+            return self._bands.weighted_sum(np.ones((len(cols), len(self.bands))), cols).T
+        return np.array(self._map.signals[:, cols])
 
     def components(self, joint: str) -> dict[str, np.ndarray]:
         """Band → (F, k) signal of that joint; the bands sum to :meth:`signal`."""
         cols = self._map.joint_columns[self._joint(joint)]
-        return {b: self._bands[cols, k].T.copy() for k, b in enumerate(self.bands)}
+        bands = self._bands.bands(cols) if isinstance(self._bands, SpectralBands) else None
+        if bands is None:
+            bands = self._bands[cols]
+        return {b: bands[:, k].T.copy() for k, b in enumerate(self.bands)}
 
     # -- gains -----------------------------------------------------------------------------
 
@@ -202,10 +217,10 @@ class Equalizer:
         if extra.ndim != 3 or extra.shape[0] != n or extra.shape[2] != n_frames:
             raise ValueError(f"extra components must be ({n}, K, {n_frames}); got {extra.shape}")
         new = copy.copy(self)
-        new._bands = np.concatenate([self._bands, extra], axis=1)
+        new._bands = np.concatenate([self._dense_bands(), extra], axis=1)
         new._bands.setflags(write=False)
         new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
-        new._lock = threading.Lock()
+        new._lock, new._spare = threading.Lock(), _SparePositions()
         new._prepare_fast_path()
         return new
 
@@ -220,7 +235,7 @@ class Equalizer:
         if new._bands.shape != self._bands.shape:
             raise ValueError(f"components must be {self._bands.shape}; got {new._bands.shape}")
         new._bands.setflags(write=False)
-        new._lock = threading.Lock()
+        new._lock, new._spare = threading.Lock(), _SparePositions()
         new._prepare_fast_path()
         with self._lock:
             last, sk = self._state, motion.skeleton
@@ -236,6 +251,8 @@ class Equalizer:
     def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
         over ``columns`` (all by default)."""
+        if isinstance(self._bands, SpectralBands):
+            return self._bands.weighted_sum(W.T if columns is None else W.T[columns], columns)
         if columns is None:
             return np.matmul(W.T[:, None, :], self._bands)[:, 0]
         columns = np.asarray(columns, dtype=np.intp)
@@ -243,29 +260,35 @@ class Equalizer:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
         return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
 
+    def _dense_bands(self) -> np.ndarray:
+        """(n, K, F) the components as one array (computed when held as spectra)."""
+        if isinstance(self._bands, SpectralBands):
+            return self._bands.bands()
+        return self._bands
+
     # -- the incremental fast path -----------------------------------------------------------
 
     def _prepare_fast_path(self) -> None:
         m, smap, sk = self.motion, self._map, self.motion.skeleton
-        # the input's frames-last transforms, contiguous (a no-op for a clip that has them)
-        R0 = np.ascontiguousarray(m.local_rotations_fl())  # (3, 3, J, F)
-        t0 = np.ascontiguousarray(m.local_translations_fl())  # (3, J, F)
-        Rg0, pg0 = (np.ascontiguousarray(a) for a in m.world_fl())
-        for a in (R0, t0, Rg0, pg0):
+        # the input's frames-last transforms: its local rotations per joint, each made when
+        # first read (a slider move's descendants; a change of every joint reads none)
+        R0 = self._input_R = m.joint_pieces("local_rotations_fl")
+        # per joint (3, F), a constant OFFSET broadcast (no memory)
+        t0 = m.joint_pieces("local_translations_fl")
+        Rg0, pg0 = m.world_fl()  # pg0 may be a view of the (F, J, 3) positions: not copied
+        for a in (Rg0, pg0):
             a.setflags(write=False)
         J = sk.n_joints
         self._input_state = _State(
             self._identity,
             {},
-            tuple(R0[:, :, j] for j in range(J)),
-            tuple(t0[:, j] for j in range(J)),
+            OverlayPieces(R0, {}),
+            t0,
             tuple(Rg0[:, :, j] for j in range(J)),
             tuple(pg0[:, j] for j in range(J)),
         )
         self._input_state.motion = self._motion_from(m.channels, R0, t0, Rg0, pg0)
         self._state = self._input_state
-        self._ref_fl = np.ascontiguousarray(m.channels.T)  # (C, F) the reference channels
-        self._ref_fl.setflags(write=False)
         # per signal column: is it a rotation column, and which
         n = smap.n_signals
         self._col_kind = np.zeros(n, dtype=np.int8)  # 0 rotation, 1 translation
@@ -287,7 +310,7 @@ class Equalizer:
         unit_cols = np.all(self._identity == W, axis=0)  # columns back to the input's
         joints_changed = np.unique(self._column_joint[changed_cols])
         patches = dict(last.patches)  # channel column → (F,) values, where not the input's
-        R, t = list(last.R), list(last.t)
+        R, t = OverlayPieces(self._input_R, last.R.own), list(last.t)
         rot_joints = joints_changed[self._rotating[joints_changed]]
         if rot_joints.size:
             self._update_rotations(rot_joints, W, unit_cols, R, patches)
@@ -297,20 +320,20 @@ class Equalizer:
         Rg, pg = list(last.Rg), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
         forward_pieces(sk.parents, R, t, Rg, pg, moved)
-        for a in (*patches.values(), *R, *t, *Rg, *pg):
+        for a in (*patches.values(), *R.own.values(), *t, *Rg, *pg):
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
-        self._state = _State(W, patches, tuple(R), tuple(t), tuple(Rg), tuple(pg))
+        self._state = _State(W, patches, R, tuple(t), tuple(Rg), tuple(pg))
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
-        smap, sk, base = self._map, self.motion.skeleton, self._input_state
+        smap, sk = self._map, self.motion.skeleton
         n_rot = 3 if self.rotations == "rotvec" else None
         edited = []
         for j in joints:
             cols = smap.joint_columns[j][: n_rot or len(sk.rotation_orders[j])]
             if unit_cols[cols].all():  # back to the input exactly
-                R[j] = base.R[j]
+                R.own.pop(j, None)
                 for c in sk.rotation_columns[j]:
                     patches.pop(int(c), None)
             else:
@@ -339,23 +362,21 @@ class Equalizer:
         sk, smap = self.motion.skeleton, self._map
         cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
         c = as_index(cols)  # consecutive columns: the bands are read in place, not gathered
-        S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
+        if isinstance(self._bands, SpectralBands):
+            S = self._bands.weighted_sum(W.T[c], c).reshape(len(joints), 3, -1)
+        else:
+            S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
         Rj = np.empty((3, 3, *S[:, 0].shape))
         rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], Rj)
         for i, j in enumerate(joints):
-            R[j] = Rj[:, :, i]
+            R.own[j] = Rj[:, :, i]
         order = sk.rotation_orders[joints[0]]
         if len(order) != 3:
             _partial_channels(self, joints, Rj, patches)
             return
         rc = np.stack([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        span = as_index(rc.reshape(-1))
-        if isinstance(span, slice):  # consecutive channels: a view of the reference
-            n_frames = self._ref_fl.shape[1]
-            ref = self._ref_fl[span].reshape(len(joints), 3, n_frames).transpose(1, 0, 2)
-        else:
-            ref = self._ref_fl[rc.T]
-        later = _EulerLater(order, Rj, ref)  # the channels are computed when asked for
+        # the channels are computed when asked for, nearest the input's (read then)
+        later = _EulerLater(order, Rj, self.motion.channels, rc)
         for i in range(len(joints)):
             for a in range(3):
                 patches[int(rc[i, a])] = _LaterColumn(later, a, i)
@@ -371,7 +392,7 @@ class Equalizer:
             for a, c in enumerate(rc):
                 patches[int(c)] = angles[:, a]
             M = euler_to_matrices(sk.rotation_orders[j], angles)  # (F, 3, 3)
-            R[j] = M.transpose(1, 2, 0)
+            R.own[j] = M.transpose(1, 2, 0)
 
     def _update_translations(self, cols, W, unit_cols, t, patches) -> None:
         smap, base = self._map, self._input_state
@@ -403,7 +424,11 @@ class Equalizer:
         previous = None if last is None else last.motion
         prev_ch = None if previous is None else previous.computed("channels")
         prev_p = None if previous is None else previous.computed("global_p")
+        # weakly: once the last result is gone its array may be the spare, rewritten in place
+        prev_p_ref = None if prev_p is None else weakref.ref(prev_p)
+        del prev_p
         changed = () if last is None or prev_ch is None else _changed_columns(last.patches, patches)
+        spare, made = self._spare, dict[str, object]()
         state.motion = Motion.from_arrays(
             self.motion.skeleton,
             self.motion.frame_time,
@@ -413,7 +438,7 @@ class Equalizer:
             channel_columns=lambda columns: _patched_columns(base, patches, columns),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
-                "global_p": lambda: _frames_first_positions(prev_p, pg, moved),
+                "global_p": lambda: spare.positions(prev_p_ref, pg, moved, made),
             },
             # assembled on first use; rectify and the End Sites take a few joints' pieces
             pieces={
@@ -423,6 +448,7 @@ class Equalizer:
                 "positions_fl": pg,
             },
         )
+        weakref.finalize(state.motion, spare.release, made)  # its positions: the next spare
         return state.motion
 
     def _motion_from(self, channels, R, t, Rg, pg) -> Motion:
@@ -433,10 +459,9 @@ class Equalizer:
             channels,
             copy=False,
             source=self.motion.source,
-            local_rotations_fl=R,
-            local_translations_fl=t,
             rotations_fl=Rg,
             positions_fl=pg,
+            pieces={"local_rotations_fl": R, "local_translations_fl": t},
         )
 
     # -- names -----------------------------------------------------------------------------
@@ -471,12 +496,13 @@ class _State:
     """One result, per joint and read-only, so the next result shares what it leaves alone:
     weights (B, n); ``patches`` channel column → (F,) values (or a _LaterColumn) where they
     are not the input's;
-    per joint local rotations (3, 3, F), translations (3, F), global rotations and positions."""
+    per joint local rotations (3, 3, F: the input's, made when read, where not its own),
+    translations (3, F), global rotations and positions."""
 
     W: np.ndarray
     patches: dict[int, np.ndarray | _LaterColumn]
-    R: tuple[np.ndarray, ...]
-    t: tuple[np.ndarray, ...]
+    R: OverlayPieces
+    t: Sequence[np.ndarray]
     Rg: tuple[np.ndarray, ...]
     pg: tuple[np.ndarray, ...]
     motion: Motion | None = None
@@ -519,15 +545,21 @@ def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np
 
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
-    input's, computed on first use: a slider move that only draws positions never needs them
-    (euler_nearest_fl is a fifth of a change of every joint's gains), and a plot of one joint
-    computes that joint's alone (the same elementwise arithmetic: the same bits). Holds arrays
-    only."""
+    input's ``channels`` (F, C) in columns ``rc`` (k, 3), computed on first use: a slider move
+    that only draws positions never needs them (euler_nearest_fl is a fifth of a change of
+    every joint's gains), and a plot of one joint computes that joint's alone (the same
+    elementwise arithmetic: the same bits). Holds arrays only; the reference columns are
+    gathered when used (a (C, F) copy of the channels kept for them was 1x the channels)."""
 
-    def __init__(self, order: str, R: np.ndarray, reference: np.ndarray):
-        self.order, self.R, self.reference = order, R, reference
+    def __init__(self, order: str, R: np.ndarray, channels: np.ndarray, rc: np.ndarray):
+        self.order, self.R, self.channels, self.rc = order, R, channels, rc
         self._angles: np.ndarray | None = None
         self._joints: dict[int, np.ndarray] = {}
+
+    @property
+    def reference(self) -> np.ndarray:
+        """(3, k, F) the input's angles of the chunk's joints."""
+        return self.channels[:, self.rc].transpose(2, 1, 0)
 
     def angles(self) -> np.ndarray:
         if self._angles is None:  # two threads may both compute it: the same values
@@ -542,7 +574,8 @@ class _EulerLater:
             return self._angles[:, i]
         one = self._joints.get(i)
         if one is None:
-            R, reference = self.R[:, :, i : i + 1], self.reference[:, i : i + 1]
+            R = self.R[:, :, i : i + 1]
+            reference = self.channels[:, self.rc[i : i + 1]].transpose(2, 1, 0)
             one = euler_nearest_fl(self.order, R, reference)[:, 0]
             one.setflags(write=False)
             self._joints[i] = one
@@ -566,12 +599,46 @@ class _LaterColumn:
         return self.chunk.joint_angles(self.joint)[self.axis]
 
 
-def _frames_first_positions(prev, pg: tuple[np.ndarray, ...], moved) -> np.ndarray:
-    """(F, J, 3) positions: ``prev`` with the ``moved`` joints rewritten, or all of them from
-    the per-joint (3, F) ones."""
-    if prev is None or 4 * len(moved) > len(pg):  # most joints moved: write them all
-        return frames_first_pieces(pg)
-    return frames_first_pieces(pg, np.array(prev), moved)
+class _SparePositions:
+    """The (F, J, 3) positions array of a result gone, for a later result's: copying the
+    previous result's array (to rewrite the joints that moved) cost as much as a one-joint
+    move's maths on a long clip (1x the channels read and written); a spare one needs only
+    the joints whose (3, F) positions differ from those it was filled from (a drag on one
+    joint: the same few joints). Holds one array at most, and weak references only to the
+    pieces; an array someone still holds (or a view of it) is never written."""
+
+    def __init__(self):
+        self._free: list[tuple[np.ndarray, tuple]] = []
+
+    def positions(self, prev_ref, pg, moved, made: dict) -> np.ndarray:
+        """(F, J, 3) positions of the per-joint (3, F) ``pg``: into a spare array, else the
+        last result's (``prev_ref``, a weak reference, or None) copied with the ``moved``
+        joints rewritten, else all of them. ``made`` records the array and what it holds
+        (see :meth:`release`)."""
+        out, stale = self._take(pg)
+        prev = None if out is not None or prev_ref is None else prev_ref()
+        if out is None and (prev is None or 4 * len(moved) > len(pg)):
+            out = frames_first_pieces(pg)  # most joints moved: write them all
+        elif out is None:
+            out = frames_first_pieces(pg, np.array(prev), moved)
+        else:
+            frames_first_pieces(pg, out, None if 4 * len(stale) > len(pg) else stale)
+        made["array"], made["refs"] = out, tuple(weakref.ref(p) for p in pg)
+        return out
+
+    def _take(self, pg):
+        while self._free:
+            out, refs = self._free.pop()
+            # held here and by the call only: nobody else has it or a view of it
+            if sys.getrefcount(out) <= 2 and len(refs) == len(pg):
+                out.setflags(write=True)
+                return out, [j for j, ref in enumerate(refs) if ref() is not pg[j]]
+        return None, None
+
+    def release(self, made: dict) -> None:
+        """A result is gone: its positions array (if it made one) becomes the spare."""
+        if "array" in made:
+            self._free[:] = [(made.pop("array"), made.pop("refs"))]
 
 
 def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:
@@ -583,6 +650,16 @@ def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:
     for j in joints:
         for c in sk.rotation_columns[j]:
             patches[int(c)] = full[:, c]
+
+
+def _decomposed(x, wavelet: str, transform: str, levels: int, mode: str):
+    """(n, B, F) read-only bands of the (n, F) signals ``x``, or for a long clip's stationary
+    transform their :class:`SpectralBands` (see :data:`DENSE_BANDS_BYTES`)."""
+    if transform == "swt" and x.size * (levels + 1) * 8 > DENSE_BANDS_BYTES:
+        return SpectralBands(x, wavelet, levels, mode)
+    bands = decompose_frames_last(x, wavelet, transform, levels, mode)
+    bands.setflags(write=False)
+    return bands
 
 
 def _few(names, limit: int = 8) -> str:

@@ -42,6 +42,7 @@ motion and smooth, the anchors, floors and knee limits as heavy residuals.
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -254,7 +255,7 @@ def _unit_rows(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(n, 1e-12)[:, None]
 
 
-def _stacked(pieces: tuple[np.ndarray, ...], joints) -> np.ndarray:
+def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
     """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
     return np.stack([pieces[j] for j in joints], axis=-2)
 
@@ -489,6 +490,9 @@ _PREPARED_KEEP = 4
 
 
 def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
+    # an entry whose reference or contacts are gone can never match: let its plans go (a
+    # caller passing no contacts detects new ones per call, and held 4 dead plans)
+    _PREPARED[:] = [e for e in _PREPARED if e.source() is not None and e.contacts() is not None]
     for entry in list(_PREPARED):
         if entry.matches(source, contacts, feet, fps):
             return entry

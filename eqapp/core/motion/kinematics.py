@@ -19,13 +19,14 @@ def frames_first(array: np.ndarray, copy: bool = False) -> np.ndarray:
 
 def frames_first_pieces(parts, out: np.ndarray | None = None, joints=None) -> np.ndarray:
     """(F, J, 3) from per-joint (3, F) vectors ``parts`` (all of them, or only ``joints``
-    written into ``out``): through a (3, J, F) view of the output, so each joint is read
-    contiguously (twice as fast as stacking to (3, J, F) and copying its transpose)."""
+    written into ``out``): each joint's components read contiguously (twice as fast as
+    stacking to (3, J, F) and copying its transpose)."""
     if out is None:
         out = np.empty((parts[0].shape[-1], len(parts), 3))
-    view = out.transpose(2, 1, 0)
     for j in range(len(parts)) if joints is None else joints:
-        view[:, j] = parts[j]
+        joint, part = out[:, j], parts[j]
+        for axis in range(3):  # a component at a time: a quarter faster than one assignment
+            joint[:, axis] = part[axis]
     return out
 
 
@@ -56,28 +57,30 @@ def descendants(parents: np.ndarray, joints) -> np.ndarray:
 def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced=None, known=None):
     """Global rotations (3, 3, J, F) and positions (3, J, F) from local ``R`` and ``t``.
 
-    In place for ``joints`` (all by default; parents-first order) of ``Rg``/``pg`` (new
-    arrays if None); the other joints' globals are taken as they are. ``replaced``: joint →
+    ``t``: (3, J, F), or a sequence of per-joint (3, F) (a Motion's pieces, constant OFFSETs
+    broadcast). In place for ``joints`` (all by default; parents-first order) of ``Rg``/``pg``
+    (new arrays if None); the other joints' globals are taken as they are. ``replaced``: joint →
     (3, 3, F) local rotations to use instead of ``R``'s; ``known``: joint → (3, 3, F) global
     rotations the caller already has (not recomputed).
 
     Per joint one einsum for the rotation and one for the offset: einsum's sum-of-products
     loops run over the frames, faster than the 3×3 product written out as row operations.
     """
+    t_of = (lambda j: t[:, j]) if isinstance(t, np.ndarray) else t.__getitem__
     if Rg is None:
-        Rg, pg = np.empty_like(R), np.empty_like(t)
+        Rg, pg = np.empty_like(R), np.empty((3, *R.shape[2:]))
     replaced, known = replaced or {}, known or {}
     for j in range(len(parents)) if joints is None else joints:
         local = replaced[j] if j in replaced else R[:, :, j]
         p = parents[j]
         if p < 0:
             Rg[:, :, j] = local
-            pg[:, j] = t[:, j]
+            pg[:, j] = t_of(j)
             continue
         if j in known:
             Rg[:, :, j] = known[j]
             local = None
-        child_world(Rg[:, :, p], pg[:, p], local, t[:, j], Rg[:, :, j], pg[:, j])
+        child_world(Rg[:, :, p], pg[:, p], local, t_of(j), Rg[:, :, j], pg[:, j])
     return Rg, pg
 
 
