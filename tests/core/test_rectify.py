@@ -165,7 +165,8 @@ def test_a_slider_move_rectified_and_drawn_assembles_no_whole_body_arrays():
 def test_an_eased_correction_comes_to_zero_at_a_free_clip_end():
     # Pinned on frames 9-27 (rising steeply over frames 9-12), free before: the smooth solve
     # used to carry the pinned edge's slope on to the clip's first frame, -26 degrees of a
-    # knee correction that should have eased to 0 (the cut jog's toe 3.5 mm into the ground)
+    # knee correction that should have eased to 0 (the cut jog's toe 3.5 mm into the ground);
+    # each free stretch stays between zero and the pins on either side of it
     walk = load("cmu_02_01_walk")
     solver = rectify_module._Solver(walk, walk, rectify_module.detect_contacts(walk), _feet(walk))
     n = 60
@@ -176,7 +177,16 @@ def test_an_eased_correction_comes_to_zero_at_a_free_clip_end():
     out = solver._eased(values, pinned)
     assert np.array_equal(out[pinned], values[pinned])
     assert abs(out[0]) < 1e-3 * values.max()
-    assert out[:9].min() > -0.1 * values.max()  # no swing the other way
+    assert out[:9].min() > -1e-3 * values.max()  # no swing the other way
+    # between pins of either sign, within them: -3 before, a steep rise to +13 after
+    values[:] = 0
+    values[5:8] = -3.0
+    values[20:40] = np.minimum(np.arange(20) * 4.0, 13.0)
+    pinned[:] = False
+    pinned[5:8] = pinned[20:40] = True
+    out = solver._eased(values, pinned)
+    assert out[8:20].min() >= -3.0 - 0.01 and out[8:20].max() <= 0.01 + values[20]
+    assert out[40:].min() >= -0.01  # and eased to zero after the last, never past it
 
 
 def test_the_cut_jogs_swing_foot_stays_above_the_ground_before_its_first_contact():

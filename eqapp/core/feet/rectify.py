@@ -272,6 +272,18 @@ def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
 
 
+def _brackets(values: np.ndarray, pinned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) each frame's range between zero and the ``values`` at the nearest ``pinned``
+    frame on either side (a clip end counts as zero): low, high."""
+    n = len(values)
+    idx = np.arange(n)
+    left = np.maximum.accumulate(np.where(pinned, idx, -1))
+    right = np.minimum.accumulate(np.where(pinned, idx, n)[::-1])[::-1]
+    a = np.where(left >= 0, values[np.maximum(left, 0)], 0.0)
+    b = np.where(right < n, values[np.minimum(right, n - 1)], 0.0)
+    return np.minimum(np.minimum(a, b), 0.0), np.maximum(np.maximum(a, b), 0.0)
+
+
 def _passing(n: int) -> np.ndarray:
     """(n,) 0 → 1 over n frames (1 on the frame after), with continuous speed and
     acceleration at both ends: the integral of a sin² window (a constant-speed ramp's
@@ -1100,25 +1112,26 @@ class _Solver:
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
-        (an overdamped banded solve: no overshoot past a steep pinned edge), never past
-        zero: where the solve swings to the other sign of the nearest nonzero pinned
-        value, those frames are pinned at zero and the solve repeated. It does swing so
-        near a free clip end, which continues a steep edge's slope (the cut jog's knee,
-        9 frames from a limit at the clip's start, was straightened 26 degrees there and
-        its toe went 3.5 mm into the ground), and between a steep edge and pins of the
-        other sign (13 degrees more straightening before the cut jog's knee reached its
-        limit at frame 130: its toe 2.2 mm into the ground)."""
+        (an overdamped banded solve), each free stretch kept between zero and the pinned
+        values on either side of it: where the solve leaves that range, those frames are
+        pinned at its bound and the solve repeated. It leaves it near a free clip end,
+        which continues a steep pinned edge's slope (the cut jog's knee, 9 frames from a
+        limit at the clip's start, was straightened 26 degrees there and its toe went 3.5
+        mm into the ground), and between a steep edge and pins of the other sign (13
+        degrees more straightening before that knee reached its limit at frame 130: its
+        toe 2.2 mm into the ground)."""
         first = seconds_to_weight(EASE_S, self.fps, 1)
         w = np.where(pinned, 1e6, 0.0)
         y = np.where(pinned, values, 0.0)
-        signed = pinned & (values != 0)
-        near = values[_nearest_true(signed)] if signed.any() else np.zeros_like(y)
+        low, high = _brackets(values, pinned)
+        tol = 1e-6 * max(float(np.abs(values).max(initial=0.0)), 1e-12)
         for _ in range(ENVELOPE_PASSES):
             out = Banded(w, first * first / 16, first, 1.0).solve(y[:, None]).ravel()
-            past = (w == 0) & (out * near < 0)
+            bound = np.minimum(np.maximum(out, low), high)
+            past = (w == 0) & (np.abs(out - bound) > tol)
             if not past.any():
                 break
-            w[past] = 1e6
+            w[past], y[past] = 1e6, bound[past]
         out[pinned] = values[pinned]
         return out
 
