@@ -43,7 +43,10 @@ LIMIT_W = 1e4  # floors and knee straightness, where they bind
 # The deviation term pulls a swinging foot back toward the edit's, which may be in the
 # ground: while a floor is still missed by more than FLOOR_TOL_CM after the steps, the
 # limits' weight grows tenfold and the steps run again (at most PENALTY_ROUNDS times).
-FLOOR_TOL_CM = 0.05
+# Half the 2-mm penetration the repair must stay within: at 0.5 mm a hop's 0.7-mm miss ran
+# a third round at 100x, whose knee swung 0.5 -> 14 -> 3 degrees over ten frames (jitter
+# 1.42x the edit's; 1.31x at 1 mm, every gait clip's floor within 0.7 mm).
+FLOOR_TOL_CM = 0.1
 PENALTY_ROUNDS = 3
 SMOOTH_S = 0.1  # seconds: time constant of the smoothness term (0.05: 1.5–1.9x jitter)
 STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
