@@ -84,6 +84,8 @@ ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
 ROLL_STEPS = 41  # roll angles tried (1 degree apart)
 _ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) the grid
 _ROLL_ANGLES.setflags(write=False)
+LANDING_REACH = 0.25  # legs: how far along its swing a landing foot may come down
+LANDING_STEPS = 33  # knee openings tried between the edit's flexion and the reference's
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
@@ -270,6 +272,26 @@ def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
 
 
+def _brackets(values: np.ndarray, pinned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) each frame's range between zero and the ``values`` at the nearest ``pinned``
+    frame on either side (a clip end counts as zero): low, high."""
+    n = len(values)
+    idx = np.arange(n)
+    left = np.maximum.accumulate(np.where(pinned, idx, -1))
+    right = np.minimum.accumulate(np.where(pinned, idx, n)[::-1])[::-1]
+    a = np.where(left >= 0, values[np.maximum(left, 0)], 0.0)
+    b = np.where(right < n, values[np.minimum(right, n - 1)], 0.0)
+    return np.minimum(np.minimum(a, b), 0.0), np.maximum(np.maximum(a, b), 0.0)
+
+
+def _passing(n: int) -> np.ndarray:
+    """(n,) 0 → 1 over n frames (1 on the frame after), with continuous speed and
+    acceleration at both ends: the integral of a sin² window (a constant-speed ramp's
+    corners show as a jolt of the hips)."""
+    u = np.arange(n) / max(n, 1)
+    return u - np.sin(2 * np.pi * u) / (2 * np.pi)
+
+
 def _nearest_true(mask: np.ndarray) -> np.ndarray:
     """(F,) for each frame the index of the nearest True frame of ``mask`` (itself where
     True; every frame where there is none)."""
@@ -322,6 +344,7 @@ class _FootPlan:
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
     knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
+    landing_flexion: np.ndarray  # (stances,) the reference's knee flexion at each stance's start
     heel: np.ndarray  # (F,) bool, the heel planted
     toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
@@ -381,6 +404,10 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
             w, seconds_to_weight(EASE_S, fps, 2), 1e-3 * seconds_to_weight(EASE_S, fps, 1), 1.0
         )
     leg = pg[:, f.ankle] - pg[:, f.hip]
+    knee = hinge_limits(source, f)
+    first = np.array([st for st, _ in stances], dtype=int)
+    axis = matvec_fl(Rg[:, :, f.knee, first], np.repeat(knee.hinge[:, None], len(first), 1))
+    hip, mid, end = (pg[:, j, first] for j in (f.hip, f.knee, f.ankle))
     return _FootPlan(
         planted=planted,
         stances=stances,
@@ -395,7 +422,8 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
-        knee=hinge_limits(source, f),
+        knee=knee,
+        landing_flexion=flexion_of_fl(hip, mid, end, axis),
     )
 
 
@@ -428,6 +456,11 @@ class _Prepared:
         #: the drop the reference itself would need (_Solver._own_need), once asked for
         self.own_need: np.ndarray | None = None
         self._elbows: tuple | None = None
+        pelvis = find_roles(source).pelvis or 0
+        path = np.array(world[1][:, pelvis].T)
+        path[:, contacts.up_index] = 0.0
+        #: (F, 3) the reference pelvis's path on the ground (its up component zero)
+        self.pelvis_path = path
         self.leg_size = max(
             (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
         )
@@ -496,6 +529,7 @@ class _Solver:
         self.edited, self.source, self.contacts, self.feet = edited, source, contacts, feet
         self.limits = limits
         self.roll = True
+        self.land_along_swing = True
         self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -548,9 +582,16 @@ class _Solver:
         foot_R = self._foot_orientations()
         toe_vec = {f.name: self._toe_vec_fl(f, foot_R[f.name]).T for f in self.feet}
         delta = self._root_offset() * self.movable[self.horiz]
+        moves: dict[str, np.ndarray] = {}
+        if self.land_along_swing:
+            landed, carry = self._landings(toe_vec, delta)
+            if landed:
+                carry *= self.movable[self.horiz]
+                delta = delta + carry
+                moves = self._anchor_moves(landed, carry)
         targets, anchors = {}, []
         for f in self.feet:
-            target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta)
+            target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta, moves.get(f.name))
             targets[f.name] = target
             anchors += foot_anchors
         self.rolls = {}
@@ -691,8 +732,9 @@ class _Solver:
         return out
 
     # 3–4. anchors and ankle targets
-    def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray):
-        offset = self._planted_offsets(f, toe_vec)
+    def _ankle_targets(self, f: Foot, toe_vec: np.ndarray, delta: np.ndarray, moves=None):
+        """(F, 3) the foot's ankle targets and its anchors. ``moves``: (S, 3) horizontal
+        moves of its stances' anchors (_landings), or None."""
         ankle = self._moved(f.ankle, delta)
         plan = self.prep.foot[f.name]
         want = ankle.copy()
@@ -700,23 +742,139 @@ class _Solver:
         heel_h = self.contacts.heights[(f.name, "heel")]
         toe_h = self.contacts.heights[(f.name, "toe")]
         frames, stance = plan.stance_frames.frames, plan.stance_frames.stance
-        starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
         if len(frames):
-            planted_offset = offset[frames]
-            points = ankle[frames] + planted_offset
-            means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
-            means[:, self.up] = self.contacts.ground_height(means)
+            means, planted_offset, pivot = self._stance_means(f, toe_vec, ankle)
+            if moves is not None:
+                means += moves
+                means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
             want[frames] = means[stance] - planted_offset
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
-            pivot = np.any(planted_offset != 0, axis=-1)
             at = frames[pivot]
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
         eased[frames] = want[frames]  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
+
+    def _stance_means(self, f: Foot, toe_vec: np.ndarray, ankle: np.ndarray):
+        """Per stance of the foot, the mean planted point (S, 3) on the ground; per planted
+        frame the ankle-to-anchor offset (n, 3) and whether the foot pivots on its toe (n,)."""
+        plan = self.prep.foot[f.name]
+        frames = plan.stance_frames.frames
+        starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
+        planted_offset = self._planted_offsets(f, toe_vec)[frames]
+        points = ankle[frames] + planted_offset
+        means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
+        means[:, self.up] = self.contacts.ground_height(means)
+        return means, planted_offset, np.any(planted_offset != 0, axis=-1)
+
+    def _landings(self, toe_vec, delta) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Per foot with a landing to move, the (S, 3) moves of its stances' anchors along
+        the landing leg's swing (_landing_shifts), and the (F, 2) root travel that carries
+        the body over them (every move in by the end of its stance): a
+        foot put down farther forward is passed over by the toe-off as in the edit (else the
+        step's forward swing is won at the landing and lost again at the toe-off)."""
+        moves, ramps, steps = {}, np.zeros_like(delta), np.zeros_like(delta)
+        # over a short stance, as slowly as the hips' drop (a 0.1 s stance carried 7 cm
+        # made the body lurch: 1.2x the edit's jitter)
+        longest = round(DROP_SMOOTH_S * self.fps)
+        for f in self.feet:
+            plan = self.prep.foot[f.name]
+            frames = plan.stance_frames.frames
+            if not len(frames):
+                continue
+            ankle = self._moved(f.ankle, delta)
+            means, _, pivot = self._stance_means(f, toe_vec[f.name], ankle)
+            landing = frames[plan.stance_frames.starts]  # the stances' first frames
+            lift = np.where(
+                pivot[plan.stance_frames.starts],
+                self.contacts.heights[(f.name, "toe")] - toe_vec[f.name][landing, self.up],
+                self.contacts.heights[(f.name, "heel")],
+            )
+            move = self._landing_shifts(f, delta, ankle, plan.stances, means[:, self.up] + lift)
+            if not move.any():
+                continue
+            moves[f.name] = move
+            for k in np.flatnonzero(move.any(axis=1)):
+                s, e = plan.stances[k]
+                e = min(max(e, s + longest), len(steps) - 1)
+                m = move[k, self.horiz]
+                ramps[s:e] += _passing(e - s)[:, None] * m
+                steps[e] += m  # and the whole move from frame e on
+        return moves, ramps + np.cumsum(steps, axis=0)
+
+    def _anchor_moves(self, moves, carry) -> dict[str, np.ndarray]:
+        """Per foot, (S, 3) the moves of its anchors from their stances' mean planted points
+        with the root ``carry`` (F, 2) in: each anchor where its landing put it (``moves``)
+        with the carry as it was at the landing (the body, carried on during the stance,
+        passes over the foot; a planted foot does not travel with it)."""
+        out = {}
+        for f in self.feet:
+            plan = self.prep.foot[f.name]
+            frames = plan.stance_frames.frames
+            if not len(frames):
+                continue
+            move = np.array(moves.get(f.name, np.zeros((len(plan.stances), 3))))
+            starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
+            mean_carry = np.add.reduceat(carry[frames], starts, axis=0) / sizes[:, None]
+            move[:, self.horiz] += carry[frames[starts]] - mean_carry
+            out[f.name] = move
+        return out
+
+    def _landing_shifts(self, f: Foot, delta, ankle, stances, height) -> np.ndarray:
+        """(S, 3) horizontal moves of the stances' anchors: where the edit holds a landing
+        foot above its planted ``height`` (S,) at the first frame of its stance (``stances``,
+        (start, end) frames), the foot comes down along the leg's own swing — the hip and
+        thigh as they are, the knee opening toward the reference's flexion at that landing
+        — instead of straight down, so a step the edit lengthened keeps its knee and thigh
+        forward. The move is where the opening ankle first meets that height (the lowest it
+        comes, if it does not), along the direction the reference's pelvis travels over the
+        stance and only forward (a knee folded past a right angle opens the foot backwards
+        and aside first: cmu_131_01 kneels at 160 degrees), at most LANDING_REACH legs;
+        zero for a step the edit did not lengthen, where the knee is no more bent than the
+        reference's (an unedited clip), for a stance the clip opens with, where the foot
+        is already down, or where the reference does not travel (standing or turning on
+        the spot, the body is not carried over a foot: posture.travelling)."""
+        landing = np.array([st for st, _ in stances], dtype=int)
+        out = np.zeros((len(landing), 3))
+        plan = self.prep.foot[f.name]
+        hip = self._moved(f.hip, delta)[landing]
+        knee = self._moved(f.knee, delta)[landing]
+        at = ankle[landing]
+        axis = matvec_fl(
+            self.world_R[f.knee][:, :, landing],
+            np.repeat(plan.knee.hinge[:, None], len(landing), 1),
+        ).T
+        flex = flexion_of_fl(hip.T, knee.T, at.T, axis.T)
+        opening = flex - plan.landing_flexion
+        above = at[:, self.up] - height
+        legs = self.prep.leg_size
+        tol = 1e-6 * legs
+        moving = np.zeros(len(landing), dtype=bool)
+        later = landing > 0
+        moving[later] = self.prep.travelling[landing[later] - 1] > 0
+        go = np.flatnonzero(moving & (opening > 1e-9) & (above > tol))
+        if len(go) == 0:
+            return out
+        grid = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]
+        lower = at[go] - knee[go]
+        swung = knee[go] + rotate_about(lower, axis[go], -grid * opening[go])  # (G, n, 3)
+        gap = swung[..., self.up] - height[go]
+        met = (gap <= 0).any(axis=0)
+        u = np.where(met, _crossing(grid[:, 0], gap), grid[gap.argmin(axis=0), 0])
+        moved = knee[go] + rotate_about(lower, axis[go], -u * opening[go]) - at[go]
+        path = self.prep.pelvis_path  # (F, 3) on the ground
+        ends = np.array([e for _, e in stances], dtype=int)[go]
+        travel = _unit_rows(path[ends] - path[landing[go]])
+        ahead = np.clip(np.einsum("na,na->n", moved, travel), 0.0, LANDING_REACH * legs)
+        # only a step the edit lengthened: its foot ahead of the hip farther than the
+        # reference's (cmu_131_01 lands one kneeling step 15 cm shorter, knee at 160°)
+        longer = at[go] - hip[go] - plan.leg_vector[:, landing[go]].T
+        ahead *= np.einsum("na,na->n", longer, travel) > 0
+        out[go] = travel * ahead[:, None]
+        return out
 
     def _above_ground(self, f: Foot, ankle: np.ndarray, toe_vec: np.ndarray) -> np.ndarray:
         ground = self.contacts.ground_height
@@ -954,10 +1112,26 @@ class _Solver:
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
-        (an overdamped banded solve: no overshoot past a steep pinned edge)."""
+        (an overdamped banded solve), each free stretch kept between zero and the pinned
+        values on either side of it: where the solve leaves that range, those frames are
+        pinned at its bound and the solve repeated. It leaves it near a free clip end,
+        which continues a steep pinned edge's slope (the cut jog's knee, 9 frames from a
+        limit at the clip's start, was straightened 26 degrees there and its toe went 3.5
+        mm into the ground), and between a steep edge and pins of the other sign (13
+        degrees more straightening before that knee reached its limit at frame 130: its
+        toe 2.2 mm into the ground)."""
         first = seconds_to_weight(EASE_S, self.fps, 1)
-        system = Banded(np.where(pinned, 1e6, 0.0), first * first / 16, first, 1.0)
-        out = system.solve(values[:, None]).ravel()
+        w = np.where(pinned, 1e6, 0.0)
+        y = np.where(pinned, values, 0.0)
+        low, high = _brackets(values, pinned)
+        tol = 1e-6 * max(float(np.abs(values).max(initial=0.0)), 1e-12)
+        for _ in range(ENVELOPE_PASSES):
+            out = Banded(w, first * first / 16, first, 1.0).solve(y[:, None]).ravel()
+            bound = np.minimum(np.maximum(out, low), high)
+            past = (w == 0) & (np.abs(out - bound) > tol)
+            if not past.any():
+                break
+            w[past], y[past] = 1e6, bound[past]
         out[pinned] = values[pinned]
         return out
 
