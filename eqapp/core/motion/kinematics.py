@@ -91,7 +91,7 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None) -> 
     the bit. A clip that changes a few joints shares the other joints' arrays."""
     replaced, known = replaced or {}, known or {}
     for j in joints:
-        local = replaced.get(j, R[j])
+        local = replaced[j] if j in replaced else R[j]  # R[j] may be made when read
         p = parents[j]
         if p < 0:
             Rg[j], pg[j] = local, t[j]
