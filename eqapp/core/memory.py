@@ -13,7 +13,6 @@ every allocation. A no-op where the C library is not glibc.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import functools
 import sys
 
@@ -23,7 +22,9 @@ def _trim():
     if not sys.platform.startswith("linux"):
         return None
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        # The soname, not ctypes.util.find_library: that forks ldconfig, and a fork while
+        # the worker is inside numpy can deadlock the child (see render/libraries.py).
+        libc = ctypes.CDLL("libc.so.6")
         trim = libc.malloc_trim  # glibc only: musl and others have none
     except (OSError, AttributeError):
         return None

@@ -27,6 +27,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from ..core import memory
 from ..core.document.session import Session
 from ..core.document.state import Equalize
 from ..core.motion.bvh import atomic_write_text, save_bvh
@@ -51,6 +52,7 @@ from .viewport import QtViewport
 BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
 RECIPE_FILTER = "eqapp recipe (*.json);;All files (*)"
 MAX_RECENT = 8
+IDLE_TRIM_MS = 1000  # after the last result, the heap's free pages go back (core.memory)
 WAVELETS = ("db4", "db2", "haar", "sym5", "coif2", "db8")
 
 
@@ -347,6 +349,12 @@ class MainWindow(QMainWindow):
         s.decomposition_changed.connect(self._show_decomposition)
         s.gains_changed.connect(self._show_flags)
         s.busy_changed.connect(self._on_busy)
+        # The heap's free pages back to the system a second after the last result: a long
+        # clip's slider moves otherwise leave RSS at their transient peak (see core.memory).
+        self._trim_timer = QTimer(self)
+        self._trim_timer.setSingleShot(True)
+        self._trim_timer.setInterval(IDLE_TRIM_MS)
+        self._trim_timer.timeout.connect(lambda: memory.release_free_memory())
         s.failed.connect(lambda msg: self.show_error("Computation failed", msg))
         self.joint_tree.placeholder.clicked.connect(self.open_dialog)
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
@@ -747,6 +755,10 @@ class MainWindow(QMainWindow):
         if busy and self.session.state.rectify:
             what = "repairing feet…"
         self.status_busy.set_busy(busy, what)
+        if busy:
+            self._trim_timer.stop()
+        else:
+            self._trim_timer.start()
 
     def cancel_computation(self) -> None:
         """Back to before the change being computed (its result is then never shown)."""

@@ -120,3 +120,24 @@ def test_playback_advances_in_real_time(window, qtbot):
     # 120 fps for half a second is ~60 frames; a slow machine drops draws, not time.
     assert 35 <= frame <= 100
     assert window.viewport.draw_count > 5
+
+
+def test_the_heap_is_trimmed_once_after_a_burst_of_results(window, qtbot, monkeypatch):
+    from eqapp.core import memory
+
+    calls = []
+    monkeypatch.setattr(memory, "release_free_memory", lambda: calls.append(1) or True)
+    window._trim_timer.setInterval(150)
+    qtbot.waitUntil(lambda: not window._trim_timer.isActive(), timeout=5000)
+    calls.clear()
+    session = window.session
+    session.set_selection(["LeftUpLeg"])
+    for gain in (1.1, 1.2, 1.3):  # three results, the session busy and idle in between
+        before = session.output
+        session.set_state(session.with_selected_gain("A", gain))
+        qtbot.waitUntil(
+            lambda before=before: session.output is not before and not session.busy, timeout=20000
+        )
+    qtbot.waitUntil(lambda: calls == [1], timeout=3000)
+    qtbot.wait(300)
+    assert calls == [1]  # once, after the last: not per result
