@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import frames_first_pieces
+from ..motion.kinematics import end_sites_pieces, frames_first_pieces
 from ..motion.motion import Motion
 from ..motion.units import Units
 
@@ -95,7 +95,9 @@ class FramePoints:
         self._positions = motion.joint_pieces("positions_fl")
         sites = motion.skeleton.end_sites
         rotations = motion.joint_pieces("rotations_fl") if sites else ()
-        self._sites = [(rotations[s.parent], self._positions[s.parent], s.offset) for s in sites]
+        self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
+        self._site_R = [rotations[s.parent] for s in sites]
+        self._site_p = [self._positions[s.parent] for s in sites]
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
         self.dtype = np.dtype(np.float64)
         self._whole: np.ndarray | None = None
@@ -105,20 +107,24 @@ class FramePoints:
         return self.shape[0]
 
     def frame(self, f: int) -> np.ndarray:
-        """(P, 3) joints then End Sites at frame ``f``, in the display frame."""
+        """(P, 3) joints then End Sites at frame ``f``, in the display frame: what
+        :func:`display_points` gives for it, from the same kinematics helpers."""
         f = range(self.shape[0])[f]  # negative frames as numpy counts them; IndexError past
         if self._last is not None and self._last[0] == f:
             return self._last[1]
-        points = np.empty(self.shape[1:])
-        n = len(self._positions)
-        for j, p in enumerate(self._positions):
-            points[j] = p[:, f]
-        for e, (R, p, offset) in enumerate(self._sites):
-            points[n + e] = p[:, f] + R[:, :, f] @ offset
-        points = _to_display_in_place(points, self._units, self._ground)
-        points.flags.writeable = False  # shared with the next caller of the same frame
-        self._last = (f, points)
-        return points
+        at, n = slice(f, f + 1), len(self._positions)
+        points = np.empty((1, *self.shape[1:]))
+        frames_first_pieces([p[:, at] for p in self._positions], points[:, :n])
+        if len(self._site_R):
+            points[:, n:] = end_sites_pieces(
+                self._site_offsets,
+                [R[..., at] for R in self._site_R],
+                [p[:, at] for p in self._site_p],
+            )
+        frame = _to_display_in_place(points, self._units, self._ground)[0]
+        frame.flags.writeable = False  # shared with the next caller of the same frame
+        self._last = (f, frame)
+        return frame
 
     def whole(self) -> np.ndarray:
         if self._whole is None:

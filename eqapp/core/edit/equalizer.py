@@ -253,13 +253,16 @@ class Equalizer:
         new._state = _State(W, patches, last.R, last.t, last.Rg, last.pg)
         return new
 
-    def weighted_sum(self, W: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
+    def weighted_sum(self, W: np.ndarray, columns: np.ndarray | slice | None = None) -> np.ndarray:
         """(k, F) Σ_b W[b, c] · band_b[c] for per-column weights ``W`` (B, n), frames last,
-        over ``columns`` (all by default)."""
+        over ``columns`` (all by default; a slice of consecutive ones reads the bands in
+        place, not gathered)."""
         if isinstance(self._bands, SpectralBands):
             return self._bands.weighted_sum(W.T if columns is None else W.T[columns], columns)
         if columns is None:
             return np.matmul(W.T[:, None, :], self._bands)[:, 0]
+        if isinstance(columns, slice):
+            return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
         columns = np.asarray(columns, dtype=np.intp)
         if 4 * len(columns) > W.shape[1]:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
@@ -367,11 +370,7 @@ class Equalizer:
         """R and the Euler channels of ``joints`` (one rotation order) from the weights W."""
         sk, smap = self.motion.skeleton, self._map
         cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
-        c = as_index(cols)  # consecutive columns: the bands are read in place, not gathered
-        if isinstance(self._bands, SpectralBands):
-            S = self._bands.weighted_sum(W.T[c], c).reshape(len(joints), 3, -1)
-        else:
-            S = np.matmul(W.T[c][:, None, :], self._bands[c]).reshape(len(joints), 3, -1)
+        S = self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
         chunk = _RotvecChunk(K, S)
         Rj: np.ndarray | _RotvecChunk = chunk
         if self._compact:  # a long clip: the matrices rebuilt when read (forward kinematics next)

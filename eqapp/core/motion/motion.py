@@ -61,7 +61,34 @@ _DEFERRABLE = (*_ARRAYS, "channels", "global_p", "end_sites")
 _FRAME_BLOCK = 8192
 
 
-class LazyPieces(Sequence[np.ndarray]):
+class _JointSequence(Sequence[np.ndarray]):
+    """A per-joint sequence of arrays: an int gives joint ``j``'s (negatives count from the
+    end), a slice a tuple of them; subclasses say how one joint's is got (:meth:`_part`)."""
+
+    def __len__(self) -> int:
+        raise NotImplementedError
+
+    def _part(self, j: int) -> np.ndarray:
+        raise NotImplementedError
+
+    @overload
+    def __getitem__(self, j: int) -> np.ndarray: ...
+    @overload
+    def __getitem__(self, j: slice) -> Sequence[np.ndarray]: ...
+    def __getitem__(self, j):
+        n = len(self)
+        if isinstance(j, slice):
+            return tuple(self._part(i) for i in range(n)[j])
+        j = operator.index(j)
+        if not -n <= j < n:
+            raise IndexError(f"joint {j} out of range ({n} joints)")
+        return self._part(j % n)
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return (self._part(j) for j in range(len(self)))
+
+
+class LazyPieces(_JointSequence):
     """Per-joint arrays made on first use and kept, read-only: ``compute(j)`` gives joint
     ``j``'s. A clip's local rotations as :meth:`Motion.joint_pieces` hands them out: code
     that reads a few joints' (a slider move's descendants, rectify's legs) never makes the
@@ -75,26 +102,13 @@ class LazyPieces(Sequence[np.ndarray]):
     def __len__(self) -> int:
         return self._n
 
-    @overload
-    def __getitem__(self, j: int) -> np.ndarray: ...
-    @overload
-    def __getitem__(self, j: slice) -> Sequence[np.ndarray]: ...
-    def __getitem__(self, j):
-        if isinstance(j, slice):
-            return tuple(self[i] for i in range(self._n)[j])
-        j = operator.index(j)
-        if not -self._n <= j < self._n:
-            raise IndexError(f"joint {j} out of range ({self._n} joints)")
-        j %= self._n
+    def _part(self, j: int) -> np.ndarray:
         part = self._done.get(j)
         if part is None:  # two threads may both compute it: the same values
             part = self._compute(j)
             part.setflags(write=False)
             self._done[j] = part
         return part
-
-    def __iter__(self) -> Iterator[np.ndarray]:
-        return (self[j] for j in range(self._n))
 
     def made(self) -> int:
         """How many joints' arrays have been made (or adopted)."""
@@ -108,7 +122,7 @@ class LazyPieces(Sequence[np.ndarray]):
             self._done = {j: whole[..., j, :] for j in range(self._n)}
 
 
-class OverlayPieces(Sequence[np.ndarray]):
+class OverlayPieces(_JointSequence):
     """Per joint ``own[j]`` where given, else ``base[j]``: a clip that replaces a few joints'
     arrays of another's pieces (a :class:`LazyPieces` among them), without reading the
     others'. An ``own`` value that is not an array is a function giving it, called on every
@@ -125,21 +139,11 @@ class OverlayPieces(Sequence[np.ndarray]):
     def __len__(self) -> int:
         return len(self.base)
 
-    @overload
-    def __getitem__(self, j: int) -> np.ndarray: ...
-    @overload
-    def __getitem__(self, j: slice) -> Sequence[np.ndarray]: ...
-    def __getitem__(self, j):
-        if isinstance(j, slice):
-            return tuple(self[i] for i in range(len(self))[j])
-        j = operator.index(j)
-        part = self.own.get(j % len(self) if -len(self) <= j < len(self) else j)
+    def _part(self, j: int) -> np.ndarray:
+        part = self.own.get(j)
         if part is None:
             return self.base[j]
         return part if isinstance(part, np.ndarray) else part()
-
-    def __iter__(self) -> Iterator[np.ndarray]:
-        return (self[j] for j in range(len(self)))
 
 
 #: Pieces from_arrays keeps as they are: read-only already, their arrays made when read.
