@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
 from ..core.document import stack
 from ..core.document.operations import Blend
 from .bindings import signals_blocked
+from .settle import AfterResult
 from .texture_panel import BVH_FILTER, WARPS, clip_label, open_source, warp_choice
 from .weight_slider import WeightSlider, hz_label
 
@@ -60,7 +61,7 @@ class QtBlendPanel(QWidget):
         layout.addLayout(self.grid)
         layout.addStretch(1)
         self.session.decomposition_changed.connect(self.refresh)
-        self.session.operations_changed.connect(self.refresh)
+        self.session.operations_changed.connect(AfterResult(self.session, self.refresh, self))
 
     @property
     def op(self) -> Blend | None:

@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
 from ..core.document import contact_edits
 from ..core.document.pipeline import LatestWinsRunner
 from .bindings import signals_blocked
+from .settle import AfterResult
 from .timeline import FOOT_COLOURS
 from .undo import push_state
 
@@ -222,7 +223,7 @@ class QtContactEditor(QWidget):
         self.metrics_ready.connect(self._show_metrics)
         s = self.session
         s.decomposition_changed.connect(self.refresh)
-        s.gains_changed.connect(self.refresh)
+        s.gains_changed.connect(AfterResult(s, self.refresh, self))
         # Measuring re-runs forward kinematics at 30 fps on a worker: while a slider drags it
         # competed with the edit itself for the two cores on every step, and ran even with the
         # feet not being repaired. Now only while repairing, once the results pause.

@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
 from ..core.document.session import GAIN_RANGE, Session
 from ..render.curves import band_feedback, band_shares
 from .band_slider import BAND_WIDTH, BandSlider
+from .settle import AfterResult
 from .undo import push_state
 
 #: Bands the panel is as wide as; more scroll sideways. The width never follows a clip.
@@ -76,7 +77,7 @@ class QtEqualizerPanel(QWidget):
         layout.addWidget(self.band_strip, 1)
         session.decomposition_changed.connect(self._rebuild)
         session.selection_changed.connect(self._refresh)
-        session.gains_changed.connect(self._refresh)
+        session.gains_changed.connect(AfterResult(session, self._refresh, self))
         session.clip_changed.connect(self._rebuild)
 
     # -- building ------------------------------------------------------------------------
@@ -168,6 +169,7 @@ class QtEqualizerPanel(QWidget):
 
     def _on_drag_started(self) -> None:
         self._drag_before = self.session.state
+        self.session.live = True
 
     def _on_dragged(self, band: str, gain: float) -> None:
         # Live while dragging; the undo step is recorded once, on release.
@@ -175,6 +177,7 @@ class QtEqualizerPanel(QWidget):
 
     def _on_drag_finished(self, band: str) -> None:
         before, self._drag_before = self._drag_before, None
+        self.session.live = False
         if before is not None and before is not self.session.state:
             push_state(self.undo, self.session, self.session.state, f"Drag {band}", before=before)
 

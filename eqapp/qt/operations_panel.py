@@ -29,6 +29,7 @@ from ..core.document.session import Session
 from ..core.document.state import Equalize
 from ..render.scene import SkeletonStyle
 from .bindings import signals_blocked
+from .settle import AfterResult
 from .undo import push_state
 
 
@@ -120,7 +121,7 @@ class QtOperationsPanel(QWidget):
         scroll.setWidget(self.pages)
         layout.addWidget(scroll, 1)
         self.panels: dict[type, QWidget] = {Equalize: note}
-        session.operations_changed.connect(self.refresh)
+        session.operations_changed.connect(AfterResult(session, self.refresh, self))
         session.clip_changed.connect(self.refresh)
         self.refresh()
 
@@ -325,10 +326,13 @@ def _source_ghosts(window):
         ops = session.state.operations
         if not 0 <= session.state.active < len(ops) or window.viewport.bypass:
             return []
+        sources = op_sources(ops[session.state.active], session.state.sources)
+        if not sources:  # the equalize: no clip of its own to draw
+            return []
         op = ops[session.state.active]
         offset = -window.viewport.ghost_offset()
         out = []
-        for k, source in enumerate(op_sources(op, session.state.sources)):
+        for k, source in enumerate(sources):
             ghost = cache.ghost(source)
             times = session.stack_cache.times(source.motion, op.warp)
             f = ghost_frame(op, len(ghost.points), frame, times)

@@ -29,6 +29,7 @@ from ..core.document.session import Session
 from ..render.curves import band_lanes, unwrap_degrees, unwrap_like
 from .band_slider import band_help
 from .bindings import signals_blocked
+from .settle import LIVE_EVERY_MS
 
 PLAYHEAD_MS = 50
 OUTPUT_MS = 50
@@ -127,11 +128,11 @@ class _Throttle:
     last call is never dropped, only delayed."""
 
     def __init__(self, parent: QWidget, ms: int, fn):
+        self.ms = ms
         self._fn = fn
         self._pending = False
         self._timer = QTimer(parent)
         self._timer.setSingleShot(True)
-        self._timer.setInterval(ms)
         self._timer.timeout.connect(self._flush)
 
     def __call__(self) -> None:
@@ -139,13 +140,13 @@ class _Throttle:
             self._pending = True
             return
         self._fn()
-        self._timer.start()
+        self._timer.start(self.ms)
 
     def _flush(self) -> None:
         if self._pending:
             self._pending = False
             self._fn()
-            self._timer.start()
+            self._timer.start(self.ms)
 
 
 class QtSignalPlots(QWidget):
@@ -236,6 +237,9 @@ class QtSignalPlots(QWidget):
         # while playing or dragging, the plot follows at most 20 times a second.
         self._playhead_throttle = _Throttle(self, PLAYHEAD_MS, self._move_playheads)
         self._output_throttle = _Throttle(self, OUTPUT_MS, self._update_output)
+        session.live_changed.connect(
+            lambda live: setattr(self._output_throttle, "ms", LIVE_EVERY_MS if live else OUTPUT_MS)
+        )
         self.show_bands.toggled.connect(self._on_show_bands)
         self.component.currentIndexChanged.connect(self._update_bands)
         session.selection_changed.connect(self._on_selection)

@@ -21,6 +21,7 @@ from ..core.document import stack
 from ..core.document.operations import BASE, Texture
 from ..core.motion.info import pose_warnings
 from .bindings import signals_blocked
+from .settle import AfterResult
 from .weight_slider import WeightSlider, hz_label
 
 WARPS = ("none", "auto", "pins")
@@ -82,7 +83,7 @@ class QtTexturePanel(QWidget):
         layout.addLayout(self.bands)
         layout.addStretch(1)
         self.session.decomposition_changed.connect(self._rebuild)
-        self.session.operations_changed.connect(self.refresh)
+        self.session.operations_changed.connect(AfterResult(self.session, self.refresh, self))
         self._rebuild()
 
     @property

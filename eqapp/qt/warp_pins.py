@@ -17,6 +17,7 @@ from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QSizePolicy, QVB
 
 from ..core.document import stack
 from ..core.document.operations import BASE, Blend, Texture
+from .settle import AfterResult
 
 MARGIN = 16
 TRACK = 14  # timeline bar height
@@ -220,7 +221,7 @@ class QtWarpPins(QWidget):
         self.view.drag_finished.connect(lambda: self.edits.end("Move a warp pin"))
         self.view.pins_set.connect(lambda pairs: self.edits.set(self._with(pairs), "Warp pins"))
         self.suggested.connect(self._on_suggested)
-        self.session.operations_changed.connect(self.refresh)
+        self.session.operations_changed.connect(AfterResult(self.session, self.refresh, self))
         self.session.frame_changed.connect(self.view.set_frame)
         self._serial = 0
         self.shown = lambda: None  # the window shows the pins' dock

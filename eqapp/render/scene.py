@@ -199,6 +199,10 @@ class _Slot:
     buffer: moderngl.Buffer
     vao: moderngl.VertexArray
     capacity: int
+    #: what the buffer holds: (pose bytes, parents bytes, style) and its instance count; a
+    #: slider drag redraws the same ghost every step, which then costs no rebuild or upload
+    drawn: tuple | None = None
+    count: int = 0
 
 
 Skeleton = tuple[np.ndarray, np.ndarray, SkeletonStyle]
@@ -467,11 +471,9 @@ class SkeletonScene:
         prog["eye"].value = tuple(float(v) for v in camera.eye)
         prog["to_light"].value = tuple(float(v) for v in light / np.linalg.norm(light))
         for slot_index, (positions, parents, style) in enumerate(skeletons, start=first_slot):
-            rows = bone_instances(positions, parents, style)
-            if len(rows) == 0:
+            slot = self._filled_slot(slot_index, positions, parents, style)
+            if slot is None:
                 continue
-            slot = self._slot(slot_index, len(rows))
-            slot.buffer.write(rows.tobytes())
             prog["color"].value = (*(float(c) for c in style.color), float(style.alpha))
             if style.is_ghost:
                 self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
@@ -480,8 +482,21 @@ class SkeletonScene:
             else:
                 self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
                 fbo.depth_mask = True
-            slot.vao.render(moderngl.TRIANGLES, instances=len(rows))
+            slot.vao.render(moderngl.TRIANGLES, instances=slot.count)
         fbo.depth_mask = True
+
+    def _filled_slot(self, index: int, positions, parents, style) -> _Slot | None:
+        """Slot ``index`` holding this pose's instances (None: nothing to draw)."""
+        key = (np.ascontiguousarray(positions).tobytes(), np.asarray(parents).tobytes(), style)
+        if index < len(self._slots) and self._slots[index].drawn == key:
+            return self._slots[index]
+        rows = bone_instances(positions, parents, style)
+        if len(rows) == 0:
+            return None
+        slot = self._slot(index, len(rows))
+        slot.buffer.write(rows.tobytes())
+        slot.drawn, slot.count = key, len(rows)
+        return slot
 
 
 _SKY_CLEAR = (0.80, 0.83, 0.87, 1.0)

@@ -217,3 +217,20 @@ def test_a_preset_lays_its_gains_over_the_current_ones(session):
     empty = Session(sync=True)
     with pytest.raises(ValueError, match="open a clip first"):
         empty.with_preset(preset)
+
+
+def test_a_gain_change_is_sent_to_compute_before_the_panels_hear_of_it(session):
+    """The worker starts on the result while the panels listen (with the synchronous runner
+    here, the result of the new gains is already in when they are told)."""
+    seen = []
+    session.gains_changed.connect(lambda: seen.append(session.result.key))
+    session.set_state(session.with_gains(LEGS, "A", 1.5))
+    assert seen == [session.result_key()]
+
+
+def test_the_frame_on_screen_is_made_with_the_result_not_in_the_paint(session):
+    session.set_frame(7)
+    session.set_state(session.with_gains(LEGS, "A", 1.5))
+    points = session.result.points
+    assert points._last is not None and points._last[0] == 7  # made where the result was
+    np.testing.assert_array_equal(points[7], np.asarray(points)[7])

@@ -189,3 +189,29 @@ def test_an_unchanged_view_draws_its_cached_backdrop_to_the_same_pixels(scene, f
     assert np.abs(moved.astype(int) - shots[0]).sum() > 1000
     scene.render(fbo, (320, 240), cam, frame, contacts=contacts)
     np.testing.assert_array_equal(_read(fbo), moved)
+
+
+def test_an_unchanged_pose_is_not_rebuilt_and_a_changed_one_or_style_is(
+    scene, fbo, stick_figure, monkeypatch
+):
+    """A slider drag redraws the same ghost every step: its instances stay in their buffer;
+    a pose or a style that differs in any value is rebuilt and drawn as it is now."""
+    import eqapp.render.scene as scene_module
+
+    built = []
+    real = scene_module.bone_instances
+    monkeypatch.setattr(scene_module, "bone_instances", lambda *a: built.append(1) or real(*a))
+    positions, parents = stick_figure
+    cam = side_camera()
+
+    def draw(pos, style=RED) -> np.ndarray:
+        scene.render(fbo, SIZE, cam, [(pos, parents, style)])
+        return np.frombuffer(fbo.read(components=3), np.uint8).copy()
+
+    first = draw(positions)
+    assert np.array_equal(draw(positions.copy()), first) and len(built) == 1
+    moved = positions.copy()
+    moved[4, 0] += 30.0  # the head only
+    assert not np.array_equal(draw(moved), first) and len(built) == 2
+    assert not np.array_equal(draw(moved, BLUE), draw(moved)) and len(built) == 4
+    assert np.array_equal(draw(positions), first)

@@ -71,6 +71,7 @@ class ApplyRequest:
     contacts: Contacts | None  # the contacts rectify holds the feet to (None: automatic)
     key: tuple = ()
     repair: Repair = field(default_factory=Repair)
+    frame: int = 0  # the frame on screen when asked: its points are made on the worker
 
     def __post_init__(self) -> None:
         for array in (self.gains, self.root_gains):
@@ -83,7 +84,7 @@ class ApplyRequest:
 
 def finish(clip: Motion, motion: Motion, how) -> Result:
     """The edited ``motion`` of ``clip`` rectified (if ``how.rectify``) and in the display
-    frame; ``how`` carries units, ground, rectify, contacts and key (a request)."""
+    frame; ``how`` carries units, ground, rectify, contacts, key and frame (a request)."""
     anchors, frames = np.zeros((0, 3)), np.zeros((0, 2), dtype=int)
     if how.rectify:
         from ..feet.rectify import solve_rectify
@@ -97,6 +98,9 @@ def finish(clip: Motion, motion: Motion, how) -> Result:
         anchors = to_display_frame(anchors, how.units, how.ground)
         frames = np.asarray(solved.anchor_frames, dtype=int).reshape(-1, 2)
     points = FramePoints(motion, how.units, how.ground)
+    # The frame the window will draw first, here on the worker rather than in the paint.
+    if len(points):
+        points.frame(min(max(how.frame, 0), len(points) - 1))
     return Result(clip, motion, points, anchors, frames, how.rectify, how.key)
 
 

@@ -52,6 +52,7 @@ class Session:
     output_changed = Signal()
     dirty_changed = Signal(bool)
     busy_changed = Signal(bool)
+    live_changed = Signal(bool)
     failed = Signal(str)
 
     def __init__(
@@ -71,11 +72,24 @@ class Session:
         self.frame = 0
         self.stack_cache = StackCache()
         self.solo_operation: int | None = None  # "solo this operation": a view, not an edit
+        self._live = False
         self._was_busy = False
         self._shown_serial = 0  # the job whose result is on screen
         self._taken: dict[str, int] = {}  # kind -> newest serial whose outcome was handled
 
     # -- reading ---------------------------------------------------------------------------
+
+    @property
+    def live(self) -> bool:
+        """A drag is streaming changes: views that follow the state may refresh after each
+        result rather than on each step, and catch up when it ends (see eqapp.qt.settle)."""
+        return self._live
+
+    @live.setter
+    def live(self, on: bool) -> None:
+        if bool(on) != self._live:
+            self._live = bool(on)
+            self.live_changed.emit(self._live)
 
     @property
     def clip(self) -> Motion | None:
@@ -219,15 +233,20 @@ class Session:
         self.state = state
         if saved:
             self._saved = state
+        new_clip = state.clip is not old.clip
+        new_bands = not new_clip and state.decomposition != old.decomposition
+        new_output = not (new_clip or new_bands) and state.output_key() != old.output_key()
+        if new_output:
+            # Before telling anyone: the worker starts on the result while they listen.
+            self.recompute()
         if (state.operations, state.active) != (old.operations, old.active):
             self.operations_changed.emit()
-        if state.clip is not old.clip:
+        if new_clip:
             self._on_new_clip()
-        elif state.decomposition != old.decomposition:
+        elif new_bands:
             self._decompose()
-        elif state.output_key() != old.output_key():
+        elif new_output:
             self.gains_changed.emit()
-            self.recompute()
         if self.dirty != was_dirty:
             self.dirty_changed.emit(self.dirty)
 
@@ -327,7 +346,7 @@ class Session:
         # reference-only work by the identity of the reference and of these contacts.
         return ApplyRequest(
             self.equalizer, matrix, root, self.units, self.ground, state.rectify,
-            self.contacts, key=self.result_key(), repair=state.repair,
+            self.contacts, key=self.result_key(), repair=state.repair, frame=self.frame,
         )  # fmt: skip
 
     def _stack_request(self) -> StackRequest:
@@ -337,7 +356,7 @@ class Session:
         stack = Stack(state.clip, self.equalizer, state.decomposition, ops, sources_of(state))
         return StackRequest(
             stack, self.stack_cache, self.units, self.ground, state.rectify, self.contacts,
-            key=self.result_key(), repair=state.repair,
+            key=self.result_key(), repair=state.repair, frame=self.frame,
         )  # fmt: skip
 
     def recompute(self) -> None:

@@ -335,6 +335,7 @@ class StackRequest:
     contacts: object
     key: tuple = ()
     repair: Repair = field(default_factory=Repair)
+    frame: int = 0  # the frame on screen when asked: its points are made on the worker
 
     def __call__(self):
         from .jobs import finish
