@@ -19,6 +19,7 @@ from eqapp.core.feet.metrics import foot_metrics, posture_metrics  # noqa: E402
 from eqapp.core.motion.bvh import load_bvh  # noqa: E402
 from eqapp.core.motion.roles import find_roles  # noqa: E402
 from eqapp.core.motion.units import guess_units  # noqa: E402
+from tests.core._clips import without_tpose  # noqa: E402
 from tests.zoo import compare  # noqa: E402
 from tests.zoo.rigs import CLIPS, zoo_rigs  # noqa: E402
 
@@ -33,14 +34,7 @@ HEAD = (
 
 def trimmed(motion):
     """cgspeed's CMU files open on a T-pose frame: dropped, as the tests do."""
-    import numpy as np
-
-    if motion.n_frames > 2:
-        jump = np.abs(motion.channels[1] - motion.channels[0]).max()
-        typical = np.abs(np.diff(motion.channels[1:], axis=0)).max(axis=1).mean()
-        if jump > 10 * max(typical, 1e-9):
-            return motion.with_channels(motion.channels[1:])
-    return motion
+    return without_tpose(motion)
 
 
 def describe(motion) -> list[str]:

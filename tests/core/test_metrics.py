@@ -84,3 +84,23 @@ def test_travel_is_the_pelvis_not_a_static_helper_root():
     travel = foot_metrics(rig.motion)["root_travel_cm"]
     assert travel > 100
     assert travel == pytest.approx(foot_metrics(canonical("cmu_02_01_walk"))["root_travel_cm"])
+
+
+@pytest.mark.parametrize("fps", [24.0, 30.0, 120.0])
+def test_a_foot_still_on_its_contact_frames_does_not_slide_at_any_rate(fps):
+    """A foot held exactly still on its planted frames, then carried off: 0 slide at every
+    rate. At 24 fps the 30 fps samples fall between frames, and the one half a frame after
+    the contact's last (its nearest frame planted) blended in the first moving frame: a
+    still foot slid."""
+    from eqapp.core.feet.contacts import Contacts, detect_contacts
+
+    walk = load("cmu_02_01_walk")
+    n, planted = int(fps), int(fps) // 2  # 1 s: standing still for 0.5 s, then moving
+    ch = np.repeat(np.array(walk.channels[10:11]), n, axis=0)
+    ch[planted:, 2] += np.arange(1, n - planted + 1) * 100.0 / fps  # 1 m/s along z
+    motion = walk.with_channels(ch, frame_time=1.0 / fps)
+    like = detect_contacts(walk.with_channels(np.repeat(ch[:1], n, axis=0)))
+    contacts = Contacts.from_list(motion, [{"foot": "left", "start": 0, "end": planted - 1}], like)
+    out = foot_metrics(motion, contacts=contacts)
+    assert out["slide_mean_cm"] == pytest.approx(0.0, abs=1e-9)
+    assert out["contact_frames"] > 0

@@ -1,7 +1,9 @@
 """Foot metrics: how well a clip keeps its feet planted, measured at a fixed 30 fps in cm/mm.
 
 Measuring at one rate makes clips of any frame rate comparable (slide per frame at 120 fps
-is a quarter of slide per frame at 30 fps). Positions are resampled linearly in time.
+is a quarter of slide per frame at 30 fps). Positions are resampled linearly in time; a
+planted point's, for its slide and float, within its own contact's frames (see
+_held_within).
 """
 
 from __future__ import annotations
@@ -64,10 +66,12 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
             f"contacts cover {contacts.n_frames} frames, the clip has {motion.n_frames}"
         )
     cm = units.scale_to_cm
-    times, P, toes = _resampled(motion, feet)
-    index = np.clip(np.round(times * motion.fps).astype(int), 0, motion.n_frames - 1)
+    native = _native_points(motion, feet)
+    times, P, toes = _resampled(motion, feet, native)
+    x = times * motion.fps  # the samples' places in the clip's own frames
+    index = np.clip(np.round(x).astype(int), 0, motion.n_frames - 1)
     legs_cm = (leg_length(base, feet) or units.body_length) * cm
-    out = _foot_terms(contacts, feet, P, toes, index, cm, legs_cm)
+    out = _foot_terms(contacts, feet, (P, toes, native, x), index, cm, legs_cm)
     out["jitter_cm"] = _jitter(P * cm)
     # The pelvis is the "root" measured: a static helper root above it (Reference,
     # RL_BoneRoot) never travels.
@@ -83,26 +87,62 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     return out
 
 
-def _resampled(motion, feet=()):
-    """(times, positions (T, J, 3), toe points (T, n_feet, 3)) at METRIC_FPS, linear in
-    time; toe points are interpolated as points (not rebuilt from interpolated matrices),
-    so a toe End Site and a toe joint at the same place measure the same."""
+def _native_points(motion, feet=()) -> np.ndarray:
+    """(F, J + n_feet, 3) joint positions and toe points on the clip's own frames; toe
+    points as points (not rebuilt from interpolated matrices), so a toe End Site and a toe
+    joint at the same place measure the same."""
     P = motion.global_positions()
-    J = P.shape[1]
-    if feet:
-        R = motion.global_matrices()
-        P = np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
+    if not feet:
+        return P
+    R = motion.global_matrices()
+    return np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
+
+
+def _resampled(motion, feet=(), native=None):
+    """(times, positions (T, J, 3), toe points (T, n_feet, 3)) at METRIC_FPS, linear in
+    time (of _native_points, or ``native``, those already made)."""
+    P = _native_points(motion, feet) if native is None else native
+    J = motion.skeleton.n_joints
     if abs(motion.fps - METRIC_FPS) < 1e-6 or motion.n_frames < 2:
         return np.arange(motion.n_frames) / motion.fps, P[:, :J], P[:, J:]
     times = np.arange(0.0, (motion.n_frames - 1) / motion.fps + 1e-9, 1.0 / METRIC_FPS)
-    x = times * motion.fps
-    i0 = np.minimum(np.floor(x).astype(int), motion.n_frames - 2)
-    a = (x - i0)[:, None, None]
-    Pi = (1 - a) * P[i0] + a * P[i0 + 1]
+    Pi = _at(P, times * motion.fps)
     return times, Pi[:, :J], Pi[:, J:]
 
 
-def _foot_terms(contacts, feet, P, toes, index, cm, legs_cm) -> dict:
+def _at(P: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(T, ...) P (F, ...) linearly interpolated at the frame coordinates x (T,)."""
+    if len(P) < 2:
+        return P[np.zeros(len(x), dtype=int)]
+    i0 = np.clip(np.floor(x).astype(int), 0, len(P) - 2)
+    a = (x - i0).reshape(-1, *([1] * (P.ndim - 1)))
+    return (1 - a) * P[i0] + a * P[i0 + 1]
+
+
+def _held_within(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(T,) the samples' frame coordinates x, each sample whose nearest frame is planted
+    (``mask`` (F,)) held within that contact's frames.
+
+    Resampled between frames, a sample half a frame before a contact's first frame or after
+    its last is labelled planted (its nearest frame is) but blends in the frame where the
+    foot still moves: at 24 fps, whose samples fall between frames, a foot kept exactly
+    still on every planted frame slid 0.05 cm/frame (at 30, 60 and 120 fps the samples are
+    frames). Held within the contact, the planted point's path is its planted frames'."""
+    n = len(mask)
+    k = np.clip(np.round(x).astype(int), 0, n - 1)
+    frames = np.arange(n)
+    starts = mask & ~np.concatenate([[False], mask[:-1]])
+    ends = mask & ~np.concatenate([mask[1:], [False]])
+    first = np.maximum.accumulate(np.where(starts, frames, 0))
+    last = np.minimum.accumulate(np.where(ends, frames, n - 1)[::-1])[::-1]
+    return np.where(mask[k], np.clip(x, first[k], last[k]), x)
+
+
+def _foot_terms(contacts, feet, points, index, cm, legs_cm) -> dict:
+    """``points``: resampled joint positions and toe points, the native ones side by side
+    (_native_points) and the samples' frame coordinates."""
+    P, toes, native, x = points
+    J = P.shape[1]
     up = contacts.up_index
     horiz = [a for a in range(3) if a != up]
     slides, depths, floats, skate = [], [], [], []
@@ -112,18 +152,22 @@ def _foot_terms(contacts, feet, P, toes, index, cm, legs_cm) -> dict:
         toe_p = toes[:, i]
         heel_m = contacts.mask(f.name, "heel")[index]
         toe_m = contacts.mask(f.name, "toe")[index]
-        clear = {}
-        for part, p in (("heel", heel_p), ("toe", toe_p)):
+        clear, held = {}, {}
+        for part, p, j in (("heel", heel_p, f.ankle), ("toe", toe_p, J + i)):
             floor = contacts.ground_height(p) + contacts.heights[(f.name, part)]
             clear[part] = (p[:, up] - floor) * cm
             depths.append(np.maximum(0.0, -clear[part]))
-        point = np.where(heel_m[:, None], heel_p, toe_p)
+            # the planted point as it is on its contact's frames (_held_within)
+            q = _at(native[:, j], _held_within(x, contacts.mask(f.name, part)))
+            floor = contacts.ground_height(q) + contacts.heights[(f.name, part)]
+            held[part] = (q, (q[:, up] - floor) * cm)
+        point = np.where(heel_m[:, None], held["heel"][0], held["toe"][0])
         planted = heel_m | toe_m
         n_contact += int(planted.sum())
         same = (heel_m[1:] & heel_m[:-1]) | (~heel_m[1:] & ~heel_m[:-1] & toe_m[1:] & toe_m[:-1])
         step = np.linalg.norm(np.diff(point[:, horiz], axis=0), axis=-1) * cm
         slides.append(step[same])
-        height = np.where(heel_m, clear["heel"], clear["toe"])
+        height = np.where(heel_m, held["heel"][1], held["toe"][1])
         floats.append(np.maximum(0.0, height[planted]))
         toe_speed = np.linalg.norm(np.diff(toe_p[:, horiz], axis=0), axis=-1) * cm * METRIC_FPS
         high = SKATE_HEIGHT * legs_cm
