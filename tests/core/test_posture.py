@@ -350,3 +350,23 @@ def test_a_landing_held_above_the_ground_comes_down_along_the_legs_swing(clip_di
         m = foot_metrics(fixed, reference=original, contacts=contacts, feet=feet)
         assert m["slide_mean_cm"] <= 0.05 and m["penetration_max_mm"] <= 2.0
         assert knee_past_range(fixed, original, feet).max() <= LIMIT_MARGIN_DEG
+
+
+def test_the_jog_as_loaded_is_the_zoos_and_keeps_its_knee_swing_re_expressed(clip_dir):
+    """The jog opens on a T-pose frame whose jump is only 8.4x a typical frame's: kept, its
+    low-pass ringing hid the clip's first left stance, and the canonical jog measured 1.34x
+    stride swing where every zoo rig of it (cut after that frame) measured 1.30. The same
+    motion in another convention (names, Z up, a static root, cm) gives the same repair."""
+    from eqapp.core.feet.metrics import posture_metrics
+    from tests.zoo import compare
+    from tests.zoo.rigs import build_rig, canonical
+
+    jog = load_clip(clip_dir, "cmu_unidentified_jog")
+    cut = canonical("cmu_unidentified_jog")
+    assert np.array_equal(jog.channels, cut.channels)
+    rig = build_rig("cmu_unidentified_jog", "unreal_z_cm").motion
+    mine = posture_metrics(compare.repaired(rig), rig)
+    theirs = posture_metrics(compare.repaired(jog), jog)
+    for key in ("knee_swing_ratio", "stride_swing_ratio", "stride_step_ratio"):
+        assert mine[key] == pytest.approx(theirs[key], abs=0.005)
+    assert mine["pelvis_drop_cm"] == pytest.approx(theirs["pelvis_drop_cm"], abs=0.05)
