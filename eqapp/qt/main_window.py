@@ -31,7 +31,7 @@ from ..core import memory
 from ..core.document.session import Session
 from ..core.document.state import Equalize
 from ..core.motion.bvh import atomic_write_text, save_bvh
-from ..core.motion.info import pose_warnings
+from ..core.motion.info import calibration_jump
 from . import operations_panel
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
@@ -482,8 +482,8 @@ class MainWindow(QMainWindow):
             self.status_units.setToolTip(units.describe())
             for warning in clip.warnings:
                 self.statusBar().showMessage(f"Note: {warning}", 8000)
-            tpose = pose_warnings(clip)
-            self.trim_action.setEnabled(bool(tpose))
+            tpose = calibration_jump(clip) is not None
+            self.trim_action.setEnabled(tpose)
             if tpose:
                 self.statusBar().showMessage(
                     "Frame 0 looks like a calibration T-pose: Edit › Trim the T-pose First Frame",

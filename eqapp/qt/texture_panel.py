@@ -19,7 +19,7 @@ from PySide6.QtWidgets import (
 
 from ..core.document import stack
 from ..core.document.operations import BASE, Texture
-from ..core.motion.info import pose_warnings
+from ..core.motion.info import calibration_jump
 from .bindings import signals_blocked
 from .settle import AfterResult
 from .weight_slider import WeightSlider, hz_label
@@ -211,7 +211,7 @@ def open_source(panel, path: Path, use) -> None:
             return
         after, label = use(stack.with_source(panel.session.state, source), op, source)
         panel.edits.push(after, label)
-        if pose_warnings(source.motion):
+        if calibration_jump(source.motion) is not None:
             _trim_calibration_frame(panel, source)
 
     panel.window.loader.start(

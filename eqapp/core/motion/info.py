@@ -40,22 +40,30 @@ def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = Non
     }
 
 
-def pose_warnings(motion: Motion) -> list[str]:
-    """Converter artefacts an animator should know about before editing."""
+def calibration_jump(motion: Motion) -> float | None:
+    """Degrees from frame 0 to frame 1 when frame 0 is a calibration T-pose, else None.
+
+    cgspeed's CMU conversions start with a T-pose written in whole degrees, far from the
+    first real pose; a captured frame is never all whole degrees."""
     if motion.n_frames < 3:
-        return []
+        return None
     columns = np.concatenate(motion.skeleton.rotation_columns)
     if columns.size == 0:
-        return []
+        return None
     first, second = motion.channels[0, columns], motion.channels[1, columns]
     jump = float(np.abs(first - second).max())
-    if np.all(first == np.round(first)) and jump > 30.0:
-        # cgspeed's CMU conversions start with a T-pose written in whole degrees.
-        return [
-            f"frame 0 looks like a T-pose calibration frame (whole-degree angles, "
-            f"{jump:.0f}° from frame 1); consider trimming it before editing"
-        ]
-    return []
+    return jump if np.all(first == np.round(first)) and jump > 30.0 else None
+
+
+def pose_warnings(motion: Motion) -> list[str]:
+    """Converter artefacts an animator should know about before editing."""
+    jump = calibration_jump(motion)
+    if jump is None:
+        return []
+    return [
+        f"frame 0 looks like a T-pose calibration frame (whole-degree angles, "
+        f"{jump:.0f}° from frame 1); consider trimming it before editing"
+    ]
 
 
 def _role_lines(roles: dict) -> list[str]:
