@@ -63,6 +63,7 @@ class Contacts:
     ground: tuple[float, float, float] = (0.0, 0.0, 0.0)
     heights: Mapping[tuple[str, str], float] = field(default_factory=dict)
     feet: tuple[str, ...] = SIDES
+    edges: Mapping[str, Mapping[tuple[int, int], tuple[float, float]]] = field(default_factory=dict)
     _intervals: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -92,6 +93,17 @@ class Contacts:
         if key not in self._intervals:
             self._intervals[key] = tuple(mask_intervals(self.mask(foot, part)))
         return list(self._intervals[key])
+
+    def stance_edges(self, foot: str) -> list[tuple[float, float]]:
+        """[(first, last), ...] per interval of ``intervals(foot)``: where the stance truly
+        starts and ends, in fractional frames (first <= start, last >= end; its own frames
+        where detection did not say)."""
+        known = self.edges.get(foot, {})
+        out = []
+        for s, e in self.intervals(foot):
+            first, last = known.get((s, e), (s, e))
+            out.append((min(float(first), s), max(float(last), e)))
+        return out
 
     def to_list(self) -> list[dict]:
         return [
@@ -142,8 +154,15 @@ class Contacts:
         return c0 + c1 * points[..., h1] + c2 * points[..., h2]
 
     def _replace(self, masks) -> Contacts:
+        # a stance left as it was keeps its edges (looked up by its frames)
         return Contacts(
-            masks, self.up_index, self.scale_to_cm, self.ground, self.heights, self.feet
+            masks,
+            self.up_index,
+            self.scale_to_cm,
+            self.ground,
+            self.heights,
+            self.feet,
+            self.edges,
         )
 
     def _check_foot(self, foot: str) -> None:
@@ -226,6 +245,10 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         masks[key] = mask
     for f in feet:
         _split_drifts(masks, points, speed, f.name, up)
+    edges = {
+        f.name: _edges(masks[(f.name, "heel")] | masks[(f.name, "toe")], at, motion.fps)
+        for f in feet
+    }
     masks = {k: m[at] for k, m in masks.items()}
     c0, c1, c2 = ground
     return Contacts(
@@ -235,7 +258,32 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         (sign * c0 * legs, sign * c1, sign * c2),
         {k: v * legs for k, v in heights.items()},
         tuple(f.name for f in feet),
+        edges,
     )
+
+
+def _edges(grid_mask: np.ndarray, at: np.ndarray, fps: float) -> dict:
+    """{(start, end): (first, last)} per stance of the frames ``grid_mask[at]``: the first and
+    last grid samples of the grid stances its first and last frames fall in, in fractional
+    frames (at GRID_HZ, the grid's own frames)."""
+    planted = grid_mask[at]
+    if not planted.any():
+        return {}
+    # each grid sample's stance start and end (valid on planted samples)
+    idx = np.arange(len(grid_mask))
+    starts = np.maximum.accumulate(np.where(grid_mask & ~np.r_[False, grid_mask[:-1]], idx, 0))
+    ends = np.minimum.accumulate(
+        np.where(grid_mask & ~np.r_[grid_mask[1:], False], idx, len(idx))[::-1]
+    )[::-1]
+    frames = fps / GRID_HZ
+
+    def edge(grid_index: int, frame: int) -> float:
+        t = grid_index * frames
+        return float(frame) if abs(t - frame) < 1e-3 else float(t)  # a 120 fps clip's own
+
+    return {
+        (s, e): (edge(starts[at[s]], s), edge(ends[at[e]], e)) for s, e in mask_intervals(planted)
+    }
 
 
 def _gait_factor(motion, feet, scale, times, grid, up) -> np.ndarray:

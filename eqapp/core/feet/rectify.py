@@ -284,6 +284,28 @@ def _brackets(values: np.ndarray, pinned: np.ndarray) -> tuple[np.ndarray, np.nd
     return np.minimum(np.minimum(a, b), 0.0), np.maximum(np.maximum(a, b), 0.0)
 
 
+def _at_times(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(n, ...) samples x (F, ...) at fractional frames t (n,), 0 <= t <= F - 1: cubic
+    through the four frames around each (a hip passing its lowest point between two 24 fps
+    frames is 3 mm under their straight line), linear on a clip of fewer than four."""
+    n = len(x)
+    i = np.clip(np.floor(t).astype(int), 0, n - 2)
+    shape = (-1, *([1] * (x.ndim - 1)))
+    if n < 4:
+        u = (t - i).reshape(shape)
+        return x[i] * (1.0 - u) + x[i + 1] * u
+    # Lagrange weights of frames i - 1 .. i + 2 (shifted inside the clip at its ends)
+    j = np.clip(i - 1, 0, n - 4)
+    v = (t - j - 1).reshape(shape)
+    w = [
+        -v * (v - 1) * (v - 2) / 6,
+        (v + 1) * (v - 1) * (v - 2) / 2,
+        -(v + 1) * v * (v - 2) / 2,
+        (v + 1) * v * (v - 1) / 6,
+    ]
+    return sum(x[j + k] * w[k] for k in range(4))
+
+
 def _passing(n: int) -> np.ndarray:
     """(n,) 0 → 1 over n frames (1 on the frame after), with continuous speed and
     acceleration at both ends: the integral of a sin² window (a constant-speed ramp's
@@ -336,6 +358,8 @@ class _FootPlan:
 
     planted: np.ndarray  # (F,) bool
     stances: list[tuple[int, int]]
+    # (S, 2) where each stance truly starts and ends, fractional frames (Contacts.stance_edges)
+    edges: np.ndarray
     pivots: _Pivots
     stance_frames: _StanceFrames
     ease: Banded | None  # eases corrections out of the planted frames
@@ -411,6 +435,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
     return _FootPlan(
         planted=planted,
         stances=stances,
+        edges=np.array(contacts.stance_edges(f.name), dtype=float).reshape(-1, 2),
         pivots=_pivots(heel, contacts.mask(f.name, "toe") & ~heel, stances),
         heel=heel,
         toe_only=planted & ~heel,
@@ -598,12 +623,12 @@ class _Solver:
         if self.roll:
             allowance = self._same_legs() * self._own_need()
             for f in self.feet:
-                targets[f.name], foot_R[f.name], _, R = self._roll(
+                targets[f.name], foot_R[f.name], toe_vec[f.name], R = self._roll(
                     f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance
                 )
                 if R is not None:
                     self.rolls[f] = (R, foot_R[f.name])
-        drop = self._root_drop(targets, delta) * self.movable[self.up]
+        drop = self._root_drop(targets, delta, toe_vec) * self.movable[self.up]
         shift = np.zeros((self.edited.n_frames, 3))
         shift[:, self.horiz] = delta
         shift[:, self.up] = -drop
@@ -889,7 +914,7 @@ class _Solver:
         return out
 
     # 5. root height
-    def _root_drop(self, targets, delta) -> np.ndarray:
+    def _root_drop(self, targets, delta, toe_vec=None) -> np.ndarray:
         """Lowered only for the stretch the edit added.
 
         Where the reference's own legs fall short of its anchors (it slid or floated
@@ -897,7 +922,7 @@ class _Solver:
         reference's, it is taken off the need (weighted by how alike the legs are), so an
         unedited clip keeps its hips; where the edit changed the legs, the full need.
         """
-        need = self._need(targets, delta)
+        need = self._need(targets, delta, toe_vec)
         need = np.maximum(need - self._same_legs() * self._own_need(), 0.0)
         drop = self._upper_envelope(need) if need.any() else need
         rise = self._rise(targets, delta) if self.limits else None
@@ -936,23 +961,63 @@ class _Solver:
         if own is None:
             solver = _Solver(self.source, self.source, self.contacts, self.feet)
             delta = np.zeros((self.edited.n_frames, 2))
-            targets = {}
+            targets, toe_vec = {}, {}
             for f in self.feet:
-                toe_vec = solver._toe_vec_fl(f, prep.foot[f.name].ankle_R).T
-                targets[f.name] = solver._ankle_targets(f, toe_vec, delta)[0]
-            own = solver._need(targets, delta)
+                toe_vec[f.name] = solver._toe_vec_fl(f, prep.foot[f.name].ankle_R).T
+                targets[f.name] = solver._ankle_targets(f, toe_vec[f.name], delta)[0]
+            own = solver._need(targets, delta, toe_vec)
             own.setflags(write=False)
             prep.own_need = own
         return own
 
-    def _need(self, targets, delta) -> np.ndarray:
+    def _need(self, targets, delta, toe_vec=None) -> np.ndarray:
         """(F,) how far the root must come down for the planted legs to reach, ≥ 0 (a
-        swinging leg that falls short of its eased target just passes a little higher)."""
+        swinging leg that falls short of its eased target just passes a little higher).
+
+        The need peaks at a stance's edges, where the hip is farthest from the anchor; at
+        24 fps a stance's first and last frames fall up to a frame inside its true edges
+        (Contacts.stance_edges), where a jogging body is 10 cm farther on: the need there
+        is taken onto the stance's first and last frames, so the drop does not depend on
+        the frame rate. ``toe_vec``: per foot (F, 3), the targets' toe vectors."""
         need = np.zeros(self.edited.n_frames)
         for f in self.feet:
             leg = self._leg_need(f, targets[f.name], delta)
             need = np.maximum(need, np.where(self.prep.foot[f.name].planted, leg, 0.0))
+            tv = None if toe_vec is None else toe_vec[f.name]
+            frames, at_edges = self._edge_need(f, targets[f.name], delta, tv)
+            np.maximum.at(need, frames, at_edges)
         return need
+
+    def _edge_need(self, f: Foot, target: np.ndarray, delta: np.ndarray, toe_vec=None):
+        """The stances' first and last frames (n,) whose true edges lie between frames, and
+        _leg_need at those edges (n,): the hip and its reach interpolated there; the target
+        planted as on the stance's own frame there (off the stance it is the eased swing's:
+        at 24 fps a toe-off's next frame is 3 cm up) — the anchor under a planted heel, and
+        on the toe alone the toe kept where it is planted, the foot turned on toward its
+        orientation on the next frame off the stance (``toe_vec`` (F, 3), the toe vectors
+        of the targets; without them the stance frame's target)."""
+        plan = self.prep.foot[f.name]
+        frames = np.array(plan.stances, dtype=int).reshape(-1)
+        t = plan.edges.reshape(-1)
+        off = np.abs(t - frames) > 1e-9
+        n = len(target)
+        if not off.any() or n < 2:
+            return frames[:0], np.zeros(0)
+        frames, t = frames[off], t[off]
+        at_hip = _at_times(self._hip_at(f, delta), t)
+        at_reach = _at_times(self._leg_reach(f), t)
+        at_target = target[frames]
+        if toe_vec is not None:
+            toe = ~plan.heel[frames]
+            k, out = frames[toe], np.clip(np.where(t < frames, frames - 1, frames + 1), 0, n - 1)
+            u = np.abs(t - frames)[toe, None]
+            v = toe_vec[k] * (1.0 - u) + toe_vec[out[toe]] * u
+            v *= np.linalg.norm(toe_vec[k], axis=-1, keepdims=True) / np.maximum(
+                np.linalg.norm(v, axis=-1, keepdims=True), 1e-12
+            )
+            at_target = at_target.copy()
+            at_target[toe] = target[k] + toe_vec[k] - v
+        return frames, self._stretch_need(at_target - at_hip, at_reach)
 
     def _leg_need(self, f: Foot, target: np.ndarray, delta: np.ndarray, frames=None):
         """(F,) how far one leg's hip must come down for its ankle to reach ``target``
@@ -964,7 +1029,11 @@ class _Solver:
         reach = self._leg_reach(f)
         if frames is not None:
             hip, reach = hip[frames], reach[frames]
-        d = target - hip
+        return self._stretch_need(target - hip, reach)
+
+    def _stretch_need(self, d: np.ndarray, reach: np.ndarray) -> np.ndarray:
+        """(...,) how far a hip must come down to reach hip → target vectors d (..., 3)
+        with a leg of length ``reach``, ≥ 0."""
         allowed = np.sqrt(np.maximum(reach**2 - self._horiz2(d), 0.0))
         return np.maximum(d[..., self.up] * -1.0 - allowed, 0.0)
 
