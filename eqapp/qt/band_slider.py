@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtCore import QLineF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QPainter
 from PySide6.QtWidgets import (
     QAbstractSpinBox,
@@ -93,15 +93,25 @@ class _ResettableSlider(QSlider):
             self._track_size = size
         return self._track_geometry
 
+    def _ticks(self) -> list[QLineF]:
+        """The tick marks on both sides, made once per size: the slider repaints on every
+        step of a drag."""
+        size = (self.width(), self.height())
+        if getattr(self, "_ticks_size", None) != size:
+            lines = []
+            for gain in TICK_GAINS:
+                y = self.tick_y(gain)
+                length = 7 if gain in (0.0, 1.0, 2.0, 3.0) else 4
+                lines.append(QLineF(0, y, length, y))
+                lines.append(QLineF(self.width() - length, y, self.width(), y))
+            self._tick_lines, self._ticks_size = lines, size
+        return self._tick_lines
+
     def paintEvent(self, event) -> None:
         super().paintEvent(event)
         painter = QPainter(self)
         painter.setPen(QColor(90, 90, 90))
-        for gain in TICK_GAINS:
-            y = self.tick_y(gain)
-            length = 7 if gain in (0.0, 1.0, 2.0, 3.0) else 4
-            painter.drawLine(QPointF(0, y), QPointF(length, y))
-            painter.drawLine(QPointF(self.width() - length, y), QPointF(self.width(), y))
+        painter.drawLines(self._ticks())
         painter.end()
 
 
