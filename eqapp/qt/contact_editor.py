@@ -60,16 +60,18 @@ class ContactRows(QWidget):
         self.setToolTip("Drag an interval's end; double-click adds one; right-click deletes one")
 
     def show_contacts(self, contacts, fps: float) -> None:
-        self.contacts, self.fps = contacts, fps
-        self.update()
+        # Refreshed with every change of the gains: the same contacts need no repaint.
+        if (contacts, fps) != (self.contacts, self.fps):
+            self.contacts, self.fps = contacts, fps
+            self.update()
 
     def show_result(self, contacts) -> None:
         """The contacts found on the repaired result (same frames), or None to clear."""
         fits = contacts is not None and self.contacts is not None
-        self.result_contacts = (
-            contacts if fits and contacts.n_frames == self.contacts.n_frames else None
-        )
-        self.update()
+        shown = contacts if fits and contacts.n_frames == self.contacts.n_frames else None
+        if shown is not self.result_contacts:
+            self.result_contacts = shown
+            self.update()
 
     def _feet(self) -> list[str]:
         return [] if self.contacts is None else list(self.contacts.feet)
