@@ -151,3 +151,40 @@ def test_a_stance_never_wanders_farther_than_drift(name):
                     n += 1
                     assert np.abs(q - np.median(q, axis=0)).max() <= 1.2 * DRIFT * legs
     assert n >= 10
+
+
+def test_stance_edges_lie_between_frames_only_below_the_detection_rate():
+    # Detection runs on a 120 Hz grid: at 120 fps a stance starts and ends on its frames;
+    # at 24 fps its first and last frames fall up to a frame inside where it truly starts
+    # and ends, and the edges say where (the 120 fps stance's times, to a grid sample).
+    m = load("cmu_unidentified_jog")
+    m = m.with_channels(m.channels[1:])  # without cgspeed's T-pose frame
+    c = detect_contacts(m)
+    coarse = m.with_channels(m.channels[::5], frame_time=m.frame_time * 5)
+    c24 = detect_contacts(coarse)
+    inside = 0.0
+    for foot in c.feet:
+        assert c.stance_edges(foot) == [(float(s), float(e)) for s, e in c.intervals(foot)]
+        for (a, b), (s, e), (s0, e0) in zip(
+            c24.stance_edges(foot), c24.intervals(foot), c.intervals(foot), strict=True
+        ):
+            assert s - 1 < a <= s and e <= b < e + 1
+            assert abs(5 * a - s0) <= 1.01 and abs(5 * b - e0) <= 1.01  # in 120 fps frames
+            inside = max(inside, s - a, b - e)
+    assert inside > 0.5  # some stance's frames do fall well inside its edges
+
+
+def test_stance_edges_follow_the_stances_they_belong_to():
+    m = load("cmu_02_01_walk")
+    coarse = m.with_channels(m.channels[::5], frame_time=m.frame_time * 5)
+    c = detect_contacts(coarse)
+    first = c.intervals("left")[0]
+    assert c.stance_edges("left")[0] != (float(first[0]), float(first[1]))  # between frames
+    # an edited stance starts and ends on its frames; the others keep their edges
+    moved = c.remove("left", first[0]).add("left", first[0] + 1, first[1])
+    assert moved.stance_edges("left")[0] == (float(first[0] + 1), float(first[1]))
+    assert moved.stance_edges("left")[1:] == c.stance_edges("left")[1:]
+    assert moved.stance_edges("right") == c.stance_edges("right")
+    # a saved list read back against the clip's own detection keeps them (a session)
+    back = Contacts.from_list(coarse, c.to_list())
+    assert back.stance_edges("left") == c.stance_edges("left")

@@ -278,8 +278,10 @@ def _edges(grid_mask: np.ndarray, at: np.ndarray, fps: float) -> dict:
     frames = fps / GRID_HZ
 
     def edge(grid_index: int, frame: int) -> float:
+        # within a quarter of a grid sample, the frame itself: a 120 fps clip's own
+        # (CMU's 0.0083333 s frames are 120.0005 fps: 0.005 frames off the grid at 10 s)
         t = grid_index * frames
-        return float(frame) if abs(t - frame) < 1e-3 else float(t)  # a 120 fps clip's own
+        return float(frame) if abs(t - frame) < 0.25 * frames else float(t)
 
     return {
         (s, e): (edge(starts[at[s]], s), edge(ends[at[e]], e)) for s, e in mask_intervals(planted)

@@ -303,7 +303,7 @@ def _at_times(x: np.ndarray, t: np.ndarray) -> np.ndarray:
         -(v + 1) * v * (v - 2) / 2,
         (v + 1) * v * (v - 1) / 6,
     ]
-    return sum(x[j + k] * w[k] for k in range(4))
+    return x[j] * w[0] + x[j + 1] * w[1] + x[j + 2] * w[2] + x[j + 3] * w[3]
 
 
 def _passing(n: int) -> np.ndarray:
@@ -416,17 +416,42 @@ def _within_stances(stances, n: int) -> np.ndarray | None:
     return both
 
 
+def _partial_pin(past: float, second: float) -> float:
+    """The ease's data weight on the frame just off a stance whose true edge lies ``past``
+    (0..1) of the way to it: a spring as stiff as the ease's second-difference weight
+    ``second`` times past / (1 − past) — none for an edge on the planted frame, a pin for
+    one on the frame itself. At 24 fps a toe-off falls up to 1/24 s after the last planted
+    frame; released there, the target ran ahead of the foot's 120 fps path by the ankle's
+    speed over that time (cmu_02_01: 1.6 cm one frame after toe-off, stride swing 1.29
+    instead of 1.34)."""
+    return second * past / max(1.0 - past, 1e-6)
+
+
+def _edge_neighbours(stances, edges, n: int) -> list[tuple[int, float]]:
+    """(frame, past) per stance end whose true edge lies beyond its planted frame: the
+    frame just off the stance on that side, and how far toward it the edge lies (0..1]."""
+    out = []
+    for (s, e), (a, b) in zip(stances, edges, strict=True):
+        if s - a > 1e-9 and s > 0:
+            out.append((s - 1, min(s - a, 1.0)))
+        if b - e > 1e-9 and e < n - 1:
+            out.append((e + 1, min(b - e, 1.0)))
+    return out
+
+
 def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _FootPlan:
     Rg, pg = source.world_fl()
     planted = contacts.mask(f.name)
     heel = contacts.mask(f.name, "heel")
     stances = contacts.intervals(f.name)
     ease = None
+    edges = np.array(contacts.stance_edges(f.name), dtype=float).reshape(-1, 2)
     if planted.any():
         w = np.where(planted, 1e6, 0.0)
-        ease = Banded(
-            w, seconds_to_weight(EASE_S, fps, 2), 1e-3 * seconds_to_weight(EASE_S, fps, 1), 1.0
-        )
+        second = seconds_to_weight(EASE_S, fps, 2)
+        for n, a in _edge_neighbours(stances, edges, len(w)):
+            w[n] = max(w[n], _partial_pin(a, second))
+        ease = Banded(w, second, 1e-3 * seconds_to_weight(EASE_S, fps, 1), 1.0)
     leg = pg[:, f.ankle] - pg[:, f.hip]
     knee = hinge_limits(source, f)
     first = np.array([st for st, _ in stances], dtype=int)
@@ -435,7 +460,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
     return _FootPlan(
         planted=planted,
         stances=stances,
-        edges=np.array(contacts.stance_edges(f.name), dtype=float).reshape(-1, 2),
+        edges=edges,
         pivots=_pivots(heel, contacts.mask(f.name, "toe") & ~heel, stances),
         heel=heel,
         toe_only=planted & ~heel,
@@ -778,10 +803,32 @@ class _Solver:
             # A pivoting foot: the toe on the ground, the ankle above it.
             at = frames[pivot]
             want[at, self.up] = floor[pivot] + toe_h - toe_vec[at, self.up]
+            self._partial_wants(f, want, toe_vec, means, frames, pivot)
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
         eased[frames] = want[frames]  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
+
+    def _partial_wants(self, f, want, toe_vec, means, frames, pivot) -> None:
+        """(in place) On the frame just off each stance whose true edge lies past its
+        planted frame (partially pinned in the ease: _partial_pin), ``want`` (F, 3) the
+        planted target carried on: the anchor under a planted heel, the ankle about the
+        planted toe on the toe alone (``pivot`` per planted frame of ``frames``)."""
+        plan = self.prep.foot[f.name]
+        heel_h = self.contacts.heights[(f.name, "heel")]
+        toe_h = self.contacts.heights[(f.name, "toe")]
+        n = len(want)
+        for k, ((s, e), (a, b)) in enumerate(zip(plan.stances, plan.edges, strict=True)):
+            for inner, outer, past in ((s, s - 1, s - a), (e, e + 1, b - e)):
+                if past <= 1e-9 or not 0 <= outer < n:
+                    continue
+                floor = means[k, self.up]
+                if pivot[np.searchsorted(frames, inner)]:
+                    want[outer] = want[inner] + toe_vec[inner] - toe_vec[outer]
+                    want[outer, self.up] = floor + toe_h - toe_vec[outer, self.up]
+                else:
+                    want[outer] = means[k]
+                    want[outer, self.up] = floor + heel_h
 
     def _stance_means(self, f: Foot, toe_vec: np.ndarray, ankle: np.ndarray):
         """Per stance of the foot, the mean planted point (S, 3) on the ground; per planted
