@@ -6,6 +6,8 @@ and short gaps filled. Any rig, any rate: lengths are in leg lengths (thigh + sh
 heights along the motion's own up axis, so a rig in m, mm or inches gives the contacts it
 gives in cm; time is in seconds, on a fixed 120 Hz grid the foot paths are resampled to,
 so 24, 30, 60 and 120 fps give the same contact times (a 24 fps run's 3-frame stances too).
+Below 120 fps a stance's first and last frames fall up to a frame inside its edges on that
+grid: Contacts.stance_edges says where they are (rectify's reach is taken there).
 
 The ground is a plane fitted to the slow foot samples, not the single lowest frame: CMU
 captures drift several centimetres over a walk (a slightly tilted floor calibration). Its

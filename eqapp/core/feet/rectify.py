@@ -12,13 +12,16 @@ Contacts come from the original clip. Fast mode, in order:
 3. Anchors: one per stance, the mean planted position after the root offset, on the
    ground plane; a toe-only contact pivots about the toe point of the same stance.
 4. Ankle targets: the anchors on contact frames, the edited ankle plus a smoothly eased
-   offset elsewhere (banded solve with the contact frames pinned), then lifted above the
-   ground on every frame.
+   offset elsewhere (banded solve with the contact frames pinned, and the frame just off a
+   stance pinned as far as the stance's true edge reaches toward it: Contacts.stance_edges,
+   between frames below the detection's 120 Hz), then lifted above the ground on every
+   frame.
 5. Root height: lowered, smoothly, where a planted leg would have to over-stretch more
    than the reference's own leg does at its anchors (on frames where the legs are the
-   reference's; an unedited clip keeps its hips). With ``limits`` on, the body also shifts
-   toward the farther foot where a planted knee would otherwise fold past its own range
-   (posture.reach_offsets).
+   reference's; an unedited clip keeps its hips), the reach taken at each stance's true
+   edges too, so the drop does not depend on the frame rate. With ``limits`` on, the
+   body also shifts toward the farther foot where a planted knee would otherwise fold past
+   its own range (posture.reach_offsets).
 6. Analytic two-bone IK on every frame (eqapp.core.feet.ik), the knee bending about its
    hinge taken from the ORIGINAL's own frames (the edit may bend a knee backwards; its hinge
    must not turn round with it) and, with ``limits`` on, kept within the original's own
