@@ -52,12 +52,14 @@ class OperationEdits:
 
     def begin(self) -> None:
         self._before = self.session.state
+        self.session.live = True
 
     def drag(self, op) -> None:
         self.session.set_state(stack.with_replaced(self.session.state, self.index, op))
 
     def end(self, label: str) -> None:
         before, self._before = self._before, None
+        self.session.live = False
         if before is not None and before is not self.session.state:
             push_state(self.undo, self.session, self.session.state, label, before=before)
 

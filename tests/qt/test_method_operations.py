@@ -18,12 +18,15 @@ WALK = "cmu_02_01_walk"
 JOG = "cmu_unidentified_jog"
 
 
-def _drag(weight_slider, weight: float) -> None:
+def _drag(weight_slider, weight: float, session=None) -> None:
     s = weight_slider.slider
     s.setSliderDown(True)
     for value in np.linspace(s.value(), weight * 1000, 6).astype(int)[1:]:
         s.setValue(int(value))
+        # a drag streams: the panels that follow it refresh after its results
+        assert session is None or session.live
     s.setSliderDown(False)
+    assert session is None or not session.live
 
 
 def _add(window, qtbot, kind: str):
@@ -69,8 +72,8 @@ def test_texture_panel_drag_is_one_undo_step_and_matches_apply(window, qtbot, cl
     assert "Hz" in panel.sliders["D1"].label.text()
     steps = window.undo.count()
     before = wait_output(qtbot, window)
-    _drag(panel.sliders["D1"], 1.0)
-    _drag(panel.sliders["D2"], 0.8)
+    _drag(panel.sliders["D1"], 1.0, session)
+    _drag(panel.sliders["D2"], 0.8, session)
     after = wait_output(qtbot, window, previous=before)
     assert window.undo.count() == steps + 2  # one step per drag
     assert session.state.operations[1].weight("D1") == pytest.approx(1.0)
