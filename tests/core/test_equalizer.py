@@ -231,3 +231,34 @@ def test_every_joint_changing_at_once_matches_the_signal_map(walk):
         plain = Motion(walk.skeleton, walk.frame_time, out.channels)
         np.testing.assert_allclose(out.global_positions(), plain.global_positions(), atol=1e-8)
         np.testing.assert_allclose(out.global_matrices(), plain.global_matrices(), atol=1e-10)
+
+
+def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(clip, monkeypatch):
+    import eqapp.core.motion.motion as motion_module
+    from eqapp.core.feet.rectify import rectify
+
+    whole = load_bvh(clip("cmu_01_01_playground_forward_jumps"))
+    monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)  # every clip counts as long
+    m = load_bvh(clip("cmu_01_01_playground_forward_jumps"))
+    outputs = []
+    for clip_ in (whole, m):
+        eq = Equalizer(clip_)
+        G = np.ones((len(eq.joint_names), len(eq.bands)))
+        G[:, 0] = 1.3
+        every = eq.apply_matrix(G)
+        G[:] = 1.0
+        G[2, 1] = 1.4  # one leg: the others' world rotations are the input's
+        one = eq.apply_matrix(G)
+        outputs.append(
+            (
+                every.global_positions(),
+                one.global_positions(),
+                one.end_site_positions(),
+                one.world_fl()[0],
+                rectify(every, clip_).channels,
+            )
+        )
+    for mine, theirs in zip(*outputs, strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+    assert m.computed("rotations_fl") is None
+    assert m.joint_pieces("rotations_fl").made() < m.skeleton.n_joints

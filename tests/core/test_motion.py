@@ -385,3 +385,31 @@ def test_pieces_must_be_one_per_joint_and_global_ones_go_together(clip):
         )
     with pytest.raises(ValueError, match="pieces"):
         Motion.from_arrays(m.skeleton, m.frame_time, m.channels, pieces={"global_p": pg})
+
+
+def test_a_long_clip_makes_its_world_rotations_per_joint_with_the_same_values(clip, monkeypatch):
+    import eqapp.core.motion.motion as motion_module
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.motion.roles import find_feet
+
+    whole = eqapp.load_bvh(clip("cmu_02_01_walk"))
+    Rg, pg = whole.world_fl()
+    monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)  # every clip counts as long
+    m = eqapp.load_bvh(clip("cmu_02_01_walk"))
+    np.testing.assert_array_equal(m.global_positions(), whole.global_positions())
+    np.testing.assert_array_equal(m.end_site_positions(), whole.end_site_positions())
+    feet = find_feet(m)
+    contacts = detect_contacts(m, feet)
+    assert contacts.feet == detect_contacts(whole, find_feet(whole)).feet
+    ankle = feet[0].ankle
+    pieces = m.joint_pieces("rotations_fl")
+    np.testing.assert_array_equal(pieces[ankle], Rg[:, :, ankle])
+    np.testing.assert_array_equal(m.joint_matrices(ankle), whole.global_matrices()[:, ankle])
+    # the positions and the feet's chains only: the body's rotations never built whole
+    assert m.computed("rotations_fl") is None
+    assert 0 < pieces.made() < m.skeleton.n_joints
+    assert np.shares_memory(m.positions_fl(), m.global_positions())
+    # asked for whole, the same array; the pieces made so far become views of it
+    np.testing.assert_array_equal(m.world_fl()[0], Rg)
+    np.testing.assert_array_equal(m.world_fl()[1], pg)
+    assert np.shares_memory(pieces[ankle], m.world_fl()[0])

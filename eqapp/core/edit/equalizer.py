@@ -283,19 +283,15 @@ class Equalizer:
         R0 = self._input_R = m.joint_pieces("local_rotations_fl")
         # per joint (3, F), a constant OFFSET broadcast (no memory)
         t0 = m.joint_pieces("local_translations_fl")
-        Rg0, pg0 = m.world_fl()  # pg0 may be a view of the (F, J, 3) positions: not copied
-        for a in (Rg0, pg0):
-            a.setflags(write=False)
-        J = sk.n_joints
+        # its world rotations per joint: views of the whole array, or (a long clip) each
+        # joint's made when first read (a change of every joint reads none); its positions
+        # views of the (F, J, 3) array, not copied
+        Rg0 = m.joint_pieces("rotations_fl")
+        pg0 = m.joint_pieces("positions_fl")
         self._input_state = _State(
-            self._identity,
-            {},
-            OverlayPieces(R0, {}),
-            t0,
-            tuple(Rg0[:, :, j] for j in range(J)),
-            tuple(pg0[:, j] for j in range(J)),
+            self._identity, {}, OverlayPieces(R0, {}), t0, OverlayPieces(Rg0, {}), tuple(pg0)
         )
-        self._input_state.motion = self._motion_from(m.channels, R0, t0, Rg0, pg0)
+        self._input_state.motion = self._motion_from(m, R0, t0, Rg0, pg0)
         self._state = self._input_state
         # per signal column: is it a rotation column, and which
         n = smap.n_signals
@@ -326,13 +322,14 @@ class Equalizer:
         t_cols = changed_cols[self._col_kind[changed_cols] == 1]
         if t_cols.size:
             self._update_translations(t_cols, W, unit_cols, t, patches)
-        Rg, pg = list(last.Rg), list(last.pg)
+        # the input's world rotations where the joint has not moved (never all read)
+        Rg, pg = OverlayPieces(last.Rg.base, last.Rg.own), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
         forward_pieces(sk.parents, R, t, Rg, pg, moved)
-        for a in (*patches.values(), *R.own.values(), *t, *Rg, *pg):
+        for a in (*patches.values(), *R.own.values(), *t, *Rg.own.values(), *pg):
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
-        self._state = _State(W, patches, R, tuple(t), tuple(Rg), tuple(pg))
+        self._state = _State(W, patches, R, tuple(t), Rg, tuple(pg))
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
@@ -461,17 +458,20 @@ class Equalizer:
         weakref.finalize(state.motion, spare.release, made)  # its positions: the next spare
         return state.motion
 
-    def _motion_from(self, channels, R, t, Rg, pg) -> Motion:
+    def _motion_from(self, m: Motion, R, t, Rg, pg) -> Motion:
         # the input's arrays are read-only and never written: shared, not copied
+        whole = m.computed("rotations_fl")
         return Motion.from_arrays(
-            self.motion.skeleton,
-            self.motion.frame_time,
-            channels,
+            m.skeleton,
+            m.frame_time,
+            m.channels,
             copy=False,
-            source=self.motion.source,
-            rotations_fl=Rg,
-            positions_fl=pg,
-            pieces={"local_rotations_fl": R, "local_translations_fl": t},
+            source=m.source,
+            rotations_fl=whole,
+            positions_fl=None if whole is None else m.positions_fl(),
+            deferred=None if whole is not None else {"global_p": m.global_positions},
+            pieces={"local_rotations_fl": R, "local_translations_fl": t}
+            | ({} if whole is not None else {"rotations_fl": Rg, "positions_fl": pg}),
         )
 
     # -- names -----------------------------------------------------------------------------
@@ -513,7 +513,7 @@ class _State:
     patches: dict[int, np.ndarray | _LaterColumn]
     R: OverlayPieces
     t: Sequence[np.ndarray]
-    Rg: tuple[np.ndarray, ...]
+    Rg: OverlayPieces
     pg: tuple[np.ndarray, ...]
     motion: Motion | None = None
 

@@ -184,11 +184,11 @@ def _horizontal(up: int) -> tuple[int, int]:
 
 def foot_points(motion, feet: tuple[Foot, ...]) -> dict[tuple[str, str], np.ndarray]:
     """(F, 3) world positions of every foot's heel (ankle) and toe point, file units."""
-    P, R = motion.global_positions(), motion.global_matrices()
+    P = motion.global_positions()
     out = {}
     for f in feet:
         out[(f.name, "heel")] = P[:, f.ankle]
-        out[(f.name, "toe")] = f.toe_position(P, R)
+        out[(f.name, "toe")] = f.toe_position(P, motion.joint_matrices)  # the toe's alone
     return out
 
 

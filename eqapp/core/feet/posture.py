@@ -55,15 +55,15 @@ def chain_of(leg) -> tuple[int, int, int]:
 def hinge_axis(reference, leg) -> np.ndarray:
     """(3,) the middle joint's hinge in its own frame, from the reference's frames."""
     top, mid, end = chain_of(leg)
-    P, R = reference.global_positions(), reference.global_matrices()
-    return knee_hinge(P[:, top], P[:, mid], P[:, end], R[:, mid])
+    P = reference.global_positions()
+    return knee_hinge(P[:, top], P[:, mid], P[:, end], reference.joint_matrices(mid))
 
 
 def flexion(motion, leg, hinge: np.ndarray) -> np.ndarray:
     """(F,) signed flexion (radians) of ``motion``'s chain about ``hinge`` (middle's frame)."""
     top, mid, end = chain_of(leg)
-    P, R = motion.global_positions(), motion.global_matrices()
-    return flexion_of(P[:, top], P[:, mid], P[:, end], R[:, mid] @ hinge)
+    P = motion.global_positions()
+    return flexion_of(P[:, top], P[:, mid], P[:, end], motion.joint_matrices(mid) @ hinge)
 
 
 def flexion_of(top, mid, end, axis) -> np.ndarray:

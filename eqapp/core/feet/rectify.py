@@ -393,7 +393,9 @@ def _within_stances(stances, n: int) -> np.ndarray | None:
 
 
 def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _FootPlan:
-    Rg, pg = source.world_fl()
+    # the reference's world rotations of the knee and ankle only (a long clip makes them
+    # per joint, not the body's)
+    Rg, pg = source.joint_pieces("rotations_fl"), source.positions_fl()
     planted = contacts.mask(f.name)
     heel = contacts.mask(f.name, "heel")
     stances = contacts.intervals(f.name)
@@ -406,7 +408,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
     leg = pg[:, f.ankle] - pg[:, f.hip]
     knee = hinge_limits(source, f)
     first = np.array([st for st, _ in stances], dtype=int)
-    axis = matvec_fl(Rg[:, :, f.knee, first], np.repeat(knee.hinge[:, None], len(first), 1))
+    axis = matvec_fl(Rg[f.knee][..., first], np.repeat(knee.hinge[:, None], len(first), 1))
     hip, mid, end = (pg[:, j, first] for j in (f.hip, f.knee, f.ankle))
     return _FootPlan(
         planted=planted,
@@ -418,7 +420,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=np.array(Rg[:, :, f.ankle]),
+        ankle_R=np.array(Rg[f.ankle]),
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
@@ -437,11 +439,11 @@ class _Prepared:
         self.contacts = weakref.ref(contacts)
         self.feet, self.fps = feet, fps
         n = contacts.n_frames
-        world = source.world_fl()
+        positions = source.positions_fl()  # no world rotations whole
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
         self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
-        self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
+        self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
         self.travelling = (moving[1:] + moving[:-1]) / 2
@@ -457,7 +459,7 @@ class _Prepared:
         self.own_need: np.ndarray | None = None
         self._elbows: tuple | None = None
         pelvis = find_roles(source).pelvis or 0
-        path = np.array(world[1][:, pelvis].T)
+        path = np.array(positions[:, pelvis].T)
         path[:, contacts.up_index] = 0.0
         #: (F, 3) the reference pelvis's path on the ground (its up component zero)
         self.pelvis_path = path

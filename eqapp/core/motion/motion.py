@@ -59,6 +59,12 @@ _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "posit
 _DEFERRABLE = (*_ARRAYS, "channels", "global_p", "end_sites")
 #: Frames per step where a whole-clip computation's temporaries would be many times the clip.
 _FRAME_BLOCK = 8192
+#: Above this many bytes of world rotations (9 · 8 · J · F) a clip read from its channels
+#: does not hold them whole (2.9x the channels): its positions come from forward kinematics
+#: a block of frames at a time, and each joint's rotations (:meth:`Motion.joint_pieces`) from
+#: its chain's when first read (the feet code reads the legs'); below it the whole array,
+#: one forward kinematics for both.
+WORLD_WHOLE_BYTES = 128 * 2**20
 
 
 class _JointSequence(Sequence[np.ndarray]):
@@ -138,6 +144,10 @@ class OverlayPieces(_JointSequence):
 
     def __len__(self) -> int:
         return len(self.base)
+
+    def __setitem__(self, j: int, value: np.ndarray) -> None:
+        """Joint ``j``'s own array from now on (forward kinematics writes a few joints)."""
+        self.own[operator.index(j)] = value
 
     def _part(self, j: int) -> np.ndarray:
         part = self.own.get(j)
@@ -270,6 +280,7 @@ class Motion:
         self._deferred: dict[str, Callable[[], np.ndarray]] = {}
         self._pieces: dict[str, Sequence[np.ndarray]] = {}
         self._lazy_R: LazyPieces | None = None  # the local rotations' per-joint pieces
+        self._lazy_Rg: LazyPieces | None = None  # a long clip's world rotations, per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
@@ -302,6 +313,7 @@ class Motion:
             _pieces={},
             _channel_columns=None,
             _lazy_R=None,
+            _lazy_Rg=None,
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
@@ -368,6 +380,14 @@ class Motion:
             parts = self._translation_pieces()
             for part in parts:
                 part.setflags(write=False)
+        if parts is None and key == "rotations_fl" and self._world_by_joint():
+            if self._lazy_Rg is None:
+                self._lazy_Rg = LazyPieces(self.skeleton.n_joints, self._world_rotation)
+            return self._lazy_Rg
+        if parts is None and key == "positions_fl" and self._world_by_joint():
+            whole = self.positions_fl()
+            parts = tuple(whole[:, j] for j in range(self.skeleton.n_joints))
+            self._pieces[key] = parts
         if parts is None:
             whole = self._whole(key)
             parts = tuple(whole[..., j, :] for j in range(self.skeleton.n_joints))
@@ -500,34 +520,87 @@ class Motion:
             return cached, self._cache["positions_fl"]
         if "rotations_fl" in self._deferred or "rotations_fl" in self._pieces:
             return self._cached("rotations_fl", None), self._cached("positions_fl", None)
+        keep = "positions_fl" in self._cache
         R_global, p_global, positions = self._forward_kinematics()
-        for key, value in (("rotations_fl", R_global), ("positions_fl", p_global)):
-            value.setflags(write=False)
-            self._cache[key] = value
+        R_global.setflags(write=False)
+        self._cache["rotations_fl"] = R_global
+        if self._lazy_Rg is not None:
+            self._lazy_Rg.adopt(R_global)
+        if not keep:  # a long clip's positions made alone before: those kept
+            self._keep_positions(p_global, positions)
+        return R_global, self.positions_fl()
+
+    def positions_fl(self) -> np.ndarray:
+        """(3, J, F) global positions, frames last: :meth:`world_fl`'s, without the world
+        rotations where the clip does not hold them whole (a long clip read from its
+        channels, see :data:`WORLD_WHOLE_BYTES`)."""
+        cached = self._cache.get("positions_fl")
+        if cached is not None:
+            return cached
+        if "positions_fl" in self._pieces or "positions_fl" in self._deferred:
+            return self._cached("positions_fl", None)
+        if not self._world_by_joint():
+            return self.world_fl()[1]
+        _, p_global, positions = self._forward_kinematics(keep_rotations=False)
+        self._keep_positions(p_global, positions)
+        return p_global
+
+    def _keep_positions(self, p_global: np.ndarray, positions: np.ndarray) -> None:
+        p_global.setflags(write=False)
+        self._cache["positions_fl"] = p_global
         positions.setflags(write=False)
         self._cache.setdefault("global_p", positions)
-        return R_global, p_global
 
-    def _forward_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _world_by_joint(self) -> bool:
+        """Whether the world rotations are made per joint (a long clip read from its channels
+        that has not built them whole)."""
+        key = "rotations_fl"
+        if key in self._cache or key in self._pieces or key in self._deferred:
+            return False
+        return 72 * self.skeleton.n_joints * self.n_frames > WORLD_WHOLE_BYTES
+
+    def _world_rotation(self, j: int) -> np.ndarray:
+        """(3, 3, F) joint ``j``'s world rotations from its parent's (made the same way, and
+        kept) and its own local rotations: the same einsum per frame as the whole array's
+        forward kinematics, the same values. The local rotations are the clip's pieces if
+        made, else made for this and let go."""
+        p = self.skeleton.parents[j]
+        local = self._lazy_R._done.get(j) if self._lazy_R is not None else None
+        if local is None:
+            local = self._local_rotation(j)
+        if p < 0:
+            return np.array(local)
+        parent = self.joint_pieces("rotations_fl")[p]
+        return np.einsum("amf,mbf->abf", parent, local)
+
+    def _forward_kinematics(self, keep_rotations: bool = True, sites=None) -> tuple:
         """Global rotations (3, 3, J, F), positions (3, J, F) and the same positions' (F, J, 3)
         array: they are computed into a frames-first array seen frames last, which is also
         what global_positions() returns (no second copy for that layout). A block of frames
         at a time from local rotations made per block, unless the clip has them whole: its
-        (3, 3, J, F) local rotations are never built for it."""
+        (3, 3, J, F) local rotations are never built for it. ``keep_rotations=False``: the
+        rotations a block at a time only, and None for them. ``sites``: (offsets (E, 3),
+        parents): (None, the (F, E, 3) End Sites) instead, nothing else kept."""
         sk, n = self.skeleton, self.n_frames
         key = "local_rotations_fl"
         given = key in self._pieces or key in self._deferred  # the clip's own: as they are
         whole = self.local_rotations_fl() if given else self._cache.get(key)
         t = self.joint_pieces("local_translations_fl")  # no (3, J, F) of constant offsets
-        R_global = np.empty((3, 3, sk.n_joints, n))
-        positions = np.empty((n, sk.n_joints, 3))
+        R_global = np.empty((3, 3, sk.n_joints, n)) if keep_rotations else None
+        positions = np.empty((_FRAME_BLOCK if sites else n, sk.n_joints, 3))
         p_global = positions.transpose(2, 1, 0)
+        ends = None if sites is None else np.empty((n, len(sites[0]), 3))
         for start in range(0, n, _FRAME_BLOCK):
             f = slice(start, start + _FRAME_BLOCK)
             R = whole[..., f] if whole is not None else self._compute_local_R_fl(f)
-            forward_kinematics_fl(
-                sk.parents, R, [p[:, f] for p in t], R_global[..., f], p_global[..., f]
-            )
+            Rg = R_global[..., f] if R_global is not None else np.empty_like(R)
+            pg = p_global[..., : R.shape[-1]] if sites else p_global[..., f]
+            forward_kinematics_fl(sk.parents, R, [p[:, f] for p in t], Rg, pg)
+            if ends is not None:
+                offsets, parents = sites
+                ends[f] = end_sites_fl(offsets, Rg[:, :, parents], pg[:, parents])
+        if sites is not None:
+            return None, ends
         return R_global, p_global, positions
 
     def global_positions(self) -> np.ndarray:
@@ -537,13 +610,18 @@ class Motion:
     def _frames_first_positions(self) -> np.ndarray:
         parts = self._pieces.get("positions_fl") if "positions_fl" not in self._cache else None
         if parts is None:
-            return frames_first(self.world_fl()[1], copy=True)
+            return frames_first(self.positions_fl(), copy=True)
         return frames_first_pieces(parts)  # no (3, J, F) assembled on the way
 
     def global_matrices(self) -> np.ndarray:
         """(F, J, 3, 3) joint rotations in world space: a read-only view of the frames-last
         array (a copy would hold the clip's biggest array twice, 2.9x the channels)."""
         return frames_first(self.world_fl()[0])
+
+    def joint_matrices(self, j: int) -> np.ndarray:
+        """(F, 3, 3) joint ``j``'s rotations in world space, ``global_matrices()[:, j]``
+        without the other joints' where the clip makes them per joint (a read-only view)."""
+        return self.joint_pieces("rotations_fl")[j].transpose(2, 0, 1)
 
     def global_quaternions(self) -> np.ndarray:
         """(F, J, 4) joint rotations in world space, scalar-last."""
@@ -559,6 +637,8 @@ class Motion:
             return np.zeros((self.n_frames, 0, 3))
         parents = [s.parent for s in sites]
         offsets = np.array([s.offset for s in sites])  # (E, 3)
+        if self._world_by_joint():  # forward kinematics again, a block at a time
+            return self._forward_kinematics(keep_rotations=False, sites=(offsets, parents))[1]
         if "rotations_fl" in self._cache or "rotations_fl" not in self._pieces:
             R_global, p_global = self.world_fl()
             return end_sites_fl(offsets, R_global[:, :, parents], p_global[:, parents])

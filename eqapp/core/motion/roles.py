@@ -72,10 +72,13 @@ class Foot:
     def chain(self) -> tuple[int, int, int]:
         return self.hip, self.knee, self.ankle
 
-    def toe_position(self, positions: np.ndarray, matrices: np.ndarray) -> np.ndarray:
-        """(F, 3) toe point from global positions (F, J, 3) and matrices (F, J, 3, 3)."""
+    def toe_position(self, positions: np.ndarray, matrices) -> np.ndarray:
+        """(F, 3) toe point from global positions (F, J, 3) and matrices (F, J, 3, 3), or a
+        function joint → its (F, 3, 3) (Motion.joint_matrices: no other joint's made)."""
         offset = np.asarray(self.toe_offset)
-        return positions[:, self.toe_joint] + matrices[:, self.toe_joint] @ offset
+        j = self.toe_joint
+        R = matrices(j) if callable(matrices) else matrices[:, j]
+        return positions[:, j] + R @ offset
 
 
 @dataclass(frozen=True)
@@ -465,12 +468,12 @@ def _with_motion_legs(skeleton: Skeleton, named: Roles, motion) -> Roles:
 def _leaf_points(skeleton: Skeleton, motion) -> tuple[np.ndarray, list[int], list]:
     """(F, L, 3) positions of every chain end (End Sites, childless joints), their parent
     joints, and their offsets in the parent's frame (None for a joint)."""
-    P, R = motion.global_positions(), motion.global_matrices()
+    P = motion.global_positions()
     ends: list[np.ndarray] = []
     parents: list[int] = []
     offsets: list[tuple[float, float, float] | None] = []
     for s in skeleton.end_sites:
-        ends.append(P[:, s.parent] + R[:, s.parent] @ np.asarray(s.offset, float))
+        ends.append(P[:, s.parent] + motion.joint_matrices(s.parent) @ np.asarray(s.offset, float))
         parents.append(s.parent)
         offsets.append(s.offset)
     has_site = {s.parent for s in skeleton.end_sites}
@@ -535,7 +538,7 @@ def _legs_by_motion(skeleton: Skeleton, motion, kinds) -> tuple[Foot, ...] | Non
         if leg is None:
             return None
         feet.append(leg)
-    return _left_first(feet, P, motion.global_matrices(), down)
+    return _left_first(feet, P, motion.joint_matrices, down)
 
 
 def _leg_by_motion(skeleton, P, down, end_joint: int, end_offset):
@@ -603,10 +606,11 @@ def _bend(P, chain, ankle_at: int) -> int | None:
 
 
 def _left_first(feet, P, R, down) -> tuple[Foot, Foot]:
-    """Left is the side the figure's left hand points to: up × forward, forward = heel → toe."""
+    """Left is the side the figure's left hand points to: up × forward, forward = heel → toe.
+    ``R``: joint → its (F, 3, 3) world rotations."""
     recs = []
     for hip, knee, ankle, toe, offset in feet:
-        tip = P[:, toe] + R[:, toe] @ np.asarray(offset, float)
+        tip = P[:, toe] + R(toe) @ np.asarray(offset, float)
         recs.append((hip, knee, ankle, toe, offset, tip - P[:, ankle]))
     forward = np.sum([r[5] for r in recs], axis=0).mean(axis=0)
     left_dir = np.cross(-down, forward)
