@@ -233,32 +233,49 @@ def test_every_joint_changing_at_once_matches_the_signal_map(walk):
         np.testing.assert_allclose(out.global_matrices(), plain.global_matrices(), atol=1e-10)
 
 
-def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(clip, monkeypatch):
+@pytest.mark.parametrize("compact", [False, True])
+def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(
+    clip, monkeypatch, compact
+):
+    import eqapp.core.edit.equalizer as equalizer_module
     import eqapp.core.motion.motion as motion_module
     from eqapp.core.feet.rectify import rectify
 
     whole = load_bvh(clip("cmu_01_01_playground_forward_jumps"))
     monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)  # every clip counts as long
+    if compact:  # and every result's rotations as long: its world rotations let go
+        monkeypatch.setattr(equalizer_module, "DENSE_ROTATIONS_BYTES", 0)
     m = load_bvh(clip("cmu_01_01_playground_forward_jumps"))
-    outputs = []
+    outputs, results = [], []
     for clip_ in (whole, m):
         eq = Equalizer(clip_)
         G = np.ones((len(eq.joint_names), len(eq.bands)))
         G[:, 0] = 1.3
         every = eq.apply_matrix(G)
+        fixed = rectify(every, clip_)
         G[:] = 1.0
         G[2, 1] = 1.4  # one leg: the others' world rotations are the input's
         one = eq.apply_matrix(G)
         outputs.append(
             (
                 every.global_positions(),
+                fixed.channels,
+                fixed.global_positions(),
                 one.global_positions(),
                 one.end_site_positions(),
                 one.world_fl()[0],
-                rectify(every, clip_).channels,
             )
         )
+        results.append(every)
     for mine, theirs in zip(*outputs, strict=True):
         np.testing.assert_array_equal(mine, theirs)
     assert m.computed("rotations_fl") is None
     assert m.joint_pieces("rotations_fl").made() < m.skeleton.n_joints
+    held = results[1].joint_pieces("rotations_fl").own.values()
+    arrays = sum(isinstance(R, np.ndarray) for R in held)
+    # a long result keeps what rebuilds its world rotations, made only where read (the legs
+    # and arms rectify reads)
+    assert arrays == (0 if compact else m.skeleton.n_joints)
+    if compact:
+        built = sum(R._value is not None for R in held)
+        assert 0 < built < m.skeleton.n_joints // 2

@@ -325,7 +325,10 @@ class Equalizer:
         # the input's world rotations where the joint has not moved (never all read)
         Rg, pg = OverlayPieces(last.Rg.base, last.Rg.own), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
-        forward_pieces(sk.parents, R, t, Rg, pg, moved)
+        # a long clip: each moved joint's world rotations let go once its children have
+        # theirs, what rebuilds them kept instead (2.8x the channels for every joint's)
+        release = _world_release(sk.parents, R, Rg, moved) if self._compact else None
+        forward_pieces(sk.parents, R, t, Rg, pg, moved, release=release)
         for a in (*patches.values(), *R.own.values(), *t, *Rg.own.values(), *pg):
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
@@ -597,6 +600,54 @@ class _RotvecJoint:
         out = self.chunk.matrices(slice(self.joint, self.joint + 1))[:, :, 0]
         out.setflags(write=False)
         return out
+
+
+def _raw(pieces: OverlayPieces, j: int):
+    """What ``pieces`` holds for joint ``j``: its own value as it is (an array or what
+    rebuilds it), else the base's array."""
+    own = pieces.own.get(j)
+    return pieces.base[j] if own is None else own
+
+
+def _world_release(parents, R: OverlayPieces, Rg: OverlayPieces, moved):
+    """For forward_pieces' ``release``: a moved joint → a :class:`_WorldLater` of its chain
+    from its nearest unmoved ancestor (whose world rotations the state keeps as they are)."""
+    moved = {int(j) for j in moved}
+
+    def release(j: int) -> _WorldLater:
+        chain = []
+        k = j
+        while k >= 0 and k in moved:
+            chain.append(k)
+            k = int(parents[k])
+        start = None if k < 0 else _raw(Rg, k)
+        return _WorldLater(start, tuple(_raw(R, i) for i in reversed(chain)))
+
+    return release
+
+
+class _WorldLater:
+    """A joint's world rotations (3, 3, F) rebuilt when first read, then kept: from its
+    nearest held ancestor's (``start``, an array or what gives it; None above the root)
+    and the local rotations of the joints below it down to this one (arrays or what
+    rebuilds them), with forward kinematics' own einsum: the same values. Holds no state
+    and no Motion, so a later result that shares it holds no earlier result."""
+
+    def __init__(self, start, local: tuple):
+        self.start, self.local = start, local
+        self._value: np.ndarray | None = None
+
+    def __call__(self) -> np.ndarray:
+        if self._value is None:  # two threads may both compute it: the same values
+            start = self.start
+            R = start if start is None or isinstance(start, np.ndarray) else start()
+            for part in self.local:
+                L = part if isinstance(part, np.ndarray) else part()
+                R = L if R is None else np.einsum("amf,mbf->abf", R, L)
+            assert R is not None
+            R.setflags(write=False)
+            self._value = R
+        return self._value
 
 
 class _EulerLater:

@@ -55,7 +55,7 @@ from ..motion.kinematics import (
     matmul_fl,
     matvec_fl,
 )
-from ..motion.motion import Motion, motion_from_local
+from ..motion.motion import Motion, OverlayPieces, motion_from_local
 from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
@@ -181,7 +181,7 @@ def _motion_with(
     move = np.ascontiguousarray(shift.T)  # (3, F)
     t = list(edited.joint_pieces("local_translations_fl"))
     t[0] = t[0] + move
-    Rg = list(edited.joint_pieces("rotations_fl"))
+    Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
     below = descendants(sk.parents, list(dict.fromkeys(turned)))
     pg = list(edited.joint_pieces("positions_fl"))
     redone = set(below.tolist())

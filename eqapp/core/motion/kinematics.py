@@ -84,12 +84,19 @@ def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced
     return Rg, pg
 
 
-def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None) -> None:
+def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, release=None) -> None:
     """:func:`forward_kinematics_fl` on per-joint arrays: for ``joints`` (parents first), new
     global rotations (3, 3, F) and positions (3, F) into the lists ``Rg``, ``pg`` from the
     sequences of local ``R`` and ``t`` (``replaced``, ``known`` as there); the same values to
-    the bit. A clip that changes a few joints shares the other joints' arrays."""
+    the bit. A clip that changes a few joints shares the other joints' arrays.
+
+    ``release``: joint → what ``Rg`` holds for it instead of its array once its children
+    are done (a long clip keeps what rebuilds them: its rotations are never all held)."""
     replaced, known = replaced or {}, known or {}
+    joints = [int(j) for j in joints]
+    mine = set(joints)
+    # per parent its last child here: after that one its rotations are released
+    last_child = {int(parents[j]): j for j in joints} if release is not None else {}
     for j in joints:
         local = replaced[j] if j in replaced else R[j]  # R[j] may be made when read
         p = parents[j]
@@ -99,6 +106,11 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None) -> 
             Rg[j], pg[j] = known[j], child_world(Rg[p], pg[p], None, t[j])[1]
         else:
             Rg[j], pg[j] = child_world(Rg[p], pg[p], local, t[j])
+        if release is not None:
+            if p in mine and last_child[p] == j:
+                Rg[p] = release(int(p))
+            if j not in last_child:  # no child among the joints: done with it
+                Rg[j] = release(j)
 
 
 def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None):

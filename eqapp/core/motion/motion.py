@@ -560,18 +560,24 @@ class Motion:
         return 72 * self.skeleton.n_joints * self.n_frames > WORLD_WHOLE_BYTES
 
     def _world_rotation(self, j: int) -> np.ndarray:
-        """(3, 3, F) joint ``j``'s world rotations from its parent's (made the same way, and
-        kept) and its own local rotations: the same einsum per frame as the whole array's
-        forward kinematics, the same values. The local rotations are the clip's pieces if
-        made, else made for this and let go."""
-        p = self.skeleton.parents[j]
-        local = self._lazy_R._done.get(j) if self._lazy_R is not None else None
-        if local is None:
-            local = self._local_rotation(j)
-        if p < 0:
-            return np.array(local)
-        parent = self.joint_pieces("rotations_fl")[p]
-        return np.einsum("amf,mbf->abf", parent, local)
+        """(3, 3, F) joint ``j``'s world rotations down its chain from the nearest ancestor
+        whose are kept (else the root), with the whole array's einsum per frame: the same
+        values. Only ``j``'s are kept (the feet code reads a few joints along each leg, the
+        elbows' limits the arms': their chains' every joint would be most of the body); the
+        local rotations are the clip's pieces where made, else made for this and let go."""
+        parents, made = self.skeleton.parents, self._lazy_Rg._done if self._lazy_Rg else {}
+        chain = [j]
+        while parents[chain[-1]] >= 0 and parents[chain[-1]] not in made:
+            chain.append(int(parents[chain[-1]]))
+        top = parents[chain[-1]]
+        R = made[top] if top >= 0 else None
+        for k in reversed(chain):
+            local = self._lazy_R._done.get(k) if self._lazy_R is not None else None
+            if local is None:
+                local = self._local_rotation(k)
+            R = np.array(local) if R is None else np.einsum("amf,mbf->abf", R, local)
+        assert R is not None  # the chain holds j at least
+        return R
 
     def _forward_kinematics(self, keep_rotations: bool = True, sites=None) -> tuple:
         """Global rotations (3, 3, J, F), positions (3, J, F) and the same positions' (F, J, 3)
