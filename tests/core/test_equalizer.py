@@ -273,9 +273,5 @@ def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(
     assert m.joint_pieces("rotations_fl").made() < m.skeleton.n_joints
     held = results[1].joint_pieces("rotations_fl").own.values()
     arrays = sum(isinstance(R, np.ndarray) for R in held)
-    # a long result keeps what rebuilds its world rotations, made only where read (the legs
-    # and arms rectify reads)
+    # a long result keeps what rebuilds its world rotations when read, not them
     assert arrays == (0 if compact else m.skeleton.n_joints)
-    if compact:
-        built = sum(R._value is not None for R in held)
-        assert 0 < built < m.skeleton.n_joints // 2

@@ -446,6 +446,7 @@ class Equalizer:
             n_frames=self.motion.n_frames,
             source=self.motion.source,
             channel_columns=lambda columns: _patched_columns(base, patches, columns),
+            channels_copy=lambda: _patched(prev_ch, base, patches, changed, keep=False),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
                 "global_p": lambda: spare.positions(prev_p_ref, pg, moved, made),
@@ -526,10 +527,11 @@ def _changed_columns(old: dict, new: dict) -> list[int]:
     return [c for c in new if old.get(c) is not new[c]] + [c for c in old if c not in new]
 
 
-def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
+def _patched(prev, base: np.ndarray, patches: dict, changed, keep: bool = True) -> np.ndarray:
     """(F, C) channels: ``prev`` with the ``changed`` columns rewritten, or (without ``prev``)
     ``base`` with every patched column replaced. The patches then become views of its
-    columns (read-only), so a result's channels are held once, not also as patches."""
+    columns (read-only), so a result's channels are held once, not also as patches;
+    ``keep=False``: a writable array for the caller, the patches left as they were."""
     out = np.array(base if prev is None else prev)
     columns = list(patches if prev is None else changed)
     # a chunk's angles let go once its columns are written: they are never all held at once
@@ -549,6 +551,8 @@ def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
                 value.chunk.forget()
         else:
             out[:, c] = value
+    if not keep:
+        return out
     out.setflags(write=False)
     for c in patches:  # the Euler chunks' angles (1x the channels) are let go
         patches[c] = out[:, c]
@@ -627,27 +631,26 @@ def _world_release(parents, R: OverlayPieces, Rg: OverlayPieces, moved):
 
 
 class _WorldLater:
-    """A joint's world rotations (3, 3, F) rebuilt when first read, then kept: from its
-    nearest held ancestor's (``start``, an array or what gives it; None above the root)
-    and the local rotations of the joints below it down to this one (arrays or what
-    rebuilds them), with forward kinematics' own einsum: the same values. Holds no state
-    and no Motion, so a later result that shares it holds no earlier result."""
+    """A joint's world rotations (3, 3, F), rebuilt each time they are read (nothing kept:
+    rectify reads each leg and arm joint's once or twice, and kept they were 1.2x the
+    channels per result): from its nearest held ancestor's (``start``, an array or what
+    gives it; None above the root) and the local rotations of the joints below it down to
+    this one (arrays or what rebuilds them), with forward kinematics' own einsum: the same
+    values. Holds no state and no Motion, so a later result that shares it holds no
+    earlier result."""
 
     def __init__(self, start, local: tuple):
         self.start, self.local = start, local
-        self._value: np.ndarray | None = None
 
     def __call__(self) -> np.ndarray:
-        if self._value is None:  # two threads may both compute it: the same values
-            start = self.start
-            R = start if start is None or isinstance(start, np.ndarray) else start()
-            for part in self.local:
-                L = part if isinstance(part, np.ndarray) else part()
-                R = L if R is None else np.einsum("amf,mbf->abf", R, L)
-            assert R is not None
-            R.setflags(write=False)
-            self._value = R
-        return self._value
+        start = self.start
+        R = start if start is None or isinstance(start, np.ndarray) else start()
+        for part in self.local:
+            L = part if isinstance(part, np.ndarray) else part()
+            R = L if R is None else np.einsum("amf,mbf->abf", R, L)
+        assert R is not None  # the chain holds the joint at least
+        R.setflags(write=False)
+        return R
 
 
 class _EulerLater:

@@ -209,13 +209,13 @@ def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarr
     and the Euler channels of the joints of ``local`` (three-axis orders) from those local
     rotations (3, 3, F), nearest the edited channels."""
     sk = edited.skeleton
-    channels = np.array(edited.channels)
+    channels = edited.channels_copy()  # the edit's own are not built for it
     for axis, column in sk.position_columns[0].items():
         channels[:, column] = root_t[axis]
     by_order: dict[str, list[int]] = {}
     for j in local:
         by_order.setdefault(sk.rotation_orders[j], []).append(j)
-    by_columns = edited.channels.T  # (C, F) view
+    by_columns = channels.T  # (C, F) view: the edit's, but for the root position columns
     for order, joints in by_order.items():
         cols = np.array([sk.rotation_columns[j] for j in joints])  # (k, 3)
         R = np.stack([local[j] for j in joints], axis=2)  # (3, 3, k, F)
@@ -420,7 +420,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=np.array(Rg[f.ankle]),
+        ankle_R=Rg[f.ankle],  # read-only, not copied: the reference keeps it
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),

@@ -193,6 +193,7 @@ class Motion:
         deferred: Mapping[str, Callable[[], np.ndarray]] | None = None,
         pieces: Mapping[str, Sequence[np.ndarray]] | None = None,
         channel_columns: Callable[[np.ndarray], np.ndarray] | None = None,
+        channels_copy: Callable[[], np.ndarray] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -216,6 +217,10 @@ class Motion:
         ``channel_columns``: with deferred channels, a function (k,) columns → a fresh (F, k)
         array equal to ``channels[:, columns]``, for :meth:`joint_channels` while the whole
         matrix is not built (a plot of one joint never assembles the body's Euler channels).
+
+        ``channels_copy``: with deferred channels, a function giving a fresh writable (F, C)
+        array equal to them, for :meth:`channels_copy` while they are not built (nothing
+        kept: a caller that rewrites a copy would otherwise hold them twice).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
@@ -257,6 +262,7 @@ class Motion:
         self._deferred = deferred
         self._pieces = kept
         self._channel_columns = channel_columns if channels is None else None
+        self._channels_copy = channels_copy if channels is None else None
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
@@ -282,6 +288,7 @@ class Motion:
         self._lazy_R: LazyPieces | None = None  # the local rotations' per-joint pieces
         self._lazy_Rg: LazyPieces | None = None  # a long clip's world rotations, per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
+        self._channels_copy: Callable[[], np.ndarray] | None = None
 
     @property
     def channels(self) -> np.ndarray:
@@ -289,6 +296,14 @@ class Motion:
         if self._channels is None:
             self._channels = self._cached("channels", lambda: None)
         return self._channels
+
+    def channels_copy(self) -> np.ndarray:
+        """A fresh writable (F, C) array equal to :attr:`channels`; made without building
+        (and keeping) the channels where they are deferred and the clip can (``from_arrays``'
+        ``channels_copy``): rectify's result rewrites a few columns of its edit's."""
+        if self._channels is None and self._channels_copy is not None:
+            return self._channels_copy()
+        return np.array(self.channels)
 
     def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
         """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
@@ -312,6 +327,7 @@ class Motion:
             _deferred={},
             _pieces={},
             _channel_columns=None,
+            _channels_copy=None,
             _lazy_R=None,
             _lazy_Rg=None,
         )
