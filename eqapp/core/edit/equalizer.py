@@ -534,21 +534,30 @@ def _patched(prev, base: np.ndarray, patches: dict, changed, keep: bool = True) 
     ``keep=False``: a writable array for the caller, the patches left as they were."""
     out = np.array(base if prev is None else prev)
     columns = list(patches if prev is None else changed)
-    # a chunk's angles let go once its columns are written: they are never all held at once
-    left: dict[_EulerLater, int] = {}
+    # a chunk's angles let go once its columns are written: they are never all held at once;
+    # a long clip's a joint at a time (a chunk's rebuilt matrices were 0.75x the channels)
+    left: dict[object, int] = {}
     for c in columns:
         value = patches.get(c)
         if isinstance(value, _LaterColumn):
-            left[value.chunk] = left.get(value.chunk, 0) + 1
+            left[value.key] = left.get(value.key, 0) + 1
+    joint: dict[object, np.ndarray] = {}
     for c in columns:
         value = patches.get(c)
         if value is None:
             out[:, c] = base[:, c]
         elif isinstance(value, _LaterColumn):
-            out[:, c] = value.values()
-            left[value.chunk] -= 1
-            if not left[value.chunk]:
+            key = value.key
+            if key is value.chunk:
+                out[:, c] = value.values()
+            else:
+                if key not in joint:
+                    joint[key] = value.chunk.joint_angles(value.joint, keep=False)
+                out[:, c] = joint[key][value.axis]
+            left[key] -= 1
+            if not left[key]:
                 value.chunk.forget()
+                joint.pop(key, None)
         else:
             out[:, c] = value
     if not keep:
@@ -687,8 +696,9 @@ class _EulerLater:
         the same values, if asked for."""
         self._angles = None
 
-    def joint_angles(self, i: int) -> np.ndarray:
-        """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built."""
+    def joint_angles(self, i: int, keep: bool = True) -> np.ndarray:
+        """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built;
+        ``keep=False``: not kept when made."""
         if self._angles is not None:
             return self._angles[:, i]
         one = self._joints.get(i)
@@ -698,7 +708,8 @@ class _EulerLater:
             reference = self.channels[:, self.rc[at]].transpose(2, 1, 0)
             one = euler_nearest_fl(self.order, R, reference)[:, 0]
             one.setflags(write=False)
-            self._joints[i] = one
+            if keep:
+                self._joints[i] = one
         return one
 
 
@@ -709,6 +720,12 @@ class _LaterColumn:
     chunk: _EulerLater
     axis: int
     joint: int
+
+    @property
+    def key(self) -> object:
+        """What :func:`_patched` computes at once for this column: the whole chunk's angles,
+        or (a long clip's chunk, its matrices rebuilt when read) this joint's."""
+        return self.chunk if isinstance(self.chunk.R, np.ndarray) else (self.chunk, self.joint)
 
     def values(self) -> np.ndarray:
         """(F,) the column's values (the whole chunk's angles computed)."""

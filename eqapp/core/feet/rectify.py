@@ -212,14 +212,12 @@ def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarr
     channels = edited.channels_copy()  # the edit's own are not built for it
     for axis, column in sk.position_columns[0].items():
         channels[:, column] = root_t[axis]
-    by_order: dict[str, list[int]] = {}
-    for j in local:
-        by_order.setdefault(sk.rotation_orders[j], []).append(j)
     by_columns = channels.T  # (C, F) view: the edit's, but for the root position columns
-    for order, joints in by_order.items():
-        cols = np.array([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        R = np.stack([local[j] for j in joints], axis=2)  # (3, 3, k, F)
-        angles = euler_nearest_fl(order, R, by_columns[cols.T])  # (3, k, F)
+    # a joint at a time (per joint and frame, the same values as a stack of them): a long
+    # clip's stack of the turned joints' rotations was 0.8x the channels
+    for j in local:
+        cols = sk.rotation_columns[j][None]  # (1, 3)
+        angles = euler_nearest_fl(sk.rotation_orders[j], local[j][:, :, None], by_columns[cols.T])
         channels[:, cols.T] = angles.transpose(2, 0, 1)
     return channels
 
