@@ -19,8 +19,9 @@ from PySide6.QtWidgets import (
 
 from ..core.document import stack
 from ..core.document.operations import BASE, Texture
-from ..core.motion.info import pose_warnings
+from ..core.motion.info import calibration_jump
 from .bindings import signals_blocked
+from .settle import AfterResult
 from .weight_slider import WeightSlider, hz_label
 
 WARPS = ("none", "auto", "pins")
@@ -82,7 +83,7 @@ class QtTexturePanel(QWidget):
         layout.addLayout(self.bands)
         layout.addStretch(1)
         self.session.decomposition_changed.connect(self._rebuild)
-        self.session.operations_changed.connect(self.refresh)
+        self.session.operations_changed.connect(AfterResult(self.session, self.refresh, self))
         self._rebuild()
 
     @property
@@ -210,7 +211,7 @@ def open_source(panel, path: Path, use) -> None:
             return
         after, label = use(stack.with_source(panel.session.state, source), op, source)
         panel.edits.push(after, label)
-        if pose_warnings(source.motion):
+        if calibration_jump(source.motion) is not None:
             _trim_calibration_frame(panel, source)
 
     panel.window.loader.start(
