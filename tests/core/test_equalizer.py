@@ -273,5 +273,7 @@ def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(
     assert m.joint_pieces("rotations_fl").made() < m.skeleton.n_joints
     held = results[1].joint_pieces("rotations_fl").own.values()
     arrays = sum(isinstance(R, np.ndarray) for R in held)
-    # a long result keeps what rebuilds its world rotations when read, not them
-    assert arrays == (0 if compact else m.skeleton.n_joints)
+    # a long result keeps what rebuilds its world rotations when read, not them, but for
+    # its End Sites' parents
+    sites = len({s.parent for s in m.skeleton.end_sites})
+    assert arrays == (sites if compact else m.skeleton.n_joints)

@@ -327,7 +327,7 @@ class Equalizer:
         moved = descendants(sk.parents, joints_changed)
         # a long clip: each moved joint's world rotations let go once its children have
         # theirs, what rebuilds them kept instead (2.8x the channels for every joint's)
-        release = _world_release(sk.parents, R, Rg, moved) if self._compact else None
+        release = _world_release(sk, R, Rg, moved) if self._compact else None
         forward_pieces(sk.parents, R, t, Rg, pg, moved, release=release)
         for a in (*patches.values(), *R.own.values(), *t, *Rg.own.values(), *pg):
             if isinstance(a, np.ndarray):
@@ -622,12 +622,19 @@ def _raw(pieces: OverlayPieces, j: int):
     return pieces.base[j] if own is None else own
 
 
-def _world_release(parents, R: OverlayPieces, Rg: OverlayPieces, moved):
+def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
     """For forward_pieces' ``release``: a moved joint → a :class:`_WorldLater` of its chain
-    from its nearest unmoved ancestor (whose world rotations the state keeps as they are)."""
-    moved = {int(j) for j in moved}
+    from its nearest unmoved ancestor (whose world rotations the state keeps as they are);
+    an End Site's parent keeps its array (the window draws every result's End Sites: their
+    chains rebuilt for each would cost more than the move)."""
+    moved, parents = {int(j) for j in moved}, sk.parents
+    keep = {s.parent for s in sk.end_sites}
 
-    def release(j: int) -> _WorldLater:
+    def release(j: int) -> np.ndarray | _WorldLater:
+        if j in keep:
+            kept = Rg.own[j]
+            assert isinstance(kept, np.ndarray)  # just made by forward kinematics
+            return kept
         chain = []
         k = j
         while k >= 0 and k in moved:
