@@ -264,6 +264,8 @@ def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(
                 one.global_positions(),
                 one.end_site_positions(),
                 one.world_fl()[0],
+                every.world_fl()[0],  # a long result's built in one pass
+                fixed.world_fl()[0],  # and through rectify's overlay of them
             )
         )
         results.append(every)

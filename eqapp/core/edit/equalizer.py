@@ -668,6 +668,13 @@ class _WorldLater:
         R.setflags(write=False)
         return R
 
+    def from_parent(self, parent: np.ndarray, out: np.ndarray) -> None:
+        """The rotations into ``out`` from the parent's world rotations ``parent`` (of a
+        clip whose every world rotation is being built, parents first: Motion.world_fl)."""
+        part = self.local[-1]
+        L = part if isinstance(part, np.ndarray) else part()
+        np.einsum("amf,mbf->abf", parent, L, out=out)
+
 
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the

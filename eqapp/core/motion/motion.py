@@ -160,6 +160,27 @@ class OverlayPieces(_JointSequence):
 _LAZY = (LazyPieces, OverlayPieces)
 
 
+def _rebuilt_on_read(parts) -> bool:
+    """Whether per-joint pieces rebuild some joints' arrays on every read (functions kept
+    instead of arrays, here or in the pieces they overlay: a long result's world rotations)."""
+    while isinstance(parts, OverlayPieces):
+        if any(not isinstance(v, np.ndarray) for v in parts.own.values()):
+            return True
+        parts = parts.base
+    return False
+
+
+def _raw_piece(parts, j: int):
+    """What per-joint pieces hold for joint ``j``, through the overlays: an array, or what
+    gives it."""
+    while isinstance(parts, OverlayPieces):
+        value = parts.own.get(j)
+        if value is not None:
+            return value
+        parts = parts.base
+    return parts[j]
+
+
 class Motion:
     """An immutable clip. Derived arrays are computed on first use and cached."""
 
@@ -371,13 +392,34 @@ class Motion:
         value = self._cache.get(key)
         if value is None:
             parts = self._pieces.get(key)
-            if parts is not None:
+            if (
+                key == "rotations_fl"
+                and isinstance(parts, OverlayPieces)
+                and _rebuilt_on_read(parts)
+            ):
+                value = self._stacked_world(parts)
+            elif parts is not None:
                 value = np.stack(parts, axis=-2)
             else:
                 value = self._deferred.pop(key, compute)()
             value.setflags(write=False)
             self._cache[key] = value
         return value
+
+    def _stacked_world(self, parts: OverlayPieces) -> np.ndarray:
+        """(3, 3, J, F) world rotations from pieces some of which are rebuilt when read down
+        their chains (a long result's, or a clip made from one): those from their parent's,
+        just written (``from_parent``: the same einsum, the same values), in one pass where
+        rebuilding each joint's chain was a forward kinematics per joint."""
+        sk = self.skeleton
+        out = np.empty((3, 3, sk.n_joints, self.n_frames))
+        for j, p in enumerate(sk.parents):
+            value = _raw_piece(parts, j)
+            if p >= 0 and hasattr(value, "from_parent"):
+                value.from_parent(out[:, :, p], out[:, :, j])
+            else:
+                out[:, :, j] = parts[j]
+        return out
 
     def joint_pieces(self, key: str) -> Sequence[np.ndarray]:
         """Per joint, one of the frames-last arrays (key: "local_rotations_fl" (3, 3, F),
