@@ -283,19 +283,15 @@ class Equalizer:
         R0 = self._input_R = m.joint_pieces("local_rotations_fl")
         # per joint (3, F), a constant OFFSET broadcast (no memory)
         t0 = m.joint_pieces("local_translations_fl")
-        Rg0, pg0 = m.world_fl()  # pg0 may be a view of the (F, J, 3) positions: not copied
-        for a in (Rg0, pg0):
-            a.setflags(write=False)
-        J = sk.n_joints
+        # its world rotations per joint: views of the whole array, or (a long clip) each
+        # joint's made when first read (a change of every joint reads none); its positions
+        # views of the (F, J, 3) array, not copied
+        Rg0 = m.joint_pieces("rotations_fl")
+        pg0 = m.joint_pieces("positions_fl")
         self._input_state = _State(
-            self._identity,
-            {},
-            OverlayPieces(R0, {}),
-            t0,
-            tuple(Rg0[:, :, j] for j in range(J)),
-            tuple(pg0[:, j] for j in range(J)),
+            self._identity, {}, OverlayPieces(R0, {}), t0, OverlayPieces(Rg0, {}), tuple(pg0)
         )
-        self._input_state.motion = self._motion_from(m.channels, R0, t0, Rg0, pg0)
+        self._input_state.motion = self._motion_from(m, R0, t0, Rg0, pg0)
         self._state = self._input_state
         # per signal column: is it a rotation column, and which
         n = smap.n_signals
@@ -326,13 +322,17 @@ class Equalizer:
         t_cols = changed_cols[self._col_kind[changed_cols] == 1]
         if t_cols.size:
             self._update_translations(t_cols, W, unit_cols, t, patches)
-        Rg, pg = list(last.Rg), list(last.pg)
+        # the input's world rotations where the joint has not moved (never all read)
+        Rg, pg = OverlayPieces(last.Rg.base, last.Rg.own), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
-        forward_pieces(sk.parents, R, t, Rg, pg, moved)
-        for a in (*patches.values(), *R.own.values(), *t, *Rg, *pg):
+        # a long clip: each moved joint's world rotations let go once its children have
+        # theirs, what rebuilds them kept instead (2.8x the channels for every joint's)
+        release = _world_release(sk, R, Rg, moved) if self._compact else None
+        forward_pieces(sk.parents, R, t, Rg, pg, moved, release=release)
+        for a in (*patches.values(), *R.own.values(), *t, *Rg.own.values(), *pg):
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
-        self._state = _State(W, patches, R, tuple(t), tuple(Rg), tuple(pg))
+        self._state = _State(W, patches, R, tuple(t), Rg, tuple(pg))
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
@@ -446,6 +446,7 @@ class Equalizer:
             n_frames=self.motion.n_frames,
             source=self.motion.source,
             channel_columns=lambda columns: _patched_columns(base, patches, columns),
+            channels_copy=lambda: _patched(prev_ch, base, patches, changed, keep=False),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
                 "global_p": lambda: spare.positions(prev_p_ref, pg, moved, made),
@@ -461,17 +462,20 @@ class Equalizer:
         weakref.finalize(state.motion, spare.release, made)  # its positions: the next spare
         return state.motion
 
-    def _motion_from(self, channels, R, t, Rg, pg) -> Motion:
+    def _motion_from(self, m: Motion, R, t, Rg, pg) -> Motion:
         # the input's arrays are read-only and never written: shared, not copied
+        whole = m.computed("rotations_fl")
         return Motion.from_arrays(
-            self.motion.skeleton,
-            self.motion.frame_time,
-            channels,
+            m.skeleton,
+            m.frame_time,
+            m.channels,
             copy=False,
-            source=self.motion.source,
-            rotations_fl=Rg,
-            positions_fl=pg,
-            pieces={"local_rotations_fl": R, "local_translations_fl": t},
+            source=m.source,
+            rotations_fl=whole,
+            positions_fl=None if whole is None else m.positions_fl(),
+            deferred=None if whole is not None else {"global_p": m.global_positions},
+            pieces={"local_rotations_fl": R, "local_translations_fl": t}
+            | ({} if whole is not None else {"rotations_fl": Rg, "positions_fl": pg}),
         )
 
     # -- names -----------------------------------------------------------------------------
@@ -513,7 +517,7 @@ class _State:
     patches: dict[int, np.ndarray | _LaterColumn]
     R: OverlayPieces
     t: Sequence[np.ndarray]
-    Rg: tuple[np.ndarray, ...]
+    Rg: OverlayPieces
     pg: tuple[np.ndarray, ...]
     motion: Motion | None = None
 
@@ -523,29 +527,41 @@ def _changed_columns(old: dict, new: dict) -> list[int]:
     return [c for c in new if old.get(c) is not new[c]] + [c for c in old if c not in new]
 
 
-def _patched(prev, base: np.ndarray, patches: dict, changed) -> np.ndarray:
+def _patched(prev, base: np.ndarray, patches: dict, changed, keep: bool = True) -> np.ndarray:
     """(F, C) channels: ``prev`` with the ``changed`` columns rewritten, or (without ``prev``)
     ``base`` with every patched column replaced. The patches then become views of its
-    columns (read-only), so a result's channels are held once, not also as patches."""
+    columns (read-only), so a result's channels are held once, not also as patches;
+    ``keep=False``: a writable array for the caller, the patches left as they were."""
     out = np.array(base if prev is None else prev)
     columns = list(patches if prev is None else changed)
-    # a chunk's angles let go once its columns are written: they are never all held at once
-    left: dict[_EulerLater, int] = {}
+    # a chunk's angles let go once its columns are written: they are never all held at once;
+    # a long clip's a joint at a time (a chunk's rebuilt matrices were 0.75x the channels)
+    left: dict[object, int] = {}
     for c in columns:
         value = patches.get(c)
         if isinstance(value, _LaterColumn):
-            left[value.chunk] = left.get(value.chunk, 0) + 1
+            left[value.key] = left.get(value.key, 0) + 1
+    joint: dict[object, np.ndarray] = {}
     for c in columns:
         value = patches.get(c)
         if value is None:
             out[:, c] = base[:, c]
         elif isinstance(value, _LaterColumn):
-            out[:, c] = value.values()
-            left[value.chunk] -= 1
-            if not left[value.chunk]:
+            key = value.key
+            if key is value.chunk:
+                out[:, c] = value.values()
+            else:
+                if key not in joint:
+                    joint[key] = value.chunk.joint_angles(value.joint, keep=False)
+                out[:, c] = joint[key][value.axis]
+            left[key] -= 1
+            if not left[key]:
                 value.chunk.forget()
+                joint.pop(key, None)
         else:
             out[:, c] = value
+    if not keep:
+        return out
     out.setflags(write=False)
     for c in patches:  # the Euler chunks' angles (1x the channels) are let go
         patches[c] = out[:, c]
@@ -599,6 +615,67 @@ class _RotvecJoint:
         return out
 
 
+def _raw(pieces: OverlayPieces, j: int):
+    """What ``pieces`` holds for joint ``j``: its own value as it is (an array or what
+    rebuilds it), else the base's array."""
+    own = pieces.own.get(j)
+    return pieces.base[j] if own is None else own
+
+
+def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
+    """For forward_pieces' ``release``: a moved joint → a :class:`_WorldLater` of its chain
+    from its nearest unmoved ancestor (whose world rotations the state keeps as they are);
+    an End Site's parent keeps its array (the window draws every result's End Sites: their
+    chains rebuilt for each would cost more than the move)."""
+    moved, parents = {int(j) for j in moved}, sk.parents
+    keep = {s.parent for s in sk.end_sites}
+
+    def release(j: int) -> np.ndarray | _WorldLater:
+        if j in keep:
+            kept = Rg.own[j]
+            assert isinstance(kept, np.ndarray)  # just made by forward kinematics
+            return kept
+        chain = []
+        k = j
+        while k >= 0 and k in moved:
+            chain.append(k)
+            k = int(parents[k])
+        start = None if k < 0 else _raw(Rg, k)
+        return _WorldLater(start, tuple(_raw(R, i) for i in reversed(chain)))
+
+    return release
+
+
+class _WorldLater:
+    """A joint's world rotations (3, 3, F), rebuilt each time they are read (nothing kept:
+    rectify reads each leg and arm joint's once or twice, and kept they were 1.2x the
+    channels per result): from its nearest held ancestor's (``start``, an array or what
+    gives it; None above the root) and the local rotations of the joints below it down to
+    this one (arrays or what rebuilds them), with forward kinematics' own einsum: the same
+    values. Holds no state and no Motion, so a later result that shares it holds no
+    earlier result."""
+
+    def __init__(self, start, local: tuple):
+        self.start, self.local = start, local
+
+    def __call__(self) -> np.ndarray:
+        start = self.start
+        R = start if start is None or isinstance(start, np.ndarray) else start()
+        for part in self.local:
+            L = part if isinstance(part, np.ndarray) else part()
+            R = L if R is None else np.einsum("amf,mbf->abf", R, L)
+        assert R is not None  # the chain holds the joint at least
+        R.setflags(write=False)
+        return R
+
+    def from_parent(self, parent: np.ndarray, out: np.ndarray) -> None:
+        """The rotations into ``out`` from the parent's world rotations ``parent`` (of a
+        clip whose every world rotation is being built, parents first: Motion.world_fl)."""
+        part = self.local[-1]
+        L = part if isinstance(part, np.ndarray) else part()
+        np.einsum("amf,mbf->abf", parent, L, out=out)
+
+
 class _EulerLater:
     """The Euler channels (3, k, F) of one chunk of joints (one rotation order), nearest the
     input's ``channels`` (F, C) in columns ``rc`` (k, 3), computed on first use: a slider move
@@ -633,8 +710,9 @@ class _EulerLater:
         the same values, if asked for."""
         self._angles = None
 
-    def joint_angles(self, i: int) -> np.ndarray:
-        """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built."""
+    def joint_angles(self, i: int, keep: bool = True) -> np.ndarray:
+        """(3, F) the chunk's ``i``-th joint's angles, without the others' if not yet built;
+        ``keep=False``: not kept when made."""
         if self._angles is not None:
             return self._angles[:, i]
         one = self._joints.get(i)
@@ -644,7 +722,8 @@ class _EulerLater:
             reference = self.channels[:, self.rc[at]].transpose(2, 1, 0)
             one = euler_nearest_fl(self.order, R, reference)[:, 0]
             one.setflags(write=False)
-            self._joints[i] = one
+            if keep:
+                self._joints[i] = one
         return one
 
 
@@ -655,6 +734,12 @@ class _LaterColumn:
     chunk: _EulerLater
     axis: int
     joint: int
+
+    @property
+    def key(self) -> object:
+        """What :func:`_patched` computes at once for this column: the whole chunk's angles,
+        or (a long clip's chunk, its matrices rebuilt when read) this joint's."""
+        return self.chunk if isinstance(self.chunk.R, np.ndarray) else (self.chunk, self.joint)
 
     def values(self) -> np.ndarray:
         """(F,) the column's values (the whole chunk's angles computed)."""

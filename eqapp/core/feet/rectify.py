@@ -58,7 +58,7 @@ from ..motion.kinematics import (
     matmul_fl,
     matvec_fl,
 )
-from ..motion.motion import Motion, motion_from_local
+from ..motion.motion import Motion, OverlayPieces, motion_from_local
 from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
@@ -184,7 +184,7 @@ def _motion_with(
     move = np.ascontiguousarray(shift.T)  # (3, F)
     t = list(edited.joint_pieces("local_translations_fl"))
     t[0] = t[0] + move
-    Rg = list(edited.joint_pieces("rotations_fl"))
+    Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
     below = descendants(sk.parents, list(dict.fromkeys(turned)))
     pg = list(edited.joint_pieces("positions_fl"))
     redone = set(below.tolist())
@@ -212,17 +212,15 @@ def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarr
     and the Euler channels of the joints of ``local`` (three-axis orders) from those local
     rotations (3, 3, F), nearest the edited channels."""
     sk = edited.skeleton
-    channels = np.array(edited.channels)
+    channels = edited.channels_copy()  # the edit's own are not built for it
     for axis, column in sk.position_columns[0].items():
         channels[:, column] = root_t[axis]
-    by_order: dict[str, list[int]] = {}
+    by_columns = channels.T  # (C, F) view: the edit's, but for the root position columns
+    # a joint at a time (per joint and frame, the same values as a stack of them): a long
+    # clip's stack of the turned joints' rotations was 0.8x the channels
     for j in local:
-        by_order.setdefault(sk.rotation_orders[j], []).append(j)
-    by_columns = edited.channels.T  # (C, F) view
-    for order, joints in by_order.items():
-        cols = np.array([sk.rotation_columns[j] for j in joints])  # (k, 3)
-        R = np.stack([local[j] for j in joints], axis=2)  # (3, 3, k, F)
-        angles = euler_nearest_fl(order, R, by_columns[cols.T])  # (3, k, F)
+        cols = sk.rotation_columns[j][None]  # (1, 3)
+        angles = euler_nearest_fl(sk.rotation_orders[j], local[j][:, :, None], by_columns[cols.T])
         channels[:, cols.T] = angles.transpose(2, 0, 1)
     return channels
 
@@ -443,7 +441,9 @@ def _edge_neighbours(stances, edges, n: int) -> list[tuple[int, float]]:
 
 
 def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _FootPlan:
-    Rg, pg = source.world_fl()
+    # the reference's world rotations of the knee and ankle only (a long clip makes them
+    # per joint, not the body's)
+    Rg, pg = source.joint_pieces("rotations_fl"), source.positions_fl()
     planted = contacts.mask(f.name)
     heel = contacts.mask(f.name, "heel")
     stances = contacts.intervals(f.name)
@@ -458,7 +458,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
     leg = pg[:, f.ankle] - pg[:, f.hip]
     knee = hinge_limits(source, f)
     first = np.array([st for st, _ in stances], dtype=int)
-    axis = matvec_fl(Rg[:, :, f.knee, first], np.repeat(knee.hinge[:, None], len(first), 1))
+    axis = matvec_fl(Rg[f.knee][..., first], np.repeat(knee.hinge[:, None], len(first), 1))
     hip, mid, end = (pg[:, j, first] for j in (f.hip, f.knee, f.ankle))
     return _FootPlan(
         planted=planted,
@@ -471,7 +471,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=np.array(Rg[:, :, f.ankle]),
+        ankle_R=Rg[f.ankle],  # read-only, not copied: the reference keeps it
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
@@ -490,11 +490,11 @@ class _Prepared:
         self.contacts = weakref.ref(contacts)
         self.feet, self.fps = feet, fps
         n = contacts.n_frames
-        world = source.world_fl()
+        positions = source.positions_fl()  # no world rotations whole
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
         self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
-        self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, world[1], n)
+        self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
         self.travelling = (moving[1:] + moving[:-1]) / 2
@@ -510,7 +510,7 @@ class _Prepared:
         self.own_need: np.ndarray | None = None
         self._elbows: tuple | None = None
         pelvis = find_roles(source).pelvis or 0
-        path = np.array(world[1][:, pelvis].T)
+        path = np.array(positions[:, pelvis].T)
         path[:, contacts.up_index] = 0.0
         #: (F, 3) the reference pelvis's path on the ground (its up component zero)
         self.pelvis_path = path

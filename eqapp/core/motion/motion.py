@@ -59,6 +59,12 @@ _ARRAYS = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "posit
 _DEFERRABLE = (*_ARRAYS, "channels", "global_p", "end_sites")
 #: Frames per step where a whole-clip computation's temporaries would be many times the clip.
 _FRAME_BLOCK = 8192
+#: Above this many bytes of world rotations (9 · 8 · J · F) a clip read from its channels
+#: does not hold them whole (2.9x the channels): its positions come from forward kinematics
+#: a block of frames at a time, and each joint's rotations (:meth:`Motion.joint_pieces`) from
+#: its chain's when first read (the feet code reads the legs'); below it the whole array,
+#: one forward kinematics for both.
+WORLD_WHOLE_BYTES = 128 * 2**20
 
 
 class _JointSequence(Sequence[np.ndarray]):
@@ -139,6 +145,10 @@ class OverlayPieces(_JointSequence):
     def __len__(self) -> int:
         return len(self.base)
 
+    def __setitem__(self, j: int, value: np.ndarray) -> None:
+        """Joint ``j``'s own array from now on (forward kinematics writes a few joints)."""
+        self.own[operator.index(j)] = value
+
     def _part(self, j: int) -> np.ndarray:
         part = self.own.get(j)
         if part is None:
@@ -148,6 +158,27 @@ class OverlayPieces(_JointSequence):
 
 #: Pieces from_arrays keeps as they are: read-only already, their arrays made when read.
 _LAZY = (LazyPieces, OverlayPieces)
+
+
+def _rebuilt_on_read(parts) -> bool:
+    """Whether per-joint pieces rebuild some joints' arrays on every read (functions kept
+    instead of arrays, here or in the pieces they overlay: a long result's world rotations)."""
+    while isinstance(parts, OverlayPieces):
+        if any(not isinstance(v, np.ndarray) for v in parts.own.values()):
+            return True
+        parts = parts.base
+    return False
+
+
+def _raw_piece(parts, j: int):
+    """What per-joint pieces hold for joint ``j``, through the overlays: an array, or what
+    gives it."""
+    while isinstance(parts, OverlayPieces):
+        value = parts.own.get(j)
+        if value is not None:
+            return value
+        parts = parts.base
+    return parts[j]
 
 
 class Motion:
@@ -183,6 +214,7 @@ class Motion:
         deferred: Mapping[str, Callable[[], np.ndarray]] | None = None,
         pieces: Mapping[str, Sequence[np.ndarray]] | None = None,
         channel_columns: Callable[[np.ndarray], np.ndarray] | None = None,
+        channels_copy: Callable[[], np.ndarray] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -206,6 +238,10 @@ class Motion:
         ``channel_columns``: with deferred channels, a function (k,) columns → a fresh (F, k)
         array equal to ``channels[:, columns]``, for :meth:`joint_channels` while the whole
         matrix is not built (a plot of one joint never assembles the body's Euler channels).
+
+        ``channels_copy``: with deferred channels, a function giving a fresh writable (F, C)
+        array equal to them, for :meth:`channels_copy` while they are not built (nothing
+        kept: a caller that rewrites a copy would otherwise hold them twice).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
@@ -247,6 +283,7 @@ class Motion:
         self._deferred = deferred
         self._pieces = kept
         self._channel_columns = channel_columns if channels is None else None
+        self._channels_copy = channels_copy if channels is None else None
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
@@ -270,7 +307,9 @@ class Motion:
         self._deferred: dict[str, Callable[[], np.ndarray]] = {}
         self._pieces: dict[str, Sequence[np.ndarray]] = {}
         self._lazy_R: LazyPieces | None = None  # the local rotations' per-joint pieces
+        self._lazy_Rg: LazyPieces | None = None  # a long clip's world rotations, per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
+        self._channels_copy: Callable[[], np.ndarray] | None = None
 
     @property
     def channels(self) -> np.ndarray:
@@ -278,6 +317,14 @@ class Motion:
         if self._channels is None:
             self._channels = self._cached("channels", lambda: None)
         return self._channels
+
+    def channels_copy(self) -> np.ndarray:
+        """A fresh writable (F, C) array equal to :attr:`channels`; made without building
+        (and keeping) the channels where they are deferred and the clip can (``from_arrays``'
+        ``channels_copy``): rectify's result rewrites a few columns of its edit's."""
+        if self._channels is None and self._channels_copy is not None:
+            return self._channels_copy()
+        return np.array(self.channels)
 
     def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
         """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
@@ -301,7 +348,9 @@ class Motion:
             _deferred={},
             _pieces={},
             _channel_columns=None,
+            _channels_copy=None,
             _lazy_R=None,
+            _lazy_Rg=None,
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
@@ -343,13 +392,34 @@ class Motion:
         value = self._cache.get(key)
         if value is None:
             parts = self._pieces.get(key)
-            if parts is not None:
+            if (
+                key == "rotations_fl"
+                and isinstance(parts, OverlayPieces)
+                and _rebuilt_on_read(parts)
+            ):
+                value = self._stacked_world(parts)
+            elif parts is not None:
                 value = np.stack(parts, axis=-2)
             else:
                 value = self._deferred.pop(key, compute)()
             value.setflags(write=False)
             self._cache[key] = value
         return value
+
+    def _stacked_world(self, parts: OverlayPieces) -> np.ndarray:
+        """(3, 3, J, F) world rotations from pieces some of which are rebuilt when read down
+        their chains (a long result's, or a clip made from one): those from their parent's,
+        just written (``from_parent``: the same einsum, the same values), in one pass where
+        rebuilding each joint's chain was a forward kinematics per joint."""
+        sk = self.skeleton
+        out = np.empty((3, 3, sk.n_joints, self.n_frames))
+        for j, p in enumerate(sk.parents):
+            value = _raw_piece(parts, j)
+            if p >= 0 and hasattr(value, "from_parent"):
+                value.from_parent(out[:, :, p], out[:, :, j])
+            else:
+                out[:, :, j] = parts[j]
+        return out
 
     def joint_pieces(self, key: str) -> Sequence[np.ndarray]:
         """Per joint, one of the frames-last arrays (key: "local_rotations_fl" (3, 3, F),
@@ -368,6 +438,14 @@ class Motion:
             parts = self._translation_pieces()
             for part in parts:
                 part.setflags(write=False)
+        if parts is None and key == "rotations_fl" and self._world_by_joint():
+            if self._lazy_Rg is None:
+                self._lazy_Rg = LazyPieces(self.skeleton.n_joints, self._world_rotation)
+            return self._lazy_Rg
+        if parts is None and key == "positions_fl" and self._world_by_joint():
+            whole = self.positions_fl()
+            parts = tuple(whole[:, j] for j in range(self.skeleton.n_joints))
+            self._pieces[key] = parts
         if parts is None:
             whole = self._whole(key)
             parts = tuple(whole[..., j, :] for j in range(self.skeleton.n_joints))
@@ -500,34 +578,93 @@ class Motion:
             return cached, self._cache["positions_fl"]
         if "rotations_fl" in self._deferred or "rotations_fl" in self._pieces:
             return self._cached("rotations_fl", None), self._cached("positions_fl", None)
+        keep = "positions_fl" in self._cache
         R_global, p_global, positions = self._forward_kinematics()
-        for key, value in (("rotations_fl", R_global), ("positions_fl", p_global)):
-            value.setflags(write=False)
-            self._cache[key] = value
+        R_global.setflags(write=False)
+        self._cache["rotations_fl"] = R_global
+        if self._lazy_Rg is not None:
+            self._lazy_Rg.adopt(R_global)
+        if not keep:  # a long clip's positions made alone before: those kept
+            self._keep_positions(p_global, positions)
+        return R_global, self.positions_fl()
+
+    def positions_fl(self) -> np.ndarray:
+        """(3, J, F) global positions, frames last: :meth:`world_fl`'s, without the world
+        rotations where the clip does not hold them whole (a long clip read from its
+        channels, see :data:`WORLD_WHOLE_BYTES`)."""
+        cached = self._cache.get("positions_fl")
+        if cached is not None:
+            return cached
+        if "positions_fl" in self._pieces or "positions_fl" in self._deferred:
+            return self._cached("positions_fl", None)
+        if not self._world_by_joint():
+            return self.world_fl()[1]
+        _, p_global, positions = self._forward_kinematics(keep_rotations=False)
+        self._keep_positions(p_global, positions)
+        return p_global
+
+    def _keep_positions(self, p_global: np.ndarray, positions: np.ndarray) -> None:
+        p_global.setflags(write=False)
+        self._cache["positions_fl"] = p_global
         positions.setflags(write=False)
         self._cache.setdefault("global_p", positions)
-        return R_global, p_global
 
-    def _forward_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _world_by_joint(self) -> bool:
+        """Whether the world rotations are made per joint (a long clip read from its channels
+        that has not built them whole)."""
+        key = "rotations_fl"
+        if key in self._cache or key in self._pieces or key in self._deferred:
+            return False
+        return 72 * self.skeleton.n_joints * self.n_frames > WORLD_WHOLE_BYTES
+
+    def _world_rotation(self, j: int) -> np.ndarray:
+        """(3, 3, F) joint ``j``'s world rotations down its chain from the nearest ancestor
+        whose are kept (else the root), with the whole array's einsum per frame: the same
+        values. Only ``j``'s are kept (the feet code reads a few joints along each leg, the
+        elbows' limits the arms': their chains' every joint would be most of the body); the
+        local rotations are the clip's pieces where made, else made for this and let go."""
+        parents, made = self.skeleton.parents, self._lazy_Rg._done if self._lazy_Rg else {}
+        chain = [j]
+        while parents[chain[-1]] >= 0 and parents[chain[-1]] not in made:
+            chain.append(int(parents[chain[-1]]))
+        top = parents[chain[-1]]
+        R = made[top] if top >= 0 else None
+        for k in reversed(chain):
+            local = self._lazy_R._done.get(k) if self._lazy_R is not None else None
+            if local is None:
+                local = self._local_rotation(k)
+            R = np.array(local) if R is None else np.einsum("amf,mbf->abf", R, local)
+        assert R is not None  # the chain holds j at least
+        return R
+
+    def _forward_kinematics(self, keep_rotations: bool = True, sites=None) -> tuple:
         """Global rotations (3, 3, J, F), positions (3, J, F) and the same positions' (F, J, 3)
         array: they are computed into a frames-first array seen frames last, which is also
         what global_positions() returns (no second copy for that layout). A block of frames
         at a time from local rotations made per block, unless the clip has them whole: its
-        (3, 3, J, F) local rotations are never built for it."""
+        (3, 3, J, F) local rotations are never built for it. ``keep_rotations=False``: the
+        rotations a block at a time only, and None for them. ``sites``: (offsets (E, 3),
+        parents): (None, the (F, E, 3) End Sites) instead, nothing else kept."""
         sk, n = self.skeleton, self.n_frames
         key = "local_rotations_fl"
         given = key in self._pieces or key in self._deferred  # the clip's own: as they are
         whole = self.local_rotations_fl() if given else self._cache.get(key)
         t = self.joint_pieces("local_translations_fl")  # no (3, J, F) of constant offsets
-        R_global = np.empty((3, 3, sk.n_joints, n))
-        positions = np.empty((n, sk.n_joints, 3))
+        R_global = np.empty((3, 3, sk.n_joints, n)) if keep_rotations else None
+        positions = np.empty((_FRAME_BLOCK if sites else n, sk.n_joints, 3))
         p_global = positions.transpose(2, 1, 0)
+        ends = None if sites is None else np.empty((n, len(sites[0]), 3))
         for start in range(0, n, _FRAME_BLOCK):
             f = slice(start, start + _FRAME_BLOCK)
             R = whole[..., f] if whole is not None else self._compute_local_R_fl(f)
-            forward_kinematics_fl(
-                sk.parents, R, [p[:, f] for p in t], R_global[..., f], p_global[..., f]
-            )
+            Rg = R_global[..., f] if R_global is not None else np.empty_like(R)
+            pg = p_global[..., : R.shape[-1]] if sites else p_global[..., f]
+            forward_kinematics_fl(sk.parents, R, [p[:, f] for p in t], Rg, pg)
+            if ends is not None:
+                offsets, parents = sites
+                ends[f] = end_sites_fl(offsets, Rg[:, :, parents], pg[:, parents])
+        if sites is not None:
+            return None, ends
         return R_global, p_global, positions
 
     def global_positions(self) -> np.ndarray:
@@ -537,13 +674,18 @@ class Motion:
     def _frames_first_positions(self) -> np.ndarray:
         parts = self._pieces.get("positions_fl") if "positions_fl" not in self._cache else None
         if parts is None:
-            return frames_first(self.world_fl()[1], copy=True)
+            return frames_first(self.positions_fl(), copy=True)
         return frames_first_pieces(parts)  # no (3, J, F) assembled on the way
 
     def global_matrices(self) -> np.ndarray:
         """(F, J, 3, 3) joint rotations in world space: a read-only view of the frames-last
         array (a copy would hold the clip's biggest array twice, 2.9x the channels)."""
         return frames_first(self.world_fl()[0])
+
+    def joint_matrices(self, j: int) -> np.ndarray:
+        """(F, 3, 3) joint ``j``'s rotations in world space, ``global_matrices()[:, j]``
+        without the other joints' where the clip makes them per joint (a read-only view)."""
+        return self.joint_pieces("rotations_fl")[j].transpose(2, 0, 1)
 
     def global_quaternions(self) -> np.ndarray:
         """(F, J, 4) joint rotations in world space, scalar-last."""
@@ -559,6 +701,8 @@ class Motion:
             return np.zeros((self.n_frames, 0, 3))
         parents = [s.parent for s in sites]
         offsets = np.array([s.offset for s in sites])  # (E, 3)
+        if self._world_by_joint():  # forward kinematics again, a block at a time
+            return self._forward_kinematics(keep_rotations=False, sites=(offsets, parents))[1]
         if "rotations_fl" in self._cache or "rotations_fl" not in self._pieces:
             R_global, p_global = self.world_fl()
             return end_sites_fl(offsets, R_global[:, :, parents], p_global[:, parents])
