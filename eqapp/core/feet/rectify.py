@@ -86,6 +86,8 @@ _ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) th
 _ROLL_ANGLES.setflags(write=False)
 LANDING_REACH = 0.25  # legs: how far along its swing a landing foot may come down
 LANDING_STEPS = 33  # knee openings tried between the edit's flexion and the reference's
+ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around rolling frames
+ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
@@ -238,6 +240,19 @@ def _roll_system(w: np.ndarray, fps: float) -> Banded:
     """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
     first = seconds_to_weight(EASE_S, fps, 1)
     return Banded(w, first * first / 16, first, 1e-9)
+
+
+def _roll_windows(frames: np.ndarray, pad: int, n: int) -> list[tuple[int, int]]:
+    """(start, stop) ranges covering ``frames`` (sorted indices) ± ``pad`` within 0:n,
+    overlapping ones merged."""
+    out: list[tuple[int, int]] = []
+    for f in frames.tolist():
+        start, stop = max(f - pad, 0), min(f + pad + 1, n)
+        if out and start <= out[-1][1]:
+            out[-1] = (out[-1][0], stop)
+        else:
+            out.append((start, stop))
+    return out
 
 
 def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
@@ -1094,21 +1109,62 @@ class _Solver:
     def _smooth_above(self, values: np.ndarray, plan: _FootPlan) -> np.ndarray:
         """(F,) a smooth curve at or above ``values`` (F,) ≥ 0, eased to 0 elsewhere and held
         near 0 (weight ROLL_HEEL_W) on the foot's heel frames: a banded solve re-pinned where
-        it dips under, like the root drop's."""
-        second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
-        system = plan.roll_ease  # the first pass's, kept with the reference's work
-        w = system.w.copy()
+        it dips under, like the root drop's.
+
+        A foot rolls on a few frames: the curve is solved on windows around them
+        (_roll_windows), the clip's other frames exactly 0 (the whole clip's solve has them
+        within ROLL_EDGE of its peak: the smoothing dies out exponentially away from the
+        rolling frames, within frames across a planted heel)."""
+        n = len(values)
+        out = np.zeros(n)
+        rolling = np.flatnonzero(values)
+        if len(rolling) == 0:
+            return out
         tol = 1e-4 * max(float(values.max()), 1e-9)
+        edge = ROLL_EDGE * float(values.max())
+        tau = EASE_S * self.fps
+        queue = _roll_windows(rolling, max(round(ROLL_PAD_S * self.fps), 4), n)
+        done: list[tuple[int, int, np.ndarray]] = []
+        while queue:
+            start, stop = queue.pop(0)
+            part = self._smooth_window(values, plan, start, stop, tol)
+            left = np.abs(part[:2]).max() if start > 0 else 0.0
+            right = np.abs(part[-2:]).max() if stop < n else 0.0
+            if max(left, right) <= edge:
+                done.append((start, stop, part))
+                continue
+            # it dies out at least e-fold per EASE_S: that far again, and then some
+            if left > edge:
+                start = max(start - round(tau * (np.log(left / edge) + 4)), 0)
+            if right > edge:
+                stop = min(stop + round(tau * (np.log(right / edge) + 4)), n)
+            # a window grown into its neighbours is solved with them (they are coupled)
+            near = [w for w in (*done, *queue) if w[0] <= stop and w[1] >= start]
+            start = min([start, *(w[0] for w in near)])
+            stop = max([stop, *(w[1] for w in near)])
+            done = [w for w in done if not (w[0] <= stop and w[1] >= start)]
+            queue = [(start, stop), *(w for w in queue if not (w[0] <= stop and w[1] >= start))]
+        for start, stop, part in done:
+            out[start:stop] = part
+        return np.maximum(out, values)
+
+    def _smooth_window(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
+        """_smooth_above's re-pinned solve on the frames start:stop alone (free ends there)."""
+        second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
+        whole = start == 0 and stop == len(values)
+        system = plan.roll_ease if whole else _roll_system(plan.roll_ease.w[start:stop], self.fps)
+        w = system.w.copy()
+        values, heel = values[start:stop], plan.heel[start:stop]
         out = values
         for i in range(ENVELOPE_PASSES):
             if i:
                 system = _roll_system(w, self.fps)
             out = system.solve(values[:, None]).ravel()
-            under = (out < values - tol) & ~plan.heel
+            under = (out < values - tol) & ~heel
             if not under.any():
                 break
             w[under] += 1e2 * second**0.5
-        return np.maximum(out, values)
+        return out
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere

@@ -270,6 +270,7 @@ class Motion:
         self._deferred: dict[str, Callable[[], np.ndarray]] = {}
         self._pieces: dict[str, Sequence[np.ndarray]] = {}
         self._lazy_R: LazyPieces | None = None  # the local rotations' per-joint pieces
+        self._t_pieces: tuple[np.ndarray, ...] | None = None  # made once: readers ask per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
@@ -302,6 +303,7 @@ class Motion:
             _pieces={},
             _channel_columns=None,
             _lazy_R=None,
+            _t_pieces=None,
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
@@ -365,9 +367,11 @@ class Motion:
                 self._lazy_R = LazyPieces(self.skeleton.n_joints, self._local_rotation)
             return self._lazy_R
         if parts is None and key == "local_translations_fl" and key not in self._cache:
-            parts = self._translation_pieces()
-            for part in parts:
-                part.setflags(write=False)
+            if self._t_pieces is None:
+                self._t_pieces = self._translation_pieces()
+                for part in self._t_pieces:
+                    part.setflags(write=False)
+            parts = self._t_pieces
         if parts is None:
             whole = self._whole(key)
             parts = tuple(whole[..., j, :] for j in range(self.skeleton.n_joints))
