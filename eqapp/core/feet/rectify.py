@@ -1124,27 +1124,27 @@ class _Solver:
         edge = ROLL_EDGE * float(values.max())
         tau = EASE_S * self.fps
         queue = _roll_windows(rolling, max(round(ROLL_PAD_S * self.fps), 4), n)
-        done: list[tuple[int, int, np.ndarray]] = []
+        done: dict[tuple[int, int], np.ndarray] = {}
         while queue:
             start, stop = queue.pop(0)
             part = self._smooth_window(values, plan, start, stop, tol)
             left = np.abs(part[:2]).max() if start > 0 else 0.0
             right = np.abs(part[-2:]).max() if stop < n else 0.0
             if max(left, right) <= edge:
-                done.append((start, stop, part))
+                done[start, stop] = part
                 continue
             # it dies out at least e-fold per EASE_S: that far again, and then some
             if left > edge:
-                start = max(start - round(tau * (np.log(left / edge) + 4)), 0)
+                start = max(start - int(tau * (np.log(left / edge) + 4)), 0)
             if right > edge:
-                stop = min(stop + round(tau * (np.log(right / edge) + 4)), n)
+                stop = min(stop + int(tau * (np.log(right / edge) + 4)), n)
             # a window grown into its neighbours is solved with them (they are coupled)
             near = [w for w in (*done, *queue) if w[0] <= stop and w[1] >= start]
             start = min([start, *(w[0] for w in near)])
             stop = max([stop, *(w[1] for w in near)])
-            done = [w for w in done if not (w[0] <= stop and w[1] >= start)]
+            done = {w: p for w, p in done.items() if not (w[0] <= stop and w[1] >= start)}
             queue = [(start, stop), *(w for w in queue if not (w[0] <= stop and w[1] >= start))]
-        for start, stop, part in done:
+        for (start, stop), part in done.items():
             out[start:stop] = part
         return np.maximum(out, values)
 

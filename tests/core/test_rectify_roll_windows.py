@@ -1,0 +1,66 @@
+"""The foot roll's smoothing solved on windows around the rolling frames equals the whole
+clip's solve (rectify._Solver._smooth_above)."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+
+from eqapp.core.feet import rectify as rm
+
+from ._rectify_clips import load, long_steps
+
+
+def _smooth(values: np.ndarray, heel: np.ndarray, fps: float) -> np.ndarray:
+    plan = types.SimpleNamespace(
+        heel=heel, roll_ease=rm._roll_system(np.where(heel, rm.ROLL_HEEL_W, 1.0), fps)
+    )
+    solver = types.SimpleNamespace(fps=fps)
+    solver._smooth_window = types.MethodType(rm._Solver._smooth_window, solver)
+    return rm._Solver._smooth_above(solver, values, plan)
+
+
+def _cases():
+    rng = np.random.default_rng(3)
+    n = 1500
+    free = np.zeros(n, dtype=bool)
+    stances = np.zeros(n, dtype=bool)
+    for s in range(0, n, 150):
+        stances[s : s + 90] = True  # heel down 90 of every 150 frames
+    spikes = np.zeros(n)
+    spikes[[95, 96, 97, 400, 640, 641]] = rng.uniform(0.1, 0.7, 6)
+    ends = np.zeros(n)
+    ends[[0, 1, 2, n - 3, n - 1]] = 0.5
+    near = np.zeros(n)
+    near[[300, 420, 560]] = 0.3  # windows that grow into each other on a free clip
+    return [
+        ("heel pins", spikes, stances, 120.0),
+        ("no heel", spikes, free, 120.0),
+        ("clip ends", ends, free, 30.0),
+        ("merging", near, free, 60.0),
+        ("nothing", np.zeros(n), stances, 120.0),
+    ]
+
+
+@pytest.mark.parametrize(("name", "values", "heel", "fps"), _cases())
+def test_windows_equal_the_whole_clip(monkeypatch, name, values, heel, fps):
+    windowed = _smooth(values, heel, fps)
+    monkeypatch.setattr(rm, "ROLL_PAD_S", 1e9)  # one window: the whole clip
+    whole = _smooth(values, heel, fps)
+    assert np.abs(windowed - whole).max() <= 1e-12 * max(values.max(), 1e-9)
+    assert (windowed >= values).all()
+    if values.any():
+        assert windowed.max() > values.max() - 1e-12  # it reaches its peaks
+
+
+def test_rectify_unchanged_by_the_windows(monkeypatch):
+    name = "cmu_02_01_walk"
+    original, edited = load(name), long_steps(name)
+    windowed = rm.rectify(edited, reference=original)
+    monkeypatch.setattr(rm, "ROLL_PAD_S", 1e9)
+    rm._PREPARED.clear()
+    whole = rm.rectify(edited, reference=original)
+    assert np.abs(windowed.global_positions() - whole.global_positions()).max() <= 1e-9
+    assert np.abs(np.asarray(windowed.channels) - np.asarray(whole.channels)).max() <= 1e-9
