@@ -4,21 +4,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.info import calibration_jump
 from eqapp.core.motion.motion import Motion
 
 
 def load_clip(clip_dir: Path, name: str, drop_tpose: bool = True) -> Motion:
     """A real clip; cgspeed's CMU files open on a T-pose frame, dropped unless asked."""
     motion = load_bvh(clip_dir / f"{name}.bvh")
-    if drop_tpose and motion.n_frames > 2:
-        jump = np.abs(motion.channels[1] - motion.channels[0]).max()
-        typical = np.abs(np.diff(motion.channels[1:], axis=0)).max(axis=1).mean()
-        if jump > 10 * max(typical, 1e-9):
-            motion = motion.with_channels(motion.channels[1:])
-    return motion
+    return without_tpose(motion) if drop_tpose else motion
+
+
+def without_tpose(motion: Motion) -> Motion:
+    """``motion`` without its first frame where that is a calibration T-pose, by the rule
+    the window trims and ``eqapp info`` warns with (the jog's T-pose jumps only 8.4x the
+    typical frame: kept, it hid the clip's first left stance)."""
+    return motion if calibration_jump(motion) is None else motion.with_channels(motion.channels[1:])
 
 
 def frames(motion: Motion, n: int, start: int = 0) -> Motion:
