@@ -1144,19 +1144,19 @@ class _Solver:
 
         Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3) and
         the roll rotation (3, 3, F) (None when the foot need not roll)."""
-        excess = self._leg_need(f, target, delta) - allowance
-        if not (excess > 1e-9 * self.prep.leg_size).any():
+        plan = self.prep.foot[f.name]
+        # the heel stays down while it is planted; the foot rolls where the original's is up
+        # (the leg's need read on those frames alone)
+        toe = np.flatnonzero(plan.toe_only)
+        excess = self._leg_need(f, target[toe], delta, toe) - allowance[toe]
+        frames = toe[excess > 0]
+        if len(frames) == 0 or not self._short_anywhere(f, target, delta, allowance, excess):
             return target, foot_R, toe_vec, None
         pivot = target + toe_vec
         back = -toe_vec  # toe point → ankle
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
         # after toe-off, its own would be ill-defined and flip).
-        plan = self.prep.foot[f.name]
         k = _unit_rows(_cross_up(back[plan.nearest_planted], self.up))
-        # the heel stays down while it is planted; the foot rolls where the original's is up
-        frames = np.flatnonzero((excess > 0) & plan.toe_only)
-        if len(frames) == 0:
-            return target, foot_R, toe_vec, None
         # The least roll that reaches, on a grid of angles (A,) × those frames.
         angles = _ROLL_ANGLES
         rolled = pivot[frames] + rotate_about(back[frames], k[frames], angles[:, None])
@@ -1172,6 +1172,14 @@ class _Solver:
             matvec_fl(R, toe_vec.T).T,
             R,
         )
+
+    def _short_anywhere(self, f: Foot, target, delta, allowance, toe_excess) -> bool:
+        """Whether the leg falls short of ``target`` by more than rounding on any frame
+        (the roll's condition), the toe-only frames' ``toe_excess`` read first."""
+        limit = 1e-9 * self.prep.leg_size
+        if (toe_excess > limit).any():
+            return True
+        return bool((self._leg_need(f, target, delta) - allowance > limit).any())
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.
