@@ -41,6 +41,7 @@ def _cases():
         ("clip ends", ends, free, 30.0),
         ("merging", near, free, 60.0),
         ("nothing", np.zeros(n), stances, 120.0),
+        ("2 fps", near, free, 2.0),  # windows grow a frame at a time at least
     ]
 
 

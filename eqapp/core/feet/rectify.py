@@ -1262,9 +1262,9 @@ class _Solver:
                 continue
             # it dies out at least e-fold per EASE_S: that far again, and then some
             if left > edge:
-                start = max(start - int(tau * (np.log(left / edge) + 4)), 0)
+                start = max(start - max(int(tau * (np.log(left / edge) + 4)), 1), 0)
             if right > edge:
-                stop = min(stop + int(tau * (np.log(right / edge) + 4)), n)
+                stop = min(stop + max(int(tau * (np.log(right / edge) + 4)), 1), n)
             # a window grown into its neighbours is solved with them (they are coupled)
             near = [w for w in (*done, *queue) if w[0] <= stop and w[1] >= start]
             start = min([start, *(w[0] for w in near)])
