@@ -308,6 +308,7 @@ class Motion:
         self._pieces: dict[str, Sequence[np.ndarray]] = {}
         self._lazy_R: LazyPieces | None = None  # the local rotations' per-joint pieces
         self._lazy_Rg: LazyPieces | None = None  # a long clip's world rotations, per joint
+        self._t_pieces: tuple[np.ndarray, ...] | None = None  # made once: readers ask per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
         self._channels_copy: Callable[[], np.ndarray] | None = None
 
@@ -351,6 +352,7 @@ class Motion:
             _channels_copy=None,
             _lazy_R=None,
             _lazy_Rg=None,
+            _t_pieces=None,
         )
         state["_cache"] = {k: v for k, v in self._cache.items() if k != "channels"}
         return state
@@ -435,9 +437,11 @@ class Motion:
                 self._lazy_R = LazyPieces(self.skeleton.n_joints, self._local_rotation)
             return self._lazy_R
         if parts is None and key == "local_translations_fl" and key not in self._cache:
-            parts = self._translation_pieces()
-            for part in parts:
-                part.setflags(write=False)
+            if self._t_pieces is None:
+                self._t_pieces = self._translation_pieces()
+                for part in self._t_pieces:
+                    part.setflags(write=False)
+            parts = self._t_pieces
         if parts is None and key == "rotations_fl" and self._world_by_joint():
             if self._lazy_Rg is None:
                 self._lazy_Rg = LazyPieces(self.skeleton.n_joints, self._world_rotation)
