@@ -179,8 +179,6 @@ class ContactRows(QWidget):
 
 
 class QtContactEditor(QWidget):
-    metrics_ready = Signal(object)  # from the metrics thread
-
     def __init__(self, window, parent: QWidget | None = None):
         super().__init__(parent)
         self.window = window
@@ -221,8 +219,10 @@ class QtContactEditor(QWidget):
         self.rows.contacts_dragged.connect(self._live)
         self.rows.drag_finished.connect(lambda: self._end("Move a contact"))
         self.rows.contacts_set.connect(self._set)
-        self.runner = LatestWinsRunner(lambda outcome: self.metrics_ready.emit(outcome))
-        self.metrics_ready.connect(self._show_metrics)
+        # Back to this thread through the window's poster, not a queued signal (see bridge).
+        self.runner = LatestWinsRunner(
+            lambda outcome: window.poster.post(lambda: self._show_metrics(outcome))
+        )
         s = self.session
         s.decomposition_changed.connect(self.refresh)
         s.gains_changed.connect(AfterResult(s, self.refresh, self))

@@ -36,6 +36,7 @@ from . import operations_panel
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
+from .collector import UiThreadCollector
 from .dialogs import ShortcutsDialog, recent_labels, start_folder
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
 from .file_watch import FileWatch, reload_clip, tell_file_changed
@@ -60,6 +61,8 @@ class MainWindow(QMainWindow):
     def __init__(self, session: Session | None = None, settings: QSettings | None = None):
         super().__init__()
         self.poster = UiPoster(self)
+        self.collector = UiThreadCollector(self)
+        self.destroyed.connect(self.collector.stop)
         self.session = session or Session(post=self.poster.post)
         self.settings = settings or QSettings("eqapp", "eqapp")
         self.undo = QUndoStack(self)
@@ -821,6 +824,7 @@ class MainWindow(QMainWindow):
             self.contact_editor.runner.shutdown()
             if not self._terminating:
                 self.autosave.discard()  # a clean close: nothing to recover next time
+            self.collector.stop()
             event.accept()
         else:
             event.ignore()

@@ -195,8 +195,6 @@ class PinsView(QWidget):
 class QtWarpPins(QWidget):
     """The pins editor of the active texture or blend (two clips) operation."""
 
-    suggested = Signal(object)  # pairs, from the worker thread to the UI thread
-
     def __init__(self, window, edits, parent: QWidget | None = None):
         super().__init__(parent)
         self.window = window
@@ -220,7 +218,6 @@ class QtWarpPins(QWidget):
         self.view.pins_dragged.connect(lambda pairs: self.edits.drag(self._with(pairs)))
         self.view.drag_finished.connect(lambda: self.edits.end("Move a warp pin"))
         self.view.pins_set.connect(lambda pairs: self.edits.set(self._with(pairs), "Warp pins"))
-        self.suggested.connect(self._on_suggested)
         self.session.operations_changed.connect(AfterResult(self.session, self.refresh, self))
         self.session.frame_changed.connect(self.view.set_frame)
         self._serial = 0
@@ -284,7 +281,7 @@ class QtWarpPins(QWidget):
                 pairs = suggest_warp(reference, clip)
             except ValueError as exc:
                 pairs = exc
-            self.suggested.emit((serial, pairs))
+            self.window.poster.post(lambda: self._on_suggested((serial, pairs)))
 
         threading.Thread(target=run, name="eqapp-dtw", daemon=True).start()
 

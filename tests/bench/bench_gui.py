@@ -10,6 +10,10 @@ Measures:
 * slider → new frame: from each ``setValue`` to the viewport's first paint after the
   session delivered that result (``output_changed`` then ``frames_drawn``); median and p95.
   Steps whose result was superseded before it arrived (newest wins) are counted, not timed.
+  A result is counted for the newest step when it arrives, though it may have been computed
+  for an older request (the session shows any result newer than the one on screen), so a
+  window that skips requests looks faster than it is; "its request → its result" times each
+  shown result from the setValue that asked for it: how old the picture is when it shows.
 * UI stall: a 5 ms QTimer heartbeat; the longest gap between two ticks during the drag.
 * playback: viewport draws per second with two skeletons at 1280×720 while the timeline
   plays, and how many clip frames were skipped (the clock follows the wall, drawing may not).
@@ -108,19 +112,28 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
     positions = np.linspace(gain_to_position(1.0), gain_to_position(1.8), steps).astype(int)
     positions = np.r_[positions, positions[::-1][1:]]  # up and back down, as a hand does
     sent: list[float] = []  # perf_counter of each setValue
-    delivered: dict[int, float] = {}  # step -> when its output arrived
-    shown: dict[int, float] = {}  # step -> when the viewport painted it
-    waiting: list[int] = []
+    asked: dict[int, float] = {}  # request serial -> when the setValue that made it ran
+    # Keyed by the newest step when a result arrives (the bench's figure before round 6)
+    # and by the request the result was computed for (its real age): a window that skips
+    # requests shows results older than the newest step, which the first key hides.
+    delivered: dict[int, float] = {}
+    shown: dict[int, float] = {}
+    delivered_own: dict[int, float] = {}
+    shown_own: dict[int, float] = {}
+    waiting: list[tuple[int, int]] = []
 
     def on_output() -> None:
-        step = len(sent) - 1  # only the newest request's result is ever taken
-        delivered[step] = time.perf_counter()
-        waiting.append(step)
+        now, serial = time.perf_counter(), session._shown_serial
+        delivered[len(sent) - 1] = now
+        delivered_own[serial] = now
+        waiting.append((len(sent) - 1, serial))
 
     def on_drawn(_count: int) -> None:
         now = time.perf_counter()
         while waiting:
-            shown.setdefault(waiting.pop(), now)
+            step, serial = waiting.pop()
+            shown.setdefault(step, now)
+            shown_own.setdefault(serial, now)
 
     session.output_changed.connect(on_output)
     viewport.frames_drawn.connect(on_drawn)
@@ -139,6 +152,7 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
             return
         sent.append(time.perf_counter())
         slider.setValue(int(positions[k]))
+        asked.setdefault(session.runner.latest_serials().get("apply", 0), sent[-1])
 
     undo_before = window.undo.count()
     cpu_before = thread_cpu()
@@ -157,11 +171,15 @@ def drag_bench(app, window, steps: int, QTimer, Qt) -> dict:
     viewport.frames_drawn.disconnect(on_drawn)
     latency = np.array([shown[k] - sent[k] for k in shown]) * 1e3
     compute = np.array([delivered[k] - sent[k] for k in delivered]) * 1e3
+    age = np.array([shown_own[k] - asked[k] for k in shown_own if k in asked]) * 1e3
+    age_compute = np.array([delivered_own[k] - asked[k] for k in delivered_own if k in asked])
     return {
         "steps": len(sent),
         "shown": len(shown),
         "latency": latency,
         "compute": compute,
+        "age": age,
+        "age_compute": age_compute * 1e3,
         "gaps": gaps,
         "elapsed": elapsed,
         "undo_steps": window.undo.count() - undo_before,
@@ -283,6 +301,15 @@ def main() -> None:
             None,
         )
     )
+    for name, values in (("delivered", drag["age_compute"]), ("painted", drag["age"])):
+        print(
+            _row(
+                f"its request → its result {name} (median / p95)",
+                f"{np.median(values):.1f} / {np.percentile(values, 95):.1f} ms",
+                "",
+                None,
+            )
+        )
     print(
         _row(
             "longest UI-thread stall during the drag",
