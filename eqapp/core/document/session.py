@@ -282,6 +282,7 @@ class Session:
 
     def _on_new_clip(self) -> None:
         clip = self.state.clip
+        self.live = False  # a drag does not outlive its clip
         self.decomposed = None
         self.result = None
         self.stack_cache.clear()
