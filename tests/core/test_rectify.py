@@ -227,3 +227,29 @@ def test_a_stance_edge_pins_the_frame_beside_it_as_far_as_it_reaches():
     assert [n for n, _ in got] == [5, 9] and np.allclose([p for _, p in got], [0.6, 0.75])
     # none past the clip's ends
     assert rectify_module._edge_neighbours([(0, 19)], np.array([[0.0, 19.5]]), 20) == []
+
+
+@pytest.mark.parametrize("mode", ["fast", "optimize"])
+def test_a_few_channel_columns_of_a_repaired_clip_are_its_channels_columns(mode):
+    """The window's plots read one joint's channels of each repaired result: made for those
+    columns alone, they equal the whole matrix's, for turned joints, the root and the rest."""
+    name = WALKS[0]
+    original, edited = load(name), long_steps(name)
+
+    def repaired():
+        return solve_rectify(edited, reference=original, mode=mode).motion
+
+    whole = repaired().channels
+    sk = original.skeleton
+    legs = [sk.index(n) for n in ("LeftUpLeg", "LeftLeg", "RightFoot")]
+    for joints in ([0], legs, [sk.index("Head")], list(range(sk.n_joints))):
+        got = repaired().joint_channels(joints)
+        cols = np.concatenate(
+            [np.arange(len(sk.channels[j])) + sk.channel_starts[j] for j in joints]
+        )
+        np.testing.assert_array_equal(got, whole[:, cols])
+    rc = sk.rotation_columns[legs[0]]
+    assert not np.array_equal(whole[:, rc], edited.channels[:, rc])  # a turned joint
+    few = repaired()
+    few.joint_channels(legs)
+    assert few.computed("channels") is None  # the whole matrix was not built for them

@@ -201,6 +201,9 @@ def _motion_with(
         n_frames=edited.n_frames,
         source=edited.source,
         deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
+        channel_columns=lambda columns: _columns_with(
+            edited, root_t, local, (later, set(known or {})), columns
+        ),
         pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
     )
 
@@ -225,6 +228,30 @@ def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarr
         angles = euler_nearest_fl(sk.rotation_orders[j], local[j][:, :, None], by_columns[cols.T])
         channels[:, cols.T] = angles.transpose(2, 0, 1)
     return channels
+
+
+def _columns_with(edited: Motion, root_t: np.ndarray, local: dict, more, columns) -> np.ndarray:
+    """(F, k) ``_channels_with(...)[:, columns]``, made for those columns alone: the window's
+    plots read one joint's channels of each repaired result, and building them all took
+    6-8 ms of the UI thread per plot update. ``more``: (later, the joints it gives), ``later``
+    as in :func:`_motion_with`, called only when one of its joints is asked for."""
+    later, later_joints = more
+    sk = edited.skeleton
+    out = np.array(edited.channel_columns(columns), dtype=np.float64)
+    at = {int(c): k for k, c in enumerate(columns)}
+    for axis, column in sk.position_columns[0].items():
+        if int(column) in at:
+            out[:, at[int(column)]] = root_t[axis]
+    wanted = {j for j in range(sk.n_joints) if any(int(c) in at for c in sk.rotation_columns[j])}
+    turned = _all_local(local, later) if wanted & (later_joints - set(local)) else local
+    for j in sorted(wanted & set(turned)):
+        rc = np.asarray(sk.rotation_columns[j], dtype=np.intp)
+        reference = edited.channel_columns(rc).T[:, None]  # (3, 1, F), the edit's own
+        angles = euler_nearest_fl(sk.rotation_orders[j], turned[j][:, :, None], reference)
+        for a, c in enumerate(rc):
+            if int(c) in at:
+                out[:, at[int(c)]] = angles[a, 0]
+    return out
 
 
 def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:

@@ -336,6 +336,12 @@ class Motion:
             [np.arange(len(sk.channels[j]), dtype=np.intp) + sk.channel_starts[j] for j in joints]
             or [np.zeros(0, dtype=np.intp)]
         )
+        return self.channel_columns(columns)
+
+    def channel_columns(self, columns: np.ndarray) -> np.ndarray:
+        """(F, k) ``channels[:, columns]`` (indices), from those columns alone while the
+        whole matrix is not built and the clip can give a few."""
+        columns = np.asarray(columns, dtype=np.intp)
         if self._channels is None and self._channel_columns is not None:
             return self._channel_columns(columns)
         return self.channels[:, columns]
