@@ -97,6 +97,7 @@ class MainWindow(QMainWindow):
         self.matrix = QtGainMatrix(s)
         self.plots = QtSignalPlots(s)
         self.timeline = QtTimeline(s)
+        self.timeline.playing_changed.connect(lambda on: setattr(self.viewport, "animating", on))
         self.decomposition = self._decomposition_form()
         # The stage gets most of the room; curves below it; the timeline spans the bottom.
         split = QSplitter(Qt.Orientation.Vertical)

@@ -161,6 +161,7 @@ class QtViewport(QWidget):
         self.show_ghost = True
         self.bypass = False  # A/B: the unedited clip drawn in the edit's place
         self.extra_skeletons = lambda _frame: []  # more ghosts: the clips operations read
+        self.animating = False  # the timeline plays: every frame a new picture
         self.follow_root = True
         # Joints a click selects with the one under the mouse: the window links in the
         # mirrors when the joint tree's "Link left/right" is on, as a click in the tree does.
@@ -372,7 +373,12 @@ class QtViewport(QWidget):
         fbo = self.ctx.detect_framebuffer(win.defaultFramebufferObject())
         target = self._msaa_target(size) if self.samples > 1 else fbo
         self.scene.render(
-            target, size, self.camera, self.skeletons(), contacts=self.contact_points()
+            target,
+            size,
+            self.camera,
+            self.skeletons(),
+            contacts=self.contact_points(),
+            still=not self.animating,
         )
         if target is not fbo:
             self.ctx.copy_framebuffer(fbo, target)  # resolves the samples

@@ -295,13 +295,16 @@ class SkeletonScene:
         skeletons: Sequence[Skeleton],
         contacts=None,
         ground_height: float = 0.0,
+        still: bool = True,
     ) -> None:
         """Draw one frame into ``fbo`` over a (w, h) viewport in pixels.
 
         ``skeletons`` is a list of (positions (J, 3) cm, parents (J,), SkeletonStyle); opaque
         ones are drawn first, then ghosts (alpha < 1) blended without depth writes.
         ``contacts``: None, (N, 3) points, or (points, colors); drawn as discs on the ground
-        below each point.
+        below each point. ``still``: False while the picture animates (playback), where a
+        view seen twice is a pause of the camera, not a view to cache: building the cache
+        then made one frame several passes long (playback's longest stall, 28-42 ms).
         """
         w, h = (max(int(v), 1) for v in viewport_size)
         ctx = self.ctx
@@ -321,7 +324,7 @@ class SkeletonScene:
         opaque = [s for s in skeletons if not s[2].is_ghost]
         ghosts = [s for s in skeletons if s[2].is_ghost]
         view_key = (w, h, gl_bytes(vp), tuple(camera.target), camera.distance, height)
-        if not from_below and self._backdrop_ready(view_key, vp, camera, height):
+        if not from_below and still and self._backdrop_ready(view_key, vp, camera, height):
             self._draw_backdrop(fbo, vp, camera, height)
             # After the ground's depth, not before it: ties go to the bones, as when they
             # were drawn first.

@@ -122,3 +122,13 @@ def test_the_app_hands_the_gil_to_the_session_worker_within_a_millisecond():
 
     assert GIL_SWITCH_INTERVAL_S <= 0.001
     assert sys.getswitchinterval() == pytest.approx(GIL_SWITCH_INTERVAL_S)
+
+
+def test_the_view_animates_while_the_timeline_plays(window, qtbot):
+    """While playing, the 3D view caches no view (a repeated view is a pause of the camera)."""
+    assert not window.viewport.animating
+    window.timeline.set_playing(True)
+    assert window.viewport.animating
+    qtbot.wait(150)
+    window.timeline.set_playing(False)
+    assert not window.viewport.animating

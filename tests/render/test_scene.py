@@ -215,3 +215,22 @@ def test_an_unchanged_pose_is_not_rebuilt_and_a_changed_one_or_style_is(
     assert not np.array_equal(draw(moved), first) and len(built) == 2
     assert not np.array_equal(draw(moved, BLUE), draw(moved)) and len(built) == 4
     assert np.array_equal(draw(positions), first)
+
+
+def test_an_animating_picture_caches_no_view_and_draws_the_same_pixels(scene, fbo):
+    """During playback a view seen twice is a pause of the camera: nothing is cached (that
+    cost a frame several passes), and the frame is the one a cached view draws."""
+    pose = np.array([[0, 90, 0], [0, 160, 0], [-12, -8, 0], [12, 0, 0], [0, 178, 0]], float)
+    parents = np.array([-1, 0, 0, 0, 1])
+    cam = OrbitCamera(target=np.array([0.0, 60.0, 0.0]), distance=260.0, yaw=0.3, pitch=0.35)
+    frame = [(pose, parents, RED)]
+    shots = []
+    for _ in range(3):
+        scene.render(fbo, (320, 240), cam, frame, still=False)
+        shots.append(_read(fbo))
+        assert scene._backdrop is None
+    for _ in range(2):  # still again: cached on its second frame, the same picture
+        scene.render(fbo, (320, 240), cam, frame)
+        np.testing.assert_array_equal(_read(fbo), shots[0])
+    assert scene._backdrop is not None
+    np.testing.assert_array_equal(shots[2], shots[0])
