@@ -26,7 +26,7 @@ from ..core.document.pipeline import LatestWinsRunner
 from .bindings import signals_blocked
 from .settle import AfterResult
 from .timeline import FOOT_COLOURS
-from .undo import push_state
+from .undo import LiveDrag, push_state
 
 ROW = 22
 RESULT_ROW = 10  # the thin row under each foot: the repaired result's contacts
@@ -214,10 +214,10 @@ class QtContactEditor(QWidget):
         layout.addLayout(bottom)
         self.mode.currentTextChanged.connect(lambda m: self._set_repair(mode=m))
         self.limits.toggled.connect(lambda on: self._set_repair(limits=on))
-        self._before = None
-        self.rows.drag_started.connect(self._begin)
+        self._drag = LiveDrag(self.session, window.undo)
+        self.rows.drag_started.connect(self._drag.begin)
         self.rows.contacts_dragged.connect(self._live)
-        self.rows.drag_finished.connect(lambda: self._end("Move a contact"))
+        self.rows.drag_finished.connect(lambda: self._drag.end("Move a contact"))
         self.rows.contacts_set.connect(self._set)
         # Back to this thread through the window's poster, not a queued signal (see bridge).
         self.runner = LatestWinsRunner(
@@ -260,16 +260,8 @@ class QtContactEditor(QWidget):
         self.rows.frame = frame
         self.rows.update()
 
-    def _begin(self) -> None:
-        self._before = self.session.state
-
     def _live(self, contacts) -> None:
         self.session.set_state(self.session.with_flags(contacts=contacts))
-
-    def _end(self, label: str) -> None:
-        before, self._before = self._before, None
-        if before is not None and before is not self.session.state:
-            push_state(self.window.undo, self.session, self.session.state, label, before=before)
 
     def _set(self, contacts) -> None:
         after = self.session.with_flags(contacts=contacts)

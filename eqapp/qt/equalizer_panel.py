@@ -22,7 +22,7 @@ from ..core.document.session import GAIN_RANGE, Session
 from ..render.curves import band_feedback, band_shares
 from .band_slider import BAND_WIDTH, BandSlider
 from .settle import AfterResult
-from .undo import push_state
+from .undo import LiveDrag, push_state
 
 #: Bands the panel is as wide as; more scroll sideways. The width never follows a clip.
 SHOWN_BANDS = 5
@@ -57,7 +57,7 @@ class QtEqualizerPanel(QWidget):
         self.session = session
         self.undo = undo
         self.sliders: dict[str, BandSlider] = {}
-        self._drag_before = None
+        self._drag = LiveDrag(session, undo)
         self._shares_key = None
         self._shares = None  # (rows (K,), shares (K, B)) of the selected joints
         self._shown_selection = None  # what the heading and enabled sliders show
@@ -168,21 +168,17 @@ class QtEqualizerPanel(QWidget):
     # -- editing ---------------------------------------------------------------------------
 
     def _on_drag_started(self) -> None:
-        self._drag_before = self.session.state
-        self.session.live = True
+        self._drag.begin()
 
     def _on_dragged(self, band: str, gain: float) -> None:
         # Live while dragging; the undo step is recorded once, on release.
         self.session.set_state(self.session.with_selected_gain(band, gain))
 
     def _on_drag_finished(self, band: str) -> None:
-        before, self._drag_before = self._drag_before, None
-        self.session.live = False
-        if before is not None and before is not self.session.state:
-            push_state(self.undo, self.session, self.session.state, f"Drag {band}", before=before)
+        self._drag.end(f"Drag {band}")
 
     def _on_set(self, band: str, gain: float) -> None:
-        if self._drag_before is not None:
+        if self._drag.dragging:
             return
         after = self.session.with_selected_gain(band, gain)
         push_state(self.undo, self.session, after, f"Set {band} to {gain:.2f}")

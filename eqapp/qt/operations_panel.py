@@ -30,16 +30,11 @@ from ..core.document.state import Equalize
 from ..render.scene import SkeletonStyle
 from .bindings import signals_blocked
 from .settle import AfterResult
-from .undo import push_state
+from .undo import LiveDrag, push_state
 
 
-class OperationEdits:
+class OperationEdits(LiveDrag):
     """Edits of the active operation: live while dragging, one undo step per drag."""
-
-    def __init__(self, session: Session, undo: QUndoStack):
-        self.session = session
-        self.undo = undo
-        self._before = None
 
     @property
     def index(self) -> int:
@@ -50,21 +45,11 @@ class OperationEdits:
         ops = self.session.state.operations
         return ops[self.index] if 0 <= self.index < len(ops) else None
 
-    def begin(self) -> None:
-        self._before = self.session.state
-        self.session.live = True
-
     def drag(self, op) -> None:
         self.session.set_state(stack.with_replaced(self.session.state, self.index, op))
 
-    def end(self, label: str) -> None:
-        before, self._before = self._before, None
-        self.session.live = False
-        if before is not None and before is not self.session.state:
-            push_state(self.undo, self.session, self.session.state, label, before=before)
-
     def set(self, op, label: str) -> None:
-        if self._before is not None:  # the drag records the step
+        if self.dragging:  # the drag records the step
             return
         self.push(stack.with_replaced(self.session.state, self.index, op), label)
 
@@ -328,10 +313,10 @@ def _source_ghosts(window):
         ops = session.state.operations
         if not 0 <= session.state.active < len(ops) or window.viewport.bypass:
             return []
-        sources = op_sources(ops[session.state.active], session.state.sources)
+        op = ops[session.state.active]
+        sources = op_sources(op, session.state.sources)
         if not sources:  # the equalize: no clip of its own to draw
             return []
-        op = ops[session.state.active]
         offset = -window.viewport.ghost_offset()
         out = []
         for k, source in enumerate(sources):

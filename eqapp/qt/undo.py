@@ -38,3 +38,28 @@ def push_state(
     if before is after and session.state is after:
         return
     stack.push(StateCommand(session, before, after, label, saved=saved))
+
+
+class LiveDrag:
+    """A drag's states shown as they come and recorded as one undo step on release; while it
+    runs the session knows a drag streams (``session.live``: the panels that follow the
+    state refresh after each result, see eqapp.qt.settle)."""
+
+    def __init__(self, session: Session, undo: QUndoStack):
+        self.session = session
+        self.undo = undo
+        self._before: EditState | None = None
+
+    @property
+    def dragging(self) -> bool:
+        return self._before is not None
+
+    def begin(self) -> None:
+        self._before = self.session.state
+        self.session.live = True
+
+    def end(self, label: str) -> None:
+        before, self._before = self._before, None
+        self.session.live = False
+        if before is not None and before is not self.session.state:
+            push_state(self.undo, self.session, self.session.state, label, before=before)
