@@ -42,8 +42,64 @@ def test_apply_error_is_one_line_and_exit_2(tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1
-    assert "operations[0].gains.LeftUpLeg.Z: unknown band 'Z'" in lines[0]
+    assert lines[0] == (
+        f"eqapp: error: {bad}: operations[0].gains.LeftUpLeg.Z: unknown band 'Z'; "
+        "bands are A, D4..D1"
+    )
     assert not out.exists()
+
+
+NO_LEGS = """HIERARCHY
+ROOT Hips
+{
+ OFFSET 0 0 0
+ CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+ JOINT Chest
+ {
+  OFFSET 0 10 0
+  CHANNELS 3 Zrotation Xrotation Yrotation
+  End Site
+  {
+   OFFSET 0 10 0
+  }
+ }
+}
+MOTION
+Frames: 3
+Frame Time: 0.0333333
+0 90 0 0 0 0 0 0 0
+1 90 0 0 0 0 5 0 0
+2 90 0 0 0 0 10 0 0
+"""
+
+
+def _no_legs_recipe(tmp_path, rectify: bool) -> Path:
+    (tmp_path / "torso.bvh").write_text(NO_LEGS)
+    recipe = {
+        "eqapp_recipe": 1,
+        "sources": {"torso": {"path": "torso.bvh"}},
+        "base": "torso",
+        "operations": [{"op": "equalize", "gains": {"*": {"A": 1.5}}}],
+        "rectify": {"enabled": rectify},
+    }
+    path = tmp_path / "torso.json"
+    path.write_text(json.dumps(recipe))
+    return path
+
+
+def test_rectify_without_legs_names_the_recipe_and_the_key(tmp_path):
+    result = _eqapp("apply", _no_legs_recipe(tmp_path, True), "-o", tmp_path / "o.bvh")
+    assert result.returncode == 2, result.stderr
+    line = result.stderr.strip()
+    assert "\n" not in line and "Traceback" not in line
+    assert line.startswith(f"eqapp: error: {tmp_path / 'torso.json'}: rectify: no feet found")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_an_edit_without_legs_still_runs(tmp_path):
+    result = _eqapp("apply", _no_legs_recipe(tmp_path, False), "-o", tmp_path / "o.bvh")
+    assert result.returncode == 0, result.stderr
+    assert load_bvh(tmp_path / "o.bvh").n_frames == 3
 
 
 def test_apply_missing_recipe(tmp_path):

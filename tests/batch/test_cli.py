@@ -52,7 +52,8 @@ def test_a_bad_recipe_is_one_line_and_exit_2(library, recipe_file, tmp_path):
     )
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.strip() == (
-        "eqapp: error: operations[0].gains.*.Q: unknown band 'Q'; bands are A, D3..D1"
+        f"eqapp: error: {tmp_path / 'bad.json'}: operations[0].gains.*.Q: unknown band 'Q'; "
+        "bands are A, D3..D1"
     )
     assert not (tmp_path / "o").exists()
 

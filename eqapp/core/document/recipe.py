@@ -56,11 +56,23 @@ MAX_PADDING = 1 << 16
 
 
 class RecipeError(ValueError):
-    """A recipe that cannot run; the message starts with the key path of the problem."""
+    """A recipe that cannot run; the message starts with the key path of the problem, after
+    the recipe file's name when it came from a file."""
 
-    def __init__(self, key: str, message: str):
-        self.key = key
-        super().__init__(f"{key}: {message}" if key else message)
+    def __init__(self, key: str, message: str, file: str = ""):
+        self.key, self.message, self.file = key, message, file
+        where = ": ".join(part for part in (file, key) if part)
+        super().__init__(f"{where}: {message}" if where else message)
+
+    def in_file(self, path) -> RecipeError:
+        """This error as read from the recipe at ``path`` (errors that name no key already
+        name the file)."""
+        if self.file or not self.key:
+            return self
+        return RecipeError(self.key, self.message, _shown(path))
+
+    def __reduce__(self):  # a batch worker's error crosses to the client pickled
+        return RecipeError, (self.key, self.message, self.file)
 
 
 def load_recipe(path_or_dict, base_dir: str | os.PathLike | None = None) -> dict:
@@ -91,7 +103,10 @@ def run_recipe(
     for name, spec in recipe["sources"].items():
         if sources is None or name not in sources:
             _stamps.warn_if_changed(spec["path"], spec)
-    return _run(recipe, clips)
+    try:
+        return _run(recipe, clips)
+    except RecipeError as exc:
+        raise (exc if isinstance(path_or_dict, Mapping) else exc.in_file(path_or_dict)) from None
 
 
 # -- loading and validation -----------------------------------------------------------------
@@ -108,6 +123,10 @@ def _load(path_or_dict, base_dir, preloaded=None) -> tuple[dict, dict[str, Motio
         path = Path(path_or_dict)
         raw = _parse_json(_read_text(path), path)
         base = Path(base_dir) if base_dir is not None else path.resolve().parent
+        try:
+            return _validate(raw, base, preloaded or {})
+        except RecipeError as exc:
+            raise exc.in_file(path) from None
     return _validate(raw, base, preloaded or {})
 
 
@@ -579,11 +598,14 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
                 contacts = Contacts.from_list(base, rect["contacts"])
             except ValueError as exc:
                 raise RecipeError("rectify.contacts", str(exc)) from None
-        current = rectify(
-            current,
-            reference=base,
-            contacts=contacts,
-            mode=rect["mode"],
-            limits=rect.get("limits", True),
-        )
+        try:
+            current = rectify(
+                current,
+                reference=base,
+                contacts=contacts,
+                mode=rect["mode"],
+                limits=rect.get("limits", True),
+            )
+        except ValueError as exc:  # no feet, contacts that cannot be repaired
+            raise RecipeError("rectify", str(exc)) from None
     return current
