@@ -62,6 +62,15 @@ def test_info_overrides(clip, capsys):
     assert (info["unit"], info["up_axis"], info["unit_guessed"]) == ("inch", "z", False)
 
 
+@pytest.mark.parametrize("up", ["x", "-x", "-y", "-z"])
+def test_info_takes_every_up_axis_and_prints_its_sign(clip, capsys, up):
+    path = clip("cmu_02_01_walk")
+    assert main(["info", str(path), "--json", f"--up={up}"]) == 0
+    assert json.loads(capsys.readouterr().out)["up_axis"] == up
+    assert main(["info", str(path), f"--up={up}"]) == 0
+    assert f"up axis:     {up.upper()}\n" in capsys.readouterr().out
+
+
 def test_info_text(clip, capsys):
     assert main(["info", str(clip("optitrack_arena_louise_long"))]) == 0
     out = capsys.readouterr().out

@@ -14,7 +14,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--unit", choices=["cm", "m", "mm", "inch", "cmu"], help="override the unit guess"
     )
-    p.add_argument("--up", choices=["y", "z"], help="override the up-axis guess")
+    p.add_argument(
+        "--up",
+        choices=[f"{sign}{axis}" for sign in ("", "-") for axis in "xyz"],
+        help="override the up-axis guess (a downward axis as --up=-y)",
+    )
     p.set_defaults(run=run)
 
 

@@ -33,7 +33,7 @@ def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = Non
         "unit": units.unit,
         "unit_scale_cm": units.scale_to_cm,
         "unit_guessed": units.guessed,
-        "up_axis": units.up_axis,
+        "up_axis": ("-" if units.up_sign < 0 else "") + units.up_axis,
         "height_cm": units.height * units.scale_to_cm,
         "roles": find_roles(motion).summary(sk.names),
         "warnings": list(motion.warnings) + unit_warnings(motion, units) + pose_warnings(motion),
