@@ -32,7 +32,7 @@ from ..core.document.session import Session
 from ..core.document.state import Equalize
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import calibration_jump
-from . import operations_panel
+from . import operations_panel, placement
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
@@ -78,7 +78,7 @@ class MainWindow(QMainWindow):
         self._shown = False
         self._right_kind: type | None = None  # the operation kind the right column fits
         self.setWindowTitle("eqapp")
-        self.resize(1400, 900)
+        placement.place(self, self.settings)
         self.setAcceptDrops(True)
         self._build_widgets()
         self._build_menus()
@@ -825,6 +825,7 @@ class MainWindow(QMainWindow):
             self.contact_editor.runner.shutdown()
             if not self._terminating:
                 self.autosave.discard()  # a clean close: nothing to recover next time
+            placement.remember(self, self.settings)
             self.collector.stop()
             event.accept()
         else:

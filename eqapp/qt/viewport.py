@@ -288,7 +288,9 @@ class QtViewport(QWidget):
         points = np.vstack([p for p, _parents, _style in skeletons])
         floor = points.copy()
         floor[:, 1] = 0.0  # keep the feet's ground in view too
-        self.camera.frame(np.vstack([points, floor]), aspect=self.width() / max(1, self.height()))
+        least = max(style.least_view for _p, _parents, style in skeletons)
+        aspect = self.width() / max(1, self.height())
+        self.camera.frame(np.vstack([points, floor]), aspect=aspect, least=least)
         self._follow_offset = self.camera.target - self._root_now()
         self.update()
 

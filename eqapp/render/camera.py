@@ -195,17 +195,23 @@ class OrbitCamera:
             raise ValueError(f"zoom factor must be a positive number, got {factor!r}")
         self.distance = float(np.clip(self.distance / factor, _MIN_DISTANCE, _MAX_DISTANCE))
 
-    def frame(self, points: np.ndarray, aspect: float = 16.0 / 9.0) -> None:
+    def frame(self, points: np.ndarray, aspect: float = 16.0 / 9.0, least: float = 0.0) -> None:
         """Aim at the bounding box of ``points`` (N, 3) so it fills ~65 % of the view.
 
         Keeps yaw and pitch; sets target and distance so every corner of the box lies within
         FRAME_FILL of the view height and width for a viewport of width/height ``aspect``.
+        A box whose diagonal is under ``least`` is grown about its centre to a cube with
+        that diagonal.
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if len(pts) == 0:
             return
         lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if np.linalg.norm(hi - lo) < least:  # a cube of that diagonal about the centre
+            half = float(least) / (2.0 * math.sqrt(3.0))
+            centre = (lo + hi) / 2.0
+            lo, hi = np.minimum(lo, centre - half), np.maximum(hi, centre + half)
         self.target = (lo + hi) / 2.0
         corners = np.array(list(itertools.product(*zip(lo, hi, strict=True)))) - self.target
         right, up, back = self.basis()

@@ -132,7 +132,8 @@ def render_image(
         camera = OrbitCamera()
         points = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p, _, _ in skeletons]
         if points:
-            camera.frame(np.concatenate(points), aspect=w / h)
+            least = max(style.least_view for _, _, style in skeletons)
+            camera.frame(np.concatenate(points), aspect=w / h, least=least)
     with headless() as ctx:
         samples = max(0, min(int(samples), ctx.max_samples))
         fbos = _targets((w, h), samples)

@@ -80,6 +80,9 @@ _BLEND_OVER = (
 
 
 # -- styles and instance data -----------------------------------------------------------------
+LEAST_VIEW_JOINTS = 12  # joint diameters along the smallest framed box's diagonal
+
+
 @dataclass(frozen=True)
 class SkeletonStyle:
     """How one skeleton looks: ``color`` rgb in 0..1, ``alpha`` < 1 makes it a ghost.
@@ -91,6 +94,12 @@ class SkeletonStyle:
     alpha: float = 1.0
     bone_radius: float = 2.2
     joint_scale: float = 1.6
+
+    @property
+    def least_view(self) -> float:
+        """The smallest box the camera frames (cm): a skeleton with no extent, one joint
+        or all its joints at one place, shows as a sphere a few percent of the view wide."""
+        return LEAST_VIEW_JOINTS * 2.0 * self.bone_radius * self.joint_scale
 
     @classmethod
     def ghost(cls, color=(0.30, 0.62, 1.0), alpha: float = 0.4, **kwargs) -> SkeletonStyle:

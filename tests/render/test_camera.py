@@ -1,3 +1,4 @@
+import itertools
 import math
 
 import numpy as np
@@ -39,6 +40,22 @@ def test_frame_fills_about_two_thirds_of_the_height():
     cam.frame(FIGURE, aspect=16 / 9)
     y = ndc(cam, FIGURE, 16 / 9)[:, 1]
     assert 0.55 <= (y.max() - y.min()) / 2.0 <= 0.75
+
+
+def test_a_box_smaller_than_least_is_framed_as_least_wide():
+    point = np.array([[3.0, 40.0, -2.0]])
+    cam = OrbitCamera(yaw=0.4, pitch=0.2)
+    cam.frame(point, aspect=16 / 9, least=140.0)
+    np.testing.assert_allclose(cam.target, point[0])
+    half = 140.0 / (2.0 * math.sqrt(3.0))
+    box = point + half * np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
+    y = ndc(cam, box, 16 / 9)[:, 1]
+    assert 0.6 <= np.abs(y).max() <= 0.7  # the grown box fills the view as a real one would
+    fig = OrbitCamera(yaw=0.4, pitch=0.2)
+    fig.frame(FIGURE, aspect=16 / 9)
+    grown = OrbitCamera(yaw=0.4, pitch=0.2)
+    grown.frame(FIGURE, aspect=16 / 9, least=10.0)  # smaller than the figure: no change
+    assert grown.distance == fig.distance
 
 
 def test_frame_works_far_from_the_origin_and_ignores_nan():
