@@ -10,6 +10,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import shiboken6
 from PySide6.QtCore import QEventLoop, QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
@@ -74,6 +75,7 @@ class MainWindow(QMainWindow):
         self.file_watch = FileWatch(self)
         self.autosave = Autosaver(self)
         self.prompt: QMessageBox | None = None  # the open non-modal question, if any
+        self._error_box: QMessageBox | None = None  # the error shown last, while open
         self._terminating = False
         self._shown = False
         self._right_kind: type | None = None  # the operation kind the right column fits
@@ -467,7 +469,11 @@ class MainWindow(QMainWindow):
             if changes and not self.confirm("The clip changed", question):
                 self.statusBar().showMessage(f"Not opened: {changes[0]}", 8000)
                 return False
-        if self.session.state.rectify and not after.rectify:
+        problem = _feet_problem(after.clip) if after.rectify else None
+        if problem is not None:  # the recipe's edit still opens, unrepaired
+            after = replace(after, rectify=False)
+            self.show_error("Repair Feet is off", f"Repair Feet needs two legs: {problem}.")
+        elif self.session.state.rectify and not after.rectify:
             self.statusBar().showMessage("Repair Feet is off for the new clip (Ctrl+R)", 8000)
         push_state(self.undo, self.session, after, f"Open {path.name}", saved=True)
         self.output_path = None
@@ -712,6 +718,11 @@ class MainWindow(QMainWindow):
             self.show_error("Not available", "Foot repair is not available in this build.")
             self.rectify_action.setChecked(False)
             return
+        problem = _feet_problem(self.session.clip) if on else None
+        if problem is not None:
+            self.show_error("Cannot repair feet", f"Repair Feet needs two legs: {problem}.")
+            self.rectify_action.setChecked(False)
+            return
         if self.session.state.rectify != on:
             push_state(
                 self.undo,
@@ -776,14 +787,23 @@ class MainWindow(QMainWindow):
     def show_error(self, title: str, message: str) -> None:
         """Non-blocking, so a background failure never stalls playback (or a test)."""
         self.last_error = message
+        if self._showing_error(title, message):
+            return  # a failure repeated by every slider move: one box, not a pile
         box = QMessageBox(
             QMessageBox.Icon.Warning, title, message, QMessageBox.StandardButton.Ok, self
         )
         box.setWindowModality(Qt.WindowModality.WindowModal)
         box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
         box.open()
+        self._error_box = box
         self.statusBar().showMessage(f"{title}: {message}", 10000)
         self.statusBar().setToolTip(f"{title}: {message}")  # the whole line, if cut off
+
+    def _showing_error(self, title: str, message: str) -> bool:
+        box = self._error_box
+        if box is None or not shiboken6.isValid(box) or not box.isVisible():
+            return False
+        return (box.windowTitle(), box.text()) == (title, message)
 
     def confirm(self, title: str, question: str) -> bool:
         answer = QMessageBox.question(self, title, question)
@@ -946,6 +966,17 @@ def _holds_motion(path: Path, opened: Path | None) -> bool:
     except OSError:  # unreadable: nothing we could tell
         return False
     return head.upper().startswith(b"HIERARCHY")
+
+
+def _feet_problem(clip) -> str | None:
+    """Why ``clip`` has no feet to repair, or None when it has two legs."""
+    from ..core.motion.roles import FeetError, find_feet
+
+    try:
+        find_feet(clip)
+    except FeetError as exc:
+        return exc.reason
+    return None
 
 
 def _rectify_available() -> bool:

@@ -49,7 +49,16 @@ GROUP_NAMES = (
 
 
 class FeetError(ValueError):
-    """The skeleton's feet could not be found (or the names given do not make legs)."""
+    """The skeleton's feet could not be found (or the names given do not make legs).
+
+    ``reason`` is what is wrong; the message adds ``hint``, how to name the feet in code."""
+
+    def __init__(self, reason: str, hint: str = ""):
+        self.reason, self.hint = reason, hint
+        super().__init__(f"{reason}; {hint}" if hint else reason)
+
+    def __reduce__(self):  # crosses to a batch client pickled
+        return FeetError, (self.reason, self.hint)
 
 
 def _point(v) -> tuple[float, float, float]:
@@ -637,8 +646,8 @@ def find_feet(source, names: Mapping | None = None) -> tuple[Foot, ...]:
     if len(feet) != 2:
         raise FeetError(
             "no feet found: no joints named like LeftFoot/foot_l/CC_Base_L_Foot/lFoot (one "
-            "per side above a knee and a thigh), and the motion shows no two legs; name the "
-            "ankles with feet={'left': 'JointName', 'right': 'JointName'}"
+            "per side above a knee and a thigh), and the motion shows no two legs",
+            "name the ankles with feet={'left': 'JointName', 'right': 'JointName'}",
         )
     return feet
 
