@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_scale import CLIP, tiled  # noqa: E402
+from bench_scale import CLIP, tiled
 
 SPIN = """
 import numpy as np
