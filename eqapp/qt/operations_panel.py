@@ -323,7 +323,8 @@ def _source_ghosts(window):
             ghost = cache.ghost(source)
             times = session.stack_cache.times(source.motion, op.warp)
             f = ghost_frame(op, len(ghost.points), frame, times)
-            start = session.original_points[0, 0] - ghost.points[0, 0]  # starts where it does
+            body = session.figure.body if session.figure is not None else 0
+            start = session.original_points[0, body] - ghost.points[0, ghost.body]  # its start
             start[1] = 0.0
             out.append((ghost.points[f] + start + offset * (k + 1), ghost.parents, SOURCE_GHOST))
         return out

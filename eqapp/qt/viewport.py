@@ -198,7 +198,7 @@ class QtViewport(QWidget):
         index = {name: k for k, name in enumerate(clip.skeleton.names)}
         picked = [index[n] for n in self.session.selection if n in index]
         if self.session.selected.root_travel:
-            picked.append(0)
+            picked.append(self._body())
         return np.array(sorted(set(picked)), dtype=np.intp)
 
     def skeletons(self) -> list:
@@ -215,6 +215,7 @@ class QtViewport(QWidget):
             self.side_by_side,
             offset=self.ghost_offset(),
             selected=self.selected_points(),
+            body=session.figure.body,
         )
         return drawn + (self.extra_skeletons(session.frame) if self.show_ghost else [])
 
@@ -267,7 +268,8 @@ class QtViewport(QWidget):
         points = self.session.original_points
         if points is None or len(points) < 2:
             return 0.0
-        travel = points[-1, 0] - points[0, 0]
+        body = self._body()
+        travel = points[-1, body] - points[0, body]
         if np.hypot(travel[0], travel[2]) < 20.0:
             return 0.0
         return float(np.arctan2(travel[0], travel[2]))
@@ -298,7 +300,11 @@ class QtViewport(QWidget):
         result = self.session.result
         points = result.points if result is not None else self.session.original_points
         frame = min(self.session.frame, len(points) - 1)
-        return points[frame, 0]
+        return points[frame, self._body()]
+
+    def _body(self) -> int:
+        figure = self.session.figure
+        return 0 if figure is None else figure.body
 
     def set_follow_root(self, on: bool) -> None:
         self.follow_root = on

@@ -21,14 +21,15 @@ FOOTPRINT = (0.05, 0.85, 0.75)
 FOOTPRINT_REACH = 2.5
 
 
-def ghost_offset(points: np.ndarray) -> np.ndarray:
+def ghost_offset(points: np.ndarray, body: int = 0) -> np.ndarray:
     """Where the original stands beside the edit: across its line of travel, a body apart.
 
-    ``points``: (F, P, 3) display-frame points of the original (cm, Y up, root first).
+    ``points``: (F, P, 3) display-frame points of the original (cm, Y up); ``body`` the
+    point that travels with the body (the pelvis: a rig's root may be a static helper).
     """
     if points is None or not np.size(points):
         return np.zeros(3)
-    travel = points[-1, 0] - points[0, 0]
+    travel = points[-1, body] - points[0, body]
     across = np.array([-travel[2], 0.0, travel[0]])
     if np.linalg.norm(across) < 20.0:  # standing more or less still: step to the side
         across = np.array([-1.0, 0.0, 0.0])
@@ -61,6 +62,7 @@ def stage(
     side_by_side: bool = True,
     offset: np.ndarray | None = None,
     selected: np.ndarray | None = None,
+    body: int = 0,
 ) -> list:
     """The skeleton list for SkeletonScene.render at ``frame``.
 
@@ -76,7 +78,7 @@ def stage(
             if not side_by_side:
                 offset = np.zeros(3)
             elif offset is None:
-                offset = ghost_offset(original)
+                offset = ghost_offset(original, body)
             out.append((original[frame] + offset, parents, GHOST_STYLE))
     if selected is not None and len(selected):
         pose = out[0][0][np.asarray(selected, dtype=np.intp)]

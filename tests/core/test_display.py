@@ -59,6 +59,28 @@ def test_figure_lists_joints_then_end_sites(clip):
     assert display_points(motion, guess_units(motion)).shape == (344, 38, 3)
 
 
+def test_no_bone_is_drawn_into_the_pelvis_from_a_helper_root():
+    from tests.zoo.rigs import build_rig
+
+    for recipe in ("game_inch_24", "cc_y_cm", "cmu_zroot_mm_120"):
+        motion = build_rig("cmu_02_01_walk", recipe).motion
+        sk = motion.skeleton
+        parents = figure_of(motion).parents
+        pelvis = next(j for j, n in enumerate(sk.names) if n.lower() in PELVIS_NAMES)
+        above = set()
+        k = pelvis
+        while k >= 0:
+            above.add(k)
+            k = sk.parents[k]
+        assert len(above) >= 2, recipe  # the rig has a helper above its pelvis
+        drawn_from = [*sk.parents, *(site.parent for site in sk.end_sites)]
+        want = [-1 if j in above else p for j, p in enumerate(drawn_from)]
+        np.testing.assert_array_equal(parents, want, err_msg=recipe)
+
+
+PELVIS_NAMES = ("hips", "cc_base_pelvis", "pelvis")
+
+
 @pytest.mark.parametrize("up", ["y", "z", "x"])
 def test_frame_points_are_the_display_points_a_frame_at_a_time(clip, up):
     from eqapp.core.document.display import FramePoints

@@ -19,15 +19,26 @@ from ..motion.units import Units
 class Figure:
     """A skeleton's drawable points: joints first, then End Sites."""
 
-    parents: np.ndarray  # (P,) -1 for a root
+    parents: np.ndarray  # (P,) the bone each point is drawn from; -1 for none
     n_joints: int
+    body: int = 0  # the point that stands for the body (the pelvis): followed, travels
 
 
 def figure_of(motion: Motion) -> Figure:
+    """The points and bones to draw. The pelvis and the helpers above it (a static
+    "Reference" on the ground, an armature root, a root-motion joint) get no bone: a line
+    from the ground up to the hips is no part of the body."""
+    from ..motion.roles import find_roles
+
     sk = motion.skeleton
     site_parents = [s.parent for s in sk.end_sites]
     parents = np.concatenate([sk.parents, np.asarray(site_parents, dtype=np.intp)])
-    return Figure(parents.astype(np.intp), sk.n_joints)
+    parents = parents.astype(np.intp)
+    pelvis = find_roles(motion).pelvis
+    k = pelvis
+    while k is not None and k >= 0:
+        parents[k], k = -1, int(sk.parents[k])
+    return Figure(parents, sk.n_joints, 0 if pelvis is None else int(pelvis))
 
 
 def to_display_frame(points: np.ndarray, units: Units, ground: float = 0.0) -> np.ndarray:

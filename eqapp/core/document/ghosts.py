@@ -25,6 +25,7 @@ class Ghost:
     name: str
     points: np.ndarray
     parents: np.ndarray
+    body: int = 0  # see display.Figure.body
 
 
 class GhostCache:
@@ -42,7 +43,8 @@ class GhostCache:
         motion = source.motion
         units = guess_units(motion)
         points = display_points(motion, units, estimate_ground(motion, units))
-        ghost = Ghost(source.name, points, figure_of(motion).parents)
+        figure = figure_of(motion)
+        ghost = Ghost(source.name, points, figure.parents, figure.body)
         with self._lock:
             self._ghosts = {k: v for k, v in self._ghosts.items() if v[0] is not source}
             self._ghosts[id(source)] = (source, ghost)
