@@ -313,6 +313,15 @@ def install(window) -> QtContactEditor:
     window.contact_editor = editor
     window.contacts_dock = dock
     dock.hide()
-    # isHidden, not isVisible: before the window is shown every dock is invisible.
-    editor.show_dock = lambda on: dock.setVisible(on) if dock.isHidden() == on else None
+
+    def show_dock(on: bool) -> None:
+        # isHidden, not isVisible: before the window is shown every dock is invisible.
+        if dock.isHidden() != on:
+            return
+        dock.setVisible(on)
+        if on:  # at its least height: the room it takes comes out of the sliders above
+            least = dock.minimumSizeHint().height()
+            window.resizeDocks([dock], [least], Qt.Orientation.Vertical)
+
+    editor.show_dock = show_dock
     return editor

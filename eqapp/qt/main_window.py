@@ -46,6 +46,7 @@ from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state, preset_summary
 from .progress import BusyIndicator
+from .scroller import VerticalScroller
 from .shortcuts import redo_keys
 from .timeline import QtTimeline
 from .undo import push_state
@@ -115,7 +116,7 @@ class MainWindow(QMainWindow):
         eq_tabs.addTab(self.decomposition, "Bands")
         joints = self._dock("Joints", self.joint_tree, Qt.DockWidgetArea.LeftDockWidgetArea)
         right = Qt.DockWidgetArea.RightDockWidgetArea
-        self.equalizer_dock = self._dock("Equalizer", eq_tabs, right)
+        self.equalizer_dock = self._dock("Equalizer", VerticalScroller(eq_tabs), right)
         # The timeline spans the whole width, under the docks, as in Maya or Blender: in the
         # middle column alone its scrub bar shrank to nothing on a 1024-px screen.
         timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)

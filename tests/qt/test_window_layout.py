@@ -181,3 +181,23 @@ def test_a_texture_panel_gets_the_right_columns_room_at_1024x700(small_window, q
     qtbot.wait(100)
     assert small_window.equalizer.sliders["A"].slider.height() == sliders
     assert ops.list.height() < 80  # two rows, not the room of the panel below
+
+
+def test_the_contact_strip_keeps_the_window_on_a_small_screen(small_window, qtbot):
+    """With Repair Feet on, the contact strip's dock joins the bottom: the docks above
+    give it room (the equalizer scrolls) instead of the window growing past the screen."""
+    from eqapp.qt.placement import fitted
+
+    small_window.rectify_action.setChecked(True)
+    dock = small_window.contacts_dock
+    qtbot.waitUntil(dock.isVisible, timeout=5000)
+    qtbot.wait(200)
+    assert (small_window.width(), small_window.height()) == SMALL
+    assert _outside(small_window) == []
+    assert small_window.rect().contains(QRect(dock.mapTo(small_window, QPoint(0, 0)), dock.size()))
+    opened = fitted(QRect(0, 0, *SMALL)).height()  # the window as it opens on such a screen
+    assert small_window.minimumSizeHint().height() <= opened
+    scroller = small_window.equalizer_dock.widget()
+    panel = scroller.widget()
+    assert panel.height() >= panel.minimumSizeHint().height()  # whole, scrolled to
+    assert scroller.verticalScrollBar().maximum() > 0
