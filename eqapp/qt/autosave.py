@@ -25,7 +25,8 @@ from ..core.motion.bvh import atomic_write_text
 
 FOLDER_ENV = "EQAPP_AUTOSAVE_DIR"
 INTERVAL_ENV = "EQAPP_AUTOSAVE_MS"
-INTERVAL_MS = 30_000
+INTERVAL_MS = 10_000  # the most a change waits while changes keep coming (a long drag)
+QUIET_MS = 1_500  # after the last change: a click or a released slider is on disk soon after
 VERSION = 1
 
 
@@ -68,26 +69,34 @@ def history(stack, session) -> tuple[list, int]:
 
 
 class Autosaver(QObject):
-    """Writes the session at most ``interval_ms`` after the first change since the last
-    write (so a long drag session loses at most that much)."""
+    """Writes the session ``QUIET_MS`` after the last change, and at most ``interval_ms``
+    after the first change since the last write while changes keep coming (so a crash loses
+    a second and a half of clicks, or that much of a long drag)."""
 
     def __init__(self, window, folder: Path | None = None, interval_ms: int | None = None):
         super().__init__(window)
         self.window = window
         self.folder = autosave_folder() if folder is None else Path(folder)
         self.path = self.folder / f"session-{os.getpid()}.json"
-        self.timer = QTimer(self)
-        self.timer.setSingleShot(True)
-        self.timer.setInterval(_interval_ms() if interval_ms is None else interval_ms)
-        self.timer.timeout.connect(lambda: self.save_now(wait=False))
+        interval = _interval_ms() if interval_ms is None else interval_ms
+        self.timer = self._single_shot(interval)  # the latest a first change is written
+        self.quiet = self._single_shot(min(QUIET_MS, interval))  # restarted by each change
         self._writer: ThreadPoolExecutor | None = None
         window.session.gains_changed.connect(self._on_change)
         window.session.dirty_changed.connect(self._on_change)
         window.undo.indexChanged.connect(self._on_change)
 
+    def _single_shot(self, ms: int) -> QTimer:
+        timer = QTimer(self)
+        timer.setSingleShot(True)
+        timer.setInterval(ms)
+        timer.timeout.connect(lambda: self.save_now(wait=False))
+        return timer
+
     def _on_change(self, *_args) -> None:
         if not self.timer.isActive():
             self.timer.start()
+        self.quiet.start()
 
     def payload(self) -> dict | None:
         session = self.window.session
@@ -108,9 +117,10 @@ class Autosaver(QObject):
 
     def save_now(self, wait: bool = True) -> Path | None:
         """Write the autosave; a failure goes to the status bar, never stops the window.
-        ``wait=False`` (the timer's): the write and its fsync run on a writer thread, in
+        ``wait=False`` (the timers'): the write and its fsync run on a writer thread, in
         order, so a slow disk never stalls a drag."""
         self.timer.stop()
+        self.quiet.stop()
         try:
             payload = self.payload()
         except ValueError as exc:
@@ -140,6 +150,7 @@ class Autosaver(QObject):
     def discard(self) -> None:
         """A clean close: nothing to recover (after any write still under way)."""
         self.timer.stop()
+        self.quiet.stop()
         if self._writer is not None:
             self._writer.shutdown(wait=True)
             self._writer = None

@@ -79,6 +79,29 @@ def test_autosave_after_a_change_and_a_clean_close_removes_it(window, qtbot):
     assert not saver.path.exists()
 
 
+def test_a_lone_change_is_written_soon_and_a_long_drag_within_the_interval(window, qtbot):
+    saver = window.autosave
+    saver.timer.setInterval(60_000)
+    saver.quiet.setInterval(100)
+    window.session.set_selection(LEGS)
+    window.equalizer.sliders["A"].gain_set.emit(1.3)  # one change, then nothing
+    qtbot.waitUntil(saver.path.exists, timeout=3000)
+    assert json.loads(saver.path.read_text())["current"]["gains"]["LeftLeg"] == {"A": 1.3}
+    saver.path.unlink()
+    saver.timer.setInterval(400)
+    saver.quiet.setInterval(300)
+    slider = window.equalizer.sliders["A"].slider
+    slider.setSliderDown(True)
+    for k in range(40):  # a change every 40 ms for 1.6 s: the quiet delay never passes
+        slider.setValue(slider.value() + 1)
+        qtbot.wait(40)
+        if saver.path.exists():
+            break
+    assert saver.path.exists() and k < 39  # written by the interval, during the drag
+    slider.setSliderDown(False)
+    wait_output(qtbot, window)
+
+
 def dead_pid() -> int:
     child = subprocess.Popen([sys.executable, "-c", "pass"])
     child.wait()
