@@ -92,12 +92,12 @@ def test_a_lone_change_is_written_soon_and_a_long_drag_within_the_interval(windo
     saver.quiet.setInterval(300)
     slider = window.equalizer.sliders["A"].slider
     slider.setSliderDown(True)
-    for k in range(40):  # a change every 40 ms for 1.6 s: the quiet delay never passes
+    steps = 0
+    while steps < 40 and not saver.path.exists():  # a change every 40 ms: never quiet
         slider.setValue(slider.value() + 1)
         qtbot.wait(40)
-        if saver.path.exists():
-            break
-    assert saver.path.exists() and k < 39  # written by the interval, during the drag
+        steps += 1
+    assert saver.path.exists() and steps < 40  # written by the interval, during the drag
     slider.setSliderDown(False)
     wait_output(qtbot, window)
 
