@@ -81,6 +81,8 @@ def test_autosave_after_a_change_and_a_clean_close_removes_it(window, qtbot):
 
 def test_a_lone_change_is_written_soon_and_a_long_drag_within_the_interval(window, qtbot):
     saver = window.autosave
+    saver.save_now()  # what opening the clip left pending, out of the way
+    saver.path.unlink()
     saver.timer.setInterval(60_000)
     saver.quiet.setInterval(100)
     window.session.set_selection(LEGS)
