@@ -41,6 +41,7 @@ class Job:
     recipe_sha: str
     clips: list[Clip]
     out_dir: Path
+    base: bytes = b""  # the recipe's own base clip: the rig its joint names are of
 
 
 def default_workers() -> int:
@@ -64,13 +65,22 @@ def prepare(recipe, inputs, out_dir, rectify: bool | None = None) -> Job:
     paths = {n: Path(s["path"]) for n, s in valid["sources"].items()}
     sources = {n: p.read_bytes() for n, p in paths.items() if n != base}
     hashes = {n: sha256(b) for n, b in sources.items()}
+    base_bytes = paths[base].read_bytes()
+    # The base's rig decides how the recipe's joint names reach other rigs; its motion not.
+    hashes[f"{base} (rig)"] = sha256(_hierarchy(base_bytes))
     out_dir = Path(out_dir)
     clips = discover(list(inputs), out_dir)
     protected = list(paths.values())
     if not isinstance(recipe, dict):
         protected.append(Path(recipe))
     check_no_overwrite(clips, out_dir, protected)
-    return Job(valid, sources, recipe_hash(valid, base, hashes, __version__), clips, out_dir)
+    sha = recipe_hash(valid, base, hashes, __version__)
+    return Job(valid, sources, sha, clips, out_dir, base_bytes)
+
+
+def _hierarchy(bvh: bytes) -> bytes:
+    """A BVH file's skeleton part (all of it when it has no MOTION line)."""
+    return bvh.split(b"MOTION", 1)[0]
 
 
 def run_batch(
@@ -161,7 +171,8 @@ def _connect(client, scheduler: str | None, workers: int | None):
 def _run_on(dask_client, job: Job, manifest, progress, on_result) -> list[ClipResult]:
     """Every clip through ``dask_client`` with the recipe's plugin registered meanwhile."""
     name = f"eqapp-batch-{uuid.uuid4().hex[:12]}"
-    dask_client.register_plugin(RecipePlugin(name, job.recipe, job.sources), name=name)
+    plugin = RecipePlugin(name, job.recipe, job.sources, job.base)
+    dask_client.register_plugin(plugin, name=name)
     bar = Progress(len(job.clips), bar=progress) if progress is not False else None
     try:
         return _stream(dask_client, name, job, manifest, bar, on_result)

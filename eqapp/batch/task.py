@@ -15,13 +15,17 @@ from ..core.threads import limit_process_threads
 
 
 class RecipePlugin(WorkerPlugin):
-    """The validated recipe and its non-base sources as bytes; ``motions`` once set up."""
+    """The validated recipe and its non-base sources as bytes; ``motions`` once set up.
+    ``base``: the recipe's own base clip as bytes, whose joint names the recipe uses (carried
+    to each clip's rig by role, :mod:`eqapp.core.document.carry`)."""
 
-    def __init__(self, name: str, recipe: dict, sources: dict[str, bytes]):
+    def __init__(self, name: str, recipe: dict, sources: dict[str, bytes], base: bytes = b""):
         self.name = name
         self.recipe = recipe
         self.sources = sources
+        self.base = base
         self.motions: dict = {}
+        self.named_for = None
 
     def setup(self, worker=None) -> None:
         limit_process_threads()
@@ -32,6 +36,7 @@ class RecipePlugin(WorkerPlugin):
         from ..core.motion.bvh import parse_bvh
 
         self.motions = {n: parse_bvh(data, n) for n, data in self.sources.items()}
+        self.named_for = parse_bvh(self.base, self.recipe["base"]) if self.base else None
 
 
 def run_clip(plugin_name: str, rel: str, data: bytes) -> dict:
@@ -41,19 +46,23 @@ def run_clip(plugin_name: str, rel: str, data: bytes) -> dict:
     start = time.perf_counter()
     plugin = get_worker().plugins[plugin_name]
     try:
-        result = edit_clip(plugin.recipe, plugin.motions, rel, data)
+        result = edit_clip(plugin.recipe, plugin.motions, rel, data, plugin.named_for)
     except Exception as exc:  # one bad clip is a line in the report, never a stopped batch
         result = {"status": "failed", "error": one_line(exc)}
     result["seconds"] = time.perf_counter() - start
     return result
 
 
-def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes) -> dict:
-    """The recipe run with ``data`` (BVH bytes) as its base clip; sources by name."""
+def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes, named_for=None) -> dict:
+    """The recipe run with ``data`` (BVH bytes) as its base clip; sources by name;
+    ``named_for`` the clip whose joint names the recipe uses (None: the clip's own)."""
+    from ..core.document.carry import carried
     from ..core.document.recipe import run_recipe
     from ..core.motion.bvh import format_bvh, parse_bvh
 
     clip = parse_bvh(data, rel)
+    if named_for is not None:
+        recipe = carried(recipe, named_for, clip)
     out = run_recipe(recipe, sources={**sources, recipe["base"]: clip})
     before, after = clip_metrics(clip, out)
     return {

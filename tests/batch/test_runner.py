@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import eqapp
@@ -159,3 +160,31 @@ def test_eqapp_apply_writes_the_same_bytes(library, recipe_file, tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "a.bvh").read_bytes() == _applied(recipe_file, clip, tmp_path)
+
+
+def test_a_recipe_named_for_one_rig_runs_on_a_library_of_others(recipe_file, client, tmp_path):
+    """The recipe names its base's joints (LeftHip, LeftKnee); Unreal and MakeHuman clips
+    get them by role."""
+    from eqapp.core.motion.bvh import load_bvh, save_bvh
+    from tests.zoo.rigs import zoo_rigs
+
+    recipe = json.loads(recipe_file.read_text())
+    legs = ("LeftHip", "RightHip", "LeftKnee", "RightKnee")
+    recipe["operations"] = [{"op": "equalize", "gains": {j: {"A": 1.5} for j in legs}}]
+    rigs = {r.name.split("/")[1]: r for r in zoo_rigs("cmu_02_01_walk")}
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for name in ("unreal_z_cm", "makehuman_inch"):
+        save_bvh(rigs[name].motion, lib / f"{name}.bvh")
+    report = eqapp.batch(recipe, [lib], tmp_path / "out", client=client)
+    assert sorted(row.status for row in report.clips) == ["ok", "ok"], report.clips
+    for name, thigh in (("unreal_z_cm", "thigh_l"), ("makehuman_inch", "lhip")):
+        before, after = rigs[name].motion, load_bvh(tmp_path / "out" / f"{name}.bvh")
+        sk = before.skeleton
+        moved = {sk.names[j] for j in range(sk.n_joints) if _turned(before, after, j)}
+        assert thigh in moved and sk.names[0] not in moved, (name, sorted(moved))
+
+
+def _turned(before, after, joint: int) -> bool:
+    cols = before.skeleton.rotation_columns[joint]
+    return bool(np.abs(after.channels[:, cols] - before.channels[:, cols]).max() > 1e-3)
