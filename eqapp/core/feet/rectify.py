@@ -58,7 +58,13 @@ from ..motion.kinematics import (
     matmul_fl,
     matvec_fl,
 )
-from ..motion.motion import Motion, OverlayPieces, motion_from_local
+from ..motion.motion import (
+    Motion,
+    OverlayPieces,
+    WorldChain,
+    motion_from_local,
+    raw_piece,
+)
 from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
@@ -93,6 +99,13 @@ ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around roll
 ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
+
+
+#: Above this many bytes of a clip's world rotations (9 · 8 · J · F) its result keeps what
+#: rebuilds the turned joints' new world rotations (the legs', the arms' under limited
+#: elbows) instead of them (1.3x the channels per result); below it the arrays, faster to
+#: read again (the window draws every result).
+COMPACT_RESULT_BYTES = 128 * 2**20
 
 
 class RectifyError(ValueError):
@@ -158,12 +171,19 @@ def solve_rectify(
 # -- the repaired clip -----------------------------------------------------------------------
 
 
+def _compact(edited: Motion) -> bool:
+    """Whether a result of ``edited`` keeps what rebuilds its turned joints' world rotations
+    rather than the arrays (:data:`COMPACT_RESULT_BYTES`)."""
+    return 72 * edited.skeleton.n_joints * edited.n_frames > COMPACT_RESULT_BYTES
+
+
 def _motion_with(
     edited: Motion,
     shift: np.ndarray,
     local: dict[int, np.ndarray],
     known: dict[int, np.ndarray] | None = None,
     later=None,
+    rebuilt: dict | None = None,
 ) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
     (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
@@ -175,7 +195,10 @@ def _motion_with(
     nearest the edited channels); its local rotations from those if asked for.
     ``known``: new global rotations (joint → (3, 3, F)) the caller already has; ``later``:
     None, or a function giving the local rotations of more turned joints, all in ``known``
-    (only the channels need them).
+    (only the channels need them). ``rebuilt``: None (the result keeps the new global
+    rotations), or (a long clip) joint → what gives a ``known`` joint's when called: the
+    result keeps those, the other ``known`` arrays, and for every other joint below the
+    turned ones a :class:`~..motion.motion.WorldChain` from them (the same values).
     """
     sk = edited.skeleton
     turned = [*local, *(known or {})]
@@ -192,8 +215,11 @@ def _motion_with(
     redone = set(below.tolist())
     pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
     R = edited.joint_pieces("local_rotations_fl")
-    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
-    root_t = t[0]
+    release = None
+    if rebuilt is not None:
+        release = _world_release(sk.parents, R, Rg, below, local, {**(known or {}), **rebuilt})
+    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
+    root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
     return Motion.from_arrays(
         sk,
         edited.frame_time,
@@ -202,10 +228,31 @@ def _motion_with(
         source=edited.source,
         deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
         channel_columns=lambda columns: _columns_with(
-            edited, root_t, local, (later, set(known or {})), columns
+            edited, root_t, local, (later, known_joints), columns
         ),
         pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
     )
+
+
+def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
+    """For forward_pieces' ``release``: a joint of ``held`` → what it holds (a known array,
+    or what rebuilds it); any other joint below the turned ones → a WorldChain from its
+    nearest ancestor that is held or unmoved (the edit's, as the edit has it), through the
+    turned joints' new local rotations (``local``) and the edit's for the others."""
+    moved = {int(j) for j in below}
+
+    def release(j: int):
+        if j in held:
+            return held[j]
+        chain, k = [], j
+        while k >= 0 and k in moved and k not in held:
+            chain.append(k)
+            k = int(parents[k])
+        start = None if k < 0 else held[k] if k in held else raw_piece(Rg, k)
+        parts = tuple(local[i] if i in local else raw_piece(R, i) for i in reversed(chain))
+        return WorldChain(start, parts)
+
+    return release
 
 
 def _all_local(local: dict, later) -> dict:
@@ -612,6 +659,45 @@ def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared
 # -- the fast solver ----------------------------------------------------------------------
 
 
+class _Given:
+    """Called, the array it was given (the dense path's knees, kept as they were made)."""
+
+    def __init__(self, value: np.ndarray):
+        self.value = value
+
+    def __call__(self) -> np.ndarray:
+        return self.value
+
+
+class _KneesWorld:
+    """The knees' new global rotations (3, 3, L, F) under the new hips ``hip_G``, made again
+    on every call from what the solve keeps anyway (the same arithmetic: the same values):
+    FK's one step where the knee hangs from the hip, else through the joints between hip and
+    knee (twists) as the edit has them."""
+
+    def __init__(self, parents, hips, knees, world_R, hip_G, knee_local):
+        self.parents, self.hips, self.knees = parents, list(hips), list(knees)
+        self.world_R, self.hip_G, self.knee_local = world_R, hip_G, knee_local
+
+    def stacked(self) -> np.ndarray:
+        knee_parents = [self.parents[j] for j in self.knees]
+        if knee_parents == self.hips:
+            return matmul_fl(self.hip_G, self.knee_local)
+        hips_G = _stacked(self.world_R, self.hips)
+        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
+        return matmul_fl(matmul_fl(self.hip_G, between), self.knee_local)
+
+    def joint(self, i: int):
+        """What gives the ``i``-th knee's (3, 3, F) when called (read-only)."""
+
+        def knee() -> np.ndarray:
+            out = self.stacked()[:, :, i]
+            out.setflags(write=False)
+            return out
+
+        return knee
+
+
 class _Solver:
     def __init__(
         self,
@@ -654,6 +740,7 @@ class _Solver:
         shift, targets, foot_R, anchors = self.plan()
         known: dict[int, np.ndarray] | None = None
         later = None
+        rebuilt: dict | None = {} if _compact(self.edited) else None
         if mode == "optimize":
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)
@@ -661,13 +748,13 @@ class _Solver:
         else:
             known = {}
             # the hips' and ankles' local rotations only feed the channels: made if asked for
-            local, later = self._ik_parts(shift, targets, foot_R, known)
+            local, later = self._ik_parts(shift, targets, foot_R, known, rebuilt)
         local.update(self._flat_toes())
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
             arms, limits = self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
-        motion = _motion_with(self.edited, shift, local, known, later)
+        motion = _motion_with(self.edited, shift, local, known, later, rebuilt)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
 
@@ -1391,20 +1478,11 @@ class _Solver:
         local, later = self._ik_parts(shift, targets, foot_R, known)
         return {**local, **later()}
 
-    def _knees_world(self, hips, knees, hips_G, hip_G, knee_local) -> np.ndarray:
-        """(3, 3, L, F) the knees' new global rotations under the new hips ``hip_G``: FK's
-        one step where the knee hangs from the hip, else through ``between``, the joints
-        between hip and knee (twists) as they were."""
-        parents = self.edited.skeleton.parents
-        knee_parents = [parents[j] for j in knees]
-        if knee_parents == list(hips):
-            return matmul_fl(hip_G, knee_local)
-        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
-        return matmul_fl(matmul_fl(hip_G, between), knee_local)
-
-    def _ik_parts(self, shift, targets, foot_R, known=None):
+    def _ik_parts(self, shift, targets, foot_R, known=None, rebuilt=None):
         """ik_fl's knees' local rotations, and a function giving the hips' and ankles'
-        (from the global rotations, which go into ``known`` as there)."""
+        (from the global rotations, which go into ``known`` as there). ``rebuilt``: a dict
+        to receive, for the knees, what gives their global rotations when called (a long
+        result keeps that, not the arrays; ``later`` then rebuilds them too)."""
         parents = self.edited.skeleton.parents
         hips = [f.hip for f in self.feet]
         knees = [f.knee for f in self.feet]
@@ -1429,11 +1507,12 @@ class _Solver:
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
-        hips_G = _stacked(self.world_R, hips)
-        hip_G = matmul_fl(swing, hips_G)
+        world_R = self.world_R  # the closures below hold arrays and pieces, not the solver
+        hip_G = matmul_fl(swing, _stacked(world_R, hips))
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
-        new_knee_G = self._knees_world(hips, knees, hips_G, hip_G, knee_local)
+        knees_world = _KneesWorld(parents, hips, knees, world_R, hip_G, knee_local)
+        new_knee_G = knees_world.stacked()
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         out = {f.knee: knee_local[:, :, i] for i, f in enumerate(self.feet)}
         if known is not None:
@@ -1441,13 +1520,18 @@ class _Solver:
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
+        knees_G = knees_world.stacked if rebuilt is not None else _Given(new_knee_G)
+        if rebuilt is not None:  # a long result: the knees' rebuilt when read (0.19x a pair)
+            rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(self.feet)})
+        del new_knee_G
+        feet = self.feet
 
         def later() -> dict[int, np.ndarray]:
-            parent_G = _stacked(self.world_R, [parents[j] for j in hips])
+            parent_G = _stacked(world_R, [parents[j] for j in hips])
             hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
-            ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
+            ankle_local = matmul_fl(knees_G(), feet_R, transpose_a=True)
             rest = {}
-            for i, f in enumerate(self.feet):
+            for i, f in enumerate(feet):
                 rest[f.hip] = hip_local[:, :, i]
                 rest[f.ankle] = ankle_local[:, :, i]
             return rest

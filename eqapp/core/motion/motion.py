@@ -47,9 +47,11 @@ __all__ = [
     "LazyPieces",
     "Motion",
     "OverlayPieces",
+    "WorldChain",
     "euler_channels",
     "forward_kinematics",
     "motion_from_local",
+    "raw_piece",
 ]
 
 #: The cache keys of the frames-last arrays from_arrays takes, in its keyword order.
@@ -156,6 +158,35 @@ class OverlayPieces(_JointSequence):
         return part if isinstance(part, np.ndarray) else part()
 
 
+class WorldChain:
+    """A joint's world rotations (3, 3, F), rebuilt each time they are read (nothing kept: a
+    long clip's result holds what rebuilds them, a third or less of the arrays): from a held
+    ancestor's (``start``: an array, what gives it, or None above the root) and the local
+    rotations of the joints below it down to this one (arrays or what gives them), with
+    forward kinematics' own einsum (kinematics.child_world): the same values. Holds no
+    Motion, so a later clip that shares it holds no earlier one."""
+
+    def __init__(self, start, local: tuple):
+        self.start, self.local = start, local
+
+    def __call__(self) -> np.ndarray:
+        start = self.start
+        R = start if start is None or isinstance(start, np.ndarray) else start()
+        for part in self.local:
+            L = part if isinstance(part, np.ndarray) else part()
+            R = np.array(L) if R is None else np.einsum("amf,mbf->abf", R, L)
+        assert R is not None  # the chain holds the joint at least
+        R.setflags(write=False)
+        return R
+
+    def from_parent(self, parent: np.ndarray, out: np.ndarray) -> None:
+        """The rotations into ``out`` from the parent's world rotations ``parent`` (of a
+        clip whose every world rotation is being built, parents first: Motion.world_fl)."""
+        part = self.local[-1]
+        L = part if isinstance(part, np.ndarray) else part()
+        np.einsum("amf,mbf->abf", parent, L, out=out)
+
+
 #: Pieces from_arrays keeps as they are: read-only already, their arrays made when read.
 _LAZY = (LazyPieces, OverlayPieces)
 
@@ -170,7 +201,7 @@ def _rebuilt_on_read(parts) -> bool:
     return False
 
 
-def _raw_piece(parts, j: int):
+def raw_piece(parts, j: int):
     """What per-joint pieces hold for joint ``j``, through the overlays: an array, or what
     gives it."""
     while isinstance(parts, OverlayPieces):
@@ -422,7 +453,7 @@ class Motion:
         sk = self.skeleton
         out = np.empty((3, 3, sk.n_joints, self.n_frames))
         for j, p in enumerate(sk.parents):
-            value = _raw_piece(parts, j)
+            value = raw_piece(parts, j)
             if p >= 0 and hasattr(value, "from_parent"):
                 value.from_parent(out[:, :, p], out[:, :, j])
             else:

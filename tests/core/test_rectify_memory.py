@@ -1,0 +1,106 @@
+"""A long clip's repaired result: what it keeps, and that its outputs are the same bits."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eqapp.core.edit import equalizer
+from eqapp.core.edit.equalizer import Equalizer
+from eqapp.core.feet import rectify as rect
+from eqapp.core.motion import motion as motion_module
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.kinematics import descendants
+from eqapp.core.motion.roles import find_feet
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def _outputs(result):
+    """Every array a reader can ask a result for: per joint, then whole."""
+    sk = result.skeleton
+    out = {}
+    for j in range(sk.n_joints):
+        out[f"channels {j}"] = result.joint_channels([j])
+        out[f"world rotations {j}"] = result.joint_pieces("rotations_fl")[j]
+        out[f"positions {j}"] = result.joint_pieces("positions_fl")[j]
+    out["end sites"] = result.end_site_positions()
+    out["channels"] = result.channels
+    out["positions"] = result.global_positions()
+    out["world rotations"] = result.world_fl()[0]
+    out["local rotations"] = result.local_rotations_fl()
+    return out
+
+
+def _repaired(name, mode, long_edit, monkeypatch, compact):
+    monkeypatch.setattr(rect, "COMPACT_RESULT_BYTES", 0 if compact else 2**62)
+    if long_edit:  # the edit a long clip's equalizer gives: rotations rebuilt when read
+        monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)
+        monkeypatch.setattr(equalizer, "DENSE_ROTATIONS_BYTES", 0)
+    m = load_bvh(DATA / f"{name}.bvh")
+    eq = Equalizer(m)
+    G = np.ones((len(eq.joint_names), len(eq.bands)))
+    G[:, 0] = 1.3
+    G[:, 1] = 1.6  # large enough for the elbows' limits to turn the arms too
+    result = rect.rectify(eq.apply_matrix(G), m, mode=mode)
+    monkeypatch.undo()
+    return m, result
+
+
+@pytest.mark.parametrize(
+    ("name", "mode", "long_edit"),
+    [
+        ("cmu_02_01_walk", "fast", False),
+        ("cmu_02_01_walk", "fast", True),
+        ("cmu_01_01_playground_forward_jumps", "fast", True),
+        ("cmu_131_03_mj_start_hop_stop", "optimize", False),
+    ],
+)
+def test_a_compact_result_gives_the_dense_result_s_bits(monkeypatch, name, mode, long_edit):
+    """Above COMPACT_RESULT_BYTES a result keeps what rebuilds its turned joints' world
+    rotations, not them: every array it gives, per joint and whole, is the same to the bit,
+    read in any order (one joint's first, then the whole array built in one pass)."""
+    _, dense = _repaired(name, mode, long_edit, monkeypatch, compact=False)
+    _, compact = _repaired(name, mode, long_edit, monkeypatch, compact=True)
+    want = _outputs(dense)
+    for key, value in _outputs(compact).items():
+        np.testing.assert_array_equal(value, want[key], err_msg=key)
+
+
+def test_a_compact_result_keeps_only_the_ik_s_arrays(monkeypatch):
+    """What a long result holds of its new world rotations: the hips' and ankles' (the IK's
+    own), nothing for the knees, toes, arms and hands below the turned joints (rebuilt when
+    read); the dense result holds every one of them."""
+    m, compact = _repaired("cmu_02_01_walk", "fast", True, monkeypatch, compact=True)
+    _, dense = _repaired("cmu_02_01_walk", "fast", True, monkeypatch, compact=False)
+    feet = find_feet(m)
+    ik_joints = {j for f in feet for j in (f.hip, f.ankle)}
+    own = compact._pieces["rotations_fl"].own
+    arrays = {j for j, v in own.items() if isinstance(v, np.ndarray)}
+    assert arrays == ik_joints
+    knees = [f.knee for f in feet]
+    assert set(descendants(m.skeleton.parents, knees).tolist()) <= set(own)
+    dense_own = dense._pieces["rotations_fl"].own
+    assert len(dense_own) == len(own)
+    assert all(isinstance(v, np.ndarray) for v in dense_own.values())
+
+
+def test_a_compact_result_holds_no_solver(monkeypatch):
+    """The functions a result keeps for its channels hold arrays and the edit's pieces,
+    never the solver (its plan and caches were most of what a long result held)."""
+    import gc
+
+    _, result = _repaired("cmu_02_01_walk", "fast", False, monkeypatch, compact=True)
+    seen, stack = set(), [result]
+    while stack:
+        obj = stack.pop()
+        if id(obj) in seen or isinstance(obj, (type, np.ndarray)):
+            continue
+        seen.add(id(obj))
+        assert not isinstance(obj, rect._Solver)
+        if callable(obj) and hasattr(obj, "__closure__"):
+            stack.extend(cell.cell_contents for cell in obj.__closure__ or ())
+        elif not isinstance(obj, dict) or "__builtins__" not in obj:  # not a module's globals
+            stack.extend(gc.get_referents(obj))
