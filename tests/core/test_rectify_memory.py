@@ -82,6 +82,11 @@ def test_a_compact_result_keeps_only_the_ik_s_arrays(monkeypatch):
     assert arrays == ik_joints
     knees = [f.knee for f in feet]
     assert set(descendants(m.skeleton.parents, knees).tolist()) <= set(own)
+    # positions: none kept, the turned joints' made again when read, the others moved
+    below = set(descendants(m.skeleton.parents, [*own]).tolist())
+    positions = compact._pieces["positions_fl"].own
+    assert not any(isinstance(v, np.ndarray) for v in positions.values())
+    assert len(positions) == m.skeleton.n_joints > len(below)
     dense_own = dense._pieces["rotations_fl"].own
     assert len(dense_own) == len(own)
     assert all(isinstance(v, np.ndarray) for v in dense_own.values())
@@ -104,3 +109,28 @@ def test_a_compact_result_holds_no_solver(monkeypatch):
             stack.extend(cell.cell_contents for cell in obj.__closure__ or ())
         elif not isinstance(obj, dict) or "__builtins__" not in obj:  # not a module's globals
             stack.extend(gc.get_referents(obj))
+
+
+def test_a_compact_result_s_positions_are_made_once_for_a_reader_of_them_all(monkeypatch):
+    """Reading every joint's positions (the window's points of a result) runs the turned
+    joints' kinematics once; once the reader lets them go the result holds none of them,
+    and a later read gives the same values."""
+    _, result = _repaired("cmu_02_01_walk", "fast", False, monkeypatch, compact=True)
+    own = result._pieces["positions_fl"].own
+    fk = next(
+        c.cell_contents
+        for v in own.values()
+        for c in getattr(v, "__closure__", None) or ()
+        if isinstance(c.cell_contents, rect._BelowPositions)
+    )
+    runs = []
+    make = fk.positions
+    monkeypatch.setattr(fk, "positions", lambda: runs.append(1) or make())
+    first = tuple(result.joint_pieces("positions_fl"))
+    again = tuple(result.joint_pieces("positions_fl"))  # held by the reader: the same arrays
+    assert len(runs) == 1 and all(first[j] is again[j] for j in fk.below)
+    values = [p.copy() for p in first]
+    del first, again
+    assert not fk._pending and all(ref() is None for ref in fk._made.values())
+    for p, want in zip(result.joint_pieces("positions_fl"), values, strict=True):
+        np.testing.assert_array_equal(p, want)

@@ -92,7 +92,8 @@ class FramePoints:
 
     def __init__(self, motion: Motion, units: Units, ground: float = 0.0):
         self._motion, self._units, self._ground = motion, units, ground
-        self._positions = motion.joint_pieces("positions_fl")
+        # a tuple: a long result moves some joints' positions when read, once here
+        self._positions = tuple(motion.joint_pieces("positions_fl"))
         sites = motion.skeleton.end_sites
         rotations = motion.joint_pieces("rotations_fl") if sites else ()
         self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)

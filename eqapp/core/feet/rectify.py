@@ -211,14 +211,27 @@ def _motion_with(
     t[0] = t[0] + move
     Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
     below = descendants(sk.parents, list(dict.fromkeys(turned)))
-    pg = list(edited.joint_pieces("positions_fl"))
+    edit_pg = edited.joint_pieces("positions_fl")
     redone = set(below.tolist())
-    pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
     R = edited.joint_pieces("local_rotations_fl")
     release = None
-    if rebuilt is not None:
-        release = _world_release(sk.parents, R, Rg, below, local, {**(known or {}), **rebuilt})
+    if rebuilt is None:  # the others move along with the root
+        pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
+    else:  # only the turned joints' ancestors' moved positions made, for the kinematics
+        pg = [None] * sk.n_joints
+        for j in {int(sk.parents[j]) for j in below} - redone - {-1}:
+            pg[j] = edit_pg[j] + move
+        held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
+        release = _world_release(sk.parents, R, Rg, below, local, held)
     forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
+    positions: Sequence[np.ndarray] = pg
+    if rebuilt is not None:  # a long result: every joint's positions made when read
+        fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
+        fk.seen(pg)
+        own = {
+            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move) for j in range(len(pg))
+        }
+        positions = OverlayPieces(edit_pg, own)
     root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
     return Motion.from_arrays(
         sk,
@@ -230,8 +243,71 @@ def _motion_with(
         channel_columns=lambda columns: _columns_with(
             edited, root_t, local, (later, known_joints), columns
         ),
-        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
+        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": positions},
     )
+
+
+class _BelowPositions:
+    """The positions (3, F) of the joints below the turned ones, from what a long result
+    keeps (the IK's arrays, what rebuilds the rest, the edit's pieces): forward kinematics
+    again over those joints, as when the result was made (the same values), all at once on
+    a read. Held weakly once made: while a reader holds them (the window's points of a
+    result), reads give the same arrays; nobody holding them, they are let go. The joints
+    made on a read but not asked for are kept until they are (a reader of every joint's
+    makes them once), then only weakly."""
+
+    def __init__(self, parents, sources: tuple, below, local: dict, held: dict):
+        self.parents, self.sources, self.below = parents, sources, [int(j) for j in below]
+        self.local, self.held = local, held
+        self._made: dict[int, weakref.ref] = {}
+        self._pending: dict[int, np.ndarray] = {}
+
+    def seen(self, pg) -> None:
+        """``pg``: positions just made for these joints (kept weakly)."""
+        for j in self.below:
+            pg[j].setflags(write=False)
+            self._made[j] = weakref.ref(pg[j])
+
+    def joint(self, j: int):
+        """What gives joint ``j``'s (3, F) positions when called."""
+        return lambda: self.position(j)
+
+    def position(self, j: int) -> np.ndarray:
+        made = self._made[j]()
+        if made is not None:
+            self._pending.pop(j, None)
+            return made
+        pending = self._pending.pop(j, None)
+        if pending is not None:
+            return pending
+        self._pending = self.positions()
+        return self._pending.pop(j)
+
+    def positions(self) -> dict[int, np.ndarray]:
+        """Joint → (3, F) every one's positions, made anew (and kept weakly)."""
+        R, t, world, edit_pg, move = self.sources
+        Rg = OverlayPieces(world, {})
+        pg: list = [None] * len(self.parents)
+        for j in {int(self.parents[j]) for j in self.below} - set(self.below) - {-1}:
+            pg[j] = edit_pg[j] + move
+        known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
+        forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
+        self.seen(pg)
+        return {j: pg[j] for j in self.below}
+
+
+class _Shifted:
+    """Called, joint ``j``'s positions (3, F) of ``pieces`` moved by ``move`` (3, F): an
+    unturned joint of a long result moves with the root, computed when read, not kept
+    (0.03x the channels a joint)."""
+
+    def __init__(self, pieces: Sequence[np.ndarray], j: int, move: np.ndarray):
+        self.pieces, self.j, self.move = pieces, j, move
+
+    def __call__(self) -> np.ndarray:
+        out = self.pieces[self.j] + self.move
+        out.setflags(write=False)
+        return out
 
 
 def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
