@@ -821,11 +821,16 @@ class _Solver:
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)
             local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
+            del first
         else:
             known = {}
             # the hips' and ankles' local rotations only feed the channels: made if asked for
             local, later = self._ik_parts(shift, targets, foot_R, known, rebuilt)
         local.update(self._flat_toes())
+        # the plan's foot orientations and rolls are in the joints' rotations now: let go
+        # before the elbows and the result are made (a long clip's peak: 0.3x the channels)
+        del targets, foot_R
+        self.rolls = {}
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
             arms, limits = self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
