@@ -292,3 +292,32 @@ def test_euler_nearest_a_few_joints_at_a_time_gives_the_same_bits(monkeypatch, o
     np.testing.assert_array_equal(euler_nearest_fl(order, R, reference), whole)
     monkeypatch.setattr(rotations, "_EULER_ELEMENTS", 1)
     np.testing.assert_array_equal(euler_nearest_fl(order, R, reference), whole)
+
+
+def test_a_long_clip_s_world_rotations_are_held_only_while_a_reader_holds_them(monkeypatch):
+    """A long clip makes each joint's world rotations when read and keeps them only while
+    someone else holds them (rectify's plan keeps the ankles'; the knees', toes' and arms'
+    it read while planning went for the session): a read after they went gives the same
+    bits, and a held one is the same array."""
+    from eqapp.core.motion import motion as motion_module
+
+    whole = _clip()
+    Rg = whole.world_fl()[0]
+    monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)  # every clip counts as long
+    m = _clip()
+    pieces = m.joint_pieces("rotations_fl")
+    from eqapp.core.motion.roles import find_feet
+
+    foot = find_feet(whole)[0]
+    knee, ankle = foot.knee, foot.ankle
+    assert m.skeleton.parents[ankle] == knee
+    held = pieces[knee]
+    assert pieces[knee] is held and pieces.held(knee) is held
+    np.testing.assert_array_equal(held, Rg[:, :, knee])
+    child = pieces[ankle]  # from the held knee's down
+    np.testing.assert_array_equal(child, Rg[:, :, ankle])
+    del held, child
+    gc.collect()
+    assert pieces.held(knee) is None and pieces.made() == 2
+    np.testing.assert_array_equal(pieces[ankle], Rg[:, :, ankle])  # the whole chain again
+    np.testing.assert_array_equal(pieces[knee], Rg[:, :, knee])

@@ -17,8 +17,9 @@ from __future__ import annotations
 import operator
 import os
 import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, MutableMapping, Sequence
 from typing import TYPE_CHECKING, overload
+from weakref import WeakValueDictionary
 
 import numpy as np
 
@@ -100,11 +101,15 @@ class LazyPieces(_JointSequence):
     """Per-joint arrays made on first use and kept, read-only: ``compute(j)`` gives joint
     ``j``'s. A clip's local rotations as :meth:`Motion.joint_pieces` hands them out: code
     that reads a few joints' (a slider move's descendants, rectify's legs) never makes the
-    body's (2.9x the channels)."""
+    body's (2.9x the channels). ``weak``: kept only while someone else holds them (made
+    again when read after that): a long clip's world rotations, which the feet code reads
+    while it plans and keeps what it needs of (kept here, the knees', toes' and forearms'
+    stayed for the session: 0.56x the channels at 31 joints)."""
 
-    def __init__(self, n: int, compute: Callable[[int], np.ndarray]):
+    def __init__(self, n: int, compute: Callable[[int], np.ndarray], weak: bool = False):
         self._n, self._compute = n, compute
-        self._done: dict[int, np.ndarray] = {}
+        self._done: MutableMapping[int, np.ndarray] = WeakValueDictionary() if weak else {}
+        self._made: set[int] = set()
         self._whole: np.ndarray | None = None
 
     def __len__(self) -> int:
@@ -116,11 +121,16 @@ class LazyPieces(_JointSequence):
             part = self._compute(j)
             part.setflags(write=False)
             self._done[j] = part
+            self._made.add(j)
         return part
 
+    def held(self, j: int) -> np.ndarray | None:
+        """Joint ``j``'s array if it is made and held, else None (never computes it)."""
+        return self._done.get(j)
+
     def made(self) -> int:
-        """How many joints' arrays have been made (or adopted)."""
-        return len(self._done)
+        """How many joints' arrays have been made (or adopted), held now or not."""
+        return len(self._made)
 
     def adopt(self, whole: np.ndarray) -> None:
         """Every joint's array from now on a view of ``whole`` (..., J, F), the copies made
@@ -128,6 +138,7 @@ class LazyPieces(_JointSequence):
         if whole is not self._whole:
             self._whole = whole
             self._done = {j: whole[..., j, :] for j in range(self._n)}
+            self._made = set(range(self._n))
 
 
 class OverlayPieces(_JointSequence):
@@ -481,7 +492,7 @@ class Motion:
             parts = self._t_pieces
         if parts is None and key == "rotations_fl" and self._world_by_joint():
             if self._lazy_Rg is None:
-                self._lazy_Rg = LazyPieces(self.skeleton.n_joints, self._world_rotation)
+                self._lazy_Rg = LazyPieces(self.skeleton.n_joints, self._world_rotation, weak=True)
             return self._lazy_Rg
         if parts is None and key == "positions_fl" and self._world_by_joint():
             whole = self.positions_fl()
@@ -661,17 +672,19 @@ class Motion:
     def _world_rotation(self, j: int) -> np.ndarray:
         """(3, 3, F) joint ``j``'s world rotations down its chain from the nearest ancestor
         whose are kept (else the root), with the whole array's einsum per frame: the same
-        values. Only ``j``'s are kept (the feet code reads a few joints along each leg, the
-        elbows' limits the arms': their chains' every joint would be most of the body); the
-        local rotations are the clip's pieces where made, else made for this and let go."""
-        parents, made = self.skeleton.parents, self._lazy_Rg._done if self._lazy_Rg else {}
-        chain = [j]
-        while parents[chain[-1]] >= 0 and parents[chain[-1]] not in made:
+        values. Only ``j``'s are kept, while held (the feet code reads a few joints along each
+        leg, the elbows' limits the arms': their chains' every joint would be most of the
+        body); the local rotations are the clip's pieces where made, else made for this and
+        let go."""
+        parents, pieces = self.skeleton.parents, self._lazy_Rg
+        chain, R = [j], None
+        while parents[chain[-1]] >= 0:
+            R = pieces.held(int(parents[chain[-1]])) if pieces is not None else None
+            if R is not None:
+                break
             chain.append(int(parents[chain[-1]]))
-        top = parents[chain[-1]]
-        R = made[top] if top >= 0 else None
         for k in reversed(chain):
-            local = self._lazy_R._done.get(k) if self._lazy_R is not None else None
+            local = self._lazy_R.held(k) if self._lazy_R is not None else None
             if local is None:
                 local = self._local_rotation(k)
             R = np.array(local) if R is None else np.einsum("amf,mbf->abf", R, local)
