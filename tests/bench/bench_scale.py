@@ -23,7 +23,9 @@ alone (the process's peak through load and the steps before it, then this one). 
 window's path, three more rectified moves) on the 31-joint clip tiled to N frames, in one
 process each, with the RSS after each step and the peak so far, in channel-matrix units; the
 window's path twice, the second time with the heap's free pages returned to the system after
-each step (``release_free_memory``, as the window would when idle after a result).
+each step (``release_free_memory``, as the window would when idle after a result); with the
+peak RSS of a process that only imports the pipeline (a fixed cost, in MB) and the peak
+without it.
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -272,6 +274,7 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
 
 
 def _print_breakdown(n_frames: int) -> None:
+    bare = _run_child(CLIP, "imports", 1)["peak"]  # numpy, scipy, the pipeline's modules
     with tempfile.TemporaryDirectory() as tmp:
         path = _build(Path(tmp), "cmu31", n_frames)
         for mode in ("batch", "window", "window-trim"):
@@ -290,6 +293,14 @@ def _print_breakdown(n_frames: int) -> None:
                     f"({rss / channels:4.1f}x), peak so far {peak / 2**20:6.0f} MB "
                     f"({peak / channels:4.1f}x)"
                 )
+            # the imports are a fixed cost (they do not grow with the clip): in MiB, and the
+            # peak without them, so the multiple of the channels is read both ways
+            peak = max(row[3] for row in rows)
+            print(
+                f"  a process that only imports the pipeline: {bare / 2**20:.0f} MB "
+                f"({bare / channels:.2f}x); the peak without it {(peak - bare) / 2**20:.0f} MB "
+                f"({(peak - bare) / channels:.1f}x)"
+            )
 
 
 def _peak_rss() -> int:
