@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -636,7 +636,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=Rg[f.ankle],  # read-only, not copied: the reference keeps it
+        ankle_R=Rg[f.ankle],  # the reference's piece; _Prepared keeps its stack
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
@@ -659,6 +659,11 @@ class _Prepared:
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
         self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
+        self.ankles_R.setflags(write=False)
+        # each plan's a view of the stack, not the reference's own piece: those are kept only
+        # while held (a long clip's world rotations), and both were 0.19x the channels
+        for i, f in enumerate(feet):
+            self.foot[f.name] = replace(self.foot[f.name], ankle_R=self.ankles_R[:, :, i])
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
