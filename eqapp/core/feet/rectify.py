@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -58,7 +58,13 @@ from ..motion.kinematics import (
     matmul_fl,
     matvec_fl,
 )
-from ..motion.motion import Motion, OverlayPieces, motion_from_local
+from ..motion.motion import (
+    Motion,
+    OverlayPieces,
+    WorldChain,
+    motion_from_local,
+    raw_piece,
+)
 from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
@@ -93,6 +99,13 @@ ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around roll
 ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
+
+
+#: Above this many bytes of a clip's world rotations (9 · 8 · J · F) its result keeps what
+#: rebuilds the turned joints' new world rotations (the legs', the arms' under limited
+#: elbows) instead of them (1.3x the channels per result); below it the arrays, faster to
+#: read again (the window draws every result).
+COMPACT_RESULT_BYTES = 128 * 2**20
 
 
 class RectifyError(ValueError):
@@ -158,12 +171,19 @@ def solve_rectify(
 # -- the repaired clip -----------------------------------------------------------------------
 
 
+def _compact(edited: Motion) -> bool:
+    """Whether a result of ``edited`` keeps what rebuilds its turned joints' world rotations
+    rather than the arrays (:data:`COMPACT_RESULT_BYTES`)."""
+    return 72 * edited.skeleton.n_joints * edited.n_frames > COMPACT_RESULT_BYTES
+
+
 def _motion_with(
     edited: Motion,
     shift: np.ndarray,
     local: dict[int, np.ndarray],
     known: dict[int, np.ndarray] | None = None,
     later=None,
+    rebuilt: dict | None = None,
 ) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
     (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
@@ -175,7 +195,10 @@ def _motion_with(
     nearest the edited channels); its local rotations from those if asked for.
     ``known``: new global rotations (joint → (3, 3, F)) the caller already has; ``later``:
     None, or a function giving the local rotations of more turned joints, all in ``known``
-    (only the channels need them).
+    (only the channels need them). ``rebuilt``: None (the result keeps the new global
+    rotations), or (a long clip) joint → what gives a ``known`` joint's when called: the
+    result keeps those, the other ``known`` arrays, and for every other joint below the
+    turned ones a :class:`~..motion.motion.WorldChain` from them (the same values).
     """
     sk = edited.skeleton
     turned = [*local, *(known or {})]
@@ -188,12 +211,28 @@ def _motion_with(
     t[0] = t[0] + move
     Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
     below = descendants(sk.parents, list(dict.fromkeys(turned)))
-    pg = list(edited.joint_pieces("positions_fl"))
+    edit_pg = edited.joint_pieces("positions_fl")
     redone = set(below.tolist())
-    pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
     R = edited.joint_pieces("local_rotations_fl")
-    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
-    root_t = t[0]
+    release = None
+    if rebuilt is None:  # the others move along with the root
+        pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
+    else:  # only the turned joints' ancestors' moved positions made, for the kinematics
+        pg = [None] * sk.n_joints
+        for j in {int(sk.parents[j]) for j in below} - redone - {-1}:
+            pg[j] = edit_pg[j] + move
+        held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
+        release = _world_release(sk.parents, R, Rg, below, local, held)
+    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
+    positions: Sequence[np.ndarray] = pg
+    if rebuilt is not None:  # a long result: every joint's positions made when read
+        fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
+        fk.seen(pg)
+        own = {
+            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move) for j in range(len(pg))
+        }
+        positions = OverlayPieces(edit_pg, own)
+    root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
     return Motion.from_arrays(
         sk,
         edited.frame_time,
@@ -202,10 +241,94 @@ def _motion_with(
         source=edited.source,
         deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
         channel_columns=lambda columns: _columns_with(
-            edited, root_t, local, (later, set(known or {})), columns
+            edited, root_t, local, (later, known_joints), columns
         ),
-        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
+        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": positions},
     )
+
+
+class _BelowPositions:
+    """The positions (3, F) of the joints below the turned ones, from what a long result
+    keeps (the IK's arrays, what rebuilds the rest, the edit's pieces): forward kinematics
+    again over those joints, as when the result was made (the same values), all at once on
+    a read. Held weakly once made: while a reader holds them (the window's points of a
+    result), reads give the same arrays; nobody holding them, they are let go. The joints
+    made on a read but not asked for are kept until they are (a reader of every joint's
+    makes them once), then only weakly."""
+
+    def __init__(self, parents, sources: tuple, below, local: dict, held: dict):
+        self.parents, self.sources, self.below = parents, sources, [int(j) for j in below]
+        self.local, self.held = local, held
+        self._made: dict[int, weakref.ref] = {}
+        self._pending: dict[int, np.ndarray] = {}
+
+    def seen(self, pg) -> None:
+        """``pg``: positions just made for these joints (kept weakly)."""
+        for j in self.below:
+            pg[j].setflags(write=False)
+            self._made[j] = weakref.ref(pg[j])
+
+    def joint(self, j: int):
+        """What gives joint ``j``'s (3, F) positions when called."""
+        return lambda: self.position(j)
+
+    def position(self, j: int) -> np.ndarray:
+        made = self._made[j]()
+        if made is not None:
+            self._pending.pop(j, None)
+            return made
+        pending = self._pending.pop(j, None)
+        if pending is not None:
+            return pending
+        self._pending = self.positions()
+        return self._pending.pop(j)
+
+    def positions(self) -> dict[int, np.ndarray]:
+        """Joint → (3, F) every one's positions, made anew (and kept weakly)."""
+        R, t, world, edit_pg, move = self.sources
+        Rg = OverlayPieces(world, {})
+        pg: list = [None] * len(self.parents)
+        for j in {int(self.parents[j]) for j in self.below} - set(self.below) - {-1}:
+            pg[j] = edit_pg[j] + move
+        known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
+        forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
+        self.seen(pg)
+        return {j: pg[j] for j in self.below}
+
+
+class _Shifted:
+    """Called, joint ``j``'s positions (3, F) of ``pieces`` moved by ``move`` (3, F): an
+    unturned joint of a long result moves with the root, computed when read, not kept
+    (0.03x the channels a joint)."""
+
+    def __init__(self, pieces: Sequence[np.ndarray], j: int, move: np.ndarray):
+        self.pieces, self.j, self.move = pieces, j, move
+
+    def __call__(self) -> np.ndarray:
+        out = self.pieces[self.j] + self.move
+        out.setflags(write=False)
+        return out
+
+
+def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
+    """For forward_pieces' ``release``: a joint of ``held`` → what it holds (a known array,
+    or what rebuilds it); any other joint below the turned ones → a WorldChain from its
+    nearest ancestor that is held or unmoved (the edit's, as the edit has it), through the
+    turned joints' new local rotations (``local``) and the edit's for the others."""
+    moved = {int(j) for j in below}
+
+    def release(j: int):
+        if j in held:
+            return held[j]
+        chain, k = [], j
+        while k >= 0 and k in moved and k not in held:
+            chain.append(k)
+            k = int(parents[k])
+        start = None if k < 0 else held[k] if k in held else raw_piece(Rg, k)
+        parts = tuple(local[i] if i in local else raw_piece(R, i) for i in reversed(chain))
+        return WorldChain(start, parts)
+
+    return release
 
 
 def _all_local(local: dict, later) -> dict:
@@ -513,7 +636,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=Rg[f.ankle],  # read-only, not copied: the reference keeps it
+        ankle_R=Rg[f.ankle],  # the reference's piece; _Prepared keeps its stack
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
@@ -536,6 +659,11 @@ class _Prepared:
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
         #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
         self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
+        self.ankles_R.setflags(write=False)
+        # each plan's a view of the stack, not the reference's own piece: those are kept only
+        # while held (a long clip's world rotations), and both were 0.19x the channels
+        for i, f in enumerate(feet):
+            self.foot[f.name] = replace(self.foot[f.name], ankle_R=self.ankles_R[:, :, i])
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
@@ -612,6 +740,45 @@ def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared
 # -- the fast solver ----------------------------------------------------------------------
 
 
+class _Given:
+    """Called, the array it was given (the dense path's knees, kept as they were made)."""
+
+    def __init__(self, value: np.ndarray):
+        self.value = value
+
+    def __call__(self) -> np.ndarray:
+        return self.value
+
+
+class _KneesWorld:
+    """The knees' new global rotations (3, 3, L, F) under the new hips ``hip_G``, made again
+    on every call from what the solve keeps anyway (the same arithmetic: the same values):
+    FK's one step where the knee hangs from the hip, else through the joints between hip and
+    knee (twists) as the edit has them."""
+
+    def __init__(self, parents, hips, knees, world_R, hip_G, knee_local):
+        self.parents, self.hips, self.knees = parents, list(hips), list(knees)
+        self.world_R, self.hip_G, self.knee_local = world_R, hip_G, knee_local
+
+    def stacked(self) -> np.ndarray:
+        knee_parents = [self.parents[j] for j in self.knees]
+        if knee_parents == self.hips:
+            return matmul_fl(self.hip_G, self.knee_local)
+        hips_G = _stacked(self.world_R, self.hips)
+        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
+        return matmul_fl(matmul_fl(self.hip_G, between), self.knee_local)
+
+    def joint(self, i: int):
+        """What gives the ``i``-th knee's (3, 3, F) when called (read-only)."""
+
+        def knee() -> np.ndarray:
+            out = self.stacked()[:, :, i]
+            out.setflags(write=False)
+            return out
+
+        return knee
+
+
 class _Solver:
     def __init__(
         self,
@@ -654,20 +821,26 @@ class _Solver:
         shift, targets, foot_R, anchors = self.plan()
         known: dict[int, np.ndarray] | None = None
         later = None
+        rebuilt: dict | None = {} if _compact(self.edited) else None
         if mode == "optimize":
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)
             local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
+            del first
         else:
             known = {}
             # the hips' and ankles' local rotations only feed the channels: made if asked for
-            local, later = self._ik_parts(shift, targets, foot_R, known)
+            local, later = self._ik_parts(shift, targets, foot_R, known, rebuilt)
         local.update(self._flat_toes())
+        # the plan's foot orientations and rolls are in the joints' rotations now: let go
+        # before the elbows and the result are made (a long clip's peak: 0.3x the channels)
+        del targets, foot_R
+        self.rolls = {}
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
             arms, limits = self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
-        motion = _motion_with(self.edited, shift, local, known, later)
+        motion = _motion_with(self.edited, shift, local, known, later, rebuilt)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
 
@@ -1391,20 +1564,11 @@ class _Solver:
         local, later = self._ik_parts(shift, targets, foot_R, known)
         return {**local, **later()}
 
-    def _knees_world(self, hips, knees, hips_G, hip_G, knee_local) -> np.ndarray:
-        """(3, 3, L, F) the knees' new global rotations under the new hips ``hip_G``: FK's
-        one step where the knee hangs from the hip, else through ``between``, the joints
-        between hip and knee (twists) as they were."""
-        parents = self.edited.skeleton.parents
-        knee_parents = [parents[j] for j in knees]
-        if knee_parents == list(hips):
-            return matmul_fl(hip_G, knee_local)
-        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
-        return matmul_fl(matmul_fl(hip_G, between), knee_local)
-
-    def _ik_parts(self, shift, targets, foot_R, known=None):
+    def _ik_parts(self, shift, targets, foot_R, known=None, rebuilt=None):
         """ik_fl's knees' local rotations, and a function giving the hips' and ankles'
-        (from the global rotations, which go into ``known`` as there)."""
+        (from the global rotations, which go into ``known`` as there). ``rebuilt``: a dict
+        to receive, for the knees, what gives their global rotations when called (a long
+        result keeps that, not the arrays; ``later`` then rebuilds them too)."""
         parents = self.edited.skeleton.parents
         hips = [f.hip for f in self.feet]
         knees = [f.knee for f in self.feet]
@@ -1429,11 +1593,12 @@ class _Solver:
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
-        hips_G = _stacked(self.world_R, hips)
-        hip_G = matmul_fl(swing, hips_G)
+        world_R = self.world_R  # the closures below hold arrays and pieces, not the solver
+        hip_G = matmul_fl(swing, _stacked(world_R, hips))
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
-        new_knee_G = self._knees_world(hips, knees, hips_G, hip_G, knee_local)
+        knees_world = _KneesWorld(parents, hips, knees, world_R, hip_G, knee_local)
+        new_knee_G = knees_world.stacked()
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         out = {f.knee: knee_local[:, :, i] for i, f in enumerate(self.feet)}
         if known is not None:
@@ -1441,13 +1606,18 @@ class _Solver:
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
+        knees_G = knees_world.stacked if rebuilt is not None else _Given(new_knee_G)
+        if rebuilt is not None:  # a long result: the knees' rebuilt when read (0.19x a pair)
+            rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(self.feet)})
+        del new_knee_G
+        feet = self.feet
 
         def later() -> dict[int, np.ndarray]:
-            parent_G = _stacked(self.world_R, [parents[j] for j in hips])
+            parent_G = _stacked(world_R, [parents[j] for j in hips])
             hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
-            ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
+            ankle_local = matmul_fl(knees_G(), feet_R, transpose_a=True)
             rest = {}
-            for i, f in enumerate(self.feet):
+            for i, f in enumerate(feet):
                 rest[f.hip] = hip_local[:, :, i]
                 rest[f.ankle] = ankle_local[:, :, i]
             return rest
