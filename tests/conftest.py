@@ -100,6 +100,14 @@ Frame Time: 0.04
 """
 
 
+def tiny_frames(n: int) -> str:
+    """TINY (a torso: no legs) with its two frames repeated to ``n`` frames."""
+    head, frames = TINY.split("Frame Time: 0.04\n")
+    lines = frames.splitlines(keepends=True)
+    body = "".join(lines[k % len(lines)] for k in range(n))
+    return head.replace("Frames: 2", f"Frames: {n}") + "Frame Time: 0.04\n" + body
+
+
 @pytest.fixture
 def tiny_text() -> str:
     """A small valid BVH file (hierarchy on lines 1-15, MOTION on 16, frames on 19-20)."""

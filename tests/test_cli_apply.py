@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from eqapp.core.motion.bvh import load_bvh
+from tests.conftest import tiny_frames
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "resources" / "recipes" / "longer_steps.json"
@@ -49,32 +50,8 @@ def test_apply_error_is_one_line_and_exit_2(tmp_path):
     assert not out.exists()
 
 
-NO_LEGS = """HIERARCHY
-ROOT Hips
-{
- OFFSET 0 0 0
- CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
- JOINT Chest
- {
-  OFFSET 0 10 0
-  CHANNELS 3 Zrotation Xrotation Yrotation
-  End Site
-  {
-   OFFSET 0 10 0
-  }
- }
-}
-MOTION
-Frames: 3
-Frame Time: 0.0333333
-0 90 0 0 0 0 0 0 0
-1 90 0 0 0 0 5 0 0
-2 90 0 0 0 0 10 0 0
-"""
-
-
 def _no_legs_recipe(tmp_path, rectify: bool) -> Path:
-    (tmp_path / "torso.bvh").write_text(NO_LEGS)
+    (tmp_path / "torso.bvh").write_text(tiny_frames(3))
     recipe = {
         "eqapp_recipe": 1,
         "sources": {"torso": {"path": "torso.bvh"}},

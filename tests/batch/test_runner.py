@@ -18,7 +18,7 @@ import eqapp
 from eqapp.batch.report import REPORT_CSV, REPORT_JSON
 from eqapp.core.document.recipe import run_recipe
 from eqapp.core.motion.bvh import format_bvh
-from tests.conftest import TINY
+from tests.conftest import TINY, tiny_frames
 
 from .conftest import LIBRARY
 
@@ -84,9 +84,7 @@ def test_a_corrupt_file_fails_alone_with_one_line(library, recipe_file, client, 
 def test_a_clip_without_legs_succeeds_with_empty_metrics(recipe_file, client, tmp_path):
     (tmp_path / "lib").mkdir()
     # 64 frames: the recipe's 3 levels need that many (pywt's maximum level for db4)
-    frames = TINY.split("Frame Time: 0.04\n")[1]
-    long_tiny = TINY.replace("Frames: 2", "Frames: 64").replace(frames, frames * 32)
-    (tmp_path / "lib" / "no_legs.bvh").write_text(long_tiny)
+    (tmp_path / "lib" / "no_legs.bvh").write_text(tiny_frames(64))
     recipe = json.loads(recipe_file.read_text())
     recipe["operations"] = recipe["operations"][:1]  # no texture: it needs joints below Hips
     report = eqapp.batch(recipe, [tmp_path / "lib"], tmp_path / "out", client=client)

@@ -7,31 +7,10 @@ import json
 
 from PySide6.QtWidgets import QMessageBox
 
+from tests.conftest import tiny_frames
 from tests.qt.conftest import wait_output
 
-TORSO = """HIERARCHY
-ROOT Hips
-{
- OFFSET 0 0 0
- CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
- JOINT Chest
- {
-  OFFSET 0 10 0
-  CHANNELS 3 Zrotation Xrotation Yrotation
-  End Site
-  {
-   OFFSET 0 10 0
-  }
- }
-}
-MOTION
-Frames: 4
-Frame Time: 0.0333333
-0 90 0 0 0 0 0 0 0
-1 90 0 0 0 0 5 0 0
-2 90 0 0 0 0 10 0 0
-3 90 0 0 0 0 5 0 0
-"""
+TORSO = tiny_frames(4)
 
 
 def _boxes(window) -> list[QMessageBox]:
