@@ -64,7 +64,7 @@ from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, 
 from ..motion.units import guess_units
 from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
-from .contacts import Contacts, detect_contacts
+from .contacts import GRID_HZ, Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
 from .posture import (
@@ -416,6 +416,7 @@ class _FootPlan:
     toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
     roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
+    pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -470,6 +471,34 @@ def _partial_pin(past: float, second: float) -> float:
     return second * past / max(1.0 - past, 1e-6)
 
 
+def _pivot_weights(planted: np.ndarray, edges: np.ndarray, fps: float) -> np.ndarray:
+    """(F,) 1 on a foot's planted frames (a roll turns it about its toe), eased to 0 in the
+    air over the roll's own smoothing (_roll_system: a roll there turns it about its
+    ankle), within [0, 1]. Eased from the stances' true ``edges`` (S, 2) (fractional
+    frames, Contacts.stance_edges): where they lie between frames, solved on GRID_HZ and
+    read at the frames (at 24 fps a toe-off falls up to 1/24 s after the last planted
+    frame; eased from that frame, the pivot reached the ankle that much early)."""
+    n = len(planted)
+    if not planted.any():
+        return np.zeros(n)
+    frames = np.flatnonzero(planted)
+    on_grid = np.all(np.abs(edges - np.round(edges)) <= 1e-9)
+    if on_grid or fps >= GRID_HZ or n < 2:
+        mask, rate = planted, fps
+    else:
+        rate = GRID_HZ
+        t = np.arange(round((n - 1) * rate / fps) + 1) * (fps / rate)  # in frames
+        mask = np.zeros(len(t), dtype=bool)
+        for a, b in edges:
+            mask |= (t >= a - 1e-9) & (t <= b + 1e-9)
+    system = _roll_system(np.where(mask, ROLL_HEEL_W, 1.0), rate)
+    out = np.clip(system.solve(mask.astype(float)[:, None]).ravel(), 0.0, 1.0)
+    if mask is not planted:
+        out = np.interp(np.arange(n), t, out)
+    out[frames] = 1.0
+    return out
+
+
 def _edge_neighbours(stances, edges, n: int) -> list[tuple[int, float]]:
     """(frame, past) per stance end whose true edge lies beyond its planted frame: the
     frame just off the stance on that side, and how far toward it the edge lies (0..1]."""
@@ -511,6 +540,7 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         toe_only=planted & ~heel,
         nearest_planted=_nearest_true(planted),
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
+        pivot=_pivot_weights(planted, edges, fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
         ankle_R=Rg[f.ankle],  # read-only, not copied: the reference keeps it
@@ -690,15 +720,21 @@ class _Solver:
             targets[f.name] = target
             anchors += foot_anchors
         self.rolls = {}
+        unrolled = dict(targets), dict(foot_R), dict(toe_vec)
+        first: dict[str, np.ndarray] = {}
         if self.roll:
             allowance = self._same_legs() * self._own_need()
-            for f in self.feet:
-                targets[f.name], foot_R[f.name], toe_vec[f.name], R = self._roll(
-                    f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance
-                )
-                if R is not None:
-                    self.rolls[f] = (R, foot_R[f.name])
+            first = self._roll_feet(targets, toe_vec, foot_R, delta, allowance)
         drop = self._root_drop(targets, delta, toe_vec) * self.movable[self.up]
+        if first:
+            # The drop serves the reach no roll gives (a roll at its limit): with the hips
+            # that low, the feet roll only for what is left, never more than without it
+            # (rolled for the whole reach and then lowered, a planted leg came out shorter
+            # than its target's distance: the hop's knee bent 34 degrees against the edit's
+            # 7 before a toe-first landing, the jog's 32 against the original's 0 at toe-off)
+            targets, foot_R, toe_vec = (dict(d) for d in unrolled)
+            lowered = allowance + np.maximum(drop, 0.0)
+            self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
         shift = np.zeros((self.edited.n_frames, 3))
         shift[:, self.horiz] = delta
         shift[:, self.up] = -drop
@@ -1163,14 +1199,39 @@ class _Solver:
         return reach
 
     # 4b. foot roll
-    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance):
+    def _roll_feet(self, targets, toe_vec, foot_R, delta, allowance, ceiling=None):
+        """(in place) Each foot's targets, toe vectors (F, 3) and orientations rolled
+        (_roll), kept in self.rolls; returns each rolled foot's roll (F,) radians.
+        ``ceiling``: per foot, the most it may roll on each frame (F,)."""
+        self.rolls = {}
+        out = {}
+        for f in self.feet:
+            most = None if ceiling is None else ceiling.get(f.name)
+            if ceiling is not None and most is None:
+                continue  # it did not roll before: it does not now
+            targets[f.name], foot_R[f.name], toe_vec[f.name], R, roll = self._roll(
+                f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance, most
+            )
+            if R is not None:
+                self.rolls[f] = (R, foot_R[f.name])
+                out[f.name] = roll
+        return out
+
+    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance, ceiling=None):
         """The foot rolled heel → toe about its toe point where the leg would otherwise need
         the hips lower than ``allowance`` (F,) (the reference's own shortfall): a longer step
         reaches by lifting the heel, not by crouching. The roll (radians, (F,)) is the least
-        that reaches, smoothed like the root drop and at most ROLL_MAX_DEG.
+        that reaches, smoothed like the root drop, at most ROLL_MAX_DEG and ``ceiling`` (F,).
 
-        Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3) and
-        the roll rotation (3, 3, F) (None when the foot need not roll)."""
+        Planted, the foot turns about its toe point; off the ground there is nothing to
+        turn about, and turning about the toe there lifted the ankle and brought the leg
+        forward (the jog: the trailing knee 1 cm forward after toe-off, where the smoothed
+        roll lasts on): the pivot moves to the ankle over the roll's own ease
+        (_FootPlan.pivot), so the ankle target stays continuous, and the ankle lifts only
+        where the turned toe would go into the ground.
+
+        Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3), the
+        roll rotation (3, 3, F) (None when the foot need not roll) and the roll (F,)."""
         plan = self.prep.foot[f.name]
         # the heel stays down while it is planted; the foot rolls where the original's is up
         # (the leg's need read on those frames alone)
@@ -1178,7 +1239,7 @@ class _Solver:
         excess = self._leg_need(f, target[toe], delta, toe) - allowance[toe]
         frames = toe[excess > 0]
         if len(frames) == 0 or not self._short_anywhere(f, target, delta, allowance, excess):
-            return target, foot_R, toe_vec, None
+            return target, foot_R, toe_vec, None, None
         pivot = target + toe_vec
         back = -toe_vec  # toe point → ankle
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
@@ -1190,15 +1251,45 @@ class _Solver:
         need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
+        edge, at_edge = self._edge_roll(f, target, toe_vec, delta, allowance)
+        np.maximum.at(wanted, edge, at_edge)
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
+        if ceiling is not None:
+            roll = np.minimum(roll, ceiling)
         cos_sin = np.cos(roll), np.sin(roll)
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
-        return (
-            pivot + rotate_about(back, k, roll, cos_sin),
-            matmul_fl(R, foot_R),
-            matvec_fl(R, toe_vec.T).T,
-            R,
+        turned = matvec_fl(R, toe_vec.T).T
+        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
+        ankle = target + plan.pivot[:, None] * (toe_vec - turned)
+        return self._above_ground(f, ankle, turned), matmul_fl(R, foot_R), turned, R, roll
+
+    def _edge_roll(self, f: Foot, target, toe_vec, delta, allowance):
+        """The toe-only stance ends (n,) whose true edges lie between frames, and the least
+        roll (n,) that reaches at those edges (_edge_need's hip, reach and target there:
+        the toe where it is planted, the foot turned on toward the next frame's): taken
+        onto those frames, as the drop takes the need there, so the roll a toe-off asks
+        for does not depend on the frame rate (at 24 fps the last planted frame falls up
+        to a frame before it and asked for less)."""
+        plan = self.prep.foot[f.name]
+        n = len(target)
+        frames = np.array(plan.stances, dtype=int).reshape(-1)
+        t = plan.edges.reshape(-1)
+        keep = (np.abs(t - frames) > 1e-9) & plan.toe_only[frames]
+        if not keep.any() or n < 2:
+            return frames[:0], np.zeros(0)
+        frames, t = frames[keep], t[keep]
+        out = np.clip(np.where(t < frames, frames - 1, frames + 1), 0, n - 1)
+        u = np.abs(t - frames)[:, None]
+        v = toe_vec[frames] * (1.0 - u) + toe_vec[out] * u
+        v *= np.linalg.norm(toe_vec[frames], axis=-1, keepdims=True) / np.maximum(
+            np.linalg.norm(v, axis=-1, keepdims=True), 1e-12
         )
+        pivot = target[frames] + toe_vec[frames]  # the planted toe point
+        k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
+        rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
+        hip = _at_times(self._hip_at(f, delta), t)
+        need = self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
+        return frames, _crossing(_ROLL_ANGLES, need - allowance[frames])
 
     def _short_anywhere(self, f: Foot, target, delta, allowance, toe_excess) -> bool:
         """Whether the leg falls short of ``target`` by more than rounding on any frame
