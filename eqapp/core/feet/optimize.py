@@ -11,8 +11,16 @@ foot's lift off the floor: the whole body moved to spare one leg.)
 Minimised per leg (positions in cm):
 
     Σ w_c |ankle − target|² on planted frames (where the fast solve put them: its anchors)
-  + Σ w_d |x|²                   (stay near the edited motion: hip, knee)
+  + Σ w_d |x − x₀|²              (stay near the edited motion: hip, knee)
   + Σ w_s |Δ²x|²                 (the change is smooth in time)
+
+x₀ is 0 (the edited legs) where the legs are the reference's and the fast solve's x where
+the edit changed them (_Solver._same_legs between): the root now travels over the planted
+feet, and the edit's joint angles put a swinging foot where the body no longer is. The fast
+solve's swing is the edit's foot path with its corrections eased from anchor to anchor;
+pulled back to the edit's angles instead, a leg lost the trailing swing the root travel
+gave it after toe-off (cmu_01_01's stride swing 1.34 fast, 1.28 optimized), while an
+unedited clip keeps its own legs (0.1-0.3 cm from its input, fast 0.3).
 
 subject to the ankle above its floor (heel and toe over the ground) and the knee not past
 the fast solve's straightness and, with joint limits on, within the original's own flexion
@@ -155,6 +163,7 @@ class _Problem:
     w_s: float  # smoothness weight
     limit_w: float = LIMIT_W  # floors and knee limits
     slope: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) ground rise per unit
+    near: np.ndarray | float = 0.0  # (F, 4) x₀: the x the deviation term pulls toward
 
 
 @dataclass(frozen=True)
@@ -235,6 +244,7 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> list[tuple[_Problem, _
     w_s = seconds_to_weight(SMOOTH_S, solver.fps, 2)
     ground = solver.contacts.ground_height
     slope = ground(np.eye(3)) - ground(np.zeros(3))  # a tilted plane: linear in x
+    edited = (1.0 - solver._same_legs())[:, None]  # (F, 1) how far the edit moved the legs
     out = []
     for i, f in enumerate(solver.feet):
         hip_R = joints.rotation(f.hip)
@@ -270,7 +280,9 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> list[tuple[_Problem, _
         scale = np.full(4, float(np.mean(leg.thigh + leg.shin)) * cm)
         scale[3] = float(np.mean(leg.shin)) * cm
         w_d = scale**2  # a radian of hip or knee costs what moving the ankle that far does
-        out.append((_Problem(joints, leg, solver.up, cm, w_d, w_s, slope=slope), state))
+        near = edited * state.deviation()  # x₀: the fast solve's legs where edited
+        problem = _Problem(joints, leg, solver.up, cm, w_d, w_s, slope=slope, near=near)
+        out.append((problem, state))
     return out
 
 
@@ -301,7 +313,7 @@ def linearise(problem: _Problem, state: _State, active) -> _Linear:
     """
     rows, cost, now_active = _leg_residuals(problem, problem.leg, state, active)
     x = state.deviation()
-    cost += np.sum(problem.w_d * x**2)
+    cost += np.sum(problem.w_d * (x - problem.near) ** 2)
     cost += problem.w_s * np.sum(np.diff(x, 2, axis=0) ** 2)
     return _Linear(tuple(rows), x, float(cost), now_active)
 
@@ -408,7 +420,7 @@ def _solve(lin: _Linear, problem: _Problem, lam: float = 0.0) -> np.ndarray:
         blocks[frames] += row.w * np.einsum("fmi,fmj->fij", Jn, Jn)
         rhs[frames] += row.w * np.einsum("fmi,fm->fi", Jn, rn)
     blocks[:, np.arange(k), np.arange(k)] += (1.0 + lam) * w_d
-    g = rhs - w_d * lin.x
+    g = rhs - w_d * (lin.x - problem.near)
     band = 2 * k if n >= 3 else k - 1
     ab = np.zeros((band + 1, n * k))
     for d in range(k):  # within a frame: element (f·k + i, f·k + i + d)
