@@ -90,9 +90,9 @@ def _rolled(clip_dir):
     for f in feet:
         toe_vec = s._toe_vec_fl(f, foot_R[f.name]).T
         target = s._ankle_targets(f, toe_vec, delta)[0]
-        rolled, _, turned, R, roll = s._roll(f, target, toe_vec, foot_R[f.name], delta, allowance)
-        if R is not None:
-            out.append((s, f, target, toe_vec, rolled, turned, roll))
+        rolled = s._roll(f, target, toe_vec, foot_R[f.name], delta, allowance)
+        if rolled is not None:
+            out.append((s, f, target, toe_vec, rolled.target, rolled.toe_vec, rolled.roll))
     return out
 
 

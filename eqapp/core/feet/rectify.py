@@ -552,6 +552,18 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
     )
 
 
+@dataclass(frozen=True)
+class _Rolled:
+    """One foot rolled (_Solver._roll)."""
+
+    target: np.ndarray  # (F, 3) ankle target
+    foot_R: np.ndarray  # (3, 3, F) foot orientation
+    toe_vec: np.ndarray  # (F, 3)
+    R: np.ndarray  # (3, 3, F) the roll's rotation
+    roll: np.ndarray  # (F,) radians
+    wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
+
+
 class _Prepared:
     """The reference's and the contacts' share of a solve (per-foot plans, the root's and the
     envelope's factored smoothing systems), kept between calls: the window rectifies every
@@ -721,7 +733,7 @@ class _Solver:
             anchors += foot_anchors
         self.rolls = {}
         unrolled = dict(targets), dict(foot_R), dict(toe_vec)
-        first: dict[str, np.ndarray] = {}
+        first: dict[str, _Rolled] = {}
         if self.roll:
             allowance = self._same_legs() * self._own_need()
             first = self._roll_feet(targets, toe_vec, foot_R, delta, allowance)
@@ -1199,29 +1211,35 @@ class _Solver:
         return reach
 
     # 4b. foot roll
-    def _roll_feet(self, targets, toe_vec, foot_R, delta, allowance, ceiling=None):
+    def _roll_feet(self, targets, toe_vec, foot_R, delta, allowance, before=None):
         """(in place) Each foot's targets, toe vectors (F, 3) and orientations rolled
-        (_roll), kept in self.rolls; returns each rolled foot's roll (F,) radians.
-        ``ceiling``: per foot, the most it may roll on each frame (F,)."""
+        (_roll), kept in self.rolls; returns each rolled foot's _Rolled. ``before``: per
+        foot, an earlier roll of the same targets, the most it may roll on each frame."""
         self.rolls = {}
         out = {}
         for f in self.feet:
-            most = None if ceiling is None else ceiling.get(f.name)
-            if ceiling is not None and most is None:
+            last = None if before is None else before.get(f.name)
+            if before is not None and last is None:
                 continue  # it did not roll before: it does not now
-            targets[f.name], foot_R[f.name], toe_vec[f.name], R, roll = self._roll(
-                f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance, most
+            rolled = self._roll(
+                f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance, last
             )
-            if R is not None:
-                self.rolls[f] = (R, foot_R[f.name])
-                out[f.name] = roll
+            if rolled is not None:
+                targets[f.name], foot_R[f.name], toe_vec[f.name] = (
+                    rolled.target,
+                    rolled.foot_R,
+                    rolled.toe_vec,
+                )
+                self.rolls[f] = (rolled.R, rolled.foot_R)
+                out[f.name] = rolled
         return out
 
-    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance, ceiling=None):
+    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance, before=None):
         """The foot rolled heel → toe about its toe point where the leg would otherwise need
         the hips lower than ``allowance`` (F,) (the reference's own shortfall): a longer step
         reaches by lifting the heel, not by crouching. The roll (radians, (F,)) is the least
-        that reaches, smoothed like the root drop, at most ROLL_MAX_DEG and ``ceiling`` (F,).
+        that reaches, smoothed like the root drop, at most ROLL_MAX_DEG and the roll
+        ``before`` (a _Rolled of the same targets; it stands where it wanted the same).
 
         Planted, the foot turns about its toe point; off the ground there is nothing to
         turn about, and turning about the toe there lifted the ankle and brought the leg
@@ -1230,8 +1248,7 @@ class _Solver:
         (_FootPlan.pivot), so the ankle target stays continuous, and the ankle lifts only
         where the turned toe would go into the ground.
 
-        Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3), the
-        roll rotation (3, 3, F) (None when the foot need not roll) and the roll (F,)."""
+        Returns the _Rolled foot, None when it need not roll."""
         plan = self.prep.foot[f.name]
         # the heel stays down while it is planted; the foot rolls where the original's is up
         # (the leg's need read on those frames alone)
@@ -1239,7 +1256,7 @@ class _Solver:
         excess = self._leg_need(f, target[toe], delta, toe) - allowance[toe]
         frames = toe[excess > 0]
         if len(frames) == 0 or not self._short_anywhere(f, target, delta, allowance, excess):
-            return target, foot_R, toe_vec, None, None
+            return None
         pivot = target + toe_vec
         back = -toe_vec  # toe point → ankle
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
@@ -1253,15 +1270,18 @@ class _Solver:
         wanted[frames] = _crossing(angles, need)
         edge, at_edge = self._edge_roll(f, target, toe_vec, delta, allowance)
         np.maximum.at(wanted, edge, at_edge)
+        if before is not None and np.array_equal(wanted, before.wanted):
+            return before  # the drop does not reach where it rolls: the same roll
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
-        if ceiling is not None:
-            roll = np.minimum(roll, ceiling)
+        if before is not None:
+            roll = np.minimum(roll, before.roll)
         cos_sin = np.cos(roll), np.sin(roll)
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
         turned = matvec_fl(R, toe_vec.T).T
         # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
         ankle = target + plan.pivot[:, None] * (toe_vec - turned)
-        return self._above_ground(f, ankle, turned), matmul_fl(R, foot_R), turned, R, roll
+        target = self._above_ground(f, ankle, turned)
+        return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted)
 
     def _edge_roll(self, f: Foot, target, toe_vec, delta, allowance):
         """The toe-only stance ends (n,) whose true edges lie between frames, and the least
