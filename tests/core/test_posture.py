@@ -141,11 +141,11 @@ def test_the_large_step_edit_repaired_keeps_the_body(clip_dir, name):
     # The swing the edit added survives in part (1.04-1.35x the original's; the edit's own
     # is 1.06-1.43x): issue #10 asks 1.3x, met on the walk cmu_02_01 only.
     assert knee_swing(fixed, feet, direction) > knee_swing(original, feet, direction)
-    # Per stride: the knees 1.29-1.51x (1.3x missed on the hop, whose edit itself gives
-    # 1.30), the steps themselves (the ankles' fore-aft range) 1.37-1.91x.
+    # Per stride (the target's meaning: the whole clip's is set by crouches and stops): the
+    # knees 1.31-1.51x, the steps themselves (the ankles' fore-aft range) 1.37-1.91x.
     from eqapp.core.feet.posture import stride_swing_ratio
 
-    assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.28
+    assert stride_swing_ratio(fixed, original, feet, contacts) >= 1.3
     assert stride_swing_ratio(fixed, original, feet, contacts, part=2) >= 1.3
 
 
