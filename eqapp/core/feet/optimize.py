@@ -111,6 +111,8 @@ class _Leg:
     thigh_offset: np.ndarray  # (F, 3) knee − hip in the hip's frame
     between: np.ndarray  # (F, 3, 3) hip → knee's parent (twist joints between them)
     knee_rest: np.ndarray  # (F, 3, 3) between · the edited knee's local rotation
+    shin_offset: np.ndarray  # (F, 3) ankle − knee in the knee's frame
+    below: np.ndarray | None  # (F, 3, 3) knee → ankle's parent (twists between), or None
     planted: np.ndarray  # (F,) bool
     target: np.ndarray  # (F, 3) ankle targets of the fast solve
     floor: np.ndarray  # (F,) lowest ankle height
@@ -267,6 +269,7 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> list[tuple[_Problem, _
             ),
             between=between,
             knee_rest=between @ joints.local_rotation(f.knee),
+            **_shin(joints, parents, f),
             planted=solver.contacts.mask(f.name),
             target=targets[f.name],
             floor=_floor(solver, f, targets[f.name], foot_R[f.name]),
@@ -284,6 +287,17 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> list[tuple[_Problem, _
         problem = _Problem(joints, leg, solver.up, cm, w_d, w_s, slope=slope, near=near)
         out.append((problem, state))
     return out
+
+
+def _shin(joints: Joints, parents, f: Foot) -> dict:
+    """The leg's knee → ankle share: the ankle's offset in the knee's frame and the rotation
+    from the knee to the ankle's parent, through the joints between them as the edit has
+    them (a MakeHuman lowerleg02 twist): the ankle hangs from those, not from the knee."""
+    if parents[f.ankle] == f.knee:
+        return {"shin_offset": joints.local_translation(f.ankle), "below": None}
+    knee_T = np.swapaxes(joints.rotation(f.knee), -1, -2)
+    offset = np.einsum("fab,fb->fa", knee_T, joints.position(f.ankle) - joints.position(f.knee))
+    return {"shin_offset": offset, "below": knee_T @ joints.rotation(parents[f.ankle])}
 
 
 def _with_limits(solver, joints: Joints, leg: _Leg, state: _State) -> _Leg:
@@ -362,7 +376,8 @@ def _local_rotations(problem: _Problem, state: _State, solver, foot_R) -> dict:
     bend = axis_angle_matrices(leg.hinge, state.bend)
     out[f.knee] = joints.local_rotation(f.knee) @ bend
     knee_world = hip_world @ leg.between @ out[f.knee]
-    out[f.ankle] = np.swapaxes(knee_world, -1, -2) @ foot_R[f.name]
+    ankle_parent = knee_world if leg.below is None else knee_world @ leg.below
+    out[f.ankle] = np.swapaxes(ankle_parent, -1, -2) @ foot_R[f.name]
     return out
 
 
@@ -374,7 +389,7 @@ def _leg_now(joints, leg: _Leg, state: _State):
     knee = hip + np.einsum("fab,fb->fa", hip_world, leg.thigh_offset)
     bend = axis_angle_matrices(leg.hinge, state.bend)
     knee_world = hip_world @ (leg.knee_rest @ bend)
-    ankle = knee + np.einsum("fab,fb->fa", knee_world, joints.local_translation(f.ankle))
+    ankle = knee + np.einsum("fab,fb->fa", knee_world, leg.shin_offset)
     axis = knee_world @ leg.hinge
     return hip, knee, ankle, axis, flexion_of(hip, knee, ankle, axis)
 

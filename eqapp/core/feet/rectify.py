@@ -821,6 +821,17 @@ class _KneesWorld:
         return knee
 
 
+def _ankle_parents(parents, feet, world_R, knees_G: np.ndarray) -> np.ndarray:
+    """The ankles' parents' new global rotations (3, 3, L, F) under the new knees: the knees,
+    else through the joints between knee and ankle (a calf twist) as the edit has them."""
+    knees = [f.knee for f in feet]
+    ankle_parents = [parents[f.ankle] for f in feet]
+    if ankle_parents == knees:
+        return knees_G
+    below = matmul_fl(_stacked(world_R, knees), _stacked(world_R, ankle_parents), True)
+    return matmul_fl(knees_G, below)
+
+
 class _Solver:
     def __init__(
         self,
@@ -1726,7 +1737,7 @@ class _Solver:
         def later() -> dict[int, np.ndarray]:
             parent_G = _stacked(world_R, [parents[j] for j in hips])
             hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
-            ankle_local = matmul_fl(knees_G(), feet_R, transpose_a=True)
+            ankle_local = matmul_fl(_ankle_parents(parents, feet, world_R, knees_G()), feet_R, True)
             rest = {}
             for i, f in enumerate(feet):
                 rest[f.hip] = hip_local[:, :, i]
