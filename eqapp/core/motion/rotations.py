@@ -246,10 +246,12 @@ def rotvec_matrices_fl(
     cos), then the ten products of e's components and one batched matrix product with K.
     """
     k, n_frames = np.shape(x)
-    P = np.empty((k, len(_PAIRS), n_frames))
+    # every ufunc writes a contiguous (k, F) block: into interleaved rows (a (k, 10, F)
+    # array's [:, i]) numpy buffers and copies, and beside them it cannot rule out overlap
+    P = np.empty((len(_PAIRS), k, n_frames))
     e = np.empty((4, k, n_frames))
     ex, ey, ez, ew = e
-    theta, tmp = P[:, 0], P[:, 1]  # scratch until the products are written
+    theta, tmp = P[-2:]  # scratch until the products are written, those two last
     np.multiply(x, x, out=theta)
     np.multiply(y, y, out=tmp)
     theta += tmp
@@ -271,7 +273,8 @@ def rotvec_matrices_fl(
     np.multiply(y, t, out=ey)
     np.multiply(x, t, out=ex)
     for i, (m, n) in enumerate(_PAIRS):
-        np.multiply(e[m], e[n], out=P[:, i])
+        np.multiply(e[m], e[n], out=P[i])
+    P = P.transpose(1, 0, 2)  # (k, 10, F): per joint a (10, F) matrix of row stride k·F
     # out (3, 3, k, F) seen as (k, 9, F): a view whenever out's (3, 3) axes merge
     target = out.transpose(2, 0, 1, 3).reshape(k, 9, n_frames)
     if np.shares_memory(target, out):
