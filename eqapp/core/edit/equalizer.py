@@ -72,8 +72,12 @@ DENSE_BANDS_BYTES = 128 * 2**20
 #: the matrices rebuilt each time they are read (:class:`_RotvecChunk`); below it the
 #: matrices, faster to read again.
 DENSE_ROTATIONS_BYTES = 128 * 2**20
-#: Joints per step of the rotation update: the temporaries stay in cache.
+#: Joints per step of the rotation update: the temporaries stay in cache (one step for
+#: every joint of a 2,752-frame clip took 5x as long: its temporaries are fresh pages).
 _CHUNK = 8
+#: Below this many runs of consecutive columns a weighted sum reads each run's bands in
+#: place (one product per run) instead of gathering them.
+_RUNS = 8
 
 
 class Equalizer:
@@ -264,6 +268,13 @@ class Equalizer:
         if isinstance(columns, slice):
             return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
         columns = np.asarray(columns, dtype=np.intp)
+        runs = np.flatnonzero(np.diff(columns) != 1) + 1  # where a run of consecutive ones starts
+        if len(runs) < _RUNS:  # a run at a time, its bands read in place: nothing gathered
+            out = np.empty((len(columns), self._bands.shape[-1]))
+            for start, stop in zip((0, *runs), (*runs, len(columns)), strict=True):
+                cols = slice(int(columns[start]), int(columns[stop - 1]) + 1)
+                np.matmul(W.T[cols][:, None, :], self._bands[cols], out=out[start:stop, None])
+            return out
         if 4 * len(columns) > W.shape[1]:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
         return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
@@ -357,20 +368,30 @@ class Equalizer:
         orders = sk.rotation_orders
         joints = np.array(sorted(edited, key=lambda j: (len(orders[j]) != 3, orders[j], j)))
         K = self._exp_K[np.searchsorted(smap._rot_joints, joints)]
+        # the rotation vectors of every joint in one weighted sum (a gather of the bands per
+        # chunk was a fifth of a change of every joint); a long clip's per chunk, each held
+        # by its chunk alone
+        S = None if self._compact else self._rotation_vectors(W, joints)
         start = 0
         while start < len(joints):
             order = orders[joints[start]]
             stop = start + 1
             while stop < len(joints) and stop - start < _CHUNK and orders[joints[stop]] == order:
                 stop += 1
-            self._rotvec_chunk(joints[start:stop], W, K[start:stop], R, patches)
+            part = slice(start, stop)
+            S_part = self._rotation_vectors(W, joints[part]) if S is None else S[part]
+            self._rotvec_chunk(joints[part], S_part, K[part], R, patches)
             start = stop
 
-    def _rotvec_chunk(self, joints, W, K, R, patches) -> None:
-        """R and the Euler channels of ``joints`` (one rotation order) from the weights W."""
-        sk, smap = self.motion.skeleton, self._map
-        cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
-        S = self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
+    def _rotation_vectors(self, W, joints) -> np.ndarray:
+        """(k, 3, F) the weighted sums of ``joints``' rotation-vector columns."""
+        cols = np.concatenate([self._map.joint_columns[j][:3] for j in joints])
+        return self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
+
+    def _rotvec_chunk(self, joints, S, K, R, patches) -> None:
+        """R and the Euler channels of ``joints`` (one rotation order) from their rotation
+        vectors ``S`` (k, 3, F)."""
+        sk = self.motion.skeleton
         chunk = _RotvecChunk(K, S)
         Rj: np.ndarray | _RotvecChunk = chunk
         if self._compact:  # a long clip: the matrices rebuilt when read (forward kinematics next)

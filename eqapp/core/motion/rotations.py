@@ -251,14 +251,16 @@ def rotvec_matrices_fl(
     P = np.empty((len(_PAIRS), k, n_frames))
     e = np.empty((4, k, n_frames))
     ex, ey, ez, ew = e
-    theta, tmp = P[-2:]  # scratch until the products are written, those two last
+    # scratch until the products are written, those three last; t apart from ex, as
+    # ex = x·t in place over t buffered a copy of the strided x
+    t, theta, tmp = P[-3:]
     np.multiply(x, x, out=theta)
     np.multiply(y, y, out=tmp)
     theta += tmp
     np.multiply(z, z, out=tmp)
     theta += tmp
     np.sqrt(theta, out=theta)
-    t = np.multiply(theta, 0.25, out=ex)
+    np.multiply(theta, 0.25, out=t)
     np.tan(t, out=t)
     np.multiply(t, t, out=tmp)  # tan²(θ/4)
     np.add(tmp, 1.0, out=ew)
