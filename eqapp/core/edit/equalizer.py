@@ -368,10 +368,12 @@ class Equalizer:
         orders = sk.rotation_orders
         joints = np.array(sorted(edited, key=lambda j: (len(orders[j]) != 3, orders[j], j)))
         K = self._exp_K[np.searchsorted(smap._rot_joints, joints)]
-        # the rotation vectors of every joint in one weighted sum (a gather of the bands per
-        # chunk was a fifth of a change of every joint); a long clip's per chunk, each held
-        # by its chunk alone
-        S = None if self._compact else self._rotation_vectors(W, joints)
+        # the rotation vectors of every joint in one weighted sum of the bands (a gather of
+        # them per chunk was a fifth of a change of every joint); per chunk where they are
+        # held as spectra (an inverse FFT's temporaries per column summed) or a long result
+        # keeps each chunk's alone
+        whole = not self._compact and not isinstance(self._bands, SpectralBands)
+        S = self._rotation_vectors(W, joints) if whole else None
         start = 0
         while start < len(joints):
             order = orders[joints[start]]
