@@ -41,7 +41,7 @@ from ..motion.kinematics import (
     forward_pieces,
     frames_first_pieces,
 )
-from ..motion.motion import Motion, OverlayPieces, euler_channels
+from ..motion.motion import Motion, OverlayPieces, WorldChain, euler_channels
 from ..motion.rotations import (
     align_angles,
     euler_nearest_fl,
@@ -646,14 +646,14 @@ def _raw(pieces: OverlayPieces, j: int):
 
 
 def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
-    """For forward_pieces' ``release``: a moved joint → a :class:`_WorldLater` of its chain
+    """For forward_pieces' ``release``: a moved joint → a :class:`WorldChain` of its chain
     from its nearest unmoved ancestor (whose world rotations the state keeps as they are);
     an End Site's parent keeps its array (the window draws every result's End Sites: their
     chains rebuilt for each would cost more than the move)."""
     moved, parents = {int(j) for j in moved}, sk.parents
     keep = {s.parent for s in sk.end_sites}
 
-    def release(j: int) -> np.ndarray | _WorldLater:
+    def release(j: int) -> np.ndarray | WorldChain:
         if j in keep:
             kept = Rg.own[j]
             assert isinstance(kept, np.ndarray)  # just made by forward kinematics
@@ -664,39 +664,9 @@ def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
             chain.append(k)
             k = int(parents[k])
         start = None if k < 0 else _raw(Rg, k)
-        return _WorldLater(start, tuple(_raw(R, i) for i in reversed(chain)))
+        return WorldChain(start, tuple(_raw(R, i) for i in reversed(chain)))
 
     return release
-
-
-class _WorldLater:
-    """A joint's world rotations (3, 3, F), rebuilt each time they are read (nothing kept:
-    rectify reads each leg and arm joint's once or twice, and kept they were 1.2x the
-    channels per result): from its nearest held ancestor's (``start``, an array or what
-    gives it; None above the root) and the local rotations of the joints below it down to
-    this one (arrays or what rebuilds them), with forward kinematics' own einsum: the same
-    values. Holds no state and no Motion, so a later result that shares it holds no
-    earlier result."""
-
-    def __init__(self, start, local: tuple):
-        self.start, self.local = start, local
-
-    def __call__(self) -> np.ndarray:
-        start = self.start
-        R = start if start is None or isinstance(start, np.ndarray) else start()
-        for part in self.local:
-            L = part if isinstance(part, np.ndarray) else part()
-            R = L if R is None else np.einsum("amf,mbf->abf", R, L)
-        assert R is not None  # the chain holds the joint at least
-        R.setflags(write=False)
-        return R
-
-    def from_parent(self, parent: np.ndarray, out: np.ndarray) -> None:
-        """The rotations into ``out`` from the parent's world rotations ``parent`` (of a
-        clip whose every world rotation is being built, parents first: Motion.world_fl)."""
-        part = self.local[-1]
-        L = part if isinstance(part, np.ndarray) else part()
-        np.einsum("amf,mbf->abf", parent, L, out=out)
 
 
 class _EulerLater:
