@@ -41,7 +41,7 @@ from ..motion.kinematics import (
     forward_pieces,
     frames_first_pieces,
 )
-from ..motion.motion import Motion, OverlayPieces, euler_channels
+from ..motion.motion import Motion, OverlayPieces, WorldChain, euler_channels
 from ..motion.rotations import (
     align_angles,
     euler_nearest_fl,
@@ -72,8 +72,12 @@ DENSE_BANDS_BYTES = 128 * 2**20
 #: the matrices rebuilt each time they are read (:class:`_RotvecChunk`); below it the
 #: matrices, faster to read again.
 DENSE_ROTATIONS_BYTES = 128 * 2**20
-#: Joints per step of the rotation update: the temporaries stay in cache.
+#: Joints per step of the rotation update: the temporaries stay in cache (one step for
+#: every joint of a 2,752-frame clip took 5x as long: its temporaries are fresh pages).
 _CHUNK = 8
+#: Below this many runs of consecutive columns a weighted sum reads each run's bands in
+#: place (one product per run) instead of gathering them.
+_RUNS = 8
 
 
 class Equalizer:
@@ -264,6 +268,13 @@ class Equalizer:
         if isinstance(columns, slice):
             return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
         columns = np.asarray(columns, dtype=np.intp)
+        runs = np.flatnonzero(np.diff(columns) != 1) + 1  # where a run of consecutive ones starts
+        if len(runs) < _RUNS:  # a run at a time, its bands read in place: nothing gathered
+            out = np.empty((len(columns), self._bands.shape[-1]))
+            for start, stop in zip((0, *runs), (*runs, len(columns)), strict=True):
+                cols = slice(int(columns[start]), int(columns[stop - 1]) + 1)
+                np.matmul(W.T[cols][:, None, :], self._bands[cols], out=out[start:stop, None])
+            return out
         if 4 * len(columns) > W.shape[1]:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
         return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
@@ -357,20 +368,32 @@ class Equalizer:
         orders = sk.rotation_orders
         joints = np.array(sorted(edited, key=lambda j: (len(orders[j]) != 3, orders[j], j)))
         K = self._exp_K[np.searchsorted(smap._rot_joints, joints)]
+        # the rotation vectors of every joint in one weighted sum of the bands (a gather of
+        # them per chunk was a fifth of a change of every joint); per chunk where they are
+        # held as spectra (an inverse FFT's temporaries per column summed) or a long result
+        # keeps each chunk's alone
+        whole = not self._compact and not isinstance(self._bands, SpectralBands)
+        S = self._rotation_vectors(W, joints) if whole else None
         start = 0
         while start < len(joints):
             order = orders[joints[start]]
             stop = start + 1
             while stop < len(joints) and stop - start < _CHUNK and orders[joints[stop]] == order:
                 stop += 1
-            self._rotvec_chunk(joints[start:stop], W, K[start:stop], R, patches)
+            part = slice(start, stop)
+            S_part = self._rotation_vectors(W, joints[part]) if S is None else S[part]
+            self._rotvec_chunk(joints[part], S_part, K[part], R, patches)
             start = stop
 
-    def _rotvec_chunk(self, joints, W, K, R, patches) -> None:
-        """R and the Euler channels of ``joints`` (one rotation order) from the weights W."""
-        sk, smap = self.motion.skeleton, self._map
-        cols = np.concatenate([smap.joint_columns[j][:3] for j in joints])
-        S = self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
+    def _rotation_vectors(self, W, joints) -> np.ndarray:
+        """(k, 3, F) the weighted sums of ``joints``' rotation-vector columns."""
+        cols = np.concatenate([self._map.joint_columns[j][:3] for j in joints])
+        return self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
+
+    def _rotvec_chunk(self, joints, S, K, R, patches) -> None:
+        """R and the Euler channels of ``joints`` (one rotation order) from their rotation
+        vectors ``S`` (k, 3, F)."""
+        sk = self.motion.skeleton
         chunk = _RotvecChunk(K, S)
         Rj: np.ndarray | _RotvecChunk = chunk
         if self._compact:  # a long clip: the matrices rebuilt when read (forward kinematics next)
@@ -623,14 +646,14 @@ def _raw(pieces: OverlayPieces, j: int):
 
 
 def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
-    """For forward_pieces' ``release``: a moved joint → a :class:`_WorldLater` of its chain
+    """For forward_pieces' ``release``: a moved joint → a :class:`WorldChain` of its chain
     from its nearest unmoved ancestor (whose world rotations the state keeps as they are);
     an End Site's parent keeps its array (the window draws every result's End Sites: their
     chains rebuilt for each would cost more than the move)."""
     moved, parents = {int(j) for j in moved}, sk.parents
     keep = {s.parent for s in sk.end_sites}
 
-    def release(j: int) -> np.ndarray | _WorldLater:
+    def release(j: int) -> np.ndarray | WorldChain:
         if j in keep:
             kept = Rg.own[j]
             assert isinstance(kept, np.ndarray)  # just made by forward kinematics
@@ -641,39 +664,9 @@ def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
             chain.append(k)
             k = int(parents[k])
         start = None if k < 0 else _raw(Rg, k)
-        return _WorldLater(start, tuple(_raw(R, i) for i in reversed(chain)))
+        return WorldChain(start, tuple(_raw(R, i) for i in reversed(chain)))
 
     return release
-
-
-class _WorldLater:
-    """A joint's world rotations (3, 3, F), rebuilt each time they are read (nothing kept:
-    rectify reads each leg and arm joint's once or twice, and kept they were 1.2x the
-    channels per result): from its nearest held ancestor's (``start``, an array or what
-    gives it; None above the root) and the local rotations of the joints below it down to
-    this one (arrays or what rebuilds them), with forward kinematics' own einsum: the same
-    values. Holds no state and no Motion, so a later result that shares it holds no
-    earlier result."""
-
-    def __init__(self, start, local: tuple):
-        self.start, self.local = start, local
-
-    def __call__(self) -> np.ndarray:
-        start = self.start
-        R = start if start is None or isinstance(start, np.ndarray) else start()
-        for part in self.local:
-            L = part if isinstance(part, np.ndarray) else part()
-            R = L if R is None else np.einsum("amf,mbf->abf", R, L)
-        assert R is not None  # the chain holds the joint at least
-        R.setflags(write=False)
-        return R
-
-    def from_parent(self, parent: np.ndarray, out: np.ndarray) -> None:
-        """The rotations into ``out`` from the parent's world rotations ``parent`` (of a
-        clip whose every world rotation is being built, parents first: Motion.world_fl)."""
-        part = self.local[-1]
-        L = part if isinstance(part, np.ndarray) else part()
-        np.einsum("amf,mbf->abf", parent, L, out=out)
 
 
 class _EulerLater:
