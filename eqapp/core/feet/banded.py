@@ -7,6 +7,9 @@ O(F) and a system factored once serves many right-hand sides.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
+
 import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.linalg.lapack import dpbtrf, dpbtrs
@@ -83,7 +86,7 @@ class Banded:
 
     def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
         """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
-        rhs = np.asfortranarray(self.w[:, None] * y)
+        rhs = _weighted(self.w, y)
         if cg is not None:
             rhs[:-1] -= cg
             rhs[1:] += cg
@@ -94,7 +97,15 @@ class Banded:
         diag, off1, off2 = self.bands
         # = dpbsv (which is dpbtrf then dpbtrs), to the bit, with the faster factorisation
         factor = _cholesky(diag + (w - self.w), off1, off2)
-        return _solve(factor, np.asfortranarray(w[:, None] * y))
+        return _solve(factor, _weighted(w, y))
+
+
+def _weighted(w: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n, k) w·y written straight into the Fortran order dpbtrs reads (no C-order copy)."""
+    w = w[:, None]
+    rhs = np.empty(np.broadcast_shapes(w.shape, np.shape(y)), order="F")
+    np.multiply(w, y, out=rhs)
+    return rhs
 
 
 def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -104,9 +115,69 @@ def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
+class _Factors:
+    """Cholesky factors already made, looked up by the matrix itself (exact: the same matrix
+    gives the same factor), newest last; at most ``budget`` floats of factors held.
+
+    Most of a solve's factorisations recur between calls: the foot roll's windows start from
+    the reference's weights, and a slider step re-pins mostly the frames the last one did
+    (cmu_01_01, steps of 0.001 in a gain: 172 of 206 factorisations seen before)."""
+
+    def __init__(self, budget: int):
+        self.budget = budget
+        # fingerprint → (the matrix's band form, its factor); hashing the bytes cost more
+        self._held: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._size = 0
+        self._lock = threading.Lock()  # the window's worker and the UI thread both solve
+        self._probes: dict[int, np.ndarray] = {}
+
+    def _key(self, lower: np.ndarray) -> tuple:
+        """A cheap fingerprint of a band form (n, 3): its length and a pseudo-random
+        weighted sum of its entries (the held matrix is compared in full on a match)."""
+        flat = lower.reshape(-1)
+        probe = self._probes.get(len(flat))
+        if probe is None:
+            probe = np.random.default_rng(len(flat)).random(len(flat))
+            self._probes = {**self._probes, len(flat): probe}
+        return len(flat), float(flat @ probe)
+
+    def get(self, lower: np.ndarray) -> np.ndarray | None:
+        key = self._key(lower)
+        with self._lock:
+            held = self._held.get(key)
+            if held is None or not np.array_equal(held[0], lower):
+                return None
+            self._held.move_to_end(key)
+            return held[1]
+
+    def put(self, lower: np.ndarray, factor: np.ndarray) -> None:
+        """Hold ``factor`` of the band form ``lower`` (a copy the caller will not write)."""
+        if 2 * factor.size > self.budget:
+            return
+        key = self._key(lower)
+        with self._lock:
+            if key in self._held:
+                return
+            self._held[key] = (lower, factor)
+            self._size += 2 * factor.size
+            while self._size > self.budget:
+                _, (_, old) = self._held.popitem(last=False)
+                self._size -= 2 * old.size
+
+    def clear(self) -> None:
+        with self._lock:
+            self._held.clear()
+            self._size = 0
+
+
+# ~16 MB of factors and their matrices: every system of a 2,752-frame clip's solve several
+# times over; a 100,000-frame clip keeps a few of its whole-clip ones
+FACTORS = _Factors(2_000_000)
+
+
 def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarray:
     """The Cholesky factor of a pentadiagonal matrix (_bands), in LAPACK's upper band form
-    (3, n), Fortran order.
+    (3, n), Fortran order; read-only (it may be shared: ``FACTORS``).
 
     dpbtrf's lower-form loop runs ~2.5× faster than its upper one (OpenBLAS), and gives the
     same factor to the bit (U = Lᵀ, the same operations); it is moved to the upper form for
@@ -119,6 +190,10 @@ def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarra
     lower[:-1, 1] = off1[1:]
     lower[:-2, 2] = off2[2:]
     lower[-2:, 2] = lower[-1:, 1] = 0.0
+    factor = FACTORS.get(lower)
+    if factor is not None:
+        return factor
+    matrix = lower.copy()  # dpbtrf writes over ``lower``
     factor, info = dpbtrf(lower.T, lower=1, overwrite_ab=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
@@ -127,4 +202,6 @@ def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarra
     upper[1:, 1] = factor[1, :-1]
     upper[2:, 0] = factor[2, :-2]
     upper[:2, 0] = upper[:1, 1] = 0.0
+    upper.setflags(write=False)
+    FACTORS.put(matrix, upper.T)
     return upper.T

@@ -24,17 +24,20 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def soft_limit(x: np.ndarray, low: np.ndarray, high: np.ndarray, width: np.ndarray) -> np.ndarray:
     """x clamped into (low, high) with exponential shoulders of ``width``: C¹, monotone."""
-    x, low, high, width = np.broadcast_arrays(np.asarray(x, dtype=float), low, high, width)
-    hi0, lo0 = high - width, low + width
-    over = x > hi0
-    under = x < lo0
-    out = np.array(x, dtype=float, copy=True)
+    x = np.asarray(x, dtype=float)
+    # the shoulders' edges at the bounds' own shapes (a bound per leg, not per frame); the
+    # same values as taken after broadcasting
+    hi0, lo0 = np.subtract(high, width), np.add(low, width)
+    over, under = x > hi0, x < lo0
+    shape = np.broadcast_shapes(over.shape, under.shape)
+    over, under = np.broadcast_to(over, shape), np.broadcast_to(under, shape)
+    out = np.array(np.broadcast_to(x, shape), dtype=float, copy=True)
     if over.any():  # only the few frames in a shoulder
-        h, w = hi0[over], width[over]
-        out[over] = h + w * (1 - np.exp(-(x[over] - h) / w))
+        h, w, xo = (np.broadcast_to(a, shape)[over] for a in (hi0, width, x))
+        out[over] = h + w * (1 - np.exp(-(xo - h) / w))
     if under.any():
-        lo, w = lo0[under], width[under]
-        out[under] = lo - w * (1 - np.exp(-(lo - x[under]) / w))
+        lo, w, xu = (np.broadcast_to(a, shape)[under] for a in (lo0, width, x))
+        out[under] = lo - w * (1 - np.exp(-(lo - xu) / w))
     return out
 
 

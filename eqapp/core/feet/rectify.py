@@ -303,6 +303,23 @@ def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
     return np.stack([pieces[j] for j in joints], axis=-2)
 
 
+def _row_norms(v: np.ndarray) -> np.ndarray:
+    """(...,) lengths of vectors v (..., 3): np.linalg.norm(v, axis=-1)'s values (the same
+    squares summed in the same order), without a reduction per vector."""
+    s = v * v
+    return np.sqrt(s[..., 0] + s[..., 1] + s[..., 2])
+
+
+def _stacked_moved(pieces: Sequence[np.ndarray], joints, shift: np.ndarray) -> np.ndarray:
+    """(3, k, F) the positions (3, F) of ``joints`` side by side, each moved by ``shift``
+    (F, 3): ``_stacked(pieces, joints) + shift.T[:, None]``, written in place."""
+    out = np.empty((3, len(joints), shift.shape[0]))
+    move = shift.T
+    for i, j in enumerate(joints):
+        np.add(pieces[j], move, out=out[:, i])
+    return out
+
+
 def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(F,) where each column of y (len(x), F), falling along x, first reaches 0: linear
     between the grid points x; x[-1] where it never does."""
@@ -534,6 +551,9 @@ class _Prepared:
         n = contacts.n_frames
         positions = source.positions_fl()  # no world rotations whole
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
+        #: (L, F) 1.0 on each foot's planted frames, the feet in order
+        self.planted = np.array([self.foot[f.name].planted for f in feet], dtype=float)
+        self.planted.setflags(write=False)
         #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
         self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
@@ -629,6 +649,8 @@ class _Solver:
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._same: np.ndarray | None = None  # _same_legs, once made
+        self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -719,16 +741,16 @@ class _Solver:
             return np.zeros_like(shift)
         hips = np.stack([self.world_p[f.hip].T + shift for f in self.feet])  # (L, F, 3)
         target = np.stack([targets[f.name] for f in self.feet])
-        dist = np.linalg.norm(target - hips, axis=-1)
+        dist = _row_norms(target - hips)
         plans = [self.prep.foot[f.name] for f in self.feet]
         shortest = np.stack(
             [self._length_at(f, p.knee.high) for f, p in zip(self.feet, plans, strict=True)]
         )
         longest = np.maximum(np.stack([self._leg_reach(f) for f in self.feet]), dist)
-        planted = np.stack([p.planted for p in plans]).astype(float)
-        move = reach_offsets(hips, target, shortest, longest, planted, self.movable)
+        move = reach_offsets(hips, target, shortest, longest, self.prep.planted, self.movable)
         move *= edited[:, None]
-        pinned = np.any(np.abs(move) > 1e-9 * self.prep.leg_size, axis=1)
+        big = np.abs(move) > 1e-9 * self.prep.leg_size
+        pinned = big[:, 0] | big[:, 1] | big[:, 2]  # any axis: no reduction per frame
         if not pinned.any():
             return move
         return np.stack([self._eased(move[:, a], pinned) for a in range(3)], axis=1)
@@ -779,11 +801,16 @@ class _Solver:
 
     def _planted_offsets(self, f: Foot, toe_vec: np.ndarray) -> np.ndarray:
         """(F, 3) ankle-to-anchor offset on planted frames (a pivot about the toe)."""
-        offset = np.zeros_like(toe_vec)  # anchor = ankle + offset on planted frames
+        kept = self._offsets.get(f.name)  # the landings and the targets ask for the same
+        if kept is not None and kept[0] is toe_vec:
+            return kept[1]
+        offset = np.zeros(toe_vec.shape)  # anchor = ankle + offset on planted frames
         pivots = self.prep.foot[f.name].pivots
         offset[pivots.to] = toe_vec[pivots.to] - toe_vec[pivots.frm]
         for toe_frames in pivots.groups:
             offset[toe_frames] = toe_vec[toe_frames] - toe_vec[toe_frames].mean(axis=0)
+        offset.setflags(write=False)
+        self._offsets[f.name] = (toe_vec, offset)
         return offset
 
     # 2. root travel
@@ -1038,12 +1065,15 @@ class _Solver:
     def _same_legs(self) -> np.ndarray:
         """(F,) 1 where the edited legs (hip → ankle) are the reference's, → 0 as they
         part by SAME_LEGS of the leg's length."""
-        d2 = np.zeros(self.edited.n_frames)
-        for f in self.feet:
-            leg = self.prep.foot[f.name].leg_vector
-            diff = self.world_p[f.ankle] - self.world_p[f.hip] - leg
-            d2 += dot_fl(diff, diff)
-        return np.exp(d2 * (-1.0 / (SAME_LEGS * self.prep.leg_size) ** 2))
+        if self._same is None:  # asked for three times a plan
+            d2 = np.zeros(self.edited.n_frames)
+            for f in self.feet:
+                leg = self.prep.foot[f.name].leg_vector
+                diff = self.world_p[f.ankle] - self.world_p[f.hip] - leg
+                d2 += dot_fl(diff, diff)
+            self._same = np.exp(d2 * (-1.0 / (SAME_LEGS * self.prep.leg_size) ** 2))
+            self._same.setflags(write=False)
+        return self._same
 
     def _own_need(self) -> np.ndarray:
         """(F,) the reference's own _need at its anchors (kept with the reference's work):
@@ -1409,8 +1439,7 @@ class _Solver:
         hips = [f.hip for f in self.feet]
         knees = [f.knee for f in self.feet]
         ankles = [f.ankle for f in self.feet]
-        move = shift.T[:, None, :]
-        hip, knee, ankle = (_stacked(self.world_p, js) + move for js in (hips, knees, ankles))
+        hip, knee, ankle = (_stacked_moved(self.world_p, js, shift) for js in (hips, knees, ankles))
         knee_G = _stacked(self.world_R, knees)  # (3, 3, L, F)
         plans = [self.prep.foot[f.name] for f in self.feet]
         axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)

@@ -454,7 +454,11 @@ def rotate_about(v: np.ndarray, k: np.ndarray, angle, cos_sin=None) -> np.ndarra
         cos_sin = np.cos(angle), np.sin(angle)
     c, s = cos_sin[0][..., None], cos_sin[1][..., None]
     kv = (k[..., 0] * v[..., 0] + k[..., 1] * v[..., 1] + k[..., 2] * v[..., 2])[..., None]
-    return v * c + np.cross(k, v) * s + k * kv * (1 - c)
+    # np.cross(k, v)'s values (the same products and differences), without its dispatch
+    k_x_v = np.empty(np.broadcast_shapes(np.shape(k), np.shape(v)))
+    for i, j, m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.subtract(k[..., j] * v[..., m], k[..., m] * v[..., j], out=k_x_v[..., i])
+    return v * c + k_x_v * s + k * kv * (1 - c)
 
 
 # -- frames-first twins --------------------------------------------------------------------
