@@ -651,6 +651,7 @@ class _Solver:
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
+        self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -721,8 +722,9 @@ class _Solver:
                 if R is not None:
                     self.rolls[f] = (R, foot_R[f.name])
         drop = self._root_drop(targets, delta, toe_vec) * self.movable[self.up]
-        shift = np.zeros((self.edited.n_frames, 3))
-        shift[:, self.horiz] = delta
+        shift = np.empty((self.edited.n_frames, 3))
+        for k, a in enumerate(self.horiz):
+            shift[:, a] = delta[:, k]
         shift[:, self.up] = -drop
         if self.limits:
             shift += self._within_reach(targets, shift)
@@ -792,7 +794,11 @@ class _Solver:
         offset = np.asarray(f.toe_offset, dtype=float)
         if f.toe_joint == f.ankle:
             return matvec_fl(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
-        local = self.local_t[f.toe_joint] + matvec_fl(self.local_R[f.toe_joint], offset[:, None])
+        local = self._toe_local.get(f.name)  # the edit's own toe joint: the same every time
+        if local is None:
+            toe = f.toe_joint
+            local = self.local_t[toe] + matvec_fl(self.local_R[toe], offset[:, None])
+            self._toe_local[f.name] = local
         return matvec_fl(foot_R, local)
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
@@ -1175,7 +1181,8 @@ class _Solver:
         if kept is not None and kept[0] is delta:
             return kept[1]
         p = np.array(self._position(j))
-        p[:, self.horiz] += delta
+        for k, a in enumerate(self.horiz):  # a column at a time: no fancy index per frame
+            p[:, a] += delta[:, k]
         p.setflags(write=False)
         self._moved_joints[j] = (delta, p)
         return p
