@@ -7,7 +7,9 @@ Run by hand (needs valgrind; not collected by pytest; a few minutes):
 
 Each figure is one solve_rectify call on cmu_01_01 (2,752 frames x 31 joints), the edited
 clip fresh from Equalizer.apply as the window hands it over, the reference's work cached
-(the warm-up call makes it), BLAS on one thread as in the window. See _callgrind.py.
+(the warm-up call makes it), BLAS on one thread as in the window; "window" is one slider move
+of the window's document with rectify on (Session: apply + rectify + the shown frame's display
+points, bench_rectify.session_timing). See _callgrind.py.
 """
 
 from __future__ import annotations
@@ -44,7 +46,29 @@ for i in range(n + 1):
     solve_rectify(edits[i], motion, contacts, **kw)
 """
 
-CASES = ("fast", "no-limits", "optimize")
+# the window's slider move with rectify on, as bench_rectify.session_timing makes it: the
+# gains set, the equalizer's result rectified, the frame shown turned into display points
+WINDOW = """
+import sys
+sys.path.insert(0, {core!r})
+import _rectify_clips as clips
+from eqapp.core.document.session import Session
+from eqapp.core.threads import limit_process_threads
+
+limit_process_threads()
+n = int(sys.argv[2])
+session = Session(sync=True)
+session.set_state(session.load(clips.clip_dir() / "cmu_01_01_playground_forward_jumps.bvh"))
+session.set_state(session.with_flags(rectify=True))
+legs = [j for j in clips.gains_for(session.clip) if "Up" in j or "Hip" in j]
+states = [session.with_gains(legs, "A", 1.2 + 0.003 * k) for k in range({most} + 1)]
+for state in states[: n + 1]:
+    session.set_state(state)
+    session.result.points[session.frame]
+assert session.result.rectified
+"""
+
+CASES = ("fast", "no-limits", "optimize", "window")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "child.py"
         script.write_text(CHILD.format(core=core, most=args.calls))
+        window = Path(tmp) / "window.py"
+        window.write_text(WINDOW.format(core=core, most=args.calls))
         for case in args.cases:
-            count = _callgrind.per_call(script, [case], args.calls)
+            count = _callgrind.per_call(window if case == "window" else script, [case], args.calls)
             shown = "failed" if count is None else f"{count / 1e6:.1f} M instructions per call"
             print(f"rectify {case:<10} {shown}")
     return 0

@@ -129,17 +129,17 @@ class _Factors:
         self._held: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self._size = 0
         self._lock = threading.Lock()  # the window's worker and the UI thread both solve
-        self._probes: dict[int, np.ndarray] = {}
+        self._probe = np.zeros(0)
 
     def _key(self, lower: np.ndarray) -> tuple:
         """A cheap fingerprint of a band form (n, 3): its length and a pseudo-random
         weighted sum of its entries (the held matrix is compared in full on a match)."""
         flat = lower.reshape(-1)
-        probe = self._probes.get(len(flat))
-        if probe is None:
-            probe = np.random.default_rng(len(flat)).random(len(flat))
-            self._probes = {**self._probes, len(flat): probe}
-        return len(flat), float(flat @ probe)
+        probe = self._probe  # one set of weights for every length, grown as needed
+        if len(probe) < len(flat):
+            probe = np.random.default_rng(0).random(max(len(flat), 2 * len(probe), 4096))
+            self._probe = probe
+        return len(flat), float(flat @ probe[: len(flat)])
 
     def get(self, lower: np.ndarray) -> np.ndarray | None:
         key = self._key(lower)
