@@ -95,6 +95,7 @@ def test_banded_solves_are_the_old_ones_cached_or_not():
     c = rng.random(n - 1)
     y, cg = rng.normal(size=(n, 3)), rng.normal(size=(n - 1, 3))
     banded.FACTORS.clear()
+    banded.SYSTEMS.clear()
     for _ in range(2):  # the second time from the cache (the same weights drawn again)
         rng = np.random.default_rng(7)
         system = Banded(w, 30.0, 2.0, 1e-9, c)
@@ -116,6 +117,30 @@ def test_factor_cache_keeps_to_its_budget():
     assert cache.get(np.full((1, 3), 7.0)) is None  # never held
     cache.put(np.ones((4, 3)), np.zeros(12))  # bigger than the whole budget: not held
     assert cache.get(np.ones((4, 3))) is None
+
+
+def test_short_systems_are_looked_up_by_their_exact_inputs():
+    rng = np.random.default_rng(8)
+    w = np.where(rng.random(60) > 0.5, 1e6, 1.0)
+    y = rng.normal(size=(60, 2))
+    banded.SYSTEMS.clear()
+    banded.FACTORS.clear()
+    first = Banded(w, 4.0, 2.0, 1e-9)
+    assert Banded(w.copy(), 4.0, 2.0, 1e-9).factor is first.factor  # found
+    w2 = w.copy()
+    w2[7] = np.nextafter(w2[7], 2e6)  # one bit off
+    cases = [
+        (w2, (4.0, 2.0, 1e-9, None)),
+        (w, (np.nextafter(4.0, 5.0), 2.0, 1e-9, None)),
+        (w, (4.0, 2.0, 0.0, None)),
+        (w, (4.0, 2.0, 1e-9, np.ones(59))),
+    ]
+    for weights, args in cases:
+        other = Banded(weights, *args)
+        assert other.factor is not first.factor
+        fresh = _bands(weights, *args)
+        assert all(np.array_equal(a, b) for a, b in zip(other.bands, fresh, strict=True))
+        assert np.array_equal(other.solve(y), _old_solve(weights, fresh, y))
 
 
 def test_factor_cache_compares_the_whole_matrix():

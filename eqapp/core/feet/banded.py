@@ -51,7 +51,8 @@ def _bands(w, second, first, ridge, c) -> tuple[np.ndarray, np.ndarray, np.ndarr
     diag = w + ridge
     off1 = np.zeros(n)
     off2 = np.zeros(n)
-    cc = np.full(n - 1, first) + (0.0 if c is None else c)
+    # (first + 0.0: the values of adding a zero array, without the array)
+    cc = np.full(n - 1, first + 0.0) if c is None else np.full(n - 1, first) + c
     diag[:-1] += cc
     diag[1:] += cc
     off1[1:] -= cc
@@ -75,8 +76,17 @@ class Banded:
 
     def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
         self.w = w
-        self.bands = _bands(w, second, first, ridge, c)  # diagonal, off-diagonals (n,)
-        self.factor = _cholesky(*self.bands)
+        key = _inputs_key(w, second, first, ridge, c)
+        held: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None
+        held = None if key is None else SYSTEMS.get(key)
+        if held is None:
+            bands = _bands(w, second, first, ridge, c)  # diagonal, off-diagonals (n,)
+            for b in bands:
+                b.setflags(write=False)  # may be shared (SYSTEMS)
+            held = (bands, _cholesky(*bands))
+            if key is not None:
+                SYSTEMS.put(key, held, 7 * len(w))
+        self.bands, self.factor = held
 
     @property
     def matrix(self) -> np.ndarray:
@@ -103,7 +113,10 @@ class Banded:
 def _weighted(w: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(n, k) w·y written straight into the Fortran order dpbtrs reads (no C-order copy)."""
     w = w[:, None]
-    rhs = np.empty(np.broadcast_shapes(w.shape, np.shape(y)), order="F")
+    shape = np.shape(y)
+    if len(shape) != 2 or shape[0] != len(w):  # (n, k) as the solves pass: no broadcast
+        shape = np.broadcast_shapes(w.shape, shape)
+    rhs = np.empty(shape, order="F")
     np.multiply(w, y, out=rhs)
     return rhs
 
@@ -113,6 +126,60 @@ def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     if info != 0:
         raise ValueError(f"dpbtrs: illegal argument {-info}")
     return x
+
+
+SHORT = 2048  # systems up to this long are looked up by their inputs before being built
+
+
+def _inputs_key(w, second, first, ridge, c) -> bytes | None:
+    """The exact bytes of a short system's inputs (its data weights, smoothness weights and
+    first-difference weights), or None for a long one (its matrix is looked up instead: the
+    bytes of a whole clip's weights cost more to hash than the bands to build)."""
+    w = np.asarray(w)
+    if len(w) > SHORT or w.dtype != np.float64:
+        return None
+    scalars = np.array([second, first, ridge], dtype=np.float64).tobytes()
+    extra = b"" if c is None else np.asarray(c, dtype=np.float64).tobytes()
+    return b"%d|%d|" % (len(w), len(extra)) + scalars + w.tobytes() + extra
+
+
+class _Held:
+    """A bounded store of values by exact key, newest last: at most ``budget`` floats."""
+
+    def __init__(self, budget: int):
+        self.budget = budget
+        self._held: OrderedDict[bytes, tuple] = OrderedDict()
+        self._size = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: bytes):
+        with self._lock:
+            held = self._held.get(key)
+            if held is None:
+                return None
+            self._held.move_to_end(key)
+            return held[0]
+
+    def put(self, key: bytes, value, size: int) -> None:
+        if size > self.budget:
+            return
+        with self._lock:
+            if key in self._held:
+                return
+            self._held[key] = (value, size)
+            self._size += size
+            while self._size > self.budget:
+                _, (_, old) = self._held.popitem(last=False)
+                self._size -= old
+
+    def clear(self) -> None:
+        with self._lock:
+            self._held.clear()
+            self._size = 0
+
+
+# short systems (the foot roll's windows, a few hundred frames): their bands and factor
+SYSTEMS = _Held(1_000_000)
 
 
 class _Factors:
@@ -145,7 +212,8 @@ class _Factors:
         key = self._key(lower)
         with self._lock:
             held = self._held.get(key)
-            if held is None or not np.array_equal(held[0], lower):
+            # the whole matrix, not just its fingerprint (np.array_equal's checks cost more)
+            if held is None or held[0].shape != lower.shape or not (held[0] == lower).all():
                 return None
             self._held.move_to_end(key)
             return held[1]
