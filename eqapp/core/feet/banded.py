@@ -86,7 +86,8 @@ class Banded:
             held = (bands, _cholesky(*bands))
             if key is not None:
                 SYSTEMS.put(key, held, 7 * len(w))
-        self.bands, self.factor = held
+        self.bands: tuple[np.ndarray, np.ndarray, np.ndarray] = held[0]
+        self.factor: np.ndarray = held[1]
 
     @property
     def matrix(self) -> np.ndarray:
