@@ -29,14 +29,20 @@ def soft_limit(x: np.ndarray, low: np.ndarray, high: np.ndarray, width: np.ndarr
     # same values as taken after broadcasting
     hi0, lo0 = np.subtract(high, width), np.add(low, width)
     over, under = x > hi0, x < lo0
-    shape = np.broadcast_shapes(over.shape, under.shape)
-    over, under = np.broadcast_to(over, shape), np.broadcast_to(under, shape)
-    out = np.array(np.broadcast_to(x, shape), dtype=float, copy=True)
+    shape = over.shape
+    if under.shape != shape:
+        shape = np.broadcast_shapes(shape, under.shape)
+
+    def full(a):  # np.broadcast_to costs a few µs even where there is nothing to broadcast
+        return a if np.shape(a) == shape else np.broadcast_to(a, shape)
+
+    over, under = full(over), full(under)
+    out = np.array(full(x), dtype=float, copy=True)
     if over.any():  # only the few frames in a shoulder
-        h, w, xo = (np.broadcast_to(a, shape)[over] for a in (hi0, width, x))
+        h, w, xo = (full(a)[over] for a in (hi0, width, x))
         out[over] = h + w * (1 - np.exp(-(xo - h) / w))
     if under.any():
-        lo, w, xu = (np.broadcast_to(a, shape)[under] for a in (lo0, width, x))
+        lo, w, xu = (full(a)[under] for a in (lo0, width, x))
         out[under] = lo - w * (1 - np.exp(-(lo - xu) / w))
     return out
 
