@@ -11,13 +11,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import eqapp
 from eqapp.batch.report import REPORT_CSV, REPORT_JSON
 from eqapp.core.document.recipe import run_recipe
 from eqapp.core.motion.bvh import format_bvh
-from tests.conftest import TINY
+from tests.conftest import TINY, tiny_frames
 
 from .conftest import LIBRARY
 
@@ -83,9 +84,7 @@ def test_a_corrupt_file_fails_alone_with_one_line(library, recipe_file, client, 
 def test_a_clip_without_legs_succeeds_with_empty_metrics(recipe_file, client, tmp_path):
     (tmp_path / "lib").mkdir()
     # 64 frames: the recipe's 3 levels need that many (pywt's maximum level for db4)
-    frames = TINY.split("Frame Time: 0.04\n")[1]
-    long_tiny = TINY.replace("Frames: 2", "Frames: 64").replace(frames, frames * 32)
-    (tmp_path / "lib" / "no_legs.bvh").write_text(long_tiny)
+    (tmp_path / "lib" / "no_legs.bvh").write_text(tiny_frames(64))
     recipe = json.loads(recipe_file.read_text())
     recipe["operations"] = recipe["operations"][:1]  # no texture: it needs joints below Hips
     report = eqapp.batch(recipe, [tmp_path / "lib"], tmp_path / "out", client=client)
@@ -159,3 +158,31 @@ def test_eqapp_apply_writes_the_same_bytes(library, recipe_file, tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "a.bvh").read_bytes() == _applied(recipe_file, clip, tmp_path)
+
+
+def test_a_recipe_named_for_one_rig_runs_on_a_library_of_others(recipe_file, client, tmp_path):
+    """The recipe names its base's joints (LeftHip, LeftKnee); Unreal and MakeHuman clips
+    get them by role."""
+    from eqapp.core.motion.bvh import load_bvh, save_bvh
+    from tests.zoo.rigs import zoo_rigs
+
+    recipe = json.loads(recipe_file.read_text())
+    legs = ("LeftHip", "RightHip", "LeftKnee", "RightKnee")
+    recipe["operations"] = [{"op": "equalize", "gains": {j: {"A": 1.5} for j in legs}}]
+    rigs = {r.name.split("/")[1]: r for r in zoo_rigs("cmu_02_01_walk")}
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for name in ("unreal_z_cm", "makehuman_inch"):
+        save_bvh(rigs[name].motion, lib / f"{name}.bvh")
+    report = eqapp.batch(recipe, [lib], tmp_path / "out", client=client)
+    assert sorted(row.status for row in report.clips) == ["ok", "ok"], report.clips
+    for name, thigh in (("unreal_z_cm", "thigh_l"), ("makehuman_inch", "lhip")):
+        before, after = rigs[name].motion, load_bvh(tmp_path / "out" / f"{name}.bvh")
+        sk = before.skeleton
+        moved = {sk.names[j] for j in range(sk.n_joints) if _turned(before, after, j)}
+        assert thigh in moved and sk.names[0] not in moved, (name, sorted(moved))
+
+
+def _turned(before, after, joint: int) -> bool:
+    cols = before.skeleton.rotation_columns[joint]
+    return bool(np.abs(after.channels[:, cols] - before.channels[:, cols]).max() > 1e-3)

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -58,13 +58,19 @@ from ..motion.kinematics import (
     matmul_fl,
     matvec_fl,
 )
-from ..motion.motion import Motion, OverlayPieces, motion_from_local
+from ..motion.motion import (
+    Motion,
+    OverlayPieces,
+    WorldChain,
+    motion_from_local,
+    raw_piece,
+)
 from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
-from .contacts import Contacts, detect_contacts
+from .contacts import GRID_HZ, Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
 from .posture import (
@@ -93,6 +99,13 @@ ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around roll
 ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
 # frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
+
+
+#: Above this many bytes of a clip's world rotations (9 · 8 · J · F) its result keeps what
+#: rebuilds the turned joints' new world rotations (the legs', the arms' under limited
+#: elbows) instead of them (1.3x the channels per result); below it the arrays, faster to
+#: read again (the window draws every result).
+COMPACT_RESULT_BYTES = 128 * 2**20
 
 
 class RectifyError(ValueError):
@@ -158,12 +171,19 @@ def solve_rectify(
 # -- the repaired clip -----------------------------------------------------------------------
 
 
+def _compact(edited: Motion) -> bool:
+    """Whether a result of ``edited`` keeps what rebuilds its turned joints' world rotations
+    rather than the arrays (:data:`COMPACT_RESULT_BYTES`)."""
+    return 72 * edited.skeleton.n_joints * edited.n_frames > COMPACT_RESULT_BYTES
+
+
 def _motion_with(
     edited: Motion,
     shift: np.ndarray,
     local: dict[int, np.ndarray],
     known: dict[int, np.ndarray] | None = None,
     later=None,
+    rebuilt: dict | None = None,
 ) -> Motion:
     """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
     (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
@@ -175,7 +195,10 @@ def _motion_with(
     nearest the edited channels); its local rotations from those if asked for.
     ``known``: new global rotations (joint → (3, 3, F)) the caller already has; ``later``:
     None, or a function giving the local rotations of more turned joints, all in ``known``
-    (only the channels need them).
+    (only the channels need them). ``rebuilt``: None (the result keeps the new global
+    rotations), or (a long clip) joint → what gives a ``known`` joint's when called: the
+    result keeps those, the other ``known`` arrays, and for every other joint below the
+    turned ones a :class:`~..motion.motion.WorldChain` from them (the same values).
     """
     sk = edited.skeleton
     turned = [*local, *(known or {})]
@@ -188,12 +211,28 @@ def _motion_with(
     t[0] = t[0] + move
     Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
     below = descendants(sk.parents, list(dict.fromkeys(turned)))
-    pg = list(edited.joint_pieces("positions_fl"))
+    edit_pg = edited.joint_pieces("positions_fl")
     redone = set(below.tolist())
-    pg = [p if j in redone else p + move for j, p in enumerate(pg)]  # the others move along
     R = edited.joint_pieces("local_rotations_fl")
-    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
-    root_t = t[0]
+    release = None
+    if rebuilt is None:  # the others move along with the root
+        pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
+    else:  # only the turned joints' ancestors' moved positions made, for the kinematics
+        pg = [None] * sk.n_joints
+        for j in {int(sk.parents[j]) for j in below} - redone - {-1}:
+            pg[j] = edit_pg[j] + move
+        held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
+        release = _world_release(sk.parents, R, Rg, below, local, held)
+    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
+    positions: Sequence[np.ndarray] = pg
+    if rebuilt is not None:  # a long result: every joint's positions made when read
+        fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
+        fk.seen(pg)
+        own = {
+            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move) for j in range(len(pg))
+        }
+        positions = OverlayPieces(edit_pg, own)
+    root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
     return Motion.from_arrays(
         sk,
         edited.frame_time,
@@ -202,10 +241,94 @@ def _motion_with(
         source=edited.source,
         deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
         channel_columns=lambda columns: _columns_with(
-            edited, root_t, local, (later, set(known or {})), columns
+            edited, root_t, local, (later, known_joints), columns
         ),
-        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": pg},
+        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": positions},
     )
+
+
+class _BelowPositions:
+    """The positions (3, F) of the joints below the turned ones, from what a long result
+    keeps (the IK's arrays, what rebuilds the rest, the edit's pieces): forward kinematics
+    again over those joints, as when the result was made (the same values), all at once on
+    a read. Held weakly once made: while a reader holds them (the window's points of a
+    result), reads give the same arrays; nobody holding them, they are let go. The joints
+    made on a read but not asked for are kept until they are (a reader of every joint's
+    makes them once), then only weakly."""
+
+    def __init__(self, parents, sources: tuple, below, local: dict, held: dict):
+        self.parents, self.sources, self.below = parents, sources, [int(j) for j in below]
+        self.local, self.held = local, held
+        self._made: dict[int, weakref.ref] = {}
+        self._pending: dict[int, np.ndarray] = {}
+
+    def seen(self, pg) -> None:
+        """``pg``: positions just made for these joints (kept weakly)."""
+        for j in self.below:
+            pg[j].setflags(write=False)
+            self._made[j] = weakref.ref(pg[j])
+
+    def joint(self, j: int):
+        """What gives joint ``j``'s (3, F) positions when called."""
+        return lambda: self.position(j)
+
+    def position(self, j: int) -> np.ndarray:
+        made = self._made[j]()
+        if made is not None:
+            self._pending.pop(j, None)
+            return made
+        pending = self._pending.pop(j, None)
+        if pending is not None:
+            return pending
+        self._pending = self.positions()
+        return self._pending.pop(j)
+
+    def positions(self) -> dict[int, np.ndarray]:
+        """Joint → (3, F) every one's positions, made anew (and kept weakly)."""
+        R, t, world, edit_pg, move = self.sources
+        Rg = OverlayPieces(world, {})
+        pg: list = [None] * len(self.parents)
+        for j in {int(self.parents[j]) for j in self.below} - set(self.below) - {-1}:
+            pg[j] = edit_pg[j] + move
+        known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
+        forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
+        self.seen(pg)
+        return {j: pg[j] for j in self.below}
+
+
+class _Shifted:
+    """Called, joint ``j``'s positions (3, F) of ``pieces`` moved by ``move`` (3, F): an
+    unturned joint of a long result moves with the root, computed when read, not kept
+    (0.03x the channels a joint)."""
+
+    def __init__(self, pieces: Sequence[np.ndarray], j: int, move: np.ndarray):
+        self.pieces, self.j, self.move = pieces, j, move
+
+    def __call__(self) -> np.ndarray:
+        out = self.pieces[self.j] + self.move
+        out.setflags(write=False)
+        return out
+
+
+def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
+    """For forward_pieces' ``release``: a joint of ``held`` → what it holds (a known array,
+    or what rebuilds it); any other joint below the turned ones → a WorldChain from its
+    nearest ancestor that is held or unmoved (the edit's, as the edit has it), through the
+    turned joints' new local rotations (``local``) and the edit's for the others."""
+    moved = {int(j) for j in below}
+
+    def release(j: int):
+        if j in held:
+            return held[j]
+        chain, k = [], j
+        while k >= 0 and k in moved and k not in held:
+            chain.append(k)
+            k = int(parents[k])
+        start = None if k < 0 else held[k] if k in held else raw_piece(Rg, k)
+        parts = tuple(local[i] if i in local else raw_piece(R, i) for i in reversed(chain))
+        return WorldChain(start, parts)
+
+    return release
 
 
 def _all_local(local: dict, later) -> dict:
@@ -433,6 +556,7 @@ class _FootPlan:
     toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
     roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
+    pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -487,6 +611,34 @@ def _partial_pin(past: float, second: float) -> float:
     return second * past / max(1.0 - past, 1e-6)
 
 
+def _pivot_weights(planted: np.ndarray, edges: np.ndarray, fps: float) -> np.ndarray:
+    """(F,) 1 on a foot's planted frames (a roll turns it about its toe), eased to 0 in the
+    air over the roll's own smoothing (_roll_system: a roll there turns it about its
+    ankle), within [0, 1]. Eased from the stances' true ``edges`` (S, 2) (fractional
+    frames, Contacts.stance_edges): where they lie between frames, solved on GRID_HZ and
+    read at the frames (at 24 fps a toe-off falls up to 1/24 s after the last planted
+    frame; eased from that frame, the pivot reached the ankle that much early)."""
+    n = len(planted)
+    if not planted.any():
+        return np.zeros(n)
+    frames = np.flatnonzero(planted)
+    on_grid = np.all(np.abs(edges - np.round(edges)) <= 1e-9)
+    if on_grid or fps >= GRID_HZ or n < 2:
+        mask, rate = planted, fps
+    else:
+        rate = GRID_HZ
+        t = np.arange(round((n - 1) * rate / fps) + 1) * (fps / rate)  # in frames
+        mask = np.zeros(len(t), dtype=bool)
+        for a, b in edges:
+            mask |= (t >= a - 1e-9) & (t <= b + 1e-9)
+    system = _roll_system(np.where(mask, ROLL_HEEL_W, 1.0), rate)
+    out = np.clip(system.solve(mask.astype(float)[:, None]).ravel(), 0.0, 1.0)
+    if mask is not planted:
+        out = np.interp(np.arange(n), t, out)
+    out[frames] = 1.0
+    return out
+
+
 def _edge_neighbours(stances, edges, n: int) -> list[tuple[int, float]]:
     """(frame, past) per stance end whose true edge lies beyond its planted frame: the
     frame just off the stance on that side, and how far toward it the edge lies (0..1]."""
@@ -528,15 +680,28 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         toe_only=planted & ~heel,
         nearest_planted=_nearest_true(planted),
         roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
+        pivot=_pivot_weights(planted, edges, fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=Rg[f.ankle],  # read-only, not copied: the reference keeps it
+        ankle_R=Rg[f.ankle],  # the reference's piece; _Prepared keeps its stack
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
         knee=knee,
         landing_flexion=flexion_of_fl(hip, mid, end, axis),
     )
+
+
+@dataclass(frozen=True)
+class _Rolled:
+    """One foot rolled (_Solver._roll)."""
+
+    target: np.ndarray  # (F, 3) ankle target
+    foot_R: np.ndarray  # (3, 3, F) foot orientation
+    toe_vec: np.ndarray  # (F, 3)
+    R: np.ndarray  # (3, 3, F) the roll's rotation
+    roll: np.ndarray  # (F,) radians
+    wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
 
 
 class _Prepared:
@@ -556,6 +721,11 @@ class _Prepared:
         self.planted.setflags(write=False)
         #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
         self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
+        self.ankles_R.setflags(write=False)
+        # each plan's a view of the stack, not the reference's own piece: those are kept only
+        # while held (a long clip's world rotations), and both were 0.19x the channels
+        for i, f in enumerate(feet):
+            self.foot[f.name] = replace(self.foot[f.name], ankle_R=self.ankles_R[:, :, i])
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
@@ -632,6 +802,45 @@ def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared
 # -- the fast solver ----------------------------------------------------------------------
 
 
+class _Given:
+    """Called, the array it was given (the dense path's knees, kept as they were made)."""
+
+    def __init__(self, value: np.ndarray):
+        self.value = value
+
+    def __call__(self) -> np.ndarray:
+        return self.value
+
+
+class _KneesWorld:
+    """The knees' new global rotations (3, 3, L, F) under the new hips ``hip_G``, made again
+    on every call from what the solve keeps anyway (the same arithmetic: the same values):
+    FK's one step where the knee hangs from the hip, else through the joints between hip and
+    knee (twists) as the edit has them."""
+
+    def __init__(self, parents, hips, knees, world_R, hip_G, knee_local):
+        self.parents, self.hips, self.knees = parents, list(hips), list(knees)
+        self.world_R, self.hip_G, self.knee_local = world_R, hip_G, knee_local
+
+    def stacked(self) -> np.ndarray:
+        knee_parents = [self.parents[j] for j in self.knees]
+        if knee_parents == self.hips:
+            return matmul_fl(self.hip_G, self.knee_local)
+        hips_G = _stacked(self.world_R, self.hips)
+        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
+        return matmul_fl(matmul_fl(self.hip_G, between), self.knee_local)
+
+    def joint(self, i: int):
+        """What gives the ``i``-th knee's (3, 3, F) when called (read-only)."""
+
+        def knee() -> np.ndarray:
+            out = self.stacked()[:, :, i]
+            out.setflags(write=False)
+            return out
+
+        return knee
+
+
 class _Solver:
     def __init__(
         self,
@@ -677,20 +886,26 @@ class _Solver:
         shift, targets, foot_R, anchors = self.plan()
         known: dict[int, np.ndarray] | None = None
         later = None
+        rebuilt: dict | None = {} if _compact(self.edited) else None
         if mode == "optimize":
             first = {k: np.moveaxis(v, -1, 0) for k, v in foot_R.items()}
             shift, local = optimize(self, shift, targets, first)
             local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
+            del first
         else:
             known = {}
             # the hips' and ankles' local rotations only feed the channels: made if asked for
-            local, later = self._ik_parts(shift, targets, foot_R, known)
+            local, later = self._ik_parts(shift, targets, foot_R, known, rebuilt)
         local.update(self._flat_toes())
+        # the plan's foot orientations and rolls are in the joints' rotations now: let go
+        # before the elbows and the result are made (a long clip's peak: 0.3x the channels)
+        del targets, foot_R
+        self.rolls = {}
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
             arms, limits = self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
-        motion = _motion_with(self.edited, shift, local, known, later)
+        motion = _motion_with(self.edited, shift, local, known, later, rebuilt)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
 
@@ -713,15 +928,21 @@ class _Solver:
             targets[f.name] = target
             anchors += foot_anchors
         self.rolls = {}
+        unrolled = dict(targets), dict(foot_R), dict(toe_vec)
+        first: dict[str, _Rolled] = {}
         if self.roll:
             allowance = self._same_legs() * self._own_need()
-            for f in self.feet:
-                targets[f.name], foot_R[f.name], toe_vec[f.name], R = self._roll(
-                    f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance
-                )
-                if R is not None:
-                    self.rolls[f] = (R, foot_R[f.name])
+            first = self._roll_feet(targets, toe_vec, foot_R, delta, allowance)
         drop = self._root_drop(targets, delta, toe_vec) * self.movable[self.up]
+        if first:
+            # The drop serves the reach no roll gives (a roll at its limit): with the hips
+            # that low, the feet roll only for what is left, never more than without it
+            # (rolled for the whole reach and then lowered, a planted leg came out shorter
+            # than its target's distance: the hop's knee bent 34 degrees against the edit's
+            # 7 before a toe-first landing, the jog's 32 against the original's 0 at toe-off)
+            targets, foot_R, toe_vec = (dict(d) for d in unrolled)
+            lowered = allowance + np.maximum(drop, 0.0)
+            self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
         shift = np.empty((self.edited.n_frames, 3))
         for k, a in enumerate(self.horiz):
             shift[:, a] = delta[:, k]
@@ -1200,14 +1421,44 @@ class _Solver:
         return reach
 
     # 4b. foot roll
-    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance):
+    def _roll_feet(self, targets, toe_vec, foot_R, delta, allowance, before=None):
+        """(in place) Each foot's targets, toe vectors (F, 3) and orientations rolled
+        (_roll), kept in self.rolls; returns each rolled foot's _Rolled. ``before``: per
+        foot, an earlier roll of the same targets, the most it may roll on each frame."""
+        self.rolls = {}
+        out = {}
+        for f in self.feet:
+            last = None if before is None else before.get(f.name)
+            if before is not None and last is None:
+                continue  # it did not roll before: it does not now
+            rolled = self._roll(
+                f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance, last
+            )
+            if rolled is not None:
+                targets[f.name], foot_R[f.name], toe_vec[f.name] = (
+                    rolled.target,
+                    rolled.foot_R,
+                    rolled.toe_vec,
+                )
+                self.rolls[f] = (rolled.R, rolled.foot_R)
+                out[f.name] = rolled
+        return out
+
+    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance, before=None):
         """The foot rolled heel → toe about its toe point where the leg would otherwise need
         the hips lower than ``allowance`` (F,) (the reference's own shortfall): a longer step
         reaches by lifting the heel, not by crouching. The roll (radians, (F,)) is the least
-        that reaches, smoothed like the root drop and at most ROLL_MAX_DEG.
+        that reaches, smoothed like the root drop, at most ROLL_MAX_DEG and the roll
+        ``before`` (a _Rolled of the same targets; it stands where it wanted the same).
 
-        Returns the ankle target (F, 3), foot orientation (3, 3, F), toe vector (F, 3) and
-        the roll rotation (3, 3, F) (None when the foot need not roll)."""
+        Planted, the foot turns about its toe point; off the ground there is nothing to
+        turn about, and turning about the toe there lifted the ankle and brought the leg
+        forward (the jog: the trailing knee 1 cm forward after toe-off, where the smoothed
+        roll lasts on): the pivot moves to the ankle over the roll's own ease
+        (_FootPlan.pivot), so the ankle target stays continuous, and the ankle lifts only
+        where the turned toe would go into the ground.
+
+        Returns the _Rolled foot, None when it need not roll."""
         plan = self.prep.foot[f.name]
         # the heel stays down while it is planted; the foot rolls where the original's is up
         # (the leg's need read on those frames alone)
@@ -1215,7 +1466,7 @@ class _Solver:
         excess = self._leg_need(f, target[toe], delta, toe) - allowance[toe]
         frames = toe[excess > 0]
         if len(frames) == 0 or not self._short_anywhere(f, target, delta, allowance, excess):
-            return target, foot_R, toe_vec, None
+            return None
         pivot = target + toe_vec
         back = -toe_vec  # toe point → ankle
         # A foot in the air rolls about the axis of its nearest planted frame (pointing down
@@ -1227,15 +1478,48 @@ class _Solver:
         need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
+        edge, at_edge = self._edge_roll(f, target, toe_vec, delta, allowance)
+        np.maximum.at(wanted, edge, at_edge)
+        if before is not None and np.array_equal(wanted, before.wanted):
+            return before  # the drop does not reach where it rolls: the same roll
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
+        if before is not None:
+            roll = np.minimum(roll, before.roll)
         cos_sin = np.cos(roll), np.sin(roll)
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
-        return (
-            pivot + rotate_about(back, k, roll, cos_sin),
-            matmul_fl(R, foot_R),
-            matvec_fl(R, toe_vec.T).T,
-            R,
+        turned = matvec_fl(R, toe_vec.T).T
+        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
+        ankle = target + plan.pivot[:, None] * (toe_vec - turned)
+        target = self._above_ground(f, ankle, turned)
+        return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted)
+
+    def _edge_roll(self, f: Foot, target, toe_vec, delta, allowance):
+        """The toe-only stance ends (n,) whose true edges lie between frames, and the least
+        roll (n,) that reaches at those edges (_edge_need's hip, reach and target there:
+        the toe where it is planted, the foot turned on toward the next frame's): taken
+        onto those frames, as the drop takes the need there, so the roll a toe-off asks
+        for does not depend on the frame rate (at 24 fps the last planted frame falls up
+        to a frame before it and asked for less)."""
+        plan = self.prep.foot[f.name]
+        n = len(target)
+        frames = np.array(plan.stances, dtype=int).reshape(-1)
+        t = plan.edges.reshape(-1)
+        keep = (np.abs(t - frames) > 1e-9) & plan.toe_only[frames]
+        if not keep.any() or n < 2:
+            return frames[:0], np.zeros(0)
+        frames, t = frames[keep], t[keep]
+        out = np.clip(np.where(t < frames, frames - 1, frames + 1), 0, n - 1)
+        u = np.abs(t - frames)[:, None]
+        v = toe_vec[frames] * (1.0 - u) + toe_vec[out] * u
+        v *= np.linalg.norm(toe_vec[frames], axis=-1, keepdims=True) / np.maximum(
+            np.linalg.norm(v, axis=-1, keepdims=True), 1e-12
         )
+        pivot = target[frames] + toe_vec[frames]  # the planted toe point
+        k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
+        rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
+        hip = _at_times(self._hip_at(f, delta), t)
+        need = self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
+        return frames, _crossing(_ROLL_ANGLES, need - allowance[frames])
 
     def _short_anywhere(self, f: Foot, target, delta, allowance, toe_excess) -> bool:
         """Whether the leg falls short of ``target`` by more than rounding on any frame
@@ -1428,20 +1712,11 @@ class _Solver:
         local, later = self._ik_parts(shift, targets, foot_R, known)
         return {**local, **later()}
 
-    def _knees_world(self, hips, knees, hips_G, hip_G, knee_local) -> np.ndarray:
-        """(3, 3, L, F) the knees' new global rotations under the new hips ``hip_G``: FK's
-        one step where the knee hangs from the hip, else through ``between``, the joints
-        between hip and knee (twists) as they were."""
-        parents = self.edited.skeleton.parents
-        knee_parents = [parents[j] for j in knees]
-        if knee_parents == list(hips):
-            return matmul_fl(hip_G, knee_local)
-        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
-        return matmul_fl(matmul_fl(hip_G, between), knee_local)
-
-    def _ik_parts(self, shift, targets, foot_R, known=None):
+    def _ik_parts(self, shift, targets, foot_R, known=None, rebuilt=None):
         """ik_fl's knees' local rotations, and a function giving the hips' and ankles'
-        (from the global rotations, which go into ``known`` as there)."""
+        (from the global rotations, which go into ``known`` as there). ``rebuilt``: a dict
+        to receive, for the knees, what gives their global rotations when called (a long
+        result keeps that, not the arrays; ``later`` then rebuilds them too)."""
         parents = self.edited.skeleton.parents
         hips = [f.hip for f in self.feet]
         knees = [f.knee for f in self.feet]
@@ -1465,11 +1740,12 @@ class _Solver:
         swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
             hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
         )
-        hips_G = _stacked(self.world_R, hips)
-        hip_G = matmul_fl(swing, hips_G)
+        world_R = self.world_R  # the closures below hold arrays and pieces, not the solver
+        hip_G = matmul_fl(swing, _stacked(world_R, hips))
         bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
         knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
-        new_knee_G = self._knees_world(hips, knees, hips_G, hip_G, knee_local)
+        knees_world = _KneesWorld(parents, hips, knees, world_R, hip_G, knee_local)
+        new_knee_G = knees_world.stacked()
         feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
         out = {f.knee: knee_local[:, :, i] for i, f in enumerate(self.feet)}
         if known is not None:
@@ -1477,13 +1753,18 @@ class _Solver:
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
+        knees_G = knees_world.stacked if rebuilt is not None else _Given(new_knee_G)
+        if rebuilt is not None:  # a long result: the knees' rebuilt when read (0.19x a pair)
+            rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(self.feet)})
+        del new_knee_G
+        feet = self.feet
 
         def later() -> dict[int, np.ndarray]:
-            parent_G = _stacked(self.world_R, [parents[j] for j in hips])
+            parent_G = _stacked(world_R, [parents[j] for j in hips])
             hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
-            ankle_local = matmul_fl(new_knee_G, feet_R, transpose_a=True)
+            ankle_local = matmul_fl(knees_G(), feet_R, transpose_a=True)
             rest = {}
-            for i, f in enumerate(self.feet):
+            for i, f in enumerate(feet):
                 rest[f.hip] = hip_local[:, :, i]
                 rest[f.ankle] = ankle_local[:, :, i]
             return rest
