@@ -7,6 +7,9 @@ O(F) and a system factored once serves many right-hand sides.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
+
 import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.linalg.lapack import dpbtrf, dpbtrs
@@ -48,7 +51,8 @@ def _bands(w, second, first, ridge, c) -> tuple[np.ndarray, np.ndarray, np.ndarr
     diag = w + ridge
     off1 = np.zeros(n)
     off2 = np.zeros(n)
-    cc = np.full(n - 1, first) + (0.0 if c is None else c)
+    # (first + 0.0: the values of adding a zero array, without the array)
+    cc = np.full(n - 1, first + 0.0) if c is None else np.full(n - 1, first) + c
     diag[:-1] += cc
     diag[1:] += cc
     off1[1:] -= cc
@@ -72,8 +76,18 @@ class Banded:
 
     def __init__(self, w, second, first=0.0, ridge=1e-9, c=None):
         self.w = w
-        self.bands = _bands(w, second, first, ridge, c)  # diagonal, off-diagonals (n,)
-        self.factor = _cholesky(*self.bands)
+        key = _inputs_key(w, second, first, ridge, c)
+        held: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None
+        held = None if key is None else SYSTEMS.get(key)
+        if held is None:
+            bands = _bands(w, second, first, ridge, c)  # diagonal, off-diagonals (n,)
+            for b in bands:
+                b.setflags(write=False)  # may be shared (SYSTEMS)
+            held = (bands, _cholesky(*bands))
+            if key is not None:
+                SYSTEMS.put(key, held, 7 * len(w))
+        self.bands: tuple[np.ndarray, np.ndarray, np.ndarray] = held[0]
+        self.factor: np.ndarray = held[1]
 
     @property
     def matrix(self) -> np.ndarray:
@@ -83,7 +97,7 @@ class Banded:
 
     def solve(self, y: np.ndarray, cg: np.ndarray | None = None) -> np.ndarray:
         """x for data y (n, k); ``cg``: c·g of the first-difference targets (n − 1, k)."""
-        rhs = np.asfortranarray(self.w[:, None] * y)
+        rhs = _weighted(self.w, y)
         if cg is not None:
             rhs[:-1] -= cg
             rhs[1:] += cg
@@ -94,7 +108,18 @@ class Banded:
         diag, off1, off2 = self.bands
         # = dpbsv (which is dpbtrf then dpbtrs), to the bit, with the faster factorisation
         factor = _cholesky(diag + (w - self.w), off1, off2)
-        return _solve(factor, np.asfortranarray(w[:, None] * y))
+        return _solve(factor, _weighted(w, y))
+
+
+def _weighted(w: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n, k) w·y written straight into the Fortran order dpbtrs reads (no C-order copy)."""
+    w = w[:, None]
+    shape = np.shape(y)
+    if len(shape) != 2 or shape[0] != len(w):  # (n, k) as the solves pass: no broadcast
+        shape = np.broadcast_shapes(w.shape, shape)
+    rhs = np.empty(shape, order="F")
+    np.multiply(w, y, out=rhs)
+    return rhs
 
 
 def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -104,9 +129,124 @@ def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
+SHORT = 2048  # systems up to this long are looked up by their inputs before being built
+
+
+def _inputs_key(w, second, first, ridge, c) -> bytes | None:
+    """The exact bytes of a short system's inputs (its data weights, smoothness weights and
+    first-difference weights), or None for a long one (its matrix is looked up instead: the
+    bytes of a whole clip's weights cost more to hash than the bands to build)."""
+    w = np.asarray(w)
+    if len(w) > SHORT or w.dtype != np.float64:
+        return None
+    scalars = np.array([second, first, ridge], dtype=np.float64).tobytes()
+    extra = b"" if c is None else np.asarray(c, dtype=np.float64).tobytes()
+    return b"%d|%d|" % (len(w), len(extra)) + scalars + w.tobytes() + extra
+
+
+class _Held:
+    """A bounded store of values by exact key, newest last: at most ``budget`` floats."""
+
+    def __init__(self, budget: int):
+        self.budget = budget
+        self._held: OrderedDict[bytes, tuple] = OrderedDict()
+        self._size = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: bytes):
+        with self._lock:
+            held = self._held.get(key)
+            if held is None:
+                return None
+            self._held.move_to_end(key)
+            return held[0]
+
+    def put(self, key: bytes, value, size: int) -> None:
+        if size > self.budget:
+            return
+        with self._lock:
+            if key in self._held:
+                return
+            self._held[key] = (value, size)
+            self._size += size
+            while self._size > self.budget:
+                _, (_, old) = self._held.popitem(last=False)
+                self._size -= old
+
+    def clear(self) -> None:
+        with self._lock:
+            self._held.clear()
+            self._size = 0
+
+
+# short systems (the foot roll's windows, a few hundred frames): their bands and factor
+SYSTEMS = _Held(1_000_000)
+
+
+class _Factors:
+    """Cholesky factors already made, looked up by the matrix itself (exact: the same matrix
+    gives the same factor), newest last; at most ``budget`` floats of factors held.
+
+    Most of a solve's factorisations recur between calls: the foot roll's windows start from
+    the reference's weights, and a slider step re-pins mostly the frames the last one did
+    (cmu_01_01, steps of 0.001 in a gain: 172 of 206 factorisations seen before)."""
+
+    def __init__(self, budget: int):
+        self.budget = budget
+        # fingerprint → (the matrix's band form, its factor); hashing the bytes cost more
+        self._held: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._size = 0
+        self._lock = threading.Lock()  # the window's worker and the UI thread both solve
+        self._probe = np.zeros(0)
+
+    def _key(self, lower: np.ndarray) -> tuple:
+        """A cheap fingerprint of a band form (n, 3): its length and a pseudo-random
+        weighted sum of its entries (the held matrix is compared in full on a match)."""
+        flat = lower.reshape(-1)
+        probe = self._probe  # one set of weights for every length, grown as needed
+        if len(probe) < len(flat):
+            probe = np.random.default_rng(0).random(max(len(flat), 2 * len(probe), 4096))
+            self._probe = probe
+        return len(flat), float(flat @ probe[: len(flat)])
+
+    def get(self, lower: np.ndarray) -> np.ndarray | None:
+        key = self._key(lower)
+        with self._lock:
+            held = self._held.get(key)
+            # the whole matrix, not just its fingerprint (np.array_equal's checks cost more)
+            if held is None or held[0].shape != lower.shape or not (held[0] == lower).all():
+                return None
+            self._held.move_to_end(key)
+            return held[1]
+
+    def put(self, lower: np.ndarray, factor: np.ndarray) -> None:
+        """Hold ``factor`` of the band form ``lower`` (a copy the caller will not write)."""
+        if 2 * factor.size > self.budget:
+            return
+        key = self._key(lower)
+        with self._lock:
+            if key in self._held:
+                return
+            self._held[key] = (lower, factor)
+            self._size += 2 * factor.size
+            while self._size > self.budget:
+                _, (_, old) = self._held.popitem(last=False)
+                self._size -= 2 * old.size
+
+    def clear(self) -> None:
+        with self._lock:
+            self._held.clear()
+            self._size = 0
+
+
+# ~16 MB of factors and their matrices: every system of a 2,752-frame clip's solve several
+# times over; a 100,000-frame clip keeps a few of its whole-clip ones
+FACTORS = _Factors(2_000_000)
+
+
 def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarray:
     """The Cholesky factor of a pentadiagonal matrix (_bands), in LAPACK's upper band form
-    (3, n), Fortran order.
+    (3, n), Fortran order; read-only (it may be shared: ``FACTORS``).
 
     dpbtrf's lower-form loop runs ~2.5× faster than its upper one (OpenBLAS), and gives the
     same factor to the bit (U = Lᵀ, the same operations); it is moved to the upper form for
@@ -119,6 +259,10 @@ def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarra
     lower[:-1, 1] = off1[1:]
     lower[:-2, 2] = off2[2:]
     lower[-2:, 2] = lower[-1:, 1] = 0.0
+    factor = FACTORS.get(lower)
+    if factor is not None:
+        return factor
+    matrix = lower.copy()  # dpbtrf writes over ``lower``
     factor, info = dpbtrf(lower.T, lower=1, overwrite_ab=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"smoothing system not positive definite ({info})")
@@ -127,4 +271,6 @@ def _cholesky(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray) -> np.ndarra
     upper[1:, 1] = factor[1, :-1]
     upper[2:, 0] = factor[2, :-2]
     upper[:2, 0] = upper[:1, 1] = 0.0
+    upper.setflags(write=False)
+    FACTORS.put(matrix, upper.T)
     return upper.T
