@@ -104,7 +104,7 @@ def test_banded_solves_are_the_old_ones_cached_or_not():
         diag, off1, off2 = _bands(w, 30.0, 2.0, 1e-9, c)
         old = _old_solve(w2, (diag + (w2 - w), off1, off2), y)
         assert np.array_equal(system.solve_reweighted(w2, y), old)
-    assert len(banded.FACTORS._held) == 2  # the second round's two factors were found
+    assert len(banded.FACTORS) == 2  # the second round's two factors were found
     assert not system.factor.flags.writeable  # shared between systems: never written
 
 
@@ -150,7 +150,7 @@ def test_factor_cache_compares_the_whole_matrix():
     b = a.copy()
     b[2, 1] = np.nextafter(b[2, 1], 10)  # one bit off
     key = cache._key(b)
-    cache._held[key] = cache._held.pop(cache._key(a))  # force a fingerprint collision
+    cache._held.rekey(cache._key(a), key)  # force a fingerprint collision
     assert cache.get(b) is None
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Hashable
 
 import numpy as np
 from scipy.linalg import solveh_banded
@@ -149,11 +150,11 @@ class _Held:
 
     def __init__(self, budget: int):
         self.budget = budget
-        self._held: OrderedDict[bytes, tuple] = OrderedDict()
+        self._held: OrderedDict[Hashable, tuple] = OrderedDict()
         self._size = 0
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # the window's worker and the UI thread both solve
 
-    def get(self, key: bytes):
+    def get(self, key: Hashable):
         with self._lock:
             held = self._held.get(key)
             if held is None:
@@ -161,7 +162,7 @@ class _Held:
             self._held.move_to_end(key)
             return held[0]
 
-    def put(self, key: bytes, value, size: int) -> None:
+    def put(self, key: Hashable, value, size: int) -> None:
         if size > self.budget:
             return
         with self._lock:
@@ -178,6 +179,14 @@ class _Held:
             self._held.clear()
             self._size = 0
 
+    def __len__(self) -> int:
+        return len(self._held)
+
+    def rekey(self, old: Hashable, new: Hashable) -> None:
+        """Hold ``old``'s value under ``new`` (tests: a fingerprint collision)."""
+        with self._lock:
+            self._held[new] = self._held.pop(old)
+
 
 # short systems (the foot roll's windows, a few hundred frames): their bands and factor
 SYSTEMS = _Held(1_000_000)
@@ -192,11 +201,8 @@ class _Factors:
     (cmu_01_01, steps of 0.001 in a gain: 172 of 206 factorisations seen before)."""
 
     def __init__(self, budget: int):
-        self.budget = budget
         # fingerprint → (the matrix's band form, its factor); hashing the bytes cost more
-        self._held: OrderedDict[tuple, tuple[np.ndarray, np.ndarray]] = OrderedDict()
-        self._size = 0
-        self._lock = threading.Lock()  # the window's worker and the UI thread both solve
+        self._held = _Held(budget)
         self._probe = np.zeros(0)
 
     def _key(self, lower: np.ndarray) -> tuple:
@@ -210,33 +216,21 @@ class _Factors:
         return len(flat), float(flat @ probe[: len(flat)])
 
     def get(self, lower: np.ndarray) -> np.ndarray | None:
-        key = self._key(lower)
-        with self._lock:
-            held = self._held.get(key)
-            # the whole matrix, not just its fingerprint (np.array_equal's checks cost more)
-            if held is None or held[0].shape != lower.shape or not (held[0] == lower).all():
-                return None
-            self._held.move_to_end(key)
-            return held[1]
+        held = self._held.get(self._key(lower))
+        # the whole matrix, not just its fingerprint (np.array_equal's checks cost more)
+        if held is None or held[0].shape != lower.shape or not (held[0] == lower).all():
+            return None
+        return held[1]
 
     def put(self, lower: np.ndarray, factor: np.ndarray) -> None:
         """Hold ``factor`` of the band form ``lower`` (a copy the caller will not write)."""
-        if 2 * factor.size > self.budget:
-            return
-        key = self._key(lower)
-        with self._lock:
-            if key in self._held:
-                return
-            self._held[key] = (lower, factor)
-            self._size += 2 * factor.size
-            while self._size > self.budget:
-                _, (_, old) = self._held.popitem(last=False)
-                self._size -= 2 * old.size
+        self._held.put(self._key(lower), (lower, factor), 2 * factor.size)
 
     def clear(self) -> None:
-        with self._lock:
-            self._held.clear()
-            self._size = 0
+        self._held.clear()
+
+    def __len__(self) -> int:
+        return len(self._held)
 
 
 # ~16 MB of factors and their matrices: every system of a 2,752-frame clip's solve several
