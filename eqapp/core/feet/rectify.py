@@ -824,11 +824,8 @@ class _KneesWorld:
 
     def stacked(self) -> np.ndarray:
         knee_parents = [self.parents[j] for j in self.knees]
-        if knee_parents == self.hips:
-            return matmul_fl(self.hip_G, self.knee_local)
-        hips_G = _stacked(self.world_R, self.hips)
-        between = matmul_fl(hips_G, _stacked(self.world_R, knee_parents), True)
-        return matmul_fl(matmul_fl(self.hip_G, between), self.knee_local)
+        above = _carried_down(self.world_R, self.hips, knee_parents, self.hip_G)
+        return matmul_fl(above, self.knee_local)
 
     def joint(self, i: int):
         """What gives the ``i``-th knee's (3, 3, F) when called (read-only)."""
@@ -841,15 +838,14 @@ class _KneesWorld:
         return knee
 
 
-def _ankle_parents(parents, feet, world_R, knees_G: np.ndarray) -> np.ndarray:
-    """The ankles' parents' new global rotations (3, 3, L, F) under the new knees: the knees,
-    else through the joints between knee and ankle (a calf twist) as the edit has them."""
-    knees = [f.knee for f in feet]
-    ankle_parents = [parents[f.ankle] for f in feet]
-    if ankle_parents == knees:
-        return knees_G
-    below = matmul_fl(_stacked(world_R, knees), _stacked(world_R, ankle_parents), True)
-    return matmul_fl(knees_G, below)
+def _carried_down(world_R, tops: list, lows: list, tops_G: np.ndarray) -> np.ndarray:
+    """(3, 3, L, F) the new global rotations of ``lows`` when ``tops`` turn to ``tops_G``
+    (3, 3, L, F): ``tops_G`` where each low is its top, else through the joints between
+    them (twists) as the edit has them (``world_R``, its global rotations)."""
+    if lows == tops:
+        return tops_G
+    between = matmul_fl(_stacked(world_R, tops), _stacked(world_R, lows), True)
+    return matmul_fl(tops_G, between)
 
 
 class _Solver:
@@ -1773,7 +1769,8 @@ class _Solver:
         def later() -> dict[int, np.ndarray]:
             parent_G = _stacked(world_R, [parents[j] for j in hips])
             hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
-            ankle_local = matmul_fl(_ankle_parents(parents, feet, world_R, knees_G()), feet_R, True)
+            above = _carried_down(world_R, knees, [parents[f.ankle] for f in feet], knees_G())
+            ankle_local = matmul_fl(above, feet_R, True)
             rest = {}
             for i, f in enumerate(feet):
                 rest[f.hip] = hip_local[:, :, i]
