@@ -218,9 +218,7 @@ def _motion_with(
     if rebuilt is None:  # the others move along with the root
         pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
     else:  # only the turned joints' ancestors' moved positions made, for the kinematics
-        pg = [None] * sk.n_joints
-        for j in {int(sk.parents[j]) for j in below} - redone - {-1}:
-            pg[j] = edit_pg[j] + move
+        pg = _above_moved(sk.parents, below, edit_pg, move)
         held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
         release = _world_release(sk.parents, R, Rg, below, local, held)
     forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
@@ -287,13 +285,22 @@ class _BelowPositions:
         """Joint → (3, F) every one's positions, made anew (and kept weakly)."""
         R, t, world, edit_pg, move = self.sources
         Rg = OverlayPieces(world, {})
-        pg: list = [None] * len(self.parents)
-        for j in {int(self.parents[j]) for j in self.below} - set(self.below) - {-1}:
-            pg[j] = edit_pg[j] + move
+        pg = _above_moved(self.parents, self.below, edit_pg, move)
         known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
         forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
         self.seen(pg)
         return {j: pg[j] for j in self.below}
+
+
+def _above_moved(parents, below, edit_pg, move) -> list:
+    """Positions (3, F) per joint for forward_pieces over the joints ``below``: the parents
+    of those joints that are not themselves below, as the edit has them moved by ``move``;
+    None for every other joint (forward_pieces makes the ones below)."""
+    pg: list = [None] * len(parents)
+    inside = {int(j) for j in below}
+    for j in {int(parents[j]) for j in inside} - inside - {-1}:
+        pg[j] = edit_pg[j] + move
+    return pg
 
 
 class _Shifted:
