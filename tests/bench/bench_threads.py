@@ -47,20 +47,21 @@ G[:, 0] = 1.3
 edited = eq.apply_matrix(G)
 contacts = detect_contacts(motion)
 rectify(edited, motion, contacts, mode="optimize")  # warm: imports, the reference's plan
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 rectify(edited, motion, contacts, mode="optimize")
-print(json.dumps({"s": time.perf_counter() - start}))
+print(json.dumps({"s": time.perf_counter() - start, "cpu": time.process_time() - cpu}))
 """
 
 
-def _timed(path: Path) -> float:
+def _timed(path: Path) -> dict:
+    """The measured call's wall clock ``s`` and its process's CPU time ``cpu`` (seconds)."""
     out = subprocess.run(
         [sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True, check=True
     )
-    return json.loads(out.stdout.strip().splitlines()[-1])["s"]
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _loaded(path: Path, busy: int) -> float:
+def _loaded(path: Path, busy: int) -> dict:
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     spinners = [subprocess.Popen([sys.executable, "-c", SPIN], env=env) for _ in range(busy)]
     try:
@@ -88,14 +89,29 @@ def main() -> None:
             load = os.getloadavg()[0]
             quiet.append(_timed(path))
             loaded.append(_loaded(path, args.busy))
+            q, b = quiet[-1], loaded[-1]
             print(
-                f"pair {k + 1}: quiet {quiet[-1]:.2f} s, beside {args.busy} busy processes "
-                f"{loaded[-1]:.2f} s ({loaded[-1] / quiet[-1]:.2f}x), load {load:.1f}"
+                f"pair {k + 1}: quiet {q['s']:.2f} s, beside {args.busy} busy processes "
+                f"{b['s']:.2f} s ({b['s'] / q['s']:.2f}x; CPU time {b['cpu'] / q['cpu']:.2f}x, "
+                f"share of a core {b['cpu'] / b['s']:.2f}), load {load:.1f}"
             )
-    q, b = statistics.median(quiet), statistics.median(loaded)
+    _summary(args, quiet, loaded)
+
+
+def _summary(args, quiet: list[dict], loaded: list[dict]) -> None:
+    """Wall clock = CPU time / the share of a core the process got: the share is the
+    scheduler's (2 cores over busy + 1 runnable processes: 2/3 beside two), the CPU time's
+    growth is what the neighbours' cache and memory traffic cost the same work."""
+    med = {
+        key: (statistics.median(r[key] for r in quiet), statistics.median(r[key] for r in loaded))
+        for key in ("s", "cpu")
+    }
+    (qs, bs), (qc, bc) = med["s"], med["cpu"]
+    fair = min(1.0, (os.cpu_count() or 1) / (args.busy + 1))
     print(
-        f"optimize rectify, {args.frames} frames: median quiet {q:.2f} s, loaded {b:.2f} s: "
-        f"{b / q:.2f}x (target <= 1.5x)"
+        f"optimize rectify, {args.frames} frames: median quiet {qs:.2f} s, loaded {bs:.2f} s: "
+        f"{bs / qs:.2f}x (target <= 1.5x); CPU time {bc / qc:.2f}x; a fair share of the cores "
+        f"alone would give {1 / fair:.2f}x"
     )
 
 
