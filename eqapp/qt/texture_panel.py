@@ -19,6 +19,7 @@ from PySide6.QtWidgets import (
 
 from ..core.document import stack
 from ..core.document.operations import BASE, Texture
+from ..core.edit.matching import joint_matches
 from ..core.motion.info import calibration_jump
 from .bindings import signals_blocked
 from .settle import AfterResult
@@ -174,9 +175,21 @@ class QtTexturePanel(QWidget):
         op = self.op
         if op is None:
             return
-        clip = self._clip(op.texture)
-        joints = tuple(j for j in self.session.selection if j in clip.skeleton.names)
+        base = self.session.clip
+        # the texture clip supplies a joint the same name or role has there: another rig's
+        # names differ (CC_Base_L_Thigh is lThigh on Daz), so its names alone find none
+        matches = joint_matches(base, self._clip(op.texture))
+        index = {n: j for j, n in enumerate(base.skeleton.names)}
+        selected = [n for n in self.session.selection if n in index]
+        joints = tuple(n for n in selected if index[n] in matches)
         self.edits.set(replace(op, joints=joints), f"Texture {len(joints)} joints")
+        if len(joints) < len(selected):
+            lacking = len(selected) - len(joints)
+            self.window.statusBar().showMessage(
+                f"{clip_label(op.texture)} has no joint matching {lacking} of the selected "
+                "joints (by name or role): they keep their own motion",
+                8000,
+            )
 
     def _clip(self, name: str):
         sources = stack.sources_of(self.session.state)

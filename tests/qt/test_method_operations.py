@@ -303,3 +303,32 @@ def test_an_auto_warped_texture_clip_plays_warped_against_the_reference(window, 
     np.testing.assert_allclose(shown - first, warped, atol=1e-6)
     unwarped = points[min(frame, len(points) - 1)] - points[0]
     assert not np.allclose(shown - first, unwarped, atol=1.0)
+
+
+def test_use_selected_takes_a_texture_clip_of_another_rig_by_role(window, qtbot, tmp_path):
+    """The selection is the window's clip's joints; a texture clip from another exporter
+    names them otherwise (Unreal's thigh_l for LeftUpLeg) and supplies them by role."""
+    from eqapp.core.motion.bvh import save_bvh
+    from tests.zoo.rigs import build_rig
+
+    path = tmp_path / "unreal_jog.bvh"
+    save_bvh(build_rig(JOG, "unreal_z_cm").motion, path)
+    session = window.session
+    _add(window, qtbot, "Texture")
+    panel = window.operations.panels[Texture]
+    _open_source(window, qtbot, panel.open_clip, path)
+    assert not set(LEGS) & set(session.state.sources[0].motion.skeleton.names)
+    session.set_selection(LEGS)
+    before = session.output
+    panel.use_selection()
+    assert session.state.operations[1].joints == LEGS
+    before = wait_output(qtbot, window, previous=before)
+    _drag(panel.sliders["D1"], 1.0, session)
+    after = wait_output(qtbot, window, previous=before)
+    assert not np.allclose(after.channels, before.channels, atol=1e-6)
+    # a selected joint the other rig lacks (CMU's LHipJoint: no role, no such name there)
+    # stays out, and the status bar says so
+    session.set_selection((*LEGS, "LHipJoint"))
+    panel.use_selection()
+    assert session.state.operations[1].joints == LEGS
+    assert "no joint matching 1 of the selected" in window.statusBar().currentMessage()
