@@ -106,8 +106,10 @@ def _swatches(entries: list[tuple[str, tuple]], note: str = "") -> str:
         f"<span style='color: rgb{colour}'>&#9644;</span>&nbsp;{name.replace(' ', '&nbsp;')}"
         for name, colour in entries
     ]
-    # Entries apart by a breaking space: a narrow plot wraps the legend between them.
-    return "&nbsp; ".join(parts) + (f"&nbsp; <i>{note.replace(' ', '&nbsp;')}</i>" if note else "")
+    # Entries, and the note's clauses, apart by a breaking space: a narrow plot wraps the
+    # legend between them rather than clipping an unbreakable note at its edge.
+    clauses = ", ".join(c.replace(" ", "&nbsp;") for c in note.split(", "))
+    return "&nbsp; ".join(parts) + (f"&nbsp; <i>{clauses}</i>" if note else "")
 
 
 def _pen(colour, style=Qt.PenStyle.SolidLine):

@@ -136,3 +136,22 @@ def test_another_joint_is_fitted_afresh_not_kept_in_a_roomier_range(window, qtbo
     low, high = box.viewRange()[1]
     assert low <= drawn.min() and drawn.max() <= high
     assert high - low <= (1 + 2 * 0.12) * np.ptp(drawn) + 1e-6
+
+
+def test_the_legend_wraps_within_a_narrow_plot(window, qtbot):
+    """On a 1024-px screen the plot is ~350 px wide: the legend and its note wrap onto
+    lines that fit, none running past the label's edge."""
+    from PySide6.QtGui import QTextDocument
+
+    window.session.set_selection(["LeftUpLeg"])
+    legend = window.plots.legend
+    for width in (1000, 800):  # the window stops at its least width
+        window.resize(width, 650)
+        qtbot.wait(100)
+        doc = QTextDocument()
+        doc.setDocumentMargin(0)  # as a QLabel lays it out
+        doc.setDefaultFont(legend.font())
+        doc.setHtml(legend.text())
+        doc.setTextWidth(legend.contentsRect().width())
+        assert doc.idealWidth() <= legend.contentsRect().width() + 1, width
+        assert doc.size().height() <= legend.height() + 1, width
