@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
 from ..core.document import stack
 from ..core.document.operations import Blend
 from .bindings import signals_blocked
+from .elided import ElidedLabel
 from .settle import AfterResult
 from .texture_panel import BVH_FILTER, WARPS, clip_label, open_source, warp_choice
 from .weight_slider import WeightSlider, hz_label
@@ -79,7 +80,7 @@ class QtBlendPanel(QWidget):
         eq = self.session.equalizer
         last = len(op.clips) - 1
         for k, name in enumerate(op.clips):
-            title = QLabel(f"<b>{clip_label(name)}</b>" + (" (follows)" if k == last else ""))
+            title = ElidedLabel(clip_label(name), " (follows)" if k == last else "", bold=True)
             self.grid.addWidget(title, 0, k + 1)
         for row, band in enumerate(bands, 1):
             self.grid.addWidget(QLabel(hz_label(band, eq.band_hz[band])), row, 0)

@@ -30,7 +30,6 @@ from PySide6.QtWidgets import (
 
 from ..core import memory
 from ..core.document.session import Session
-from ..core.document.state import Equalize
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import calibration_jump
 from . import operations_panel, placement
@@ -46,6 +45,7 @@ from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state, preset_summary
 from .progress import BusyIndicator
+from .right_column import RightColumn
 from .scroller import VerticalScroller
 from .shortcuts import redo_keys
 from .timeline import QtTimeline
@@ -79,13 +79,13 @@ class MainWindow(QMainWindow):
         self._error_box: QMessageBox | None = None  # the error shown last, while open
         self._terminating = False
         self._shown = False
-        self._right_kind: type | None = None  # the operation kind the right column fits
         self.setWindowTitle("eqapp")
         placement.place(self, self.settings)
         self.setAcceptDrops(True)
         self._build_widgets()
         self._build_menus()
         operations_panel.install(self)  # the operation stack, texture, blend, A/B
+        self.right_column = RightColumn(self)
         self._connect()
         self._update_title()
 
@@ -367,7 +367,7 @@ class MainWindow(QMainWindow):
         self.viewport.gl_failed.connect(lambda msg: self.show_error("No 3D view", msg))
         self.file_watch.changed.connect(self._on_file_changed)
         self.undo.cleanChanged.connect(self._update_title)
-        s.operations_changed.connect(self._fit_right_column)
+        s.operations_changed.connect(self.right_column.fit)
 
     def showEvent(self, event) -> None:
         super().showEvent(event)
@@ -382,20 +382,6 @@ class MainWindow(QMainWindow):
         split = self.centralWidget()
         total = sum(split.sizes())
         split.setSizes([total * 3 // 5, total - total * 3 // 5])
-
-    def _fit_right_column(self) -> None:
-        """The right column's room to what is edited: the equalizer's sliders while an
-        equalize is active, the Operations dock's texture or blend panel while one of those
-        is (at 700 px its panel had a 70-px scroll area). Only when the kind changes, so a
-        split the user dragged stays while they edit."""
-        kind = type(self.operations.edits.op)
-        kind = Equalize if kind is type(None) else kind
-        docks = [self.equalizer_dock, self.operations.parentWidget()]
-        if kind is self._right_kind or any(d.isFloating() or not d.isVisible() for d in docks):
-            return  # the same kind, or one is not in the column (floating, hidden, not shown)
-        self._right_kind = kind
-        share = [3, 1] if kind is Equalize else [1, 3]
-        self.resizeDocks(docks, share, Qt.Orientation.Vertical)
 
     # -- opening -----------------------------------------------------------------------------
 

@@ -102,11 +102,11 @@ class QtOperationsPanel(QWidget):
         layout.addWidget(self.list)
         layout.addLayout(buttons)
         # Scrolled, so the panels never widen or heighten the window (it fits 1024x700).
-        scroll = QScrollArea()
-        scroll.setWidgetResizable(True)
-        scroll.setFrameShape(QScrollArea.Shape.NoFrame)
-        scroll.setWidget(self.pages)
-        layout.addWidget(scroll, 1)
+        self.scroll = QScrollArea()
+        self.scroll.setWidgetResizable(True)
+        self.scroll.setFrameShape(QScrollArea.Shape.NoFrame)
+        self.scroll.setWidget(self.pages)
+        layout.addWidget(self.scroll, 1)
         self.panels: dict[type, QWidget] = {Equalize: note}
         session.operations_changed.connect(AfterResult(session, self.refresh, self))
         session.clip_changed.connect(self.refresh)
@@ -153,6 +153,13 @@ class QtOperationsPanel(QWidget):
         self.delete_button.setEnabled(len(state.operations) > 0)
         if self.session.solo_operation is not None and self.session.solo_operation != state.active:
             self.session.set_solo_operation(state.active if self.solo_button.isChecked() else None)
+
+    def room_for(self, kind: type) -> int:
+        """The height this panel needs to show ``kind``'s page whole, whichever page is
+        shown now: what it has outside the page's scroll area, and the page."""
+        page = self.panels.get(kind, self.panels[Equalize])
+        outside = self.height() - self.scroll.viewport().height()
+        return outside + page.sizeHint().height()
 
     def _fit_list(self) -> None:
         """The list as high as its rows (two to five): left to grow, it took the room of

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
@@ -22,6 +21,7 @@ from ..core.document.operations import BASE, Texture
 from ..core.edit.matching import joint_matches
 from ..core.motion.info import calibration_jump
 from .bindings import signals_blocked
+from .elided import ElidedLabel
 from .settle import AfterResult
 from .weight_slider import WeightSlider, hz_label
 
@@ -63,8 +63,7 @@ class QtTexturePanel(QWidget):
         self.warp_box.activated.connect(self._on_warp)
         clip_row.addWidget(QLabel("Warp"))
         clip_row.addWidget(self.warp_box)
-        self.joints_label = QLabel()
-        self.joints_label.setMinimumWidth(40)
+        self.joints_label = ElidedLabel()
         self.joints_button = QPushButton("Use Selected")
         self.joints_button.setToolTip("Texture the joints selected in the tree or the 3D view")
         self.joints_button.clicked.connect(self.use_selection)
@@ -129,20 +128,11 @@ class QtTexturePanel(QWidget):
     def _show_joints(self, joints: tuple[str, ...]) -> None:
         """One line, elided to the room there is; every name in the tooltip."""
         if not joints:
-            self.joints_label.setText("none yet")
-            self.joints_label.setToolTip("Select joints in the tree or the 3D view, then use them")
-            return
-        text = f"{len(joints)}: {', '.join(joints)}"
-        metrics = self.joints_label.fontMetrics()
-        width = max(self.joints_label.width(), 120)
-        elided = metrics.elidedText(text, Qt.TextElideMode.ElideRight, width)
-        self.joints_label.setText(elided)
-        self.joints_label.setToolTip("\n".join(joints))
-
-    def resizeEvent(self, event) -> None:
-        super().resizeEvent(event)
-        if self.op is not None:
-            self._show_joints(self.op.joints)
+            tip = "Select joints in the tree or the 3D view, then use them"
+            self.joints_label.set_full_text("none yet", tip=tip)
+        else:
+            text = f"{len(joints)}: {', '.join(joints)}"
+            self.joints_label.set_full_text(text, tip="\n".join(joints))
 
     # -- editing ------------------------------------------------------------------------------
 

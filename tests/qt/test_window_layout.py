@@ -183,6 +183,39 @@ def test_a_texture_panel_gets_the_right_columns_room_at_1024x700(small_window, q
     assert ops.list.height() < 80  # two rows, not the room of the panel below
 
 
+def test_a_blend_panel_takes_what_it_needs_and_the_sliders_keep_the_rest(small_window, qtbot, clip):
+    """A blend's rows need ~200 px: the panel gets them, and the equalizer's sliders stay on
+    screen (a fixed 3/4 of the column left 200 px blank under the rows and scrolled the
+    sliders away); a clip added is a column beside, and a new row of bands would refit."""
+    from eqapp.core.document.operations import Blend
+
+    window = small_window
+    ops = window.operations
+    action = next(a for a in ops.add_button.menu().actions() if a.text() == "Blend")
+    before = window.session.output
+    action.trigger()
+    wait_output(qtbot, window, previous=before)
+    panel = ops.panels[Blend]
+    qtbot.waitUntil(lambda: panel.isVisible() and bool(panel.sliders), timeout=5000)
+    qtbot.wait(100)
+
+    def on_screen(widget) -> bool:
+        return widget.visibleRegion().boundingRect() == widget.rect()
+
+    assert all(on_screen(s) for s in panel.sliders.values())
+    slider = window.equalizer.sliders["A"].slider
+    assert on_screen(slider) and slider.height() >= 100, slider.height()
+    blank = ops.parentWidget().height() - ops.room_for(Blend)
+    assert blank < 60, blank  # the dock is as high as what it shows
+    before = window.session.output
+    panel.add_clip(clip("cmu_unidentified_jog"))
+    qtbot.waitUntil(lambda: len(window.session.state.sources) == 1, timeout=20000)
+    wait_output(qtbot, window, previous=before)
+    qtbot.wait(100)
+    assert all(on_screen(s) for s in panel.sliders.values())
+    assert on_screen(slider)
+
+
 def test_the_contact_strip_keeps_the_window_on_a_small_screen(small_window, qtbot):
     """With Repair Feet on, the contact strip's dock joins the bottom: the docks above
     give it room (the equalizer scrolls) instead of the window growing past the screen."""
