@@ -13,7 +13,7 @@ from ..core.motion.bvh import atomic_write_text
 
 REPORT_CSV = "batch_report.csv"
 REPORT_JSON = "batch_report.json"
-OK, FAILED, SKIPPED, PLANNED = "ok", "failed", "skipped", "planned"
+OK, FAILED, SKIPPED, PLANNED, CANCELLED = "ok", "failed", "skipped", "planned", "cancelled"
 #: (metric key, label) shown before and after in the CSV and the summary
 METRICS = (
     ("slide_mean_cm", "slide cm/frame"),
@@ -26,7 +26,7 @@ METRICS = (
 @dataclass
 class ClipResult:
     """One clip's line: ``input`` and ``output`` paths, ``status`` (ok / failed / skipped /
-    planned), the one-line ``error``, ``seconds`` on the worker, foot metrics dicts."""
+    planned / cancelled), the one-line ``error``, ``seconds`` on the worker, foot metrics dicts."""
 
     input: str
     output: str
@@ -68,7 +68,7 @@ class Report:
         data = {
             "seconds": self.seconds,
             "workers": self.workers,
-            "counts": {s: self.count(s) for s in (OK, FAILED, SKIPPED)},
+            "counts": {s: self.count(s) for s in (OK, FAILED, SKIPPED, CANCELLED)},
             "clips": [asdict(c) for c in self.clips],
         }
         return json.dumps(data, indent=2) + "\n"
@@ -88,9 +88,10 @@ class Report:
         """Counts, throughput and the mean of each metric over the clips that succeeded."""
         done = [c for c in self.clips if c.status == OK]
         rate = len(done) / self.seconds if self.seconds > 0 else 0.0
+        cancelled = f", {self.count(CANCELLED)} cancelled" if self.count(CANCELLED) else ""
         lines = [
-            f"{self.count(OK)} ok, {self.count(FAILED)} failed, {self.count(SKIPPED)} skipped "
-            f"in {self.seconds:.1f} s ({rate:.2f} clips/s, {self.workers} workers)"
+            f"{self.count(OK)} ok, {self.count(FAILED)} failed, {self.count(SKIPPED)} skipped"
+            f"{cancelled} in {self.seconds:.1f} s ({rate:.2f} clips/s, {self.workers} workers)"
         ]
         lines.append(f"{'mean over ok clips':<22}{'before':>12}{'after':>12}")
         for key, label in METRICS:

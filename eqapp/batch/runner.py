@@ -22,7 +22,7 @@ from ..core.threads import SINGLE_THREAD_ENV
 from .inputs import Clip, check_no_overwrite, discover
 from .manifest import Manifest, recipe_hash, sha256
 from .progress import Progress
-from .report import FAILED, OK, PLANNED, SKIPPED, ClipResult, Report
+from .report import CANCELLED, FAILED, OK, PLANNED, SKIPPED, ClipResult, Report
 from .task import RecipePlugin, one_line, run_clip
 
 #: clips in flight per worker thread: one running, one waiting, so no worker idles
@@ -96,6 +96,7 @@ def run_batch(
     dry_run: bool = False,
     progress: bool | None = False,
     on_result=None,
+    stop=None,
 ) -> Report:
     """Apply ``recipe`` to every clip of ``inputs``, writing under ``out_dir``.
 
@@ -103,6 +104,8 @@ def run_batch(
     (an address) or of a LocalCluster of ``workers`` processes (default: one per core).
     ``progress``: True for progress output on stderr, None for a bar only on a terminal
     (plain lines otherwise), False for none. ``on_result(ClipResult)`` after each clip.
+    ``stop()``: asked before each clip is sent; once True no more are, the clips in flight
+    finish and are written, and the rest are reported as cancelled.
     The report is also written as CSV and JSON in ``out_dir`` (not on a dry run).
     """
     job = prepare(recipe, inputs, out_dir, rectify)
@@ -112,7 +115,7 @@ def run_batch(
     start = time.perf_counter()
     with _connect(client, scheduler, workers) as dask_client:
         n_workers = len(dask_client.nthreads())
-        results = _run_on(dask_client, job, manifest, progress, on_result)
+        results = _run_on(dask_client, job, manifest, progress, on_result, stop)
     order = {str(c.path): i for i, c in enumerate(job.clips)}
     results.sort(key=lambda r: order[r.input])
     report = Report(results, time.perf_counter() - start, n_workers)
@@ -168,14 +171,14 @@ def _connect(client, scheduler: str | None, workers: int | None):
         yield local
 
 
-def _run_on(dask_client, job: Job, manifest, progress, on_result) -> list[ClipResult]:
+def _run_on(dask_client, job: Job, manifest, progress, on_result, stop) -> list[ClipResult]:
     """Every clip through ``dask_client`` with the recipe's plugin registered meanwhile."""
     name = f"eqapp-batch-{uuid.uuid4().hex[:12]}"
     plugin = RecipePlugin(name, job.recipe, job.sources, job.base)
     dask_client.register_plugin(plugin, name=name)
     bar = Progress(len(job.clips), bar=progress) if progress is not False else None
     try:
-        return _stream(dask_client, name, job, manifest, bar, on_result)
+        return _stream(dask_client, name, job, manifest, bar, on_result, stop)
     finally:
         if bar is not None:
             bar.close()
@@ -183,7 +186,9 @@ def _run_on(dask_client, job: Job, manifest, progress, on_result) -> list[ClipRe
             dask_client.unregister_worker_plugin(name)
 
 
-def _stream(dask_client, name: str, job: Job, manifest, bar, on_result) -> list[ClipResult]:
+def _stream(
+    dask_client, name: str, job: Job, manifest, bar, on_result, stop=None
+) -> list[ClipResult]:
     from distributed import as_completed
 
     out = Manifest(job.out_dir) if manifest is None else manifest
@@ -201,6 +206,8 @@ def _stream(dask_client, name: str, job: Job, manifest, bar, on_result) -> list[
     done = as_completed()
 
     def submit_next() -> None:
+        if stop is not None and stop():
+            return
         for clip in todo:
             submitted = _submit(dask_client, name, job, clip, manifest)
             if isinstance(submitted, ClipResult):
@@ -218,6 +225,8 @@ def _stream(dask_client, name: str, job: Job, manifest, bar, on_result) -> list[
         finish(_collect(future, clip, input_sha, job, out))
         future.release()
         submit_next()
+    for clip in todo:  # left unsent by stop()
+        finish(ClipResult(str(clip.path), str(clip.output(job.out_dir)), CANCELLED))
     return results
 
 

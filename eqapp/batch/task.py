@@ -56,13 +56,13 @@ def run_clip(plugin_name: str, rel: str, data: bytes) -> dict:
 def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes, named_for=None) -> dict:
     """The recipe run with ``data`` (BVH bytes) as its base clip; sources by name;
     ``named_for`` the clip whose joint names the recipe uses (None: the clip's own)."""
-    from ..core.document.carry import carried
+    from ..core.document.carry import for_clip
     from ..core.document.recipe import run_recipe
     from ..core.motion.bvh import format_bvh, parse_bvh
 
     clip = parse_bvh(data, rel)
-    if named_for is not None:
-        recipe = carried(recipe, named_for, clip)
+    if named_for is not None and not _same_clip(named_for, clip):
+        recipe = for_clip(recipe, named_for, clip)
     out = run_recipe(recipe, sources={**sources, recipe["base"]: clip})
     before, after = clip_metrics(clip, out)
     return {
@@ -72,6 +72,15 @@ def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes, named_for=None
         "before": before,
         "after": after,
     }
+
+
+def _same_clip(named_for, clip) -> bool:
+    """The library holds the recipe's own clip (the same skeleton and channels): the recipe
+    runs on it as made, its frames and hand-set contacts included."""
+    import numpy as np
+
+    same_rig = named_for.skeleton.names == clip.skeleton.names
+    return same_rig and np.array_equal(named_for.channels, clip.channels)
 
 
 def clip_metrics(clip, out) -> tuple[dict, dict]:

@@ -153,7 +153,7 @@ def test_a_batch_through_a_running_scheduler(capsys, library, recipe_file, sched
     code, stdout, _ = _run(capsys, *args, "--resume")
     assert code == 1
     counts = json.loads((out / REPORT_JSON).read_text())["counts"]
-    assert counts == {"ok": 0, "failed": 1, "skipped": 5}
+    assert counts == {"ok": 0, "failed": 1, "skipped": 5, "cancelled": 0}
     assert f"FAILED {lib / 'broken.bvh'}: broken.bvh" in stdout
 
 

@@ -20,7 +20,7 @@ from eqapp.core.document.recipe import run_recipe
 from eqapp.core.motion.bvh import format_bvh
 from tests.conftest import TINY, tiny_frames
 
-from .conftest import LIBRARY
+from .conftest import LIBRARY, cut
 
 
 def _applied(recipe_file: Path, clip: Path, tmp_path: Path) -> bytes:
@@ -51,7 +51,7 @@ def test_the_report_is_written_as_csv_and_json(library, recipe_file, client, tmp
     out = tmp_path / "out"
     report = eqapp.batch(recipe_file, [library / "cmu"], out, client=client)
     data = json.loads((out / REPORT_JSON).read_text())
-    assert data["counts"] == {"ok": 3, "failed": 0, "skipped": 0}
+    assert data["counts"] == {"ok": 3, "failed": 0, "skipped": 0, "cancelled": 0}
     assert [Path(c["input"]).name for c in data["clips"]] == [
         "forward.bvh", "mj_scaled_m.bvh", "walk.bvh"
     ]  # fmt: skip
@@ -186,3 +186,49 @@ def test_a_recipe_named_for_one_rig_runs_on_a_library_of_others(recipe_file, cli
 def _turned(before, after, joint: int) -> bool:
     cols = before.skeleton.rotation_columns[joint]
     return bool(np.abs(after.channels[:, cols] - before.channels[:, cols]).max() > 1e-3)
+
+
+def test_the_recipe_clips_frames_and_contacts_stay_its_own(recipe_file, client, tmp_path):
+    """A recipe saved from the window keeps the frames of its clip (the calibration frame
+    trimmed) and contacts set by hand on its timeline: another clip is read whole and its
+    contacts detected; the recipe's own clip, in the library too, runs as made."""
+    recipe = json.loads(recipe_file.read_text())
+    base = Path(recipe["sources"]["base"]["path"])
+    recipe["sources"]["base"]["frames"] = [1, 100]
+    contacts = [{"foot": "left", "start": 0, "end": 20}, {"foot": "right", "start": 30, "end": 50}]
+    recipe["rectify"] = {"enabled": True, "contacts": contacts}
+    made = tmp_path / "made.json"
+    made.write_text(json.dumps(recipe))
+    library = tmp_path / "library"
+    cut("cmu_02_01_walk", library / "long.bvh", frames=200)  # the texture warps within 2x
+    cut("cmu_unidentified_jog", library / "short.bvh", frames=86)
+    shutil.copy(base, library / "own.bvh")
+    out = tmp_path / "out"
+    report = eqapp.batch(made, [library], out, client=client)
+    assert report.ok, report.summary()
+    assert {Path(c.input).name: c.frames for c in report.clips} == {
+        "long.bvh": 200, "short.bvh": 86, "own.bvh": 100
+    }  # fmt: skip
+    whole = json.loads(made.read_text())
+    del whole["sources"]["base"]["frames"]
+    whole["rectify"]["contacts"] = "auto"
+    whole_file = tmp_path / "whole.json"
+    whole_file.write_text(json.dumps(whole))
+    for name in ("long.bvh", "short.bvh"):
+        assert (out / name).read_bytes() == _applied(whole_file, library / name, tmp_path), name
+    assert (out / "own.bvh").read_bytes() == _applied(made, library / "own.bvh", tmp_path)
+
+
+def test_stop_sends_no_more_clips_and_reports_the_rest_cancelled(
+    library, recipe_file, client, tmp_path
+):
+    out = tmp_path / "out"
+    seen = []
+    report = eqapp.batch(
+        recipe_file, [library], out, client=client, on_result=seen.append, stop=lambda: bool(seen)
+    )
+    statuses = [c.status for c in report.clips]
+    assert statuses.count("ok") >= 1 and statuses.count("cancelled") >= 1, statuses
+    assert set(statuses) <= {"ok", "cancelled"}
+    assert len(_outputs(out)) == statuses.count("ok")  # nothing cancelled was written
+    assert "cancelled" in report.summary()
