@@ -32,7 +32,7 @@ from ..core import memory
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import calibration_jump
-from . import operations_panel, placement
+from . import library_run, operations_panel, placement
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
@@ -240,6 +240,12 @@ class MainWindow(QMainWindow):
             self.export_range_dialog,
             "Ctrl+E",
             tip="Save the edited frames of the loop region ([ and ] set it) as BVH",
+        )
+        self._action(
+            f,
+            "Apply Edit to &Clips…",
+            self.apply_to_clips_dialog,
+            tip="Run this edit over other clips into a folder, as eqapp batch does",
         )
         f.addSeparator()
         self._action(f, "&Quit", self.close, QKeySequence.StandardKey.Quit)
@@ -600,6 +606,25 @@ class MainWindow(QMainWindow):
             return False
         self.statusBar().showMessage(f"Exported frames {first}–{last} to {path}", 5000)
         return True
+
+    def apply_to_clips_dialog(self):
+        """Choose clips and an output folder, then run the edit over them (library_run)."""
+        if self.session.clip is None:
+            self.show_error("Nothing to apply", "Open a clip and edit it first.")
+            return None
+        paths, _ = QFileDialog.getOpenFileNames(
+            self, "Clips to apply the edit to", self._last_folder(), BVH_FILTER
+        )
+        self._repaint_after_dialog()
+        if not paths:
+            return None
+        out = QFileDialog.getExistingDirectory(
+            self, "Folder for the edited clips", str(Path(paths[0]).parent)
+        )
+        self._repaint_after_dialog()
+        if not out:
+            return None
+        return library_run.start(self, [Path(p) for p in paths], Path(out))
 
     # -- editing -----------------------------------------------------------------------------
 
