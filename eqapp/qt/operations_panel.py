@@ -154,13 +154,6 @@ class QtOperationsPanel(QWidget):
         if self.session.solo_operation is not None and self.session.solo_operation != state.active:
             self.session.set_solo_operation(state.active if self.solo_button.isChecked() else None)
 
-    def room_for(self, kind: type) -> int:
-        """The height this panel needs to show ``kind``'s page whole, whichever page is
-        shown now: what it has outside the page's scroll area, and the page."""
-        page = self.panels.get(kind, self.panels[Equalize])
-        outside = self.height() - self.scroll.viewport().height()
-        return outside + page.sizeHint().height()
-
     def _fit_list(self) -> None:
         """The list as high as its rows (two to five): left to grow, it took the room of
         the texture or blend panel below it on a 700-px screen."""

@@ -19,12 +19,17 @@ EQUALIZE_SHARE = (3, 1)
 MOST_FOR_PANEL = 3 / 4
 
 
+#: Passes of measuring and resizing before the column settles (the layout runs between).
+FIT_PASSES = 3
+
+
 class RightColumn(QObject):
     def __init__(self, window):
         super().__init__(window)
         self.window = window
         self.kind: type | None = None  # the operation kind the column was fitted to
-        self.fitted_need: int | None = None
+        self._fitted_hint: int | None = None  # the page height it was fitted to
+        self._passes = 0
         self._refit = QTimer(self, singleShot=True, interval=0)
         self._refit.timeout.connect(self._fit_panel)
         for page in window.operations.panels.values():
@@ -43,29 +48,35 @@ class RightColumn(QObject):
         kind = Equalize if kind is type(None) else kind
         if kind is self.kind or not self._placed():
             return
-        self.kind, self.fitted_need = kind, None
+        self.kind, self._fitted_hint, self._passes = kind, None, 0
         if kind is Equalize:
             self.window.resizeDocks(self._docks(), list(EQUALIZE_SHARE), Qt.Orientation.Vertical)
         else:
-            self._fit_panel()
+            self._refit.start()  # once the page shows the operation
 
     def _fit_panel(self) -> None:
+        """Grow or shrink the Operations dock by what its page's scroll area lacks or has
+        spare, measured on the laid-out widgets, again after the layout has run."""
         ops = self.window.operations
-        if self.kind in (None, Equalize) or not self._placed():
-            return
-        need = ops.room_for(self.kind)
-        if need == self.fitted_need:
+        page = ops.panels.get(self.kind)
+        if self.kind is Equalize or page is None or not self._placed():
+            return  # an equalize keeps its share: the sliders are what it edits
+        hint = page.sizeHint().height()
+        if hint == self._fitted_hint:
             return  # the same page size: a split the user dragged stays
-        self.fitted_need = need
         docks = self._docks()
         total = sum(d.height() for d in docks)
-        title = docks[1].height() - ops.height()
-        room = min(need + title, int(total * MOST_FOR_PANEL))
+        spare = ops.scroll.viewport().height() - hint
+        room = min(max(docks[1].height() - spare, 0), int(total * MOST_FOR_PANEL))
+        if room == docks[1].height() or self._passes >= FIT_PASSES:
+            self._fitted_hint, self._passes = hint, 0
+            return
+        self._passes += 1
         self.window.resizeDocks(docks, [total - room, room], Qt.Orientation.Vertical)
+        self._refit.start()  # measure again once the docks have their new sizes
 
     def eventFilter(self, watched, event) -> bool:
-        if event.type() == QEvent.Type.LayoutRequest and self.kind is not Equalize:
-            page = self.window.operations.panels.get(self.kind)
-            if watched is page:
-                self._refit.start()  # once the page's layout has its new size
+        page = self.window.operations.panels.get(self.kind)
+        if event.type() == QEvent.Type.LayoutRequest and watched is page:
+            self._refit.start()  # once the page's layout has its new size
         return False

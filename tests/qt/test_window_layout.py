@@ -205,8 +205,8 @@ def test_a_blend_panel_takes_what_it_needs_and_the_sliders_keep_the_rest(small_w
     assert all(on_screen(s) for s in panel.sliders.values())
     slider = window.equalizer.sliders["A"].slider
     assert on_screen(slider) and slider.height() >= 100, slider.height()
-    blank = ops.parentWidget().height() - ops.room_for(Blend)
-    assert blank < 60, blank  # the dock is as high as what it shows
+    blank = ops.scroll.viewport().height() - panel.sizeHint().height()
+    assert 0 <= blank < 30, blank  # the dock is as high as what it shows
     before = window.session.output
     panel.add_clip(clip("cmu_unidentified_jog"))
     qtbot.waitUntil(lambda: len(window.session.state.sources) == 1, timeout=20000)
