@@ -72,6 +72,9 @@ DENSE_BANDS_BYTES = 128 * 2**20
 #: the matrices rebuilt each time they are read (:class:`_RotvecChunk`); below it the
 #: matrices, faster to read again.
 DENSE_ROTATIONS_BYTES = 128 * 2**20
+#: Temporaries an equalizer keeps between moves, at most (see :class:`_Scratch`): those of
+#: a clip of up to ~6,000 frames of 31 joints.
+SCRATCH_BYTES = 8 * 2**20
 #: Joints per step of the rotation update: the temporaries stay in cache (one step for
 #: every joint of a 2,752-frame clip took 5x as long: its temporaries are fresh pages).
 _CHUNK = 8
@@ -122,6 +125,7 @@ class Equalizer:
         self._root_columns = self._map.root_translation_columns
         self._lock = threading.Lock()
         self._spare = _SparePositions()
+        self._scratch = _Scratch()
         self._prepare_fast_path()
 
     def __repr__(self) -> str:
@@ -229,7 +233,7 @@ class Equalizer:
         new._bands = np.concatenate([self._dense_bands(), extra], axis=1)
         new._bands.setflags(write=False)
         new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
-        new._lock, new._spare = threading.Lock(), _SparePositions()
+        new._lock, new._spare, new._scratch = threading.Lock(), _SparePositions(), _Scratch()
         new._prepare_fast_path()
         return new
 
@@ -244,7 +248,7 @@ class Equalizer:
         if new._bands.shape != self._bands.shape:
             raise ValueError(f"components must be {self._bands.shape}; got {new._bands.shape}")
         new._bands.setflags(write=False)
-        new._lock, new._spare = threading.Lock(), _SparePositions()
+        new._lock, new._spare, new._scratch = threading.Lock(), _SparePositions(), _Scratch()
         new._prepare_fast_path()
         with self._lock:
             last, sk = self._state, motion.skeleton
@@ -344,6 +348,7 @@ class Equalizer:
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
         self._state = _State(W, patches, R, tuple(t), Rg, tuple(pg))
+        self._scratch.offer(last.R.own.get(int(j)) for j in rot_joints)
         return self._motion_of(self._state, last, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
@@ -400,7 +405,11 @@ class Equalizer:
             for i, j in enumerate(joints):
                 R.own[j] = chunk.joint(i)
         else:
-            Rj = chunk.matrices()
+            scratch = self._scratch
+            Rj = chunk.matrices(
+                scratch.get("rotvec", (15, _CHUNK, S.shape[-1])),
+                scratch.take((3, 3, *S[:, 0].shape)),
+            )
             for i, j in enumerate(joints):
                 R.own[j] = Rj[:, :, i]
         order = sk.rotation_orders[joints[0]]
@@ -614,11 +623,13 @@ class _RotvecChunk:
         S.setflags(write=False)
         self.K, self.S = K, S
 
-    def matrices(self, joints: slice = slice(None)) -> np.ndarray:
-        """(3, 3, k, F) the rotations of the chunk's ``joints`` (all by default)."""
+    def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
+        """(3, 3, k, F) the rotations of the chunk's ``joints`` (all by default), into
+        ``out`` if given; ``scratch`` as :func:`rotvec_matrices_fl` takes it."""
         K, S = self.K[joints], self.S[joints]
-        out = np.empty((3, 3, *S[:, 0].shape))
-        return rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], out)
+        if out is None:
+            out = np.empty((3, 3, *S[:, 0].shape))
+        return rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], out, scratch)
 
     def joint(self, i: int) -> _RotvecJoint:
         """What gives the chunk's ``i``-th joint's (3, 3, F) rotations when called."""
@@ -633,7 +644,7 @@ class _RotvecJoint:
     joint: int
 
     def __call__(self) -> np.ndarray:
-        out = self.chunk.matrices(slice(self.joint, self.joint + 1))[:, :, 0]
+        out = self.chunk.matrices(joints=slice(self.joint, self.joint + 1))[:, :, 0]
         out.setflags(write=False)
         return out
 
@@ -711,7 +722,7 @@ class _EulerLater:
         one = self._joints.get(i)
         if one is None:
             at = slice(i, i + 1)
-            R = self.R[:, :, at] if isinstance(self.R, np.ndarray) else self.R.matrices(at)
+            R = self.R[:, :, at] if isinstance(self.R, np.ndarray) else self.R.matrices(joints=at)
             reference = self.channels[:, self.rc[at]].transpose(2, 1, 0)
             one = euler_nearest_fl(self.order, R, reference)[:, 0]
             one.setflags(write=False)
@@ -741,6 +752,61 @@ class _LaterColumn:
     def joint_values(self) -> np.ndarray:
         """(F,) the column's values (only its joint's angles computed)."""
         return self.chunk.joint_angles(self.joint)[self.axis]
+
+
+class _Scratch:
+    """Temporaries kept from move to move, and the rotation arrays of a result gone for the
+    next move's (used under the equalizer's lock): the window moves many times on one clip,
+    and fresh pages for a move's arrays (the allocator maps those above its threshold anew
+    each time and gives them back when freed) cost as much as the arithmetic in them: a
+    change of every joint's gains faulted in 6 MB a move. Only small ones are kept
+    (:data:`SCRATCH_BYTES` of temporaries, as much again of spare arrays); a longer clip's
+    are made per call."""
+
+    def __init__(self):
+        self._held: dict[str, np.ndarray] = {}
+        self._spare: list[np.ndarray] = []
+
+    def offer(self, arrays) -> None:
+        """The chunk arrays under ``arrays`` (views of them; others ignored), which the
+        equalizer's state no longer holds: taken by :meth:`take` if nobody else holds them by
+        then. Replaces what was offered before."""
+        bases: dict[int, np.ndarray] = {}
+        for a in arrays:
+            base = a.base if isinstance(a, np.ndarray) else None
+            if isinstance(base, np.ndarray) and base.ndim == 4 and base.base is None:
+                bases[id(base)] = base
+        kept, total = [], 0
+        for base in bases.values():
+            total += base.nbytes
+            if total <= SCRATCH_BYTES:
+                kept.append(base)
+        self._spare = kept
+
+    def take(self, shape: tuple[int, ...]) -> np.ndarray | None:
+        """A spare array of ``shape`` nobody else holds (written over by the caller), or
+        None."""
+        spare = self._spare
+        for i in range(len(spare)):
+            # held by the list and the call only: nobody has it or a view of it
+            if spare[i].shape == shape and sys.getrefcount(spare[i]) <= 2:
+                a = spare.pop(i)
+                a.setflags(write=True)
+                return a
+        return None
+
+    def get(self, name: str, shape: tuple[int, ...]) -> np.ndarray | None:
+        """A (C-ordered, float64) array of ``shape`` for ``name``'s temporaries, or None
+        (the caller makes its own) when it would take the kept ones above the budget."""
+        held = self._held.get(name)
+        if held is not None and held.shape == shape:
+            return held
+        self._held.pop(name, None)
+        size = 8 * int(np.prod(shape))
+        if size + sum(a.nbytes for a in self._held.values()) > SCRATCH_BYTES:
+            return None
+        self._held[name] = held = np.empty(shape)
+        return held
 
 
 class _SparePositions:

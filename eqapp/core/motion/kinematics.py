@@ -119,10 +119,30 @@ def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None):
     when given, else new arrays. The one step of forward kinematics, frames last.
     """
     if R is not None:
-        out_R = np.einsum("amf,mbf->abf", parent_R, R, out=out_R)
-    out_p = np.einsum("amf,mf->af", parent_R, t, out=out_p)
+        out_R = _rotate_fl(parent_R, R, out_R)
+    if t.ndim == 2 and t.strides[-1] == 0 and parent_R.strides[-1] == parent_R.itemsize:
+        # a constant OFFSET: its 3 values, not buffered (the same sum where the frames are
+        # the rows: the other layouts einsum sums in another order)
+        out_p = np.einsum("amf,m->af", parent_R, t[:, 0], out=out_p)
+    else:
+        out_p = np.einsum("amf,mf->af", parent_R, t, out=out_p)
     out_p += parent_p
     return out_R, out_p
+
+
+def _rotate_fl(A: np.ndarray, B: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    """A·B of (3, 3, F) stacks: Σ_m A[:, m]·B[m] as three broadcast products of (3, 3, F)
+    added in order m = 0, 1, 2 (einsum's sum, the same bits, without zeroing ``out`` and
+    its 27 row loops)."""
+    if out is None:
+        out = np.empty(np.broadcast_shapes(A.shape, B.shape))
+    tmp = np.empty(out.shape)
+    np.multiply(A[:, 0, None], B[None, 0], out=out)
+    np.multiply(A[:, 1, None], B[None, 1], out=tmp)
+    out += tmp
+    np.multiply(A[:, 2, None], B[None, 2], out=tmp)
+    out += tmp
+    return out
 
 
 def end_sites_fl(offsets: np.ndarray, parent_R: np.ndarray, parent_p: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ frames-first twins are thin transposes of them, so each formula is written once.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -235,8 +236,48 @@ def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
     return K
 
 
+#: Series of cos(θ/2) and sin(θ/2)/θ in u = θ² (rows), highest power first, for Horner's rule:
+#: (-1)^n u^n / (4^n (2n)!) and (-1)^n u^n / (2 · 4^n (2n+1)!), n < 12. For θ <= π the first
+#: term left out is below 1e-19 and the alternating sums' rounding about 1 ulp of 1 (tan's is
+#: as large): the same values as the half-angle formulas to 1e-15, in a third of their time.
+_HALF_SERIES = (
+    np.array(
+        [
+            [(-1.0) ** n / (4.0**n * math.factorial(2 * n)) for n in range(11, -1, -1)],
+            [(-1.0) ** n / (2.0 * 4.0**n * math.factorial(2 * n + 1)) for n in range(11, -1, -1)],
+        ]
+    )
+    .T[:, :, None, None]
+    .copy()
+)  # (12, 2, 1, 1): a Horner step is one ufunc call on both rows
+#: Beyond this θ² the series' rounding grows (cosh θ/2 ulps): there tan(θ/4) as before.
+_SERIES_LIMIT = np.pi**2
+
+
+def _half_angles(u: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (2, k, F) ← cos(θ/2), sin(θ/2)/θ of θ² = ``u`` (k, F)."""
+    np.multiply(u, _HALF_SERIES[0], out=out)
+    for c in _HALF_SERIES[1:-1]:
+        out += c
+        out *= u
+    out += _HALF_SERIES[-1]
+    far = np.flatnonzero(u.reshape(-1) > _SERIES_LIMIT)
+    if far.size:  # large angles (rare: gains well above 1 on a turning root)
+        theta = np.sqrt(u.reshape(-1)[far])
+        t = np.tan(theta * 0.25)
+        t2 = t * t
+        c2 = 1.0 / (1.0 + t2)  # cos²(θ/4)
+        out[0].reshape(-1)[far] = c2 * (1.0 - t2)  # cos(θ/2)
+        out[1].reshape(-1)[far] = 2.0 * (t * c2) / np.maximum(theta, 1e-300)
+
+
 def rotvec_matrices_fl(
-    K: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray, out: np.ndarray
+    K: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    out: np.ndarray,
+    scratch: np.ndarray | None = None,
 ) -> np.ndarray:
     """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its coefficients
     ``K`` (k, 9, 10) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
@@ -244,33 +285,25 @@ def rotvec_matrices_fl(
     e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2) and cos(θ/2) from
     one tan(θ/4) (half-angle identities; numpy's tan is several times faster than its sin and
     cos), then the ten products of e's components and one batched matrix product with K.
+    ``scratch``: (15, k' >= k, F) for the temporaries (a caller that moves many times keeps
+    one: fresh pages for them cost as much as their arithmetic).
     """
     k, n_frames = np.shape(x)
+    if scratch is None:
+        scratch = np.empty((len(_PAIRS) + 5, k, n_frames))
+    P, e = scratch[: len(_PAIRS), :k], scratch[len(_PAIRS) :, :k]
     # every ufunc writes a contiguous (k, F) block: into interleaved rows (a (k, 10, F)
     # array's [:, i]) numpy buffers and copies, and beside them it cannot rule out overlap
-    P = np.empty((len(_PAIRS), k, n_frames))
-    e = np.empty((4, k, n_frames))
-    ex, ey, ez, ew = e
-    # scratch until the products are written, those three last; t apart from ex, as
-    # ex = x·t in place over t buffered a copy of the strided x
-    t, theta, tmp = P[-3:]
-    np.multiply(x, x, out=theta)
+    # e's components, then sin(θ/2)/θ beside cos(θ/2)
+    ex, ey, ez, _, t = e
+    # scratch until the products are written, those two last
+    u, tmp = P[-2:]
+    np.multiply(x, x, out=u)
     np.multiply(y, y, out=tmp)
-    theta += tmp
+    u += tmp
     np.multiply(z, z, out=tmp)
-    theta += tmp
-    np.sqrt(theta, out=theta)
-    np.multiply(theta, 0.25, out=t)
-    np.tan(t, out=t)
-    np.multiply(t, t, out=tmp)  # tan²(θ/4)
-    np.add(tmp, 1.0, out=ew)
-    np.reciprocal(ew, out=ew)  # cos²(θ/4)
-    t *= ew
-    np.subtract(1.0, tmp, out=tmp)
-    ew *= tmp  # cos(θ/2)
-    np.maximum(theta, 1e-300, out=theta)  # θ = 0 only where v = 0: any finite factor does
-    t /= theta
-    t += t  # sin(θ/2) / θ
+    u += tmp  # θ²
+    _half_angles(u, e[3:])
     np.multiply(z, t, out=ez)
     np.multiply(y, t, out=ey)
     np.multiply(x, t, out=ex)
