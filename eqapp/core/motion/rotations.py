@@ -239,7 +239,7 @@ def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
 #: Series of cos(θ/2) and sin(θ/2)/θ in u = θ² (rows), highest power first, for Horner's rule:
 #: (-1)^n u^n / (4^n (2n)!) and (-1)^n u^n / (2 · 4^n (2n+1)!), n < 12. For θ <= π the first
 #: term left out is below 1e-19 and the alternating sums' rounding about 1 ulp of 1 (tan's is
-#: as large): the same values as the half-angle formulas to 1e-15, in a third of their time.
+#: as large): the same values as the half-angle formulas to 1e-15, in 0.65x their time.
 _HALF_SERIES = (
     np.array(
         [
@@ -261,14 +261,14 @@ def _half_angles(u: np.ndarray, out: np.ndarray) -> None:
         out += c
         out *= u
     out += _HALF_SERIES[-1]
-    far = np.flatnonzero(u.reshape(-1) > _SERIES_LIMIT)
-    if far.size:  # large angles (rare: gains well above 1 on a turning root)
-        theta = np.sqrt(u.reshape(-1)[far])
+    far = u > _SERIES_LIMIT
+    if far.any():  # large angles (a few: gains above 1 on large turns)
+        theta = np.sqrt(u[far])
         t = np.tan(theta * 0.25)
         t2 = t * t
         c2 = 1.0 / (1.0 + t2)  # cos²(θ/4)
-        out[0].reshape(-1)[far] = c2 * (1.0 - t2)  # cos(θ/2)
-        out[1].reshape(-1)[far] = 2.0 * (t * c2) / np.maximum(theta, 1e-300)
+        out[0][far] = c2 * (1.0 - t2)  # cos(θ/2)
+        out[1][far] = 2.0 * (t * c2) / np.maximum(theta, 1e-300)  # sin(θ/2) / θ
 
 
 def rotvec_matrices_fl(
@@ -282,9 +282,10 @@ def rotvec_matrices_fl(
     """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its coefficients
     ``K`` (k, 9, 10) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
 
-    e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2) and cos(θ/2) from
-    one tan(θ/4) (half-angle identities; numpy's tan is several times faster than its sin and
-    cos), then the ten products of e's components and one batched matrix product with K.
+    e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2)/θ and cos(θ/2) by
+    their series in θ² (:func:`_half_angles`: 0.65x the time of tan(θ/4) and the
+    half-angle identities, which numpy's float64 tan, sin and cos take from libm one value
+    at a time), then the ten products of e's components and one batched matrix product with K.
     ``scratch``: (15, k' >= k, F) for the temporaries (a caller that moves many times keeps
     one: fresh pages for them cost as much as their arithmetic).
     """
