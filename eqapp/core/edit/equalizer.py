@@ -72,8 +72,9 @@ DENSE_BANDS_BYTES = 128 * 2**20
 #: the matrices rebuilt each time they are read (:class:`_RotvecChunk`); below it the
 #: matrices, faster to read again.
 DENSE_ROTATIONS_BYTES = 128 * 2**20
-#: Temporaries an equalizer keeps between moves, at most (see :class:`_Scratch`): those of
-#: a clip of up to ~6,000 frames of 31 joints.
+#: Temporaries an equalizer keeps between moves, at most, and as much again of a gone
+#: result's rotation arrays (see :class:`_Scratch`): the temporaries of up to ~8,700 frames
+#: (960 bytes a frame), a result's local rotations up to ~3,700 frames of 31 joints.
 SCRATCH_BYTES = 8 * 2**20
 #: Joints per step of the rotation update: the temporaries stay in cache (one step for
 #: every joint of a 2,752-frame clip took 5x as long: its temporaries are fresh pages).
