@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
@@ -19,8 +18,10 @@ from PySide6.QtWidgets import (
 
 from ..core.document import stack
 from ..core.document.operations import BASE, Texture
+from ..core.edit.matching import joint_matches
 from ..core.motion.info import calibration_jump
 from .bindings import signals_blocked
+from .elided import ElidedLabel
 from .settle import AfterResult
 from .weight_slider import WeightSlider, hz_label
 
@@ -62,8 +63,7 @@ class QtTexturePanel(QWidget):
         self.warp_box.activated.connect(self._on_warp)
         clip_row.addWidget(QLabel("Warp"))
         clip_row.addWidget(self.warp_box)
-        self.joints_label = QLabel()
-        self.joints_label.setMinimumWidth(40)
+        self.joints_label = ElidedLabel()
         self.joints_button = QPushButton("Use Selected")
         self.joints_button.setToolTip("Texture the joints selected in the tree or the 3D view")
         self.joints_button.clicked.connect(self.use_selection)
@@ -128,20 +128,11 @@ class QtTexturePanel(QWidget):
     def _show_joints(self, joints: tuple[str, ...]) -> None:
         """One line, elided to the room there is; every name in the tooltip."""
         if not joints:
-            self.joints_label.setText("none yet")
-            self.joints_label.setToolTip("Select joints in the tree or the 3D view, then use them")
-            return
-        text = f"{len(joints)}: {', '.join(joints)}"
-        metrics = self.joints_label.fontMetrics()
-        width = max(self.joints_label.width(), 120)
-        elided = metrics.elidedText(text, Qt.TextElideMode.ElideRight, width)
-        self.joints_label.setText(elided)
-        self.joints_label.setToolTip("\n".join(joints))
-
-    def resizeEvent(self, event) -> None:
-        super().resizeEvent(event)
-        if self.op is not None:
-            self._show_joints(self.op.joints)
+            tip = "Select joints in the tree or the 3D view, then use them"
+            self.joints_label.set_full_text("none yet", tip=tip)
+        else:
+            text = f"{len(joints)}: {', '.join(joints)}"
+            self.joints_label.set_full_text(text, tip="\n".join(joints))
 
     # -- editing ------------------------------------------------------------------------------
 
@@ -174,9 +165,21 @@ class QtTexturePanel(QWidget):
         op = self.op
         if op is None:
             return
-        clip = self._clip(op.texture)
-        joints = tuple(j for j in self.session.selection if j in clip.skeleton.names)
+        base = self.session.clip
+        # the texture clip supplies a joint the same name or role has there: another rig's
+        # names differ (CC_Base_L_Thigh is lThigh on Daz), so its names alone find none
+        matches = joint_matches(base, self._clip(op.texture))
+        index = {n: j for j, n in enumerate(base.skeleton.names)}
+        selected = [n for n in self.session.selection if n in index]
+        joints = tuple(n for n in selected if index[n] in matches)
         self.edits.set(replace(op, joints=joints), f"Texture {len(joints)} joints")
+        if len(joints) < len(selected):
+            lacking = len(selected) - len(joints)
+            self.window.statusBar().showMessage(
+                f"{clip_label(op.texture)} has no joint matching {lacking} of the selected "
+                "joints (by name or role): they keep their own motion",
+                8000,
+            )
 
     def _clip(self, name: str):
         sources = stack.sources_of(self.session.state)
