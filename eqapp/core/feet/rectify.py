@@ -238,6 +238,8 @@ def _motion_with(
         n_frames=edited.n_frames,
         source=edited.source,
         deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
+        # fresh each call: the BVH writer reads them once without the result keeping them
+        channels_copy=lambda: _channels_with(edited, root_t, _all_local(local, later)),
         channel_columns=lambda columns: _columns_with(
             edited, root_t, local, (later, known_joints), columns
         ),
