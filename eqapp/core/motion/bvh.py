@@ -688,12 +688,14 @@ def format_bvh(motion: Motion) -> str:
 def iter_bvh(motion: Motion, block: int = _BLOCK_FRAMES):
     """The BVH text of ``motion`` in chunks: the header, then ``block`` frames at a time, so a
     long clip is never held as one string. Each block is one %-format of its values (no
-    per-frame Python work); the text is the same whatever the block size."""
+    per-frame Python work); the text is the same whatever the block size. A result that
+    defers its channels makes them for the writer without keeping them
+    (:meth:`Motion.channels_to_read`): they are let go when the last block is written."""
     lines = format_hierarchy(motion.skeleton)
     lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {_num(motion.frame_time)}"]
     yield "\n".join(lines) + "\n"
     row = " ".join(["%.9g"] * motion.skeleton.n_channels) + "\n"
-    channels, full = motion.channels, row * block
+    channels, full = motion.channels_to_read(), row * block
     for start in range(0, motion.n_frames, block):
         values = channels[start : start + block]
         text = full if len(values) == block else row * len(values)

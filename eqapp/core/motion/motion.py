@@ -369,6 +369,15 @@ class Motion:
             return self._channels_copy()
         return np.array(self.channels)
 
+    def channels_to_read(self) -> np.ndarray:
+        """(F, C) equal to :attr:`channels`, for a reader that goes through them once (the
+        BVH writer): the matrix itself where it is held, else a fresh one that the clip does
+        not keep where it can (``from_arrays``' ``channels_copy``), so saving a result does not
+        leave it holding its whole channel matrix (1x the channels) for the rest of its life."""
+        if self._channels is None and self._channels_copy is not None:
+            return self._channels_copy()
+        return self.channels
+
     def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
         """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
         ``channels[:, columns]``, from those columns alone while the whole matrix is not built
