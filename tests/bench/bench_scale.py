@@ -25,7 +25,10 @@ process each, with the RSS after each step and the peak so far, in channel-matri
 window's path twice, the second time with the heap's free pages returned to the system after
 each step (``release_free_memory``, as the window would when idle after a result); with the
 peak RSS of a process that only imports the pipeline (a fixed cost, in MB) and the peak
-without it.
+without it. The edit is held only through its rectified result (the window's ``Result``, the
+recipe's ``current``), and the batch path lets the equalizer go once applied, as
+``recipe._run`` does (until the eighth round both stayed alive to the end: +1x in the batch
+path for the equalizer's bands, +2.6x in the window path for the first edit).
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -260,8 +263,12 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     G = np.ones((len(eq.joint_names), len(eq.bands)))
     G[:, 0] = 1.3
     step("apply", lambda: eq.apply_matrix(G))
+    if not window:  # a recipe lets its equalizer go once applied (recipe._run)
+        del eq, state["equalizer"]
     contacts = _contacts(motion) if window else None  # the window detects them once
-    step("rectify", lambda: rectify(state["apply"], motion, contacts))
+    # the edit is held only through its rectified result: the window's Result, the recipe's
+    # ``current``
+    step("rectify", lambda: rectify(state.pop("apply"), motion, contacts))
     if window:  # the window: each move rectified against the reference's cached plan
         for k in range(3):
             G[:, 0] = 1.31 + 0.01 * k

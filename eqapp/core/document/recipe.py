@@ -565,8 +565,9 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
             continue
         try:
             if op["op"] == "equalize":
-                eq = Equalizer(current, **deco)
-                current = eq.apply(op["gains"], op.get("root_gains"))
+                # the equalizer is not kept: its bands (1x the channels on a long clip) would
+                # stay alive through rectify and the save
+                current = Equalizer(current, **deco).apply(op["gains"], op.get("root_gains"))
             elif op["op"] == "texture":
                 current = texture(
                     current,
