@@ -28,7 +28,10 @@ peak RSS of a process that only imports the pipeline (a fixed cost, in MB) and t
 without it. The edit is held only through its rectified result (the window's ``Result``, the
 recipe's ``current``), and the batch path lets the equalizer go once applied, as
 ``recipe._run`` does (until the eighth round both stayed alive to the end: +1x in the batch
-path for the equalizer's bands, +2.6x in the window path for the first edit).
+path for the equalizer's bands, +2.6x in the window path for the first edit). Then the
+window's own document, ``Session(sync=True)``: what the window holds besides (the clip's
+display points, each result's FramePoints), through opening the clip, rectify on and three
+moves of every joint.
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -280,11 +283,40 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     return [rows, motion.channels.nbytes]
 
 
+def session_breakdown(path: Path, trim: bool = True) -> list:
+    """[(step, seconds, RSS after, peak so far)] of the window's own document
+    (``Session(sync=True)``, what the window holds: the clip's display points, the
+    decomposition and its contacts, the shown Result with its FramePoints): open the clip
+    (decompose, the first result), rectify on, then three moves of every joint's A gain. The
+    heap's free pages are returned after each step, as the window's idle handler does."""
+    from eqapp.core.document.session import Session
+    from eqapp.core.memory import release_free_memory
+
+    session, rows = Session(sync=True), []
+
+    def step(name, state_of):
+        start = time.perf_counter()
+        session.set_state(state_of())
+        if trim:
+            release_free_memory()
+        rows.append((name, time.perf_counter() - start, *_rss_pair()))
+
+    step("open (decompose)", lambda: session.load(path))
+    channels = session.clip.channels.nbytes
+    step("rectify on", lambda: session.with_flags(rectify=True))
+    band = session.bands[0]
+    for k in range(3):
+        gains = {name: {band: 1.31 + 0.01 * k} for name in session.clip.skeleton.names}
+        step(f"move {k + 1}", lambda gains=gains: session.with_all_gains(gains))
+    assert session.result is not None and session.result.rectified
+    return [rows, channels]
+
+
 def _print_breakdown(n_frames: int) -> None:
     bare = _run_child(CLIP, "imports", 1)["peak"]  # numpy, scipy, the pipeline's modules
     with tempfile.TemporaryDirectory() as tmp:
         path = _build(Path(tmp), "cmu31", n_frames)
-        for mode in ("batch", "window", "window-trim"):
+        for mode in ("batch", "window", "window-trim", "session"):
             cmd = [sys.executable, __file__, "--one", str(path), mode]
             done = subprocess.run(cmd, capture_output=True, text=True, check=True)
             rows, channels = json.loads(done.stdout.strip().splitlines()[-1])
@@ -292,6 +324,7 @@ def _print_breakdown(n_frames: int) -> None:
                 "batch": "load + Equalizer + apply + rectify + save",
                 "window": "window path",
                 "window-trim": "window path, the heap's free pages returned after each step",
+                "session": "the window's Session (sync), free pages returned after each step",
             }[mode]
             print(f"\n{n_frames} frames x 31 joints, {title} (channels {channels / 2**20:.0f} MB)")
             for name, seconds, rss, peak in rows:
@@ -413,6 +446,9 @@ def main() -> None:
         "--before", metavar="TREE", help="also run each measurement on this checkout; print ratios"
     )
     args = parser.parse_args()
+    if args.one and args.one[1] == "session":
+        print(json.dumps(session_breakdown(Path(args.one[0]))))
+        return
     if args.one and args.one[1] in ("batch", "window", "window-trim"):
         mode = args.one[1]
         print(json.dumps(breakdown(Path(args.one[0]), mode != "batch", mode == "window-trim")))
