@@ -95,22 +95,29 @@ def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndar
 class FramePoints:
     """:func:`display_points` of a motion, computed a frame at a time as it is drawn.
 
-    The window draws one frame of a result, and most results are replaced by the next
+    The window draws one frame of a result (and of the clip: its points whole were 1.2x the
+    channels, held for the session), and most results are replaced by the next
     slider step before they are drawn at all: computing every frame's points for each was a
     third of a gain step's worker time. The joints' world pieces are taken (computed if need
     be) where this is made, on the worker; a frame is then a gather of 3-vectors. An int index
-    gives that frame's (P, 3); any other index, or ``np.asarray``, the whole (F, P, 3)."""
+    gives that frame's (P, 3), a tuple starting with one (``points[-1, body]``) indexes it;
+    any other index, or ``np.asarray``, the whole (F, P, 3)."""
 
     def __init__(self, motion: Motion, units: Units, ground: float = 0.0):
         self._motion, self._units, self._ground = motion, units, ground
         # a tuple: a long result moves some joints' positions when read, once here
         self._positions = tuple(motion.joint_pieces("positions_fl"))
         sites = motion.skeleton.end_sites
-        rotations = motion.joint_pieces("rotations_fl") if sites else ()
+        # End Sites the motion has already placed (the clip, after estimate_ground) are read
+        # from there: its sites' parents' world rotations, made per joint on a long clip,
+        # would be held here for every frame (0.1x the channels per site at 31 joints)
+        self._sites = motion.computed("end_sites") if sites else None
+        rotations = motion.joint_pieces("rotations_fl") if sites and self._sites is None else ()
         self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
-        self._site_R = [rotations[s.parent] for s in sites]
+        self._site_R = [rotations[s.parent] for s in sites] if len(rotations) else []
         self._site_p = [self._positions[s.parent] for s in sites]
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
+        self.size, self.ndim = int(np.prod(self.shape)), len(self.shape)
         self.dtype = np.dtype(np.float64)
         self._whole: np.ndarray | None = None
         self._last: tuple[int, np.ndarray] | None = None
@@ -127,7 +134,9 @@ class FramePoints:
         at, n = slice(f, f + 1), len(self._positions)
         points = np.empty((1, *self.shape[1:]))
         frames_first_pieces([p[:, at] for p in self._positions], points[:, :n])
-        if len(self._site_R):
+        if self._sites is not None:
+            points[:, n:] = self._sites[at]
+        elif len(self._site_R):
             points[:, n:] = end_sites_pieces(
                 self._site_offsets,
                 [R[..., at] for R in self._site_R],
@@ -146,6 +155,8 @@ class FramePoints:
     def __getitem__(self, key):
         if isinstance(key, (int, np.integer)):
             return self.frame(int(key))
+        if isinstance(key, tuple) and key and isinstance(key[0], (int, np.integer)):
+            return self.frame(int(key[0]))[key[1:]]  # points[-1, body]: one frame's
         return self.whole()[key]
 
     def __array__(self, dtype=None, copy=None) -> np.ndarray:

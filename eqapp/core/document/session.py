@@ -18,7 +18,7 @@ from psygnal import Signal
 
 from ..motion.motion import Motion
 from ..motion.units import Units, guess_units
-from .display import Figure, display_points, estimate_ground, figure_of
+from .display import Figure, FramePoints, estimate_ground, figure_of
 from .jobs import ApplyRequest, Decomposed, DecomposeRequest, Result
 from .pipeline import LatestWinsRunner, Outcome
 from .stack import Stack, StackCache, StackRequest, effective_operations, is_plain, sources_of
@@ -65,7 +65,7 @@ class Session:
         self.units: Units | None = None
         self.ground = 0.0
         self.figure: Figure | None = None
-        self.original_points: np.ndarray | None = None
+        self.original_points: FramePoints | None = None
         self.decomposed: Decomposed | None = None
         self.result: Result | None = None
         self.selected = Selection()
@@ -294,7 +294,8 @@ class Session:
             self.units = guess_units(clip)
             self.ground = estimate_ground(clip, self.units)
             self.figure = figure_of(clip)
-            self.original_points = display_points(clip, self.units, self.ground)
+            # a frame at a time, as drawn: whole they were 1.2x the channels for the session
+            self.original_points = FramePoints(clip, self.units, self.ground)
             if not set(self.selected.joints) <= set(clip.skeleton.names):
                 self.selected = Selection()
         self.clip_changed.emit()

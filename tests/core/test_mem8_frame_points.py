@@ -1,0 +1,58 @@
+"""The clip's display points a frame at a time (Session.original_points is a FramePoints):
+every frame and every index the window uses gives exactly what display_points gives, and
+reading them as the viewport does never builds the whole (F, P, 3) array (1.2x the channels
+held for the session on a long clip)."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from eqapp.core.document.display import FramePoints, display_points, estimate_ground
+from eqapp.core.document.session import Session
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.units import guess_units
+from eqapp.render.composition import ghost_offset, screen_ghost_offset
+
+
+@pytest.mark.parametrize("sites_placed", [False, True])
+def test_every_frame_is_display_points(clip_path, sites_placed):
+    clip = load_bvh(clip_path)
+    units = guess_units(clip)
+    # placed: estimate_ground has computed the End Sites (read from there); else they come
+    # from their parents' world rotations
+    ground = estimate_ground(clip, units) if sites_placed else 0.0
+    points = FramePoints(clip, units, ground)
+    expected = display_points(load_bvh(clip_path), units, ground)
+    assert points.shape == expected.shape and points.size == expected.size
+    frames = sorted({0, 1, len(expected) // 2, len(expected) - 1})
+    for f in frames:
+        np.testing.assert_array_equal(points[f], expected[f])
+    np.testing.assert_array_equal(points[-1], expected[-1])
+    np.testing.assert_array_equal(points[0, :, 1], expected[0, :, 1])
+    np.testing.assert_array_equal(points[-1, 2], expected[-1, 2])
+    np.testing.assert_array_equal(np.asarray(points), expected)
+
+
+def test_the_session_draws_the_clip_without_its_whole_points(clip):
+    session = Session(sync=True)
+    session.set_state(session.load(clip("optitrack_arena_louise_long")))
+    points, body = session.original_points, session.figure.body
+    expected = display_points(session.clip, session.units, session.ground)
+    whole = expected.nbytes
+    tracemalloc.start()
+    try:
+        frame = points[session.frame]
+        side = ghost_offset(points, body)
+        beside = screen_ghost_offset(points, np.array([1.0, 0.0, 0.0]))
+        travel = points[-1, body] - points[0, body]
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 0.05 * whole  # a few frames' points, never the (F, P, 3) array
+    np.testing.assert_array_equal(frame, expected[session.frame])
+    np.testing.assert_array_equal(side, ghost_offset(expected, body))
+    np.testing.assert_array_equal(beside, screen_ghost_offset(expected, np.array([1.0, 0, 0])))
+    np.testing.assert_array_equal(travel, expected[-1, body] - expected[0, body])
