@@ -1,5 +1,6 @@
 """Reading and writing the user's files safely: every file eqapp writes (BVH, recipes, PNG) goes
-through :func:`atomic_write_bytes`; every file it reads through :func:`read_regular_file`.
+through :func:`atomic_write_bytes`; every file it reads through :func:`read_regular_file` (or
+:func:`open_regular_file`, to stream it).
 
 A save writes a temporary file in the target's folder, flushes it to disk, renames it over the
 target and flushes the folder, so at every instant the target holds either the old or the new
@@ -27,8 +28,15 @@ import secrets
 import stat
 from collections.abc import Iterable
 from pathlib import Path
+from typing import BinaryIO
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "read_regular_file", "stale_temp_files"]
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "open_regular_file",
+    "read_regular_file",
+    "stale_temp_files",
+]
 
 _TEMP_SUFFIX = ".eqapp-tmp"
 
@@ -38,18 +46,25 @@ class NotARegularFile(ValueError):
     says which, without the path (the caller's error names it)."""
 
 
-def read_regular_file(path: str | os.PathLike, max_bytes: int) -> bytes:
-    """The bytes of the regular file at ``path``; :class:`NotARegularFile` for a folder, FIFO,
-    socket or device, or a file over ``max_bytes``, decided before anything is read. OSError
-    as ``open`` raises it. A FIFO is opened non-blocking, so nothing waits for a writer."""
+def open_regular_file(path: str | os.PathLike, max_bytes: int) -> BinaryIO:
+    """The regular file at ``path`` opened for reading in binary (a reader that streams it);
+    :class:`NotARegularFile` for a folder, FIFO, socket or device, or a file over
+    ``max_bytes``, decided before anything is read. OSError as ``open`` raises it. A FIFO is
+    opened non-blocking, so nothing waits for a writer."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     try:
-        info = os.fstat(fd)
-        _check_regular(info, max_bytes)
+        _check_regular(os.fstat(fd), max_bytes)
     except BaseException:
         os.close(fd)
         raise
-    with open(fd, "rb", closefd=True) as fh:
+    return open(fd, "rb", closefd=True)
+
+
+def read_regular_file(path: str | os.PathLike, max_bytes: int) -> bytes:
+    """The bytes of the regular file at ``path``, refused as :func:`open_regular_file`
+    refuses it; a file that grows past ``max_bytes`` while read too."""
+    with open_regular_file(path, max_bytes) as fh:
+        info = os.fstat(fh.fileno())
         # Sized by the stat (a buffer of max_bytes would be allocated in full); more than that
         # means the file grows while read, so the rest is read up to the cap.
         data = fh.read(info.st_size + 1)

@@ -21,7 +21,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .atomic import NotARegularFile, atomic_write_bytes, atomic_write_text, read_regular_file
+from .atomic import (
+    NotARegularFile,
+    atomic_write_bytes,
+    atomic_write_text,
+    open_regular_file,
+    read_regular_file,
+)
 from .motion import Motion
 from .skeleton import CHANNEL_NAMES, EndSite, Skeleton
 
@@ -83,6 +89,12 @@ def load_bvh(path: str | os.PathLike) -> Motion:
     """
     path = Path(path)
     try:
+        with open_regular_file(path, MAX_FILE_BYTES) as fh:
+            motion = _load_streamed(fh, path)
+        # anything the streamed reader does not take whole: read as bytes and parsed by
+        # parse_bvh, which reads every file it could and reports the line of any fault
+        if motion is not None:
+            return motion
         data = read_regular_file(path, MAX_FILE_BYTES)
     except NotARegularFile as exc:
         raise BVHError(str(exc), path) from None
@@ -90,6 +102,91 @@ def load_bvh(path: str | os.PathLike) -> Motion:
         reason = getattr(exc, "strerror", None) or exc
         raise BVHError(f"cannot read the file: {reason}", path) from None
     return parse_bvh(data, path)
+
+
+#: The streamed reader's first read of a file: the hierarchy and the MOTION header (a 165-joint
+#: rig's is ~30 KB); doubled until they are whole.
+_HEAD_BYTES = 1 << 16
+
+
+def _load_streamed(fh, path: Path) -> Motion | None:
+    """The Motion of a well-formed BVH file read from ``fh`` without its bytes held whole
+    (they were 0.9x the channel matrix beside it at the load's peak): the header from its
+    first kilobytes, the frames by numpy's reader straight from the file. None for anything
+    else — a fault, a byte-order mark, CR-only line ends, an odd motion block — which
+    :func:`parse_bvh` then reads (and reports) from the whole bytes, as it always has; what it
+    returns is what parse_bvh returns for the same bytes."""
+    try:
+        return _StreamedFile(fh, path).read()
+    except (ValueError, OSError):  # BVHError included: parse_bvh reports it by its line
+        return None
+
+
+class _StreamedFile:
+    def __init__(self, fh, path: Path):
+        self.fh, self.path = fh, path
+        self.size = os.fstat(fh.fileno()).st_size
+
+    def read(self) -> Motion | None:
+        header = self._header()
+        if header is None:
+            return None
+        parser, skeleton, head = header
+        parser._guard_size(head, skeleton.n_channels, self.size - head.start)
+        first = self._bytes_at(head.start, 1 << 16)
+        tail = self._bytes_at(max(head.start, self.size - _TAIL_BYTES), _TAIL_BYTES)
+        lines = self._lines_from(head.start)
+        read = _read_fast(lines, first, tail, head.n_frames, skeleton.n_channels)
+        if read is None:
+            return None
+        values, blank = read
+        parser._warn_blank_lines(blank)
+        return Motion.from_arrays(
+            skeleton,
+            head.frame_time,
+            values,
+            copy=False,
+            warnings=tuple(parser.warnings),
+            source=self.path,
+        )
+
+    def _header(self) -> tuple[_Parser, Skeleton, _MotionHeader] | None:
+        """(parser, skeleton, motion header) from the file's first whole lines, or None where
+        parse_bvh's own reading is needed (its warnings' cases, a fault, no MOTION line)."""
+        self.fh.seek(0)
+        head = self.fh.read(_HEAD_BYTES)
+        if head.startswith(b"\xef\xbb\xbf") or b"\x00" in head[:65536] or head.isspace():
+            return None
+        if b"\n" not in head and b"\r" in head:
+            return None
+        while True:
+            lines = head[: head.rfind(b"\n") + 1]  # whole lines only: no number cut short
+            match = _MOTION_RE.search(lines)
+            if match is not None:
+                parser = _Parser(lines, self.path)
+                try:
+                    skeleton, motion_head = parser._parse_header(lines, match)
+                except BVHError:
+                    motion_head = None
+                if motion_head is not None:
+                    if not self._bytes_at(self.size - 1, 1).endswith(b"\n"):
+                        parser.warnings.append("the file does not end with a newline")
+                    return parser, skeleton, motion_head
+            more = self.fh.read(len(head))
+            if not more:
+                return None
+            head += more
+
+    def _bytes_at(self, offset: int, n: int) -> bytes:
+        self.fh.seek(max(offset, 0))
+        return self.fh.read(n)
+
+    def _lines_from(self, offset: int):
+        def lines():
+            self.fh.seek(offset)
+            return self.fh
+
+        return lines
 
 
 def _strict_float(text: str) -> float:
@@ -496,6 +593,24 @@ def _read_lines(
     return values, next(counter)
 
 
+def _read_fast(lines, first: bytes, tail: bytes, n_frames: int, n_channels: int):
+    """(values, blank lines inside the block) by numpy's C reader over the frame lines that
+    ``lines()`` iterates (from the first, each call anew), or None unless the block is well
+    formed. ``first``: the block's first 64 KB, ``tail``: its last 4 KB."""
+    read = None
+    if _single_spaced(first, 0):
+        read = _read_lines(lines(), n_frames, n_channels, delimiter=" ")
+    if read is None:
+        read = _read_lines(lines(), n_frames, n_channels)
+    if read is None:
+        return None
+    values, n_lines = read
+    trailing = _trailing_lines(tail, 0)
+    if trailing is None or n_lines - trailing < n_frames:
+        return None
+    return values, n_lines - trailing - n_frames
+
+
 _WHITESPACE_BYTES = b" \t\r\n\x0b\x0c"
 _WHITESPACE = np.zeros(256, dtype=bool)
 _WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
@@ -520,18 +635,13 @@ class _MotionBlock:
     def _read_fast(self, n_frames: int) -> np.ndarray | None:
         """numpy's C reader for a well-formed block; None sends the block to the checked path,
         which finds the faulty line and reports it."""
-        read = None
-        if _single_spaced(self.data, self.start):
-            read = _read_lines(self._lines(), n_frames, self.n_channels, delimiter=" ")
-        if read is None:
-            read = _read_lines(self._lines(), n_frames, self.n_channels)
+        first = self.data[self.start : self.start + (1 << 16)]
+        tail = self.data[max(self.start, len(self.data) - _TAIL_BYTES) :]
+        read = _read_fast(self._lines, first, tail, n_frames, self.n_channels)
         if read is None:
             return None
-        values, n_lines = read
-        trailing = _trailing_lines(self.data, self.start)
-        if trailing is None or n_lines - trailing < n_frames:
-            return None
-        self.parser._warn_blank_lines(n_lines - trailing - n_frames)
+        values, blank = read
+        self.parser._warn_blank_lines(blank)
         return values
 
     def _lines(self) -> io.BytesIO:
