@@ -56,3 +56,31 @@ def test_the_session_draws_the_clip_without_its_whole_points(clip):
     np.testing.assert_array_equal(side, ghost_offset(expected, body))
     np.testing.assert_array_equal(beside, screen_ghost_offset(expected, np.array([1.0, 0, 0])))
     np.testing.assert_array_equal(travel, expected[-1, body] - expected[0, body])
+
+
+@pytest.mark.parametrize("name", ["cmu_02_01_walk", "optitrack_arena_louise_long"])
+def test_a_long_results_points_hold_its_end_sites_not_their_rotations(clip, monkeypatch, name):
+    # the long-clip paths forced (rotation vectors, the compact rectified result: its
+    # End Sites' parents' world rotations rebuilt on each read); its frames are those of
+    # the dense result, to the bit
+    from eqapp.core.edit import equalizer as equalizer_module
+    from eqapp.core.edit.equalizer import Equalizer
+    from eqapp.core.feet import rectify as rectify_module
+    from eqapp.core.feet.rectify import rectify
+
+    reference = load_bvh(clip(name))
+    units = guess_units(reference)
+    eq = Equalizer(reference)
+    gains = np.ones((len(eq.joint_names), len(eq.bands)))
+    gains[:, 0] = 1.3
+    dense = display_points(rectify(eq.apply_matrix(gains), reference), units, 1.5)
+    monkeypatch.setattr(equalizer_module, "DENSE_ROTATIONS_BYTES", 0)
+    monkeypatch.setattr(rectify_module, "COMPACT_RESULT_BYTES", 0)
+    eq = Equalizer(reference)
+    compact = rectify(eq.apply_matrix(gains), reference)
+    points = FramePoints(compact, units, 1.5)
+    assert compact.computed("end_sites") is not None  # placed once, for every frame
+    assert not points._site_R  # no parent's rotations held for them
+    for f in (0, len(dense) // 3, len(dense) - 1):
+        np.testing.assert_array_equal(points[f], dense[f])
+    np.testing.assert_array_equal(np.asarray(points), dense)

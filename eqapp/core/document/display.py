@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion.kinematics import end_sites_pieces, frames_first_pieces
-from ..motion.motion import Motion
+from ..motion.motion import Motion, raw_piece
 from ..motion.units import Units
 
 
@@ -108,11 +108,17 @@ class FramePoints:
         # a tuple: a long result moves some joints' positions when read, once here
         self._positions = tuple(motion.joint_pieces("positions_fl"))
         sites = motion.skeleton.end_sites
-        # End Sites the motion has already placed (the clip, after estimate_ground) are read
-        # from there: its sites' parents' world rotations, made per joint on a long clip,
-        # would be held here for every frame (0.1x the channels per site at 31 joints)
+        # End Sites the motion has placed (the clip, after estimate_ground) are read from
+        # there, and placed here where their parents' world rotations are rebuilt on each
+        # read (a long rectified result): held, those were 0.1x the channels per site at 31
+        # joints, the sites' positions a third of that
+        rotations = motion.joint_pieces("rotations_fl") if sites else ()
+        rebuilt = [not isinstance(raw_piece(rotations, s.parent), np.ndarray) for s in sites]
+        if any(rebuilt) and motion.computed("end_sites") is None:
+            motion.end_site_positions()
         self._sites = motion.computed("end_sites") if sites else None
-        rotations = motion.joint_pieces("rotations_fl") if sites and self._sites is None else ()
+        if self._sites is not None:
+            rotations = ()
         self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
         self._site_R = [rotations[s.parent] for s in sites] if len(rotations) else []
         self._site_p = [self._positions[s.parent] for s in sites]
