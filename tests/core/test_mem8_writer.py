@@ -85,3 +85,16 @@ def test_saving_an_edit_leaves_it_holding_no_more(clip, tmp_path):
         tracemalloc.stop()
     assert after - before < 0.1 * motion.channels_copy().nbytes
     assert motion.computed("channels") is None
+
+
+@pytest.mark.parametrize("trim_bytes, calls", [(0, 1), (2**62, 0)])
+def test_a_large_save_returns_the_heaps_free_pages_first(clip, monkeypatch, trim_bytes, calls):
+    from eqapp.core.motion import bvh
+
+    seen = []
+    monkeypatch.setattr(bvh, "_TRIM_BYTES", trim_bytes)
+    monkeypatch.setattr(bvh, "release_free_memory", lambda: seen.append(1) or True)
+    motion = load_bvh(clip("cmu_02_01_walk"))
+    text = format_bvh(motion)
+    assert len(seen) == calls
+    assert text == _whole_matrix_text(motion)

@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..memory import release_free_memory
 from .atomic import (
     NotARegularFile,
     atomic_write_bytes,
@@ -788,6 +789,9 @@ def _close_joint(lines: list[str], pad: str, sites: list[EndSite]) -> None:
 
 #: Frames formatted per chunk of the streamed writer: a few MB of text at a time.
 _BLOCK_FRAMES = 2048
+#: Channel matrices from this many bytes up are made from mmap by glibc (its largest mmap
+#: threshold): the writer returns the heap's free pages before reading them.
+_TRIM_BYTES = 32 * 2**20
 
 
 def format_bvh(motion: Motion) -> str:
@@ -805,6 +809,11 @@ def iter_bvh(motion: Motion, block: int = _BLOCK_FRAMES):
     lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {_num(motion.frame_time)}"]
     yield "\n".join(lines) + "\n"
     row = " ".join(["%.9g"] * motion.skeleton.n_channels) + "\n"
+    if 8 * motion.n_frames * motion.skeleton.n_channels >= _TRIM_BYTES:
+        # channels this large come from mmap, not from the heap pages the work before the
+        # save freed (a long rectify's: 2.3x the channels at 100,000 frames), which glibc
+        # keeps: given back first, those pages and the channels are not resident at once
+        release_free_memory()
     channels, full = motion.channels_to_read(), row * block
     for start in range(0, motion.n_frames, block):
         values = channels[start : start + block]
