@@ -428,6 +428,18 @@ def _unit_rows(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(n, 1e-12)[:, None]
 
 
+def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """``x[frames]`` for an index array ``frames`` (the same values): np.take's copy, where
+    numpy's fancy indexing of (F, 3) rows copies each row through a buffered iterator
+    (13x slower on 1,500 rows)."""
+    return np.take(x, frames, axis=0)
+
+
+def _any_rows(x: np.ndarray) -> np.ndarray:
+    """(F,) ``np.any(x, axis=-1)`` of booleans (F, 3), without a reduction per row."""
+    return x[:, 0] | x[:, 1] | x[:, 2]
+
+
 def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
     """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
     return np.stack([pieces[j] for j in joints], axis=-2)
@@ -711,6 +723,55 @@ class _Rolled:
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
 
 
+class _RollReach:
+    """What a foot's roll (_Solver._roll) reads of its unrolled targets, whatever the
+    allowance: made in the plan's first roll pass and read again in its second, which rolls
+    the same targets for what the drop leaves (each value made as in the first pass, frame
+    by frame: the same bits)."""
+
+    def __init__(self, made_of: tuple, toe, toe_need):
+        #: (target (F, 3), toe vectors (F, 3), root offset (F, 2)): what it was made for
+        self.made_of = made_of
+        self.target, self.toe_vec = made_of[:2]
+        self.toe = toe  # (T,) the toe-only frames
+        self.toe_need = toe_need  # (T,) the leg's need there, unrolled
+        self._k: np.ndarray | None = None
+        self.whole_need: np.ndarray | None = None  # (F,) the leg's need, once asked for
+        self._grid: tuple[np.ndarray, np.ndarray] | None = None  # (T,) mask, (A, n) need
+        self._edge: tuple[np.ndarray, np.ndarray] | None = None
+
+    def axes(self, plan: _FootPlan, up: int) -> np.ndarray:
+        """(F, 3) the roll's axes: a foot in the air rolls about the axis of its nearest
+        planted frame (pointing down after toe-off, its own would be ill-defined and flip)."""
+        if self._k is None:
+            back = -self.toe_vec  # toe point → ankle
+            self._k = _unit_rows(_cross_up(_rows(back, plan.nearest_planted), up))
+        return self._k
+
+    def grid_need(self, solver: _Solver, f: Foot, rolls: np.ndarray, delta) -> np.ndarray:
+        """(A, n) the leg's need on the toe-only frames ``rolls`` ((T,) mask) with the foot
+        rolled by each angle of the grid about its toe point; the columns of an earlier
+        call's where it covered those frames."""
+        held = self._grid
+        if held is not None and not (rolls & ~held[0]).any():
+            return held[1][:, rolls[held[0]]]
+        frames = self.toe[rolls]
+        toe_vec = _rows(self.toe_vec, frames)
+        pivot = _rows(self.target, frames) + toe_vec
+        back = -toe_vec  # toe point → ankle
+        k = _rows(self.axes(solver.prep.foot[f.name], solver.up), frames)
+        rolled = pivot + rotate_about(back, k, _ROLL_ANGLES[:, None])
+        need = solver._leg_need(f, rolled, delta, frames)
+        self._grid = (rolls, need)
+        return need
+
+    def edge(self, solver: _Solver, f: Foot, delta) -> tuple[np.ndarray, np.ndarray]:
+        """_Solver._edge_roll's frames and need, made once."""
+        if self._edge is None:
+            self._edge = solver._edge_roll(f, self.target, self.toe_vec, delta)
+        return self._edge
+
+
 class _Prepared:
     """The reference's and the contacts' share of a solve (per-foot plans, the root's and the
     envelope's factored smoothing systems), kept between calls: the window rectifies every
@@ -875,6 +936,7 @@ class _Solver:
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
+        self._reaches_rolled: dict[str, _RollReach] = {}  # _roll_reach's, per foot
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -1047,7 +1109,7 @@ class _Solver:
             return kept[1]
         offset = np.zeros(toe_vec.shape)  # anchor = ankle + offset on planted frames
         pivots = self.prep.foot[f.name].pivots
-        offset[pivots.to] = toe_vec[pivots.to] - toe_vec[pivots.frm]
+        offset[pivots.to] = _rows(toe_vec, pivots.to) - _rows(toe_vec, pivots.frm)
         for toe_frames in pivots.groups:
             offset[toe_frames] = toe_vec[toe_frames] - toe_vec[toe_frames].mean(axis=0)
         offset.setflags(write=False)
@@ -1111,7 +1173,7 @@ class _Solver:
                 means += moves
                 means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
-            want[frames] = means[stance] - planted_offset
+            want[frames] = _rows(means, stance) - planted_offset
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
             at = frames[pivot]
@@ -1119,7 +1181,7 @@ class _Solver:
             self._partial_wants(f, want, toe_vec, means, frames, pivot)
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
-        eased[frames] = want[frames]  # the planted frames
+        eased[frames] = _rows(want, frames)  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
 
     def _partial_wants(self, f, want, toe_vec, means, frames, pivot) -> None:
@@ -1149,11 +1211,11 @@ class _Solver:
         plan = self.prep.foot[f.name]
         frames = plan.stance_frames.frames
         starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
-        planted_offset = self._planted_offsets(f, toe_vec)[frames]
-        points = ankle[frames] + planted_offset
+        planted_offset = _rows(self._planted_offsets(f, toe_vec), frames)
+        points = _rows(ankle, frames) + planted_offset
         means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
         means[:, self.up] = self.contacts.ground_height(means)
-        return means, planted_offset, np.any(planted_offset != 0, axis=-1)
+        return means, planted_offset, _any_rows(planted_offset != 0)
 
     def _landings(self, toe_vec, delta) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """Per foot with a landing to move, the (S, 3) moves of its stances' anchors along
@@ -1203,7 +1265,7 @@ class _Solver:
                 continue
             move = np.array(moves.get(f.name, np.zeros((len(plan.stances), 3))))
             starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
-            mean_carry = np.add.reduceat(carry[frames], starts, axis=0) / sizes[:, None]
+            mean_carry = np.add.reduceat(_rows(carry, frames), starts, axis=0) / sizes[:, None]
             move[:, self.horiz] += carry[frames[starts]] - mean_carry
             out[f.name] = move
         return out
@@ -1391,7 +1453,7 @@ class _Solver:
         hip = self._hip_at(f, delta)
         reach = self._leg_reach(f)
         if frames is not None:
-            hip, reach = hip[frames], reach[frames]
+            hip, reach = _rows(hip, frames), reach[frames]
         return self._stretch_need(target - hip, reach)
 
     def _stretch_need(self, d: np.ndarray, reach: np.ndarray) -> np.ndarray:
@@ -1474,26 +1536,24 @@ class _Solver:
 
         Returns the _Rolled foot, None when it need not roll."""
         plan = self.prep.foot[f.name]
+        reach = self._roll_reach(f, target, toe_vec, delta)
         # the heel stays down while it is planted; the foot rolls where the original's is up
         # (the leg's need read on those frames alone)
-        toe = np.flatnonzero(plan.toe_only)
-        excess = self._leg_need(f, target[toe], delta, toe) - allowance[toe]
-        frames = toe[excess > 0]
-        if len(frames) == 0 or not self._short_anywhere(f, target, delta, allowance, excess):
+        toe = reach.toe
+        excess = reach.toe_need - allowance[toe]
+        rolls = excess > 0
+        frames = toe[rolls]
+        if len(frames) == 0 or not self._short_anywhere(f, reach, delta, allowance, excess):
             return None
-        pivot = target + toe_vec
-        back = -toe_vec  # toe point → ankle
-        # A foot in the air rolls about the axis of its nearest planted frame (pointing down
-        # after toe-off, its own would be ill-defined and flip).
-        k = _unit_rows(_cross_up(back[plan.nearest_planted], self.up))
+        k = reach.axes(plan, self.up)
         # The least roll that reaches, on a grid of angles (A,) × those frames.
         angles = _ROLL_ANGLES
-        rolled = pivot[frames] + rotate_about(back[frames], k[frames], angles[:, None])
-        need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
+        need = reach.grid_need(self, f, rolls, delta) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
-        edge, at_edge = self._edge_roll(f, target, toe_vec, delta, allowance)
-        np.maximum.at(wanted, edge, at_edge)
+        edge, edge_need = reach.edge(self, f, delta)
+        if len(edge):
+            np.maximum.at(wanted, edge, _crossing(angles, edge_need - allowance[edge]))
         if before is not None and np.array_equal(wanted, before.wanted):
             return before  # the drop does not reach where it rolls: the same roll
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
@@ -1507,20 +1567,34 @@ class _Solver:
         target = self._above_ground(f, ankle, turned)
         return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted)
 
-    def _edge_roll(self, f: Foot, target, toe_vec, delta, allowance):
-        """The toe-only stance ends (n,) whose true edges lie between frames, and the least
-        roll (n,) that reaches at those edges (_edge_need's hip, reach and target there:
-        the toe where it is planted, the foot turned on toward the next frame's): taken
-        onto those frames, as the drop takes the need there, so the roll a toe-off asks
-        for does not depend on the frame rate (at 24 fps the last planted frame falls up
-        to a frame before it and asked for less)."""
+    def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
+        """What _roll reads of a foot's targets whatever the allowance, made once for both
+        passes of a plan (the second rolls the same unrolled targets)."""
+        kept = self._reaches_rolled.get(f.name)
+        if kept is not None and kept.made_of == (target, toe_vec, delta):
+            return kept
+        plan = self.prep.foot[f.name]
+        toe = np.flatnonzero(plan.toe_only)
+        reach = _RollReach(
+            (target, toe_vec, delta), toe, self._leg_need(f, _rows(target, toe), delta, toe)
+        )
+        self._reaches_rolled[f.name] = reach
+        return reach
+
+    def _edge_roll(self, f: Foot, target, toe_vec, delta):
+        """The toe-only stance ends (n,) whose true edges lie between frames, and the leg's
+        need (A, n) at those edges for each roll angle (_edge_need's hip, reach and target
+        there: the toe where it is planted, the foot turned on toward the next frame's):
+        the least roll that reaches is taken onto those frames, as the drop takes the need
+        there, so the roll a toe-off asks for does not depend on the frame rate (at 24 fps
+        the last planted frame falls up to a frame before it and asked for less)."""
         plan = self.prep.foot[f.name]
         n = len(target)
         frames = np.array(plan.stances, dtype=int).reshape(-1)
         t = plan.edges.reshape(-1)
         keep = (np.abs(t - frames) > 1e-9) & plan.toe_only[frames]
         if not keep.any() or n < 2:
-            return frames[:0], np.zeros(0)
+            return frames[:0], np.zeros((len(_ROLL_ANGLES), 0))
         frames, t = frames[keep], t[keep]
         out = np.clip(np.where(t < frames, frames - 1, frames + 1), 0, n - 1)
         u = np.abs(t - frames)[:, None]
@@ -1532,16 +1606,17 @@ class _Solver:
         k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
         rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
         hip = _at_times(self._hip_at(f, delta), t)
-        need = self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
-        return frames, _crossing(_ROLL_ANGLES, need - allowance[frames])
+        return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
 
-    def _short_anywhere(self, f: Foot, target, delta, allowance, toe_excess) -> bool:
-        """Whether the leg falls short of ``target`` by more than rounding on any frame
+    def _short_anywhere(self, f: Foot, reach: _RollReach, delta, allowance, toe_excess) -> bool:
+        """Whether the leg falls short of its targets by more than rounding on any frame
         (the roll's condition), the toe-only frames' ``toe_excess`` read first."""
         limit = 1e-9 * self.prep.leg_size
         if (toe_excess > limit).any():
             return True
-        return bool((self._leg_need(f, target, delta) - allowance > limit).any())
+        if reach.whole_need is None:
+            reach.whole_need = self._leg_need(f, reach.target, delta)
+        return bool((reach.whole_need - allowance > limit).any())
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.
