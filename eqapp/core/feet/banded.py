@@ -7,6 +7,7 @@ O(F) and a system factored once serves many right-hand sides.
 
 from __future__ import annotations
 
+import struct
 import threading
 from collections import OrderedDict
 from collections.abc import Hashable
@@ -104,6 +105,11 @@ class Banded:
             rhs[1:] += cg
         return _solve(self.factor, rhs)
 
+    def solve_column(self, y: np.ndarray) -> np.ndarray:
+        """(n,) x for one column of data y (n,): ``solve(y[:, None]).ravel()``'s values."""
+        rhs = np.multiply(self.w, y)[:, None]  # (n, 1): both C and Fortran ordered
+        return _solve(self.factor, rhs).ravel()
+
     def solve_reweighted(self, w: np.ndarray, y: np.ndarray) -> np.ndarray:
         """x of the same system with data weights ``w`` instead, for y (n, k)."""
         diag, off1, off2 = self.bands
@@ -114,12 +120,15 @@ class Banded:
 
 def _weighted(w: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(n, k) w·y written straight into the Fortran order dpbtrs reads (no C-order copy)."""
-    w = w[:, None]
     shape = np.shape(y)
     if len(shape) != 2 or shape[0] != len(w):  # (n, k) as the solves pass: no broadcast
-        shape = np.broadcast_shapes(w.shape, shape)
+        shape = np.broadcast_shapes((len(w), 1), shape)
+        y = np.broadcast_to(y, shape)
     rhs = np.empty(shape, order="F")
-    np.multiply(w, y, out=rhs)
+    # a column at a time: broadcast against a C-ordered (n, 3), numpy multiplied three
+    # elements per inner loop (8x slower); the same products
+    for c in range(shape[1]):
+        np.multiply(w, y[:, c], out=rhs[:, c])
     return rhs
 
 
@@ -137,12 +146,14 @@ def _inputs_key(w, second, first, ridge, c) -> bytes | None:
     """The exact bytes of a short system's inputs (its data weights, smoothness weights and
     first-difference weights), or None for a long one (its matrix is looked up instead: the
     bytes of a whole clip's weights cost more to hash than the bands to build)."""
-    w = np.asarray(w)
-    if len(w) > SHORT or w.dtype != np.float64:
+    if len(w) > SHORT or np.asarray(w).dtype != np.float64:
         return None
-    scalars = np.array([second, first, ridge], dtype=np.float64).tobytes()
+    scalars = _SCALARS.pack(second, first, ridge)  # np.float64's bytes, native order
     extra = b"" if c is None else np.asarray(c, dtype=np.float64).tobytes()
-    return b"%d|%d|" % (len(w), len(extra)) + scalars + w.tobytes() + extra
+    return b"%d|%d|" % (len(w), len(extra)) + scalars + np.asarray(w).tobytes() + extra
+
+
+_SCALARS = struct.Struct("=3d")
 
 
 class _Held:

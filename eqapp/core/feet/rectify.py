@@ -44,6 +44,7 @@ motion and smooth, the anchors, floors and knee limits as heavy residuals.
 
 from __future__ import annotations
 
+import functools
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -66,7 +67,7 @@ from ..motion.motion import (
     raw_piece,
 )
 from ..motion.roles import Foot, find_feet, find_roles
-from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
+from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
 from ..motion.units import guess_units
 from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
@@ -95,6 +96,8 @@ _ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) th
 _ROLL_ANGLES.setflags(write=False)
 LANDING_REACH = 0.25  # legs: how far along its swing a landing foot may come down
 LANDING_STEPS = 33  # knee openings tried between the edit's flexion and the reference's
+_LANDING_GRID = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]  # (G, 1) the openings tried
+_LANDING_GRID.setflags(write=False)
 ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around rolling frames
 ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
@@ -396,8 +399,16 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
 
 def _roll_system(w: np.ndarray, fps: float) -> Banded:
     """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
+    first, second = _roll_weights(fps)
+    return Banded(w, second, first, 1e-9)
+
+
+@functools.lru_cache(maxsize=8)
+def _roll_weights(fps: float) -> tuple[float, float]:
+    """_roll_system's first- and second-difference weights at ``fps`` (made per window
+    pass otherwise)."""
     first = seconds_to_weight(EASE_S, fps, 1)
-    return Banded(w, first * first / 16, first, 1e-9)
+    return first, first * first / 16
 
 
 def _roll_windows(frames: np.ndarray, pad: int, n: int) -> list[tuple[int, int]]:
@@ -426,6 +437,23 @@ def _unit_rows(v: np.ndarray) -> np.ndarray:
     """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
     n = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
     return v / np.maximum(n, 1e-12)[:, None]
+
+
+def _turned(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
+    """(..., n, 3) vectors v (n, 3) turned about unit axes k (n, 3) by ``angle`` (radians,
+    (..., n) or broadcastable to it, e.g. a grid (A, 1)): rotations.rotate_about's values
+    (the same products and sums in the same order), a component at a time — broadcast
+    against (n, 3) rows, numpy ran its loops three elements at a time (3-4x slower on the
+    roll's grid of 41 angles)."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    kv = k[:, 0] * v[:, 0] + k[:, 1] * v[:, 1] + k[:, 2] * v[:, 2]
+    one_c = 1 - c
+    out = np.empty((*np.broadcast_shapes(c.shape, kv.shape), 3))
+    for i, j, m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        k_x_v = k[:, j] * v[:, m] - k[:, m] * v[:, j]
+        np.add(v[:, i] * c + k_x_v * s, (k[:, i] * kv) * one_c, out=out[..., i])
+    return out
 
 
 def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
@@ -576,6 +604,8 @@ class _FootPlan:
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
     roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
     pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
+    firsts: np.ndarray  # (S,) int, each stance's first frame
+    lasts: np.ndarray  # (S,) int, each stance's last frame
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -708,6 +738,8 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         both=_within_stances(stances, contacts.n_frames),
         knee=knee,
         landing_flexion=flexion_of_fl(hip, mid, end, axis),
+        firsts=first,
+        lasts=np.array([e for _, e in stances], dtype=int),
     )
 
 
@@ -760,7 +792,7 @@ class _RollReach:
         pivot = _rows(self.target, frames) + toe_vec
         back = -toe_vec  # toe point → ankle
         k = _rows(self.axes(solver.prep.foot[f.name], solver.up), frames)
-        rolled = pivot + rotate_about(back, k, _ROLL_ANGLES[:, None])
+        rolled = pivot + _turned(back, k, _ROLL_ANGLES[:, None])
         need = solver._leg_need(f, rolled, delta, frames)
         self._grid = (rolls, need)
         return need
@@ -1284,9 +1316,13 @@ class _Solver:
         reference's (an unedited clip), for a stance the clip opens with, where the foot
         is already down, or where the reference does not travel (standing or turning on
         the spot, the body is not carried over a foot: posture.travelling)."""
-        landing = np.array([st for st, _ in stances], dtype=int)
-        out = np.zeros((len(landing), 3))
         plan = self.prep.foot[f.name]
+        landing = (
+            plan.firsts
+            if stances is plan.stances
+            else np.array([st for st, _ in stances], dtype=int)
+        )
+        out = np.zeros((len(landing), 3))
         hip = self._moved(f.hip, delta)[landing]
         knee = self._moved(f.knee, delta)[landing]
         at = ankle[landing]
@@ -1305,15 +1341,17 @@ class _Solver:
         go = np.flatnonzero(moving & (opening > 1e-9) & (above > tol))
         if len(go) == 0:
             return out
-        grid = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]
+        grid = _LANDING_GRID
         lower = at[go] - knee[go]
-        swung = knee[go] + rotate_about(lower, axis[go], -grid * opening[go])  # (G, n, 3)
+        swung = knee[go] + _turned(lower, axis[go], -grid * opening[go])  # (G, n, 3)
         gap = swung[..., self.up] - height[go]
         met = (gap <= 0).any(axis=0)
         u = np.where(met, _crossing(grid[:, 0], gap), grid[gap.argmin(axis=0), 0])
-        moved = knee[go] + rotate_about(lower, axis[go], -u * opening[go]) - at[go]
+        moved = knee[go] + _turned(lower, axis[go], -u * opening[go]) - at[go]
         path = self.prep.pelvis_path  # (F, 3) on the ground
-        ends = np.array([e for _, e in stances], dtype=int)[go]
+        ends = (
+            plan.lasts if stances is plan.stances else np.array([e for _, e in stances], dtype=int)
+        )[go]
         travel = _unit_rows(path[ends] - path[landing[go]])
         ahead = np.clip(np.einsum("na,na->n", moved, travel), 0.0, LANDING_REACH * legs)
         # only a step the edit lengthened: its foot ahead of the hip farther than the
@@ -1604,7 +1642,7 @@ class _Solver:
         )
         pivot = target[frames] + toe_vec[frames]  # the planted toe point
         k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
-        rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
+        rolled = pivot + _turned(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
         hip = _at_times(self._hip_at(f, delta), t)
         return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
 
@@ -1638,15 +1676,18 @@ class _Solver:
         system = self.prep.envelope
         w = system.w.copy()
         tol = 1e-4 * max(float(need.max()), 1e-9)
+        floor, pin = need - tol, 1e2 * second**0.5  # the re-pinning's, made once
         for i in range(ENVELOPE_PASSES):
             if i:
                 drop = system.solve_reweighted(w, need[:, None]).ravel()
             else:
-                drop = system.solve(need[:, None]).ravel()
-            under = drop < need - tol
+                drop = system.solve_column(need)
+            if i == ENVELOPE_PASSES - 1:
+                break  # no pass left to re-pin for
+            under = drop < floor
             if not under.any():
                 break
-            w[under] += 1e2 * second**0.5
+            w[under] += pin
         return np.maximum(drop, need)
 
     def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:
@@ -1718,16 +1759,19 @@ class _Solver:
         whole = start == 0 and stop == len(values)
         system = plan.roll_ease if whole else _roll_system(plan.roll_ease.w[start:stop], self.fps)
         w = system.w.copy()
-        values, heel = values[start:stop], plan.heel[start:stop]
+        values, free = values[start:stop], ~plan.heel[start:stop]
+        floor, pin = values - tol, 1e2 * second**0.5  # the re-pinning's, made once
         out = values
         for i in range(ENVELOPE_PASSES):
             if i:
                 system = _roll_system(w, self.fps)
-            out = system.solve(values[:, None]).ravel()
-            under = (out < values - tol) & ~heel
+            out = system.solve_column(values)
+            if i == ENVELOPE_PASSES - 1:
+                break  # no pass left to re-pin for
+            under = (out < floor) & free
             if not under.any():
                 break
-            w[under] += 1e2 * second**0.5
+            w[under] += pin
         return out
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
