@@ -855,7 +855,7 @@ class _Prepared:
         horizontal steps in the reference (what the root solve keeps still)."""
         horiz = [a for a in range(3) if a != up]
         c = np.zeros(max(n - 1, 0))
-        g_ref = np.zeros((max(n - 1, 0), 2))
+        g_ref = np.zeros((max(n - 1, 0), 2), order="F")  # as np.diff(...).T: one layout
         for f in feet:
             both = self.foot[f.name].both
             if both is not None:
@@ -1164,7 +1164,7 @@ class _Solver:
         prep = self.prep
         if prep.root is None:
             return np.zeros((n, 2))
-        g = prep.root_g_ref.copy()
+        g = prep.root_g_ref.copy(order="K")
         for f in self.feet:
             both = prep.foot[f.name].both
             assert both is not None  # the root solve exists only for clips of 3+ frames
@@ -1184,7 +1184,7 @@ class _Solver:
         tau = max(ROOT_SMOOTH_S * self.fps, 1.0)
         after = np.arange(1, len(delta) - last)[:, None]
         speed = delta[last] - delta[last - 1]
-        out = delta.copy()
+        out = delta.copy(order="K")
         out[last + 1 :] = delta[last] + speed * tau * (1.0 - np.exp(-after / tau))
         return out
 
@@ -1194,7 +1194,7 @@ class _Solver:
         moves of its stances' anchors (_landings), or None."""
         ankle = self._moved(f.ankle, delta)
         plan = self.prep.foot[f.name]
-        want = ankle.copy()
+        want = ankle.copy(order="K")  # its layout (frames last): no transposing copies
         anchors = []
         heel_h = self.contacts.heights[(f.name, "heel")]
         toe_h = self.contacts.heights[(f.name, "toe")]
@@ -1369,7 +1369,7 @@ class _Solver:
         lift = np.maximum(
             0.0, np.maximum(heel_floor - ankle[:, self.up], toe_floor - toe[:, self.up])
         )
-        out = ankle.copy()
+        out = ankle.copy(order="K")  # its layout: the targets stay frames last
         out[:, self.up] += lift
         return out
 
