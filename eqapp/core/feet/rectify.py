@@ -435,8 +435,11 @@ def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
 
 def _unit_rows(v: np.ndarray) -> np.ndarray:
     """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
-    n = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
-    return v / np.maximum(n, 1e-12)[:, None]
+    n = np.maximum(np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]), 1e-12)
+    out = np.empty(v.shape)
+    for a in range(3):  # a column at a time: broadcast, numpy divided three per loop
+        np.divide(v[:, a], n, out=out[:, a])
+    return out
 
 
 def _turned(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
@@ -1051,7 +1054,8 @@ class _Solver:
             targets, foot_R, toe_vec = (dict(d) for d in unrolled)
             lowered = allowance + np.maximum(drop, 0.0)
             self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
-        shift = np.empty((self.edited.n_frames, 3))
+        # frames last ((3, F) transposed), as the joints' pieces it moves: no mixed layouts
+        shift = np.empty((self.edited.n_frames, 3), order="F")
         for k, a in enumerate(self.horiz):
             shift[:, a] = delta[:, k]
         shift[:, self.up] = -drop
