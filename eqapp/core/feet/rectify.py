@@ -459,11 +459,39 @@ def _turned(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
     return out
 
 
+def _cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos, sin) of angles (F,) ≥ 0 that are zero on most frames (a foot's roll): made
+    only where they are not (libm's values element by element; exactly 1 and +0 at +0)."""
+    turning = np.flatnonzero((angle != 0) | np.signbit(angle))  # a -0 keeps its own sine
+    if 2 * len(turning) > len(angle):
+        return np.cos(angle), np.sin(angle)
+    c, s = np.ones(len(angle)), np.zeros(len(angle))
+    a = angle[turning]
+    c[turning], s[turning] = np.cos(a), np.sin(a)
+    return c, s
+
+
 def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """``x[frames]`` for an index array ``frames`` (the same values): np.take's copy, where
     numpy's fancy indexing of (F, 3) rows copies each row through a buffered iterator
     (13x slower on 1,500 rows)."""
+    if x.ndim == 2 and not x.flags.c_contiguous and x.flags.f_contiguous:
+        # frames last ((3, F) transposed): taken along the frames of that layout (np.take
+        # along axis 0 made a transposing C copy of the whole array first: 12x slower)
+        return np.take(x.T, frames, axis=1).T
     return np.take(x, frames, axis=0)
+
+
+def _set_rows(x: np.ndarray, frames: np.ndarray, values: np.ndarray) -> None:
+    """(in place) ``x[frames] = values`` for an index array ``frames``: a component at a
+    time where ``x`` (F, 3) is frames last (numpy's 2-D fancy assignment there copied
+    each three-element row through a buffered iterator: 4x slower)."""
+    if x.ndim == 2 and not x.flags.c_contiguous and x.flags.f_contiguous:
+        by_axis = x.T
+        for a in range(x.shape[1]):
+            by_axis[a][frames] = values[:, a]
+    else:
+        x[frames] = values
 
 
 def _any_rows(x: np.ndarray) -> np.ndarray:
@@ -1209,7 +1237,7 @@ class _Solver:
                 means += moves
                 means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
-            want[frames] = _rows(means, stance) - planted_offset
+            _set_rows(want, frames, _rows(means, stance) - planted_offset)
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
             at = frames[pivot]
@@ -1217,7 +1245,7 @@ class _Solver:
             self._partial_wants(f, want, toe_vec, means, frames, pivot)
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
-        eased[frames] = _rows(want, frames)  # the planted frames
+        _set_rows(eased, frames, _rows(want, frames))  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
 
     def _partial_wants(self, f, want, toe_vec, means, frames, pivot) -> None:
@@ -1601,7 +1629,7 @@ class _Solver:
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
         if before is not None:
             roll = np.minimum(roll, before.roll)
-        cos_sin = np.cos(roll), np.sin(roll)
+        cos_sin = _cos_sin(roll)
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
         turned = matvec_fl(R, toe_vec.T).T
         # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air

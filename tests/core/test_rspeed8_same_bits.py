@@ -1,0 +1,107 @@
+"""The rectify speed-ups of the eighth round compute numpy's own values to the bit: rows
+taken with np.take, rotations and scalings a component at a time, right-hand sides a
+column at a time, and the second roll pass reading the first's leg needs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eqapp.core.feet import banded
+from eqapp.core.feet import rectify as rm
+from eqapp.core.motion.rotations import rotate_about
+
+RNG = np.random.default_rng(8)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+@pytest.mark.parametrize("n", [1, 7, 300])
+def test_turned_is_rotate_about_to_the_bit(n):
+    v, k = RNG.standard_normal((n, 3)), _unit(RNG.standard_normal((n, 3)))
+    grid = np.radians(np.linspace(0.0, 40.0, 41))[:, None]  # (A, 1), the roll's grid
+    for angle in (grid, RNG.standard_normal((5, n)), RNG.standard_normal(n)):
+        assert np.array_equal(rm._turned(v, k, angle), rotate_about(v, k, angle))
+
+
+def test_rows_unit_rows_and_any_rows_match_numpy():
+    x = RNG.standard_normal((500, 3))
+    x[::7] = 0.0
+    for layout in (x, np.asfortranarray(x)):
+        idx = np.sort(RNG.choice(500, 200, replace=False))
+        assert np.array_equal(rm._rows(layout, idx), layout[idx])
+        assert np.array_equal(rm._any_rows(layout != 0), np.any(layout != 0, axis=-1))
+        v0, v1, v2 = layout[:, 0], layout[:, 1], layout[:, 2]
+        want = layout / np.maximum(np.sqrt(v0 * v0 + v1 * v1 + v2 * v2), 1e-12)[:, None]
+        assert np.array_equal(rm._unit_rows(layout), want)
+
+
+@pytest.mark.parametrize("shape", [(400, 1), (400, 3), (400, 2)])
+def test_weighted_and_one_column_solves_match_the_broadcast(shape):
+    w = RNG.random(400) + 0.1
+    y = RNG.standard_normal(shape)
+    for layout in (y, np.asfortranarray(y), np.ascontiguousarray(y.T).T):
+        rhs = banded._weighted(w, layout)
+        assert rhs.flags.f_contiguous
+        assert np.array_equal(rhs, w[:, None] * layout)
+    system = banded.Banded(w, 3.0, 0.5, 1e-9)
+    column = RNG.standard_normal(400)
+    assert np.array_equal(system.solve_column(column), system.solve(column[:, None]).ravel())
+
+
+def test_the_second_roll_pass_reads_what_a_fresh_one_computes(clip_dir):
+    import eqapp
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.motion.roles import find_feet
+
+    original = eqapp.load_bvh(clip_dir / "cmu_unidentified_jog.bvh")
+    names = set(original.skeleton.names)
+    legs = [j for j in ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg") if j in names]
+    edited = eqapp.Equalizer(original).apply({j: {"A": 1.5} for j in legs})
+    feet = find_feet(original)
+    contacts = detect_contacts(original, feet)
+
+    def first_pass(s):
+        foot_R = s._foot_orientations()
+        delta = s._root_offset() * s.movable[s.horiz]
+        allowance = s._same_legs() * s._own_need()
+        cases = []
+        for f in feet:
+            toe_vec = s._toe_vec_fl(f, foot_R[f.name]).T
+            target = s._ankle_targets(f, toe_vec, delta)[0]
+            cases.append((f, target, toe_vec, foot_R[f.name], delta, allowance))
+        return cases
+
+    solver = rm._Solver(edited, original, contacts, feet)
+    rolled_any = False
+    for f, target, toe_vec, foot_R, delta, allowance in first_pass(solver):
+        first = solver._roll(f, target, toe_vec, foot_R, delta, allowance)
+        if first is None:
+            continue
+        rolled_any = True
+        lowered = allowance + 0.02 * solver.prep.leg_size * solver.prep.foot[f.name].planted
+        again = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)  # reads reach
+        solver._reaches_rolled.clear()
+        fresh = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)
+        for name in ("target", "foot_R", "toe_vec", "R", "roll", "wanted"):
+            assert np.array_equal(getattr(again, name), getattr(fresh, name)), name
+    assert rolled_any
+
+
+def test_set_rows_and_sparse_cos_sin_match_numpy():
+    for layout in (RNG.standard_normal((300, 3)), RNG.standard_normal((3, 300)).T):
+        idx = np.sort(RNG.choice(300, 120, replace=False))
+        values = RNG.standard_normal((120, 3))
+        want, got = np.array(layout), np.array(layout)
+        want[idx] = values
+        rm._set_rows(got, idx, values)
+        assert np.array_equal(got, want)
+    angle = np.zeros(500)
+    angle[RNG.choice(500, 60, replace=False)] = RNG.random(60) * 0.7
+    angle[3] = -0.0
+    for a in (angle, RNG.random(50)):  # mostly zero, and mostly not
+        c, s = rm._cos_sin(a)
+        assert np.array_equal(c, np.cos(a)) and np.array_equal(s, np.sin(a))
+        assert np.array_equal(np.signbit(s), np.signbit(np.sin(a)))
