@@ -1082,6 +1082,7 @@ class _Solver:
             targets, foot_R, toe_vec = (dict(d) for d in unrolled)
             lowered = allowance + np.maximum(drop, 0.0)
             self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
+        self._reaches_rolled = {}  # both passes made: let their leg needs go (a long clip's)
         # frames last ((3, F) transposed), as the joints' pieces it moves: no mixed layouts
         shift = np.empty((self.edited.n_frames, 3), order="F")
         for k, a in enumerate(self.horiz):
