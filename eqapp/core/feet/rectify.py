@@ -44,6 +44,7 @@ motion and smooth, the anchors, floors and knee limits as heavy residuals.
 
 from __future__ import annotations
 
+import functools
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -66,7 +67,7 @@ from ..motion.motion import (
     raw_piece,
 )
 from ..motion.roles import Foot, find_feet, find_roles
-from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
+from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
 from ..motion.units import guess_units
 from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
@@ -95,6 +96,8 @@ _ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) th
 _ROLL_ANGLES.setflags(write=False)
 LANDING_REACH = 0.25  # legs: how far along its swing a landing foot may come down
 LANDING_STEPS = 33  # knee openings tried between the edit's flexion and the reference's
+_LANDING_GRID = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]  # (G, 1) the openings tried
+_LANDING_GRID.setflags(write=False)
 ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around rolling frames
 ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
 ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
@@ -398,8 +401,16 @@ def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.nda
 
 def _roll_system(w: np.ndarray, fps: float) -> Banded:
     """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
+    first, second = _roll_weights(fps)
+    return Banded(w, second, first, 1e-9)
+
+
+@functools.lru_cache(maxsize=8)
+def _roll_weights(fps: float) -> tuple[float, float]:
+    """_roll_system's first- and second-difference weights at ``fps`` (made per window
+    pass otherwise)."""
     first = seconds_to_weight(EASE_S, fps, 1)
-    return Banded(w, first * first / 16, first, 1e-9)
+    return first, first * first / 16
 
 
 def _roll_windows(frames: np.ndarray, pad: int, n: int) -> list[tuple[int, int]]:
@@ -426,8 +437,68 @@ def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
 
 def _unit_rows(v: np.ndarray) -> np.ndarray:
     """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
-    n = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
-    return v / np.maximum(n, 1e-12)[:, None]
+    n = np.maximum(np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]), 1e-12)
+    out = np.empty(v.shape)
+    for a in range(3):  # a column at a time: broadcast, numpy divided three per loop
+        np.divide(v[:, a], n, out=out[:, a])
+    return out
+
+
+def _turned(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
+    """(..., n, 3) vectors v (n, 3) turned about unit axes k (n, 3) by ``angle`` (radians,
+    (..., n) or broadcastable to it, e.g. a grid (A, 1)): rotations.rotate_about's values
+    (the same products and sums in the same order), a component at a time — broadcast
+    against (n, 3) rows, numpy ran its loops three elements at a time (3-4x slower on the
+    roll's grid of 41 angles)."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    kv = k[:, 0] * v[:, 0] + k[:, 1] * v[:, 1] + k[:, 2] * v[:, 2]
+    one_c = 1 - c
+    out = np.empty((*np.broadcast_shapes(c.shape, kv.shape), 3))
+    for i, j, m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        k_x_v = k[:, j] * v[:, m] - k[:, m] * v[:, j]
+        np.add(v[:, i] * c + k_x_v * s, (k[:, i] * kv) * one_c, out=out[..., i])
+    return out
+
+
+def _cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos, sin) of angles (F,) ≥ 0 that are zero on most frames (a foot's roll): made
+    only where they are not (libm's values element by element; exactly 1 and +0 at +0)."""
+    turning = np.flatnonzero((angle != 0) | np.signbit(angle))  # a -0 keeps its own sine
+    if 2 * len(turning) > len(angle):
+        return np.cos(angle), np.sin(angle)
+    c, s = np.ones(len(angle)), np.zeros(len(angle))
+    a = angle[turning]
+    c[turning], s[turning] = np.cos(a), np.sin(a)
+    return c, s
+
+
+def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """``x[frames]`` for an index array ``frames`` (the same values): np.take's copy, where
+    numpy's fancy indexing of (F, 3) rows copies each row through a buffered iterator
+    (13x slower on 1,500 rows)."""
+    if x.ndim == 2 and not x.flags.c_contiguous and x.flags.f_contiguous:
+        # frames last ((3, F) transposed): taken along the frames of that layout (np.take
+        # along axis 0 made a transposing C copy of the whole array first: 12x slower)
+        return np.take(x.T, frames, axis=1).T
+    return np.take(x, frames, axis=0)
+
+
+def _set_rows(x: np.ndarray, frames: np.ndarray, values: np.ndarray) -> None:
+    """(in place) ``x[frames] = values`` for an index array ``frames``: a component at a
+    time where ``x`` (F, 3) is frames last (numpy's 2-D fancy assignment there copied
+    each three-element row through a buffered iterator: 4x slower)."""
+    if x.ndim == 2 and not x.flags.c_contiguous and x.flags.f_contiguous:
+        by_axis = x.T
+        for a in range(x.shape[1]):
+            by_axis[a][frames] = values[:, a]
+    else:
+        x[frames] = values
+
+
+def _any_rows(x: np.ndarray) -> np.ndarray:
+    """(F,) ``np.any(x, axis=-1)`` of booleans (F, 3), without a reduction per row."""
+    return x[:, 0] | x[:, 1] | x[:, 2]
 
 
 def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
@@ -566,6 +637,8 @@ class _FootPlan:
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
     roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
     pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
+    firsts: np.ndarray  # (S,) int, each stance's first frame
+    lasts: np.ndarray  # (S,) int, each stance's last frame
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -698,6 +771,8 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         both=_within_stances(stances, contacts.n_frames),
         knee=knee,
         landing_flexion=flexion_of_fl(hip, mid, end, axis),
+        firsts=first,
+        lasts=np.array([e for _, e in stances], dtype=int),
     )
 
 
@@ -711,6 +786,55 @@ class _Rolled:
     R: np.ndarray  # (3, 3, F) the roll's rotation
     roll: np.ndarray  # (F,) radians
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
+
+
+class _RollReach:
+    """What a foot's roll (_Solver._roll) reads of its unrolled targets, whatever the
+    allowance: made in the plan's first roll pass and read again in its second, which rolls
+    the same targets for what the drop leaves (each value made as in the first pass, frame
+    by frame: the same bits)."""
+
+    def __init__(self, made_of: tuple, toe, toe_need):
+        #: (target (F, 3), toe vectors (F, 3), root offset (F, 2)): what it was made for
+        self.made_of = made_of
+        self.target, self.toe_vec = made_of[:2]
+        self.toe = toe  # (T,) the toe-only frames
+        self.toe_need = toe_need  # (T,) the leg's need there, unrolled
+        self._k: np.ndarray | None = None
+        self.whole_need: np.ndarray | None = None  # (F,) the leg's need, once asked for
+        self._grid: tuple[np.ndarray, np.ndarray] | None = None  # (T,) mask, (A, n) need
+        self._edge: tuple[np.ndarray, np.ndarray] | None = None
+
+    def axes(self, plan: _FootPlan, up: int) -> np.ndarray:
+        """(F, 3) the roll's axes: a foot in the air rolls about the axis of its nearest
+        planted frame (pointing down after toe-off, its own would be ill-defined and flip)."""
+        if self._k is None:
+            back = -self.toe_vec  # toe point → ankle
+            self._k = _unit_rows(_cross_up(_rows(back, plan.nearest_planted), up))
+        return self._k
+
+    def grid_need(self, solver: _Solver, f: Foot, rolls: np.ndarray, delta) -> np.ndarray:
+        """(A, n) the leg's need on the toe-only frames ``rolls`` ((T,) mask) with the foot
+        rolled by each angle of the grid about its toe point; the columns of an earlier
+        call's where it covered those frames."""
+        held = self._grid
+        if held is not None and not (rolls & ~held[0]).any():
+            return held[1][:, rolls[held[0]]]
+        frames = self.toe[rolls]
+        toe_vec = _rows(self.toe_vec, frames)
+        pivot = _rows(self.target, frames) + toe_vec
+        back = -toe_vec  # toe point → ankle
+        k = _rows(self.axes(solver.prep.foot[f.name], solver.up), frames)
+        rolled = pivot + _turned(back, k, _ROLL_ANGLES[:, None])
+        need = solver._leg_need(f, rolled, delta, frames)
+        self._grid = (rolls, need)
+        return need
+
+    def edge(self, solver: _Solver, f: Foot, delta) -> tuple[np.ndarray, np.ndarray]:
+        """_Solver._edge_roll's frames and need, made once."""
+        if self._edge is None:
+            self._edge = solver._edge_roll(f, self.target, self.toe_vec, delta)
+        return self._edge
 
 
 class _Prepared:
@@ -764,7 +888,7 @@ class _Prepared:
         horizontal steps in the reference (what the root solve keeps still)."""
         horiz = [a for a in range(3) if a != up]
         c = np.zeros(max(n - 1, 0))
-        g_ref = np.zeros((max(n - 1, 0), 2))
+        g_ref = np.zeros((max(n - 1, 0), 2), order="F")  # as np.diff(...).T: one layout
         for f in feet:
             both = self.foot[f.name].both
             if both is not None:
@@ -877,6 +1001,7 @@ class _Solver:
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
+        self._reaches_rolled: dict[str, _RollReach] = {}  # _roll_reach's, per foot
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -959,7 +1084,9 @@ class _Solver:
             targets, foot_R, toe_vec = (dict(d) for d in unrolled)
             lowered = allowance + np.maximum(drop, 0.0)
             self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
-        shift = np.empty((self.edited.n_frames, 3))
+        self._reaches_rolled = {}  # both passes made: let their leg needs go (a long clip's)
+        # frames last ((3, F) transposed), as the joints' pieces it moves: no mixed layouts
+        shift = np.empty((self.edited.n_frames, 3), order="F")
         for k, a in enumerate(self.horiz):
             shift[:, a] = delta[:, k]
         shift[:, self.up] = -drop
@@ -1049,7 +1176,7 @@ class _Solver:
             return kept[1]
         offset = np.zeros(toe_vec.shape)  # anchor = ankle + offset on planted frames
         pivots = self.prep.foot[f.name].pivots
-        offset[pivots.to] = toe_vec[pivots.to] - toe_vec[pivots.frm]
+        offset[pivots.to] = _rows(toe_vec, pivots.to) - _rows(toe_vec, pivots.frm)
         for toe_frames in pivots.groups:
             offset[toe_frames] = toe_vec[toe_frames] - toe_vec[toe_frames].mean(axis=0)
         offset.setflags(write=False)
@@ -1072,7 +1199,7 @@ class _Solver:
         prep = self.prep
         if prep.root is None:
             return np.zeros((n, 2))
-        g = prep.root_g_ref.copy()
+        g = prep.root_g_ref.copy(order="K")
         for f in self.feet:
             both = prep.foot[f.name].both
             assert both is not None  # the root solve exists only for clips of 3+ frames
@@ -1092,7 +1219,7 @@ class _Solver:
         tau = max(ROOT_SMOOTH_S * self.fps, 1.0)
         after = np.arange(1, len(delta) - last)[:, None]
         speed = delta[last] - delta[last - 1]
-        out = delta.copy()
+        out = delta.copy(order="K")
         out[last + 1 :] = delta[last] + speed * tau * (1.0 - np.exp(-after / tau))
         return out
 
@@ -1102,7 +1229,7 @@ class _Solver:
         moves of its stances' anchors (_landings), or None."""
         ankle = self._moved(f.ankle, delta)
         plan = self.prep.foot[f.name]
-        want = ankle.copy()
+        want = ankle.copy(order="K")  # its layout (frames last): no transposing copies
         anchors = []
         heel_h = self.contacts.heights[(f.name, "heel")]
         toe_h = self.contacts.heights[(f.name, "toe")]
@@ -1113,7 +1240,7 @@ class _Solver:
                 means += moves
                 means[:, self.up] = self.contacts.ground_height(means)
             floor = means[stance, self.up]
-            want[frames] = means[stance] - planted_offset
+            _set_rows(want, frames, _rows(means, stance) - planted_offset)
             want[frames, self.up] = floor + heel_h
             # A pivoting foot: the toe on the ground, the ankle above it.
             at = frames[pivot]
@@ -1121,7 +1248,7 @@ class _Solver:
             self._partial_wants(f, want, toe_vec, means, frames, pivot)
             anchors = [(f.name, se, a) for se, a in zip(plan.stances, means, strict=True)]
         eased = ankle + self._ease(want - ankle, f.name)
-        eased[frames] = want[frames]  # the planted frames
+        _set_rows(eased, frames, _rows(want, frames))  # the planted frames
         return self._above_ground(f, eased, toe_vec), anchors
 
     def _partial_wants(self, f, want, toe_vec, means, frames, pivot) -> None:
@@ -1151,11 +1278,11 @@ class _Solver:
         plan = self.prep.foot[f.name]
         frames = plan.stance_frames.frames
         starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
-        planted_offset = self._planted_offsets(f, toe_vec)[frames]
-        points = ankle[frames] + planted_offset
+        planted_offset = _rows(self._planted_offsets(f, toe_vec), frames)
+        points = _rows(ankle, frames) + planted_offset
         means = np.add.reduceat(points, starts, axis=0) / sizes[:, None]
         means[:, self.up] = self.contacts.ground_height(means)
-        return means, planted_offset, np.any(planted_offset != 0, axis=-1)
+        return means, planted_offset, _any_rows(planted_offset != 0)
 
     def _landings(self, toe_vec, delta) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """Per foot with a landing to move, the (S, 3) moves of its stances' anchors along
@@ -1205,7 +1332,7 @@ class _Solver:
                 continue
             move = np.array(moves.get(f.name, np.zeros((len(plan.stances), 3))))
             starts, sizes = plan.stance_frames.starts, plan.stance_frames.sizes
-            mean_carry = np.add.reduceat(carry[frames], starts, axis=0) / sizes[:, None]
+            mean_carry = np.add.reduceat(_rows(carry, frames), starts, axis=0) / sizes[:, None]
             move[:, self.horiz] += carry[frames[starts]] - mean_carry
             out[f.name] = move
         return out
@@ -1224,9 +1351,13 @@ class _Solver:
         reference's (an unedited clip), for a stance the clip opens with, where the foot
         is already down, or where the reference does not travel (standing or turning on
         the spot, the body is not carried over a foot: posture.travelling)."""
-        landing = np.array([st for st, _ in stances], dtype=int)
-        out = np.zeros((len(landing), 3))
         plan = self.prep.foot[f.name]
+        landing = (
+            plan.firsts
+            if stances is plan.stances
+            else np.array([st for st, _ in stances], dtype=int)
+        )
+        out = np.zeros((len(landing), 3))
         hip = self._moved(f.hip, delta)[landing]
         knee = self._moved(f.knee, delta)[landing]
         at = ankle[landing]
@@ -1245,15 +1376,17 @@ class _Solver:
         go = np.flatnonzero(moving & (opening > 1e-9) & (above > tol))
         if len(go) == 0:
             return out
-        grid = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]
+        grid = _LANDING_GRID
         lower = at[go] - knee[go]
-        swung = knee[go] + rotate_about(lower, axis[go], -grid * opening[go])  # (G, n, 3)
+        swung = knee[go] + _turned(lower, axis[go], -grid * opening[go])  # (G, n, 3)
         gap = swung[..., self.up] - height[go]
         met = (gap <= 0).any(axis=0)
         u = np.where(met, _crossing(grid[:, 0], gap), grid[gap.argmin(axis=0), 0])
-        moved = knee[go] + rotate_about(lower, axis[go], -u * opening[go]) - at[go]
+        moved = knee[go] + _turned(lower, axis[go], -u * opening[go]) - at[go]
         path = self.prep.pelvis_path  # (F, 3) on the ground
-        ends = np.array([e for _, e in stances], dtype=int)[go]
+        ends = (
+            plan.lasts if stances is plan.stances else np.array([e for _, e in stances], dtype=int)
+        )[go]
         travel = _unit_rows(path[ends] - path[landing[go]])
         ahead = np.clip(np.einsum("na,na->n", moved, travel), 0.0, LANDING_REACH * legs)
         # only a step the edit lengthened: its foot ahead of the hip farther than the
@@ -1271,7 +1404,7 @@ class _Solver:
         lift = np.maximum(
             0.0, np.maximum(heel_floor - ankle[:, self.up], toe_floor - toe[:, self.up])
         )
-        out = ankle.copy()
+        out = ankle.copy(order="K")  # its layout: the targets stay frames last
         out[:, self.up] += lift
         return out
 
@@ -1393,7 +1526,7 @@ class _Solver:
         hip = self._hip_at(f, delta)
         reach = self._leg_reach(f)
         if frames is not None:
-            hip, reach = hip[frames], reach[frames]
+            hip, reach = _rows(hip, frames), reach[frames]
         return self._stretch_need(target - hip, reach)
 
     def _stretch_need(self, d: np.ndarray, reach: np.ndarray) -> np.ndarray:
@@ -1476,32 +1609,30 @@ class _Solver:
 
         Returns the _Rolled foot, None when it need not roll."""
         plan = self.prep.foot[f.name]
+        reach = self._roll_reach(f, target, toe_vec, delta)
         # the heel stays down while it is planted; the foot rolls where the original's is up
         # (the leg's need read on those frames alone)
-        toe = np.flatnonzero(plan.toe_only)
-        excess = self._leg_need(f, target[toe], delta, toe) - allowance[toe]
-        frames = toe[excess > 0]
-        if len(frames) == 0 or not self._short_anywhere(f, target, delta, allowance, excess):
+        toe = reach.toe
+        excess = reach.toe_need - allowance[toe]
+        rolls = excess > 0
+        frames = toe[rolls]
+        if len(frames) == 0 or not self._short_anywhere(f, reach, delta, allowance, excess):
             return None
-        pivot = target + toe_vec
-        back = -toe_vec  # toe point → ankle
-        # A foot in the air rolls about the axis of its nearest planted frame (pointing down
-        # after toe-off, its own would be ill-defined and flip).
-        k = _unit_rows(_cross_up(back[plan.nearest_planted], self.up))
+        k = reach.axes(plan, self.up)
         # The least roll that reaches, on a grid of angles (A,) × those frames.
         angles = _ROLL_ANGLES
-        rolled = pivot[frames] + rotate_about(back[frames], k[frames], angles[:, None])
-        need = self._leg_need(f, rolled, delta, frames) - allowance[frames]
+        need = reach.grid_need(self, f, rolls, delta) - allowance[frames]
         wanted = np.zeros(len(target))
         wanted[frames] = _crossing(angles, need)
-        edge, at_edge = self._edge_roll(f, target, toe_vec, delta, allowance)
-        np.maximum.at(wanted, edge, at_edge)
+        edge, edge_need = reach.edge(self, f, delta)
+        if len(edge):
+            np.maximum.at(wanted, edge, _crossing(angles, edge_need - allowance[edge]))
         if before is not None and np.array_equal(wanted, before.wanted):
             return before  # the drop does not reach where it rolls: the same roll
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
         if before is not None:
             roll = np.minimum(roll, before.roll)
-        cos_sin = np.cos(roll), np.sin(roll)
+        cos_sin = _cos_sin(roll)
         R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
         turned = matvec_fl(R, toe_vec.T).T
         # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
@@ -1509,20 +1640,34 @@ class _Solver:
         target = self._above_ground(f, ankle, turned)
         return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted)
 
-    def _edge_roll(self, f: Foot, target, toe_vec, delta, allowance):
-        """The toe-only stance ends (n,) whose true edges lie between frames, and the least
-        roll (n,) that reaches at those edges (_edge_need's hip, reach and target there:
-        the toe where it is planted, the foot turned on toward the next frame's): taken
-        onto those frames, as the drop takes the need there, so the roll a toe-off asks
-        for does not depend on the frame rate (at 24 fps the last planted frame falls up
-        to a frame before it and asked for less)."""
+    def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
+        """What _roll reads of a foot's targets whatever the allowance, made once for both
+        passes of a plan (the second rolls the same unrolled targets)."""
+        kept = self._reaches_rolled.get(f.name)
+        if kept is not None and kept.made_of == (target, toe_vec, delta):
+            return kept
+        plan = self.prep.foot[f.name]
+        toe = np.flatnonzero(plan.toe_only)
+        reach = _RollReach(
+            (target, toe_vec, delta), toe, self._leg_need(f, _rows(target, toe), delta, toe)
+        )
+        self._reaches_rolled[f.name] = reach
+        return reach
+
+    def _edge_roll(self, f: Foot, target, toe_vec, delta):
+        """The toe-only stance ends (n,) whose true edges lie between frames, and the leg's
+        need (A, n) at those edges for each roll angle (_edge_need's hip, reach and target
+        there: the toe where it is planted, the foot turned on toward the next frame's):
+        the least roll that reaches is taken onto those frames, as the drop takes the need
+        there, so the roll a toe-off asks for does not depend on the frame rate (at 24 fps
+        the last planted frame falls up to a frame before it and asked for less)."""
         plan = self.prep.foot[f.name]
         n = len(target)
         frames = np.array(plan.stances, dtype=int).reshape(-1)
         t = plan.edges.reshape(-1)
         keep = (np.abs(t - frames) > 1e-9) & plan.toe_only[frames]
         if not keep.any() or n < 2:
-            return frames[:0], np.zeros(0)
+            return frames[:0], np.zeros((len(_ROLL_ANGLES), 0))
         frames, t = frames[keep], t[keep]
         out = np.clip(np.where(t < frames, frames - 1, frames + 1), 0, n - 1)
         u = np.abs(t - frames)[:, None]
@@ -1532,18 +1677,19 @@ class _Solver:
         )
         pivot = target[frames] + toe_vec[frames]  # the planted toe point
         k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
-        rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
+        rolled = pivot + _turned(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
         hip = _at_times(self._hip_at(f, delta), t)
-        need = self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
-        return frames, _crossing(_ROLL_ANGLES, need - allowance[frames])
+        return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
 
-    def _short_anywhere(self, f: Foot, target, delta, allowance, toe_excess) -> bool:
-        """Whether the leg falls short of ``target`` by more than rounding on any frame
+    def _short_anywhere(self, f: Foot, reach: _RollReach, delta, allowance, toe_excess) -> bool:
+        """Whether the leg falls short of its targets by more than rounding on any frame
         (the roll's condition), the toe-only frames' ``toe_excess`` read first."""
         limit = 1e-9 * self.prep.leg_size
         if (toe_excess > limit).any():
             return True
-        return bool((self._leg_need(f, target, delta) - allowance > limit).any())
+        if reach.whole_need is None:
+            reach.whole_need = self._leg_need(f, reach.target, delta)
+        return bool((reach.whole_need - allowance > limit).any())
 
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.
@@ -1565,15 +1711,18 @@ class _Solver:
         system = self.prep.envelope
         w = system.w.copy()
         tol = 1e-4 * max(float(need.max()), 1e-9)
+        floor, pin = need - tol, 1e2 * second**0.5  # the re-pinning's, made once
         for i in range(ENVELOPE_PASSES):
             if i:
                 drop = system.solve_reweighted(w, need[:, None]).ravel()
             else:
-                drop = system.solve(need[:, None]).ravel()
-            under = drop < need - tol
+                drop = system.solve_column(need)
+            if i == ENVELOPE_PASSES - 1:
+                break  # no pass left to re-pin for
+            under = drop < floor
             if not under.any():
                 break
-            w[under] += 1e2 * second**0.5
+            w[under] += pin
         return np.maximum(drop, need)
 
     def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:
@@ -1645,16 +1794,19 @@ class _Solver:
         whole = start == 0 and stop == len(values)
         system = plan.roll_ease if whole else _roll_system(plan.roll_ease.w[start:stop], self.fps)
         w = system.w.copy()
-        values, heel = values[start:stop], plan.heel[start:stop]
+        values, free = values[start:stop], ~plan.heel[start:stop]
+        floor, pin = values - tol, 1e2 * second**0.5  # the re-pinning's, made once
         out = values
         for i in range(ENVELOPE_PASSES):
             if i:
                 system = _roll_system(w, self.fps)
-            out = system.solve(values[:, None]).ravel()
-            under = (out < values - tol) & ~heel
+            out = system.solve_column(values)
+            if i == ENVELOPE_PASSES - 1:
+                break  # no pass left to re-pin for
+            under = (out < floor) & free
             if not under.any():
                 break
-            w[under] += 1e2 * second**0.5
+            w[under] += pin
         return out
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
