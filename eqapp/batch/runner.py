@@ -109,6 +109,25 @@ def run_batch(
     The report is also written as CSV and JSON in ``out_dir`` (not on a dry run).
     """
     job = prepare(recipe, inputs, out_dir, rectify)
+    options = {"workers": workers, "scheduler": scheduler, "resume": resume}
+    options |= {"dry_run": dry_run, "progress": progress, "on_result": on_result, "stop": stop}
+    return run_job(job, client, **options)
+
+
+def run_job(
+    job: Job,
+    client=None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    dry_run: bool = False,
+    progress: bool | None = False,
+    on_result=None,
+    stop=None,
+) -> Report:
+    """:func:`run_batch` of a batch already checked by :func:`prepare` (the window checks
+    before it opens its progress dialog, then runs what it checked)."""
     manifest = Manifest(job.out_dir) if resume else None
     if dry_run:
         return _dry_run(job, manifest)

@@ -1,6 +1,6 @@
 """File ▸ Apply Edit to Clips…: the edit on screen run over a library of clips, from the window.
 
-The same batch as ``eqapp batch`` (:func:`eqapp.batch.runner.run_batch`: a local Dask cluster,
+The same batch as ``eqapp batch`` (:func:`eqapp.batch.runner.run_job`: a local Dask cluster,
 each output written atomically, a report as CSV and JSON beside the outputs, no input ever
 overwritten), with the window's edit as its recipe: what the animator sees is what every clip
 gets, its joints carried to other rigs by role. Everything is checked before any work (the
@@ -25,10 +25,11 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
 )
 
+from ..batch.report import CANCELLED, FAILED, OK, REPORT_CSV, SKIPPED
 from .loader import one_line
 
-#: Row text per status, as the batch report spells them.
-MARKS = {"ok": "✓", "failed": "✗", "skipped": "=", "cancelled": "–"}
+#: Each clip's row begins with its status's mark.
+MARKS = {OK: "✓", FAILED: "✗", SKIPPED: "=", CANCELLED: "–"}
 
 
 def start(window, inputs: list[Path], out_dir: Path, workers: int | None = None):
@@ -37,34 +38,33 @@ def start(window, inputs: list[Path], out_dir: Path, workers: int | None = None)
     from ..batch.runner import prepare
 
     try:
-        recipe = window.session.to_recipe(None)
-        job = prepare(recipe, inputs, out_dir)
+        job = prepare(window.session.to_recipe(None), inputs, out_dir)
     except (ValueError, OSError) as exc:
         window.show_error("Cannot apply the edit to these clips", one_line(exc))
         return None
     if not job.clips:
         window.show_error("No clips to apply the edit to", "The files chosen hold no .bvh clip.")
         return None
-    dialog = LibraryRun(window, recipe, inputs, Path(out_dir), len(job.clips), workers)
+    dialog = LibraryRun(window, job, workers)
     dialog.show()
     dialog.run()
     return dialog
 
 
 class LibraryRun(QDialog):
-    def __init__(self, window, recipe: dict, inputs, out_dir: Path, total: int, workers):
+    def __init__(self, window, job, workers: int | None = None):
         super().__init__(window)
         self.setWindowTitle("Apply Edit to Clips")
         # over the window while it runs: the window cannot close under a running batch
         self.setWindowModality(Qt.WindowModality.WindowModal)
         self.window_ = window
-        self._args = (recipe, list(inputs), out_dir, workers)
-        self.out_dir = out_dir
+        self.job, self.workers = job, workers
+        total = len(job.clips)
         self.report = None
         self.error = ""
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.heading = QLabel(f"{total} clips → {out_dir}")
+        self.heading = QLabel(f"{total} clips → {job.out_dir}")
         self.heading.setWordWrap(True)
         self.bar = QProgressBar()
         self.bar.setRange(0, total)
@@ -98,21 +98,14 @@ class LibraryRun(QDialog):
         self.stop_button.setEnabled(False)
         self.summary.setText("Stopping: the clips running finish and are written…")
 
-    def wait(self, timeout: float | None = None) -> None:
-        if self._thread is not None:
-            self._thread.join(timeout)
-
     def _work(self) -> None:
-        from ..batch.runner import run_batch
+        from ..batch.runner import run_job
 
-        recipe, inputs, out_dir, workers = self._args
         post = self.window_.poster.post
         try:
-            report = run_batch(
-                recipe,
-                inputs,
-                out_dir,
-                workers=workers,
+            report = run_job(
+                self.job,
+                workers=self.workers,
                 on_result=lambda row: post(lambda: self._add(row)),
                 stop=self._stop.is_set,
             )
@@ -142,7 +135,7 @@ class LibraryRun(QDialog):
             return
         self.bar.setValue(self.bar.maximum())
         first = report.summary().splitlines()[0]
-        self.summary.setText(f"{first}. The report is batch_report.csv in {self.out_dir}.")
+        self.summary.setText(f"{first}. The report is {REPORT_CSV} in {self.job.out_dir}.")
         self.window_.statusBar().showMessage(f"Applied the edit: {first}", 8000)
 
     def reject(self) -> None:  # Escape or the title bar's close: never while running
