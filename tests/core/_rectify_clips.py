@@ -76,3 +76,17 @@ def fallback_long_steps(motion: eqapp.Motion, gain: float = 1.5) -> eqapp.Motion
         mean = low.mean()
         ch[:, col] = x + (gain - 1.0) * (low - mean)
     return motion.with_channels(ch)
+
+
+def roll_inputs(solver, feet) -> list[tuple]:
+    """Per foot, what rectify's first roll pass hands ``solver._roll``: (foot, unrolled ankle
+    target, toe vector, foot orientations, root offset, allowance)."""
+    foot_R = solver._foot_orientations()
+    delta = solver._root_offset() * solver.movable[solver.horiz]
+    allowance = solver._same_legs() * solver._own_need()
+    cases = []
+    for f in feet:
+        toe_vec = solver._toe_vec_fl(f, foot_R[f.name]).T
+        target = solver._ankle_targets(f, toe_vec, delta)[0]
+        cases.append((f, target, toe_vec, foot_R[f.name], delta, allowance))
+    return cases

@@ -22,7 +22,7 @@ from eqapp.core.feet.posture import (
 from eqapp.core.motion.units import guess_units
 
 from ._clips import load_clip
-from ._rectify_clips import GAITS, JOG, gains_for
+from ._rectify_clips import GAITS, JOG, gains_for, roll_inputs
 
 CASES = [(name, mode) for name in GAITS for mode in ("fast", "optimize")]
 
@@ -83,14 +83,9 @@ def _rolled(clip_dir):
     roll."""
     original, edited, feet, contacts = _clip(clip_dir, JOG)
     s = rm._Solver(edited, original, contacts, feet)
-    foot_R = s._foot_orientations()
-    delta = s._root_offset() * s.movable[s.horiz]
-    allowance = s._same_legs() * s._own_need()
     out = []
-    for f in feet:
-        toe_vec = s._toe_vec_fl(f, foot_R[f.name]).T
-        target = s._ankle_targets(f, toe_vec, delta)[0]
-        rolled = s._roll(f, target, toe_vec, foot_R[f.name], delta, allowance)
+    for f, target, toe_vec, foot_R, delta, allowance in roll_inputs(s, feet):
+        rolled = s._roll(f, target, toe_vec, foot_R, delta, allowance)
         if rolled is not None:
             out.append((s, f, target, toe_vec, rolled.target, rolled.toe_vec, rolled.roll))
     return out

@@ -11,6 +11,8 @@ from eqapp.core.feet import banded
 from eqapp.core.feet import rectify as rm
 from eqapp.core.motion.rotations import rotate_about
 
+from ._rectify_clips import roll_inputs
+
 RNG = np.random.default_rng(8)
 
 
@@ -63,20 +65,9 @@ def test_the_second_roll_pass_reads_what_a_fresh_one_computes(clip_dir):
     feet = find_feet(original)
     contacts = detect_contacts(original, feet)
 
-    def first_pass(s):
-        foot_R = s._foot_orientations()
-        delta = s._root_offset() * s.movable[s.horiz]
-        allowance = s._same_legs() * s._own_need()
-        cases = []
-        for f in feet:
-            toe_vec = s._toe_vec_fl(f, foot_R[f.name]).T
-            target = s._ankle_targets(f, toe_vec, delta)[0]
-            cases.append((f, target, toe_vec, foot_R[f.name], delta, allowance))
-        return cases
-
     solver = rm._Solver(edited, original, contacts, feet)
     rolled_any = False
-    for f, target, toe_vec, foot_R, delta, allowance in first_pass(solver):
+    for f, target, toe_vec, foot_R, delta, allowance in roll_inputs(solver, feet):
         first = solver._roll(f, target, toe_vec, foot_R, delta, allowance)
         if first is None:
             continue
