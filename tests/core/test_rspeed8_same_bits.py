@@ -21,11 +21,14 @@ def _unit(v):
 
 
 @pytest.mark.parametrize("n", [1, 7, 300])
-def test_turned_is_rotate_about_to_the_bit(n):
+def test_rotate_about_on_the_rolls_grid_is_rodrigues_to_the_bit(n):
     v, k = RNG.standard_normal((n, 3)), _unit(RNG.standard_normal((n, 3)))
     grid = np.radians(np.linspace(0.0, 40.0, 41))[:, None]  # (A, 1), the roll's grid
     for angle in (grid, RNG.standard_normal((5, n)), RNG.standard_normal(n)):
-        assert np.array_equal(rm._turned(v, k, angle), rotate_about(v, k, angle))
+        c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+        kv = (k[..., 0] * v[..., 0] + k[..., 1] * v[..., 1] + k[..., 2] * v[..., 2])[..., None]
+        formula = v * c + np.cross(k, v) * s + k * kv * (1 - c)
+        assert np.array_equal(rotate_about(v, k, angle), formula)
 
 
 def test_rows_unit_rows_and_any_rows_match_numpy():

@@ -121,9 +121,7 @@ class Banded:
 def _weighted(w: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(n, k) w·y written straight into the Fortran order dpbtrs reads (no C-order copy)."""
     shape = np.shape(y)
-    if len(shape) != 2 or shape[0] != len(w):  # (n, k) as the solves pass: no broadcast
-        shape = np.broadcast_shapes((len(w), 1), shape)
-        y = np.broadcast_to(y, shape)
+    assert len(shape) == 2 and shape[0] == len(w), shape  # (n, k), as every solve passes
     rhs = np.empty(shape, order="F")
     # a column at a time: broadcast against a C-ordered (n, 3), numpy multiplied three
     # elements per inner loop (8x slower); the same products

@@ -67,7 +67,7 @@ from ..motion.motion import (
     raw_piece,
 )
 from ..motion.roles import Foot, find_feet, find_roles
-from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl
+from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
 from .banded import Banded, seconds_to_weight
@@ -234,15 +234,19 @@ def _motion_with(
         }
         positions = OverlayPieces(edit_pg, own)
     root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
+
+    def channels() -> np.ndarray:
+        return _channels_with(edited, root_t, _all_local(local, later))
+
     return Motion.from_arrays(
         sk,
         edited.frame_time,
         None,
         n_frames=edited.n_frames,
         source=edited.source,
-        deferred={"channels": lambda: _channels_with(edited, root_t, _all_local(local, later))},
+        deferred={"channels": channels},
         # fresh each call: the BVH writer reads them once without the result keeping them
-        channels_copy=lambda: _channels_with(edited, root_t, _all_local(local, later)),
+        channels_copy=channels,
         channel_columns=lambda columns: _columns_with(
             edited, root_t, local, (later, known_joints), columns
         ),
@@ -437,27 +441,10 @@ def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
 
 def _unit_rows(v: np.ndarray) -> np.ndarray:
     """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
-    n = np.maximum(np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2]), 1e-12)
+    n = np.maximum(_row_norms(v), 1e-12)
     out = np.empty(v.shape)
     for a in range(3):  # a column at a time: broadcast, numpy divided three per loop
         np.divide(v[:, a], n, out=out[:, a])
-    return out
-
-
-def _turned(v: np.ndarray, k: np.ndarray, angle) -> np.ndarray:
-    """(..., n, 3) vectors v (n, 3) turned about unit axes k (n, 3) by ``angle`` (radians,
-    (..., n) or broadcastable to it, e.g. a grid (A, 1)): rotations.rotate_about's values
-    (the same products and sums in the same order), a component at a time — broadcast
-    against (n, 3) rows, numpy ran its loops three elements at a time (3-4x slower on the
-    roll's grid of 41 angles)."""
-    angle = np.asarray(angle, dtype=float)
-    c, s = np.cos(angle), np.sin(angle)
-    kv = k[:, 0] * v[:, 0] + k[:, 1] * v[:, 1] + k[:, 2] * v[:, 2]
-    one_c = 1 - c
-    out = np.empty((*np.broadcast_shapes(c.shape, kv.shape), 3))
-    for i, j, m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        k_x_v = k[:, j] * v[:, m] - k[:, m] * v[:, j]
-        np.add(v[:, i] * c + k_x_v * s, (k[:, i] * kv) * one_c, out=out[..., i])
     return out
 
 
@@ -825,7 +812,7 @@ class _RollReach:
         pivot = _rows(self.target, frames) + toe_vec
         back = -toe_vec  # toe point → ankle
         k = _rows(self.axes(solver.prep.foot[f.name], solver.up), frames)
-        rolled = pivot + _turned(back, k, _ROLL_ANGLES[:, None])
+        rolled = pivot + rotate_about(back, k, _ROLL_ANGLES[:, None])
         need = solver._leg_need(f, rolled, delta, frames)
         self._grid = (rolls, need)
         return need
@@ -1116,7 +1103,7 @@ class _Solver:
         move = reach_offsets(hips, target, shortest, longest, self.prep.planted, self.movable)
         move *= edited[:, None]
         big = np.abs(move) > 1e-9 * self.prep.leg_size
-        pinned = big[:, 0] | big[:, 1] | big[:, 2]  # any axis: no reduction per frame
+        pinned = _any_rows(big)  # any axis
         if not pinned.any():
             return move
         return np.stack([self._eased(move[:, a], pinned) for a in range(3)], axis=1)
@@ -1307,7 +1294,7 @@ class _Solver:
                 self.contacts.heights[(f.name, "toe")] - toe_vec[f.name][landing, self.up],
                 self.contacts.heights[(f.name, "heel")],
             )
-            move = self._landing_shifts(f, delta, ankle, plan.stances, means[:, self.up] + lift)
+            move = self._landing_shifts(f, delta, ankle, means[:, self.up] + lift)
             if not move.any():
                 continue
             moves[f.name] = move
@@ -1337,26 +1324,21 @@ class _Solver:
             out[f.name] = move
         return out
 
-    def _landing_shifts(self, f: Foot, delta, ankle, stances, height) -> np.ndarray:
-        """(S, 3) horizontal moves of the stances' anchors: where the edit holds a landing
-        foot above its planted ``height`` (S,) at the first frame of its stance (``stances``,
-        (start, end) frames), the foot comes down along the leg's own swing — the hip and
-        thigh as they are, the knee opening toward the reference's flexion at that landing
-        — instead of straight down, so a step the edit lengthened keeps its knee and thigh
-        forward. The move is where the opening ankle first meets that height (the lowest it
-        comes, if it does not), along the direction the reference's pelvis travels over the
-        stance and only forward (a knee folded past a right angle opens the foot backwards
-        and aside first: cmu_131_01 kneels at 160 degrees), at most LANDING_REACH legs;
-        zero for a step the edit did not lengthen, where the knee is no more bent than the
-        reference's (an unedited clip), for a stance the clip opens with, where the foot
-        is already down, or where the reference does not travel (standing or turning on
-        the spot, the body is not carried over a foot: posture.travelling)."""
+    def _landing_shifts(self, f: Foot, delta, ankle, height) -> np.ndarray:
+        """(S, 3) horizontal moves of the stances' anchors: where the edit holds a landing foot
+        above its planted ``height`` (S,) at the first frame of its stance, the foot comes down
+        along the leg's own swing — the hip and thigh as they are, the knee opening toward the
+        reference's flexion at that landing — instead of straight down, so a step the edit
+        lengthened keeps its knee and thigh forward. The move is where the opening ankle first
+        meets that height (the lowest it comes, if it does not), along the direction the
+        reference's pelvis travels over the stance and only forward (a knee folded past a right
+        angle opens the foot backwards and aside first: cmu_131_01 kneels at 160 degrees), at
+        most LANDING_REACH legs; zero for a step the edit did not lengthen, where the knee is no
+        more bent than the reference's (an unedited clip), for a stance the clip opens with,
+        where the foot is already down, or where the reference does not travel (standing or
+        turning on the spot, the body is not carried over a foot: posture.travelling)."""
         plan = self.prep.foot[f.name]
-        landing = (
-            plan.firsts
-            if stances is plan.stances
-            else np.array([st for st, _ in stances], dtype=int)
-        )
+        landing = plan.firsts
         out = np.zeros((len(landing), 3))
         hip = self._moved(f.hip, delta)[landing]
         knee = self._moved(f.knee, delta)[landing]
@@ -1378,15 +1360,13 @@ class _Solver:
             return out
         grid = _LANDING_GRID
         lower = at[go] - knee[go]
-        swung = knee[go] + _turned(lower, axis[go], -grid * opening[go])  # (G, n, 3)
+        swung = knee[go] + rotate_about(lower, axis[go], -grid * opening[go])  # (G, n, 3)
         gap = swung[..., self.up] - height[go]
         met = (gap <= 0).any(axis=0)
         u = np.where(met, _crossing(grid[:, 0], gap), grid[gap.argmin(axis=0), 0])
-        moved = knee[go] + _turned(lower, axis[go], -u * opening[go]) - at[go]
+        moved = knee[go] + rotate_about(lower, axis[go], -u * opening[go]) - at[go]
         path = self.prep.pelvis_path  # (F, 3) on the ground
-        ends = (
-            plan.lasts if stances is plan.stances else np.array([e for _, e in stances], dtype=int)
-        )[go]
+        ends = plan.lasts[go]
         travel = _unit_rows(path[ends] - path[landing[go]])
         ahead = np.clip(np.einsum("na,na->n", moved, travel), 0.0, LANDING_REACH * legs)
         # only a step the edit lengthened: its foot ahead of the hip farther than the
@@ -1677,7 +1657,7 @@ class _Solver:
         )
         pivot = target[frames] + toe_vec[frames]  # the planted toe point
         k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
-        rolled = pivot + _turned(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
+        rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
         hip = _at_times(self._hip_at(f, delta), t)
         return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
 
@@ -1921,9 +1901,11 @@ class _Solver:
                 known[f.hip] = hip_G[:, :, i]
                 known[f.knee] = new_knee_G[:, :, i]
                 known[f.ankle] = feet_R[:, :, i]
-        knees_G = knees_world.stacked if rebuilt is not None else _Given(new_knee_G)
         if rebuilt is not None:  # a long result: the knees' rebuilt when read (0.19x a pair)
+            knees_G = knees_world.stacked
             rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(self.feet)})
+        else:
+            knees_G = _Given(new_knee_G)
         del new_knee_G
         feet = self.feet
 

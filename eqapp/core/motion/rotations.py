@@ -486,18 +486,23 @@ def rotation_between_fl(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def rotate_about(v: np.ndarray, k: np.ndarray, angle, cos_sin=None) -> np.ndarray:
     """(..., F, 3) vectors v (F, 3) turned about unit axes k (F, 3) by ``angle`` (radians,
-    (..., F) or broadcastable to it): Rodrigues' formula, no matrices built. ``cos_sin``:
-    the angle's (cos, sin) when already known (``angle`` then unused)."""
+    (..., F) or broadcastable to it, e.g. a grid (A, 1)): Rodrigues' formula, no matrices
+    built. ``cos_sin``: the angle's (cos, sin) when already known (``angle`` then unused).
+
+    A component at a time (np.cross's products and differences, the terms summed in the
+    formula's order): broadcast against (F, 3) rows, numpy ran its loops three elements at a
+    time (3-4x slower on the foot roll's grid of 41 angles)."""
     if cos_sin is None:
         angle = np.asarray(angle, dtype=float)
         cos_sin = np.cos(angle), np.sin(angle)
-    c, s = cos_sin[0][..., None], cos_sin[1][..., None]
-    kv = (k[..., 0] * v[..., 0] + k[..., 1] * v[..., 1] + k[..., 2] * v[..., 2])[..., None]
-    # np.cross(k, v)'s values (the same products and differences), without its dispatch
-    k_x_v = np.empty(np.broadcast_shapes(np.shape(k), np.shape(v)))
+    c, s = cos_sin
+    kv = k[..., 0] * v[..., 0] + k[..., 1] * v[..., 1] + k[..., 2] * v[..., 2]
+    one_c = 1 - c
+    out = np.empty((*np.broadcast_shapes(np.shape(c), kv.shape), 3))
     for i, j, m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        np.subtract(k[..., j] * v[..., m], k[..., m] * v[..., j], out=k_x_v[..., i])
-    return v * c + k_x_v * s + k * kv * (1 - c)
+        k_x_v = k[..., j] * v[..., m] - k[..., m] * v[..., j]
+        np.add(v[..., i] * c + k_x_v * s, (k[..., i] * kv) * one_c, out=out[..., i])
+    return out
 
 
 # -- frames-first twins --------------------------------------------------------------------
