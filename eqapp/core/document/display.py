@@ -112,21 +112,25 @@ class FramePoints:
         # there, and placed here where their parents' world rotations are rebuilt on each
         # read (a long rectified result): held, those were 0.1x the channels per site at 31
         # joints, the sites' positions a third of that
-        rotations = motion.joint_pieces("rotations_fl") if sites else ()
-        rebuilt = [not isinstance(raw_piece(rotations, s.parent), np.ndarray) for s in sites]
-        if any(rebuilt) and motion.computed("end_sites") is None:
-            motion.end_site_positions()
         self._sites = motion.computed("end_sites") if sites else None
-        if self._sites is not None:
-            rotations = ()
+        self._site_R: list = []
+        if sites and self._sites is None:
+            rotations = motion.joint_pieces("rotations_fl")
+            held = [raw_piece(rotations, s.parent) for s in sites]
+            if all(isinstance(R, np.ndarray) for R in held):
+                self._site_R = held
+            else:
+                self._sites = motion.end_site_positions()
         self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
-        self._site_R = [rotations[s.parent] for s in sites] if len(rotations) else []
         self._site_p = [self._positions[s.parent] for s in sites]
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
         self.size, self.ndim = int(np.prod(self.shape)), len(self.shape)
         self.dtype = np.dtype(np.float64)
         self._whole: np.ndarray | None = None
+        # the frame drawn last, and frame 0: the stature and the ghost's spacing read it on
+        # every paint, and in the one slot it pushed out the frame being played
         self._last: tuple[int, np.ndarray] | None = None
+        self._first: np.ndarray | None = None
 
     def __len__(self) -> int:
         return self.shape[0]
@@ -137,6 +141,8 @@ class FramePoints:
         f = range(self.shape[0])[f]  # negative frames as numpy counts them; IndexError past
         if self._last is not None and self._last[0] == f:
             return self._last[1]
+        if f == 0 and self._first is not None:
+            return self._first
         at, n = slice(f, f + 1), len(self._positions)
         points = np.empty((1, *self.shape[1:]))
         frames_first_pieces([p[:, at] for p in self._positions], points[:, :n])
@@ -150,7 +156,10 @@ class FramePoints:
             )
         frame = _to_display_in_place(points, self._units, self._ground)[0]
         frame.flags.writeable = False  # shared with the next caller of the same frame
-        self._last = (f, frame)
+        if f == 0:
+            self._first = frame
+        else:
+            self._last = (f, frame)
         return frame
 
     def whole(self) -> np.ndarray:
