@@ -168,6 +168,11 @@ class _StreamedFile:
                 try:
                     skeleton, motion_head = parser._parse_header(lines, match)
                 except BVHError:
+                    # the hierarchy before MOTION is whole: only its Frames and Frame Time
+                    # lines can be cut short; past them the fault is parse_bvh's to report
+                    # (a bad OFFSET on line 4 read the file whole here, doubling 11 times)
+                    if lines.count(b"\n", match.end()) >= 3:
+                        return None
                     motion_head = None
                 if motion_head is not None:
                     if not self._bytes_at(self.size - 1, 1).endswith(b"\n"):
