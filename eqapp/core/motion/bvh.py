@@ -142,14 +142,7 @@ class _StreamedFile:
             return None
         values, blank = read
         parser._warn_blank_lines(blank)
-        return Motion.from_arrays(
-            skeleton,
-            head.frame_time,
-            values,
-            copy=False,
-            warnings=tuple(parser.warnings),
-            source=self.path,
-        )
+        return parser._motion(skeleton, head, values)
 
     def _header(self) -> tuple[_Parser, Skeleton, _MotionHeader] | None:
         """(parser, skeleton, motion header) from the file's first whole lines, or None where
@@ -254,6 +247,11 @@ class _Parser:
         self._guard_size(head, skeleton.n_channels, len(data) - head.start)
         block = _MotionBlock(data, head.start, head.first_line, skeleton.n_channels, self)
         values = block.read(head.n_frames)
+        return self._motion(skeleton, head, values)
+
+    def _motion(self, skeleton: Skeleton, head: _MotionHeader, values: np.ndarray) -> Motion:
+        """The clip read: the one construction of both readers (the streamed one returns
+        what this parser returns for the same bytes)."""
         return Motion.from_arrays(
             skeleton,
             head.frame_time,
