@@ -4,6 +4,8 @@ column at a time, and the second roll pass reading the first's leg needs."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -77,8 +79,8 @@ def test_the_second_roll_pass_reads_what_a_fresh_one_computes(clip_dir):
         rolled_any = True
         lowered = allowance + 0.02 * solver.prep.leg_size * solver.prep.foot[f.name].planted
         again = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)  # reads reach
-        solver._reaches_rolled.clear()
-        fresh = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)
+        remade = replace(first, reach=solver._roll_reach(f, target, toe_vec, delta))
+        fresh = solver._roll(f, target, toe_vec, foot_R, delta, lowered, remade)
         for name in ("target", "foot_R", "toe_vec", "R", "roll", "wanted"):
             assert np.array_equal(getattr(again, name), getattr(fresh, name)), name
     assert rolled_any

@@ -773,6 +773,7 @@ class _Rolled:
     R: np.ndarray  # (3, 3, F) the roll's rotation
     roll: np.ndarray  # (F,) radians
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
+    reach: _RollReach  # what it read of its unrolled targets: the second pass reads it again
 
 
 class _RollReach:
@@ -781,10 +782,8 @@ class _RollReach:
     the same targets for what the drop leaves (each value made as in the first pass, frame
     by frame: the same bits)."""
 
-    def __init__(self, made_of: tuple, toe, toe_need):
-        #: (target (F, 3), toe vectors (F, 3), root offset (F, 2)): what it was made for
-        self.made_of = made_of
-        self.target, self.toe_vec = made_of[:2]
+    def __init__(self, target, toe_vec, toe, toe_need):
+        self.target, self.toe_vec = target, toe_vec  # (F, 3) each: what it was made for
         self.toe = toe  # (T,) the toe-only frames
         self.toe_need = toe_need  # (T,) the leg's need there, unrolled
         self._k: np.ndarray | None = None
@@ -988,7 +987,6 @@ class _Solver:
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
-        self._reaches_rolled: dict[str, _RollReach] = {}  # _roll_reach's, per foot
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -1071,7 +1069,7 @@ class _Solver:
             targets, foot_R, toe_vec = (dict(d) for d in unrolled)
             lowered = allowance + np.maximum(drop, 0.0)
             self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
-        self._reaches_rolled = {}  # both passes made: let their leg needs go (a long clip's)
+        del first  # both passes made: let their leg needs go (a long clip's)
         # frames last ((3, F) transposed), as the joints' pieces it moves: no mixed layouts
         shift = np.empty((self.edited.n_frames, 3), order="F")
         for k, a in enumerate(self.horiz):
@@ -1589,7 +1587,7 @@ class _Solver:
 
         Returns the _Rolled foot, None when it need not roll."""
         plan = self.prep.foot[f.name]
-        reach = self._roll_reach(f, target, toe_vec, delta)
+        reach = self._roll_reach(f, target, toe_vec, delta) if before is None else before.reach
         # the heel stays down while it is planted; the foot rolls where the original's is up
         # (the leg's need read on those frames alone)
         toe = reach.toe
@@ -1618,21 +1616,14 @@ class _Solver:
         # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
         ankle = target + plan.pivot[:, None] * (toe_vec - turned)
         target = self._above_ground(f, ankle, turned)
-        return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted)
+        return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted, reach)
 
     def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
-        """What _roll reads of a foot's targets whatever the allowance, made once for both
-        passes of a plan (the second rolls the same unrolled targets)."""
-        kept = self._reaches_rolled.get(f.name)
-        if kept is not None and kept.made_of == (target, toe_vec, delta):
-            return kept
+        """What _roll reads of a foot's targets whatever the allowance, made in a plan's first
+        pass (the second rolls the same unrolled targets: it reads the first's _Rolled.reach)."""
         plan = self.prep.foot[f.name]
         toe = np.flatnonzero(plan.toe_only)
-        reach = _RollReach(
-            (target, toe_vec, delta), toe, self._leg_need(f, _rows(target, toe), delta, toe)
-        )
-        self._reaches_rolled[f.name] = reach
-        return reach
+        return _RollReach(target, toe_vec, toe, self._leg_need(f, _rows(target, toe), delta, toe))
 
     def _edge_roll(self, f: Foot, target, toe_vec, delta):
         """The toe-only stance ends (n,) whose true edges lie between frames, and the leg's
