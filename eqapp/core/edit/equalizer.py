@@ -43,6 +43,7 @@ from ..motion.kinematics import (
 )
 from ..motion.motion import Motion, OverlayPieces, WorldChain, euler_channels
 from ..motion.rotations import (
+    ROTVEC_SCRATCH_ROWS,
     align_angles,
     euler_nearest_fl,
     euler_to_matrices,
@@ -408,7 +409,7 @@ class Equalizer:
         else:
             scratch = self._scratch
             Rj = chunk.matrices(
-                scratch.get("rotvec", (15, _CHUNK, S.shape[-1])),
+                scratch.get("rotvec", (ROTVEC_SCRATCH_ROWS, _CHUNK, S.shape[-1])),
                 scratch.take((3, 3, *S[:, 0].shape)),
             )
             for i, j in enumerate(joints):

@@ -173,9 +173,10 @@ class WorldChain:
     """A joint's world rotations (3, 3, F), rebuilt each time they are read (nothing kept: a
     long clip's result holds what rebuilds them, a third or less of the arrays): from a held
     ancestor's (``start``: an array, what gives it, or None above the root) and the local
-    rotations of the joints below it down to this one (arrays or what gives them), with
-    forward kinematics' own einsum (kinematics.child_world): the same values. Holds no
-    Motion, so a later clip that shares it holds no earlier one."""
+    rotations of the joints below it down to this one (arrays or what gives them), each
+    product by einsum: kinematics.child_world's values to the bit (checked on random inputs;
+    einsum is the faster of the two on whole contiguous chains). Holds no Motion, so a later
+    clip that shares it holds no earlier one."""
 
     def __init__(self, start, local: tuple):
         self.start, self.local = start, local

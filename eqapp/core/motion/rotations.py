@@ -189,6 +189,9 @@ def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarr
 #: The ten products e_m·e_n of a quaternion's components (x, y, z, w order) that
 #: :func:`rotvec_matrices_fl` expands a rotation matrix over.
 _PAIRS = ((0, 0), (1, 1), (2, 2), (3, 3), (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+#: Rows of rotvec_matrices_fl's scratch (ROTVEC_SCRATCH_ROWS, k, F): the ten products, the
+#: quaternion's four components and one more temporary.
+ROTVEC_SCRATCH_ROWS = len(_PAIRS) + 5
 
 
 def _matrix_forms() -> np.ndarray:
@@ -286,12 +289,12 @@ def rotvec_matrices_fl(
     their series in θ² (:func:`_half_angles`: 0.65x the time of tan(θ/4) and the
     half-angle identities, which numpy's float64 tan, sin and cos take from libm one value
     at a time), then the ten products of e's components and one batched matrix product with K.
-    ``scratch``: (15, k' >= k, F) for the temporaries (a caller that moves many times keeps
-    one: fresh pages for them cost as much as their arithmetic).
+    ``scratch``: (ROTVEC_SCRATCH_ROWS, k' >= k, F) for the temporaries (a caller that moves
+    many times keeps one: fresh pages for them cost as much as their arithmetic).
     """
     k, n_frames = np.shape(x)
     if scratch is None:
-        scratch = np.empty((len(_PAIRS) + 5, k, n_frames))
+        scratch = np.empty((ROTVEC_SCRATCH_ROWS, k, n_frames))
     P, e = scratch[: len(_PAIRS), :k], scratch[len(_PAIRS) :, :k]
     # every ufunc writes a contiguous (k, F) block: into interleaved rows (a (k, 10, F)
     # array's [:, i]) numpy buffers and copies, and beside them it cannot rule out overlap
