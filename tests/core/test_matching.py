@@ -119,3 +119,57 @@ def test_a_blend_derived_for_an_edited_reference_equals_a_fresh_one(cmu):
     expected = BlendMix([edited, climb]).rebuild(W)
     np.testing.assert_allclose(derived.apply(W).channels, expected.channels, rtol=0, atol=1e-9)
     assert not np.allclose(expected.channels, mix.apply(W).channels, atol=1e-3)
+
+
+def _renamed(motion: Motion, renames: dict[str, str]) -> Motion:
+    sk = motion.skeleton
+    names = tuple(renames.get(n, n) for n in sk.names)
+    skeleton = Skeleton(names, sk.parents, sk.offsets, sk.channels, sk.end_sites)
+    return Motion(skeleton, motion.frame_time, motion.channels)
+
+
+def test_a_name_is_no_match_where_the_roles_place_that_joint_elsewhere(cmu):
+    """MakeHuman calls its pelvis "root"; Unreal a still helper above the pelvis. Matched by
+    name, the body's path went to the helper (a blend left the figure at the origin)."""
+    jumps, _ = cmu
+    sk = jumps.skeleton
+    pelvis_root = _renamed(jumps, {"Hips": "root"})
+    helper_root = _renamed(jumps, {"Hips": "pelvis", "LowerBack": "root"})
+    matches = joint_matches(pelvis_root, helper_root)
+    assert matches[sk.index("Hips")] == sk.index("Hips")  # by role: the two pelvises
+    assert matches.get(sk.index("LowerBack")) != sk.index("Hips")
+    same = joint_matches(jumps, _renamed(jumps, {}))
+    assert same == {j: j for j in range(sk.n_joints)}
+
+
+def test_spine_names_counted_from_another_joint_match_by_place(cmu):
+    """Perception Neuron counts its spine from 0: its Spine1 is CMU's Spine."""
+    jumps, _ = cmu
+    sk = jumps.skeleton
+    neuron = _renamed(jumps, {"LowerBack": "Spine0", "Spine": "Spine1", "Spine1": "Spine2"})
+    matches = joint_matches(jumps, neuron)
+    for name in ("LowerBack", "Spine", "Spine1"):
+        assert matches[sk.index(name)] == sk.index(name)
+
+
+def test_clips_of_one_exporter_mix_their_rotations_as_written_others_are_carried(clip_dir):
+    """Two CMU performers' rest poses differ by up to 13° (their calibrations); the CMU clips of
+    subject 131 hang their arms down at rest, 90° from the others' T: their rotations mean other
+    things, and a blend carries them onto the reference's skeleton, each matched bone pointing
+    where the hop's does."""
+    from eqapp.core.edit.matching import role_joints
+    from eqapp.core.edit.retarget import on_reference, one_convention
+
+    walk, jumps = load_clip(clip_dir, "cmu_02_01_walk"), load_clip(clip_dir, JUMPS)
+    hop = load_clip(clip_dir, "cmu_131_03_mj_start_hop_stop")
+    assert one_convention(walk, jumps)
+    assert not one_convention(walk, hop)
+    carried = on_reference(walk, hop)
+    assert carried.skeleton is walk.skeleton and carried.n_frames == hop.n_frames
+    ours, theirs = role_joints(walk), role_joints(hop)
+    for a, b in (("left.shoulder", "left.elbow"), ("right.knee", "right.ankle")):
+        bone = carried.global_positions()[:, ours[b]] - carried.global_positions()[:, ours[a]]
+        want = hop.global_positions()[:, theirs[b]] - hop.global_positions()[:, theirs[a]]
+        cos = np.einsum("fi,fi->f", bone, want) / np.linalg.norm(bone, axis=1)
+        cos /= np.linalg.norm(want, axis=1)
+        assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max() < 0.5

@@ -279,11 +279,11 @@ class _Step:
 
 
 def _aligned(reference: Motion, clip: Motion, warp):
-    """``clip`` on ``reference``'s joint names and unit (for a texture), put in phase with it."""
-    from ..edit.matching import matched
+    """``clip`` on ``reference``'s joints and unit (for a texture), put in phase with it."""
+    from ..edit.retarget import on_reference
     from ..edit.warp import alignment
 
-    return alignment(reference, matched(reference, clip, "texture", ()), _blend_warp(warp))
+    return alignment(reference, on_reference(reference, clip, "texture", ()), _blend_warp(warp))
 
 
 def _rereferenced(mix, reference: Motion):

@@ -27,7 +27,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
-from .matching import matched
+from .retarget import lacking, on_reference, one_convention
 from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
 from .warp import alignment
@@ -106,6 +106,7 @@ class BlendMix:
         #: per clip, the signal columns of the reference's joints it lacks (the reference's)
         self._missing: list[np.ndarray] = [np.zeros(0, dtype=np.intp)] * len(clips)
         needed = [True] * len(clips) if needed is None else list(needed)
+        self._carried = False  # whether a clip of another rig was carried onto the reference's
         self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
         #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
         self.times: list[np.ndarray | None] = [None] * len(clips)
@@ -118,14 +119,16 @@ class BlendMix:
                 continue
             signals = self.smap.signals
             if k:
-                clip = matched(ref, clip, "blend")  # on the reference's names and unit
+                missing = lacking(ref, clip)
+                self._carried |= not one_convention(ref, clip)
+                clip = on_reference(ref, clip, "blend")  # on the reference's joints and unit
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 self._in_phase[k] = in_phase
                 if ref.n_frames and in_phase.n_frames:
                     self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
                     in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
                 signals = self.smap.signals_of(in_phase, strict=False)
-                self._missing[k] = self._lacking(in_phase)
+                self._missing[k] = self.smap.columns(missing)
                 signals[:, self._missing[k]] = self.smap.signals[:, self._missing[k]]
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
 
@@ -136,10 +139,12 @@ class BlendMix:
         moved) of every clip, and of an other clip's body root when its heading turn moved;
         the engine keeps its last result for every other joint. None when the blend cannot be
         derived so: an "auto" warp (the alignment depends on the reference's every pose),
-        Euler signals, another frame rate or length, or no engine built yet."""
+        Euler signals, another frame rate or length, a clip of another rig (its change of
+        frames is read from the reference's motion) or no engine built yet."""
         ref = self.smap.motion
         if (
             self._engine is None
+            or self._carried
             or self.smap.rotations != "rotvec"
             or any(isinstance(w, str) for w in self._warps)
             or reference.frame_time != ref.frame_time
@@ -190,12 +195,6 @@ class BlendMix:
         clip = self._in_phase[k]
         assert clip is not None
         return clip
-
-    def _lacking(self, clip: Motion) -> np.ndarray:
-        """The signal columns of the reference's joints ``clip`` has no joint named as."""
-        theirs = set(clip.skeleton.names)
-        sk = self.smap.skeleton
-        return self.smap.columns([j for j in range(sk.n_joints) if sk.names[j] not in theirs])
 
     def _redo(self, full: np.ndarray, k: int, signals: np.ndarray, joints) -> None:
         """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``."""

@@ -6,9 +6,11 @@ other clip on the reference's joint names where the two share a joint — the sa
 same role (:func:`eqapp.core.motion.roles.find_roles`: pelvis, spine, neck, head, and per side
 thigh, knee, ankle, toe, collar, shoulder, elbow, wrist) — and its translations in the
 reference's unit, so the signal maps match them by name. A joint the other clip lacks keeps the
-reference's own motion (the mixes give it the reference's signals). The rotations are mixed as
-they are: rigs whose rest poses differ (bones along X here, along Y there) need retargeting
-first, which this does not do.
+reference's own motion (the mixes give it the reference's signals). A name is no match where
+the roles say otherwise (Unreal's still helper ``root`` is not MakeHuman's ``root``, its pelvis;
+Perception Neuron's ``Spine1`` is CMU's ``Spine``). Rigs whose rotations mean other things
+(rest poses lying down or along local +Y, Z-up) are carried onto the reference's skeleton by
+:mod:`.retarget`, which uses these matches.
 """
 
 from __future__ import annotations
@@ -50,16 +52,57 @@ def role_joints(motion: Motion) -> dict[str, int]:
 
 
 def joint_matches(reference: Motion, other: Motion) -> dict[int, int]:
-    """Reference joint → ``other``'s joint: the same name first, then the same role."""
+    """Reference joint → ``other``'s joint: the same name first, then the same role. A name
+    both use for joints of different roles is no match (Unreal's still helper "root" is not
+    MakeHuman's "root", its pelvis)."""
+    ours, theirs = role_joints(reference), role_joints(other)
+    spine = _spine_length(ours) == _spine_length(theirs)  # then spine1 is spine1 in both
+    parts = _body_parts(ours, spine), _body_parts(theirs, spine)
     names = {n: j for j, n in enumerate(other.skeleton.names)}
-    out = {j: names[n] for j, n in enumerate(reference.skeleton.names) if n in names}
+    out = {}
+    for j, n in enumerate(reference.skeleton.names):
+        k = names.get(n)
+        if k is not None and _roles_agree(j, k, *parts):
+            out[j] = k
     used = set(out.values())
-    theirs = role_joints(other)
-    for role, j in role_joints(reference).items():
+    for role, j in ours.items():
         k = theirs.get(role)
         if k is not None and j not in out and k not in used:
             out[j], used = k, used | {k}
     return out
+
+
+#: the roles that name one joint of a body (the spine's are counted from the pelvis, so they
+#: shift between rigs with more or fewer spine joints)
+BODY_PARTS = ("pelvis", "thigh", "knee", "ankle", "toe", "collar", "shoulder", "elbow", "wrist")
+
+
+def _body_parts(roles: dict[str, int], spine: bool) -> dict[str, int] | None:
+    """The roles of :data:`BODY_PARTS` (and the spine's, when ``spine``), or None when they
+    are not to be trusted: one joint found as two parts (a clip without legs has its arms
+    found as legs)."""
+    parts = {r: j for r, j in roles.items() if r.split(".")[-1] in BODY_PARTS}
+    if len(set(parts.values())) != len(parts):
+        return None
+    return parts | ({r: j for r, j in roles.items() if r.startswith("spine")} if spine else {})
+
+
+def _spine_length(roles: dict[str, int]) -> int:
+    return sum(1 for r in roles if r.startswith("spine") and r != "spine-1")
+
+
+def _roles_agree(j: int, k: int, ours: dict | None, theirs: dict | None) -> bool:
+    """Whether reference joint ``j`` and the other clip's same-named ``k`` may be one joint:
+    not when one is a body part the other clip has as another joint, and the same-named
+    one is not (Unreal's still helper "root" is not MakeHuman's "root", its pelvis)."""
+    if ours is None or theirs is None:
+        return True
+    return _not_elsewhere(j, k, ours, theirs) and _not_elsewhere(k, j, theirs, ours)
+
+
+def _not_elsewhere(j: int, k: int, ours: dict[str, int], theirs: dict[str, int]) -> bool:
+    mine = [r for r, i in ours.items() if i == j and r in theirs]
+    return not mine or any(theirs[r] == k for r in mine)
 
 
 def matched(
@@ -72,7 +115,7 @@ def matched(
     the spine the reference has); raises ValueError in one line naming both clips otherwise.
     """
     matches = joint_matches(reference, other)
-    _check_shared(reference, other, matches, what, needed)
+    check_shared(reference, other, matches, what, needed)
     ratio = guess_units(other).scale_to_cm / guess_units(reference).scale_to_cm
     names = list(other.skeleton.names)
     ours = set(reference.skeleton.names)
@@ -92,7 +135,7 @@ def matched(
     return Motion(sk, other.frame_time, channels, source=other.source)
 
 
-def _check_shared(reference, other, matches, what, needed) -> None:
+def check_shared(reference, other, matches, what, needed) -> None:
     if needed is None:
         needed = _body(reference)
     missing = [reference.skeleton.names[j] for j in needed if j not in matches]

@@ -24,7 +24,8 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
-from .matching import clip_name, matched
+from .matching import clip_name
+from .retarget import lacking, on_reference
 from .signals import SignalMap, align_heading
 from .warp import alignment
 
@@ -93,8 +94,9 @@ class TextureMix:
         self._engine: Equalizer | None = None
         self._engine_lock = threading.Lock()
         self.bands = band_names(self.levels)
+        sk = dominating.skeleton
         for j in joints:
-            dominating.skeleton.index(j)
+            sk.index(j)
         self.smap = SignalMap(dominating, rotations)
         self.details: np.ndarray | None = None  # (B, F, k) bands of S_t − S_d on cols
         #: (F,) per frame, the texture clip's own frame time the aligned clip shows (or None)
@@ -102,17 +104,17 @@ class TextureMix:
         if not joints or not align:
             return
         # on the dominating clip's joint names (by name or role) and unit, then in phase
-        in_phase, self.times = aligned or alignment(
-            dominating, matched(dominating, texture_clip, "texture", ()), warp
-        )
-        lacking = [j for j in joints if j not in in_phase.skeleton.names]
-        if lacking:
+        absent = {sk.names[j] for j in lacking(dominating, texture_clip)}
+        missing = [j for j in joints if j in absent]
+        if missing:
             raise ValueError(
                 f"texture: {clip_name(texture_clip)} has no joint matching "
-                f"{', '.join(lacking)} of {clip_name(dominating)} (by name or by role)"
+                f"{', '.join(missing)} of {clip_name(dominating)} (by name or by role)"
             )
+        in_phase, self.times = aligned or alignment(
+            dominating, on_reference(dominating, texture_clip, "texture", ()), warp
+        )
         turned = align_heading(dominating, in_phase, self.smap.up_axis)
-        sk = dominating.skeleton
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
         S_t = self.smap.signals_of(turned, strict=False)[:, self.cols]
         S_d = self.smap.signals[:, self.cols]
