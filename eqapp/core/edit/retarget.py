@@ -51,7 +51,8 @@ def on_reference(
     (:func:`one_convention`), else re-expressed on the reference's skeleton, its frames and
     timing its own. Raises ValueError naming both clips when they share too little."""
     matches = joint_matches(reference, other)
-    if one_convention(reference, other, matches):
+    empty = not reference.n_frames or not other.n_frames  # no motion to read frames from
+    if empty or one_convention(reference, other, matches):
         return matched(reference, other, what, needed)
     check_shared(reference, other, matches, what, needed)
     return _carried(reference, other, matches)
