@@ -329,3 +329,24 @@ def test_a_fifo_or_folder_as_recipe_is_refused_without_waiting(tmp_path):
         load_recipe(fifo)
     with pytest.raises(RecipeError, match="folder"):
         load_recipe(tmp_path)
+
+
+def test_a_texture_from_another_rig_names_the_base_clips_joints(clip_dir, tmp_path):
+    """The window saves a texture's joints by the base clip's names; a texture clip of another
+    rig matches them by role (Xsens's RightUpLeg is MakeHuman's rhip), and the recipe loads."""
+    from eqapp.core.motion.bvh import save_bvh
+    from tests.zoo.rigs import build_rig
+
+    save_bvh(build_rig("cmu_unidentified_jog", "makehuman_inch").motion, tmp_path / "mh.bvh")
+    recipe = _recipe(clip_dir)
+    recipe["sources"]["jog"]["path"] = str(tmp_path / "mh.bvh")
+    recipe["operations"][1]["joints"] = ["Hips", "LeftUpLeg", "LeftLeg"]
+    recipe["operations"][2]["warp"] = None
+    out = run_recipe(recipe, base_dir=clip_dir)
+    assert out.n_frames == 344
+    recipe["operations"][1]["joints"] = ["LeftUpLeg", "LThumb"]  # MakeHuman has no thumbs
+    with pytest.raises(RecipeError) as err:
+        run_recipe(recipe, base_dir=clip_dir)
+    assert str(err.value).startswith(
+        "operations[1].joints[1]: the texture clip has no joint matching 'LThumb'"
+    )

@@ -25,6 +25,7 @@ from pathlib import Path
 import pywt
 
 from ..edit.bands import MODES, TRANSFORMS, band_names, check_wavelet, default_levels, format_bands
+from ..edit.retarget import lacking
 from ..edit.signals import ROTATION_MODES
 from ..motion.atomic import NotARegularFile, read_regular_file
 from ..motion.bvh import load_bvh
@@ -372,12 +373,14 @@ def _operation(op, where: str, clips, base: str, bands: list[str]) -> dict:
         joints = op["joints"]
         if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
             raise RecipeError(f"{where}.joints", "must be a list of joint names")
-        texture_names = clips[out["texture"]].skeleton.names
         for i, j in enumerate(joints):
             if j not in skeleton.names:
                 raise RecipeError(f"{where}.joints[{i}]", f"unknown joint {j!r}")
-            if j not in texture_names:
-                raise RecipeError(f"{where}.joints[{i}]", f"the texture clip has no joint {j!r}")
+        absent = {skeleton.names[j] for j in lacking(clips[base], clips[out["texture"]])}
+        for i, j in enumerate(joints):  # another rig's clip matches by name or by role
+            if j in absent:
+                message = f"the texture clip has no joint matching {j!r} (by name or by role)"
+                raise RecipeError(f"{where}.joints[{i}]", message)
         out["joints"] = list(joints)
         out["weights"] = _band_values(op["weights"], f"{where}.weights", bands, _weight)
         out.setdefault("warp", "auto")
