@@ -109,8 +109,8 @@ def rest_positions(skeleton) -> np.ndarray:
 
 
 class _Views:
-    """Both clips' world transforms on a spread of frames, and each clip's joints' average
-    directions towards others in its own frame."""
+    """A clip's world transforms on a spread of frames, and its joints' average directions
+    towards others, each in its own frame."""
 
     def __init__(self, motion: Motion, n_sample: int):
         frames = np.unique(np.linspace(0, motion.n_frames - 1, n_sample).round().astype(int))
@@ -196,21 +196,20 @@ def _first_matched_below(parents: np.ndarray, j: int, matches) -> list[int]:
     return out
 
 
-def _neighbours(parents: np.ndarray) -> list[dict[int, int]]:
-    """Per joint, the joints within AROUND_BONES bones of it → their distance."""
-    n = len(parents)
-    links: list[list[int]] = [[] for _ in range(n)]
+def _neighbours(parents: np.ndarray) -> list[set[int]]:
+    """Per joint, the joints within AROUND_BONES bones of it (itself included)."""
+    links: list[list[int]] = [[] for _ in parents]
     for k, p in enumerate(parents):
         if p >= 0:
             links[k].append(int(p))
             links[int(p)].append(k)
     out = []
-    for j in range(n):
-        seen, edge = {j: 0}, [j]
-        for d in range(1, AROUND_BONES + 1):
-            edge = [m for k in edge for m in links[k] if m not in seen]
-            seen |= {m: d for m in edge}
-        out.append(seen)
+    for j in range(len(parents)):
+        near, edge = {j}, [j]
+        for _ in range(AROUND_BONES):
+            edge = [m for k in edge for m in links[k] if m not in near]
+            near.update(edge)
+        out.append(near)
     return out
 
 
