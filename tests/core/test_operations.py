@@ -54,6 +54,27 @@ def blend_recipe(clip, tmp_path):
     })  # fmt: skip
 
 
+@pytest.fixture
+def cross_rig_recipe(clip, tmp_path):
+    """A texture and a blend of a CMU walk with an Xsens jog (Z-up, metres, 60 fps)."""
+    from eqapp.core.motion.bvh import save_bvh
+    from tests.zoo.rigs import build_rig
+
+    save_bvh(build_rig(JOG, "xsens_m_60").motion, tmp_path / "xsens_jog.bvh")
+    return _write(tmp_path, {
+        "eqapp_recipe": 1,
+        "sources": {"walk": {"path": str(clip(WALK))}, "jog": {"path": "xsens_jog.bvh"}},
+        "base": "walk",
+        "operations": [
+            {"op": "equalize", "gains": {"LeftUpLeg": {"A": 1.3}}},
+            {"op": "texture", "texture": "jog", "joints": ["Hips", "LeftUpLeg", "RightLeg"],
+             "weights": {"D1": 1.0, "D2": 0.7}, "warp": "auto"},
+            {"op": "blend", "clips": ["walk", "jog"], "weights": {"A": [0.6, 0.4]},
+             "warp": [[0, 0], [120, 50], [300, 130]]},
+        ],
+    })  # fmt: skip
+
+
 def _opened(path) -> Session:
     session = Session(sync=True)
     state, _ = recipe_state(session, path)
@@ -61,7 +82,7 @@ def _opened(path) -> Session:
     return session
 
 
-@pytest.mark.parametrize("recipe", ["texture_recipe", "blend_recipe"])
+@pytest.mark.parametrize("recipe", ["texture_recipe", "blend_recipe", "cross_rig_recipe"])
 def test_the_window_computes_what_eqapp_apply_computes(recipe, request, tmp_path):
     path = request.getfixturevalue(recipe)
     session = _opened(path)
@@ -285,3 +306,27 @@ def _equalized(session):
 
     ops = stack.solo_of(session.state.operations, 0)
     return run_recipe(recipe_of(replace(session.state, operations=ops), session.bands))
+
+
+def test_an_equalize_before_a_blend_with_another_rig_is_what_apply_computes(
+    cross_rig_recipe, monkeypatch
+):
+    """Each gain step before the blend derives the blend (the jog carried by the unedited
+    walk's motion) instead of preparing it again: the result is the recipe's, step after step."""
+    from eqapp.core.edit.blend import BlendMix
+
+    session = _opened(cross_rig_recipe)
+    prepared = []
+    real_init = BlendMix.__init__
+    monkeypatch.setattr(
+        BlendMix, "__init__", lambda self, *a, **k: prepared.append(1) or real_init(self, *a, **k)
+    )
+    for k, gain in enumerate((1.1, 0.8, 1.6)):
+        op = session.state.operations[0].with_gain(["LeftLeg"], "A", gain, root=False)
+        session.set_state(stack.with_replaced(session.state, 0, op))
+        if k != 1:
+            made = len(prepared)
+            expected = _run_state(session, session.state)
+            np.testing.assert_allclose(session.output.channels, expected, rtol=0, atol=1e-9)
+            del prepared[made:]  # the recipe's own blend
+    assert not prepared

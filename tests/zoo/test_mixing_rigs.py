@@ -112,3 +112,32 @@ def test_a_z_up_clip_blended_with_a_lying_rig_at_another_rate_stands_up():
     hop_units = guess_units(hop)
     hop_stature = np.ptp(hop.global_positions()[..., 1], axis=1) * hop_units.scale_to_cm
     assert np.median(stature) == pytest.approx(np.median(hop_stature), rel=0.15)
+
+
+def test_a_blend_with_another_rig_derives_for_an_edited_reference():
+    """The window's blend after an equalize: another rig's clip carried by the unedited clip's
+    motion stays as it is while the edit before the blend changes, so the blend is derived
+    (BlendMix.rereferenced) and equals the one prepared afresh; carried by the edited clip's
+    own motion, it is prepared afresh."""
+    from eqapp.core.edit.blend import BlendMix, check_blend_weights
+
+    ref, oth = _clip("unreal_z_cm"), _clip("cc_y_cm")
+    mix = BlendMix([ref, oth], carried_from=ref)
+    W = check_blend_weights({"A": [0.4, 0.6], "D1": [1.2, -0.2]}, mix.bands, 2)
+    mix.apply(W)
+    sk = ref.skeleton
+    joints = [sk.index(n) for n in ("pelvis", "thigh_l", "calf_l")]
+    channels = np.array(ref.channels)
+    wave = np.sin(np.arange(ref.n_frames) / 9.0)[:, None]
+    for j in joints:
+        channels[:, sk.rotation_columns[j]] += 6.0 * wave
+    edited = ref.with_channels(channels)
+    derived = mix.rereferenced(edited, joints)
+    assert derived is not None
+    expected = BlendMix([edited, oth], carried_from=ref).rebuild(W)
+    np.testing.assert_allclose(derived.apply(W).channels, expected.channels, rtol=0, atol=1e-9)
+    assert not np.allclose(expected.channels, mix.apply(W).channels, atol=1e-3)
+    assert BlendMix([ref, oth]).rereferenced(edited, joints) is None  # no engine yet either way
+    own = BlendMix([ref, oth])
+    own.apply(W)
+    assert own.rereferenced(edited, joints) is None

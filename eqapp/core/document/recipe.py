@@ -582,7 +582,11 @@ def _run(recipe: dict, clips: dict[str, Motion]) -> Motion:
                 )
             else:
                 seq = [current if n == recipe["base"] else clips[n] for n in op["clips"]]
-                current = blend(seq, op["weights"], warp=op["warp"], **deco)
+                # another rig's clip carried by the base clip's motion, as the window does
+                carried_from = base if op["clips"][0] == recipe["base"] else None
+                current = blend(
+                    seq, op["weights"], warp=op["warp"], **deco, carried_from=carried_from
+                )
         except (KeyError, ValueError) as exc:
             if isinstance(exc, RecipeError):
                 raise

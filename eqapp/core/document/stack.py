@@ -227,7 +227,9 @@ class Stack:
             if derived is not None:
                 return derived
             eq = self._equalizer_of(clips[0], current, before, cache)
-            return BlendMix(clips, _blend_warp(op.warp), **deco, equalizer=eq)
+            carried_from = self.clip if op.clips[0] == BASE else None  # as recipe.run_recipe
+            warp = _blend_warp(op.warp)
+            return BlendMix(clips, warp, **deco, equalizer=eq, carried_from=carried_from)
 
         blend: Any = cache.get(key, blend_mix)
         for clip, times in zip(clips[1:], blend.times[1:], strict=True):

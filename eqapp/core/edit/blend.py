@@ -44,13 +44,14 @@ def blend(
     levels: int | None = None,
     rotations: str = "rotvec",
     mode: str = "antireflect",
+    carried_from: Motion | None = None,
 ) -> Motion:
     """The band-by-band blend of ``clips`` on the first clip's timeline and skeleton.
 
     ``weights``: band → one weight per clip; a band not named takes the first clip's
     ([1, 0, …]). ``warp``: None (clips in phase: same time, same pose; a shorter clip holds
     its end), "auto", a list of (t_ref, t_other) pairs (two clips), or one such list (or
-    None / "auto") per clip after the first.
+    None / "auto") per clip after the first. ``carried_from``: see :class:`BlendMix`.
     """
     if len(clips) < 1:
         raise ValueError("blend needs at least one clip")
@@ -58,7 +59,9 @@ def blend(
     levels = default_levels(clips[0].fps) if levels is None else levels
     W = check_blend_weights(weights, band_names(levels), len(clips))
     needed = [bool(v) for v in np.any(W, axis=0)]  # a clip weighted 0 everywhere is not read
-    mix = BlendMix(clips, warp, wavelet, transform, levels, rotations, mode, needed)
+    mix = BlendMix(
+        clips, warp, wavelet, transform, levels, rotations, mode, needed, carried_from=carried_from
+    )
     return mix.rebuild(W)
 
 
@@ -81,9 +84,13 @@ class BlendMix:
         mode: str = "antireflect",
         needed: Sequence[bool] | None = None,
         equalizer: Equalizer | None = None,
+        carried_from: Motion | None = None,
     ):
         """``needed``: per clip, whether to decompose it (default all; a clip left out must
-        get zero weights in :meth:`apply`)."""
+        get zero weights in :meth:`apply`). ``carried_from``: the unedited clip the first
+        one is an edit of, whose motion a clip of another rig is carried onto the first's
+        skeleton by (:func:`~.retarget.on_reference`): then the blend derives for an edited
+        first clip (:meth:`rereferenced`) whatever rigs the others are."""
         if len(clips) < 1:
             raise ValueError("blend needs at least one clip")
         check_options(transform, mode, levels)
@@ -106,7 +113,8 @@ class BlendMix:
         #: per clip, the signal columns of the reference's joints it lacks (the reference's)
         self._missing: list[np.ndarray] = [np.zeros(0, dtype=np.intp)] * len(clips)
         needed = [True] * len(clips) if needed is None else list(needed)
-        self._carried = False  # whether a clip of another rig was carried onto the reference's
+        #: whether a clip of another rig was carried by the first clip's own motion
+        self._carried = False
         self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
         #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
         self.times: list[np.ndarray | None] = [None] * len(clips)
@@ -120,8 +128,9 @@ class BlendMix:
             signals = self.smap.signals
             if k:
                 missing = lacking(ref, clip)
-                self._carried |= not one_convention(ref, clip)
-                clip = on_reference(ref, clip, "blend")  # on the reference's joints and unit
+                self._carried |= carried_from is None and not one_convention(ref, clip)
+                # on the reference's joints and unit
+                clip = on_reference(ref, clip, "blend", carried_from=carried_from)
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 self._in_phase[k] = in_phase
                 if ref.n_frames and in_phase.n_frames:
@@ -139,8 +148,8 @@ class BlendMix:
         moved) of every clip, and of an other clip's body root when its heading turn moved;
         the engine keeps its last result for every other joint. None when the blend cannot be
         derived so: an "auto" warp (the alignment depends on the reference's every pose),
-        Euler signals, another frame rate or length, a clip of another rig (its change of
-        frames is read from the reference's motion) or no engine built yet."""
+        Euler signals, another frame rate or length, a clip of another rig carried by the
+        reference's own motion (no ``carried_from``) or no engine built yet."""
         ref = self.smap.motion
         if (
             self._engine is None

@@ -44,18 +44,29 @@ REST_AGREEMENT_DEG = 25.0
 
 
 def on_reference(
-    reference: Motion, other: Motion, what: str = "blend", needed: Sequence[int] | None = None
+    reference: Motion,
+    other: Motion,
+    what: str = "blend",
+    needed: Sequence[int] | None = None,
+    carried_from: Motion | None = None,
 ) -> Motion:
     """``other`` ready to mix with ``reference``: on the reference's joint names and unit
     (:func:`~.matching.matched`) when the two rigs' rotations mean the same
     (:func:`one_convention`), else re-expressed on the reference's skeleton, its frames and
-    timing its own. Raises ValueError naming both clips when they share too little."""
-    matches = joint_matches(reference, other)
-    empty = not reference.n_frames or not other.n_frames  # no motion to read frames from
-    if empty or one_convention(reference, other, matches):
+    timing its own. Raises ValueError naming both clips when they share too little.
+
+    ``carried_from``: a clip on the reference's skeleton (the unedited clip an edit of it
+    started from) whose motion the change of frames is read from instead, so the carried
+    clip stays the same while earlier operations edit the reference."""
+    source = reference if carried_from is None else carried_from
+    if source.skeleton.names != reference.skeleton.names:
+        raise ValueError("carried_from must be on the reference's skeleton")
+    matches = joint_matches(source, other)
+    empty = not source.n_frames or not other.n_frames  # no motion to read frames from
+    if empty or one_convention(source, other, matches):
         return matched(reference, other, what, needed)
-    check_shared(reference, other, matches, what, needed)
-    return _carried(reference, other, matches)
+    check_shared(source, other, matches, what, needed)
+    return _carried(source, other, matches)
 
 
 def lacking(reference: Motion, other: Motion) -> list[int]:
