@@ -44,9 +44,12 @@ def test_a_zoo_rig_textures_its_canonical_clip_into_itself(pair):
 # to the last digit the BVH text keeps, and mixed with it gives it back.
 
 SAME_RATE = [r for r in RECIPES if RECIPES[r][3] is None]
-#: references without joints in their legs' chains the others lack (a twist joint kept as the
-#: reference's own would turn what hangs below it)
+#: references without joints in their legs' chains the others lack: carried, such a chain's
+#: rotations are the other clip's about joints it has (the mixes rehang them on the twist
+#: joints, retarget.rehung)
 REFERENCES = ("canonical", "unreal_z_cm", "cc_y_cm", "optitrack_mm")
+#: references with twist joints between thigh and knee that the others lack
+IN_CHAIN = ("daz_cm", "makehuman165_m")
 
 
 def _clip(name: str):
@@ -86,7 +89,7 @@ def test_another_convention_carried_onto_the_reference_is_the_reference(referenc
     assert error * scale < 1e-3
 
 
-@pytest.mark.parametrize("reference", REFERENCES)
+@pytest.mark.parametrize("reference", [*REFERENCES, *IN_CHAIN])
 @pytest.mark.parametrize("other", ["makehuman165_m", "cc_y_cm", "unreal_z_cm", "canonical"])
 def test_a_blend_and_a_texture_across_conventions_give_the_reference_back(reference, other):
     if other == reference:
@@ -116,17 +119,22 @@ def test_a_z_up_clip_blended_with_a_lying_rig_at_another_rate_stands_up():
 
 def test_a_blend_with_another_rig_derives_for_an_edited_reference():
     """The window's blend after an equalize: another rig's clip carried by the unedited clip's
-    motion stays as it is while the edit before the blend changes, so the blend is derived
+    motion stays as it is while the edit before the blend changes (a twist joint it lacks
+    included: what hangs below is rehung on the edited one), so the blend is derived
     (BlendMix.rereferenced) and equals the one prepared afresh; carried by the edited clip's
     own motion, it is prepared afresh."""
     from eqapp.core.edit.blend import BlendMix, check_blend_weights
 
-    ref, oth = _clip("unreal_z_cm"), _clip("cc_y_cm")
+    ref, oth = _clip("daz_cm"), _clip("cc_y_cm")
     mix = BlendMix([ref, oth], carried_from=ref)
     W = check_blend_weights({"A": [0.4, 0.6], "D1": [1.2, -0.2]}, mix.bands, 2)
     mix.apply(W)
     sk = ref.skeleton
-    joints = [sk.index(n) for n in ("pelvis", "thigh_l", "calf_l")]
+    roles = role_joints(ref)
+    thigh, knee = roles["left.thigh"], roles["left.knee"]
+    twist = int(sk.parents[knee])  # between the thigh and the knee: the other clip lacks it
+    assert twist != thigh and twist in lacking(ref, oth)
+    joints = [roles["pelvis"], thigh, twist]
     channels = np.array(ref.channels)
     wave = np.sin(np.arange(ref.n_frames) / 9.0)[:, None]
     for j in joints:

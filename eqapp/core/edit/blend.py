@@ -27,7 +27,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
-from .retarget import lacking, on_reference, one_convention
+from .retarget import hanging, lacking, on_reference, one_convention, rehung
 from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
 from .warp import alignment
@@ -112,6 +112,8 @@ class BlendMix:
         self._turns: list = [None] * len(clips)  # and the heading turn put on it
         #: per clip, the signal columns of the reference's joints it lacks (the reference's)
         self._missing: list[np.ndarray] = [np.zeros(0, dtype=np.intp)] * len(clips)
+        #: per clip, the joints it lacks that others it has hang below (retarget.rehung)
+        self._hanging: list[list[int]] = [[] for _ in clips]
         needed = [True] * len(clips) if needed is None else list(needed)
         #: whether a clip of another rig was carried by the first clip's own motion
         self._carried = False
@@ -133,6 +135,9 @@ class BlendMix:
                 clip = on_reference(ref, clip, "blend", carried_from=carried_from)
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 self._in_phase[k] = in_phase
+                carried = in_phase.skeleton.names == ref.skeleton.names
+                self._hanging[k] = hanging(ref, missing) if carried else []
+                in_phase = rehung(ref, in_phase, self._hanging[k])
                 if ref.n_frames and in_phase.n_frames:
                     self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
                     in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
@@ -170,8 +175,10 @@ class BlendMix:
         new._turns = list(self._turns)
         self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
         for k in range(1, len(self.clip_bands)):
-            new._turns[k] = heading_turn(reference, self._other(k), smap.up_axis)
-            touched |= self._redo_other(full, k, smap, new._turns[k], set(touched))
+            clip = self._other(k, reference)
+            new._turns[k] = heading_turn(reference, clip, smap.up_axis)
+            redo = touched | self._hung_below(k, touched)
+            touched |= self._redo_other(full, k, clip, smap, new._turns[k], redo)
         full.setflags(write=False)
         B = len(self.bands)
         new.clip_bands = [
@@ -180,12 +187,11 @@ class BlendMix:
         new._engine = self._engine.rereferenced(reference, smap, full, sorted(touched))
         return new
 
-    def _redo_other(self, full: np.ndarray, k: int, smap: SignalMap, turn, redo: set) -> set:
-        """Other clip ``k``'s bands of the joints ``redo`` in ``full`` under the new reference's
-        map ``smap`` and heading ``turn`` (and of its body root when the turn moved); returns
-        the joints redone."""
+    def _redo_other(self, full, k: int, clip: Motion, smap: SignalMap, turn, redo: set) -> set:
+        """Other clip ``k``'s bands of the joints ``redo`` in ``full`` from ``clip`` (it in
+        phase with the new reference) under the new reference's map ``smap`` and heading
+        ``turn`` (and of its body root when the turn moved); returns the joints redone."""
         root = None
-        clip = self._other(k)
         if not _same_turn(turn, self._turns[k]):
             j, angle, shift = turn
             L, T = turned_root(clip, j, angle, shift, smap.up_index)
@@ -198,12 +204,20 @@ class BlendMix:
         self._redo(full, k, signals, redo)
         return redo
 
-    def _other(self, k: int) -> Motion:
-        """Other clip ``k`` in phase with the reference (every clip is, once the engine is
-        built: it raises for one left unprepared)."""
+    def _other(self, k: int, reference: Motion) -> Motion:
+        """Other clip ``k`` in phase with ``reference``, its joints hanging on ones it lacks
+        rehung on the reference's (every clip is prepared once the engine is built: it raises
+        for one left unprepared)."""
         clip = self._in_phase[k]
         assert clip is not None
-        return clip
+        return rehung(reference, clip, self._hanging[k])
+
+    def _hung_below(self, k: int, joints: set) -> set:
+        """The children of those of ``joints`` that other clip ``k`` lacks between joints it
+        has: rehung on an edited reference, their rotations change."""
+        parents = self.smap.skeleton.parents
+        edited = joints & set(self._hanging[k])
+        return {c for c in range(len(parents)) if int(parents[c]) in edited}
 
     def _redo(self, full: np.ndarray, k: int, signals: np.ndarray, joints) -> None:
         """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``."""

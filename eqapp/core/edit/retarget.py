@@ -291,3 +291,43 @@ def _carry_body(reference, other, matches, G: np.ndarray, T: np.ndarray, M: np.n
     for parent, k in pairwise(chain):
         place += np.einsum("fij,fj->fi", G[:, parent], T[:, k])
     T[:, j] = np.einsum("fji,fj->fi", G[:, chain[-1]], target - place)
+
+
+# -- joints the other clip lacks between joints it has --------------------------------------------
+
+
+def hanging(reference: Motion, missing: Sequence[int]) -> list[int]:
+    """The joints of ``missing`` (the reference's, :func:`lacking`) that others the other clip
+    has hang below: a twist joint between a thigh and a knee, a helper above the pelvis."""
+    parents = reference.skeleton.parents
+    gone = set(int(j) for j in missing)
+    out = set()
+    for k in range(len(parents)):
+        if k in gone:
+            continue
+        p = int(parents[k])
+        while p >= 0 and p in gone:  # every missing joint between k and its nearest given one
+            out.add(p)
+            p = int(parents[p])
+    return sorted(out)
+
+
+def rehung(reference: Motion, carried: Motion, joints: Sequence[int]) -> Motion:
+    """``carried`` (on the reference's skeleton, in phase with it: one frame each) with the
+    reference's own local rotations on ``joints`` (:func:`hanging`), each child's rotation
+    (and its translation channels) turned back so its world pose is the carried one: the
+    mixes give such joints the reference's own motion, and what hangs below stays where the
+    other clip put it (a twist joint's child whose bone runs along the twist axis, exactly)."""
+    if not len(joints):
+        return carried
+    sk = reference.skeleton
+    L, T = np.array(carried.local_matrices()), np.array(carried.local_translations())
+    own = reference.local_matrices()
+    for t in sorted(joints):
+        back = np.swapaxes(own[:, t], 1, 2) @ L[:, t]  # from the carried turn to the own one
+        for c in (c for c in range(sk.n_joints) if sk.parents[c] == t):
+            L[:, c] = back @ L[:, c]
+            if sk.position_columns[c]:
+                T[:, c] = np.einsum("fij,fj->fi", back, T[:, c])
+        L[:, t] = own[:, t]
+    return motion_from_local(carried, L, T)

@@ -25,7 +25,7 @@ from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
 from .matching import clip_name
-from .retarget import lacking, on_reference
+from .retarget import hanging, lacking, on_reference, rehung
 from .signals import SignalMap, align_heading
 from .warp import alignment
 
@@ -104,7 +104,8 @@ class TextureMix:
         if not joints or not align:
             return
         # on the dominating clip's joint names (by name or role) and unit, then in phase
-        absent = {sk.names[j] for j in lacking(dominating, texture_clip)}
+        gone = lacking(dominating, texture_clip)
+        absent = {sk.names[j] for j in gone}
         missing = [j for j in joints if j in absent]
         if missing:
             raise ValueError(
@@ -114,6 +115,8 @@ class TextureMix:
         in_phase, self.times = aligned or alignment(
             dominating, on_reference(dominating, texture_clip, "texture", ()), warp
         )
+        if in_phase.skeleton.names == sk.names:  # carried: what hangs on joints it lacks
+            in_phase = rehung(dominating, in_phase, hanging(dominating, gone))
         turned = align_heading(dominating, in_phase, self.smap.up_axis)
         self.cols = np.concatenate([self.smap.joint_columns[sk.index(j)] for j in joints])
         S_t = self.smap.signals_of(turned, strict=False)[:, self.cols]
