@@ -448,18 +448,6 @@ def _unit_rows(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def _cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos, sin) of angles (F,) ≥ 0 that are zero on most frames (a foot's roll): made
-    only where they are not (libm's values element by element; exactly 1 and +0 at +0)."""
-    turning = np.flatnonzero((angle != 0) | np.signbit(angle))  # a -0 keeps its own sine
-    if 2 * len(turning) > len(angle):
-        return np.cos(angle), np.sin(angle)
-    c, s = np.ones(len(angle)), np.zeros(len(angle))
-    a = angle[turning]
-    c[turning], s[turning] = np.cos(a), np.sin(a)
-    return c, s
-
-
 def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """``x[frames]`` for an index array ``frames`` (the same values): np.take's copy, where
     numpy's fancy indexing of (F, 3) rows copies each row through a buffered iterator
@@ -770,7 +758,8 @@ class _Rolled:
     target: np.ndarray  # (F, 3) ankle target
     foot_R: np.ndarray  # (3, 3, F) foot orientation
     toe_vec: np.ndarray  # (F, 3)
-    R: np.ndarray  # (3, 3, F) the roll's rotation
+    turning: np.ndarray  # (n,) the frames it turns (a roll of +0 is no turn: R = I there)
+    R: np.ndarray  # (3, 3, n) the roll's rotation on those frames
     roll: np.ndarray  # (F,) radians
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
     reach: _RollReach  # what it read of its unrolled targets: the second pass reads it again
@@ -980,7 +969,8 @@ class _Solver:
         self.limits = limits
         self.roll = True
         self.land_along_swing = True
-        self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
+        #: per rolled foot: the frames it turns, the roll there (3, 3, n), its orientation
+        self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -1113,9 +1103,13 @@ class _Solver:
         feet = [f for f in self.rolls if f.toe_joint != f.ankle]
         if not feet:
             return {}
-        # the feet side by side (3, 3, L, F): one product of each kind for both
-        R, rolled = (np.stack([self.rolls[f][k] for f in feet], axis=2) for k in (0, 1))
-        unrolled = matmul_fl(R, rolled, transpose_a=True)
+        # the feet side by side (3, 3, L, F): one product of each kind for both; unrolled
+        # only where they turn (Rᵀ·M is M where R = I)
+        rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
+        unrolled = rolled.copy()
+        for i, f in enumerate(feet):
+            turning, R = self.rolls[f][:2]
+            unrolled[:, :, i, turning] = matmul_fl(R, rolled[:, :, i, turning], transpose_a=True)
         flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
         toes = matmul_fl(rolled, flat, transpose_a=True)
         return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
@@ -1567,7 +1561,7 @@ class _Solver:
                     rolled.foot_R,
                     rolled.toe_vec,
                 )
-                self.rolls[f] = (rolled.R, rolled.foot_R)
+                self.rolls[f] = (rolled.turning, rolled.R, rolled.foot_R)
                 out[f.name] = rolled
         return out
 
@@ -1610,13 +1604,24 @@ class _Solver:
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
         if before is not None:
             roll = np.minimum(roll, before.roll)
-        cos_sin = _cos_sin(roll)
-        R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
-        turned = matvec_fl(R, toe_vec.T).T
-        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
-        ankle = target + plan.pivot[:, None] * (toe_vec - turned)
+        # Turned only where it rolls (a few windows): elsewhere the roll is +0, R = I, and
+        # I·v, I·M and v − I·v are v, M and +0 (the turned toe, the foot, the ankle the same)
+        turning = np.flatnonzero((roll != 0) | np.signbit(roll))  # a -0 keeps its own sine
+        a = roll[turning]
+        R = axis_angle_fl(np.ascontiguousarray(_rows(k, turning).T), a, (np.cos(a), np.sin(a)))
+        toe_at = _rows(toe_vec, turning)
+        turned_at = matvec_fl(R, toe_at.T).T
+        turned = np.array(toe_vec, order="K")
+        _set_rows(turned, turning, turned_at)
+        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air;
+        # + 0.0 where it does not turn: target + pivot · (+0)'s values (a -0 comes out +0)
+        ankle = target + 0.0
+        moved = _rows(target, turning) + plan.pivot[turning, None] * (toe_at - turned_at)
+        _set_rows(ankle, turning, moved)
         target = self._above_ground(f, ankle, turned)
-        return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted, reach)
+        rolled_R = np.array(foot_R)
+        rolled_R[:, :, turning] = matmul_fl(R, np.take(foot_R, turning, axis=2))
+        return _Rolled(target, rolled_R, turned, turning, R, roll, wanted, reach)
 
     def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
         """What _roll reads of a foot's targets whatever the allowance, made in a plan's first

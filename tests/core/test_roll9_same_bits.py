@@ -1,0 +1,71 @@
+"""The foot roll of the ninth round turns a foot only on the frames it rolls (a roll of +0
+is R = I elsewhere): its targets, orientations and toe vectors are the whole clip's
+rotation formulas' to the bit, and the toes kept flat the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eqapp.core.feet import rectify as rm
+from eqapp.core.motion.kinematics import matmul_fl, matvec_fl
+from eqapp.core.motion.rotations import axis_angle_fl
+
+from ._rectify_clips import roll_inputs
+
+
+def _solver(clip_dir, name: str, gain: float = 1.5):
+    import eqapp
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.motion.roles import find_feet
+
+    original = eqapp.load_bvh(clip_dir / f"{name}.bvh")
+    feet = find_feet(original)
+    legs = [original.skeleton.names[j] for f in feet for j in (f.hip, f.knee)]
+    edited = eqapp.Equalizer(original).apply({j: {"A": gain} for j in legs})
+    return rm._Solver(edited, original, detect_contacts(original, feet), feet)
+
+
+def _dense(solver, f, target, toe_vec, foot_R, rolled):
+    """The roll's rotations on every frame, as the round before made them."""
+    plan = solver.prep.foot[f.name]
+    k = rolled.reach.axes(plan, solver.up)
+    R = axis_angle_fl(np.ascontiguousarray(k.T), rolled.roll)
+    turned = matvec_fl(R, toe_vec.T).T
+    ankle = target + plan.pivot[:, None] * (toe_vec - turned)
+    return solver._above_ground(f, ankle, turned), matmul_fl(R, foot_R), turned, R
+
+
+@pytest.mark.parametrize("name", ["cmu_unidentified_jog", "cmu_01_01_playground_forward_jumps"])
+def test_the_roll_on_its_turning_frames_is_the_whole_clips(clip_dir, name):
+    solver = _solver(clip_dir, name)
+    rolled_any = False
+    for f, target, toe_vec, foot_R, delta, allowance in roll_inputs(solver, solver.feet):
+        rolled = solver._roll(f, target, toe_vec, foot_R, delta, allowance)
+        if rolled is None:
+            continue
+        rolled_any = True
+        assert 0 < len(rolled.turning) < len(target)  # a few windows, not the clip
+        want_target, want_R, want_toe, R = _dense(solver, f, target, toe_vec, foot_R, rolled)
+        assert np.array_equal(rolled.target, want_target)
+        assert np.array_equal(rolled.foot_R, want_R)
+        assert np.array_equal(rolled.toe_vec, want_toe)
+        assert np.array_equal(rolled.R, R[:, :, rolled.turning])
+        still = np.setdiff1d(np.arange(len(target)), rolled.turning)
+        assert (rolled.roll[still] == 0).all() and not np.signbit(rolled.roll[still]).any()
+    assert rolled_any
+
+
+def test_flat_toes_as_with_the_whole_clips_rotations(clip_dir):
+    solver = _solver(clip_dir, "cmu_unidentified_jog")
+    solver.plan()
+    assert solver.rolls
+    got = solver._flat_toes()
+    feet = [f for f in solver.rolls if f.toe_joint != f.ankle]
+    for f in feet:
+        turning, R_at, rolled = solver.rolls[f]
+        R = np.broadcast_to(np.eye(3)[:, :, None], rolled.shape).copy()
+        R[:, :, turning] = R_at
+        unrolled = matmul_fl(R, rolled, transpose_a=True)
+        flat = matmul_fl(unrolled, solver.local_R[f.toe_joint])
+        assert np.array_equal(got[f.toe_joint], matmul_fl(rolled, flat, transpose_a=True))
