@@ -69,3 +69,26 @@ def test_flat_toes_as_with_the_whole_clips_rotations(clip_dir):
         unrolled = matmul_fl(R, rolled, transpose_a=True)
         flat = matmul_fl(unrolled, solver.local_R[f.toe_joint])
         assert np.array_equal(got[f.toe_joint], matmul_fl(rolled, flat, transpose_a=True))
+
+
+def test_the_knees_of_a_long_result_share_one_stack_per_read():
+    rng = np.random.default_rng(9)
+    n = 50
+    parents = [-1, 0, 1, 0, 3]  # two legs: hips 1, 3 and knees 2, 4 hanging from them
+    world_R = [axis_angle_fl(rm._unit_rows(rng.standard_normal((n, 3))).T, rng.random(n))]
+    world_R *= 5
+    hip_G = np.stack([world_R[1], world_R[3]], axis=2)
+    knee_local = np.stack([world_R[0], world_R[0]], axis=2)
+    knees = rm._KneesWorld(parents, [1, 3], [2, 4], world_R, hip_G, knee_local)
+    whole = knees.stacked()
+    first = knees.joint(0)()
+    second = knees.joint(1)()
+    assert second.base is first.base  # one stack while a reader holds a knee of it
+    assert np.array_equal(first, whole[:, :, 0]) and np.array_equal(second, whole[:, :, 1])
+    assert not first.flags.writeable
+    base = first.base
+    del first, second
+    again = knees.joint(1)()
+    assert np.array_equal(again, whole[:, :, 1])
+    del base, again
+    assert knees._shared is not None and knees._shared() is None  # let go with its readers

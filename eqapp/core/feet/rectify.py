@@ -808,7 +808,7 @@ class _RollReach:
     def edge(self, solver: _Solver, f: Foot, delta) -> tuple[np.ndarray, np.ndarray]:
         """_Solver._edge_roll's frames and need, made once."""
         if self._edge is None:
-            self._edge = solver._edge_roll(f, self.target, self.toe_vec, delta)
+            self._edge = solver._edge_roll(f, self, delta)
         return self._edge
 
 
@@ -929,6 +929,7 @@ class _KneesWorld:
     def __init__(self, parents, hips, knees, world_R, hip_G, knee_local):
         self.parents, self.hips, self.knees = parents, list(hips), list(knees)
         self.world_R, self.hip_G, self.knee_local = world_R, hip_G, knee_local
+        self._shared: weakref.ref | None = None  # the stack a reader still holds a knee of
 
     def stacked(self) -> np.ndarray:
         knee_parents = [self.parents[j] for j in self.knees]
@@ -936,12 +937,17 @@ class _KneesWorld:
         return matmul_fl(above, self.knee_local)
 
     def joint(self, i: int):
-        """What gives the ``i``-th knee's (3, 3, F) when called (read-only)."""
+        """What gives the ``i``-th knee's (3, 3, F) when called (read-only): a view of one
+        stack of every leg's, shared by the reads made while a reader holds one of them (a
+        read of the result's positions asks for each knee: one stack, not one per knee)."""
 
         def knee() -> np.ndarray:
-            out = self.stacked()[:, :, i]
-            out.setflags(write=False)
-            return out
+            stack = None if self._shared is None else self._shared()
+            if stack is None:
+                stack = self.stacked()
+                stack.setflags(write=False)
+                self._shared = weakref.ref(stack)
+            return stack[:, :, i]
 
         return knee
 
@@ -1630,7 +1636,7 @@ class _Solver:
         toe = np.flatnonzero(plan.toe_only)
         return _RollReach(target, toe_vec, toe, self._leg_need(f, _rows(target, toe), delta, toe))
 
-    def _edge_roll(self, f: Foot, target, toe_vec, delta):
+    def _edge_roll(self, f: Foot, reach: _RollReach, delta):
         """The toe-only stance ends (n,) whose true edges lie between frames, and the leg's
         need (A, n) at those edges for each roll angle (_edge_need's hip, reach and target
         there: the toe where it is planted, the foot turned on toward the next frame's):
@@ -1638,6 +1644,7 @@ class _Solver:
         there, so the roll a toe-off asks for does not depend on the frame rate (at 24 fps
         the last planted frame falls up to a frame before it and asked for less)."""
         plan = self.prep.foot[f.name]
+        target, toe_vec = reach.target, reach.toe_vec
         n = len(target)
         frames = np.array(plan.stances, dtype=int).reshape(-1)
         t = plan.edges.reshape(-1)
@@ -1652,7 +1659,7 @@ class _Solver:
             np.linalg.norm(v, axis=-1, keepdims=True), 1e-12
         )
         pivot = target[frames] + toe_vec[frames]  # the planted toe point
-        k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
+        k = _rows(reach.axes(plan, self.up), frames)  # the roll's axes there, made once
         rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
         hip = _at_times(self._hip_at(f, delta), t)
         return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
