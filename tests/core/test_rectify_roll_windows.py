@@ -15,7 +15,9 @@ from ._rectify_clips import load, long_steps
 
 def _smooth(values: np.ndarray, heel: np.ndarray, fps: float) -> np.ndarray:
     plan = types.SimpleNamespace(
-        heel=heel, roll_ease=rm._roll_system(np.where(heel, rm.ROLL_HEEL_W, 1.0), fps)
+        heel=heel,
+        roll_ease=rm._roll_system(np.where(heel, rm.ROLL_HEEL_W, 1.0), fps),
+        roll_systems=rm._RollSystems(),
     )
     solver = types.SimpleNamespace(fps=fps)
     solver._smooth_window = types.MethodType(rm._Solver._smooth_window, solver)

@@ -92,3 +92,31 @@ def test_the_knees_of_a_long_result_share_one_stack_per_read():
     assert np.array_equal(again, whole[:, :, 1])
     del base, again
     assert knees._shared is not None and knees._shared() is None  # let go with its readers
+
+
+def test_the_roll_window_systems_named_by_their_pins_are_their_weights_systems():
+    rng = np.random.default_rng(19)
+    fps = 120.0
+    systems = rm._RollSystems()
+    w = np.where(rng.random(200) < 0.4, rm.ROLL_HEEL_W, 1.0)
+    first = systems.get((3, 203), w, fps)
+    w[[5, 6]] += 7.0  # the caller pins on: the held system keeps the weights it was made of
+    assert systems.get((3, 203), w, fps) is first
+    assert first.w[5] != w[5]
+    pinned = systems.get((3, 203, b"pins"), w, fps)
+    fresh = rm._roll_system(w.copy(), fps)
+    assert np.array_equal(pinned.w, fresh.w) and np.array_equal(pinned.factor, fresh.factor)
+    for a, b in zip(pinned.bands, fresh.bands, strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_a_foot_plans_roll_smoothing_is_the_same_with_its_systems_held(clip_dir):
+    solver = _solver(clip_dir, "cmu_01_01_playground_forward_jumps")
+    values = np.zeros(solver.edited.n_frames)
+    values[[200, 201, 202, 1100, 1950]] = [0.2, 0.3, 0.25, 0.4, 0.1]
+    for f in solver.feet:
+        plan = solver.prep.foot[f.name]
+        plan.roll_systems._held.clear()
+        cold = solver._smooth_above(values, plan)
+        assert len(plan.roll_systems._held)
+        assert np.array_equal(solver._smooth_above(values, plan), cold)

@@ -154,7 +154,7 @@ def _inputs_key(w, second, first, ridge, c) -> bytes | None:
 _SCALARS = struct.Struct("=3d")
 
 
-class _Held:
+class Held:
     """A bounded store of values by exact key, newest last: at most ``budget`` floats."""
 
     def __init__(self, budget: int):
@@ -198,7 +198,7 @@ class _Held:
 
 
 # short systems (the foot roll's windows, a few hundred frames): their bands and factor
-SYSTEMS = _Held(1_000_000)
+SYSTEMS = Held(1_000_000)
 
 
 class _Factors:
@@ -211,7 +211,7 @@ class _Factors:
 
     def __init__(self, budget: int):
         # fingerprint → (the matrix's band form, its factor); hashing the bytes cost more
-        self._held = _Held(budget)
+        self._held = Held(budget)
         self._probe = np.zeros(0)
 
     def _key(self, lower: np.ndarray) -> tuple:

@@ -47,7 +47,7 @@ from __future__ import annotations
 import functools
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -70,7 +70,7 @@ from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
-from .banded import Banded, seconds_to_weight
+from .banded import Banded, Held, seconds_to_weight
 from .contacts import GRID_HZ, Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
@@ -614,6 +614,30 @@ class _FootPlan:
     pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
     firsts: np.ndarray  # (S,) int, each stance's first frame
     lasts: np.ndarray  # (S,) int, each stance's last frame
+    #: the foot roll's window systems already made (_Solver._smooth_window)
+    roll_systems: _RollSystems = field(default_factory=lambda: _RollSystems())
+
+
+class _RollSystems:
+    """One foot's roll smoothing systems (_Solver._smooth_window) by window and re-pinning:
+    a window's first pass solves the plan's weights on its frames, each later pass those
+    plus a pin on the frames the pass before dipped under, so the window and those frames
+    (a few bytes) name its weights; Banded's own store names them by their bytes, hashed
+    on every pass (several hundred weights: 40 % of a pass's cost). At most ``budget``
+    floats of systems held; a slider step re-pins mostly the frames the last one did."""
+
+    BUDGET = 250_000
+
+    def __init__(self):
+        self._held = Held(self.BUDGET)
+
+    def get(self, key: tuple, w: np.ndarray, fps: float) -> Banded:
+        """The system of data weights ``w`` (read, not kept), named by ``key``."""
+        system = self._held.get(key)
+        if system is None:
+            system = _roll_system(w.copy(), fps)
+            self._held.put(key, system, 7 * len(w))
+        return system
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -1775,14 +1799,17 @@ class _Solver:
         """_smooth_above's re-pinned solve on the frames start:stop alone (free ends there)."""
         second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
         whole = start == 0 and stop == len(values)
-        system = plan.roll_ease if whole else _roll_system(plan.roll_ease.w[start:stop], self.fps)
-        w = system.w.copy()
+        systems = plan.roll_systems
+        key: tuple = (start, stop)
+        w = plan.roll_ease.w[start:stop]
+        system = plan.roll_ease if whole else systems.get(key, w, self.fps)
+        w = w.copy()
         values, free = values[start:stop], ~plan.heel[start:stop]
         floor, pin = values - tol, 1e2 * second**0.5  # the re-pinning's, made once
         out = values
         for i in range(ENVELOPE_PASSES):
             if i:
-                system = _roll_system(w, self.fps)
+                system = systems.get(key, w, self.fps)
             out = system.solve_column(values)
             if i == ENVELOPE_PASSES - 1:
                 break  # no pass left to re-pin for
@@ -1790,6 +1817,7 @@ class _Solver:
             if not under.any():
                 break
             w[under] += pin
+            key = (*key, np.packbits(under).tobytes())  # the frames pinned, pass by pass
         return out
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
