@@ -1,5 +1,5 @@
-"""The foot roll of the ninth round turns a foot only on the frames it rolls (a roll of +0
-is R = I elsewhere): its targets, orientations and toe vectors are the whole clip's
+"""The foot roll of the ninth round turns a foot only over the span of frames it rolls (a
+roll of +0 is R = I outside it): its targets, orientations and toe vectors are the whole clip's
 rotation formulas' to the bit, and the toes kept flat the same."""
 
 from __future__ import annotations
@@ -45,14 +45,16 @@ def test_the_roll_on_its_turning_frames_is_the_whole_clips(clip_dir, name):
         if rolled is None:
             continue
         rolled_any = True
-        assert 0 < len(rolled.turning) < len(target)  # a few windows, not the clip
+        start, stop = rolled.span
+        assert 0 < stop - start < len(target)  # a few windows, not the clip
         want_target, want_R, want_toe, R = _dense(solver, f, target, toe_vec, foot_R, rolled)
         assert np.array_equal(rolled.target, want_target)
         assert np.array_equal(rolled.foot_R, want_R)
         assert np.array_equal(rolled.toe_vec, want_toe)
-        assert np.array_equal(rolled.R, R[:, :, rolled.turning])
-        still = np.setdiff1d(np.arange(len(target)), rolled.turning)
-        assert (rolled.roll[still] == 0).all() and not np.signbit(rolled.roll[still]).any()
+        assert np.array_equal(rolled.R, R[:, :, start:stop])
+        still = np.r_[rolled.roll[:start], rolled.roll[stop:]]
+        assert (still == 0).all() and not np.signbit(still).any()
+        assert rolled.roll[start] != 0 and rolled.roll[stop - 1] != 0
     assert rolled_any
 
 
@@ -63,9 +65,9 @@ def test_flat_toes_as_with_the_whole_clips_rotations(clip_dir):
     got = solver._flat_toes()
     feet = [f for f in solver.rolls if f.toe_joint != f.ankle]
     for f in feet:
-        turning, R_at, rolled = solver.rolls[f]
+        (start, stop), R_at, rolled = solver.rolls[f]
         R = np.broadcast_to(np.eye(3)[:, :, None], rolled.shape).copy()
-        R[:, :, turning] = R_at
+        R[:, :, start:stop] = R_at
         unrolled = matmul_fl(R, rolled, transpose_a=True)
         flat = matmul_fl(unrolled, solver.local_R[f.toe_joint])
         assert np.array_equal(got[f.toe_joint], matmul_fl(rolled, flat, transpose_a=True))

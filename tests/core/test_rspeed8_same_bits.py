@@ -81,7 +81,7 @@ def test_the_second_roll_pass_reads_what_a_fresh_one_computes(clip_dir):
         again = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)  # reads reach
         remade = replace(first, reach=solver._roll_reach(f, target, toe_vec, delta))
         fresh = solver._roll(f, target, toe_vec, foot_R, delta, lowered, remade)
-        for name in ("target", "foot_R", "toe_vec", "turning", "R", "roll", "wanted"):
+        for name in ("target", "foot_R", "toe_vec", "span", "R", "roll", "wanted"):
             assert np.array_equal(getattr(again, name), getattr(fresh, name)), name
     assert rolled_any
 
@@ -94,13 +94,10 @@ def test_set_rows_and_sparse_cos_sin_match_numpy():
         want[idx] = values
         rm._set_rows(got, idx, values)
         assert np.array_equal(got, want)
-    # the roll's cosines and sines are made on its turning frames alone (rectify._roll)
     angle = np.zeros(500)
     angle[RNG.choice(500, 60, replace=False)] = RNG.random(60) * 0.7
     angle[3] = -0.0
     for a in (angle, RNG.random(50)):  # mostly zero, and mostly not
-        turning = np.flatnonzero((a != 0) | np.signbit(a))
-        c, s = np.ones(len(a)), np.zeros(len(a))
-        c[turning], s[turning] = np.cos(a[turning]), np.sin(a[turning])
+        c, s = rm._cos_sin(a)
         assert np.array_equal(c, np.cos(a)) and np.array_equal(s, np.sin(a))
         assert np.array_equal(np.signbit(s), np.signbit(np.sin(a)))

@@ -448,6 +448,18 @@ def _unit_rows(v: np.ndarray) -> np.ndarray:
     return out
 
 
+def _cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos, sin) of angles (F,) ≥ 0 that are zero on most frames (a foot's roll): made
+    only where they are not (libm's values element by element; exactly 1 and +0 at +0)."""
+    turning = np.flatnonzero((angle != 0) | np.signbit(angle))  # a -0 keeps its own sine
+    if 2 * len(turning) > len(angle):
+        return np.cos(angle), np.sin(angle)
+    c, s = np.ones(len(angle)), np.zeros(len(angle))
+    a = angle[turning]
+    c[turning], s[turning] = np.cos(a), np.sin(a)
+    return c, s
+
+
 def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """``x[frames]`` for an index array ``frames`` (the same values): np.take's copy, where
     numpy's fancy indexing of (F, 3) rows copies each row through a buffered iterator
@@ -782,7 +794,7 @@ class _Rolled:
     target: np.ndarray  # (F, 3) ankle target
     foot_R: np.ndarray  # (3, 3, F) foot orientation
     toe_vec: np.ndarray  # (F, 3)
-    turning: np.ndarray  # (n,) the frames it turns (a roll of +0 is no turn: R = I there)
+    span: tuple[int, int]  # the frames it turns within (a roll of +0 is R = I: outside)
     R: np.ndarray  # (3, 3, n) the roll's rotation on those frames
     roll: np.ndarray  # (F,) radians
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
@@ -999,8 +1011,8 @@ class _Solver:
         self.limits = limits
         self.roll = True
         self.land_along_swing = True
-        #: per rolled foot: the frames it turns, the roll there (3, 3, n), its orientation
-        self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        #: per rolled foot: the frames it turns within, the roll there (3, 3, n), its orientation
+        self.rolls: dict[Foot, tuple[tuple[int, int], np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -1138,8 +1150,8 @@ class _Solver:
         rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
         unrolled = rolled.copy()
         for i, f in enumerate(feet):
-            turning, R = self.rolls[f][:2]
-            unrolled[:, :, i, turning] = matmul_fl(R, rolled[:, :, i, turning], transpose_a=True)
+            at, R = slice(*self.rolls[f][0]), self.rolls[f][1]
+            unrolled[:, :, i, at] = matmul_fl(R, rolled[:, :, i, at], transpose_a=True)
         flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
         toes = matmul_fl(rolled, flat, transpose_a=True)
         return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
@@ -1591,7 +1603,7 @@ class _Solver:
                     rolled.foot_R,
                     rolled.toe_vec,
                 )
-                self.rolls[f] = (rolled.turning, rolled.R, rolled.foot_R)
+                self.rolls[f] = (rolled.span, rolled.R, rolled.foot_R)
                 out[f.name] = rolled
         return out
 
@@ -1634,24 +1646,23 @@ class _Solver:
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
         if before is not None:
             roll = np.minimum(roll, before.roll)
-        # Turned only where it rolls (a few windows): elsewhere the roll is +0, R = I, and
-        # I·v, I·M and v − I·v are v, M and +0 (the turned toe, the foot, the ankle the same)
+        # Turned only over the span of frames it rolls (a few windows): outside it the roll
+        # is +0, R = I, and I·v, I·M and v − I·v are v, M and +0 (the turned toe, the foot
+        # and the ankle as they were); inside it, every frame as on the whole clip
         turning = np.flatnonzero((roll != 0) | np.signbit(roll))  # a -0 keeps its own sine
-        a = roll[turning]
-        R = axis_angle_fl(np.ascontiguousarray(_rows(k, turning).T), a, (np.cos(a), np.sin(a)))
-        toe_at = _rows(toe_vec, turning)
-        turned_at = matvec_fl(R, toe_at.T).T
+        span = (int(turning[0]), int(turning[-1]) + 1) if len(turning) else (0, 0)
+        at = slice(*span)
+        R = axis_angle_fl(np.ascontiguousarray(k[at].T), roll[at], _cos_sin(roll[at]))
         turned = np.array(toe_vec, order="K")
-        _set_rows(turned, turning, turned_at)
+        turned[at] = matvec_fl(R, toe_vec[at].T).T
         # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air;
-        # + 0.0 where it does not turn: target + pivot · (+0)'s values (a -0 comes out +0)
+        # + 0.0 outside the span: target + pivot · (+0)'s values (a -0 comes out +0)
         ankle = target + 0.0
-        moved = _rows(target, turning) + plan.pivot[turning, None] * (toe_at - turned_at)
-        _set_rows(ankle, turning, moved)
+        ankle[at] = target[at] + plan.pivot[at, None] * (toe_vec[at] - turned[at])
         target = self._above_ground(f, ankle, turned)
         rolled_R = np.array(foot_R)
-        rolled_R[:, :, turning] = matmul_fl(R, np.take(foot_R, turning, axis=2))
-        return _Rolled(target, rolled_R, turned, turning, R, roll, wanted, reach)
+        rolled_R[:, :, at] = matmul_fl(R, foot_R[:, :, at])
+        return _Rolled(target, rolled_R, turned, span, R, roll, wanted, reach)
 
     def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
         """What _roll reads of a foot's targets whatever the allowance, made in a plan's first
