@@ -19,8 +19,9 @@ def _smooth(values: np.ndarray, heel: np.ndarray, fps: float) -> np.ndarray:
         roll_ease=rm._roll_system(np.where(heel, rm.ROLL_HEEL_W, 1.0), fps),
         roll_systems=rm._RollSystems(),
     )
-    solver = types.SimpleNamespace(fps=fps)
+    solver = types.SimpleNamespace(fps=fps, _windows={})
     solver._smooth_window = types.MethodType(rm._Solver._smooth_window, solver)
+    solver._window_solved = types.MethodType(rm._Solver._window_solved, solver)
     return rm._Solver._smooth_above(solver, values, plan)
 
 

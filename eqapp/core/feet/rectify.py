@@ -1019,6 +1019,8 @@ class _Solver:
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
+        #: _smooth_window's solves of this plan, by (plan, window, tol): (values, result)
+        self._windows: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -1142,19 +1144,20 @@ class _Solver:
         """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
         world orientation they had before the roll (flat on the ground, the foot bending at
         the ball)."""
-        feet = [f for f in self.rolls if f.toe_joint != f.ankle]
-        if not feet:
-            return {}
-        # the feet side by side (3, 3, L, F): one product of each kind for both; unrolled
-        # only where they turn (Rᵀ·M is M where R = I)
-        rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
-        unrolled = rolled.copy()
-        for i, f in enumerate(feet):
-            at, R = slice(*self.rolls[f][0]), self.rolls[f][1]
-            unrolled[:, :, i, at] = matmul_fl(R, rolled[:, :, i, at], transpose_a=True)
-        flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
-        toes = matmul_fl(rolled, flat, transpose_a=True)
-        return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
+        out = {}
+        for f in self.rolls:
+            if f.toe_joint == f.ankle:
+                continue
+            (start, stop), R, rolled = self.rolls[f]
+            local = self.local_R[f.toe_joint]
+            # unrolled (Rᵀ·M) only where it turns: elsewhere R = I and Rᵀ·M is M. A foot at a
+            # time: stacking the feet copied four (3, 3, F) arrays to save two products
+            flat = matmul_fl(rolled, local)
+            if stop > start:
+                unrolled = matmul_fl(R, rolled[:, :, start:stop], transpose_a=True)
+                flat[:, :, start:stop] = matmul_fl(unrolled, local[:, :, start:stop])
+            out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
+        return out
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
@@ -1785,7 +1788,7 @@ class _Solver:
         done: dict[tuple[int, int], np.ndarray] = {}
         while queue:
             start, stop = queue.pop(0)
-            part = self._smooth_window(values, plan, start, stop, tol)
+            part = self._window_solved(values, plan, start, stop, tol)
             left = np.abs(part[:2]).max() if start > 0 else 0.0
             right = np.abs(part[-2:]).max() if stop < n else 0.0
             if max(left, right) <= edge:
@@ -1805,6 +1808,19 @@ class _Solver:
         for (start, stop), part in done.items():
             out[start:stop] = part
         return np.maximum(out, values)
+
+    def _window_solved(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
+        """_smooth_window's, the second roll pass reading the first's where the window, its
+        tolerance and its values are the same (the drop changed the need elsewhere)."""
+        key = (id(plan), start, stop, tol)
+        held = self._windows
+        bits = np.ascontiguousarray(values[start:stop]).view(np.int64)  # -0 is not +0
+        seen = held.get(key)
+        if seen is not None and (seen[0] == bits).all():
+            return seen[1]
+        part = self._smooth_window(values, plan, start, stop, tol)
+        held[key] = (bits.copy(), part)
+        return part
 
     def _smooth_window(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
         """_smooth_above's re-pinned solve on the frames start:stop alone (free ends there)."""
