@@ -1144,20 +1144,17 @@ class _Solver:
         """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
         world orientation they had before the roll (flat on the ground, the foot bending at
         the ball)."""
-        out = {}
-        for f in self.rolls:
-            if f.toe_joint == f.ankle:
-                continue
-            (start, stop), R, rolled = self.rolls[f]
-            local = self.local_R[f.toe_joint]
-            # unrolled (Rᵀ·M) only where it turns: elsewhere R = I and Rᵀ·M is M. A foot at a
-            # time: stacking the feet copied four (3, 3, F) arrays to save two products
-            flat = matmul_fl(rolled, local)
-            if stop > start:
-                unrolled = matmul_fl(R, rolled[:, :, start:stop], transpose_a=True)
-                flat[:, :, start:stop] = matmul_fl(unrolled, local[:, :, start:stop])
-            out[f.toe_joint] = matmul_fl(rolled, flat, transpose_a=True)
-        return out
+        feet = [f for f in self.rolls if f.toe_joint != f.ankle]
+        if not feet:
+            return {}
+        rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
+        unrolled = rolled.copy()
+        for i, f in enumerate(feet):
+            at, R = slice(*self.rolls[f][0]), self.rolls[f][1]
+            unrolled[:, :, i, at] = matmul_fl(R, rolled[:, :, i, at], transpose_a=True)
+        flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
+        toes = matmul_fl(rolled, flat, transpose_a=True)
+        return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
