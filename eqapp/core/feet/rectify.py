@@ -634,9 +634,11 @@ class _RollSystems:
     """One foot's roll smoothing systems (_Solver._smooth_window) by window and re-pinning:
     a window's first pass solves the plan's weights on its frames, each later pass those
     plus a pin on the frames the pass before dipped under, so the window and those frames
-    (a few bytes) name its weights; Banded's own store names them by their bytes, hashed
-    on every pass (several hundred weights: 40 % of a pass's cost). At most ``budget``
-    floats of systems held; a slider step re-pins mostly the frames the last one did."""
+    (a few bytes) name its weights; Banded's own store names them by their bytes, copied
+    and hashed on every pass (several hundred weights; cmu_01_01: ~32 passes a call, 0.2 M
+    instructions of hashing). At most BUDGET floats of systems held (the bands and factor
+    are Banded's store's own arrays); a slider step re-pins mostly the frames the last one
+    did."""
 
     BUDGET = 250_000
 
