@@ -81,7 +81,7 @@ def test_the_second_roll_pass_reads_what_a_fresh_one_computes(clip_dir):
         again = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)  # reads reach
         remade = replace(first, reach=solver._roll_reach(f, target, toe_vec, delta))
         fresh = solver._roll(f, target, toe_vec, foot_R, delta, lowered, remade)
-        for name in ("target", "foot_R", "toe_vec", "R", "roll", "wanted"):
+        for name in ("target", "foot_R", "toe_vec", "span", "R", "roll", "wanted"):
             assert np.array_equal(getattr(again, name), getattr(fresh, name)), name
     assert rolled_any
 

@@ -47,7 +47,7 @@ from __future__ import annotations
 import functools
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -70,7 +70,7 @@ from ..motion.roles import Foot, find_feet, find_roles
 from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
-from .banded import Banded, seconds_to_weight
+from .banded import Banded, Held, seconds_to_weight
 from .contacts import GRID_HZ, Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
@@ -626,6 +626,32 @@ class _FootPlan:
     pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
     firsts: np.ndarray  # (S,) int, each stance's first frame
     lasts: np.ndarray  # (S,) int, each stance's last frame
+    #: the foot roll's window systems already made (_Solver._smooth_window)
+    roll_systems: _RollSystems = field(default_factory=lambda: _RollSystems())
+
+
+class _RollSystems:
+    """One foot's roll smoothing systems (_Solver._smooth_window) by window and re-pinning:
+    a window's first pass solves the plan's weights on its frames, each later pass those
+    plus a pin on the frames the pass before dipped under, so the window and those frames
+    (a few bytes) name its weights; Banded's own store names them by their bytes, copied
+    and hashed on every pass (several hundred weights; cmu_01_01: ~32 passes a call, 0.2 M
+    instructions of hashing). At most BUDGET floats of systems held (the bands and factor
+    are Banded's store's own arrays); a slider step re-pins mostly the frames the last one
+    did."""
+
+    BUDGET = 250_000
+
+    def __init__(self):
+        self._held = Held(self.BUDGET)
+
+    def get(self, key: tuple, w: np.ndarray, fps: float) -> Banded:
+        """The system of data weights ``w`` (read, not kept), named by ``key``."""
+        system = self._held.get(key)
+        if system is None:
+            system = _roll_system(w.copy(), fps)
+            self._held.put(key, system, 7 * len(w))
+        return system
 
 
 def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
@@ -770,7 +796,8 @@ class _Rolled:
     target: np.ndarray  # (F, 3) ankle target
     foot_R: np.ndarray  # (3, 3, F) foot orientation
     toe_vec: np.ndarray  # (F, 3)
-    R: np.ndarray  # (3, 3, F) the roll's rotation
+    span: tuple[int, int]  # the frames it turns within (a roll of +0 is R = I: outside)
+    R: np.ndarray  # (3, 3, n) the roll's rotation on those frames
     roll: np.ndarray  # (F,) radians
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
     reach: _RollReach  # what it read of its unrolled targets: the second pass reads it again
@@ -819,7 +846,7 @@ class _RollReach:
     def edge(self, solver: _Solver, f: Foot, delta) -> tuple[np.ndarray, np.ndarray]:
         """_Solver._edge_roll's frames and need, made once."""
         if self._edge is None:
-            self._edge = solver._edge_roll(f, self.target, self.toe_vec, delta)
+            self._edge = solver._edge_roll(f, self, delta)
         return self._edge
 
 
@@ -940,6 +967,7 @@ class _KneesWorld:
     def __init__(self, parents, hips, knees, world_R, hip_G, knee_local):
         self.parents, self.hips, self.knees = parents, list(hips), list(knees)
         self.world_R, self.hip_G, self.knee_local = world_R, hip_G, knee_local
+        self._shared: weakref.ref | None = None  # the stack a reader still holds a knee of
 
     def stacked(self) -> np.ndarray:
         knee_parents = [self.parents[j] for j in self.knees]
@@ -947,12 +975,17 @@ class _KneesWorld:
         return matmul_fl(above, self.knee_local)
 
     def joint(self, i: int):
-        """What gives the ``i``-th knee's (3, 3, F) when called (read-only)."""
+        """What gives the ``i``-th knee's (3, 3, F) when called (read-only): a view of one
+        stack of every leg's, shared by the reads made while a reader holds one of them (a
+        read of the result's positions asks for each knee: one stack, not one per knee)."""
 
         def knee() -> np.ndarray:
-            out = self.stacked()[:, :, i]
-            out.setflags(write=False)
-            return out
+            stack = None if self._shared is None else self._shared()
+            if stack is None:
+                stack = self.stacked()
+                stack.setflags(write=False)
+                self._shared = weakref.ref(stack)
+            return stack[:, :, i]
 
         return knee
 
@@ -980,13 +1013,16 @@ class _Solver:
         self.limits = limits
         self.roll = True
         self.land_along_swing = True
-        self.rolls: dict[Foot, tuple[np.ndarray, np.ndarray]] = {}
+        #: per rolled foot: the frames it turns within, the roll there (3, 3, n), its orientation
+        self.rolls: dict[Foot, tuple[tuple[int, int], np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
+        #: _smooth_window's solves of this plan, by (plan, window, tol): (values, result)
+        self._windows: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
@@ -1113,9 +1149,11 @@ class _Solver:
         feet = [f for f in self.rolls if f.toe_joint != f.ankle]
         if not feet:
             return {}
-        # the feet side by side (3, 3, L, F): one product of each kind for both
-        R, rolled = (np.stack([self.rolls[f][k] for f in feet], axis=2) for k in (0, 1))
-        unrolled = matmul_fl(R, rolled, transpose_a=True)
+        rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
+        unrolled = rolled.copy()
+        for i, f in enumerate(feet):
+            at, R = slice(*self.rolls[f][0]), self.rolls[f][1]
+            unrolled[:, :, i, at] = matmul_fl(R, rolled[:, :, i, at], transpose_a=True)
         flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
         toes = matmul_fl(rolled, flat, transpose_a=True)
         return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
@@ -1567,7 +1605,7 @@ class _Solver:
                     rolled.foot_R,
                     rolled.toe_vec,
                 )
-                self.rolls[f] = (rolled.R, rolled.foot_R)
+                self.rolls[f] = (rolled.span, rolled.R, rolled.foot_R)
                 out[f.name] = rolled
         return out
 
@@ -1610,13 +1648,23 @@ class _Solver:
         roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
         if before is not None:
             roll = np.minimum(roll, before.roll)
-        cos_sin = _cos_sin(roll)
-        R = axis_angle_fl(np.ascontiguousarray(k.T), roll, cos_sin)
-        turned = matvec_fl(R, toe_vec.T).T
-        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air
-        ankle = target + plan.pivot[:, None] * (toe_vec - turned)
+        # Turned only over the span of frames it rolls (a few windows): outside it the roll
+        # is +0, R = I, and I·v, I·M and v − I·v are v, M and +0 (the turned toe, the foot
+        # and the ankle as they were); inside it, every frame as on the whole clip
+        turning = np.flatnonzero((roll != 0) | np.signbit(roll))  # a -0 keeps its own sine
+        span = (int(turning[0]), int(turning[-1]) + 1) if len(turning) else (0, 0)
+        at = slice(*span)
+        R = axis_angle_fl(np.ascontiguousarray(k[at].T), roll[at], _cos_sin(roll[at]))
+        turned = np.array(toe_vec, order="K")
+        turned[at] = matvec_fl(R, toe_vec[at].T).T
+        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air;
+        # + 0.0 outside the span: target + pivot · (+0)'s values (a -0 comes out +0)
+        ankle = target + 0.0
+        ankle[at] = target[at] + plan.pivot[at, None] * (toe_vec[at] - turned[at])
         target = self._above_ground(f, ankle, turned)
-        return _Rolled(target, matmul_fl(R, foot_R), turned, R, roll, wanted, reach)
+        rolled_R = np.array(foot_R)
+        rolled_R[:, :, at] = matmul_fl(R, foot_R[:, :, at])
+        return _Rolled(target, rolled_R, turned, span, R, roll, wanted, reach)
 
     def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
         """What _roll reads of a foot's targets whatever the allowance, made in a plan's first
@@ -1625,7 +1673,7 @@ class _Solver:
         toe = np.flatnonzero(plan.toe_only)
         return _RollReach(target, toe_vec, toe, self._leg_need(f, _rows(target, toe), delta, toe))
 
-    def _edge_roll(self, f: Foot, target, toe_vec, delta):
+    def _edge_roll(self, f: Foot, reach: _RollReach, delta):
         """The toe-only stance ends (n,) whose true edges lie between frames, and the leg's
         need (A, n) at those edges for each roll angle (_edge_need's hip, reach and target
         there: the toe where it is planted, the foot turned on toward the next frame's):
@@ -1633,6 +1681,7 @@ class _Solver:
         there, so the roll a toe-off asks for does not depend on the frame rate (at 24 fps
         the last planted frame falls up to a frame before it and asked for less)."""
         plan = self.prep.foot[f.name]
+        target, toe_vec = reach.target, reach.toe_vec
         n = len(target)
         frames = np.array(plan.stances, dtype=int).reshape(-1)
         t = plan.edges.reshape(-1)
@@ -1647,7 +1696,7 @@ class _Solver:
             np.linalg.norm(v, axis=-1, keepdims=True), 1e-12
         )
         pivot = target[frames] + toe_vec[frames]  # the planted toe point
-        k = _unit_rows(_cross_up(-toe_vec[plan.nearest_planted[frames]], self.up))
+        k = _rows(reach.axes(plan, self.up), frames)  # the roll's axes there, made once
         rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
         hip = _at_times(self._hip_at(f, delta), t)
         return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
@@ -1738,7 +1787,7 @@ class _Solver:
         done: dict[tuple[int, int], np.ndarray] = {}
         while queue:
             start, stop = queue.pop(0)
-            part = self._smooth_window(values, plan, start, stop, tol)
+            part = self._window_solved(values, plan, start, stop, tol)
             left = np.abs(part[:2]).max() if start > 0 else 0.0
             right = np.abs(part[-2:]).max() if stop < n else 0.0
             if max(left, right) <= edge:
@@ -1759,18 +1808,34 @@ class _Solver:
             out[start:stop] = part
         return np.maximum(out, values)
 
+    def _window_solved(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
+        """_smooth_window's, the second roll pass reading the first's where the window, its
+        tolerance and its values are the same (the drop changed the need elsewhere)."""
+        key = (id(plan), start, stop, tol)
+        held = self._windows
+        bits = np.ascontiguousarray(values[start:stop]).view(np.int64)  # -0 is not +0
+        seen = held.get(key)
+        if seen is not None and (seen[0] == bits).all():
+            return seen[1]
+        part = self._smooth_window(values, plan, start, stop, tol)
+        held[key] = (bits.copy(), part)
+        return part
+
     def _smooth_window(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
         """_smooth_above's re-pinned solve on the frames start:stop alone (free ends there)."""
         second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
         whole = start == 0 and stop == len(values)
-        system = plan.roll_ease if whole else _roll_system(plan.roll_ease.w[start:stop], self.fps)
-        w = system.w.copy()
+        systems = plan.roll_systems
+        key: tuple = (start, stop)
+        w = plan.roll_ease.w[start:stop]
+        system = plan.roll_ease if whole else systems.get(key, w, self.fps)
+        w = w.copy()
         values, free = values[start:stop], ~plan.heel[start:stop]
         floor, pin = values - tol, 1e2 * second**0.5  # the re-pinning's, made once
         out = values
         for i in range(ENVELOPE_PASSES):
             if i:
-                system = _roll_system(w, self.fps)
+                system = systems.get(key, w, self.fps)
             out = system.solve_column(values)
             if i == ENVELOPE_PASSES - 1:
                 break  # no pass left to re-pin for
@@ -1778,6 +1843,7 @@ class _Solver:
             if not under.any():
                 break
             w[under] += pin
+            key = (*key, np.packbits(under).tobytes())  # the frames pinned, pass by pass
         return out
 
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
