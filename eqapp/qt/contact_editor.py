@@ -274,6 +274,8 @@ class QtContactEditor(QWidget):
     def _measure(self) -> None:
         s = self.session
         output, clip, contacts = s.output, s.clip, s.contacts
+        if output is None and s.result is not None:
+            return  # a long result let go while the next computes: its metrics stay shown
         if output is None or contacts is None or output.n_frames != clip.n_frames:
             self.metrics.setText("")
             return

@@ -357,6 +357,8 @@ class QtSignalPlots(QWidget):
 
     def _update_output(self) -> None:
         output = self.session.output
+        if output is None and self.joint is not None and self.session.result is not None:
+            return  # a long result let go while the next computes: its curves stay drawn
         if self.joint is None or output is None:
             for curve in self.outputs:
                 curve.setData([])

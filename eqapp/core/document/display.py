@@ -6,12 +6,13 @@ and head bones too.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..motion.kinematics import end_sites_pieces, frames_first_pieces
-from ..motion.motion import Motion, raw_piece
+from ..motion.motion import LazyPieces, Motion, OverlayPieces
 from ..motion.units import Units
 
 
@@ -104,7 +105,8 @@ class FramePoints:
     any other index, or ``np.asarray``, the whole (F, P, 3)."""
 
     def __init__(self, motion: Motion, units: Units, ground: float = 0.0):
-        self._motion, self._units, self._ground = motion, units, ground
+        self._motion: Motion | None = motion
+        self._units, self._ground = units, ground
         # a tuple: a long result moves some joints' positions when read, once here
         self._positions = tuple(motion.joint_pieces("positions_fl"))
         sites = motion.skeleton.end_sites
@@ -116,7 +118,10 @@ class FramePoints:
         self._site_R: list = []
         if sites and self._sites is None:
             rotations = motion.joint_pieces("rotations_fl")
-            held = [raw_piece(rotations, s.parent) for s in sites]
+            # only rotations the motion holds anyway: a long clip's are made per joint when
+            # read and let go (held here for an unedited result, they were 0.66x the
+            # channels at 31 joints, its End Sites' positions a third of that)
+            held = [_held_piece(rotations, s.parent) for s in sites]
             if all(isinstance(R, np.ndarray) for R in held):
                 self._site_R = held
             else:
@@ -163,9 +168,31 @@ class FramePoints:
         return frame
 
     def whole(self) -> np.ndarray:
-        if self._whole is None:
-            self._whole = display_points(self._motion, self._units, self._ground)
+        if self._whole is not None:
+            return self._whole
+        if self._motion is None:
+            return self._whole_from_pieces()  # not kept: a detached result's is let go soon
+        self._whole = display_points(self._motion, self._units, self._ground)
         return self._whole
+
+    def detached(self) -> FramePoints:
+        """These points without their motion: every frame still drawn (from the arrays
+        already taken), the motion's other arrays free to go. What the window keeps of a
+        long result while the next one is computed (see Session.recompute)."""
+        out = copy.copy(self)
+        out._motion = None
+        return out
+
+    def _whole_from_pieces(self) -> np.ndarray:
+        """(F, P, 3) from the arrays :meth:`frame` reads, every frame at once."""
+        n = len(self._positions)
+        points = np.empty(self.shape)
+        frames_first_pieces(list(self._positions), points[:, :n])
+        if self._sites is not None:
+            points[:, n:] = self._sites
+        elif len(self._site_R):
+            points[:, n:] = end_sites_pieces(self._site_offsets, self._site_R, self._site_p)
+        return _to_display_in_place(points, self._units, self._ground)
 
     def __getitem__(self, key):
         if isinstance(key, (int, np.integer)):
@@ -177,6 +204,20 @@ class FramePoints:
     def __array__(self, dtype=None, copy=None) -> np.ndarray:
         whole = self.whole()
         return whole if dtype is None else whole.astype(dtype)
+
+
+def _held_piece(parts, j: int) -> np.ndarray | None:
+    """Joint ``j``'s array of per-joint pieces where it is held (through the overlays),
+    else None: a function that rebuilds it on each read, or a lazy piece not made or let go
+    (never computed here)."""
+    while isinstance(parts, OverlayPieces):
+        value = parts.own.get(j)
+        if value is not None:
+            return value if isinstance(value, np.ndarray) else None
+        parts = parts.base
+    if isinstance(parts, LazyPieces):
+        return parts.held(j)
+    return parts[j]
 
 
 def estimate_ground(motion: Motion, units: Units) -> float:

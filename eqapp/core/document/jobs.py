@@ -7,7 +7,7 @@ state, so a request superseded while it runs can simply be dropped.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -46,16 +46,24 @@ class DecomposeRequest:
 
 @dataclass(frozen=True, eq=False)
 class Result:
-    """One computed output: the edited clip and what the viewport draws of it."""
+    """One computed output: the edited clip and what the viewport draws of it (``motion``
+    None once let go: :meth:`let_go`)."""
 
     clip: Motion
-    motion: Motion
+    motion: Motion | None
     points: FramePoints  # (F, P, 3) display frame, computed a frame at a time
     anchors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) display
     #: (K, 2) each anchor's stance [first, last] frames: its foot's contact interval
     anchor_frames: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
     rectified: bool = False
     key: tuple = ()  # the EditState.output_key() it was computed for
+
+    def let_go(self) -> Result:
+        """This result as the window keeps it on screen while the next one is computed:
+        its points (every frame still drawn, to the bit) without its motion, so the edit's
+        arrays that the points do not read (its rotations, what rebuilds them, the rectified
+        legs' work) are not alive beside the next edit."""
+        return replace(self, motion=None, points=self.points.detached())
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,6 +32,13 @@ from .state import (
 
 __all__ = ["GAIN_RANGE", "ROOT_TRAVEL", "EditState", "GainTable", "Result", "Session"]
 
+#: A shown result whose channel matrix is this large is let go of, but for its points, when
+#: the next one is asked for (:meth:`Result.let_go`): at 100,000 frames x 31 joints it held
+#: 2.6x the channels and more beside the next edit (the window's peak). 32 MiB: ~44,000
+#: frames at 31 joints, where a move takes seconds: the curves and contact metrics of the
+#: result shown stay drawn, and an export waits for the next result.
+LET_GO_BYTES = 32 * 2**20
+
 
 @dataclass(frozen=True, eq=False)
 class GainTable:
@@ -364,8 +371,18 @@ class Session:
     def recompute(self) -> None:
         if self.equalizer is None:
             return
+        self._let_go_of_shown()  # before the worker starts: it builds the next edit at once
         self.runner.submit("apply", self._apply_request())
         self._update_busy()
+
+    def _let_go_of_shown(self) -> None:
+        """A long result on screen keeps its points only while the next is computed."""
+        result = self.result
+        if result is None or result.motion is None:
+            return
+        sk = result.motion.skeleton
+        if 8 * result.motion.n_frames * sk.n_channels >= LET_GO_BYTES:
+            self.result = result.let_go()
 
     def current_result(self) -> Result | None:
         """The result of exactly the state on screen, computed here and now if the worker
@@ -374,7 +391,12 @@ class Session:
         if state.clip is None:
             return None
         result = self.result
-        if result is not None and result.clip is state.clip and result.key == self.result_key():
+        if (
+            result is not None
+            and result.motion is not None
+            and result.clip is state.clip
+            and result.key == self.result_key()
+        ):
             return result
         if not self._decomposed_current():
             self._adopt(DecomposeRequest(state.clip, state.decomposition)())

@@ -1,0 +1,113 @@
+"""A long result on screen is let go of, but for its points, while the next is computed
+(Session.recompute, Result.let_go): the window draws every frame of it as before, to the bit,
+its motion's arrays are free, and the next result is what it always was. An unedited long
+result's points hold no End Site parent's world rotations that nothing else holds."""
+
+from __future__ import annotations
+
+import gc
+import weakref
+
+import numpy as np
+import pytest
+
+from eqapp.core.document import session as session_module
+from eqapp.core.document.display import FramePoints, display_points
+from eqapp.core.document.session import Session
+from eqapp.core.motion import motion as motion_module
+from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.units import guess_units
+
+WALK = "cmu_02_01_walk"
+LEGS = ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")
+
+
+def _held_session(path, monkeypatch, rectify: bool) -> tuple[Session, list]:
+    """A session whose worker's results wait in ``queue`` until delivered (as the window's
+    do while a move runs on its thread); every result counts as long."""
+    monkeypatch.setattr(session_module, "LET_GO_BYTES", 0)
+    queue: list = []
+    session = Session(post=queue.append, sync=True)
+    session.set_state(session.load(path))
+    while queue:
+        queue.pop(0)()
+    if rectify:
+        session.set_state(session.with_flags(rectify=True))
+        while queue:
+            queue.pop(0)()
+    session.set_state(session.with_gains(LEGS, "A", 1.4))
+    while queue:
+        queue.pop(0)()
+    return session, queue
+
+
+@pytest.mark.parametrize("rectify", [False, True])
+def test_the_shown_result_keeps_every_frame_while_the_next_is_computed(clip, monkeypatch, rectify):
+    session, queue = _held_session(clip(WALK), monkeypatch, rectify)
+    shown = session.result
+    assert shown is not None and shown.motion is not None
+    expected = display_points(shown.motion, session.units, session.ground)
+    motion = weakref.ref(shown.motion)
+    del shown
+    session.set_state(session.with_gains(LEGS, "A", 0.7))  # computed, not yet delivered
+    assert len(queue) == 1
+    held = session.result
+    assert held is not None and held.motion is None and session.output is None
+    gc.collect()
+    assert motion() is None  # the edit's arrays went with it: only the points stay
+    for f in (0, 1, len(expected) // 2, len(expected) - 1):
+        np.testing.assert_array_equal(held.points[f], expected[f])
+    np.testing.assert_array_equal(held.points[-1, 2], expected[-1, 2])
+    np.testing.assert_array_equal(np.asarray(held.points), expected)
+    queue.pop(0)()
+    assert session.result.motion is not None and session.result.rectified == rectify
+    fresh = Session(sync=True)
+    fresh.set_state(fresh.load(clip(WALK)))
+    fresh.set_state(fresh.with_flags(rectify=rectify))
+    fresh.set_state(fresh.with_gains(LEGS, "A", 0.7))
+    np.testing.assert_array_equal(session.output.channels, fresh.output.channels)
+    np.testing.assert_array_equal(
+        np.asarray(session.result.points), np.asarray(fresh.result.points)
+    )
+
+
+def test_a_save_while_the_next_is_computed_writes_the_edit_on_screen(clip, monkeypatch):
+    session, queue = _held_session(clip(WALK), monkeypatch, rectify=False)
+    session.set_state(session.with_gains(LEGS, "A", 0.7))
+    assert session.result.motion is None
+    result = session.current_result()  # computed here, as the save does
+    assert result is session.result and result.motion is not None
+    expected = session.equalizer.apply_matrix(*session.effective_gains())
+    np.testing.assert_array_equal(result.motion.channels, expected.channels)
+    assert len(queue) == 1
+    queue.pop(0)()  # the worker's copy of it is stale now: not shown
+    assert session.result is result
+
+
+def test_a_short_result_stays_whole(clip):
+    session = Session(sync=True)
+    session.set_state(session.load(clip(WALK)))
+    shown = session.result
+    session.runner.submit = lambda *args, **kw: None  # the next request never comes back
+    session.set_state(session.with_gains(LEGS, "A", 0.7))
+    assert session.result is shown and shown.motion is not None  # below LET_GO_BYTES
+
+
+def test_an_unedited_long_results_points_hold_no_end_site_rotations(clip, monkeypatch):
+    # a long clip's world rotations made per joint when read (forced); the first result of a
+    # session shares them: its points place its End Sites once rather than keep the
+    # rotations their parents' (0.66x the channels at 100,000 frames x 31 joints)
+    from eqapp.core.edit.equalizer import Equalizer
+
+    path = clip(WALK)
+    units = guess_units(load_bvh(path))
+    expected = display_points(load_bvh(path), units, 1.5)
+    monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)
+    clip_ = load_bvh(path)
+    eq = Equalizer(clip_)
+    unedited = eq.apply_matrix(np.ones((len(eq.joint_names), len(eq.bands))))
+    points = FramePoints(unedited, units, 1.5)
+    assert not points._site_R and unedited.computed("end_sites") is not None
+    for f in (0, len(expected) // 2, len(expected) - 1):
+        np.testing.assert_array_equal(points[f], expected[f])
+    np.testing.assert_array_equal(np.asarray(points.detached()), expected)
