@@ -28,7 +28,9 @@ peak RSS of a process that only imports the pipeline (a fixed cost, in MB) and t
 without it. The edit is held only through its rectified result (the window's ``Result``, the
 recipe's ``current``), and the batch path lets the equalizer go once applied, as
 ``recipe._run`` does (until the eighth round both stayed alive to the end: +1x in the batch
-path for the equalizer's bands, +2.6x in the window path for the first edit). Then the
+path for the equalizer's bands, +2.6x in the window path for the first edit); while a move
+is computed the window path holds the result on screen as the window does (since the ninth
+round): its display points, without its motion (``Result.let_go``). Then the
 window's own document, ``Session(sync=True)``: what the window holds besides (the clip's
 display points, each result's FramePoints), through opening the clip, rectify on and three
 moves of every joint.
@@ -245,10 +247,12 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     """[(step, seconds, RSS after, peak so far)] through the whole pipeline in this process;
     ``trim``: the heap's free pages returned after each step (the session idle after a
     result: eqapp.core.memory.release_free_memory)."""
+    from eqapp.core.document.display import FramePoints
     from eqapp.core.edit.equalizer import Equalizer
     from eqapp.core.feet.rectify import rectify
     from eqapp.core.memory import release_free_memory
     from eqapp.core.motion.bvh import load_bvh, save_bvh
+    from eqapp.core.motion.units import guess_units
 
     rows, state = [], {}
 
@@ -273,8 +277,12 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     # ``current``
     step("rectify", lambda: rectify(state.pop("apply"), motion, contacts))
     if window:  # the window: each move rectified against the reference's cached plan
+        units = guess_units(motion)
         for k in range(3):
             G[:, 0] = 1.31 + 0.01 * k
+            # what the window keeps of the result on screen while the next is computed: its
+            # points, every frame, without its motion (Session.recompute, Result.let_go)
+            state["rectify"] = FramePoints(state["rectify"], units).detached()
             move = lambda: rectify(eq.apply_matrix(G), motion, contacts)  # noqa: E731
             step(f"move+rectify {k + 1}", move, "rectify")
     else:
