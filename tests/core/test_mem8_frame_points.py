@@ -79,7 +79,8 @@ def test_a_long_results_points_hold_its_end_sites_not_their_rotations(clip, monk
     eq = Equalizer(reference)
     compact = rectify(eq.apply_matrix(gains), reference)
     points = FramePoints(compact, units, 1.5)
-    assert compact.computed("end_sites") is not None  # placed once, for every frame
+    # placed once, for every frame, and held by the points (the motion keeps none)
+    assert points._sites is not None and compact.computed("end_sites") is None
     assert not points._site_R  # no parent's rotations held for them
     for f in (0, len(dense) // 3, len(dense) - 1):
         np.testing.assert_array_equal(points[f], dense[f])

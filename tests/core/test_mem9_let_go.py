@@ -107,7 +107,9 @@ def test_an_unedited_long_results_points_hold_no_end_site_rotations(clip, monkey
     eq = Equalizer(clip_)
     unedited = eq.apply_matrix(np.ones((len(eq.joint_names), len(eq.bands))))
     points = FramePoints(unedited, units, 1.5)
-    assert not points._site_R and unedited.computed("end_sites") is not None
+    # placed by the points, not cached on the motion (the equalizer's, alive for the session)
+    assert not points._site_R and points._sites is not None
+    assert unedited.computed("end_sites") is None
     for f in (0, len(expected) // 2, len(expected) - 1):
         np.testing.assert_array_equal(points[f], expected[f])
     np.testing.assert_array_equal(np.asarray(points.detached()), expected)

@@ -114,6 +114,7 @@ class FramePoints:
         # there, and placed here where their parents' world rotations are rebuilt on each
         # read (a long rectified result): held, those were 0.1x the channels per site at 31
         # joints, the sites' positions a third of that
+        self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
         self._sites = motion.computed("end_sites") if sites else None
         self._site_R: list = []
         if sites and self._sites is None:
@@ -124,9 +125,9 @@ class FramePoints:
             held = [_held_piece(rotations, s.parent) for s in sites]
             if all(isinstance(R, np.ndarray) for R in held):
                 self._site_R = held
-            else:
-                self._sites = motion.end_site_positions()
-        self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
+            else:  # placed once for every frame, kept with these points: not on the motion,
+                # which may be the equalizer's unedited clip, alive for the session
+                self._sites = self._placed_sites(rotations, sites)
         self._site_p = [self._positions[s.parent] for s in sites]
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
         self.size, self.ndim = int(np.prod(self.shape)), len(self.shape)
@@ -139,6 +140,15 @@ class FramePoints:
 
     def __len__(self) -> int:
         return self.shape[0]
+
+    def _placed_sites(self, rotations, sites) -> np.ndarray:
+        """(F, E, 3) the End Sites from their parents' world rotations, a site at a time (one
+        parent's rotations made, or rebuilt, at once): Motion.end_site_positions' arithmetic."""
+        out = np.empty((self._positions[0].shape[-1], len(sites), 3))
+        for e, site in enumerate(sites):
+            R, p = rotations[site.parent], self._positions[site.parent]
+            out[:, e : e + 1] = end_sites_pieces(self._site_offsets[e : e + 1], [R], [p])
+        return out
 
     def frame(self, f: int) -> np.ndarray:
         """(P, 3) joints then End Sites at frame ``f``, in the display frame: what
