@@ -22,6 +22,14 @@ WALK = "cmu_02_01_walk"
 LEGS = ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")
 
 
+@pytest.fixture(autouse=True)
+def _collected():
+    """The sessions' reference cycles collected after each test: rectify's plan cache holds
+    its references weakly, and a test after these counts the plans still alive."""
+    yield
+    gc.collect()
+
+
 def _held_session(path, monkeypatch, rectify: bool) -> tuple[Session, list]:
     """A session whose worker's results wait in ``queue`` until delivered (as the window's
     do while a move runs on its thread); every result counts as long."""

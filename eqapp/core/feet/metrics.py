@@ -94,7 +94,9 @@ def _native_points(motion, feet=()) -> np.ndarray:
     P = motion.global_positions()
     if not feet:
         return P
-    R = motion.global_matrices()
+    # each toe joint's rotations alone: the whole (F, J, 3, 3) built for two toes was 2.9x
+    # the channels, kept on the motion (the window's shown result, measured after each move)
+    R = motion.joint_matrices
     return np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
 
 
