@@ -121,3 +121,50 @@ def test_an_unedited_long_results_points_hold_no_end_site_rotations(clip, monkey
     for f in (0, len(expected) // 2, len(expected) - 1):
         np.testing.assert_array_equal(points[f], expected[f])
     np.testing.assert_array_equal(np.asarray(points.detached()), expected)
+
+
+@pytest.mark.parametrize("long", [False, True])
+def test_the_contact_editors_metrics_build_no_whole_rotations_or_translations(
+    clip, monkeypatch, long
+):
+    # what the window measures after each rectified result (contact_edits.live_metrics):
+    # the toes' world rotations alone on the result, the reference's translations not kept
+    from eqapp.core.document import contact_edits
+    from eqapp.core.edit import equalizer as equalizer_module
+    from eqapp.core.feet import rectify as rectify_module
+
+    if long:  # the long-clip paths forced: per-joint world rotations, compact results
+        monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)
+        monkeypatch.setattr(equalizer_module, "DENSE_ROTATIONS_BYTES", 0)
+        monkeypatch.setattr(rectify_module, "COMPACT_RESULT_BYTES", 0)
+    session = Session(sync=True)
+    session.set_state(session.load(clip(WALK)))
+    session.set_state(session.with_flags(rectify=True))
+    session.set_state(session.with_gains(LEGS, "A", 1.4))
+    output, reference = session.output, session.clip
+    had_rotations = output.computed("rotations_fl") is not None
+    metrics = contact_edits.live_metrics(output, reference, session.contacts)
+    assert (output.computed("rotations_fl") is not None) == had_rotations
+    assert reference.computed("local_translations_fl") is None
+    assert set(metrics) == {"slide", "penetration", "float", "pelvis_drop"}
+
+
+def test_the_metrics_per_joint_arrays_give_the_whole_arrays_values(clip):
+    from eqapp.core.feet.metrics import _bone_change, _native_points
+    from eqapp.core.motion.roles import find_feet
+
+    for name in (WALK, "optitrack_arena_louise_long", "perception_neuron_milad_idle"):
+        motion, base = load_bvh(clip(name)), load_bvh(clip(name))
+        feet = find_feet(motion)
+        P, R = motion.global_positions(), motion.global_matrices()
+        toes = np.stack([f.toe_position(P, R) for f in feet], axis=1)
+        fresh = load_bvh(clip(name))
+        np.testing.assert_array_equal(_native_points(fresh, feet), np.concatenate([P, toes], 1))
+        # the bone change from the whole (F, J, 3) translations, as it was computed
+        sk = motion.skeleton
+        child = np.flatnonzero(sk.parents >= 0)
+        length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)
+        rest = np.linalg.norm(base.local_translations()[:, child], axis=-1).mean(axis=0)
+        ok = rest > 1e-6
+        expected = float(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
+        assert _bone_change(motion, load_bvh(clip(name))) == expected

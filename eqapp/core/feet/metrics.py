@@ -206,7 +206,10 @@ def _bone_change(motion, base) -> float:
     child = np.flatnonzero(sk.parents >= 0)
     P = motion.global_positions()
     length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)
-    rest = np.linalg.norm(base.local_translations()[:, child], axis=-1).mean(axis=0)
+    # the (3, J, F) translations made for this and let go: base.local_translations() kept
+    # them on the reference (the window's clip, measured after each move) for the session
+    local_t = np.stack(base.joint_pieces("local_translations_fl"), axis=1)
+    rest = np.linalg.norm(local_t.transpose(2, 1, 0)[:, child], axis=-1).mean(axis=0)
     ok = rest > 1e-6
     if not ok.any():
         return 0.0
