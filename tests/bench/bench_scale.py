@@ -33,7 +33,8 @@ is computed the window path holds the result on screen as the window does (since
 round): its display points, without its motion (``Result.let_go``). Then the
 window's own document, ``Session(sync=True)``: what the window holds besides (the clip's
 display points, each result's FramePoints), through opening the clip, rectify on and three
-moves of every joint.
+moves of every joint; and the same with each rectified result measured as the window's
+contact editor does (``contact_edits.live_metrics`` and ``detected``, after each step).
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -291,12 +292,16 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     return [rows, motion.channels.nbytes]
 
 
-def session_breakdown(path: Path, trim: bool = True) -> list:
+def session_breakdown(path: Path, trim: bool = True, measure: bool = False) -> list:
     """[(step, seconds, RSS after, peak so far)] of the window's own document
     (``Session(sync=True)``, what the window holds: the clip's display points, the
     decomposition and its contacts, the shown Result with its FramePoints): open the clip
     (decompose, the first result), rectify on, then three moves of every joint's A gain. The
-    heap's free pages are returned after each step, as the window's idle handler does."""
+    heap's free pages are returned after each step, as the window's idle handler does.
+    ``measure``: each rectified result measured as the window's contact editor does after it
+    arrives (live metrics and the contacts found on it; on its own thread in the window,
+    here after the step)."""
+    from eqapp.core.document import contact_edits
     from eqapp.core.document.session import Session
     from eqapp.core.memory import release_free_memory
 
@@ -305,6 +310,10 @@ def session_breakdown(path: Path, trim: bool = True) -> list:
     def step(name, state_of):
         start = time.perf_counter()
         session.set_state(state_of())
+        s = session
+        if measure and s.state.rectify and s.contacts is not None and s.output is not None:
+            contact_edits.live_metrics(s.output, s.clip, s.contacts)
+            contact_edits.detected(s.output, s.units)
         if trim:
             release_free_memory()
         rows.append((name, time.perf_counter() - start, *_rss_pair()))
@@ -324,7 +333,7 @@ def _print_breakdown(n_frames: int) -> None:
     bare = _run_child(CLIP, "imports", 1)["peak"]  # numpy, scipy, the pipeline's modules
     with tempfile.TemporaryDirectory() as tmp:
         path = _build(Path(tmp), "cmu31", n_frames)
-        for mode in ("batch", "window", "window-trim", "session"):
+        for mode in ("batch", "window", "window-trim", "session", "session+metrics"):
             cmd = [sys.executable, __file__, "--one", str(path), mode]
             done = subprocess.run(cmd, capture_output=True, text=True, check=True)
             rows, channels = json.loads(done.stdout.strip().splitlines()[-1])
@@ -333,6 +342,8 @@ def _print_breakdown(n_frames: int) -> None:
                 "window": "window path",
                 "window-trim": "window path, the heap's free pages returned after each step",
                 "session": "the window's Session (sync), free pages returned after each step",
+                "session+metrics": "the same, each rectified result measured as the contact "
+                "editor does",
             }[mode]
             print(f"\n{n_frames} frames x 31 joints, {title} (channels {channels / 2**20:.0f} MB)")
             for name, seconds, rss, peak in rows:
@@ -454,8 +465,9 @@ def main() -> None:
         "--before", metavar="TREE", help="also run each measurement on this checkout; print ratios"
     )
     args = parser.parse_args()
-    if args.one and args.one[1] == "session":
-        print(json.dumps(session_breakdown(Path(args.one[0]))))
+    if args.one and args.one[1] in ("session", "session+metrics"):
+        measure = args.one[1] == "session+metrics"
+        print(json.dumps(session_breakdown(Path(args.one[0]), measure=measure)))
         return
     if args.one and args.one[1] in ("batch", "window", "window-trim"):
         mode = args.one[1]
