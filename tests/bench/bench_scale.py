@@ -466,8 +466,8 @@ def main() -> None:
     )
     args = parser.parse_args()
     if args.one and args.one[1] in ("session", "session+metrics"):
-        measure = args.one[1] == "session+metrics"
-        print(json.dumps(session_breakdown(Path(args.one[0]), measure=measure)))
+        metrics = args.one[1] == "session+metrics"
+        print(json.dumps(session_breakdown(Path(args.one[0]), measure=metrics)))
         return
     if args.one and args.one[1] in ("batch", "window", "window-trim"):
         mode = args.one[1]
