@@ -227,7 +227,9 @@ class Stack:
             if derived is not None:
                 return derived
             eq = self._equalizer_of(clips[0], current, before, cache)
-            return BlendMix(clips, _blend_warp(op.warp), **deco, equalizer=eq)
+            carried_from = self.clip if op.clips[0] == BASE else None  # as recipe.run_recipe
+            warp = _blend_warp(op.warp)
+            return BlendMix(clips, warp, **deco, equalizer=eq, carried_from=carried_from)
 
         blend: Any = cache.get(key, blend_mix)
         for clip, times in zip(clips[1:], blend.times[1:], strict=True):
@@ -279,11 +281,11 @@ class _Step:
 
 
 def _aligned(reference: Motion, clip: Motion, warp):
-    """``clip`` on ``reference``'s joint names and unit (for a texture), put in phase with it."""
-    from ..edit.matching import matched
+    """``clip`` on ``reference``'s joints and unit (for a texture), put in phase with it."""
+    from ..edit.retarget import on_reference
     from ..edit.warp import alignment
 
-    return alignment(reference, matched(reference, clip, "texture", ()), _blend_warp(warp))
+    return alignment(reference, on_reference(reference, clip, "texture", ()), _blend_warp(warp))
 
 
 def _rereferenced(mix, reference: Motion):
