@@ -28,10 +28,13 @@ peak RSS of a process that only imports the pipeline (a fixed cost, in MB) and t
 without it. The edit is held only through its rectified result (the window's ``Result``, the
 recipe's ``current``), and the batch path lets the equalizer go once applied, as
 ``recipe._run`` does (until the eighth round both stayed alive to the end: +1x in the batch
-path for the equalizer's bands, +2.6x in the window path for the first edit). Then the
+path for the equalizer's bands, +2.6x in the window path for the first edit); while a move
+is computed the window path holds the result on screen as the window does (since the ninth
+round): its display points, without its motion (``Result.let_go``). Then the
 window's own document, ``Session(sync=True)``: what the window holds besides (the clip's
 display points, each result's FramePoints), through opening the clip, rectify on and three
-moves of every joint.
+moves of every joint; and the same with each rectified result measured as the window's
+contact editor does (``contact_edits.live_metrics`` and ``detected``, after each step).
 
 Printed: a table per rig (ms, peak MB, peak / channel-matrix bytes), the log-log slope of each
 step's time over the lengths (overall and from the second length up), the ratio of each time to
@@ -245,10 +248,12 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     """[(step, seconds, RSS after, peak so far)] through the whole pipeline in this process;
     ``trim``: the heap's free pages returned after each step (the session idle after a
     result: eqapp.core.memory.release_free_memory)."""
+    from eqapp.core.document.display import FramePoints
     from eqapp.core.edit.equalizer import Equalizer
     from eqapp.core.feet.rectify import rectify
     from eqapp.core.memory import release_free_memory
     from eqapp.core.motion.bvh import load_bvh, save_bvh
+    from eqapp.core.motion.units import guess_units
 
     rows, state = [], {}
 
@@ -273,8 +278,12 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     # ``current``
     step("rectify", lambda: rectify(state.pop("apply"), motion, contacts))
     if window:  # the window: each move rectified against the reference's cached plan
+        units = guess_units(motion)
         for k in range(3):
             G[:, 0] = 1.31 + 0.01 * k
+            # what the window keeps of the result on screen while the next is computed: its
+            # points, every frame, without its motion (Session.recompute, Result.let_go)
+            state["rectify"] = FramePoints(state["rectify"], units).detached()
             move = lambda: rectify(eq.apply_matrix(G), motion, contacts)  # noqa: E731
             step(f"move+rectify {k + 1}", move, "rectify")
     else:
@@ -283,12 +292,16 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
     return [rows, motion.channels.nbytes]
 
 
-def session_breakdown(path: Path, trim: bool = True) -> list:
+def session_breakdown(path: Path, trim: bool = True, measure: bool = False) -> list:
     """[(step, seconds, RSS after, peak so far)] of the window's own document
     (``Session(sync=True)``, what the window holds: the clip's display points, the
     decomposition and its contacts, the shown Result with its FramePoints): open the clip
     (decompose, the first result), rectify on, then three moves of every joint's A gain. The
-    heap's free pages are returned after each step, as the window's idle handler does."""
+    heap's free pages are returned after each step, as the window's idle handler does.
+    ``measure``: each rectified result measured as the window's contact editor does after it
+    arrives (live metrics and the contacts found on it; on its own thread in the window,
+    here after the step)."""
+    from eqapp.core.document import contact_edits
     from eqapp.core.document.session import Session
     from eqapp.core.memory import release_free_memory
 
@@ -297,6 +310,10 @@ def session_breakdown(path: Path, trim: bool = True) -> list:
     def step(name, state_of):
         start = time.perf_counter()
         session.set_state(state_of())
+        s = session
+        if measure and s.state.rectify and s.contacts is not None and s.output is not None:
+            contact_edits.live_metrics(s.output, s.clip, s.contacts)
+            contact_edits.detected(s.output, s.units)
         if trim:
             release_free_memory()
         rows.append((name, time.perf_counter() - start, *_rss_pair()))
@@ -316,7 +333,7 @@ def _print_breakdown(n_frames: int) -> None:
     bare = _run_child(CLIP, "imports", 1)["peak"]  # numpy, scipy, the pipeline's modules
     with tempfile.TemporaryDirectory() as tmp:
         path = _build(Path(tmp), "cmu31", n_frames)
-        for mode in ("batch", "window", "window-trim", "session"):
+        for mode in ("batch", "window", "window-trim", "session", "session+metrics"):
             cmd = [sys.executable, __file__, "--one", str(path), mode]
             done = subprocess.run(cmd, capture_output=True, text=True, check=True)
             rows, channels = json.loads(done.stdout.strip().splitlines()[-1])
@@ -325,6 +342,8 @@ def _print_breakdown(n_frames: int) -> None:
                 "window": "window path",
                 "window-trim": "window path, the heap's free pages returned after each step",
                 "session": "the window's Session (sync), free pages returned after each step",
+                "session+metrics": "the same, each rectified result measured as the contact "
+                "editor does",
             }[mode]
             print(f"\n{n_frames} frames x 31 joints, {title} (channels {channels / 2**20:.0f} MB)")
             for name, seconds, rss, peak in rows:
@@ -446,8 +465,9 @@ def main() -> None:
         "--before", metavar="TREE", help="also run each measurement on this checkout; print ratios"
     )
     args = parser.parse_args()
-    if args.one and args.one[1] == "session":
-        print(json.dumps(session_breakdown(Path(args.one[0]))))
+    if args.one and args.one[1] in ("session", "session+metrics"):
+        metrics = args.one[1] == "session+metrics"
+        print(json.dumps(session_breakdown(Path(args.one[0]), measure=metrics)))
         return
     if args.one and args.one[1] in ("batch", "window", "window-trim"):
         mode = args.one[1]
