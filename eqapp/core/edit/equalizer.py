@@ -333,19 +333,25 @@ class Equalizer:
         joints_changed = np.unique(self._column_joint[changed_cols])
         patches = dict(last.patches)  # channel column → (F,) values, where not the input's
         R, t = OverlayPieces(self._input_R, last.R.own), list(last.t)
-        rot_joints = joints_changed[self._rotating[joints_changed]]
-        if rot_joints.size:
-            self._update_rotations(rot_joints, W, unit_cols, R, patches)
         t_cols = changed_cols[self._col_kind[changed_cols] == 1]
-        if t_cols.size:
+        if t_cols.size:  # first: forward kinematics follows each chunk of rotations
             self._update_translations(t_cols, W, unit_cols, t, patches)
         # the input's world rotations where the joint has not moved (never all read)
         Rg, pg = OverlayPieces(last.Rg.base, last.Rg.own), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
-        # a long clip: each moved joint's world rotations let go once its children have
-        # theirs, what rebuilds them kept instead (2.8x the channels for every joint's)
-        release = _world_release(sk, R, Rg, moved) if self._compact else None
-        forward_pieces(sk.parents, R, t, Rg, pg, moved, release=release)
+        steps = _ForwardSteps(sk.parents, R, t, Rg, pg, moved)
+        rot_joints = joints_changed[self._rotating[joints_changed]]
+        if self._compact:
+            # a long clip: each moved joint's world rotations let go once its children have
+            # theirs, what rebuilds them kept instead (2.8x the channels for every joint's)
+            if rot_joints.size:
+                self._update_rotations(rot_joints, W, unit_cols, R, patches)
+            release = _world_release(sk, R, Rg, moved)
+            forward_pieces(sk.parents, R, t, Rg, pg, moved, release=release)
+        else:
+            if rot_joints.size:
+                self._update_rotations(rot_joints, W, unit_cols, R, patches, steps)
+            steps.finish()
         for a in (*patches.values(), *R.own.values(), *t, *Rg.own.values(), *pg):
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
@@ -353,7 +359,9 @@ class Equalizer:
         self._scratch.offer(last.R.own.get(int(j)) for j in rot_joints)
         return self._motion_of(self._state, last, moved)
 
-    def _update_rotations(self, joints, W, unit_cols, R, patches) -> None:
+    def _update_rotations(self, joints, W, unit_cols, R, patches, steps=None) -> None:
+        """``steps``: the forward kinematics told of each chunk's joints once their local
+        rotations are made (it runs as far as it can while they are in cache)."""
         smap, sk = self._map, self.motion.skeleton
         n_rot = 3 if self.rotations == "rotvec" else None
         edited = []
@@ -381,6 +389,8 @@ class Equalizer:
         # keeps each chunk's alone
         whole = not self._compact and not isinstance(self._bands, SpectralBands)
         S = self._rotation_vectors(W, joints) if whole else None
+        if steps is not None:
+            steps.expect(joints)
         start = 0
         while start < len(joints):
             order = orders[joints[start]]
@@ -390,12 +400,30 @@ class Equalizer:
             part = slice(start, stop)
             S_part = self._rotation_vectors(W, joints[part]) if S is None else S[part]
             self._rotvec_chunk(joints[part], S_part, K[part], R, patches)
+            if steps is not None:
+                steps.done(joints[part])
             start = stop
 
     def _rotation_vectors(self, W, joints) -> np.ndarray:
-        """(k, 3, F) the weighted sums of ``joints``' rotation-vector columns."""
+        """(k, 3, F) the weighted sums of ``joints``' rotation-vector columns: a view of a
+        (3, k, F) array, so that a component's rows of consecutive joints are one contiguous
+        block (the exp map's ufuncs buffered and copied the interleaved ones: 2 MB a change
+        of every joint)."""
         cols = np.concatenate([self._map.joint_columns[j][:3] for j in joints])
-        return self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
+        out = np.empty((3, len(joints), self.motion.n_frames)).transpose(1, 0, 2)
+        runs = np.flatnonzero(np.diff(cols) != 1) + 1  # where a run of consecutive ones starts
+        if isinstance(self._bands, SpectralBands) or len(runs) >= _RUNS or np.any(runs % 3):
+            out[...] = self.weighted_sum(W, as_index(cols)).reshape(len(joints), 3, -1)
+            return out
+        # a run of whole joints at a time, its bands read in place (as weighted_sum does)
+        k_bands = self._bands.shape[1]
+        for start, stop in zip((0, *runs), (*runs, len(cols)), strict=True):
+            c = slice(int(cols[start]), int(cols[stop - 1]) + 1)
+            n = (stop - start) // 3
+            weights = W.T[c].reshape(n, 3, 1, k_bands)
+            bands = self._bands[c].reshape(n, 3, k_bands, -1)
+            np.matmul(weights, bands, out=out[start // 3 : stop // 3, :, None])
+        return out
 
     def _rotvec_chunk(self, joints, S, K, R, patches) -> None:
         """R and the Euler channels of ``joints`` (one rotation order) from their rotation
@@ -651,6 +679,41 @@ class _RotvecJoint:
         return out
 
 
+class _ForwardSteps:
+    """Forward kinematics of the ``moved`` joints (parents first) run in steps: each as far
+    as the joints whose local rotations are final allow (:meth:`done` after a chunk of
+    them), so a chunk's rotations are read back while still in cache (a change of every
+    joint: 6 MB of them otherwise read again from memory); the same per-joint arithmetic,
+    the same values."""
+
+    def __init__(self, parents, R, t, Rg, pg, moved):
+        self._args = (parents, R, t, Rg, pg)
+        self._todo = [int(j) for j in moved]
+        self._at = 0
+        self._waiting: set[int] = set()
+
+    def expect(self, joints) -> None:
+        """The ``joints`` whose local rotations are still to be made."""
+        self._waiting = {int(j) for j in joints}
+
+    def done(self, joints) -> None:
+        """The ``joints``' local rotations are made: on as far as the order allows."""
+        self._waiting.difference_update(int(j) for j in joints)
+        self._run()
+
+    def finish(self) -> None:
+        self._waiting.clear()
+        self._run()
+
+    def _run(self) -> None:
+        todo, stop = self._todo, self._at
+        while stop < len(todo) and todo[stop] not in self._waiting:
+            stop += 1
+        if stop > self._at:
+            forward_pieces(*self._args, todo[self._at : stop])
+            self._at = stop
+
+
 def _raw(pieces: OverlayPieces, j: int):
     """What ``pieces`` holds for joint ``j``: its own value as it is (an array or what
     rebuilds it), else the base's array."""
@@ -733,13 +796,15 @@ class _EulerLater:
         return one
 
 
-@dataclass(frozen=True, eq=False)
 class _LaterColumn:
-    """One channel column of an _EulerLater chunk: its ``axis`` of its ``joint``-th joint."""
+    """One channel column of an _EulerLater chunk: its ``axis`` of its ``joint``-th joint
+    (a plain class with slots: a change of every joint makes one per rotation channel, and a
+    frozen dataclass's construction cost 3x as much; never changed once made)."""
 
-    chunk: _EulerLater
-    axis: int
-    joint: int
+    __slots__ = ("axis", "chunk", "joint")
+
+    def __init__(self, chunk: _EulerLater, axis: int, joint: int):
+        self.chunk, self.axis, self.joint = chunk, axis, joint
 
     @property
     def key(self) -> object:

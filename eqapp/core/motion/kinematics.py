@@ -97,6 +97,7 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, rel
     mine = set(joints)
     # per parent its last child here: after that one its rotations are released
     last_child = {int(parents[j]): j for j in joints} if release is not None else {}
+    tmp: list[np.ndarray] = []  # one temporary for every joint's product (it stays in cache)
     for j in joints:
         local = replaced[j] if j in replaced else R[j]  # R[j] may be made when read
         p = parents[j]
@@ -105,7 +106,7 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, rel
         elif j in known:
             Rg[j], pg[j] = known[j], child_world(Rg[p], pg[p], None, t[j])[1]
         else:
-            Rg[j], pg[j] = child_world(Rg[p], pg[p], local, t[j])
+            Rg[j], pg[j] = child_world(Rg[p], pg[p], local, t[j], tmp=tmp)
         if release is not None:
             if p in mine and last_child[p] == j:
                 Rg[p] = release(int(p))
@@ -113,13 +114,15 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, rel
                 Rg[j] = release(j)
 
 
-def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None):
+def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None, tmp=None):
     """A joint's world rotation (3, 3, F) and position (3, F) from its parent's and its own
     local ``R`` (None: keep ``out_R``, already known) and ``t``; into ``out_R``/``out_p``
     when given, else new arrays. The one step of forward kinematics, frames last.
+    ``tmp``: a list holding the product's temporary (filled here when empty), for a caller
+    that steps through many joints.
     """
     if R is not None:
-        out_R = _rotate_fl(parent_R, R, out_R)
+        out_R = _rotate_fl(parent_R, R, out_R, tmp)
     if t.ndim == 2 and t.strides[-1] == 0 and parent_R.strides[-1] == parent_R.itemsize:
         # a constant OFFSET: its 3 values, not buffered (the same sum where the frames are
         # the rows: the other layouts einsum sums in another order)
@@ -130,13 +133,21 @@ def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None):
     return out_R, out_p
 
 
-def _rotate_fl(A: np.ndarray, B: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+def _rotate_fl(A: np.ndarray, B: np.ndarray, out: np.ndarray | None, held=None) -> np.ndarray:
     """A·B of (3, 3, F) stacks: Σ_m A[:, m]·B[m] as three broadcast products of (3, 3, F)
     added in order m = 0, 1, 2 (einsum's sum, the same bits, without zeroing ``out`` and
-    its 27 row loops)."""
+    its 27 row loops). ``held``: a list with the temporary to reuse, or empty (filled)."""
+    shape = A.shape if A.shape == B.shape else np.broadcast_shapes(A.shape, B.shape)
     if out is None:
-        out = np.empty(np.broadcast_shapes(A.shape, B.shape))
-    tmp = np.empty(out.shape)
+        out = np.empty(shape)
+    if held:
+        tmp = held[0]
+    else:
+        tmp = np.empty(shape)
+        if held is not None:
+            held.append(tmp)
+    if tmp.shape != out.shape:  # a caller's stacks of another length: not shared
+        tmp = np.empty(out.shape)
     np.multiply(A[:, 0, None], B[None, 0], out=out)
     np.multiply(A[:, 1, None], B[None, 1], out=tmp)
     out += tmp

@@ -264,8 +264,10 @@ def _half_angles(u: np.ndarray, out: np.ndarray) -> None:
         out += c
         out *= u
     out += _HALF_SERIES[-1]
-    far = u > _SERIES_LIMIT
-    if far.any():  # large angles (a few: gains above 1 on large turns)
+    # large angles (a few: gains above 1 on large turns): the maximum reads u once and writes
+    # no mask where there are none (a NaN maximum, where NaNs may hide some, looks for them)
+    if not u.max(initial=0.0) <= _SERIES_LIMIT:
+        far = u > _SERIES_LIMIT
         theta = np.sqrt(u[far])
         t = np.tan(theta * 0.25)
         t2 = t * t
