@@ -318,7 +318,7 @@ class Equalizer:
         self._t_index = {int(c): k for k, c in enumerate(smap.translation_columns)}
         self._rotating = np.array([bool(o) for o in sk.rotation_orders])
         if self.rotations == "rotvec" and len(smap._rot_joints):
-            self._exp_K = rotvec_coefficients(smap._mean_q)  # (Jr, 9, 10)
+            self._exp_K = rotvec_coefficients(smap._mean_q)  # (Jr, 4, 4)
         self._compact = 72 * int(self._rotating.sum()) * m.n_frames > DENSE_ROTATIONS_BYTES
 
     def _apply_weights(self, W: np.ndarray) -> Motion:
@@ -645,7 +645,7 @@ def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np
 
 class _RotvecChunk:
     """The local rotations M · exp(v) of one chunk of joints held as their rotation vectors
-    ``S`` (k, 3, F) and M's coefficients ``K`` (k, 9, 10): a third of the (3, 3, k, F)
+    ``S`` (k, 3, F) and M's left-product matrices ``K`` (k, 4, 4): a third of the (3, 3, k, F)
     matrices, which :meth:`matrices` rebuilds (the same elementwise arithmetic per joint as
     the whole chunk's: the same values)."""
 

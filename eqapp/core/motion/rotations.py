@@ -186,44 +186,17 @@ def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarr
     return out
 
 
-#: The ten products e_m·e_n of a quaternion's components (x, y, z, w order) that
-#: :func:`rotvec_matrices_fl` expands a rotation matrix over.
-_PAIRS = ((0, 0), (1, 1), (2, 2), (3, 3), (0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
-#: Rows of rotvec_matrices_fl's scratch (ROTVEC_SCRATCH_ROWS, k, F): the ten products, the
-#: quaternion's four components and one more temporary.
-ROTVEC_SCRATCH_ROWS = len(_PAIRS) + 5
-
-
-def _matrix_forms() -> np.ndarray:
-    """(3, 3, 4, 4) symmetric C with R(q)_ab = qᵀ C_ab q for a unit quaternion q (x, y, z, w)."""
-    C = np.zeros((3, 3, 4, 4))
-    C[0, 0] = np.diag([1.0, -1.0, -1.0, 1.0])
-    C[1, 1] = np.diag([-1.0, 1.0, -1.0, 1.0])
-    C[2, 2] = np.diag([-1.0, -1.0, 1.0, 1.0])
-    # R_ab = 2(q_a q_b ± w q_c) off the diagonal, (a, b, c) a permutation of (x, y, z)
-    for a, b, c, sign in (
-        (0, 1, 2, -1.0),
-        (1, 0, 2, 1.0),
-        (0, 2, 1, 1.0),
-        (2, 0, 1, -1.0),
-        (1, 2, 0, -1.0),
-        (2, 1, 0, 1.0),
-    ):
-        M = C[a, b]
-        M[a, b] = M[b, a] = 1.0
-        M[3, c] = M[c, 3] = sign
-    return C
+#: Rows of rotvec_matrices_fl's scratch (ROTVEC_SCRATCH_ROWS, k, F): e's five rows (its
+#: components, sin(θ/2)/θ), then the product's four and the products of its components.
+ROTVEC_SCRATCH_ROWS = 15
 
 
 def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
-    """(k, 9, 10) K with M · exp(v) = K · (the ten products of e's components) per frame, for
-    (k, 4) scalar-last mean quaternions M and e = (sin(θ/2) v/θ, cos(θ/2)) the quaternion of v.
-
-    M ⊗ e is linear in e (a 4×4 matrix L of M), the rotation matrix of a unit quaternion q
-    quadratic in q (R_ab = qᵀ C_ab q), so R_ab = eᵀ (Lᵀ C_ab L) e: one small matrix product.
-    """
+    """(k, 4, 4) L with M ⊗ e = L · e for (k, 4) scalar-last mean quaternions M and any
+    quaternion e (x, y, z, w): the left product by M, linear in e (rows: the product's x, y,
+    z, w; columns: e's)."""
     px, py, pz, pw = np.asarray(mean_q, dtype=np.float64).reshape(-1, 4).T
-    L = np.stack(  # rows: (M ⊗ e)_x, _y, _z, _w; columns: e_x, e_y, e_z, e_w
+    return np.stack(
         [
             np.stack([pw, -pz, py, px], -1),
             np.stack([pz, pw, -px, py], -1),
@@ -232,42 +205,47 @@ def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
         ],
         -2,
     )
-    Q = np.einsum("kcm,abcd,kdn->kabmn", L, _matrix_forms(), L)
-    K = np.empty((len(px), 9, len(_PAIRS)))
-    for i, (m, n) in enumerate(_PAIRS):
-        K[:, :, i] = (Q[..., m, n] if m == n else Q[..., m, n] + Q[..., n, m]).reshape(-1, 9)
-    return K
 
 
-#: Series of cos(θ/2) and sin(θ/2)/θ in u = θ² (rows), highest power first, for Horner's rule:
-#: (-1)^n u^n / (4^n (2n)!) and (-1)^n u^n / (2 · 4^n (2n+1)!), n < 12. For θ <= π the first
-#: term left out is below 1e-19 and the alternating sums' rounding about 1 ulp of 1 (tan's is
-#: as large): the same values as the half-angle formulas to 1e-15, in 0.65x their time.
-_HALF_SERIES = (
-    np.array(
-        [
-            [(-1.0) ** n / (4.0**n * math.factorial(2 * n)) for n in range(11, -1, -1)],
-            [(-1.0) ** n / (2.0 * 4.0**n * math.factorial(2 * n + 1)) for n in range(11, -1, -1)],
-        ]
-    )
-    .T[:, :, None, None]
-    .copy()
-)  # (12, 2, 1, 1): a Horner step is one ufunc call on both rows
-#: Beyond this θ² the series' rounding grows (cosh θ/2 ulps): there tan(θ/4) as before.
+#: Series of h = 2 sin(θ/4)/θ in u = θ², highest power first, for Horner's rule:
+#: (-1)^n u^n / (2 · 16^n (2n+1)!), n < 9. For θ <= π the first term left out is below 1e-19.
+#: From it, sin²(θ/4) = h²u/4, so cos(θ/2) = 1 - h²u/2 and sin(θ/2)/θ = h·cos(θ/4), cos(θ/4) =
+#: √(1 - h²u/4) >= √½ (well conditioned): one series of 9 terms on one row where the two of
+#: 12 terms for cos(θ/2) and sin(θ/2)/θ were 44 passes over the joints' frames (0.6x the time,
+#: within 2.5e-16 of cos(θ/2), 1 ulp of sin(θ/2)/θ; the half-angle formulas through libm's tan,
+#: which numpy takes one value at a time, 1.5x as slow again).
+_QUARTER_SERIES = np.array(
+    [(-1.0) ** n / (2.0 * 16.0**n * math.factorial(2 * n + 1)) for n in range(8, -1, -1)]
+)
+#: Beyond this θ² the series' rounding grows (cosh θ/4 ulps): there tan(θ/4) as before.
 _SERIES_LIMIT = np.pi**2
 
 
-def _half_angles(u: np.ndarray, out: np.ndarray) -> None:
-    """``out`` (2, k, F) ← cos(θ/2), sin(θ/2)/θ of θ² = ``u`` (k, F)."""
-    np.multiply(u, _HALF_SERIES[0], out=out)
-    for c in _HALF_SERIES[1:-1]:
-        out += c
-        out *= u
-    out += _HALF_SERIES[-1]
+def _half_angles(u: np.ndarray, out: np.ndarray, tmp: np.ndarray | None = None) -> None:
+    """``out`` (2, k, F) ← cos(θ/2), sin(θ/2)/θ of θ² = ``u`` (k, F); ``tmp`` (k, F) scratch."""
+    w, h = out  # h: the series, then sin(θ/2)/θ
+    c4 = np.empty(u.shape) if tmp is None else tmp
     # large angles (a few: gains above 1 on large turns): the maximum reads u once and writes
     # no mask where there are none (a NaN maximum, where NaNs may hide some, looks for them)
-    if not u.max(initial=0.0) <= _SERIES_LIMIT:
-        far = u > _SERIES_LIMIT
+    far = None if u.max(initial=0.0) <= _SERIES_LIMIT else u > _SERIES_LIMIT
+    np.multiply(u, _QUARTER_SERIES[0], out=h)
+    for c in _QUARTER_SERIES[1:-1]:
+        h += c
+        h *= u
+    h += _QUARTER_SERIES[-1]
+    np.multiply(h, h, out=w)
+    w *= u  # h²u = 4 sin²(θ/4)
+    np.multiply(w, -0.25, out=c4)
+    c4 += 1.0
+    if far is None:
+        np.sqrt(c4, out=c4)  # cos(θ/4)
+    else:
+        with np.errstate(invalid="ignore"):  # negative far out: those are replaced below
+            np.sqrt(c4, out=c4)
+    w *= -0.5
+    w += 1.0  # cos(θ/2)
+    h *= c4  # sin(θ/2)/θ
+    if far is not None:
         theta = np.sqrt(u[far])
         t = np.tan(theta * 0.25)
         t2 = t * t
@@ -277,52 +255,79 @@ def _half_angles(u: np.ndarray, out: np.ndarray) -> None:
 
 
 def rotvec_matrices_fl(
-    K: np.ndarray,
+    L: np.ndarray,
     x: np.ndarray,
     y: np.ndarray,
     z: np.ndarray,
     out: np.ndarray,
     scratch: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its coefficients
-    ``K`` (k, 9, 10) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
+    """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its left-product
+    matrices ``L`` (k, 4, 4) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
 
-    e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2)/θ and cos(θ/2) by
-    their series in θ² (:func:`_half_angles`: 0.65x the time of tan(θ/4) and the
-    half-angle identities, which numpy's float64 tan, sin and cos take from libm one value
-    at a time), then the ten products of e's components and one batched matrix product with K.
+    e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2)/θ and cos(θ/2)
+    from one series in θ² (:func:`_half_angles`: numpy's float64 tan, sin and cos take libm's
+    one value at a time), q = M ⊗ e by one batched matrix product, then R(q) from the products
+    of q's components (R_ab = qᵀ C_ab q, homogeneous: 26 passes, where the ten products of e's
+    and a 9×10 matrix product per joint cost 1.6x the instructions).
     ``scratch``: (ROTVEC_SCRATCH_ROWS, k' >= k, F) for the temporaries (a caller that moves
     many times keeps one: fresh pages for them cost as much as their arithmetic).
     """
     k, n_frames = np.shape(x)
     if scratch is None:
         scratch = np.empty((ROTVEC_SCRATCH_ROWS, k, n_frames))
-    P, e = scratch[: len(_PAIRS), :k], scratch[len(_PAIRS) :, :k]
-    # every ufunc writes a contiguous (k, F) block: into interleaved rows (a (k, 10, F)
-    # array's [:, i]) numpy buffers and copies, and beside them it cannot rule out overlap
-    # e's components, then sin(θ/2)/θ beside cos(θ/2)
+    rows = scratch[:, :k]
+    # every ufunc writes a contiguous (k, F) block: into interleaved rows (a (k, 4, F)
+    # array's [:, i]) numpy buffers and copies, and beside them it cannot rule out overlap.
+    # e's components, then cos(θ/2) beside sin(θ/2)/θ; u and its temporary in rows that
+    # are free until q is made
+    e, u, tmp = rows[10:15], rows[8], rows[9]
     ex, ey, ez, _, t = e
-    # scratch until the products are written, those two last
-    u, tmp = P[-2:]
     np.multiply(x, x, out=u)
     np.multiply(y, y, out=tmp)
     u += tmp
     np.multiply(z, z, out=tmp)
     u += tmp  # θ²
-    _half_angles(u, e[3:])
-    np.multiply(z, t, out=ez)
-    np.multiply(y, t, out=ey)
+    _half_angles(u, e[3:], tmp)
     np.multiply(x, t, out=ex)
-    for i, (m, n) in enumerate(_PAIRS):
-        np.multiply(e[m], e[n], out=P[i])
-    P = P.transpose(1, 0, 2)  # (k, 10, F): per joint a (10, F) matrix of row stride k·F
-    # out (3, 3, k, F) seen as (k, 9, F): a view whenever out's (3, 3) axes merge
-    target = out.transpose(2, 0, 1, 3).reshape(k, 9, n_frames)
-    if np.shares_memory(target, out):
-        np.matmul(K, P, out=target)
-    else:
-        out[...] = np.matmul(K, P).reshape(k, 3, 3, n_frames).transpose(1, 2, 0, 3)
+    np.multiply(y, t, out=ey)
+    np.multiply(z, t, out=ez)
+    q = rows[0:4]
+    # per joint (4, 4)·(4, F), rows of stride k'·F: BLAS reads and writes them in place
+    np.matmul(L, e[:4].transpose(1, 0, 2), out=q.transpose(1, 0, 2))
+    _quaternion_matrices(q, rows[4:13], out)
     return out
+
+
+def _quaternion_matrices(q: np.ndarray, rows: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (3, 3, k, F) ← R(q) of the quaternions ``q`` (4, k, F) (x, y, z, w), not
+    assumed unit: the homogeneous form (w² + x² - y² - z² on the diagonal, 2(xy - zw) …
+    off it); ``rows`` (9, k, F) scratch. Doubling is exact: 2x·y is 2(x·y) to the bit."""
+    qx, qy, qz, qw = q
+    xx, yy, zz, ww, x2, y2, z2, a, b = rows
+    np.multiply(qx, qx, out=xx)
+    np.multiply(qy, qy, out=yy)
+    np.multiply(qz, qz, out=zz)
+    np.multiply(qw, qw, out=ww)
+    np.add(qx, qx, out=x2)
+    np.add(qy, qy, out=y2)
+    np.add(qz, qz, out=z2)
+    np.subtract(ww, zz, out=a)
+    np.subtract(xx, yy, out=b)
+    np.add(a, b, out=out[0, 0])
+    np.subtract(a, b, out=out[1, 1])
+    np.add(ww, zz, out=a)
+    np.add(xx, yy, out=b)
+    np.subtract(a, b, out=out[2, 2])
+    for (i, j), (m, n), (r, s) in (  # out[i, j], out[j, i] = 2mn ∓ 2rs
+        ((0, 1), (x2, qy), (z2, qw)),
+        ((1, 2), (y2, qz), (x2, qw)),
+        ((2, 0), (z2, qx), (y2, qw)),
+    ):
+        np.multiply(m, n, out=a)
+        np.multiply(r, s, out=b)
+        np.subtract(a, b, out=out[i, j])
+        np.add(a, b, out=out[j, i])
 
 
 #: Joint-frames per step of euler_nearest_fl (a joint at least): its temporaries stay small.
