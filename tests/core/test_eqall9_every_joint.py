@@ -10,7 +10,7 @@ from eqapp.core.edit.equalizer import Equalizer, _ForwardSteps
 from eqapp.core.motion.bvh import parse_bvh
 from eqapp.core.motion.kinematics import forward_pieces
 from eqapp.core.motion.motion import Motion
-from eqapp.core.motion.rotations import _half_angles
+from eqapp.core.motion.rotations import _half_angles, _quaternion_matrices
 
 from ._clips import load_clip
 
@@ -137,3 +137,15 @@ def test_half_angles_mend_large_angles_beside_a_nan():
     ok = ~np.isnan(theta[0])
     np.testing.assert_allclose(out[0, 0, ok], np.cos(theta[0, ok] / 2), atol=4e-16)
     np.testing.assert_allclose(out[1, 0, ok], np.sin(theta[0, ok] / 2) / theta[0, ok], atol=4e-16)
+
+
+def test_quaternion_matrices_are_the_homogeneous_form():
+    """R(q) of any quaternion: c²·R(q/c), a unit one's the rotation (as the mean's 9×10
+    coefficients gave it: no unit norm assumed)."""
+    q = Rotation.random(400, random_state=9).as_quat().T[:, None]  # (4, 1, F)
+    out, rows = np.empty((3, 3, 1, 400)), np.empty((9, 1, 400))
+    _quaternion_matrices(q, rows, out)
+    want = Rotation.from_quat(q[:, 0].T).as_matrix()
+    np.testing.assert_allclose(out[:, :, 0].transpose(2, 0, 1), want, atol=1e-15)
+    _quaternion_matrices(3.0 * q, rows, out)
+    np.testing.assert_allclose(out[:, :, 0].transpose(2, 0, 1), 9.0 * want, atol=1e-14)
