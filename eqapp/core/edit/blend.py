@@ -27,7 +27,7 @@ import numpy as np
 from ..motion.motion import Motion
 from .bands import band_names, check_options, decompose, default_levels, format_bands
 from .equalizer import Equalizer
-from .matching import matched
+from .retarget import hanging, lacking, on_reference, one_convention, rehung
 from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
 from .warp import alignment
@@ -44,13 +44,14 @@ def blend(
     levels: int | None = None,
     rotations: str = "rotvec",
     mode: str = "antireflect",
+    carried_from: Motion | None = None,
 ) -> Motion:
     """The band-by-band blend of ``clips`` on the first clip's timeline and skeleton.
 
     ``weights``: band → one weight per clip; a band not named takes the first clip's
     ([1, 0, …]). ``warp``: None (clips in phase: same time, same pose; a shorter clip holds
     its end), "auto", a list of (t_ref, t_other) pairs (two clips), or one such list (or
-    None / "auto") per clip after the first.
+    None / "auto") per clip after the first. ``carried_from``: see :class:`BlendMix`.
     """
     if len(clips) < 1:
         raise ValueError("blend needs at least one clip")
@@ -58,7 +59,9 @@ def blend(
     levels = default_levels(clips[0].fps) if levels is None else levels
     W = check_blend_weights(weights, band_names(levels), len(clips))
     needed = [bool(v) for v in np.any(W, axis=0)]  # a clip weighted 0 everywhere is not read
-    mix = BlendMix(clips, warp, wavelet, transform, levels, rotations, mode, needed)
+    mix = BlendMix(
+        clips, warp, wavelet, transform, levels, rotations, mode, needed, carried_from=carried_from
+    )
     return mix.rebuild(W)
 
 
@@ -81,9 +84,13 @@ class BlendMix:
         mode: str = "antireflect",
         needed: Sequence[bool] | None = None,
         equalizer: Equalizer | None = None,
+        carried_from: Motion | None = None,
     ):
         """``needed``: per clip, whether to decompose it (default all; a clip left out must
-        get zero weights in :meth:`apply`)."""
+        get zero weights in :meth:`apply`). ``carried_from``: the unedited clip the first
+        one is an edit of, whose motion a clip of another rig is carried onto the first's
+        skeleton by (:func:`~.retarget.on_reference`): then the blend derives for an edited
+        first clip (:meth:`rereferenced`) whatever rigs the others are."""
         if len(clips) < 1:
             raise ValueError("blend needs at least one clip")
         check_options(transform, mode, levels)
@@ -105,7 +112,11 @@ class BlendMix:
         self._turns: list = [None] * len(clips)  # and the heading turn put on it
         #: per clip, the signal columns of the reference's joints it lacks (the reference's)
         self._missing: list[np.ndarray] = [np.zeros(0, dtype=np.intp)] * len(clips)
+        #: per clip, the joints it lacks that others it has hang below (retarget.rehung)
+        self._hanging: list[list[int]] = [[] for _ in clips]
         needed = [True] * len(clips) if needed is None else list(needed)
+        #: whether a clip of another rig was carried by the first clip's own motion
+        self._carried = False
         self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
         #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
         self.times: list[np.ndarray | None] = [None] * len(clips)
@@ -118,14 +129,20 @@ class BlendMix:
                 continue
             signals = self.smap.signals
             if k:
-                clip = matched(ref, clip, "blend")  # on the reference's names and unit
+                missing = lacking(ref, clip)
+                self._carried |= carried_from is None and not one_convention(ref, clip)
+                # on the reference's joints and unit
+                clip = on_reference(ref, clip, "blend", carried_from=carried_from)
                 in_phase, self.times[k] = alignment(ref, clip, warps[k - 1])
                 self._in_phase[k] = in_phase
+                carried = in_phase.skeleton.names == ref.skeleton.names
+                self._hanging[k] = hanging(ref, missing) if carried else []
+                in_phase = rehung(ref, in_phase, self._hanging[k])
                 if ref.n_frames and in_phase.n_frames:
                     self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
                     in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
                 signals = self.smap.signals_of(in_phase, strict=False)
-                self._missing[k] = self._lacking(in_phase)
+                self._missing[k] = self.smap.columns(missing)
                 signals[:, self._missing[k]] = self.smap.signals[:, self._missing[k]]
             self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
 
@@ -136,10 +153,12 @@ class BlendMix:
         moved) of every clip, and of an other clip's body root when its heading turn moved;
         the engine keeps its last result for every other joint. None when the blend cannot be
         derived so: an "auto" warp (the alignment depends on the reference's every pose),
-        Euler signals, another frame rate or length, or no engine built yet."""
+        Euler signals, another frame rate or length, a clip of another rig carried by the
+        reference's own motion (no ``carried_from``) or no engine built yet."""
         ref = self.smap.motion
         if (
             self._engine is None
+            or self._carried
             or self.smap.rotations != "rotvec"
             or any(isinstance(w, str) for w in self._warps)
             or reference.frame_time != ref.frame_time
@@ -156,8 +175,10 @@ class BlendMix:
         new._turns = list(self._turns)
         self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
         for k in range(1, len(self.clip_bands)):
-            new._turns[k] = heading_turn(reference, self._other(k), smap.up_axis)
-            touched |= self._redo_other(full, k, smap, new._turns[k], set(touched))
+            clip = self._other(k, reference)
+            new._turns[k] = heading_turn(reference, clip, smap.up_axis)
+            redo = touched | self._hung_below(k, touched)
+            touched |= self._redo_other(full, k, clip, smap, new._turns[k], redo)
         full.setflags(write=False)
         B = len(self.bands)
         new.clip_bands = [
@@ -166,12 +187,11 @@ class BlendMix:
         new._engine = self._engine.rereferenced(reference, smap, full, sorted(touched))
         return new
 
-    def _redo_other(self, full: np.ndarray, k: int, smap: SignalMap, turn, redo: set) -> set:
-        """Other clip ``k``'s bands of the joints ``redo`` in ``full`` under the new reference's
-        map ``smap`` and heading ``turn`` (and of its body root when the turn moved); returns
-        the joints redone."""
+    def _redo_other(self, full, k: int, clip: Motion, smap: SignalMap, turn, redo: set) -> set:
+        """Other clip ``k``'s bands of the joints ``redo`` in ``full`` from ``clip`` (it in
+        phase with the new reference) under the new reference's map ``smap`` and heading
+        ``turn`` (and of its body root when the turn moved); returns the joints redone."""
         root = None
-        clip = self._other(k)
         if not _same_turn(turn, self._turns[k]):
             j, angle, shift = turn
             L, T = turned_root(clip, j, angle, shift, smap.up_index)
@@ -184,18 +204,20 @@ class BlendMix:
         self._redo(full, k, signals, redo)
         return redo
 
-    def _other(self, k: int) -> Motion:
-        """Other clip ``k`` in phase with the reference (every clip is, once the engine is
-        built: it raises for one left unprepared)."""
+    def _other(self, k: int, reference: Motion) -> Motion:
+        """Other clip ``k`` in phase with ``reference``, its joints hanging on ones it lacks
+        rehung on the reference's (every clip is prepared once the engine is built: it raises
+        for one left unprepared)."""
         clip = self._in_phase[k]
         assert clip is not None
-        return clip
+        return rehung(reference, clip, self._hanging[k])
 
-    def _lacking(self, clip: Motion) -> np.ndarray:
-        """The signal columns of the reference's joints ``clip`` has no joint named as."""
-        theirs = set(clip.skeleton.names)
-        sk = self.smap.skeleton
-        return self.smap.columns([j for j in range(sk.n_joints) if sk.names[j] not in theirs])
+    def _hung_below(self, k: int, joints: set) -> set:
+        """The children of those of ``joints`` that other clip ``k`` lacks between joints it
+        has: rehung on an edited reference, their rotations change."""
+        parents = self.smap.skeleton.parents
+        edited = joints & set(self._hanging[k])
+        return {c for c in range(len(parents)) if int(parents[c]) in edited}
 
     def _redo(self, full: np.ndarray, k: int, signals: np.ndarray, joints) -> None:
         """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``."""
