@@ -1,4 +1,4 @@
-"""The rectify speed-ups of the eighth round compute numpy's own values to the bit: rows
+"""Rectify's fast paths compute numpy's own values to the bit: rows
 taken with np.take, rotations and scalings a component at a time, right-hand sides a
 column at a time, and the second roll pass reading the first's leg needs."""
 

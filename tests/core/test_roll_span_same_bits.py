@@ -1,4 +1,4 @@
-"""The foot roll of the ninth round turns a foot only over the span of frames it rolls (a
+"""The foot roll turns a foot only over the span of frames it rolls (a
 roll of +0 is R = I outside it): its targets, orientations and toe vectors are the whole clip's
 rotation formulas' to the bit, and the toes kept flat the same."""
 
