@@ -253,3 +253,16 @@ def test_a_few_channel_columns_of_a_repaired_clip_are_its_channels_columns(mode)
     few = repaired()
     few.joint_channels(legs)
     assert few.computed("channels") is None  # the whole matrix was not built for them
+
+
+@pytest.mark.parametrize("mode", ["fast", "optimize"])
+def test_the_last_digit_of_the_input_does_not_move_the_repair(mode):
+    """The fast solve leaves planted ankles on their floors and knees on their limits; which
+    of those frames the optimizer held as binding was the sign of 0 ± 1e-13, so a change in the
+    input's last digit (another summation order upstream) moved the jog's knees by up to 1.8°."""
+    original, edited = load(JOG), long_steps(JOG)
+    noise = 1.0 + 1e-14 * np.random.default_rng(3).standard_normal(edited.channels.shape)
+    nudged = edited.with_channels(edited.channels * noise)
+    a = rectify(edited, original, mode=mode).channels
+    b = rectify(nudged, original, mode=mode).channels
+    assert np.abs(a - b).max() < 1e-6  # degrees (and file units for the root)

@@ -58,6 +58,8 @@ FLOOR_TOL_CM = 0.1
 PENALTY_ROUNDS = 3
 SMOOTH_S = 0.1  # seconds: time constant of the smoothness term (0.05: 1.5–1.9x jitter)
 STEPS = 6  # Levenberg–Marquardt trials; a step is kept only if the cost falls
+BOUND_SLACK_CM = 1e-6  # a floor binds where the ankle is this far below it (rounding's 1e-11)
+BOUND_SLACK_RAD = 1e-9  # a knee limit binds where the knee is this far past it
 
 
 class Joints:
@@ -346,8 +348,11 @@ def _leg_residuals(problem: _Problem, leg: _Leg, state: _State, active):
     J_floor = J[:, up : up + 1] - np.einsum("a,fak->fk", problem.slope, J)[:, None]
     bent = leg.flex_min - flex
     over = flex - leg.flex_max
-    floor_on = active[0] | (low > 0)
-    knee_on = active[1] | (bent > 0) | (over > 0)
+    # Past a bound by more than rounding: the fast solve leaves planted ankles on their floor
+    # and knees on their limits, where the sign of 0 ± 1e-13 set which frames bound (a
+    # change in the input's last digit moved a jog's optimized knees by 0.1-1.8 degrees).
+    floor_on = active[0] | (low > BOUND_SLACK_CM)
+    knee_on = active[1] | (bent > BOUND_SLACK_RAD) | (over > BOUND_SLACK_RAD)
     nearest = np.where(over > bent, -over, bent)  # toward the bound it is past (or nearer)
     shin = leg.shin * cm  # a radian of knee is a shin's length of ankle, in cm
     Jk = np.zeros((n, 1, 4))
