@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from eqapp.core.motion.bvh import load_bvh
 from eqapp.core.motion.info import calibration_jump
 from eqapp.core.motion.motion import Motion
@@ -24,3 +26,13 @@ def without_tpose(motion: Motion) -> Motion:
 
 def frames(motion: Motion, n: int, start: int = 0) -> Motion:
     return motion.with_channels(motion.channels[start : start + n])
+
+
+def waved(motion: Motion, joints, degrees: float = 6.0) -> Motion:
+    """``motion`` with a slow wave of ``degrees`` added to every rotation channel of
+    ``joints`` (indices): an earlier operation's edit of a few joints."""
+    channels = np.array(motion.channels)
+    wave = np.sin(np.arange(motion.n_frames) / 9.0)[:, None]
+    for j in joints:
+        channels[:, motion.skeleton.rotation_columns[j]] += degrees * wave
+    return motion.with_channels(channels)

@@ -10,7 +10,7 @@ from eqapp.core.edit.texture import texture
 from eqapp.core.motion.motion import Motion
 from eqapp.core.motion.skeleton import Skeleton
 
-from ._clips import load_clip
+from ._clips import load_clip, waved
 
 ALL = ("A", "D4", "D3", "D2", "D1")
 JUMPS, CLIMB = "cmu_01_01_playground_forward_jumps", "cmu_01_14_playground_climb_jump_down"
@@ -109,11 +109,7 @@ def test_a_blend_derived_for_an_edited_reference_equals_a_fresh_one(cmu):
     mix.apply(W)  # the engine the derivation starts from
     sk = jumps.skeleton
     joints = [sk.index(n) for n in ("Hips", "LFingers", "LeftLeg")]
-    channels = np.array(jumps.channels)
-    wave = np.sin(np.arange(jumps.n_frames) / 9.0)[:, None]
-    for j in joints:
-        channels[:, sk.rotation_columns[j]] += 6.0 * wave
-    edited = jumps.with_channels(channels)
+    edited = waved(jumps, joints)
     derived = mix.rereferenced(edited, joints)
     assert derived is not None
     expected = BlendMix([edited, climb]).rebuild(W)

@@ -11,6 +11,7 @@ from eqapp.core.edit.retarget import lacking, on_reference, one_convention
 from eqapp.core.edit.texture import texture
 from eqapp.core.motion.units import guess_units
 
+from ..core._clips import waved
 from .rigs import RECIPES, build_rig, canonical, zoo_rigs
 
 CLIP = "cmu_02_01_walk"
@@ -135,11 +136,7 @@ def test_a_blend_with_another_rig_derives_for_an_edited_reference():
     twist = int(sk.parents[knee])  # between the thigh and the knee: the other clip lacks it
     assert twist != thigh and twist in lacking(ref, oth)
     joints = [roles["pelvis"], thigh, twist]
-    channels = np.array(ref.channels)
-    wave = np.sin(np.arange(ref.n_frames) / 9.0)[:, None]
-    for j in joints:
-        channels[:, sk.rotation_columns[j]] += 6.0 * wave
-    edited = ref.with_channels(channels)
+    edited = waved(ref, joints)
     derived = mix.rereferenced(edited, joints)
     assert derived is not None
     expected = BlendMix([edited, oth], carried_from=ref).rebuild(W)
