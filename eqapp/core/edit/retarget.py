@@ -18,7 +18,9 @@ aim leaves free, the turn about a single bone (a thigh's from where its knee ben
 motion in two conventions gives back exactly the change between them (the rig zoo's tests).
 
 A joint of the reference the other clip lacks keeps the reference's mean local rotation here;
-the mixes give it the reference's own signals afterwards.
+the mixes give it the reference's own signals afterwards, and once the clips are in phase what
+hangs below such a joint (a twist joint inside a leg) is rehung on the reference's own
+(:func:`rehung`), so it stays where the other clip put it.
 """
 
 from __future__ import annotations

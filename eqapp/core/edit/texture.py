@@ -103,7 +103,7 @@ class TextureMix:
         self.times: np.ndarray | None = None if aligned is None else aligned[1]
         if not joints or not align:
             return
-        # on the dominating clip's joint names (by name or role) and unit, then in phase
+        # on the dominating clip's joints (by name or role, another rig carried) and unit, in phase
         gone = lacking(dominating, texture_clip)
         absent = {sk.names[j] for j in gone}
         missing = [j for j in joints if j in absent]
