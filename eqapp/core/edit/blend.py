@@ -112,8 +112,10 @@ class BlendMix:
         self._turns: list = [None] * len(clips)  # and the heading turn put on it
         #: per clip, the signal columns of the reference's joints it lacks (the reference's)
         self._missing: list[np.ndarray] = [np.zeros(0, dtype=np.intp)] * len(clips)
-        #: per clip, the joints it lacks that others it has hang below (retarget.rehung)
+        #: per clip, the joints it lacks that others it has hang below, and the clip in
+        #: phase with what hangs there rehung on the reference's own (retarget.rehung)
         self._hanging: list[list[int]] = [[] for _ in clips]
+        self._rehung: list[Motion | None] = [None] * len(clips)
         needed = [True] * len(clips) if needed is None else list(needed)
         #: whether a clip of another rig was carried by the first clip's own motion
         self._carried = False
@@ -129,7 +131,7 @@ class BlendMix:
                 continue
             signals = self.smap.signals
             if k:
-                missing = lacking(ref, clip)
+                missing = lacking(ref if carried_from is None else carried_from, clip)
                 self._carried |= carried_from is None and not one_convention(ref, clip)
                 # on the reference's joints and unit
                 clip = on_reference(ref, clip, "blend", carried_from=carried_from)
@@ -137,7 +139,7 @@ class BlendMix:
                 self._in_phase[k] = in_phase
                 carried = in_phase.skeleton.names == ref.skeleton.names
                 self._hanging[k] = hanging(ref, missing) if carried else []
-                in_phase = rehung(ref, in_phase, self._hanging[k])
+                in_phase = self._rehung[k] = rehung(ref, in_phase, self._hanging[k])
                 if ref.n_frames and in_phase.n_frames:
                     self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
                     in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
@@ -174,11 +176,15 @@ class BlendMix:
         touched = set(int(j) for j in joints)
         new._turns = list(self._turns)
         self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
+        new._rehung = list(self._rehung)
         for k in range(1, len(self.clip_bands)):
-            clip = self._other(k, reference)
+            below = self._hung_below(k, touched)
+            in_phase = self._in_phase[k]
+            if below and in_phase is not None:  # the reference's turn of a joint it lacks moved
+                new._rehung[k] = rehung(reference, in_phase, self._hanging[k])
+            clip = new._other(k)
             new._turns[k] = heading_turn(reference, clip, smap.up_axis)
-            redo = touched | self._hung_below(k, touched)
-            touched |= self._redo_other(full, k, clip, smap, new._turns[k], redo)
+            touched |= self._redo_other(full, k, clip, smap, new._turns[k], touched | below)
         full.setflags(write=False)
         B = len(self.bands)
         new.clip_bands = [
@@ -204,13 +210,13 @@ class BlendMix:
         self._redo(full, k, signals, redo)
         return redo
 
-    def _other(self, k: int, reference: Motion) -> Motion:
-        """Other clip ``k`` in phase with ``reference``, its joints hanging on ones it lacks
-        rehung on the reference's (every clip is prepared once the engine is built: it raises
-        for one left unprepared)."""
-        clip = self._in_phase[k]
+    def _other(self, k: int) -> Motion:
+        """Other clip ``k`` in phase with the reference, what hangs on joints it lacks rehung
+        on the reference's (every clip is prepared once the engine is built: it raises for one
+        left unprepared)."""
+        clip = self._rehung[k]
         assert clip is not None
-        return rehung(reference, clip, self._hanging[k])
+        return clip
 
     def _hung_below(self, k: int, joints: set) -> set:
         """The children of those of ``joints`` that other clip ``k`` lacks between joints it
