@@ -385,9 +385,11 @@ class Equalizer:
         K = self._exp_K[np.searchsorted(smap._rot_joints, joints)]
         # the rotation vectors of every joint in one weighted sum of the bands (a gather of
         # them per chunk was a fifth of a change of every joint); per chunk where they are
-        # held as spectra (an inverse FFT's temporaries per column summed) or a long result
-        # keeps each chunk's alone
-        whole = not self._compact and not isinstance(self._bands, SpectralBands)
+        # held as spectra (an inverse FFT's temporaries per column summed), a long result
+        # keeps each chunk's alone, or they would be large beside the world rotations the
+        # forward kinematics makes meanwhile (every joint at 30,000 frames: +1.1x the channels)
+        small = 24 * len(joints) * self.motion.n_frames <= SCRATCH_BYTES
+        whole = small and not self._compact and not isinstance(self._bands, SpectralBands)
         S = self._rotation_vectors(W, joints) if whole else None
         if steps is not None:
             steps.expect(joints)
