@@ -575,10 +575,10 @@ class MainWindow(QMainWindow):
         return True
 
     def export_range_dialog(self) -> bool:
-        if self.session.output is None:
-            self.show_error("Nothing to export", "Open a clip first; the edit is still computing.")
+        if self.session.clip is None:
+            self.show_error("Nothing to export", "Open a clip first.")
             return False
-        first, last = self.timeline.clock.bounds(self.session.output.n_frames)
+        first, last = self.timeline.clock.bounds(self.session.clip.n_frames)
         suggestion = self._suggested_output().with_name(
             f"{self._suggested_output().stem}_{first}-{last}.bvh"
         )
@@ -589,20 +589,22 @@ class MainWindow(QMainWindow):
         return bool(path) and self.export_range_to(Path(path))
 
     def export_range_to(self, path: Path) -> bool:
-        """Write the edited frames of the loop region (the whole clip without one)."""
-        output = self.session.output
-        if output is None:
-            self.show_error("Nothing to export", "The edit is still computing; try again.")
+        """Write the edited frames of the loop region (the whole clip without one), of
+        exactly the state on screen, as a save does (computed here if the worker has not
+        delivered it: a long clip's shown result keeps only its points meanwhile)."""
+        if self.session.clip is None:
+            self.show_error("Nothing to export", "Open a clip first.")
             return False
-        first, last = self.timeline.clock.bounds(output.n_frames)
         opened = self.session.clip_path
         if opened is not None and _same_file(Path(path), opened):
             self.show_error("Not over the original", f"{Path(path).name} is the clip you opened.")
             return False
         try:
+            output = self.session.current_result().motion
+            first, last = self.timeline.clock.bounds(output.n_frames)
             save_bvh(output.with_channels(output.channels[first : last + 1]), Path(path))
-        except OSError as exc:
-            self.show_error("Cannot export", f"{path}: {exc.strerror or exc}")
+        except (OSError, ValueError) as exc:
+            self.show_error("Cannot export", f"{path}: {getattr(exc, 'strerror', None) or exc}")
             return False
         self.statusBar().showMessage(f"Exported frames {first}–{last} to {path}", 5000)
         return True

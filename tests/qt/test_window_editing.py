@@ -235,3 +235,20 @@ def test_trimmed_texture_and_blend_sources_survive_a_save(window, qtbot, tmp_pat
     _recipe, clips = read_recipe(saved)
     assert clips["jog"].n_frames == trims["jog"][1] - trims["jog"][0] + 1
     np.testing.assert_allclose(run_recipe(saved).channels, shown, atol=1e-9)
+
+
+def test_export_of_the_range_writes_the_edit_on_screen_even_while_it_computes(
+    active_window, qtbot, tmp_path
+):
+    """Asked at once after a drag (the worker still on it; a long clip's shown result keeps
+    only its points meanwhile), the export computes the state on screen, as a save does."""
+    window = active_window
+    window.timeline.set_region((5, 54))
+    drag(window.equalizer.sliders["A"], gain_to_position(1.7))
+    out = tmp_path / "now.bvh"
+    assert window.export_range_to(out)
+    expected = wait_output(qtbot, window)
+    saved = load_bvh(out)
+    assert saved.n_frames == 50
+    np.testing.assert_allclose(saved.channels, expected.channels[5:55], atol=1e-4)
+    assert not np.allclose(saved.channels, window.session.clip.channels[5:55], atol=1e-2)
