@@ -9,7 +9,7 @@ from eqapp.core.edit.equalizer import Equalizer, _Scratch
 from eqapp.core.motion.kinematics import child_world
 from eqapp.core.motion.rotations import (
     _half_angles,
-    rotvec_coefficients,
+    left_product_matrices,
     rotvec_matrices_fl,
 )
 
@@ -36,7 +36,7 @@ def test_rotvec_matrices_are_m_times_exp_v_with_and_without_scratch():
     k, n = 5, 700
     mean = Rotation.random(k, random_state=4)
     v = rng.normal(scale=1.5, size=(k, 3, n))  # some angles above π: the tan path too
-    K = rotvec_coefficients(mean.as_quat())
+    K = left_product_matrices(mean.as_quat())
     scratch = np.full((15, 8, n), np.nan)  # room for more joints than given; stale values
     for s in (None, scratch, scratch):
         out = rotvec_matrices_fl(K, v[:, 0], v[:, 1], v[:, 2], np.empty((3, 3, k, n)), s)

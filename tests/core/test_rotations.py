@@ -22,7 +22,7 @@ from eqapp.core.motion.rotations import (
     mean_quaternions,
     rotation_between,
     rotation_between_fl,
-    rotvec_coefficients,
+    left_product_matrices,
     rotvec_matrices_fl,
 )
 
@@ -128,7 +128,7 @@ def test_rotvec_matrices_match_scipy():
     v[0, :5] = 0.0
     v[0, 5:10] *= 1e-9
     out = np.empty((3, 3, k, n))
-    rotvec_matrices_fl(rotvec_coefficients(mean.as_quat()), *np.moveaxis(v, -1, 0), out)
+    rotvec_matrices_fl(left_product_matrices(mean.as_quat()), *np.moveaxis(v, -1, 0), out)
     want = np.stack([(mean[i] * Rotation.from_rotvec(v[i])).as_matrix() for i in range(k)])
     assert_allclose(out.transpose(2, 3, 0, 1), want, atol=1e-13)
 

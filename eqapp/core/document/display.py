@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion.kinematics import end_sites_pieces, frames_first_pieces
-from ..motion.motion import LazyPieces, Motion, OverlayPieces
+from ..motion.motion import Motion, raw_piece
 from ..motion.units import Units
 
 
@@ -122,7 +122,7 @@ class FramePoints:
             # only rotations the motion holds anyway: a long clip's are made per joint when
             # read and let go (held here for an unedited result, they were 0.66x the
             # channels at 31 joints, its End Sites' positions a third of that)
-            held = [_held_piece(rotations, s.parent) for s in sites]
+            held = [raw_piece(rotations, s.parent, make=False) for s in sites]
             if all(isinstance(R, np.ndarray) for R in held):
                 self._site_R = held
             else:  # placed once for every frame, kept with these points: not on the motion,
@@ -214,20 +214,6 @@ class FramePoints:
     def __array__(self, dtype=None, copy=None) -> np.ndarray:
         whole = self.whole()
         return whole if dtype is None else whole.astype(dtype)
-
-
-def _held_piece(parts, j: int) -> np.ndarray | None:
-    """Joint ``j``'s array of per-joint pieces where it is held (through the overlays),
-    else None: a function that rebuilds it on each read, or a lazy piece not made or let go
-    (never computed here)."""
-    while isinstance(parts, OverlayPieces):
-        value = parts.own.get(j)
-        if value is not None:
-            return value if isinstance(value, np.ndarray) else None
-        parts = parts.base
-    if isinstance(parts, LazyPieces):
-        return parts.held(j)
-    return parts[j]
 
 
 def estimate_ground(motion: Motion, units: Units) -> float:

@@ -47,7 +47,7 @@ from ..motion.rotations import (
     align_angles,
     euler_nearest_fl,
     euler_to_matrices,
-    rotvec_coefficients,
+    left_product_matrices,
     rotvec_matrices_fl,
 )
 from ..threads import single_threaded
@@ -318,7 +318,7 @@ class Equalizer:
         self._t_index = {int(c): k for k, c in enumerate(smap.translation_columns)}
         self._rotating = np.array([bool(o) for o in sk.rotation_orders])
         if self.rotations == "rotvec" and len(smap._rot_joints):
-            self._exp_K = rotvec_coefficients(smap._mean_q)  # (Jr, 4, 4)
+            self._exp_L = left_product_matrices(smap._mean_q)  # (Jr, 4, 4)
         self._compact = 72 * int(self._rotating.sum()) * m.n_frames > DENSE_ROTATIONS_BYTES
 
     def _apply_weights(self, W: np.ndarray) -> Motion:
@@ -382,7 +382,7 @@ class Equalizer:
         # small enough for the temporaries to stay in cache
         orders = sk.rotation_orders
         joints = np.array(sorted(edited, key=lambda j: (len(orders[j]) != 3, orders[j], j)))
-        K = self._exp_K[np.searchsorted(smap._rot_joints, joints)]
+        K = self._exp_L[np.searchsorted(smap._rot_joints, joints)]
         # the rotation vectors of every joint in one weighted sum of the bands (a gather of
         # them per chunk was a fifth of a change of every joint); per chunk where they are
         # held as spectra (an inverse FFT's temporaries per column summed), a long result

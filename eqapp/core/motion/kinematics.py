@@ -140,14 +140,10 @@ def _rotate_fl(A: np.ndarray, B: np.ndarray, out: np.ndarray | None, held=None) 
     shape = A.shape if A.shape == B.shape else np.broadcast_shapes(A.shape, B.shape)
     if out is None:
         out = np.empty(shape)
-    if held:
-        tmp = held[0]
-    else:
-        tmp = np.empty(shape)
-        if held is not None:
-            held.append(tmp)
-    if tmp.shape != out.shape:  # a caller's stacks of another length: not shared
-        tmp = np.empty(out.shape)
+    # a caller's stacks of another length do not share the held one
+    tmp = held[0] if held and held[0].shape == out.shape else np.empty(out.shape)
+    if held is not None and not held:
+        held.append(tmp)
     np.multiply(A[:, 0, None], B[None, 0], out=out)
     np.multiply(A[:, 1, None], B[None, 1], out=tmp)
     out += tmp

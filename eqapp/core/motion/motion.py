@@ -213,14 +213,16 @@ def _rebuilt_on_read(parts) -> bool:
     return False
 
 
-def raw_piece(parts, j: int):
+def raw_piece(parts, j: int, make: bool = True):
     """What per-joint pieces hold for joint ``j``, through the overlays: an array, or what
-    gives it."""
+    gives it. ``make=False``: None for a lazy piece not made (or let go), never computed."""
     while isinstance(parts, OverlayPieces):
         value = parts.own.get(j)
         if value is not None:
             return value
         parts = parts.base
+    if not make and isinstance(parts, LazyPieces):
+        return parts.held(j)
     return parts[j]
 
 

@@ -182,7 +182,7 @@ def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarr
 
     mean_q = Rotation.from_matrix(np.asarray(mean_R).reshape(-1, 3, 3)).as_quat()
     out = np.empty((3, 3, *np.shape(x)))
-    rotvec_matrices_fl(rotvec_coefficients(mean_q), x, y, z, out)
+    rotvec_matrices_fl(left_product_matrices(mean_q), x, y, z, out)
     return out
 
 
@@ -191,7 +191,7 @@ def compose_exp_fl(mean_R: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarr
 ROTVEC_SCRATCH_ROWS = 15
 
 
-def rotvec_coefficients(mean_q: np.ndarray) -> np.ndarray:
+def left_product_matrices(mean_q: np.ndarray) -> np.ndarray:
     """(k, 4, 4) L with M ⊗ e = L · e for (k, 4) scalar-last mean quaternions M and any
     quaternion e (x, y, z, w): the left product by M, linear in e (rows: the product's x, y,
     z, w; columns: e's)."""
@@ -263,7 +263,7 @@ def rotvec_matrices_fl(
     scratch: np.ndarray | None = None,
 ) -> np.ndarray:
     """Write M · exp(v) into ``out`` (3, 3, k, F), frames last: M by its left-product
-    matrices ``L`` (k, 4, 4) (:func:`rotvec_coefficients`), v by its components x, y, z (k, F).
+    matrices ``L`` (k, 4, 4) (:func:`left_product_matrices`), v by its components x, y, z (k, F).
 
     e = (sin(θ/2) v/θ, cos(θ/2)) elementwise on rows of F values, sin(θ/2)/θ and cos(θ/2)
     from one series in θ² (:func:`_half_angles`: numpy's float64 tan, sin and cos take libm's
