@@ -17,12 +17,12 @@ from eqapp.core.motion.rotations import (
     euler_to_quaternions,
     exp_fl,
     exp_rotvecs,
+    left_product_matrices,
     log_fl,
     log_matrices,
     mean_quaternions,
     rotation_between,
     rotation_between_fl,
-    left_product_matrices,
     rotvec_matrices_fl,
 )
 
