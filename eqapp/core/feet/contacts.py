@@ -24,6 +24,7 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 from scipy.signal import butter, filtfilt
 
+from ..motion.kinematics import frames_first_pieces
 from ..motion.roles import SIDES, Foot, find_feet, leg_length
 from ..motion.units import Units, guess_units
 
@@ -203,9 +204,36 @@ def _horizontal(up: int) -> tuple[int, int]:
 # -- detection ------------------------------------------------------------------------------
 
 
+class JointPaths:
+    """A motion's (F, 3) joint paths, ``paths[:, j]``, and (B, J, 3) blocks of frames, read
+    from what it holds (its frames-first positions if made, else its per-joint pieces):
+    ``global_positions()`` made a result's (F, J, 3) copy, kept on it while shown (the
+    window's contact editor measures each result)."""
+
+    def __init__(self, motion):
+        self._whole = motion.computed("global_p")
+        self._parts = None if self._whole is not None else motion.joint_pieces("positions_fl")
+        self.n_frames, self.n_joints = motion.n_frames, motion.skeleton.n_joints
+
+    def __getitem__(self, key) -> np.ndarray:
+        """``paths[:, j]``: joint j's (F, 3) path (the one index Foot.toe_position reads)."""
+        rows, j = key
+        if rows != slice(None):
+            raise IndexError("JointPaths gives a joint's every frame: paths[:, j]")
+        if self._whole is not None:
+            return self._whole[:, j]
+        return np.ascontiguousarray(self._parts[j].T)
+
+    def block(self, rows) -> np.ndarray:
+        """(B, J, 3) every joint at the frames ``rows`` (a slice or indices)."""
+        if self._whole is not None:
+            return self._whole[rows]
+        return frames_first_pieces([p[:, rows] for p in self._parts])
+
+
 def foot_points(motion, feet: tuple[Foot, ...]) -> dict[tuple[str, str], np.ndarray]:
     """(F, 3) world positions of every foot's heel (ankle) and toe point, file units."""
-    P = motion.global_positions()
+    P = JointPaths(motion)
     out = {}
     for f in feet:
         out[(f.name, "heel")] = P[:, f.ankle]
@@ -294,7 +322,7 @@ def _gait_factor(motion, feet, scale, times, grid, up) -> np.ndarray:
     """(G,) how much faster than a walk the body travels: a planted foot rolls faster in a
     run or a sprint, so foot speeds are measured against the body's (the hips' midpoint,
     horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION · body speed = SPEED_IN."""
-    P = motion.global_positions()
+    P = JointPaths(motion)
     hips = np.mean([P[:, f.hip] for f in feet], axis=0) * scale
     hips = _resampled(hips, times, grid)
     hips[:, up] = 0.0

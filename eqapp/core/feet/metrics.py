@@ -12,7 +12,7 @@ import numpy as np
 
 from ..motion.roles import find_feet, find_roles, leg_joints, leg_length
 from ..motion.units import guess_units
-from .contacts import Contacts, detect_contacts
+from .contacts import Contacts, JointPaths, detect_contacts
 from .posture import (
     knee_past_range,
     knee_swing,
@@ -26,6 +26,9 @@ METRIC_FPS = 30.0
 # figures are for an 80 cm leg.
 SKATE_HEIGHT = 0.0625  # legs (5 cm)
 SKATE_SPEED = 0.625  # legs/s (50 cm/s)
+# samples per block where the metrics pass over every joint (a 31-joint block's positions
+# are 6 MB)
+METRIC_BLOCK = 8192
 
 
 def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=None) -> dict:
@@ -66,23 +69,26 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
             f"contacts cover {contacts.n_frames} frames, the clip has {motion.n_frames}"
         )
     cm = units.scale_to_cm
-    native = _native_points(motion, feet)
-    times, P, toes = _resampled(motion, feet, native)
-    x = times * motion.fps  # the samples' places in the clip's own frames
+    paths = JointPaths(motion)
+    toes = [f.toe_position(paths, motion.joint_matrices) for f in feet]  # the toe's alone
+    times, x, at = _sample_times(motion)
     index = np.clip(np.round(x).astype(int), 0, motion.n_frames - 1)
     legs_cm = (leg_length(base, feet) or units.body_length) * cm
-    out = _foot_terms(contacts, feet, (P, toes, native, x), index, cm, legs_cm)
-    out["jitter_cm"] = _jitter(P * cm)
+    out = _foot_terms(contacts, feet, (paths, toes, x, at), index, cm, legs_cm)
+    out["jitter_cm"] = _jitter(paths, at, cm)
     # The pelvis is the "root" measured: a static helper root above it (Reference,
     # RL_BoneRoot) never travels.
     root = find_roles(base).pelvis or 0
-    out["root_travel_cm"] = _travel(P[:, root] * cm, contacts.up_index)
+    out["root_travel_cm"] = _travel(_at(paths[:, root], at) * cm, contacts.up_index)
     out["bone_length_change"] = _bone_change(motion, base)
     if reference is not None:
-        _, Pr, _ = _resampled(reference)
-        out["reference_root_travel_cm"] = _travel(Pr[:, root] * cm, contacts.up_index)
+        ref_paths = JointPaths(reference)
+        at_r = _sample_times(reference)[2]
+        root_r = _at(ref_paths[:, root], at_r) * cm
+        out["reference_root_travel_cm"] = _travel(root_r, contacts.up_index)
         if reference.n_frames == motion.n_frames:
-            out.update(_deviation(motion, P * cm, Pr * cm, feet, contacts.up_index, root))
+            clips = (paths, at, ref_paths, at_r, cm)
+            out.update(_deviation(motion, clips, feet, contacts.up_index, root))
     out["frames"] = len(times)
     return out
 
@@ -90,35 +96,58 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
 def _native_points(motion, feet=()) -> np.ndarray:
     """(F, J + n_feet, 3) joint positions and toe points on the clip's own frames; toe
     points as points (not rebuilt from interpolated matrices), so a toe End Site and a toe
-    joint at the same place measure the same."""
+    joint at the same place measure the same. (What the metrics read, a joint or a block of
+    frames at a time: whole, for tests.)"""
     P = motion.global_positions()
     if not feet:
         return P
-    # each toe joint's rotations alone: the whole (F, J, 3, 3) built for two toes was 2.9x
-    # the channels, kept on the motion (the window's shown result, measured after each move)
     R = motion.joint_matrices
     return np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
 
 
-def _resampled(motion, feet=(), native=None):
-    """(times, positions (T, J, 3), toe points (T, n_feet, 3)) at METRIC_FPS, linear in
-    time (of _native_points, or ``native``, those already made)."""
-    P = _native_points(motion, feet) if native is None else native
-    J = motion.skeleton.n_joints
+def _sample_times(motion) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(times of the METRIC_FPS samples, their places in the clip's own frames, those places
+    where the positions are resampled: None where the samples are the frames, a 30 fps clip
+    or one frame)."""
     if abs(motion.fps - METRIC_FPS) < 1e-6 or motion.n_frames < 2:
-        return np.arange(motion.n_frames) / motion.fps, P[:, :J], P[:, J:]
+        times = np.arange(motion.n_frames) / motion.fps
+        return times, times * motion.fps, None
     times = np.arange(0.0, (motion.n_frames - 1) / motion.fps + 1e-9, 1.0 / METRIC_FPS)
-    Pi = _at(P, times * motion.fps)
-    return times, Pi[:, :J], Pi[:, J:]
+    return times, times * motion.fps, times * motion.fps
 
 
-def _at(P: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """(T, ...) P (F, ...) linearly interpolated at the frame coordinates x (T,)."""
+def _at(P: np.ndarray, x: np.ndarray | None) -> np.ndarray:
+    """(T, ...) P (F, ...) linearly interpolated at the frame coordinates x (T,); P itself
+    where x is None (the samples are the frames)."""
+    if x is None:
+        return P
     if len(P) < 2:
         return P[np.zeros(len(x), dtype=int)]
     i0 = np.clip(np.floor(x).astype(int), 0, len(P) - 2)
     a = (x - i0).reshape(-1, *([1] * (P.ndim - 1)))
     return (1 - a) * P[i0] + a * P[i0 + 1]
+
+
+def _sample_blocks(paths: JointPaths, x: np.ndarray | None, overlap: int = 0):
+    """((first, stop), (n, J, 3) positions at the samples first..stop + overlap - 1), block
+    by block of METRIC_BLOCK samples (``x``: as for :func:`_at`): the whole (T, J, 3)
+    positions, and the passes over them, were several times the channels on a long clip."""
+    n = (paths.n_frames if x is None else len(x)) - overlap
+    for first in range(0, max(n, 0), METRIC_BLOCK):
+        stop = min(first + METRIC_BLOCK, n)
+        yield (first, stop), _samples(paths, x, first, stop + overlap)
+
+
+def _samples(paths: JointPaths, x: np.ndarray | None, first: int, stop: int) -> np.ndarray:
+    """(stop - first, J, 3) :func:`_at` of the whole positions, for those samples alone."""
+    if x is None:
+        return paths.block(slice(first, stop))
+    x = x[first:stop]
+    if paths.n_frames < 2:
+        return paths.block(np.zeros(len(x), dtype=int))
+    i0 = np.clip(np.floor(x).astype(int), 0, paths.n_frames - 2)
+    a = (x - i0).reshape(-1, 1, 1)
+    return (1 - a) * paths.block(i0) + a * paths.block(i0 + 1)
 
 
 def _held_within(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -141,26 +170,26 @@ def _held_within(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 def _foot_terms(contacts, feet, points, index, cm, legs_cm) -> dict:
-    """``points``: resampled joint positions and toe points, the native ones side by side
-    (_native_points) and the samples' frame coordinates."""
-    P, toes, native, x = points
-    J = P.shape[1]
+    """``points``: the clip's joint paths (JointPaths), its toe points (F, 3) per foot, the
+    samples' frame coordinates and those the positions are resampled at (_sample_times)."""
+    paths, toes, x, at = points
     up = contacts.up_index
     horiz = [a for a in range(3) if a != up]
     slides, depths, floats, skate = [], [], [], []
     n_contact = 0
     for i, f in enumerate(feet):
-        heel_p = P[:, f.ankle]
-        toe_p = toes[:, i]
         heel_m = contacts.mask(f.name, "heel")[index]
         toe_m = contacts.mask(f.name, "toe")[index]
         clear, held = {}, {}
-        for part, p, j in (("heel", heel_p, f.ankle), ("toe", toe_p, J + i)):
+        for part, native in (("heel", paths[:, f.ankle]), ("toe", toes[i])):
+            p = _at(native, at)
+            if part == "toe":
+                toe_p = p
             floor = contacts.ground_height(p) + contacts.heights[(f.name, part)]
             clear[part] = (p[:, up] - floor) * cm
             depths.append(np.maximum(0.0, -clear[part]))
             # the planted point as it is on its contact's frames (_held_within)
-            q = _at(native[:, j], _held_within(x, contacts.mask(f.name, part)))
+            q = _at(native, _held_within(x, contacts.mask(f.name, part)))
             floor = contacts.ground_height(q) + contacts.heights[(f.name, part)]
             held[part] = (q, (q[:, up] - floor) * cm)
         point = np.where(heel_m[:, None], held["heel"][0], held["toe"][0])
@@ -190,10 +219,17 @@ def _foot_terms(contacts, feet, points, index, cm, legs_cm) -> dict:
     }
 
 
-def _jitter(P_cm: np.ndarray) -> float:
-    if len(P_cm) < 4:
+def _jitter(paths: JointPaths, x: np.ndarray | None, cm: float) -> float:
+    """Mean magnitude of the positions' third difference, cm/frame³ (at the samples)."""
+    n = paths.n_frames if x is None else len(x)
+    if n < 4:
         return 0.0
-    return float(np.linalg.norm(np.diff(P_cm, n=3, axis=0), axis=-1).mean())
+    # each (sample, joint)'s magnitude, made a block at a time: the same array, so the
+    # same mean, as from the whole (T, J, 3) positions
+    dist = np.empty((n - 3, paths.n_joints))
+    for (first, stop), P in _sample_blocks(paths, x, overlap=3):
+        dist[first:stop] = np.linalg.norm(np.diff(P * cm, n=3, axis=0), axis=-1)
+    return float(dist.mean())
 
 
 def _travel(root_cm: np.ndarray, up: int) -> float:
@@ -204,30 +240,53 @@ def _travel(root_cm: np.ndarray, up: int) -> float:
 def _bone_change(motion, base) -> float:
     sk = motion.skeleton
     child = np.flatnonzero(sk.parents >= 0)
-    P = motion.global_positions()
-    length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)
-    # the (3, J, F) translations made for this and let go: base.local_translations() kept
-    # them on the reference (the window's clip, measured after each move) for the session
-    local_t = np.stack(base.joint_pieces("local_translations_fl"), axis=1)
-    rest = np.linalg.norm(local_t.transpose(2, 1, 0)[:, child], axis=-1).mean(axis=0)
+    # the base's rest lengths, then each block of frames' bones: the (F, J, 3) positions and
+    # translations, and the (F, k, 3) bones, were made whole for a max (5x the channels);
+    # the (3, J, F) translations are made for this and let go: base.local_translations()
+    # kept them on the reference (the window's clip, measured after each move)
+    pieces = base.joint_pieces("local_translations_fl")
+    # frames contiguous, as the norms of the (F, k, 3) view of the (3, J, F) translations
+    # were: their mean over frames is the same pairwise sum
+    norms = np.empty((len(child), pieces[0].shape[-1])).T
+    for first in range(0, len(norms), METRIC_BLOCK):
+        f = slice(first, first + METRIC_BLOCK)
+        local_t = np.stack([p[:, f] for p in pieces], axis=1)
+        norms[f] = np.linalg.norm(local_t.transpose(2, 1, 0)[:, child], axis=-1)
+    rest = norms.mean(axis=0)  # the whole (F, k) array's mean: as it was computed
+    del norms
     ok = rest > 1e-6
     if not ok.any():
         return 0.0
-    return float(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
+    paths, worst = JointPaths(motion), []
+    for first in range(0, motion.n_frames, METRIC_BLOCK):
+        P = paths.block(slice(first, first + METRIC_BLOCK))
+        length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)
+        worst.append(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
+    return float(np.max(worst))
 
 
-def _deviation(motion, P, Pr, feet, up, root: int = 0) -> dict:
+def _deviation(motion, clips, feet, up, root: int = 0) -> dict:
+    """``clips``: the clip's JointPaths and where they are resampled (_sample_times), the
+    reference's, and cm per file unit."""
+    paths, at, ref_paths, at_r, cm = clips
     legs = leg_joints(motion.skeleton, feet)
-    rel = P - P[:, root : root + 1]
-    rel_r = Pr - Pr[:, root : root + 1]
-    dist = np.linalg.norm(rel - rel_r, axis=-1)  # (F, J); the root itself is 0
+    n = paths.n_frames if at is None else len(at)
+    dist = np.empty((n, paths.n_joints))  # (T, J); the root itself is 0
+    for (first, stop), block in _sample_blocks(paths, at):
+        P = block * cm
+        Pr = _samples(ref_paths, at_r, first, stop) * cm
+        rel = P - P[:, root : root + 1]
+        rel_r = Pr - Pr[:, root : root + 1]
+        dist[first:stop] = np.linalg.norm(rel - rel_r, axis=-1)
     body = _below(motion.skeleton.parents, root)  # not the root, nor helpers above it
     upper = ~legs & body
+    height = (_at(paths[:, root], at) * cm)[:, up]
+    ref_height = (_at(ref_paths[:, root], at_r) * cm)[:, up]
     return {
         "deviation_cm": float(dist[:, body].mean()) if body.any() else 0.0,
         "deviation_upper_cm": float(dist[:, upper].mean()) if upper.any() else 0.0,
         "deviation_legs_cm": float(dist[:, legs].mean()) if legs.any() else 0.0,
-        "root_height_change_cm": float(np.abs(P[:, root, up] - Pr[:, root, up]).mean()),
+        "root_height_change_cm": float(np.abs(height - ref_height).mean()),
     }
 
 
