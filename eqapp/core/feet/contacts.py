@@ -24,7 +24,6 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 from scipy.signal import butter, filtfilt
 
-from ..motion.kinematics import frames_first_pieces
 from ..motion.roles import SIDES, Foot, find_feet, leg_length
 from ..motion.units import Units, guess_units
 
@@ -205,10 +204,10 @@ def _horizontal(up: int) -> tuple[int, int]:
 
 
 class JointPaths:
-    """A motion's (F, 3) joint paths, ``paths[:, j]``, and (B, J, 3) blocks of frames, read
-    from what it holds (its frames-first positions if made, else its per-joint pieces):
-    ``global_positions()`` made a result's (F, J, 3) copy, kept on it while shown (the
-    window's contact editor measures each result)."""
+    """A motion's (F, 3) joint paths, ``paths[:, j]``, read from what it holds: its
+    frames-first positions if made, else its per-joint pieces (``global_positions()`` made
+    a result's (F, J, 3) copy, kept on it while shown: the window's contact editor measures
+    each result)."""
 
     def __init__(self, motion):
         self._whole = motion.computed("global_p")
@@ -224,11 +223,16 @@ class JointPaths:
             return self._whole[:, j]
         return np.ascontiguousarray(self._parts[j].T)
 
-    def block(self, rows) -> np.ndarray:
-        """(B, J, 3) every joint at the frames ``rows`` (a slice or indices)."""
-        if self._whole is not None:
-            return self._whole[rows]
-        return frames_first_pieces([p[:, rows] for p in self._parts])
+
+class _Posed:
+    """A motion's positions as roles.leg_length reads them (``global_positions()[:, j]``),
+    from its JointPaths: the (F, J, 3) copy was 0.97x the channels, kept on the result."""
+
+    def __init__(self, motion):
+        self._paths = JointPaths(motion)
+
+    def global_positions(self) -> JointPaths:
+        return self._paths
 
 
 def foot_points(motion, feet: tuple[Foot, ...]) -> dict[tuple[str, str], np.ndarray]:
@@ -251,7 +255,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         feet = find_feet(motion, feet)
     units = units or guess_units(motion)
     up, sign = units.up_index, units.up_sign
-    legs = leg_length(motion, feet) or units.body_length or 1.0
+    legs = leg_length(_Posed(motion), feet) or units.body_length or 1.0
     flip = np.ones(3)
     flip[up] = sign  # heights grow upwards, whichever way the rig's up axis points
     times = np.arange(motion.n_frames) / motion.fps

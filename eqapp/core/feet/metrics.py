@@ -26,8 +26,8 @@ METRIC_FPS = 30.0
 # figures are for an 80 cm leg.
 SKATE_HEIGHT = 0.0625  # legs (5 cm)
 SKATE_SPEED = 0.625  # legs/s (50 cm/s)
-# samples per block where the metrics pass over every joint (a 31-joint block's positions
-# are 6 MB)
+# frames per block where the metrics read a reference's translations whole (a 31-joint
+# block is 6 MB)
 METRIC_BLOCK = 8192
 
 
@@ -128,28 +128,6 @@ def _at(P: np.ndarray, x: np.ndarray | None) -> np.ndarray:
     return (1 - a) * P[i0] + a * P[i0 + 1]
 
 
-def _sample_blocks(paths: JointPaths, x: np.ndarray | None, overlap: int = 0):
-    """((first, stop), (n, J, 3) positions at the samples first..stop + overlap - 1), block
-    by block of METRIC_BLOCK samples (``x``: as for :func:`_at`): the whole (T, J, 3)
-    positions, and the passes over them, were several times the channels on a long clip."""
-    n = (paths.n_frames if x is None else len(x)) - overlap
-    for first in range(0, max(n, 0), METRIC_BLOCK):
-        stop = min(first + METRIC_BLOCK, n)
-        yield (first, stop), _samples(paths, x, first, stop + overlap)
-
-
-def _samples(paths: JointPaths, x: np.ndarray | None, first: int, stop: int) -> np.ndarray:
-    """(stop - first, J, 3) :func:`_at` of the whole positions, for those samples alone."""
-    if x is None:
-        return paths.block(slice(first, stop))
-    x = x[first:stop]
-    if paths.n_frames < 2:
-        return paths.block(np.zeros(len(x), dtype=int))
-    i0 = np.clip(np.floor(x).astype(int), 0, paths.n_frames - 2)
-    a = (x - i0).reshape(-1, 1, 1)
-    return (1 - a) * paths.block(i0) + a * paths.block(i0 + 1)
-
-
 def _held_within(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """(T,) the samples' frame coordinates x, each sample whose nearest frame is planted
     (``mask`` (F,)) held within that contact's frames.
@@ -219,16 +197,17 @@ def _foot_terms(contacts, feet, points, index, cm, legs_cm) -> dict:
     }
 
 
-def _jitter(paths: JointPaths, x: np.ndarray | None, cm: float) -> float:
+def _jitter(paths: JointPaths, at: np.ndarray | None, cm: float) -> float:
     """Mean magnitude of the positions' third difference, cm/frame³ (at the samples)."""
-    n = paths.n_frames if x is None else len(x)
+    n = paths.n_frames if at is None else len(at)
     if n < 4:
         return 0.0
-    # each (sample, joint)'s magnitude, made a block at a time: the same array, so the
-    # same mean, as from the whole (T, J, 3) positions
+    # each (sample, joint)'s magnitude, made a joint at a time: the same array, so the same
+    # mean, as from the whole (T, J, 3) positions (and the passes over them: several times
+    # the channels on a long clip)
     dist = np.empty((n - 3, paths.n_joints))
-    for (first, stop), P in _sample_blocks(paths, x, overlap=3):
-        dist[first:stop] = np.linalg.norm(np.diff(P * cm, n=3, axis=0), axis=-1)
+    for j in range(paths.n_joints):
+        dist[:, j] = np.linalg.norm(np.diff(_at(paths[:, j], at) * cm, n=3, axis=0), axis=-1)
     return float(dist.mean())
 
 
@@ -257,12 +236,37 @@ def _bone_change(motion, base) -> float:
     ok = rest > 1e-6
     if not ok.any():
         return 0.0
-    paths, worst = JointPaths(motion), []
-    for first in range(0, motion.n_frames, METRIC_BLOCK):
-        P = paths.block(slice(first, first + METRIC_BLOCK))
-        length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)
-        worst.append(np.max(np.abs(length[:, ok] / rest[ok] - 1.0)))
+    bones = [(int(c), int(sk.parents[c]), rest[i]) for i, c in enumerate(child) if ok[i]]
+    paths, worst = _Reads(JointPaths(motion), [p for _, p, _ in bones]), []
+    for c, p, r in bones:  # a bone at a time, parents first
+        length = np.linalg.norm(paths.child(c) - paths.parent(p), axis=-1)
+        worst.append(np.max(np.abs(length / r - 1.0)))
     return float(np.max(worst))
+
+
+class _Reads:
+    """JointPaths read a joint at a time, each parent's kept from when it is read until its
+    last child's bone is measured (a long result makes some joints' paths anew on each
+    read)."""
+
+    def __init__(self, paths: JointPaths, parents: list[int]):
+        self.paths, self.kept = paths, {}
+        self.left = {p: parents.count(p) for p in set(parents)}
+
+    def child(self, j: int) -> np.ndarray:
+        path = self.paths[:, j]
+        if self.left.get(j):
+            self.kept[j] = path
+        return path
+
+    def parent(self, j: int) -> np.ndarray:
+        path = self.kept.get(j)
+        if path is None:
+            path = self.kept[j] = self.paths[:, j]
+        self.left[j] -= 1
+        if not self.left[j]:
+            del self.kept[j]
+        return path
 
 
 def _deviation(motion, clips, feet, up, root: int = 0) -> dict:
@@ -272,16 +276,15 @@ def _deviation(motion, clips, feet, up, root: int = 0) -> dict:
     legs = leg_joints(motion.skeleton, feet)
     n = paths.n_frames if at is None else len(at)
     dist = np.empty((n, paths.n_joints))  # (T, J); the root itself is 0
-    for (first, stop), block in _sample_blocks(paths, at):
-        P = block * cm
-        Pr = _samples(ref_paths, at_r, first, stop) * cm
-        rel = P - P[:, root : root + 1]
-        rel_r = Pr - Pr[:, root : root + 1]
-        dist[first:stop] = np.linalg.norm(rel - rel_r, axis=-1)
+    root_p = _at(paths[:, root], at) * cm
+    root_r = _at(ref_paths[:, root], at_r) * cm
+    for j in range(paths.n_joints):  # a joint at a time: the (T, J, 3) arrays were 5x
+        rel = _at(paths[:, j], at) * cm - root_p
+        rel_r = _at(ref_paths[:, j], at_r) * cm - root_r
+        dist[:, j] = np.linalg.norm(rel - rel_r, axis=-1)
     body = _below(motion.skeleton.parents, root)  # not the root, nor helpers above it
     upper = ~legs & body
-    height = (_at(paths[:, root], at) * cm)[:, up]
-    ref_height = (_at(ref_paths[:, root], at_r) * cm)[:, up]
+    height, ref_height = root_p[:, up], root_r[:, up]
     return {
         "deviation_cm": float(dist[:, body].mean()) if body.any() else 0.0,
         "deviation_upper_cm": float(dist[:, upper].mean()) if upper.any() else 0.0,
