@@ -143,24 +143,46 @@ def test_the_contact_editors_metrics_build_no_whole_rotations_or_translations(
     session.set_state(session.with_gains(LEGS, "A", 1.4))
     output, reference = session.output, session.clip
     had_rotations = output.computed("rotations_fl") is not None
+    had_positions = output.computed("global_p") is not None
     metrics = contact_edits.live_metrics(output, reference, session.contacts)
+    found = contact_edits.detected(output, session.units)
     assert (output.computed("rotations_fl") is not None) == had_rotations
+    # nor the result's (F, J, 3) positions (0.97x the channels, kept on it while shown)
+    assert (output.computed("global_p") is not None) == had_positions
     assert reference.computed("local_translations_fl") is None
     assert set(metrics) == {"slide", "penetration", "float", "pelvis_drop"}
+    # the same values once the result holds its (F, J, 3) positions, read from those
+    output.global_positions()
+    assert contact_edits.live_metrics(output, reference, session.contacts) == metrics
+    again = contact_edits.detected(output, session.units)
+    assert found is not None and again is not None
+    for key, mask in found.masks.items():
+        np.testing.assert_array_equal(mask, again.masks[key])
+    assert (found.ground, found.heights, found.edges) == (again.ground, again.heights, again.edges)
 
 
-def test_the_metrics_per_joint_arrays_give_the_whole_arrays_values(clip):
-    from eqapp.core.feet.metrics import _bone_change, _native_points
+@pytest.mark.parametrize("block", [8192, 7])
+def test_the_metrics_per_joint_arrays_give_the_whole_arrays_values(clip, monkeypatch, block):
+    from eqapp.core.feet import metrics as metrics_module
+    from eqapp.core.feet.contacts import JointPaths
+    from eqapp.core.feet.metrics import _bone_change, _jitter
     from eqapp.core.motion.roles import find_feet
 
+    monkeypatch.setattr(metrics_module, "METRIC_BLOCK", block)  # many blocks: the same
     for name in (WALK, "optitrack_arena_louise_long", "perception_neuron_milad_idle"):
         motion, base = load_bvh(clip(name)), load_bvh(clip(name))
         feet = find_feet(motion)
         P, R = motion.global_positions(), motion.global_matrices()
-        toes = np.stack([f.toe_position(P, R) for f in feet], axis=1)
         fresh = load_bvh(clip(name))
-        np.testing.assert_array_equal(_native_points(fresh, feet), np.concatenate([P, toes], 1))
-        # the bone change from the whole (F, J, 3) translations, as it was computed
+        paths = JointPaths(fresh)
+        for j in range(motion.skeleton.n_joints):
+            np.testing.assert_array_equal(paths[:, j], P[:, j])
+        for f in feet:
+            toe = f.toe_position(P, R)
+            np.testing.assert_array_equal(paths.toe(f), toe)
+        # the jitter and bone change from the whole (F, J, 3) arrays, as they were computed
+        jitter = float(np.linalg.norm(np.diff(P * 2.0, n=3, axis=0), axis=-1).mean())
+        assert _jitter(JointPaths(motion), None, 2.0) == jitter
         sk = motion.skeleton
         child = np.flatnonzero(sk.parents >= 0)
         length = np.linalg.norm(P[:, child] - P[:, sk.parents[child]], axis=-1)

@@ -16,8 +16,9 @@ tilt is bounded (MAX_TILT_DEG) and zero unless the stances span several steps.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -210,8 +211,11 @@ class JointPaths:
     each result)."""
 
     def __init__(self, motion):
+        self._motion = motion
         self._whole = motion.computed("global_p")
-        self._parts = None if self._whole is not None else motion.joint_pieces("positions_fl")
+        self._parts: Sequence[np.ndarray] = ()
+        if self._whole is None:
+            self._parts = motion.joint_pieces("positions_fl")
         self.n_frames, self.n_joints = motion.n_frames, motion.skeleton.n_joints
 
     def __getitem__(self, key) -> np.ndarray:
@@ -222,6 +226,11 @@ class JointPaths:
         if self._whole is not None:
             return self._whole[:, j]
         return np.ascontiguousarray(self._parts[j].T)
+
+    def toe(self, foot: Foot) -> np.ndarray:
+        """(F, 3) the foot's toe point, from the toe joint's path and world rotations alone
+        (Foot.toe_position reads its positions as ``positions[:, j]`` only)."""
+        return foot.toe_position(cast(np.ndarray, self), self._motion.joint_matrices)
 
 
 class _Posed:
@@ -241,7 +250,7 @@ def foot_points(motion, feet: tuple[Foot, ...]) -> dict[tuple[str, str], np.ndar
     out = {}
     for f in feet:
         out[(f.name, "heel")] = P[:, f.ankle]
-        out[(f.name, "toe")] = f.toe_position(P, motion.joint_matrices)  # the toe's alone
+        out[(f.name, "toe")] = P.toe(f)
     return out
 
 

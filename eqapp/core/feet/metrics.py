@@ -70,7 +70,7 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
         )
     cm = units.scale_to_cm
     paths = JointPaths(motion)
-    toes = [f.toe_position(paths, motion.joint_matrices) for f in feet]  # the toe's alone
+    toes = [paths.toe(f) for f in feet]
     times, x, at = _sample_times(motion)
     index = np.clip(np.round(x).astype(int), 0, motion.n_frames - 1)
     legs_cm = (leg_length(base, feet) or units.body_length) * cm
@@ -91,18 +91,6 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
             out.update(_deviation(motion, clips, feet, contacts.up_index, root))
     out["frames"] = len(times)
     return out
-
-
-def _native_points(motion, feet=()) -> np.ndarray:
-    """(F, J + n_feet, 3) joint positions and toe points on the clip's own frames; toe
-    points as points (not rebuilt from interpolated matrices), so a toe End Site and a toe
-    joint at the same place measure the same. (What the metrics read, a joint or a block of
-    frames at a time: whole, for tests.)"""
-    P = motion.global_positions()
-    if not feet:
-        return P
-    R = motion.joint_matrices
-    return np.concatenate([P, np.stack([f.toe_position(P, R) for f in feet], axis=1)], axis=1)
 
 
 def _sample_times(motion) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -250,7 +238,7 @@ class _Reads:
     read)."""
 
     def __init__(self, paths: JointPaths, parents: list[int]):
-        self.paths, self.kept = paths, {}
+        self.paths, self.kept = paths, dict[int, np.ndarray]()
         self.left = {p: parents.count(p) for p in set(parents)}
 
     def child(self, j: int) -> np.ndarray:
