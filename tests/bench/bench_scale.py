@@ -17,6 +17,8 @@ alone (the process's peak through load and the steps before it, then this one). 
   global_positions() (median of ``--runs`` moves, each a real change, after one warm-up);
 - ``all``: every joint's gains at once (apply_matrix, median); ``rectify``: rectify(mode="fast")
   of an edit with the reference's plan already cached (the window's path, median);
+- ``measure``: what the window's contact editor does with each rectified result (live
+  metrics and the contacts found on it), on a new result each run (median);
 - ``save``: save_bvh of the edited clip.
 
 ``--memory N``: instead, the pipeline load → Equalizer → apply → rectify → save (and, for the
@@ -58,7 +60,7 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 CLIP = DATA / "cmu_01_01_playground_forward_jumps.bvh"
-STEPS = ("load", "equalizer", "move", "all", "rectify", "save")
+STEPS = ("load", "equalizer", "move", "all", "rectify", "measure", "save")
 TRAVEL_AXES = ("Xposition", "Zposition")  # the clip is Y-up
 MOVED_JOINT = 2  # LeftUpLeg on cmu_01_01: a leg's worth of descendants
 
@@ -216,12 +218,35 @@ def measure(path: Path, step: str, runs: int) -> dict:
             rectify(eq.apply_matrix(G), motion, contacts)
 
         return _result(_median_ms(fix, max(3, runs // 4)), motion)
+    if step == "measure":
+        return _result(_measure_ms(eq, motion, max(3, runs // 4)), motion)
     fixed = rectify(edited, motion)
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         save_bvh(fixed, Path(tmp) / "out.bvh")
         ms = (time.perf_counter() - start) * 1e3
     return _result(ms, motion)
+
+
+def _measure_ms(eq, motion, runs: int) -> float:
+    """Median ms of the contact editor's measure (contact_edits.live_metrics and detected) of
+    a rectified result, each run a new one (as the window measures each result once)."""
+    from eqapp.core.document import contact_edits
+    from eqapp.core.feet.rectify import rectify
+    from eqapp.core.motion.units import guess_units
+
+    contacts, units = _contacts(motion), guess_units(motion)
+    G = np.ones((len(eq.joint_names), len(eq.bands)))
+    out = []
+    for k in range(runs + 1):  # the first a warm-up
+        G[:, 0] = 1.3 + 0.01 * k
+        fixed = rectify(eq.apply_matrix(G), motion, contacts)
+        start = time.perf_counter()
+        contact_edits.live_metrics(fixed, motion, contacts)
+        contact_edits.detected(fixed, units)
+        out.append(time.perf_counter() - start)
+        del fixed
+    return float(np.median(out[1:]) * 1e3)
 
 
 def _contacts(motion):

@@ -208,7 +208,9 @@ class JointPaths:
     """A motion's (F, 3) joint paths, ``paths[:, j]``, read from what it holds: its
     frames-first positions if made, else its per-joint pieces (``global_positions()`` made
     a result's (F, J, 3) copy, kept on it while shown: the window's contact editor measures
-    each result)."""
+    each result). The pieces read are kept while this is: a long result makes some anew on
+    each read (forward kinematics over the joints below the turned ones, when no reader such
+    as the window's points holds them)."""
 
     def __init__(self, motion):
         self._motion = motion
@@ -216,6 +218,7 @@ class JointPaths:
         self._parts: Sequence[np.ndarray] = ()
         if self._whole is None:
             self._parts = motion.joint_pieces("positions_fl")
+        self._read: dict[int, np.ndarray] = {}
         self.n_frames, self.n_joints = motion.n_frames, motion.skeleton.n_joints
 
     def __getitem__(self, key) -> np.ndarray:
@@ -225,7 +228,10 @@ class JointPaths:
             raise IndexError("JointPaths gives a joint's every frame: paths[:, j]")
         if self._whole is not None:
             return self._whole[:, j]
-        return np.ascontiguousarray(self._parts[j].T)
+        part = self._read.get(j)
+        if part is None:
+            part = self._read[j] = self._parts[j]
+        return np.ascontiguousarray(part.T)
 
     def toe(self, foot: Foot) -> np.ndarray:
         """(F, 3) the foot's toe point, from the toe joint's path and world rotations alone
@@ -237,16 +243,19 @@ class _Posed:
     """A motion's positions as roles.leg_length reads them (``global_positions()[:, j]``),
     from its JointPaths: the (F, J, 3) copy was 0.97x the channels, kept on the result."""
 
-    def __init__(self, motion):
-        self._paths = JointPaths(motion)
+    def __init__(self, paths: JointPaths):
+        self._paths = paths
 
     def global_positions(self) -> JointPaths:
         return self._paths
 
 
-def foot_points(motion, feet: tuple[Foot, ...]) -> dict[tuple[str, str], np.ndarray]:
-    """(F, 3) world positions of every foot's heel (ankle) and toe point, file units."""
-    P = JointPaths(motion)
+def foot_points(
+    motion, feet: tuple[Foot, ...], paths: JointPaths | None = None
+) -> dict[tuple[str, str], np.ndarray]:
+    """(F, 3) world positions of every foot's heel (ankle) and toe point, file units
+    (``paths``: the motion's, when already read)."""
+    P = JointPaths(motion) if paths is None else paths
     out = {}
     for f in feet:
         out[(f.name, "heel")] = P[:, f.ankle]
@@ -264,18 +273,18 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         feet = find_feet(motion, feet)
     units = units or guess_units(motion)
     up, sign = units.up_index, units.up_sign
-    legs = leg_length(_Posed(motion), feet) or units.body_length or 1.0
+    paths = JointPaths(motion)
+    legs = leg_length(_Posed(paths), feet) or units.body_length or 1.0
     flip = np.ones(3)
     flip[up] = sign  # heights grow upwards, whichever way the rig's up axis points
     times = np.arange(motion.n_frames) / motion.fps
     grid = _grid(times)
-    raw = {
-        k: _resampled(v * flip / legs, times, grid) for k, v in foot_points(motion, feet).items()
-    }
+    found = foot_points(motion, feet, paths)
+    raw = {k: _resampled(v * flip / legs, times, grid) for k, v in found.items()}
     # Heights (and the ground) from the 6 Hz paths, speeds from 10 Hz ones: a sprint's
     # 0.1 s stance survives 10 Hz, while a walk's ground and heights stay as tuned.
     points = {k: _lowpass(v, GRID_HZ) for k, v in raw.items()}
-    gait = _gait_factor(motion, feet, flip / legs, times, grid, up)
+    gait = _gait_factor(paths, feet, flip / legs, times, grid, up)
     speed = {k: _speed(_lowpass(v, GRID_HZ, SPEED_HZ)) / gait for k, v in raw.items()}
     ground, heights = fit_ground(points, speed, up)
     at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
@@ -331,12 +340,11 @@ def _edges(grid_mask: np.ndarray, at: np.ndarray, fps: float) -> dict:
     }
 
 
-def _gait_factor(motion, feet, scale, times, grid, up) -> np.ndarray:
+def _gait_factor(paths: JointPaths, feet, scale, times, grid, up) -> np.ndarray:
     """(G,) how much faster than a walk the body travels: a planted foot rolls faster in a
     run or a sprint, so foot speeds are measured against the body's (the hips' midpoint,
     horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION · body speed = SPEED_IN."""
-    P = JointPaths(motion)
-    hips = np.mean([P[:, f.hip] for f in feet], axis=0) * scale
+    hips = np.mean([paths[:, f.hip] for f in feet], axis=0) * scale
     hips = _resampled(hips, times, grid)
     hips[:, up] = 0.0
     body = _speed(_lowpass(hips, GRID_HZ, 2.0))

@@ -80,7 +80,7 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     # RL_BoneRoot) never travels.
     root = find_roles(base).pelvis or 0
     out["root_travel_cm"] = _travel(_at(paths[:, root], at) * cm, contacts.up_index)
-    out["bone_length_change"] = _bone_change(motion, base)
+    out["bone_length_change"] = _bone_change(motion, base, paths)
     if reference is not None:
         ref_paths = JointPaths(reference)
         at_r = _sample_times(reference)[2]
@@ -204,13 +204,13 @@ def _travel(root_cm: np.ndarray, up: int) -> float:
     return float(np.linalg.norm(np.diff(root_cm[:, horiz], axis=0), axis=-1).sum())
 
 
-def _bone_change(motion, base) -> float:
+def _bone_change(motion, base, paths: JointPaths | None = None) -> float:
     sk = motion.skeleton
     child = np.flatnonzero(sk.parents >= 0)
-    # the base's rest lengths, then each block of frames' bones: the (F, J, 3) positions and
-    # translations, and the (F, k, 3) bones, were made whole for a max (5x the channels);
-    # the (3, J, F) translations are made for this and let go: base.local_translations()
-    # kept them on the reference (the window's clip, measured after each move)
+    # the base's rest lengths a block of frames at a time, then a bone at a time: the (F, J,
+    # 3) positions and translations and the (F, k, 3) bones were made whole for a max (5x
+    # the channels); the (3, J, F) translations are made for this and let go:
+    # base.local_translations() kept them on the reference (the window's clip)
     pieces = base.joint_pieces("local_translations_fl")
     # frames contiguous, as the norms of the (F, k, 3) view of the (3, J, F) translations
     # were: their mean over frames is the same pairwise sum
@@ -224,37 +224,13 @@ def _bone_change(motion, base) -> float:
     ok = rest > 1e-6
     if not ok.any():
         return 0.0
-    bones = [(int(c), int(sk.parents[c]), rest[i]) for i, c in enumerate(child) if ok[i]]
-    paths, worst = _Reads(JointPaths(motion), [p for _, p, _ in bones]), []
-    for c, p, r in bones:  # a bone at a time, parents first
-        length = np.linalg.norm(paths.child(c) - paths.parent(p), axis=-1)
-        worst.append(np.max(np.abs(length / r - 1.0)))
+    paths = JointPaths(motion) if paths is None else paths
+    worst = []
+    for i in np.flatnonzero(ok):  # a bone at a time
+        c = int(child[i])
+        length = np.linalg.norm(paths[:, c] - paths[:, int(sk.parents[c])], axis=-1)
+        worst.append(np.max(np.abs(length / rest[i] - 1.0)))
     return float(np.max(worst))
-
-
-class _Reads:
-    """JointPaths read a joint at a time, each parent's kept from when it is read until its
-    last child's bone is measured (a long result makes some joints' paths anew on each
-    read)."""
-
-    def __init__(self, paths: JointPaths, parents: list[int]):
-        self.paths, self.kept = paths, dict[int, np.ndarray]()
-        self.left = {p: parents.count(p) for p in set(parents)}
-
-    def child(self, j: int) -> np.ndarray:
-        path = self.paths[:, j]
-        if self.left.get(j):
-            self.kept[j] = path
-        return path
-
-    def parent(self, j: int) -> np.ndarray:
-        path = self.kept.get(j)
-        if path is None:
-            path = self.kept[j] = self.paths[:, j]
-        self.left[j] -= 1
-        if not self.left[j]:
-            del self.kept[j]
-        return path
 
 
 def _deviation(motion, clips, feet, up, root: int = 0) -> dict:
