@@ -93,7 +93,7 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     return out
 
 
-def _sample_times(motion) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def _sample_times(motion) -> tuple[np.ndarray, np.ndarray, _Places | None]:
     """(times of the METRIC_FPS samples, their places in the clip's own frames, those places
     where the positions are resampled: None where the samples are the frames, a 30 fps clip
     or one frame)."""
@@ -101,19 +101,37 @@ def _sample_times(motion) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         times = np.arange(motion.n_frames) / motion.fps
         return times, times * motion.fps, None
     times = np.arange(0.0, (motion.n_frames - 1) / motion.fps + 1e-9, 1.0 / METRIC_FPS)
-    return times, times * motion.fps, times * motion.fps
+    return times, times * motion.fps, _Places(times * motion.fps)
 
 
-def _at(P: np.ndarray, x: np.ndarray | None) -> np.ndarray:
-    """(T, ...) P (F, ...) linearly interpolated at the frame coordinates x (T,); P itself
-    where x is None (the samples are the frames)."""
+def _at(P: np.ndarray, x) -> np.ndarray:
+    """(T, ...) P (F, ...) linearly interpolated at the frame coordinates x (T,) (or their
+    _Places); P itself where x is None (the samples are the frames)."""
     if x is None:
         return P
-    if len(P) < 2:
-        return P[np.zeros(len(x), dtype=int)]
-    i0 = np.clip(np.floor(x).astype(int), 0, len(P) - 2)
-    a = (x - i0).reshape(-1, *([1] * (P.ndim - 1)))
-    return (1 - a) * P[i0] + a * P[i0 + 1]
+    return (x if isinstance(x, _Places) else _Places(x))(P)
+
+
+class _Places:
+    """Frame coordinates (T,) and their interpolation weights, made once for the many joints
+    resampled at them (the same values as made for each)."""
+
+    def __init__(self, x: np.ndarray):
+        self.x, self._weights = x, dict[tuple[int, int], tuple]()
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def __call__(self, P: np.ndarray) -> np.ndarray:
+        if len(P) < 2:
+            return P[np.zeros(len(self.x), dtype=int)]
+        key = (len(P), P.ndim)
+        if key not in self._weights:
+            i0 = np.clip(np.floor(self.x).astype(int), 0, len(P) - 2)
+            a = (self.x - i0).reshape(-1, *([1] * (P.ndim - 1)))
+            self._weights[key] = (i0, i0 + 1, 1 - a, a)
+        i0, i1, b, a = self._weights[key]
+        return b * P[i0] + a * P[i1]
 
 
 def _held_within(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -185,7 +203,7 @@ def _foot_terms(contacts, feet, points, index, cm, legs_cm) -> dict:
     }
 
 
-def _jitter(paths: JointPaths, at: np.ndarray | None, cm: float) -> float:
+def _jitter(paths: JointPaths, at: _Places | None, cm: float) -> float:
     """Mean magnitude of the positions' third difference, cm/frame³ (at the samples)."""
     n = paths.n_frames if at is None else len(at)
     if n < 4:
