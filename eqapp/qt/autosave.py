@@ -226,7 +226,7 @@ def offer_recovery(window, folder: Path | None = None):
         steps = len(data.get("history", [])) - 1
         text = (
             f"eqapp did not close cleanly. Recover the unsaved edits of {name} "
-            f"({steps} undo steps)?"
+            f"({steps} undo step{'' if steps == 1 else 's'})?"
         )
         actions = {
             "Recover": lambda p=path: window.recover(p),

@@ -10,13 +10,13 @@ from PySide6.QtGui import QColor, QPainter, QPixmap
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
-    QHBoxLayout,
+    QGridLayout,
     QLabel,
     QSlider,
     QSpinBox,
     QStyle,
+    QStyleOptionSlider,
     QToolButton,
-    QVBoxLayout,
     QWidget,
 )
 
@@ -65,7 +65,8 @@ class Playback:
 class ContactStrip(QWidget):
     """One row per foot; filled where the foot is held planted (the contacts detected on the
     original, or as edited in the contact editor), and — as the contact editor shows them —
-    a thin dark line at the row's foot where the repaired result plants it."""
+    a thin dark line at the row's foot where the repaired result plants it. It sits under the
+    scrub bar, and a frame is drawn where the bar's handle is centred at that frame."""
 
     def __init__(self, session: Session, parent: QWidget | None = None):
         super().__init__(parent)
@@ -73,6 +74,7 @@ class ContactStrip(QWidget):
         self.region: tuple[int, int] | None = None
         self.result_contacts = None  # found on the repaired result (None: not measured)
         self._cached = None  # (size, region, ratio, result), contacts, clip, the pixmap
+        self.insets = (0.0, 0.0)  # px from each side to where the scrub bar's handle centre stops
         self.setMinimumHeight(20)
         self.setMaximumHeight(26)
         self.setToolTip(
@@ -93,25 +95,31 @@ class ContactStrip(QWidget):
         painter.drawPixmap(0, 0, self._strip())
         clip = self.session.clip
         if self.session.contacts is not None and clip is not None:
-            x = self.session.frame * self.width() / max(1, clip.n_frames)
+            x = self.frame_x(self.session.frame)
             painter.setPen(QColor(20, 20, 20))
             painter.drawLine(int(x), 0, int(x), self.height())
         painter.end()
 
     def move_playhead(self, old: int, new: int) -> None:
         """Repaint the two columns the playhead leaves and enters, not the whole strip."""
-        clip = self.session.clip
-        if clip is None:
+        if self.session.clip is None:
             return
-        scale = self.width() / max(1, clip.n_frames)
         for frame in (old, new):
-            self.update(int(frame * scale) - 1, 0, 3, self.height())
+            self.update(int(self.frame_x(frame)) - 1, 0, 3, self.height())
+
+    def frame_x(self, frame: float) -> float:
+        """The strip's x of ``frame``'s centre: under the scrub bar's handle at that frame."""
+        clip = self.session.clip
+        last = max(1, clip.n_frames - 1) if clip is not None else 1
+        left, right = self.insets
+        return left + frame * (self.width() - left - right) / last
 
     def _strip(self) -> QPixmap:
         """The strip without its playhead, drawn again only when what it shows changes (it
         was redrawn, every interval of both feet, on every frame of playback)."""
         contacts, clip = self.session.contacts, self.session.clip
-        key = (self.size(), self.region, self.devicePixelRatio(), id(self.result_contacts))
+        shown = (self.region, id(self.result_contacts))
+        key = (self.size(), self.insets, self.devicePixelRatio(), shown)
         cached = self._cached
         if cached is not None and cached[0] == key and cached[1] is contacts and cached[2] is clip:
             return cached[3]
@@ -121,32 +129,31 @@ class ContactStrip(QWidget):
         painter = QPainter(pixmap)
         painter.fillRect(self.rect(), QColor(235, 235, 235))
         if contacts is not None and clip is not None:
-            self._paint_contacts(painter, contacts, clip.n_frames)
+            self._paint_contacts(painter, contacts)
         painter.end()
         self._cached = (key, contacts, clip, pixmap)
         return pixmap
 
-    def _paint_contacts(self, painter: QPainter, contacts, n_frames: int) -> None:
+    def _paint_contacts(self, painter: QPainter, contacts) -> None:
         feet = list(contacts.feet)
         height = self.height() / max(1, len(feet))
-        scale = self.width() / max(1, n_frames)
         if self.region is not None:
-            first, last = self.region
-            shade = QRectF(first * scale, 0, (last - first + 1) * scale, self.height())
-            painter.fillRect(shade, QColor(250, 215, 90))
+            painter.fillRect(self._span(*self.region, 0, self.height()), QColor(250, 215, 90))
         for row, foot in enumerate(feet):
             colour = FOOT_COLOURS[row % 2]
             for start, end in contacts.intervals(foot):
-                rect = QRectF(
-                    start * scale, row * height + 1, (end - start + 1) * scale, height - 2
-                )
-                painter.fillRect(rect, colour)
+                painter.fillRect(self._span(start, end, row * height + 1, height - 2), colour)
             result = self.result_contacts
             if result is None or foot not in result.feet:
                 continue
             for start, end in result.intervals(foot):
-                line = QRectF(start * scale, (row + 1) * height - 3, (end - start + 1) * scale, 2)
-                painter.fillRect(line, RESULT_LINE)
+                painter.fillRect(self._span(start, end, (row + 1) * height - 3, 2), RESULT_LINE)
+
+    def _span(self, first: int, last: int, y: float, height: float) -> QRectF:
+        """Frames ``first..last`` (each as wide as a frame's step, centred on it), rows
+        ``y..y + height``."""
+        left, right = self.frame_x(first - 0.5), self.frame_x(last + 0.5)
+        return QRectF(left, y, right - left, height)
 
 
 #: the repaired result's contacts under each foot's row
@@ -204,21 +211,41 @@ class QtTimeline(QWidget):
             "Loop region: [ and ] set its first and last frame at the playhead, \\ clears it;"
             " File › Export Frame Range saves just these frames"
         )
-        row = QHBoxLayout()
-        for w in (self.back, self.play, self.forward):
-            row.addWidget(w)
-        row.addWidget(self.slider, 1)
-        for w in (self.frame_box, self.time_label, self.region_label, self.loop, self.speed):
-            row.addWidget(w)
-        layout = QVBoxLayout(self)
+        layout = QGridLayout(self)
         layout.setContentsMargins(4, 2, 4, 2)
-        layout.setSpacing(1)
-        layout.addLayout(row)
-        layout.addWidget(self.contacts)
+        layout.setVerticalSpacing(1)
+        row = (self.back, self.play, self.forward, self.slider, self.frame_box, self.time_label)
+        for column, w in enumerate((*row, self.region_label, self.loop, self.speed)):
+            layout.addWidget(w, 0, column)
+        layout.setColumnStretch(3, 1)
+        layout.addWidget(self.contacts, 1, 3)  # under the scrub bar, frame for frame
         session.clip_changed.connect(self._on_clip)
         session.frame_changed.connect(self._show_frame)
         session.decomposition_changed.connect(lambda: self.contacts.update())
         session.output_changed.connect(lambda: self.contacts.update())  # edited contacts
+
+    def resizeEvent(self, event) -> None:
+        super().resizeEvent(event)
+        self._align_contacts()
+
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        self._align_contacts()
+
+    def _align_contacts(self) -> None:
+        """The strip's frames under the scrub bar's handle centre: the handle's centre runs
+        from half a handle inside the groove's left end to half a handle inside its right."""
+        option = QStyleOptionSlider()
+        self.slider.initStyleOption(option)
+        style, control = self.slider.style(), QStyle.ComplexControl.CC_Slider
+        groove = style.subControlRect(control, option, QStyle.SubControl.SC_SliderGroove)
+        handle = style.subControlRect(control, option, QStyle.SubControl.SC_SliderHandle)
+        half = handle.width() / 2
+        right = self.slider.width() - (groove.x() + groove.width())
+        insets = (groove.x() + half, right + half)
+        if insets != self.contacts.insets:
+            self.contacts.insets = insets
+            self.contacts.update()
 
     # -- loop region -------------------------------------------------------------------------
 

@@ -150,14 +150,13 @@ def test_the_timeline_strip_shows_the_results_contacts_as_the_editor_does(window
     found, held = strip.result_contacts, session.contacts
     image = strip.grab().toImage()
     height = strip.height() / len(found.feet)
-    scale = strip.width() / session.clip.n_frames
     foot = found.feet[0]
     planted = found.mask(foot)
     start, end = found.intervals(foot)[0]
     y = int(height - 2)  # the first row's result line
-    assert image.pixelColor(int((start + end) / 2 * scale), y) == RESULT_LINE
+    assert image.pixelColor(int(strip.frame_x((start + end) / 2)), y) == RESULT_LINE
     free = next(f for f in range(end, found.n_frames) if not planted[max(0, f - 3) : f + 4].any())
-    assert image.pixelColor(int(free * scale), y) != RESULT_LINE
+    assert image.pixelColor(int(strip.frame_x(free)), y) != RESULT_LINE
     assert held is not found
     window.rectify_action.setChecked(False)
     assert strip.result_contacts is None

@@ -153,7 +153,9 @@ def test_recovery_declined_removes_the_file_and_unedited_sessions_are_not_offere
     window.equalizer.sliders["A"].gain_set.emit(1.5)
     orphan = left_behind(window, autosave_folder)
     (autosave_folder / f"session-{os.getpid()}.json").unlink()  # ours is never offered
-    button(window.offer_recovery(), "Discard").click()
+    box = window.offer_recovery()
+    assert "(1 undo step)?" in box.text()
+    button(box, "Discard").click()
     assert not orphan.exists() and window.offer_recovery() is None
 
 

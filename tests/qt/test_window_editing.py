@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QPoint, Qt
 from PySide6.QtGui import QColor
 from PySide6.QtTest import QTest
 
@@ -160,11 +160,10 @@ def test_a_trim_goes_into_the_recipe_and_comes_back_with_it(window, qtbot, tmp_p
 
 def test_the_contact_strip_moves_its_playhead_without_redrawing_the_feet(window, qtbot):
     strip, session = window.timeline.contacts, window.session
-    n = session.clip.n_frames
 
     def dark_column(frame: int) -> bool:
         image = strip.grab().toImage()
-        x = int(frame * strip.width() / n)
+        x = int(strip.frame_x(frame))
         return QColor(image.pixel(x, strip.height() // 2)).value() < 60
 
     session.set_frame(40)
@@ -176,6 +175,31 @@ def test_the_contact_strip_moves_its_playhead_without_redrawing_the_feet(window,
     assert strip._cached[3] is drawn  # the feet's intervals were not painted again
     window.timeline.set_region((10, 60))
     qtbot.waitUntil(lambda: strip._cached[3] is not drawn, timeout=3000)  # the region shows
+
+
+def test_the_contact_strip_draws_each_frame_under_the_scrub_bar_handle(window, qtbot):
+    """The strip sits under the scrub bar, and a frame's playhead line is where the bar's
+    handle is centred at that frame: at the first frame, the last, and between."""
+    from PySide6.QtWidgets import QStyle, QStyleOptionSlider
+
+    timeline, session = window.timeline, window.session
+    strip, slider = timeline.contacts, timeline.slider
+    last = session.clip.n_frames - 1
+    for frame in (0, last // 3, last):
+        session.set_frame(frame)
+        qtbot.waitUntil(lambda f=frame: slider.value() == f, timeout=3000)
+        option = QStyleOptionSlider()
+        slider.initStyleOption(option)
+        handle = slider.style().subControlRect(
+            QStyle.ComplexControl.CC_Slider, option, QStyle.SubControl.SC_SliderHandle, slider
+        )
+        centre = slider.mapTo(timeline, handle.center()).x() + 0.5
+        drawn = strip.mapTo(timeline, QPoint(int(strip.frame_x(frame)), 0)).x()
+        assert abs(drawn - centre) <= 1.0, (frame, drawn, centre)
+        image = strip.grab().toImage()
+        x = strip.mapFrom(timeline, QPoint(int(centre), 0)).x()
+        dark = [QColor(image.pixel(x + d, strip.height() // 2)).value() < 60 for d in (-1, 0, 1)]
+        assert any(dark), frame
 
 
 def test_reloading_a_trimmed_clip_keeps_the_trim(window, qtbot, tmp_path):
