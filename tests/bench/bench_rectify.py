@@ -57,7 +57,11 @@ def timing(
     ``cached``: the work that depends only on the reference and its contacts kept between
     calls (as in the window); else redone on every call."""
     import eqapp
-    from eqapp.core.feet import rectify as rectify_module
+
+    try:
+        from eqapp.core.feet import reference as plans  # the reference's cached plans
+    except ImportError:  # older code, before rectify was split (for comparison)
+        from eqapp.core.feet import rectify as plans
     from eqapp.core.feet.contacts import detect_contacts
 
     motion = clips.load(name)
@@ -68,7 +72,7 @@ def timing(
     for _ in range(repeats):
         fresh = eq.apply(clips.gains_for(motion)) if warm else edited.with_channels(edited.channels)
         if not cached:
-            rectify_module._PREPARED.clear()
+            plans._PREPARED.clear()
         t = time.perf_counter()
         extra = {} if limits else {"limits": False}  # runs on older code too, for comparison
         solve_rectify(fresh, motion, contacts, mode=mode, **extra)

@@ -79,7 +79,7 @@ def fallback_long_steps(motion: eqapp.Motion, gain: float = 1.5) -> eqapp.Motion
 
 
 def roll_inputs(solver, feet) -> list[tuple]:
-    """Per foot, what rectify's first roll pass hands ``solver._roll``: (foot, unrolled ankle
+    """Per foot, what rectify's first roll pass hands ``solver.roller.roll``: (foot, unrolled ankle
     target, toe vector, foot orientations, root offset, allowance)."""
     foot_R = solver._foot_orientations()
     delta = solver._root_offset() * solver.movable[solver.horiz]

@@ -3,6 +3,7 @@ import pytest
 
 import eqapp
 from eqapp.core.feet import rectify as rectify_module
+from eqapp.core.feet import reference, rows
 from eqapp.core.feet.metrics import foot_metrics
 from eqapp.core.feet.rectify import RectifyError, rectify, solve_rectify
 from eqapp.core.motion.roles import FeetError
@@ -128,7 +129,7 @@ def test_cached_reference_work_gives_the_same_result():
     contacts = eqapp.detect_contacts(original)
     first = solve_rectify(edited, reference=original, contacts=contacts)
     again = solve_rectify(edited, original, contacts)  # from the cache
-    rectify_module._PREPARED.clear()
+    reference._PREPARED.clear()
     fresh = solve_rectify(edited, original, contacts)  # computed anew
     assert np.array_equal(first.motion.channels, fresh.motion.channels)
     assert np.array_equal(first.motion.channels, again.motion.channels)
@@ -211,22 +212,22 @@ def test_values_at_a_stance_edge_between_frames():
     t = np.array([0.0, 0.25, 3.5, 6.8, 7.0])
     frames = np.arange(8.0)
     path = np.stack([frames**3 - 4 * frames, 2 * frames**2], axis=1)
-    got = rectify_module._at_times(path, t)
+    got = rows._at_times(path, t)
     assert np.allclose(got, np.stack([t**3 - 4 * t, 2 * t**2], axis=1))
-    assert np.array_equal(rectify_module._at_times(path, np.array([2.0, 5.0])), path[[2, 5]])
-    short = rectify_module._at_times(path[:3], np.array([0.5, 1.25]))
+    assert np.array_equal(rows._at_times(path, np.array([2.0, 5.0])), path[[2, 5]])
+    short = rows._at_times(path[:3], np.array([0.5, 1.25]))
     assert np.allclose(short, [(path[0] + path[1]) / 2, 0.75 * path[1] + 0.25 * path[2]])
 
 
 def test_a_stance_edge_pins_the_frame_beside_it_as_far_as_it_reaches():
-    pin = rectify_module._partial_pin
+    pin = reference._partial_pin
     assert pin(0.0, 50.0) == 0.0 and pin(0.5, 50.0) == 50.0 and pin(1.0, 50.0) >= 5e7
     assert pin(0.2, 50.0) < pin(0.4, 50.0) < pin(0.8, 50.0)
     stances, edges = [(0, 4), (10, 14)], np.array([[0.0, 4.6], [9.25, 14.0]])
-    got = rectify_module._edge_neighbours(stances, edges, 20)
+    got = reference._edge_neighbours(stances, edges, 20)
     assert [n for n, _ in got] == [5, 9] and np.allclose([p for _, p in got], [0.6, 0.75])
     # none past the clip's ends
-    assert rectify_module._edge_neighbours([(0, 19)], np.array([[0.0, 19.5]]), 20) == []
+    assert reference._edge_neighbours([(0, 19)], np.array([[0.0, 19.5]]), 20) == []
 
 
 @pytest.mark.parametrize("mode", ["fast", "optimize"])

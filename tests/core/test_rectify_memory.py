@@ -10,6 +10,7 @@ import pytest
 from eqapp.core.edit import equalizer
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.feet import rectify as rect
+from eqapp.core.feet import repaired
 from eqapp.core.motion import motion as motion_module
 from eqapp.core.motion.bvh import load_bvh
 from eqapp.core.motion.kinematics import descendants
@@ -121,7 +122,7 @@ def test_a_compact_result_s_positions_are_made_once_for_a_reader_of_them_all(mon
         c.cell_contents
         for v in own.values()
         for c in getattr(v, "__closure__", None) or ()
-        if isinstance(c.cell_contents, rect._BelowPositions)
+        if isinstance(c.cell_contents, repaired._BelowPositions)
     )
     runs = []
     make = fk.positions

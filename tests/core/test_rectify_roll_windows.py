@@ -1,5 +1,5 @@
 """The foot roll's smoothing solved on windows around the rolling frames equals the whole
-clip's solve (rectify._Solver._smooth_above)."""
+clip's solve (roll._RollSmoothing.smooth_above)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from eqapp.core.feet import rectify as rm
+from eqapp.core.feet import reference, roll
 
 from ._rectify_clips import load, long_steps
 
@@ -16,13 +17,10 @@ from ._rectify_clips import load, long_steps
 def _smooth(values: np.ndarray, heel: np.ndarray, fps: float) -> np.ndarray:
     plan = types.SimpleNamespace(
         heel=heel,
-        roll_ease=rm._roll_system(np.where(heel, rm.ROLL_HEEL_W, 1.0), fps),
-        roll_systems=rm._RollSystems(),
+        roll_ease=roll._roll_system(np.where(heel, roll.ROLL_HEEL_W, 1.0), fps),
+        roll_systems=roll._RollSystems(),
     )
-    solver = types.SimpleNamespace(fps=fps, _windows={})
-    solver._smooth_window = types.MethodType(rm._Solver._smooth_window, solver)
-    solver._window_solved = types.MethodType(rm._Solver._window_solved, solver)
-    return rm._Solver._smooth_above(solver, values, plan)
+    return roll._RollSmoothing(fps).smooth_above(values, plan)
 
 
 def _cases():
@@ -51,7 +49,7 @@ def _cases():
 @pytest.mark.parametrize(("name", "values", "heel", "fps"), _cases())
 def test_windows_equal_the_whole_clip(monkeypatch, name, values, heel, fps):
     windowed = _smooth(values, heel, fps)
-    monkeypatch.setattr(rm, "ROLL_PAD_S", 1e9)  # one window: the whole clip
+    monkeypatch.setattr(roll, "ROLL_PAD_S", 1e9)  # one window: the whole clip
     whole = _smooth(values, heel, fps)
     assert np.abs(windowed - whole).max() <= 1e-12 * max(values.max(), 1e-9)
     assert (windowed >= values).all()
@@ -63,8 +61,8 @@ def test_rectify_unchanged_by_the_windows(monkeypatch):
     name = "cmu_02_01_walk"
     original, edited = load(name), long_steps(name)
     windowed = rm.rectify(edited, reference=original)
-    monkeypatch.setattr(rm, "ROLL_PAD_S", 1e9)
-    rm._PREPARED.clear()
+    monkeypatch.setattr(roll, "ROLL_PAD_S", 1e9)
+    reference._PREPARED.clear()
     whole = rm.rectify(edited, reference=original)
     assert np.abs(windowed.global_positions() - whole.global_positions()).max() <= 1e-9
     assert np.abs(np.asarray(windowed.channels) - np.asarray(whole.channels)).max() <= 1e-9

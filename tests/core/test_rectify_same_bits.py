@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from eqapp.core.feet import banded
+from eqapp.core.feet import banded, rows
 from eqapp.core.feet import rectify as rm
 from eqapp.core.motion.rotations import rotate_about
 
@@ -38,11 +38,11 @@ def test_rows_unit_rows_and_any_rows_match_numpy():
     x[::7] = 0.0
     for layout in (x, np.asfortranarray(x)):
         idx = np.sort(RNG.choice(500, 200, replace=False))
-        assert np.array_equal(rm._rows(layout, idx), layout[idx])
-        assert np.array_equal(rm._any_rows(layout != 0), np.any(layout != 0, axis=-1))
+        assert np.array_equal(rows._rows(layout, idx), layout[idx])
+        assert np.array_equal(rows._any_rows(layout != 0), np.any(layout != 0, axis=-1))
         v0, v1, v2 = layout[:, 0], layout[:, 1], layout[:, 2]
         want = layout / np.maximum(np.sqrt(v0 * v0 + v1 * v1 + v2 * v2), 1e-12)[:, None]
-        assert np.array_equal(rm._unit_rows(layout), want)
+        assert np.array_equal(rows._unit_rows(layout), want)
 
 
 @pytest.mark.parametrize("shape", [(400, 1), (400, 3), (400, 2)])
@@ -73,14 +73,14 @@ def test_the_second_roll_pass_reads_what_a_fresh_one_computes(clip_dir):
     solver = rm._Solver(edited, original, contacts, feet)
     rolled_any = False
     for f, target, toe_vec, foot_R, delta, allowance in roll_inputs(solver, feet):
-        first = solver._roll(f, target, toe_vec, foot_R, delta, allowance)
+        first = solver.roller.roll(f, target, toe_vec, foot_R, delta, allowance)
         if first is None:
             continue
         rolled_any = True
         lowered = allowance + 0.02 * solver.prep.leg_size * solver.prep.foot[f.name].planted
-        again = solver._roll(f, target, toe_vec, foot_R, delta, lowered, first)  # reads reach
-        remade = replace(first, reach=solver._roll_reach(f, target, toe_vec, delta))
-        fresh = solver._roll(f, target, toe_vec, foot_R, delta, lowered, remade)
+        again = solver.roller.roll(f, target, toe_vec, foot_R, delta, lowered, first)  # reads reach
+        remade = replace(first, reach=solver.roller.reach(f, target, toe_vec, delta))
+        fresh = solver.roller.roll(f, target, toe_vec, foot_R, delta, lowered, remade)
         for name in ("target", "foot_R", "toe_vec", "span", "R", "roll", "wanted"):
             assert np.array_equal(getattr(again, name), getattr(fresh, name)), name
     assert rolled_any
@@ -92,12 +92,12 @@ def test_set_rows_and_sparse_cos_sin_match_numpy():
         values = RNG.standard_normal((120, 3))
         want, got = np.array(layout), np.array(layout)
         want[idx] = values
-        rm._set_rows(got, idx, values)
+        rows._set_rows(got, idx, values)
         assert np.array_equal(got, want)
     angle = np.zeros(500)
     angle[RNG.choice(500, 60, replace=False)] = RNG.random(60) * 0.7
     angle[3] = -0.0
     for a in (angle, RNG.random(50)):  # mostly zero, and mostly not
-        c, s = rm._cos_sin(a)
+        c, s = rows._cos_sin(a)
         assert np.array_equal(c, np.cos(a)) and np.array_equal(s, np.sin(a))
         assert np.array_equal(np.signbit(s), np.signbit(np.sin(a)))

@@ -10,7 +10,7 @@ from scipy.linalg.lapack import dpbtrf, dpbtrs
 from eqapp.core.feet import banded
 from eqapp.core.feet.banded import Banded, _bands
 from eqapp.core.feet.ik import _two_bone_ik_fl, soft_limit
-from eqapp.core.feet.rectify import _stacked, _stacked_moved
+from eqapp.core.feet.rows import _stacked, _stacked_moved
 from eqapp.core.motion.rotations import rotate_about
 
 

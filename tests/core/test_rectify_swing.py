@@ -9,6 +9,8 @@ import pytest
 
 import eqapp
 from eqapp.core.feet import rectify as rm
+from eqapp.core.feet import roll as roll_module
+from eqapp.core.feet import rows
 from eqapp.core.feet.contacts import GRID_HZ, detect_contacts
 from eqapp.core.feet.ik import REACH_MARGIN
 from eqapp.core.feet.metrics import foot_metrics
@@ -85,7 +87,7 @@ def _rolled(clip_dir):
     s = rm._Solver(edited, original, contacts, feet)
     out = []
     for f, target, toe_vec, foot_R, delta, allowance in roll_inputs(s, feet):
-        rolled = s._roll(f, target, toe_vec, foot_R, delta, allowance)
+        rolled = s.roller.roll(f, target, toe_vec, foot_R, delta, allowance)
         if rolled is not None:
             out.append((s, f, target, toe_vec, rolled.target, rolled.toe_vec, rolled.roll))
     return out
@@ -134,16 +136,16 @@ def test_pivot_weights_ease_from_the_true_stance_edges_at_any_frame_rate():
             on = np.flatnonzero((t >= a) & (t <= b))
             planted[on] = True
             edges.append((a * fps, b * fps))
-        return t, planted, rm._pivot_weights(planted, np.array(edges), fps)
+        return t, planted, roll_module._pivot_weights(planted, np.array(edges), fps)
 
     t120, planted120, w120 = weights(GRID_HZ)
     assert np.all(w120[planted120] == 1.0)
     assert np.all((w120 >= 0.0) & (w120 <= 1.0))
     # off the ground it falls, to half within the roll's time constant after the toe-off
     # and to a few percent within four (the next stance 1.08 s away)
-    after = [w120[np.argmin(np.abs(t120 - 0.93 - k * rm.EASE_S))] for k in (0, 1, 4)]
+    after = [w120[np.argmin(np.abs(t120 - 0.93 - k * rows.EASE_S))] for k in (0, 1, 4)]
     assert after[0] > 0.95 and after[1] < 0.5 and after[2] < 0.05
-    assert np.all(np.diff(w120[(t120 > 0.93) & (t120 < 0.93 + 3 * rm.EASE_S)]) < 0)
+    assert np.all(np.diff(w120[(t120 > 0.93) & (t120 < 0.93 + 3 * rows.EASE_S)]) < 0)
     for fps in (24.0, 30.0, 60.0):
         t, planted, w = weights(fps)
         assert np.all(w[planted] == 1.0)

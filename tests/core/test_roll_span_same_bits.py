@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from eqapp.core.feet import rectify as rm
+from eqapp.core.feet import roll, rows
 from eqapp.core.motion.kinematics import matmul_fl, matvec_fl
 from eqapp.core.motion.rotations import axis_angle_fl
 
@@ -41,7 +42,7 @@ def test_the_roll_on_its_turning_frames_is_the_whole_clips(clip_dir, name):
     solver = _solver(clip_dir, name)
     rolled_any = False
     for f, target, toe_vec, foot_R, delta, allowance in roll_inputs(solver, solver.feet):
-        rolled = solver._roll(f, target, toe_vec, foot_R, delta, allowance)
+        rolled = solver.roller.roll(f, target, toe_vec, foot_R, delta, allowance)
         if rolled is None:
             continue
         rolled_any = True
@@ -61,11 +62,12 @@ def test_the_roll_on_its_turning_frames_is_the_whole_clips(clip_dir, name):
 def test_flat_toes_as_with_the_whole_clips_rotations(clip_dir):
     solver = _solver(clip_dir, "cmu_unidentified_jog")
     solver.plan()
-    assert solver.rolls
-    got = solver._flat_toes()
-    feet = [f for f in solver.rolls if f.toe_joint != f.ankle]
+    rolls = solver.roller.rolls
+    assert rolls
+    got = solver.roller.flat_toes()
+    feet = [f for f in rolls if f.toe_joint != f.ankle]
     for f in feet:
-        (start, stop), R_at, rolled = solver.rolls[f]
+        (start, stop), R_at, rolled = rolls[f]
         R = np.broadcast_to(np.eye(3)[:, :, None], rolled.shape).copy()
         R[:, :, start:stop] = R_at
         unrolled = matmul_fl(R, rolled, transpose_a=True)
@@ -77,7 +79,7 @@ def test_the_knees_of_a_long_result_share_one_stack_per_read():
     rng = np.random.default_rng(9)
     n = 50
     parents = [-1, 0, 1, 0, 3]  # two legs: hips 1, 3 and knees 2, 4 hanging from them
-    world_R = [axis_angle_fl(rm._unit_rows(rng.standard_normal((n, 3))).T, rng.random(n))]
+    world_R = [axis_angle_fl(rows._unit_rows(rng.standard_normal((n, 3))).T, rng.random(n))]
     world_R *= 5
     hip_G = np.stack([world_R[1], world_R[3]], axis=2)
     knee_local = np.stack([world_R[0], world_R[0]], axis=2)
@@ -99,14 +101,14 @@ def test_the_knees_of_a_long_result_share_one_stack_per_read():
 def test_the_roll_window_systems_named_by_their_pins_are_their_weights_systems():
     rng = np.random.default_rng(19)
     fps = 120.0
-    systems = rm._RollSystems()
-    w = np.where(rng.random(200) < 0.4, rm.ROLL_HEEL_W, 1.0)
+    systems = roll._RollSystems()
+    w = np.where(rng.random(200) < 0.4, roll.ROLL_HEEL_W, 1.0)
     first = systems.get((3, 203), w, fps)
     w[[5, 6]] += 7.0  # the caller pins on: the held system keeps the weights it was made of
     assert systems.get((3, 203), w, fps) is first
     assert first.w[5] != w[5]
     pinned = systems.get((3, 203, b"pins"), w, fps)
-    fresh = rm._roll_system(w.copy(), fps)
+    fresh = roll._roll_system(w.copy(), fps)
     assert np.array_equal(pinned.w, fresh.w) and np.array_equal(pinned.factor, fresh.factor)
     for a, b in zip(pinned.bands, fresh.bands, strict=True):
         assert np.array_equal(a, b)
@@ -119,6 +121,6 @@ def test_a_foot_plans_roll_smoothing_is_the_same_with_its_systems_held(clip_dir)
     for f in solver.feet:
         plan = solver.prep.foot[f.name]
         plan.roll_systems._held.clear()
-        cold = solver._smooth_above(values, plan)
+        cold = solver.roller.smoothing.smooth_above(values, plan)
         assert len(plan.roll_systems._held)
-        assert np.array_equal(solver._smooth_above(values, plan), cold)
+        assert np.array_equal(solver.roller.smoothing.smooth_above(values, plan), cold)

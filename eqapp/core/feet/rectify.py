@@ -44,64 +44,54 @@ motion and smooth, the anchors, floors and knee limits as heavy residuals.
 
 from __future__ import annotations
 
-import functools
 import weakref
-from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from ..motion.kinematics import (
-    descendants,
-    dot_fl,
-    forward_pieces,
-    matmul_fl,
-    matvec_fl,
-)
-from ..motion.motion import (
-    Motion,
-    OverlayPieces,
-    WorldChain,
-    motion_from_local,
-    raw_piece,
-)
-from ..motion.roles import Foot, find_feet, find_roles
-from ..motion.rotations import axis_angle_fl, euler_nearest_fl, exp_fl, log_fl, rotate_about
+from ..motion.kinematics import dot_fl, matmul_fl, matvec_fl
+from ..motion.motion import Motion
+from ..motion.roles import Foot, find_feet
+from ..motion.rotations import axis_angle_fl, exp_fl, log_fl, rotate_about
 from ..motion.units import guess_units
 from ..threads import single_threaded
-from .banded import Banded, Held, seconds_to_weight
-from .contacts import GRID_HZ, Contacts, detect_contacts
+from .banded import Banded, seconds_to_weight
+from .contacts import Contacts, detect_contacts
 from .ik import REACH_MARGIN, _two_bone_ik_fl
 from .optimize import Joints, optimize
 from .posture import (
-    HingeLimits,
     flexion_of_fl,
-    hinge_limits,
     limit_flexions,
     limited_hinges,
     reach_offsets,
-    travelling,
+)
+from .reference import _PREPARED, _prepared  # noqa: F401 (_PREPARED: tests clear it)
+from .repaired import _motion_with
+from .roll import _FootRoll, _Rolled
+from .rows import (
+    DROP_SMOOTH_S,
+    EASE_S,
+    ENVELOPE_PASSES,
+    ROOT_SMOOTH_S,
+    _any_rows,
+    _at_times,
+    _brackets,
+    _crossing,
+    _passing,
+    _row_norms,
+    _rows,
+    _set_rows,
+    _stacked,
+    _stacked_moved,
+    _unit_rows,
 )
 
-# Smoothing time constants (seconds): how quickly corrections ease in and out.
-ROOT_SMOOTH_S = 0.08
-EASE_S = 0.12
-DROP_SMOOTH_S = 0.3
-ENVELOPE_PASSES = 4  # re-pinning passes: 12 move the hips < 0.2 mm more, at 3x the cost
 SAME_LEGS = 0.01  # of the leg's length: legs this far from the reference's count as edited
-ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
-ROLL_STEPS = 41  # roll angles tried (1 degree apart)
-_ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) the grid
-_ROLL_ANGLES.setflags(write=False)
 LANDING_REACH = 0.25  # legs: how far along its swing a landing foot may come down
 LANDING_STEPS = 33  # knee openings tried between the edit's flexion and the reference's
 _LANDING_GRID = np.linspace(0.0, 1.0, LANDING_STEPS)[:, None]  # (G, 1) the openings tried
 _LANDING_GRID.setflags(write=False)
-ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around rolling frames
-ROLL_EDGE = 1e-18  # of the roll's peak: a window whose edges are below this stands for the clip
-ROLL_HEEL_W = 1e6  # a planted heel stays down (vs 1 in the air); 10-1000 let it rise a few
-# frames early: 3-7 % less jitter, but the contacts count it as slide (0.085 cm on 131_01)
 
 
 #: Above this many bytes of a clip's world rotations (9 · 8 · J · F) its result keeps what
@@ -171,781 +161,13 @@ def solve_rectify(
         return _Solver(edited, source, contacts, feet, limits).solve(mode)
 
 
-# -- the repaired clip -----------------------------------------------------------------------
+# -- the fast solver ----------------------------------------------------------------------
 
 
 def _compact(edited: Motion) -> bool:
     """Whether a result of ``edited`` keeps what rebuilds its turned joints' world rotations
     rather than the arrays (:data:`COMPACT_RESULT_BYTES`)."""
     return 72 * edited.skeleton.n_joints * edited.n_frames > COMPACT_RESULT_BYTES
-
-
-def _motion_with(
-    edited: Motion,
-    shift: np.ndarray,
-    local: dict[int, np.ndarray],
-    known: dict[int, np.ndarray] | None = None,
-    later=None,
-    rebuilt: dict | None = None,
-) -> Motion:
-    """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
-    (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
-
-    The output is built from per-joint pieces (Motion.from_arrays): the joints' global
-    rotations are shared with ``edited`` (forward kinematics redone only below the turned
-    joints: the others just move with the root), so a slider move never copies the body.
-    Its channels are computed on first use (only the turned joints' Euler channels anew,
-    nearest the edited channels); its local rotations from those if asked for.
-    ``known``: new global rotations (joint → (3, 3, F)) the caller already has; ``later``:
-    None, or a function giving the local rotations of more turned joints, all in ``known``
-    (only the channels need them). ``rebuilt``: None (the result keeps the new global
-    rotations), or (a long clip) joint → what gives a ``known`` joint's when called: the
-    result keeps those, the other ``known`` arrays, and for every other joint below the
-    turned ones a :class:`~..motion.motion.WorldChain` from them (the same values).
-    """
-    sk = edited.skeleton
-    turned = [*local, *(known or {})]
-    if later is not None and any(len(sk.rotation_orders[j]) != 3 for j in turned):
-        local, later = {**local, **later()}, None
-    if any(len(sk.rotation_orders[j]) != 3 for j in local):
-        return _motion_with_slow(edited, shift, local)
-    move = np.ascontiguousarray(shift.T)  # (3, F)
-    t = list(edited.joint_pieces("local_translations_fl"))
-    t[0] = t[0] + move
-    Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
-    below = descendants(sk.parents, list(dict.fromkeys(turned)))
-    edit_pg = edited.joint_pieces("positions_fl")
-    redone = set(below.tolist())
-    R = edited.joint_pieces("local_rotations_fl")
-    release = None
-    if rebuilt is None:  # the others move along with the root
-        pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
-    else:  # only the turned joints' ancestors' moved positions made, for the kinematics
-        pg = _above_moved(sk.parents, below, edit_pg, move)
-        held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
-        release = _world_release(sk.parents, R, Rg, below, local, held)
-    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
-    positions: Sequence[np.ndarray] = pg
-    if rebuilt is not None:  # a long result: every joint's positions made when read
-        fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
-        fk.seen(pg)
-        own = {
-            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move) for j in range(len(pg))
-        }
-        positions = OverlayPieces(edit_pg, own)
-    root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
-
-    def channels() -> np.ndarray:
-        return _channels_with(edited, root_t, _all_local(local, later))
-
-    return Motion.from_arrays(
-        sk,
-        edited.frame_time,
-        None,
-        n_frames=edited.n_frames,
-        source=edited.source,
-        deferred={"channels": channels},
-        # fresh each call: the BVH writer reads them once without the result keeping them
-        channels_copy=channels,
-        channel_columns=lambda columns: _columns_with(
-            edited, root_t, local, (later, known_joints), columns
-        ),
-        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": positions},
-    )
-
-
-class _BelowPositions:
-    """The positions (3, F) of the joints below the turned ones, from what a long result
-    keeps (the IK's arrays, what rebuilds the rest, the edit's pieces): forward kinematics
-    again over those joints, as when the result was made (the same values), all at once on
-    a read. Held weakly once made: while a reader holds them (the window's points of a
-    result), reads give the same arrays; nobody holding them, they are let go. The joints
-    made on a read but not asked for are kept until they are (a reader of every joint's
-    makes them once), then only weakly."""
-
-    def __init__(self, parents, sources: tuple, below, local: dict, held: dict):
-        self.parents, self.sources, self.below = parents, sources, [int(j) for j in below]
-        self.local, self.held = local, held
-        self._made: dict[int, weakref.ref] = {}
-        self._pending: dict[int, np.ndarray] = {}
-
-    def seen(self, pg) -> None:
-        """``pg``: positions just made for these joints (kept weakly)."""
-        for j in self.below:
-            pg[j].setflags(write=False)
-            self._made[j] = weakref.ref(pg[j])
-
-    def joint(self, j: int):
-        """What gives joint ``j``'s (3, F) positions when called."""
-        return lambda: self.position(j)
-
-    def position(self, j: int) -> np.ndarray:
-        made = self._made[j]()
-        if made is not None:
-            self._pending.pop(j, None)
-            return made
-        pending = self._pending.pop(j, None)
-        if pending is not None:
-            return pending
-        self._pending = self.positions()
-        return self._pending.pop(j)
-
-    def positions(self) -> dict[int, np.ndarray]:
-        """Joint → (3, F) every one's positions, made anew (and kept weakly)."""
-        R, t, world, edit_pg, move = self.sources
-        Rg = OverlayPieces(world, {})
-        pg = _above_moved(self.parents, self.below, edit_pg, move)
-        known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
-        forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
-        self.seen(pg)
-        return {j: pg[j] for j in self.below}
-
-
-def _above_moved(parents, below, edit_pg, move) -> list:
-    """Positions (3, F) per joint for forward_pieces over the joints ``below``: the parents
-    of those joints that are not themselves below, as the edit has them moved by ``move``;
-    None for every other joint (forward_pieces makes the ones below)."""
-    pg: list = [None] * len(parents)
-    inside = {int(j) for j in below}
-    for j in {int(parents[j]) for j in inside} - inside - {-1}:
-        pg[j] = edit_pg[j] + move
-    return pg
-
-
-class _Shifted:
-    """Called, joint ``j``'s positions (3, F) of ``pieces`` moved by ``move`` (3, F): an
-    unturned joint of a long result moves with the root, computed when read, not kept
-    (0.03x the channels a joint)."""
-
-    def __init__(self, pieces: Sequence[np.ndarray], j: int, move: np.ndarray):
-        self.pieces, self.j, self.move = pieces, j, move
-
-    def __call__(self) -> np.ndarray:
-        out = self.pieces[self.j] + self.move
-        out.setflags(write=False)
-        return out
-
-
-def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
-    """For forward_pieces' ``release``: a joint of ``held`` → what it holds (a known array,
-    or what rebuilds it); any other joint below the turned ones → a WorldChain from its
-    nearest ancestor that is held or unmoved (the edit's, as the edit has it), through the
-    turned joints' new local rotations (``local``) and the edit's for the others."""
-    moved = {int(j) for j in below}
-
-    def release(j: int):
-        if j in held:
-            return held[j]
-        chain, k = [], j
-        while k >= 0 and k in moved and k not in held:
-            chain.append(k)
-            k = int(parents[k])
-        start = None if k < 0 else held[k] if k in held else raw_piece(Rg, k)
-        parts = tuple(local[i] if i in local else raw_piece(R, i) for i in reversed(chain))
-        return WorldChain(start, parts)
-
-    return release
-
-
-def _all_local(local: dict, later) -> dict:
-    return local if later is None else {**local, **later()}
-
-
-def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarray]):
-    """(F, C) ``edited``'s channels with the root's position channels from ``root_t`` (3, F)
-    and the Euler channels of the joints of ``local`` (three-axis orders) from those local
-    rotations (3, 3, F), nearest the edited channels."""
-    sk = edited.skeleton
-    channels = edited.channels_copy()  # the edit's own are not built for it
-    for axis, column in sk.position_columns[0].items():
-        channels[:, column] = root_t[axis]
-    by_columns = channels.T  # (C, F) view: the edit's, but for the root position columns
-    # a joint at a time (per joint and frame, the same values as a stack of them): a long
-    # clip's stack of the turned joints' rotations was 0.8x the channels
-    for j in local:
-        cols = sk.rotation_columns[j][None]  # (1, 3)
-        angles = euler_nearest_fl(sk.rotation_orders[j], local[j][:, :, None], by_columns[cols.T])
-        channels[:, cols.T] = angles.transpose(2, 0, 1)
-    return channels
-
-
-def _columns_with(edited: Motion, root_t: np.ndarray, local: dict, more, columns) -> np.ndarray:
-    """(F, k) ``_channels_with(...)[:, columns]``, made for those columns alone: the window's
-    plots read one joint's channels of each repaired result, and building them all took
-    6-8 ms of the UI thread per plot update. ``more``: (later, the joints it gives), ``later``
-    as in :func:`_motion_with`, called only when one of its joints is asked for."""
-    later, later_joints = more
-    sk = edited.skeleton
-    out = np.array(edited.channel_columns(columns), dtype=np.float64)
-    at = {int(c): k for k, c in enumerate(columns)}
-    for axis, column in sk.position_columns[0].items():
-        if int(column) in at:
-            out[:, at[int(column)]] = root_t[axis]
-    wanted = {j for j in range(sk.n_joints) if any(int(c) in at for c in sk.rotation_columns[j])}
-    turned = _all_local(local, later) if wanted & (later_joints - set(local)) else local
-    for j in sorted(wanted & set(turned)):
-        rc = np.asarray(sk.rotation_columns[j], dtype=np.intp)
-        reference = edited.channel_columns(rc).T[:, None]  # (3, 1, F), the edit's own
-        angles = euler_nearest_fl(sk.rotation_orders[j], turned[j][:, :, None], reference)
-        for a, c in enumerate(rc):
-            if int(c) in at:
-                out[:, at[int(c)]] = angles[a, 0]
-    return out
-
-
-def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
-    # A joint with one or two rotation channels: the general path through quaternions.
-    L = np.array(edited.local_matrices())
-    T = np.array(edited.local_translations())
-    T[:, 0] += shift
-    for j, M in local.items():
-        L[:, j] = np.moveaxis(M, -1, 0)
-    return motion_from_local(edited, L, T)
-
-
-def _roll_system(w: np.ndarray, fps: float) -> Banded:
-    """The foot roll's smoothing system (_Solver._smooth_above) for data weights ``w`` (F,)."""
-    first, second = _roll_weights(fps)
-    return Banded(w, second, first, 1e-9)
-
-
-@functools.lru_cache(maxsize=8)
-def _roll_weights(fps: float) -> tuple[float, float]:
-    """_roll_system's first- and second-difference weights at ``fps`` (made per window
-    pass otherwise)."""
-    first = seconds_to_weight(EASE_S, fps, 1)
-    return first, first * first / 16
-
-
-def _roll_windows(frames: np.ndarray, pad: int, n: int) -> list[tuple[int, int]]:
-    """(start, stop) ranges covering ``frames`` (sorted indices) ± ``pad`` within 0:n,
-    overlapping ones merged."""
-    out: list[tuple[int, int]] = []
-    for f in frames.tolist():
-        start, stop = max(f - pad, 0), min(f + pad + 1, n)
-        if out and start <= out[-1][1]:
-            out[-1] = (out[-1][0], stop)
-        else:
-            out.append((start, stop))
-    return out
-
-
-def _cross_up(v: np.ndarray, up: int) -> np.ndarray:
-    """(F, 3) v × e_up for vectors v (F, 3): np.cross's values, without its generality."""
-    out = np.zeros_like(v)
-    a, b = (up + 1) % 3, (up + 2) % 3
-    out[:, a] = v[:, b]
-    np.negative(v[:, a], out=out[:, b])
-    return out
-
-
-def _unit_rows(v: np.ndarray) -> np.ndarray:
-    """(F, 3) rows of v scaled to unit length (a zero row stays zero)."""
-    n = np.maximum(_row_norms(v), 1e-12)
-    out = np.empty(v.shape)
-    for a in range(3):  # a column at a time: broadcast, numpy divided three per loop
-        np.divide(v[:, a], n, out=out[:, a])
-    return out
-
-
-def _cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos, sin) of angles (F,) ≥ 0 that are zero on most frames (a foot's roll): made
-    only where they are not (libm's values element by element; exactly 1 and +0 at +0)."""
-    turning = np.flatnonzero((angle != 0) | np.signbit(angle))  # a -0 keeps its own sine
-    if 2 * len(turning) > len(angle):
-        return np.cos(angle), np.sin(angle)
-    c, s = np.ones(len(angle)), np.zeros(len(angle))
-    a = angle[turning]
-    c[turning], s[turning] = np.cos(a), np.sin(a)
-    return c, s
-
-
-def _rows(x: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """``x[frames]`` for an index array ``frames`` (the same values): np.take's copy, where
-    numpy's fancy indexing of (F, 3) rows copies each row through a buffered iterator
-    (13x slower on 1,500 rows)."""
-    if x.ndim == 2 and not x.flags.c_contiguous and x.flags.f_contiguous:
-        # frames last ((3, F) transposed): taken along the frames of that layout (np.take
-        # along axis 0 made a transposing C copy of the whole array first: 12x slower)
-        return np.take(x.T, frames, axis=1).T
-    return np.take(x, frames, axis=0)
-
-
-def _set_rows(x: np.ndarray, frames: np.ndarray, values: np.ndarray) -> None:
-    """(in place) ``x[frames] = values`` for an index array ``frames``: a component at a
-    time where ``x`` (F, 3) is frames last (numpy's 2-D fancy assignment there copied
-    each three-element row through a buffered iterator: 4x slower)."""
-    if x.ndim == 2 and not x.flags.c_contiguous and x.flags.f_contiguous:
-        by_axis = x.T
-        for a in range(x.shape[1]):
-            by_axis[a][frames] = values[:, a]
-    else:
-        x[frames] = values
-
-
-def _any_rows(x: np.ndarray) -> np.ndarray:
-    """(F,) ``np.any(x, axis=-1)`` of booleans (F, 3), without a reduction per row."""
-    return x[:, 0] | x[:, 1] | x[:, 2]
-
-
-def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
-    """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
-    return np.stack([pieces[j] for j in joints], axis=-2)
-
-
-def _row_norms(v: np.ndarray) -> np.ndarray:
-    """(...,) lengths of vectors v (..., 3): np.linalg.norm(v, axis=-1)'s values (the same
-    squares summed in the same order), without a reduction per vector."""
-    s = v * v
-    return np.sqrt(s[..., 0] + s[..., 1] + s[..., 2])
-
-
-def _stacked_moved(pieces: Sequence[np.ndarray], joints, shift: np.ndarray) -> np.ndarray:
-    """(3, k, F) the positions (3, F) of ``joints`` side by side, each moved by ``shift``
-    (F, 3): ``_stacked(pieces, joints) + shift.T[:, None]``, written in place."""
-    out = np.empty((3, len(joints), shift.shape[0]))
-    move = shift.T
-    for i, j in enumerate(joints):
-        np.add(pieces[j], move, out=out[:, i])
-    return out
-
-
-def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(F,) where each column of y (len(x), F), falling along x, first reaches 0: linear
-    between the grid points x; x[-1] where it never does."""
-    ok = y <= 0
-    i = np.where(ok.any(axis=0), ok.argmax(axis=0), len(x) - 1)
-    j = np.maximum(i - 1, 0)
-    cols = np.arange(y.shape[1])
-    y0, y1 = y[j, cols], y[i, cols]
-    t = np.where((i > 0) & (y0 > y1), y0 / np.where(y0 > y1, y0 - y1, 1.0), 1.0)
-    return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
-
-
-def _brackets(values: np.ndarray, pinned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F,) each frame's range between zero and the ``values`` at the nearest ``pinned``
-    frame on either side (a clip end counts as zero): low, high."""
-    n = len(values)
-    idx = np.arange(n)
-    left = np.maximum.accumulate(np.where(pinned, idx, -1))
-    right = np.minimum.accumulate(np.where(pinned, idx, n)[::-1])[::-1]
-    a = np.where(left >= 0, values[np.maximum(left, 0)], 0.0)
-    b = np.where(right < n, values[np.minimum(right, n - 1)], 0.0)
-    return np.minimum(np.minimum(a, b), 0.0), np.maximum(np.maximum(a, b), 0.0)
-
-
-def _at_times(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(n, ...) samples x (F, ...) at fractional frames t (n,), 0 <= t <= F - 1: cubic
-    through the four frames around each (a hip passing its lowest point between two 24 fps
-    frames is 3 mm under their straight line), linear on a clip of fewer than four."""
-    n = len(x)
-    i = np.clip(np.floor(t).astype(int), 0, n - 2)
-    shape = (-1, *([1] * (x.ndim - 1)))
-    if n < 4:
-        u = (t - i).reshape(shape)
-        return x[i] * (1.0 - u) + x[i + 1] * u
-    # Lagrange weights of frames i - 1 .. i + 2 (shifted inside the clip at its ends)
-    j = np.clip(i - 1, 0, n - 4)
-    v = (t - j - 1).reshape(shape)
-    w = [
-        -v * (v - 1) * (v - 2) / 6,
-        (v + 1) * (v - 1) * (v - 2) / 2,
-        -(v + 1) * v * (v - 2) / 2,
-        (v + 1) * v * (v - 1) / 6,
-    ]
-    return x[j] * w[0] + x[j + 1] * w[1] + x[j + 2] * w[2] + x[j + 3] * w[3]
-
-
-def _passing(n: int) -> np.ndarray:
-    """(n,) 0 → 1 over n frames (1 on the frame after), with continuous speed and
-    acceleration at both ends: the integral of a sin² window (a constant-speed ramp's
-    corners show as a jolt of the hips)."""
-    u = np.arange(n) / max(n, 1)
-    return u - np.sin(2 * np.pi * u) / (2 * np.pi)
-
-
-def _nearest_true(mask: np.ndarray) -> np.ndarray:
-    """(F,) for each frame the index of the nearest True frame of ``mask`` (itself where
-    True; every frame where there is none)."""
-    frames = np.arange(len(mask))
-    hits = np.flatnonzero(mask)
-    if len(hits) == 0:
-        return frames
-    after = np.clip(np.searchsorted(hits, frames), 0, len(hits) - 1)
-    before = np.clip(after - 1, 0, len(hits) - 1)
-    pick = np.where(np.abs(hits[before] - frames) <= np.abs(hits[after] - frames), before, after)
-    return hits[pick]
-
-
-# -- what depends only on the reference clip and its contacts -------------------------------
-
-
-@dataclass(frozen=True)
-class _Pivots:
-    """Toe-only frames of a foot's stances: ``to`` frames keep the toe where it was at the
-    nearest heel-planted ``frm`` frame; ``groups`` (stances with no heel) pivot about the
-    toe's mean."""
-
-    to: np.ndarray
-    frm: np.ndarray
-    groups: tuple[np.ndarray, ...]
-
-
-@dataclass(frozen=True)
-class _StanceFrames:
-    """A foot's planted frames in order, each one's stance, where each stance starts in that
-    order, and the stances' sizes."""
-
-    frames: np.ndarray
-    stance: np.ndarray
-    starts: np.ndarray
-    sizes: np.ndarray
-
-
-@dataclass(frozen=True)
-class _FootPlan:
-    """What one foot's repair needs of the reference clip and its contacts."""
-
-    planted: np.ndarray  # (F,) bool
-    stances: list[tuple[int, int]]
-    # (S, 2) where each stance truly starts and ends, fractional frames (Contacts.stance_edges)
-    edges: np.ndarray
-    pivots: _Pivots
-    stance_frames: _StanceFrames
-    ease: Banded | None  # eases corrections out of the planted frames
-    ankle_R: np.ndarray  # (3, 3, F) the reference's ankle orientation
-    stretch: np.ndarray  # (F,) how far the reference stretched the leg (hip → ankle)
-    leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
-    both: np.ndarray | None  # (F − 1,) frame pairs within one stance
-    knee: HingeLimits  # the knee's hinge and flexion range, from the reference's own frames
-    landing_flexion: np.ndarray  # (stances,) the reference's knee flexion at each stance's start
-    heel: np.ndarray  # (F,) bool, the heel planted
-    toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
-    nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
-    roll_ease: Banded  # the foot roll's first smoothing pass (_Solver._smooth_above)
-    pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
-    firsts: np.ndarray  # (S,) int, each stance's first frame
-    lasts: np.ndarray  # (S,) int, each stance's last frame
-    #: the foot roll's window systems already made (_Solver._smooth_window)
-    roll_systems: _RollSystems = field(default_factory=lambda: _RollSystems())
-
-
-class _RollSystems:
-    """One foot's roll smoothing systems (_Solver._smooth_window) by window and re-pinning:
-    a window's first pass solves the plan's weights on its frames, each later pass those
-    plus a pin on the frames the pass before dipped under, so the window and those frames
-    (a few bytes) name its weights; Banded's own store names them by their bytes, copied
-    and hashed on every pass (several hundred weights; cmu_01_01: ~32 passes a call, 0.2 M
-    instructions of hashing). At most BUDGET floats of systems held (the bands and factor
-    are Banded's store's own arrays); a slider step re-pins mostly the frames the last one
-    did."""
-
-    BUDGET = 250_000
-
-    def __init__(self):
-        self._held = Held(self.BUDGET)
-
-    def get(self, key: tuple, w: np.ndarray, fps: float) -> Banded:
-        """The system of data weights ``w`` (read, not kept), named by ``key``."""
-        system = self._held.get(key)
-        if system is None:
-            system = _roll_system(w.copy(), fps)
-            self._held.put(key, system, 7 * len(w))
-        return system
-
-
-def _pivots(heel: np.ndarray, toe_only: np.ndarray, stances) -> _Pivots:
-    pivot_to, pivot_from, groups = [], [], []
-    for s, e in stances:
-        frames = np.arange(s, e + 1)
-        heel_frames = frames[heel[s : e + 1]]
-        toe_frames = frames[toe_only[s : e + 1]]
-        if len(toe_frames) == 0:
-            continue
-        if len(heel_frames):
-            d = np.abs(heel_frames[None] - toe_frames[:, None])
-            pivot_to.append(toe_frames)
-            pivot_from.append(heel_frames[d.argmin(1)])
-        else:
-            groups.append(toe_frames)
-    empty = np.zeros(0, int)
-    return _Pivots(
-        np.concatenate(pivot_to) if pivot_to else empty,
-        np.concatenate(pivot_from) if pivot_from else empty,
-        tuple(groups),
-    )
-
-
-def _stance_frames(planted: np.ndarray, stances) -> _StanceFrames:
-    sizes = np.array([e - s + 1 for s, e in stances], dtype=int)
-    return _StanceFrames(
-        np.flatnonzero(planted),
-        np.repeat(np.arange(len(stances)), sizes),
-        np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int),
-        sizes,
-    )
-
-
-def _within_stances(stances, n: int) -> np.ndarray | None:
-    if n < 2:
-        return None
-    both = np.zeros(n - 1, dtype=bool)
-    for s, e in stances:
-        both[s:e] = True
-    return both
-
-
-def _partial_pin(past: float, second: float) -> float:
-    """The ease's data weight on the frame just off a stance whose true edge lies ``past``
-    (0..1) of the way to it: a spring as stiff as the ease's second-difference weight
-    ``second`` times past / (1 − past) — none for an edge on the planted frame, a pin for
-    one on the frame itself. At 24 fps a toe-off falls up to 1/24 s after the last planted
-    frame; released there, the target ran ahead of the foot's 120 fps path by the ankle's
-    speed over that time (cmu_02_01: 1.6 cm one frame after toe-off, stride swing 1.29
-    instead of 1.34)."""
-    return second * past / max(1.0 - past, 1e-6)
-
-
-def _pivot_weights(planted: np.ndarray, edges: np.ndarray, fps: float) -> np.ndarray:
-    """(F,) 1 on a foot's planted frames (a roll turns it about its toe), eased to 0 in the
-    air over the roll's own smoothing (_roll_system: a roll there turns it about its
-    ankle), within [0, 1]. Eased from the stances' true ``edges`` (S, 2) (fractional
-    frames, Contacts.stance_edges): where they lie between frames, solved on GRID_HZ and
-    read at the frames (at 24 fps a toe-off falls up to 1/24 s after the last planted
-    frame; eased from that frame, the pivot reached the ankle that much early)."""
-    n = len(planted)
-    if not planted.any():
-        return np.zeros(n)
-    frames = np.flatnonzero(planted)
-    on_grid = np.all(np.abs(edges - np.round(edges)) <= 1e-9)
-    if on_grid or fps >= GRID_HZ or n < 2:
-        mask, rate = planted, fps
-    else:
-        rate = GRID_HZ
-        t = np.arange(round((n - 1) * rate / fps) + 1) * (fps / rate)  # in frames
-        mask = np.zeros(len(t), dtype=bool)
-        for a, b in edges:
-            mask |= (t >= a - 1e-9) & (t <= b + 1e-9)
-    system = _roll_system(np.where(mask, ROLL_HEEL_W, 1.0), rate)
-    out = np.clip(system.solve(mask.astype(float)[:, None]).ravel(), 0.0, 1.0)
-    if mask is not planted:
-        out = np.interp(np.arange(n), t, out)
-    out[frames] = 1.0
-    return out
-
-
-def _edge_neighbours(stances, edges, n: int) -> list[tuple[int, float]]:
-    """(frame, past) per stance end whose true edge lies beyond its planted frame: the
-    frame just off the stance on that side, and how far toward it the edge lies (0..1]."""
-    out = []
-    for (s, e), (a, b) in zip(stances, edges, strict=True):
-        if s - a > 1e-9 and s > 0:
-            out.append((s - 1, min(s - a, 1.0)))
-        if b - e > 1e-9 and e < n - 1:
-            out.append((e + 1, min(b - e, 1.0)))
-    return out
-
-
-def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _FootPlan:
-    # the reference's world rotations of the knee and ankle only (a long clip makes them
-    # per joint, not the body's)
-    Rg, pg = source.joint_pieces("rotations_fl"), source.positions_fl()
-    planted = contacts.mask(f.name)
-    heel = contacts.mask(f.name, "heel")
-    stances = contacts.intervals(f.name)
-    ease = None
-    edges = np.array(contacts.stance_edges(f.name), dtype=float).reshape(-1, 2)
-    if planted.any():
-        w = np.where(planted, 1e6, 0.0)
-        second = seconds_to_weight(EASE_S, fps, 2)
-        for n, a in _edge_neighbours(stances, edges, len(w)):
-            w[n] = max(w[n], _partial_pin(a, second))
-        ease = Banded(w, second, 1e-3 * seconds_to_weight(EASE_S, fps, 1), 1.0)
-    leg = pg[:, f.ankle] - pg[:, f.hip]
-    knee = hinge_limits(source, f)
-    first = np.array([st for st, _ in stances], dtype=int)
-    axis = matvec_fl(Rg[f.knee][..., first], np.repeat(knee.hinge[:, None], len(first), 1))
-    hip, mid, end = (pg[:, j, first] for j in (f.hip, f.knee, f.ankle))
-    return _FootPlan(
-        planted=planted,
-        stances=stances,
-        edges=edges,
-        pivots=_pivots(heel, contacts.mask(f.name, "toe") & ~heel, stances),
-        heel=heel,
-        toe_only=planted & ~heel,
-        nearest_planted=_nearest_true(planted),
-        roll_ease=_roll_system(np.where(heel, ROLL_HEEL_W, 1.0), fps),
-        pivot=_pivot_weights(planted, edges, fps),
-        stance_frames=_stance_frames(planted, stances),
-        ease=ease,
-        ankle_R=Rg[f.ankle],  # the reference's piece; _Prepared keeps its stack
-        stretch=np.sqrt(dot_fl(leg, leg)),
-        leg_vector=leg,
-        both=_within_stances(stances, contacts.n_frames),
-        knee=knee,
-        landing_flexion=flexion_of_fl(hip, mid, end, axis),
-        firsts=first,
-        lasts=np.array([e for _, e in stances], dtype=int),
-    )
-
-
-@dataclass(frozen=True)
-class _Rolled:
-    """One foot rolled (_Solver._roll)."""
-
-    target: np.ndarray  # (F, 3) ankle target
-    foot_R: np.ndarray  # (3, 3, F) foot orientation
-    toe_vec: np.ndarray  # (F, 3)
-    span: tuple[int, int]  # the frames it turns within (a roll of +0 is R = I: outside)
-    R: np.ndarray  # (3, 3, n) the roll's rotation on those frames
-    roll: np.ndarray  # (F,) radians
-    wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
-    reach: _RollReach  # what it read of its unrolled targets: the second pass reads it again
-
-
-class _RollReach:
-    """What a foot's roll (_Solver._roll) reads of its unrolled targets, whatever the
-    allowance: made in the plan's first roll pass and read again in its second, which rolls
-    the same targets for what the drop leaves (each value made as in the first pass, frame
-    by frame: the same bits)."""
-
-    def __init__(self, target, toe_vec, toe, toe_need):
-        self.target, self.toe_vec = target, toe_vec  # (F, 3) each: what it was made for
-        self.toe = toe  # (T,) the toe-only frames
-        self.toe_need = toe_need  # (T,) the leg's need there, unrolled
-        self._k: np.ndarray | None = None
-        self.whole_need: np.ndarray | None = None  # (F,) the leg's need, once asked for
-        self._grid: tuple[np.ndarray, np.ndarray] | None = None  # (T,) mask, (A, n) need
-        self._edge: tuple[np.ndarray, np.ndarray] | None = None
-
-    def axes(self, plan: _FootPlan, up: int) -> np.ndarray:
-        """(F, 3) the roll's axes: a foot in the air rolls about the axis of its nearest
-        planted frame (pointing down after toe-off, its own would be ill-defined and flip)."""
-        if self._k is None:
-            back = -self.toe_vec  # toe point → ankle
-            self._k = _unit_rows(_cross_up(_rows(back, plan.nearest_planted), up))
-        return self._k
-
-    def grid_need(self, solver: _Solver, f: Foot, rolls: np.ndarray, delta) -> np.ndarray:
-        """(A, n) the leg's need on the toe-only frames ``rolls`` ((T,) mask) with the foot
-        rolled by each angle of the grid about its toe point; the columns of an earlier
-        call's where it covered those frames."""
-        held = self._grid
-        if held is not None and not (rolls & ~held[0]).any():
-            return held[1][:, rolls[held[0]]]
-        frames = self.toe[rolls]
-        toe_vec = _rows(self.toe_vec, frames)
-        pivot = _rows(self.target, frames) + toe_vec
-        back = -toe_vec  # toe point → ankle
-        k = _rows(self.axes(solver.prep.foot[f.name], solver.up), frames)
-        rolled = pivot + rotate_about(back, k, _ROLL_ANGLES[:, None])
-        need = solver._leg_need(f, rolled, delta, frames)
-        self._grid = (rolls, need)
-        return need
-
-    def edge(self, solver: _Solver, f: Foot, delta) -> tuple[np.ndarray, np.ndarray]:
-        """_Solver._edge_roll's frames and need, made once."""
-        if self._edge is None:
-            self._edge = solver._edge_roll(f, self, delta)
-        return self._edge
-
-
-class _Prepared:
-    """The reference's and the contacts' share of a solve (per-foot plans, the root's and the
-    envelope's factored smoothing systems), kept between calls: the window rectifies every
-    slider change against the same original and contacts."""
-
-    def __init__(self, source: Motion, contacts: Contacts, feet, fps: float):
-        self.source = weakref.ref(source)
-        self.contacts = weakref.ref(contacts)
-        self.feet, self.fps = feet, fps
-        n = contacts.n_frames
-        positions = source.positions_fl()  # no world rotations whole
-        self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
-        #: (L, F) 1.0 on each foot's planted frames, the feet in order
-        self.planted = np.array([self.foot[f.name].planted for f in feet], dtype=float)
-        self.planted.setflags(write=False)
-        #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
-        self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
-        self.ankles_R.setflags(write=False)
-        # each plan's a view of the stack, not the reference's own piece: those are kept only
-        # while held (a long clip's world rotations), and both were 0.19x the channels
-        for i, f in enumerate(feet):
-            self.foot[f.name] = replace(self.foot[f.name], ankle_R=self.ankles_R[:, :, i])
-        self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
-        moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
-        #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
-        self.travelling = (moving[1:] + moving[:-1]) / 2
-        self.root = None
-        if n >= 3:
-            w = np.zeros(n)
-            w[0] = 1.0  # pin the start: the clip begins where it did
-            second = seconds_to_weight(ROOT_SMOOTH_S, fps, 2) * 1e-2
-            self.root = Banded(w, second, 0.0, 1e-9, self.root_c)
-        self.envelope_second = seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
-        self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
-        #: the drop the reference itself would need (_Solver._own_need), once asked for
-        self.own_need: np.ndarray | None = None
-        self._elbows: tuple | None = None
-        pelvis = find_roles(source).pelvis or 0
-        path = np.array(positions[:, pelvis].T)
-        path[:, contacts.up_index] = 0.0
-        #: (F, 3) the reference pelvis's path on the ground (its up component zero)
-        self.pelvis_path = path
-        self.leg_size = max(
-            (float(np.mean(plan.stretch)) for plan in self.foot.values()), default=1.0
-        )
-
-    def _root_terms(self, feet, up: int, pg: np.ndarray, n: int):
-        """Per frame pair, how many feet are within a stance, and the sum of their ankles'
-        horizontal steps in the reference (what the root solve keeps still)."""
-        horiz = [a for a in range(3) if a != up]
-        c = np.zeros(max(n - 1, 0))
-        g_ref = np.zeros((max(n - 1, 0), 2), order="F")  # as np.diff(...).T: one layout
-        for f in feet:
-            both = self.foot[f.name].both
-            if both is not None:
-                c += both
-                g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
-        return c, g_ref
-
-    def elbows(self) -> tuple[tuple, tuple[HingeLimits, ...]]:
-        """The reference's arms and their elbows' hinge limits, found once."""
-        if self._elbows is None:
-            source = self.source()
-            assert source is not None  # a solve holds its reference
-            arms = tuple(find_roles(source).arms)
-            limits = tuple(hinge_limits(source, (a.shoulder, a.elbow, a.wrist)) for a in arms)
-            self._elbows = (arms, limits)
-        return self._elbows
-
-    def matches(self, source, contacts, feet, fps) -> bool:
-        return (
-            self.source() is source
-            and self.contacts() is contacts
-            and self.feet == feet
-            and self.fps == fps
-        )
-
-
-_PREPARED: list[_Prepared] = []  # newest first
-_PREPARED_KEEP = 4
-
-
-def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
-    # an entry whose reference or contacts are gone can never match: let its plans go (a
-    # caller passing no contacts detects new ones per call, and held 4 dead plans)
-    _PREPARED[:] = [e for e in _PREPARED if e.source() is not None and e.contacts() is not None]
-    for entry in list(_PREPARED):
-        if entry.matches(source, contacts, feet, fps):
-            return entry
-    entry = _Prepared(source, contacts, feet, fps)
-    _PREPARED.insert(0, entry)
-    del _PREPARED[_PREPARED_KEEP:]
-    return entry
-
-
-# -- the fast solver ----------------------------------------------------------------------
 
 
 class _Given:
@@ -1013,20 +235,17 @@ class _Solver:
         self.limits = limits
         self.roll = True
         self.land_along_swing = True
-        #: per rolled foot: the frames it turns within, the roll there (3, 3, n), its orientation
-        self.rolls: dict[Foot, tuple[tuple[int, int], np.ndarray, np.ndarray]] = {}
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
         self._toe_local: dict[str, np.ndarray] = {}  # _toe_vec_fl's toe point in the ankle
-        #: _smooth_window's solves of this plan, by (plan, window, tol): (values, result)
-        self._windows: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
+        self.roller = _FootRoll(self)  # step 4b, and the toes it leaves flat
         # per joint, frames last (3, 3, F) / (3, F): the legs' few joints are all a solve
         # reads, so the edited clip's whole arrays are never assembled
         self.local_R = edited.joint_pieces("local_rotations_fl")
@@ -1058,11 +277,11 @@ class _Solver:
             known = {}
             # the hips' and ankles' local rotations only feed the channels: made if asked for
             local, later = self._ik_parts(shift, targets, foot_R, known, rebuilt)
-        local.update(self._flat_toes())
+        local.update(self.roller.flat_toes())
         # the plan's foot orientations and rolls are in the joints' rotations now: let go
         # before the elbows and the result are made (a long clip's peak: 0.3x the channels)
         del targets, foot_R
-        self.rolls = {}
+        self.roller.rolls = {}
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
             arms, limits = self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
@@ -1089,12 +308,12 @@ class _Solver:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta, moves.get(f.name))
             targets[f.name] = target
             anchors += foot_anchors
-        self.rolls = {}
+        self.roller.rolls = {}
         unrolled = dict(targets), dict(foot_R), dict(toe_vec)
         first: dict[str, _Rolled] = {}
         if self.roll:
             allowance = self._same_legs() * self._own_need()
-            first = self._roll_feet(targets, toe_vec, foot_R, delta, allowance)
+            first = self.roller.feet(targets, toe_vec, foot_R, delta, allowance)
         drop = self._root_drop(targets, delta, toe_vec) * self.movable[self.up]
         if first:
             # The drop serves the reach no roll gives (a roll at its limit): with the hips
@@ -1104,7 +323,7 @@ class _Solver:
             # 7 before a toe-first landing, the jog's 32 against the original's 0 at toe-off)
             targets, foot_R, toe_vec = (dict(d) for d in unrolled)
             lowered = allowance + np.maximum(drop, 0.0)
-            self._roll_feet(targets, toe_vec, foot_R, delta, lowered, first)
+            self.roller.feet(targets, toe_vec, foot_R, delta, lowered, first)
         del first  # both passes made: let their leg needs go (a long clip's)
         # frames last ((3, F) transposed), as the joints' pieces it moves: no mixed layouts
         shift = np.empty((self.edited.n_frames, 3), order="F")
@@ -1141,22 +360,6 @@ class _Solver:
         if not pinned.any():
             return move
         return np.stack([self._eased(move[:, a], pinned) for a in range(3)], axis=1)
-
-    def _flat_toes(self) -> dict[int, np.ndarray]:
-        """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
-        world orientation they had before the roll (flat on the ground, the foot bending at
-        the ball)."""
-        feet = [f for f in self.rolls if f.toe_joint != f.ankle]
-        if not feet:
-            return {}
-        rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
-        unrolled = rolled.copy()
-        for i, f in enumerate(feet):
-            at, R = slice(*self.rolls[f][0]), self.rolls[f][1]
-            unrolled[:, :, i, at] = matmul_fl(R, rolled[:, :, i, at], transpose_a=True)
-        flat = matmul_fl(unrolled, _stacked(self.local_R, [f.toe_joint for f in feet]))
-        toes = matmul_fl(rolled, flat, transpose_a=True)
-        return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
 
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
@@ -1585,132 +788,6 @@ class _Solver:
             self._reaches[f.name] = reach
         return reach
 
-    # 4b. foot roll
-    def _roll_feet(self, targets, toe_vec, foot_R, delta, allowance, before=None):
-        """(in place) Each foot's targets, toe vectors (F, 3) and orientations rolled
-        (_roll), kept in self.rolls; returns each rolled foot's _Rolled. ``before``: per
-        foot, an earlier roll of the same targets, the most it may roll on each frame."""
-        self.rolls = {}
-        out = {}
-        for f in self.feet:
-            last = None if before is None else before.get(f.name)
-            if before is not None and last is None:
-                continue  # it did not roll before: it does not now
-            rolled = self._roll(
-                f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance, last
-            )
-            if rolled is not None:
-                targets[f.name], foot_R[f.name], toe_vec[f.name] = (
-                    rolled.target,
-                    rolled.foot_R,
-                    rolled.toe_vec,
-                )
-                self.rolls[f] = (rolled.span, rolled.R, rolled.foot_R)
-                out[f.name] = rolled
-        return out
-
-    def _roll(self, f: Foot, target, toe_vec, foot_R, delta, allowance, before=None):
-        """The foot rolled heel → toe about its toe point where the leg would otherwise need
-        the hips lower than ``allowance`` (F,) (the reference's own shortfall): a longer step
-        reaches by lifting the heel, not by crouching. The roll (radians, (F,)) is the least
-        that reaches, smoothed like the root drop, at most ROLL_MAX_DEG and the roll
-        ``before`` (a _Rolled of the same targets; it stands where it wanted the same).
-
-        Planted, the foot turns about its toe point; off the ground there is nothing to
-        turn about, and turning about the toe there lifted the ankle and brought the leg
-        forward (the jog: the trailing knee 1 cm forward after toe-off, where the smoothed
-        roll lasts on): the pivot moves to the ankle over the roll's own ease
-        (_FootPlan.pivot), so the ankle target stays continuous, and the ankle lifts only
-        where the turned toe would go into the ground.
-
-        Returns the _Rolled foot, None when it need not roll."""
-        plan = self.prep.foot[f.name]
-        reach = self._roll_reach(f, target, toe_vec, delta) if before is None else before.reach
-        # the heel stays down while it is planted; the foot rolls where the original's is up
-        # (the leg's need read on those frames alone)
-        toe = reach.toe
-        excess = reach.toe_need - allowance[toe]
-        rolls = excess > 0
-        frames = toe[rolls]
-        if len(frames) == 0 or not self._short_anywhere(f, reach, delta, allowance, excess):
-            return None
-        k = reach.axes(plan, self.up)
-        # The least roll that reaches, on a grid of angles (A,) × those frames.
-        angles = _ROLL_ANGLES
-        need = reach.grid_need(self, f, rolls, delta) - allowance[frames]
-        wanted = np.zeros(len(target))
-        wanted[frames] = _crossing(angles, need)
-        edge, edge_need = reach.edge(self, f, delta)
-        if len(edge):
-            np.maximum.at(wanted, edge, _crossing(angles, edge_need - allowance[edge]))
-        if before is not None and np.array_equal(wanted, before.wanted):
-            return before  # the drop does not reach where it rolls: the same roll
-        roll = np.minimum(self._smooth_above(wanted, plan), angles[-1])
-        if before is not None:
-            roll = np.minimum(roll, before.roll)
-        # Turned only over the span of frames it rolls (a few windows): outside it the roll
-        # is +0, R = I, and I·v, I·M and v − I·v are v, M and +0 (the turned toe, the foot
-        # and the ankle as they were); inside it, every frame as on the whole clip
-        turning = np.flatnonzero((roll != 0) | np.signbit(roll))  # a -0 keeps its own sine
-        span = (int(turning[0]), int(turning[-1]) + 1) if len(turning) else (0, 0)
-        at = slice(*span)
-        R = axis_angle_fl(np.ascontiguousarray(k[at].T), roll[at], _cos_sin(roll[at]))
-        turned = np.array(toe_vec, order="K")
-        turned[at] = matvec_fl(R, toe_vec[at].T).T
-        # about the toe planted (the ankle at toe − R·(toe − ankle)), the ankle in the air;
-        # + 0.0 outside the span: target + pivot · (+0)'s values (a -0 comes out +0)
-        ankle = target + 0.0
-        ankle[at] = target[at] + plan.pivot[at, None] * (toe_vec[at] - turned[at])
-        target = self._above_ground(f, ankle, turned)
-        rolled_R = np.array(foot_R)
-        rolled_R[:, :, at] = matmul_fl(R, foot_R[:, :, at])
-        return _Rolled(target, rolled_R, turned, span, R, roll, wanted, reach)
-
-    def _roll_reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
-        """What _roll reads of a foot's targets whatever the allowance, made in a plan's first
-        pass (the second rolls the same unrolled targets: it reads the first's _Rolled.reach)."""
-        plan = self.prep.foot[f.name]
-        toe = np.flatnonzero(plan.toe_only)
-        return _RollReach(target, toe_vec, toe, self._leg_need(f, _rows(target, toe), delta, toe))
-
-    def _edge_roll(self, f: Foot, reach: _RollReach, delta):
-        """The toe-only stance ends (n,) whose true edges lie between frames, and the leg's
-        need (A, n) at those edges for each roll angle (_edge_need's hip, reach and target
-        there: the toe where it is planted, the foot turned on toward the next frame's):
-        the least roll that reaches is taken onto those frames, as the drop takes the need
-        there, so the roll a toe-off asks for does not depend on the frame rate (at 24 fps
-        the last planted frame falls up to a frame before it and asked for less)."""
-        plan = self.prep.foot[f.name]
-        target, toe_vec = reach.target, reach.toe_vec
-        n = len(target)
-        frames = np.array(plan.stances, dtype=int).reshape(-1)
-        t = plan.edges.reshape(-1)
-        keep = (np.abs(t - frames) > 1e-9) & plan.toe_only[frames]
-        if not keep.any() or n < 2:
-            return frames[:0], np.zeros((len(_ROLL_ANGLES), 0))
-        frames, t = frames[keep], t[keep]
-        out = np.clip(np.where(t < frames, frames - 1, frames + 1), 0, n - 1)
-        u = np.abs(t - frames)[:, None]
-        v = toe_vec[frames] * (1.0 - u) + toe_vec[out] * u
-        v *= np.linalg.norm(toe_vec[frames], axis=-1, keepdims=True) / np.maximum(
-            np.linalg.norm(v, axis=-1, keepdims=True), 1e-12
-        )
-        pivot = target[frames] + toe_vec[frames]  # the planted toe point
-        k = _rows(reach.axes(plan, self.up), frames)  # the roll's axes there, made once
-        rolled = pivot + rotate_about(-v, k, _ROLL_ANGLES[:, None])  # (A, n, 3)
-        hip = _at_times(self._hip_at(f, delta), t)
-        return frames, self._stretch_need(rolled - hip, _at_times(self._leg_reach(f), t))
-
-    def _short_anywhere(self, f: Foot, reach: _RollReach, delta, allowance, toe_excess) -> bool:
-        """Whether the leg falls short of its targets by more than rounding on any frame
-        (the roll's condition), the toe-only frames' ``toe_excess`` read first."""
-        limit = 1e-9 * self.prep.leg_size
-        if (toe_excess > limit).any():
-            return True
-        if reach.whole_need is None:
-            reach.whole_need = self._leg_need(f, reach.target, delta)
-        return bool((reach.whole_need - allowance > limit).any())
-
     def _upper_envelope(self, need: np.ndarray) -> np.ndarray:
         """A smooth curve at or above ``need``: a banded solve, re-pinned where it dips under.
 
@@ -1766,86 +843,6 @@ class _Solver:
         return thigh + shin
 
     # 6. IK
-    def _smooth_above(self, values: np.ndarray, plan: _FootPlan) -> np.ndarray:
-        """(F,) a smooth curve at or above ``values`` (F,) ≥ 0, eased to 0 elsewhere and held
-        near 0 (weight ROLL_HEEL_W) on the foot's heel frames: a banded solve re-pinned where
-        it dips under, like the root drop's.
-
-        A foot rolls on a few frames: the curve is solved on windows around them
-        (_roll_windows), the clip's other frames exactly 0 (the whole clip's solve has them
-        within ROLL_EDGE of its peak: the smoothing dies out exponentially away from the
-        rolling frames, within frames across a planted heel)."""
-        n = len(values)
-        out = np.zeros(n)
-        rolling = np.flatnonzero(values)
-        if len(rolling) == 0:
-            return out
-        tol = 1e-4 * max(float(values.max()), 1e-9)
-        edge = ROLL_EDGE * float(values.max())
-        tau = EASE_S * self.fps
-        queue = _roll_windows(rolling, max(round(ROLL_PAD_S * self.fps), 4), n)
-        done: dict[tuple[int, int], np.ndarray] = {}
-        while queue:
-            start, stop = queue.pop(0)
-            part = self._window_solved(values, plan, start, stop, tol)
-            left = np.abs(part[:2]).max() if start > 0 else 0.0
-            right = np.abs(part[-2:]).max() if stop < n else 0.0
-            if max(left, right) <= edge:
-                done[start, stop] = part
-                continue
-            # it dies out at least e-fold per EASE_S: that far again, and then some
-            if left > edge:
-                start = max(start - max(int(tau * (np.log(left / edge) + 4)), 1), 0)
-            if right > edge:
-                stop = min(stop + max(int(tau * (np.log(right / edge) + 4)), 1), n)
-            # a window grown into its neighbours is solved with them (they are coupled)
-            near = [w for w in (*done, *queue) if w[0] <= stop and w[1] >= start]
-            start = min([start, *(w[0] for w in near)])
-            stop = max([stop, *(w[1] for w in near)])
-            done = {w: p for w, p in done.items() if not (w[0] <= stop and w[1] >= start)}
-            queue = [(start, stop), *(w for w in queue if not (w[0] <= stop and w[1] >= start))]
-        for (start, stop), part in done.items():
-            out[start:stop] = part
-        return np.maximum(out, values)
-
-    def _window_solved(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
-        """_smooth_window's, the second roll pass reading the first's where the window, its
-        tolerance and its values are the same (the drop changed the need elsewhere)."""
-        key = (id(plan), start, stop, tol)
-        held = self._windows
-        bits = np.ascontiguousarray(values[start:stop]).view(np.int64)  # -0 is not +0
-        seen = held.get(key)
-        if seen is not None and (seen[0] == bits).all():
-            return seen[1]
-        part = self._smooth_window(values, plan, start, stop, tol)
-        held[key] = (bits.copy(), part)
-        return part
-
-    def _smooth_window(self, values, plan: _FootPlan, start: int, stop: int, tol: float):
-        """_smooth_above's re-pinned solve on the frames start:stop alone (free ends there)."""
-        second = seconds_to_weight(EASE_S, self.fps, 1) ** 2 / 16
-        whole = start == 0 and stop == len(values)
-        systems = plan.roll_systems
-        key: tuple = (start, stop)
-        w = plan.roll_ease.w[start:stop]
-        system = plan.roll_ease if whole else systems.get(key, w, self.fps)
-        w = w.copy()
-        values, free = values[start:stop], ~plan.heel[start:stop]
-        floor, pin = values - tol, 1e2 * second**0.5  # the re-pinning's, made once
-        out = values
-        for i in range(ENVELOPE_PASSES):
-            if i:
-                system = systems.get(key, w, self.fps)
-            out = system.solve_column(values)
-            if i == ENVELOPE_PASSES - 1:
-                break  # no pass left to re-pin for
-            under = (out < floor) & free
-            if not under.any():
-                break
-            w[under] += pin
-            key = (*key, np.packbits(under).tobytes())  # the frames pinned, pass by pass
-        return out
-
     def _eased(self, values: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         """(F,) ``values`` on the ``pinned`` frames, eased to zero over EASE_S elsewhere
         (an overdamped banded solve), each free stretch kept between zero and the pinned

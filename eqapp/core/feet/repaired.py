@@ -1,0 +1,243 @@
+"""The repaired clip (rectify's result): the edit with its root moved and a few joints
+turned, built from per-joint pieces that share the edit's arrays (a slider move never
+copies the body); its channels and a long clip's positions made when read."""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..motion.kinematics import descendants, forward_pieces
+from ..motion.motion import (
+    Motion,
+    OverlayPieces,
+    WorldChain,
+    motion_from_local,
+    raw_piece,
+)
+from ..motion.rotations import euler_nearest_fl
+
+
+def _motion_with(
+    edited: Motion,
+    shift: np.ndarray,
+    local: dict[int, np.ndarray],
+    known: dict[int, np.ndarray] | None = None,
+    later=None,
+    rebuilt: dict | None = None,
+) -> Motion:
+    """``edited`` with the root moved by ``shift`` (F, 3) and the joints of ``local``
+    (joint → (3, 3, F) local rotation, frames last) turned; everything else unchanged.
+
+    The output is built from per-joint pieces (Motion.from_arrays): the joints' global
+    rotations are shared with ``edited`` (forward kinematics redone only below the turned
+    joints: the others just move with the root), so a slider move never copies the body.
+    Its channels are computed on first use (only the turned joints' Euler channels anew,
+    nearest the edited channels); its local rotations from those if asked for.
+    ``known``: new global rotations (joint → (3, 3, F)) the caller already has; ``later``:
+    None, or a function giving the local rotations of more turned joints, all in ``known``
+    (only the channels need them). ``rebuilt``: None (the result keeps the new global
+    rotations), or (a long clip) joint → what gives a ``known`` joint's when called: the
+    result keeps those, the other ``known`` arrays, and for every other joint below the
+    turned ones a :class:`~..motion.motion.WorldChain` from them (the same values).
+    """
+    sk = edited.skeleton
+    turned = [*local, *(known or {})]
+    if later is not None and any(len(sk.rotation_orders[j]) != 3 for j in turned):
+        local, later = {**local, **later()}, None
+    if any(len(sk.rotation_orders[j]) != 3 for j in local):
+        return _motion_with_slow(edited, shift, local)
+    move = np.ascontiguousarray(shift.T)  # (3, F)
+    t = list(edited.joint_pieces("local_translations_fl"))
+    t[0] = t[0] + move
+    Rg = OverlayPieces(edited.joint_pieces("rotations_fl"), {})  # the edit's: not all read
+    below = descendants(sk.parents, list(dict.fromkeys(turned)))
+    edit_pg = edited.joint_pieces("positions_fl")
+    redone = set(below.tolist())
+    R = edited.joint_pieces("local_rotations_fl")
+    release = None
+    if rebuilt is None:  # the others move along with the root
+        pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
+    else:  # only the turned joints' ancestors' moved positions made, for the kinematics
+        pg = _above_moved(sk.parents, below, edit_pg, move)
+        held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
+        release = _world_release(sk.parents, R, Rg, below, local, held)
+    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
+    positions: Sequence[np.ndarray] = pg
+    if rebuilt is not None:  # a long result: every joint's positions made when read
+        fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
+        fk.seen(pg)
+        own = {
+            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move) for j in range(len(pg))
+        }
+        positions = OverlayPieces(edit_pg, own)
+    root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
+
+    def channels() -> np.ndarray:
+        return _channels_with(edited, root_t, _all_local(local, later))
+
+    return Motion.from_arrays(
+        sk,
+        edited.frame_time,
+        None,
+        n_frames=edited.n_frames,
+        source=edited.source,
+        deferred={"channels": channels},
+        # fresh each call: the BVH writer reads them once without the result keeping them
+        channels_copy=channels,
+        channel_columns=lambda columns: _columns_with(
+            edited, root_t, local, (later, known_joints), columns
+        ),
+        pieces={"local_translations_fl": t, "rotations_fl": Rg, "positions_fl": positions},
+    )
+
+
+class _BelowPositions:
+    """The positions (3, F) of the joints below the turned ones, from what a long result
+    keeps (the IK's arrays, what rebuilds the rest, the edit's pieces): forward kinematics
+    again over those joints, as when the result was made (the same values), all at once on
+    a read. Held weakly once made: while a reader holds them (the window's points of a
+    result), reads give the same arrays; nobody holding them, they are let go. The joints
+    made on a read but not asked for are kept until they are (a reader of every joint's
+    makes them once), then only weakly."""
+
+    def __init__(self, parents, sources: tuple, below, local: dict, held: dict):
+        self.parents, self.sources, self.below = parents, sources, [int(j) for j in below]
+        self.local, self.held = local, held
+        self._made: dict[int, weakref.ref] = {}
+        self._pending: dict[int, np.ndarray] = {}
+
+    def seen(self, pg) -> None:
+        """``pg``: positions just made for these joints (kept weakly)."""
+        for j in self.below:
+            pg[j].setflags(write=False)
+            self._made[j] = weakref.ref(pg[j])
+
+    def joint(self, j: int):
+        """What gives joint ``j``'s (3, F) positions when called."""
+        return lambda: self.position(j)
+
+    def position(self, j: int) -> np.ndarray:
+        made = self._made[j]()
+        if made is not None:
+            self._pending.pop(j, None)
+            return made
+        pending = self._pending.pop(j, None)
+        if pending is not None:
+            return pending
+        self._pending = self.positions()
+        return self._pending.pop(j)
+
+    def positions(self) -> dict[int, np.ndarray]:
+        """Joint → (3, F) every one's positions, made anew (and kept weakly)."""
+        R, t, world, edit_pg, move = self.sources
+        Rg = OverlayPieces(world, {})
+        pg = _above_moved(self.parents, self.below, edit_pg, move)
+        known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
+        forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
+        self.seen(pg)
+        return {j: pg[j] for j in self.below}
+
+
+def _above_moved(parents, below, edit_pg, move) -> list:
+    """Positions (3, F) per joint for forward_pieces over the joints ``below``: the parents
+    of those joints that are not themselves below, as the edit has them moved by ``move``;
+    None for every other joint (forward_pieces makes the ones below)."""
+    pg: list = [None] * len(parents)
+    inside = {int(j) for j in below}
+    for j in {int(parents[j]) for j in inside} - inside - {-1}:
+        pg[j] = edit_pg[j] + move
+    return pg
+
+
+class _Shifted:
+    """Called, joint ``j``'s positions (3, F) of ``pieces`` moved by ``move`` (3, F): an
+    unturned joint of a long result moves with the root, computed when read, not kept
+    (0.03x the channels a joint)."""
+
+    def __init__(self, pieces: Sequence[np.ndarray], j: int, move: np.ndarray):
+        self.pieces, self.j, self.move = pieces, j, move
+
+    def __call__(self) -> np.ndarray:
+        out = self.pieces[self.j] + self.move
+        out.setflags(write=False)
+        return out
+
+
+def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
+    """For forward_pieces' ``release``: a joint of ``held`` → what it holds (a known array,
+    or what rebuilds it); any other joint below the turned ones → a WorldChain from its
+    nearest ancestor that is held or unmoved (the edit's, as the edit has it), through the
+    turned joints' new local rotations (``local``) and the edit's for the others."""
+    moved = {int(j) for j in below}
+
+    def release(j: int):
+        if j in held:
+            return held[j]
+        chain, k = [], j
+        while k >= 0 and k in moved and k not in held:
+            chain.append(k)
+            k = int(parents[k])
+        start = None if k < 0 else held[k] if k in held else raw_piece(Rg, k)
+        parts = tuple(local[i] if i in local else raw_piece(R, i) for i in reversed(chain))
+        return WorldChain(start, parts)
+
+    return release
+
+
+def _all_local(local: dict, later) -> dict:
+    return local if later is None else {**local, **later()}
+
+
+def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarray]):
+    """(F, C) ``edited``'s channels with the root's position channels from ``root_t`` (3, F)
+    and the Euler channels of the joints of ``local`` (three-axis orders) from those local
+    rotations (3, 3, F), nearest the edited channels."""
+    sk = edited.skeleton
+    channels = edited.channels_copy()  # the edit's own are not built for it
+    for axis, column in sk.position_columns[0].items():
+        channels[:, column] = root_t[axis]
+    by_columns = channels.T  # (C, F) view: the edit's, but for the root position columns
+    # a joint at a time (per joint and frame, the same values as a stack of them): a long
+    # clip's stack of the turned joints' rotations was 0.8x the channels
+    for j in local:
+        cols = sk.rotation_columns[j][None]  # (1, 3)
+        angles = euler_nearest_fl(sk.rotation_orders[j], local[j][:, :, None], by_columns[cols.T])
+        channels[:, cols.T] = angles.transpose(2, 0, 1)
+    return channels
+
+
+def _columns_with(edited: Motion, root_t: np.ndarray, local: dict, more, columns) -> np.ndarray:
+    """(F, k) ``_channels_with(...)[:, columns]``, made for those columns alone: the window's
+    plots read one joint's channels of each repaired result, and building them all took
+    6-8 ms of the UI thread per plot update. ``more``: (later, the joints it gives), ``later``
+    as in :func:`_motion_with`, called only when one of its joints is asked for."""
+    later, later_joints = more
+    sk = edited.skeleton
+    out = np.array(edited.channel_columns(columns), dtype=np.float64)
+    at = {int(c): k for k, c in enumerate(columns)}
+    for axis, column in sk.position_columns[0].items():
+        if int(column) in at:
+            out[:, at[int(column)]] = root_t[axis]
+    wanted = {j for j in range(sk.n_joints) if any(int(c) in at for c in sk.rotation_columns[j])}
+    turned = _all_local(local, later) if wanted & (later_joints - set(local)) else local
+    for j in sorted(wanted & set(turned)):
+        rc = np.asarray(sk.rotation_columns[j], dtype=np.intp)
+        reference = edited.channel_columns(rc).T[:, None]  # (3, 1, F), the edit's own
+        angles = euler_nearest_fl(sk.rotation_orders[j], turned[j][:, :, None], reference)
+        for a, c in enumerate(rc):
+            if int(c) in at:
+                out[:, at[int(c)]] = angles[a, 0]
+    return out
+
+
+def _motion_with_slow(edited: Motion, shift: np.ndarray, local: dict[int, np.ndarray]) -> Motion:
+    # A joint with one or two rotation channels: the general path through quaternions.
+    L = np.array(edited.local_matrices())
+    T = np.array(edited.local_translations())
+    T[:, 0] += shift
+    for j, M in local.items():
+        L[:, j] = np.moveaxis(M, -1, 0)
+    return motion_from_local(edited, L, T)
