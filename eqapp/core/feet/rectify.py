@@ -819,7 +819,7 @@ class _Solver:
             under = drop < floor
             if not under.any():
                 break
-            w[under] += pin
+            np.add(w, pin, out=w, where=under)  # w[under] += pin, without the gather
         return np.maximum(drop, need)
 
     def _bones2(self, f: Foot) -> tuple[np.ndarray, np.ndarray]:

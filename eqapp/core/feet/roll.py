@@ -424,6 +424,6 @@ class _RollSmoothing:
             under = (out < floor) & free
             if not under.any():
                 break
-            w[under] += pin
+            np.add(w, pin, out=w, where=under)  # w[under] += pin, without the gather
             key = (*key, np.packbits(under).tobytes())  # the frames pinned, pass by pass
         return out
