@@ -66,3 +66,26 @@ def test_rectify_unchanged_by_the_windows(monkeypatch):
     whole = rm.rectify(edited, reference=original)
     assert np.abs(windowed.global_positions() - whole.global_positions()).max() <= 1e-9
     assert np.abs(np.asarray(windowed.channels) - np.asarray(whole.channels)).max() <= 1e-9
+
+
+def _windows_one_by_one(frames, pad, n):
+    out = []
+    for f in frames.tolist():
+        start, stop = max(f - pad, 0), min(f + pad + 1, n)
+        if out and start <= out[-1][1]:
+            out[-1] = (out[-1][0], stop)
+        else:
+            out.append((start, stop))
+    return out
+
+
+def test_roll_windows_merge_as_frame_by_frame():
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        n = int(rng.integers(1, 300))
+        frames = np.sort(rng.choice(n, int(rng.integers(0, min(n, 30) + 1)), replace=False))
+        pad = int(rng.integers(0, 25))
+        assert roll._roll_windows(frames, pad, n) == _windows_one_by_one(frames, pad, n)
+    assert roll._roll_windows(np.array([3, 9]), 3, 20) == [(0, 13)]  # touching: one range
+    assert roll._roll_windows(np.array([3, 10]), 3, 20) == [(0, 14)]  # 7:7 meets too
+    assert roll._roll_windows(np.array([3, 11]), 3, 20) == [(0, 7), (8, 15)]

@@ -58,15 +58,16 @@ def _roll_weights(fps: float) -> tuple[float, float]:
 
 def _roll_windows(frames: np.ndarray, pad: int, n: int) -> list[tuple[int, int]]:
     """(start, stop) ranges covering ``frames`` (sorted indices) ± ``pad`` within 0:n,
-    overlapping ones merged."""
-    out: list[tuple[int, int]] = []
-    for f in frames.tolist():
-        start, stop = max(f - pad, 0), min(f + pad + 1, n)
-        if out and start <= out[-1][1]:
-            out[-1] = (out[-1][0], stop)
-        else:
-            out.append((start, stop))
-    return out
+    overlapping ones merged (the stops rise with the frames: a range ends where the next
+    frame's start passes its stop)."""
+    if len(frames) == 0:
+        return []
+    starts = np.maximum(frames - pad, 0)
+    stops = np.minimum(frames + pad + 1, n)
+    ends = np.flatnonzero(starts[1:] > stops[:-1])  # the last frame of each range but one
+    first = np.concatenate(([0], ends + 1))
+    last = np.concatenate((ends, [len(frames) - 1]))
+    return list(zip(starts[first].tolist(), stops[last].tolist(), strict=True))
 
 
 def _pivot_weights(planted: np.ndarray, edges: np.ndarray, fps: float) -> np.ndarray:
