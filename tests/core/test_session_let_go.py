@@ -176,7 +176,7 @@ def test_the_metrics_per_joint_arrays_give_the_whole_arrays_values(clip, monkeyp
         fresh = load_bvh(clip(name))
         paths = JointPaths(fresh)
         for j in range(motion.skeleton.n_joints):
-            np.testing.assert_array_equal(paths[:, j], P[:, j])
+            np.testing.assert_array_equal(paths(j), P[:, j])
         for f in feet:
             toe = f.toe_position(P, R)
             np.testing.assert_array_equal(paths.toe(f), toe)

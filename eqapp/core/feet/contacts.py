@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import cast
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -205,7 +204,7 @@ def _horizontal(up: int) -> tuple[int, int]:
 
 
 class JointPaths:
-    """A motion's (F, 3) joint paths, ``paths[:, j]``, read from what it holds: its
+    """A motion's (F, 3) joint paths, ``paths(j)``, read from what it holds: its
     frames-first positions if made, else its per-joint pieces (``global_positions()`` made
     a result's (F, J, 3) copy, kept on it while shown: the window's contact editor measures
     each result). The pieces read are kept while this is: a long result makes some anew on
@@ -221,11 +220,8 @@ class JointPaths:
         self._read: dict[int, np.ndarray] = {}
         self.n_frames, self.n_joints = motion.n_frames, motion.skeleton.n_joints
 
-    def __getitem__(self, key) -> np.ndarray:
-        """``paths[:, j]``: joint j's (F, 3) path (the one index Foot.toe_position reads)."""
-        rows, j = key
-        if rows != slice(None):
-            raise IndexError("JointPaths gives a joint's every frame: paths[:, j]")
+    def __call__(self, j: int) -> np.ndarray:
+        """Joint j's (F, 3) path."""
         if self._whole is not None:
             return self._whole[:, j]
         part = self._read.get(j)
@@ -234,20 +230,8 @@ class JointPaths:
         return np.ascontiguousarray(part.T)
 
     def toe(self, foot: Foot) -> np.ndarray:
-        """(F, 3) the foot's toe point, from the toe joint's path and world rotations alone
-        (Foot.toe_position reads its positions as ``positions[:, j]`` only)."""
-        return foot.toe_position(cast(np.ndarray, self), self._motion.joint_matrices)
-
-
-class _Posed:
-    """A motion's positions as roles.leg_length reads them (``global_positions()[:, j]``),
-    from its JointPaths: the (F, J, 3) copy was 0.97x the channels, kept on the result."""
-
-    def __init__(self, paths: JointPaths):
-        self._paths = paths
-
-    def global_positions(self) -> JointPaths:
-        return self._paths
+        """(F, 3) the foot's toe point, from the toe joint's path and world rotations alone."""
+        return foot.toe_position(self, self._motion.joint_matrices)
 
 
 def foot_points(
@@ -258,7 +242,7 @@ def foot_points(
     P = JointPaths(motion) if paths is None else paths
     out = {}
     for f in feet:
-        out[(f.name, "heel")] = P[:, f.ankle]
+        out[(f.name, "heel")] = P(f.ankle)
         out[(f.name, "toe")] = P.toe(f)
     return out
 
@@ -274,7 +258,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     units = units or guess_units(motion)
     up, sign = units.up_index, units.up_sign
     paths = JointPaths(motion)
-    legs = leg_length(_Posed(paths), feet) or units.body_length or 1.0
+    legs = leg_length(motion, feet, paths) or units.body_length or 1.0
     flip = np.ones(3)
     flip[up] = sign  # heights grow upwards, whichever way the rig's up axis points
     times = np.arange(motion.n_frames) / motion.fps
@@ -344,7 +328,7 @@ def _gait_factor(paths: JointPaths, feet, scale, times, grid, up) -> np.ndarray:
     """(G,) how much faster than a walk the body travels: a planted foot rolls faster in a
     run or a sprint, so foot speeds are measured against the body's (the hips' midpoint,
     horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION · body speed = SPEED_IN."""
-    hips = np.mean([paths[:, f.hip] for f in feet], axis=0) * scale
+    hips = np.mean([paths(f.hip) for f in feet], axis=0) * scale
     hips = _resampled(hips, times, grid)
     hips[:, up] = 0.0
     body = _speed(_lowpass(hips, GRID_HZ, 2.0))

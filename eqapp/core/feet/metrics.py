@@ -79,12 +79,12 @@ def foot_metrics(motion, reference=None, contacts: Contacts | None = None, feet=
     # The pelvis is the "root" measured: a static helper root above it (Reference,
     # RL_BoneRoot) never travels.
     root = find_roles(base).pelvis or 0
-    out["root_travel_cm"] = _travel(_at(paths[:, root], at) * cm, contacts.up_index)
+    out["root_travel_cm"] = _travel(_at(paths(root), at) * cm, contacts.up_index)
     out["bone_length_change"] = _bone_change(motion, base, paths)
     if reference is not None:
         ref_paths = JointPaths(reference)
         at_r = _sample_times(reference)[2]
-        root_r = _at(ref_paths[:, root], at_r) * cm
+        root_r = _at(ref_paths(root), at_r) * cm
         out["reference_root_travel_cm"] = _travel(root_r, contacts.up_index)
         if reference.n_frames == motion.n_frames:
             clips = (paths, at, ref_paths, at_r, cm)
@@ -165,7 +165,7 @@ def _foot_terms(contacts, feet, points, index, cm, legs_cm) -> dict:
         heel_m = contacts.mask(f.name, "heel")[index]
         toe_m = contacts.mask(f.name, "toe")[index]
         clear, held = {}, {}
-        for part, native in (("heel", paths[:, f.ankle]), ("toe", toes[i])):
+        for part, native in (("heel", paths(f.ankle)), ("toe", toes[i])):
             p = _at(native, at)
             if part == "toe":
                 toe_p = p
@@ -213,7 +213,7 @@ def _jitter(paths: JointPaths, at: _Places | None, cm: float) -> float:
     # the channels on a long clip)
     dist = np.empty((n - 3, paths.n_joints))
     for j in range(paths.n_joints):
-        dist[:, j] = np.linalg.norm(np.diff(_at(paths[:, j], at) * cm, n=3, axis=0), axis=-1)
+        dist[:, j] = np.linalg.norm(np.diff(_at(paths(j), at) * cm, n=3, axis=0), axis=-1)
     return float(dist.mean())
 
 
@@ -246,7 +246,7 @@ def _bone_change(motion, base, paths: JointPaths | None = None) -> float:
     worst = []
     for i in np.flatnonzero(ok):  # a bone at a time
         c = int(child[i])
-        length = np.linalg.norm(paths[:, c] - paths[:, int(sk.parents[c])], axis=-1)
+        length = np.linalg.norm(paths(c) - paths(int(sk.parents[c])), axis=-1)
         worst.append(np.max(np.abs(length / rest[i] - 1.0)))
     return float(np.max(worst))
 
@@ -258,11 +258,11 @@ def _deviation(motion, clips, feet, up, root: int = 0) -> dict:
     legs = leg_joints(motion.skeleton, feet)
     n = paths.n_frames if at is None else len(at)
     dist = np.empty((n, paths.n_joints))  # (T, J); the root itself is 0
-    root_p = _at(paths[:, root], at) * cm
-    root_r = _at(ref_paths[:, root], at_r) * cm
+    root_p = _at(paths(root), at) * cm
+    root_r = _at(ref_paths(root), at_r) * cm
     for j in range(paths.n_joints):  # a joint at a time: the (T, J, 3) arrays were 5x
-        rel = _at(paths[:, j], at) * cm - root_p
-        rel_r = _at(ref_paths[:, j], at_r) * cm - root_r
+        rel = _at(paths(j), at) * cm - root_p
+        rel_r = _at(ref_paths(j), at_r) * cm - root_r
         dist[:, j] = np.linalg.norm(rel - rel_r, axis=-1)
     body = _below(motion.skeleton.parents, root)  # not the root, nor helpers above it
     upper = ~legs & body

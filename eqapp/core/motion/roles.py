@@ -81,13 +81,14 @@ class Foot:
     def chain(self) -> tuple[int, int, int]:
         return self.hip, self.knee, self.ankle
 
-    def toe_position(self, positions: np.ndarray, matrices) -> np.ndarray:
-        """(F, 3) toe point from global positions (F, J, 3) and matrices (F, J, 3, 3), or a
-        function joint → its (F, 3, 3) (Motion.joint_matrices: no other joint's made)."""
+    def toe_position(self, positions, matrices) -> np.ndarray:
+        """(F, 3) toe point from global positions (F, J, 3) and matrices (F, J, 3, 3), or
+        functions joint → its (F, 3) and (F, 3, 3) (Motion.joint_matrices, JointPaths: no
+        other joint's made)."""
         offset = np.asarray(self.toe_offset)
         j = self.toe_joint
         R = matrices(j) if callable(matrices) else matrices[:, j]
-        return positions[:, j] + R @ offset
+        return (positions(j) if callable(positions) else positions[:, j]) + R @ offset
 
 
 @dataclass(frozen=True)
@@ -582,7 +583,12 @@ def _leg_by_motion(skeleton, P, down, end_joint: int, end_offset):
 
 
 def _bone(P, a: int, b: int) -> float:
-    return float(np.linalg.norm(P[:, a] - P[:, b], axis=-1).mean())
+    return _apart(P[:, a], P[:, b])
+
+
+def _apart(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean distance of two (F, 3) paths."""
+    return float(np.linalg.norm(a - b, axis=-1).mean())
 
 
 def _off_line(P, a: int, m: int, b: int) -> float:
@@ -689,10 +695,13 @@ def leg_joints(skeleton: Skeleton, feet: tuple[Foot, ...]) -> np.ndarray:
     return mask
 
 
-def leg_length(motion, feet: tuple[Foot, ...]) -> float:
-    """Mean thigh + shin length (hip → knee → ankle) in file units, from the posed motion."""
-    P = motion.global_positions()
-    total = [_bone(P, f.hip, f.knee) + _bone(P, f.knee, f.ankle) for f in feet]
+def leg_length(motion, feet: tuple[Foot, ...], path=None) -> float:
+    """Mean thigh + shin length (hip → knee → ankle) in file units, from the posed motion
+    (``path``: joint → its (F, 3) positions, when read otherwise than global_positions())."""
+    if path is None:
+        P = motion.global_positions()
+        path = P.swapaxes(0, 1).__getitem__  # joint j → P[:, j]
+    total = [_apart(path(f.hip), path(f.knee)) + _apart(path(f.knee), path(f.ankle)) for f in feet]
     return float(np.mean(total)) if total else 0.0
 
 
