@@ -274,7 +274,10 @@ def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(
     assert m.computed("rotations_fl") is None
     assert m.joint_pieces("rotations_fl").made() < m.skeleton.n_joints
     held = results[1].joint_pieces("rotations_fl").own.values()
-    arrays = sum(isinstance(R, np.ndarray) for R in held)
+    # (the joints without children's, made when read, are made: world_fl read them)
+    arrays = sum(
+        isinstance(R, np.ndarray) or getattr(R, "held", lambda: None)() is not None for R in held
+    )
     # a long result keeps what rebuilds its world rotations when read, not them, but for
     # its End Sites' parents
     sites = len({s.parent for s in m.skeleton.end_sites})

@@ -41,7 +41,7 @@ from ..motion.kinematics import (
     forward_pieces,
     frames_first_pieces,
 )
-from ..motion.motion import Motion, OverlayPieces, WorldChain, euler_channels
+from ..motion.motion import LazyPiece, Motion, OverlayPieces, WorldChain, euler_channels
 from ..motion.rotations import (
     ROTVEC_SCRATCH_ROWS,
     align_angles,
@@ -320,6 +320,15 @@ class Equalizer:
         if self.rotations == "rotvec" and len(smap._rot_joints):
             self._exp_L = left_product_matrices(smap._mean_q)  # (Jr, 4, 4)
         self._compact = 72 * int(self._rotating.sum()) * m.n_frames > DENSE_ROTATIONS_BYTES
+        # the joints without children (toes, hands' and head's ends): their world rotations,
+        # and their local ones where an edit makes them, only when read (nothing below reads
+        # them: their End Sites, rectify's toes and the metrics do; a change of every joint
+        # made 7 of 31 joints' for nothing). A long clip releases its own way.
+        parents = sk.parents
+        below = {int(p) for p in parents if p >= 0}
+        ends = (j for j in range(sk.n_joints) if parents[j] >= 0 and j not in below)
+        self._later = frozenset(() if self._compact else ends)
+        self._later_local = frozenset(j for j in self._later if len(sk.rotation_orders[j]) == 3)
 
     def _apply_weights(self, W: np.ndarray) -> Motion:
         """Copy-on-write at joint granularity: the new state's per-joint arrays are the last
@@ -339,7 +348,7 @@ class Equalizer:
         # the input's world rotations where the joint has not moved (never all read)
         Rg, pg = OverlayPieces(last.Rg.base, last.Rg.own), list(last.pg)
         moved = descendants(sk.parents, joints_changed)
-        steps = _ForwardSteps(sk.parents, R, t, Rg, pg, moved)
+        steps = _ForwardSteps(sk.parents, R, t, Rg, pg, moved, self._later)
         rot_joints = joints_changed[self._rotating[joints_changed]]
         if self._compact:
             # a long clip: each moved joint's world rotations let go once its children have
@@ -379,20 +388,30 @@ class Equalizer:
             self._euler_update(np.array(edited, dtype=np.intp), W, R, patches)
             return
         # grouped by rotation order (each group's Euler angles in one go), in chunks of joints
-        # small enough for the temporaries to stay in cache
-        orders = sk.rotation_orders
-        joints = np.array(sorted(edited, key=lambda j: (len(orders[j]) != 3, orders[j], j)))
-        K = self._exp_L[np.searchsorted(smap._rot_joints, joints)]
-        # the rotation vectors of every joint in one weighted sum of the bands (a gather of
-        # them per chunk was a fifth of a change of every joint); per chunk where they are
+        # small enough for the temporaries to stay in cache; the joints whose rotations are
+        # made when read first, apart (nothing of theirs computed now, and each group's
+        # columns in a few runs: summed in place, not gathered)
+        orders, later = sk.rotation_orders, self._later_local
+        edited.sort(key=lambda j: (len(orders[j]) != 3, orders[j], j))
+        # the rotation vectors of a group's joints in one weighted sum of the bands (a gather
+        # of them per chunk was a fifth of a change of every joint); per chunk where they are
         # held as spectra (an inverse FFT's temporaries per column summed), a long result
         # keeps each chunk's alone, or they would be large beside the world rotations the
         # forward kinematics makes meanwhile (every joint at 30,000 frames: +1.1x the channels)
-        small = 24 * len(joints) * self.motion.n_frames <= SCRATCH_BYTES
+        small = 24 * len(edited) * self.motion.n_frames <= SCRATCH_BYTES
         whole = small and not self._compact and not isinstance(self._bands, SpectralBands)
-        S = self._rotation_vectors(W, joints) if whole else None
+        groups = ([j for j in edited if j in later], [j for j in edited if j not in later])
         if steps is not None:
-            steps.expect(joints)
+            steps.expect(groups[1])
+        for deferred, group in zip((True, False), groups, strict=True):
+            if group:
+                self._rotvec_group(np.array(group), W, R, patches, deferred, whole, steps)
+
+    def _rotvec_group(self, joints, W, R, patches, deferred, whole, steps) -> None:
+        """:meth:`_update_rotations` of ``joints`` (sorted by rotation order), in chunks."""
+        orders = self.motion.skeleton.rotation_orders
+        K = self._exp_L[np.searchsorted(self._map._rot_joints, joints)]
+        S = self._rotation_vectors(W, joints) if whole else None
         start = 0
         while start < len(joints):
             order = orders[joints[start]]
@@ -401,8 +420,8 @@ class Equalizer:
                 stop += 1
             part = slice(start, stop)
             S_part = self._rotation_vectors(W, joints[part]) if S is None else S[part]
-            self._rotvec_chunk(joints[part], S_part, K[part], R, patches)
-            if steps is not None:
+            self._rotvec_chunk(joints[part], S_part, K[part], R, patches, deferred)
+            if steps is not None and not deferred:
                 steps.done(joints[part])
             start = stop
 
@@ -427,13 +446,20 @@ class Equalizer:
             np.matmul(weights, bands, out=out[start // 3 : stop // 3, :, None])
         return out
 
-    def _rotvec_chunk(self, joints, S, K, R, patches) -> None:
+    def _rotvec_chunk(self, joints, S, K, R, patches, deferred: bool = False) -> None:
         """R and the Euler channels of ``joints`` (one rotation order) from their rotation
-        vectors ``S`` (k, 3, F)."""
+        vectors ``S`` (k, 3, F); ``deferred``: each joint's rotations made when first read
+        (joints of :attr:`_later_local`)."""
         sk = self.motion.skeleton
+        if deferred and S.base is not None and S.base.shape[1] > len(joints):
+            S = _rotvec_layout(S)  # its own copy: a view would hold the other joints' too
         chunk = _RotvecChunk(K, S)
-        Rj: np.ndarray | _RotvecChunk = chunk
-        if self._compact:  # a long clip: the matrices rebuilt when read (forward kinematics next)
+        Rj: np.ndarray | _RotvecChunk | _LaterChunk = chunk
+        if deferred:
+            Rj = _LaterChunk(chunk)
+            for i, j in enumerate(joints):
+                R.own[j] = Rj.pieces[i]
+        elif self._compact:  # a long clip: rebuilt when read (forward kinematics next)
             for i, j in enumerate(joints):
                 R.own[j] = chunk.joint(i)
         else:
@@ -668,6 +694,28 @@ class _RotvecChunk:
         return _RotvecJoint(self, i)
 
 
+def _rotvec_layout(S: np.ndarray) -> np.ndarray:
+    """(k, 3, F) a copy of the rotation vectors ``S``, a view of a (3, k, F) array as
+    Equalizer._rotation_vectors makes them (each component's rows one block)."""
+    out = np.empty((S.shape[1], S.shape[0], S.shape[2])).transpose(1, 0, 2)
+    out[...] = S
+    return out
+
+
+class _LaterChunk:
+    """The local rotations of a chunk of joints that nothing reads on most moves (joints
+    without children: see Equalizer._later), each joint's made when first read and kept
+    (:attr:`pieces`): the chunk's per-joint arithmetic, the same values. What an
+    :class:`_EulerLater` reads them from, a joint at a time."""
+
+    def __init__(self, chunk: _RotvecChunk):
+        self.pieces = [LazyPiece(chunk.joint(i)) for i in range(len(chunk.K))]
+
+    def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
+        """(3, 3, k, F) the rotations of ``joints`` (all by default), into ``out`` if given."""
+        return np.stack([piece() for piece in self.pieces[joints]], axis=2, out=out)
+
+
 @dataclass(frozen=True, eq=False)
 class _RotvecJoint:
     """One joint of a :class:`_RotvecChunk`: called, its (3, 3, F) rotations, read-only."""
@@ -688,8 +736,9 @@ class _ForwardSteps:
     joint: 6 MB of them otherwise read again from memory); the same per-joint arithmetic,
     the same values."""
 
-    def __init__(self, parents, R, t, Rg, pg, moved):
+    def __init__(self, parents, R, t, Rg, pg, moved, later=frozenset()):
         self._args = (parents, R, t, Rg, pg)
+        self._later = later  # joints whose world rotations are made when read
         self._todo = [int(j) for j in moved]
         self._at = 0
         self._waiting: set[int] = set()
@@ -712,7 +761,7 @@ class _ForwardSteps:
         while stop < len(todo) and todo[stop] not in self._waiting:
             stop += 1
         if stop > self._at:
-            forward_pieces(*self._args, todo[self._at : stop])
+            forward_pieces(*self._args, todo[self._at : stop], later=self._later)
             self._at = stop
 
 
@@ -756,7 +805,11 @@ class _EulerLater:
     gathered when used (a (C, F) copy of the channels kept for them was 1x the channels)."""
 
     def __init__(
-        self, order: str, R: np.ndarray | _RotvecChunk, channels: np.ndarray, rc: np.ndarray
+        self,
+        order: str,
+        R: np.ndarray | _RotvecChunk | _LaterChunk,
+        channels: np.ndarray,
+        rc: np.ndarray,
     ):
         # R: the chunk's (3, 3, k, F) rotations, or (a long clip) what rebuilds them when used
         self.order, self.R, self.channels, self.rc = order, R, channels, rc

@@ -84,14 +84,19 @@ def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced
     return Rg, pg
 
 
-def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, release=None) -> None:
+def forward_pieces(
+    parents, R, t, Rg, pg, joints, replaced=None, known=None, release=None, later=()
+) -> None:
     """:func:`forward_kinematics_fl` on per-joint arrays: for ``joints`` (parents first), new
     global rotations (3, 3, F) and positions (3, F) into the lists ``Rg``, ``pg`` from the
     sequences of local ``R`` and ``t`` (``replaced``, ``known`` as there); the same values to
     the bit. A clip that changes a few joints shares the other joints' arrays.
 
     ``release``: joint → what ``Rg`` holds for it instead of its array once its children
-    are done (a long clip keeps what rebuilds them: its rotations are never all held)."""
+    are done (a long clip keeps what rebuilds them: its rotations are never all held).
+    ``later``: joints without children (and not the root) whose world rotations are a
+    :class:`LazyPiece` (made from ``R`` when first read: nothing below reads them, and only
+    their End Sites and a few callers ever do); their positions are made now."""
     replaced, known = replaced or {}, known or {}
     joints = [int(j) for j in joints]
     mine = set(joints)
@@ -99,8 +104,12 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, rel
     last_child = {int(parents[j]): j for j in joints} if release is not None else {}
     tmp: list[np.ndarray] = []  # one temporary for every joint's product (it stays in cache)
     for j in joints:
-        local = replaced[j] if j in replaced else R[j]  # R[j] may be made when read
         p = parents[j]
+        if j in later and p >= 0 and j not in known and j not in replaced:
+            Rg[j] = LazyPiece(_LaterWorld(Rg[p], _unread(R, j)))
+            pg[j] = child_world(Rg[p], pg[p], None, t[j])[1]
+            continue
+        local = replaced[j] if j in replaced else R[j]  # R[j] may be made when read
         if p < 0:
             Rg[j], pg[j] = local, t[j]
         elif j in known:
@@ -112,6 +121,53 @@ def forward_pieces(parents, R, t, Rg, pg, joints, replaced=None, known=None, rel
                 Rg[p] = release(int(p))
             if j not in last_child:  # no child among the joints: done with it
                 Rg[j] = release(j)
+
+
+class LazyPiece:
+    """A joint's array made on first read and kept, read-only (``compute()`` gives it): what
+    per-joint pieces (:class:`~.motion.OverlayPieces`) hold for an array most moves never
+    read. :meth:`held` tells whether it is made without making it."""
+
+    __slots__ = ("_compute", "_value")
+
+    def __init__(self, compute):
+        self._compute = compute
+        self._value: np.ndarray | None = None
+
+    def __call__(self) -> np.ndarray:
+        value = self._value
+        if value is None:  # two threads may both compute it: the same values
+            value = self._compute()
+            value.setflags(write=False)
+            self._value, self._compute = value, None
+        return value
+
+    def held(self) -> np.ndarray | None:
+        """The array if made, else None (never computes it)."""
+        return self._value
+
+
+class _LaterWorld:
+    """A joint's world rotations from its parent's ``parent_R`` (3, 3, F) and its ``local``
+    ones (an array, or what gives it, called then): forward_pieces' product, the same
+    values. Holds those two only (not the pieces they came from: a later clip that keeps
+    this joint's would keep every joint's local rotations of this one)."""
+
+    __slots__ = ("local", "parent_R")
+
+    def __init__(self, parent_R: np.ndarray, local):
+        self.parent_R, self.local = parent_R, local
+
+    def __call__(self) -> np.ndarray:
+        local = self.local
+        return _rotate_fl(self.parent_R, local if isinstance(local, np.ndarray) else local(), None)
+
+
+def _unread(parts, j: int):
+    """Joint ``j``'s array of per-joint ``parts``, or what gives it where the parts can say
+    without making it (:meth:`~.motion.OverlayPieces.unread`)."""
+    unread = getattr(parts, "unread", None)
+    return parts[j] if unread is None else unread(j)
 
 
 def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None, tmp=None):

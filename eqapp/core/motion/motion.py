@@ -14,6 +14,7 @@ documented (F, J, ...) layout.
 
 from __future__ import annotations
 
+import functools
 import operator
 import os
 import warnings
@@ -24,6 +25,7 @@ from weakref import WeakValueDictionary
 import numpy as np
 
 from .kinematics import (
+    LazyPiece,
     as_index,
     end_sites_fl,
     end_sites_pieces,
@@ -45,6 +47,7 @@ if TYPE_CHECKING:  # scipy.spatial takes a second to import: only where it is us
     from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "LazyPiece",
     "LazyPieces",
     "Motion",
     "OverlayPieces",
@@ -146,7 +149,7 @@ class OverlayPieces(_JointSequence):
     arrays of another's pieces (a :class:`LazyPieces` among them), without reading the
     others'. An ``own`` value that is not an array is a function giving it, called on every
     read and nothing kept (a long clip's edited rotations, rebuilt from what is held of them
-    in a third of the memory)."""
+    in a third of the memory); a :class:`LazyPiece` is made on its first read and kept."""
 
     def __init__(
         self,
@@ -167,6 +170,20 @@ class OverlayPieces(_JointSequence):
         if part is None:
             return self.base[j]
         return part if isinstance(part, np.ndarray) else part()
+
+    def unread(self, j: int):
+        """Joint ``j``'s array, or what gives it when called, without making it: its own
+        value (through the overlays), else the base's array where it is held, else a
+        function reading it from the base (which it alone holds, not these pieces)."""
+        parts: Sequence[np.ndarray] = self
+        while isinstance(parts, OverlayPieces):
+            value = parts.own.get(j)
+            if value is not None:
+                return value
+            parts = parts.base
+        if isinstance(parts, LazyPieces) and parts.held(j) is None:
+            return functools.partial(parts.__getitem__, j)
+        return parts[j]
 
 
 class WorldChain:
@@ -207,7 +224,7 @@ def _rebuilt_on_read(parts) -> bool:
     """Whether per-joint pieces rebuild some joints' arrays on every read (functions kept
     instead of arrays, here or in the pieces they overlay: a long result's world rotations)."""
     while isinstance(parts, OverlayPieces):
-        if any(not isinstance(v, np.ndarray) for v in parts.own.values()):
+        if any(not isinstance(v, (np.ndarray, LazyPiece)) for v in parts.own.values()):
             return True
         parts = parts.base
     return False
@@ -215,11 +232,12 @@ def _rebuilt_on_read(parts) -> bool:
 
 def raw_piece(parts, j: int, make: bool = True):
     """What per-joint pieces hold for joint ``j``, through the overlays: an array, or what
-    gives it. ``make=False``: None for a lazy piece not made (or let go), never computed."""
+    gives it. ``make=False``: None for a lazy piece not made (or let go), never computed
+    (a :class:`LazyPiece`'s array once made)."""
     while isinstance(parts, OverlayPieces):
         value = parts.own.get(j)
         if value is not None:
-            return value
+            return value.held() if not make and isinstance(value, LazyPiece) else value
         parts = parts.base
     if not make and isinstance(parts, LazyPieces):
         return parts.held(j)
