@@ -27,6 +27,7 @@ transforms handed over per joint (:meth:`Motion.from_arrays` ``pieces``): drawin
 from __future__ import annotations
 
 import copy
+import functools
 import sys
 import threading
 import weakref
@@ -704,12 +705,21 @@ def _rotvec_layout(S: np.ndarray) -> np.ndarray:
 
 class _LaterChunk:
     """The local rotations of a chunk of joints that nothing reads on most moves (joints
-    without children: see Equalizer._later), each joint's made when first read and kept
-    (:attr:`pieces`): the chunk's per-joint arithmetic, the same values. What an
-    :class:`_EulerLater` reads them from, a joint at a time."""
+    without children: see Equalizer._later), per joint a :class:`LazyPiece`
+    (:attr:`pieces`): the first read makes the whole chunk's, kept (whoever reads one reads
+    the others: the End Sites hang there), in one go as a chunk made now would be, the same
+    values. What an :class:`_EulerLater` reads them from, a joint at a time."""
 
     def __init__(self, chunk: _RotvecChunk):
-        self.pieces = [LazyPiece(chunk.joint(i)) for i in range(len(chunk.K))]
+        self._chunk = chunk
+        self._all: np.ndarray | None = None
+        self.pieces = [LazyPiece(functools.partial(self._joint, i)) for i in range(len(chunk.K))]
+
+    def _joint(self, i: int) -> np.ndarray:
+        whole = self._all
+        if whole is None:  # two threads may both make it: the same values
+            whole = self._all = self._chunk.matrices()
+        return whole[:, :, i]
 
     def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
         """(3, 3, k, F) the rotations of ``joints`` (all by default), into ``out`` if given."""
