@@ -94,3 +94,33 @@ def test_many_moves_of_every_joint_match_a_fresh_equalizer_and_spare_held_result
     assert sum(reused) >= 4  # the arrays of the results let go were written over
     again = eq.apply_matrix(gains[0])
     np.testing.assert_array_equal(again.global_positions(), held.global_positions())
+
+
+def test_the_joints_without_children_rotations_are_made_only_when_read(walk):
+    """Every joint's gains changed: drawing positions makes no childless joint's local or
+    world rotations; read later they (and everything from them) are those of the clip made
+    from the result's channels, and the End Sites' the same bits as when read first."""
+    from eqapp.core.motion.kinematics import LazyPiece
+    from eqapp.core.motion.motion import Motion
+
+    sk = walk.skeleton
+    ends = [j for j in range(sk.n_joints) if sk.parents[j] >= 0 and j not in set(sk.parents)]
+    assert ends
+    eq = Equalizer(walk)
+    G = np.random.default_rng(3).uniform(0.0, 2.0, (len(eq.joint_names), len(eq.bands)))
+    first = eq.apply_matrix(G)
+    sites_first = first.end_site_positions()  # read first: made then
+    eq.apply_matrix(np.ones_like(G))
+    out = eq.apply_matrix(G)
+    positions = out.global_positions()
+    world, local = out.joint_pieces("rotations_fl"), out.joint_pieces("local_rotations_fl")
+    for j in ends:
+        for pieces in (world, local):
+            piece = pieces.own[j]
+            assert isinstance(piece, LazyPiece) and piece.held() is None
+    np.testing.assert_array_equal(out.end_site_positions(), sites_first)
+    assert all(world.own[j].held() is not None for j in ends)
+    again = Motion(sk, walk.frame_time, out.channels)
+    np.testing.assert_allclose(positions, again.global_positions(), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(out.global_matrices(), again.global_matrices(), atol=1e-12)
+    np.testing.assert_allclose(out.local_matrices(), again.local_matrices(), atol=1e-12)

@@ -722,8 +722,16 @@ class _LaterChunk:
         return whole[:, :, i]
 
     def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
-        """(3, 3, k, F) the rotations of ``joints`` (all by default), into ``out`` if given."""
-        return np.stack([piece() for piece in self.pieces[joints]], axis=2, out=out)
+        """(3, 3, k, F) the rotations of ``joints`` (all by default), into ``out`` if given:
+        the chunk's if made, else made for this call and not kept (the Euler channels of a
+        saved result read them once)."""
+        whole = self._all
+        if whole is None:
+            return self._chunk.matrices(scratch, out, joints)
+        if out is None:
+            return whole[:, :, joints]
+        out[...] = whole[:, :, joints]
+        return out
 
 
 @dataclass(frozen=True, eq=False)
