@@ -1,7 +1,8 @@
 """A long result on screen is let go of, but for its points, while the next is computed
-(Session.recompute, Result.let_go): the window draws every frame of it as before, to the bit,
-its motion's arrays are free, and the next result is what it always was. An unedited long
-result's points hold no End Site parent's world rotations that nothing else holds."""
+(Session.recompute, Result.let_go): the window draws every frame of it as before (from
+float32 copies of its points: within 1e-7 of the body's size), its motion's arrays are free,
+and the next result is what it always was. An unedited long result's points hold no End Site
+parent's world rotations that nothing else holds."""
 
 from __future__ import annotations
 
@@ -28,6 +29,11 @@ def _collected():
     its references weakly, and a test after these counts the plans still alive."""
     yield
     gc.collect()
+
+
+def _size(points: np.ndarray) -> float:
+    """The largest extent of the points over the clip, any axis (the body and its travel)."""
+    return float(np.ptp(points.reshape(-1, 3), axis=0).max())
 
 
 def _held_session(path, monkeypatch, rectify: bool) -> tuple[Session, list]:
@@ -63,10 +69,12 @@ def test_the_shown_result_keeps_every_frame_while_the_next_is_computed(clip, mon
     assert held is not None and held.motion is None and session.output is None
     gc.collect()
     assert motion() is None  # the edit's arrays went with it: only the points stay
+    near = {"rtol": 0, "atol": 1e-7 * _size(expected)}
     for f in (0, 1, len(expected) // 2, len(expected) - 1):
-        np.testing.assert_array_equal(held.points[f], expected[f])
-    np.testing.assert_array_equal(held.points[-1, 2], expected[-1, 2])
-    np.testing.assert_array_equal(np.asarray(held.points), expected)
+        np.testing.assert_allclose(held.points[f], expected[f], **near)
+    np.testing.assert_allclose(held.points[-1, 2], expected[-1, 2], **near)
+    np.testing.assert_allclose(np.asarray(held.points), expected, **near)
+    assert all(p.dtype == np.float32 for p in held.points._positions)  # half the bytes
     queue.pop(0)()
     assert session.result.motion is not None and session.result.rectified == rectify
     fresh = Session(sync=True)
@@ -120,7 +128,8 @@ def test_an_unedited_long_results_points_hold_no_end_site_rotations(clip, monkey
     assert unedited.computed("end_sites") is None
     for f in (0, len(expected) // 2, len(expected) - 1):
         np.testing.assert_array_equal(points[f], expected[f])
-    np.testing.assert_array_equal(np.asarray(points.detached()), expected)
+    detached = np.asarray(points.detached())
+    np.testing.assert_allclose(detached, expected, rtol=0, atol=1e-7 * _size(expected))
 
 
 @pytest.mark.parametrize("long", [False, True])

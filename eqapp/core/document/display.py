@@ -186,11 +186,19 @@ class FramePoints:
         return self._whole
 
     def detached(self) -> FramePoints:
-        """These points without their motion: every frame still drawn (from the arrays
-        already taken), the motion's other arrays free to go. What the window keeps of a
-        long result while the next one is computed (see Session.recompute)."""
+        """These points without their motion: every frame still drawn, from float32 copies
+        of the arrays already taken (within 1e-7 of the body's size: drawn, never saved or
+        measured), the motion's other arrays free to go. What the window keeps of a long
+        result while the next one is computed (see Session.recompute): its float64 joint
+        and End Site positions were 1.2x the channels beside the next edit."""
         out = copy.copy(self)
         out._motion = None
+        out._positions = tuple(_single(p) for p in self._positions)
+        index = {id(p): k for k, p in enumerate(self._positions)}
+        out._site_p = [out._positions[index[id(p)]] for p in self._site_p]
+        out._site_R = [_single(R) for R in self._site_R]
+        out._sites = None if self._sites is None else _single(self._sites)
+        out._whole = None  # made from those when asked, not kept
         return out
 
     def _whole_from_pieces(self) -> np.ndarray:
@@ -214,6 +222,12 @@ class FramePoints:
     def __array__(self, dtype=None, copy=None) -> np.ndarray:
         whole = self.whole()
         return whole if dtype is None else whole.astype(dtype)
+
+
+def _single(x: np.ndarray) -> np.ndarray:
+    out = x.astype(np.float32)
+    out.setflags(write=False)
+    return out
 
 
 def estimate_ground(motion: Motion, units: Units) -> float:

@@ -60,9 +60,9 @@ class Result:
 
     def let_go(self) -> Result:
         """This result as the window keeps it on screen while the next one is computed:
-        its points (every frame still drawn, to the bit) without its motion, so the edit's
-        arrays that the points do not read (its rotations, what rebuilds them, the rectified
-        legs' work) are not alive beside the next edit."""
+        its points (every frame still drawn, from float32 copies) without its motion, so
+        the edit's arrays that the points do not read (its rotations, what rebuilds them,
+        the rectified legs' work) are not alive beside the next edit."""
         return replace(self, motion=None, points=self.points.detached())
 
 
