@@ -122,15 +122,16 @@ def test_the_equalizer_leaves_no_quaternions_on_its_clip():
 
 
 def test_rectify_without_contacts_keeps_no_dead_plans():
-    from eqapp.core.feet import rectify as rect
+    from eqapp.core.feet.rectify import rectify
+    from eqapp.core.feet.reference import _PREPARED
 
     m = _clip()
     eq = Equalizer(m)
     for gain in (1.1, 1.2, 1.3):  # new contacts detected per call: each plan dies with them
-        rect.rectify(eq.apply({"*": {"A": gain}}), m)
+        rectify(eq.apply({"*": {"A": gain}}), m)
     gc.collect()
-    assert all(e.source() is not None and e.contacts() is not None for e in rect._PREPARED[1:])
-    assert len(rect._PREPARED) <= 1
+    assert all(e.source() is not None and e.contacts() is not None for e in _PREPARED[1:])
+    assert len(_PREPARED) <= 1
 
 
 def test_forward_kinematics_by_blocks_of_frames_gives_the_same_bits(monkeypatch):

@@ -66,7 +66,7 @@ from .posture import (
     limited_hinges,
     reach_offsets,
 )
-from .reference import _PREPARED, _prepared  # noqa: F401 (_PREPARED: tests clear it)
+from .reference import _prepared
 from .repaired import _motion_with
 from .roll import _FootRoll, _Rolled
 from .rows import (
