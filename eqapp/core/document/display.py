@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion.kinematics import end_sites_pieces, frames_first_pieces
-from ..motion.motion import Motion, raw_piece
+from ..motion.motion import LazyPiece, Motion, raw_piece
 from ..motion.units import Units
 
 
@@ -123,6 +123,9 @@ class FramePoints:
             # read and let go (held here for an unedited result, they were 0.66x the
             # channels at 31 joints, its End Sites' positions a third of that)
             held = [raw_piece(rotations, s.parent, make=False) for s in sites]
+            # a childless joint's rotations made when first read (the equalizer's): made
+            # now and kept by its pieces, so each frame's End Sites are placed as drawn
+            held = [R() if isinstance(R, LazyPiece) else R for R in held]
             if all(isinstance(R, np.ndarray) for R in held):
                 self._site_R = held
             else:  # placed once for every frame, kept with these points: not on the motion,

@@ -232,13 +232,12 @@ def _rebuilt_on_read(parts) -> bool:
 
 def raw_piece(parts, j: int, make: bool = True):
     """What per-joint pieces hold for joint ``j``, through the overlays: an array, or what
-    gives it. ``make=False``: None for a lazy piece not made (or let go), never computed;
-    but a :class:`LazyPiece`'s array, made if need be (the pieces keep it once made: an
-    array the clip holds anyway, its End Sites' parents' world rotations)."""
+    gives it (a :class:`LazyPiece` among them). ``make=False``: None for a lazy piece of
+    :class:`LazyPieces` not made (or let go), never computed."""
     while isinstance(parts, OverlayPieces):
         value = parts.own.get(j)
         if value is not None:
-            return value() if not make and isinstance(value, LazyPiece) else value
+            return value
         parts = parts.base
     if not make and isinstance(parts, LazyPieces):
         return parts.held(j)
