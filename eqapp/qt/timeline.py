@@ -74,6 +74,7 @@ class ContactStrip(QWidget):
         self.region: tuple[int, int] | None = None
         self.result_contacts = None  # found on the repaired result (None: not measured)
         self._cached = None  # (size, region, ratio, result), contacts, clip, the pixmap
+        self._playhead = 0  # the frame whose playhead line was painted last
         self.insets = (0.0, 0.0)  # px from each side to where the scrub bar's handle centre stops
         self.setMinimumHeight(20)
         self.setMaximumHeight(26)
@@ -95,16 +96,18 @@ class ContactStrip(QWidget):
         painter.drawPixmap(0, 0, self._strip())
         clip = self.session.clip
         if self.session.contacts is not None and clip is not None:
-            x = self.frame_x(self.session.frame)
+            self._playhead = self.session.frame
+            x = self.frame_x(self._playhead)
             painter.setPen(QColor(20, 20, 20))
             painter.drawLine(int(x), 0, int(x), self.height())
         painter.end()
 
-    def move_playhead(self, old: int, new: int) -> None:
-        """Repaint the two columns the playhead leaves and enters, not the whole strip."""
+    def move_playhead(self, new: int) -> None:
+        """Repaint the two columns the playhead leaves (where it was painted last) and
+        enters, not the whole strip."""
         if self.session.clip is None:
             return
-        for frame in (old, new):
+        for frame in (self._playhead, new):
             self.update(int(self.frame_x(frame)) - 1, 0, 3, self.height())
 
     def frame_x(self, frame: float) -> float:
@@ -295,14 +298,13 @@ class QtTimeline(QWidget):
         self._show_frame(self.session.frame)
 
     def _show_frame(self, frame: int) -> None:
-        old = self.slider.value()
         with signals_blocked(self.slider, self.frame_box):
             for w in (self.slider, self.frame_box):
                 w.setValue(frame)
         clip = self.session.clip
         if clip is not None:
             self.time_label.setText(f"{frame * clip.frame_time:6.2f} / {clip.duration:.2f} s")
-        self.contacts.move_playhead(old, frame)
+        self.contacts.move_playhead(frame)
 
     def _on_scrub(self, frame: int) -> None:
         self.session.set_frame(frame)

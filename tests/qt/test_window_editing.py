@@ -177,6 +177,21 @@ def test_the_contact_strip_moves_its_playhead_without_redrawing_the_feet(window,
     qtbot.waitUntil(lambda: strip._cached[3] is not drawn, timeout=3000)  # the region shows
 
 
+def test_scrubbing_the_bar_clears_the_strips_old_playhead(window, qtbot, monkeypatch):
+    """Dragging the scrub bar moves it before the frame changes: the column repainted as the
+    playhead leaves is the one it was painted in, not the bar's new value (a line stayed
+    behind at every frame scrubbed from)."""
+    strip, timeline = window.timeline.contacts, window.timeline
+    window.session.set_frame(40)
+    strip.repaint()  # the playhead painted at frame 40
+    repainted: list = []
+    monkeypatch.setattr(strip, "update", lambda *rect: repainted.append(rect))
+    timeline.slider.setValue(200)  # as a drag or a click on the bar does
+    assert window.session.frame == 200
+    columns = {x for (x, _y, w, _h) in repainted for x in range(x, x + w)}
+    assert {int(strip.frame_x(40)), int(strip.frame_x(200))} <= columns
+
+
 def test_the_contact_strip_draws_each_frame_under_the_scrub_bar_handle(window, qtbot):
     """The strip sits under the scrub bar, and a frame's playhead line is where the bar's
     handle is centred at that frame: at the first frame, the last, and between."""
