@@ -8,7 +8,9 @@ Run by hand (needs valgrind; not collected by pytest; a minute or two):
 Each figure is one ``Equalizer.apply_matrix(G).global_positions()`` on cmu_01_01 (2,752
 frames x 31 joints), BLAS on one thread as in the window: "one" a drag of one joint's band
 slider (the left thigh, index 2: it and its 3 descendants move), "every" every joint's gains
-changed at once (random gains, a "*" slider or a preset). See _callgrind.py.
+changed at once (random gains, a "*" slider or a preset); "window" that change as the window
+makes it (the result's ``FramePoints`` and the frame shown: its End Sites placed, which read
+the childless joints' world rotations). See _callgrind.py.
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ import _callgrind  # noqa: E402
 CHILD = """
 import sys
 import numpy as np
+from eqapp.core.document.display import FramePoints, estimate_ground
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.motion.bvh import load_bvh
+from eqapp.core.motion.units import guess_units
 from eqapp.core.threads import limit_process_threads
 
 limit_process_threads()
@@ -37,17 +41,23 @@ eq = Equalizer(motion)
 shape = (len(eq.joint_names), len(eq.bands))
 rng = np.random.default_rng(0)
 # as many gain matrices made whatever n is: only the calls differ between the two runs
-if what == "every":
+if what in ("every", "window"):
     gains = [rng.uniform(0.0, 2.0, size=shape) for _ in range({most} + 1)]
 else:
     gains = [np.ones(shape) for _ in range({most} + 1)]
     for i, G in enumerate(gains):
         G[2, 0] = 1.2 + 0.01 * i
+units = guess_units(motion)
+ground = estimate_ground(motion, units)
 for i in range(n + 1):
-    eq.apply_matrix(gains[i]).global_positions()
+    result = eq.apply_matrix(gains[i])
+    if what == "window":
+        FramePoints(result, units, ground).frame(1000)
+    else:
+        result.global_positions()
 """
 
-CASES = ("one", "every")
+CASES = ("one", "every", "window")
 CLIP = HERE.parents[1] / "data" / "cmu_01_01_playground_forward_jumps.bvh"
 
 

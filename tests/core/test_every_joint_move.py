@@ -124,3 +124,28 @@ def test_the_joints_without_children_rotations_are_made_only_when_read(walk):
     np.testing.assert_allclose(positions, again.global_positions(), rtol=0, atol=1e-9)
     np.testing.assert_allclose(out.global_matrices(), again.global_matrices(), atol=1e-12)
     np.testing.assert_allclose(out.local_matrices(), again.local_matrices(), atol=1e-12)
+
+
+def test_a_drawn_frame_places_its_end_sites_from_that_frame_alone(walk):
+    """Every joint's gains changed: the window's FramePoints draws a frame's End Sites from
+    that frame's rotations of the childless joints, never making theirs for the whole clip;
+    the points are display_points' (made after, from the whole arrays)."""
+    from eqapp.core.document.display import FramePoints, display_points
+    from eqapp.core.motion.units import Units
+
+    sk = walk.skeleton
+    parents = {s.parent for s in sk.end_sites}
+    eq = Equalizer(walk)
+    G = np.random.default_rng(5).uniform(0.0, 2.0, (len(eq.joint_names), len(eq.bands)))
+    out = eq.apply_matrix(G)
+    units = Units(unit="test", up_axis="z", scale_to_cm=2.54, height=1.0)
+    points = FramePoints(out, units, ground=0.3)
+    frames = [points[f] for f in (0, 7, len(points) - 1, 7)]
+    world, local = out.joint_pieces("rotations_fl"), out.joint_pieces("local_rotations_fl")
+    lazy = [j for j in parents if j in world.own and hasattr(world.own[j], "held")]
+    assert lazy  # the walk's End Sites hang from joints made when read
+    assert all(world.own[j].held() is None and local.own[j].held() is None for j in lazy)
+    whole = display_points(out, units, ground=0.3)
+    for f, frame in zip((0, 7, -1, 7), frames, strict=True):
+        np.testing.assert_allclose(frame, whole[f], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(points), whole, rtol=0, atol=1e-12)

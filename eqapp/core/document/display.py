@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import end_sites_pieces, frames_first_pieces
+from ..motion.kinematics import end_sites_pieces, frames_first_pieces, piece_frames
 from ..motion.motion import LazyPiece, Motion, raw_piece
 from ..motion.units import Units
 
@@ -123,10 +123,10 @@ class FramePoints:
             # read and let go (held here for an unedited result, they were 0.66x the
             # channels at 31 joints, its End Sites' positions a third of that)
             held = [raw_piece(rotations, s.parent, make=False) for s in sites]
-            # a childless joint's rotations made when first read (the equalizer's): made
-            # now and kept by its pieces, so each frame's End Sites are placed as drawn
-            held = [R() if isinstance(R, LazyPiece) else R for R in held]
-            if all(isinstance(R, np.ndarray) for R in held):
+            # a childless joint's rotations made when first read (the equalizer's): each
+            # drawn frame's made alone, not the whole clip's (most results are never drawn
+            # but once: for every joint's gains that was 4 M instructions of a move)
+            if all(isinstance(R, (np.ndarray, LazyPiece)) for R in held):
                 self._site_R = held
             else:  # placed once for every frame, kept with these points: not on the motion,
                 # which may be the equalizer's unedited clip, alive for the session
@@ -169,7 +169,7 @@ class FramePoints:
         elif len(self._site_R):
             points[:, n:] = end_sites_pieces(
                 self._site_offsets,
-                [R[..., at] for R in self._site_R],
+                [piece_frames(R, at) for R in self._site_R],
                 [p[:, at] for p in self._site_p],
             )
         frame = _to_display_in_place(points, self._units, self._ground)[0]
@@ -199,7 +199,7 @@ class FramePoints:
         out._positions = tuple(_single(p) for p in self._positions)
         index = {id(p): k for k, p in enumerate(self._positions)}
         out._site_p = [out._positions[index[id(p)]] for p in self._site_p]
-        out._site_R = [_single(R) for R in self._site_R]
+        out._site_R = [_single(R) for R in self._site_rotations()]
         out._sites = None if self._sites is None else _single(self._sites)
         out._whole = None  # made from those when asked, not kept
         return out
@@ -212,8 +212,14 @@ class FramePoints:
         if self._sites is not None:
             points[:, n:] = self._sites
         elif len(self._site_R):
-            points[:, n:] = end_sites_pieces(self._site_offsets, self._site_R, self._site_p)
+            points[:, n:] = end_sites_pieces(
+                self._site_offsets, self._site_rotations(), self._site_p
+            )
         return _to_display_in_place(points, self._units, self._ground)
+
+    def _site_rotations(self) -> list[np.ndarray]:
+        """The End Sites' parents' world rotations (3, 3, F), every frame's (made if lazy)."""
+        return [R() if isinstance(R, LazyPiece) else R for R in self._site_R]
 
     def __getitem__(self, key):
         if isinstance(key, (int, np.integer)):

@@ -27,7 +27,6 @@ transforms handed over per joint (:meth:`Motion.from_arrays` ``pieces``): drawin
 from __future__ import annotations
 
 import copy
-import functools
 import sys
 import threading
 import weakref
@@ -682,10 +681,13 @@ class _RotvecChunk:
         S.setflags(write=False)
         self.K, self.S = K, S
 
-    def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
-        """(3, 3, k, F) the rotations of the chunk's ``joints`` (all by default), into
-        ``out`` if given; ``scratch`` as :func:`rotvec_matrices_fl` takes it."""
-        K, S = self.K[joints], self.S[joints]
+    def matrices(
+        self, scratch=None, out=None, joints: slice = slice(None), frames: slice = slice(None)
+    ) -> np.ndarray:
+        """(3, 3, k, F) the rotations of the chunk's ``joints`` (all by default) at
+        ``frames`` (all by default), into ``out`` if given; ``scratch`` as
+        :func:`rotvec_matrices_fl` takes it."""
+        K, S = self.K[joints], self.S[joints, :, frames]
         if out is None:
             out = np.empty((3, 3, *S[:, 0].shape))
         return rotvec_matrices_fl(K, S[:, 0], S[:, 1], S[:, 2], out, scratch)
@@ -713,13 +715,25 @@ class _LaterChunk:
     def __init__(self, chunk: _RotvecChunk):
         self._chunk = chunk
         self._all: np.ndarray | None = None
-        self.pieces = [LazyPiece(functools.partial(self._joint, i)) for i in range(len(chunk.K))]
+        # the frames last made alone, every joint's (a drawn frame's End Sites read them all)
+        self._frames: tuple[slice, np.ndarray] | None = None
+        self.pieces = [LazyPiece(_LaterJoint(self, i)) for i in range(len(chunk.K))]
 
     def _joint(self, i: int) -> np.ndarray:
         whole = self._all
         if whole is None:  # two threads may both make it: the same values
             whole = self._all = self._chunk.matrices()
         return whole[:, :, i]
+
+    def _joint_frames(self, i: int, at: slice) -> np.ndarray:
+        """(3, 3, f) the ``i``-th joint's rotations at frames ``at``: the chunk's there made
+        alone (kept for its other joints) while the whole chunk's are not."""
+        whole, last = self._all, self._frames
+        if whole is not None:
+            return whole[:, :, i, at]
+        if last is None or last[0] != at:
+            last = self._frames = (at, self._chunk.matrices(frames=at))
+        return last[1][:, :, i]
 
     def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
         """(3, 3, k, F) the rotations of ``joints`` (all by default), into ``out`` if given:
@@ -732,6 +746,22 @@ class _LaterChunk:
             return whole[:, :, joints]
         out[...] = whole[:, :, joints]
         return out
+
+
+class _LaterJoint:
+    """What makes one joint's rotations of a :class:`_LaterChunk` (its LazyPiece's compute):
+    called, the whole chunk's; :meth:`frames`, a few frames of them alone."""
+
+    __slots__ = ("chunk", "i")
+
+    def __init__(self, chunk: _LaterChunk, i: int):
+        self.chunk, self.i = chunk, i
+
+    def __call__(self) -> np.ndarray:
+        return self.chunk._joint(self.i)
+
+    def frames(self, at: slice) -> np.ndarray:
+        return self.chunk._joint_frames(self.i, at)
 
 
 @dataclass(frozen=True, eq=False)

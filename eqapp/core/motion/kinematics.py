@@ -146,6 +146,15 @@ class LazyPiece:
         """The array if made, else None (never computes it)."""
         return self._value
 
+    def frames(self, at: slice) -> np.ndarray:
+        """The array's frames ``at`` (its last axis), without making the whole where what
+        makes it can make those alone (its ``frames``: a drawn frame's End Sites read their
+        parents' rotations there only); from the array when made."""
+        compute, value = self._compute, self._value
+        if value is None and compute is not None and hasattr(compute, "frames"):
+            return compute.frames(at)
+        return self()[..., at]
+
 
 class _LaterWorld:
     """A joint's world rotations from its parent's ``parent_R`` (3, 3, F) and its ``local``
@@ -161,6 +170,20 @@ class _LaterWorld:
     def __call__(self) -> np.ndarray:
         local = self.local
         return _rotate_fl(self.parent_R, local if isinstance(local, np.ndarray) else local(), None)
+
+    def frames(self, at: slice) -> np.ndarray:
+        """The rotations of frames ``at`` alone (the same product on fewer frames)."""
+        return _rotate_fl(self.parent_R[..., at], piece_frames(self.local, at), None)
+
+
+def piece_frames(piece, at: slice) -> np.ndarray:
+    """Frames ``at`` (the last axis) of a joint's array, or of what gives it: a
+    :class:`LazyPiece` makes those alone where it can, anything else called gives the whole."""
+    if isinstance(piece, np.ndarray):
+        return piece[..., at]
+    if isinstance(piece, LazyPiece):
+        return piece.frames(at)
+    return piece()[..., at]
 
 
 def _unread(parts, j: int):
