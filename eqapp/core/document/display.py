@@ -93,6 +93,11 @@ def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndar
     return _to_display_in_place(points, units, ground)
 
 
+#: Frames of the End Sites' parents' rotations FramePoints makes at once where they are
+#: made when read (the rest kept for the next frames drawn).
+_SITE_BLOCK = 64
+
+
 class FramePoints:
     """:func:`display_points` of a motion, computed a frame at a time as it is drawn.
 
@@ -132,6 +137,7 @@ class FramePoints:
                 # which may be the equalizer's unedited clip, alive for the session
                 self._sites = self._placed_sites(rotations, sites)
         self._site_p = [self._positions[s.parent] for s in sites]
+        self._site_block: tuple[int, list[np.ndarray]] | None = None  # see _site_frames
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
         self.size, self.ndim = int(np.prod(self.shape)), len(self.shape)
         self.dtype = np.dtype(np.float64)
@@ -169,7 +175,7 @@ class FramePoints:
         elif len(self._site_R):
             points[:, n:] = end_sites_pieces(
                 self._site_offsets,
-                [piece_frames(R, at) for R in self._site_R],
+                self._site_frames(f),
                 [p[:, at] for p in self._site_p],
             )
         frame = _to_display_in_place(points, self._units, self._ground)[0]
@@ -200,6 +206,7 @@ class FramePoints:
         index = {id(p): k for k, p in enumerate(self._positions)}
         out._site_p = [out._positions[index[id(p)]] for p in self._site_p]
         out._site_R = [_single(R) for R in self._site_rotations()]
+        out._site_block = None
         out._sites = None if self._sites is None else _single(self._sites)
         out._whole = None  # made from those when asked, not kept
         return out
@@ -216,6 +223,17 @@ class FramePoints:
                 self._site_offsets, self._site_rotations(), self._site_p
             )
         return _to_display_in_place(points, self._units, self._ground)
+
+    def _site_frames(self, f: int) -> list[np.ndarray]:
+        """The End Sites' parents' world rotations (3, 3, 1) at frame ``f``: those made when
+        read (the equalizer's childless joints) made for a block of :data:`_SITE_BLOCK`
+        frames at once, kept for the next frames drawn (playing, made a frame at a time
+        they cost as much again as the rest of the frame's points)."""
+        first, block = f - f % _SITE_BLOCK, self._site_block
+        if block is None or block[0] != first:
+            at = slice(first, first + _SITE_BLOCK)
+            block = self._site_block = (first, [piece_frames(R, at) for R in self._site_R])
+        return [R[..., f - first : f - first + 1] for R in block[1]]
 
     def _site_rotations(self) -> list[np.ndarray]:
         """The End Sites' parents' world rotations (3, 3, F), every frame's (made if lazy)."""

@@ -715,8 +715,8 @@ class _LaterChunk:
     def __init__(self, chunk: _RotvecChunk):
         self._chunk = chunk
         self._all: np.ndarray | None = None
-        # the frames last made alone, every joint's (a drawn frame's End Sites read them all)
-        self._frames: tuple[slice, np.ndarray] | None = None
+        # the frames last made alone (start, stop, step) and every joint's rotations there
+        self._frames: tuple[tuple[int, int, int], np.ndarray] | None = None
         self.pieces = [LazyPiece(_LaterJoint(self, i)) for i in range(len(chunk.K))]
 
     def _joint(self, i: int) -> np.ndarray:
@@ -726,13 +726,15 @@ class _LaterChunk:
         return whole[:, :, i]
 
     def _joint_frames(self, i: int, at: slice) -> np.ndarray:
-        """(3, 3, f) the ``i``-th joint's rotations at frames ``at``: the chunk's there made
-        alone (kept for its other joints) while the whole chunk's are not."""
+        """(3, 3, f) the ``i``-th joint's rotations at frames ``at``: while the whole
+        chunk's are not made, every joint's there, kept for the others' next read (a drawn
+        frame's End Sites read them all)."""
         whole, last = self._all, self._frames
         if whole is not None:
             return whole[:, :, i, at]
-        if last is None or last[0] != at:
-            last = self._frames = (at, self._chunk.matrices(frames=at))
+        key = at.indices(self._chunk.S.shape[-1])
+        if last is None or last[0] != key:
+            last = self._frames = (key, self._chunk.matrices(frames=at))
         return last[1][:, :, i]
 
     def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
