@@ -63,8 +63,8 @@ def forward_kinematics_fl(parents, R, t, Rg=None, pg=None, joints=None, replaced
     (3, 3, F) local rotations to use instead of ``R``'s; ``known``: joint → (3, 3, F) global
     rotations the caller already has (not recomputed).
 
-    Per joint one einsum for the rotation and one for the offset: einsum's sum-of-products
-    loops run over the frames, faster than the 3×3 product written out as row operations.
+    Per joint :func:`child_world`: the 3×3 products as broadcast products of whole rows of
+    frames, the offset turned by a BLAS product per row.
     """
     t_of = (lambda j: t[:, j]) if isinstance(t, np.ndarray) else t.__getitem__
     if Rg is None:
@@ -203,9 +203,10 @@ def child_world(parent_R, parent_p, R, t, out_R=None, out_p=None, tmp=None):
     if R is not None:
         out_R = _rotate_fl(parent_R, R, out_R, tmp)
     if t.ndim == 2 and t.strides[-1] == 0 and parent_R.strides[-1] == parent_R.itemsize:
-        # a constant OFFSET: its 3 values, not buffered (the same sum where the frames are
-        # the rows: the other layouts einsum sums in another order)
-        out_p = np.einsum("amf,m->af", parent_R, t[:, 0], out=out_p)
+        # a constant OFFSET: its 3 values, per row of the parent's rotations one BLAS
+        # product of (3,)·(3, F) (einsum's zeroed output and its sum-of-products loops
+        # were a tenth of a change of every joint)
+        out_p = np.matmul(t[:, 0], parent_R, out=out_p)
     else:
         out_p = np.einsum("amf,mf->af", parent_R, t, out=out_p)
     out_p += parent_p
