@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
-from PySide6.QtGui import QColor, QPainter
+from PySide6.QtGui import QColor, QPainter, QWheelEvent
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
 from ..core.document import contact_edits
 from ..core.document.pipeline import LatestWinsRunner
 from .bindings import signals_blocked
+from .frame_range import FrameRange
 from .settle import AfterResult
 from .timeline import FOOT_COLOURS
 from .undo import LiveDrag, push_state
@@ -33,6 +34,8 @@ RESULT_ROW = 10  # the thin row under each foot: the repaired result's contacts
 BLOCK = ROW + RESULT_ROW
 MARGIN = 48  # room for the foot's name
 GRAB = 6
+#: a wheel notch with Shift (or a sideways one) pans by this share of the frames shown
+PAN_PER_NOTCH = 0.1
 #: the timeline strip's foot colours, so one foot reads the same in both places
 #: how long the results must pause before the foot metrics are measured again
 MEASURE_AFTER_MS = 120
@@ -54,16 +57,30 @@ class ContactRows(QWidget):
         self.result_contacts = None  # found on the repaired result (None: not measured yet)
         self.fps = 30.0
         self.frame = 0
+        self.view = FrameRange(0, self.fps)  # the frames shown: the wheel zooms
         self._grab = None  # (foot, interval, side)
         self.setMinimumHeight(2 * BLOCK + 8)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
-        self.setToolTip("Drag an interval's end; double-click adds one; right-click deletes one")
+        self.setToolTip(
+            "Wheel zooms about the pointer, Shift+wheel pans. Drag an interval's end (its "
+            "handles show once zoomed in far enough); double-click adds one; right-click "
+            "deletes one"
+        )
 
     def show_contacts(self, contacts, fps: float) -> None:
         # Refreshed with every change of the gains: the same contacts need no repaint.
         if (contacts, fps) != (self.contacts, self.fps):
+            n = 0 if contacts is None else contacts.n_frames
+            if (n, fps) != (self.view.n_frames, self.view.fps):  # another clip: all of it
+                self.view = FrameRange(n, fps)
             self.contacts, self.fps = contacts, fps
             self.update()
+
+    def set_frame(self, frame: int) -> None:
+        """The playhead; a zoomed view pages to keep it in sight."""
+        self.frame = frame
+        self.view = self.view.showing(frame)
+        self.update()
 
     def show_result(self, contacts) -> None:
         """The contacts found on the repaired result (same frames), or None to clear."""
@@ -76,14 +93,26 @@ class ContactRows(QWidget):
     def _feet(self) -> list[str]:
         return [] if self.contacts is None else list(self.contacts.feet)
 
+    def _bar_width(self) -> float:
+        return max(self.width() - MARGIN - 6, 1)
+
     def _x(self, frame: float) -> float:
-        n = max(self.contacts.n_frames - 1, 1)
-        return MARGIN + (self.width() - MARGIN - 6) * frame / n
+        return MARGIN + self._bar_width() * self.view.fraction(frame)
 
     def _frame(self, x: float) -> int:
-        n = max(self.contacts.n_frames - 1, 1)
-        f = round((x - MARGIN) / max(self.width() - MARGIN - 6, 1) * n)
-        return int(min(max(f, 0), n))
+        f = round(self.view.frame_at((x - MARGIN) / self._bar_width()))
+        return int(min(max(f, 0), max(self.contacts.n_frames - 1, 0)))
+
+    def _shown(self, intervals):
+        """The intervals at least partly in view."""
+        v = self.view
+        return [(s, e) for s, e in intervals if e >= v.first and s <= v.end]
+
+    def _grabbable(self, interval) -> bool:
+        """An interval's ends have handles (and can be dragged) when they stand apart: zoomed
+        out over a long clip they would cover every bar."""
+        s, e = interval
+        return self._x(e) - self._x(s) >= 2 * GRAB
 
     def _row_of(self, y: float) -> str | None:
         feet = self._feet()
@@ -107,16 +136,21 @@ class ContactRows(QWidget):
             colour = COLOURS.get(foot, QColor(90, 90, 90))
             p.setPen(QColor(60, 60, 60))
             p.drawText(QRectF(2, y, MARGIN - 4, ROW), int(Qt.AlignmentFlag.AlignVCenter), foot)
+            p.setClipRect(QRectF(MARGIN - 1, 0, self._bar_width() + 2, self.height()))
             self._paint_parts(p, self.contacts, foot, y + 3, ROW - 6, colour)
-            for s, e in self.contacts.intervals(foot):
-                for x in (self._x(s), self._x(e)):  # the ends one drags
-                    p.fillRect(QRectF(x - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
+            for interval in self._shown(self.contacts.intervals(foot)):
+                if self._grabbable(interval):
+                    for x in map(self._x, interval):  # the ends one drags
+                        p.fillRect(QRectF(x - 1, y + 1, 3, ROW - 2), QColor(30, 30, 30))
+            p.setClipping(False)
             if self.result_contacts is not None and foot in self.result_contacts.feet:
                 p.setPen(QColor(110, 110, 110))
                 label = QRectF(2, y + ROW - 2, MARGIN - 4, RESULT_ROW)
                 p.drawText(label, int(Qt.AlignmentFlag.AlignVCenter), "result")
+                p.setClipRect(QRectF(MARGIN - 1, 0, self._bar_width() + 2, self.height()))
                 self._paint_parts(p, self.result_contacts, foot, y + ROW, RESULT_ROW - 3,
                                   colour.lighter(135))  # fmt: skip
+                p.setClipping(False)
         x = self._x(self.frame)
         p.setPen(QColor(200, 30, 30))
         p.drawLine(QPointF(x, 0), QPointF(x, self.height()))
@@ -127,7 +161,7 @@ class ContactRows(QWidget):
         p.fillRect(QRectF(MARGIN, y, self.width() - MARGIN - 6, h), QColor(225, 225, 225))
         for row, part in enumerate(("heel", "toe")):
             shade = colour if part == "heel" else colour.darker(125)
-            for s, e in contacts.intervals(foot, part):
+            for s, e in self._shown(contacts.intervals(foot, part)):
                 x0, x1 = self._x(s), self._x(e)
                 p.fillRect(QRectF(x0, y + row * h / 2, max(x1 - x0, 2), h / 2), shade)
 
@@ -135,11 +169,29 @@ class ContactRows(QWidget):
         foot = self._row_of(pos.y())
         if foot is None or self.contacts is None:
             return None
-        for interval in self.contacts.intervals(foot):
-            for side in ("start", "end"):
-                if abs(self.end_point(foot, interval, side).x() - pos.x()) <= GRAB:
-                    return foot, interval, side
-        return None
+        ends = [
+            (abs(self.end_point(foot, interval, side).x() - pos.x()), interval, side)
+            for interval in self._shown(self.contacts.intervals(foot))
+            if self._grabbable(interval)
+            for side in ("start", "end")
+        ]
+        distance, interval, side = min(ends, default=(GRAB + 1, None, None))
+        return (foot, interval, side) if distance <= GRAB else None
+
+    def wheelEvent(self, event: QWheelEvent) -> None:
+        if self.contacts is None:
+            return
+        delta = event.angleDelta()
+        sideways = delta.x() or (
+            delta.y() if event.modifiers() & Qt.KeyboardModifier.ShiftModifier else 0
+        )
+        if sideways:
+            self.view = self.view.panned(-sideways / 120 * PAN_PER_NOTCH * self.view.span)
+        else:
+            about = self.view.frame_at((event.position().x() - MARGIN) / self._bar_width())
+            self.view = self.view.zoomed(about, delta.y() / 120)
+        self.update()
+        event.accept()
 
     def mousePressEvent(self, event) -> None:
         if self.contacts is None:
@@ -257,8 +309,7 @@ class QtContactEditor(QWidget):
         self.show_dock(on)
 
     def _on_frame(self, frame: int) -> None:
-        self.rows.frame = frame
-        self.rows.update()
+        self.rows.set_frame(frame)
 
     def _live(self, contacts) -> None:
         self.session.set_state(self.session.with_flags(contacts=contacts))
