@@ -261,8 +261,7 @@ class QtSignalPlots(QWidget):
 
     def _on_selection(self) -> None:
         clip = self.session.clip
-        selection = self.session.plotted_joints()
-        self.joint = self._most_moving(selection) if selection else None
+        self.joint = self.session.plotted_joint()
         self.split.setVisible(self.joint is not None)
         self.placeholder.setVisible(self.joint is None)
         self.placeholder.setText(
@@ -281,19 +280,6 @@ class QtSignalPlots(QWidget):
         self._update_output()
         self._fill_components()
         self._fit_x()
-
-    def _most_moving(self, joints: list[str]) -> str:
-        """The first selected joint whose channels move: "Legs" starts with a hip joint
-        that CMU files leave at zero, and a flat line shows nothing of an edit."""
-        sk = self.session.clip.skeleton
-        channels = self.session.clip.channels
-        for joint in joints:
-            j = sk.index(joint)
-            start = sk.channel_starts[j]
-            block = channels[:, start : start + len(sk.channels[j])]
-            if block.size and np.ptp(block, axis=0).max() > 1e-6:
-                return joint
-        return joints[0]
 
     def _channel_labels(self) -> list[str]:
         if self.joint is None:

@@ -234,3 +234,33 @@ def test_the_frame_on_screen_is_made_with_the_result_not_in_the_paint(session):
     points = session.result.points
     assert points._last is not None and points._last[0] == 7  # made where the result was
     np.testing.assert_array_equal(points[7], np.asarray(points)[7])
+
+
+def test_the_plotted_joint_is_the_first_selected_that_moves_and_its_channels_come_made(
+    session, monkeypatch
+):
+    from eqapp.core.motion.motion import Motion
+
+    sk = session.clip.skeleton
+    channels = [session.clip.joint_channels([j]) for j in range(sk.n_joints)]
+    flat = next(sk.names[j] for j, c in enumerate(channels) if c.size and not np.ptp(c))
+    moving = next(sk.names[j] for j, c in enumerate(channels) if j and np.ptp(c) > 1e-3)
+    session.set_selection([flat, moving])
+    assert session.plotted_joint() == moving  # a flat line shows nothing of an edit
+    session.set_selection([flat])
+    assert session.plotted_joint() == flat
+    session.set_selection([])
+    assert session.plotted_joint() is None and session._apply_request().plotted is None
+    session.set_selection([flat, moving])
+    session.set_state(session.with_gains([moving], "A", 1.4))
+    request = session._apply_request()
+    assert request.plotted == sk.index(moving)
+    read = []
+    joint_channels = Motion.joint_channels
+    monkeypatch.setattr(
+        Motion,
+        "joint_channels",
+        lambda m, joints: read.append(list(joints)) or joint_channels(m, joints),
+    )
+    request()  # on the worker: the plotted joint's Euler angles made there, not in the plot
+    assert read == [[sk.index(moving)]]

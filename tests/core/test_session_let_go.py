@@ -1,6 +1,7 @@
 """A long result on screen is let go of, but for its points, while the next is computed
 (Session.recompute, Result.let_go): the window draws every frame of it as before (from
-float32 copies of its points: within 1e-7 of the body's size), its motion's arrays are free,
+float32 copies of its points made with it, on the worker: within 1e-7 of the body's size),
+its motion's arrays are free,
 and the next result is what it always was. An unedited long result's points hold no End Site
 parent's world rotations that nothing else holds."""
 
@@ -12,7 +13,7 @@ import weakref
 import numpy as np
 import pytest
 
-from eqapp.core.document import session as session_module
+from eqapp.core.document import jobs as jobs_module
 from eqapp.core.document.display import FramePoints, display_points
 from eqapp.core.document.session import Session
 from eqapp.core.motion import motion as motion_module
@@ -39,7 +40,7 @@ def _size(points: np.ndarray) -> float:
 def _held_session(path, monkeypatch, rectify: bool) -> tuple[Session, list]:
     """A session whose worker's results wait in ``queue`` until delivered (as the window's
     do while a move runs on its thread); every result counts as long."""
-    monkeypatch.setattr(session_module, "LET_GO_BYTES", 0)
+    monkeypatch.setattr(jobs_module, "LET_GO_BYTES", 0)
     queue: list = []
     session = Session(post=queue.append, sync=True)
     session.set_state(session.load(path))
@@ -62,11 +63,13 @@ def test_the_shown_result_keeps_every_frame_while_the_next_is_computed(clip, mon
     assert shown is not None and shown.motion is not None
     expected = display_points(shown.motion, session.units, session.ground)
     motion = weakref.ref(shown.motion)
+    points = shown.points  # a long result's float32 copies, made with it on the worker
     del shown
     session.set_state(session.with_gains(LEGS, "A", 0.7))  # computed, not yet delivered
     assert len(queue) == 1
     held = session.result
     assert held is not None and held.motion is None and session.output is None
+    assert held.points is points  # letting go copies nothing on the window's thread
     gc.collect()
     assert motion() is None  # the edit's arrays went with it: only the points stay
     near = {"rtol": 0, "atol": 1e-7 * _size(expected)}

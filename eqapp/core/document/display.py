@@ -194,6 +194,8 @@ class FramePoints:
         measured), the motion's other arrays free to go. What the window keeps of a long
         result while the next one is computed (see Session.recompute): its float64 joint
         and End Site positions were 1.2x the channels beside the next edit."""
+        if self._motion is None:
+            return self
         out = copy.copy(self)
         out._motion = None
         out._positions = tuple(_single(p) for p in self._positions)

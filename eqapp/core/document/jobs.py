@@ -21,6 +21,18 @@ if TYPE_CHECKING:
     from ..edit.equalizer import Equalizer
     from ..feet.contacts import Contacts
 
+#: A result whose channel matrix is this large is let go of, but for its points, when the
+#: next one is asked for (:meth:`Result.let_go`): at 100,000 frames x 31 joints it held
+#: 2.6x the channels and more beside the next edit (the window's peak). 32 MiB: ~44,000
+#: frames at 31 joints, where a move takes seconds: the curves and contact metrics of the
+#: result shown stay drawn, and an export waits for the next result.
+LET_GO_BYTES = 32 * 2**20
+
+
+def is_long(motion: Motion) -> bool:
+    """A result of ``motion`` is let go of while the next is computed (:data:`LET_GO_BYTES`)."""
+    return 8 * motion.n_frames * motion.skeleton.n_channels >= LET_GO_BYTES
+
 
 @dataclass(frozen=True, eq=False)
 class Decomposed:
@@ -60,9 +72,10 @@ class Result:
 
     def let_go(self) -> Result:
         """This result as the window keeps it on screen while the next one is computed:
-        its points (every frame still drawn, from float32 copies) without its motion, so
-        the edit's arrays that the points do not read (its rotations, what rebuilds them,
-        the rectified legs' work) are not alive beside the next edit."""
+        its points (every frame still drawn, from float32 copies: made with the result, see
+        :func:`finish`) without its motion, so the edit's arrays that the points do not read
+        (its rotations, what rebuilds them, the rectified legs' work) are not alive beside
+        the next edit."""
         return replace(self, motion=None, points=self.points.detached())
 
 
@@ -80,6 +93,7 @@ class ApplyRequest:
     key: tuple = ()
     repair: Repair = field(default_factory=Repair)
     frame: int = 0  # the frame on screen when asked: its points are made on the worker
+    plotted: int | None = None  # the joint whose curves are drawn: its channels made there
 
     def __post_init__(self) -> None:
         for array in (self.gains, self.root_gains):
@@ -92,7 +106,8 @@ class ApplyRequest:
 
 def finish(clip: Motion, motion: Motion, how) -> Result:
     """The edited ``motion`` of ``clip`` rectified (if ``how.rectify``) and in the display
-    frame; ``how`` carries units, ground, rectify, contacts, key and frame (a request)."""
+    frame; ``how`` carries units, ground, rectify, contacts, key, frame and the plotted
+    joint (a request)."""
     anchors, frames = np.zeros((0, 3)), np.zeros((0, 2), dtype=int)
     if how.rectify:
         from ..feet.rectify import solve_rectify
@@ -109,6 +124,12 @@ def finish(clip: Motion, motion: Motion, how) -> Result:
     # The frame the window will draw first, here on the worker rather than in the paint.
     if len(points):
         points.frame(min(max(how.frame, 0), len(points) - 1))
+    if how.plotted is not None:  # the curve plot's channels, likewise: an edit's Euler
+        # angles are made (and kept) on first read, 60-90 ms at 100,000 frames
+        motion.joint_channels([how.plotted])
+    if is_long(motion):  # drawn from the copies it keeps when let go, made here: made on
+        # the window's thread as the next move began, they stalled it 120 ms at 100,000 frames
+        points = points.detached()
     return Result(clip, motion, points, anchors, frames, how.rectify, how.key)
 
 

@@ -19,7 +19,7 @@ from psygnal import Signal
 from ..motion.motion import Motion
 from ..motion.units import Units, guess_units
 from .display import Figure, FramePoints, estimate_ground, figure_of
-from .jobs import ApplyRequest, Decomposed, DecomposeRequest, Result
+from .jobs import ApplyRequest, Decomposed, DecomposeRequest, Result, is_long
 from .pipeline import LatestWinsRunner, Outcome
 from .stack import Stack, StackCache, StackRequest, effective_operations, is_plain, sources_of
 from .state import (
@@ -31,13 +31,6 @@ from .state import (
 )
 
 __all__ = ["GAIN_RANGE", "ROOT_TRAVEL", "EditState", "GainTable", "Result", "Session"]
-
-#: A shown result whose channel matrix is this large is let go of, but for its points, when
-#: the next one is asked for (:meth:`Result.let_go`): at 100,000 frames x 31 joints it held
-#: 2.6x the channels and more beside the next edit (the window's peak). 32 MiB: ~44,000
-#: frames at 31 joints, where a move takes seconds: the curves and contact metrics of the
-#: result shown stay drawn, and an export waits for the next result.
-LET_GO_BYTES = 32 * 2**20
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,6 +168,22 @@ class Session:
         if not self.selected.joints and self.selected.root_travel:
             return [self.clip.skeleton.names[0]]
         return list(self.selected.joints)
+
+    def plotted_joint(self) -> str | None:
+        """The joint whose curves are drawn: the first selected one whose channels move
+        ("Legs" starts with a hip joint that CMU files leave at zero, and a flat line shows
+        nothing of an edit)."""
+        joints = self.plotted_joints()
+        if not joints or self.clip is None:
+            return None
+        sk, channels = self.clip.skeleton, self.clip.channels
+        for joint in joints:
+            j = sk.index(joint)
+            start = sk.channel_starts[j]
+            block = channels[:, start : start + len(sk.channels[j])]
+            if block.size and np.ptp(block, axis=0).max() > 1e-6:
+                return joint
+        return joints[0]
 
     # -- editing (each with_* is what one undo step restores) -------------------------------
 
@@ -356,6 +365,7 @@ class Session:
         return ApplyRequest(
             self.equalizer, matrix, root, self.units, self.ground, state.rectify,
             self.contacts, key=self.result_key(), repair=state.repair, frame=self.frame,
+            plotted=self._plotted_index(),
         )  # fmt: skip
 
     def _stack_request(self) -> StackRequest:
@@ -366,7 +376,12 @@ class Session:
         return StackRequest(
             stack, self.stack_cache, self.units, self.ground, state.rectify, self.contacts,
             key=self.result_key(), repair=state.repair, frame=self.frame,
+            plotted=self._plotted_index(),
         )  # fmt: skip
+
+    def _plotted_index(self) -> int | None:
+        joint = self.plotted_joint()
+        return None if joint is None or self.clip is None else self.clip.skeleton.index(joint)
 
     def recompute(self) -> None:
         if self.equalizer is None:
@@ -378,10 +393,7 @@ class Session:
     def _let_go_of_shown(self) -> None:
         """A long result on screen keeps its points only while the next is computed."""
         result = self.result
-        if result is None or result.motion is None:
-            return
-        sk = result.motion.skeleton
-        if 8 * result.motion.n_frames * sk.n_channels >= LET_GO_BYTES:
+        if result is not None and result.motion is not None and is_long(result.motion):
             self.result = result.let_go()
 
     def current_result(self) -> Result | None:

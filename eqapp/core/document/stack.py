@@ -338,6 +338,7 @@ class StackRequest:
     key: tuple = ()
     repair: Repair = field(default_factory=Repair)
     frame: int = 0  # the frame on screen when asked: its points are made on the worker
+    plotted: int | None = None  # the joint whose curves are drawn: its channels made there
 
     def __call__(self):
         from .jobs import finish
