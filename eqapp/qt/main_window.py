@@ -44,7 +44,7 @@ from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .presets import Preset, builtin_presets, preset_state, preset_summary
-from .progress import BusyIndicator
+from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
 from .shortcuts import redo_keys
@@ -539,7 +539,8 @@ class MainWindow(QMainWindow):
         # drag), it is computed here; the state saved is the one marked clean, nothing newer.
         state = self.session.state
         try:
-            save_bvh(self.session.current_result().motion, path)
+            with writing(self, f"Saving {path}…"):
+                save_bvh(self.session.current_result().motion, path)
         except (OSError, ValueError) as exc:
             self.show_error("Cannot save", f"{path}: {getattr(exc, 'strerror', None) or exc}")
             return False
@@ -600,9 +601,10 @@ class MainWindow(QMainWindow):
             self.show_error("Not over the original", f"{Path(path).name} is the clip you opened.")
             return False
         try:
-            output = self.session.current_result().motion
-            first, last = self.timeline.clock.bounds(output.n_frames)
-            save_bvh(output.with_channels(output.channels[first : last + 1]), Path(path))
+            with writing(self, f"Exporting to {path}…"):
+                output = self.session.current_result().motion
+                first, last = self.timeline.clock.bounds(output.n_frames)
+                save_bvh(output.with_channels(output.channels[first : last + 1]), Path(path))
         except (OSError, ValueError) as exc:
             self.show_error("Cannot export", f"{path}: {getattr(exc, 'strerror', None) or exc}")
             return False

@@ -5,8 +5,19 @@ newest wins)."""
 
 from __future__ import annotations
 
-from PySide6.QtCore import QTimer, Signal
-from PySide6.QtWidgets import QHBoxLayout, QLabel, QProgressBar, QToolButton, QWidget
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from PySide6.QtCore import Qt, QTimer, Signal
+from PySide6.QtWidgets import (
+    QApplication,
+    QHBoxLayout,
+    QLabel,
+    QMainWindow,
+    QProgressBar,
+    QToolButton,
+    QWidget,
+)
 
 #: Work shorter than this shows no progress at all (a slider drag's results take ~10 ms).
 SHOW_AFTER_MS = 500
@@ -49,3 +60,19 @@ class BusyIndicator(QWidget):
 
     def _show_if_busy(self) -> None:
         self.setVisible(self._busy)
+
+
+@contextmanager
+def writing(window: QMainWindow, message: str) -> Iterator[None]:
+    """A wait cursor, and ``message`` painted in the status bar before the work starts, while
+    the window's own thread writes a file: a long clip's save takes seconds (3 s at 100,000
+    frames), during which the window could neither repaint nor say why."""
+    bar = window.statusBar()
+    bar.showMessage(message)
+    bar.repaint()
+    QApplication.setOverrideCursor(Qt.CursorShape.WaitCursor)
+    try:
+        yield
+    finally:
+        QApplication.restoreOverrideCursor()
+        bar.clearMessage()

@@ -84,6 +84,30 @@ def test_save_then_load_gives_the_edited_motion(window, qtbot, tmp_path):
     assert asked and session.clip_path.read_bytes() == original
 
 
+def test_a_save_says_so_with_a_wait_cursor_while_it_writes(window, tmp_path, monkeypatch):
+    # the window's own thread writes: a long clip takes seconds, the window must say why
+    from PySide6.QtCore import Qt
+    from PySide6.QtWidgets import QApplication
+
+    from eqapp.qt import main_window
+
+    seen = []
+    real_save = main_window.save_bvh
+
+    def save(motion, path):
+        cursor = QApplication.overrideCursor()
+        seen.append((cursor and cursor.shape(), window.statusBar().currentMessage()))
+        real_save(motion, path)
+
+    monkeypatch.setattr(main_window, "save_bvh", save)
+    out = tmp_path / "walk_eq.bvh"
+    assert window.save_to(out) and window.export_range_to(tmp_path / "range.bvh")
+    wait = Qt.CursorShape.WaitCursor
+    assert seen == [(wait, f"Saving {out}…"), (wait, f"Exporting to {tmp_path / 'range.bvh'}…")]
+    assert QApplication.overrideCursor() is None  # restored
+    assert window.statusBar().currentMessage().startswith("Exported frames")
+
+
 def test_unsaved_edits_prompt_on_close(window, qtbot):
     from PySide6.QtWidgets import QMessageBox
 
