@@ -74,7 +74,9 @@ class QtJointTree(QWidget):
         layout.addWidget(self.tree, 1)
         self.placeholder = QPushButton("Open a clip…  (Ctrl+O)")
         self.placeholder.setToolTip("Open a BVH clip, or drop one on the window")
-        layout.addWidget(self.placeholder)
+        # the tree's room while it is hidden (no clip yet: a long one takes seconds to open):
+        # else the buttons and the filter spread down the whole panel
+        layout.addWidget(self.placeholder, 1, Qt.AlignmentFlag.AlignVCenter)
         self._groups: dict[str, list[str]] = {}
         session.clip_changed.connect(self._rebuild)
         session.selection_changed.connect(self._show_selection)

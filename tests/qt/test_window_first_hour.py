@@ -140,8 +140,14 @@ def test_starting_on_a_bad_file_prompts_to_open(qtbot, settings, tmp_path):
     win = build_window(bad, play=False, settings=settings)
     win.show()
     qtbot.waitExposed(win)
-    assert win.joint_tree.placeholder.isVisible() and not win.joint_tree.tree.isVisible()
+    tree = win.joint_tree
+    assert tree.placeholder.isVisible() and not tree.tree.isVisible()
     assert "bad.bvh" in win.statusBar().currentMessage()
+    # the buttons and the filter stay at the top, the open button in the tree's room
+    buttons = tree.group_buttons["all"].geometry()
+    assert buttons.top() < 10 and tree.filter.geometry().bottom() < 0.25 * tree.height()
+    middle = tree.placeholder.geometry().center().y()
+    assert tree.filter.geometry().bottom() + 0.3 * tree.height() < middle
     win.close()
     shiboken6.delete(win)
 
