@@ -90,7 +90,7 @@ def check_no_overwrite(clips: list[Clip], out_dir: Path, protected: list[Path]) 
         hit = guarded.get(_identity(out))
         if hit is not None:
             raise ValueError(
-                f"{out}: the output would overwrite the input {hit}; choose another OUTDIR"
+                f"{out}: the output would overwrite the input {hit}; choose another output folder"
             )
 
 

@@ -11,7 +11,6 @@ from pathlib import Path
 
 from PySide6.QtWidgets import (
     QComboBox,
-    QFileDialog,
     QGridLayout,
     QHBoxLayout,
     QLabel,
@@ -22,6 +21,7 @@ from PySide6.QtWidgets import (
 
 from ..core.document import stack
 from ..core.document.operations import Blend
+from . import file_dialogs
 from .bindings import signals_blocked
 from .elided import ElidedLabel
 from .settle import AfterResult
@@ -140,7 +140,7 @@ class QtBlendPanel(QWidget):
         self.edits.set(replace(op, warp=None if choice == "none" else "auto"), f"Warp {choice}")
 
     def open_dialog(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(
+        path = file_dialogs.open_path(
             self, "Add a clip to the blend", self.window._last_folder(), BVH_FILTER
         )
         if path:

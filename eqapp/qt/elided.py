@@ -8,8 +8,9 @@ at its end, a ``suffix`` (``" (follows)"``) kept whole after it; the tooltip has
 
 from __future__ import annotations
 
-from PySide6.QtCore import QSize, Qt
-from PySide6.QtWidgets import QLabel, QSizePolicy
+from PySide6.QtCore import QRect, QSize, Qt
+from PySide6.QtGui import QPainter
+from PySide6.QtWidgets import QLabel, QSizePolicy, QStatusBar, QStyle, QStyleOption, QWidget
 
 #: The least width asked of the layout: room for a few letters and the ellipsis.
 LEAST_WIDTH = 40
@@ -51,3 +52,48 @@ class ElidedLabel(QLabel):
         room = max(self.contentsRect().width() - metrics.horizontalAdvance(self._suffix), 0)
         shown = metrics.elidedText(self._full, Qt.TextElideMode.ElideRight, room)
         self.setText(shown + self._suffix)
+
+
+class ElidingStatusBar(QStatusBar):
+    """A status bar whose message ends in "…" where its permanent widgets begin: Qt cuts it
+    there mid-letter, so a long error ran into the clip's summary ("choose another C344
+    frames · 120 fps"). ``currentMessage()`` stays whole; the window's tooltip has it too."""
+
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__(parent)
+        self._permanent: list[QWidget] = []
+        self.messageChanged.connect(lambda _message: self.update())
+
+    def addPermanentWidget(self, widget: QWidget, stretch: int = 0) -> None:
+        self._permanent.append(widget)
+        super().addPermanentWidget(widget, stretch)
+
+    def message_rect(self) -> QRect:
+        """Where the message is drawn: from the left margin to the first permanent widget
+        shown (as Qt places it)."""
+        right = self.width() - 12
+        for widget in self._permanent:
+            if widget.isVisible():
+                right = min(right, widget.x() - 2)
+        return QRect(6, 0, max(right - 6, 0), self.height())
+
+    def shown_message(self) -> str:
+        metrics = self.fontMetrics()
+        return metrics.elidedText(
+            self.currentMessage(), Qt.TextElideMode.ElideRight, self.message_rect().width()
+        )
+
+    def paintEvent(self, event) -> None:
+        if not self.currentMessage():
+            super().paintEvent(event)
+            return
+        painter = QPainter(self)
+        option = QStyleOption()
+        option.initFrom(self)
+        self.style().drawPrimitive(QStyle.PrimitiveElement.PE_PanelStatusBar, option, painter, self)
+        painter.setPen(self.palette().windowText().color())
+        flags = Qt.AlignmentFlag.AlignLeading | Qt.AlignmentFlag.AlignVCenter
+        painter.drawText(
+            self.message_rect(), int(flags | Qt.TextFlag.TextSingleLine), self.shown_message()
+        )
+        painter.end()

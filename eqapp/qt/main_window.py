@@ -17,7 +17,6 @@ from PySide6.QtWidgets import (
     QApplication,
     QComboBox,
     QDockWidget,
-    QFileDialog,
     QFormLayout,
     QLabel,
     QMainWindow,
@@ -32,12 +31,13 @@ from ..core import memory
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import calibration_jump
-from . import library_run, operations_panel, placement
+from . import file_dialogs, library_run, operations_panel, placement
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
 from .collector import UiThreadCollector
 from .dialogs import ShortcutsDialog, recent_labels, start_folder
+from .elided import ElidingStatusBar
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
 from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
@@ -62,6 +62,7 @@ WAVELETS = ("db4", "db2", "haar", "sym5", "coif2", "db8")
 class MainWindow(QMainWindow):
     def __init__(self, session: Session | None = None, settings: QSettings | None = None):
         super().__init__()
+        self.setStatusBar(ElidingStatusBar())
         self.poster = UiPoster(self)
         self.collector = UiThreadCollector(self)
         self.destroyed.connect(self.collector.stop)
@@ -394,7 +395,7 @@ class MainWindow(QMainWindow):
     def open_dialog(self) -> None:
         if not self._may_discard("open another clip"):
             return
-        path, _ = QFileDialog.getOpenFileName(self, "Open BVH", self._last_folder(), BVH_FILTER)
+        path = file_dialogs.open_path(self, "Open BVH", self._last_folder(), BVH_FILTER)
         self._repaint_after_dialog()
         if path:
             self.open_path(path, background=True)
@@ -425,9 +426,7 @@ class MainWindow(QMainWindow):
     def open_recipe_dialog(self) -> None:
         if not self._may_discard("open a recipe"):
             return
-        path, _ = QFileDialog.getOpenFileName(
-            self, "Open recipe", self._last_folder(), RECIPE_FILTER
-        )
+        path = file_dialogs.open_path(self, "Open recipe", self._last_folder(), RECIPE_FILTER)
         self._repaint_after_dialog()
         if path:
             self.open_recipe(Path(path), background=True)
@@ -508,7 +507,7 @@ class MainWindow(QMainWindow):
             self.show_error("Nothing to save", "Open a clip first.")
             return False
         suggestion = self._suggested_output()
-        path, _ = QFileDialog.getSaveFileName(self, "Save edited BVH", str(suggestion), BVH_FILTER)
+        path = file_dialogs.save_path(self, "Save edited BVH", str(suggestion), BVH_FILTER)
         self._repaint_after_dialog()
         return bool(path) and self.save_to(Path(path))
 
@@ -553,7 +552,7 @@ class MainWindow(QMainWindow):
 
     def save_recipe_dialog(self) -> bool:
         suggestion = self._suggested_output().with_suffix(".json")
-        path, _ = QFileDialog.getSaveFileName(self, "Save recipe", str(suggestion), RECIPE_FILTER)
+        path = file_dialogs.save_path(self, "Save recipe", str(suggestion), RECIPE_FILTER)
         self._repaint_after_dialog()
         return bool(path) and self.save_recipe_to(Path(path))
 
@@ -583,7 +582,7 @@ class MainWindow(QMainWindow):
         suggestion = self._suggested_output().with_name(
             f"{self._suggested_output().stem}_{first}-{last}.bvh"
         )
-        path, _ = QFileDialog.getSaveFileName(
+        path = file_dialogs.save_path(
             self, f"Export frames {first}–{last}", str(suggestion), BVH_FILTER
         )
         self._repaint_after_dialog()
@@ -616,13 +615,13 @@ class MainWindow(QMainWindow):
         if self.session.clip is None:
             self.show_error("Nothing to apply", "Open a clip and edit it first.")
             return None
-        paths, _ = QFileDialog.getOpenFileNames(
+        paths = file_dialogs.open_paths(
             self, "Clips to apply the edit to", self._last_folder(), BVH_FILTER
         )
         self._repaint_after_dialog()
         if not paths:
             return None
-        out = QFileDialog.getExistingDirectory(
+        out = file_dialogs.folder_path(
             self, "Folder for the edited clips", str(Path(paths[0]).parent)
         )
         self._repaint_after_dialog()

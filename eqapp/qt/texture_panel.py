@@ -7,7 +7,6 @@ from pathlib import Path
 
 from PySide6.QtWidgets import (
     QComboBox,
-    QFileDialog,
     QFormLayout,
     QHBoxLayout,
     QLabel,
@@ -20,6 +19,7 @@ from ..core.document import stack
 from ..core.document.operations import BASE, Texture
 from ..core.edit.matching import joint_matches
 from ..core.motion.info import calibration_jump
+from . import file_dialogs
 from .bindings import signals_blocked
 from .elided import ElidedLabel
 from .settle import AfterResult
@@ -186,7 +186,7 @@ class QtTexturePanel(QWidget):
         return self.session.clip if name == BASE else sources[name]
 
     def open_dialog(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(
+        path = file_dialogs.open_path(
             self, "Open texture clip", self.window._last_folder(), BVH_FILTER
         )
         if path:

@@ -185,10 +185,10 @@ def test_status_bar_leaves_room_for_messages(window):
 
 def test_the_view_is_repainted_before_a_chosen_clip_loads(window, qtbot, monkeypatch):
     """What a closed file dialog covered is painted again before the (blocking) load."""
-    from PySide6.QtWidgets import QFileDialog
+    from eqapp.qt import file_dialogs
 
     path = str(DATA / "cmu_02_01_walk.bvh")
-    monkeypatch.setattr(QFileDialog, "getOpenFileName", lambda *a, **k: (path, ""))
+    monkeypatch.setattr(file_dialogs, "open_path", lambda *a, **k: path)
     drawn_before = window.viewport.draw_count
     seen = []
     load = window.session.load
