@@ -58,6 +58,57 @@ def test_ground_tilt_is_bounded_and_zero_in_place():
     assert c.ground[1:] == (0.0, 0.0)
 
 
+def test_the_tilted_ground_holds_over_the_floor_the_stances_covered_and_is_level_beyond():
+    m = load("cmu_02_01_walk")  # its floor rises 1.6% along its walk (a calibration drift)
+    c = detect_contacts(m)
+    assert c.ground[2] > 0.01 and c.ground_extent is not None
+    P = m.global_positions()
+    planted = np.concatenate([P[c.mask(f), m.skeleton.index(n)] for f, n in
+                              (("left", "LeftFoot"), ("right", "RightFoot"))])  # fmt: skip
+    (lo1, hi1), (lo2, hi2) = c.ground_extent
+    assert lo2 <= np.percentile(planted[:, 2], 5) and np.percentile(planted[:, 2], 95) <= hi2
+    inside = np.array([[0.5 * (lo1 + hi1), 0.0, lo2 + 0.3 * (hi2 - lo2)]])
+    assert c.ground_height(inside)[0] == pytest.approx(c.ground[0] + c.ground[2] * inside[0, 2])
+    far = np.array([[0.0, 0.0, 10 * (hi2 - lo2)]])  # ten walks on, and as far back
+    beyond = inside + far
+    edge = c.ground_height(inside * [[1, 1, 0]] + [[0, 0, hi2]])
+    np.testing.assert_array_equal(c.ground_height(beyond), edge)
+    back = inside - far
+    np.testing.assert_array_equal(
+        c.ground_height(back), c.ground_height(inside * [[1, 1, 0]] + [[0, 0, lo2]])
+    )
+    edited = c.remove("left", c.intervals("left")[0][0])
+    assert edited.ground_extent == c.ground_extent  # an edit of the contacts keeps the floor
+
+
+def test_longer_strides_repeated_stay_on_the_floor_the_walk_was_captured_on():
+    # The walk repeated as the capture volume would record it again and again (back to its
+    # start each time); "longer steps" carries the repaired feet a little farther each
+    # repeat. Extrapolated, the tilt raised every foot and the hips with them: 17 cm at
+    # 10,000 frames of a rig in Unreal's convention, 10 cm here at 4,116.
+    from eqapp.core.edit.equalizer import Equalizer
+    from eqapp.core.feet.rectify import rectify
+
+    m = load("cmu_02_01_walk")
+    m = m.with_channels(np.tile(m.channels[1:], (12, 1)))  # 4,116 frames
+    eq = Equalizer(m)
+    gains = np.ones((len(eq.joint_names), len(eq.bands)))
+    for leg in ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg"):
+        gains[eq.joint_names.index(leg), 0] = 1.5
+    c = detect_contacts(m)
+    fixed = rectify(eq.apply_matrix(gains), m, c)
+    hips = m.skeleton.index("Hips")
+    rise = fixed.global_positions()[:, hips, 1] - m.global_positions()[:, hips, 1]
+    last = slice(-343, None)  # the last repeat, farthest along
+    assert abs(rise[last].mean()) * c.scale_to_cm < 3.0
+    # the planted toes stand where the walk's own did in that repeat (the floor it was on)
+    toe = m.skeleton.index("LeftToeBase")
+    planted = c.mask("left", "toe")[last]
+    ours = fixed.global_positions()[last, toe, 1][planted]
+    theirs = m.global_positions()[last, toe, 1][planted]
+    assert abs(np.median(ours) - np.median(theirs)) * c.scale_to_cm < 0.5
+
+
 def test_ground_and_heights():
     c = detect_contacts(load("cmu_02_01_walk"))
     assert c.n_frames == 344 and c.feet == ("left", "right")

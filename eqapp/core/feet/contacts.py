@@ -11,7 +11,10 @@ grid: Contacts.stance_edges says where they are (rectify's reach is taken there)
 
 The ground is a plane fitted to the slow foot samples, not the single lowest frame: CMU
 captures drift several centimetres over a walk (a slightly tilted floor calibration). Its
-tilt is bounded (MAX_TILT_DEG) and zero unless the stances span several steps.
+tilt is bounded (MAX_TILT_DEG) and zero unless the stances span several steps, and it holds
+only over the floor the stances covered: beyond, it stays level at that floor's edge (an
+edit's longer strides, repeated, carried the feet ever farther up a 1.6% tilt: 45 cm over
+10,000 frames of a walk).
 """
 
 from __future__ import annotations
@@ -55,8 +58,10 @@ class Contacts:
     """Per foot and part, a boolean mask (F,); immutable (editing returns a new object).
 
     ``ground``: plane coefficients (c0, c1, c2): ground height = c0 + c1·h1 + c2·h2 in file
-    units, h1 and h2 the horizontal axes (x, z for Y-up). ``heights[(foot, part)]``: how high
-    that point sits above the ground when planted (an ankle is not on the floor).
+    units, h1 and h2 the horizontal axes (x, z for Y-up), over ``ground_extent`` ((lo, hi)
+    of h1 and of h2: the floor the stances covered; None: everywhere), level beyond it.
+    ``heights[(foot, part)]``: how high that point sits above the ground when planted (an
+    ankle is not on the floor).
     """
 
     masks: Mapping[tuple[str, str], np.ndarray]
@@ -66,6 +71,7 @@ class Contacts:
     heights: Mapping[tuple[str, str], float] = field(default_factory=dict)
     feet: tuple[str, ...] = SIDES
     edges: Mapping[str, Mapping[tuple[int, int], tuple[float, float]]] = field(default_factory=dict)
+    ground_extent: tuple[tuple[float, float], tuple[float, float]] | None = None
     _intervals: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -153,7 +159,11 @@ class Contacts:
         """Ground height (file units) under points (..., 3)."""
         h1, h2 = _horizontal(self.up_index)
         c0, c1, c2 = self.ground
-        return c0 + c1 * points[..., h1] + c2 * points[..., h2]
+        x1, x2 = points[..., h1], points[..., h2]
+        if self.ground_extent is not None:  # level beyond the floor the plane was fitted on
+            (lo1, hi1), (lo2, hi2) = self.ground_extent
+            x1, x2 = np.clip(x1, lo1, hi1), np.clip(x2, lo2, hi2)
+        return c0 + c1 * x1 + c2 * x2
 
     def _replace(self, masks) -> Contacts:
         # a stance left as it was keeps its edges (looked up by its frames)
@@ -165,6 +175,7 @@ class Contacts:
             self.heights,
             self.feet,
             self.edges,
+            self.ground_extent,
         )
 
     def _check_foot(self, foot: str) -> None:
@@ -270,7 +281,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     points = {k: _lowpass(v, GRID_HZ) for k, v in raw.items()}
     gait = _gait_factor(paths, feet, flip / legs, times, grid, up)
     speed = {k: _speed(_lowpass(v, GRID_HZ, SPEED_HZ)) / gait for k, v in raw.items()}
-    ground, heights = fit_ground(points, speed, up)
+    ground, heights, extent = fit_ground(points, speed, up)
     at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
     masks = {}
     for key, p in points.items():
@@ -295,6 +306,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         {k: v * legs for k, v in heights.items()},
         tuple(f.name for f in feet),
         edges,
+        ((extent[0, 0] * legs, extent[0, 1] * legs), (extent[1, 0] * legs, extent[1, 1] * legs)),
     )
 
 
@@ -370,9 +382,10 @@ def _plane(coef, p: np.ndarray, up: int) -> np.ndarray:
     return coef[0] + coef[1] * p[:, h1] + coef[2] * p[:, h2]
 
 
-def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
+def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict, np.ndarray]:
     """Ground plane and each part's planted height above it, from the slow samples, all in
-    leg lengths (points (G, 3) per part, up growing upwards).
+    leg lengths (points (G, 3) per part, up growing upwards), and the floor they cover:
+    (2, 2) the lowest and highest of the planted samples along each horizontal axis.
 
     Least squares with one intercept per part and a shared tilt, refit twice without the
     samples far above the plane (a foot resting on a step, a slow swing). The tilt is fitted
@@ -415,7 +428,13 @@ def fit_ground(points, speed, up: int) -> tuple[np.ndarray, dict]:
     intercepts = coef[tilt_ok.sum() :] + low
     base = float(intercepts.min())
     heights = {k: float(intercepts[i] - base) for i, k in enumerate(keys)}
-    return np.array([base, tilt[0], tilt[1]]), heights
+    planted = X[keep] if keep.any() else X
+    extent = (
+        np.stack([planted.min(axis=0), planted.max(axis=0)], axis=1)
+        if len(planted)
+        else np.zeros((2, 2))
+    )
+    return np.array([base, tilt[0], tilt[1]]), heights, extent
 
 
 def _bounded(tilt: np.ndarray) -> np.ndarray:
