@@ -140,8 +140,14 @@ def test_starting_on_a_bad_file_prompts_to_open(qtbot, settings, tmp_path):
     win = build_window(bad, play=False, settings=settings)
     win.show()
     qtbot.waitExposed(win)
-    assert win.joint_tree.placeholder.isVisible() and not win.joint_tree.tree.isVisible()
+    tree = win.joint_tree
+    assert tree.placeholder.isVisible() and not tree.tree.isVisible()
     assert "bad.bvh" in win.statusBar().currentMessage()
+    # the buttons and the filter stay at the top, the open button in the tree's room
+    buttons = tree.group_buttons["all"].geometry()
+    assert buttons.top() < 10 and tree.filter.geometry().bottom() < 0.25 * tree.height()
+    middle = tree.placeholder.geometry().center().y()
+    assert tree.filter.geometry().bottom() + 0.3 * tree.height() < middle
     win.close()
     shiboken6.delete(win)
 
@@ -179,10 +185,10 @@ def test_status_bar_leaves_room_for_messages(window):
 
 def test_the_view_is_repainted_before_a_chosen_clip_loads(window, qtbot, monkeypatch):
     """What a closed file dialog covered is painted again before the (blocking) load."""
-    from PySide6.QtWidgets import QFileDialog
+    from eqapp.qt import file_dialogs
 
     path = str(DATA / "cmu_02_01_walk.bvh")
-    monkeypatch.setattr(QFileDialog, "getOpenFileName", lambda *a, **k: (path, ""))
+    monkeypatch.setattr(file_dialogs, "open_path", lambda *a, **k: path)
     drawn_before = window.viewport.draw_count
     seen = []
     load = window.session.load
