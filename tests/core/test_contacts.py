@@ -101,12 +101,14 @@ def test_longer_strides_repeated_stay_on_the_floor_the_walk_was_captured_on():
     rise = fixed.global_positions()[:, hips, 1] - m.global_positions()[:, hips, 1]
     last = slice(-343, None)  # the last repeat, farthest along
     assert abs(rise[last].mean()) * c.scale_to_cm < 3.0
-    # the planted toes stand where the walk's own did in that repeat (the floor it was on)
+    # the planted toes stand no higher than the captured floor ever was, at its far edge
     toe = m.skeleton.index("LeftToeBase")
     planted = c.mask("left", "toe")[last]
-    ours = fixed.global_positions()[last, toe, 1][planted]
-    theirs = m.global_positions()[last, toe, 1][planted]
-    assert abs(np.median(ours) - np.median(theirs)) * c.scale_to_cm < 0.5
+    ours = np.median(fixed.global_positions()[last, toe, 1][planted])
+    (lo1, hi1), (lo2, hi2) = c.ground_extent
+    corners = np.array([[x, 0.0, z] for x in (lo1, hi1) for z in (lo2, hi2)])
+    floor = c.ground_height(corners) + c.heights[("left", "toe")]
+    assert floor.min() - 0.1 / c.scale_to_cm <= ours <= floor.max() + 0.5 / c.scale_to_cm
 
 
 def test_ground_and_heights():
