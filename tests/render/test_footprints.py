@@ -105,7 +105,7 @@ def test_a_foot_swinging_over_an_earlier_footprint_does_not_light_it():
     contacts = detect_contacts(motion, feet, units)
     how = SimpleNamespace(
         rectify=True, repair=Repair(), contacts=contacts, units=units,
-        ground=estimate_ground(motion, units), key=(), frame=0,
+        ground=estimate_ground(motion, units), key=(), frame=0, plotted=None,
     )  # fmt: skip
     result = finish(motion, motion, how)
     strip = {iv for f in contacts.feet for iv in contacts.intervals(f)}
