@@ -36,6 +36,39 @@ def test_every_frame_is_display_points(clip_path, sites_placed):
     np.testing.assert_array_equal(np.asarray(points), expected)
 
 
+@pytest.mark.parametrize("edited", [False, True])
+def test_playing_makes_frames_in_blocks_and_a_jump_makes_one(clip, monkeypatch, edited):
+    # played forward a frame alone gathered every joint's and End Site's pieces for it
+    # (1.2-1.5 ms a frame at 165 joints); a scrub's frame is still made alone
+    from eqapp.core.document import display
+    from eqapp.core.edit.equalizer import Equalizer
+
+    motion = load_bvh(clip("cmu_01_01_playground_forward_jumps"))
+    units = guess_units(motion)
+    if edited:  # the childless joints' rotations made when read: for those frames alone
+        eq = Equalizer(motion)
+        motion = eq.apply_matrix(np.full((len(eq.joint_names), len(eq.bands)), 1.2))
+    expected = display_points(motion, units, 0.0)
+    points = FramePoints(motion, units, 0.0)
+    made: list[int] = []
+    frames = display.FramePoints._frames
+    monkeypatch.setattr(
+        display.FramePoints,
+        "_frames",
+        lambda self, at: made.append(at.stop - at.start) or frames(self, at),
+    )
+    played = range(500, 500 + 3 * display.FRAME_BLOCK, 2)  # 120 fps drawn at 60
+    for f in played:
+        np.testing.assert_array_equal(points[f], expected[f])
+    assert made == [1, display.FRAME_BLOCK, display.FRAME_BLOCK, display.FRAME_BLOCK]
+    made.clear()
+    for f in (2000, 100, 1500, len(expected) - 1):  # scrubbed to
+        np.testing.assert_array_equal(points[f], expected[f])
+    assert made == [1, 1, 1, 1]
+    np.testing.assert_array_equal(points[len(expected) - 1], expected[-1])  # kept
+    assert not points[0].flags.writeable and not points[600].flags.writeable
+
+
 def test_the_session_draws_the_clip_without_its_whole_points(clip):
     session = Session(sync=True)
     session.set_state(session.load(clip("optitrack_arena_louise_long")))

@@ -93,9 +93,12 @@ def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndar
     return _to_display_in_place(points, units, ground)
 
 
-#: Frames of the End Sites' parents' rotations FramePoints makes at once where they are
-#: made when read (the rest kept for the next frames drawn).
-_SITE_BLOCK = 64
+#: Frames FramePoints makes at once while the frames asked for move forward (playing), the
+#: rest kept for the next draws: a frame made alone gathers every joint's and End Site's
+#: pieces for it (1.2-1.5 ms a frame played at 165 joints and 121 End Sites, 76 us in
+#: blocks). A frame asked for out of that order (a scrub, a new result's first) is made
+#: alone: a block costs 3x a frame.
+FRAME_BLOCK = 64
 
 
 class FramePoints:
@@ -137,15 +140,15 @@ class FramePoints:
                 # which may be the equalizer's unedited clip, alive for the session
                 self._sites = self._placed_sites(rotations, sites)
         self._site_p = [self._positions[s.parent] for s in sites]
-        self._site_block: tuple[int, list[np.ndarray]] | None = None  # see _site_frames
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
         self.size, self.ndim = int(np.prod(self.shape)), len(self.shape)
         self.dtype = np.dtype(np.float64)
         self._whole: np.ndarray | None = None
-        # the frame drawn last, and frame 0: the stature and the ghost's spacing read it on
-        # every paint, and in the one slot it pushed out the frame being played
+        # the frames made last (from where), and frame 0: the stature and the ghost's spacing
+        # read it on every paint, and in the one slot it pushed out the frames being played
         self._last: tuple[int, np.ndarray] | None = None
         self._first: np.ndarray | None = None
+        self._asked = -1  # the frame asked for last
 
     def __len__(self) -> int:
         return self.shape[0]
@@ -161,30 +164,39 @@ class FramePoints:
 
     def frame(self, f: int) -> np.ndarray:
         """(P, 3) joints then End Sites at frame ``f``, in the display frame: what
-        :func:`display_points` gives for it, from the same kinematics helpers."""
+        :func:`display_points` gives for it, from the same kinematics helpers (read-only:
+        shared with the next caller of the same frame)."""
         f = range(self.shape[0])[f]  # negative frames as numpy counts them; IndexError past
-        if self._last is not None and self._last[0] == f:
-            return self._last[1]
-        if f == 0 and self._first is not None:
-            return self._first
-        at, n = slice(f, f + 1), len(self._positions)
-        points = np.empty((1, *self.shape[1:]))
+        if f == 0:
+            if self._first is None:
+                self._first = self._frames(slice(0, 1))
+            return self._first[0]
+        asked, self._asked = self._asked, f
+        last = self._last
+        if last is not None and 0 <= f - last[0] < len(last[1]):
+            return last[1][f - last[0]]
+        playing = 0 < f - asked <= FRAME_BLOCK // 4
+        self._last = (f, self._frames(slice(f, f + (FRAME_BLOCK if playing else 1))))
+        return self._last[1][0]
+
+    def _frames(self, at: slice) -> np.ndarray:
+        """(B, P, 3) the points of frames ``at`` (a block; the End Sites' parents' rotations
+        made when read are made for those frames alone)."""
+        at = slice(at.start, min(at.stop, self.shape[0]))
+        n = len(self._positions)
+        points = np.empty((at.stop - at.start, *self.shape[1:]))
         frames_first_pieces([p[:, at] for p in self._positions], points[:, :n])
         if self._sites is not None:
             points[:, n:] = self._sites[at]
         elif len(self._site_R):
             points[:, n:] = end_sites_pieces(
                 self._site_offsets,
-                self._site_frames(f),
+                [piece_frames(R, at) for R in self._site_R],
                 [p[:, at] for p in self._site_p],
             )
-        frame = _to_display_in_place(points, self._units, self._ground)[0]
-        frame.flags.writeable = False  # shared with the next caller of the same frame
-        if f == 0:
-            self._first = frame
-        else:
-            self._last = (f, frame)
-        return frame
+        block = _to_display_in_place(points, self._units, self._ground)
+        block.flags.writeable = False
+        return block
 
     def whole(self) -> np.ndarray:
         if self._whole is not None:
@@ -208,7 +220,6 @@ class FramePoints:
         index = {id(p): k for k, p in enumerate(self._positions)}
         out._site_p = [out._positions[index[id(p)]] for p in self._site_p]
         out._site_R = [_single(R) for R in self._site_rotations()]
-        out._site_block = None
         out._sites = None if self._sites is None else _single(self._sites)
         out._whole = None  # made from those when asked, not kept
         return out
@@ -225,17 +236,6 @@ class FramePoints:
                 self._site_offsets, self._site_rotations(), self._site_p
             )
         return _to_display_in_place(points, self._units, self._ground)
-
-    def _site_frames(self, f: int) -> list[np.ndarray]:
-        """The End Sites' parents' world rotations (3, 3, 1) at frame ``f``: those made when
-        read (the equalizer's childless joints) made for a block of :data:`_SITE_BLOCK`
-        frames at once, kept for the next frames drawn (playing, made a frame at a time
-        they cost as much again as the rest of the frame's points)."""
-        first, block = f - f % _SITE_BLOCK, self._site_block
-        if block is None or block[0] != first:
-            at = slice(first, first + _SITE_BLOCK)
-            block = self._site_block = (first, [piece_frames(R, at) for R in self._site_R])
-        return [R[..., f - first : f - first + 1] for R in block[1]]
 
     def _site_rotations(self) -> list[np.ndarray]:
         """The End Sites' parents' world rotations (3, 3, F), every frame's (made if lazy)."""
