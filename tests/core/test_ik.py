@@ -1,6 +1,6 @@
 import numpy as np
 
-from eqapp.core.feet.ik import knee_hinge, two_bone_ik, two_bone_ik_fl
+from eqapp.core.feet.ik import _two_bone_ik_fl, knee_hinge, two_bone_ik, two_bone_ik_fl
 from eqapp.core.motion.rotations import axis_angle_matrices
 
 
@@ -78,3 +78,24 @@ def test_frames_last_ik_matches_frames_first():
     s2, b2, r2 = two_bone_ik_fl(hip.T, knee.T, ankle.T, target.T, axis.T)
     assert np.allclose(np.moveaxis(s2, -1, 0), swing) and np.allclose(b2, bend)
     assert np.allclose(r2.T, reached)
+
+
+def test_a_limited_bends_cosine_and_sine_are_its_own():
+    # algebraic where the limit left the bend alone, libm's where it moved it
+    rng = np.random.default_rng(4)
+    hip, knee, ankle, axis = _leg(80, 30.0)
+    target = rng.normal(size=(80, 3)) * 8 + [0.0, -70.0, 5.0]
+    moved = np.zeros(80, dtype=bool)
+    moved[::5] = True
+
+    def limit(bend):
+        return np.where(moved, np.minimum(bend, 0.2), bend)
+
+    fl = [np.ascontiguousarray(x.T) for x in (hip, knee, ankle, target, axis)]
+    free = _two_bone_ik_fl(*fl)[1]
+    _, bend, _, cb, sb = _two_bone_ik_fl(*fl, limit=limit)
+    changed = bend != free
+    assert changed.any() and not changed.all()
+    assert np.array_equal(cb[changed], np.cos(bend[changed]))
+    assert np.array_equal(sb[changed], np.sin(bend[changed]))
+    assert np.abs(cb - np.cos(bend)).max() < 1e-15 and np.abs(sb - np.sin(bend)).max() < 1e-15

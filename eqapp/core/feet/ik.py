@@ -132,8 +132,7 @@ def _two_bone_ik_fl(
     sb = sa * cos_term - ca * sin_term
     bend = np.arctan2(sb, cb)  # α − β, in (−π, π]
     if limit is not None:
-        bend = limit(bend)
-        cb, sb = np.cos(bend), np.sin(bend)
+        bend, cb, sb = _limited(bend, limit(bend), cb, sb)
     new_v = v * cb + n_x_v * sb + n * (nv * (1.0 - cb))  # Rodrigues
     leg = new_v - u  # ankle − hip after the bend
     if limit is not None and floor is not None:
@@ -141,6 +140,17 @@ def _two_bone_ik_fl(
     swing = rotation_between_fl(leg, to_target)  # (ankle − hip after the bend) → target
     at = hip + to_target * (d / np.where(dist > 0, dist, 1.0)) if reached else None
     return swing, bend, at, cb, sb
+
+
+def _limited(bend, limited, cb, sb):
+    """The limited bend and its cosine and sine: the algebraic ones (cb, sb, within
+    ~1e-16 of cos and sin of ``bend``) kept where the limit left the bend as it was, cos
+    and sin taken only where it moved it (a few frames near a limit)."""
+    moved = limited != bend
+    if moved.any():
+        turned = limited[moved]
+        cb[moved], sb[moved] = np.cos(turned), np.sin(turned)
+    return limited, cb, sb
 
 
 def _above_floor(to_target: np.ndarray, leg: np.ndarray, up: int, floor: np.ndarray):
