@@ -71,8 +71,14 @@ def test_flat_toes_as_with_the_whole_clips_rotations(clip_dir):
         R = np.broadcast_to(np.eye(3)[:, :, None], rolled.shape).copy()
         R[:, :, start:stop] = R_at
         unrolled = matmul_fl(R, rolled, transpose_a=True)
-        flat = matmul_fl(unrolled, solver.local_R[f.toe_joint])
-        assert np.array_equal(got[f.toe_joint], matmul_fl(rolled, flat, transpose_a=True))
+        edit = solver.local_R[f.toe_joint]
+        whole = matmul_fl(rolled, matmul_fl(unrolled, edit), transpose_a=True)
+        toe = got[f.toe_joint]
+        # turned on the span alone: outside it the edit's own toe (rolledᵀ·rolled·local
+        # is that to rounding), on it the whole clip's formula
+        assert np.array_equal(toe[:, :, :start], edit[:, :, :start])
+        assert np.array_equal(toe[:, :, stop:], edit[:, :, stop:])
+        assert np.abs(toe - whole).max() < 1e-14
 
 
 def test_the_knees_of_a_long_result_share_one_stack_per_read():

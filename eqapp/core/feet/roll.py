@@ -27,7 +27,6 @@ from .rows import (
     _cross_up,
     _crossing,
     _rows,
-    _stacked,
     _unit_rows,
 )
 
@@ -327,18 +326,20 @@ class _FootRoll:
     def flat_toes(self) -> dict[int, np.ndarray]:
         """Local rotations (3, 3, F) of the toe joints of rolled feet: the toes keep the
         world orientation they had before the roll (flat on the ground, the foot bending at
-        the ball)."""
-        feet = [f for f in self.rolls if f.toe_joint != f.ankle]
-        if not feet:
-            return {}
-        rolled = np.stack([self.rolls[f][2] for f in feet], axis=2)
-        unrolled = rolled.copy()
-        for i, f in enumerate(feet):
-            at, R = slice(*self.rolls[f][0]), self.rolls[f][1]
-            unrolled[:, :, i, at] = matmul_fl(R, rolled[:, :, i, at], transpose_a=True)
-        flat = matmul_fl(unrolled, _stacked(self.solver.local_R, [f.toe_joint for f in feet]))
-        toes = matmul_fl(rolled, flat, transpose_a=True)
-        return {f.toe_joint: toes[:, :, i] for i, f in enumerate(feet)}
+        the ball). Outside the span a foot turns within (R = I) that is the edit's own
+        toe rotation (rolledᵀ·rolled·local there is local to ~1e-16): only the span's
+        frames are turned (cmu_01_01: 22 % of the feet's frames)."""
+        out = {}
+        for f, (span, R, rolled) in self.rolls.items():
+            if f.toe_joint == f.ankle:
+                continue
+            at = slice(*span)
+            toe = np.array(self.solver.local_R[f.toe_joint])
+            foot = rolled[:, :, at]
+            flat = matmul_fl(matmul_fl(R, foot, transpose_a=True), toe[:, :, at])
+            toe[:, :, at] = matmul_fl(foot, flat, transpose_a=True)
+            out[f.toe_joint] = toe
+        return out
 
 
 class _RollSmoothing:
