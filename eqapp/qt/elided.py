@@ -1,4 +1,5 @@
-"""A one-line label that shortens its text to the room it is given, never widening a panel.
+"""Text that ends in "…" where its room ends: a one-line label that never widens a panel,
+and the window's status bar message.
 
 Clip and joint names come from other people's files (``cmu_unidentified_jog``,
 ``CC_Base_L_Thigh, CC_Base_L_Calf, …``): laid out whole they set a panel's least width, and

@@ -95,7 +95,7 @@ def display_points(motion: Motion, units: Units, ground: float = 0.0) -> np.ndar
 
 #: Frames FramePoints makes at once while the frames asked for move forward (playing), the
 #: rest kept for the next draws: a frame made alone gathers every joint's and End Site's
-#: pieces for it (1.2-1.5 ms a frame played at 165 joints and 121 End Sites, 76 us in
+#: pieces for it (1.2-1.5 ms a frame played at 165 joints and 121 End Sites, 85 us in
 #: blocks). A frame asked for out of that order (a scrub, a new result's first) is made
 #: alone: a block costs 3x a frame.
 FRAME_BLOCK = 64
