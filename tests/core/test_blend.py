@@ -105,3 +105,24 @@ def test_incremental_weight_changes_equal_the_whole_rebuild(clips):
         np.testing.assert_allclose(fast.channels, whole.channels, rtol=0, atol=1e-9)
         np.testing.assert_allclose(fast.global_positions(), whole.global_positions(), atol=1e-9)
     np.testing.assert_allclose(fast.channels, walk.channels, atol=1e-9)
+
+
+def test_a_blend_made_once_holds_spectra_and_gives_the_bands_blend(clips):
+    # a recipe's blend only sums its clips' bands once: held as their spectra (B times
+    # smaller), the same blend to rounding; a mix for weight drags still gets its bands
+    from eqapp.core.edit.bands import SpectralBands
+    from eqapp.core.edit.blend import BlendMix, check_blend_weights
+
+    walk, jog = clips
+    weights = {"A": [0.6, 0.4], "D2": [0.0, 1.0], "D1": [1.2, -0.2]}
+    once = BlendMix([walk, jog], "auto", once=True)
+    dense = BlendMix([walk, jog], "auto")
+    assert all(isinstance(b, SpectralBands) for b in once.clip_bands)
+    assert all(isinstance(b, np.ndarray) for b in dense.clip_bands)
+    W = check_blend_weights(weights, once.bands, 2)
+    expected = dense.rebuild(W).channels
+    np.testing.assert_allclose(once.rebuild(W).channels, expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(blend([walk, jog], weights, "auto").channels, expected, atol=1e-9)
+    drags = once.apply(W)  # the engine makes the other clips' bands from their spectra
+    assert isinstance(once.clip_bands[1], np.ndarray)
+    np.testing.assert_allclose(drags.channels, expected, rtol=0, atol=1e-9)

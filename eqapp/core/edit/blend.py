@@ -25,8 +25,15 @@ from typing import Any
 import numpy as np
 
 from ..motion.motion import Motion
-from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .equalizer import Equalizer
+from .bands import (
+    SpectralBands,
+    band_names,
+    check_options,
+    decompose,
+    default_levels,
+    format_bands,
+)
+from .equalizer import DENSE_BANDS_BYTES, Equalizer
 from .retarget import hanging, lacking, on_reference, one_convention, rehung
 from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
@@ -60,8 +67,9 @@ def blend(
     W = check_blend_weights(weights, band_names(levels), len(clips))
     needed = [bool(v) for v in np.any(W, axis=0)]  # a clip weighted 0 everywhere is not read
     mix = BlendMix(
-        clips, warp, wavelet, transform, levels, rotations, mode, needed, carried_from=carried_from
-    )
+        clips, warp, wavelet, transform, levels, rotations, mode, needed,
+        carried_from=carried_from, once=True,
+    )  # fmt: skip
     return mix.rebuild(W)
 
 
@@ -85,12 +93,16 @@ class BlendMix:
         needed: Sequence[bool] | None = None,
         equalizer: Equalizer | None = None,
         carried_from: Motion | None = None,
+        once: bool = False,
     ):
         """``needed``: per clip, whether to decompose it (default all; a clip left out must
         get zero weights in :meth:`apply`). ``carried_from``: the unedited clip the first
         one is an edit of, whose motion a clip of another rig is carried onto the first's
         skeleton by (:func:`~.retarget.on_reference`): then the blend derives for an edited
-        first clip (:meth:`rereferenced`) whatever rigs the others are."""
+        first clip (:meth:`rereferenced`) whatever rigs the others are. ``once``: only
+        :meth:`rebuild` will be asked for (a recipe's blend), so a stationary transform's
+        clips are held as their spectra at any length (see :meth:`_decomposed`)."""
+        self._once = once
         if len(clips) < 1:
             raise ValueError("blend needs at least one clip")
         check_options(transform, mode, levels)
@@ -119,7 +131,8 @@ class BlendMix:
         needed = [True] * len(clips) if needed is None else list(needed)
         #: whether a clip of another rig was carried by the first clip's own motion
         self._carried = False
-        self.clip_bands: list[np.ndarray | None] = []  # per clip (B, F, C) or None
+        #: per clip (B, F, C), a long clip's SpectralBands (see _decomposed), or None
+        self.clip_bands: list[np.ndarray | SpectralBands | None] = []
         #: per clip, (F,) its own frame time at each reference frame (None: not aligned)
         self.times: list[np.ndarray | None] = [None] * len(clips)
         for k, clip in enumerate(clips):
@@ -146,7 +159,19 @@ class BlendMix:
                 signals = self.smap.signals_of(in_phase, strict=False)
                 self._missing[k] = self.smap.columns(missing)
                 signals[:, self._missing[k]] = self.smap.signals[:, self._missing[k]]
-            self.clip_bands.append(decompose(signals, wavelet, transform, self.levels, mode))
+            self.clip_bands.append(self._decomposed(signals))
+
+    def _decomposed(self, signals: np.ndarray) -> np.ndarray | SpectralBands:
+        """The (B, F, C) bands of (F, C) ``signals``, or for a long clip's (or a blend made
+        once) stationary transform their :class:`SpectralBands`: :meth:`rebuild` reads only
+        their weighted sum, and the bands are B times what the spectra hold (10x the
+        channels held for a blend of two 30,000-frame walks); the engine (weight drags)
+        makes the bands when it is built."""
+        o = self._options
+        long = signals.size * (self.levels + 1) * 8 > DENSE_BANDS_BYTES
+        if o["transform"] == "swt" and (long or self._once):
+            return SpectralBands(signals.T, o["wavelet"], self.levels, o["mode"])
+        return decompose(signals, o["wavelet"], o["transform"], self.levels, o["mode"])
 
     def rereferenced(self, reference: Motion, joints) -> BlendMix | None:
         """This blend with ``reference`` for its first clip, a clip like the current first
@@ -239,7 +264,11 @@ class BlendMix:
         (:func:`check_blend_weights`), computed whole from the blended signals."""
         S = np.zeros_like(self.smap.signals)
         for k in self._weighted(W):
-            S += np.tensordot(W[:, k], self._bands(k), axes=1)
+            bands = self.clip_bands[k]
+            if isinstance(bands, SpectralBands):
+                S += bands.weighted_sum(np.broadcast_to(W[:, k], (bands.shape[0], len(W)))).T
+            else:
+                S += np.tensordot(W[:, k], self._bands(k), axes=1)
         return self.smap.to_motion(S)
 
     def apply(self, W: np.ndarray) -> Motion:
@@ -264,9 +293,12 @@ class BlendMix:
             return self._engine
 
     def _bands(self, k: int) -> np.ndarray:
-        """Clip ``k``'s (B, F, C) bands (the callers have checked it was prepared)."""
+        """Clip ``k``'s (B, F, C) bands (the callers have checked it was prepared), made from
+        its spectra where it holds those (then kept instead of them)."""
         bands = self.clip_bands[k]
         assert bands is not None
+        if isinstance(bands, SpectralBands):
+            bands = self.clip_bands[k] = bands.bands().transpose(1, 2, 0)
         return bands
 
     def _weighted(self, W: np.ndarray) -> list[int]:
