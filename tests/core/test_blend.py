@@ -126,3 +126,17 @@ def test_a_blend_made_once_holds_spectra_and_gives_the_bands_blend(clips):
     drags = once.apply(W)  # the engine makes the other clips' bands from their spectra
     assert isinstance(once.clip_bands[1], np.ndarray)
     np.testing.assert_allclose(drags.channels, expected, rtol=0, atol=1e-9)
+
+
+def test_a_mix_for_weight_drags_holds_the_other_clips_bands_once(clips):
+    # the engine holds every clip's bands; the mix's own copy of the others' was a second
+    from eqapp.core.edit.blend import BlendMix, check_blend_weights
+
+    walk, jog = clips
+    mix = BlendMix([walk, jog], "auto")
+    W = check_blend_weights({"A": [0.3, 0.7], "D1": [1.0, 0.0]}, mix.bands, 2)
+    expected = mix.rebuild(W).channels
+    drags = mix.apply(W)
+    assert np.shares_memory(mix.clip_bands[1], mix.engine().band_arrays)
+    np.testing.assert_array_equal(mix.rebuild(W).channels, expected)
+    np.testing.assert_allclose(drags.channels, expected, rtol=0, atol=1e-9)

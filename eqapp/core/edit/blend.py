@@ -289,7 +289,14 @@ class BlendMix:
                 n, n_frames = self.smap.n_signals, eq.motion.n_frames
                 others = [self._bands(k).transpose(2, 0, 1) for k in range(1, len(self.clip_bands))]
                 extra = np.concatenate(others, axis=1) if others else np.zeros((n, 0, n_frames))
+                del others
                 self._engine = eq.mixer(extra)
+                del extra
+                # the other clips' bands as views of the engine's, which holds them all: kept
+                # beside it, they were a second copy (5x a clip's channels each, at 5 bands)
+                whole, B = self._engine.band_arrays, len(self.bands)
+                for k in range(1, len(self.clip_bands)):
+                    self.clip_bands[k] = whole[k * B : (k + 1) * B]
             return self._engine
 
     def _bands(self, k: int) -> np.ndarray:
