@@ -96,6 +96,10 @@ class ContactRows(QWidget):
     def _bar_width(self) -> float:
         return max(self.width() - MARGIN - 6, 1)
 
+    def _bars(self) -> QRectF:
+        """Where the bars are drawn (a handle's width either side): right of the names."""
+        return QRectF(MARGIN - 1, 0, self._bar_width() + 2, self.height())
+
     def _x(self, frame: float) -> float:
         return MARGIN + self._bar_width() * self.view.fraction(frame)
 
@@ -136,8 +140,8 @@ class ContactRows(QWidget):
             colour = COLOURS.get(foot, QColor(90, 90, 90))
             p.setPen(QColor(60, 60, 60))
             p.drawText(QRectF(2, y, MARGIN - 4, ROW), int(Qt.AlignmentFlag.AlignVCenter), foot)
-            p.setClipRect(QRectF(MARGIN - 1, 0, self._bar_width() + 2, self.height()))
             self._paint_parts(p, self.contacts, foot, y + 3, ROW - 6, colour)
+            p.setClipRect(self._bars())
             for interval in self._shown(self.contacts.intervals(foot)):
                 if self._grabbable(interval):
                     for x in map(self._x, interval):  # the ends one drags
@@ -147,10 +151,8 @@ class ContactRows(QWidget):
                 p.setPen(QColor(110, 110, 110))
                 label = QRectF(2, y + ROW - 2, MARGIN - 4, RESULT_ROW)
                 p.drawText(label, int(Qt.AlignmentFlag.AlignVCenter), "result")
-                p.setClipRect(QRectF(MARGIN - 1, 0, self._bar_width() + 2, self.height()))
                 self._paint_parts(p, self.result_contacts, foot, y + ROW, RESULT_ROW - 3,
                                   colour.lighter(135))  # fmt: skip
-                p.setClipping(False)
         x = self._x(self.frame)
         p.setPen(QColor(200, 30, 30))
         p.drawLine(QPointF(x, 0), QPointF(x, self.height()))
@@ -158,12 +160,14 @@ class ContactRows(QWidget):
 
     def _paint_parts(self, p: QPainter, contacts, foot: str, y: float, h: float, colour) -> None:
         """``foot``'s heel intervals in the upper half of the band at ``y``, toe in the lower."""
-        p.fillRect(QRectF(MARGIN, y, self.width() - MARGIN - 6, h), QColor(225, 225, 225))
+        p.fillRect(QRectF(MARGIN, y, self._bar_width(), h), QColor(225, 225, 225))
+        p.setClipRect(self._bars())  # an interval partly in view stops at the bar's ends
         for row, part in enumerate(("heel", "toe")):
             shade = colour if part == "heel" else colour.darker(125)
             for s, e in self._shown(contacts.intervals(foot, part)):
                 x0, x1 = self._x(s), self._x(e)
                 p.fillRect(QRectF(x0, y + row * h / 2, max(x1 - x0, 2), h / 2), shade)
+        p.setClipping(False)
 
     def _pick(self, pos: QPointF):
         foot = self._row_of(pos.y())

@@ -51,11 +51,11 @@ def _run(parent, caption, start, filter, mode, save: bool = False) -> list[str]:
         dialog.selectFile(start_path.name)
     else:
         dialog.setDirectory(str(start_path))
-    readable(dialog)
+    _readable(dialog)
     return dialog.selectedFiles() if dialog.exec() else []
 
 
-def readable(dialog: QFileDialog) -> None:
+def _readable(dialog: QFileDialog) -> None:
     """Qt's own dialog (none of this touches a native one) wide enough for its columns."""
     details = dialog.findChild(QTreeView, "treeView")
     if details is None:

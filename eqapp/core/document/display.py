@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import end_sites_pieces, frames_first_pieces, piece_frames
+from ..motion.kinematics import end_sites_pieces, frames_first_pieces, piece_frames, piece_whole
 from ..motion.motion import LazyPiece, Motion, raw_piece
 from ..motion.units import Units
 
@@ -102,7 +102,8 @@ FRAME_BLOCK = 64
 
 
 class FramePoints:
-    """:func:`display_points` of a motion, computed a frame at a time as it is drawn.
+    """:func:`display_points` of a motion, computed as its frames are drawn (a frame at a
+    time, or a block of them while they are played: :data:`FRAME_BLOCK`).
 
     The window draws one frame of a result (and of the clip: its points whole were 1.2x the
     channels, held for the session), and most results are replaced by the next
@@ -239,7 +240,7 @@ class FramePoints:
 
     def _site_rotations(self) -> list[np.ndarray]:
         """The End Sites' parents' world rotations (3, 3, F), every frame's (made if lazy)."""
-        return [R() if isinstance(R, LazyPiece) else R for R in self._site_R]
+        return [piece_whole(R) for R in self._site_R]
 
     def __getitem__(self, key):
         if isinstance(key, (int, np.integer)):

@@ -9,6 +9,7 @@ window sets to "run this on the UI thread".
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -69,6 +70,7 @@ class Session:
         self.decomposed: Decomposed | None = None
         self.result: Result | None = None
         self.selected = Selection()
+        self._plotted: tuple[weakref.ref, Selection, str | None] | None = None  # plotted_joint
         self.frame = 0
         self.stack_cache = StackCache()
         self.solo_operation: int | None = None  # "solo this operation": a view, not an edit
@@ -172,11 +174,20 @@ class Session:
     def plotted_joint(self) -> str | None:
         """The joint whose curves are drawn: the first selected one whose channels move
         ("Legs" starts with a hip joint that CMU files leave at zero, and a flat line shows
-        nothing of an edit)."""
-        joints = self.plotted_joints()
-        if not joints or self.clip is None:
+        nothing of an edit). Found once per clip and selection: every slider step's request
+        names it."""
+        clip, selected, cached = self.clip, self.selected, self._plotted
+        if clip is None:
             return None
-        sk, channels = self.clip.skeleton, self.clip.channels
+        if cached is None or cached[0]() is not clip or cached[1] != selected:
+            cached = self._plotted = (weakref.ref(clip), selected, self._moving_joint(clip))
+        return cached[2]
+
+    def _moving_joint(self, clip: Motion) -> str | None:
+        joints = self.plotted_joints()
+        if not joints:
+            return None
+        sk, channels = clip.skeleton, clip.channels
         for joint in joints:
             j = sk.index(joint)
             start = sk.channel_starts[j]

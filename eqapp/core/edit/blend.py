@@ -33,7 +33,7 @@ from .bands import (
     default_levels,
     format_bands,
 )
-from .equalizer import DENSE_BANDS_BYTES, Equalizer
+from .equalizer import Equalizer, held_as_spectra
 from .retarget import hanging, lacking, on_reference, one_convention, rehung
 from .signals import SignalMap, heading_turn, turned, turned_root
 from .texture import check_weight, engine_base
@@ -168,8 +168,8 @@ class BlendMix:
         channels held for a blend of two 30,000-frame walks); the engine (weight drags)
         makes the bands when it is built."""
         o = self._options
-        long = signals.size * (self.levels + 1) * 8 > DENSE_BANDS_BYTES
-        if o["transform"] == "swt" and (long or self._once):
+        once = self._once and o["transform"] == "swt"
+        if once or held_as_spectra(signals.size, o["transform"], self.levels):
             return SpectralBands(signals.T, o["wavelet"], self.levels, o["mode"])
         return decompose(signals, o["wavelet"], o["transform"], self.levels, o["mode"])
 

@@ -1034,10 +1034,16 @@ def _partial_channels(eq: Equalizer, joints, Rj, patches) -> None:
             patches[int(c)] = full[:, c]
 
 
+def held_as_spectra(n_values: int, transform: str, levels: int) -> bool:
+    """Whether the bands of signals of ``n_values`` values are held as their spectra
+    (:data:`DENSE_BANDS_BYTES`; the stationary transform only)."""
+    return transform == "swt" and n_values * (levels + 1) * 8 > DENSE_BANDS_BYTES
+
+
 def _decomposed(x, wavelet: str, transform: str, levels: int, mode: str):
     """(n, B, F) read-only bands of the (n, F) signals ``x``, or for a long clip's stationary
     transform their :class:`SpectralBands` (see :data:`DENSE_BANDS_BYTES`)."""
-    if transform == "swt" and x.size * (levels + 1) * 8 > DENSE_BANDS_BYTES:
+    if held_as_spectra(x.size, transform, levels):
         return SpectralBands(x, wavelet, levels, mode)
     bands = decompose_frames_last(x, wavelet, transform, levels, mode)
     bands.setflags(write=False)

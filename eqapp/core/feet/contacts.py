@@ -298,6 +298,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     }
     masks = {k: m[at] for k, m in masks.items()}
     c0, c1, c2 = ground
+    (lo1, hi1), (lo2, hi2) = (extent * legs).tolist()  # the floor the stances covered
     return Contacts(
         masks,
         up,
@@ -306,7 +307,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         {k: v * legs for k, v in heights.items()},
         tuple(f.name for f in feet),
         edges,
-        ((extent[0, 0] * legs, extent[0, 1] * legs), (extent[1, 0] * legs, extent[1, 1] * legs)),
+        ((lo1, hi1), (lo2, hi2)),
     )
 
 

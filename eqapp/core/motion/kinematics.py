@@ -168,12 +168,16 @@ class _LaterWorld:
         self.parent_R, self.local = parent_R, local
 
     def __call__(self) -> np.ndarray:
-        local = self.local
-        return _rotate_fl(self.parent_R, local if isinstance(local, np.ndarray) else local(), None)
+        return _rotate_fl(self.parent_R, piece_whole(self.local), None)
 
     def frames(self, at: slice) -> np.ndarray:
         """The rotations of frames ``at`` alone (the same product on fewer frames)."""
         return _rotate_fl(self.parent_R[..., at], piece_frames(self.local, at), None)
+
+
+def piece_whole(piece) -> np.ndarray:
+    """A joint's array, or what gives it (a :class:`LazyPiece`, any callable) called."""
+    return piece if isinstance(piece, np.ndarray) else piece()
 
 
 def piece_frames(piece, at: slice) -> np.ndarray:
