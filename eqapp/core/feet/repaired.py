@@ -57,20 +57,23 @@ def _motion_with(
     edit_pg = edited.joint_pieces("positions_fl")
     redone = set(below.tolist())
     R = edited.joint_pieces("local_rotations_fl")
-    release = None
+    positions: Sequence[np.ndarray]
     if rebuilt is None:  # the others move along with the root
         pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
-    else:  # only the turned joints' ancestors' moved positions made, for the kinematics
-        pg = _above_moved(sk.parents, below, edit_pg, move)
+        forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
+        positions = pg
+    else:  # a long result: every joint's rotations and positions below made when read
         held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
         release = _world_release(sk.parents, R, Rg, below, local, held)
-    forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, release=release)
-    positions: Sequence[np.ndarray] = pg
-    if rebuilt is not None:  # a long result: every joint's positions made when read
+        # what forward_pieces would leave in Rg, without its arrays: with ``release`` it
+        # keeps none of them, and the positions it made were held by nobody (its
+        # transient was 1.3x the channels at 100,000 frames, the solve's peak)
+        for j in below:
+            Rg[j] = release(int(j))
         fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
-        fk.seen(pg)
         own = {
-            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move) for j in range(len(pg))
+            j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move)
+            for j in range(sk.n_joints)
         }
         positions = OverlayPieces(edit_pg, own)
     root_t, known_joints = t[0], set(known or {})  # the closures hold no known arrays
@@ -97,7 +100,7 @@ def _motion_with(
 class _BelowPositions:
     """The positions (3, F) of the joints below the turned ones, from what a long result
     keeps (the IK's arrays, what rebuilds the rest, the edit's pieces): forward kinematics
-    again over those joints, as when the result was made (the same values), all at once on
+    over those joints (the same values as over the whole edit), all at once on
     a read. Held weakly once made: while a reader holds them (the window's points of a
     result), reads give the same arrays; nobody holding them, they are let go. The joints
     made on a read but not asked for are kept until they are (a reader of every joint's
@@ -120,7 +123,8 @@ class _BelowPositions:
         return lambda: self.position(j)
 
     def position(self, j: int) -> np.ndarray:
-        made = self._made[j]()
+        ref = self._made.get(j)  # none before the first read
+        made = None if ref is None else ref()
         if made is not None:
             self._pending.pop(j, None)
             return made
@@ -167,8 +171,8 @@ class _Shifted:
 
 
 def _world_release(parents, R, Rg: OverlayPieces, below, local: dict, held: dict):
-    """For forward_pieces' ``release``: a joint of ``held`` → what it holds (a known array,
-    or what rebuilds it); any other joint below the turned ones → a WorldChain from its
+    """What a long result's rotations hold for a joint below the turned ones: a joint of
+    ``held`` → what it holds (a known array, or what rebuilds it); any other → a WorldChain from its
     nearest ancestor that is held or unmoved (the edit's, as the edit has it), through the
     turned joints' new local rotations (``local``) and the edit's for the others."""
     moved = {int(j) for j in below}
