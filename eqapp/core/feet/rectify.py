@@ -101,6 +101,18 @@ _LANDING_GRID.setflags(write=False)
 COMPACT_RESULT_BYTES = 128 * 2**20
 
 
+#: Frames per block of the IK's per-frame work on a long clip (the legs' solve and the 3x3
+#: products after it, into arrays made once): the temporaries are a block's, not the whole
+#: clip's (at 100,000 frames they were 1.9x the channels, the solve's peak). A clip this long
+#: or shorter is one block, solved as before. The same arithmetic per frame: the same values.
+IK_BLOCK = 8192
+
+
+def _frame_blocks(n: int) -> list[slice]:
+    """Slices of at most IK_BLOCK frames covering ``n`` frames (one for a short clip)."""
+    return [slice(s, min(s + IK_BLOCK, n)) for s in range(0, n, IK_BLOCK)] or [slice(0, n)]
+
+
 class RectifyError(ValueError):
     """Rectification cannot run on this input (no feet, mismatched clips, bad contacts)."""
 
@@ -179,6 +191,10 @@ class _Given:
     def __call__(self) -> np.ndarray:
         return self.value
 
+    def stacked(self, at: slice = slice(None)) -> np.ndarray:
+        """The frames ``at`` of it (as _KneesWorld.stacked gives)."""
+        return self.value[..., at]
+
 
 class _KneesWorld:
     """The knees' new global rotations (3, 3, L, F) under the new hips ``hip_G``, made again
@@ -191,10 +207,11 @@ class _KneesWorld:
         self.world_R, self.hip_G, self.knee_local = world_R, hip_G, knee_local
         self._shared: weakref.ref | None = None  # the stack a reader still holds a knee of
 
-    def stacked(self) -> np.ndarray:
+    def stacked(self, at: slice = slice(None)) -> np.ndarray:
+        """(3, 3, L, n) the knees' on frames ``at``."""
         knee_parents = [self.parents[j] for j in self.knees]
-        above = _carried_down(self.world_R, self.hips, knee_parents, self.hip_G)
-        return matmul_fl(above, self.knee_local)
+        above = _carried_down(self.world_R, self.hips, knee_parents, self.hip_G[..., at], at)
+        return matmul_fl(above, self.knee_local[..., at])
 
     def joint(self, i: int):
         """What gives the ``i``-th knee's (3, 3, F) when called (read-only): a view of one
@@ -212,14 +229,15 @@ class _KneesWorld:
         return knee
 
 
-def _carried_down(world_R, tops: list, lows: list, tops_G: np.ndarray) -> np.ndarray:
-    """(3, 3, L, F) the new global rotations of ``lows`` when ``tops`` turn to ``tops_G``
-    (3, 3, L, F): ``tops_G`` where each low is its top, else through the joints between
-    them (twists) as the edit has them (``world_R``, its global rotations)."""
+def _carried_down(world_R, tops: list, lows: list, tops_G: np.ndarray, at=slice(None)):
+    """(3, 3, L, n) the new global rotations of ``lows`` when ``tops`` turn to ``tops_G``
+    (3, 3, L, n), on frames ``at``: ``tops_G`` where each low is its top, else through the
+    joints between them (twists) as the edit has them (``world_R``, its global rotations,
+    indexable by joint)."""
     if lows == tops:
         return tops_G
-    between = matmul_fl(_stacked(world_R, tops), _stacked(world_R, lows), True)
-    return matmul_fl(tops_G, between)
+    top_R, low_R = ([world_R[j] for j in js] for js in (tops, lows))
+    return matmul_fl(tops_G, matmul_fl(_at_frames(top_R, at), _at_frames(low_R, at), True))
 
 
 class _Solver:
@@ -379,8 +397,9 @@ class _Solver:
             return np.zeros_like(values)
         return ease.solve(values)
 
-    def _toe_vec_fl(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
-        """(3, F) toe point − ankle under the target foot orientation (3, 3, F)."""
+    def _toe_vec_fl(self, f: Foot, foot_R: np.ndarray, at: slice = slice(None)) -> np.ndarray:
+        """(3, n) toe point − ankle under the target foot orientation (3, 3, n) of the
+        frames ``at``."""
         offset = np.asarray(f.toe_offset, dtype=float)
         if f.toe_joint == f.ankle:
             return matvec_fl(foot_R, np.broadcast_to(offset[:, None], (3, foot_R.shape[-1])))
@@ -389,7 +408,7 @@ class _Solver:
             toe = f.toe_joint
             local = self.local_t[toe] + matvec_fl(self.local_R[toe], offset[:, None])
             self._toe_local[f.name] = local
-        return matvec_fl(foot_R, local)
+        return matvec_fl(foot_R, local[:, at])
 
     def _toe_vectors(self, f: Foot, foot_R: np.ndarray) -> np.ndarray:
         """(F, 3) toe vectors of foot orientations (F, 3, 3) (the optimizer's layout)."""
@@ -889,14 +908,15 @@ class _Solver:
                 change[i] = self._eased(want, pinned)
         return change
 
-    def _floors(self, target: np.ndarray, hip: np.ndarray, foot_R) -> np.ndarray:
-        """(L, F) the lowest ankle height allowed (heel and toe over the ground at their
-        planted heights, the foot at its target orientation), from each hip (3, L, F)."""
+    def _floors(self, target: np.ndarray, hip: np.ndarray, foot_R, at=slice(None)):
+        """(L, n) the lowest ankle height allowed (heel and toe over the ground at their
+        planted heights, the foot at its target orientation), from each hip (3, L, n), on
+        the frames ``at`` (``foot_R``: per foot (3, 3, F), every frame)."""
         out = np.empty(target.shape[1:])
         c, up = self.contacts, self.up
         for i, f in enumerate(self.feet):
             ankle = target[:, i].T
-            toe_vec = self._toe_vec_fl(f, foot_R[f.name]).T
+            toe_vec = self._toe_vec_fl(f, foot_R[f.name][..., at], at).T
             heel = c.ground_height(ankle) + c.heights[(f.name, "heel")]
             toe = c.ground_height(ankle + toe_vec) + c.heights[(f.name, "toe")] - toe_vec[:, up]
             out[i] = np.maximum(heel, toe) - hip[up, i]
@@ -918,56 +938,70 @@ class _Solver:
         """ik_fl's knees' local rotations, and a function giving the hips' and ankles'
         (from the global rotations, which go into ``known`` as there). ``rebuilt``: a dict
         to receive, for the knees, what gives their global rotations when called (a long
-        result keeps that, not the arrays; ``later`` then rebuilds them too)."""
+        result keeps that, not the arrays; ``later`` then rebuilds them too, and ``known``
+        gets no knees). A long clip's per-frame work in blocks of IK_BLOCK frames."""
         parents = self.edited.skeleton.parents
-        hips = [f.hip for f in self.feet]
-        knees = [f.knee for f in self.feet]
-        ankles = [f.ankle for f in self.feet]
-        hip, knee, ankle = (_stacked_moved(self.world_p, js, shift) for js in (hips, knees, ankles))
-        knee_G = _stacked(self.world_R, knees)  # (3, 3, L, F)
-        plans = [self.prep.foot[f.name] for f in self.feet]
-        axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
-        axis = np.einsum("abkf,bk->akf", knee_G, axis_local)
-        target = np.stack([targets[f.name].T for f in self.feet], axis=1)
-        limit = floor = None
-        if self.limits:
-            floor = (self.up, self._floors(target, hip, foot_R))
-            flex = flexion_of_fl(hip, knee, ankle, axis)  # (L, F), the edited knees
-            knee_limits = [plan.knee for plan in plans]
-            planted = [plan.planted for plan in plans]
-
-            def limit(bend):
-                return bend + self._eased_limit(flex + bend, knee_limits, planted)
-
-        swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
-            hip, knee, ankle, target, axis, reached=False, limit=limit, floor=floor
-        )
-        world_R = self.world_R  # the closures below hold arrays and pieces, not the solver
-        hip_G = matmul_fl(swing, _stacked(world_R, hips))
-        bend_R = axis_angle_fl(axis_local[:, :, None], bend, (cos_bend, sin_bend))
-        knee_local = matmul_fl(_stacked(self.local_R, knees), bend_R)
-        knees_world = _KneesWorld(parents, hips, knees, world_R, hip_G, knee_local)
-        new_knee_G = knees_world.stacked()
-        feet_R = np.stack([foot_R[f.name] for f in self.feet], axis=2)
-        out = {f.knee: knee_local[:, :, i] for i, f in enumerate(self.feet)}
-        if known is not None:
-            for i, f in enumerate(self.feet):
-                known[f.hip] = hip_G[:, :, i]
-                known[f.knee] = new_knee_G[:, :, i]
-                known[f.ankle] = feet_R[:, :, i]
-        if rebuilt is not None:  # a long result: the knees' rebuilt when read (0.19x a pair)
-            knees_G = knees_world.stacked
-            rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(self.feet)})
-        else:
-            knees_G = _Given(new_knee_G)
-        del new_knee_G
         feet = self.feet
+        hips, knees = [f.hip for f in feet], [f.knee for f in feet]
+        n, blocks = self.edited.n_frames, _frame_blocks(self.edited.n_frames)
+        legs = _LegFrames(self, shift, targets)
+        limit_at, floors = self._ik_limits(legs, foot_R, blocks)
+        world_R = self.world_R  # the closures below hold arrays and pieces, not the solver
+        hip_G = np.empty((3, 3, len(feet), n))
+        bend, cos_bend, sin_bend = (np.empty((len(feet), n)) for _ in range(3))
+        # a long edit's world and local rotations may be made anew on every read: each
+        # joint's read once, and one kind at a time (the hips', then the knees')
+        hip_R = legs.read(world_R, hips)
+        for at in blocks:
+            hip, knee, ankle, target, axis = legs.at(at)
+            floor = None if floors is None else (self.up, floors[:, at])
+            swing, bend[:, at], _, cos_bend[:, at], sin_bend[:, at] = _two_bone_ik_fl(
+                hip, knee, ankle, target, axis, reached=False, limit=limit_at(at), floor=floor
+            )
+            del hip, knee, ankle, target, axis
+            hip_G[..., at] = matmul_fl(swing, _at_frames(hip_R, at))
+            del swing
+        del legs, hip_R, floors, limit_at
+        knee_local = np.empty_like(hip_G)
+        knee_L = _LegFrames.read(self.local_R, knees)
+        axis_local = np.stack([self.prep.foot[f.name].knee.hinge for f in feet], axis=1)[:, :, None]
+        for at in blocks:
+            turn = (cos_bend[:, at], sin_bend[:, at])
+            bend_R = axis_angle_fl(axis_local, bend[:, at], turn)
+            knee_local[..., at] = matmul_fl(_at_frames(knee_L, at), bend_R)
+            del bend_R
+        del knee_L, bend, cos_bend, sin_bend
+        knees_world = _KneesWorld(parents, hips, knees, world_R, hip_G, knee_local)
+        out = {f.knee: knee_local[:, :, i] for i, f in enumerate(feet)}
+        knees_G: _Given | _KneesWorld
+        new_knee_G = None
+        if rebuilt is not None:  # a long result: the knees' rebuilt when read (0.19x a pair)
+            knees_G = knees_world
+            rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(feet)})
+        else:
+            new_knee_G = np.empty_like(hip_G)
+            for at in blocks:
+                new_knee_G[..., at] = knees_world.stacked(at)
+            knees_G = _Given(new_knee_G)
+        feet_R = [_unpinned(foot_R[f.name]) for f in feet]  # the plan's, not side by side
+        if known is not None:
+            for i, f in enumerate(feet):
+                known[f.hip] = hip_G[:, :, i]
+                if new_knee_G is not None:
+                    known[f.knee] = new_knee_G[:, :, i]
+                known[f.ankle] = feet_R[i]
+        del new_knee_G  # the closure holds it through knees_G
 
         def later() -> dict[int, np.ndarray]:
-            parent_G = _stacked(world_R, [parents[j] for j in hips])
-            hip_local = matmul_fl(parent_G, hip_G, transpose_a=True)
-            above = _carried_down(world_R, knees, [parents[f.ankle] for f in feet], knees_G())
-            ankle_local = matmul_fl(above, feet_R, True)
+            hip_local, ankle_local = np.empty_like(hip_G), np.empty_like(hip_G)
+            parent_R = [world_R[parents[j]] for j in hips]
+            ankle_parents = [parents[f.ankle] for f in feet]
+            above_R = {j: world_R[j] for j in {*knees, *ankle_parents}}  # read once
+            for at in _frame_blocks(hip_G.shape[-1]):
+                parent_G = _at_frames(parent_R, at)
+                hip_local[..., at] = matmul_fl(parent_G, hip_G[..., at], transpose_a=True)
+                above = _carried_down(above_R, knees, ankle_parents, knees_G.stacked(at), at)
+                ankle_local[..., at] = matmul_fl(above, _at_frames(feet_R, at), True)
             rest = {}
             for i, f in enumerate(feet):
                 rest[f.hip] = hip_local[:, :, i]
@@ -975,3 +1009,84 @@ class _Solver:
             return rest
 
         return out, later
+
+    def _ik_limits(self, legs: _LegFrames, foot_R, blocks: list[slice]):
+        """For the IK with ``limits`` on: what gives the knee limit of the frames ``at``
+        (bend (L, n) → allowed bend), and the floors (L, F) (_floors); (a function giving
+        None, None) with limits off. The limit eases over the whole clip: on a clip of more
+        than one block the unlimited bends are solved first, block by block (the IK's
+        values before its limit), and limited at once."""
+        if not self.limits:
+            return (lambda at: None), None
+        n = self.edited.n_frames
+        flex, floors = np.empty((len(self.feet), n)), np.empty((len(self.feet), n))
+        unlimited = np.empty_like(flex) if len(blocks) > 1 else None
+        for at in blocks:
+            hip, knee, ankle, target, axis = legs.at(at)
+            floors[:, at] = self._floors(target, hip, foot_R, at)
+            flex[:, at] = flexion_of_fl(hip, knee, ankle, axis)  # the edited knees
+            if unlimited is not None:
+                unlimited[:, at] = _two_bone_ik_fl(hip, knee, ankle, target, axis, reached=False)[1]
+        plans = [self.prep.foot[f.name] for f in self.feet]
+        knee_limits = [plan.knee for plan in plans]
+        planted = [plan.planted for plan in plans]
+
+        def limit(bend):
+            return bend + self._eased_limit(flex + bend, knee_limits, planted)
+
+        if unlimited is None:
+            return (lambda at: limit), floors
+        limited = limit(unlimited)
+        del unlimited
+        return (lambda at: lambda bend: limited[:, at]), floors
+
+
+def _unpinned(a: np.ndarray) -> np.ndarray:
+    """``a``, or a copy of it where it is a view of a larger array (one foot's of the feet
+    side by side, the other foot rolled anew): a result keeps it, not the whole."""
+    return a.copy() if a.base is not None and a.base.nbytes > a.nbytes else a
+
+
+def _at_frames(pieces: list, at: slice) -> np.ndarray:
+    """(3, [3,] k, n) the arrays ``pieces`` side by side, on frames ``at``."""
+    return _stacked([p[..., at] for p in pieces], range(len(pieces)))
+
+
+class _LegFrames:
+    """The legs' IK inputs, frames last, on any block of frames: the hips, knees and
+    ankles (3, L, n) moved by the root shift, the ankle targets (3, L, n) and the knees'
+    world hinge axes (3, L, n), the latter made for every frame at once (a long edit's
+    world rotations may be made anew on every read: the knees' are read once). The last
+    block asked for is kept: a short clip's one block is made once for both IK passes."""
+
+    def __init__(self, solver: _Solver, shift: np.ndarray, targets: dict):
+        feet = solver.feet
+        self.shift = shift
+        self.positions = [
+            self.read(solver.world_p, [getattr(f, role) for f in feet])
+            for role in ("hip", "knee", "ankle")
+        ]
+        self.targets = [targets[f.name] for f in feet]
+        plans = [solver.prep.foot[f.name] for f in feet]
+        axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
+        knee_R = self.read(solver.world_R, [f.knee for f in feet])
+        self.axis = np.empty((3, len(feet), len(shift)))
+        for at in _frame_blocks(len(shift)):
+            self.axis[..., at] = np.einsum("abkf,bk->akf", _at_frames(knee_R, at), axis_local)
+        self._last: tuple[slice, tuple] | None = None
+
+    @staticmethod
+    def read(pieces, joints) -> list[np.ndarray]:
+        return [pieces[j] for j in joints]
+
+    def at(self, at: slice) -> tuple:
+        """hip, knee, ankle, target, axis on the frames ``at``."""
+        if self._last is not None and self._last[0] == at:
+            return self._last[1]
+        shift = self.shift[at]
+        hip, knee, ankle = (
+            _stacked_moved([p[:, at] for p in ps], range(len(ps)), shift) for ps in self.positions
+        )
+        target = np.stack([t[at].T for t in self.targets], axis=1)
+        self._last = (at, (hip, knee, ankle, target, self.axis[:, :, at]))
+        return self._last[1]
