@@ -135,3 +135,24 @@ def test_a_compact_result_s_positions_are_made_once_for_a_reader_of_them_all(mon
     assert not fk._pending and all(ref() is None for ref in fk._made.values())
     for p, want in zip(result.joint_pieces("positions_fl"), values, strict=True):
         np.testing.assert_array_equal(p, want)
+
+
+def test_a_plan_for_contacts_detected_in_the_call_goes_with_them():
+    """rectify without contacts detects them per call: the reference's plan made for them
+    is let go when the call returns (a long clip's: 1x its channels, held through a save),
+    not at the next call; a plan for contacts the caller holds is kept for its next call."""
+    from eqapp.core.feet import reference
+    from eqapp.core.feet.contacts import detect_contacts
+    from eqapp.core.motion.units import guess_units
+
+    m = load_bvh(DATA / "cmu_02_01_walk.bvh")
+    reference._PREPARED.clear()
+    rect.rectify(m, m)
+    assert reference._PREPARED == []
+    contacts = detect_contacts(m, find_feet(m), guess_units(m))
+    rect.rectify(m, m, contacts)
+    (entry,) = reference._PREPARED
+    rect.rectify(m, m, contacts)
+    assert len(reference._PREPARED) == 1 and reference._PREPARED[0] is entry
+    del contacts
+    assert reference._PREPARED == []

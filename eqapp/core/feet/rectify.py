@@ -283,6 +283,7 @@ class _Solver:
 
     def solve(self, mode: str = "fast") -> RectifyResult:
         shift, targets, foot_R, anchors = self.plan()
+        self._let_go_of_plan()
         known: dict[int, np.ndarray] | None = None
         later = None
         rebuilt: dict | None = {} if _compact(self.edited) else None
@@ -307,6 +308,17 @@ class _Solver:
         motion = _motion_with(self.edited, shift, local, known, later, rebuilt)
         pts = np.array([a[2] for a in anchors]).reshape(-1, 3)
         return RectifyResult(motion, pts, [a[0] for a in anchors], [a[1] for a in anchors])
+
+    def _let_go_of_plan(self) -> None:
+        """Drop what the plan kept for its own steps (moved joints, planted offsets and the
+        toe vectors they were made for, leg reaches, bone lengths, the legs' likeness):
+        made again if asked for, the same values; held through the IK and the elbows they
+        were 0.4x the channels of a long clip, at its peak."""
+        self._moved_joints.clear()
+        self._offsets.clear()
+        self._reaches.clear()
+        self._bones.clear()
+        self._same = None
 
     def plan(self):
         """Root shift (F, 3), ankle targets (F, 3) and foot orientations (3, 3, F) per foot,

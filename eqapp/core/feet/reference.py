@@ -184,8 +184,10 @@ class _Prepared:
     slider change against the same original and contacts."""
 
     def __init__(self, source: Motion, contacts: Contacts, feet, fps: float):
-        self.source = weakref.ref(source)
-        self.contacts = weakref.ref(contacts)
+        # let go as soon as either dies: rectify without contacts detects them per call,
+        # and their dead plan (a long clip's: 1x its channels) was held until the next call
+        self.source = weakref.ref(source, _forget_dead)
+        self.contacts = weakref.ref(contacts, _forget_dead)
         self.feet, self.fps = feet, fps
         n = contacts.n_frames
         positions = source.positions_fl()  # no world rotations whole
@@ -260,10 +262,13 @@ _PREPARED: list[_Prepared] = []  # newest first
 _PREPARED_KEEP = 4
 
 
-def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
-    # an entry whose reference or contacts are gone can never match: let its plans go (a
-    # caller passing no contacts detects new ones per call, and held 4 dead plans)
+def _forget_dead(_gone=None) -> None:
+    """Drop the entries whose reference or contacts are gone: they can never match."""
     _PREPARED[:] = [e for e in _PREPARED if e.source() is not None and e.contacts() is not None]
+
+
+def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
+    _forget_dead()
     for entry in list(_PREPARED):
         if entry.matches(source, contacts, feet, fps):
             return entry
