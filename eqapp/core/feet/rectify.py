@@ -959,30 +959,33 @@ class _Solver:
         legs = _LegFrames(self, shift, targets)
         limit_at, floors = self._ik_limits(legs, foot_R, blocks)
         world_R = self.world_R  # the closures below hold arrays and pieces, not the solver
-        hip_G = np.empty((3, 3, len(feet), n))
-        bend, cos_bend, sin_bend = (np.empty((len(feet), n)) for _ in range(3))
+        hips_G, bends, cos_bends, sin_bends = (_Gathered(n) for _ in range(4))
         # a long edit's world and local rotations may be made anew on every read: each
         # joint's read once, and one kind at a time (the hips', then the knees')
         hip_R = legs.read(world_R, hips)
         for at in blocks:
             hip, knee, ankle, target, axis = legs.at(at)
             floor = None if floors is None else (self.up, floors[:, at])
-            swing, bend[:, at], _, cos_bend[:, at], sin_bend[:, at] = _two_bone_ik_fl(
+            swing, bend, _, cos_bend, sin_bend = _two_bone_ik_fl(
                 hip, knee, ankle, target, axis, reached=False, limit=limit_at(at), floor=floor
             )
             del hip, knee, ankle, target, axis
-            hip_G[..., at] = matmul_fl(swing, _at_frames(hip_R, at))
-            del swing
+            bends.put(at, bend)
+            cos_bends.put(at, cos_bend)
+            sin_bends.put(at, sin_bend)
+            hips_G.put(at, matmul_fl(swing, _at_frames(hip_R, at)))
+            del swing, bend, cos_bend, sin_bend
         del legs, hip_R, floors, limit_at
-        knee_local = np.empty_like(hip_G)
+        knees_local = _Gathered(n)
         knee_L = _LegFrames.read(self.local_R, knees)
         axis_local = np.stack([self.prep.foot[f.name].knee.hinge for f in feet], axis=1)[:, :, None]
         for at in blocks:
-            turn = (cos_bend[:, at], sin_bend[:, at])
-            bend_R = axis_angle_fl(axis_local, bend[:, at], turn)
-            knee_local[..., at] = matmul_fl(_at_frames(knee_L, at), bend_R)
+            turn = (cos_bends.whole[:, at], sin_bends.whole[:, at])
+            bend_R = axis_angle_fl(axis_local, bends.whole[:, at], turn)
+            knees_local.put(at, matmul_fl(_at_frames(knee_L, at), bend_R))
             del bend_R
-        del knee_L, bend, cos_bend, sin_bend
+        del knee_L, bends, cos_bends, sin_bends
+        hip_G, knee_local = hips_G.whole, knees_local.whole
         knees_world = _KneesWorld(parents, hips, knees, world_R, hip_G, knee_local)
         out = {f.knee: knee_local[:, :, i] for i, f in enumerate(feet)}
         knees_G: _Given | _KneesWorld
@@ -991,9 +994,10 @@ class _Solver:
             knees_G = knees_world
             rebuilt.update({f.knee: knees_world.joint(i) for i, f in enumerate(feet)})
         else:
-            new_knee_G = np.empty_like(hip_G)
+            gathered = _Gathered(n)
             for at in blocks:
-                new_knee_G[..., at] = knees_world.stacked(at)
+                gathered.put(at, knees_world.stacked(at))
+            new_knee_G = gathered.whole
             knees_G = _Given(new_knee_G)
         feet_R = [_unpinned(foot_R[f.name]) for f in feet]  # the plan's, not side by side
         if known is not None:
@@ -1005,19 +1009,19 @@ class _Solver:
         del new_knee_G  # the closure holds it through knees_G
 
         def later() -> dict[int, np.ndarray]:
-            hip_local, ankle_local = np.empty_like(hip_G), np.empty_like(hip_G)
+            hip_local, ankle_local = _Gathered(n), _Gathered(n)
             parent_R = [world_R[parents[j]] for j in hips]
             ankle_parents = [parents[f.ankle] for f in feet]
             above_R = {j: world_R[j] for j in {*knees, *ankle_parents}}  # read once
-            for at in _frame_blocks(hip_G.shape[-1]):
+            for at in _frame_blocks(n):
                 parent_G = _at_frames(parent_R, at)
-                hip_local[..., at] = matmul_fl(parent_G, hip_G[..., at], transpose_a=True)
+                hip_local.put(at, matmul_fl(parent_G, hip_G[..., at], transpose_a=True))
                 above = _carried_down(above_R, knees, ankle_parents, knees_G.stacked(at), at)
-                ankle_local[..., at] = matmul_fl(above, _at_frames(feet_R, at), True)
+                ankle_local.put(at, matmul_fl(above, _at_frames(feet_R, at), True))
             rest = {}
             for i, f in enumerate(feet):
-                rest[f.hip] = hip_local[:, :, i]
-                rest[f.ankle] = ankle_local[:, :, i]
+                rest[f.hip] = hip_local.whole[:, :, i]
+                rest[f.ankle] = ankle_local.whole[:, :, i]
             return rest
 
         return out, later
@@ -1031,14 +1035,15 @@ class _Solver:
         if not self.limits:
             return (lambda at: None), None
         n = self.edited.n_frames
-        flex, floors = np.empty((len(self.feet), n)), np.empty((len(self.feet), n))
-        unlimited = np.empty_like(flex) if len(blocks) > 1 else None
+        flexes, floors = _Gathered(n), _Gathered(n)
+        unlimited = _Gathered(n) if len(blocks) > 1 else None
         for at in blocks:
             hip, knee, ankle, target, axis = legs.at(at)
-            floors[:, at] = self._floors(target, hip, foot_R, at)
-            flex[:, at] = flexion_of_fl(hip, knee, ankle, axis)  # the edited knees
+            floors.put(at, self._floors(target, hip, foot_R, at))
+            flexes.put(at, flexion_of_fl(hip, knee, ankle, axis))  # the edited knees
             if unlimited is not None:
-                unlimited[:, at] = _two_bone_ik_fl(hip, knee, ankle, target, axis, reached=False)[1]
+                unlimited.put(at, _two_bone_ik_fl(hip, knee, ankle, target, axis, reached=False)[1])
+        flex = flexes.whole
         plans = [self.prep.foot[f.name] for f in self.feet]
         knee_limits = [plan.knee for plan in plans]
         planted = [plan.planted for plan in plans]
@@ -1047,10 +1052,33 @@ class _Solver:
             return bend + self._eased_limit(flex + bend, knee_limits, planted)
 
         if unlimited is None:
-            return (lambda at: limit), floors
-        limited = limit(unlimited)
+            return (lambda at: limit), floors.whole
+        limited = limit(unlimited.whole)
         del unlimited
-        return (lambda at: lambda bend: limited[:, at]), floors
+        return (lambda at: lambda bend: limited[:, at]), floors.whole
+
+
+class _Gathered:
+    """Arrays of blocks of frames (frames last) gathered into one for every frame: written
+    into it on a clip of several blocks; a clip of one block keeps its block's as it is
+    (a short clip's solve copies nothing)."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self._whole: np.ndarray | None = None
+
+    def put(self, at: slice, part: np.ndarray) -> None:
+        if self._whole is None:
+            if part.shape[-1] == self.n:
+                self._whole = part
+                return
+            self._whole = np.empty((*part.shape[:-1], self.n))
+        self._whole[..., at] = part
+
+    @property
+    def whole(self) -> np.ndarray:
+        assert self._whole is not None  # every block was put
+        return self._whole
 
 
 def _unpinned(a: np.ndarray) -> np.ndarray:
@@ -1082,9 +1110,10 @@ class _LegFrames:
         plans = [solver.prep.foot[f.name] for f in feet]
         axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
         knee_R = self.read(solver.world_R, [f.knee for f in feet])
-        self.axis = np.empty((3, len(feet), len(shift)))
+        axis = _Gathered(len(shift))
         for at in _frame_blocks(len(shift)):
-            self.axis[..., at] = np.einsum("abkf,bk->akf", _at_frames(knee_R, at), axis_local)
+            axis.put(at, np.einsum("abkf,bk->akf", _at_frames(knee_R, at), axis_local))
+        self.axis = axis.whole
         self._last: tuple[slice, tuple] | None = None
 
     @staticmethod
