@@ -9,6 +9,10 @@ so 24, 30, 60 and 120 fps give the same contact times (a 24 fps run's 3-frame st
 Below 120 fps a stance's first and last frames fall up to a frame inside its edges on that
 grid: Contacts.stance_edges says where they are (rectify's reach is taken there).
 
+A clip can jump: a library's takes one after another, a one-frame glitch. Detection runs on
+the stretches between such cuts each on its own (a filter over the jump would spread it over
+the steps about it), and no stance runs over a cut: one planted either side stays two.
+
 The ground is a plane fitted to the slow foot samples, not the single lowest frame: CMU
 captures drift several centimetres over a walk (a slightly tilted floor calibration). Its
 tilt is bounded (MAX_TILT_DEG) and zero unless the stances span several steps, and it holds
@@ -21,8 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 from scipy.signal import butter, filtfilt
@@ -51,6 +57,11 @@ MAX_TILT_DEG = 2.0
 # legs (4 cm): a stance whose planted point wanders farther than this from its middle is
 # a shuffle or a pivot, several stances: anchored as one, the foot would be dragged that far.
 DRIFT = 0.05
+# A cut (the body jumps between two frames): a step of the hips of CUT legs (20 cm) or more,
+# CUT_RATIO times the farthest of the CUT_AROUND frames' steps either side.
+CUT = 0.25
+CUT_RATIO = 4.0
+CUT_AROUND = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -274,22 +285,21 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     flip[up] = sign  # heights grow upwards, whichever way the rig's up axis points
     times = np.arange(motion.n_frames) / motion.fps
     grid = _grid(times)
+    at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
+    pieces = _Pieces(_cuts(paths, feet, legs), times, grid, at)
     found = foot_points(motion, feet, paths)
-    raw = {k: _resampled(v * flip / legs, times, grid) for k, v in found.items()}
+    raw = {k: pieces.resampled(v * flip / legs) for k, v in found.items()}
     # Heights (and the ground) from the 6 Hz paths, speeds from 10 Hz ones: a sprint's
     # 0.1 s stance survives 10 Hz, while a walk's ground and heights stay as tuned.
-    points = {k: _lowpass(v, GRID_HZ) for k, v in raw.items()}
-    gait = _gait_factor(paths, feet, flip / legs, times, grid, up)
-    speed = {k: _speed(_lowpass(v, GRID_HZ, SPEED_HZ)) / gait for k, v in raw.items()}
+    points = {k: pieces.each(_lowpass, v, GRID_HZ) for k, v in raw.items()}
+    gait = _gait_factor(paths, feet, flip / legs, pieces, up)
+    speed = {k: pieces.each(_slowed_speed, v) / gait for k, v in raw.items()}
     ground, heights, extent = fit_ground(points, speed, up)
-    at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
     masks = {}
     for key, p in points.items():
         h = p[:, up] - _plane(ground, p, up) - heights[key]
-        mask = _clean(_hysteresis(speed[key], h), GRID_HZ)
-        if key[1] == "heel":  # a heel rolls off slowly; a toe carries the foot to the end
-            mask = _trim(mask, h, GRID_HZ)
-        masks[key] = mask
+        masks[key] = pieces.each(_planted, speed[key], h, key[1])
+        pieces.part(masks[key])
     for f in feet:
         _split_drifts(masks, points, speed, f.name, up)
     edges = {
@@ -337,15 +347,89 @@ def _edges(grid_mask: np.ndarray, at: np.ndarray, fps: float) -> dict:
     }
 
 
-def _gait_factor(paths: JointPaths, feet, scale, times, grid, up) -> np.ndarray:
+def _gait_factor(paths: JointPaths, feet, scale, pieces: _Pieces, up) -> np.ndarray:
     """(G,) how much faster than a walk the body travels: a planted foot rolls faster in a
     run or a sprint, so foot speeds are measured against the body's (the hips' midpoint,
     horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION · body speed = SPEED_IN."""
-    hips = np.mean([paths(f.hip) for f in feet], axis=0) * scale
-    hips = _resampled(hips, times, grid)
+    hips = pieces.resampled(_hips(paths, feet) * scale)
     hips[:, up] = 0.0
-    body = _speed(_lowpass(hips, GRID_HZ, 2.0))
+    body = pieces.each(lambda x: _speed(_lowpass(x, GRID_HZ, 2.0)), hips)
     return np.maximum(1.0, STANCE_FRACTION * body / SPEED_IN)
+
+
+def _hips(paths: JointPaths, feet) -> np.ndarray:
+    """(F, 3) the hips' midpoint, file units."""
+    return np.mean([paths(f.hip) for f in feet], axis=0)
+
+
+def _slowed_speed(p: np.ndarray) -> np.ndarray:
+    return _speed(_lowpass(p, GRID_HZ, SPEED_HZ))
+
+
+def _planted(speed: np.ndarray, height: np.ndarray, part: str) -> np.ndarray:
+    """(G,) a part's contact mask on the grid from its speed and height above its ground."""
+    mask = _clean(_hysteresis(speed, height), GRID_HZ)
+    if part == "heel":  # a heel rolls off slowly; a toe carries the foot to the end
+        mask = _trim(mask, height, GRID_HZ)
+    return mask
+
+
+def _cuts(paths: JointPaths, feet, legs: float) -> np.ndarray:
+    """Frames the body jumps to from the frame before: a library's concatenated takes, a
+    one-frame glitch. The hips move at least CUT legs in that one frame and CUT_RATIO times
+    farther than in any frame about it, which a fast motion at a low frame rate does not
+    (its neighbouring frames move about as far)."""
+    hips = _hips(paths, feet) / legs
+    if len(hips) < 3:
+        return np.zeros(0, dtype=int)
+    step = np.linalg.norm(np.diff(hips, axis=0), axis=1)
+    window = sliding_window_view(np.pad(step, CUT_AROUND), 2 * CUT_AROUND + 1).copy()
+    window[:, CUT_AROUND] = 0.0  # the step itself
+    beside = window.max(axis=1)
+    return 1 + np.flatnonzero((step > CUT) & (step > CUT_RATIO * beside))
+
+
+class _Pieces:
+    """The clip's stretches between cuts, on its frames and on the detection grid: paths
+    are resampled and filtered a stretch at a time (a filter run over a jump spreads it
+    over a second of steps), and no stance runs over a cut (its first frame stays free)."""
+
+    def __init__(self, cuts: np.ndarray, times: np.ndarray, grid: np.ndarray, at: np.ndarray):
+        starts = np.searchsorted(grid, times[cuts])
+        kept = np.diff(np.r_[0, starts]) > 0  # above 120 fps, cuts a grid sample apart are one
+        cuts, starts = cuts[kept], starts[kept]
+        frames = [0, *cuts.tolist(), len(times)]
+        self.frames = [slice(a, b) for a, b in pairwise(frames)]
+        self.grid = [slice(a, b) for a, b in pairwise([0, *starts.tolist(), len(grid)])]
+        self._times, self._grid_times = times, grid
+        # a cut frame's own grid sample, and any before the stretch's first
+        self._free = [
+            slice(min(g, at[c]), max(g, at[c]) + 1) for c, g in zip(cuts, starts, strict=True)
+        ]
+
+    def resampled(self, x: np.ndarray) -> np.ndarray:
+        """(F, 3) per frame → (G, 3) on the grid, each stretch on its own."""
+        t, g = self._times, self._grid_times
+        return self._joined(
+            [_resampled(x[f], t[f], g[s]) for f, s in zip(self.frames, self.grid, strict=True)]
+        )
+
+    def each(self, fn, x: np.ndarray, *args) -> np.ndarray:
+        """fn over each stretch of (G, ...) ``x`` (and of the (G, ...) arrays in ``args``)."""
+        if len(self.grid) == 1:
+            return fn(x, *args)
+        return self._joined(
+            [fn(x[s], *(a[s] if isinstance(a, np.ndarray) else a for a in args)) for s in self.grid]
+        )
+
+    def part(self, mask: np.ndarray) -> None:
+        """Frees (in place) each stretch's first frame: a stance either side of a cut stays two."""
+        for free in self._free:
+            mask[free] = False
+
+    @staticmethod
+    def _joined(parts: list[np.ndarray]) -> np.ndarray:
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def _grid(times: np.ndarray) -> np.ndarray:
@@ -357,7 +441,7 @@ def _grid(times: np.ndarray) -> np.ndarray:
 def _resampled(x: np.ndarray, times: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """(F, 3) samples at ``times`` → (G, 3) at ``grid``; monotone cubic (no overshoot)."""
     if len(times) < 2 or (len(grid) == len(times) and np.allclose(grid, times)):
-        return x
+        return np.repeat(x[:1], len(grid), axis=0) if len(grid) != len(x) else x
     if len(times) < 4:
         return np.stack([np.interp(grid, times, x[:, a]) for a in range(3)], axis=1)
     return PchipInterpolator(times, x, axis=0)(grid)
