@@ -205,6 +205,7 @@ class MainWindow(QMainWindow):
         self._file_menu(bar.addMenu("&File"))
         self._edit_menu(bar.addMenu("&Edit"))
         self._view_menu(bar.addMenu("&View"))
+        self._playback_menu(bar.addMenu("P&layback"))
         self._presets_menu(bar.addMenu("&Presets"))
         t = bar.addMenu("&Tools")
         self.rectify_action = self._action(
@@ -218,7 +219,6 @@ class MainWindow(QMainWindow):
         )
         h = bar.addMenu("&Help")
         self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
-        self._timeline_keys()
         self._fill_recent()
 
     def _file_menu(self, f) -> None:
@@ -328,33 +328,30 @@ class MainWindow(QMainWindow):
             self.preset_actions.append((action, preset))
         p.aboutToShow.connect(self._describe_presets)
 
-    def _timeline_keys(self) -> None:
-        """Keys of the timeline, bound on the window (no menu entry)."""
-        marks = (
-            ("Loop Region Start", "[", self.timeline.mark_in),
-            ("Loop Region End", "]", self.timeline.mark_out),
-            ("Clear Loop Region", "Alt+[", self.timeline.clear_region),
-            ("First Frame", "Home", lambda: self.timeline.go_to(0)),
-            ("Last Frame", "End", lambda: self.timeline.go_to(-1)),
+    def _playback_menu(self, menu) -> None:
+        """The timeline's keys, each also a menu entry: the loop region that File › Export
+        Frame Range saves is found here, not only by its keys. Bound on the whole window,
+        as a menu's keys are."""
+        t = self.timeline
+        entries = (
+            ("&Play / Pause", t.toggle, Qt.Key.Key_Space),
+            None,
+            ("&First Frame", lambda: t.go_to(0), Qt.Key.Key_Home),
+            ("Pre&vious Frame", lambda: t.step(-1), Qt.Key.Key_Left),
+            ("&Next Frame", lambda: t.step(1), Qt.Key.Key_Right),
+            ("&Last Frame", lambda: t.go_to(-1), Qt.Key.Key_End),
+            None,
+            ("Loop Region &Starts Here", t.mark_in, "["),
+            ("Loop Region &Ends Here", t.mark_out, "]"),
+            ("&Clear Loop Region", t.clear_region, "Alt+["),
         )
-        for text, key, slot in marks:
-            mark = QAction(text, self)
-            mark.setShortcut(QKeySequence(key))
-            mark.triggered.connect(slot)
-            mark.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
-            self.addAction(mark)
-        play = QAction("Play/Pause", self)
-        play.setShortcut(QKeySequence(Qt.Key.Key_Space))
-        play.triggered.connect(self.timeline.toggle)
-        step_back = QAction("Previous Frame", self)
-        step_back.setShortcut(QKeySequence(Qt.Key.Key_Left))
-        step_back.triggered.connect(lambda: self.timeline.step(-1))
-        step_on = QAction("Next Frame", self)
-        step_on.setShortcut(QKeySequence(Qt.Key.Key_Right))
-        step_on.triggered.connect(lambda: self.timeline.step(1))
-        for action in (play, step_back, step_on):
+        for entry in entries:
+            if entry is None:
+                menu.addSeparator()
+                continue
+            text, slot, key = entry
+            action = self._action(menu, text, lambda _=False, f=slot: f(), QKeySequence(key))
             action.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
-            self.addAction(action)
 
     def _connect(self) -> None:
         s = self.session

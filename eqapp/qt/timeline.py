@@ -211,8 +211,8 @@ class QtTimeline(QWidget):
         self.contacts = ContactStrip(session)
         self.region_label = QLabel("")
         self.region_label.setToolTip(
-            "Loop region: [ and ] set its first and last frame at the playhead, \\ clears it;"
-            " File › Export Frame Range saves just these frames"
+            "Loop region: [ and ] set its first and last frame at the playhead, Alt+[ clears"
+            " it (Playback menu); File › Export Frame Range saves just these frames"
         )
         layout = QGridLayout(self)
         layout.setContentsMargins(4, 2, 4, 2)

@@ -56,6 +56,37 @@ def test_loop_region_keys_and_export_of_the_range(active_window, qtbot, tmp_path
     assert window.timeline.region is None
 
 
+def test_the_playback_menu_sets_the_loop_region_its_keys_set(window):
+    """Every timeline key is a Playback menu entry showing its key: the loop region (what
+    Export Frame Range saves) is found without knowing [ and ]."""
+    menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "P&layback")
+    entries = {a.text().replace("&", ""): a for a in menu.actions() if not a.isSeparator()}
+    keys = {text: a.shortcut().toString() for text, a in entries.items()}
+    assert keys == {
+        "Play / Pause": "Space",
+        "First Frame": "Home",
+        "Previous Frame": "Left",
+        "Next Frame": "Right",
+        "Last Frame": "End",
+        "Loop Region Starts Here": "[",
+        "Loop Region Ends Here": "]",
+        "Clear Loop Region": "Alt+[",
+    }
+    session = window.session
+    session.set_frame(30)
+    entries["Loop Region Starts Here"].trigger()
+    entries["Next Frame"].trigger()
+    entries["Next Frame"].trigger()
+    assert session.frame == 32
+    entries["Loop Region Ends Here"].trigger()
+    assert window.timeline.region == (30, 32)
+    entries["Last Frame"].trigger()
+    assert session.frame == session.clip.n_frames - 1
+    entries["Clear Loop Region"].trigger()
+    assert window.timeline.region is None
+    assert "Alt+[" in window.timeline.region_label.toolTip()
+
+
 def test_playing_starts_inside_the_region(window):
     window.timeline.set_region((50, 80))
     window.session.set_frame(5)
