@@ -23,7 +23,7 @@ from . import file_dialogs
 from .bindings import signals_blocked
 from .elided import ElidedLabel
 from .settle import AfterResult
-from .weight_slider import WeightSlider, hz_label
+from .weight_slider import WeightSlider, align_labels, hz_label
 
 WARPS = ("none", "auto", "pins")
 BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
@@ -108,6 +108,7 @@ class QtTexturePanel(QWidget):
             slider.weight_set.connect(lambda w, b=band: self._set(b, w))
             self.bands.addWidget(slider)
             self.sliders[band] = slider
+        align_labels(self.sliders.values())
         self.refresh()
 
     def refresh(self) -> None:

@@ -39,7 +39,6 @@ class WeightSlider(QWidget):
     def __init__(self, label: str = "", tip: str = "", parent: QWidget | None = None):
         super().__init__(parent)
         self.label = QLabel(label)
-        self.label.setMinimumWidth(92)
         self.label.setToolTip(tip)
         self.slider = _ScrollSafeSlider(Qt.Orientation.Horizontal)
         lo, hi = WEIGHT_RANGE
@@ -47,7 +46,8 @@ class WeightSlider(QWidget):
         self.slider.setPageStep(SCALE // 10)
         self.slider.setToolTip(tip or "Drag to set this band's weight (−0.5 … 1.5)")
         self.value_label = QLabel("0.00")
-        self.value_label.setMinimumWidth(38)
+        # as wide as the widest value: the groove keeps its length while a drag crosses 0
+        self.value_label.setFixedWidth(self.value_label.fontMetrics().horizontalAdvance("-0.50 "))
         self.value_label.setAlignment(Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter)
         row = QHBoxLayout(self)
         row.setContentsMargins(0, 0, 0, 0)
@@ -58,6 +58,12 @@ class WeightSlider(QWidget):
         self.slider.sliderPressed.connect(self.drag_started)
         self.slider.sliderReleased.connect(self.drag_finished)
         self.slider.valueChanged.connect(self._on_slider)
+
+    def label_width(self) -> int:
+        return self.label.sizeHint().width()
+
+    def set_label_width(self, width: int) -> None:
+        self.label.setFixedWidth(width)
 
     def set_weight(self, weight: float, valid: bool = True) -> None:
         """Show ``weight`` without emitting; ``valid`` False paints the value red."""
@@ -82,3 +88,13 @@ def hz_label(band: str, hz: tuple[float, float]) -> str:
     low, high = hz
     span = f"0–{high:.3g} Hz" if low <= 0 else f"{low:.3g}–{high:.3g} Hz"
     return f"{band}  {span}"
+
+
+def align_labels(sliders) -> None:
+    """One label width for a column of sliders, the widest label's: their grooves start
+    and end together ("D4 3.75–7.5 Hz" is wider than "A 0–3.75 Hz")."""
+    sliders = list(sliders)
+    if sliders:
+        width = max(s.label_width() for s in sliders)
+        for s in sliders:
+            s.set_label_width(width)

@@ -164,6 +164,25 @@ def test_the_wheel_scrolls_the_panel_instead_of_changing_a_weight_passed_over(ac
     assert slider.value() != before  # clicked or tabbed to: the wheel sets it
 
 
+def test_the_texture_weights_grooves_line_up_at_every_value(active_window, qtbot):
+    """A column of band sliders: each groove starts and ends where the others do, whatever
+    its band's label ("D4 3.75–7.5 Hz" is wider than "A 0–3.75 Hz") and its value."""
+    window = active_window
+    _add(window, qtbot, "Texture")
+    panel = window.operations.panels[Texture]
+    panel.sliders["D2"].set_weight(-0.5)
+    panel.sliders["A"].set_weight(1.5)
+    qtbot.waitUntil(lambda: panel.sliders["A"].slider.width() > 0, timeout=2000)
+
+    def groove(s):
+        left = s.slider.mapTo(panel, s.slider.rect().topLeft()).x()
+        return left, left + s.slider.width()
+
+    widths = {s.label.width() for s in panel.sliders.values()}
+    assert len(widths) == 1  # one label width for the column
+    assert len({groove(s) for s in panel.sliders.values()}) == 1
+
+
 def test_stack_list_enables_reorders_and_deletes(window, qtbot):
     session = window.session
     _add(window, qtbot, "Texture")
