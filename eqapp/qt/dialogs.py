@@ -31,7 +31,20 @@ class ShortcutsDialog(QDialog):
         layout = QVBoxLayout(self)
         layout.addWidget(scroll, 1)
         layout.addWidget(buttons)
-        self.resize(520, 560)
+        self.scroll = scroll
+        self.resize(*self._fitting_size())
+
+    def _fitting_size(self) -> tuple[int, int]:
+        """Wide enough for the longest line (a fixed 520 px cut "…to the other side"), as
+        tall as the list up to most of the screen: the list scrolls only up and down."""
+        text = self.label.sizeHint()
+        bar = self.scroll.verticalScrollBar().sizeHint().width()
+        margins = self.layout().contentsMargins()
+        chrome = margins.left() + margins.right() + 2 * self.scroll.frameWidth()
+        screen = self.screen().availableGeometry()
+        width = min(text.width() + bar + chrome, int(0.9 * screen.width()))
+        height = min(text.height() + 80, int(0.8 * screen.height()))
+        return width, height
 
 
 def _install_folders() -> list[Path]:

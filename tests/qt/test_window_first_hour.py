@@ -44,6 +44,12 @@ def test_help_lists_save_as(active_window, qtbot):
     qtbot.waitUntil(lambda: active_window.shortcuts_dialog is not None, timeout=3000)
     dialog = active_window.shortcuts_dialog
     assert dialog.isVisible() and "Ctrl+Shift+S" in dialog.label.text()
+    # every line whole: nothing to scroll sideways
+    from PySide6.QtWidgets import QScrollArea
+
+    scroll = dialog.findChild(QScrollArea)
+    qtbot.waitUntil(lambda: scroll.viewport().width() > 0, timeout=2000)
+    assert scroll.horizontalScrollBar().maximum() == 0
     dialog.close()
 
 
