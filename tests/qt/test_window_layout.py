@@ -94,6 +94,11 @@ def test_docks_keep_their_width_from_clip_to_clip(small_window, qtbot):
     tree = small_window.joint_tree.tree
     assert tree.horizontalScrollBar().maximum() > 0
     assert tree.columnWidth(0) > tree.viewport().width()
+    # and a name cut at the panel's edge says itself, with its chain, under the pointer
+    thumb = small_window.joint_tree.items["RightHandThumb3"]
+    tip = thumb.toolTip(0).splitlines()
+    assert tip[0] == "RightHandThumb3"
+    assert tip[1].startswith("Hips › ") and tip[1].endswith(" › RightHandThumb2 › RightHandThumb3")
 
 
 def _other_clip():
