@@ -30,7 +30,7 @@ from PySide6.QtWidgets import (
 from ..core import memory
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
-from ..core.motion.info import calibration_jump
+from ..core.motion.info import calibration_jump, cut_warning
 from . import file_dialogs, library_run, operations_panel, placement
 from .autosave import Autosaver, offer_recovery, recover
 from .bindings import signals_blocked
@@ -72,6 +72,7 @@ class MainWindow(QMainWindow):
         self.output_path: Path | None = None
         self.last_error: str | None = None
         self.shortcuts_dialog: ShortcutsDialog | None = None
+        self._cuts_noted = None  # the clip whose jumps the status bar told of
         self.copied_gains: dict[str, float] | None = None
         self.loader = Loader(self, self.poster.post)
         self.file_watch = FileWatch(self)
@@ -763,6 +764,15 @@ class MainWindow(QMainWindow):
         with signals_blocked(self.levels_box):
             self.levels_box.setValue(d.levels or 0)
         self._show_flags()
+        self._note_cuts()
+
+    def _note_cuts(self) -> None:
+        """Once a clip, where its body jumps (found with its contacts, on the worker)."""
+        contacts, clip = self.session.contacts, self.session.clip
+        if contacts is None or not contacts.cuts or self._cuts_noted is clip:
+            return
+        self._cuts_noted = clip
+        self.statusBar().showMessage(f"Note: {cut_warning(contacts.cuts)}", 15000)
 
     def _show_flags(self) -> None:
         """The Repair Feet check follows the state (an undo can turn it off)."""

@@ -248,38 +248,12 @@ def test_concatenated_takes_give_each_take_its_own_contacts(recipe):
     """A library's takes one after another: the body jumps back to the first take's start at
     each seam. Each take keeps the contacts it has alone (a stance planted over a seam is
     two: the take after it starts free), on a Z-up rig in cm and a 30 fps one along X."""
-    from eqapp.core.feet.contacts import JointPaths, _cuts
-    from eqapp.core.motion.roles import find_feet, leg_length
-    from tests.zoo.rigs import build_rig
+    from tests.core.test_cuts import library
 
-    take = build_rig("cmu_02_01_walk", recipe).motion
-    n, takes = take.n_frames, 4
-    library = take.with_channels(np.tile(take.channels, (takes, 1)))
-    feet = find_feet(library)
-    paths = JointPaths(library)
-    cuts = _cuts(paths, feet, leg_length(library, feet, paths))
-    assert cuts.tolist() == [n * k for k in range(1, takes)]
-    alone, together = detect_contacts(take), detect_contacts(library)
+    take, together = library(recipe, 4)
+    n, alone = take.n_frames, detect_contacts(take)
+    together = detect_contacts(together)
     for foot in alone.feet:
         own = alone.intervals(foot)
-        expected = [(k * n + max(s, k > 0), k * n + e) for k in range(takes) for s, e in own]
+        expected = [(k * n + max(s, k > 0), k * n + e) for k in range(4) for s, e in own]
         assert together.intervals(foot) == expected
-
-
-def test_fast_motion_at_a_low_frame_rate_is_no_cut():
-    """The jog played 3x faster (~9 m/s) at 24 fps: the hips move half a leg a frame, as far
-    in every frame about it."""
-    from eqapp.core.feet.contacts import JointPaths, _cuts
-    from eqapp.core.motion.roles import find_feet, leg_length
-    from tests.zoo.rigs import Build, canonical, resampled
-
-    jog = canonical("cmu_unidentified_jog")
-    b = Build.of(jog.with_channels(jog.channels, frame_time=jog.frame_time / 3))
-    resampled(b, 24.0)
-    sprint = b.motion()
-    feet = find_feet(sprint)
-    paths = JointPaths(sprint)
-    legs = leg_length(sprint, feet, paths)
-    hips = np.mean([paths(f.hip) for f in feet], axis=0) / legs
-    assert np.linalg.norm(np.diff(hips, axis=0), axis=1).max() > 0.25  # past CUT alone
-    assert _cuts(paths, feet, legs).size == 0

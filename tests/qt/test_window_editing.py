@@ -112,6 +112,32 @@ def test_a_calibration_t_pose_is_offered_for_trimming(window, qtbot):
     assert window.session.clip.n_frames == n and not window.session.dirty
 
 
+def test_a_library_of_takes_is_told_where_the_body_jumps(window, qtbot, tmp_path):
+    """Three walks one after another: the status bar names the seams once, when the clip's
+    contacts arrive, and the contact strip has no stance over a seam."""
+    from eqapp.core.motion.bvh import save_bvh
+
+    take = load_bvh(DATA / "cmu_02_01_walk.bvh")
+    take = take.with_channels(take.channels[1:])  # without the T-pose frame
+    n = take.n_frames
+    path = tmp_path / "library.bvh"
+    save_bvh(take.with_channels(np.tile(take.channels, (3, 1))), path)
+    before = window.session.output
+    window.open_path(path)
+    wait_output(qtbot, window, previous=before)
+    message = window.statusBar().currentMessage()
+    assert f"jumps at 2 frame(s) ({n}, {2 * n})" in message
+    assert window.session.contacts.cuts == (n, 2 * n)
+    for foot in window.session.contacts.feet:
+        assert all(not (s < n <= e) for s, e in window.session.contacts.intervals(foot))
+    window.statusBar().clearMessage()
+    window.levels_box.setValue(3)  # decomposed again: not told twice
+    window.levels_box.editingFinished.emit()
+    qtbot.waitUntil(lambda: window.session.bands == ["A", "D3", "D2", "D1"], timeout=20000)
+    wait_output(qtbot, window)
+    assert "jumps" not in window.statusBar().currentMessage()
+
+
 def test_the_sample_walk_has_nothing_to_trim(window):
     assert not window.trim_action.isEnabled()
 

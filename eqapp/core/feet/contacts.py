@@ -28,11 +28,11 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 from scipy.signal import butter, filtfilt
 
+from ..motion.cuts import jumps
 from ..motion.roles import SIDES, Foot, find_feet, leg_length
 from ..motion.units import Units, guess_units
 
@@ -57,11 +57,6 @@ MAX_TILT_DEG = 2.0
 # legs (4 cm): a stance whose planted point wanders farther than this from its middle is
 # a shuffle or a pivot, several stances: anchored as one, the foot would be dragged that far.
 DRIFT = 0.05
-# A cut (the body jumps between two frames): a step of the hips of CUT legs (20 cm) or more,
-# CUT_RATIO times the farthest of the CUT_AROUND frames' steps either side.
-CUT = 0.25
-CUT_RATIO = 4.0
-CUT_AROUND = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,7 +67,7 @@ class Contacts:
     units, h1 and h2 the horizontal axes (x, z for Y-up), over ``ground_extent`` ((lo, hi)
     of h1 and of h2: the floor the stances covered; None: everywhere), level beyond it.
     ``heights[(foot, part)]``: how high that point sits above the ground when planted (an
-    ankle is not on the floor).
+    ankle is not on the floor). ``cuts``: the frames the body jumps to (no stance runs over one).
     """
 
     masks: Mapping[tuple[str, str], np.ndarray]
@@ -83,6 +78,7 @@ class Contacts:
     feet: tuple[str, ...] = SIDES
     edges: Mapping[str, Mapping[tuple[int, int], tuple[float, float]]] = field(default_factory=dict)
     ground_extent: tuple[tuple[float, float], tuple[float, float]] | None = None
+    cuts: tuple[int, ...] = ()  # frames the body jumps to (eqapp.core.motion.cuts)
     _intervals: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -187,6 +183,7 @@ class Contacts:
             self.feet,
             self.edges,
             self.ground_extent,
+            self.cuts,
         )
 
     def _check_foot(self, foot: str) -> None:
@@ -286,7 +283,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     times = np.arange(motion.n_frames) / motion.fps
     grid = _grid(times)
     at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
-    pieces = _Pieces(_cuts(paths, feet, legs), times, grid, at)
+    pieces = _Pieces(jumps(_hips(paths, feet) / legs), times, grid, at)
     found = foot_points(motion, feet, paths)
     raw = {k: pieces.resampled(v * flip / legs) for k, v in found.items()}
     # Heights (and the ground) from the 6 Hz paths, speeds from 10 Hz ones: a sprint's
@@ -318,6 +315,7 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
         tuple(f.name for f in feet),
         edges,
         ((lo1, hi1), (lo2, hi2)),
+        tuple(pieces.cuts),
     )
 
 
@@ -374,21 +372,6 @@ def _planted(speed: np.ndarray, height: np.ndarray, part: str) -> np.ndarray:
     return mask
 
 
-def _cuts(paths: JointPaths, feet, legs: float) -> np.ndarray:
-    """Frames the body jumps to from the frame before: a library's concatenated takes, a
-    one-frame glitch. The hips move at least CUT legs in that one frame and CUT_RATIO times
-    farther than in any frame about it, which a fast motion at a low frame rate does not
-    (its neighbouring frames move about as far)."""
-    hips = _hips(paths, feet) / legs
-    if len(hips) < 3:
-        return np.zeros(0, dtype=int)
-    step = np.linalg.norm(np.diff(hips, axis=0), axis=1)
-    window = sliding_window_view(np.pad(step, CUT_AROUND), 2 * CUT_AROUND + 1).copy()
-    window[:, CUT_AROUND] = 0.0  # the step itself
-    beside = window.max(axis=1)
-    return 1 + np.flatnonzero((step > CUT) & (step > CUT_RATIO * beside))
-
-
 class _Pieces:
     """The clip's stretches between cuts, on its frames and on the detection grid: paths
     are resampled and filtered a stretch at a time (a filter run over a jump spreads it
@@ -398,6 +381,7 @@ class _Pieces:
         starts = np.searchsorted(grid, times[cuts])
         kept = np.diff(np.r_[0, starts]) > 0  # above 120 fps, cuts a grid sample apart are one
         cuts, starts = cuts[kept], starts[kept]
+        self.cuts = cuts.tolist()
         frames = [0, *cuts.tolist(), len(times)]
         self.frames = [slice(a, b) for a, b in pairwise(frames)]
         self.grid = [slice(a, b) for a, b in pairwise([0, *starts.tolist(), len(grid)])]

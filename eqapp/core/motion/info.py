@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .cuts import body_cuts
 from .motion import Motion
 from .roles import find_roles
 from .units import guess_units, unit_warnings
@@ -57,13 +58,28 @@ def calibration_jump(motion: Motion) -> float | None:
 
 def pose_warnings(motion: Motion) -> list[str]:
     """Converter artefacts an animator should know about before editing."""
+    out = []
     jump = calibration_jump(motion)
-    if jump is None:
-        return []
-    return [
-        f"frame 0 looks like a T-pose calibration frame (whole-degree angles, "
-        f"{jump:.0f}° from frame 1); consider trimming it before editing"
-    ]
+    if jump is not None:
+        out.append(
+            f"frame 0 looks like a T-pose calibration frame (whole-degree angles, "
+            f"{jump:.0f}° from frame 1); consider trimming it before editing"
+        )
+    cuts = body_cuts(motion)
+    if cuts.size:
+        out.append(cut_warning(cuts.tolist()))
+    return out
+
+
+def cut_warning(cuts) -> str:
+    """What an animator is told of a clip's cuts (frames the body jumps to): one status
+    line. Contacts are found take by take; an edit's bands are not."""
+    cuts = [int(c) for c in cuts]
+    shown = ", ".join(str(c) for c in cuts[:4]) + (", …" if len(cuts) > 4 else "")
+    return (
+        f"the body jumps at {len(cuts)} frame(s) ({shown}): concatenated takes, or a glitch?"
+        " Edits run over the jumps; split the takes to edit each alone"
+    )
 
 
 def _role_lines(roles: dict) -> list[str]:

@@ -1,0 +1,42 @@
+"""Where a clip jumps: the body is somewhere else from one frame to the next. A library's
+takes written one after another, or a one-frame glitch of the capture. Contact detection
+works on the stretches between cuts, and ``eqapp info`` names them: an edit treats the
+clip as one take, so its bands run over the jump."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from .motion import Motion
+from .roles import FeetError, find_feet, leg_length
+
+# A cut: a step of the hips of CUT legs (20 cm) or more, CUT_RATIO times the median step of
+# the CUT_AROUND frames either side (a median: a glitch's way back is a step beside its way
+# there). Fast motion at a low frame rate is not one: the frames about it move about as far.
+CUT = 0.25
+CUT_RATIO = 4.0
+CUT_AROUND = 3
+
+
+def jumps(hips: np.ndarray) -> np.ndarray:
+    """Frames the (F, 3) hips path, in leg lengths, jumps to from the frame before."""
+    if len(hips) < 3:
+        return np.zeros(0, dtype=np.intp)
+    step = np.linalg.norm(np.diff(hips, axis=0), axis=1)
+    window = sliding_window_view(np.pad(step, CUT_AROUND, mode="edge"), 2 * CUT_AROUND + 1)
+    beside = np.median(np.delete(window, CUT_AROUND, axis=1), axis=1)  # not the step itself
+    return 1 + np.flatnonzero((step > CUT) & (step > CUT_RATIO * beside))
+
+
+def body_cuts(motion: Motion) -> np.ndarray:
+    """The frames ``motion``'s body jumps to (none for a rig without two legs)."""
+    try:
+        feet = find_feet(motion)
+    except FeetError:
+        return np.zeros(0, dtype=np.intp)
+    P = motion.global_positions()
+    legs = leg_length(motion, feet)
+    if not legs > 0:
+        return np.zeros(0, dtype=np.intp)
+    return jumps(np.mean([P[:, f.hip] for f in feet], axis=0) / legs)
