@@ -8,7 +8,9 @@ from PySide6.QtWidgets import QHBoxLayout, QLabel, QSlider, QWidget
 from ..core.document.operations import WEIGHT_RANGE
 from .bindings import signals_blocked
 
-SCALE = 1000  # slider steps per unit of weight
+# slider steps per unit of weight: the 0.01 steps its value shows, so a blend's weights
+# shown sum to the 1.00 they are (1.025 and -0.025 showed as 1.02 and -0.03)
+SCALE = 100
 
 
 class _ScrollSafeSlider(QSlider):

@@ -12,6 +12,7 @@ from PySide6.QtTest import QTest
 from eqapp.core.document.operations import Blend, Texture
 from eqapp.core.document.recipe import run_recipe
 from eqapp.core.document.state import Equalize
+from eqapp.qt.weight_slider import SCALE
 from tests.qt.conftest import LEGS, save_shot, wait_output
 
 WALK = "cmu_02_01_walk"
@@ -21,7 +22,7 @@ JOG = "cmu_unidentified_jog"
 def _drag(weight_slider, weight: float, session=None) -> None:
     s = weight_slider.slider
     s.setSliderDown(True)
-    for value in np.linspace(s.value(), weight * 1000, 6).astype(int)[1:]:
+    for value in np.linspace(s.value(), weight * SCALE, 6).round().astype(int)[1:]:
         s.setValue(int(value))
         # a drag streams: the panels that follow it refresh after its results
         assert session is None or session.live
@@ -102,6 +103,17 @@ def test_blend_panel_keeps_the_sum_rule_visibly(window, qtbot, clip, tmp_path):
     row = session.state.operations[1].row("A")
     assert row == pytest.approx((0.3, 0.7), abs=1e-9)
     assert panel.sliders["A", 1].value_label.text() == "0.70"  # the follower shows its weight
+    # a drag lands where the mouse leaves it, any pixel: the weights shown sum to 1.00
+    from PySide6.QtWidgets import QStyle
+
+    s = panel.sliders["A", 0].slider
+    for x in range(1, s.width(), 2):  # drags let go across the groove
+        s.setSliderDown(True)
+        s.setValue(QStyle.sliderValueFromPosition(s.minimum(), s.maximum(), x, s.width()))
+        s.setSliderDown(False)
+        qtbot.waitUntil(lambda: not session.busy, timeout=20000)
+        shown = [float(panel.sliders["A", k].value_label.text()) for k in (0, 1)]
+        assert sum(shown) == pytest.approx(1.0, abs=1e-9), (x, shown)
     assert not np.allclose(after.channels, before.channels, atol=1e-6)
     _same_as_apply(window, tmp_path)
     save_shot(window, "method_blend")
