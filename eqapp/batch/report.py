@@ -26,7 +26,9 @@ METRICS = (
 @dataclass
 class ClipResult:
     """One clip's line: ``input`` and ``output`` paths, ``status`` (ok / failed / skipped /
-    planned / cancelled), the one-line ``error``, ``seconds`` on the worker, foot metrics dicts."""
+    planned / cancelled), the one-line ``error``, ``seconds`` on the worker, foot metrics dicts,
+    and the ``notes`` a TD should read before trusting the output (a T-pose first frame,
+    takes one after another in one file)."""
 
     input: str
     output: str
@@ -36,6 +38,7 @@ class ClipResult:
     frames: int = 0
     before: dict = field(default_factory=dict)
     after: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)  # the clip's warnings (eqapp info's)
 
 
 @dataclass
@@ -77,11 +80,12 @@ class Report:
         names = [f"{when}_{key}" for key, _ in METRICS for when in ("before", "after")]
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(["input", "output", "status", "error", "seconds", "frames", *names])
+        head = ["input", "output", "status", "error", "seconds", "frames", *names, "notes"]
+        writer.writerow(head)
         for c in self.clips:
             values = [_cell(d.get(key)) for key, _ in METRICS for d in (c.before, c.after)]
             row = [c.input, c.output, c.status, c.error, f"{c.seconds:.3f}", c.frames]
-            writer.writerow(row + values)
+            writer.writerow([*row, *values, "; ".join(c.notes)])
         return buf.getvalue()
 
     def summary(self) -> str:
@@ -98,6 +102,9 @@ class Report:
             before, after = _mean(done, "before", key), _mean(done, "after", key)
             lines.append(f"{label:<22}{before:>12}{after:>12}")
         lines += [f"FAILED {c.input}: {c.error}" for c in self.clips if c.status == FAILED]
+        noted = sum(bool(c.notes) for c in done)
+        if noted:
+            lines.append(f"{noted} ok clip(s) have notes (the report's notes column)")
         return "\n".join(lines)
 
 

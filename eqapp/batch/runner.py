@@ -288,4 +288,5 @@ def _collect(future, clip: Clip, input_sha: str, job: Job, manifest: Manifest) -
     manifest.record(clip.rel.as_posix(), input_sha, job.recipe_sha, sha256(result["output"]))
     row.status, row.frames = OK, result["frames"]
     row.before, row.after = result["before"], result["after"]
+    row.notes = list(result.get("notes", ()))
     return row

@@ -41,7 +41,7 @@ class RecipePlugin(WorkerPlugin):
 
 def run_clip(plugin_name: str, rel: str, data: bytes) -> dict:
     """Edit one clip on this worker. Never raises for a bad clip: returns
-    {"status": "ok", "output": bytes, "before", "after", "frames", "seconds"} or
+    {"status": "ok", "output": bytes, "before", "after", "frames", "notes", "seconds"} or
     {"status": "failed", "error": one line, "seconds"}."""
     start = time.perf_counter()
     plugin = get_worker().plugins[plugin_name]
@@ -59,6 +59,7 @@ def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes, named_for=None
     from ..core.document.carry import for_clip
     from ..core.document.recipe import run_recipe
     from ..core.motion.bvh import format_bvh, parse_bvh
+    from ..core.motion.info import clip_warnings
 
     clip = parse_bvh(data, rel)
     if named_for is not None and not _same_clip(named_for, clip):
@@ -71,6 +72,7 @@ def edit_clip(recipe: dict, sources: dict, rel: str, data: bytes, named_for=None
         "frames": out.n_frames,
         "before": before,
         "after": after,
+        "notes": clip_warnings(clip),
     }
 
 

@@ -120,8 +120,11 @@ class LibraryRun(QDialog):
         text = f"{MARKS.get(row.status, '?')} {name}"
         if row.error:
             text += f": {row.error}"
+        elif row.notes:  # the clip's warnings, as eqapp info gives them: on hover
+            text += f" (note{'s' if len(row.notes) > 1 else ''}: {row.notes[0][:60]}…)"
         self.rows.addItem(text)
-        self.rows.item(self.rows.count() - 1).setToolTip(f"{row.input}\n→ {row.output}")
+        tip = "\n".join([f"{row.input}\n→ {row.output}", *(f"Note: {n}" for n in row.notes)])
+        self.rows.item(self.rows.count() - 1).setToolTip(tip)
         self.rows.scrollToBottom()
         self.bar.setValue(self.bar.value() + 1)
         self.summary.setText(f"{self.bar.value()} of {self.bar.maximum()} done")

@@ -55,15 +55,24 @@ def test_the_report_is_written_as_csv_and_json(library, recipe_file, client, tmp
     assert [Path(c["input"]).name for c in data["clips"]] == [
         "forward.bvh", "mj_scaled_m.bvh", "walk.bvh"
     ]  # fmt: skip
-    lines = (out / REPORT_CSV).read_text().splitlines()
-    header = lines[0].split(",")
-    assert header[:4] == ["input", "output", "status", "error"]
-    first = dict(zip(header, lines[1].split(","), strict=True))
+    import csv
+
+    with open(out / REPORT_CSV, newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+    assert reader.fieldnames[:4] == ["input", "output", "status", "error"]
+    first = rows[0]
     assert first["status"] == "ok"
     expected = report.clips[0].after["float_mean_mm"]
     assert float(first["after_float_mean_mm"]) == pytest.approx(expected, rel=1e-5)
+    # cgspeed's walks keep their T-pose first frame: a note says so, as eqapp info does
+    notes = {Path(r["input"]).name: r["notes"] for r in rows}
+    assert "T-pose" in notes["forward.bvh"] and "T-pose" in notes["walk.bvh"]
+    assert notes["mj_scaled_m.bvh"] == ""
+    assert data["clips"][0]["notes"] == report.clips[0].notes != []
     summary = report.summary()
     assert summary.startswith("3 ok, 0 failed, 0 skipped") and "pelvis drop cm" in summary
+    assert "2 ok clip(s) have notes" in summary
 
 
 def test_a_corrupt_file_fails_alone_with_one_line(library, recipe_file, client, tmp_path):

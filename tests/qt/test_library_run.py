@@ -49,6 +49,11 @@ def test_the_edit_on_screen_runs_over_clips_of_other_rigs(window, qtbot, tmp_pat
         "broken.bvh": "failed", "jog.bvh": "ok", "walk_unreal.bvh": "ok"
     }  # fmt: skip
     assert dialog.rows.count() == 3 and dialog.close_button.isEnabled()
+    # the jog keeps cgspeed's T-pose first frame: its row says there is a note, its tooltip
+    # gives it; the Unreal-style walk has none
+    items = {dialog.rows.item(k).text().split()[1]: dialog.rows.item(k) for k in range(3)}
+    assert "note:" in items["jog.bvh"].text() and "T-pose" in items["jog.bvh"].toolTip()
+    assert "note" not in items["walk_unreal.bvh"].text()
     assert "1 failed" in dialog.summary.text()
     assert (out / "batch_report.csv").exists()
     # each output is the window's recipe run on that clip, whole, its joints carried by role

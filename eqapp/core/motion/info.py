@@ -37,8 +37,15 @@ def clip_info(motion: Motion, unit: str | None = None, up_axis: str | None = Non
         "up_axis": ("-" if units.up_sign < 0 else "") + units.up_axis,
         "height_cm": units.height * units.scale_to_cm,
         "roles": find_roles(motion).summary(sk.names),
-        "warnings": list(motion.warnings) + unit_warnings(motion, units) + pose_warnings(motion),
+        "warnings": clip_warnings(motion, units),
     }
+
+
+def clip_warnings(motion: Motion, units=None) -> list[str]:
+    """What to know of a clip before editing it: its file's quirks, a unit guessed from a
+    doubtful skeleton, a calibration frame, where its body jumps."""
+    units = units or guess_units(motion)
+    return list(motion.warnings) + unit_warnings(motion, units) + pose_warnings(motion)
 
 
 def calibration_jump(motion: Motion) -> float | None:
