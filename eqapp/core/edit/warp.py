@@ -15,7 +15,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from ..motion.motion import Motion
-from .signals import SignalMap, build_motion
+from .signals import SignalMap, build_motion, travel_channels
 
 Pairs = Sequence[tuple[float, float]] | np.ndarray
 
@@ -121,6 +121,65 @@ def _filtered_transforms(motion: Motion, slope: np.ndarray) -> tuple[np.ndarray,
     n_frames, n_joints = R.shape[:2]
     q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat().reshape(n_frames, n_joints, 4)
     return q, smap.local_translations(S)
+
+
+# -- a short clip played on -------------------------------------------------------------------
+
+#: seconds either side of a candidate seam whose poses are compared (its motion, not a pose)
+SEAM_SECONDS = 0.05
+#: a cycle spans at least this fraction of the clip
+SHORTEST_CYCLE = 0.5
+
+
+def looped(motion: Motion, n_frames: int) -> tuple[Motion, np.ndarray]:
+    """``motion`` played on to ``n_frames``: its frames up to b, then its cycle a … b−1 over
+    and over, a and b the frames whose poses and motions come nearest over a cycle of at
+    least half the clip (a walk's steps; the best seam a clip that is no cycle has). The
+    body's travel goes on from where each cycle ends (its heading is not turned). Also
+    (n_frames,) each frame's frame in ``motion``."""
+    n = motion.n_frames
+    if n_frames <= n or n < 4:
+        return motion, np.minimum(np.arange(n_frames), n - 1)
+    a, b = seam(motion)
+    t = np.arange(n_frames)
+    laps = np.where(t < b, 0, 1 + (t - b) // (b - a))
+    own = np.where(t < b, t, a + (t - b) % (b - a))
+    channels = motion.channels[own]
+    travel = travel_channels(motion)
+    lap = motion.channels[b, travel] - motion.channels[a, travel]
+    channels[:, travel] += laps[:, None] * lap
+    return motion.with_channels(channels), own
+
+
+def seam(motion: Motion) -> tuple[int, int]:
+    """(a, b), b − a at least SHORTEST_CYCLE of the clip: frame b's pose and motion (the
+    frames about it) nearest frame a's, so playing a after b − 1 is one more step."""
+    n = motion.n_frames
+    f = _pose_features(motion)
+    step = max(1, n // 1500)  # a cost matrix of at most 1,500² samples
+    f = f[::step]
+    m, w = len(f), max(1, round(SEAM_SECONDS * motion.fps / step))
+    if m <= 2 * w + 1:
+        return 0, n - 1
+    sq = (f * f).sum(1)
+    cost = np.maximum(sq[:, None] + sq[None, :] - 2.0 * f @ f.T, 0.0)
+    around = np.zeros((m - 2 * w, m - 2 * w))  # cost summed along each diagonal's window
+    for d in range(2 * w + 1):
+        around += cost[d : m - 2 * w + d, d : m - 2 * w + d]
+    i, j = np.meshgrid(np.arange(w, m - w), np.arange(w, m - w), indexing="ij")
+    apart = (j - i) * step >= SHORTEST_CYCLE * n
+    if not apart.any():
+        return 0, n - 1
+    k = np.argmin(np.where(apart, around, np.inf))
+    return int(i.flat[k]) * step, int(j.flat[k]) * step
+
+
+def _pose_features(motion: Motion) -> np.ndarray:
+    """(F, k) the local rotations of the joints below the root, about their mean."""
+    sk = motion.skeleton
+    below = [j for j in range(sk.n_joints) if sk.parents[j] >= 0]
+    f = motion.local_matrices()[:, below].reshape(motion.n_frames, -1)
+    return f - f.mean(axis=0)
 
 
 # -- dynamic time warping ----------------------------------------------------------------------
@@ -262,14 +321,20 @@ def alignment(reference: Motion, other: Motion, warp="auto") -> tuple[Motion, np
     if abs(ratio - 1.0) > 1e-6:
         other = resample(other, reference.fps)
     n_ref = reference.n_frames
+    cycles = None
     if warp is None:
         pairs = [(0.0, 0.0)]
     elif isinstance(warp, str):
+        if 2 * other.n_frames < n_ref:  # beyond the warp's slope of 2: play it on in cycles
+            other, cycles = looped(other, n_ref)
         pairs = suggest_warp(reference, other)
     else:
         pairs = [(a, b * ratio) for a, b in check_pairs(warp)]
-    h = np.clip(warp_function(pairs, n_ref), 0.0, other.n_frames - 1) / ratio
-    h = np.minimum(h, own.n_frames - 1)
+    h = np.clip(warp_function(pairs, n_ref), 0.0, other.n_frames - 1)
+    if cycles is not None:  # the looped clip's times in the clip's own frames
+        whole = np.floor(h).astype(np.intp)
+        h = cycles[whole] + (h - whole)
+    h = np.minimum(h / ratio, own.n_frames - 1)
     if warp is None and other.n_frames == n_ref:
         return other, h
     return time_warp(other, pairs, target_frames=n_ref, fps=reference.fps), h
