@@ -1,13 +1,14 @@
-"""A texture or blend clip much shorter than the clip it goes onto, warp "auto": played on in
-its own cycles (eqapp.core.edit.warp.looped), where dynamic time warping alone, its slopes
-within 1/2 and 2, cannot match it end to end."""
+"""A texture or blend clip much shorter or longer than the clip it goes onto, warp "auto":
+played on in its own cycles (eqapp.core.edit.warp.looped), or its best-matching stretch
+taken (best_stretch), where dynamic time warping alone, its slopes within 1/2 and 2, cannot
+match it end to end."""
 
 import numpy as np
 import pytest
 
 from eqapp.core.document.recipe import run_recipe
 from eqapp.core.edit.signals import travel_channels
-from eqapp.core.edit.warp import alignment, looped, resample, seam
+from eqapp.core.edit.warp import alignment, best_stretch, looped, resample, seam
 from tests.bench.bench_scale import tiled
 from tests.zoo.rigs import build_rig
 
@@ -94,3 +95,17 @@ def test_a_short_texture_of_another_rig_and_rate_goes_onto_a_long_clip(walk, rec
     moved = np.abs(result.channels - base.channels).max(axis=1)
     quarters = np.array_split(moved, 4)
     assert all(q.max() > 0.5 for q in quarters)  # degrees: the texture in every quarter
+
+
+def test_a_long_clip_gives_its_stretch_that_matches(clip_dir, walk):
+    """A clip over twice the reference's length: the stretch of it nearest the reference,
+    then dynamic time warping within it."""
+    hop = load_clip(clip_dir, "cmu_131_03_mj_start_hop_stop")
+    piece = hop.with_channels(hop.channels[400:600])
+    assert best_stretch(piece, hop) == 400
+    aligned, times = alignment(piece, hop, "auto")
+    assert aligned.n_frames == piece.n_frames
+    np.testing.assert_allclose(times, np.arange(400, 600), atol=1.0)
+    long_jog = tiled(load_clip(clip_dir, "cmu_unidentified_jog"), 5 * walk.n_frames)
+    aligned, times = alignment(walk, long_jog, "auto")
+    assert aligned.n_frames == walk.n_frames and np.ptp(times) < 2 * walk.n_frames

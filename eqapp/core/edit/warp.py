@@ -174,6 +174,22 @@ def seam(motion: Motion) -> tuple[int, int]:
     return int(i.flat[k]) * step, int(j.flat[k]) * step
 
 
+def best_stretch(reference: Motion, other: Motion) -> int:
+    """The first frame of ``other``'s stretch as long as ``reference`` (same frame rate, and
+    longer) whose poses come nearest the reference's, frame for frame."""
+    fa, fb = _features(reference, other)
+    n, last = len(fa), len(fb) - len(fa)
+    step = max(1, n // 500)  # a few hundred frames compare a stretch as well as all of them
+    fa = fa[::step]
+
+    def cost(s: int) -> float:
+        return float(((fb[s : s + n : step] - fa) ** 2).sum())
+
+    stride = max(1, last // 2000)  # every stride-th start, then the frames about the best
+    best = min(range(0, last + 1, stride), key=cost)
+    return min(range(max(0, best - stride), min(last, best + stride) + 1), key=cost)
+
+
 def _pose_features(motion: Motion) -> np.ndarray:
     """(F, k) the local rotations of the joints below the root, about their mean."""
     sk = motion.skeleton
@@ -304,8 +320,9 @@ def _strictly_increasing(pairs: list[tuple[float, float]]) -> list[tuple[float, 
 def align_to(reference: Motion, other: Motion, warp="auto") -> Motion:
     """``other`` at ``reference``'s frame rate and length, frame t matching reference frame t.
 
-    ``warp``: "auto" (:func:`suggest_warp`), a list of (t_ref, t_other) pairs in the two clips'
-    own frames, or None for clips already in phase (frame t at the same time t; past the end of
+    ``warp``: "auto" (:func:`suggest_warp`; a clip under half the reference's length is
+    :func:`looped` first, one over twice its length cut to its :func:`best_stretch`), a list of
+    (t_ref, t_other) pairs in the two clips' own frames, or None for clips already in phase (frame t at the same time t; past the end of
     a shorter clip its last frame is held).
     """
     return alignment(reference, other, warp)[0]
@@ -325,8 +342,14 @@ def alignment(reference: Motion, other: Motion, warp="auto") -> tuple[Motion, np
     if warp is None:
         pairs = [(0.0, 0.0)]
     elif isinstance(warp, str):
-        if 2 * other.n_frames < n_ref:  # beyond the warp's slope of 2: play it on in cycles
+        # beyond the warp's slopes of 1/2 and 2: a short clip played on in its cycles, a long
+        # one's stretch that best matches the reference
+        if 2 * other.n_frames < n_ref:
             other, cycles = looped(other, n_ref)
+        elif other.n_frames > 2 * n_ref:
+            start = best_stretch(reference, other)
+            other = other.with_channels(other.channels[start : start + n_ref])
+            cycles = np.arange(start, start + n_ref)
         pairs = suggest_warp(reference, other)
     else:
         pairs = [(a, b * ratio) for a, b in check_pairs(warp)]
