@@ -322,8 +322,8 @@ def align_to(reference: Motion, other: Motion, warp="auto") -> Motion:
 
     ``warp``: "auto" (:func:`suggest_warp`; a clip under half the reference's length is
     :func:`looped` first, one over twice its length cut to its :func:`best_stretch`), a list of
-    (t_ref, t_other) pairs in the two clips' own frames, or None for clips already in phase (frame t at the same time t; past the end of
-    a shorter clip its last frame is held).
+    (t_ref, t_other) pairs in the two clips' own frames, or None for clips already in phase
+    (frame t at the same time t; past the end of a shorter clip its last frame is held).
     """
     return alignment(reference, other, warp)[0]
 
