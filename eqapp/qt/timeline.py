@@ -151,6 +151,10 @@ class ContactStrip(QWidget):
                 continue
             for start, end in result.intervals(foot):
                 painter.fillRect(self._span(start, end, (row + 1) * height - 3, 2), RESULT_LINE)
+        painter.setPen(CUT_LINE)  # where the body jumps: takes one after another, a glitch
+        for cut in contacts.cuts:
+            x = int(self.frame_x(cut - 0.5))
+            painter.drawLine(x, 0, x, self.height())
 
     def _span(self, first: int, last: int, y: float, height: float) -> QRectF:
         """Frames ``first..last`` (each as wide as a frame's step, centred on it), rows
@@ -161,6 +165,8 @@ class ContactStrip(QWidget):
 
 #: the repaired result's contacts under each foot's row
 RESULT_LINE = QColor(40, 40, 40)
+#: a cut: the body jumps between the frames either side
+CUT_LINE = QColor(200, 40, 40)
 
 
 class QtTimeline(QWidget):

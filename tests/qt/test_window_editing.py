@@ -128,6 +128,14 @@ def test_a_library_of_takes_is_told_where_the_body_jumps(window, qtbot, tmp_path
     message = window.statusBar().currentMessage()
     assert f"jumps at 2 frame(s) ({n}, {2 * n})" in message
     assert window.session.contacts.cuts == (n, 2 * n)
+    # the contact strip marks each seam with a red line between its two frames
+    strip = window.timeline.contacts
+    strip.repaint()
+    image = strip.grab().toImage()
+    for cut in (n, 2 * n):
+        x = int(strip.frame_x(cut - 0.5))
+        colour = QColor(image.pixel(x, strip.height() // 2))
+        assert colour.red() > 150 and colour.green() < 90, (cut, colour.getRgb())
     for foot in window.session.contacts.feet:
         assert all(not (s < n <= e) for s, e in window.session.contacts.intervals(foot))
     window.statusBar().clearMessage()
