@@ -121,6 +121,10 @@ class QtTexturePanel(QWidget):
             for name in names:
                 self.clip_box.addItem(clip_label(name), name)
             self.clip_box.setCurrentIndex(names.index(op.texture) if op.texture in names else 0)
+            # the box is narrow: the whole name on hover
+            self.clip_box.setToolTip(
+                f"{self.clip_box.currentText()}: the clip whose details are put onto this one"
+            )
             self.warp_box.setCurrentText(warp_choice(op.warp))
         self._show_joints(op.joints)
         for band, slider in self.sliders.items():

@@ -67,6 +67,7 @@ def test_texture_panel_drag_is_one_undo_step_and_matches_apply(window, qtbot, cl
     _open_source(window, qtbot, panel.open_clip, clip(JOG))
     assert session.state.operations[1].texture == JOG
     assert panel.clip_box.currentText() == JOG
+    assert panel.clip_box.toolTip().startswith(f"{JOG}:")  # the narrow box's whole name
     session.set_selection(LEGS)
     panel.use_selection()
     assert session.state.operations[1].joints == LEGS
