@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from eqapp.core.document.recipe import run_recipe
-from eqapp.core.edit.signals import travel_channels
+from eqapp.core.edit.signals import body_root, facing_axis, heading, travel_channels, turned
 from eqapp.core.edit.warp import alignment, best_stretch, looped, resample, seam
 from tests.bench.bench_scale import tiled
 from tests.zoo.rigs import build_rig
@@ -40,9 +40,13 @@ def test_a_looped_clip_goes_on_from_each_cycle_as_a_step_does(jog):
     assert out.n_frames == 4 * n and (b - a) >= n / 2
     np.testing.assert_array_equal(own[:b], np.arange(b))
     np.testing.assert_array_equal(own[b : 2 * b - a], np.arange(a, b))
-    # every frame but the travel is the clip's own frame
-    rest = np.setdiff1d(np.arange(jog.skeleton.n_channels), travel_channels(jog))
-    np.testing.assert_array_equal(out.channels[:, rest], jog.channels[own][:, rest])
+    # every joint but the body's root is as in the clip's own frame
+    sk = jog.skeleton
+    root = body_root(jog)
+    rest = np.setdiff1d(
+        np.arange(sk.n_channels), [*sk.rotation_columns[root], *travel_channels(jog)]
+    )
+    np.testing.assert_allclose(out.channels[:, rest], jog.channels[own][:, rest], atol=1e-9)
     # at each seam the pose changes about as much as from one frame to the next of the jog
     steps = [_pose_jump(jog, t) for t in range(1, n)]
     for seam_frame in range(b, out.n_frames, b - a):
@@ -109,3 +113,30 @@ def test_a_long_clip_gives_its_stretch_that_matches(clip_dir, walk):
     long_jog = tiled(load_clip(clip_dir, "cmu_unidentified_jog"), 5 * walk.n_frames)
     aligned, times = alignment(walk, long_jog, "auto")
     assert aligned.n_frames == walk.n_frames and np.ptp(times) < 2 * walk.n_frames
+
+
+def _bent(motion, degrees_per_second: float):
+    """``motion`` turned a little more each frame about the up axis (Y): a walk round a bend."""
+    frames = []
+    for t in range(motion.n_frames):
+        one = motion.with_channels(motion.channels[t : t + 1])
+        angle = np.deg2rad(degrees_per_second) * t / motion.fps
+        frames.append(turned(one, (body_root(motion), angle, np.zeros(3)), "y").channels)
+    return motion.with_channels(np.concatenate(frames))
+
+
+def _yaw(motion) -> np.ndarray:
+    j = body_root(motion)
+    return np.unwrap(heading(motion, 1, facing_axis(motion, 1, j), j))
+
+
+def test_a_walk_round_a_bend_keeps_bending_lap_after_lap(walk):
+    bend = _bent(walk, 20.0)  # 20 degrees a second
+    out, _ = looped(bend, 4 * bend.n_frames)
+    yaw = _yaw(out)
+    a, b = seam(bend)
+    step = np.abs(np.diff(_yaw(bend)))
+    for seam_frame in range(b, out.n_frames, b - a):  # no snap back to the lap's start
+        assert abs(yaw[seam_frame] - yaw[seam_frame - 1]) <= 2 * step.max()
+    seconds = (out.n_frames - 1) / out.fps
+    assert np.rad2deg(yaw[-1] - yaw[0]) == pytest.approx(20.0 * seconds, rel=0.15)

@@ -15,7 +15,8 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from ..motion.motion import Motion
-from .signals import SignalMap, build_motion, travel_channels
+from ..motion.units import guess_units
+from .signals import SignalMap, body_root, build_motion, facing_axis, heading, turned
 
 Pairs = Sequence[tuple[float, float]] | np.ndarray
 
@@ -134,21 +135,41 @@ SHORTEST_CYCLE = 0.5
 def looped(motion: Motion, n_frames: int) -> tuple[Motion, np.ndarray]:
     """``motion`` played on to ``n_frames``: its frames up to b, then its cycle a … b−1 over
     and over, a and b the frames whose poses and motions come nearest over a cycle of at
-    least half the clip (a walk's steps; the best seam a clip that is no cycle has). The
-    body's travel goes on from where each cycle ends (its heading is not turned). Also
-    (n_frames,) each frame's frame in ``motion``."""
+    least half the clip (a walk's steps; the best seam a clip that is no cycle has). Each
+    lap starts where and as the body would at frame b of the lap before: moved on and
+    turned about the up axis by the cycle's own turn (a walk round a bend keeps bending).
+    Also (n_frames,) each frame's frame in ``motion``."""
     n = motion.n_frames
     if n_frames <= n or n < 4:
         return motion, np.minimum(np.arange(n_frames), n - 1)
     a, b = seam(motion)
     t = np.arange(n_frames)
-    laps = np.where(t < b, 0, 1 + (t - b) // (b - a))
     own = np.where(t < b, t, a + (t - b) % (b - a))
-    channels = motion.channels[own]
-    travel = travel_channels(motion)
-    lap = motion.channels[b, travel] - motion.channels[a, travel]
-    channels[:, travel] += laps[:, None] * lap
-    return motion.with_channels(channels), own
+    up_axis = guess_units(motion).up_axis
+    up = "xyz".index(up_axis)
+    j = body_root(motion)
+    yaw = heading(motion, up, facing_axis(motion, up, j), j)
+    turn = float(yaw[b] - yaw[a])
+    body = motion.world_fl()[1][:, j, :]  # (3, F) the body root's world positions
+    cycle = motion.with_channels(motion.channels[a:b])
+    laps, angle, end = [motion.channels[:b]], 0.0, body[:, b]
+    while sum(len(lap) for lap in laps) < n_frames:
+        angle += turn
+        shift = end - _yawed(body[:, a], angle, up)
+        shift[up] = 0.0
+        laps.append(turned(cycle, (j, angle, shift), up_axis).channels)
+        end = _yawed(body[:, b], angle, up) + shift  # where the next lap starts
+    return motion.with_channels(np.concatenate(laps)[:n_frames]), own
+
+
+def _yawed(point: np.ndarray, angle: float, up: int) -> np.ndarray:
+    """(3,) ``point`` turned by ``angle`` about the up axis through the origin (as
+    :func:`~.signals.turned` turns a clip)."""
+    h1, h2 = (k for k in range(3) if k != up)
+    out = np.array(point, dtype=np.float64)
+    c, s = np.cos(angle), np.sin(angle)
+    out[h1], out[h2] = c * point[h1] - s * point[h2], s * point[h1] + c * point[h2]
+    return out
 
 
 def seam(motion: Motion) -> tuple[int, int]:
