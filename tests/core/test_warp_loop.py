@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from eqapp.core.document.recipe import run_recipe
-from eqapp.core.edit.signals import body_root, facing_axis, heading, travel_channels, turned
+from eqapp.core.edit.signals import body_root, facing_axis, heading, turned
 from eqapp.core.edit.warp import alignment, best_stretch, looped, resample, seam
 from tests.bench.bench_scale import tiled
 from tests.zoo.rigs import build_rig
@@ -44,7 +44,7 @@ def test_a_looped_clip_goes_on_from_each_cycle_as_a_step_does(jog):
     sk = jog.skeleton
     root = body_root(jog)
     rest = np.setdiff1d(
-        np.arange(sk.n_channels), [*sk.rotation_columns[root], *travel_channels(jog)]
+        np.arange(sk.n_channels), [*sk.rotation_columns[root], *sk.position_columns[root].values()]
     )
     np.testing.assert_allclose(out.channels[:, rest], jog.channels[own][:, rest], atol=1e-9)
     # at each seam the pose changes about as much as from one frame to the next of the jog

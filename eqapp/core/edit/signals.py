@@ -407,17 +407,6 @@ def body_root(motion: Motion) -> int:
     return 0
 
 
-def travel_channels(motion: Motion, up: int | None = None) -> np.ndarray:
-    """The channel columns of the body's travel: its root's (:func:`body_root`) position
-    channels but the one nearest the world's ``up`` (default: the guessed up axis)."""
-    if up is None:
-        up = "xyz".index(guess_units(motion).up_axis)
-    body = body_root(motion)
-    local_up = _local_up(motion, body, up)
-    columns = motion.skeleton.position_columns[body]
-    return np.array([c for axis, c in sorted(columns.items()) if axis != local_up], dtype=np.intp)
-
-
 def _local_up(motion: Motion, joint: int, up: int) -> int:
     """The axis of ``joint``'s translation channels (its parent's frame) nearest the world's
     ``up``: a still Z-up armature root above a Y-up body leaves the body's height on Y."""
