@@ -478,7 +478,8 @@ class MainWindow(QMainWindow):
             self.status_units.setText("")
         else:
             # Short, so messages and errors on the left keep their room; the rest on hover.
-            self.status_units.setText(f"{clip.n_frames} frames · {clip.fps:.4g} fps · {units.unit}")
+            frames = f"{clip.n_frames} frame{'s' if clip.n_frames != 1 else ''}"
+            self.status_units.setText(f"{frames} · {clip.fps:.4g} fps · {units.unit}")
             self.status_units.setToolTip(units.describe())
             for warning in clip.warnings:
                 self.statusBar().showMessage(f"Note: {warning}", 8000)

@@ -47,8 +47,29 @@ COLOURS = (
 )
 
 
+class _FrameAxis(pg.AxisItem):
+    """Ticks on whole frames only: a 3-frame clip's axis read 0, 0.5, 1, 1.5."""
+
+    def tickValues(self, minVal, maxVal, size):
+        levels = [
+            (gap, ticks) for gap, ticks in super().tickValues(minVal, maxVal, size) if gap >= 1
+        ]
+        if levels:
+            return levels
+        return [(1.0, [float(f) for f in range(int(np.ceil(minVal)), int(np.floor(maxVal)) + 1)])]
+
+
+def _feed(curve: pg.PlotDataItem, y: np.ndarray) -> None:
+    """``curve`` drawn through ``y``, one value a frame; a 1-frame clip's value as a short
+    level line across its frame (a single point draws nothing)."""
+    if len(y) == 1:
+        curve.setData([-0.3, 0.3], np.repeat(y, 2), skipFiniteCheck=True)
+    else:
+        curve.setData(y, skipFiniteCheck=True)
+
+
 def _plot(title: str) -> pg.PlotWidget:
-    widget = pg.PlotWidget(background=(250, 250, 250))
+    widget = pg.PlotWidget(background=(250, 250, 250), axisItems={"bottom": _FrameAxis("bottom")})
     item = widget.getPlotItem()
     if title:
         item.setTitle(title, color=(40, 40, 40), size="9pt")
@@ -339,7 +360,7 @@ class QtSignalPlots(QWidget):
         data = self._display(self._joint_channels(self.session.clip), None)
         self._unwrapped_input = data
         for k, curve in enumerate(self.inputs):
-            curve.setData(data[:, k], skipFiniteCheck=True)
+            _feed(curve, data[:, k])
 
     def _update_output(self) -> None:
         output = self.session.output
@@ -353,7 +374,7 @@ class QtSignalPlots(QWidget):
             return
         data = self._display(self._joint_channels(output), self._unwrapped_input)
         for k, curve in enumerate(self.outputs):
-            curve.setData(data[:, k], skipFiniteCheck=True)
+            _feed(curve, data[:, k])
         self._fit_y(data)
         if self.band_plot.isVisible():
             self._update_bands()

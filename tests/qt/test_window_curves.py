@@ -155,3 +155,27 @@ def test_the_legend_wraps_within_a_narrow_plot(window, qtbot):
         doc.setTextWidth(legend.contentsRect().width())
         assert doc.idealWidth() <= legend.contentsRect().width() + 1, width
         assert doc.size().height() <= legend.height() + 1, width
+
+
+def test_a_clip_of_a_few_frames_has_whole_frame_ticks_and_visible_curves(window, qtbot, tmp_path):
+    """A 3-frame clip's axis read 0, 0.5, 1, 1.5; a 1-frame clip drew no curve at all."""
+    from eqapp.core.motion.bvh import load_bvh, save_bvh
+    from tests.conftest import CLIP_DIR
+    from tests.qt.conftest import wait_output
+
+    walk = load_bvh(CLIP_DIR / "cmu_02_01_walk.bvh")
+    plot = window.plots.channel_plot.getPlotItem()
+    for frames in (3, 1):
+        path = tmp_path / f"short_{frames}.bvh"
+        save_bvh(walk.with_channels(walk.channels[1 : 1 + frames]), path)
+        before = window.session.output
+        window.open_path(path)
+        wait_output(qtbot, window, previous=before)
+        window.session.set_selection(["LeftUpLeg"])
+        axis = plot.getAxis("bottom")
+        lo, hi = plot.getViewBox().viewRange()[0]
+        ticks = [v for _gap, values in axis.tickValues(lo, hi, axis.width()) for v in values]
+        assert ticks and all(float(v).is_integer() for v in ticks), ticks
+        xs, ys = window.plots.inputs[0].getData()
+        assert len(xs) >= 2 and np.ptp(xs) > 0 and np.isfinite(ys).all()  # a drawn line
+        assert f"{frames} frame{'s' if frames > 1 else ''} ·" in window.status_units.text()
