@@ -176,6 +176,11 @@ class Stack:
                 continue
             if index == last:
                 return self._step(index, op, current, cache)
+            if isinstance(op, Equalize) and not op.gains and not op.root_gains:
+                # every gain 1 gives its input exactly: the next operation reads the opened
+                # clip itself, so a blend or texture there takes the session's equalizer
+                # (another one of the same clip held 6x its channels beside it)
+                continue
             # An intermediate result is the next operation's input: kept, so a drag on a
             # later operation does not recompute the earlier ones.
             key = (*self._prefix(index + 1), "out")

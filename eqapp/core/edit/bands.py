@@ -14,6 +14,7 @@ ring there the way a zero or periodic extension does.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 
@@ -172,6 +173,11 @@ class SpectralBands:
     rounding, from about one number per frame and signal instead of B. What a long clip's
     equalizer holds; the sum costs an inverse FFT per signal, so a short clip's keeps the
     bands themselves (faster to sum, and small).
+
+    :meth:`joined` stands for several such sets of the same signal columns (a blend's
+    clips, each in the reference's signal frame) as one (n, S·B, F): a weighted sum over
+    all of them is still one inverse FFT per signal, the sets' spectra times their weighted
+    kernels summed before it.
     """
 
     def __init__(self, x: np.ndarray, wavelet="db4", levels: int = 4, mode="antireflect"):
@@ -190,23 +196,63 @@ class SpectralBands:
             padded = _extend(x[rows], self._pad, right, mode) if n_frames else x[rows]
             self.spectra[rows] = scipy.fft.rfft(padded, n=self._size, axis=-1)
         self.spectra.setflags(write=False)
+        #: per set, its (n, N//2 + 1) spectra (one set unless :meth:`joined`)
+        self.sets: tuple[np.ndarray, ...] = (self.spectra,)
+
+    def joined(self, *others: SpectralBands) -> SpectralBands:
+        """These bands and ``others``' (the same signal columns, frames, wavelet and
+        levels) as one set of (n, S·B, F) components, set by set; their spectra shared,
+        not copied."""
+        return self.with_sets(self.sets + tuple(s for o in others for s in o._checked(self)))
+
+    def with_sets(self, sets) -> SpectralBands:
+        """These bands over the (n, N//2 + 1) spectra ``sets`` instead (read-only from now;
+        none: (n, 0, F) components)."""
+        sets = tuple(sets)
+        for spectra in sets:
+            if spectra.shape != self.spectra.shape:
+                raise ValueError(f"spectra must be {self.spectra.shape}; got {spectra.shape}")
+            spectra.setflags(write=False)
+        new = copy.copy(self)
+        new.sets, new.spectra = sets, sets[0] if sets else self.spectra
+        new.shape = (self.shape[0], self.kernels.shape[0] * len(sets), self.shape[2])
+        return new
+
+    def part(self, k: int) -> SpectralBands:
+        """Set ``k``'s bands alone, (n, B, F)."""
+        return self.with_sets(self.sets[k : k + 1])
+
+    def _checked(self, like: SpectralBands) -> tuple[np.ndarray, ...]:
+        same = self._size == like._size and self._pad == like._pad
+        same = same and self.shape[::2] == like.shape[::2]
+        if not same or not np.array_equal(self.kernels, like.kernels):
+            raise ValueError("spectral bands of other signals, lengths or kernels")
+        return self.sets
 
     def weighted_sum(self, weights: np.ndarray, rows=None) -> np.ndarray:
         """(k, F) Σ_b weights[i, b] · band_b of signal rows[i] (all signals by default):
-        ``weights`` (k, B)."""
-        spectra = self.spectra if rows is None else self.spectra[rows]
-        n_frames = self.shape[2]
-        out = np.empty((len(spectra), n_frames))
+        ``weights`` (k, S·B), set by set. A set weighted 0 in a step is not read."""
+        every = rows is None
+        rows = np.arange(self.shape[0])[slice(None) if every else rows]
+        n_frames, n_bands = self.shape[2], self.kernels.shape[0]
+        out = np.empty((len(rows), n_frames))
         for start in range(0, len(out), _SIGNAL_CHUNK):  # the spectra's temporaries stay small
             k = slice(start, start + _SIGNAL_CHUNK)
-            Y = weights[k] @ self.kernels
-            Y *= spectra[k]
+            Y = None
+            for s, spectra in enumerate(self.sets):
+                w = weights[k, s * n_bands : (s + 1) * n_bands]
+                if Y is not None and not w.any():
+                    continue
+                term = w @ self.kernels
+                term *= spectra[k] if every else spectra[rows[k]]
+                Y = term if Y is None else np.add(Y, term, out=Y)
+            assert Y is not None
             whole = scipy.fft.irfft(Y, n=self._size, axis=-1)
             out[k] = whole[:, self._pad : self._pad + n_frames]
         return out
 
     def bands(self, rows=None) -> np.ndarray:
-        """(k, B, F) the bands of signal ``rows`` (all by default), float64."""
+        """(k, S·B, F) the bands of signal ``rows`` (all by default), float64."""
         rows = np.arange(self.shape[0]) if rows is None else np.asarray(rows).reshape(-1)
         n_bands = self.shape[1]
         eye = np.eye(n_bands)

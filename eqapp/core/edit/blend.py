@@ -119,7 +119,14 @@ class BlendMix:
         self._engine: Equalizer | None = None
         self._engine_lock = threading.Lock()
         warps = self._warps = _per_clip_warps(warp, len(clips))
-        self.smap = SignalMap(ref, rotations)
+        if equalizer is not None:  # the reference's map is the equalizer's: held once
+            self.smap = engine_base(equalizer, ref, self._options).signal_map
+        else:
+            self.smap = SignalMap(ref, rotations)
+        #: whether the engine (weight drags) holds every clip's bands as their spectra: the
+        #: bands of all of them, held as the long-clip equalizer decides (held_as_spectra)
+        n_values = self.smap.n_signals * ref.n_frames * len(clips)
+        self.spectral = held_as_spectra(n_values, transform, self.levels)
         self._in_phase: list[Motion | None] = [None] * len(clips)  # each other clip in phase
         self._turns: list = [None] * len(clips)  # and the heading turn put on it
         #: per clip, the signal columns of the reference's joints it lacks (the reference's)
@@ -140,7 +147,10 @@ class BlendMix:
                 self.clip_bands.append(None)
                 continue
             if not k and equalizer is not None:  # the reference's bands are the equalizer's
-                self.clip_bands.append(engine_base(equalizer, ref, self._options).band_arrays)
+                held = equalizer.held_bands
+                if isinstance(held, np.ndarray):
+                    held = held.transpose(1, 2, 0)  # (B, F, n), a view
+                self.clip_bands.append(held)
                 continue
             signals = self.smap.signals
             if k:
@@ -162,16 +172,20 @@ class BlendMix:
             self.clip_bands.append(self._decomposed(signals))
 
     def _decomposed(self, signals: np.ndarray) -> np.ndarray | SpectralBands:
-        """The (B, F, C) bands of (F, C) ``signals``, or for a long clip's (or a blend made
+        """The (B, F, C) bands of (F, C) ``signals``, or for a long blend's (or one made
         once) stationary transform their :class:`SpectralBands`: :meth:`rebuild` reads only
-        their weighted sum, and the bands are B times what the spectra hold (10x the
-        channels held for a blend of two 30,000-frame walks); the engine (weight drags)
-        makes the bands when it is built."""
+        their weighted sum, the engine of a long blend sums them as spectra (see
+        :attr:`spectral`), and the bands are B times what the spectra hold (10x the
+        channels held for a blend of two 30,000-frame walks); the engine of a short one
+        made once makes the bands when it is built."""
         o = self._options
-        once = self._once and o["transform"] == "swt"
-        if once or held_as_spectra(signals.size, o["transform"], self.levels):
-            return SpectralBands(signals.T, o["wavelet"], self.levels, o["mode"])
+        if self.spectral or (self._once and o["transform"] == "swt"):
+            return self._spectra_of(signals)
         return decompose(signals, o["wavelet"], o["transform"], self.levels, o["mode"])
+
+    def _spectra_of(self, signals: np.ndarray) -> SpectralBands:
+        o = self._options
+        return SpectralBands(signals.T, o["wavelet"], self.levels, o["mode"])
 
     def rereferenced(self, reference: Motion, joints) -> BlendMix | None:
         """This blend with ``reference`` for its first clip, a clip like the current first
@@ -197,7 +211,12 @@ class BlendMix:
         new = copy.copy(self)
         new.smap = smap = self.smap.rereferenced(reference, joints)
         new._equalizer, new._engine_lock = None, threading.Lock()
-        full = np.array(self._engine.band_arrays.transpose(2, 0, 1))  # (n, K·B, F), a copy
+        held = self._engine.held_bands
+        full: np.ndarray | list[np.ndarray]
+        if isinstance(held, SpectralBands):  # per clip (n, N//2 + 1) spectra, copies
+            full = [np.array(spectra) for spectra in held.sets]
+        else:
+            full = np.array(held)  # (n, K·B, F), a copy
         touched = set(int(j) for j in joints)
         new._turns = list(self._turns)
         self._redo(full, 0, smap.signals[:, smap.columns(touched)], touched)
@@ -210,12 +229,18 @@ class BlendMix:
             clip = new._other(k)
             new._turns[k] = heading_turn(reference, clip, smap.up_axis)
             touched |= self._redo_other(full, k, clip, smap, new._turns[k], touched | below)
-        full.setflags(write=False)
-        B = len(self.bands)
-        new.clip_bands = [
-            full[:, k * B : (k + 1) * B].transpose(1, 2, 0) for k in range(len(self.clip_bands))
-        ]
-        new._engine = self._engine.rereferenced(reference, smap, full, sorted(touched))
+        n_clips = len(self.clip_bands)
+        if isinstance(held, SpectralBands):
+            spectra = held.with_sets(full)
+            store: np.ndarray | SpectralBands = spectra
+            new.clip_bands = [spectra.part(k) for k in range(n_clips)]
+        else:
+            assert isinstance(full, np.ndarray)
+            full.setflags(write=False)
+            store, B = full, len(self.bands)
+            parts = (full[:, k * B : (k + 1) * B] for k in range(n_clips))
+            new.clip_bands = [part.transpose(1, 2, 0) for part in parts]
+        new._engine = self._engine.rereferenced(reference, smap, store, sorted(touched))
         return new
 
     def _redo_other(self, full, k: int, clip: Motion, smap: SignalMap, turn, redo: set) -> set:
@@ -250,14 +275,19 @@ class BlendMix:
         edited = joints & set(self._hanging[k])
         return {c for c in range(len(parents)) if int(parents[c]) in edited}
 
-    def _redo(self, full: np.ndarray, k: int, signals: np.ndarray, joints) -> None:
-        """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``."""
+    def _redo(self, full, k: int, signals: np.ndarray, joints) -> None:
+        """Clip ``k``'s bands of ``joints`` in ``full`` (n, K·B, F) from their ``signals``,
+        or (a spectral engine's, per clip (n, N//2 + 1)) their spectra."""
         if not joints:
+            return
+        cols = self.smap.columns(joints)
+        if isinstance(full, list):
+            full[k][cols] = self._spectra_of(signals).spectra
             return
         o = self._options
         bands = decompose(signals, o["wavelet"], o["transform"], self.levels, o["mode"])
         B = len(self.bands)
-        full[self.smap.columns(joints), k * B : (k + 1) * B] = bands.transpose(2, 0, 1)
+        full[cols, k * B : (k + 1) * B] = bands.transpose(2, 0, 1)
 
     def rebuild(self, W: np.ndarray) -> Motion:
         """The result for ``W`` (B, n_clips) weights in :attr:`bands` order
@@ -286,6 +316,9 @@ class BlendMix:
                 if any(b is None for b in self.clip_bands):
                     raise ValueError("every clip must be prepared for weight changes")
                 eq = engine_base(self._equalizer, self.smap.motion, self._options)
+                if self.spectral:
+                    self._engine = self._spectral_engine(eq)
+                    return self._engine
                 n, n_frames = self.smap.n_signals, eq.motion.n_frames
                 others = [self._bands(k).transpose(2, 0, 1) for k in range(1, len(self.clip_bands))]
                 extra = np.concatenate(others, axis=1) if others else np.zeros((n, 0, n_frames))
@@ -298,6 +331,26 @@ class BlendMix:
                 for k in range(1, len(self.clip_bands)):
                     self.clip_bands[k] = whole[k * B : (k + 1) * B]
             return self._engine
+
+    def _spectral_engine(self, eq: Equalizer) -> Equalizer:
+        """The engine of a long blend: every clip's spectra (its own, an equalizer's that
+        holds them, or the reference's made from its signals), summed per signal with one
+        inverse FFT, not their bands concatenated (10x a clip's channels for two clips at 5
+        bands, beside the reference equalizer's own 5x); the same results to rounding."""
+        others = []
+        for k in range(1, len(self.clip_bands)):
+            bands = self.clip_bands[k]
+            assert isinstance(bands, SpectralBands)  # decomposed so (see _decomposed)
+            others.append(bands)
+        first = self.clip_bands[0]
+        like = first if isinstance(first, SpectralBands) else others[0] if others else None
+        if like is None:  # the reference alone: its spectra, and nothing beside them
+            like = eq.spectral_bands()
+        engine = eq.mixer(like.with_sets([spectra for part in others for spectra in part.sets]))
+        held = engine.held_bands
+        if isinstance(first, SpectralBands) and isinstance(held, SpectralBands):
+            self.clip_bands[0] = held.part(0)  # the engine's (one copy when made twice)
+        return engine
 
     def _bands(self, k: int) -> np.ndarray:
         """Clip ``k``'s (B, F, C) bands (the callers have checked it was prepared), made from

@@ -222,34 +222,45 @@ class Equalizer:
         with self._lock, single_threaded():
             return self._apply_weights(W)
 
-    def mixer(self, extra: np.ndarray) -> Equalizer:
+    def mixer(self, extra: np.ndarray | SpectralBands) -> Equalizer:
         """This clip's incremental engine over its bands and ``extra`` (n, K, F) additive
         components of the same signal columns, frames last (texture and blend: bands of other
         clips in this clip's signal frame). Its :meth:`apply_weights` takes (B + K, n) weights;
-        1 on the bands and 0 on ``extra`` give this clip back exactly."""
-        extra = np.asarray(extra, dtype=np.float64)
+        1 on the bands and 0 on ``extra`` give this clip back exactly. ``extra`` held as
+        :class:`~.bands.SpectralBands` (a long blend's clips): the engine holds this clip's
+        bands as their spectra too (its own if it holds them so), and theirs beside them."""
+        if not isinstance(extra, SpectralBands):
+            extra = np.asarray(extra, dtype=np.float64)
         n, _, n_frames = self._bands.shape
-        if extra.ndim != 3 or extra.shape[0] != n or extra.shape[2] != n_frames:
+        if len(extra.shape) != 3 or extra.shape[0] != n or extra.shape[2] != n_frames:
             raise ValueError(f"extra components must be ({n}, K, {n_frames}); got {extra.shape}")
         new = copy.copy(self)
-        new._bands = np.concatenate([self._dense_bands(), extra], axis=1)
-        new._bands.setflags(write=False)
+        if isinstance(extra, SpectralBands):
+            new._bands = self.spectral_bands().joined(extra)
+        else:
+            new._bands = np.concatenate([self._dense_bands(), extra], axis=1)
+            new._bands.setflags(write=False)
         new._identity = np.concatenate([self._identity, np.zeros((extra.shape[1], n))])
         new._lock, new._spare, new._scratch = threading.Lock(), _SparePositions(), _Scratch()
         new._prepare_fast_path()
         return new
 
-    def rereferenced(self, motion: Motion, smap: SignalMap, bands: np.ndarray, joints) -> Equalizer:
+    def rereferenced(
+        self, motion: Motion, smap: SignalMap, bands: np.ndarray | SpectralBands, joints
+    ) -> Equalizer:
         """This engine for ``motion``, a clip like this one's but for the channels of
         ``joints`` (indices; an earlier edit's step), with ``smap`` its signal map and
         ``bands`` (n, K, F) its components: the last result is kept for every other joint, so
         the next :meth:`apply_weights` recomputes only ``joints`` and their descendants."""
         new = copy.copy(self)
         new.motion, new._map = motion, smap
-        new._bands = np.asarray(bands, dtype=np.float64)
+        if isinstance(bands, SpectralBands) != isinstance(self._bands, SpectralBands):
+            raise ValueError("components must be held as this engine holds its own")
+        new._bands = bands if isinstance(bands, SpectralBands) else np.asarray(bands, np.float64)
         if new._bands.shape != self._bands.shape:
             raise ValueError(f"components must be {self._bands.shape}; got {new._bands.shape}")
-        new._bands.setflags(write=False)
+        if isinstance(new._bands, np.ndarray):
+            new._bands.setflags(write=False)
         new._lock, new._spare, new._scratch = threading.Lock(), _SparePositions(), _Scratch()
         new._prepare_fast_path()
         with self._lock:
@@ -284,6 +295,25 @@ class Equalizer:
         if 4 * len(columns) > W.shape[1]:
             return self.weighted_sum(W)[columns]  # cheaper than gathering most of the bands
         return np.matmul(W.T[columns][:, None, :], self._bands[columns])[:, 0]
+
+    @property
+    def signal_map(self) -> SignalMap:
+        """The clip's signal map (a long clip's without its signals held: made when read)."""
+        return self._map
+
+    @property
+    def held_bands(self) -> np.ndarray | SpectralBands:
+        """The components as held: (n, K, F) read-only bands, or their spectra."""
+        return self._bands
+
+    def spectral_bands(self) -> SpectralBands:
+        """The components as :class:`~.bands.SpectralBands`: those held, else this clip's
+        bands' (made from its signals; a :meth:`mixer`'s dense extra components have none)."""
+        if isinstance(self._bands, SpectralBands):
+            return self._bands
+        if self._bands.shape[1] != len(self.bands) or self.transform != "swt":
+            raise ValueError("only a clip's own stationary-transform bands have spectra")
+        return SpectralBands(self._map.signals.T, self.wavelet, self.levels, self.mode)
 
     def _dense_bands(self) -> np.ndarray:
         """(n, K, F) the components as one array (computed when held as spectra)."""
