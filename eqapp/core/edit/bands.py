@@ -231,23 +231,39 @@ class SpectralBands:
 
     def weighted_sum(self, weights: np.ndarray, rows=None) -> np.ndarray:
         """(k, F) Σ_b weights[i, b] · band_b of signal rows[i] (all signals by default):
-        ``weights`` (k, S·B), set by set. A set weighted 0 in a step is not read."""
+        ``weights`` (k, S·B), set by set. A set weighted 0 in a step is not read; rows
+        weighted alike (a blend's) share one weighted kernel, made once."""
         every = rows is None
         rows = np.arange(self.shape[0])[slice(None) if every else rows]
         n_frames, n_bands = self.shape[2], self.kernels.shape[0]
         out = np.empty((len(rows), n_frames))
+        if not len(out):
+            return out
+        # the chunk's sum and one set's term, reused: fresh pages each chunk cost as much
+        Y = np.empty((min(_SIGNAL_CHUNK, len(out)), self.kernels.shape[1]), np.complex128)
+        term = np.empty_like(Y)
+        alike: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # set -> (weights, kernel)
         for start in range(0, len(out), _SIGNAL_CHUNK):  # the spectra's temporaries stay small
             k = slice(start, start + _SIGNAL_CHUNK)
-            Y = None
+            at = k if every else _as_slice(rows[k])
+            m, first = len(out[k]), True
             for s, spectra in enumerate(self.sets):
                 w = weights[k, s * n_bands : (s + 1) * n_bands]
-                if Y is not None and not w.any():
+                if not first and not w.any():
                     continue
-                term = w @ self.kernels
-                term *= spectra[k] if every else spectra[rows[k]]
-                Y = term if Y is None else np.add(Y, term, out=Y)
-            assert Y is not None
-            whole = scipy.fft.irfft(Y, n=self._size, axis=-1)
+                into = Y[:m] if first else term[:m]
+                if (w == w[0]).all():
+                    last = alike.get(s)
+                    if last is None or not np.array_equal(last[0], w[0]):
+                        last = alike[s] = (np.array(w[0]), w[0] @ self.kernels)
+                    np.multiply(spectra[at], last[1], out=into)
+                else:
+                    np.matmul(w, self.kernels, out=into)
+                    into *= spectra[at]
+                if not first:
+                    Y[:m] += into
+                first = False
+            whole = scipy.fft.irfft(Y[:m], n=self._size, axis=-1, overwrite_x=True)
             out[k] = whole[:, self._pad : self._pad + n_frames]
         return out
 
@@ -260,6 +276,13 @@ class SpectralBands:
         for b in range(n_bands):
             out[:, b] = self.weighted_sum(np.broadcast_to(eye[b], (len(rows), n_bands)), rows)
         return out
+
+
+def _as_slice(index: np.ndarray) -> np.ndarray | slice:
+    """``index`` as a slice where it is a run of consecutive ones (read in place)."""
+    if len(index) and index[-1] - index[0] == len(index) - 1 and np.all(np.diff(index) == 1):
+        return slice(int(index[0]), int(index[-1]) + 1)
+    return index
 
 
 def _padded_length(minimum: int, block: int, transform: str) -> int:
