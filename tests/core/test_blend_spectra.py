@@ -160,3 +160,50 @@ def test_joined_spectral_bands_sum_as_the_concatenated_bands():
     assert both.part(1).sets == (b.spectra,) and both.part(1).shape == a.shape
     with pytest.raises(ValueError, match="spectral bands"):
         a.joined(SpectralBands(y[:, :200], "db4", 3))
+
+
+CACHED = ("local_rotations_fl", "local_translations_fl", "rotations_fl", "positions_fl", "global_p")
+
+
+@pytest.mark.parametrize("long", [True, False])
+def test_a_long_blend_leaves_no_transforms_cached_on_the_other_clips(clips, monkeypatch, long):
+    """Its preparation works on a bare copy of each other clip: the rotations and positions it
+    computes there (7.8x a clip's channels) are let go, not kept on the source clip nor the
+    mix; a short blend keeps them (a derivation for an edited reference reuses them)."""
+    walk, jumps = clips
+    other = jumps.with_channels(jumps.channels)  # nothing cached yet
+    if long:
+        _long(monkeypatch, 0)
+    mix = BlendMix([walk, other], [[0, 0], [100, 90], [300, 320]])
+    mix.apply(check_blend_weights(STEPS[1], mix.bands, 2))
+    kept = [m for m in (other, *mix._in_phase[1:], *mix._rehung[1:]) if m is not None]
+    cached = [key for m in kept for key in CACHED if m.computed(key) is not None]
+    assert (not cached) if long else cached
+
+
+def test_the_window_s_blend_after_a_neutral_equalize_takes_the_session_s_equalizer(
+    clips, monkeypatch
+):
+    """The stack's first equalize at every gain 1 gives the opened clip exactly: the blend
+    after it reads that clip, so it takes the session's equalizer (no second one of the same
+    clip is built) and gives what the recipe's blend gives."""
+    from pathlib import Path
+
+    from eqapp.core.document import stack
+    from eqapp.core.document.operations import BASE, Blend, Source
+    from eqapp.core.document.session import Session
+
+    walk, jumps = clips
+    built = []
+    real = stack.Stack._equalizer
+    monkeypatch.setattr(stack.Stack, "_equalizer", lambda s, m: built.append(m) or real(s, m))
+    session = Session(sync=True)
+    session.set_state(session.with_clip(walk, None), saved=True)
+    state = stack.with_source(session.state, Source("jumps", Path("jumps.bvh"), jumps))
+    weights = STEPS[1]
+    session.set_state(stack.with_operation(state, Blend.of([BASE, "jumps"], weights), at=None))
+    assert [op.op for op in session.state.operations] == ["equalize", "blend"]
+    assert not built
+    mix = BlendMix([walk, jumps])
+    expected = mix.rebuild(check_blend_weights(weights, mix.bands, 2))
+    np.testing.assert_allclose(session.output.channels, expected.channels, rtol=0, atol=1e-9)

@@ -176,10 +176,7 @@ class Stack:
                 continue
             if index == last:
                 return self._step(index, op, current, cache)
-            if isinstance(op, Equalize) and not op.gains and not op.root_gains:
-                # every gain 1 gives its input exactly: the next operation reads the opened
-                # clip itself, so a blend or texture there takes the session's equalizer
-                # (another one of the same clip held 6x its channels beside it)
+            if _passes_on(op, self.operations[index + 1 :]):
                 continue
             # An intermediate result is the next operation's input: kept, so a drag on a
             # later operation does not recompute the earlier ones.
@@ -313,6 +310,16 @@ def _channel_joint(skeleton) -> np.ndarray:
         out[list(skeleton.rotation_columns[j])] = j
         out[list(skeleton.position_columns[j].values())] = j
     return out
+
+
+def _passes_on(op: Operation, after: Sequence[Operation]) -> bool:
+    """Whether ``op`` is an equalize of every gain 1 (its input exactly) before a texture or
+    blend: skipped, that one reads the same clip (the opened one: the session's equalizer,
+    not another one of the same clip, 6x its channels, beside it)."""
+    if not isinstance(op, Equalize) or op.gains or op.root_gains:
+        return False
+    following = next((o for o in after if o.enabled), None)
+    return following is not None and not isinstance(following, Equalize)
 
 
 def _enabled(ops: Sequence[Operation]) -> tuple[Operation, ...]:

@@ -154,6 +154,12 @@ class BlendMix:
                 continue
             signals = self.smap.signals
             if k:
+                # a long blend (or one made once) prepares a bare copy of the clip (the same
+                # channels) and keeps bare ones: the rotations and positions its preparation
+                # caches on the clips are let go (7.8x a 30,000-frame clip's channels, kept on
+                # the source clip itself otherwise); rereferenced() makes them again
+                bare = self.spectral or once
+                clip = _bare(clip) if bare else clip
                 missing = lacking(ref if carried_from is None else carried_from, clip)
                 self._carried |= carried_from is None and not one_convention(ref, clip)
                 # on the reference's joints and unit
@@ -169,6 +175,9 @@ class BlendMix:
                 signals = self.smap.signals_of(in_phase, strict=False)
                 self._missing[k] = self.smap.columns(missing)
                 signals[:, self._missing[k]] = self.smap.signals[:, self._missing[k]]
+                if bare:
+                    del in_phase, clip
+                    self._in_phase[k], self._rehung[k] = _bares(self._in_phase[k], self._rehung[k])
             self.clip_bands.append(self._decomposed(signals))
 
     def _decomposed(self, signals: np.ndarray) -> np.ndarray | SpectralBands:
@@ -368,6 +377,20 @@ class BlendMix:
             if self.clip_bands[k] is None:
                 raise ValueError(f"clip {k} was not prepared for a nonzero weight")
         return used
+
+
+def _bare(motion: Motion) -> Motion:
+    """A clip of ``motion``'s channels without its cached transforms (made when read)."""
+    return motion.with_channels(motion.channels)
+
+
+def _bares(*motions: Motion | None) -> list[Motion | None]:
+    """:func:`_bare` of each, one copy for the same clip twice."""
+    made: dict[int, Motion] = {}
+    for m in motions:
+        if m is not None and id(m) not in made:
+            made[id(m)] = _bare(m)
+    return [None if m is None else made[id(m)] for m in motions]
 
 
 def _same_turn(a, b) -> bool:
