@@ -380,8 +380,11 @@ class BlendMix:
 
 
 def _bare(motion: Motion) -> Motion:
-    """A clip of ``motion``'s channels without its cached transforms (made when read)."""
-    return motion.with_channels(motion.channels)
+    """A clip of ``motion``'s channels (shared, not copied) without its cached transforms
+    (made when read)."""
+    return Motion.from_arrays(
+        motion.skeleton, motion.frame_time, motion.channels, copy=False, source=motion.source
+    )
 
 
 def _bares(*motions: Motion | None) -> list[Motion | None]:
