@@ -171,14 +171,31 @@ class BlendMix:
                 in_phase = self._rehung[k] = rehung(ref, in_phase, self._hanging[k])
                 if ref.n_frames and in_phase.n_frames:
                     self._turns[k] = heading_turn(ref, in_phase, self.smap.up_axis)
-                    in_phase = turned(in_phase, self._turns[k], self.smap.up_axis)
-                signals = self.smap.signals_of(in_phase, strict=False)
+                if bare:  # what was cached so far let go before the turn makes its own
+                    self._in_phase[k], self._rehung[k] = _bares(self._in_phase[k], self._rehung[k])
+                    clip = in_phase = _bare(in_phase)  # turned and read once, then let go
+                signals = self._turned_signals(in_phase, self._turns[k])
+                del in_phase, clip
                 self._missing[k] = self.smap.columns(missing)
                 signals[:, self._missing[k]] = self.smap.signals[:, self._missing[k]]
-                if bare:
-                    del in_phase, clip
-                    self._in_phase[k], self._rehung[k] = _bares(self._in_phase[k], self._rehung[k])
             self.clip_bands.append(self._decomposed(signals))
+
+    def _turned_signals(self, clip: Motion, turn) -> np.ndarray:
+        """(F, n) the signals of ``clip`` turned by ``turn`` (heading_turn's, or None): with
+        rotation vectors, its own signals with its body root's columns taken from the turned
+        root transform, as :meth:`_redo_other` makes them (the clip turned whole was 2.9x a
+        clip's channels of copied rotations, its Euler angles made and read back)."""
+        smap = self.smap
+        if turn is None:
+            return smap.signals_of(clip, strict=False)
+        if smap.rotations != "rotvec" or clip.skeleton.names[turn[0]] not in smap.joint_names:
+            return smap.signals_of(turned(clip, turn, smap.up_axis), strict=False)
+        j, angle, shift = turn
+        signals = smap.signals_of(clip, strict=False)
+        L, T = turned_root(clip, j, angle, shift, smap.up_index)
+        own = {smap.joint_names.index(clip.skeleton.names[j])}
+        signals[:, smap.columns(own)] = smap.joint_signals(clip, own, (j, L, T))
+        return signals
 
     def _decomposed(self, signals: np.ndarray) -> np.ndarray | SpectralBands:
         """The (B, F, C) bands of (F, C) ``signals``, or for a long blend's (or one made
