@@ -207,3 +207,22 @@ def test_the_window_s_blend_after_a_neutral_equalize_takes_the_session_s_equaliz
     mix = BlendMix([walk, jumps])
     expected = mix.rebuild(check_blend_weights(weights, mix.bands, 2))
     np.testing.assert_allclose(session.output.channels, expected.channels, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("degrees", [0.0, 120.0, -75.0])
+def test_an_other_clip_turned_at_its_root_has_the_signals_of_the_clip_turned_whole(clips, degrees):
+    """The preparation turns another clip's body root alone (its other joints' signals are
+    its own): the signals of the clip turned whole (its Euler angles made and read back), to
+    1e-9, and so the blend's bands."""
+    from eqapp.core.edit.signals import heading_turn, turned
+
+    from .test_blend import _turned
+
+    walk, jumps = clips
+    mix = BlendMix([walk, jumps])
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    other = _turned(jumps, degrees, (40.0 * c, 0.0, 300.0 * s))
+    turn = heading_turn(walk, other, mix.smap.up_axis)
+    assert abs(turn[1]) > 0.1 or degrees == 0.0
+    whole = mix.smap.signals_of(turned(other, turn, mix.smap.up_axis), strict=False)
+    np.testing.assert_allclose(mix._turned_signals(other, turn), whole, rtol=0, atol=1e-9)
