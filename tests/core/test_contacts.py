@@ -241,3 +241,19 @@ def test_stance_edges_follow_the_stances_they_belong_to():
     # a saved list read back against the clip's own detection keeps them (a session)
     back = Contacts.from_list(coarse, c.to_list())
     assert back.stance_edges("left") == c.stance_edges("left")
+
+
+@pytest.mark.parametrize("recipe", ["unreal_z_cm", "mixamo_x_cm_30"])
+def test_concatenated_takes_give_each_take_its_own_contacts(recipe):
+    """A library's takes one after another: the body jumps back to the first take's start at
+    each seam. Each take keeps the contacts it has alone (a stance planted over a seam is
+    two: the take after it starts free), on a Z-up rig in cm and a 30 fps one along X."""
+    from tests.core.test_cuts import library
+
+    take, together = library(recipe, 4)
+    n, alone = take.n_frames, detect_contacts(take)
+    together = detect_contacts(together)
+    for foot in alone.feet:
+        own = alone.intervals(foot)
+        expected = [(k * n + max(s, k > 0), k * n + e) for k in range(4) for s, e in own]
+        assert together.intervals(foot) == expected

@@ -56,6 +56,37 @@ def test_loop_region_keys_and_export_of_the_range(active_window, qtbot, tmp_path
     assert window.timeline.region is None
 
 
+def test_the_playback_menu_sets_the_loop_region_its_keys_set(window):
+    """Every timeline key is a Playback menu entry showing its key: the loop region (what
+    Export Frame Range saves) is found without knowing [ and ]."""
+    menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "P&layback")
+    entries = {a.text().replace("&", ""): a for a in menu.actions() if not a.isSeparator()}
+    keys = {text: a.shortcut().toString() for text, a in entries.items()}
+    assert keys == {
+        "Play / Pause": "Space",
+        "First Frame": "Home",
+        "Previous Frame": "Left",
+        "Next Frame": "Right",
+        "Last Frame": "End",
+        "Loop Region Starts Here": "[",
+        "Loop Region Ends Here": "]",
+        "Clear Loop Region": "Alt+[",
+    }
+    session = window.session
+    session.set_frame(30)
+    entries["Loop Region Starts Here"].trigger()
+    entries["Next Frame"].trigger()
+    entries["Next Frame"].trigger()
+    assert session.frame == 32
+    entries["Loop Region Ends Here"].trigger()
+    assert window.timeline.region == (30, 32)
+    entries["Last Frame"].trigger()
+    assert session.frame == session.clip.n_frames - 1
+    entries["Clear Loop Region"].trigger()
+    assert window.timeline.region is None
+    assert "Alt+[" in window.timeline.region_label.toolTip()
+
+
 def test_playing_starts_inside_the_region(window):
     window.timeline.set_region((50, 80))
     window.session.set_frame(5)
@@ -79,6 +110,32 @@ def test_a_calibration_t_pose_is_offered_for_trimming(window, qtbot):
     assert window.session.dirty and window.isWindowModified()
     window.undo.undo()
     assert window.session.clip.n_frames == n and not window.session.dirty
+
+
+def test_a_library_of_takes_is_told_where_the_body_jumps(window, qtbot, tmp_path):
+    """Three walks one after another: the status bar names the seams once, when the clip's
+    contacts arrive, and the contact strip has no stance over a seam."""
+    from eqapp.core.motion.bvh import save_bvh
+
+    take = load_bvh(DATA / "cmu_02_01_walk.bvh")
+    take = take.with_channels(take.channels[1:])  # without the T-pose frame
+    n = take.n_frames
+    path = tmp_path / "library.bvh"
+    save_bvh(take.with_channels(np.tile(take.channels, (3, 1))), path)
+    before = window.session.output
+    window.open_path(path)
+    wait_output(qtbot, window, previous=before)
+    message = window.statusBar().currentMessage()
+    assert f"jumps at 2 frame(s) ({n}, {2 * n})" in message
+    assert window.session.contacts.cuts == (n, 2 * n)
+    for foot in window.session.contacts.feet:
+        assert all(not (s < n <= e) for s, e in window.session.contacts.intervals(foot))
+    window.statusBar().clearMessage()
+    window.levels_box.setValue(3)  # decomposed again: not told twice
+    window.levels_box.editingFinished.emit()
+    qtbot.waitUntil(lambda: window.session.bands == ["A", "D3", "D2", "D1"], timeout=20000)
+    wait_output(qtbot, window)
+    assert "jumps" not in window.statusBar().currentMessage()
 
 
 def test_the_sample_walk_has_nothing_to_trim(window):
