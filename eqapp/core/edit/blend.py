@@ -13,6 +13,15 @@ start), so the others' turn and shift are only the alignment.
 gives the same through the reference's equalizer engine (the window's weight drags). A blend
 weight is per band for the whole body, so a change moves every joint; the engine saves the
 rebuild's whole-clip assembly and, for weights back at the reference's own, copies it exactly.
+
+What a blend holds: a short one every clip's bands (B per signal and frame; the engine's
+concatenated, the others' its views). A long one (the bands of all its clips above what the
+long-clip equalizer would hold dense, :func:`~.equalizer.held_as_spectra`) each clip's
+spectra instead, and its engine sums them: a weighted sum of bands is linear in them, so each
+signal's blend is one inverse FFT of Σ_k spectrum_k · (Σ_b w_bk · kernel_b) — the same to
+rounding, about one number per frame and signal a clip (two 30,000-frame clips: 2x a clip's
+channels, not 10x). It prepares bare copies of the other clips, so the rotations their
+preparation computes are let go (made again when :meth:`BlendMix.rereferenced` needs them).
 """
 
 from __future__ import annotations
