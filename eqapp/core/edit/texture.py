@@ -22,8 +22,15 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..motion.motion import Motion
-from .bands import band_names, check_options, decompose, default_levels, format_bands
-from .equalizer import Equalizer
+from .bands import (
+    SpectralBands,
+    band_names,
+    check_options,
+    decompose,
+    default_levels,
+    format_bands,
+)
+from .equalizer import Equalizer, held_as_spectra
 from .matching import clip_name
 from .retarget import hanging, lacking, on_reference, rehung
 from .signals import SignalMap, align_heading
@@ -152,11 +159,25 @@ class TextureMix:
             if self._engine is None:
                 assert self.details is not None  # apply() returns early without joints
                 eq = engine_base(self._equalizer, self.smap.motion, self._options)
-                extra = np.zeros((self.smap.n_signals, len(self.bands), eq.motion.n_frames))
+                n, n_frames = self.smap.n_signals, eq.motion.n_frames
+                if held_as_spectra(2 * n * n_frames, eq.transform, self.levels):
+                    self._engine = eq.mixer(self._spectral_details(n))
+                    return self._engine
+                extra = np.zeros((n, len(self.bands), n_frames))
                 extra[self.cols] = self.details.transpose(2, 0, 1)
                 self._engine = eq.mixer(extra)
                 self._equalizer = None  # its bands are copied into the engine's
             return self._engine
+
+    def _spectral_details(self, n: int) -> SpectralBands:
+        """The differences' bands of every signal column (zero off the textured ones) as
+        their spectra, for a long clip's engine: with the clip's own spectra beside them,
+        2x its channels, where its bands and these were 10x."""
+        assert self.details is not None
+        o = self._options
+        x = np.zeros((n, self.details.shape[1]))
+        x[self.cols] = self.details.sum(axis=0).T  # the difference itself: its bands' sum
+        return SpectralBands(x, o["wavelet"], self.levels, o["mode"])
 
 
 def _alike(motion: Motion) -> Motion:
