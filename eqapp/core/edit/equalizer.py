@@ -227,7 +227,7 @@ class Equalizer:
         components of the same signal columns, frames last (texture and blend: bands of other
         clips in this clip's signal frame). Its :meth:`apply_weights` takes (B + K, n) weights;
         1 on the bands and 0 on ``extra`` give this clip back exactly. ``extra`` held as
-        :class:`~.bands.SpectralBands` (a long blend's clips): the engine holds this clip's
+        :class:`~.bands.SpectralBands` (a long blend or texture): the engine holds this clip's
         bands as their spectra too (its own if it holds them so), and theirs beside them."""
         if not isinstance(extra, SpectralBands):
             extra = np.asarray(extra, dtype=np.float64)
