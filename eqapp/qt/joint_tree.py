@@ -118,7 +118,8 @@ class QtJointTree(QWidget):
             item.setData(0, Qt.ItemDataRole.UserRole, name)
             parent = sk.parents[j]
             # a finger ten joints deep is cut at the panel's edge: its whole name and chain
-            item.setToolTip(0, f"{name}\n{' › '.join(_chain(sk, j))}")
+            chain = [sk.names[k] for k in reversed([j, *sk.ancestors(j)])]
+            item.setToolTip(0, f"{name}\n{' › '.join(chain)}")
             if parent < 0:
                 self.tree.addTopLevelItem(item)
             else:
@@ -178,12 +179,3 @@ def _with_mirrors(skeleton, names: list[str]) -> list[str]:
         if twin and twin not in out:
             out.append(twin)
     return out
-
-
-def _chain(skeleton, j: int) -> list[str]:
-    """Joint j's names from the root down to it."""
-    names = []
-    while j >= 0:
-        names.append(skeleton.names[j])
-        j = skeleton.parents[j]
-    return names[::-1]

@@ -61,12 +61,6 @@ class WeightSlider(QWidget):
         self.slider.sliderReleased.connect(self.drag_finished)
         self.slider.valueChanged.connect(self._on_slider)
 
-    def label_width(self) -> int:
-        return self.label.sizeHint().width()
-
-    def set_label_width(self, width: int) -> None:
-        self.label.setFixedWidth(width)
-
     def set_weight(self, weight: float, valid: bool = True) -> None:
         """Show ``weight`` without emitting; ``valid`` False paints the value red."""
         with signals_blocked(self.slider):
@@ -97,6 +91,6 @@ def align_labels(sliders) -> None:
     and end together ("D4 3.75–7.5 Hz" is wider than "A 0–3.75 Hz")."""
     sliders = list(sliders)
     if sliders:
-        width = max(s.label_width() for s in sliders)
+        width = max(s.label.sizeHint().width() for s in sliders)
         for s in sliders:
-            s.set_label_width(width)
+            s.label.setFixedWidth(width)

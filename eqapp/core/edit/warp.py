@@ -153,7 +153,7 @@ def looped(motion: Motion, n_frames: int) -> tuple[Motion, np.ndarray]:
     body = motion.world_fl()[1][:, j, :]  # (3, F) the body root's world positions
     cycle = motion.with_channels(motion.channels[a:b])
     laps, angle, end = [motion.channels[:b]], 0.0, body[:, b]
-    while sum(len(lap) for lap in laps) < n_frames:
+    for _ in range(-(-(n_frames - b) // (b - a))):
         angle += turn
         shift = end - _yawed(body[:, a], angle, up)
         shift[up] = 0.0
@@ -176,7 +176,7 @@ def seam(motion: Motion) -> tuple[int, int]:
     """(a, b), b − a at least SHORTEST_CYCLE of the clip: frame b's pose and motion (the
     frames about it) nearest frame a's, so playing a after b − 1 is one more step."""
     n = motion.n_frames
-    f = _pose_features(motion)
+    f = _features(motion, motion)[0]
     step = max(1, n // 1500)  # a cost matrix of at most 1,500² samples
     f = f[::step]
     m, w = len(f), max(1, round(SEAM_SECONDS * motion.fps / step))
@@ -209,14 +209,6 @@ def best_stretch(reference: Motion, other: Motion) -> int:
     stride = max(1, last // 2000)  # every stride-th start, then the frames about the best
     best = min(range(0, last + 1, stride), key=cost)
     return min(range(max(0, best - stride), min(last, best + stride) + 1), key=cost)
-
-
-def _pose_features(motion: Motion) -> np.ndarray:
-    """(F, k) the local rotations of the joints below the root, about their mean."""
-    sk = motion.skeleton
-    below = [j for j in range(sk.n_joints) if sk.parents[j] >= 0]
-    f = motion.local_matrices()[:, below].reshape(motion.n_frames, -1)
-    return f - f.mean(axis=0)
 
 
 # -- dynamic time warping ----------------------------------------------------------------------
@@ -255,9 +247,12 @@ def _features(a: Motion, b: Motion) -> tuple[np.ndarray, np.ndarray]:
     ib = [b.skeleton.index(a.skeleton.names[j]) for j in ia]
     if not ia:
         raise ValueError("the clips share no joint names below the root; give warp pairs")
-    fa = a.local_matrices()[:, ia].reshape(a.n_frames, -1)
-    fb = b.local_matrices()[:, ib].reshape(b.n_frames, -1)
+    fa = a.local_matrices()[:, ia].reshape(a.n_frames, -1)  # gathered: a copy
     mean = fa.mean(axis=0)
+    if b is a:  # one clip's own features (a seam within it)
+        fa -= mean
+        return fa, fa
+    fb = b.local_matrices()[:, ib].reshape(b.n_frames, -1)
     return fa - mean, fb - mean
 
 
@@ -359,25 +354,25 @@ def alignment(reference: Motion, other: Motion, warp="auto") -> tuple[Motion, np
     if abs(ratio - 1.0) > 1e-6:
         other = resample(other, reference.fps)
     n_ref = reference.n_frames
-    cycles = None
+    own_frames = None  # each frame of a looped or cut ``other``: its frame in the clip
     if warp is None:
         pairs = [(0.0, 0.0)]
     elif isinstance(warp, str):
         # beyond the warp's slopes of 1/2 and 2: a short clip played on in its cycles, a long
         # one's stretch that best matches the reference
         if 2 * other.n_frames < n_ref:
-            other, cycles = looped(other, n_ref)
+            other, own_frames = looped(other, n_ref)
         elif other.n_frames > 2 * n_ref:
             start = best_stretch(reference, other)
             other = other.with_channels(other.channels[start : start + n_ref])
-            cycles = np.arange(start, start + n_ref)
+            own_frames = np.arange(start, start + n_ref)
         pairs = suggest_warp(reference, other)
     else:
         pairs = [(a, b * ratio) for a, b in check_pairs(warp)]
     h = np.clip(warp_function(pairs, n_ref), 0.0, other.n_frames - 1)
-    if cycles is not None:  # the looped clip's times in the clip's own frames
+    if own_frames is not None:
         whole = np.floor(h).astype(np.intp)
-        h = cycles[whole] + (h - whole)
+        h = own_frames[whole] + (h - whole)
     h = np.minimum(h / ratio, own.n_frames - 1)
     if warp is None and other.n_frames == n_ref:
         return other, h

@@ -283,13 +283,14 @@ def detect_contacts(motion, feet=None, units: Units | None = None) -> Contacts:
     times = np.arange(motion.n_frames) / motion.fps
     grid = _grid(times)
     at = np.clip(np.round(times * GRID_HZ).astype(int), 0, len(grid) - 1)
-    pieces = _Pieces(jumps(_hips(paths, feet) / legs), times, grid, at)
+    hips = np.mean([paths(f.hip) for f in feet], axis=0)  # (F, 3) file units
+    pieces = _Pieces(jumps(hips / legs), times, grid, at)
     found = foot_points(motion, feet, paths)
     raw = {k: pieces.resampled(v * flip / legs) for k, v in found.items()}
     # Heights (and the ground) from the 6 Hz paths, speeds from 10 Hz ones: a sprint's
     # 0.1 s stance survives 10 Hz, while a walk's ground and heights stay as tuned.
     points = {k: pieces.each(_lowpass, v, GRID_HZ) for k, v in raw.items()}
-    gait = _gait_factor(paths, feet, flip / legs, pieces, up)
+    gait = _gait_factor(hips * (flip / legs), pieces, up)
     speed = {k: pieces.each(_slowed_speed, v) / gait for k, v in raw.items()}
     ground, heights, extent = fit_ground(points, speed, up)
     masks = {}
@@ -345,19 +346,15 @@ def _edges(grid_mask: np.ndarray, at: np.ndarray, fps: float) -> dict:
     }
 
 
-def _gait_factor(paths: JointPaths, feet, scale, pieces: _Pieces, up) -> np.ndarray:
+def _gait_factor(hips: np.ndarray, pieces: _Pieces, up) -> np.ndarray:
     """(G,) how much faster than a walk the body travels: a planted foot rolls faster in a
-    run or a sprint, so foot speeds are measured against the body's (the hips' midpoint,
-    horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION · body speed = SPEED_IN."""
-    hips = pieces.resampled(_hips(paths, feet) * scale)
+    run or a sprint, so foot speeds are measured against the body's (the hips' midpoint
+    ``hips`` (F, 3) in legs, horizontal, low-passed at 2 Hz): 1 up to STANCE_FRACTION ·
+    body speed = SPEED_IN."""
+    hips = pieces.resampled(hips)
     hips[:, up] = 0.0
     body = pieces.each(lambda x: _speed(_lowpass(x, GRID_HZ, 2.0)), hips)
     return np.maximum(1.0, STANCE_FRACTION * body / SPEED_IN)
-
-
-def _hips(paths: JointPaths, feet) -> np.ndarray:
-    """(F, 3) the hips' midpoint, file units."""
-    return np.mean([paths(f.hip) for f in feet], axis=0)
 
 
 def _slowed_speed(p: np.ndarray) -> np.ndarray:

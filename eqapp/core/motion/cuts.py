@@ -35,8 +35,12 @@ def body_cuts(motion: Motion) -> np.ndarray:
         feet = find_feet(motion)
     except FeetError:
         return np.zeros(0, dtype=np.intp)
-    P = motion.global_positions()
-    legs = leg_length(motion, feet)
+    pieces = motion.joint_pieces("positions_fl")  # (3, F) a joint: no (F, J, 3) copy
+
+    def path(j: int) -> np.ndarray:
+        return pieces[j].T
+
+    legs = leg_length(motion, feet, path)
     if not legs > 0:
         return np.zeros(0, dtype=np.intp)
-    return jumps(np.mean([P[:, f.hip] for f in feet], axis=0) / legs)
+    return jumps(np.mean([path(f.hip) for f in feet], axis=0) / legs)

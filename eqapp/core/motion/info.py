@@ -74,7 +74,7 @@ def pose_warnings(motion: Motion) -> list[str]:
         )
     cuts = body_cuts(motion)
     if cuts.size:
-        out.append(cut_warning(cuts.tolist()))
+        out.append(cut_warning(cuts))
     return out
 
 

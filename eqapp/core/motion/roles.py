@@ -435,20 +435,11 @@ def _pelvis(skeleton, feet) -> int | None:
     if len(feet) != 2:
         roots = np.flatnonzero(skeleton.parents < 0)
         return int(roots[0]) if len(roots) else None
-    a = set(_ancestors(skeleton.parents, feet[0].hip))
-    for k in _ancestors(skeleton.parents, feet[1].hip):
+    a = set(skeleton.ancestors(feet[0].hip))
+    for k in skeleton.ancestors(feet[1].hip):
         if k in a:
             return k
     return None
-
-
-def _ancestors(parents, j: int) -> list[int]:
-    out = []
-    k = int(parents[j])
-    while k >= 0:
-        out.append(k)
-        k = int(parents[k])
-    return out
 
 
 def _descendants(parents, j: int) -> list[int]:
@@ -527,10 +518,8 @@ def _foot_leaves(skeleton, motion):
 
 def _separate_limbs(skeleton, P, ends, parents, a: int, b: int) -> bool:
     """Two toes of one foot meet at the foot; two feet meet far above them (the pelvis)."""
-    mine = {parents[a], *_ancestors(skeleton.parents, parents[a])}
-    meet = next(
-        (k for k in [parents[b], *_ancestors(skeleton.parents, parents[b])] if k in mine), 0
-    )
+    mine = {parents[a], *skeleton.ancestors(parents[a])}
+    meet = next((k for k in [parents[b], *skeleton.ancestors(parents[b])] if k in mine), 0)
     reach = min(np.linalg.norm(ends[:, i] - P[:, meet], axis=-1).mean() for i in (a, b))
     size = np.linalg.norm(ends[:, a] - P[:, :1, :][:, 0], axis=-1).mean()
     return bool(reach > 0.5 * size)
@@ -553,7 +542,7 @@ def _legs_by_motion(skeleton: Skeleton, motion, kinds) -> tuple[Foot, ...] | Non
 
 def _leg_by_motion(skeleton, P, down, end_joint: int, end_offset):
     """(hip, knee, ankle, toe_joint, toe_offset) along the chain ending at ``end_joint``."""
-    chain = [end_joint, *_ancestors(skeleton.parents, end_joint)]  # bottom → root
+    chain = [end_joint, *skeleton.ancestors(end_joint)]  # bottom → root
     total = sum(_bone(P, chain[i], chain[i + 1]) for i in range(len(chain) - 1))
     ankle_at = None
     for i in range(len(chain) - 1):

@@ -105,6 +105,14 @@ class Skeleton:
     def children(self, j: int) -> list[int]:
         return [int(k) for k in np.flatnonzero(self.parents == j)]
 
+    def ancestors(self, j: int) -> list[int]:
+        """Joint ``j``'s parent, its parent's, … up to the root."""
+        out, k = [], int(self.parents[j])
+        while k >= 0:
+            out.append(k)
+            k = int(self.parents[k])
+        return out
+
     @cached_property
     def depths(self) -> np.ndarray:
         depth = np.zeros(self.n_joints, dtype=np.intp)
