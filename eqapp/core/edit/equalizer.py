@@ -370,16 +370,23 @@ class Equalizer:
         sk = self.motion.skeleton
         unit_cols = np.all(self._identity == W, axis=0)  # columns back to the input's
         joints_changed = np.unique(self._column_joint[changed_cols])
-        patches = dict(last.patches)  # channel column → (F,) values, where not the input's
-        R, t = OverlayPieces(self._input_R, last.R.own), list(last.t)
+        moved = descendants(sk.parents, joints_changed)
+        rot_joints = joints_changed[self._rotating[joints_changed]]
+        previous = _Previous.of(last)
+        # the last state without what this change rewrites, and the last state itself let
+        # go: its arrays of the moved joints (and its Motion) are freed before the new ones
+        # are made, unless someone else still holds that result (a change of every joint
+        # held both results at once: +2.6x the channels on a long clip)
+        patches, R, t, Rg, pg = _carried(last, self._input_R, sk, rot_joints, moved)
+        self._state = self._input_state  # until done: a failed call recomputes next time
+        old_R = [last.R.own.get(int(j)) for j in rot_joints]
+        del last
+        self._scratch.offer(old_R)
+        del old_R
         t_cols = changed_cols[self._col_kind[changed_cols] == 1]
         if t_cols.size:  # first: forward kinematics follows each chunk of rotations
             self._update_translations(t_cols, W, unit_cols, t, patches)
-        # the input's world rotations where the joint has not moved (never all read)
-        Rg, pg = OverlayPieces(last.Rg.base, last.Rg.own), list(last.pg)
-        moved = descendants(sk.parents, joints_changed)
         steps = _ForwardSteps(sk.parents, R, t, Rg, pg, moved, self._later)
-        rot_joints = joints_changed[self._rotating[joints_changed]]
         if self._compact:
             # a long clip: each moved joint's world rotations let go once its children have
             # theirs, what rebuilds them kept instead (2.8x the channels for every joint's)
@@ -395,8 +402,7 @@ class Equalizer:
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
         self._state = _State(W, patches, R, tuple(t), Rg, tuple(pg))
-        self._scratch.offer(last.R.own.get(int(j)) for j in rot_joints)
-        return self._motion_of(self._state, last, moved)
+        return self._motion_of(self._state, previous, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches, steps=None) -> None:
         """``steps``: the forward kinematics told of each chunk's joints once their local
@@ -539,7 +545,7 @@ class Equalizer:
                 t[j][axis] = row + self._trend_fl[k]
                 patches[chan] = t[j][axis]
 
-    def _motion_of(self, state: _State, last: _State | None = None, moved=()) -> Motion:
+    def _motion_of(self, state: _State, last: _Previous | None = None, moved=()) -> Motion:
         """The state's Motion: its full arrays assembled from the per-joint pieces on first
         use (a slider move that only draws positions never builds the channels or rotations).
 
@@ -551,12 +557,9 @@ class Equalizer:
         # the closures hold arrays, never a state or a Motion: no cycles, no chains of results
         base, patches = self.motion.channels, state.patches
         R, t, Rg, pg = state.R, state.t, state.Rg, state.pg
-        previous = None if last is None else last.motion
-        prev_ch = None if previous is None else previous.computed("channels")
-        prev_p = None if previous is None else previous.computed("global_p")
+        prev_ch = None if last is None else last.channels
         # weakly: once the last result is gone its array may be the spare, rewritten in place
-        prev_p_ref = None if prev_p is None else weakref.ref(prev_p)
-        del prev_p
+        prev_p_ref = None if last is None else last.positions
         changed = () if last is None or prev_ch is None else _changed_columns(last.patches, patches)
         spare, made = self._spare, dict[str, object]()
         state.motion = Motion.from_arrays(
@@ -640,6 +643,42 @@ class _State:
     Rg: OverlayPieces
     pg: tuple[np.ndarray, ...]
     motion: Motion | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class _Previous:
+    """What the next result's assembly reads of the last one (:meth:`Equalizer._motion_of`):
+    its channels if built, with the patches they were built from (views of them then: they
+    hold nothing more), and a weak reference to its (F, J, 3) positions if built; never its
+    Motion or its per-joint arrays, freed before the next result's are made."""
+
+    channels: np.ndarray | None
+    patches: dict
+    positions: weakref.ref | None
+
+    @classmethod
+    def of(cls, state: _State) -> _Previous:
+        motion = state.motion
+        channels = None if motion is None else motion.computed("channels")
+        positions = None if motion is None else motion.computed("global_p")
+        ref = None if positions is None else weakref.ref(positions)
+        return cls(channels, {} if channels is None else dict(state.patches), ref)
+
+
+def _carried(last: _State, input_R, sk, rot_joints, moved):
+    """The mutable pieces of the next state: ``last``'s, without the rotation patches and
+    local rotations of ``rot_joints`` nor the world rotations and positions of the
+    ``moved`` joints (each rewritten by the change: held, they kept the last result's arrays
+    alive beside the new ones). New containers: ``last`` (which a result of it may still
+    read) is left as it was."""
+    rotated, moving = {int(j) for j in rot_joints}, {int(j) for j in moved}
+    gone = {int(c) for j in rotated for c in sk.rotation_columns[j]}
+    patches = {c: v for c, v in last.patches.items() if c not in gone}
+    R = OverlayPieces(input_R, {j: v for j, v in last.R.own.items() if j not in rotated})
+    Rg = OverlayPieces(last.Rg.base, {j: v for j, v in last.Rg.own.items() if j not in moving})
+    # a moved joint's position is written before it is read (parents first)
+    pg = [None if j in moving else p for j, p in enumerate(last.pg)]
+    return patches, R, list(last.t), Rg, pg
 
 
 def _changed_columns(old: dict, new: dict) -> list[int]:
