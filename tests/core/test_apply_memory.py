@@ -107,3 +107,48 @@ def test_a_change_of_every_joint_lets_the_last_result_s_arrays_go_first(clip_dir
     want = _outputs(Equalizer(clip).apply_matrix(G))
     for key, value in _outputs(result).items():
         np.testing.assert_array_equal(value, want[key], err_msg=key)
+
+
+@pytest.mark.parametrize("rectified", [False, True], ids=["edit", "rectified"])
+def test_a_long_edit_s_end_sites_are_drawn_from_their_turned_offsets(
+    clip_dir, monkeypatch, rectified
+):
+    """A long edit holds its End Sites' parents' world rotations as what rebuilds them with
+    the sites' offsets turned (TurnedSites, a third of them): the points drawn of it, and of
+    its rectified result (the parents rectify leaves alone), are display_points' to the bit,
+    and drawing them rebuilds none of those parents' rotations."""
+    from eqapp.core.document.display import FramePoints, display_points
+    from eqapp.core.feet.rectify import rectify
+    from eqapp.core.motion import kinematics
+    from eqapp.core.motion.units import guess_units
+
+    monkeypatch.setattr(equalizer, "DENSE_ROTATIONS_BYTES", 0)
+    clip = load_clip(clip_dir, "cmu_02_01_walk")
+    eq = Equalizer(clip)
+    result = eq.apply_matrix(_gains(eq, np.random.default_rng(2)))
+    if rectified:
+        result = rectify(result, clip, mode="fast")
+    sk, units = clip.skeleton, guess_units(clip)
+    rotations = result.joint_pieces("rotations_fl")
+    turned = [
+        s.parent
+        for s in sk.end_sites
+        if isinstance(_raw(rotations, s.parent), kinematics.TurnedSites)
+    ]
+    assert turned  # the head and hands at least, rectified or not
+    rebuilt: list[int] = []
+    world = kinematics.TurnedSites.__call__
+    monkeypatch.setattr(
+        kinematics.TurnedSites, "__call__", lambda self: rebuilt.append(1) or world(self)
+    )
+    points = FramePoints(result, units)
+    assert not rebuilt
+    expected = display_points(result, units)
+    for f in (0, 1, len(expected) // 2, len(expected) - 1):
+        np.testing.assert_array_equal(points[f], expected[f])
+
+
+def _raw(pieces, j):
+    from eqapp.core.motion.motion import raw_piece
+
+    return raw_piece(pieces, j)

@@ -5,6 +5,7 @@ from scipy.spatial.transform import Rotation
 from eqapp.core.edit.bands import decompose
 from eqapp.core.edit.equalizer import Equalizer
 from eqapp.core.motion.bvh import load_bvh, parse_bvh, save_bvh
+from eqapp.core.motion.kinematics import TurnedSites
 
 from ._clips import frames, load_clip
 
@@ -278,7 +279,10 @@ def test_a_long_clip_equalizes_and_rectifies_without_its_world_rotations_whole(
     arrays = sum(
         isinstance(R, np.ndarray) or getattr(R, "held", lambda: None)() is not None for R in held
     )
-    # a long result keeps what rebuilds its world rotations when read, not them, but for
-    # its End Sites' parents
-    sites = len({s.parent for s in m.skeleton.end_sites})
-    assert arrays == (sites if compact else m.skeleton.n_joints)
+    # a long result keeps what rebuilds its world rotations when read, not them; for its
+    # End Sites' parents with their sites' offsets turned (the window draws each result's)
+    sites = {s.parent for s in m.skeleton.end_sites}
+    assert arrays == (0 if compact else m.skeleton.n_joints)
+    if compact:
+        own = results[1].joint_pieces("rotations_fl").own
+        assert {j for j, R in own.items() if isinstance(R, TurnedSites)} == sites

@@ -11,7 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion.kinematics import end_sites_pieces, frames_first_pieces, piece_frames, piece_whole
+from ..motion.kinematics import (
+    end_sites_pieces,
+    frames_first_pieces,
+    piece_frames,
+    piece_whole,
+    turned_offset,
+)
 from ..motion.motion import LazyPiece, Motion, raw_piece
 from ..motion.units import Units
 
@@ -156,10 +162,17 @@ class FramePoints:
 
     def _placed_sites(self, rotations, sites) -> np.ndarray:
         """(F, E, 3) the End Sites from their parents' world rotations, a site at a time (one
-        parent's rotations made, or rebuilt, at once): Motion.end_site_positions' arithmetic."""
+        parent's rotations made, or rebuilt, at once), or the offsets they turned where held
+        (a long edit's: :class:`~..motion.kinematics.TurnedSites`): Motion.end_site_positions'
+        arithmetic, the same bits."""
         out = np.empty((self._positions[0].shape[-1], len(sites), 3))
         for e, site in enumerate(sites):
-            R, p = rotations[site.parent], self._positions[site.parent]
+            p = self._positions[site.parent]
+            turned = turned_offset(raw_piece(rotations, site.parent), self._site_offsets[e])
+            if turned is not None:  # turned where the rotations were made: not rebuilt here
+                np.add(p, turned, out=out[:, e].T)
+                continue
+            R = rotations[site.parent]
             out[:, e : e + 1] = end_sites_pieces(self._site_offsets[e : e + 1], [R], [p])
         return out
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion.kinematics import (
+    TurnedSites,
     as_index,
     descendants,
     forward_pieces,
@@ -894,23 +895,29 @@ def _raw(pieces: OverlayPieces, j: int):
 def _world_release(sk, R: OverlayPieces, Rg: OverlayPieces, moved):
     """For forward_pieces' ``release``: a moved joint → a :class:`WorldChain` of its chain
     from its nearest unmoved ancestor (whose world rotations the state keeps as they are);
-    an End Site's parent keeps its array (the window draws every result's End Sites: their
-    chains rebuilt for each would cost more than the move)."""
+    an End Site's parent's with its sites' offsets turned (:class:`TurnedSites`: the window
+    draws every result's End Sites; the rotations held were 0.66x the channels at 31
+    joints, the turned offsets a third of that)."""
     moved, parents = {int(j) for j in moved}, sk.parents
-    keep = {s.parent for s in sk.end_sites}
+    sites: dict[int, list] = {}
+    for site in sk.end_sites:
+        sites.setdefault(int(site.parent), []).append(site.offset)
 
-    def release(j: int) -> np.ndarray | WorldChain:
-        if j in keep:
-            kept = Rg.own[j]
-            assert isinstance(kept, np.ndarray)  # just made by forward kinematics
-            return kept
+    def release(j: int) -> WorldChain | TurnedSites:
         chain = []
         k = j
         while k >= 0 and k in moved:
             chain.append(k)
             k = int(parents[k])
         start = None if k < 0 else _raw(Rg, k)
-        return WorldChain(start, tuple(_raw(R, i) for i in reversed(chain)))
+        world = WorldChain(start, tuple(_raw(R, i) for i in reversed(chain)))
+        if j not in sites:
+            return world
+        made = Rg.own[j]
+        assert isinstance(made, np.ndarray)  # just made by forward kinematics
+        # its End Sites turned now, a third of the rotations: every result's are drawn
+        # (their chains rebuilt for each cost more than the move), the rotations rarely read
+        return TurnedSites(world, made, sites[j])
 
     return release
 

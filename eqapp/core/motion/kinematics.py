@@ -243,6 +243,43 @@ def end_sites_fl(offsets: np.ndarray, parent_R: np.ndarray, parent_p: np.ndarray
     return frames_first(out, copy=True)
 
 
+class TurnedSites:
+    """A joint's world rotations (3, 3, F) rebuilt each time they are read (``world``, a
+    function giving them: a long clip's), with its End Sites' offsets turned by them, (3, F)
+    each, made while the rotations were at hand: what a reader of the End Sites takes instead
+    of rebuilding them (:func:`turned_offset`; a third of the rotations held). The same
+    einsum as :func:`end_sites_pieces`: the same bits."""
+
+    __slots__ = ("_turned", "world")
+
+    def __init__(self, world, R: np.ndarray, offsets):
+        self.world = world
+        self._turned = {_offset_key(o): np.einsum("abf,b->af", R, _offset(o)) for o in offsets}
+        for turned in self._turned.values():
+            turned.setflags(write=False)
+
+    def __call__(self) -> np.ndarray:
+        return self.world()
+
+    def turned(self, offset) -> np.ndarray | None:
+        """(3, F) ``offset`` turned by the rotations, if it is one of the sites'."""
+        return self._turned.get(_offset_key(offset))
+
+
+def turned_offset(piece, offset) -> np.ndarray | None:
+    """(3, F) ``offset`` turned by a joint's world rotations where what holds them (a
+    :class:`TurnedSites`) has it made; else None (the caller turns it itself)."""
+    return piece.turned(offset) if isinstance(piece, TurnedSites) else None
+
+
+def _offset(offset) -> np.ndarray:
+    return np.asarray(offset, dtype=np.float64).reshape(3)
+
+
+def _offset_key(offset) -> tuple[float, ...]:
+    return tuple(float(x) for x in _offset(offset))
+
+
 def end_sites_pieces(offsets: np.ndarray, parent_R, parent_p) -> np.ndarray:
     """:func:`end_sites_fl` from per-site sequences of the parents' rotations (3, 3, F) and
     positions (3, F): no (3, 3, E, F) stack of the parents' rotations is built."""
