@@ -380,10 +380,9 @@ class Equalizer:
         # held both results at once: +2.6x the channels on a long clip)
         patches, R, t, Rg, pg = _carried(last, self._input_R, sk, rot_joints, moved)
         self._state = self._input_state  # until done: a failed call recomputes next time
-        old_R = [last.R.own.get(int(j)) for j in rot_joints]
+        # of the last state's rotation arrays, only those a later move may reuse are held
+        spare = self._scratch.bases(last.R.own.get(int(j)) for j in rot_joints)
         del last
-        self._scratch.offer(old_R)
-        del old_R
         t_cols = changed_cols[self._col_kind[changed_cols] == 1]
         if t_cols.size:  # first: forward kinematics follows each chunk of rotations
             self._update_translations(t_cols, W, unit_cols, t, patches)
@@ -403,6 +402,7 @@ class Equalizer:
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
         self._state = _State(W, patches, R, tuple(t), Rg, tuple(pg))
+        self._scratch.offer(spare)
         return self._motion_of(self._state, previous, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches, steps=None) -> None:
@@ -1015,10 +1015,11 @@ class _Scratch:
         self._held: dict[str, np.ndarray] = {}
         self._spare: list[np.ndarray] = []
 
-    def offer(self, arrays) -> None:
-        """The chunk arrays under ``arrays`` (views of them; others ignored), which the
-        equalizer's state no longer holds: taken by :meth:`take` if nobody else holds them by
-        then. Replaces what was offered before."""
+    @staticmethod
+    def bases(arrays) -> list[np.ndarray]:
+        """The chunk arrays under ``arrays`` (views of them; others ignored), as many as
+        :meth:`offer` keeps: what a move holds of the last state's rotations to offer them
+        once done (the rest let go at once)."""
         bases: dict[int, np.ndarray] = {}
         for a in arrays:
             base = a.base if isinstance(a, np.ndarray) else None
@@ -1029,7 +1030,12 @@ class _Scratch:
             total += base.nbytes
             if total <= SCRATCH_BYTES:
                 kept.append(base)
-        self._spare = kept
+        return kept
+
+    def offer(self, bases: list[np.ndarray]) -> None:
+        """Chunk arrays (:meth:`bases`) the equalizer's state no longer holds: taken by
+        :meth:`take` if nobody else holds them by then. Replaces what was offered before."""
+        self._spare = bases
 
     def take(self, shape: tuple[int, ...]) -> np.ndarray | None:
         """A spare array of ``shape`` nobody else holds (written over by the caller), or
