@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDockWidget,
     QFormLayout,
+    QInputDialog,
     QLabel,
     QMainWindow,
     QMessageBox,
@@ -28,6 +29,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core import memory
+from ..core.document.presets import load_preset
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import calibration_jump, cut_warning
@@ -43,7 +45,16 @@ from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
-from .presets import Preset, builtin_presets, preset_state, preset_summary
+from .presets import (
+    Preset,
+    builtin_presets,
+    preset_state,
+    preset_summary,
+    save_user_preset,
+    skipped_note,
+    user_presets,
+    user_presets_folder,
+)
 from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
@@ -54,6 +65,7 @@ from .viewport import QtViewport
 
 BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
 RECIPE_FILTER = "eqapp recipe (*.json);;All files (*)"
+PRESET_FILTER = "eqapp preset (*.json);;All files (*)"
 MAX_RECENT = 8
 IDLE_TRIM_MS = 1000  # after the last result, the heap's free pages go back (core.memory)
 WAVELETS = ("db4", "db2", "haar", "sym5", "coif2", "db8")
@@ -327,6 +339,18 @@ class MainWindow(QMainWindow):
                 tip=preset.description,
             )
             self.preset_actions.append((action, preset))
+        self._builtin_count = len(self.preset_actions)
+        p.addSeparator()  # the animator's own presets come between the two separators
+        self._user_separator = p.addSeparator()
+        self._action(
+            p,
+            "&Save Gains as Preset…",
+            self.save_preset_dialog,
+            tip="Keep the gains on screen as a preset of your own, for this clip or any rig",
+        )
+        self._action(p, "&Open Preset File…", self.open_preset_dialog)
+        self.presets_menu = p
+        p.aboutToShow.connect(self._list_user_presets)
         p.aboutToShow.connect(self._describe_presets)
 
     def _playback_menu(self, menu) -> None:
@@ -682,6 +706,60 @@ class MainWindow(QMainWindow):
     def reset_all(self) -> None:
         push_state(self.undo, self.session, self.session.with_all_gains({}, {}), "Reset all gains")
 
+    def _list_user_presets(self) -> None:
+        """The saved presets, read again each time the menu opens (a file may have come)."""
+        for action, _preset in self.preset_actions[self._builtin_count :]:
+            self.presets_menu.removeAction(action)
+            action.deleteLater()
+        del self.preset_actions[self._builtin_count :]
+        presets, problems = user_presets()
+        for preset in presets:
+            action = QAction(preset.name, self)
+            action.triggered.connect(lambda _=False, pr=preset: self.apply_preset(pr))
+            self.presets_menu.insertAction(self._user_separator, action)
+            self.preset_actions.append((action, preset))
+        if problems:
+            self.statusBar().showMessage(f"A saved preset cannot be read: {problems[0]}", 10000)
+
+    def ask_preset_name(self) -> str:
+        """The new preset's name, "" when cancelled (overridden in tests)."""
+        name, ok = QInputDialog.getText(self, "Save Gains as Preset", "Preset name:")
+        return name.strip() if ok else ""
+
+    def save_preset_dialog(self) -> None:
+        name = self.ask_preset_name()
+        if not name:
+            return
+        taken = [p.name for p in user_presets()[0]]
+        if name in taken and not self.confirm(
+            "Replace the preset?", f"A preset called {name} exists. Replace it?"
+        ):
+            return
+        try:
+            preset, path = save_user_preset(self.session, name)
+        except (ValueError, OSError) as exc:
+            self.show_error("Cannot save the preset", str(exc))
+            return
+        note = (
+            " (root travel gains are not part of a preset)"
+            if self.session.state.equalize.root_gains
+            else ""
+        )
+        self.statusBar().showMessage(f"Saved preset {preset.name} to {path}{note}", 8000)
+
+    def open_preset_dialog(self) -> None:
+        folder = str(user_presets_folder())
+        path = file_dialogs.open_path(self, "Open preset", folder, PRESET_FILTER)
+        self._repaint_after_dialog()
+        if not path:
+            return
+        try:
+            preset = load_preset(path)
+        except ValueError as exc:
+            self.show_error("Cannot open the preset", str(exc))
+            return
+        self.apply_preset(preset)
+
     def _describe_presets(self) -> None:
         """Each preset's tooltip names the joints and bands it changes on this clip."""
         for action, preset in self.preset_actions:
@@ -718,6 +796,9 @@ class MainWindow(QMainWindow):
             return
         before = self.session.state
         push_state(self.undo, self.session, after, f"Preset {preset.name}")
+        skipped = skipped_note(self.session, preset)
+        if skipped:
+            self.statusBar().showMessage(skipped, 10000)
         # Show what the preset did: its joints selected, so the sliders read its gains.
         touched = [
             j

@@ -6,7 +6,15 @@ import json
 
 import pytest
 
-from eqapp.core.document.presets import Preset, builtin_presets, load_preset, resolve_preset
+from eqapp.core.document.presets import (
+    Preset,
+    band_sources,
+    builtin_presets,
+    load_preset,
+    resolve_preset,
+    save_preset,
+    unknown_keys,
+)
 from eqapp.core.motion.bvh import load_bvh
 
 
@@ -57,3 +65,63 @@ def test_an_unknown_key_and_an_empty_result_are_errors(clip):
         resolve_preset(Preset("p", "", {"Tail": {"A": 2}}), skeleton, ["A"])
     with pytest.raises(ValueError, match="names no joint"):
         resolve_preset(Preset("p", "", {"Hips": {"D9": 2}}), skeleton, ["A"])
+
+
+@pytest.mark.parametrize(
+    ("preset_fps", "fps", "bands", "sources"),
+    [
+        (120, 120, ["A", "D4", "D1"], {"A": "A", "D4": "D4", "D1": "D1"}),
+        (None, 30, ["A", "D2", "D1"], {"A": "A", "D2": "D2", "D1": "D1"}),
+        # 30 fps: D2 is 3.75–7.5 Hz and D1 7.5–15 Hz, 120 fps's D4 and D3
+        (120, 30, ["A", "D2", "D1"], {"A": "A", "D2": "D4", "D1": "D3"}),
+        # 24 fps: D2 3–6 Hz (centre 4.2: 120's D4, 3.75–7.5), D1 6–12 Hz (8.5: D3)
+        (120, 24, ["A", "D2", "D1"], {"A": "A", "D2": "D4", "D1": "D3"}),
+        (120, 60, ["A", "D3", "D2", "D1"], {"A": "A", "D3": "D4", "D2": "D3", "D1": "D2"}),
+        # 240 fps's D1 (60–120 Hz) is finer than any band of a 120 fps preset
+        (120, 240, ["A", "D2", "D1"], {"A": "A", "D2": "D1"}),
+    ],
+)
+def test_a_band_takes_the_preset_band_of_the_same_frequencies(preset_fps, fps, bands, sources):
+    assert band_sources(preset_fps, fps, bands) == sources
+
+
+def test_a_120_fps_preset_on_a_30_fps_clip_sets_the_bands_of_its_frequencies(clip):
+    skeleton = load_bvh(clip("cmu_02_01_walk")).skeleton
+    preset = Preset("p", "", {"Hips": {"A": 2.0, "D4": 0.5, "D3": 3.0, "D1": 9.0}}, fps=120)
+    got = resolve_preset(preset, skeleton, ["A", "D2", "D1"], fps=30)
+    assert got == {"Hips": {"A": 2.0, "D2": 0.5, "D1": 3.0}}
+
+
+def test_a_preset_saves_and_reads_back_equal(tmp_path):
+    preset = Preset("Mine", "my look", {"legs": {"A": 1.5}, "Hips": {"D2": 0.25}}, fps=60.0)
+    save_preset(preset, tmp_path / "mine.json")
+    assert load_preset(tmp_path / "mine.json") == preset
+    save_preset(Preset("Mine", "", {"all": {"D1": 2.0}}), tmp_path / "mine.json")
+    assert load_preset(tmp_path / "mine.json").gains == {"all": {"D1": 2.0}}
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"name": "x", "gains": {"legs": {"Z": 2}}}, r"gains\.legs\.Z: a band is A or D1"),
+        ({"name": "x", "gains": {"legs": {"A": "2"}}}, r"gains\.legs\.A: a gain within"),
+        ({"name": "x", "gains": {"legs": {"A": 99}}}, r"gains\.legs\.A: a gain within"),
+        ({"name": "x", "gains": {"legs": 2}}, r"gains\.legs: an object"),
+        ({"name": "x", "gains": [1]}, r"p\.json: gains: an object"),
+        ({"name": "x", "fps": 0, "gains": {}}, r"p\.json: fps: a frame rate above 0"),
+        ([1, 2], r"p\.json: a preset is a JSON object"),
+    ],
+)
+def test_bad_gains_name_the_key_path(tmp_path, data, message):
+    with pytest.raises(ValueError, match=message):
+        load_preset(write(tmp_path, data))
+
+
+def test_joints_of_another_rig_are_named_and_can_be_left_out(clip):
+    skeleton = load_bvh(clip("cmu_02_01_walk")).skeleton
+    preset = Preset("p", "", {"legs": {"A": 1.5}, "thigh_l": {"A": 2.0}, "Hips": {"A": 3.0}})
+    assert unknown_keys(preset, skeleton) == ["thigh_l"]
+    with pytest.raises(ValueError, match="'thigh_l' is neither"):
+        resolve_preset(preset, skeleton, ["A"])
+    got = resolve_preset(preset, skeleton, ["A"], skip_unknown=True)
+    assert got["Hips"] == {"A": 3.0} and got["LeftUpLeg"] == {"A": 1.5}

@@ -41,6 +41,14 @@ def autosave_folder(tmp_path, monkeypatch):
     return folder
 
 
+@pytest.fixture(autouse=True)
+def presets_folder(tmp_path, monkeypatch):
+    """The animator's saved presets go to the test's own folder, never the user's."""
+    folder = tmp_path / "presets"
+    monkeypatch.setenv("EQAPP_PRESETS_DIR", str(folder))
+    return folder
+
+
 @pytest.fixture
 def window(qtbot, settings):
     from PySide6.QtWidgets import QMessageBox

@@ -1,18 +1,47 @@
 """Gain presets: gains keyed by joint group ("legs", "thighs", "knees", …) or joint name.
 
-Groups make one preset fit every skeleton whose joints eqapp recognises.
+Groups make one preset fit every skeleton whose joints eqapp recognises. A preset's bands
+mean frequencies, not places in a list: ``fps`` is the frame rate its band names were
+written at, and on a clip of another rate each band takes the gain of the preset's band
+that holds the same frequencies (the approximation is the approximation), so the same
+motion at 24, 30 or 120 frames a second is changed alike.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..motion.atomic import atomic_write_text
 from ..motion.motion import Motion
+from ..motion.roles import GROUP_NAMES
 from ..motion.skeleton import Skeleton
+from .state import RECIPE_GAIN_LIMIT
 
 _LEG_GROUPS = ("legs", "left leg", "right leg", "thighs", "knees", "ankles")
+_BAND = re.compile(r"A|D[1-9][0-9]?")
+#: Broad to narrow: a saved preset names a group before the groups inside it, so the
+#: narrower one, applied after, wins where they differ.
+_BROAD_FIRST = (
+    "all",
+    "legs",
+    "arms",
+    "left leg",
+    "right leg",
+    "left arm",
+    "right arm",
+    "spine",
+    "thighs",
+    "knees",
+    "ankles",
+    "fingers",
+    "toes",
+    "face",
+)
+assert set(_BROAD_FIRST) == set(GROUP_NAMES)
 
 
 @dataclass(frozen=True)
@@ -20,6 +49,7 @@ class Preset:
     name: str
     description: str
     gains: dict  # {group or joint: {band: gain}}
+    fps: float | None = None  # the rate the band names were written at; None: the clip's own
 
 
 def load_preset(path: str | Path) -> Preset:
@@ -28,13 +58,52 @@ def load_preset(path: str | Path) -> Preset:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the preset: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a preset is a JSON object with 'name' and 'gains'")
     for key in ("name", "gains"):
         if key not in data:
             raise ValueError(f"{path}: preset needs a {key!r} key")
-    unknown = set(data) - {"name", "description", "gains"}
+    unknown = set(data) - {"name", "description", "gains", "fps"}
     if unknown:
         raise ValueError(f"{path}: unknown preset key {sorted(unknown)[0]!r}")
-    return Preset(str(data["name"]), str(data.get("description", "")), dict(data["gains"]))
+    fps = data.get("fps")
+    if fps is not None and (not _is_number(fps) or not 0 < fps < 100_000):
+        raise ValueError(f"{path}: fps: a frame rate above 0, not {fps!r}")
+    gains = _checked_gains(path, data["gains"])
+    fps = None if fps is None else float(fps)
+    return Preset(str(data["name"]), str(data.get("description", "")), gains, fps)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _checked_gains(path: Path, gains) -> dict:
+    if not isinstance(gains, dict):
+        raise ValueError(f"{path}: gains: an object of groups or joints, each {{band: gain}}")
+    for key, row in gains.items():
+        if not isinstance(row, dict):
+            raise ValueError(f"{path}: gains.{key}: an object of {{band: gain}}")
+        for band, gain in row.items():
+            if not _BAND.fullmatch(band):
+                raise ValueError(f"{path}: gains.{key}.{band}: a band is A or D1, D2, …")
+            if not _is_number(gain) or abs(gain) > RECIPE_GAIN_LIMIT:
+                raise ValueError(
+                    f"{path}: gains.{key}.{band}: a gain within ±{RECIPE_GAIN_LIMIT:g}, "
+                    f"not {gain!r}"
+                )
+    return {key: {band: float(g) for band, g in row.items()} for key, row in gains.items()}
+
+
+def save_preset(preset: Preset, path: str | Path) -> None:
+    """Write ``preset`` as JSON, atomically (the old file is kept until the new one is whole)."""
+    data: dict = {"name": preset.name, "description": preset.description}
+    if preset.fps is not None:
+        data["fps"] = preset.fps
+    data["gains"] = preset.gains
+    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def builtin_presets() -> list[Preset]:
@@ -44,16 +113,57 @@ def builtin_presets() -> list[Preset]:
     return [load_preset(p) for p in sorted(folder.glob("*.json"))]
 
 
-def resolve_preset(preset: Preset, skeleton: Skeleton | Motion, bands: list[str]) -> dict:
-    """{joint: {band: gain}} for this skeleton (or a clip: its motion finds unnamed legs);
-    bands it lacks (D4 on a 3-level split) are skipped, a key that is neither a group nor a
-    joint is an error naming it, and so is a leg group on a skeleton without legs."""
+def band_sources(preset_fps: float | None, fps: float, bands: list[str]) -> dict[str, str]:
+    """{clip band: the preset's band that holds the same frequencies}. A is A. A detail band
+    D_k of this clip (fps/2^(k+1) … fps/2^k Hz) takes the preset's D_j whose range holds its
+    centre (geometric); clip bands finer than any preset band are left out."""
+    if preset_fps is None or math.isclose(preset_fps, fps, rel_tol=1e-6):
+        return {band: band for band in bands}
+    shift = math.log2(preset_fps / fps)
+    out = {}
+    for band in bands:
+        if band == "A":
+            out[band] = "A"
+            continue
+        j = math.floor(int(band[1:]) + 0.5 + shift)
+        if j >= 1:
+            out[band] = f"D{j}"
+    return out
+
+
+def unknown_keys(preset: Preset, skeleton: Skeleton | Motion) -> list[str]:
+    """The preset's keys that are neither a joint group nor a joint of this skeleton (the
+    joints a preset saved from another rig names by name)."""
+    names = set(_names(skeleton))
+    return [key for key in preset.gains if key not in GROUP_NAMES and key not in names]
+
+
+def _names(skeleton: Skeleton | Motion) -> tuple[str, ...]:
+    return skeleton.skeleton.names if isinstance(skeleton, Motion) else skeleton.names
+
+
+def resolve_preset(
+    preset: Preset,
+    skeleton: Skeleton | Motion,
+    bands: list[str],
+    fps: float | None = None,
+    skip_unknown: bool = False,
+) -> dict:
+    """{joint: {band: gain}} for this skeleton (or a clip: its motion finds unnamed legs) and
+    its bands at ``fps`` (the clip's rate; None: the preset's band names as they are); bands
+    it lacks (D4 on a 3-level split) are skipped, a key that is neither a group nor a joint
+    is an error naming it (``skip_unknown``: left out, see :func:`unknown_keys`), and so is
+    a leg group on a skeleton without legs."""
     from ..motion.roles import joint_groups
 
     groups = joint_groups(skeleton)
-    names = skeleton.skeleton.names if isinstance(skeleton, Motion) else skeleton.names
+    names = _names(skeleton)
+    skipped = set(unknown_keys(preset, skeleton)) if skip_unknown else set()
+    sources = band_sources(None if fps is None else preset.fps, fps or 0.0, bands)
     out: dict[str, dict[str, float]] = {}
     for key, band_gains in preset.gains.items():
+        if key in skipped:
+            continue
         if key in groups and not groups[key] and key in _LEG_GROUPS:
             raise ValueError(
                 f"preset {preset.name!r}: this skeleton has no legs eqapp recognises (no "
@@ -70,9 +180,44 @@ def resolve_preset(preset: Preset, skeleton: Skeleton | Motion, bands: list[str]
                 f"skeleton nor one of its joints"
             )
         for joint in joints:
-            for band, gain in band_gains.items():
-                if band in bands:
-                    out.setdefault(joint, {})[band] = float(gain)
+            for band, source in sources.items():
+                if source in band_gains:
+                    out.setdefault(joint, {})[band] = float(band_gains[source])
     if not out:
         raise ValueError(f"preset {preset.name!r} names no joint of this skeleton")
     return out
+
+
+def preset_of_gains(
+    name: str, description: str, gains: dict, clip: Motion, bands: list[str]
+) -> Preset:
+    """A preset that gives ``clip`` its ``gains`` ({joint: {band: gain}}), written for any
+    skeleton: a group holds the gain most of its joints have in a band when that puts more
+    of them right than it puts wrong (broad groups first; narrower ones, applied after,
+    mend the rest); only what no group says is kept under the joint's own name. Bands are
+    written at the clip's rate."""
+    from ..motion.roles import joint_groups
+
+    groups = joint_groups(clip)
+    names = clip.skeleton.names
+    rows: dict[str, dict[str, float]] = {}
+    for band in bands:
+        want = {n: float(gains.get(n, {}).get(band, 1.0)) for n in names}
+        have = dict.fromkeys(names, 1.0)
+        for key in _BROAD_FIRST:
+            members = groups[key]
+            if not members:
+                continue
+            values = [want[n] for n in members]
+            gain = max(set(values), key=values.count)
+            mended = sum(have[n] != gain == want[n] for n in members)
+            broken = sum(have[n] == want[n] != gain for n in members)
+            if mended > broken:
+                rows.setdefault(key, {})[band] = gain
+                have.update(dict.fromkeys(members, gain))
+        for n in names:
+            if have[n] != want[n]:
+                rows.setdefault(n, {})[band] = want[n]
+    rank = {key: i for i, key in enumerate(_BROAD_FIRST + tuple(names))}
+    ordered = {key: rows[key] for key in sorted(rows, key=rank.__getitem__)}
+    return Preset(name, description, ordered, round(float(clip.fps), 3))

@@ -239,13 +239,16 @@ class Session:
         return self.state.with_equalize(self.state.equalize.without(sel.joints, sel.root_travel))
 
     def with_preset(self, preset) -> EditState:
-        """The current gains with a preset's (a :class:`~.presets.Preset`) laid over them."""
+        """The current gains with a preset's (a :class:`~.presets.Preset`) laid over them;
+        keys naming joints this clip lacks are left out (:func:`~.presets.unknown_keys`)."""
         from .presets import resolve_preset
 
         if self.clip is None or self.equalizer is None:
             raise ValueError("open a clip first")
         gains = self.gains
-        for joint, bands in resolve_preset(preset, self.clip, self.bands).items():
+        for joint, bands in resolve_preset(
+            preset, self.clip, self.bands, self.clip.fps, True
+        ).items():
             gains.setdefault(joint, {}).update(bands)
         return self.with_all_gains(gains)
 

@@ -1,0 +1,88 @@
+"""The animator's own presets: the gains on screen saved under a name, listed in the Presets
+menu from then on, and laid on another clip (another rig, another frame rate) by its groups
+and frequencies; a preset file from anywhere opens, and a bad one is one clear line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from eqapp.core.motion.bvh import save_bvh
+from eqapp.core.motion.roles import joint_groups
+from tests.qt.conftest import wait_output
+from tests.zoo.rigs import build_rig
+
+
+def _names_in_menu(window) -> list[str]:
+    window.presets_menu.aboutToShow.emit()
+    return [a.text() for a in window.presets_menu.actions()]
+
+
+def test_gains_saved_as_a_preset_are_listed_and_fit_another_rig(window, qtbot, tmp_path):
+    session = window.session
+    legs = joint_groups(session.clip)["legs"]
+    gains = {j: {"A": 1.5} for j in legs}
+    session.set_state(session.with_all_gains(gains))
+    wait_output(qtbot, window, session.output)
+    window.ask_preset_name = lambda: "Big strides"
+    window.save_preset_dialog()
+    assert "Big strides" in window.statusBar().currentMessage()
+    saved = json.loads(next((tmp_path / "presets").glob("*.json")).read_text())
+    assert saved["gains"] == {"legs": {"A": 1.5}} and saved["fps"] == pytest.approx(120, 1e-3)
+    assert "Big strides" in _names_in_menu(window)
+
+    rig = build_rig("cmu_02_01_walk", "rigify_m_24").motion  # DEF-thigh.L …, metres, 24 fps
+    path = tmp_path / "rigify.bvh"
+    save_bvh(rig, path)
+    assert window.open_path(path)
+    wait_output(qtbot, window)
+    preset = next(p for a, p in window.preset_actions if a.text() == "Big strides")
+    window.apply_preset(preset)
+    assert session.gains == {j: {"A": 1.5} for j in joint_groups(session.clip)["legs"]}
+    assert "DEF-thigh.L" in session.gains
+
+
+def _listed(window, name: str):
+    _names_in_menu(window)
+    return next(p for a, p in window.preset_actions if a.text() == name)
+
+
+def test_a_preset_name_taken_is_replaced_only_when_the_animator_says_so(window, qtbot):
+    session = window.session
+    session.set_state(session.with_all_gains({"Spine": {"D1": 2.0}}))
+    window.ask_preset_name = lambda: "Mine"
+    window.save_preset_dialog()
+    session.set_state(session.with_all_gains({"Spine": {"D1": 0.5}}))
+    window.confirm = lambda *args: False
+    window.save_preset_dialog()
+    assert _listed(window, "Mine").gains == {"Spine": {"D1": 2.0}}
+    window.confirm = lambda *args: True
+    window.save_preset_dialog()
+    assert _listed(window, "Mine").gains == {"Spine": {"D1": 0.5}}
+    assert _names_in_menu(window).count("Mine") == 1
+
+
+def test_nothing_to_save_and_a_bad_preset_file_are_one_line_each(window, tmp_path, monkeypatch):
+    window.ask_preset_name = lambda: "Empty"
+    window.save_preset_dialog()
+    assert "no joint has a gain" in window.last_error
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"name": "x", "gains": {"legs": {"Q": 2}}}')
+    monkeypatch.setattr("eqapp.qt.file_dialogs.open_path", lambda *args: str(bad))
+    window.open_preset_dialog()
+    assert "gains.legs.Q: a band is A or D1" in window.last_error
+    assert "\n" not in window.last_error
+
+
+def test_a_preset_naming_joints_of_another_rig_applies_the_rest_and_says_so(
+    window, tmp_path, monkeypatch
+):
+    path = tmp_path / "theirs.json"
+    path.write_text(
+        json.dumps({"name": "Theirs", "gains": {"thighs": {"A": 1.4}, "DEF-jaw": {"A": 2}}})
+    )
+    monkeypatch.setattr("eqapp.qt.file_dialogs.open_path", lambda *args: str(path))
+    window.open_preset_dialog()
+    assert window.session.gains == {"LeftUpLeg": {"A": 1.4}, "RightUpLeg": {"A": 1.4}}
+    assert "1 joint not in this clip, left out (DEF-jaw)" in window.statusBar().currentMessage()
