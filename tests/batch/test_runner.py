@@ -16,16 +16,21 @@ import pytest
 
 import eqapp
 from eqapp.batch.report import REPORT_CSV, REPORT_JSON
+from eqapp.core.document import carry
 from eqapp.core.document.recipe import run_recipe
-from eqapp.core.motion.bvh import format_bvh
+from eqapp.core.motion.bvh import format_bvh, load_bvh
 from tests.conftest import TINY, tiny_frames
 
 from .conftest import LIBRARY, cut
 
 
-def _applied(recipe_file: Path, clip: Path, tmp_path: Path) -> bytes:
-    """What `eqapp apply` writes for the recipe with ``clip`` as its base."""
+def _applied(recipe_file: Path, clip: Path, tmp_path: Path, carried: bool = True) -> bytes:
+    """What `eqapp apply` writes for the recipe with ``clip`` as its base; ``carried``: its
+    bands first carried by frequency to the clip's rate (a batch's library mixes rates)."""
     recipe = json.loads(recipe_file.read_text())
+    if carried:
+        made_on = load_bvh(recipe["sources"][recipe["base"]]["path"])
+        recipe = carry.carried(recipe, made_on, load_bvh(clip))
     recipe["sources"][recipe["base"]]["path"] = str(clip)
     return format_bvh(run_recipe(recipe)).encode("utf-8")
 
@@ -41,6 +46,14 @@ def test_outputs_mirror_the_tree_and_equal_apply_per_clip(library, recipe_file, 
     assert _outputs(out) == sorted(LIBRARY)
     for rel in LIBRARY:
         assert (out / rel).read_bytes() == _applied(recipe_file, library / rel, tmp_path), rel
+    # the 100 fps clip's bands are not the 120 fps recipe clip's: as written, they would differ
+    louise = library / "optitrack/louise.bvh"
+    assert (out / "optitrack/louise.bvh").read_bytes() != _applied(
+        recipe_file, louise, tmp_path, carried=False
+    )
+    assert (out / "cmu/walk.bvh").read_bytes() == _applied(
+        recipe_file, library / "cmu/walk.bvh", tmp_path, carried=False
+    )
     row = report.clips[0]
     assert row.frames == 120 and row.seconds > 0
     assert row.after["slide_mean_cm"] != row.before["slide_mean_cm"]

@@ -3,18 +3,19 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
 from eqapp.core.document.presets import (
     Preset,
-    band_sources,
     builtin_presets,
     load_preset,
     resolve_preset,
     save_preset,
     unknown_keys,
 )
+from eqapp.core.edit.bands import band_shares, shared_gains
 from eqapp.core.motion.bvh import load_bvh
 
 
@@ -67,22 +68,47 @@ def test_an_unknown_key_and_an_empty_result_are_errors(clip):
         resolve_preset(Preset("p", "", {"Hips": {"D9": 2}}), skeleton, ["A"])
 
 
+_24 = math.log2(3.75 / 3)  # of the octave 3–6 Hz, 3–3.75 Hz lies in 120 fps's A
+
+
 @pytest.mark.parametrize(
-    ("preset_fps", "fps", "bands", "sources"),
+    ("fps", "bands", "shares"),
     [
-        (120, 120, ["A", "D4", "D1"], {"A": "A", "D4": "D4", "D1": "D1"}),
-        (None, 30, ["A", "D2", "D1"], {"A": "A", "D2": "D2", "D1": "D1"}),
+        (120, ["A", "D4", "D1"], {"A": {"A": 1}, "D4": {"D4": 1}, "D1": {"D1": 1}}),
         # 30 fps: D2 is 3.75–7.5 Hz and D1 7.5–15 Hz, 120 fps's D4 and D3
-        (120, 30, ["A", "D2", "D1"], {"A": "A", "D2": "D4", "D1": "D3"}),
-        # 24 fps: D2 3–6 Hz (centre 4.2: 120's D4, 3.75–7.5), D1 6–12 Hz (8.5: D3)
-        (120, 24, ["A", "D2", "D1"], {"A": "A", "D2": "D4", "D1": "D3"}),
-        (120, 60, ["A", "D3", "D2", "D1"], {"A": "A", "D3": "D4", "D2": "D3", "D1": "D2"}),
-        # 240 fps's D1 (60–120 Hz) is finer than any band of a 120 fps preset
-        (120, 240, ["A", "D2", "D1"], {"A": "A", "D2": "D1"}),
+        (30, ["A", "D2", "D1"], {"A": {"A": 1}, "D2": {"D4": 1}, "D1": {"D3": 1}}),
+        (60, ["A", "D3", "D1"], {"A": {"A": 1}, "D3": {"D4": 1}, "D1": {"D2": 1}}),
+        # 24 fps: D2 3–6 Hz and D1 6–12 Hz straddle 120 fps's bands (edges at 3.75 and 7.5)
+        (
+            24,
+            ["A", "D2", "D1"],
+            {"A": {"A": 1}, "D2": {"A": _24, "D4": 1 - _24}, "D1": {"D4": _24, "D3": 1 - _24}},
+        ),
+        # 240 fps's D1 (60–120 Hz) is finer than any band of a 120 fps split
+        (240, ["A", "D2", "D1"], {"A": {"A": 1}, "D2": {"D1": 1}}),
+        # 5 levels at 120 fps: D5 (1.9–3.75 Hz) lies in a 4-level split's A
+        (120, ["A", "D5", "D4"], {"A": {"A": 1}, "D5": {"A": 1}, "D4": {"D4": 1}}),
+        # a rate a hair off (120.0005, a file's rounded frame time) shares nothing more, nor
+        # one 4 % off (125 fps: its D2, 15.6–31 Hz, holds a sliver of 120 fps's D1)
+        (120.0005, ["A", "D2", "D1"], {"A": {"A": 1}, "D2": {"D2": 1}, "D1": {"D1": 1}}),
+        (125, ["A", "D2", "D1"], {"A": {"A": 1}, "D2": {"D2": 1}, "D1": {"D1": 1}}),
+        # 100 fps: D1 (25–50 Hz) is 0.26 octave of 120's D2 (15–30) and 0.74 of its D1
+        (100, ["A", "D1"], {"A": {"A": 1}, "D1": {"D2": math.log2(1.2), "D1": 1 - math.log2(1.2)}}),
     ],
 )
-def test_a_band_takes_the_preset_band_of_the_same_frequencies(preset_fps, fps, bands, sources):
-    assert band_sources(preset_fps, fps, bands) == sources
+def test_a_band_shares_the_source_bands_of_its_frequencies(fps, bands, shares):
+    got = band_shares(120, 4, fps, bands)
+    assert got.keys() == shares.keys()
+    for band, row in shares.items():
+        assert got[band] == pytest.approx(row, abs=1e-12), band
+
+
+def test_gains_shared_are_exact_for_one_band_and_a_mean_across_two():
+    shares = band_shares(120, 4, 24, ["A", "D2", "D1"])
+    got = shared_gains({"A": 1.5, "D4": 2.0}, shares)
+    assert got["A"] == 1.5 and got["D2"] == pytest.approx(_24 * 1.5 + (1 - _24) * 2.0)
+    assert got["D1"] == pytest.approx(_24 * 2.0 + (1 - _24) * 1.0)  # D3 unsaid: 1
+    assert shared_gains({"D1": 3.0}, shares) == {}  # 30–60 Hz: nothing at 24 fps holds it
 
 
 def test_a_120_fps_preset_on_a_30_fps_clip_sets_the_bands_of_its_frequencies(clip):
@@ -96,6 +122,9 @@ def test_a_preset_saves_and_reads_back_equal(tmp_path):
     preset = Preset("Mine", "my look", {"legs": {"A": 1.5}, "Hips": {"D2": 0.25}}, fps=60.0)
     save_preset(preset, tmp_path / "mine.json")
     assert load_preset(tmp_path / "mine.json") == preset
+    deeper = Preset("Mine", "", {"legs": {"D5": 1.5}}, fps=120.0, levels=5)
+    save_preset(deeper, tmp_path / "mine.json")
+    assert load_preset(tmp_path / "mine.json") == deeper
     save_preset(Preset("Mine", "", {"all": {"D1": 2.0}}), tmp_path / "mine.json")
     assert load_preset(tmp_path / "mine.json").gains == {"all": {"D1": 2.0}}
 
@@ -109,6 +138,10 @@ def test_a_preset_saves_and_reads_back_equal(tmp_path):
         ({"name": "x", "gains": {"legs": 2}}, r"gains\.legs: an object"),
         ({"name": "x", "gains": [1]}, r"p\.json: gains: an object"),
         ({"name": "x", "fps": 0, "gains": {}}, r"p\.json: fps: a frame rate above 0"),
+        (
+            {"name": "x", "levels": 3, "gains": {}},
+            r"p\.json: levels: a whole number 1\.\.12 beside",
+        ),
         ([1, 2], r"p\.json: a preset is a JSON object"),
     ],
 )

@@ -39,8 +39,11 @@ def test_gains_saved_as_a_preset_are_listed_and_fit_another_rig(window, qtbot, t
     wait_output(qtbot, window)
     preset = next(p for a, p in window.preset_actions if a.text() == "Big strides")
     window.apply_preset(preset)
-    assert session.gains == {j: {"A": 1.5} for j in joint_groups(session.clip)["legs"]}
-    assert "DEF-thigh.L" in session.gains
+    legs = joint_groups(session.clip)["legs"]
+    assert set(session.gains) == set(legs) and "DEF-thigh.L" in legs
+    # 24 fps's D2 (3–6 Hz) holds 3–3.75 Hz of the 120 fps A: a share of its ×1.5 as well
+    assert all(session.gains[j]["A"] == 1.5 for j in legs)
+    assert all(1.0 < session.gains[j]["D2"] < 1.5 for j in legs)
 
 
 def _listed(window, name: str):

@@ -71,8 +71,8 @@ def test_a_preset_saved_from_one_clip_names_groups_that_fit_every_rig(walk):
         there = joint_groups(rig)
         assert set(got) == set(there["legs"]) | set(there["arms"]), recipe
         assert all(got[j]["A"] == 1.8 for j in there["knees"]), recipe
-        thighs = there["thighs"]
-        assert all(got[j] == {"A": 1.5} for j in thighs), recipe
+        # at 24 fps D2 (3–6 Hz) holds 3–3.75 Hz of 120 fps's A as well: ×1.5 on that share
+        assert all(got[j]["A"] == 1.5 for j in there["thighs"]), recipe
 
 
 @pytest.mark.parametrize("recipe", ["cc_y_cm_60", "rigify_m_24", "neuron_cm"])

@@ -2,9 +2,10 @@
 
 Groups make one preset fit every skeleton whose joints eqapp recognises. A preset's bands
 mean frequencies, not places in a list: ``fps`` is the frame rate its band names were
-written at, and on a clip of another rate each band takes the gain of the preset's band
-that holds the same frequencies (the approximation is the approximation), so the same
-motion at 24, 30 or 120 frames a second is changed alike.
+written at (``levels`` the split, by default the rate's own), and on a clip of another rate
+each band takes the gain of the preset's band that holds the same frequencies
+(:func:`~eqapp.core.edit.bands.band_shares`), so the same motion at 24, 30 or 120 frames a
+second is changed alike.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..edit.bands import band_shares, default_levels, shared_gains
 from ..motion.atomic import atomic_write_text
 from ..motion.motion import Motion
 from ..motion.roles import GROUP_NAMES
@@ -50,6 +52,7 @@ class Preset:
     description: str
     gains: dict  # {group or joint: {band: gain}}
     fps: float | None = None  # the rate the band names were written at; None: the clip's own
+    levels: int | None = None  # the split they were written for; None: the rate's default
 
 
 def load_preset(path: str | Path) -> Preset:
@@ -65,15 +68,18 @@ def load_preset(path: str | Path) -> Preset:
     for key in ("name", "gains"):
         if key not in data:
             raise ValueError(f"{path}: preset needs a {key!r} key")
-    unknown = set(data) - {"name", "description", "gains", "fps"}
+    unknown = set(data) - {"name", "description", "gains", "fps", "levels"}
     if unknown:
         raise ValueError(f"{path}: unknown preset key {sorted(unknown)[0]!r}")
     fps = data.get("fps")
     if fps is not None and (not _is_number(fps) or not 0 < fps < 100_000):
         raise ValueError(f"{path}: fps: a frame rate above 0, not {fps!r}")
+    levels = data.get("levels")
+    if levels is not None and (fps is None or type(levels) is not int or not 1 <= levels <= 12):
+        raise ValueError(f"{path}: levels: a whole number 1..12 beside an fps, not {levels!r}")
     gains = _checked_gains(path, data["gains"])
     fps = None if fps is None else float(fps)
-    return Preset(str(data["name"]), str(data.get("description", "")), gains, fps)
+    return Preset(str(data["name"]), str(data.get("description", "")), gains, fps, levels)
 
 
 def _is_number(value) -> bool:
@@ -102,6 +108,8 @@ def save_preset(preset: Preset, path: str | Path) -> None:
     data: dict = {"name": preset.name, "description": preset.description}
     if preset.fps is not None:
         data["fps"] = preset.fps
+        if preset.levels not in (None, default_levels(preset.fps)):
+            data["levels"] = preset.levels
     data["gains"] = preset.gains
     atomic_write_text(path, json.dumps(data, indent=2) + "\n")
 
@@ -111,24 +119,6 @@ def builtin_presets() -> list[Preset]:
 
     folder = _root() / "presets"
     return [load_preset(p) for p in sorted(folder.glob("*.json"))]
-
-
-def band_sources(preset_fps: float | None, fps: float, bands: list[str]) -> dict[str, str]:
-    """{clip band: the preset's band that holds the same frequencies}. A is A. A detail band
-    D_k of this clip (fps/2^(k+1) … fps/2^k Hz) takes the preset's D_j whose range holds its
-    centre (geometric); clip bands finer than any preset band are left out."""
-    if preset_fps is None or math.isclose(preset_fps, fps, rel_tol=1e-6):
-        return {band: band for band in bands}
-    shift = math.log2(preset_fps / fps)
-    out = {}
-    for band in bands:
-        if band == "A":
-            out[band] = "A"
-            continue
-        j = math.floor(int(band[1:]) + 0.5 + shift)
-        if j >= 1:
-            out[band] = f"D{j}"
-    return out
 
 
 def unknown_keys(preset: Preset, skeleton: Skeleton | Motion) -> list[str]:
@@ -159,7 +149,11 @@ def resolve_preset(
     groups = joint_groups(skeleton)
     names = _names(skeleton)
     skipped = set(unknown_keys(preset, skeleton)) if skip_unknown else set()
-    sources = band_sources(None if fps is None else preset.fps, fps or 0.0, bands)
+    if preset.fps is None or fps is None:
+        shares = {band: {band: 1.0} for band in bands}
+    else:
+        levels = preset.levels or default_levels(preset.fps)
+        shares = band_shares(preset.fps, levels, fps, bands)
     out: dict[str, dict[str, float]] = {}
     for key, band_gains in preset.gains.items():
         if key in skipped:
@@ -179,10 +173,10 @@ def resolve_preset(
                 f"preset {preset.name!r}: {key!r} is neither a joint group of this "
                 f"skeleton nor one of its joints"
             )
+        row = shared_gains(band_gains, shares)
         for joint in joints:
-            for band, source in sources.items():
-                if source in band_gains:
-                    out.setdefault(joint, {})[band] = float(band_gains[source])
+            if row:
+                out.setdefault(joint, {}).update(row)
     if not out:
         raise ValueError(f"preset {preset.name!r} names no joint of this skeleton")
     return out
@@ -220,4 +214,8 @@ def preset_of_gains(
                 rows.setdefault(n, {})[band] = want[n]
     rank = {key: i for i, key in enumerate(_BROAD_FIRST + tuple(names))}
     ordered = {key: rows[key] for key in sorted(rows, key=rank.__getitem__)}
-    return Preset(name, description, ordered, round(float(clip.fps), 3))
+    levels = len(bands) - 1
+    fps = round(float(clip.fps), 3)
+    return Preset(
+        name, description, ordered, fps, None if levels == default_levels(fps) else levels
+    )

@@ -47,6 +47,54 @@ def band_hz(fps: float, levels: int) -> dict[str, tuple[float, float]]:
     return out
 
 
+#: Overlaps thinner than this (octaves) are not shared: rates within 9 % of each other (or of
+#: a power of two times the other: 125 and 120 fps, 120.0005 and 120) keep band for band,
+#: rather than a band taking a sliver of its neighbour's gain (×1.03 for a 125 fps D2).
+_MIN_OVERLAP = 0.125
+
+
+def band_shares(
+    source_fps: float, source_levels: int, fps: float, bands: list[str]
+) -> dict[str, dict[str, float]]:
+    """{band of a clip at ``fps``: {band of a split at ``source_fps`` into ``source_levels``
+    levels: the share of the clip band's octaves it holds}}, so what is written for one frame
+    rate means the same motion at another. A is A. A detail band's shares sum to 1 over the
+    frequencies the source has; a band wholly above the source's reach is left out. Bands
+    of rates a power of two apart are each one band of the other (24 and 120 fps are not)."""
+    source = band_hz(source_fps, source_levels)
+    out: dict[str, dict[str, float]] = {}
+    levels = max((int(band[1:]) for band in bands if band != "A"), default=1)
+    for band, (lo, hi) in band_hz(fps, levels).items():
+        if band not in bands:
+            continue
+        if band == "A":
+            out[band] = {"A": 1.0}
+            continue
+        overlaps = {
+            name: math.log2(min(hi, s_hi) / max(lo, s_lo if s_lo > 0 else lo))
+            for name, (s_lo, s_hi) in source.items()
+        }
+        held = {name: o for name, o in overlaps.items() if o > _MIN_OVERLAP}
+        total = sum(held.values())
+        if held:
+            out[band] = {name: o / total for name, o in held.items()}
+    return out
+
+
+def shared_gains(gains: dict[str, float], shares: dict[str, dict[str, float]]) -> dict:
+    """{band: gain} written for the source's bands (``gains``, 1 where unsaid) as the clip's
+    bands' gains: each the mean of the source gains it shares, by share. A band sharing no
+    band ``gains`` names is left out; a band wholly one source band gets its gain exactly."""
+    out = {}
+    for band, row in shares.items():
+        if any(name in gains for name in row):
+            if len(row) == 1:
+                out[band] = float(gains[next(iter(row))])
+            else:
+                out[band] = float(sum(f * gains.get(name, 1.0) for name, f in row.items()))
+    return out
+
+
 def format_bands(names: list[str]) -> str:
     """ "A, D4..D1" for messages."""
     details = names[1:]
