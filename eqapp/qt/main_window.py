@@ -29,7 +29,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core import memory
-from ..core.document.presets import load_preset
+from ..core.document.presets import is_preset_file, load_preset
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.info import calibration_jump, cut_warning
@@ -426,6 +426,8 @@ class MainWindow(QMainWindow):
         """Open a clip or a recipe; on bad input show the error and keep what was open.
         ``background``: read it off the UI thread (with a Cancel after half a second)."""
         path = Path(path)
+        if path.suffix.lower() == ".json" and is_preset_file(path):
+            return self.apply_preset_file(path)  # gains for the clip on screen, not a new one
         if ask and not self._may_discard("open another clip"):
             return False
         if path.suffix.lower() == ".json":
@@ -751,14 +753,17 @@ class MainWindow(QMainWindow):
         folder = str(user_presets_folder())
         path = file_dialogs.open_path(self, "Open preset", folder, PRESET_FILTER)
         self._repaint_after_dialog()
-        if not path:
-            return
+        if path:
+            self.apply_preset_file(Path(path))
+
+    def apply_preset_file(self, path: Path) -> bool:
         try:
             preset = load_preset(path)
         except ValueError as exc:
             self.show_error("Cannot open the preset", str(exc))
-            return
+            return False
         self.apply_preset(preset)
+        return True
 
     def _describe_presets(self) -> None:
         """Each preset's tooltip names the joints and bands it changes on this clip."""

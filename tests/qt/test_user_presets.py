@@ -89,3 +89,18 @@ def test_a_preset_naming_joints_of_another_rig_applies_the_rest_and_says_so(
     window.open_preset_dialog()
     assert window.session.gains == {"LeftUpLeg": {"A": 1.4}, "RightUpLeg": {"A": 1.4}}
     assert "1 joint not in this clip, left out (DEF-jaw)" in window.statusBar().currentMessage()
+
+
+def test_a_preset_file_dropped_on_the_window_is_applied_to_the_clip_on_screen(window, tmp_path):
+    path = tmp_path / "strides.json"
+    path.write_text(json.dumps({"name": "Strides", "fps": 120, "gains": {"knees": {"A": 1.7}}}))
+    clip = window.session.clip
+    asked = []
+    window.ask_save = lambda doing: asked.append(doing)
+    assert window.open_path(path, ask=True, background=True)
+    assert window.session.clip is clip and not asked  # the clip stays; nothing to discard
+    assert window.session.gains == {"LeftLeg": {"A": 1.7}, "RightLeg": {"A": 1.7}}
+    recipe = tmp_path / "recipe.json"
+    recipe.write_text(json.dumps({"eqapp_recipe": 1, "gains": {}}))
+    window.open_path(recipe)  # a recipe is still read as one: its own error
+    assert "gains: unknown key 'gains'; expected one of base" in window.last_error

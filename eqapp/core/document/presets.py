@@ -23,6 +23,8 @@ from ..motion.roles import GROUP_NAMES
 from ..motion.skeleton import Skeleton
 from .state import RECIPE_GAIN_LIMIT
 
+#: Presets are a few lines; a bigger file is not one.
+MAX_PRESET_BYTES = 1 << 20
 _LEG_GROUPS = ("legs", "left leg", "right leg", "thighs", "knees", "ankles")
 _BAND = re.compile(r"A|D[1-9][0-9]?")
 #: Broad to narrow: a saved preset names a group before the groups inside it, so the
@@ -80,6 +82,17 @@ def load_preset(path: str | Path) -> Preset:
     gains = _checked_gains(path, data["gains"])
     fps = None if fps is None else float(fps)
     return Preset(str(data["name"]), str(data.get("description", "")), gains, fps, levels)
+
+
+def is_preset_file(path: str | Path) -> bool:
+    """Whether ``path`` reads as a preset (a JSON object with gains and no recipe marker), so
+    a preset dropped on the window is applied, not opened as a recipe."""
+    try:
+        with open(path, "rb") as fh:
+            data = json.loads(fh.read(MAX_PRESET_BYTES + 1))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and "gains" in data and "eqapp_recipe" not in data
 
 
 def _is_number(value) -> bool:
