@@ -269,7 +269,7 @@ class QtWarpPins(QWidget):
         op, other = self._target()
         if op is None:
             return
-        from ..core.edit.warp import suggest_warp
+        from ..core.edit.warp import suggest_pins
 
         reference, clip = self.session.clip, self._clip(other)
         self._serial += 1
@@ -278,7 +278,7 @@ class QtWarpPins(QWidget):
 
         def run() -> None:
             try:
-                pairs = suggest_warp(reference, clip)
+                pairs = suggest_pins(reference, clip)
             except ValueError as exc:
                 pairs = exc
             self.window.poster.post(lambda: self._on_suggested((serial, pairs)))

@@ -8,7 +8,7 @@ import pytest
 
 from eqapp.core.document.recipe import run_recipe
 from eqapp.core.edit.signals import body_root, facing_axis, heading, turned
-from eqapp.core.edit.warp import alignment, best_stretch, looped, resample, seam
+from eqapp.core.edit.warp import alignment, best_stretch, looped, resample, seam, suggest_pins
 from tests.bench.bench_scale import tiled
 from tests.zoo.rigs import build_rig
 
@@ -140,3 +140,23 @@ def test_a_walk_round_a_bend_keeps_bending_lap_after_lap(walk):
         assert abs(yaw[seam_frame] - yaw[seam_frame - 1]) <= 2 * step.max()
     seconds = (out.n_frames - 1) / out.fps
     assert np.rad2deg(yaw[-1] - yaw[0]) == pytest.approx(20.0 * seconds, rel=0.15)
+
+
+def test_pins_are_suggested_on_a_long_clips_stretch_in_its_own_frames(clip_dir):
+    """Suggest (the warp pins panel) on a clip over twice as long: the pins land on the
+    stretch that matches, in the long clip's own frames, at its own rate too."""
+    hop = load_clip(clip_dir, "cmu_131_03_mj_start_hop_stop")
+    piece = hop.with_channels(hop.channels[400:600])
+    pairs = suggest_pins(piece, hop)
+    ref, own = np.array(pairs).T
+    assert ref[0] == 0 and ref[-1] == piece.n_frames - 1
+    np.testing.assert_allclose(own, ref + 400, atol=1.0)
+    half_rate = resample(hop, hop.fps / 2)  # its own frames are half as many per second
+    _ref, own = np.array(suggest_pins(piece, half_rate)).T
+    np.testing.assert_allclose(own, (_ref + 400) / 2, atol=1.0)
+
+
+def test_pins_for_a_clip_under_half_the_length_say_why_there_are_none(jog, walk):
+    short = jog.with_channels(jog.channels[: walk.n_frames // 3])
+    with pytest.raises(ValueError, match=r"under half this clip's .*pins cannot loop it"):
+        suggest_pins(walk, short)

@@ -241,6 +241,26 @@ def suggest_warp(
     return _strictly_increasing(pairs)
 
 
+def suggest_pins(reference: Motion, other: Motion) -> list[tuple[float, float]]:
+    """:func:`suggest_warp`'s pairs for a clip of any length that pins can hold: a clip over
+    twice the reference's length is matched on its best stretch (:func:`best_stretch`), the
+    pairs in its own frames; one under half its length cannot be pinned (pins cannot loop a
+    clip: warp "auto" plays it on in its cycles), and says so."""
+    ratio = reference.fps / other.fps  # other's frames at the reference's rate, per own frame
+    at_rate = other if abs(ratio - 1.0) <= 1e-6 else resample(other, reference.fps)
+    n_ref, n_other = reference.n_frames, at_rate.n_frames
+    if 2 * n_other < n_ref:
+        raise ValueError(
+            f"the other clip ({n_other} frames at this clip's rate) is under half this clip's "
+            f"{n_ref}: pins cannot loop it; use warp auto, which plays it on in its cycles"
+        )
+    if n_other <= 2 * n_ref:
+        return suggest_warp(reference, other)
+    start = best_stretch(reference, at_rate)
+    stretch = at_rate.with_channels(at_rate.channels[start : start + n_ref])
+    return [(a, (b + start) / ratio) for a, b in suggest_warp(reference, stretch)]
+
+
 def _features(a: Motion, b: Motion) -> tuple[np.ndarray, np.ndarray]:
     shared = [n for n in a.skeleton.names if n in b.skeleton.names]
     ia = [a.skeleton.index(n) for n in shared if a.skeleton.parents[a.skeleton.index(n)] >= 0]
