@@ -8,8 +8,10 @@ import math
 import pytest
 
 from eqapp.core.document.presets import (
+    MAX_PRESET_BYTES,
     Preset,
     builtin_presets,
+    is_preset_file,
     load_preset,
     resolve_preset,
     save_preset,
@@ -158,3 +160,20 @@ def test_joints_of_another_rig_are_named_and_can_be_left_out(clip):
         resolve_preset(preset, skeleton, ["A"])
     got = resolve_preset(preset, skeleton, ["A"], skip_unknown=True)
     assert got["Hips"] == {"A": 3.0} and got["LeftUpLeg"] == {"A": 1.5}
+
+
+def test_a_folder_a_fifo_or_a_huge_file_is_refused_without_waiting(tmp_path):
+    import os
+
+    folder = tmp_path / "dir.json"
+    folder.mkdir()
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    huge = tmp_path / "huge.json"
+    huge.write_bytes(b" " * (MAX_PRESET_BYTES + 1))
+    for path, message in ((folder, "a folder"), (fifo, "a FIFO"), (huge, "larger than")):
+        with pytest.raises(ValueError, match=message):
+            load_preset(path)
+        assert not is_preset_file(path)
+    assert is_preset_file(write(tmp_path, {"name": "x", "gains": {}}))
+    assert not is_preset_file(write(tmp_path, {"eqapp_recipe": 1, "gains": {}}, "r.json"))

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..edit.bands import band_shares, default_levels, shared_gains
-from ..motion.atomic import atomic_write_text
+from ..motion.atomic import NotARegularFile, atomic_write_text, read_regular_file
 from ..motion.motion import Motion
 from ..motion.roles import GROUP_NAMES
 from ..motion.skeleton import Skeleton
@@ -60,9 +60,11 @@ class Preset:
 def load_preset(path: str | Path) -> Preset:
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_regular_file(path, MAX_PRESET_BYTES).decode("utf-8"))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except NotARegularFile as exc:
+        raise ValueError(f"{path}: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot read the preset: {exc}") from None
     if not isinstance(data, dict):
@@ -88,9 +90,8 @@ def is_preset_file(path: str | Path) -> bool:
     """Whether ``path`` reads as a preset (a JSON object with gains and no recipe marker), so
     a preset dropped on the window is applied, not opened as a recipe."""
     try:
-        with open(path, "rb") as fh:
-            data = json.loads(fh.read(MAX_PRESET_BYTES + 1))
-    except (OSError, ValueError):
+        data = json.loads(read_regular_file(path, MAX_PRESET_BYTES))
+    except (OSError, ValueError):  # NotARegularFile is a ValueError: the recipe reader says
         return False
     return isinstance(data, dict) and "gains" in data and "eqapp_recipe" not in data
 
