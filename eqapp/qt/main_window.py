@@ -32,6 +32,7 @@ from ..core import memory
 from ..core.document.presets import is_preset_file, load_preset
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from ..core.motion.cuts import take_paths, takes
 from ..core.motion.info import calibration_jump, cut_warning
 from . import file_dialogs, library_run, operations_panel, placement
 from .autosave import Autosaver, offer_recovery, recover
@@ -255,6 +256,14 @@ class MainWindow(QMainWindow):
             "Ctrl+E",
             tip="Save the edited frames of the loop region ([ and ] set it) as BVH",
         )
+        self.split_action = self._action(
+            f,
+            "Split Into &Takes…",
+            self.split_takes_dialog,
+            tip="Write the opened clip's takes (the stretches between the frames its body "
+            "jumps to) as clips of their own, to edit each alone",
+        )
+        self.split_action.setEnabled(False)
         self._action(
             f,
             "Apply Edit to &Clips…",
@@ -635,6 +644,48 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"Exported frames {first}–{last} to {path}", 5000)
         return True
 
+    def split_takes_dialog(self) -> list[Path]:
+        contacts = self.session.contacts
+        if self.session.clip is None or contacts is None or not contacts.cuts:
+            self.show_error("No takes to split", "The body of this clip jumps nowhere.")
+            return []
+        folder = file_dialogs.folder_path(self, "Folder for the takes", self._last_folder())
+        self._repaint_after_dialog()
+        return self.split_takes_to(Path(folder)) if folder else []
+
+    def split_takes_to(self, folder: Path) -> list[Path]:
+        """The opened clip (as read, its trim kept) cut at its cuts into stem_takeNN.bvh in
+        ``folder``; asks before replacing files there, never writes over the opened one."""
+        clip, cuts = self.session.clip, self.session.contacts.cuts
+        stem = self.session.clip_path.stem if self.session.clip_path else "clip"
+        spans = takes(clip.n_frames, cuts)
+        paths = take_paths(folder, stem, len(spans))
+        opened = self.session.clip_path
+        if opened is not None and any(_same_file(p, opened) for p in paths):
+            self.show_error("Not over the original", f"{opened.name} is the clip you opened.")
+            return []
+        there = [p for p in paths if p.exists()]
+        if there and not self.confirm(
+            "Replace the takes?",
+            f"{len(there)} of the {len(paths)} take files exist in {folder}. Replace them?",
+        ):
+            return []
+        try:
+            with writing(self, f"Writing {len(paths)} takes to {folder}…"):
+                folder.mkdir(parents=True, exist_ok=True)
+                for (first, last), path in zip(spans, paths, strict=True):
+                    save_bvh(clip.with_channels(clip.channels[first : last + 1]), path)
+        except (OSError, ValueError) as exc:
+            self.show_error(
+                "Cannot write the takes", f"{folder}: {getattr(exc, 'strerror', None) or exc}"
+            )
+            return []
+        self.statusBar().showMessage(
+            f"Wrote {len(paths)} takes to {folder}; File ▸ Apply Edit to Clips edits each alone",
+            10000,
+        )
+        return paths
+
     def apply_to_clips_dialog(self):
         """Choose clips and an output folder, then run the edit over them (library_run)."""
         if self.session.clip is None:
@@ -856,10 +907,13 @@ class MainWindow(QMainWindow):
     def _note_cuts(self) -> None:
         """Once a clip, where its body jumps (found with its contacts, on the worker)."""
         contacts, clip = self.session.contacts, self.session.clip
+        self.split_action.setEnabled(bool(contacts is not None and contacts.cuts))
         if contacts is None or not contacts.cuts or self._cuts_noted is clip:
             return
         self._cuts_noted = clip
-        self.statusBar().showMessage(f"Note: {cut_warning(contacts.cuts)}", 15000)
+        self.statusBar().showMessage(
+            f"Note: {cut_warning(contacts.cuts)} (File ▸ Split Into Takes)", 15000
+        )
 
     def _show_flags(self) -> None:
         """The Repair Feet check follows the state (an undo can turn it off)."""

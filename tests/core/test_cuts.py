@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from eqapp.core.motion.cuts import body_cuts, jumps
+from eqapp.core.motion.cuts import body_cuts, jumps, take_paths, takes
 from eqapp.core.motion.info import clip_info
 from tests.zoo.rigs import RECIPES, Build, build_rig, canonical, resampled
 
@@ -52,3 +52,12 @@ def test_fast_motion_at_a_low_frame_rate_is_no_cut():
 def test_no_zoo_rig_of_the_free_clips_has_a_cut(recipe):
     for clip in ("cmu_02_01_walk", "cmu_unidentified_jog", "cmu_131_03_mj_start_hop_stop"):
         assert body_cuts(build_rig(clip, recipe).motion).size == 0
+
+
+def test_takes_are_the_stretches_between_cuts_and_named_in_order(tmp_path):
+    assert takes(10, []) == [(0, 9)]
+    assert takes(10, [4, 7]) == [(0, 3), (4, 6), (7, 9)]
+    assert takes(10, (7, 4, 0, 10)) == [(0, 3), (4, 6), (7, 9)]  # sorted; no empty takes
+    names = [p.name for p in take_paths(tmp_path, "lib", 3)]
+    assert names == ["lib_take01.bvh", "lib_take02.bvh", "lib_take03.bvh"]
+    assert take_paths(tmp_path, "lib", 120)[0].name == "lib_take001.bvh"

@@ -138,6 +138,15 @@ def test_a_library_of_takes_is_told_where_the_body_jumps(window, qtbot, tmp_path
         assert colour.red() > 150 and colour.green() < 90, (cut, colour.getRgb())
     for foot in window.session.contacts.feet:
         assert all(not (s < n <= e) for s, e in window.session.contacts.intervals(foot))
+    assert "Split Into Takes" in message and window.split_action.isEnabled()
+    # each take written as a clip of its own, to edit alone (Apply Edit to Clips)
+    paths = window.split_takes_to(tmp_path / "takes")
+    assert [p.name for p in paths] == [f"library_take0{k}.bvh" for k in (1, 2, 3)]
+    for written in paths:
+        np.testing.assert_allclose(load_bvh(written).channels, take.channels, atol=1e-4)
+    window.confirm = lambda *args: False  # asked before replacing them: no
+    paths[0].write_text("mine")
+    assert window.split_takes_to(tmp_path / "takes") == [] and paths[0].read_text() == "mine"
     window.statusBar().clearMessage()
     window.levels_box.setValue(3)  # decomposed again: not told twice
     window.levels_box.editingFinished.emit()
@@ -148,6 +157,7 @@ def test_a_library_of_takes_is_told_where_the_body_jumps(window, qtbot, tmp_path
 
 def test_the_sample_walk_has_nothing_to_trim(window):
     assert not window.trim_action.isEnabled()
+    assert not window.split_action.isEnabled()  # nor takes to split
 
 
 def test_a_preset_replaces_the_gains_after_asking(window, qtbot):

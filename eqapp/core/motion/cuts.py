@@ -5,6 +5,8 @@ clip as one take, so its bands run over the jump."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -44,3 +46,17 @@ def body_cuts(motion: Motion) -> np.ndarray:
     if not legs > 0:
         return np.zeros(0, dtype=np.intp)
     return jumps(np.mean([path(f.hip) for f in feet], axis=0) / legs)
+
+
+def takes(n_frames: int, cuts) -> list[tuple[int, int]]:
+    """The stretches between ``cuts`` (frames the body jumps to) of a clip of ``n_frames``:
+    [(first, last)], inclusive, in order."""
+    starts = [0, *sorted(int(c) for c in cuts if 0 < c < n_frames)]
+    ends = [s - 1 for s in starts[1:]] + [n_frames - 1]
+    return list(zip(starts, ends, strict=True))
+
+
+def take_paths(folder: str | Path, stem: str, count: int) -> list[Path]:
+    """Where :func:`takes` of a clip called ``stem`` are written: stem_take01.bvh, …"""
+    digits = max(2, len(str(count)))
+    return [Path(folder) / f"{stem}_take{k + 1:0{digits}d}.bvh" for k in range(count)]
