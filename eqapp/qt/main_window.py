@@ -49,6 +49,7 @@ from .plots import QtSignalPlots
 from .presets import (
     Preset,
     builtin_presets,
+    preset_path,
     preset_state,
     preset_summary,
     save_user_preset,
@@ -783,9 +784,9 @@ class MainWindow(QMainWindow):
         name = self.ask_preset_name()
         if not name:
             return
-        taken = [p.name for p in user_presets()[0]]
-        if name in taken and not self.confirm(
-            "Replace the preset?", f"A preset called {name} exists. Replace it?"
+        path = preset_path(name)
+        if path.exists() and not self.confirm(
+            "Replace the preset?", f"{path.name} holds a preset already. Replace it?"
         ):
             return
         try:

@@ -28,6 +28,7 @@ from ..core.document.session import EditState, Session
 __all__ = [
     "Preset",
     "builtin_presets",
+    "preset_path",
     "preset_state",
     "preset_summary",
     "preset_targets",

@@ -104,3 +104,17 @@ def test_a_preset_file_dropped_on_the_window_is_applied_to_the_clip_on_screen(wi
     recipe.write_text(json.dumps({"eqapp_recipe": 1, "gains": {}}))
     window.open_path(recipe)  # a recipe is still read as one: its own error
     assert "gains: unknown key 'gains'; expected one of base" in window.last_error
+
+
+def test_two_names_that_make_one_file_name_ask_before_one_replaces_the_other(window):
+    session = window.session
+    session.set_state(session.with_all_gains({"Spine": {"D1": 2.0}}))
+    window.ask_preset_name = lambda: "walk/run"
+    window.save_preset_dialog()
+    asked = []
+    window.confirm = lambda *args: asked.append(args) or False
+    window.ask_preset_name = lambda: "walk_run"  # the same file name: walk_run.json
+    window.save_preset_dialog()
+    assert asked and "walk_run.json" in asked[0][1]
+    assert _listed(window, "walk/run").gains == {"Spine": {"D1": 2.0}}  # kept, not replaced
+    assert "walk_run" not in _names_in_menu(window)
