@@ -359,6 +359,7 @@ class MainWindow(QMainWindow):
             tip="Keep the gains on screen as a preset of your own, for this clip or any rig",
         )
         self._action(p, "&Open Preset File…", self.open_preset_dialog)
+        self.remove_presets_menu = p.addMenu("&Remove Saved Preset")
         self.presets_menu = p
         p.aboutToShow.connect(self._list_user_presets)
         p.aboutToShow.connect(self._describe_presets)
@@ -767,13 +768,31 @@ class MainWindow(QMainWindow):
             action.deleteLater()
         del self.preset_actions[self._builtin_count :]
         presets, problems = user_presets()
-        for preset in presets:
+        self.remove_presets_menu.clear()
+        self.remove_presets_menu.setEnabled(bool(presets))
+        for path, preset in presets:
             action = QAction(preset.name, self)
             action.triggered.connect(lambda _=False, pr=preset: self.apply_preset(pr))
             self.presets_menu.insertAction(self._user_separator, action)
             self.preset_actions.append((action, preset))
+            remove = self.remove_presets_menu.addAction(preset.name)
+            remove.setStatusTip(str(path))
+            remove.triggered.connect(
+                lambda _=False, f=path, n=preset.name: self.remove_preset(f, n)
+            )
         if problems:
             self.statusBar().showMessage(f"A saved preset cannot be read: {problems[0]}", 10000)
+
+    def remove_preset(self, path: Path, name: str) -> bool:
+        if not self.confirm("Remove the preset?", f"Remove the saved preset {name} ({path.name})?"):
+            return False
+        try:
+            path.unlink()
+        except OSError as exc:
+            self.show_error("Cannot remove the preset", f"{path}: {exc.strerror or exc}")
+            return False
+        self.statusBar().showMessage(f"Removed preset {name}", 5000)
+        return True
 
     def ask_preset_name(self) -> str:
         """The new preset's name, "" when cancelled (overridden in tests)."""

@@ -96,16 +96,17 @@ def user_presets_folder() -> Path:
     return Path(folder)
 
 
-def user_presets() -> tuple[list[Preset], list[str]]:
-    """(the saved presets by name, one line for each file that could not be read)."""
+def user_presets() -> tuple[list[tuple[Path, Preset]], list[str]]:
+    """([(file, preset)] of the saved presets by name, one line for each file that could not
+    be read)."""
     folder = user_presets_folder()
     presets, problems = [], []
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
         try:
-            presets.append(load_preset(path))
+            presets.append((path, load_preset(path)))
         except ValueError as exc:
             problems.append(str(exc))
-    return sorted(presets, key=lambda p: p.name.casefold()), problems
+    return sorted(presets, key=lambda pair: pair[1].name.casefold()), problems
 
 
 def preset_path(name: str) -> Path:

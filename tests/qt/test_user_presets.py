@@ -118,3 +118,21 @@ def test_two_names_that_make_one_file_name_ask_before_one_replaces_the_other(win
     assert asked and "walk_run.json" in asked[0][1]
     assert _listed(window, "walk/run").gains == {"Spine": {"D1": 2.0}}  # kept, not replaced
     assert "walk_run" not in _names_in_menu(window)
+
+
+def test_a_saved_preset_is_removed_only_when_the_animator_says_so(window, tmp_path):
+    session = window.session
+    session.set_state(session.with_all_gains({"Spine": {"D1": 2.0}}))
+    window.ask_preset_name = lambda: "Gone soon"
+    window.save_preset_dialog()
+    _names_in_menu(window)
+    (remove,) = window.remove_presets_menu.actions()
+    assert remove.text() == "Gone soon" and window.remove_presets_menu.isEnabled()
+    window.confirm = lambda *args: False
+    remove.trigger()
+    assert "Gone soon" in _names_in_menu(window)
+    window.confirm = lambda *args: True
+    window.remove_presets_menu.actions()[0].trigger()
+    assert "Gone soon" not in _names_in_menu(window)
+    assert not list((tmp_path / "presets").glob("*.json"))
+    assert not window.remove_presets_menu.isEnabled()
