@@ -18,7 +18,6 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDockWidget,
     QFormLayout,
-    QInputDialog,
     QLabel,
     QMainWindow,
     QMessageBox,
@@ -29,7 +28,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core import memory
-from ..core.document.presets import is_preset_file, load_preset
+from ..core.document.presets import is_preset_file
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.cuts import take_paths, takes
@@ -46,17 +45,8 @@ from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
-from .presets import (
-    Preset,
-    builtin_presets,
-    preset_path,
-    preset_state,
-    preset_summary,
-    save_user_preset,
-    skipped_note,
-    user_presets,
-    user_presets_folder,
-)
+from .preset_menu import PresetMenu
+from .presets import Preset, preset_state, skipped_note
 from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
@@ -67,7 +57,6 @@ from .viewport import QtViewport
 
 BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
 RECIPE_FILTER = "eqapp recipe (*.json);;All files (*)"
-PRESET_FILTER = "eqapp preset (*.json);;All files (*)"
 MAX_RECENT = 8
 IDLE_TRIM_MS = 1000  # after the last result, the heap's free pages go back (core.memory)
 WAVELETS = ("db4", "db2", "haar", "sym5", "coif2", "db8")
@@ -221,7 +210,7 @@ class MainWindow(QMainWindow):
         self._edit_menu(bar.addMenu("&Edit"))
         self._view_menu(bar.addMenu("&View"))
         self._playback_menu(bar.addMenu("P&layback"))
-        self._presets_menu(bar.addMenu("&Presets"))
+        self.presets = PresetMenu(self, bar.addMenu("&Presets"))
         t = bar.addMenu("&Tools")
         self.rectify_action = self._action(
             t,
@@ -338,32 +327,6 @@ class MainWindow(QMainWindow):
             self._action(cameras, label, lambda _=False, n=name: self.viewport.look_from(n), key)
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
 
-    def _presets_menu(self, p) -> None:
-        p.setToolTipsVisible(True)
-        self.preset_actions: list[tuple[QAction, Preset]] = []
-        for preset in builtin_presets():
-            action = self._action(
-                p,
-                preset.name,
-                lambda _=False, pr=preset: self.apply_preset(pr),
-                tip=preset.description,
-            )
-            self.preset_actions.append((action, preset))
-        self._builtin_count = len(self.preset_actions)
-        p.addSeparator()  # the animator's own presets come between the two separators
-        self._user_separator = p.addSeparator()
-        self._action(
-            p,
-            "&Save Gains as Preset…",
-            self.save_preset_dialog,
-            tip="Keep the gains on screen as a preset of your own, for this clip or any rig",
-        )
-        self._action(p, "&Open Preset File…", self.open_preset_dialog)
-        self.remove_presets_menu = p.addMenu("&Remove Saved Preset")
-        self.presets_menu = p
-        p.aboutToShow.connect(self._list_user_presets)
-        p.aboutToShow.connect(self._describe_presets)
-
     def _playback_menu(self, menu) -> None:
         """The timeline's keys, each also a menu entry: the loop region that File › Export
         Frame Range saves is found here, not only by its keys. Bound on the whole window,
@@ -438,7 +401,7 @@ class MainWindow(QMainWindow):
         ``background``: read it off the UI thread (with a Cancel after half a second)."""
         path = Path(path)
         if path.suffix.lower() == ".json" and is_preset_file(path):
-            return self.apply_preset_file(path)  # gains for the clip on screen, not a new one
+            return self.presets.apply_file(path)  # gains for the clip on screen, not a new one
         if ask and not self._may_discard("open another clip"):
             return False
         if path.suffix.lower() == ".json":
@@ -761,85 +724,10 @@ class MainWindow(QMainWindow):
     def reset_all(self) -> None:
         push_state(self.undo, self.session, self.session.with_all_gains({}, {}), "Reset all gains")
 
-    def _list_user_presets(self) -> None:
-        """The saved presets, read again each time the menu opens (a file may have come)."""
-        for action, _preset in self.preset_actions[self._builtin_count :]:
-            self.presets_menu.removeAction(action)
-            action.deleteLater()
-        del self.preset_actions[self._builtin_count :]
-        presets, problems = user_presets()
-        self.remove_presets_menu.clear()
-        self.remove_presets_menu.setEnabled(bool(presets))
-        for path, preset in presets:
-            action = QAction(preset.name, self)
-            action.triggered.connect(lambda _=False, pr=preset: self.apply_preset(pr))
-            self.presets_menu.insertAction(self._user_separator, action)
-            self.preset_actions.append((action, preset))
-            remove = self.remove_presets_menu.addAction(preset.name)
-            remove.setStatusTip(str(path))
-            remove.triggered.connect(
-                lambda _=False, f=path, n=preset.name: self.remove_preset(f, n)
-            )
-        if problems:
-            self.statusBar().showMessage(f"A saved preset cannot be read: {problems[0]}", 10000)
-
-    def remove_preset(self, path: Path, name: str) -> bool:
-        if not self.confirm("Remove the preset?", f"Remove the saved preset {name} ({path.name})?"):
-            return False
-        try:
-            path.unlink()
-        except OSError as exc:
-            self.show_error("Cannot remove the preset", f"{path}: {exc.strerror or exc}")
-            return False
-        self.statusBar().showMessage(f"Removed preset {name}", 5000)
-        return True
-
-    def ask_preset_name(self) -> str:
-        """The new preset's name, "" when cancelled (overridden in tests)."""
-        name, ok = QInputDialog.getText(self, "Save Gains as Preset", "Preset name:")
-        return name.strip() if ok else ""
-
-    def save_preset_dialog(self) -> None:
-        name = self.ask_preset_name()
-        if not name:
-            return
-        path = preset_path(name)
-        if path.exists() and not self.confirm(
-            "Replace the preset?", f"{path.name} holds a preset already. Replace it?"
-        ):
-            return
-        try:
-            preset, path = save_user_preset(self.session, name)
-        except (ValueError, OSError) as exc:
-            self.show_error("Cannot save the preset", str(exc))
-            return
-        note = (
-            " (root travel gains are not part of a preset)"
-            if self.session.state.equalize.root_gains
-            else ""
-        )
-        self.statusBar().showMessage(f"Saved preset {preset.name} to {path}{note}", 8000)
-
-    def open_preset_dialog(self) -> None:
-        folder = str(user_presets_folder())
-        path = file_dialogs.open_path(self, "Open preset", folder, PRESET_FILTER)
-        self._repaint_after_dialog()
-        if path:
-            self.apply_preset_file(Path(path))
-
-    def apply_preset_file(self, path: Path) -> bool:
-        try:
-            preset = load_preset(path)
-        except ValueError as exc:
-            self.show_error("Cannot open the preset", str(exc))
-            return False
-        self.apply_preset(preset)
-        return True
-
-    def _describe_presets(self) -> None:
-        """Each preset's tooltip names the joints and bands it changes on this clip."""
-        for action, preset in self.preset_actions:
-            action.setToolTip(preset_summary(self.session, preset))
+    @property
+    def preset_actions(self) -> list[tuple[QAction, Preset]]:
+        """The Presets menu's presets: (action, preset), built-in ones first."""
+        return self.presets.actions
 
     def ask_preset(self, preset: Preset) -> str:
         """ "replace", "merge" or "cancel" when gains are already set (overridden in tests)."""

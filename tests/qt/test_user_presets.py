@@ -15,8 +15,8 @@ from tests.zoo.rigs import build_rig
 
 
 def _names_in_menu(window) -> list[str]:
-    window.presets_menu.aboutToShow.emit()
-    return [a.text() for a in window.presets_menu.actions()]
+    window.presets.menu.aboutToShow.emit()
+    return [a.text() for a in window.presets.menu.actions()]
 
 
 def test_gains_saved_as_a_preset_are_listed_and_fit_another_rig(window, qtbot, tmp_path):
@@ -25,8 +25,8 @@ def test_gains_saved_as_a_preset_are_listed_and_fit_another_rig(window, qtbot, t
     gains = {j: {"A": 1.5} for j in legs}
     session.set_state(session.with_all_gains(gains))
     wait_output(qtbot, window, session.output)
-    window.ask_preset_name = lambda: "Big strides"
-    window.save_preset_dialog()
+    window.presets.ask_name = lambda: "Big strides"
+    window.presets.save()
     assert "Big strides" in window.statusBar().currentMessage()
     saved = json.loads(next((tmp_path / "presets").glob("*.json")).read_text())
     assert saved["gains"] == {"legs": {"A": 1.5}} and saved["fps"] == pytest.approx(120, 1e-3)
@@ -54,26 +54,26 @@ def _listed(window, name: str):
 def test_a_preset_name_taken_is_replaced_only_when_the_animator_says_so(window, qtbot):
     session = window.session
     session.set_state(session.with_all_gains({"Spine": {"D1": 2.0}}))
-    window.ask_preset_name = lambda: "Mine"
-    window.save_preset_dialog()
+    window.presets.ask_name = lambda: "Mine"
+    window.presets.save()
     session.set_state(session.with_all_gains({"Spine": {"D1": 0.5}}))
     window.confirm = lambda *args: False
-    window.save_preset_dialog()
+    window.presets.save()
     assert _listed(window, "Mine").gains == {"Spine": {"D1": 2.0}}
     window.confirm = lambda *args: True
-    window.save_preset_dialog()
+    window.presets.save()
     assert _listed(window, "Mine").gains == {"Spine": {"D1": 0.5}}
     assert _names_in_menu(window).count("Mine") == 1
 
 
 def test_nothing_to_save_and_a_bad_preset_file_are_one_line_each(window, tmp_path, monkeypatch):
-    window.ask_preset_name = lambda: "Empty"
-    window.save_preset_dialog()
+    window.presets.ask_name = lambda: "Empty"
+    window.presets.save()
     assert "no joint has a gain" in window.last_error
     bad = tmp_path / "bad.json"
     bad.write_text('{"name": "x", "gains": {"legs": {"Q": 2}}}')
     monkeypatch.setattr("eqapp.qt.file_dialogs.open_path", lambda *args: str(bad))
-    window.open_preset_dialog()
+    window.presets.open()
     assert "gains.legs.Q: a band is A or D1" in window.last_error
     assert "\n" not in window.last_error
 
@@ -86,7 +86,7 @@ def test_a_preset_naming_joints_of_another_rig_applies_the_rest_and_says_so(
         json.dumps({"name": "Theirs", "gains": {"thighs": {"A": 1.4}, "DEF-jaw": {"A": 2}}})
     )
     monkeypatch.setattr("eqapp.qt.file_dialogs.open_path", lambda *args: str(path))
-    window.open_preset_dialog()
+    window.presets.open()
     assert window.session.gains == {"LeftUpLeg": {"A": 1.4}, "RightUpLeg": {"A": 1.4}}
     assert "1 joint not in this clip, left out (DEF-jaw)" in window.statusBar().currentMessage()
 
@@ -109,12 +109,12 @@ def test_a_preset_file_dropped_on_the_window_is_applied_to_the_clip_on_screen(wi
 def test_two_names_that_make_one_file_name_ask_before_one_replaces_the_other(window):
     session = window.session
     session.set_state(session.with_all_gains({"Spine": {"D1": 2.0}}))
-    window.ask_preset_name = lambda: "walk/run"
-    window.save_preset_dialog()
+    window.presets.ask_name = lambda: "walk/run"
+    window.presets.save()
     asked = []
     window.confirm = lambda *args: asked.append(args) or False
-    window.ask_preset_name = lambda: "walk_run"  # the same file name: walk_run.json
-    window.save_preset_dialog()
+    window.presets.ask_name = lambda: "walk_run"  # the same file name: walk_run.json
+    window.presets.save()
     assert asked and "walk_run.json" in asked[0][1]
     assert _listed(window, "walk/run").gains == {"Spine": {"D1": 2.0}}  # kept, not replaced
     assert "walk_run" not in _names_in_menu(window)
@@ -123,16 +123,16 @@ def test_two_names_that_make_one_file_name_ask_before_one_replaces_the_other(win
 def test_a_saved_preset_is_removed_only_when_the_animator_says_so(window, tmp_path):
     session = window.session
     session.set_state(session.with_all_gains({"Spine": {"D1": 2.0}}))
-    window.ask_preset_name = lambda: "Gone soon"
-    window.save_preset_dialog()
+    window.presets.ask_name = lambda: "Gone soon"
+    window.presets.save()
     _names_in_menu(window)
-    (remove,) = window.remove_presets_menu.actions()
-    assert remove.text() == "Gone soon" and window.remove_presets_menu.isEnabled()
+    (remove,) = window.presets.remove_menu.actions()
+    assert remove.text() == "Gone soon" and window.presets.remove_menu.isEnabled()
     window.confirm = lambda *args: False
     remove.trigger()
     assert "Gone soon" in _names_in_menu(window)
     window.confirm = lambda *args: True
-    window.remove_presets_menu.actions()[0].trigger()
+    window.presets.remove_menu.actions()[0].trigger()
     assert "Gone soon" not in _names_in_menu(window)
     assert not list((tmp_path / "presets").glob("*.json"))
-    assert not window.remove_presets_menu.isEnabled()
+    assert not window.presets.remove_menu.isEnabled()
