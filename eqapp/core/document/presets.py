@@ -27,25 +27,6 @@ from .state import RECIPE_GAIN_LIMIT
 MAX_PRESET_BYTES = 1 << 20
 _LEG_GROUPS = ("legs", "left leg", "right leg", "thighs", "knees", "ankles")
 _BAND = re.compile(r"A|D[1-9][0-9]?")
-#: Broad to narrow: a saved preset names a group before the groups inside it, so the
-#: narrower one, applied after, wins where they differ.
-_BROAD_FIRST = (
-    "all",
-    "legs",
-    "arms",
-    "left leg",
-    "right leg",
-    "left arm",
-    "right arm",
-    "spine",
-    "thighs",
-    "knees",
-    "ankles",
-    "fingers",
-    "toes",
-    "face",
-)
-assert set(_BROAD_FIRST) == set(GROUP_NAMES)
 
 
 @dataclass(frozen=True)
@@ -207,12 +188,15 @@ def preset_of_gains(
     from ..motion.roles import joint_groups
 
     groups = joint_groups(clip)
+    # broad to narrow (a group holds at least the joints of any group inside it): a narrower
+    # key, applied after, wins where they differ
+    broad_first = sorted(GROUP_NAMES, key=lambda key: -len(groups[key]))
     names = clip.skeleton.names
     rows: dict[str, dict[str, float]] = {}
     for band in bands:
         want = {n: float(gains.get(n, {}).get(band, 1.0)) for n in names}
         have = dict.fromkeys(names, 1.0)
-        for key in _BROAD_FIRST:
+        for key in broad_first:
             members = groups[key]
             if not members:
                 continue
@@ -226,7 +210,7 @@ def preset_of_gains(
         for n in names:
             if have[n] != want[n]:
                 rows.setdefault(n, {})[band] = want[n]
-    rank = {key: i for i, key in enumerate(_BROAD_FIRST + tuple(names))}
+    rank = {key: i for i, key in enumerate([*broad_first, *names])}
     ordered = {key: rows[key] for key in sorted(rows, key=rank.__getitem__)}
     levels = len(bands) - 1
     fps = round(float(clip.fps), 3)
