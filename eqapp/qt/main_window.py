@@ -28,8 +28,10 @@ from PySide6.QtWidgets import (
 )
 
 from ..core import memory
+from ..core.document.presets import is_preset_file
 from ..core.document.session import Session
 from ..core.motion.bvh import atomic_write_text, save_bvh
+from ..core.motion.cuts import take_paths, takes
 from ..core.motion.info import calibration_jump, cut_warning
 from . import file_dialogs, library_run, operations_panel, placement
 from .autosave import Autosaver, offer_recovery, recover
@@ -43,7 +45,8 @@ from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
-from .presets import Preset, builtin_presets, preset_state, preset_summary
+from .preset_menu import PresetMenu
+from .presets import Preset, preset_state, skipped_note
 from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
@@ -207,7 +210,7 @@ class MainWindow(QMainWindow):
         self._edit_menu(bar.addMenu("&Edit"))
         self._view_menu(bar.addMenu("&View"))
         self._playback_menu(bar.addMenu("P&layback"))
-        self._presets_menu(bar.addMenu("&Presets"))
+        self.presets = PresetMenu(self, bar.addMenu("&Presets"))
         t = bar.addMenu("&Tools")
         self.rectify_action = self._action(
             t,
@@ -243,6 +246,14 @@ class MainWindow(QMainWindow):
             "Ctrl+E",
             tip="Save the edited frames of the loop region ([ and ] set it) as BVH",
         )
+        self.split_action = self._action(
+            f,
+            "Split Into &Takes…",
+            self.split_takes_dialog,
+            tip="Write the opened clip's takes (the stretches between the frames its body "
+            "jumps to) as clips of their own, to edit each alone",
+        )
+        self.split_action.setEnabled(False)
         self._action(
             f,
             "Apply Edit to &Clips…",
@@ -315,19 +326,6 @@ class MainWindow(QMainWindow):
         ):
             self._action(cameras, label, lambda _=False, n=name: self.viewport.look_from(n), key)
         self._action(v, "Show &Bands in Curves", self.plots.show_bands.setChecked, None, True)
-
-    def _presets_menu(self, p) -> None:
-        p.setToolTipsVisible(True)
-        self.preset_actions: list[tuple[QAction, Preset]] = []
-        for preset in builtin_presets():
-            action = self._action(
-                p,
-                preset.name,
-                lambda _=False, pr=preset: self.apply_preset(pr),
-                tip=preset.description,
-            )
-            self.preset_actions.append((action, preset))
-        p.aboutToShow.connect(self._describe_presets)
 
     def _playback_menu(self, menu) -> None:
         """The timeline's keys, each also a menu entry: the loop region that File › Export
@@ -402,6 +400,8 @@ class MainWindow(QMainWindow):
         """Open a clip or a recipe; on bad input show the error and keep what was open.
         ``background``: read it off the UI thread (with a Cancel after half a second)."""
         path = Path(path)
+        if path.suffix.lower() == ".json" and is_preset_file(path):
+            return self.presets.apply_file(path)  # gains for the clip on screen, not a new one
         if ask and not self._may_discard("open another clip"):
             return False
         if path.suffix.lower() == ".json":
@@ -609,6 +609,48 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"Exported frames {first}–{last} to {path}", 5000)
         return True
 
+    def split_takes_dialog(self) -> list[Path]:
+        contacts = self.session.contacts
+        if self.session.clip is None or contacts is None or not contacts.cuts:
+            self.show_error("No takes to split", "The body of this clip jumps nowhere.")
+            return []
+        folder = file_dialogs.folder_path(self, "Folder for the takes", self._last_folder())
+        self._repaint_after_dialog()
+        return self.split_takes_to(Path(folder)) if folder else []
+
+    def split_takes_to(self, folder: Path) -> list[Path]:
+        """The opened clip (as read, its trim kept) cut at its cuts into stem_takeNN.bvh in
+        ``folder``; asks before replacing files there, never writes over the opened one."""
+        clip, cuts = self.session.clip, self.session.contacts.cuts
+        stem = self.session.clip_path.stem if self.session.clip_path else "clip"
+        spans = takes(clip.n_frames, cuts)
+        paths = take_paths(folder, stem, len(spans))
+        opened = self.session.clip_path
+        if opened is not None and any(_same_file(p, opened) for p in paths):
+            self.show_error("Not over the original", f"{opened.name} is the clip you opened.")
+            return []
+        there = [p for p in paths if p.exists()]
+        if there and not self.confirm(
+            "Replace the takes?",
+            f"{len(there)} of the {len(paths)} take files exist in {folder}. Replace them?",
+        ):
+            return []
+        try:
+            with writing(self, f"Writing {len(paths)} takes to {folder}…"):
+                folder.mkdir(parents=True, exist_ok=True)
+                for (first, last), path in zip(spans, paths, strict=True):
+                    save_bvh(clip.with_channels(clip.channels[first : last + 1]), path)
+        except (OSError, ValueError) as exc:
+            self.show_error(
+                "Cannot write the takes", f"{folder}: {getattr(exc, 'strerror', None) or exc}"
+            )
+            return []
+        self.statusBar().showMessage(
+            f"Wrote {len(paths)} takes to {folder}; File ▸ Apply Edit to Clips edits each alone",
+            10000,
+        )
+        return paths
+
     def apply_to_clips_dialog(self):
         """Choose clips and an output folder, then run the edit over them (library_run)."""
         if self.session.clip is None:
@@ -682,10 +724,10 @@ class MainWindow(QMainWindow):
     def reset_all(self) -> None:
         push_state(self.undo, self.session, self.session.with_all_gains({}, {}), "Reset all gains")
 
-    def _describe_presets(self) -> None:
-        """Each preset's tooltip names the joints and bands it changes on this clip."""
-        for action, preset in self.preset_actions:
-            action.setToolTip(preset_summary(self.session, preset))
+    @property
+    def preset_actions(self) -> list[tuple[QAction, Preset]]:
+        """The Presets menu's presets: (action, preset), built-in ones first."""
+        return self.presets.actions
 
     def ask_preset(self, preset: Preset) -> str:
         """ "replace", "merge" or "cancel" when gains are already set (overridden in tests)."""
@@ -718,6 +760,9 @@ class MainWindow(QMainWindow):
             return
         before = self.session.state
         push_state(self.undo, self.session, after, f"Preset {preset.name}")
+        skipped = skipped_note(self.session, preset)
+        if skipped:
+            self.statusBar().showMessage(skipped, 10000)
         # Show what the preset did: its joints selected, so the sliders read its gains.
         touched = [
             j
@@ -770,10 +815,13 @@ class MainWindow(QMainWindow):
     def _note_cuts(self) -> None:
         """Once a clip, where its body jumps (found with its contacts, on the worker)."""
         contacts, clip = self.session.contacts, self.session.clip
+        self.split_action.setEnabled(bool(contacts is not None and contacts.cuts))
         if contacts is None or not contacts.cuts or self._cuts_noted is clip:
             return
         self._cuts_noted = clip
-        self.statusBar().showMessage(f"Note: {cut_warning(contacts.cuts)}", 15000)
+        self.statusBar().showMessage(
+            f"Note: {cut_warning(contacts.cuts)} (File ▸ Split Into Takes)", 15000
+        )
 
     def _show_flags(self) -> None:
         """The Repair Feet check follows the state (an undo can turn it off)."""
