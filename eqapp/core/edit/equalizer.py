@@ -378,6 +378,11 @@ class Equalizer:
         # go: its arrays of the moved joints (and its Motion) are freed before the new ones
         # are made, unless someone else still holds that result (a change of every joint
         # held both results at once: +2.6x the channels on a long clip)
+        # the arrays the last state's chains of the moved joints hold (the input's rotations,
+        # made when read and held weakly by the input): held until the new chains hold them,
+        # not made again (a drag on one leg of a long clip made them on every move: 3x its
+        # time); the last state's own arrays are let go
+        reread = _chain_arrays(last.Rg.own.get(int(j)) for j in moved)
         patches, R, t, Rg, pg = _carried(last, self._input_R, sk, rot_joints, moved)
         self._state = self._input_state  # until done: a failed call recomputes next time
         # of the last state's rotation arrays, only those a later move may reuse are held
@@ -403,6 +408,7 @@ class Equalizer:
                 a.setflags(write=False)
         self._state = _State(W, patches, R, tuple(t), Rg, tuple(pg))
         self._scratch.offer(spare)
+        del reread  # the new state's chains hold them now
         return self._motion_of(self._state, previous, moved)
 
     def _update_rotations(self, joints, W, unit_cols, R, patches, steps=None) -> None:
@@ -664,6 +670,17 @@ class _Previous:
         positions = None if motion is None else motion.computed("global_p")
         ref = None if positions is None else weakref.ref(positions)
         return cls(channels, {} if channels is None else dict(state.patches), ref)
+
+
+def _chain_arrays(pieces) -> list[np.ndarray]:
+    """The arrays the world rotations' ``pieces`` (WorldChains, TurnedSites or arrays) hold
+    or start from, not what rebuilds the edited joints' (those are let go with the state)."""
+    out = []
+    for piece in pieces:
+        chain = piece.world if isinstance(piece, TurnedSites) else piece
+        if isinstance(chain, WorldChain):
+            out += [a for a in (chain.start, *chain.local) if isinstance(a, np.ndarray)]
+    return out
 
 
 def _carried(last: _State, input_R, sk, rot_joints, moved):
