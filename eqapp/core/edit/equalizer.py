@@ -567,6 +567,7 @@ class Equalizer:
             source=self.motion.source,
             channel_columns=lambda columns: _patched_columns(base, patches, columns),
             channels_copy=lambda: _patched(prev_ch, base, patches, changed, keep=False),
+            channel_blocks=lambda block: _patched_blocks(base, patches, block),
             deferred={
                 "channels": lambda: _patched(prev_ch, base, patches, changed),
                 "global_p": lambda: spare.positions(prev_p_ref, pg, moved, made),
@@ -688,6 +689,27 @@ def _patched(prev, base: np.ndarray, patches: dict, changed, keep: bool = True) 
     return out
 
 
+def _patched_blocks(base: np.ndarray, patches: dict, block: int):
+    """(n, C) what :func:`_patched` gives, ``block`` frames at a time, each made from its
+    frames alone (the patched joints' Euler angles per block, the same elementwise
+    arithmetic: the same bits): the BVH writer saves a long result without its whole
+    channel matrix (1x the channels at the save's peak)."""
+    n = base.shape[0]
+    for start in range(0, n, block):
+        at = slice(start, min(start + block, n))
+        out = np.array(base[at])
+        angles: dict[object, np.ndarray] = {}
+        for c, value in patches.items():
+            if isinstance(value, _LaterColumn):
+                key = (value.chunk, value.joint)
+                if key not in angles:
+                    angles[key] = value.chunk.joint_angles_at(value.joint, at)
+                out[:, c] = angles[key][value.axis]
+            else:
+                out[:, c] = value[at]
+        yield out
+
+
 def _patched_columns(base: np.ndarray, patches: dict, columns: np.ndarray) -> np.ndarray:
     """(F, k) the ``columns`` of what :func:`_patched` gives, from those columns alone: only
     their joints' Euler angles are computed."""
@@ -767,16 +789,18 @@ class _LaterChunk:
             last = self._frames = (key, self._chunk.matrices(frames=at))
         return last[1][:, :, i]
 
-    def matrices(self, scratch=None, out=None, joints: slice = slice(None)) -> np.ndarray:
-        """(3, 3, k, F) the rotations of ``joints`` (all by default), into ``out`` if given:
-        the chunk's if made, else made for this call and not kept (the Euler channels of a
-        saved result read them once)."""
+    def matrices(
+        self, scratch=None, out=None, joints: slice = slice(None), frames: slice = slice(None)
+    ) -> np.ndarray:
+        """(3, 3, k, F) the rotations of ``joints`` (all by default) at ``frames`` (all by
+        default), into ``out`` if given: the chunk's if made, else made for this call and
+        not kept (the Euler channels of a saved result read them once)."""
         whole = self._all
         if whole is None:
-            return self._chunk.matrices(scratch, out, joints)
+            return self._chunk.matrices(scratch, out, joints, frames)
         if out is None:
-            return whole[:, :, joints]
-        out[...] = whole[:, :, joints]
+            return whole[:, :, joints, frames]
+        out[...] = whole[:, :, joints, frames]
         return out
 
 
@@ -929,6 +953,22 @@ class _EulerLater:
             if keep:
                 self._joints[i] = one
         return one
+
+    def joint_angles_at(self, i: int, frames: slice) -> np.ndarray:
+        """(3, n) :meth:`joint_angles` at ``frames``, from those frames alone where they are
+        not made (nothing kept)."""
+        if self._angles is not None:
+            return self._angles[:, i, frames]
+        one = self._joints.get(i)
+        if one is not None:
+            return one[:, frames]
+        at = slice(i, i + 1)
+        if isinstance(self.R, np.ndarray):
+            R = self.R[:, :, at, frames]
+        else:
+            R = self.R.matrices(joints=at, frames=frames)
+        reference = self.channels[frames][:, self.rc[at]].transpose(2, 1, 0)
+        return euler_nearest_fl(self.order, R, reference)[:, 0]
 
 
 class _LaterColumn:

@@ -1008,22 +1008,7 @@ class _Solver:
                 known[f.ankle] = feet_R[i]
         del new_knee_G  # the closure holds it through knees_G
 
-        def later() -> dict[int, np.ndarray]:
-            hip_local, ankle_local = _Gathered(n), _Gathered(n)
-            parent_R = [world_R[parents[j]] for j in hips]
-            ankle_parents = [parents[f.ankle] for f in feet]
-            above_R = {j: world_R[j] for j in {*knees, *ankle_parents}}  # read once
-            for at in _frame_blocks(n):
-                parent_G = _at_frames(parent_R, at)
-                hip_local.put(at, matmul_fl(parent_G, hip_G[..., at], transpose_a=True))
-                above = _carried_down(above_R, knees, ankle_parents, knees_G.stacked(at), at)
-                ankle_local.put(at, matmul_fl(above, _at_frames(feet_R, at), True))
-            rest = {}
-            for i, f in enumerate(feet):
-                rest[f.hip] = hip_local.whole[:, :, i]
-                rest[f.ankle] = ankle_local.whole[:, :, i]
-            return rest
-
+        later = _HipsAndAnkles(parents, feet, world_R, hip_G, knees_G, feet_R, n)
         return out, later
 
     def _ik_limits(self, legs: _LegFrames, foot_R, blocks: list[slice]):
@@ -1056,6 +1041,59 @@ class _Solver:
         limited = limit(unlimited.whole)
         del unlimited
         return (lambda at: lambda bend: limited[:, at]), floors.whole
+
+
+class _HipsAndAnkles:
+    """The hips' and ankles' new local rotations (joint → (3, 3, F)) from their new global
+    rotations (the IK's, the knees' as ``knees_G`` gives them), made when asked for (only
+    the channels need them): called, every frame's, in blocks of IK_BLOCK frames;
+    :meth:`frames`, what gives them on any frames, for a reader of the channels a block of
+    frames at a time (the BVH writer: every frame's were 0.4x the channels at its peak).
+    The same arithmetic per frame: the same values. Holds arrays and pieces, not the
+    solver."""
+
+    def __init__(self, parents, feet, world_R, hip_G, knees_G, feet_R, n: int):
+        self.parents, self.feet, self.world_R = parents, feet, world_R
+        self.hip_G, self.knees_G, self.feet_R, self.n = hip_G, knees_G, feet_R, n
+
+    def __call__(self) -> dict[int, np.ndarray]:
+        at_frames = self.frames()
+        hip_local, ankle_local = _Gathered(self.n), _Gathered(self.n)
+        for at in _frame_blocks(self.n):
+            hip, ankle = at_frames(at)
+            hip_local.put(at, hip)
+            ankle_local.put(at, ankle)
+        return self._by_joint(hip_local.whole, ankle_local.whole)
+
+    def frames(self):
+        """What gives the (3, 3, L, n) hips' and ankles' local rotations on frames ``at``;
+        it holds the parents' global rotations, read once here (a long edit may make them
+        anew on every read)."""
+        parents, world_R, feet = self.parents, self.world_R, self.feet
+        knees = [f.knee for f in feet]
+        parent_R = [world_R[parents[f.hip]] for f in feet]
+        ankle_parents = [parents[f.ankle] for f in feet]
+        above_R = {j: world_R[j] for j in {*knees, *ankle_parents}}  # read once
+
+        def at_frames(at: slice) -> tuple[np.ndarray, np.ndarray]:
+            parent_G = _at_frames(parent_R, at)
+            hip = matmul_fl(parent_G, self.hip_G[..., at], transpose_a=True)
+            above = _carried_down(above_R, knees, ankle_parents, self.knees_G.stacked(at), at)
+            return hip, matmul_fl(above, _at_frames(self.feet_R, at), True)
+
+        return at_frames
+
+    def frames_by_joint(self):
+        """What gives joint → (3, 3, n) the hips' and ankles' on frames ``at``."""
+        at_frames = self.frames()
+        return lambda at: self._by_joint(*at_frames(at))
+
+    def _by_joint(self, hip: np.ndarray, ankle: np.ndarray) -> dict[int, np.ndarray]:
+        rest = {}
+        for i, f in enumerate(self.feet):
+            rest[f.hip] = hip[:, :, i]
+            rest[f.ankle] = ankle[:, :, i]
+        return rest
 
 
 class _Gathered:

@@ -90,6 +90,8 @@ def _motion_with(
         deferred={"channels": channels},
         # fresh each call: the BVH writer reads them once without the result keeping them
         channels_copy=channels,
+        # a block of frames at a time for the BVH writer: the whole matrix never made
+        channel_blocks=lambda block: _channel_blocks_with(edited, root_t, local, later, block),
         channel_columns=lambda columns: _columns_with(
             edited, root_t, local, (later, known_joints), columns
         ),
@@ -203,14 +205,42 @@ def _channels_with(edited: Motion, root_t: np.ndarray, local: dict[int, np.ndarr
     channels = edited.channels_copy()  # the edit's own are not built for it
     for axis, column in sk.position_columns[0].items():
         channels[:, column] = root_t[axis]
-    by_columns = channels.T  # (C, F) view: the edit's, but for the root position columns
+    _write_turned(sk, channels, local)  # the edit's columns, but for the root position ones
+    return channels
+
+
+def _channel_blocks_with(edited: Motion, root_t: np.ndarray, local: dict, later, block: int):
+    """:func:`_channels_with`'s (F, C) channels ``block`` frames at a time, each made from
+    its frames alone: the edit's (:meth:`Motion.channel_blocks`), the root's position columns
+    and the turned joints' Euler channels on those frames (per frame the same arithmetic:
+    the same values). ``later``: as in :func:`_motion_with` (its joints' rotations made a
+    block at a time too, through its ``frames_by_joint``)."""
+    sk = edited.skeleton
+    more = None if later is None else later.frames_by_joint()
+    start = 0
+    for values in edited.channel_blocks(block):
+        at = slice(start, start + len(values))
+        start = at.stop
+        channels = values if values.flags.writeable else np.array(values)
+        for axis, column in sk.position_columns[0].items():
+            channels[:, column] = root_t[axis, at]
+        turned = {j: M[..., at] for j, M in local.items()}
+        if more is not None:
+            turned.update(more(at))
+        _write_turned(sk, channels, turned)
+        yield channels
+
+
+def _write_turned(sk, channels: np.ndarray, local: dict[int, np.ndarray]) -> None:
+    """The Euler channels of the joints of ``local`` (joint → (3, 3, n) local rotations,
+    three-axis orders) written into ``channels`` (n, C), nearest the values there."""
+    by_columns = channels.T  # (C, n) view
     # a joint at a time (per joint and frame, the same values as a stack of them): a long
     # clip's stack of the turned joints' rotations was 0.8x the channels
     for j in local:
         cols = sk.rotation_columns[j][None]  # (1, 3)
         angles = euler_nearest_fl(sk.rotation_orders[j], local[j][:, :, None], by_columns[cols.T])
         channels[:, cols.T] = angles.transpose(2, 0, 1)
-    return channels
 
 
 def _columns_with(edited: Motion, root_t: np.ndarray, local: dict, more, columns) -> np.ndarray:

@@ -806,8 +806,8 @@ def iter_bvh(motion: Motion, block: int = _BLOCK_FRAMES):
     """The BVH text of ``motion`` in chunks: the header, then ``block`` frames at a time, so a
     long clip is never held as one string. Each block is one %-format of its values (no
     per-frame Python work); the text is the same whatever the block size. A result that
-    defers its channels makes them for the writer without keeping them
-    (:meth:`Motion.channels_to_read`): they are let go when the last block is written."""
+    defers its channels gives them a block of frames at a time where it can, else makes them
+    for the writer without keeping them (:meth:`Motion.channel_blocks`)."""
     lines = format_hierarchy(motion.skeleton)
     lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {_num(motion.frame_time)}"]
     yield "\n".join(lines) + "\n"
@@ -817,9 +817,8 @@ def iter_bvh(motion: Motion, block: int = _BLOCK_FRAMES):
         # save freed (a long rectify's: 2.3x the channels at 100,000 frames), which glibc
         # keeps: given back first, those pages and the channels are not resident at once
         release_free_memory()
-    channels, full = motion.channels_to_read(), row * block
-    for start in range(0, motion.n_frames, block):
-        values = channels[start : start + block]
+    full = row * block
+    for values in motion.channel_blocks(block):
         text = full if len(values) == block else row * len(values)
         yield text % tuple(values.ravel().tolist())
 

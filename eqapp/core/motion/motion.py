@@ -278,6 +278,7 @@ class Motion:
         pieces: Mapping[str, Sequence[np.ndarray]] | None = None,
         channel_columns: Callable[[np.ndarray], np.ndarray] | None = None,
         channels_copy: Callable[[], np.ndarray] | None = None,
+        channel_blocks: Callable[[int], Iterator[np.ndarray]] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -305,6 +306,11 @@ class Motion:
         ``channels_copy``: with deferred channels, a function giving a fresh writable (F, C)
         array equal to them, for :meth:`channels_copy` while they are not built (nothing
         kept: a caller that rewrites a copy would otherwise hold them twice).
+
+        ``channel_blocks``: with deferred channels, a function (a number of frames) → an
+        iterator of fresh writable (n, C) arrays, ``channels`` that many frames at a time,
+        each made from its frames alone, for :meth:`channel_blocks` (the BVH writer: a long
+        result saved without its whole channel matrix made).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
@@ -347,6 +353,7 @@ class Motion:
         self._pieces = kept
         self._channel_columns = channel_columns if channels is None else None
         self._channels_copy = channels_copy if channels is None else None
+        self._channel_blocks = channel_blocks if channels is None else None
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
@@ -374,6 +381,7 @@ class Motion:
         self._t_pieces: tuple[np.ndarray, ...] | None = None  # made once: readers ask per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
         self._channels_copy: Callable[[], np.ndarray] | None = None
+        self._channel_blocks: Callable[[int], Iterator[np.ndarray]] | None = None
 
     @property
     def channels(self) -> np.ndarray:
@@ -398,6 +406,19 @@ class Motion:
         if self._channels is None and self._channels_copy is not None:
             return self._channels_copy()
         return self.channels
+
+    def channel_blocks(self, block: int) -> Iterator[np.ndarray]:
+        """(n, C) ``channels`` ``block`` frames at a time, in order, for a reader that goes
+        through them once (the BVH writer): read-only views of the matrix where it is held;
+        fresh arrays made a block at a time where the clip can (``from_arrays``'
+        ``channel_blocks``: a long result's whole matrix is never made, 1x the channels at a
+        save's peak); else views of :meth:`channels_to_read`, let go after the last block."""
+        if self._channels is None and self._channel_blocks is not None:
+            yield from self._channel_blocks(block)
+            return
+        channels = self.channels_to_read()
+        for start in range(0, self.n_frames, block):
+            yield channels[start : start + block]
 
     def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
         """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
@@ -428,6 +449,7 @@ class Motion:
             _pieces={},
             _channel_columns=None,
             _channels_copy=None,
+            _channel_blocks=None,
             _lazy_R=None,
             _lazy_Rg=None,
             _t_pieces=None,
