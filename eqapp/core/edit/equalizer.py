@@ -41,7 +41,14 @@ from ..motion.kinematics import (
     forward_pieces,
     frames_first_pieces,
 )
-from ..motion.motion import LazyPiece, Motion, OverlayPieces, WorldChain, euler_channels
+from ..motion.motion import (
+    LazyPiece,
+    Motion,
+    OverlayPieces,
+    WorldChain,
+    euler_channels,
+    frame_blocks,
+)
 from ..motion.rotations import (
     ROTVEC_SCRATCH_ROWS,
     align_angles,
@@ -690,13 +697,11 @@ def _patched(prev, base: np.ndarray, patches: dict, changed, keep: bool = True) 
 
 
 def _patched_blocks(base: np.ndarray, patches: dict, block: int):
-    """(n, C) what :func:`_patched` gives, ``block`` frames at a time, each made from its
-    frames alone (the patched joints' Euler angles per block, the same elementwise
+    """(n, C) what :func:`_patched` gives on each of ``frame_blocks(F, block)``, each made
+    from its frames alone (the patched joints' Euler angles per block, the same elementwise
     arithmetic: the same bits): the BVH writer saves a long result without its whole
     channel matrix (1x the channels at the save's peak)."""
-    n = base.shape[0]
-    for start in range(0, n, block):
-        at = slice(start, min(start + block, n))
+    for at in frame_blocks(base.shape[0], block):
         out = np.array(base[at])
         angles: dict[object, np.ndarray] = {}
         for c, value in patches.items():

@@ -157,23 +157,36 @@ def limited_hinges(
             if limits is not None
             else hinge_limits(reference, (top, mid, end), margin_deg)
         )
-        R_mid = _frames_first_matrices(motion.joint_pieces("rotations_fl")[mid])
-        axis = R_mid @ lim.hinge  # (F, 3) world hinge
-        # contiguous (F, 3), as the frames-first arrays were: einsum sums strided rows in
-        # another order
-        upper = np.ascontiguousarray((P[mid] - P[top]).T)
-        lower = np.ascontiguousarray((P[end] - P[mid]).T)
-        flex = flexion_of(-upper, 0 * upper, lower, axis)
-        want = lim.limit(flex)
-        if np.abs(want - flex).max(initial=0.0) < 1e-9:
-            continue
-        turn = want - flex
-        for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
-            now = flexion_of(-upper, 0 * upper, rotate_about(lower, axis, turn), axis)
-            turn += want - now
-        local = _frames_first_matrices(motion.joint_pieces("local_rotations_fl")[mid])
-        out[mid] = local @ axis_angle_matrices(lim.hinge, turn)
+        turned = _limited_hinge(motion, P, lim, (top, mid, end))
+        if turned is not None:
+            out[mid] = turned
     return out
+
+
+def _limited_hinge(motion, P, lim, chain) -> np.ndarray | None:
+    """limited_hinges' new local rotation (F, 3, 3) of one chain's middle joint, or None
+    where the chain stays inside its range. Its own function, and the world rotations let go
+    once the hinge axis is known: the arrays of one chain are gone before the next chain's
+    are made (both chains' were alive at a long clip's rectify peak, 0.2x the channels)."""
+    top, mid, end = chain
+    R_mid = _frames_first_matrices(motion.joint_pieces("rotations_fl")[mid])
+    axis = R_mid @ lim.hinge  # (F, 3) world hinge
+    del R_mid
+    # contiguous (F, 3), as the frames-first arrays were: einsum sums strided rows in
+    # another order
+    upper = np.ascontiguousarray((P[mid] - P[top]).T)
+    lower = np.ascontiguousarray((P[end] - P[mid]).T)
+    flex = flexion_of(-upper, 0 * upper, lower, axis)
+    want = lim.limit(flex)
+    if np.abs(want - flex).max(initial=0.0) < 1e-9:
+        return None
+    turn = want - flex
+    for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
+        now = flexion_of(-upper, 0 * upper, rotate_about(lower, axis, turn), axis)
+        turn += want - now
+    del upper, lower, axis, flex, want, now
+    local = _frames_first_matrices(motion.joint_pieces("local_rotations_fl")[mid])
+    return local @ axis_angle_matrices(lim.hinge, turn)
 
 
 def _bends_as_reference(motion, reference, top: int, end: int) -> bool:

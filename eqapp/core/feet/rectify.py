@@ -1071,9 +1071,11 @@ class _HipsAndAnkles:
         anew on every read)."""
         parents, world_R, feet = self.parents, self.world_R, self.feet
         knees = [f.knee for f in feet]
-        parent_R = [world_R[parents[f.hip]] for f in feet]
+        hip_parents = [parents[f.hip] for f in feet]
         ankle_parents = [parents[f.ankle] for f in feet]
-        above_R = {j: world_R[j] for j in {*knees, *ankle_parents}}  # read once
+        # each joint's read once (both hips hang from one pelvis)
+        above_R = {j: world_R[j] for j in {*hip_parents, *knees, *ankle_parents}}
+        parent_R = [above_R[j] for j in hip_parents]
 
         def at_frames(at: slice) -> tuple[np.ndarray, np.ndarray]:
             parent_G = _at_frames(parent_R, at)

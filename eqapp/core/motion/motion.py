@@ -73,6 +73,18 @@ _FRAME_BLOCK = 8192
 WORLD_WHOLE_BYTES = 128 * 2**20
 
 
+def frame_blocks(n: int, block: int) -> list[slice]:
+    """Slices of ``block`` frames (at least 2) covering ``n`` frames in order, a lone last
+    frame joined to the block before it: numpy computes a one-frame array by other paths
+    than a longer one (its transcendental functions and products differed in the last bit),
+    so a block never has one frame unless the clip has."""
+    block = max(block, 2)
+    starts = list(range(0, n, block))
+    if len(starts) > 1 and n - starts[-1] == 1:
+        starts.pop()
+    return [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=False)]
+
+
 class _JointSequence(Sequence[np.ndarray]):
     """A per-joint sequence of arrays: an int gives joint ``j``'s (negatives count from the
     end), a slice a tuple of them; subclasses say how one joint's is got (:meth:`_part`)."""
@@ -308,9 +320,10 @@ class Motion:
         kept: a caller that rewrites a copy would otherwise hold them twice).
 
         ``channel_blocks``: with deferred channels, a function (a number of frames) → an
-        iterator of fresh writable (n, C) arrays, ``channels`` that many frames at a time,
-        each made from its frames alone, for :meth:`channel_blocks` (the BVH writer: a long
-        result saved without its whole channel matrix made).
+        iterator of fresh writable (n, C) arrays, ``channels`` on each of
+        :func:`frame_blocks` ``(n_frames, block)`` in turn, each made from its frames alone,
+        for :meth:`channel_blocks` (the BVH writer: a long result saved without its whole
+        channel matrix made).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
@@ -408,8 +421,9 @@ class Motion:
         return self.channels
 
     def channel_blocks(self, block: int) -> Iterator[np.ndarray]:
-        """(n, C) ``channels`` ``block`` frames at a time, in order, for a reader that goes
-        through them once (the BVH writer): read-only views of the matrix where it is held;
+        """(n, C) ``channels`` on each of :func:`frame_blocks` ``(n_frames, block)``, in
+        order, for a reader that goes through them once (the BVH writer): read-only views of
+        the matrix where it is held;
         fresh arrays made a block at a time where the clip can (``from_arrays``'
         ``channel_blocks``: a long result's whole matrix is never made, 1x the channels at a
         save's peak); else views of :meth:`channels_to_read`, let go after the last block."""
@@ -417,8 +431,8 @@ class Motion:
             yield from self._channel_blocks(block)
             return
         channels = self.channels_to_read()
-        for start in range(0, self.n_frames, block):
-            yield channels[start : start + block]
+        for at in frame_blocks(self.n_frames, block):
+            yield channels[at]
 
     def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
         """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
