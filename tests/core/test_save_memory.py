@@ -160,3 +160,22 @@ def test_the_elbows_limits_hold_one_arm_at_a_time(clip, monkeypatch):
     # their frames-first copy, the local rotations, the hinge turn; both arms' were 2 more
     assert peak - after < 5.5 * one
     assert after - before <= 2.2 * one
+
+
+def test_a_long_system_s_factor_is_made_again_not_held(monkeypatch):
+    """Factors of more than LONGEST_HELD of the cache's budget are not held (a long clip's
+    whole-clip ones stayed alive through its rectify and save): made again, the same bits;
+    a short one is held and found again."""
+    from eqapp.core.feet import banded
+
+    monkeypatch.setattr(banded, "FACTORS", banded._Factors(6000))
+    monkeypatch.setattr(banded, "LONGEST_HELD", 750)  # (3, n) and (n, 3): n <= 125 held
+    rng = np.random.default_rng(3)
+    for n in (100, 1000):
+        diag = 4.0 + rng.random(n)
+        off1, off2 = -rng.random(n), 0.1 * rng.random(n)
+        first = banded._cholesky(diag, off1, off2)
+        again = banded._cholesky(diag, off1, off2)
+        np.testing.assert_array_equal(again, first)
+        assert np.shares_memory(again, first) == (n == 100)
+    assert len(banded.FACTORS) == 1

@@ -232,8 +232,13 @@ class _Factors:
         return held[1]
 
     def put(self, lower: np.ndarray, factor: np.ndarray) -> None:
-        """Hold ``factor`` of the band form ``lower`` (a copy the caller will not write)."""
-        self._held.put(self._key(lower), (lower, factor), 2 * factor.size)
+        """Hold ``factor`` of the band form ``lower`` (a copy the caller will not write);
+        not one of more than :data:`LONGEST_HELD` floats with its matrix: a long clip's
+        whole-clip factors (0.06x its channels each) stayed alive through its rectify's and
+        its save's peaks, and making one again costs a millisecond beside a solve of
+        seconds."""
+        if 2 * factor.size <= LONGEST_HELD:
+            self._held.put(self._key(lower), (lower, factor), 2 * factor.size)
 
     def clear(self) -> None:
         self._held.clear()
@@ -242,8 +247,11 @@ class _Factors:
         return len(self._held)
 
 
+#: The most floats a factor and its matrix may take to be held: a clip of up to ~40,000
+#: frames keeps its whole-clip ones (the window's moves find them again).
+LONGEST_HELD = 250_000
 # ~16 MB of factors and their matrices: every system of a 2,752-frame clip's solve several
-# times over; a 100,000-frame clip keeps a few of its whole-clip ones
+# times over
 FACTORS = _Factors(2_000_000)
 
 
