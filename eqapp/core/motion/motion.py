@@ -73,6 +73,18 @@ _FRAME_BLOCK = 8192
 WORLD_WHOLE_BYTES = 128 * 2**20
 
 
+def frame_blocks(n: int, block: int) -> list[slice]:
+    """Slices of ``block`` frames (at least 2) covering ``n`` frames in order, a lone last
+    frame joined to the block before it: numpy computes a one-frame array by other paths
+    than a longer one (its transcendental functions and products differed in the last bit),
+    so a block never has one frame unless the clip has."""
+    block = max(block, 2)
+    starts = list(range(0, n, block))
+    if len(starts) > 1 and n - starts[-1] == 1:
+        starts.pop()
+    return [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=False)]
+
+
 class _JointSequence(Sequence[np.ndarray]):
     """A per-joint sequence of arrays: an int gives joint ``j``'s (negatives count from the
     end), a slice a tuple of them; subclasses say how one joint's is got (:meth:`_part`)."""
@@ -278,6 +290,7 @@ class Motion:
         pieces: Mapping[str, Sequence[np.ndarray]] | None = None,
         channel_columns: Callable[[np.ndarray], np.ndarray] | None = None,
         channels_copy: Callable[[], np.ndarray] | None = None,
+        channel_blocks: Callable[[int], Iterator[np.ndarray]] | None = None,
     ) -> Motion:
         """A clip with some derived arrays already known, frames last.
 
@@ -305,6 +318,12 @@ class Motion:
         ``channels_copy``: with deferred channels, a function giving a fresh writable (F, C)
         array equal to them, for :meth:`channels_copy` while they are not built (nothing
         kept: a caller that rewrites a copy would otherwise hold them twice).
+
+        ``channel_blocks``: with deferred channels, a function (a number of frames) → an
+        iterator of fresh writable (n, C) arrays, ``channels`` on each of
+        :func:`frame_blocks` ``(n_frames, block)`` in turn, each made from its frames alone,
+        for :meth:`channel_blocks` (the BVH writer: a long result saved without its whole
+        channel matrix made).
         """
         deferred = dict(deferred or {})
         if unknown := set(deferred) - set(_DEFERRABLE):
@@ -347,6 +366,7 @@ class Motion:
         self._pieces = kept
         self._channel_columns = channel_columns if channels is None else None
         self._channels_copy = channels_copy if channels is None else None
+        self._channel_blocks = channel_blocks if channels is None else None
         return self
 
     def _take(self, skeleton, frame_time, channels, warnings, source, n_frames=None) -> None:
@@ -374,6 +394,7 @@ class Motion:
         self._t_pieces: tuple[np.ndarray, ...] | None = None  # made once: readers ask per joint
         self._channel_columns: Callable[[np.ndarray], np.ndarray] | None = None
         self._channels_copy: Callable[[], np.ndarray] | None = None
+        self._channel_blocks: Callable[[int], Iterator[np.ndarray]] | None = None
 
     @property
     def channels(self) -> np.ndarray:
@@ -398,6 +419,20 @@ class Motion:
         if self._channels is None and self._channels_copy is not None:
             return self._channels_copy()
         return self.channels
+
+    def channel_blocks(self, block: int) -> Iterator[np.ndarray]:
+        """(n, C) ``channels`` on each of :func:`frame_blocks` ``(n_frames, block)``, in
+        order, for a reader that goes through them once (the BVH writer): read-only views of
+        the matrix where it is held;
+        fresh arrays made a block at a time where the clip can (``from_arrays``'
+        ``channel_blocks``: a long result's whole matrix is never made, 1x the channels at a
+        save's peak); else views of :meth:`channels_to_read`, let go after the last block."""
+        if self._channels is None and self._channel_blocks is not None:
+            yield from self._channel_blocks(block)
+            return
+        channels = self.channels_to_read()
+        for at in frame_blocks(self.n_frames, block):
+            yield channels[at]
 
     def joint_channels(self, joints: Sequence[int]) -> np.ndarray:
         """(F, k) the channel columns of ``joints`` (indices), each joint's in file order:
@@ -428,6 +463,7 @@ class Motion:
             _pieces={},
             _channel_columns=None,
             _channels_copy=None,
+            _channel_blocks=None,
             _lazy_R=None,
             _lazy_Rg=None,
             _t_pieces=None,
