@@ -32,6 +32,7 @@ from .rows import (
 
 ROLL_MAX_DEG = 40.0  # how far a planted foot may roll onto its toe to reach
 ROLL_STEPS = 41  # roll angles tried (1 degree apart)
+ROLL_BLOCK = 8192  # frames of the rolled foot orientations made at a time
 _ROLL_ANGLES = np.radians(np.linspace(0.0, ROLL_MAX_DEG, ROLL_STEPS))  # (A,) the grid
 _ROLL_ANGLES.setflags(write=False)
 ROLL_PAD_S = 4 * EASE_S  # the foot roll's solve: window first tried around rolling frames
@@ -201,11 +202,19 @@ class _FootRoll:
         self.rolls = {}
         out = {}
         for f in self.solver.feet:
-            last = None if before is None else before.get(f.name)
-            if before is not None and last is None:
+            if before is not None and f.name not in before:
                 continue  # it did not roll before: it does not now
+            # the earlier roll taken out of ``before``: roll holds it alone, and lets its
+            # rotations go once it does not reuse them (a long clip's peak: 0.37x the
+            # channels held through the second pass)
             rolled = self.roll(
-                f, targets[f.name], toe_vec[f.name], foot_R[f.name], delta, allowance, last
+                f,
+                targets[f.name],
+                toe_vec[f.name],
+                foot_R[f.name],
+                delta,
+                allowance,
+                None if before is None else before.pop(f.name),
             )
             if rolled is not None:
                 targets[f.name], foot_R[f.name], toe_vec[f.name] = (
@@ -254,9 +263,11 @@ class _FootRoll:
             np.maximum.at(wanted, edge, _crossing(angles, edge_need - allowance[edge]))
         if before is not None and np.array_equal(wanted, before.wanted):
             return before  # the drop does not reach where it rolls: the same roll
+        last_roll = None if before is None else before.roll
+        before = None  # its rotations, foot and targets: not read again (see feet)
         roll = np.minimum(self.smoothing.smooth_above(wanted, plan), angles[-1])
-        if before is not None:
-            roll = np.minimum(roll, before.roll)
+        if last_roll is not None:
+            roll = np.minimum(roll, last_roll)
         # Turned only over the span of frames it rolls (a few windows): outside it the roll
         # is +0, R = I, and I·v, I·M and v − I·v are v, M and +0 (the turned toe, the foot
         # and the ankle as they were); inside it, every frame as on the whole clip
@@ -272,7 +283,12 @@ class _FootRoll:
         ankle[at] = target[at] + plan.pivot[at, None] * (toe_vec[at] - turned[at])
         target = s._above_ground(f, ankle, turned)
         rolled_R = np.array(foot_R)
-        rolled_R[:, :, at] = matmul_fl(R, foot_R[:, :, at])
+        # in blocks of frames: each frame's product alone, the same bits, without a second
+        # (3, 3, n) array alive beside the rolled copy
+        for b in range(0, span[1] - span[0], ROLL_BLOCK):
+            r = slice(b, min(b + ROLL_BLOCK, span[1] - span[0]))  # R's frames
+            frames = slice(span[0] + r.start, span[0] + r.stop)
+            rolled_R[:, :, frames] = matmul_fl(R[:, :, r], foot_R[:, :, frames])
         return _Rolled(target, rolled_R, turned, span, R, roll, wanted, reach)
 
     def reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
