@@ -352,6 +352,9 @@ class _Solver:
             # than its target's distance: the hop's knee bent 34 degrees against the edit's
             # 7 before a toe-first landing, the jog's 32 against the original's 0 at toe-off)
             targets, foot_R, toe_vec = (dict(d) for d in unrolled)
+            # the second pass's copies hold what it reads: a foot it rolls lets its unrolled
+            # orientations go (held to the IK's end, they were 0.09x the channels a foot)
+            del unrolled
             lowered = allowance + np.maximum(drop, 0.0)
             self.roller.feet(targets, toe_vec, foot_R, delta, lowered, first)
         del first  # both passes made: let their leg needs go (a long clip's)
@@ -394,13 +397,13 @@ class _Solver:
     # 1. foot orientation
     def _foot_orientations(self) -> dict[str, np.ndarray]:
         """Per foot (3, 3, F): the original's on contact frames, eased into the edited."""
-        ankles = [f.ankle for f in self.feet]
-        edited = _stacked(self.world_R, ankles)  # (3, 3, L, F)
-        want = self.prep.ankles_R
-        corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, L, F)
-        eased = np.stack([self._ease(corr[:, i].T, f.name).T for i, f in enumerate(self.feet)], 1)
-        out = matmul_fl(exp_fl(eased), edited)
-        return {f.name: out[:, :, i] for i, f in enumerate(self.feet)}
+        out = {}
+        for f in self.feet:  # one foot at a time, each its own array: the same values
+            edited = self.world_R[f.ankle]  # (3, 3, F)
+            want = self.prep.foot[f.name].ankle_R
+            corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, F)
+            out[f.name] = matmul_fl(exp_fl(self._ease(corr.T, f.name).T), edited)
+        return out
 
     def _ease(self, values: np.ndarray, foot: str) -> np.ndarray:
         """Values (F, k) kept on the foot's planted frames, eased smoothly to zero away."""
