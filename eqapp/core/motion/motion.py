@@ -548,7 +548,12 @@ class Motion:
         lazy = key == "local_rotations_fl" and key not in self._cache and key not in self._deferred
         if parts is None and lazy:
             if self._lazy_R is None:
-                self._lazy_R = LazyPieces(self.skeleton.n_joints, self._local_rotation)
+                # a long clip's held weakly, as its world rotations: what rectify reads of the
+                # reference (its toes' and elbows', 0.375x the channels at 31 joints) stayed
+                # for the clip's life; made again from the channels when read after that
+                self._lazy_R = LazyPieces(
+                    self.skeleton.n_joints, self._local_rotation, weak=self._world_by_joint()
+                )
             return self._lazy_R
         if parts is None and key == "local_translations_fl" and key not in self._cache:
             if self._t_pieces is None:
