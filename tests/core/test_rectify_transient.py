@@ -137,3 +137,30 @@ def test_each_foot_s_orientations_are_the_stacked_feet_s_bits(monkeypatch, name)
     monkeypatch.setattr(rect._Solver, "_foot_orientations", checked)
     rect.rectify(edited, m)
     assert seen and seen[0] >= 2
+
+
+def test_a_long_reference_keeps_no_local_rotations_rectify_read(monkeypatch):
+    """Above WORLD_WHOLE_BYTES a clip's local rotations are held weakly, as its world
+    rotations: the reference's toes' and elbows' that rectify reads (0.375x the channels of
+    a 100,000-frame clip, held for the reference's life) are gone once the result is, and
+    made again they are the same bits."""
+    from eqapp.core.motion import motion as motion_module
+    from eqapp.core.motion.bvh import load_bvh
+
+    from ._rectify_clips import clip_dir
+
+    monkeypatch.setattr(motion_module, "WORLD_WHOLE_BYTES", 0)
+    m = load_bvh(clip_dir() / "cmu_01_01_playground_forward_jumps.bvh")
+    eq = Equalizer(m)
+    G = np.ones((len(eq.joint_names), len(eq.bands)))
+    G[:, 0] = 1.3
+    pieces = m.joint_pieces("local_rotations_fl")
+    out = rect.rectify(eq.apply_matrix(G), m)
+    read = [j for j in range(m.skeleton.n_joints) if j in pieces._made]
+    assert read  # rectify read some of the reference's
+    held = {j: pieces.held(j) for j in read}
+    kept = {j: np.array(a) for j, a in held.items() if a is not None}
+    del out, held
+    assert all(pieces.held(j) is None for j in read)
+    for j, a in kept.items():
+        np.testing.assert_array_equal(pieces[j], a)
