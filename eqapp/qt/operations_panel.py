@@ -324,7 +324,10 @@ def _source_ghosts(window):
             times = session.stack_cache.times(source.motion, op.warp)
             f = ghost_frame(op, len(ghost.points), frame, times)
             body = session.figure.body if session.figure is not None else 0
-            start = session.original_points[0, body] - ghost.points[0, ghost.body]  # its start
+            # where it starts beside the edit: at the frame its warp shows against frame 0 (a
+            # long clip's pins or best stretch start far into it, where it has travelled away)
+            first = ghost_frame(op, len(ghost.points), 0, times)
+            start = session.original_points[0, body] - ghost.points[first, ghost.body]
             start[1] = 0.0
             out.append((ghost.points[f] + start + offset * (k + 1), ghost.parents, SOURCE_GHOST))
         return out

@@ -364,3 +364,27 @@ def test_use_selected_takes_a_texture_clip_of_another_rig_by_role(window, qtbot,
     panel.use_selection()
     assert session.state.operations[1].joints == LEGS
     assert "no joint matching 1 of the selected" in window.statusBar().currentMessage()
+
+
+def test_a_long_texture_clip_pinned_far_in_starts_beside_the_edit(window, qtbot, clip, tmp_path):
+    """Pins (or a best stretch) that start 600 frames into a long jog: its ghost starts
+    beside the edit, not where the jog has run to by then."""
+    from dataclasses import replace
+
+    from eqapp.core.motion.bvh import load_bvh, save_bvh
+    from tests.bench.bench_scale import tiled
+
+    path = tmp_path / "long_jog.bvh"
+    save_bvh(tiled(load_bvh(clip(JOG)), 1200), path)
+    session = window.session
+    _add(window, qtbot, "Texture")
+    _open_source(window, qtbot, window.operations.panels[Texture].open_clip, path)
+    n = session.clip.n_frames
+    op = replace(session.state.operations[1], warp=((0.0, 600.0), (n - 1.0, 600.0 + n - 1)))
+    window.operations.edits.set(op, "pins")
+    wait_output(qtbot, window)
+    session.set_frame(0)
+    edit, original, ghost = (bodies[0][0] for bodies in _bodies(window)[:3])
+    stature = float(np.ptp(session.original_points[0, :, 1]))
+    assert np.linalg.norm((ghost - edit)[[0, 2]]) < 2 * stature
+    assert np.linalg.norm((original - edit)[[0, 2]]) < 2 * stature
