@@ -30,8 +30,9 @@ class PresetMenu:
         menu.setToolTipsVisible(True)
         self.actions: list[tuple[QAction, Preset]] = []
         for preset in builtin_presets():
-            self._listed(preset).setStatusTip(preset.description)
-            menu.addAction(self.actions[-1][0])
+            action = self._listed(preset)
+            action.setStatusTip(preset.description)
+            menu.addAction(action)
         self._builtin_count = len(self.actions)
         menu.addSeparator()  # the animator's own presets come between the two separators
         self._user_separator = menu.addSeparator()

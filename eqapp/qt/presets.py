@@ -19,7 +19,6 @@ from ..core.document.presets import (
     builtin_presets,
     load_preset,
     preset_of_gains,
-    resolve_preset,
     save_preset,
     unknown_keys,
 )
@@ -31,7 +30,6 @@ __all__ = [
     "preset_path",
     "preset_state",
     "preset_summary",
-    "preset_targets",
     "save_user_preset",
     "skipped_note",
     "user_presets",
@@ -41,18 +39,11 @@ __all__ = [
 FOLDER_ENV = "EQAPP_PRESETS_DIR"
 
 
-def preset_targets(session: Session, preset: Preset) -> dict[str, dict[str, float]]:
-    """{joint: {band: gain}} the preset sets on this clip; raises ValueError without one."""
-    if session.clip is None or session.equalizer is None:
-        raise ValueError("open a clip first")
-    return resolve_preset(preset, session.clip, session.bands, session.clip.fps, True)
-
-
 def preset_state(session: Session, preset: Preset, merge: bool = False) -> EditState:
     """The preset's gains alone (``merge``: laid over the current gains)."""
     if merge:
         return session.with_preset(preset)
-    return session.with_all_gains(preset_targets(session, preset), {})
+    return session.with_all_gains(session.preset_gains(preset), {})
 
 
 def skipped_note(session: Session, preset: Preset, limit: int = 3) -> str:
@@ -70,7 +61,7 @@ def skipped_note(session: Session, preset: Preset, limit: int = 3) -> str:
 def preset_summary(session: Session, preset: Preset, limit: int = 6) -> str:
     """The description and which joints and bands the preset changes, for its tooltip."""
     try:
-        targets = preset_targets(session, preset)
+        targets = session.preset_gains(preset)
     except ValueError as exc:
         return f"{preset.description}\n({exc})".strip()
     joints = list(targets)

@@ -64,8 +64,6 @@ def _carry_bands(op: dict, shares: dict) -> None:
     """The op's {band: value} rows in place: gains (and root gains) as the mean of the gains
     a band shares; texture and blend weights, which are taken whole, from the band that
     holds the most of it."""
-    if not isinstance(op, dict):
-        return
     sources = {band: max(row, key=row.__getitem__) for band, row in shares.items()}
 
     def gains(row):

@@ -238,17 +238,20 @@ class Session:
         sel = self.selected
         return self.state.with_equalize(self.state.equalize.without(sel.joints, sel.root_travel))
 
-    def with_preset(self, preset) -> EditState:
-        """The current gains with a preset's (a :class:`~.presets.Preset`) laid over them;
-        keys naming joints this clip lacks are left out (:func:`~.presets.unknown_keys`)."""
+    def preset_gains(self, preset) -> dict[str, dict[str, float]]:
+        """{joint: {band: gain}} a preset (a :class:`~.presets.Preset`) sets on this clip, at
+        its rate; keys naming joints this clip lacks are left out
+        (:func:`~.presets.unknown_keys`). ValueError without a clip or a joint it sets."""
         from .presets import resolve_preset
 
         if self.clip is None or self.equalizer is None:
             raise ValueError("open a clip first")
+        return resolve_preset(preset, self.clip, self.bands, self.clip.fps, True)
+
+    def with_preset(self, preset) -> EditState:
+        """The current gains with a preset's laid over them (:meth:`preset_gains`)."""
         gains = self.gains
-        for joint, bands in resolve_preset(
-            preset, self.clip, self.bands, self.clip.fps, True
-        ).items():
+        for joint, bands in self.preset_gains(preset).items():
             gains.setdefault(joint, {}).update(bands)
         return self.with_all_gains(gains)
 

@@ -195,6 +195,13 @@ def seam(motion: Motion) -> tuple[int, int]:
     return int(i.flat[k]) * step, int(j.flat[k]) * step
 
 
+def _matching_stretch(reference: Motion, other: Motion) -> tuple[Motion, int]:
+    """``other``'s :func:`best_stretch` as a clip as long as ``reference``, and its first
+    frame (both at the reference's rate)."""
+    start = best_stretch(reference, other)
+    return other.with_channels(other.channels[start : start + reference.n_frames]), start
+
+
 def best_stretch(reference: Motion, other: Motion) -> int:
     """The first frame of ``other``'s stretch as long as ``reference`` (same frame rate, and
     longer) whose poses come nearest the reference's, frame for frame."""
@@ -256,8 +263,7 @@ def suggest_pins(reference: Motion, other: Motion) -> list[tuple[float, float]]:
         )
     if n_other <= 2 * n_ref:
         return suggest_warp(reference, other)
-    start = best_stretch(reference, at_rate)
-    stretch = at_rate.with_channels(at_rate.channels[start : start + n_ref])
+    stretch, start = _matching_stretch(reference, at_rate)
     return [(a, (b + start) / ratio) for a, b in suggest_warp(reference, stretch)]
 
 
@@ -383,8 +389,7 @@ def alignment(reference: Motion, other: Motion, warp="auto") -> tuple[Motion, np
         if 2 * other.n_frames < n_ref:
             other, own_frames = looped(other, n_ref)
         elif other.n_frames > 2 * n_ref:
-            start = best_stretch(reference, other)
-            other = other.with_channels(other.channels[start : start + n_ref])
+            other, start = _matching_stretch(reference, other)
             own_frames = np.arange(start, start + n_ref)
         pairs = suggest_warp(reference, other)
     else:
