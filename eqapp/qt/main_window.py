@@ -46,7 +46,7 @@ from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .preset_menu import PresetMenu
-from .presets import Preset, preset_state, skipped_note
+from .presets import Preset, skipped_note
 from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
@@ -754,7 +754,7 @@ class MainWindow(QMainWindow):
             if mode == "cancel":
                 return
         try:
-            after = preset_state(self.session, preset, merge=mode == "merge")
+            after = self.session.with_preset(preset, merge=mode == "merge")
         except ValueError as exc:
             self.show_error("Cannot apply the preset", str(exc))
             return
@@ -769,8 +769,9 @@ class MainWindow(QMainWindow):
             for j in self.session.clip.skeleton.names
             if before.equalize.gains_dict().get(j) != after.equalize.gains_dict().get(j)
         ]
-        if touched:
-            self.session.set_selection(touched)
+        travel = before.equalize.root_gains != after.equalize.root_gains
+        if touched or travel:
+            self.session.set_selection(touched, root_travel=travel and not touched)
 
     def _set_rectify(self, on: bool) -> None:
         if on and not _rectify_available():

@@ -90,9 +90,7 @@ class PresetMenu:
         except (ValueError, OSError) as exc:
             window.show_error("Cannot save the preset", str(exc))
             return
-        rooted = window.session.state.equalize.root_gains
-        note = " (root travel gains are not part of a preset)" if rooted else ""
-        window.statusBar().showMessage(f"Saved preset {preset.name} to {path}{note}", 8000)
+        window.statusBar().showMessage(f"Saved preset {preset.name} to {path}", 8000)
 
     def open(self) -> None:
         folder = str(user_presets_folder())

@@ -22,13 +22,12 @@ from ..core.document.presets import (
     save_preset,
     unknown_keys,
 )
-from ..core.document.session import EditState, Session
+from ..core.document.session import Session
 
 __all__ = [
     "Preset",
     "builtin_presets",
     "preset_path",
-    "preset_state",
     "preset_summary",
     "save_user_preset",
     "skipped_note",
@@ -37,13 +36,6 @@ __all__ = [
 ]
 
 FOLDER_ENV = "EQAPP_PRESETS_DIR"
-
-
-def preset_state(session: Session, preset: Preset, merge: bool = False) -> EditState:
-    """The preset's gains alone (``merge``: laid over the current gains)."""
-    if merge:
-        return session.with_preset(preset)
-    return session.with_all_gains(session.preset_gains(preset), {})
 
 
 def skipped_note(session: Session, preset: Preset, limit: int = 3) -> str:
@@ -69,10 +61,15 @@ def preset_summary(session: Session, preset: Preset, limit: int = 6) -> str:
     shown = ", ".join(joints[:limit]) + (
         f" and {len(joints) - limit} more" if len(joints) > limit else ""
     )
+    changes = f"Changes {shown}: {', '.join(bands)}" if joints else ""
+    root = session.preset_root_gains(preset)
+    if root:
+        travel = ", ".join(f"{b} ×{g:g}" for b, g in root.items())
+        changes = f"{changes}\nRoot travel: {travel}".strip()
     skipped = skipped_note(session, preset)
     return (
-        f"{preset.description}\nChanges {shown or 'no joint of this clip'}: "
-        f"{', '.join(bands)}\n{skipped + chr(10) if skipped else ''}"
+        f"{preset.description}\n{changes or 'Changes no joint of this clip'}\n"
+        f"{skipped + chr(10) if skipped else ''}"
         "Replaces the current gains (you are asked first)"
     ).strip()
 
@@ -111,12 +108,12 @@ def save_user_preset(session: Session, name: str) -> tuple[Preset, Path]:
     has a gain, OSError when the folder cannot be written."""
     if session.clip is None or session.equalizer is None:
         raise ValueError("open a clip first")
-    gains = session.gains
-    if not any(g != 1.0 for row in gains.values() for g in row.values()):
+    gains, root = session.gains, session.state.equalize.root_dict()
+    if not any(g != 1.0 for row in [*gains.values(), root] for g in row.values()):
         raise ValueError("no joint has a gain to save; drag a band first")
     clip = session.clip_path.name if session.clip_path else "the clip"
     description = f"Saved from {clip} ({session.clip.fps:g} fps)"
-    preset = preset_of_gains(name, description, gains, session.clip, session.bands)
+    preset = preset_of_gains(name, description, gains, session.clip, session.bands, root)
     path = preset_path(name)
     path.parent.mkdir(parents=True, exist_ok=True)
     save_preset(preset, path)

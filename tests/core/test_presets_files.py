@@ -14,6 +14,7 @@ from eqapp.core.document.presets import (
     is_preset_file,
     load_preset,
     resolve_preset,
+    resolve_root_gains,
     save_preset,
     unknown_keys,
 )
@@ -131,6 +132,24 @@ def test_a_preset_saves_and_reads_back_equal(tmp_path):
     assert load_preset(tmp_path / "mine.json").gains == {"all": {"D1": 2.0}}
 
 
+def test_root_travel_gains_save_read_back_and_mean_the_same_frequencies(tmp_path, clip):
+    preset = Preset("Far", "", {}, fps=120.0, root_gains={"A": 1.4, "D4": 2.0, "D3": 3.0})
+    save_preset(preset, tmp_path / "far.json")
+    assert load_preset(tmp_path / "far.json") == preset
+    # 30 fps's D2 holds 120 fps's D4; its D1 the D3 — the root's path scaled alike
+    assert resolve_root_gains(preset, ["A", "D2", "D1"], fps=30) == {"A": 1.4, "D2": 2.0, "D1": 3.0}
+    assert resolve_root_gains(preset, ["A", "D2", "D1"]) == {"A": 1.4}  # names as they are
+    # a preset of the root travel alone is a preset: no joint is not an error
+    skeleton = load_bvh(clip("cmu_02_01_walk")).skeleton
+    assert resolve_preset(preset, skeleton, ["A", "D2", "D1"], fps=30) == {}
+    assert "root_gains" not in json.loads(write_preset(tmp_path, Preset("n", "", {"all": {}})))
+
+
+def write_preset(tmp_path, preset) -> str:
+    save_preset(preset, tmp_path / "w.json")
+    return (tmp_path / "w.json").read_text()
+
+
 @pytest.mark.parametrize(
     ("data", "message"),
     [
@@ -145,6 +164,9 @@ def test_a_preset_saves_and_reads_back_equal(tmp_path):
             r"p\.json: levels: a whole number 1\.\.12 beside",
         ),
         ([1, 2], r"p\.json: a preset is a JSON object"),
+        ({"name": "x", "gains": {}, "root_gains": 2}, r"p\.json: root_gains: an object"),
+        ({"name": "x", "gains": {}, "root_gains": {"B": 2}}, r"root_gains\.B: a band is"),
+        ({"name": "x", "gains": {}, "root_gains": {"A": 50}}, r"root_gains\.A: a gain within"),
     ],
 )
 def test_bad_gains_name_the_key_path(tmp_path, data, message):

@@ -5,11 +5,13 @@ and frequencies; a preset file from anywhere opens, and a bad one is one clear l
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
 from eqapp.core.motion.bvh import save_bvh
 from eqapp.core.motion.roles import joint_groups
+from eqapp.qt.presets import preset_summary
 from tests.qt.conftest import wait_output
 from tests.zoo.rigs import build_rig
 
@@ -136,3 +138,30 @@ def test_a_saved_preset_is_removed_only_when_the_animator_says_so(window, tmp_pa
     assert "Gone soon" not in _names_in_menu(window)
     assert not list((tmp_path / "presets").glob("*.json"))
     assert not window.presets.remove_menu.isEnabled()
+
+
+def test_root_travel_gains_are_part_of_a_saved_preset_and_carried_by_frequency(
+    window, qtbot, tmp_path
+):
+    session = window.session  # the 120 fps sample: A (below 3.75 Hz), D4 (3.75–7.5 Hz)..D1
+    session.set_state(session.with_all_gains({}, {"A": 1.6, "D4": 2.0}))
+    window.presets.ask_name = lambda: "Travel far"
+    window.presets.save()
+    saved = json.loads(next((tmp_path / "presets").glob("*.json")).read_text())
+    assert saved["gains"] == {} and saved["root_gains"] == {"A": 1.6, "D4": 2.0}
+    assert "not part" not in window.statusBar().currentMessage()
+
+    rig = build_rig("cmu_02_01_walk", "rigify_m_24").motion
+    save_bvh(rig, tmp_path / "rigify.bvh")
+    assert window.open_path(tmp_path / "rigify.bvh")
+    wait_output(qtbot, window)
+    preset = _listed(window, "Travel far")
+    assert "Root travel: A ×1.6" in preset_summary(session, preset)
+    window.apply_preset(preset)
+    root = session.state.equalize.root_dict()
+    # at 24 fps A is 0–3 Hz, D2 3–6 Hz (the 120 fps A and D4, by octaves), D1 6–12 Hz
+    a_share = math.log2(3.75 / 3) / math.log2(2)
+    assert root["A"] == 1.6 and set(root) == {"A", "D2", "D1"}
+    assert root["D2"] == pytest.approx(a_share * 1.6 + (1 - a_share) * 2.0)
+    assert root["D1"] == pytest.approx(math.log2(7.5 / 6) * 2.0 + (1 - math.log2(7.5 / 6)))
+    assert session.gains == {} and session.selected.root_travel  # the sliders read it

@@ -5,7 +5,8 @@ mean frequencies, not places in a list: ``fps`` is the frame rate its band names
 written at (``levels`` the split, by default the rate's own), and on a clip of another rate
 each band takes the gain of the preset's band that holds the same frequencies
 (:func:`~eqapp.core.edit.bands.band_shares`), so the same motion at 24, 30 or 120 frames a
-second is changed alike.
+second is changed alike. ``root_gains`` ({band: gain}) are the root travel's, the row of the
+equalizer that scales how the body travels (a longer stride also goes further).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..edit.bands import band_shares, default_levels, shared_gains
@@ -36,6 +37,7 @@ class Preset:
     gains: dict  # {group or joint: {band: gain}}
     fps: float | None = None  # the rate the band names were written at; None: the clip's own
     levels: int | None = None  # the split they were written for; None: the rate's default
+    root_gains: dict = field(default_factory=dict)  # {band: gain} of the root travel
 
 
 def load_preset(path: str | Path) -> Preset:
@@ -53,7 +55,7 @@ def load_preset(path: str | Path) -> Preset:
     for key in ("name", "gains"):
         if key not in data:
             raise ValueError(f"{path}: preset needs a {key!r} key")
-    unknown = set(data) - {"name", "description", "gains", "fps", "levels"}
+    unknown = set(data) - {"name", "description", "gains", "fps", "levels", "root_gains"}
     if unknown:
         raise ValueError(f"{path}: unknown preset key {sorted(unknown)[0]!r}")
     fps = data.get("fps")
@@ -63,8 +65,10 @@ def load_preset(path: str | Path) -> Preset:
     if levels is not None and (fps is None or type(levels) is not int or not 1 <= levels <= 12):
         raise ValueError(f"{path}: levels: a whole number 1..12 beside an fps, not {levels!r}")
     gains = _checked_gains(path, data["gains"])
+    root = _checked_gains(path, {"root_gains": data.get("root_gains", {})}, "")["root_gains"]
     fps = None if fps is None else float(fps)
-    return Preset(str(data["name"]), str(data.get("description", "")), gains, fps, levels)
+    name, description = str(data["name"]), str(data.get("description", ""))
+    return Preset(name, description, gains, fps, levels, root)
 
 
 def is_preset_file(path: str | Path) -> bool:
@@ -81,19 +85,20 @@ def _is_number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _checked_gains(path: Path, gains) -> dict:
+def _checked_gains(path: Path, gains, prefix: str = "gains.") -> dict:
+    """``gains`` checked as {key: {band: gain}}; ``prefix`` names where they are in the file."""
     if not isinstance(gains, dict):
         raise ValueError(f"{path}: gains: an object of groups or joints, each {{band: gain}}")
     for key, row in gains.items():
+        where = f"{path}: {prefix}{key}"
         if not isinstance(row, dict):
-            raise ValueError(f"{path}: gains.{key}: an object of {{band: gain}}")
+            raise ValueError(f"{where}: an object of {{band: gain}}")
         for band, gain in row.items():
             if not _BAND.fullmatch(band):
-                raise ValueError(f"{path}: gains.{key}.{band}: a band is A or D1, D2, …")
+                raise ValueError(f"{where}.{band}: a band is A or D1, D2, …")
             if not _is_number(gain) or abs(gain) > RECIPE_GAIN_LIMIT:
                 raise ValueError(
-                    f"{path}: gains.{key}.{band}: a gain within ±{RECIPE_GAIN_LIMIT:g}, "
-                    f"not {gain!r}"
+                    f"{where}.{band}: a gain within ±{RECIPE_GAIN_LIMIT:g}, not {gain!r}"
                 )
     return {key: {band: float(g) for band, g in row.items()} for key, row in gains.items()}
 
@@ -106,6 +111,8 @@ def save_preset(preset: Preset, path: str | Path) -> None:
         if preset.levels not in (None, default_levels(preset.fps)):
             data["levels"] = preset.levels
     data["gains"] = preset.gains
+    if preset.root_gains:
+        data["root_gains"] = preset.root_gains
     atomic_write_text(path, json.dumps(data, indent=2) + "\n")
 
 
@@ -144,11 +151,7 @@ def resolve_preset(
     groups = joint_groups(skeleton)
     names = _names(skeleton)
     skipped = set(unknown_keys(preset, skeleton)) if skip_unknown else set()
-    if preset.fps is None or fps is None:
-        shares = {band: {band: 1.0} for band in bands}
-    else:
-        levels = preset.levels or default_levels(preset.fps)
-        shares = band_shares(preset.fps, levels, fps, bands)
+    shares = _shares(preset, bands, fps)
     out: dict[str, dict[str, float]] = {}
     for key, band_gains in preset.gains.items():
         if key in skipped:
@@ -172,15 +175,34 @@ def resolve_preset(
         for joint in joints:
             if row:
                 out.setdefault(joint, {}).update(row)
-    if not out:
+    if not out and not preset.root_gains:
         raise ValueError(f"preset {preset.name!r} names no joint of this skeleton")
     return out
 
 
+def resolve_root_gains(preset: Preset, bands: list[str], fps: float | None = None) -> dict:
+    """{band: gain} of the root travel the preset sets on a clip with these bands at ``fps``
+    (carried by frequency as :func:`resolve_preset` carries the joints')."""
+    return shared_gains(preset.root_gains, _shares(preset, bands, fps))
+
+
+def _shares(preset: Preset, bands: list[str], fps: float | None) -> dict:
+    if preset.fps is None or fps is None:
+        return {band: {band: 1.0} for band in bands}
+    levels = preset.levels or default_levels(preset.fps)
+    return band_shares(preset.fps, levels, fps, bands)
+
+
 def preset_of_gains(
-    name: str, description: str, gains: dict, clip: Motion, bands: list[str]
+    name: str,
+    description: str,
+    gains: dict,
+    clip: Motion,
+    bands: list[str],
+    root_gains: dict | None = None,
 ) -> Preset:
-    """A preset that gives ``clip`` its ``gains`` ({joint: {band: gain}}), written for any
+    """A preset that gives ``clip`` its ``gains`` ({joint: {band: gain}}) and ``root_gains``
+    ({band: gain} of the root travel; bands at 1 left out), written for any
     skeleton: a group holds the gain most of its joints have in a band when that puts more
     of them right than it puts wrong (broad groups first; narrower ones, applied after,
     mend the rest); only what no group says is kept under the joint's own name. Bands are
@@ -214,6 +236,6 @@ def preset_of_gains(
     ordered = {key: rows[key] for key in sorted(rows, key=rank.__getitem__)}
     levels = len(bands) - 1
     fps = round(float(clip.fps), 3)
-    return Preset(
-        name, description, ordered, fps, None if levels == default_levels(fps) else levels
-    )
+    root = {band: float(g) for band, g in (root_gains or {}).items() if g != 1.0}
+    levels_kept = None if levels == default_levels(fps) else levels
+    return Preset(name, description, ordered, fps, levels_kept, root)

@@ -248,12 +248,20 @@ class Session:
             raise ValueError("open a clip first")
         return resolve_preset(preset, self.clip, self.bands, self.clip.fps, True)
 
-    def with_preset(self, preset) -> EditState:
-        """The current gains with a preset's laid over them (:meth:`preset_gains`)."""
-        gains = self.gains
+    def preset_root_gains(self, preset) -> dict[str, float]:
+        """{band: gain} of the root travel a preset sets on this clip, at its rate."""
+        from .presets import resolve_root_gains
+
+        return resolve_root_gains(preset, self.bands, self.clip.fps if self.clip else None)
+
+    def with_preset(self, preset, merge: bool = True) -> EditState:
+        """A preset's gains laid over the current ones (``merge`` False: over none, every
+        joint and the root travel back to 1 first)."""
+        gains = self.gains if merge else {}
         for joint, bands in self.preset_gains(preset).items():
             gains.setdefault(joint, {}).update(bands)
-        return self.with_all_gains(gains)
+        root = self.state.equalize.root_dict() if merge else {}
+        return self.with_all_gains(gains, root | self.preset_root_gains(preset))
 
     def with_all_gains(self, gains: dict[str, dict[str, float]], root_gains=None) -> EditState:
         root = self.state.equalize.root_dict() if root_gains is None else root_gains
