@@ -48,7 +48,9 @@ class _BandStrip(QScrollArea):
         return QSize(PANEL_WIDTH, super().sizeHint().height())
 
     def minimumSizeHint(self) -> QSize:
-        return QSize(PANEL_WIDTH, 280)
+        # the sliders' own least height (each keeps a usable throw): a fixed floor above it
+        # made the whole equalizer scroll on a 1280x800 screen once the contact strip showed
+        return QSize(PANEL_WIDTH, self.widget().minimumSizeHint().height())
 
 
 class QtEqualizerPanel(QWidget):

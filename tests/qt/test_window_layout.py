@@ -238,4 +238,23 @@ def test_the_contact_strip_keeps_the_window_on_a_small_screen(small_window, qtbo
     scroller = small_window.equalizer_dock.widget()
     panel = scroller.widget()
     assert panel.height() >= panel.minimumSizeHint().height()  # whole, scrolled to
-    assert scroller.verticalScrollBar().maximum() > 0
+    sliders = small_window.equalizer.sliders.values()
+    assert all(s.slider.height() >= s.slider.minimumHeight() >= 100 for s in sliders)
+
+
+def test_the_equalizer_does_not_scroll_beside_the_contact_strip_on_a_1280x800_screen(window, qtbot):
+    """The window as it opens on a common laptop screen, Repair Feet on: the sliders give
+    up some throw, the S/M buttons stay in view (they scrolled 15 px out of it)."""
+    from eqapp.qt.placement import fitted
+
+    size = fitted(QRect(0, 0, 1280, 800)).size()
+    window.resize(size)
+    window.rectify_action.setChecked(True)
+    qtbot.waitUntil(window.contacts_dock.isVisible, timeout=5000)
+    qtbot.wait(200)
+    assert window.size() == size
+    scroller = window.equalizer_dock.widget()
+    assert scroller.verticalScrollBar().maximum() == 0
+    for slider in window.equalizer.sliders.values():
+        assert slider.slider.height() >= 100
+        assert slider.mute.visibleRegion().boundingRect().size() == slider.mute.size()
