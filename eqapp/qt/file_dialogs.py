@@ -7,9 +7,10 @@ at 632 x 412: a clip's size, type and date were cut to "61....MiB", "pla...ent" 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
-from PySide6.QtWidgets import QFileDialog, QHeaderView, QTreeView, QWidget
+from PySide6.QtWidgets import QFileDialog, QHeaderView, QMessageBox, QTreeView, QWidget
 
 #: Qt's own dialog at this size shows a name, size, type and date whole (at most 90% of
 #: the screen it opens on)
@@ -26,10 +27,33 @@ def open_paths(parent: QWidget, caption: str, folder: str, filter: str) -> list[
     return _run(parent, caption, folder, filter, QFileDialog.FileMode.ExistingFiles)
 
 
-def save_path(parent: QWidget, caption: str, suggestion: str, filter: str) -> str:
-    """Where to write, starting at ``suggestion`` (asks before replacing a file)."""
-    chosen = _run(parent, caption, suggestion, filter, QFileDialog.FileMode.AnyFile, save=True)
-    return chosen[0] if chosen else ""
+def save_path(
+    parent: QWidget,
+    caption: str,
+    suggestion: str,
+    filter: str,
+    asked_after: Callable[[Path], bool] | None = None,
+) -> str:
+    """Where to write, starting at ``suggestion``; asks before replacing a file, once: not
+    about a file ``asked_after`` names (the caller asks about it in its own words, as of
+    the clip that was opened, which Qt's question and then eqapp's asked about twice).
+    Answering No goes back to the dialog."""
+    while True:
+        mode = QFileDialog.FileMode.AnyFile
+        chosen = _run(parent, caption, suggestion, filter, mode, save=True)
+        if not chosen:
+            return ""
+        path = Path(chosen[0])
+        if not path.exists() or (asked_after and asked_after(path)) or _replace(parent, path):
+            return chosen[0]
+        suggestion = chosen[0]
+
+
+def _replace(parent: QWidget, path: Path) -> bool:
+    answer = QMessageBox.question(
+        parent, "Replace the file?", f"{path.name} already exists. Do you want to replace it?"
+    )
+    return answer == QMessageBox.StandardButton.Yes
 
 
 def folder_path(parent: QWidget, caption: str, folder: str) -> str:
@@ -47,6 +71,7 @@ def _run(parent, caption, start, filter, mode, save: bool = False) -> list[str]:
     start_path = Path(start)
     if save:
         dialog.setAcceptMode(QFileDialog.AcceptMode.AcceptSave)
+        dialog.setOption(QFileDialog.Option.DontConfirmOverwrite)  # save_path asks
         dialog.setDirectory(str(start_path.parent))
         dialog.selectFile(start_path.name)
     else:

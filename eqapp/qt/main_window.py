@@ -506,7 +506,9 @@ class MainWindow(QMainWindow):
             self.show_error("Nothing to save", "Open a clip first.")
             return False
         suggestion = self._suggested_output()
-        path = file_dialogs.save_path(self, "Save edited BVH", str(suggestion), BVH_FILTER)
+        path = file_dialogs.save_path(
+            self, "Save edited BVH", str(suggestion), BVH_FILTER, self._is_opened_clip
+        )
         self._repaint_after_dialog()
         return bool(path) and self.save_to(Path(path))
 
@@ -517,20 +519,19 @@ class MainWindow(QMainWindow):
         folder = start_folder(clip_path.parent, self._last_folder())
         return folder / f"{clip_path.stem}_eq.bvh"
 
+    def _is_opened_clip(self, path: Path) -> bool:
+        opened = self.session.clip_path
+        return opened is not None and _same_file(path, opened)
+
     def save_to(self, path: Path) -> bool:
         """Write the edited clip; asks before replacing the clip that was opened."""
         path = Path(path)
         if self.session.clip is None:
             self.show_error("Nothing to save", "Open a clip first.")
             return False
-        opened = self.session.clip_path
-        if (
-            opened is not None
-            and _same_file(path, opened)
-            and not self.confirm(
-                "Overwrite the original?",
-                f"{path.name} is the clip you opened. Replace it with the edited motion?",
-            )
+        if self._is_opened_clip(path) and not self.confirm(
+            "Overwrite the original?",
+            f"{path.name} is the clip you opened. Replace it with the edited motion?",
         ):
             return False
         # Exactly the state on screen: if the worker is still computing it (a save during a
@@ -551,7 +552,13 @@ class MainWindow(QMainWindow):
 
     def save_recipe_dialog(self) -> bool:
         suggestion = self._suggested_output().with_suffix(".json")
-        path = file_dialogs.save_path(self, "Save recipe", str(suggestion), RECIPE_FILTER)
+        path = file_dialogs.save_path(
+            self,
+            "Save recipe",
+            str(suggestion),
+            RECIPE_FILTER,
+            lambda p: _holds_motion(p, self.session.clip_path),  # save_recipe_to asks
+        )
         self._repaint_after_dialog()
         return bool(path) and self.save_recipe_to(Path(path))
 
@@ -582,7 +589,11 @@ class MainWindow(QMainWindow):
             f"{self._suggested_output().stem}_{first}-{last}.bvh"
         )
         path = file_dialogs.save_path(
-            self, f"Export frames {first}–{last}", str(suggestion), BVH_FILTER
+            self,
+            f"Export frames {first}–{last}",
+            str(suggestion),
+            BVH_FILTER,
+            self._is_opened_clip,  # refused by export_range_to, not asked about
         )
         self._repaint_after_dialog()
         return bool(path) and self.export_range_to(Path(path))
@@ -594,8 +605,7 @@ class MainWindow(QMainWindow):
         if self.session.clip is None:
             self.show_error("Nothing to export", "Open a clip first.")
             return False
-        opened = self.session.clip_path
-        if opened is not None and _same_file(Path(path), opened):
+        if self._is_opened_clip(Path(path)):
             self.show_error("Not over the original", f"{Path(path).name} is the clip you opened.")
             return False
         try:
@@ -625,9 +635,10 @@ class MainWindow(QMainWindow):
         stem = self.session.clip_path.stem if self.session.clip_path else "clip"
         spans = takes(clip.n_frames, cuts)
         paths = take_paths(folder, stem, len(spans))
-        opened = self.session.clip_path
-        if opened is not None and any(_same_file(p, opened) for p in paths):
-            self.show_error("Not over the original", f"{opened.name} is the clip you opened.")
+        if any(self._is_opened_clip(p) for p in paths):
+            self.show_error(
+                "Not over the original", f"{self.session.clip_path.name} is the clip you opened."
+            )
             return []
         there = [p for p in paths if p.exists()]
         if there and not self.confirm(

@@ -60,3 +60,58 @@ def test_a_cancelled_dialog_gives_nothing(qtbot, tmp_path):
     assert len(seen) == 1
     seen = _when_shown(qtbot, lambda dialog, _details: dialog.reject())
     assert file_dialogs.open_paths(None, "Clips", str(tmp_path), "BVH (*.bvh)") == []
+
+
+def _answer_replace(qtbot, answers: list[bool], asked: list[str]):
+    """Accept the save dialog, then answer each 'Replace the file?' box in turn (accepting
+    the dialog again after a No); stops once the last answer is given."""
+    from PySide6.QtWidgets import QMessageBox
+
+    accepts = [None] * (answers.count(False) + 1)
+
+    def poll():
+        widget = QApplication.activeModalWidget()
+        if isinstance(widget, QMessageBox) and answers:
+            asked.append(widget.text())
+            yes = answers.pop(0)
+            button = QMessageBox.StandardButton.Yes if yes else QMessageBox.StandardButton.No
+            widget.button(button).click()
+        elif isinstance(widget, QFileDialog) and accepts:
+            accepts.pop()
+            widget.accept()
+        if answers or accepts:
+            QTimer.singleShot(80, poll)
+        else:  # a question more than expected is answered No and recorded, not waited on
+            QTimer.singleShot(300, extra)
+
+    def extra():
+        widget = QApplication.activeModalWidget()
+        if isinstance(widget, QMessageBox):
+            asked.append(widget.text())
+            widget.button(QMessageBox.StandardButton.No).click()
+            QTimer.singleShot(300, extra)
+        elif isinstance(widget, QFileDialog):
+            widget.reject()
+
+    QTimer.singleShot(80, poll)
+
+
+def test_replacing_a_file_is_asked_once_and_no_goes_back_to_the_dialog(qtbot, tmp_path):
+    target = tmp_path / "walk_eq.bvh"
+    target.write_text("x")
+    asked: list[str] = []
+    _answer_replace(qtbot, [False, True], asked)  # No, back in the dialog; then Yes
+    path = file_dialogs.save_path(None, "Save edited BVH", str(target), "BVH (*.bvh)")
+    assert path == str(target) and len(asked) == 2
+    assert asked[0] == "walk_eq.bvh already exists. Do you want to replace it?"
+
+
+def test_a_file_the_caller_asks_about_itself_is_not_asked_about_here(qtbot, tmp_path):
+    opened = tmp_path / "walk.bvh"
+    opened.write_text("x")
+    asked: list[str] = []
+    _answer_replace(qtbot, [], asked)
+    path = file_dialogs.save_path(
+        None, "Save edited BVH", str(opened), "BVH (*.bvh)", lambda p: p == opened
+    )
+    assert path == str(opened) and asked == []  # the window asks "the clip you opened"
