@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QMainWindow,
     QMessageBox,
+    QSizePolicy,
     QSpinBox,
     QSplitter,
     QTabWidget,
@@ -127,6 +128,10 @@ class MainWindow(QMainWindow):
         timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
         timeline.setTitleBarWidget(QWidget())
         timeline.setFeatures(QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
+        # Its own height, never more: the room a contact strip or the warp pins leave when
+        # they hide goes back to the 3D view (it went to the timeline, an empty band)
+        fixed = QSizePolicy.Policy.Fixed
+        self.timeline.setSizePolicy(self.timeline.sizePolicy().horizontalPolicy(), fixed)
         for corner in (Qt.Corner.BottomLeftCorner, Qt.Corner.BottomRightCorner):
             self.setCorner(corner, Qt.DockWidgetArea.BottomDockWidgetArea)
         # Docks open at their minimum width; the tree gets room for typical joint names.

@@ -258,3 +258,18 @@ def test_the_equalizer_does_not_scroll_beside_the_contact_strip_on_a_1280x800_sc
     for slider in window.equalizer.sliders.values():
         assert slider.slider.height() >= 100
         assert slider.mute.visibleRegion().boundingRect().size() == slider.mute.size()
+
+
+def test_the_room_a_hidden_contact_strip_leaves_goes_back_to_the_view(window, qtbot):
+    """Repair Feet off (or a new clip, where it starts off) hides the contact strip: its
+    room went to the timeline, an empty band 126 px tall between the view and the scrub bar."""
+    timeline = window.timeline.parentWidget()
+    view_height, timeline_height = window.centralWidget().height(), timeline.height()
+    window.rectify_action.setChecked(True)
+    qtbot.waitUntil(window.contacts_dock.isVisible, timeout=5000)
+    qtbot.waitUntil(lambda: window.centralWidget().height() < view_height, timeout=5000)
+    window.rectify_action.setChecked(False)
+    qtbot.waitUntil(lambda: not window.contacts_dock.isVisible(), timeout=5000)
+    qtbot.wait(200)
+    assert timeline.height() == timeline_height
+    assert window.centralWidget().height() == view_height
