@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
 from ..core.document.session import GAIN_RANGE, Session
 from ..render.curves import band_feedback, band_shares
 from .band_slider import BAND_WIDTH, BandSlider
+from .names import shown
 from .settle import AfterResult
 from .undo import LiveDrag, push_state
 
@@ -137,7 +138,8 @@ class QtEqualizerPanel(QWidget):
         if not selected:
             self.heading.setText("Select joints in the tree to equalize them")
         else:
-            labels = selected.labels()
+            names = self.session.clip.skeleton.names if self.session.clip else ()
+            labels = [shown(names, label) for label in selected.labels()]
             names, more = ", ".join(labels[:4]), len(labels) - 4
             self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
 
@@ -237,7 +239,8 @@ class QtGainMatrix(QTableWidget):
         self.setRowCount(len(table.rows))
         self.setColumnCount(len(table.bands))
         self.setHorizontalHeaderLabels(list(table.bands))
-        self.setVerticalHeaderLabels(list(table.rows))
+        names = clip.skeleton.names
+        self.setVerticalHeaderLabels([shown(names, row) for row in table.rows])
         self._fill()
 
     def _fill(self) -> None:

@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (
 )
 
 from ..core.document.session import ROOT_TRAVEL, Session
+from .names import shown_names
 
 GROUP_BUTTONS = (
     ("All", "all"),
@@ -95,7 +96,7 @@ class QtJointTree(QWidget):
         for item in self.items.values():
             item.setHidden(bool(needle))
         for name, item in self.items.items():
-            if needle in name.lower():
+            if needle in name.lower() or needle in item.text(0).lower():
                 while item is not None:
                     item.setHidden(False)
                     item = item.parent()
@@ -113,8 +114,9 @@ class QtJointTree(QWidget):
         self.root_item.setToolTip(0, "The root's translation: height and travel")
         self.tree.addTopLevelItem(self.root_item)
         sk = clip.skeleton
+        short = shown_names(sk.names)
         for j, name in enumerate(sk.names):
-            item = QTreeWidgetItem([name])
+            item = QTreeWidgetItem([short[name]])
             item.setData(0, Qt.ItemDataRole.UserRole, name)
             parent = sk.parents[j]
             # a finger ten joints deep is cut at the panel's edge: its whole name and chain

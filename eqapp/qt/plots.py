@@ -29,6 +29,7 @@ from ..core.document.session import Session
 from ..render.curves import band_lanes, unwrap_degrees, unwrap_like
 from .band_slider import band_help
 from .bindings import signals_blocked
+from .names import shown
 from .settle import LIVE_EVERY_MS
 
 PLAYHEAD_MS = 50
@@ -292,7 +293,8 @@ class QtSignalPlots(QWidget):
         )
         labels = self._channel_labels()
         self._make_curves(labels)
-        self.title.setText(f"<b>{self.joint}</b>" if self.joint else "")
+        names = self.session.clip.skeleton.names if self.session.clip else ()
+        self.title.setText(f"<b>{shown(names, self.joint)}</b>" if self.joint else "")
         self._user_range = False
         self._refit = True  # a new joint's curves: fitted afresh, not only when outgrown
         for plot in (self.channel_plot, self.position_plot):
