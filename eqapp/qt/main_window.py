@@ -228,6 +228,7 @@ class MainWindow(QMainWindow):
         )
         h = bar.addMenu("&Help")
         self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        self._action(h, "&About eqapp", self.show_about)
         self._fill_recent()
 
     def _file_menu(self, f) -> None:
@@ -925,6 +926,24 @@ class MainWindow(QMainWindow):
             self.shortcuts_dialog = ShortcutsDialog(self)
         self.shortcuts_dialog.show()
         self.shortcuts_dialog.raise_()
+
+    def about_text(self) -> str:
+        """What eqapp is, its version, where it keeps the animator's files, the sample's
+        credit."""
+        from .. import __version__
+        from .autosave import autosave_folder
+        from .presets import user_presets_folder
+
+        return (
+            f"<b>eqapp {__version__}</b> — a motion equalizer for BVH clips.<br><br>"
+            f"Your presets: {user_presets_folder()}<br>"
+            f"Autosaves (recovered after a crash): {autosave_folder()}<br><br>"
+            "The sample walk is CMU motion-capture subject 02, trial 01 (mocap.cs.cmu.edu, "
+            "created with funding from NSF EIA-0196217; BVH conversion by Bruce Hahne)."
+        )
+
+    def show_about(self) -> None:
+        QMessageBox.about(self, "About eqapp", self.about_text())
 
     def closeEvent(self, event) -> None:
         if self._terminating or self._may_discard("close"):

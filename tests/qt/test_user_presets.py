@@ -165,3 +165,12 @@ def test_root_travel_gains_are_part_of_a_saved_preset_and_carried_by_frequency(
     assert root["D2"] == pytest.approx(a_share * 1.6 + (1 - a_share) * 2.0)
     assert root["D1"] == pytest.approx(math.log2(7.5 / 6) * 2.0 + (1 - math.log2(7.5 / 6)))
     assert session.gains == {} and session.selected.root_travel  # the sliders read it
+
+
+def test_about_names_the_version_and_where_the_animators_files_are(window, tmp_path):
+    from eqapp import __version__
+
+    help_menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "&Help")
+    assert "&About eqapp" in [a.text() for a in help_menu.actions()]
+    text = window.about_text()
+    assert f"eqapp {__version__}" in text and str(tmp_path / "presets") in text
