@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
-from PySide6.QtGui import QColor, QPainter, QWheelEvent
+from PySide6.QtGui import QColor, QPainter, QPen, QWheelEvent
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -26,7 +26,7 @@ from ..core.document.pipeline import LatestWinsRunner
 from .bindings import signals_blocked
 from .frame_range import FrameRange
 from .settle import AfterResult
-from .timeline import FOOT_COLOURS
+from .timeline import CUT_LINE, FOOT_COLOURS
 from .undo import LiveDrag, push_state
 
 ROW = 22
@@ -153,10 +153,23 @@ class ContactRows(QWidget):
                 p.drawText(label, int(Qt.AlignmentFlag.AlignVCenter), "result")
                 self._paint_parts(p, self.result_contacts, foot, y + ROW, RESULT_ROW - 3,
                                   colour.lighter(135))  # fmt: skip
+        self._paint_cuts(p)
         x = self._x(self.frame)
         p.setPen(QColor(200, 30, 30))
         p.drawLine(QPointF(x, 0), QPointF(x, self.height()))
         p.end()
+
+    def _paint_cuts(self, p: QPainter) -> None:
+        """Where the body jumps (takes one after another), dashed, as under the timeline: no
+        stance runs over one, which a row alone did not say."""
+        pen = QPen(CUT_LINE, 1, Qt.PenStyle.DashLine)
+        p.setPen(pen)
+        p.setClipRect(self._bars())
+        for cut in self.contacts.cuts:
+            if self.view.first <= cut <= self.view.end:
+                x = self._x(cut - 0.5)
+                p.drawLine(QPointF(x, 0), QPointF(x, self.height()))
+        p.setClipping(False)
 
     def _paint_parts(self, p: QPainter, contacts, foot: str, y: float, h: float, colour) -> None:
         """``foot``'s heel intervals in the upper half of the band at ``y``, toe in the lower."""

@@ -102,3 +102,33 @@ def test_a_long_clips_contacts_read_zoomed_out_and_grab_zoomed_in(qtbot):
     # another clip shows whole
     rows.show_contacts(_long_contacts(5000), 30.0)
     assert rows.view.whole and rows.view.n_frames == 5000
+
+
+def test_the_rows_mark_where_the_body_jumps_in_view_only(qtbot):
+    """Takes one after another: a dashed line between the frames either side of each cut
+    (no stance runs over one), as the timeline's strip draws it; zoomed away, none."""
+    from eqapp.qt.timeline import CUT_LINE
+
+    rows = ContactRows()
+    qtbot.addWidget(rows)
+    rows.resize(800, rows.minimumHeight())
+    rows.show()
+    frames = np.arange(300)
+    planted = (frames % 60) < 30
+    masks = {(f, p): planted for f in ("left", "right") for p in ("heel", "toe")}
+    rows.show_contacts(Contacts(masks, cuts=(100, 200)), 30.0)
+
+    def red_in_column(x: int) -> int:  # the line's pixel column may round either way
+        image = rows.grab().toImage()
+        return max(
+            sum(QColor(image.pixel(c, y)) == CUT_LINE for y in range(rows.height()))
+            for c in (x - 1, x, x + 1)
+        )
+
+    columns = [int(rows._x(cut - 0.5)) for cut in (100, 200)]
+    assert all(red_in_column(x) > rows.height() // 4 for x in columns)
+    assert red_in_column(round(rows._x(150))) == 0
+    for _ in range(12):  # zoomed in about frame 20: both cuts out of view
+        _wheel(rows, rows._x(20), 1)
+    assert rows.view.end < 100
+    assert red_in_column(columns[0]) == 0
