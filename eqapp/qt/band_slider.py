@@ -285,9 +285,17 @@ class BandSlider(QWidget):
                 label.setStyleSheet("" if audible else SILENT_STYLE)
             self.title.setText(f"<b>{self.band}</b>" if audible else f"<s>{self.band}</s>")
 
-    def set_hz(self, hz: tuple[float, float]) -> None:
-        self.hz.setText(_hz_text(hz))
+    def set_hz(self, hz: tuple[float, float], figures: int | None = None) -> None:
+        """Show ``hz`` to ``figures`` significant figures (None: as many as fit, 3 or 2)."""
+        self.hz.setText(_hz_text(hz, figures or self.hz_figures(hz)))
         self.hz.setToolTip(f"{self.band}: {hz[0]:.3g}–{hz[1]:.3g} Hz. {band_help(self.band)}")
+
+    def hz_figures(self, hz: tuple[float, float]) -> int:
+        """3, or 2 where three are wider than the column: 125 fps gives 3.91–7.81, which was
+        cut at both edges (the tooltip keeps three)."""
+        metrics = self.hz.fontMetrics()
+        top = _hz_text(hz, 3).splitlines()[0]
+        return 3 if metrics.horizontalAdvance(top) <= BAND_WIDTH - 4 else 2
 
     def gain(self) -> float:
         return float(self.field.value())
@@ -330,7 +338,8 @@ def _toggle(text: str, tip: str, kind: str) -> QToolButton:
     return button
 
 
-def _hz_text(hz: tuple[float, float]) -> str:
+def _hz_text(hz: tuple[float, float], figures: int) -> str:
     """Two short lines, so every band's column is as narrow as the widest figure."""
     low, high = hz
-    return f"0–{high:.3g}\nHz" if low <= 0 else f"{low:.3g}–{high:.3g}\nHz"
+    top = f"{high:.{figures}g}" if low <= 0 else f"{low:.{figures}g}–{high:.{figures}g}"
+    return f"{'0–' if low <= 0 else ''}{top}\nHz"

@@ -91,9 +91,8 @@ class QtEqualizerPanel(QWidget):
             # Computing: the sliders stay, greyed, as placeholders; the dock keeps its look.
             self._refresh()
             return
-        if list(eq.bands) == list(self.sliders):
-            for band, slider in self.sliders.items():  # same bands: no widget churn
-                slider.set_hz(eq.band_hz[band])
+        if list(eq.bands) == list(self.sliders):  # same bands: no widget churn
+            self._show_hz()
             self._refresh()
             return
         for slider in self.sliders.values():
@@ -110,7 +109,16 @@ class QtEqualizerPanel(QWidget):
             slider.mute_toggled.connect(lambda on, b=band: self._on_flag("muted", b, on))
             self.strip.insertWidget(self.strip.count() - 1, slider)
             self.sliders[band] = slider
+        self._show_hz()
         self._refresh()
+
+    def _show_hz(self) -> None:
+        """Every band's frequencies to as many figures as all of them fit (3.9–7.8 beside
+        0–3.9, not beside 0–3.91)."""
+        hz = self.session.equalizer.band_hz
+        figures = min(s.hz_figures(hz[band]) for band, s in self.sliders.items())
+        for band, slider in self.sliders.items():
+            slider.set_hz(hz[band], figures)
 
     def _refresh(self) -> None:
         self._show_selection()

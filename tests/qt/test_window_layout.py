@@ -12,6 +12,7 @@ from eqapp.core.document.operations import Texture
 from tests.qt.conftest import save_shot, wait_output
 
 SMALL = (1024, 700)
+DATA = Path(__file__).parents[1] / "data"
 
 
 def _inside_scroll_area(widget: QWidget) -> bool:
@@ -273,3 +274,32 @@ def test_the_room_a_hidden_contact_strip_leaves_goes_back_to_the_view(window, qt
     qtbot.wait(200)
     assert timeline.height() == timeline_height
     assert window.centralWidget().height() == view_height
+
+
+@pytest.mark.parametrize(
+    ("hz", "text"),
+    [
+        ((3.75, 7.5), "3.75–7.5"),  # 120 fps: three figures fit
+        ((0.0, 3.90625), "0–3.91"),
+        ((3.90625, 7.8125), "3.9–7.8"),  # 125 fps: 3.91–7.81 was cut at both edges
+        ((15.625, 31.25), "16–31"),
+    ],
+)
+def test_a_bands_frequencies_fit_its_column(qtbot, hz, text):
+    from eqapp.qt.band_slider import BAND_WIDTH, BandSlider
+
+    slider = BandSlider("D2", hz)
+    qtbot.addWidget(slider)
+    assert slider.hz.text() == f"{text}\nHz"
+    metrics = slider.hz.fontMetrics()
+    assert metrics.horizontalAdvance(text) <= BAND_WIDTH - 4
+    assert f"{hz[0]:.3g}–{hz[1]:.3g} Hz" in slider.hz.toolTip()
+
+
+def test_the_bands_of_a_clip_show_their_frequencies_alike(window, qtbot, tmp_path):
+    """At 125 fps (Perception Neuron) one band's figures do not fit: none shows three."""
+    clip = DATA / "perception_neuron_milad_idle.bvh"
+    assert window.open_path(clip)
+    wait_output(qtbot, window)
+    texts = [s.hz.text().splitlines()[0] for s in window.equalizer.sliders.values()]
+    assert texts[:2] == ["0–3.9", "3.9–7.8"] and texts[-1] == "31–62"
