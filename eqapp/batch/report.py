@@ -48,6 +48,7 @@ class Report:
     clips: list[ClipResult]
     seconds: float = 0.0
     workers: int = 0
+    repaired: bool = True  # whether the recipe's rectify was on (the feet repaired)
 
     def count(self, status: str) -> int:
         return sum(c.status == status for c in self.clips)
@@ -71,6 +72,7 @@ class Report:
         data = {
             "seconds": self.seconds,
             "workers": self.workers,
+            "rectify": self.repaired,
             "counts": {s: self.count(s) for s in (OK, FAILED, SKIPPED, CANCELLED)},
             "clips": [asdict(c) for c in self.clips],
         }
@@ -101,6 +103,8 @@ class Report:
         for key, label in METRICS:
             before, after = _mean(done, "before", key), _mean(done, "after", key)
             lines.append(f"{label:<22}{before:>12}{after:>12}")
+        if done and not self.repaired:  # the edit's slide and float, left as the edit made them
+            lines.append("after: the feet not repaired (the recipe's rectify is off)")
         lines += [f"FAILED {c.input}: {c.error}" for c in self.clips if c.status == FAILED]
         noted = sum(bool(c.notes) for c in done)
         if noted:

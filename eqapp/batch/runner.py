@@ -137,7 +137,8 @@ def run_job(
         results = _run_on(dask_client, job, manifest, progress, on_result, stop)
     order = {str(c.path): i for i, c in enumerate(job.clips)}
     results.sort(key=lambda r: order[r.input])
-    report = Report(results, time.perf_counter() - start, n_workers)
+    repaired = bool(job.recipe["rectify"]["enabled"])
+    report = Report(results, time.perf_counter() - start, n_workers, repaired)
     report.write(job.out_dir)
     return report
 

@@ -65,6 +65,7 @@ def test_the_report_is_written_as_csv_and_json(library, recipe_file, client, tmp
     report = eqapp.batch(recipe_file, [library / "cmu"], out, client=client)
     data = json.loads((out / REPORT_JSON).read_text())
     assert data["counts"] == {"ok": 3, "failed": 0, "skipped": 0, "cancelled": 0}
+    assert data["rectify"] is False is report.repaired  # the fixture's recipe: rectify off
     assert [Path(c["input"]).name for c in data["clips"]] == [
         "forward.bvh", "mj_scaled_m.bvh", "walk.bvh"
     ]  # fmt: skip
@@ -86,6 +87,7 @@ def test_the_report_is_written_as_csv_and_json(library, recipe_file, client, tmp
     summary = report.summary()
     assert summary.startswith("3 ok, 0 failed, 0 skipped") and "pelvis drop cm" in summary
     assert "2 ok clip(s) have notes" in summary
+    assert "the feet not repaired" in summary
 
 
 def test_a_corrupt_file_fails_alone_with_one_line(library, recipe_file, client, tmp_path):
