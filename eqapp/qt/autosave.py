@@ -210,6 +210,43 @@ def recovered_states(session, data: dict) -> tuple[list, int, object]:
     return states, index, current
 
 
+def without_missing_sources(data: dict) -> tuple[dict, list[str]]:
+    """``data`` without the texture and blend clips whose files are gone (moved or deleted
+    since the crash) and the operations that read them, and those files' names: the rest
+    of the edit is recovered, not lost with them."""
+    records = [*data.get("history", []), data.get("current", {})]
+    paths = {n: p for r in records for n, p in (r.get("sources") or {}).items()}
+    missing = {n for n, p in paths.items() if not Path(str(p)).is_file()}
+    if not missing:
+        return data, []
+    out = dict(data)
+    out["history"] = [_record_without(r, missing) for r in data.get("history", [])]
+    out["current"] = _record_without(data.get("current", {}), missing)
+    return out, sorted({Path(str(paths[n])).name for n in missing})
+
+
+def _record_without(record: dict, missing: set[str]) -> dict:
+    if "operations" not in record:  # a record from before the operation stack
+        return record
+    ops = record["operations"]
+    kept = [k for k, op in enumerate(ops) if not set(_reads(op)) & missing]
+    active = int(record.get("active", 0))
+    # the active operation, or the nearest kept one before it
+    active = max([i for i, k in enumerate(kept) if k <= active], default=0)
+    out = dict(record, operations=[ops[k] for k in kept], active=active)
+    out["sources"] = {n: p for n, p in record["sources"].items() if n not in missing}
+    trims = record.get("source_frames", {})
+    out["source_frames"] = {n: f for n, f in trims.items() if n not in missing}
+    return out
+
+
+def _reads(op: dict) -> list[str]:
+    """The source names a recorded operation reads."""
+    if op.get("op") == "texture":
+        return [op["texture"]]
+    return list(op.get("clips", [])) if op.get("op") == "blend" else []
+
+
 def offer_recovery(window, folder: Path | None = None):
     """After a crash: a non-modal prompt offering the newest autosave left behind (None
     when there is none; autosaves of sessions that had no edit are removed unasked)."""
@@ -243,7 +280,8 @@ def recover(window, path: Path) -> bool:
 
     session, undo = window.session, window.undo
     try:
-        states, index, current = recovered_states(session, read_autosave(path))
+        data, gone = without_missing_sources(read_autosave(path))
+        states, index, current = recovered_states(session, data)
     except (ValueError, OSError) as exc:
         window.show_error("Cannot recover", one_line(exc))
         return False
@@ -260,7 +298,15 @@ def recover(window, path: Path) -> bool:
     window.output_path = None
     Path(path).unlink(missing_ok=True)
     window.autosave.save_now()
-    window.statusBar().showMessage(f"Recovered the edits of {name}", 8000)
+    note = ""
+    if gone:  # said where it stays: a status line would pass before it was read
+        window.show_error(
+            "Recovered without some clips",
+            f"Recovered the edits of {name} without the operations reading "
+            f"{', '.join(gone)}: the file is no longer where it was (moved or deleted).",
+        )
+        note = f" (without {', '.join(gone)})"
+    window.statusBar().showMessage(f"Recovered the edits of {name}{note}", 8000)
     return True
 
 

@@ -335,3 +335,56 @@ def test_save_recipe_asks_before_replacing_a_clip(window, tmp_path):
     window.confirm = lambda *args: True
     assert window.save_recipe_to(other)
     assert other.read_text().lstrip().startswith("{")
+
+
+def test_a_blend_clip_gone_since_the_crash_leaves_the_rest_of_the_edit_recovered(
+    window, qtbot, autosave_folder, tmp_path, clip
+):
+    """The jog a blend read was moved away before the restart: recovery failed whole
+    ("No such file"), losing the gains too; now only the blend is left out, and said."""
+    from eqapp.core.document.operations import Blend
+    from tests.qt.test_method_operations import _add, _open_source
+
+    session = window.session
+    session.set_selection(LEGS)
+    window.equalizer.sliders["A"].gain_set.emit(1.6)
+    jog = tmp_path / "jog_take.bvh"
+    shutil.copy(clip("cmu_unidentified_jog"), jog)
+    _add(window, qtbot, "Blend")
+    _open_source(window, qtbot, window.operations.panels[Blend].add_clip, jog)
+    assert [op.op for op in session.state.operations] == ["equalize", "blend"]
+    orphan = left_behind(window, autosave_folder)
+    jog.unlink()
+    window.open_path(sample_clip())
+    wait_output(qtbot, window)
+    button(window.offer_recovery(), "Recover").click()
+    assert [op.op for op in session.state.operations] == ["equalize"]
+    assert session.gain("LeftLeg", "A") == 1.6 and session.dirty
+    assert "jog_take.bvh" in window.last_error and "moved or deleted" in window.last_error
+    assert not orphan.exists()
+    wait_output(qtbot, window)
+
+
+def test_the_operations_reading_a_gone_clip_go_and_the_active_one_follows(tmp_path):
+    from eqapp.qt.autosave import without_missing_sources
+
+    here = tmp_path / "here.bvh"
+    here.write_text("x")
+    record = {
+        "operations": [
+            {"op": "equalize", "gains": {}},
+            {"op": "texture", "texture": "gone"},
+            {"op": "blend", "clips": ["this clip", "here"]},
+        ],
+        "sources": {"gone": str(tmp_path / "gone.bvh"), "here": str(here)},
+        "source_frames": {"gone": [0, 9]},
+        "active": 2,
+    }
+    data = {"history": [dict(record, active=1)], "current": record}
+    out, gone = without_missing_sources(data)
+    assert gone == ["gone.bvh"]
+    assert [op["op"] for op in out["current"]["operations"]] == ["equalize", "blend"]
+    assert out["current"]["active"] == 1 and out["history"][0]["active"] == 0
+    assert out["current"]["sources"] == {"here": str(here)}
+    assert out["current"]["source_frames"] == {}
+    assert without_missing_sources(out) == (out, [])
