@@ -280,7 +280,10 @@ def recover(window, path: Path) -> bool:
 
     session, undo = window.session, window.undo
     try:
-        data, gone = without_missing_sources(read_autosave(path))
+        data = _with_clip_found(window, read_autosave(path))
+        if data is None:
+            return False  # the autosave stays, offered again at the next start
+        data, gone = without_missing_sources(data)
         states, index, current = recovered_states(session, data)
     except (ValueError, OSError) as exc:
         window.show_error("Cannot recover", one_line(exc))
@@ -298,6 +301,21 @@ def recover(window, path: Path) -> bool:
     window.output_path = None
     Path(path).unlink(missing_ok=True)
     window.autosave.save_now()
+    _say_recovered(window, name, gone)
+    return True
+
+
+def _with_clip_found(window, data: dict) -> dict | None:
+    """``data``, asking where its clip is when it is no longer where it was (None: not
+    said)."""
+    clip = Path(str(data["clip"]))
+    if clip.is_file():
+        return data
+    found = window.locate_clip(clip.name)
+    return dict(data, clip=str(found)) if found else None
+
+
+def _say_recovered(window, name: str, gone: list[str]) -> None:
     note = ""
     if gone:  # said where it stays: a status line would pass before it was read
         window.show_error(
@@ -307,7 +325,6 @@ def recover(window, path: Path) -> bool:
         )
         note = f" (without {', '.join(gone)})"
     window.statusBar().showMessage(f"Recovered the edits of {name}{note}", 8000)
-    return True
 
 
 # -- signals ----------------------------------------------------------------------------------

@@ -24,8 +24,9 @@ from ..core.document.operations import Blend
 from . import file_dialogs
 from .bindings import signals_blocked
 from .elided import ElidedLabel
+from .file_dialogs import BVH_FILTER
 from .settle import AfterResult
-from .texture_panel import BVH_FILTER, WARPS, clip_label, open_source, warp_choice
+from .texture_panel import WARPS, clip_label, open_source, warp_choice
 from .weight_slider import WeightSlider, hz_label
 
 

@@ -12,6 +12,9 @@ from pathlib import Path
 
 from PySide6.QtWidgets import QFileDialog, QHeaderView, QMessageBox, QTreeView, QWidget
 
+#: what the open and save dialogs of clips list
+BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
+
 #: Qt's own dialog at this size shows a name, size, type and date whole (at most 90% of
 #: the screen it opens on)
 SIZE = (900, 560)

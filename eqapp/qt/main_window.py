@@ -42,6 +42,7 @@ from .collector import UiThreadCollector
 from .dialogs import ShortcutsDialog, recent_labels, start_folder
 from .elided import ElidingStatusBar
 from .equalizer_panel import QtEqualizerPanel, QtGainMatrix
+from .file_dialogs import BVH_FILTER
 from .file_watch import FileWatch, reload_clip, tell_file_changed
 from .joint_tree import QtJointTree
 from .loader import Loader, one_line
@@ -56,7 +57,6 @@ from .timeline import QtTimeline
 from .undo import push_state
 from .viewport import QtViewport
 
-BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
 RECIPE_FILTER = "eqapp recipe (*.json);;All files (*)"
 MAX_RECENT = 8
 IDLE_TRIM_MS = 1000  # after the last result, the heap's free pages go back (core.memory)
@@ -926,6 +926,13 @@ class MainWindow(QMainWindow):
             self.shortcuts_dialog = ShortcutsDialog(self)
         self.shortcuts_dialog.show()
         self.shortcuts_dialog.raise_()
+
+    def locate_clip(self, name: str) -> str:
+        """Where the clip ``name`` is now (a recovery's clip was moved), or "" if not said."""
+        caption = f"Where is {name} now? (moved since eqapp closed)"
+        path = file_dialogs.open_path(self, caption, self._last_folder(), BVH_FILTER)
+        self._repaint_after_dialog()
+        return path
 
     def about_text(self) -> str:
         """What eqapp is, its version, where it keeps the animator's files, the sample's

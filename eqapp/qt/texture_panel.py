@@ -22,11 +22,11 @@ from ..core.motion.info import calibration_jump
 from . import file_dialogs
 from .bindings import signals_blocked
 from .elided import ElidedLabel
+from .file_dialogs import BVH_FILTER
 from .settle import AfterResult
 from .weight_slider import WeightSlider, align_labels, hz_label
 
 WARPS = ("none", "auto", "pins")
-BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
 
 
 def warp_choice(warp) -> str:

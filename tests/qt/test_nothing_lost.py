@@ -388,3 +388,32 @@ def test_the_operations_reading_a_gone_clip_go_and_the_active_one_follows(tmp_pa
     assert out["current"]["sources"] == {"here": str(here)}
     assert out["current"]["source_frames"] == {}
     assert without_missing_sources(out) == (out, [])
+
+
+def test_a_clip_moved_since_the_crash_is_asked_for_and_its_edit_recovered(
+    window, qtbot, autosave_folder, tmp_path
+):
+    """The clip itself was moved (a folder renamed): recovery said 'No such file'; it asks
+    where the clip is now, and declining keeps the autosave for the next start."""
+    walk = tmp_path / "shoot" / "walk.bvh"
+    walk.parent.mkdir()
+    shutil.copy(sample_clip(), walk)
+    assert window.open_path(walk)
+    wait_output(qtbot, window)
+    window.session.set_selection(LEGS)
+    window.equalizer.sliders["A"].gain_set.emit(1.4)
+    orphan = left_behind(window, autosave_folder)
+    moved = tmp_path / "shoot_final" / "walk.bvh"
+    walk.parent.rename(moved.parent)
+    window.open_path(sample_clip())
+    wait_output(qtbot, window)
+    asked = []
+    window.locate_clip = lambda name: asked.append(name) or ""
+    button(window.offer_recovery(), "Recover").click()
+    assert asked == ["walk.bvh"] and orphan.exists()  # not said: kept for next time
+    assert window.session.gain("LeftLeg", "A") == 1.0
+    window.locate_clip = lambda name: str(moved)
+    button(window.offer_recovery(), "Recover").click()
+    assert window.session.clip_path == moved and window.session.gain("LeftLeg", "A") == 1.4
+    assert not orphan.exists()
+    wait_output(qtbot, window)
