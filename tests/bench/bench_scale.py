@@ -308,7 +308,7 @@ def breakdown(path: Path, window: bool, trim: bool = False) -> list:
             G[:, 0] = 1.31 + 0.01 * k
             # what the window keeps of the result on screen while the next is computed: its
             # points, every frame, without its motion (Session.recompute, Result.let_go)
-            state["rectify"] = FramePoints(state["rectify"], units).detached()
+            state["rectify"] = FramePoints(state["rectify"], units, detached=True)
             move = lambda: rectify(eq.apply_matrix(G), motion, contacts)  # noqa: E731
             step(f"move+rectify {k + 1}", move, "rectify")
     else:

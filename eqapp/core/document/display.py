@@ -119,18 +119,36 @@ class FramePoints:
     gives that frame's (P, 3), a tuple starting with one (``points[-1, body]``) indexes it;
     any other index, or ``np.asarray``, the whole (F, P, 3)."""
 
-    def __init__(self, motion: Motion, units: Units, ground: float = 0.0):
-        self._motion: Motion | None = motion
+    def __init__(self, motion: Motion, units: Units, ground: float = 0.0, detached=False):
+        """``detached``: the points :meth:`detached` would give, made without these first (a
+        long result's, see jobs.finish): each joint's float32 copy made as its positions are
+        read, and theirs let go but for the End Sites' parents' until the sites are placed
+        (all of them were alive beside the copies: 1.5x the channels of a 100,000-frame
+        clip, the window path's peak)."""
+        self._motion: Motion | None = None if detached else motion
         self._units, self._ground = units, ground
-        # a tuple: a long result moves some joints' positions when read, once here
-        self._positions = tuple(motion.joint_pieces("positions_fl"))
         sites = motion.skeleton.end_sites
+        # a tuple: a long result moves some joints' positions when read, once here
+        pieces = motion.joint_pieces("positions_fl")
+        wide: dict[int, np.ndarray] = {}  # detached: the sites' parents' float64 positions
+        if detached:
+            parents, singles = {s.parent for s in sites}, []
+            for j in range(len(pieces)):
+                p = pieces[j]
+                if j in parents:
+                    wide[j] = p
+                singles.append(_single(p))
+            self._positions = tuple(singles)
+        else:
+            self._positions = tuple(pieces)
         # End Sites the motion has placed (the clip, after estimate_ground) are read from
         # there, and placed here where their parents' world rotations are rebuilt on each
         # read (a long rectified result): held, those were 0.1x the channels per site at 31
         # joints, the sites' positions a third of that
         self._site_offsets = np.array([s.offset for s in sites]).reshape(-1, 3)
         self._sites = motion.computed("end_sites") if sites else None
+        if detached and self._sites is not None:
+            self._sites = _single(self._sites)
         self._site_R: list = []
         if sites and self._sites is None:
             rotations = motion.joint_pieces("rotations_fl")
@@ -142,10 +160,13 @@ class FramePoints:
             # drawn frame's made alone, not the whole clip's (most results are never drawn
             # but once: for every joint's gains that was 4 M instructions of a move)
             if all(isinstance(R, (np.ndarray, LazyPiece)) for R in held):
-                self._site_R = held
+                self._site_R = [_single(piece_whole(R)) for R in held] if detached else held
             else:  # placed once for every frame, kept with these points: not on the motion,
                 # which may be the equalizer's unedited clip, alive for the session
-                self._sites = self._placed_sites(rotations, sites)
+                at = wide if detached else self._positions
+                self._sites = self._placed_sites(rotations, sites, at, detached)
+                self._sites.setflags(write=not detached)
+        del wide
         self._site_p = [self._positions[s.parent] for s in sites]
         self.shape = (motion.n_frames, len(self._positions) + len(sites), 3)
         self.size, self.ndim = int(np.prod(self.shape)), len(self.shape)
@@ -160,14 +181,16 @@ class FramePoints:
     def __len__(self) -> int:
         return self.shape[0]
 
-    def _placed_sites(self, rotations, sites) -> np.ndarray:
+    def _placed_sites(self, rotations, sites, positions, single: bool) -> np.ndarray:
         """(F, E, 3) the End Sites from their parents' world rotations, a site at a time (one
         parent's rotations made, or rebuilt, at once), or the offsets they turned where held
-        (a long edit's: :class:`~..motion.kinematics.TurnedSites`): Motion.end_site_positions'
-        arithmetic, the same bits."""
-        out = np.empty((self._positions[0].shape[-1], len(sites), 3))
+        (a long edit's: :class:`~..motion.kinematics.TurnedSites`), and their parents'
+        float64 ``positions`` (joint → (3, F)): Motion.end_site_positions' arithmetic, the
+        same bits; ``single``: those rounded to float32, as a copy of them would be."""
+        n_frames = positions[sites[0].parent].shape[-1]
+        out = np.empty((n_frames, len(sites), 3), dtype=np.float32 if single else np.float64)
         for e, site in enumerate(sites):
-            p = self._positions[site.parent]
+            p = positions[site.parent]
             turned = turned_offset(raw_piece(rotations, site.parent), self._site_offsets[e])
             if turned is not None:  # turned where the rotations were made: not rebuilt here
                 np.add(p, turned, out=out[:, e].T)

@@ -120,16 +120,15 @@ def finish(clip: Motion, motion: Motion, how) -> Result:
         anchors = np.asarray(solved.anchors).reshape(-1, 3)
         anchors = to_display_frame(anchors, how.units, how.ground)
         frames = np.asarray(solved.anchor_frames, dtype=int).reshape(-1, 2)
-    points = FramePoints(motion, how.units, how.ground)
+    # A long result is drawn from the copies it keeps when let go, made here: made on the
+    # window's thread as the next move began, they stalled it 120 ms at 100,000 frames.
+    points = FramePoints(motion, how.units, how.ground, detached=is_long(motion))
     # The frame the window will draw first, here on the worker rather than in the paint.
     if len(points):
         points.frame(min(max(how.frame, 0), len(points) - 1))
     if how.plotted is not None:  # the curve plot's channels, likewise: an edit's Euler
         # angles are made (and kept) on first read, 60-90 ms at 100,000 frames
         motion.joint_channels([how.plotted])
-    if is_long(motion):  # drawn from the copies it keeps when let go, made here: made on
-        # the window's thread as the next move began, they stalled it 120 ms at 100,000 frames
-        points = points.detached()
     return Result(clip, motion, points, anchors, frames, how.rectify, how.key)
 
 

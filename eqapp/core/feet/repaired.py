@@ -142,7 +142,12 @@ class _BelowPositions:
         Rg = OverlayPieces(world, {})
         pg = _above_moved(self.parents, self.below, edit_pg, move)
         known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
-        forward_pieces(self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known)
+        # each joint's world rotations let go once its children have theirs (all of them
+        # were alive to the end: 1.4x the channels at 100,000 frames, the points' peak)
+        forward_pieces(
+            self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known,
+            release=lambda j: None,
+        )  # fmt: skip
         self.seen(pg)
         return {j: pg[j] for j in self.below}
 
