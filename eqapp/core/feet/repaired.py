@@ -5,7 +5,7 @@ copies the body); its channels and a long clip's positions made when read."""
 from __future__ import annotations
 
 import weakref
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -141,15 +141,33 @@ class _BelowPositions:
         R, t, world, edit_pg, move = self.sources
         Rg = OverlayPieces(world, {})
         pg = _above_moved(self.parents, self.below, edit_pg, move)
-        known = {j: v if isinstance(v, np.ndarray) else v() for j, v in self.held.items()}
-        # each joint's world rotations let go once its children have theirs (all of them
-        # were alive to the end: 1.4x the channels at 100,000 frames, the points' peak)
+        # each joint's world rotations made when forward kinematics reaches it and let go
+        # once its children have theirs (all of them were alive to the end, the held ones
+        # made before it began: 1.4x the channels at 100,000 frames, the points' peak)
+        known = _MadeWhenRead(self.held)
         forward_pieces(
             self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known,
             release=lambda j: None,
         )  # fmt: skip
         self.seen(pg)
         return {j: pg[j] for j in self.below}
+
+
+class _MadeWhenRead(Mapping):
+    """Joint → array of ``held`` (arrays, or what gives them), each made when read."""
+
+    def __init__(self, held: dict):
+        self.held = held
+
+    def __getitem__(self, j: int) -> np.ndarray:
+        value = self.held[j]
+        return value if isinstance(value, np.ndarray) else value()
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self.held)
+
+    def __len__(self) -> int:
+        return len(self.held)
 
 
 def _above_moved(parents, below, edit_pg, move) -> list:
