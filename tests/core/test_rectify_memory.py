@@ -118,12 +118,7 @@ def test_a_compact_result_s_positions_are_made_once_for_a_reader_of_them_all(mon
     and a later read gives the same values."""
     _, result = _repaired("cmu_02_01_walk", "fast", False, monkeypatch, compact=True)
     own = result._pieces["positions_fl"].own
-    fk = next(
-        c.cell_contents
-        for v in own.values()
-        for c in getattr(v, "__closure__", None) or ()
-        if isinstance(c.cell_contents, repaired._BelowPositions)
-    )
+    fk = next(v.fk for v in own.values() if isinstance(v, repaired._BelowJoint))
     runs = []
     make = fk.positions
     monkeypatch.setattr(fk, "positions", lambda: runs.append(1) or make())

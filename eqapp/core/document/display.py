@@ -164,7 +164,7 @@ class FramePoints:
             else:  # placed once for every frame, kept with these points: not on the motion,
                 # which may be the equalizer's unedited clip, alive for the session
                 at = wide if detached else self._positions
-                self._sites = self._placed_sites(rotations, sites, at, detached)
+                self._sites = self._placed_sites((rotations, pieces), sites, at, detached)
                 self._sites.setflags(write=not detached)
         del wide
         self._site_p = [self._positions[s.parent] for s in sites]
@@ -181,17 +181,22 @@ class FramePoints:
     def __len__(self) -> int:
         return self.shape[0]
 
-    def _placed_sites(self, rotations, sites, positions, single: bool) -> np.ndarray:
+    def _placed_sites(self, pieces, sites, positions, single: bool) -> np.ndarray:
         """(F, E, 3) the End Sites from their parents' world rotations, a site at a time (one
-        parent's rotations made, or rebuilt, at once), or the offsets they turned where held
-        (a long edit's: :class:`~..motion.kinematics.TurnedSites`), and their parents'
-        float64 ``positions`` (joint → (3, F)): Motion.end_site_positions' arithmetic, the
-        same bits; ``single``: those rounded to float32, as a copy of them would be."""
+        parent's rotations made, or rebuilt, at once), or the offsets turned where those
+        were made (a long edit's :class:`~..motion.kinematics.TurnedSites`, a long rectified
+        result's positions), and their parents' float64 ``positions`` (joint → (3, F)):
+        Motion.end_site_positions' arithmetic, the same bits; ``single``: those rounded to
+        float32, as a copy of them would be. ``pieces``: the motion's world rotations' and
+        positions' pieces."""
+        rotations, held = pieces
         n_frames = positions[sites[0].parent].shape[-1]
         out = np.empty((n_frames, len(sites), 3), dtype=np.float32 if single else np.float64)
         for e, site in enumerate(sites):
-            p = positions[site.parent]
-            turned = turned_offset(raw_piece(rotations, site.parent), self._site_offsets[e])
+            p, offset = positions[site.parent], self._site_offsets[e]
+            turned = turned_offset(raw_piece(rotations, site.parent), offset)
+            if turned is None:
+                turned = turned_offset(raw_piece(held, site.parent), offset)
             if turned is not None:  # turned where the rotations were made: not rebuilt here
                 np.add(p, turned, out=out[:, e].T)
                 continue

@@ -9,7 +9,7 @@ from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
-from ..motion.kinematics import descendants, forward_pieces
+from ..motion.kinematics import descendants, forward_pieces, offset_key, turned_offsets
 from ..motion.motion import (
     Motion,
     OverlayPieces,
@@ -71,6 +71,7 @@ def _motion_with(
         for j in below:
             Rg[j] = release(int(j))
         fk = _BelowPositions(sk.parents, (R, t, Rg.base, edit_pg, move), below, local, held)
+        fk.sites = _site_offsets(sk, redone)
         own = {
             j: fk.joint(j) if j in redone else _Shifted(edit_pg, j, move)
             for j in range(sk.n_joints)
@@ -113,6 +114,11 @@ class _BelowPositions:
         self.local, self.held = local, held
         self._made: dict[int, weakref.ref] = {}
         self._pending: dict[int, np.ndarray] = {}
+        # joint → its End Sites' offsets, turned by its world rotations while forward
+        # kinematics has them (the window's points read them once: rebuilding the
+        # rotations for that was a second forward kinematics, +0.64x the channels)
+        self.sites: dict[int, list[np.ndarray]] = {}
+        self._turned: dict[int, dict] = {}
 
     def seen(self, pg) -> None:
         """``pg``: positions just made for these joints (kept weakly)."""
@@ -120,9 +126,14 @@ class _BelowPositions:
             pg[j].setflags(write=False)
             self._made[j] = weakref.ref(pg[j])
 
-    def joint(self, j: int):
+    def joint(self, j: int) -> _BelowJoint:
         """What gives joint ``j``'s (3, F) positions when called."""
-        return lambda: self.position(j)
+        return _BelowJoint(self, j)
+
+    def turned(self, j: int, offset) -> np.ndarray | None:
+        """(3, F) an End Site's ``offset`` turned by joint ``j``'s world rotations, made by
+        the last forward kinematics and not read since (then let go), else None."""
+        return self._turned.get(j, {}).pop(offset_key(offset), None)
 
     def position(self, j: int) -> np.ndarray:
         ref = self._made.get(j)  # none before the first read
@@ -145,12 +156,43 @@ class _BelowPositions:
         # once its children have theirs (all of them were alive to the end, the held ones
         # made before it began: 1.4x the channels at 100,000 frames, the points' peak)
         known = _MadeWhenRead(self.held)
+        self._turned = {}
+
+        def release(j: int) -> None:
+            if j in self.sites:  # its world rotations' last read
+                self._turned[j] = turned_offsets(Rg[j], self.sites[j])
+
         forward_pieces(
             self.parents, R, t, Rg, pg, self.below, replaced=self.local, known=known,
-            release=lambda j: None,
+            release=release,
         )  # fmt: skip
         self.seen(pg)
         return {j: pg[j] for j in self.below}
+
+
+class _BelowJoint:
+    """Called, a joint's positions of :class:`_BelowPositions`; :meth:`turned`, one of its
+    End Sites' offsets turned (kinematics.turned_offset reads it)."""
+
+    __slots__ = ("fk", "j")
+
+    def __init__(self, fk: _BelowPositions, j: int):
+        self.fk, self.j = fk, j
+
+    def __call__(self) -> np.ndarray:
+        return self.fk.position(self.j)
+
+    def turned(self, offset) -> np.ndarray | None:
+        return self.fk.turned(self.j, offset)
+
+
+def _site_offsets(sk, joints) -> dict[int, list]:
+    """Joint of ``joints`` → the offsets of its End Sites."""
+    out: dict[int, list] = {}
+    for site in sk.end_sites:
+        if site.parent in joints:
+            out.setdefault(int(site.parent), []).append(site.offset)
+    return out
 
 
 class _MadeWhenRead(Mapping):

@@ -254,29 +254,41 @@ class TurnedSites:
 
     def __init__(self, world, R: np.ndarray, offsets):
         self.world = world
-        self._turned = {_offset_key(o): np.einsum("abf,b->af", R, _offset(o)) for o in offsets}
-        for turned in self._turned.values():
-            turned.setflags(write=False)
+        self._turned = turned_offsets(R, offsets)
 
     def __call__(self) -> np.ndarray:
         return self.world()
 
     def turned(self, offset) -> np.ndarray | None:
         """(3, F) ``offset`` turned by the rotations, if it is one of the sites'."""
-        return self._turned.get(_offset_key(offset))
+        return self._turned.get(offset_key(offset))
 
 
 def turned_offset(piece, offset) -> np.ndarray | None:
     """(3, F) ``offset`` turned by a joint's world rotations where what holds them (a
-    :class:`TurnedSites`) has it made; else None (the caller turns it itself)."""
-    return piece.turned(offset) if isinstance(piece, TurnedSites) else None
+    :class:`TurnedSites`), or what gives its positions (a long rectified result's, made
+    with them), has it made; else None (the caller turns it itself)."""
+    turned = getattr(piece, "turned", None)
+    return None if turned is None else turned(offset)
+
+
+def turned_offsets(R: np.ndarray, offsets) -> dict[tuple[float, ...], np.ndarray]:
+    """:func:`offset_key` → (3, F) each of ``offsets`` turned by the rotations ``R``
+    (3, 3, F), read-only: the einsum of :func:`end_sites_pieces`, the same bits."""
+    out = {}
+    for o in offsets:
+        turned = np.einsum("abf,b->af", R, _offset(o))
+        turned.setflags(write=False)
+        out[offset_key(o)] = turned
+    return out
 
 
 def _offset(offset) -> np.ndarray:
     return np.asarray(offset, dtype=np.float64).reshape(3)
 
 
-def _offset_key(offset) -> tuple[float, ...]:
+def offset_key(offset) -> tuple[float, ...]:
+    """An End Site's offset as a key of :func:`turned_offsets`."""
     return tuple(float(x) for x in _offset(offset))
 
 
