@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
 from ..core.document.session import GAIN_RANGE, Session
 from ..render.curves import band_feedback, band_shares
 from .band_slider import BAND_WIDTH, BandSlider
+from .names import shown
 from .settle import AfterResult
 from .undo import LiveDrag, push_state
 
@@ -48,7 +49,9 @@ class _BandStrip(QScrollArea):
         return QSize(PANEL_WIDTH, super().sizeHint().height())
 
     def minimumSizeHint(self) -> QSize:
-        return QSize(PANEL_WIDTH, 280)
+        # the sliders' own least height (each keeps a usable throw): a fixed floor above it
+        # made the whole equalizer scroll on a 1280x800 screen once the contact strip showed
+        return QSize(PANEL_WIDTH, self.widget().minimumSizeHint().height())
 
 
 class QtEqualizerPanel(QWidget):
@@ -88,9 +91,8 @@ class QtEqualizerPanel(QWidget):
             # Computing: the sliders stay, greyed, as placeholders; the dock keeps its look.
             self._refresh()
             return
-        if list(eq.bands) == list(self.sliders):
-            for band, slider in self.sliders.items():  # same bands: no widget churn
-                slider.set_hz(eq.band_hz[band])
+        if list(eq.bands) == list(self.sliders):  # same bands: no widget churn
+            self._show_hz()
             self._refresh()
             return
         for slider in self.sliders.values():
@@ -107,7 +109,16 @@ class QtEqualizerPanel(QWidget):
             slider.mute_toggled.connect(lambda on, b=band: self._on_flag("muted", b, on))
             self.strip.insertWidget(self.strip.count() - 1, slider)
             self.sliders[band] = slider
+        self._show_hz()
         self._refresh()
+
+    def _show_hz(self) -> None:
+        """Every band's frequencies to as many figures as all of them fit (3.9–7.8 beside
+        0–3.9, not beside 0–3.91)."""
+        hz = self.session.equalizer.band_hz
+        figures = min(s.hz_figures(hz[band]) for band, s in self.sliders.items())
+        for band, slider in self.sliders.items():
+            slider.set_hz(hz[band], figures)
 
     def _refresh(self) -> None:
         self._show_selection()
@@ -135,7 +146,8 @@ class QtEqualizerPanel(QWidget):
         if not selected:
             self.heading.setText("Select joints in the tree to equalize them")
         else:
-            labels = selected.labels()
+            names = self.session.clip.skeleton.names if self.session.clip else ()
+            labels = [shown(names, label) for label in selected.labels()]
             names, more = ", ".join(labels[:4]), len(labels) - 4
             self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
 
@@ -235,7 +247,8 @@ class QtGainMatrix(QTableWidget):
         self.setRowCount(len(table.rows))
         self.setColumnCount(len(table.bands))
         self.setHorizontalHeaderLabels(list(table.bands))
-        self.setVerticalHeaderLabels(list(table.rows))
+        names = clip.skeleton.names
+        self.setVerticalHeaderLabels([shown(names, row) for row in table.rows])
         self._fill()
 
     def _fill(self) -> None:

@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QMainWindow,
     QMessageBox,
+    QSizePolicy,
     QSpinBox,
     QSplitter,
     QTabWidget,
@@ -46,7 +47,7 @@ from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .preset_menu import PresetMenu
-from .presets import Preset, preset_state, skipped_note
+from .presets import Preset, skipped_note
 from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
@@ -127,6 +128,10 @@ class MainWindow(QMainWindow):
         timeline = self._dock("Timeline", self.timeline, Qt.DockWidgetArea.BottomDockWidgetArea)
         timeline.setTitleBarWidget(QWidget())
         timeline.setFeatures(QDockWidget.DockWidgetFeature.NoDockWidgetFeatures)
+        # Its own height, never more: the room a contact strip or the warp pins leave when
+        # they hide goes back to the 3D view (it went to the timeline, an empty band)
+        fixed = QSizePolicy.Policy.Fixed
+        self.timeline.setSizePolicy(self.timeline.sizePolicy().horizontalPolicy(), fixed)
         for corner in (Qt.Corner.BottomLeftCorner, Qt.Corner.BottomRightCorner):
             self.setCorner(corner, Qt.DockWidgetArea.BottomDockWidgetArea)
         # Docks open at their minimum width; the tree gets room for typical joint names.
@@ -223,6 +228,7 @@ class MainWindow(QMainWindow):
         )
         h = bar.addMenu("&Help")
         self._action(h, "Keyboard Shortcuts", self.show_shortcuts, "F1")
+        self._action(h, "&About eqapp", self.show_about)
         self._fill_recent()
 
     def _file_menu(self, f) -> None:
@@ -506,7 +512,9 @@ class MainWindow(QMainWindow):
             self.show_error("Nothing to save", "Open a clip first.")
             return False
         suggestion = self._suggested_output()
-        path = file_dialogs.save_path(self, "Save edited BVH", str(suggestion), BVH_FILTER)
+        path = file_dialogs.save_path(
+            self, "Save edited BVH", str(suggestion), BVH_FILTER, self._is_opened_clip
+        )
         self._repaint_after_dialog()
         return bool(path) and self.save_to(Path(path))
 
@@ -517,20 +525,19 @@ class MainWindow(QMainWindow):
         folder = start_folder(clip_path.parent, self._last_folder())
         return folder / f"{clip_path.stem}_eq.bvh"
 
+    def _is_opened_clip(self, path: Path) -> bool:
+        opened = self.session.clip_path
+        return opened is not None and _same_file(path, opened)
+
     def save_to(self, path: Path) -> bool:
         """Write the edited clip; asks before replacing the clip that was opened."""
         path = Path(path)
         if self.session.clip is None:
             self.show_error("Nothing to save", "Open a clip first.")
             return False
-        opened = self.session.clip_path
-        if (
-            opened is not None
-            and _same_file(path, opened)
-            and not self.confirm(
-                "Overwrite the original?",
-                f"{path.name} is the clip you opened. Replace it with the edited motion?",
-            )
+        if self._is_opened_clip(path) and not self.confirm(
+            "Overwrite the original?",
+            f"{path.name} is the clip you opened. Replace it with the edited motion?",
         ):
             return False
         # Exactly the state on screen: if the worker is still computing it (a save during a
@@ -551,7 +558,13 @@ class MainWindow(QMainWindow):
 
     def save_recipe_dialog(self) -> bool:
         suggestion = self._suggested_output().with_suffix(".json")
-        path = file_dialogs.save_path(self, "Save recipe", str(suggestion), RECIPE_FILTER)
+        path = file_dialogs.save_path(
+            self,
+            "Save recipe",
+            str(suggestion),
+            RECIPE_FILTER,
+            lambda p: _holds_motion(p, self.session.clip_path),  # save_recipe_to asks
+        )
         self._repaint_after_dialog()
         return bool(path) and self.save_recipe_to(Path(path))
 
@@ -582,7 +595,11 @@ class MainWindow(QMainWindow):
             f"{self._suggested_output().stem}_{first}-{last}.bvh"
         )
         path = file_dialogs.save_path(
-            self, f"Export frames {first}–{last}", str(suggestion), BVH_FILTER
+            self,
+            f"Export frames {first}–{last}",
+            str(suggestion),
+            BVH_FILTER,
+            self._is_opened_clip,  # refused by export_range_to, not asked about
         )
         self._repaint_after_dialog()
         return bool(path) and self.export_range_to(Path(path))
@@ -594,8 +611,7 @@ class MainWindow(QMainWindow):
         if self.session.clip is None:
             self.show_error("Nothing to export", "Open a clip first.")
             return False
-        opened = self.session.clip_path
-        if opened is not None and _same_file(Path(path), opened):
+        if self._is_opened_clip(Path(path)):
             self.show_error("Not over the original", f"{Path(path).name} is the clip you opened.")
             return False
         try:
@@ -625,9 +641,10 @@ class MainWindow(QMainWindow):
         stem = self.session.clip_path.stem if self.session.clip_path else "clip"
         spans = takes(clip.n_frames, cuts)
         paths = take_paths(folder, stem, len(spans))
-        opened = self.session.clip_path
-        if opened is not None and any(_same_file(p, opened) for p in paths):
-            self.show_error("Not over the original", f"{opened.name} is the clip you opened.")
+        if any(self._is_opened_clip(p) for p in paths):
+            self.show_error(
+                "Not over the original", f"{self.session.clip_path.name} is the clip you opened."
+            )
             return []
         there = [p for p in paths if p.exists()]
         if there and not self.confirm(
@@ -754,7 +771,7 @@ class MainWindow(QMainWindow):
             if mode == "cancel":
                 return
         try:
-            after = preset_state(self.session, preset, merge=mode == "merge")
+            after = self.session.with_preset(preset, merge=mode == "merge")
         except ValueError as exc:
             self.show_error("Cannot apply the preset", str(exc))
             return
@@ -769,8 +786,9 @@ class MainWindow(QMainWindow):
             for j in self.session.clip.skeleton.names
             if before.equalize.gains_dict().get(j) != after.equalize.gains_dict().get(j)
         ]
-        if touched:
-            self.session.set_selection(touched)
+        travel = before.equalize.root_gains != after.equalize.root_gains
+        if touched or travel:
+            self.session.set_selection(touched, root_travel=travel and not touched)
 
     def _set_rectify(self, on: bool) -> None:
         if on and not _rectify_available():
@@ -908,6 +926,24 @@ class MainWindow(QMainWindow):
             self.shortcuts_dialog = ShortcutsDialog(self)
         self.shortcuts_dialog.show()
         self.shortcuts_dialog.raise_()
+
+    def about_text(self) -> str:
+        """What eqapp is, its version, where it keeps the animator's files, the sample's
+        credit."""
+        from .. import __version__
+        from .autosave import autosave_folder
+        from .presets import user_presets_folder
+
+        return (
+            f"<b>eqapp {__version__}</b> — a motion equalizer for BVH clips.<br><br>"
+            f"Your presets: {user_presets_folder()}<br>"
+            f"Autosaves (recovered after a crash): {autosave_folder()}<br><br>"
+            "The sample walk is CMU motion-capture subject 02, trial 01 (mocap.cs.cmu.edu, "
+            "created with funding from NSF EIA-0196217; BVH conversion by Bruce Hahne)."
+        )
+
+    def show_about(self) -> None:
+        QMessageBox.about(self, "About eqapp", self.about_text())
 
     def closeEvent(self, event) -> None:
         if self._terminating or self._may_discard("close"):
