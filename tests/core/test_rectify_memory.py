@@ -13,7 +13,7 @@ from eqapp.core.feet import rectify as rect
 from eqapp.core.feet import repaired
 from eqapp.core.motion import motion as motion_module
 from eqapp.core.motion.bvh import load_bvh
-from eqapp.core.motion.kinematics import descendants
+from eqapp.core.motion.kinematics import LazyPiece, descendants
 from eqapp.core.motion.roles import find_feet
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -90,7 +90,11 @@ def test_a_compact_result_keeps_only_the_ik_s_arrays(monkeypatch):
     assert len(positions) == m.skeleton.n_joints > len(below)
     dense_own = dense._pieces["rotations_fl"].own
     assert len(dense_own) == len(own)
-    assert all(isinstance(v, np.ndarray) for v in dense_own.values())
+    # every one an array, but the childless joints' (made when first read, as the
+    # equalizer's: a drawn frame's End Sites read them for that frame alone)
+    childless = set(range(m.skeleton.n_joints)) - {int(p) for p in m.skeleton.parents}
+    for j, v in dense_own.items():
+        assert isinstance(v, (np.ndarray, LazyPiece) if j in childless else np.ndarray), j
 
 
 def test_a_compact_result_holds_no_solver(monkeypatch):

@@ -169,7 +169,10 @@ class Contacts:
         x1, x2 = points[..., h1], points[..., h2]
         if self.ground_extent is not None:  # level beyond the floor the plane was fitted on
             (lo1, hi1), (lo2, hi2) = self.ground_extent
-            x1, x2 = np.clip(x1, lo1, hi1), np.clip(x2, lo2, hi2)
+            # np.clip's values but for a zero's sign, which c0 + c1·x1 + c2·x2 does not keep
+            # (it adds the fitted height), without its dispatch: ~20 calls a rectify
+            x1 = np.minimum(np.maximum(x1, lo1), hi1)
+            x2 = np.minimum(np.maximum(x2, lo2), hi2)
         return c0 + c1 * x1 + c2 * x2
 
     def _replace(self, masks) -> Contacts:

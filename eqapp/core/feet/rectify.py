@@ -78,6 +78,7 @@ from .rows import (
     _at_times,
     _brackets,
     _crossing,
+    _gaussian_weights,
     _passing,
     _row_norms,
     _rows,
@@ -255,6 +256,7 @@ class _Solver:
         self.land_along_swing = True
         self._reaches: dict[str, np.ndarray] = {}
         self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._lengths: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _length_at's terms
         self._moved_joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._same: np.ndarray | None = None  # _same_legs, once made
         self._offsets: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # _planted_offsets'
@@ -318,6 +320,7 @@ class _Solver:
         self._offsets.clear()
         self._reaches.clear()
         self._bones.clear()
+        self._lengths.clear()
         self._same = None
 
     def plan(self):
@@ -641,7 +644,9 @@ class _Solver:
         path = self.prep.pelvis_path  # (F, 3) on the ground
         ends = plan.lasts[go]
         travel = _unit_rows(path[ends] - path[landing[go]])
-        ahead = np.clip(np.einsum("na,na->n", moved, travel), 0.0, LANDING_REACH * legs)
+        # np.clip's values (einsum's sums are never -0) without its dispatch
+        ahead = np.einsum("na,na->n", moved, travel)
+        ahead = np.minimum(np.maximum(ahead, 0.0), LANDING_REACH * legs)
         # only a step the edit lengthened: its foot ahead of the hip farther than the
         # reference's (cmu_131_01 lands one kneeling step 15 cm shorter, knee at 160°)
         longer = at[go] - hip[go] - plan.leg_vector[:, landing[go]].T
@@ -828,13 +833,16 @@ class _Solver:
         A plain moving maximum has corners that show as a bob in the hips; this touches the
         peaks and passes over the valleys with a continuous second derivative.
         """
-        from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+        from scipy.ndimage import correlate1d, maximum_filter1d
 
-        # Widen the peaks first, so the pinned solve has room to pass over the slopes.
+        # Widen the peaks first, so the pinned solve has room to pass over the slopes
+        # (gaussian_filter1d's values, its kernel made once: _gaussian_weights).
         width = max(3, round(DROP_SMOOTH_S * self.fps) | 1)
         need = np.maximum(
-            gaussian_filter1d(
-                maximum_filter1d(need, width, mode="nearest"), width / 4, mode="nearest"
+            correlate1d(
+                maximum_filter1d(need, width, mode="nearest"),
+                _gaussian_weights(width / 4),
+                mode="nearest",
             ),
             need,
         )
@@ -868,8 +876,12 @@ class _Solver:
 
     def _length_at(self, f: Foot, flexion: float) -> np.ndarray:
         """(F,) hip → ankle distance with the knee at ``flexion`` (radians) in its plane."""
-        a2, b2 = self._bones2(f)
-        return np.sqrt(a2 + b2 + 2 * np.sqrt(a2 * b2) * np.cos(min(max(flexion, 0.0), np.pi)))
+        terms = self._lengths.get(f.name)  # asked for at three flexions a leg: made once
+        if terms is None:
+            a2, b2 = self._bones2(f)
+            terms = self._lengths[f.name] = (a2 + b2, 2 * np.sqrt(a2 * b2))
+        both, twice = terms  # the same sum, in the same order
+        return np.sqrt(both + twice * np.cos(min(max(flexion, 0.0), np.pi)))
 
     def _reach(self, f: Foot) -> np.ndarray:
         a2, b2 = self._bones2(f)

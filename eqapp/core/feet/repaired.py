@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..motion.kinematics import descendants, forward_pieces
+from ..motion.kinematics import LazyPiece, descendants, forward_pieces
 from ..motion.motion import (
     Motion,
     OverlayPieces,
@@ -59,9 +59,21 @@ def _motion_with(
     R = edited.joint_pieces("local_rotations_fl")
     positions: Sequence[np.ndarray]
     if rebuilt is None:  # the others move along with the root
-        pg: list = [p if j in redone else p + move for j, p in enumerate(edit_pg)]
-        forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known)
-        positions = pg
+        # moved now: the parents forward kinematics starts from; every other unturned
+        # joint's when first read (a save reads none of them, and each was a whole-clip add
+        # of a frames-first view: 5 % of a short clip's rectify)
+        tops = {int(sk.parents[j]) for j in redone} - redone - {-1}
+        pg: list = [p + move if j in tops else None for j, p in enumerate(edit_pg)]
+        # a childless joint's world rotations made when first read (its End Sites' drawn
+        # frames read them for those frames alone), as the equalizer's are
+        parents_of = {int(p) for p in sk.parents}
+        leaves = {int(j) for j in below if int(j) not in parents_of}
+        forward_pieces(sk.parents, R, t, Rg, pg, below, replaced=local, known=known, later=leaves)
+        shifted = {
+            j: pg[j] if j in redone or j in tops else LazyPiece(_Shifted(edit_pg, j, move))
+            for j in range(sk.n_joints)
+        }
+        positions = OverlayPieces(edit_pg, shifted)
     else:  # a long result: every joint's rotations and positions below made when read
         held = {**(known or {}), **rebuilt}  # what the result keeps of the new rotations
         release = _world_release(sk.parents, R, Rg, below, local, held)
@@ -161,7 +173,7 @@ def _above_moved(parents, below, edit_pg, move) -> list:
 class _Shifted:
     """Called, joint ``j``'s positions (3, F) of ``pieces`` moved by ``move`` (3, F): an
     unturned joint of a long result moves with the root, computed when read, not kept
-    (0.03x the channels a joint)."""
+    (0.03x the channels a joint); a short result's keeps it once read (a LazyPiece)."""
 
     def __init__(self, pieces: Sequence[np.ndarray], j: int, move: np.ndarray):
         self.pieces, self.j, self.move = pieces, j, move

@@ -5,6 +5,7 @@ at fractional frames, and the time constants the corrections are eased over."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -74,6 +75,22 @@ def _any_rows(x: np.ndarray) -> np.ndarray:
     return x[:, 0] | x[:, 1] | x[:, 2]
 
 
+@functools.lru_cache(maxsize=8)
+def _gaussian_weights(sigma: float) -> np.ndarray:
+    """scipy.ndimage.gaussian_filter1d's kernel for ``sigma`` (truncated at 4 sigma), made
+    once: its response to a unit impulse, the kernel's own values to the bit (every other
+    tap meets a zero). Symmetric, so the correlation gaussian_filter1d runs with the
+    reversed kernel is the same: correlate1d with these gives its values."""
+    from scipy.ndimage import gaussian_filter1d
+
+    radius = int(4.0 * float(sigma) + 0.5)
+    impulse = np.zeros(2 * radius + 1)
+    impulse[radius] = 1.0
+    weights = gaussian_filter1d(impulse, sigma, mode="constant")
+    weights.setflags(write=False)
+    return weights
+
+
 def _stacked(pieces: Sequence[np.ndarray], joints) -> np.ndarray:
     """(3, k, F) or (3, 3, k, F): the per-joint pieces of ``joints`` side by side."""
     return np.stack([pieces[j] for j in joints], axis=-2)
@@ -105,7 +122,9 @@ def _crossing(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     cols = np.arange(y.shape[1])
     y0, y1 = y[j, cols], y[i, cols]
     t = np.where((i > 0) & (y0 > y1), y0 / np.where(y0 > y1, y0 - y1, 1.0), 1.0)
-    return x[j] + np.clip(t, 0.0, 1.0) * (x[i] - x[j])
+    # np.clip's values (but a zero's sign, which x[j] + t·(x[i] − x[j]) keeps only for a
+    # grid point of -0) without its dispatch
+    return x[j] + np.minimum(np.maximum(t, 0.0), 1.0) * (x[i] - x[j])
 
 
 def _brackets(values: np.ndarray, pinned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
