@@ -203,10 +203,16 @@ def _bends_as_reference(motion, reference, top: int, end: int) -> bool:
         j = int(sk.parents[j])
     if j != top:
         return False
+    # the same array (an edit shares the joints it leaves alone) without reading it: a
+    # clip's rotations and translations are never NaN (the parser refuses them)
     return all(
-        np.array_equal(motion.joint_pieces(key)[j], reference.joint_pieces(key)[j])
+        a is b or np.array_equal(a, b)
         for key in ("local_rotations_fl", "local_translations_fl")
-        for j in joints
+        for a, b in zip(
+            (motion.joint_pieces(key)[j] for j in joints),
+            (reference.joint_pieces(key)[j] for j in joints),
+            strict=True,
+        )
     )
 
 
