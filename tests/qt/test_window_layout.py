@@ -12,6 +12,7 @@ from eqapp.core.document.operations import Texture
 from tests.qt.conftest import save_shot, wait_output
 
 SMALL = (1024, 700)
+DATA = Path(__file__).parents[1] / "data"
 
 
 def _inside_scroll_area(widget: QWidget) -> bool:
@@ -238,4 +239,67 @@ def test_the_contact_strip_keeps_the_window_on_a_small_screen(small_window, qtbo
     scroller = small_window.equalizer_dock.widget()
     panel = scroller.widget()
     assert panel.height() >= panel.minimumSizeHint().height()  # whole, scrolled to
-    assert scroller.verticalScrollBar().maximum() > 0
+    sliders = small_window.equalizer.sliders.values()
+    assert all(s.slider.height() >= s.slider.minimumHeight() >= 100 for s in sliders)
+
+
+def test_the_equalizer_does_not_scroll_beside_the_contact_strip_on_a_1280x800_screen(window, qtbot):
+    """The window as it opens on a common laptop screen, Repair Feet on: the sliders give
+    up some throw, the S/M buttons stay in view (they scrolled 15 px out of it)."""
+    from eqapp.qt.placement import fitted
+
+    size = fitted(QRect(0, 0, 1280, 800)).size()
+    window.resize(size)
+    window.rectify_action.setChecked(True)
+    qtbot.waitUntil(window.contacts_dock.isVisible, timeout=5000)
+    qtbot.wait(200)
+    assert window.size() == size
+    scroller = window.equalizer_dock.widget()
+    assert scroller.verticalScrollBar().maximum() == 0
+    for slider in window.equalizer.sliders.values():
+        assert slider.slider.height() >= 100
+        assert slider.mute.visibleRegion().boundingRect().size() == slider.mute.size()
+
+
+def test_the_room_a_hidden_contact_strip_leaves_goes_back_to_the_view(window, qtbot):
+    """Repair Feet off (or a new clip, where it starts off) hides the contact strip: its
+    room went to the timeline, an empty band 126 px tall between the view and the scrub bar."""
+    timeline = window.timeline.parentWidget()
+    view_height, timeline_height = window.centralWidget().height(), timeline.height()
+    window.rectify_action.setChecked(True)
+    qtbot.waitUntil(window.contacts_dock.isVisible, timeout=5000)
+    qtbot.waitUntil(lambda: window.centralWidget().height() < view_height, timeout=5000)
+    window.rectify_action.setChecked(False)
+    qtbot.waitUntil(lambda: not window.contacts_dock.isVisible(), timeout=5000)
+    qtbot.wait(200)
+    assert timeline.height() == timeline_height
+    assert window.centralWidget().height() == view_height
+
+
+@pytest.mark.parametrize(
+    ("hz", "text"),
+    [
+        ((3.75, 7.5), "3.75–7.5"),  # 120 fps: three figures fit
+        ((0.0, 3.90625), "0–3.91"),
+        ((3.90625, 7.8125), "3.9–7.8"),  # 125 fps: 3.91–7.81 was cut at both edges
+        ((15.625, 31.25), "16–31"),
+    ],
+)
+def test_a_bands_frequencies_fit_its_column(qtbot, hz, text):
+    from eqapp.qt.band_slider import BAND_WIDTH, BandSlider
+
+    slider = BandSlider("D2", hz)
+    qtbot.addWidget(slider)
+    assert slider.hz.text() == f"{text}\nHz"
+    metrics = slider.hz.fontMetrics()
+    assert metrics.horizontalAdvance(text) <= BAND_WIDTH - 4
+    assert f"{hz[0]:.3g}–{hz[1]:.3g} Hz" in slider.hz.toolTip()
+
+
+def test_the_bands_of_a_clip_show_their_frequencies_alike(window, qtbot, tmp_path):
+    """At 125 fps (Perception Neuron) one band's figures do not fit: none shows three."""
+    clip = DATA / "perception_neuron_milad_idle.bvh"
+    assert window.open_path(clip)
+    wait_output(qtbot, window)
+    texts = [s.hz.text().splitlines()[0] for s in window.equalizer.sliders.values()]
+    assert texts[:2] == ["0–3.9", "3.9–7.8"] and texts[-1] == "31–62"
