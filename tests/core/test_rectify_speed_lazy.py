@@ -78,7 +78,8 @@ def test_childless_world_rotations_are_their_parents_times_their_own(walk):
         at = slice(10, 40)
         part = own[j].frames(at)  # a drawn block alone, before the whole is made
         whole = world[j]
-        assert _same_bits(whole, _rotate_fl(world[int(sk.parents[j])], edited_local(edited, j), None))
+        parent = world[int(sk.parents[j])]
+        assert _same_bits(whole, _rotate_fl(parent, edited_local(edited, j), None))
         assert _same_bits(part, whole[..., at])
         assert np.allclose(local[:, :, j], edited.local_rotations_fl()[:, :, j], atol=1e-12)
 
@@ -125,7 +126,7 @@ def test_the_legs_length_terms_are_made_once_a_solve_and_give_the_formula(walk):
 
 
 def test_ground_height_clamps_to_the_fitted_floor_as_np_clip(walk):
-    m, _, contacts = walk
+    _, _, contacts = walk
     assert contacts.ground_extent is not None
     (lo1, hi1), (lo2, hi2) = contacts.ground_extent
     h1, h2 = (a for a in range(3) if a != contacts.up_index)
