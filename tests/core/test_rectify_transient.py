@@ -124,7 +124,7 @@ def test_each_foot_s_orientations_are_the_stacked_feet_s_bits(monkeypatch, name)
         got = orient(solver)
         feet = solver.feet
         stacked = np.stack([solver.world_R[f.ankle] for f in feet], axis=-2)
-        want = np.stack([solver.prep.foot[f.name].ankle_R for f in feet], axis=2)
+        want = np.stack([solver.prep.ankle_R(f) for f in feet], axis=2)
         corr = log_fl(matmul_fl(want, np.swapaxes(stacked, 0, 1)))
         eased = np.stack([solver._ease(corr[:, i].T, f.name).T for i, f in enumerate(feet)], 1)
         out = matmul_fl(exp_fl(eased), stacked)

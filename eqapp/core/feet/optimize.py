@@ -236,7 +236,7 @@ def _within_limits(problem: _Problem, state: _State, solver) -> _State:
     leaves a little slack; the limit holds in every mode)."""
     leg = problem.leg
     flex = _leg_now(problem.joints, leg, state)[-1]
-    knee = solver.prep.foot[leg.foot.name].knee
+    knee = solver.knees[leg.foot.name]
     return replace(state, bend=state.bend + knee.limit(flex) - flex)
 
 
@@ -254,7 +254,7 @@ def _setup(solver, shift, targets, foot_R, fast_local) -> list[tuple[_Problem, _
         hip_R = joints.rotation(f.hip)
         parent_R = joints.rotation(parents[f.hip])
         hip = parent_R @ fast_local[f.hip] @ np.swapaxes(hip_R, -1, -2)  # vs edited
-        hinge = solver.prep.foot[f.name].knee.hinge  # the original's, not the edited clip's
+        hinge = solver.knees[f.name].hinge  # the original's, not the edited clip's
         # The fast knee: L_knee · R(axis, θ); recover θ from the fast local rotation.
         rel = np.swapaxes(joints.local_rotation(f.knee), -1, -2) @ fast_local[f.knee]
         bend = np.einsum("fa,a->f", log_matrices(rel), hinge)
@@ -309,7 +309,7 @@ def _with_limits(solver, joints: Joints, leg: _Leg, state: _State) -> _Leg:
     flex_min = np.minimum(_leg_now(joints, leg, state)[-1], _straight(leg))
     flex_max = np.inf
     if solver.limits:
-        knee = solver.prep.foot[leg.foot.name].knee
+        knee = solver.knees[leg.foot.name]
         low, high = knee.bounds()
         flex_min = np.maximum(flex_min, low + knee.margin / 2)
         flex_max = high - knee.margin / 2

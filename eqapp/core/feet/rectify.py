@@ -66,7 +66,7 @@ from .posture import (
     limited_hinges,
     reach_offsets,
 )
-from .reference import _prepared
+from .reference import _forget, _prepared
 from .repaired import _motion_with
 from .roll import _FootRoll, _Rolled
 from .rows import (
@@ -160,6 +160,7 @@ def solve_rectify(
             f"the reference has {source.n_frames} frames, the edited clip "
             f"{edited.n_frames}; time-warp one onto the other first"
         )
+    own_plan = contacts is None  # no later call can find a plan of contacts made here
     if contacts is None:
         contacts = detect_contacts(source, feet, guess_units(source))
     if contacts.n_frames != edited.n_frames:
@@ -170,7 +171,7 @@ def solve_rectify(
         raise RectifyError("the root has no position channels, so the root cannot travel")
     # small banded solves and 3x3 products: BLAS threads only fight each other and the cores
     with single_threaded():
-        return _Solver(edited, source, contacts, feet, limits).solve(mode)
+        return _Solver(edited, source, contacts, feet, limits, own_plan).solve(mode)
 
 
 # -- the fast solver ----------------------------------------------------------------------
@@ -248,9 +249,13 @@ class _Solver:
         contacts: Contacts,
         feet: tuple[Foot, ...],
         limits: bool = True,
+        own_plan: bool = False,
     ):
+        """``own_plan``: the reference's plan (reference._Prepared) serves this call alone
+        (its contacts were detected for it): let go once the plan is made."""
         self.edited, self.source, self.contacts, self.feet = edited, source, contacts, feet
         self.limits = limits
+        self.own_plan = own_plan
         self.roll = True
         self.land_along_swing = True
         self._reaches: dict[str, np.ndarray] = {}
@@ -263,6 +268,10 @@ class _Solver:
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
         self.prep = _prepared(source, contacts, feet, self.fps)
+        #: what the IK and the optimizer read of the reference's plan: each knee's limits
+        self.knees = {f.name: self.prep.foot[f.name].knee for f in feet}
+        self.planted_of = {f.name: self.prep.foot[f.name].planted for f in feet}  # (F,) bool
+        self._elbows: tuple | None = None  # the plan's elbows(), once the plan is let go
         self.roller = _FootRoll(self)  # step 4b, and the toes it leaves flat
         # per joint, frames last (3, 3, F) / (3, F): the legs' few joints are all a solve
         # reads, so the edited clip's whole arrays are never assembled
@@ -292,7 +301,9 @@ class _Solver:
             shift, local = optimize(self, shift, targets, first)
             local = {j: np.moveaxis(M, 0, -1) for j, M in local.items()}
             del first
+            self._let_go_of_reference_plan()
         else:
+            self._let_go_of_reference_plan()  # the IK reads only the knees' limits of it
             known = {}
             # the hips' and ankles' local rotations only feed the channels: made if asked for
             local, later = self._ik_parts(shift, targets, foot_R, known, rebuilt)
@@ -302,7 +313,7 @@ class _Solver:
         del targets, foot_R
         self.roller.rolls = {}
         if self.limits:  # the elbows too: an arm edit must not hyperextend them either
-            arms, limits = self.prep.elbows()
+            arms, limits = self._elbows if self._elbows is not None else self.prep.elbows()
             elbows = limited_hinges(self.edited, self.source, arms, limits=limits)
             local.update({j: np.moveaxis(M, 0, -1) for j, M in elbows.items()})
         motion = _motion_with(self.edited, shift, local, known, later, rebuilt)
@@ -319,6 +330,20 @@ class _Solver:
         self._reaches.clear()
         self._bones.clear()
         self._same = None
+
+    def _let_go_of_reference_plan(self) -> None:
+        """A reference plan made for this call alone (:attr:`own_plan`) let go once the
+        plan is made, its elbows' limits found first: what comes after reads only the
+        knees' (:attr:`knees`) and the elbows' limits of it. A batch's (contacts detected
+        per call) was held to the result: 0.9x the channels of a long clip through the IK
+        and the elbows, at the save path's peak. A plan of the caller's contacts stays
+        (the window rectifies every move against it)."""
+        if not self.own_plan or not hasattr(self, "prep"):
+            return
+        if self.limits:
+            self._elbows = self.prep.elbows()
+        _forget(self.prep)
+        del self.prep  # a read of it after this fails loudly
 
     def plan(self):
         """Root shift (F, 3), ankle targets (F, 3) and foot orientations (3, 3, F) per foot,
@@ -400,7 +425,7 @@ class _Solver:
         out = {}
         for f in self.feet:  # one foot at a time, each its own array: the same values
             edited = self.world_R[f.ankle]  # (3, 3, F)
-            want = self.prep.foot[f.name].ankle_R
+            want = self.prep.ankle_R(f)
             corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, F)
             out[f.name] = matmul_fl(exp_fl(self._ease(corr.T, f.name).T), edited)
         return out
@@ -714,7 +739,7 @@ class _Solver:
             delta = np.zeros((self.edited.n_frames, 2))
             targets, toe_vec = {}, {}
             for f in self.feet:
-                toe_vec[f.name] = solver._toe_vec_fl(f, prep.foot[f.name].ankle_R).T
+                toe_vec[f.name] = solver._toe_vec_fl(f, prep.ankle_R(f)).T
                 targets[f.name] = solver._ankle_targets(f, toe_vec[f.name], delta)[0]
             own = solver._need(targets, delta, toe_vec)
             own.setflags(write=False)
@@ -981,7 +1006,7 @@ class _Solver:
         del legs, hip_R, floors, limit_at
         knees_local = _Gathered(n)
         knee_L = _LegFrames.read(self.local_R, knees)
-        axis_local = np.stack([self.prep.foot[f.name].knee.hinge for f in feet], axis=1)[:, :, None]
+        axis_local = np.stack([self.knees[f.name].hinge for f in feet], axis=1)[:, :, None]
         for at in blocks:
             turn = (cos_bends.whole[:, at], sin_bends.whole[:, at])
             bend_R = axis_angle_fl(axis_local, bends.whole[:, at], turn)
@@ -1032,9 +1057,8 @@ class _Solver:
             if unlimited is not None:
                 unlimited.put(at, _two_bone_ik_fl(hip, knee, ankle, target, axis, reached=False)[1])
         flex = flexes.whole
-        plans = [self.prep.foot[f.name] for f in self.feet]
-        knee_limits = [plan.knee for plan in plans]
-        planted = [plan.planted for plan in plans]
+        knee_limits = [self.knees[f.name] for f in self.feet]
+        planted = [self.planted_of[f.name] for f in self.feet]
 
         def limit(bend):
             return bend + self._eased_limit(flex + bend, knee_limits, planted)
@@ -1150,8 +1174,7 @@ class _LegFrames:
             for role in ("hip", "knee", "ankle")
         ]
         self.targets = [targets[f.name] for f in feet]
-        plans = [solver.prep.foot[f.name] for f in feet]
-        axis_local = np.stack([plan.knee.hinge for plan in plans], axis=1)  # (3, L)
+        axis_local = np.stack([solver.knees[f.name].hinge for f in feet], axis=1)  # (3, L)
         knee_R = self.read(solver.world_R, [f.knee for f in feet])
         axis = _Gathered(len(shift))
         for at in _frame_blocks(len(shift)):

@@ -7,7 +7,7 @@ against the same pair."""
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -54,7 +54,6 @@ class _FootPlan:
     pivots: _Pivots
     stance_frames: _StanceFrames
     ease: Banded | None  # eases corrections out of the planted frames
-    ankle_R: np.ndarray  # (3, 3, F) the reference's ankle orientation
     stretch: np.ndarray  # (F,) how far the reference stretched the leg (hip → ankle)
     leg_vector: np.ndarray  # (3, F) hip → ankle in the reference
     both: np.ndarray | None  # (F − 1,) frame pairs within one stance
@@ -167,7 +166,6 @@ def _foot_plan(f: Foot, contacts: Contacts, source: Motion, fps: float) -> _Foot
         pivot=_pivot_weights(planted, edges, fps),
         stance_frames=_stance_frames(planted, stances),
         ease=ease,
-        ankle_R=Rg[f.ankle],  # the reference's piece; _Prepared keeps its stack
         stretch=np.sqrt(dot_fl(leg, leg)),
         leg_vector=leg,
         both=_within_stances(stances, contacts.n_frames),
@@ -195,13 +193,6 @@ class _Prepared:
         #: (L, F) 1.0 on each foot's planted frames, the feet in order
         self.planted = np.array([self.foot[f.name].planted for f in feet], dtype=float)
         self.planted.setflags(write=False)
-        #: (3, 3, L, F) the reference's ankle orientations, the feet side by side
-        self.ankles_R = np.stack([self.foot[f.name].ankle_R for f in feet], axis=2)
-        self.ankles_R.setflags(write=False)
-        # each plan's a view of the stack, not the reference's own piece: those are kept only
-        # while held (a long clip's world rotations), and both were 0.19x the channels
-        for i, f in enumerate(feet):
-            self.foot[f.name] = replace(self.foot[f.name], ankle_R=self.ankles_R[:, :, i])
         self.root_c, self.root_g_ref = self._root_terms(feet, contacts.up_index, positions, n)
         moving = travelling(source, feet).astype(float) if n > 1 else np.zeros(n)
         #: (F − 1,) 1 on frame pairs where the reference travels (0 standing, ½ between)
@@ -239,6 +230,15 @@ class _Prepared:
                 g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
         return c, g_ref
 
+    def ankle_R(self, f: Foot) -> np.ndarray:
+        """(3, 3, F) the reference's ankle orientations, read from it when asked for (read
+        twice a solve): a short clip's are a view of its world rotations; a long clip's
+        are made per joint and held only while read, so the plan holds none of them (both
+        feet's, side by side, were 0.19x the channels through every solve)."""
+        source = self.source()
+        assert source is not None  # a solve holds its reference
+        return source.joint_pieces("rotations_fl")[f.ankle]
+
     def elbows(self) -> tuple[tuple, tuple[HingeLimits, ...]]:
         """The reference's arms and their elbows' hinge limits, found once."""
         if self._elbows is None:
@@ -265,6 +265,11 @@ _PREPARED_KEEP = 4
 def _forget_dead(_gone=None) -> None:
     """Drop the entries whose reference or contacts are gone: they can never match."""
     _PREPARED[:] = [e for e in _PREPARED if e.source() is not None and e.contacts() is not None]
+
+
+def _forget(entry: _Prepared) -> None:
+    """Drop ``entry`` from the cache (a plan no later call can match)."""
+    _PREPARED[:] = [e for e in _PREPARED if e is not entry]
 
 
 def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
