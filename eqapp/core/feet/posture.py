@@ -37,7 +37,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion.kinematics import cross_fl, dot_fl
-from ..motion.motion import frame_blocks
 from ..motion.rotations import axis_angle_matrices, rotate_about
 from ..motion.units import guess_units
 from .ik import knee_hinge, soft_limit
@@ -45,8 +44,6 @@ from .ik import knee_hinge, soft_limit
 LIMIT_MARGIN_DEG = 2.0  # how far past the original's own range a hinge may bend
 TRAVELLING = 0.25  # legs/s (20 cm/s): a body slower than this is standing, not striding
 STRIDE_MAX_S = 2.0  # a longer gap between one foot's strikes is a pause, not a stride
-#: Frames per block of limited_hinges' per-frame work (a clip this long or shorter is one)
-HINGE_BLOCK = 8192
 
 
 def chain_of(leg) -> tuple[int, int, int]:
@@ -168,49 +165,28 @@ def limited_hinges(
 
 def _limited_hinge(motion, P, lim, chain) -> np.ndarray | None:
     """limited_hinges' new local rotation (F, 3, 3) of one chain's middle joint, or None
-    where the chain stays inside its range. What it reads whole is the joint's two (3, 3, F)
-    pieces, one after the other (the world rotations only for the hinge axis); the rest is
-    made HINGE_BLOCK frames at a time: the world hinge and the flexion first (the whole
-    clip's, to know whether anything is to limit), then the turn and the new rotations.
-    At a long clip's rectify peak the frames-first copies of the pieces, the hinge turn's
-    matrices and the (F, 3) bones were 0.5x the channels. The same arithmetic per frame
-    (contiguous rows, as whole): the same values."""
-    mid = chain[1]
-    n = motion.n_frames
-    blocks = frame_blocks(n, HINGE_BLOCK)
-    R_mid = motion.joint_pieces("rotations_fl")[mid]
-    axis = np.empty((n, 3))  # the world hinge, every frame's
-    for at in blocks:
-        axis[at] = _frames_first_matrices(R_mid[..., at]) @ lim.hinge
+    where the chain stays inside its range. Its own function, and the world rotations let go
+    once the hinge axis is known: the arrays of one chain are gone before the next chain's
+    are made (both chains' were alive at a long clip's rectify peak, 0.2x the channels)."""
+    top, mid, end = chain
+    R_mid = _frames_first_matrices(motion.joint_pieces("rotations_fl")[mid])
+    axis = R_mid @ lim.hinge  # (F, 3) world hinge
     del R_mid
-    flex = np.empty(n)
-    for at in blocks:
-        upper, lower = _bones(P, chain, at)
-        flex[at] = flexion_of(-upper, 0 * upper, lower, axis[at])
+    # contiguous (F, 3), as the frames-first arrays were: einsum sums strided rows in
+    # another order
+    upper = np.ascontiguousarray((P[mid] - P[top]).T)
+    lower = np.ascontiguousarray((P[end] - P[mid]).T)
+    flex = flexion_of(-upper, 0 * upper, lower, axis)
     want = lim.limit(flex)
     if np.abs(want - flex).max(initial=0.0) < 1e-9:
         return None
-    local = motion.joint_pieces("local_rotations_fl")[mid]
-    out = np.empty((n, 3, 3))
-    for at in blocks:
-        upper, lower = _bones(P, chain, at)
-        k, aim = axis[at], want[at]
-        turn = aim - flex[at]
-        for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
-            now = flexion_of(-upper, 0 * upper, rotate_about(lower, k, turn), k)
-            turn += aim - now
-        out[at] = _frames_first_matrices(local[..., at]) @ axis_angle_matrices(lim.hinge, turn)
-    return out
-
-
-def _bones(P, chain, at: slice) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) the chain's upper (top → middle) and lower (middle → end) bones on frames
-    ``at``, contiguous, as the frames-first arrays were (einsum sums strided rows in another
-    order)."""
-    top, mid, end = chain
-    upper = np.ascontiguousarray((P[mid][:, at] - P[top][:, at]).T)
-    lower = np.ascontiguousarray((P[end][:, at] - P[mid][:, at]).T)
-    return upper, lower
+    turn = want - flex
+    for _ in range(3):  # exact when the upper bone is off the hinge's plane, too
+        now = flexion_of(-upper, 0 * upper, rotate_about(lower, axis, turn), axis)
+        turn += want - now
+    del upper, lower, axis, flex, want, now
+    local = _frames_first_matrices(motion.joint_pieces("local_rotations_fl")[mid])
+    return local @ axis_angle_matrices(lim.hinge, turn)
 
 
 def _bends_as_reference(motion, reference, top: int, end: int) -> bool:

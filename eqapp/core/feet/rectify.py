@@ -358,6 +358,7 @@ class _Solver:
                 carry *= self.movable[self.horiz]
                 delta = delta + carry
                 moves = self._anchor_moves(landed, carry)
+            del landed, carry
         targets, anchors = {}, []
         for f in self.feet:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta, moves.get(f.name))
@@ -388,6 +389,11 @@ class _Solver:
         for k, a in enumerate(self.horiz):
             shift[:, a] = delta[:, k]
         shift[:, self.up] = -drop
+        # the reach reads none of the moved joints, planted offsets and toe vectors the
+        # steps above made (0.3x a long clip's channels, at the plan's peak)
+        del toe_vec, moves, delta, drop
+        self._moved_joints.clear()
+        self._offsets.clear()
         if self.limits:
             shift += self._within_reach(targets, shift)
         return shift, targets, foot_R, anchors
