@@ -238,4 +238,38 @@ def test_the_contact_strip_keeps_the_window_on_a_small_screen(small_window, qtbo
     scroller = small_window.equalizer_dock.widget()
     panel = scroller.widget()
     assert panel.height() >= panel.minimumSizeHint().height()  # whole, scrolled to
-    assert scroller.verticalScrollBar().maximum() > 0
+    sliders = small_window.equalizer.sliders.values()
+    assert all(s.slider.height() >= s.slider.minimumHeight() >= 100 for s in sliders)
+
+
+def test_the_equalizer_does_not_scroll_beside_the_contact_strip_on_a_1280x800_screen(window, qtbot):
+    """The window as it opens on a common laptop screen, Repair Feet on: the sliders give
+    up some throw, the S/M buttons stay in view (they scrolled 15 px out of it)."""
+    from eqapp.qt.placement import fitted
+
+    size = fitted(QRect(0, 0, 1280, 800)).size()
+    window.resize(size)
+    window.rectify_action.setChecked(True)
+    qtbot.waitUntil(window.contacts_dock.isVisible, timeout=5000)
+    qtbot.wait(200)
+    assert window.size() == size
+    scroller = window.equalizer_dock.widget()
+    assert scroller.verticalScrollBar().maximum() == 0
+    for slider in window.equalizer.sliders.values():
+        assert slider.slider.height() >= 100
+        assert slider.mute.visibleRegion().boundingRect().size() == slider.mute.size()
+
+
+def test_the_room_a_hidden_contact_strip_leaves_goes_back_to_the_view(window, qtbot):
+    """Repair Feet off (or a new clip, where it starts off) hides the contact strip: its
+    room went to the timeline, an empty band 126 px tall between the view and the scrub bar."""
+    timeline = window.timeline.parentWidget()
+    view_height, timeline_height = window.centralWidget().height(), timeline.height()
+    window.rectify_action.setChecked(True)
+    qtbot.waitUntil(window.contacts_dock.isVisible, timeout=5000)
+    qtbot.waitUntil(lambda: window.centralWidget().height() < view_height, timeout=5000)
+    window.rectify_action.setChecked(False)
+    qtbot.waitUntil(lambda: not window.contacts_dock.isVisible(), timeout=5000)
+    qtbot.wait(200)
+    assert timeline.height() == timeline_height
+    assert window.centralWidget().height() == view_height
