@@ -48,8 +48,8 @@ class _PlanWatch:
         prepared, ik = rm._prepared, rm._Solver._ik_parts
         watch = self
 
-        def watched_prepared(*args):
-            entry = prepared(*args)
+        def watched_prepared(*args, **kwargs):
+            entry = prepared(*args, **kwargs)
             watch.plans.append(weakref.ref(entry))
             return entry
 
@@ -98,7 +98,7 @@ def _tiled(motion: Motion, n: int) -> Motion:
     return motion.with_channels(np.tile(motion.channels, (reps, 1))[:n])
 
 
-def test_the_plan_holds_no_ankle_rotations(clip, monkeypatch):
+def test_a_plan_for_one_call_holds_no_ankle_rotations(clip, monkeypatch):
     # the reference's ankle orientations are read from it when asked for; the plan's
     # stack of both feet's was 0.19x the channels of a 31-joint clip (9 * 8 * 2 bytes a
     # frame over 8 * 96), held through every solve
@@ -110,15 +110,18 @@ def test_the_plan_holds_no_ankle_rotations(clip, monkeypatch):
     tracemalloc.start()
     try:
         before, _ = tracemalloc.get_traced_memory()
-        plan = reference_module._Prepared(reference, contacts, feet, reference.fps)
+        # a plan for one call (rectify's contacts detected in it)
+        plan = reference_module._Prepared(reference, contacts, feet, reference.fps, False)
         after, _ = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     ankles = 72 * len(feet) * reference.n_frames
     assert (after - before) / reference.channels.nbytes < 1.14  # 1.04; with the stack 1.23
     want = reference.joint_pieces("rotations_fl")
+    kept = reference_module._Prepared(reference, contacts, feet, reference.fps)  # the window's
     for f in feet:
         np.testing.assert_array_equal(plan.ankle_R(f), want[f.ankle])
+        np.testing.assert_array_equal(kept.ankle_R(f), want[f.ankle])
     assert not any(
         isinstance(v, np.ndarray) and v.nbytes >= ankles / len(feet) for v in vars(plan).values()
     )

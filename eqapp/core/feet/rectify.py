@@ -267,7 +267,8 @@ class _Solver:
         self.up = contacts.up_index
         self.horiz = [a for a in range(3) if a != self.up]
         self.fps = edited.fps
-        self.prep = _prepared(source, contacts, feet, self.fps)
+        # a plan for this call alone reads the reference's ankles when asked for
+        self.prep = _prepared(source, contacts, feet, self.fps, hold_ankles=not own_plan)
         #: what the IK and the optimizer read of the reference's plan: each knee's limits
         self.knees = {f.name: self.prep.foot[f.name].knee for f in feet}
         self.planted_of = {f.name: self.prep.foot[f.name].planted for f in feet}  # (F,) bool

@@ -181,7 +181,12 @@ class _Prepared:
     envelope's factored smoothing systems), kept between calls: the window rectifies every
     slider change against the same original and contacts."""
 
-    def __init__(self, source: Motion, contacts: Contacts, feet, fps: float):
+    def __init__(
+        self, source: Motion, contacts: Contacts, feet, fps: float, hold_ankles: bool = True
+    ):
+        """``hold_ankles``: keep the reference's ankle orientations (a plan kept between
+        calls: a long clip's are made again on every read, ~0.2 s both at 100,000 frames);
+        else read from the reference when asked for (:meth:`ankle_R`)."""
         # let go as soon as either dies: rectify without contacts detects them per call,
         # and their dead plan (a long clip's: 1x its channels) was held until the next call
         self.source = weakref.ref(source, _forget_dead)
@@ -190,6 +195,13 @@ class _Prepared:
         n = contacts.n_frames
         positions = source.positions_fl()  # no world rotations whole
         self.foot = {f.name: _foot_plan(f, contacts, source, fps) for f in feet}
+        #: (3, 3, L, F) the reference's ankle orientations, the feet side by side (their own
+        #: array: the reference keeps a long clip's pieces only while they are held), or None
+        self._ankles_R: np.ndarray | None = None
+        if hold_ankles:
+            Rg = source.joint_pieces("rotations_fl")
+            self._ankles_R = np.stack([Rg[f.ankle] for f in feet], axis=2)
+            self._ankles_R.setflags(write=False)
         #: (L, F) 1.0 on each foot's planted frames, the feet in order
         self.planted = np.array([self.foot[f.name].planted for f in feet], dtype=float)
         self.planted.setflags(write=False)
@@ -231,10 +243,12 @@ class _Prepared:
         return c, g_ref
 
     def ankle_R(self, f: Foot) -> np.ndarray:
-        """(3, 3, F) the reference's ankle orientations, read from it when asked for (read
-        twice a solve): a short clip's are a view of its world rotations; a long clip's
-        are made per joint and held only while read, so the plan holds none of them (both
-        feet's, side by side, were 0.19x the channels through every solve)."""
+        """(3, 3, F) the reference's ankle orientations: the plan's, else read from the
+        reference (twice a solve): a short clip's are a view of its world rotations, a long
+        clip's made per joint and held only while read. A plan for one call holds none of
+        them (both feet's were 0.19x the channels through the solve)."""
+        if self._ankles_R is not None:
+            return self._ankles_R[:, :, [g.name for g in self.feet].index(f.name)]
         source = self.source()
         assert source is not None  # a solve holds its reference
         return source.joint_pieces("rotations_fl")[f.ankle]
@@ -272,12 +286,14 @@ def _forget(entry: _Prepared) -> None:
     _PREPARED[:] = [e for e in _PREPARED if e is not entry]
 
 
-def _prepared(source: Motion, contacts: Contacts, feet, fps: float) -> _Prepared:
+def _prepared(
+    source: Motion, contacts: Contacts, feet, fps: float, hold_ankles: bool = True
+) -> _Prepared:
     _forget_dead()
     for entry in list(_PREPARED):
         if entry.matches(source, contacts, feet, fps):
             return entry
-    entry = _Prepared(source, contacts, feet, fps)
+    entry = _Prepared(source, contacts, feet, fps, hold_ankles)
     _PREPARED.insert(0, entry)
     del _PREPARED[_PREPARED_KEEP:]
     return entry
