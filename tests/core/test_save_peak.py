@@ -145,3 +145,122 @@ def test_a_long_batch_rectify_peaks_lower(clip, monkeypatch):
     assert out.n_frames == reference.n_frames
     # 6.9x now; the plan held to the result and its caches through the reach: 8.0x
     assert (peak - before) / reference.channels.nbytes < 7.4
+
+
+class _SystemsWatch:
+    """The reference plan's smoothing systems as the reach (after both roll passes) finds
+    them."""
+
+    def __init__(self, monkeypatch):
+        self.at_reach: list[dict[str, bool]] = []
+        reach = rm._Solver._within_reach
+        watch = self
+
+        def watched_reach(self, *args):
+            prep = self.prep
+            feet = prep.foot.values()
+            watch.at_reach.append(
+                {
+                    "root": prep.root is not None,
+                    "envelope": prep.envelope is not None,
+                    "ease": any(p.ease is not None for p in feet),
+                    "roll_ease": any(p.roll_ease is not None for p in feet),
+                }
+            )
+            return reach(self, *args)
+
+        monkeypatch.setattr(rm._Solver, "_within_reach", watched_reach)
+
+
+def test_a_plan_for_one_call_lets_its_smoothing_systems_go(clip, monkeypatch):
+    """The root's, the envelope's and each foot's ease and roll systems (7 floats a frame
+    each, ~0.06x a 31-joint clip's channels) go after their last use when no later call can
+    find the plan (contacts detected in the call); the window's plan keeps them, and a read
+    of one let go fails loudly."""
+    reference = load_bvh(clip("cmu_02_01_walk"))
+    edited = _edit(reference)
+    watch = _SystemsWatch(monkeypatch)
+    rm.rectify(edited, reference)
+    assert watch.at_reach == [dict.fromkeys(("root", "envelope", "ease", "roll_ease"), False)]
+    contacts = detect_contacts(reference, find_feet(reference))
+    watch.at_reach.clear()
+    rm.rectify(edited, reference, contacts)
+    assert watch.at_reach == [dict.fromkeys(("root", "envelope", "ease", "roll_ease"), True)]
+    plan = reference_module._prepared(reference, contacts, find_feet(reference), reference.fps)
+    plan.let_go("root")
+    with pytest.raises(AssertionError, match="root"):
+        plan.system("root")
+
+
+def test_foot_orientations_in_blocks_are_the_whole_clip_s_bits(clip, monkeypatch):
+    """_foot_orientations a block of frames at a time (a last block of one frame joined to
+    the one before): every frame's the same bits as made whole."""
+    reference = load_bvh(clip("cmu_01_01_playground_forward_jumps"))
+    edited = _edit(reference)
+    feet = find_feet(reference)
+    contacts = detect_contacts(reference, feet)
+    solver = rm._Solver(edited, reference, contacts, feet)
+    whole = solver._foot_orientations()
+    n = reference.n_frames
+    for block in (7, (n - 1) // 3, n - 1):  # n - 1: a last block of one frame alone
+        monkeypatch.setattr(rm, "IK_BLOCK", block)
+        blocks = rm._paired_blocks(n)
+        assert min(b.stop - b.start for b in blocks) >= 2 and blocks[-1].stop == n
+        for name, R in solver._foot_orientations().items():
+            np.testing.assert_array_equal(R, whole[name])
+
+
+def _own_need_rise(monkeypatch) -> list[float]:
+    """Record the traced rise through each _own_need that computes (in channel units)."""
+    rises: list[float] = []
+    own = rm._Solver._own_need
+
+    def watched(self):
+        if self.prep.own_need is not None:
+            return own(self)
+        now, _ = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        out = own(self)
+        _, peak = tracemalloc.get_traced_memory()
+        rises.append((peak - now) / self.source.channels.nbytes)
+        return out
+
+    monkeypatch.setattr(rm._Solver, "_own_need", watched)
+    return rises
+
+
+def test_the_reference_s_own_need_lets_each_foot_s_caches_go(clip, monkeypatch):
+    """The reference against itself (_own_need) lets each foot's moved ankle, planted
+    offsets and toe point go before the next foot's targets: its rise 0.60 -> 0.44x of a
+    long clip's channels (a 6,000-frame walk on the long paths)."""
+    _long_paths(monkeypatch)
+    reference = _tiled(load_bvh(clip("cmu_02_01_walk")), 6000)
+    edited = _edit(reference)
+    reference.global_positions()
+    edited.global_positions()
+    rises = _own_need_rise(monkeypatch)
+    tracemalloc.start()
+    try:
+        rm.rectify(edited, reference)
+    finally:
+        tracemalloc.stop()
+    assert len(rises) == 1 and rises[0] < 0.5  # 0.44; 0.60 with each foot's caches kept
+
+
+def test_a_long_batch_rectify_of_the_jog_peaks_lower(clip, monkeypatch):
+    """As test_a_long_batch_rectify_peaks_lower, on the jog (rolling feet, landings moved):
+    the plan's systems let go, the first roll pass's orientations not made, the own need's
+    caches let go, the foot orientations in blocks: 7.21 -> 6.84x."""
+    _long_paths(monkeypatch)
+    reference = _tiled(load_bvh(clip("cmu_unidentified_jog")), 6000)
+    edited = _edit(reference)
+    reference.global_positions()
+    edited.global_positions()
+    tracemalloc.start()
+    try:
+        before, _ = tracemalloc.get_traced_memory()
+        rm.rectify(edited, reference)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert (peak - before) / reference.channels.nbytes < 7.0

@@ -114,6 +114,15 @@ def _frame_blocks(n: int) -> list[slice]:
     return [slice(s, min(s + IK_BLOCK, n)) for s in range(0, n, IK_BLOCK)] or [slice(0, n)]
 
 
+def _paired_blocks(n: int) -> list[slice]:
+    """_frame_blocks, a last block of one frame joined to the one before: numpy's paths for
+    one frame alone can differ in the last bit from the same frame among others."""
+    blocks = _frame_blocks(n)
+    if len(blocks) > 1 and blocks[-1].stop - blocks[-1].start < 2:
+        blocks[-2:] = [slice(blocks[-2].start, n)]
+    return blocks
+
+
 class RectifyError(ValueError):
     """Rectification cannot run on this input (no feet, mismatched clips, bad contacts)."""
 
@@ -355,6 +364,7 @@ class _Solver:
         foot_R = self._foot_orientations()
         toe_vec = {f.name: self._toe_vec_fl(f, foot_R[f.name]).T for f in self.feet}
         delta = self._root_offset() * self.movable[self.horiz]
+        self._spent("root")
         moves: dict[str, np.ndarray] = {}
         if self.land_along_swing:
             landed, carry = self._landings(toe_vec, delta)
@@ -368,13 +378,20 @@ class _Solver:
             target, foot_anchors = self._ankle_targets(f, toe_vec[f.name], delta, moves.get(f.name))
             targets[f.name] = target
             anchors += foot_anchors
+        self._offsets.clear()  # the landings' and the targets' alone (0.03x a long clip's a foot)
+        if self.own_plan:  # the eases' last reader (the reference's own targets), then go
+            self._own_need()
+            self._spent("ease")
         self.roller.rolls = {}
         unrolled = dict(targets), dict(foot_R), dict(toe_vec)
         first: dict[str, _Rolled] = {}
         if self.roll:
             allowance = self._same_legs() * self._own_need()
-            first = self.roller.feet(targets, toe_vec, foot_R, delta, allowance)
+            # the orientations are the second pass's to roll (a first pass's, if it rolls
+            # the same): none made here (0.094x a long clip's channels a foot, at the drop)
+            first = self.roller.feet(targets, toe_vec, foot_R, delta, allowance, orient=False)
         drop = self._root_drop(targets, delta, toe_vec) * self.movable[self.up]
+        self._spent("envelope")
         if first:
             # The drop serves the reach no roll gives (a roll at its limit): with the hips
             # that low, the feet roll only for what is left, never more than without it
@@ -388,6 +405,7 @@ class _Solver:
             lowered = allowance + np.maximum(drop, 0.0)
             self.roller.feet(targets, toe_vec, foot_R, delta, lowered, first)
         del first  # both passes made: let their leg needs go (a long clip's)
+        self._spent("roll_ease")
         # frames last ((3, F) transposed), as the joints' pieces it moves: no mixed layouts
         shift = np.empty((self.edited.n_frames, 3), order="F")
         for k, a in enumerate(self.horiz):
@@ -401,6 +419,13 @@ class _Solver:
         if self.limits:
             shift += self._within_reach(targets, shift)
         return shift, targets, foot_R, anchors
+
+    def _spent(self, *systems: str) -> None:
+        """A plan for this call alone (:attr:`own_plan`) lets ``systems`` go after their
+        last use (reference._Prepared.let_go: 0.06x a long clip's channels each, all six
+        held through the plan's peak); a plan kept for later calls keeps them."""
+        if self.own_plan:
+            self.prep.let_go(*systems)
 
     def _within_reach(self, targets, shift) -> np.ndarray:
         """(F, 3) the root moved, smoothly, where a planted knee would otherwise have to
@@ -436,12 +461,24 @@ class _Solver:
         for f in self.feet:  # one foot at a time, each its own array: the same values
             edited = self.world_R[f.ankle]  # (3, 3, F)
             want = self.prep.ankle_R(f)
-            corr = log_fl(matmul_fl(want, np.swapaxes(edited, 0, 1)))  # (3, F)
-            out[f.name] = matmul_fl(exp_fl(self._ease(corr.T, f.name).T), edited)
+            n = edited.shape[-1]
+            # the 3x3 products, logs and exps a block of frames at a time, into arrays made
+            # once: each frame's arithmetic alone, the same bits; made whole, their
+            # temporaries were 0.75x a long clip's channels (the plan's first peak)
+            blocks = _paired_blocks(n)
+            corr = np.empty((3, n))  # (3, F): log_fl's layout
+            for b in blocks:
+                corr[:, b] = log_fl(matmul_fl(want[..., b], np.swapaxes(edited[..., b], 0, 1)))
+            eased = self._ease(corr.T, f.name).T  # the whole clip: one banded solve
+            del corr, want
+            R = out[f.name] = np.empty((3, 3, n))  # matmul_fl's layout
+            for b in blocks:
+                R[..., b] = matmul_fl(exp_fl(eased[:, b]), edited[..., b])
         return out
 
     def _ease(self, values: np.ndarray, foot: str) -> np.ndarray:
         """Values (F, k) kept on the foot's planted frames, eased smoothly to zero away."""
+        assert "ease" not in self.prep.spent, "the plan's ease was let go"
         ease = self.prep.foot[foot].ease
         if ease is None:
             return np.zeros_like(values)
@@ -492,7 +529,8 @@ class _Solver:
         """
         n = self.edited.n_frames
         prep = self.prep
-        if prep.root is None:
+        root = prep.system("root")
+        if root is None:
             return np.zeros((n, 2))
         g = prep.root_g_ref.copy(order="K")
         for f in self.feet:
@@ -500,7 +538,7 @@ class _Solver:
             assert both is not None  # the root solve exists only for clips of 3+ frames
             g -= both[:, None] * np.diff(self.world_p[f.ankle][self.horiz], axis=1).T
         g *= prep.travelling[:, None]
-        return self._stopped(prep.root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g))
+        return self._stopped(root.solve(np.zeros((n, 2)), prep.root_c[:, None] * g))
 
     def _stopped(self, delta: np.ndarray) -> np.ndarray:
         """The root offset (F, 2) brought to rest after the last planted frame, over
@@ -753,6 +791,12 @@ class _Solver:
             for f in self.feet:
                 toe_vec[f.name] = solver._toe_vec_fl(f, prep.ankle_R(f)).T
                 targets[f.name] = solver._ankle_targets(f, toe_vec[f.name], delta)[0]
+                # what the foot's targets were made from, cached for the foot alone: let go
+                # before the next foot's (its moved ankle, planted offsets and toe point,
+                # 0.1x a long clip's channels a foot, held through the need's peak)
+                solver._moved_joints.clear()
+                solver._offsets.clear()
+                solver._toe_local.clear()
             own = solver._need(targets, delta, toe_vec)
             own.setflags(write=False)
             prep.own_need = own
@@ -879,7 +923,8 @@ class _Solver:
             need,
         )
         second = self.prep.envelope_second
-        system = self.prep.envelope
+        system = self.prep.system("envelope")
+        assert system is not None
         w = system.w.copy()
         tol = 1e-4 * max(float(need.max()), 1e-9)
         floor, pin = need - tol, 1e2 * second**0.5  # the re-pinning's, made once

@@ -7,7 +7,7 @@ against the same pair."""
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,7 +62,9 @@ class _FootPlan:
     heel: np.ndarray  # (F,) bool, the heel planted
     toe_only: np.ndarray  # (F,) bool, planted on the toe alone (the heel up)
     nearest_planted: np.ndarray  # (F,) each frame's nearest planted frame (_nearest_true)
-    roll_ease: Banded  # the foot roll's first smoothing pass (roll._RollSmoothing.smooth_above)
+    #: the foot roll's first smoothing pass (roll._RollSmoothing.smooth_above); None once a
+    #: plan for one call let it go (_Prepared.let_go)
+    roll_ease: Banded | None
     pivot: np.ndarray  # (F,) where a rolling foot turns: 1 about its toe, 0 about its ankle
     firsts: np.ndarray  # (S,) int, each stance's first frame
     lasts: np.ndarray  # (S,) int, each stance's last frame
@@ -216,7 +218,9 @@ class _Prepared:
             second = seconds_to_weight(ROOT_SMOOTH_S, fps, 2) * 1e-2
             self.root = Banded(w, second, 0.0, 1e-9, self.root_c)
         self.envelope_second = seconds_to_weight(DROP_SMOOTH_S / 3, fps, 2)
-        self.envelope = Banded(np.full(n, 1e-3), self.envelope_second)
+        self.envelope: Banded | None = Banded(np.full(n, 1e-3), self.envelope_second)
+        #: the smoothing systems a plan for one call has let go (let_go)
+        self.spent: set[str] = set()
         #: the drop the reference itself would need (rectify._Solver._own_need), once asked for
         self.own_need: np.ndarray | None = None
         self._elbows: tuple | None = None
@@ -241,6 +245,30 @@ class _Prepared:
                 c += both
                 g_ref += both[:, None] * np.diff(pg[horiz, f.ankle], axis=1).T
         return c, g_ref
+
+    def let_go(self, *names: str) -> None:
+        """A plan for one call drops its smoothing systems ``names`` after their last use:
+        "root", "envelope", and the feet's "ease" and "roll_ease" (with the roll's window
+        systems). Each of a long clip's is 7 floats a frame (~0.06x a 31-joint clip's
+        channels), and all six were held to the plan's end, through its peak. A read
+        after this fails loudly (:meth:`system`)."""
+        self.spent.update(names)
+        if "root" in names:
+            self.root = None
+        if "envelope" in names:
+            self.envelope = None
+        if "ease" in names:
+            self.foot = {k: replace(p, ease=None) for k, p in self.foot.items()}
+        if "roll_ease" in names:  # with the windows' systems
+            self.foot = {
+                k: replace(p, roll_ease=None, roll_systems=_RollSystems())
+                for k, p in self.foot.items()
+            }
+
+    def system(self, name: str) -> Banded | None:
+        """The root's or the envelope's system, not yet let go."""
+        assert name not in self.spent, f"the plan's {name} system was let go"
+        return self.root if name == "root" else self.envelope
 
     def ankle_R(self, f: Foot) -> np.ndarray:
         """(3, 3, F) the reference's ankle orientations: the plan's, else read from the

@@ -127,13 +127,29 @@ class _Rolled:
     """One foot rolled (_FootRoll.roll)."""
 
     target: np.ndarray  # (F, 3) ankle target
-    foot_R: np.ndarray  # (3, 3, F) foot orientation
+    unrolled_R: np.ndarray  # (3, 3, F) the foot orientation it rolls (not copied)
     toe_vec: np.ndarray  # (F, 3)
     span: tuple[int, int]  # the frames it turns within (a roll of +0 is R = I: outside)
     R: np.ndarray  # (3, 3, n) the roll's rotation on those frames
     roll: np.ndarray  # (F,) radians
     wanted: np.ndarray  # (F,) the least roll that reaches, before its smoothing
     reach: _RollReach  # what it read of its unrolled targets: the second pass reads it again
+
+    @functools.cached_property
+    def foot_R(self) -> np.ndarray:
+        """(3, 3, F) the rolled foot orientation, made when first read: a plan's first pass
+        reads none of its own (the drop reads the targets and toe vectors; the second pass
+        rolls the unrolled orientations again, or reads this only where it rolls the
+        same), and a long clip's was 0.094x its channels a foot through the drop."""
+        foot_R, (start, stop) = self.unrolled_R, self.span
+        rolled_R = np.array(foot_R)
+        # in blocks of frames: each frame's product alone, the same bits, without a second
+        # (3, 3, n) array alive beside the rolled copy
+        for b in range(0, stop - start, ROLL_BLOCK):
+            r = slice(b, min(b + ROLL_BLOCK, stop - start))  # R's frames
+            frames = slice(start + r.start, start + r.stop)
+            rolled_R[:, :, frames] = matmul_fl(self.R[:, :, r], foot_R[:, :, frames])
+        return rolled_R
 
 
 class _RollReach:
@@ -195,10 +211,13 @@ class _FootRoll:
         self.rolls: dict[Foot, tuple[tuple[int, int], np.ndarray, np.ndarray]] = {}
         self.smoothing = _RollSmoothing(solver.fps)
 
-    def feet(self, targets, toe_vec, foot_R, delta, allowance, before=None):
+    def feet(self, targets, toe_vec, foot_R, delta, allowance, before=None, orient=True):
         """(in place) Each foot's targets, toe vectors (F, 3) and orientations rolled
         (roll), kept in self.rolls; returns each rolled foot's _Rolled. ``before``: per
-        foot, an earlier roll of the same targets, the most it may roll on each frame."""
+        foot, an earlier roll of the same targets, the most it may roll on each frame.
+        ``orient`` False: the orientations left unrolled and self.rolls empty (a plan's
+        first pass, which a second replaces: its rolled orientations, _Rolled.foot_R, are
+        made only if the second reads them)."""
         self.rolls = {}
         out = {}
         for f in self.solver.feet:
@@ -217,12 +236,10 @@ class _FootRoll:
                 None if before is None else before.pop(f.name),
             )
             if rolled is not None:
-                targets[f.name], foot_R[f.name], toe_vec[f.name] = (
-                    rolled.target,
-                    rolled.foot_R,
-                    rolled.toe_vec,
-                )
-                self.rolls[f] = (rolled.span, rolled.R, rolled.foot_R)
+                targets[f.name], toe_vec[f.name] = rolled.target, rolled.toe_vec
+                if orient:
+                    foot_R[f.name] = rolled.foot_R
+                    self.rolls[f] = (rolled.span, rolled.R, rolled.foot_R)
                 out[f.name] = rolled
         return out
 
@@ -282,14 +299,7 @@ class _FootRoll:
         ankle = target + 0.0
         ankle[at] = target[at] + plan.pivot[at, None] * (toe_vec[at] - turned[at])
         target = s._above_ground(f, ankle, turned)
-        rolled_R = np.array(foot_R)
-        # in blocks of frames: each frame's product alone, the same bits, without a second
-        # (3, 3, n) array alive beside the rolled copy
-        for b in range(0, span[1] - span[0], ROLL_BLOCK):
-            r = slice(b, min(b + ROLL_BLOCK, span[1] - span[0]))  # R's frames
-            frames = slice(span[0] + r.start, span[0] + r.stop)
-            rolled_R[:, :, frames] = matmul_fl(R[:, :, r], foot_R[:, :, frames])
-        return _Rolled(target, rolled_R, turned, span, R, roll, wanted, reach)
+        return _Rolled(target, foot_R, turned, span, R, roll, wanted, reach)
 
     def reach(self, f: Foot, target, toe_vec, delta) -> _RollReach:
         """What roll reads of a foot's targets whatever the allowance, made in a plan's first
@@ -427,6 +437,7 @@ class _RollSmoothing:
         whole = start == 0 and stop == len(values)
         systems = plan.roll_systems
         key: tuple = (start, stop)
+        assert plan.roll_ease is not None, "the plan's roll smoothing was let go"
         w = plan.roll_ease.w[start:stop]
         system = plan.roll_ease if whole else systems.get(key, w, self.fps)
         w = w.copy()
