@@ -127,11 +127,12 @@ def test_a_plan_for_one_call_holds_no_ankle_rotations(clip, monkeypatch):
     )
 
 
-def test_a_long_batch_rectify_peaks_lower(clip, monkeypatch):
-    """The long paths on a 6,000-frame clip, contacts detected in the call: rectify's traced
-    peak over what was alive before it (the reference and the edit, their positions)."""
+def _batch_rectify_peak(clip, monkeypatch, name: str) -> float:
+    """Rectify's traced peak on ``name`` tiled to 6,000 frames along the long paths, contacts
+    detected in the call, over what was alive before it (the reference and the edit, their
+    positions), in channel-matrix units."""
     _long_paths(monkeypatch)
-    reference = _tiled(load_bvh(clip("cmu_02_01_walk")), 6000)
+    reference = _tiled(load_bvh(clip(name)), 6000)
     edited = _edit(reference)
     reference.global_positions()
     edited.global_positions()
@@ -143,8 +144,12 @@ def test_a_long_batch_rectify_peaks_lower(clip, monkeypatch):
     finally:
         tracemalloc.stop()
     assert out.n_frames == reference.n_frames
+    return (peak - before) / reference.channels.nbytes
+
+
+def test_a_long_batch_rectify_peaks_lower(clip, monkeypatch):
     # 6.9x now; the plan held to the result and its caches through the reach: 8.0x
-    assert (peak - before) / reference.channels.nbytes < 7.4
+    assert _batch_rectify_peak(clip, monkeypatch, "cmu_02_01_walk") < 7.4
 
 
 class _SystemsWatch:
@@ -248,19 +253,7 @@ def test_the_reference_s_own_need_lets_each_foot_s_caches_go(clip, monkeypatch):
 
 
 def test_a_long_batch_rectify_of_the_jog_peaks_lower(clip, monkeypatch):
-    """As test_a_long_batch_rectify_peaks_lower, on the jog (rolling feet, landings moved):
-    the plan's systems let go, the first roll pass's orientations not made, the own need's
-    caches let go, the foot orientations in blocks: 7.21 -> 6.84x."""
-    _long_paths(monkeypatch)
-    reference = _tiled(load_bvh(clip("cmu_unidentified_jog")), 6000)
-    edited = _edit(reference)
-    reference.global_positions()
-    edited.global_positions()
-    tracemalloc.start()
-    try:
-        before, _ = tracemalloc.get_traced_memory()
-        rm.rectify(edited, reference)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert (peak - before) / reference.channels.nbytes < 7.0
+    """On the jog (rolling feet, landings moved): the plan's systems let go, the first roll
+    pass's orientations not made, the own need's caches let go, the foot orientations in
+    blocks: 7.21 -> 6.84x."""
+    assert _batch_rectify_peak(clip, monkeypatch, "cmu_unidentified_jog") < 7.0
