@@ -340,6 +340,5 @@ def _toggle(text: str, tip: str, kind: str) -> QToolButton:
 
 def _hz_text(hz: tuple[float, float], figures: int) -> str:
     """Two short lines, so every band's column is as narrow as the widest figure."""
-    low, high = hz
-    top = f"{high:.{figures}g}" if low <= 0 else f"{low:.{figures}g}–{high:.{figures}g}"
-    return f"{'0–' if low <= 0 else ''}{top}\nHz"
+    low, high = ("0" if f <= 0 else f"{f:.{figures}g}" for f in hz)
+    return f"{low}–{high}\nHz"

@@ -146,10 +146,9 @@ class QtEqualizerPanel(QWidget):
         if not selected:
             self.heading.setText("Select joints in the tree to equalize them")
         else:
-            names = self.session.clip.skeleton.names if self.session.clip else ()
-            labels = [shown(names, label) for label in selected.labels()]
-            names, more = ", ".join(labels[:4]), len(labels) - 4
-            self.heading.setText(f"<b>{names}</b>" + (f" and {more} more" if more > 0 else ""))
+            labels = [shown(self.session.clip, label) for label in selected.labels()]
+            first, more = ", ".join(labels[:4]), len(labels) - 4
+            self.heading.setText(f"<b>{first}</b>" + (f" and {more} more" if more > 0 else ""))
 
     def _selection_shares(self):
         """(rows, (K, B) band shares) of the selected joints, once per clip and selection."""
@@ -247,8 +246,7 @@ class QtGainMatrix(QTableWidget):
         self.setRowCount(len(table.rows))
         self.setColumnCount(len(table.bands))
         self.setHorizontalHeaderLabels(list(table.bands))
-        names = clip.skeleton.names
-        self.setVerticalHeaderLabels([shown(names, row) for row in table.rows])
+        self.setVerticalHeaderLabels([shown(clip, row) for row in table.rows])
         self._fill()
 
     def _fill(self) -> None:

@@ -96,7 +96,7 @@ class QtJointTree(QWidget):
         for item in self.items.values():
             item.setHidden(bool(needle))
         for name, item in self.items.items():
-            if needle in name.lower() or needle in item.text(0).lower():
+            if needle in name.lower():  # the name shown is a part of it
                 while item is not None:
                     item.setHidden(False)
                     item = item.parent()

@@ -28,6 +28,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from .. import __version__
 from ..core import memory
 from ..core.document.presets import is_preset_file
 from ..core.document.session import Session
@@ -35,7 +36,7 @@ from ..core.motion.bvh import atomic_write_text, save_bvh
 from ..core.motion.cuts import take_paths, takes
 from ..core.motion.info import calibration_jump, cut_warning
 from . import file_dialogs, library_run, operations_panel, placement
-from .autosave import Autosaver, offer_recovery, recover
+from .autosave import Autosaver, autosave_folder, offer_recovery, recover
 from .bindings import signals_blocked
 from .bridge import UiPoster
 from .collector import UiThreadCollector
@@ -48,7 +49,7 @@ from .joint_tree import QtJointTree
 from .loader import Loader, one_line
 from .plots import QtSignalPlots
 from .preset_menu import PresetMenu
-from .presets import Preset, skipped_note
+from .presets import Preset, skipped_note, user_presets_folder
 from .progress import BusyIndicator, writing
 from .right_column import RightColumn
 from .scroller import VerticalScroller
@@ -937,10 +938,6 @@ class MainWindow(QMainWindow):
     def about_text(self) -> str:
         """What eqapp is, its version, where it keeps the animator's files, the sample's
         credit."""
-        from .. import __version__
-        from .autosave import autosave_folder
-        from .presets import user_presets_folder
-
         return (
             f"<b>eqapp {__version__}</b> — a motion equalizer for BVH clips.<br><br>"
             f"Your presets: {user_presets_folder()}<br>"

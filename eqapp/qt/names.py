@@ -41,6 +41,8 @@ def _shared_namespace(names: tuple[str, ...]) -> str:
     return ""
 
 
-def shown(names: tuple[str, ...], name: str) -> str:
-    """How ``name`` (one of ``names``, or a label such as the root travel) is shown."""
+def shown(clip, name: str) -> str:
+    """How ``name`` (a joint of ``clip``, a Motion or None, or a label such as the root
+    travel) is shown."""
+    names = clip.skeleton.names if clip is not None else ()
     return shown_names(names).get(name, name)

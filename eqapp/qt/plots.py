@@ -293,8 +293,7 @@ class QtSignalPlots(QWidget):
         )
         labels = self._channel_labels()
         self._make_curves(labels)
-        names = self.session.clip.skeleton.names if self.session.clip else ()
-        self.title.setText(f"<b>{shown(names, self.joint)}</b>" if self.joint else "")
+        self.title.setText(f"<b>{shown(self.session.clip, self.joint)}</b>" if self.joint else "")
         self._user_range = False
         self._refit = True  # a new joint's curves: fitted afresh, not only when outgrown
         for plot in (self.channel_plot, self.position_plot):

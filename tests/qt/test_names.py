@@ -24,7 +24,7 @@ from tests.qt.conftest import wait_output
 )
 def test_only_a_namespace_every_joint_shares_is_left_out(names, expected):
     assert tuple(shown_names(names).values()) == expected
-    assert shown(names, "Root travel") == "Root travel"
+    assert shown(None, "Root travel") == "Root travel"
 
 
 def _namespaced(path, prefix: str, out):
